@@ -1,0 +1,57 @@
+"""Error types for user-facing validation.
+
+Every error raised for a user mistake names the field, the value given and what was
+expected, so the command-line tool can print one clear line instead of a traceback.
+"""
+
+from __future__ import annotations
+
+
+class TendoscopeError(Exception):
+    """Base class of all errors tendoscope raises on purpose."""
+
+
+class InputError(TendoscopeError, ValueError):
+    """A user-supplied value is invalid.
+
+    Parameters
+    ----------
+    field : str
+        Dotted name of the offending field, e.g. ``"rod.E"`` or ``"tendons[1].offset"``.
+    value : object
+        The value that was given.
+    expected : str
+        What was expected instead, in words ("a finite number > 0 [Pa]").
+    """
+
+    def __init__(self, field: str, value: object, expected: str):
+        self.field = field
+        self.value = value
+        self.expected = expected
+        super().__init__(f"{field}: got {value!r}, expected {expected}")
+
+
+class ConvergenceError(TendoscopeError, RuntimeError):
+    """A numerical solve did not converge (statics Newton, an integrator, ...)."""
+
+
+def check_finite(field: str, value: float, *, positive: bool = False, nonneg: bool = False,
+                 unit: str = "") -> float:
+    """Return ``float(value)`` after checking it is finite (and > 0 or >= 0 if asked).
+
+    Raises :class:`InputError` naming ``field`` otherwise.
+    """
+    import math
+
+    suffix = f" [{unit}]" if unit else ""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(field, value, "a number" + suffix) from None
+    if not math.isfinite(v):
+        raise InputError(field, value, "a finite number" + suffix)
+    if positive and not v > 0:
+        raise InputError(field, value, "a finite number > 0" + suffix)
+    if nonneg and not v >= 0:
+        raise InputError(field, value, "a finite number >= 0" + suffix)
+    return v
