@@ -346,3 +346,44 @@ def point_wrenches(idx, wrench, spatial, R, J, out):
             for i in range(6):
                 acc += J[k, i, j] * F[i]
             out[j, c] = acc
+
+
+@njit(cache=True)
+def evaluate_all(q, qd, want_C, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn,
+                 W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Ba, ya):
+    """One fused call: kinematics, ``M``, ``C`` (if ``want_C``), gravity ``Fg``, point-load
+    columns ``Bpl`` and continuous-tendon ``Ba``, ``ya`` (see the individual kernels)."""
+    kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, True, want_C)
+    if want_C:
+        assemble_dynamics(qd, W, Ms, R, J, Jd, grav, M, C, Fg)
+    else:
+        assemble_dynamics(qd, W, Ms, R, J, Jd, grav, M, C[:0, :0], Fg)
+    if pl_idx.shape[0] > 0:
+        point_wrenches(pl_idx, pl_wrench, pl_spatial, R, J, Bpl)
+    if W_t.shape[1] > 0:
+        tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya)
+
+
+@njit(cache=True)
+def accelerations(q, qd, u_a, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav,
+                  Phi_n, xsn, W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, K, D, M, C, Fg,
+                  Bpl, Ba, ya):
+    """Forward dynamics (eq. 14) for models whose tendons are all continuous:
+    ``qdd = M^-1 (Ba u_a + Be u_e - (C + D) qd - K q)``."""
+    evaluate_all(q, qd, True, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn,
+                 W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Ba, ya)
+    n = q.shape[0]
+    rhs = np.empty(n)
+    c0 = 1 if has_grav else 0
+    for i in range(n):
+        acc = 0.0
+        if has_grav:
+            acc += Fg[i] * u_e[0]
+        for j in range(Bpl.shape[1]):
+            acc += Bpl[i, j] * u_e[c0 + j]
+        for j in range(Ba.shape[1]):
+            acc += Ba[i, j] * u_a[j]
+        for j in range(n):
+            acc -= (C[i, j] + D[i, j]) * qd[j] + K[i, j] * q[j]
+        rhs[i] = acc
+    return np.linalg.solve(M, rhs)

@@ -134,26 +134,25 @@ def expmap(Om, R, r):
     t = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
     a, b = exp_coeffs(t)
     # W = w^ ; W^2 = w w^T - t^2 I
-    W = np.empty((3, 3))
-    W[0, 0] = 0.0
-    W[0, 1] = -w2
-    W[0, 2] = w1
-    W[1, 0] = w2
-    W[1, 1] = 0.0
-    W[1, 2] = -w0
-    W[2, 0] = -w1
-    W[2, 1] = w0
-    W[2, 2] = 0.0
-    W2 = W @ W
+    # R = I + (sin t / t) W + a W^2 and r = (I + a W + b W^2) v, with W = w^ and
+    # W^2 = w w^T - t^2 I (written out: no temporaries, no BLAS call)
     sinc = 1.0 - t * t * b  # sin t / t
+    t2 = t * t
+    w = (w0, w1, w2)
+    v = (v0, v1, v2)
+    wv = w0 * v0 + w1 * v1 + w2 * v2
+    cx = (w1 * v2 - w2 * v1, w2 * v0 - w0 * v2, w0 * v1 - w1 * v0)  # W v
     for i in range(3):
         for j in range(3):
-            R[i, j] = (1.0 if i == j else 0.0) + sinc * W[i, j] + a * W2[i, j]
-    # r = (I + a W + b W^2) v
-    for i in range(3):
-        r[i] = v0 * ((1.0 if i == 0 else 0.0) + a * W[i, 0] + b * W2[i, 0]) \
-            + v1 * ((1.0 if i == 1 else 0.0) + a * W[i, 1] + b * W2[i, 1]) \
-            + v2 * ((1.0 if i == 2 else 0.0) + a * W[i, 2] + b * W2[i, 2])
+            W2ij = w[i] * w[j] - (t2 if i == j else 0.0)
+            R[i, j] = (1.0 if i == j else 0.0) + a * W2ij
+        r[i] = v[i] + a * cx[i] + b * (w[i] * wv - t2 * v[i])
+    R[0, 1] -= sinc * w2
+    R[0, 2] += sinc * w1
+    R[1, 0] += sinc * w2
+    R[1, 2] -= sinc * w0
+    R[2, 0] -= sinc * w1
+    R[2, 1] += sinc * w0
     return t
 
 

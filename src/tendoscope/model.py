@@ -287,6 +287,10 @@ class GVSModel:
         self._J = np.zeros((N, 6, self.n))
         self._Jd = np.zeros((N, 6, self.n))
         self._shape_grids: dict[int, _Grid] = {}
+        self._ones_e = np.ones(self.n_e)
+        nc = len(self._cont)
+        self._buf = (np.empty((self.n, self.n)), np.empty((self.n, self.n)), np.empty(self.n),
+                     np.empty((self.n, len(self.pl_idx))), np.empty((self.n, nc)), np.empty(nc))
 
     # ------------------------------------------------------------------ helpers
 
@@ -398,36 +402,68 @@ class GVSModel:
 
     # ------------------------------------------------------------------ dynamics
 
+    def _args(self):
+        g = self._grid
+        return (g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, self._R, self._r, self._J, self._Jd, self.W,
+                self.Ms, self.grav, self.Phi, self.xi_star, self.W_t, self.td, self.tdd, self.l0,
+                self.pl_idx, self.pl_wrench, self.pl_spatial)
+
+    def _u_e(self, u_e):
+        if u_e is None:
+            return self._ones_e
+        ue = np.asarray(u_e, dtype=float).reshape(-1)
+        if ue.shape != (self.n_e,):
+            raise InputError("u_e", ue.shape, f"{self.n_e} external-load scales ({', '.join(self.loads.names()) or 'none'})")
+        return ue
+
     def evaluate(self, q, qdot, u_e=None, want_C: bool = True) -> ModelState:
         """All model terms at ``(q, qdot)``; ``u_e`` (n_e,) scales the external loads
-        (default ones). ``C`` is the Coriolis matrix with ``dM/dt - 2C`` skew-symmetric."""
+        (default ones). ``C`` is the Coriolis matrix with ``dM/dt - 2C`` skew-symmetric
+        (``None`` when ``want_C`` is false)."""
         q = self._check_q(q)
         qd = self._check_q(qdot, "qdot")
-        self._kin(q, qd, want_J=True, want_Jd=want_C)
-        M = np.zeros((self.n, self.n))
-        C = np.zeros((self.n, self.n)) if want_C else np.zeros((0, 0))
-        Fg = np.zeros(self.n)
-        kern.assemble_dynamics(qd, self.W, self.Ms, self._R, self._J, self._Jd, self.grav, M, C, Fg)
-        Be = np.zeros((self.n, self.n_e))
-        c = 0
-        if self.loads.has_gravity:
-            Be[:, 0] = Fg
-            c = 1
-        if len(self.pl_idx):
-            out = np.zeros((self.n, len(self.pl_idx)))
-            kern.point_wrenches(self.pl_idx, self.pl_wrench, self.pl_spatial, self._R, self._J, out)
-            Be[:, c:] = out
-        Ba, ya = self._tendons(q, kin_done=True)
-        ue = np.ones(self.n_e) if u_e is None else np.asarray(u_e, dtype=float)
+        ue = self._u_e(u_e)
+        n = self.n
+        M = np.empty((n, n))
+        C = np.empty((n, n)) if want_C else np.empty((0, 0))
+        Fg = np.empty(n)
+        Bpl = np.empty((n, len(self.pl_idx)))
+        nc = len(self._cont)
+        Bc = np.empty((n, nc))
+        yc = np.empty(nc)
+        kern.evaluate_all(q, qd, want_C, *self._args(), M, C, Fg, Bpl, Bc, yc)
+        Be = np.concatenate([Fg[:, None], Bpl], axis=1) if self.loads.has_gravity else Bpl
+        if self._disk_models:
+            Ba = np.zeros((n, self.n_a))
+            ya = np.zeros(self.n_a)
+            Ba[:, self._cont] = Bc
+            ya[self._cont] = yc
+            for k, dm in zip(self._disk, self._disk_models, strict=True):
+                Ba[:, k], ya[k] = dm.evaluate(self._R, self._r, self._J)
+        else:
+            Ba, ya = Bc, yc
         return ModelState(q, qd, M, C if want_C else None, self.D, self.K, Ba, Be, Be @ ue, ya,
                           ya - Ba.T @ q)
 
     def forward_dynamics(self, q, qdot, u_a, u_e=None):
-        """Generalised accelerations ``qdd`` from eq. (14) for actuator forces ``u_a``
-        [N] (negative = pulling) and external-load scales ``u_e``."""
-        s = self.evaluate(q, qdot, u_e)
-        rhs = s.Ba @ np.asarray(u_a, dtype=float) + s.F - (s.C + s.D) @ s.qdot - s.K @ s.q
+        """Generalised accelerations ``qdd`` (eq. 14) for actuator forces ``u_a`` [N]
+        (negative = pulling) and external-load scales ``u_e`` (default ones)."""
+        q = self._check_q(q)
+        qd = self._check_q(qdot, "qdot")
+        u_a = np.asarray(u_a, dtype=float).reshape(self.n_a)
+        ue = self._u_e(u_e)
+        if not self._disk_models:
+            return self._accel(q, qd, u_a, ue)
+        s = self.evaluate(q, qd, ue)
+        rhs = s.Ba @ u_a + s.F - (s.C + s.D) @ s.qdot - s.K @ s.q
         return np.linalg.solve(s.M, rhs)
+
+    def _accel(self, q, qd, u_a, ue):
+        """Fast path of :meth:`forward_dynamics` (continuous tendons only, no checks)."""
+        n = self.n
+        b = self._buf
+        return kern.accelerations(q, qd, u_a, ue, self.loads.has_gravity, *self._args(), self.K,
+                                  self.D, b[0], b[1], b[2], b[3], b[4], b[5])
 
     def energy(self, q, qdot, u_e=None):
         """``(kinetic, elastic, potential)`` energy [J]: ``qd^T M qd / 2``, ``q^T K q / 2``
