@@ -1,0 +1,50 @@
+"""State-dependent-coefficient (SDC) form of the GVS model (paper eqs. 14-15).
+
+    x' = A(x) x + B(x) u,    y = C(x) x + z(x)
+
+with ``x = [q; qdot]``, ``u = [u_a; u_e]``,
+``A = [[0, I], [-M^-1 K, -M^-1 (C + D)]]``, ``B = [[0], [M^-1 [Ba, Be]]]``,
+``C(x) = [Ba^T, 0]`` and ``z = z_a(q)`` (the output offset of eq. 12; the paper writes it
+padded with zeros, but the output has ``n_a`` rows). ``A(x) x`` reproduces the dynamics
+exactly because ``C(q, qdot) qdot`` is the exact Coriolis/centrifugal force.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import GVSModel
+
+
+@dataclass
+class SDC:
+    """SDC matrices at one state; ``drift = B u`` for the input given."""
+
+    A: np.ndarray   # (2n, 2n)
+    B: np.ndarray   # (2n, n_a + n_e)
+    C: np.ndarray   # (n_a, 2n)
+    z: np.ndarray   # (n_a,)
+    drift: np.ndarray  # (2n,) = B u
+
+
+def sdc_form(model: GVSModel, x, u_a=None, u_e=None) -> SDC:
+    """The SDC matrices of eq. (15) at state ``x = [q, qdot]``."""
+    n = model.n
+    x = np.asarray(x, dtype=float)
+    s = model.evaluate(x[:n], x[n:], u_e)
+    rhs = np.concatenate([s.K, s.C + s.D, s.Ba, s.Be], axis=1)
+    sol = np.linalg.solve(s.M, rhs)
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:, :n] = -sol[:, :n]
+    A[n:, n:] = -sol[:, n:2 * n]
+    B = np.zeros((2 * n, model.n_a + model.n_e))
+    B[n:] = sol[:, 2 * n:]
+    Cy = np.zeros((model.n_a, 2 * n))
+    Cy[:, :n] = s.Ba.T
+    ua = np.zeros(model.n_a) if u_a is None else np.asarray(u_a, dtype=float)
+    ue = model._ones_e if u_e is None else np.asarray(u_e, dtype=float)
+    drift = B @ np.concatenate([ua, ue])
+    return SDC(A, B, Cy, s.z_a, drift)

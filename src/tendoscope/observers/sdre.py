@@ -1,0 +1,186 @@
+"""SDRE observer (paper Section III.B, eqs. 16-18).
+
+    xhat' = A(xhat) xhat + B(xhat) u + K(xhat) (y - C(xhat) xhat - z(xhat))
+    K = P C^T R^-1,   0 = (A + alpha I) P + P (A + alpha I)^T - P C^T R^-1 C P + Q
+
+Discretisation between samples (documented choice)
+--------------------------------------------------
+At each new sample ``t_k`` the interval ``[t_{k-1}, t_k]`` is split into ``substeps``
+equal parts. On each part the SDC matrices, the Riccati solution and the gain are frozen at
+the current estimate, and the resulting *linear* observer ODE
+
+    xhat' = (A - K C) xhat + B u(s) + K (y(s) - z)
+
+is solved exactly with one matrix exponential, with ``u`` and ``y`` interpolated linearly
+between the two samples (first-order hold). The exponential is exact for the stiff linear
+part, so the update is stable for any sample period; the only approximation is freezing the
+state dependence over one part (first order in the step). The test
+``test_observer_discretisation_matches_continuous`` compares this with a tight-tolerance
+integration of the continuous observer (Riccati solved at every right-hand-side call).
+
+When the Riccati equation has no stabilising solution at the current estimate (the pair
+``(C, A + alpha I)`` is not detectable there) the observer keeps the last valid gain
+(status ``gain_fallback``), or, before any valid gain exists, uses no correction (status
+``no_gain``); a :class:`RuntimeWarning` names the time and the cause once per episode.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from .._linalg import affine_flow
+from ..errors import InputError
+from ..model import GVSModel
+from .base import (
+    STATUS_DIVERGED,
+    STATUS_FALLBACK,
+    STATUS_NO_GAIN,
+    STATUS_OK,
+    Estimate,
+    Estimator,
+)
+from .riccati import RiccatiSolver
+from .sdc import sdc_form
+
+PAPER_Q = 10.0
+PAPER_R = 0.1
+PAPER_ALPHA = 1.0
+
+
+def _weight(W, size, name):
+    W = np.asarray(W, dtype=float)
+    if W.ndim == 0:
+        W = float(W) * np.eye(size)
+    elif W.ndim == 1:
+        W = np.diag(W)
+    if W.shape != (size, size) or not np.all(np.isfinite(W)):
+        raise InputError(name, W.shape, f"a scalar, a diagonal of {size} or a {size}x{size} matrix")
+    if np.linalg.eigvalsh(0.5 * (W + W.T)).min() <= 0:
+        raise InputError(name, "not positive definite", "a symmetric positive definite weight")
+    return W
+
+
+class SDREObserver(Estimator):
+    """Online SDRE observer for ``model``.
+
+    Parameters
+    ----------
+    model : GVSModel
+        The observer's model (its loads are the known external forces).
+    Q, R : float, array
+        Weights (paper: ``Q = 10 I``, ``R = 0.1 I``), in the units of ``x = [q, qdot]`` and
+        ``y_a`` [m].
+    alpha : float
+        Prescribed decay rate shift [1/s] (paper: 1).
+    x0 : array, optional
+        Initial estimate ``[q, qdot]`` (default straight at rest).
+    substeps : int
+        Frozen-coefficient parts per sample interval (default 1).
+    """
+
+    name = "sdre"
+
+    def __init__(self, model: GVSModel, Q=PAPER_Q, R=PAPER_R, alpha=PAPER_ALPHA, x0=None,
+                 substeps: int = 1):
+        super().__init__(model)
+        n2 = 2 * model.n
+        self.Q = _weight(Q, n2, "Q")
+        self.R = _weight(R, model.n_a, "R")
+        if not np.isfinite(alpha) or alpha < 0:
+            raise InputError("alpha", alpha, "a decay-rate shift >= 0 [1/s]")
+        self.alpha = float(alpha)
+        if int(substeps) < 1:
+            raise InputError("substeps", substeps, "an integer >= 1")
+        self.substeps = int(substeps)
+        self._Rinv = np.linalg.inv(self.R)
+        self.riccati = RiccatiSolver(n2, model.n_a, self.Q, self.R, self.alpha)
+        self.reset(x0)
+
+    def reset(self, x0=None, t0=None):
+        n2 = 2 * self.model.n
+        x0 = np.zeros(n2) if x0 is None else np.asarray(x0, dtype=float).reshape(-1)
+        if x0.shape != (n2,) or not np.all(np.isfinite(x0)):
+            raise InputError("x0", x0.shape, f"a finite initial estimate [q, qdot] of {n2} values")
+        self.x = x0.copy()
+        self.t = t0
+        self._prev = None  # (y, u_a, u_e) of the previous sample
+        self.K = None      # last valid gain
+        self._episode = False
+        self.riccati.reset()
+        self.last_riccati = None
+
+    def gain(self, x, u_a=None, u_e=None):
+        """``(K, sdc, riccati_result)`` at ``x``: the observer gain ``K = P C^T R^-1``
+        (``None`` if the Riccati equation has no stabilising solution there)."""
+        s = sdc_form(self.model, x, u_a, u_e)
+        res = self.riccati.solve(s.A, s.C)
+        K = res.P @ s.C.T @ self._Rinv if res.ok else None
+        return K, s, res
+
+    def update(self, t, y_a, u_a, u_e=None) -> Estimate:
+        t, y, u, ue = self._check_sample(t, y_a, u_a, u_e)
+        n = self.model.n
+        if self._prev is None:
+            self.t = t
+            self._prev = (y, u, ue)
+            return Estimate(t, self.x[:n].copy(), self.x[n:].copy(), STATUS_OK, "", self.model)
+        if not t > self.t:
+            raise InputError("t", t, f"a time later than the previous sample ({self.t} s)")
+        y0, u0, ue0 = self._prev
+        h = (t - self.t) / self.substeps
+        status, msg = STATUS_OK, ""
+        x = self.x
+        for j in range(self.substeps):
+            a0 = j / self.substeps
+            a1 = (j + 1) / self.substeps
+            ua0, ua1 = u0 + a0 * (u - u0), u0 + a1 * (u - u0)
+            ue0_, ue1_ = ue0 + a0 * (ue - ue0), ue0 + a1 * (ue - ue0)
+            ya0, ya1 = y0 + a0 * (y - y0), y0 + a1 * (y - y0)
+            K, s, res = self.gain(x, ua0, ue0_)
+            self.last_riccati = res
+            if K is None:
+                if self.K is not None:
+                    K, st = self.K, STATUS_FALLBACK
+                    msg = f"t = {t:.4f} s: Riccati failed ({res.status}: {res.message}); keeping the last valid gain"
+                else:
+                    K, st = np.zeros((2 * n, self.model.n_a)), STATUS_NO_GAIN
+                    msg = f"t = {t:.4f} s: Riccati failed ({res.status}: {res.message}); no valid gain yet, open-loop prediction"
+                status = st
+                if not self._episode:
+                    warnings.warn(msg, RuntimeWarning, stacklevel=2)
+                    self._episode = True
+            else:
+                self.K = K
+                self._episode = False
+            Acl = s.A - K @ s.C
+            Bu0 = s.B @ np.concatenate([ua0, ue0_])
+            Bu1 = s.B @ np.concatenate([ua1, ue1_])
+            b0 = Bu0 + K @ (ya0 - s.z)
+            b1 = Bu1 + K @ (ya1 - s.z)
+            xn = affine_flow(np.ascontiguousarray(Acl), b0, b1, h, np.ascontiguousarray(x))
+            if not np.all(np.isfinite(xn)):
+                status = STATUS_DIVERGED
+                msg = f"t = {t:.4f} s: observer propagation gave non-finite values; estimate held"
+                warnings.warn(msg, RuntimeWarning, stacklevel=2)
+                break
+            x = xn
+        self.x = x
+        self.t = t
+        self._prev = (y, u, ue)
+        return Estimate(t, x[:n].copy(), x[n:].copy(), status, msg, self.model)
+
+    def continuous_rhs(self, y_fun, u_fun, ue_fun=None):
+        """Right-hand side ``f(t, xhat)`` of the continuous observer (eq. 16) with the
+        Riccati equation solved at every call, for reference integrations."""
+
+        def f(t, x):
+            ua = u_fun(t)
+            ue = None if ue_fun is None else ue_fun(t)
+            K, s, res = self.gain(x, ua, ue)
+            if K is None:
+                K = self.K
+            return s.A @ x + s.drift + K @ (y_fun(t) - s.C @ x - s.z)
+
+        return f
