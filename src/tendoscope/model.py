@@ -460,7 +460,6 @@ class GVSModel:
 
     def _accel(self, q, qd, u_a, ue):
         """Fast path of :meth:`forward_dynamics` (continuous tendons only, no checks)."""
-        n = self.n
         b = self._buf
         return kern.accelerations(q, qd, u_a, ue, self.loads.has_gravity, *self._args(), self.K,
                                   self.D, b[0], b[1], b[2], b[3], b[4], b[5])
@@ -472,7 +471,7 @@ class GVSModel:
         q = self._check_q(q)
         qd = self._check_q(qdot, "qdot")
         s = self.evaluate(q, qd, u_e, want_C=False)
-        R, r = self._R, self._r
+        r = self._r
         ue = np.ones(self.n_e) if u_e is None else np.asarray(u_e, dtype=float)
         pot = 0.0
         c = 0

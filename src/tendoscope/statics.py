@@ -109,6 +109,8 @@ def _fd_disk_jacobian(model, q, u_a, h=1e-7):
 def _newton(model, q0, u_a, u_e, tol, max_iter):
     q = q0.copy()
     r, scale = residual(model, q, u_a, u_e)
+    if np.linalg.norm(r) <= tol * 1e-3 * scale or not np.any(r):
+        return q, True, 0, np.linalg.norm(r) / scale  # already in equilibrium (e.g. no load)
     for it in range(1, max_iter + 1):
         Jr = residual_jacobian(model, q, u_a, u_e)
         try:
