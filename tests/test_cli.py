@@ -79,8 +79,6 @@ def test_gravity_accepts_leading_minus(capsys):
     assert a["converged"] and a["tip_position"][0] < 0.25
 
 
-@pytest.mark.xfail(reason="solve_statics reports non-convergence when the residual is exactly "
-                          "zero at the start (its line search wants a strict decrease)", strict=False)
 def test_no_load_stays_straight(capsys):
     d = statics_json(capsys, "--robot", "paper-1tendon", "--basis", "ky=2")
     assert d["tip_position"] == pytest.approx([0.25, 0.0, 0.0], abs=1e-12)
