@@ -384,10 +384,24 @@ def describe_robot(robot) -> str:
 
 # --------------------------------------------------------------------------- main
 
+def _lazy(module: str, name: str):
+    """A function that imports ``tendoscope.<module>`` only when called."""
+
+    def call(*a, **kw):
+        import importlib
+
+        return getattr(importlib.import_module(f"tendoscope.{module}"), name)(*a, **kw)
+
+    return call
+
+
 COMMANDS: list[Command] = [
     Command("statics", register_statics, run_statics),
     Command("robot", register_robot, run_robot),
     # Others add theirs here, e.g. Command("simulate", simulate_cli.register, simulate_cli.run).
+    Command("simulate", _lazy("cli_sim", "register_simulate"), _lazy("cli_sim", "run_simulate")),
+    Command("observability", _lazy("cli_sim", "register_observability"), _lazy("cli_sim", "run_observability")),
+    Command("reproduce", _lazy("cli_sim", "register_reproduce"), _lazy("cli_sim", "run_reproduce")),
 ]
 """The subcommands, in ``--help`` order; see the module docstring to add one."""
 
