@@ -387,3 +387,45 @@ def accelerations(q, qd, u_a, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, J
             acc -= (C[i, j] + D[i, j]) * qd[j] + K[i, j] * q[j]
         rhs[i] = acc
     return np.linalg.solve(M, rhs)
+
+
+@njit(cache=True)
+def sdc_matrices(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn, W_t, td,
+                 tdd, l0, pl_idx, pl_wrench, pl_spatial, K, D, has_grav, M, C, Fg, Bpl, Ba, ya,
+                 A, B, Cy, z):
+    """SDC form (paper eq. 15) for models whose tendons are all continuous: writes
+    ``A`` (2n, 2n), ``B`` (2n, n_a + n_e), ``Cy = [Ba^T, 0]`` (n_a, 2n) and ``z = z_a``."""
+    evaluate_all(q, qd, True, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn,
+                 W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Ba, ya)
+    n = q.shape[0]
+    na = Ba.shape[1]
+    ne = B.shape[1] - na
+    rhs = np.empty((n, 2 * n + na + ne))
+    for i in range(n):
+        for j in range(n):
+            rhs[i, j] = K[i, j]
+            rhs[i, n + j] = C[i, j] + D[i, j]
+        for j in range(na):
+            rhs[i, 2 * n + j] = Ba[i, j]
+        c0 = 2 * n + na
+        if has_grav:
+            rhs[i, c0] = Fg[i]
+            c0 += 1
+        for j in range(Bpl.shape[1]):
+            rhs[i, c0 + j] = Bpl[i, j]
+    sol = np.linalg.solve(M, rhs)
+    A[:, :] = 0.0
+    B[:, :] = 0.0
+    Cy[:, :] = 0.0
+    for i in range(n):
+        A[i, n + i] = 1.0
+        for j in range(2 * n):
+            A[n + i, j] = -sol[i, j]
+        for j in range(na + ne):
+            B[n + i, j] = sol[i, 2 * n + j]
+    for k in range(na):
+        acc = ya[k]
+        for i in range(n):
+            Cy[k, i] = Ba[i, k]
+            acc -= Ba[i, k] * q[i]
+        z[k] = acc

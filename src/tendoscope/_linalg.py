@@ -58,3 +58,26 @@ def affine_flow(A, b0, b1, h, x0):
             acc += E[i, j] * x0[j]
         x[i] = acc
     return x
+
+
+@njit(cache=True)
+def observer_flow(A, B, Cy, z, K, u0, u1, y0, y1, h, x0):
+    """One frozen-coefficient observer step (see :mod:`tendoscope.observers.sdre`):
+    ``x' = (A - K Cy) x + B u(s) + K (y(s) - z)`` with ``u``, ``y`` linear from ``(u0, y0)``
+    to ``(u1, y1)`` over ``[0, h]``; exact, by :func:`affine_flow`."""
+    n = A.shape[0]
+    m = Cy.shape[0]
+    Acl = A.copy()
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for k in range(m):
+                acc += K[i, k] * Cy[k, j]
+            Acl[i, j] -= acc
+    b0 = B @ u0
+    b1 = B @ u1
+    for i in range(n):
+        for k in range(m):
+            b0[i] += K[i, k] * (y0[k] - z[k])
+            b1[i] += K[i, k] * (y1[k] - z[k])
+    return affine_flow(Acl, b0, b1, h, x0)

@@ -13,6 +13,7 @@ whole recording through the same :meth:`update`.
 from __future__ import annotations
 
 import abc
+import math
 import time
 from dataclasses import dataclass
 
@@ -105,14 +106,14 @@ class Estimator(abc.ABC):
             raise InputError("y_a", y.tolist(), f"{m.n_a} tendon length changes [m]")
         if u.shape != (m.n_a,):
             raise InputError("u_a", u.tolist(), f"{m.n_a} actuator forces [N]")
-        if not np.all(np.isfinite(y)):
+        if not all(map(math.isfinite, y.tolist())):
             raise InputError("y_a", y.tolist(), "finite tendon length changes [m]")
-        if not np.all(np.isfinite(u)):
+        if not all(map(math.isfinite, u.tolist())):
             raise InputError("u_a", u.tolist(), "finite actuator forces [N]")
-        if not np.isfinite(t):
+        if not math.isfinite(t):
             raise InputError("t", t, "a finite time [s]")
         ue = m._ones_e if u_e is None else np.asarray(u_e, dtype=float).reshape(-1)
-        if ue.shape != (m.n_e,) or not np.all(np.isfinite(ue)):
+        if ue.shape != (m.n_e,) or not all(map(math.isfinite, ue.tolist())):
             raise InputError("u_e", ue.tolist(), f"{m.n_e} finite external-load scales")
         return float(t), y, u, ue
 

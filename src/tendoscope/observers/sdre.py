@@ -26,11 +26,12 @@ When the Riccati equation has no stabilising solution at the current estimate (t
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
 
-from .._linalg import affine_flow
+from .._linalg import observer_flow
 from ..errors import InputError
 from ..model import GVSModel
 from .base import (
@@ -116,7 +117,7 @@ class SDREObserver(Estimator):
         (``None`` if the Riccati equation has no stabilising solution there)."""
         s = sdc_form(self.model, x, u_a, u_e)
         res = self.riccati.solve(s.A, s.C)
-        K = res.P @ s.C.T @ self._Rinv if res.ok else None
+        K = res.P @ (s.C.T @ self._Rinv) if res.ok else None
         return K, s, res
 
     def update(self, t, y_a, u_a, u_e=None) -> Estimate:
@@ -129,38 +130,38 @@ class SDREObserver(Estimator):
         if not t > self.t:
             raise InputError("t", t, f"a time later than the previous sample ({self.t} s)")
         y0, u0, ue0 = self._prev
-        h = (t - self.t) / self.substeps
+        w0 = np.concatenate([u0, ue0])
+        w1 = np.concatenate([u, ue])
+        m = self.substeps
+        h = (t - self.t) / m
         status, msg = STATUS_OK, ""
         x = self.x
-        for j in range(self.substeps):
-            a0 = j / self.substeps
-            a1 = (j + 1) / self.substeps
-            ua0, ua1 = u0 + a0 * (u - u0), u0 + a1 * (u - u0)
-            ue0_, ue1_ = ue0 + a0 * (ue - ue0), ue0 + a1 * (ue - ue0)
-            ya0, ya1 = y0 + a0 * (y - y0), y0 + a1 * (y - y0)
-            K, s, res = self.gain(x, ua0, ue0_)
+        na = self.model.n_a
+        for j in range(m):
+            # first-order hold of inputs and outputs over this part of the interval
+            if m == 1:
+                wa, wb, ya, yb = w0, w1, y0, y
+            else:
+                a0, a1 = j / m, (j + 1) / m
+                wa, wb = w0 + a0 * (w1 - w0), w0 + a1 * (w1 - w0)
+                ya, yb = y0 + a0 * (y - y0), y0 + a1 * (y - y0)
+            K, s, res = self.gain(x, wa[:na], wa[na:])
             self.last_riccati = res
             if K is None:
                 if self.K is not None:
-                    K, st = self.K, STATUS_FALLBACK
+                    K, status = self.K, STATUS_FALLBACK
                     msg = f"t = {t:.4f} s: Riccati failed ({res.status}: {res.message}); keeping the last valid gain"
                 else:
-                    K, st = np.zeros((2 * n, self.model.n_a)), STATUS_NO_GAIN
+                    K, status = np.zeros((2 * n, na)), STATUS_NO_GAIN
                     msg = f"t = {t:.4f} s: Riccati failed ({res.status}: {res.message}); no valid gain yet, open-loop prediction"
-                status = st
                 if not self._episode:
                     warnings.warn(msg, RuntimeWarning, stacklevel=2)
                     self._episode = True
             else:
                 self.K = K
                 self._episode = False
-            Acl = s.A - K @ s.C
-            Bu0 = s.B @ np.concatenate([ua0, ue0_])
-            Bu1 = s.B @ np.concatenate([ua1, ue1_])
-            b0 = Bu0 + K @ (ya0 - s.z)
-            b1 = Bu1 + K @ (ya1 - s.z)
-            xn = affine_flow(np.ascontiguousarray(Acl), b0, b1, h, np.ascontiguousarray(x))
-            if not np.all(np.isfinite(xn)):
+            xn = observer_flow(s.A, s.B, s.C, s.z, K, wa, wb, ya, yb, h, x)
+            if not math.isfinite(float(xn @ xn)):
                 status = STATUS_DIVERGED
                 msg = f"t = {t:.4f} s: observer propagation gave non-finite values; estimate held"
                 warnings.warn(msg, RuntimeWarning, stacklevel=2)
