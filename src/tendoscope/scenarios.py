@@ -43,7 +43,7 @@ OMEGA = 5.0
 CONVERGED_TIP_ERROR_M = 1e-3
 PLANT_RTOL, PLANT_ATOL = 1e-7, 1e-9
 FIG3_Q0_HAT = 0.8
-FIG3_DISTURBANCE = (0.0, 0.5, 0.0)   # N, spatial frame, at the tip
+FIG3_DISTURBANCE = (0.0, 0.1, 0.0)   # N, spatial frame, at the tip
 FIG3_DISTURBANCE_WINDOW = (2.0, 2.25)
 FIG3_POINT_FORCE = (0.0, 0.0, -1.5)  # N at mid-length (case 2)
 ONE_TENDON_BASES = ("ky=0", "ky=1", "ky=1,ex=0", "ky=2,ex=0")

@@ -75,10 +75,13 @@ def dynamics_function(model: GVSModel, u_a: Callable | None = None, u_e: Callabl
         qd = x[n:]
         ua = np.asarray(ua_f(t), dtype=float)
         ue = np.asarray(ue_f(t), dtype=float)
-        if fast:
-            qdd = model._accel(np.ascontiguousarray(q), np.ascontiguousarray(qd), ua, ue)
-        else:
-            qdd = model.forward_dynamics(q, qd, ua, ue)
+        try:
+            if fast:
+                qdd = model._accel(np.ascontiguousarray(q), np.ascontiguousarray(qd), ua, ue)
+            else:
+                qdd = model.forward_dynamics(q, qd, ua, ue)
+        except np.linalg.LinAlgError:  # non-finite state: let the integrator report it
+            qdd = np.full(n, np.nan)
         out = np.empty(2 * n)
         out[:n] = qd
         out[n:] = qdd
