@@ -104,12 +104,24 @@ class Radau5(Integrator, Adaptive, Implicit, UsesJacobian):
         inside ``f`` have features shorter than the natural step.
     max_steps : maximum number of attempted steps before giving up.
     jac_update : Newton contraction rate above which the Jacobian is
-        recomputed after an accepted step.  Default: ``0.01`` when ``jac`` is
-        given (cheap), ``0.1`` for the internal finite-difference Jacobian
-        (``n`` evaluations of ``f``).  Use ``1.0`` to recompute only on Newton
-        failure.
+        recomputed after an accepted step.  Default: ``0.03`` when ``jac`` is
+        given, ``0.1`` for the internal finite-difference Jacobian (``n``
+        evaluations of ``f``).  Use ``1.0`` to recompute only after a Newton
+        failure or a rejected step.
     newton_tol : Newton stopping tolerance relative to the error weights
         (default ``max(10 eps / rtol, min(0.03, sqrt(rtol)))``).
+
+    Notes
+    -----
+    ``jac`` only drives the Newton iteration (and filters the error
+    estimate): an approximate Jacobian (e.g. one that leaves out the
+    configuration dependence of the mass matrix) costs some Newton
+    iterations but not accuracy.  The error estimate is of order 3 for an
+    order-5 method, i.e. conservative: measured global errors are typically
+    0.1-2 x ``rtol`` on mechanical test problems (without Hairer's
+    tolerance rescaling, so ``rtol`` means the same as for :class:`RK45`).  For real-time simulation
+    of stiff soft-robot models ``rtol=1e-3..1e-4`` with ``atol = 1e-3 * rtol``
+    (in the units of ``q`` and ``qdot``) is usually the sweet spot.
     """
 
     name = "radau5"
@@ -152,7 +164,7 @@ class Radau5(Integrator, Adaptive, Implicit, UsesJacobian):
             tol = float(self.newton_tol)
         thet = self.jac_update
         if thet is None:
-            thet = 0.01 if jac is not None else 0.1
+            thet = 0.03 if jac is not None else 0.1
         span = tf - t0
         method = self.name
         counts = {"nfev": 1, "njev": 0, "steps": 0, "rej": 0}
@@ -404,7 +416,7 @@ class Radau5(Integrator, Adaptive, Implicit, UsesJacobian):
                 t, y = t_new, y_new
                 f0 = f(t, y)
                 nfev += 1
-                if not np.isfinite(f0).all():
+                if not isfinite(dot(f0, f0)) and not np.isfinite(f0).all():
                     counts["nfev"] += nfev
                     return finish(False, nonfinite_message(t, y, f0))
                 if t >= next_te:

@@ -150,7 +150,11 @@ class RK45(Integrator, Adaptive):
 
         while t < tf:
             if n_steps + n_rej >= max_steps:
-                return finish(False, f"max_steps={max_steps} reached at t={t:.9g}")
+                return finish(
+                    False,
+                    f"max_steps={max_steps} reached at t={t:.9g} (h={h:.3g}; "
+                    "if the problem is stiff, use the 'stiff' integrator)",
+                )
             last = False
             if t + 1.01 * h >= tf:
                 h = tf - t
