@@ -129,3 +129,22 @@ def test_update_rejects_bad_samples():
     for t, y, u in ((0.01, [np.nan], [0.0]), (0.01, [0.0, 0.0], [0.0]), (0.0, [0.0], [0.0])):
         with pytest.raises(InputError):
             obs.update(t, y, u)
+
+
+def test_riccati_along_observer_trajectory_matches_scipy(one_tendon_case):
+    """The warm-started solver on the real SDC matrices along a trajectory vs scipy."""
+    from scipy.linalg import solve_continuous_are
+
+    from tendoscope.observers.riccati import RiccatiSolver
+    from tendoscope.observers.sdc import sdc_form
+
+    m, sim = one_tendon_case
+    n2 = 2 * m.n
+    Q, R, alpha = 10 * np.eye(n2), 0.1 * np.eye(1), 1.0
+    solver = RiccatiSolver(n2, 1, Q, R, alpha)
+    for k in range(0, len(sim.t), 10):
+        s = sdc_form(m, np.r_[sim.q[k], sim.qdot[k]], sim.u_a[k])
+        res = solver.solve(s.A, s.C)
+        ref = solve_continuous_are((s.A + alpha * np.eye(n2)).T, s.C.T, Q, R)
+        assert res.ok
+        assert np.linalg.norm(res.P - ref) <= 1e-8 * np.linalg.norm(ref)
