@@ -71,9 +71,10 @@ def plot_fig3(cases, path, times=(0.0, 0.5, 1.0, 2.2, 3.0, 4.5)):
             i = int(np.argmin(abs(c.t - tt)))
             _, rt = c.plant_model.shape(c.x_true[i, : c.plant_model.n])
             _, re = c.observer_model.shape(c.x_est[i, : c.observer_model.n])
-            line, = ax.plot(rt[:, 0], rt[:, 1], rt[:, 2], "-", lw=2)
+            line, = ax.plot(rt[:, 0], rt[:, 1], rt[:, 2], "-", lw=2, label=f"t = {tt:g} s")
             ax.plot(re[:, 0], re[:, 1], re[:, 2], "--", color=line.get_color(), lw=1.5)
         ax.set(xlabel="x [m]", ylabel="y [m]", zlabel="z [m]", title=f"{c.name}: true (-) vs estimated (--)")
+        ax.legend(fontsize=6, loc="upper left")
         labels = c.observer_model.basis.labels()
         n = c.observer_model.n
         sel = [labels.index(s) for s in ("ky0", "kz0") if s in labels][:2]
