@@ -360,6 +360,36 @@ def _paper(n: int) -> Robot:
     return Robot(PAPER_ROD, tendons, name=f"paper-{n}tendon")
 
 
+PROTOTYPE_ROD = Rod(L=0.25, radius=Taper(0.0125, 0.003), E=2e6, nu=0.5, rho=1121.0, eta=3.3e3)
+"""The experimental prototype's rod (paper Section V.B): identified E = 2 MPa,
+rho = 1121 kg/m^3, eta = 3.3 kPa*s; geometry as in Section IV."""
+
+PROTOTYPE_MU = 0.1
+"""Identified tendon-disk friction coefficient of the prototype (paper Section V.B) [-]."""
+
+
+def prototype_robot(n_disks: int = 10, hole_clearance: float = 0.002, mu: float = PROTOTYPE_MU,
+                    rod: Rod = PROTOTYPE_ROD) -> Robot:
+    """The paper's experimental prototype (Section V): one externally disk-guided tendon on
+    the +z side (actuator 1 of Table I, 90 deg), with capstan friction ``mu`` at the disks.
+
+    **Our choice, not the paper's** (the paper gives no disk geometry): ``n_disks`` rigid,
+    massless guide disks evenly spaced, at ``X_i = i L / n_disks`` (i = 1..n_disks, the last
+    one at the tip is the tendon anchor), each with its hole ``hole_clearance`` [m] outside the
+    body surface, ``d_i = (0, r(X_i) + hole_clearance)``; the base-plate hole is at
+    ``(0, r(0) + hole_clearance)``. Defaults: 10 disks (25 mm apart), 2 mm clearance.
+    """
+    if int(n_disks) < 1:
+        raise InputError("n_disks", n_disks, "an integer >= 1")
+    check_finite("hole_clearance", hole_clearance, nonneg=True, unit="m")
+    L = rod.L
+    X = tuple(L * (i + 1) / int(n_disks) for i in range(int(n_disks)))
+    offs = tuple((0.0, float(rod.r(x)) + hole_clearance) for x in X)
+    base = (0.0, float(rod.r(0.0)) + hole_clearance)
+    tendon = DiskTendon(X, offs, mu=mu, base_offset=base, name="tendon1")
+    return Robot(rod, (tendon,), name="prototype")
+
+
 def preset(name: str) -> Robot:
     """A built-in robot by name; see :data:`PRESETS`."""
     try:
@@ -371,4 +401,5 @@ def preset(name: str) -> Robot:
 PRESETS: dict[str, Callable[[], Robot]] = {
     "paper-1tendon": lambda: _paper(1),
     "paper-3tendon": lambda: _paper(3),
+    "prototype": prototype_robot,
 }
