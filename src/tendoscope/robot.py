@@ -325,8 +325,7 @@ class Robot:
             elif isinstance(t, DiskTendon):
                 if t.X[-1] > L * (1 + 1e-12):
                     raise InputError(f + ".X", t.X, f"disk positions in (0, L = {L} m]")
-                rad = np.asarray(self.rod.r(np.asarray(t.X)))
-                for i, ((y, z), r) in enumerate(zip(t.offsets, rad, strict=True)):
+                for i, (y, z) in enumerate(t.offsets):
                     check_finite(f + f".offsets[{i}].y", y, unit="m")
                     check_finite(f + f".offsets[{i}].z", z, unit="m")
                     if math.hypot(y, z) <= 0:
