@@ -62,7 +62,7 @@ class Estimate:
 @dataclass
 class EstimationRun:
     """Estimates over a recording: ``t`` (K,), ``q``/``qdot`` (K, n), ``status`` (K,) and
-    ``wall_time`` [s] of the estimation alone."""
+    ``wall_time`` [s] of the estimation alone (one-off JIT compilation excluded)."""
 
     t: np.ndarray
     q: np.ndarray
@@ -98,6 +98,12 @@ class Estimator(abc.ABC):
     def update(self, t: float, y_a, u_a, u_e=None) -> Estimate:
         """Take one sample and return the estimate at ``t``."""
 
+    def warmup(self) -> float:
+        """Compile / load the numeric kernels without changing the estimate; returns the
+        time it took [s]. :meth:`run` calls it before timing, so that ``wall_time`` and
+        the real-time ratio do not include one-off JIT compilation."""
+        return 0.0
+
     def _check_sample(self, t, y_a, u_a, u_e):
         m = self.model
         y = np.asarray(y_a, dtype=float).reshape(-1)
@@ -131,6 +137,7 @@ class Estimator(abc.ABC):
         st = np.empty(K, dtype=object)
         msgs = []
         every = max(1, K // 100)
+        self.jit_time = self.warmup()
         wall = 0.0
         for k in range(K):
             ue = None if u_e is None else u_e[k]

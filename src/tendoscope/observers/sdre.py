@@ -112,6 +112,23 @@ class SDREObserver(Estimator):
         self.riccati.reset()
         self.last_riccati = None
 
+    def warmup(self) -> float:
+        """Run every kernel of :meth:`update` once at the current estimate, leaving the
+        estimate unchanged; returns the time taken [s] (the JIT compile on first use)."""
+        import time
+
+        t0 = time.perf_counter()
+        na = self.model.n_a
+        w = np.concatenate([np.zeros(na), self.model._ones_e])
+        for _ in range(2):  # cold then warm-started Riccati paths
+            K, s, _res = self.gain(self.x, w[:na], w[na:])
+        if K is None:
+            K = np.zeros((2 * self.model.n, na))
+        y = np.zeros(na)
+        observer_flow(s.A, s.B, s.C, s.z, K, w, w, y, y, 1e-3, self.x)
+        self.riccati.reset()
+        return time.perf_counter() - t0
+
     def gain(self, x, u_a=None, u_e=None):
         """``(K, sdc, riccati_result)`` at ``x``: the observer gain ``K = P C^T R^-1``
         (``None`` if the Riccati equation has no stabilising solution there)."""
