@@ -213,7 +213,7 @@ def run_reproduce(args) -> int:
             print(f"{row['basis']:12s} {row['ndof']:4d} {row['time_s']:9.3f} {row['t_r']:8.4f} {row['mean_tip_error_cm']:18.2f}   {p[1]:.2f} s, {p[2]:.2f}, {p[3]:.2f} cm")
     elif args.study == "fig2a":
         for row in summary:
-            errs = ", ".join(f"{v:.3g}" for v in row["tip_error_cm_at"].values())
+            errs = ", ".join(f"{v:.3g}" for v in row["tip_error_cm_at"])
             print(f"{row['basis']:12s} {row['ndof']} DoF: tip error at t = 0..4 s [cm]: {errs}; converged (< 1 mm) within {row['converged_within_s']} s; t_r {row['t_r']:.4f}")
     else:
         for row in summary:

@@ -187,8 +187,9 @@ def fig3(progress=None, duration: float = 5.0) -> list[CaseResult]:
 
 
 def summarize_fig2a(cases):
+    times = [0.0, 1.0, 2.0, 3.0, 4.0]
     return [{"basis": c.name, "ndof": c.ndof,
-             "tip_error_cm_at": dict(zip(["0", "1", "2", "3", "4"], [100 * e for e in c.error_at([0, 1, 2, 3, 4])], strict=True)),
+             "tip_error_cm_at": [100 * e for e in c.error_at(times)], "tip_error_times_s": times,
              "converged_within_s": c.converged_within(), "t_r": c.t_r} for c in cases]
 
 
