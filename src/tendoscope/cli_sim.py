@@ -217,7 +217,7 @@ def run_reproduce(args) -> int:
             print(f"{row['basis']:12s} {row['ndof']} DoF: tip error at t = 0..4 s [cm]: {errs}; converged (< 1 mm) within {row['converged_within_s']} s; t_r {row['t_r']:.4f}")
     else:
         for row in summary:
-            print(f"{row['case']}: converged within {row['converged_within_s']} s, mean tip error after convergence {row['mean_tip_error_cm_after_convergence']:.3f} cm, max during disturbance {row['max_tip_error_cm_during_disturbance']:.2f} cm, t_r {row['t_r']:.4f}")
+            print(f"{row['case']}: converged within {row['converged_within_s']} s, mean tip error after convergence {row['mean_tip_error_cm_after_convergence']:.3f} cm, max during disturbance {row['max_tip_error_cm_during_disturbance'] or float('nan'):.2f} cm, t_r {row['t_r']:.4f}")
     if args.plot:
         print(f"figure written to {args.plot}")
     return 0

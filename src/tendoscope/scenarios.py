@@ -204,9 +204,10 @@ def summarize_fig3(cases):
         tc = c.converged_within()
         e = c.tip_error
         after = e[c.t >= tc] if tc is not None else e
+        win = e[(c.t >= c.disturbance[0]) & (c.t < c.disturbance[1] + 0.5)]
         out.append({"case": c.name, "ndof": c.ndof,
                     "mean_tip_error_cm_after_convergence": 100 * float(np.mean(after)),
-                    "max_tip_error_cm_during_disturbance": 100 * float(np.max(e[(c.t >= c.disturbance[0]) & (c.t < c.disturbance[1] + 0.5)])),
+                    "max_tip_error_cm_during_disturbance": 100 * float(np.max(win)) if len(win) else None,
                     "converged_within_s": tc, "t_r": c.t_r})
     return out
 
