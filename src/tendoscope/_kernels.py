@@ -13,12 +13,12 @@ import math
 import numpy as np
 from numba import njit
 
-from .lie import Adinv_apply, ad_apply, ad_vec, adT_apply, expmap, tangent_coeffs
+from .lie import FM, Adinv_apply, ad_apply, ad_vec, adT_apply, expmap, tangent_coeffs
 
 _ZC = math.sqrt(3.0) / 12.0
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FM)
 def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
     """Recursive kinematics.
 
@@ -153,7 +153,7 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
         Adinv_apply(Rs, rs, T2, Jd[k])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FM)
 def tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya):
     """Continuous tendons (paper eqs. 11-13) at the nodes.
 
@@ -207,7 +207,7 @@ def tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya):
                 Ba[j, k] += w * acc
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FM)
 def tendon_force_jacobian(q, u, W_t, Phi_n, xsn, td, tdd, out):
     """``out = d(Ba(q) u)/dq`` (n, n) for the continuous tendons (exact)."""
     N = Phi_n.shape[0]
@@ -259,7 +259,7 @@ def tendon_force_jacobian(q, u, W_t, Phi_n, xsn, td, tdd, out):
             out += P.T @ G6 @ P
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FM)
 def assemble_dynamics(qd, W, Ms, R, J, Jd, grav, M, C, Fg):
     """Mass matrix ``M = sum W J^T Ms J``, Coriolis matrix
     ``C = sum W J^T (Ms Jd + (Ms ad_eta - ad_eta^T Ms) J)`` with ``eta = J qd`` (so
@@ -325,7 +325,7 @@ def assemble_dynamics(qd, W, Ms, R, J, Jd, grav, M, C, Fg):
             M[a, b] = M[b, a]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FM)
 def point_wrenches(idx, wrench, spatial, R, J, out):
     """Generalised forces of point wrenches, one column each: ``out[:, j] = J(X_j)^T F_j``
     with ``F_j = [R^T m; R^T f]`` for a spatial-frame wrench ``[m; f]`` (moment about the
@@ -348,7 +348,7 @@ def point_wrenches(idx, wrench, spatial, R, J, out):
             out[j, c] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FM)
 def evaluate_all(q, qd, want_C, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn,
                  W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Ba, ya):
     """One fused call: kinematics, ``M``, ``C`` (if ``want_C``), gravity ``Fg``, point-load
@@ -364,7 +364,7 @@ def evaluate_all(q, qd, want_C, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, gra
         tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FM)
 def accelerations(q, qd, u_a, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav,
                   Phi_n, xsn, W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, K, D, M, C, Fg,
                   Bpl, Ba, ya):
@@ -389,7 +389,7 @@ def accelerations(q, qd, u_a, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, J
     return np.linalg.solve(M, rhs)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FM)
 def sdc_matrices(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn, W_t, td,
                  tdd, l0, pl_idx, pl_wrench, pl_spatial, K, D, has_grav, M, C, Fg, Bpl, Ba, ya,
                  A, B, Cy, z):

@@ -16,6 +16,8 @@ from fractions import Fraction
 import numpy as np
 from numba import njit
 
+FM = {"contract", "reassoc", "arcp", "nsz"}  # fastmath without no-NaN/no-inf assumptions
+
 SERIES_THRESHOLD = 2.0
 _NTERMS = 16
 
@@ -64,7 +66,7 @@ _SA, _SB = _series("a"), _series("b")
 _SF = np.stack([_series(k) for k in ("f1", "f2", "f3", "f4")])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=FM)
 def _poly(c, t2):
     acc = 0.0
     for k in range(c.shape[0] - 1, -1, -1):
@@ -72,7 +74,7 @@ def _poly(c, t2):
     return acc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=FM)
 def _dpoly_over_t(c, t2):
     """(d/dt sum c_k t^2k) / t = sum 2k c_k t^(2k-2)."""
     acc = 0.0
@@ -81,7 +83,7 @@ def _dpoly_over_t(c, t2):
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FM)
 def exp_coeffs(t):
     """``a = (1 - cos t)/t^2``, ``b = (t - sin t)/t^3``."""
     if t < SERIES_THRESHOLD:
@@ -91,7 +93,7 @@ def exp_coeffs(t):
     return (1.0 - c) / (t * t), (t - s) / (t * t * t)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FM)
 def tangent_coeffs(t, out_f, out_g):
     """Coefficients ``f1..f4`` of ``T(Omega) = I + sum f_i ad^i`` and ``g_i = f_i'(t) / t``."""
     if t < SERIES_THRESHOLD:
@@ -125,7 +127,7 @@ def tangent_coeffs(t, out_f, out_g):
     out_g[3] = (d4 / (2.0 * t5) - 5.0 * n4 / (2.0 * t6)) / t
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FM)
 def expmap(Om, R, r):
     """Closed-form SE(3) exponential of the twist ``Om`` (6,): writes rotation ``R`` (3,3)
     and translation ``r`` (3,)."""
@@ -156,7 +158,7 @@ def expmap(Om, R, r):
     return t
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FM)
 def ad_apply(x, Y, out):
     """``out = ad_x @ Y`` for ``Y`` of shape (6, n) (``out`` must not alias ``Y``)."""
     w0, w1, w2, v0, v1, v2 = x[0], x[1], x[2], x[3], x[4], x[5]
@@ -170,7 +172,7 @@ def ad_apply(x, Y, out):
         out[5, j] = v0 * a1 - v1 * a0 + w0 * b1 - w1 * b0
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FM)
 def ad_vec(x, y, out):
     """``out = ad_x @ y`` for a 6-vector ``y``."""
     w0, w1, w2, v0, v1, v2 = x[0], x[1], x[2], x[3], x[4], x[5]
@@ -183,7 +185,7 @@ def ad_vec(x, y, out):
     out[5] = v0 * a1 - v1 * a0 + w0 * b1 - w1 * b0
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FM)
 def adT_apply(x, Y, out):
     """``out = ad_x^T @ Y`` for ``Y`` (6, n): top ``= -w^ a - v^ b``, bottom ``= -w^ b``."""
     w0, w1, w2, v0, v1, v2 = x[0], x[1], x[2], x[3], x[4], x[5]
@@ -197,7 +199,7 @@ def adT_apply(x, Y, out):
         out[5, j] = -(w0 * b1 - w1 * b0)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FM)
 def Adinv_apply(R, r, Y, out):
     """``out = Ad_g^-1 @ Y`` with ``g = (R, r)``: top ``R^T a``, bottom ``R^T (b - r^ a)``."""
     r0, r1, r2 = r[0], r[1], r[2]
