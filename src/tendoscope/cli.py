@@ -402,6 +402,7 @@ COMMANDS: list[Command] = [
     Command("simulate", _lazy("cli_sim", "register_simulate"), _lazy("cli_sim", "run_simulate")),
     Command("observability", _lazy("cli_sim", "register_observability"), _lazy("cli_sim", "run_observability")),
     Command("reproduce", _lazy("cli_sim", "register_reproduce"), _lazy("cli_sim", "run_reproduce")),
+    Command("bench", _lazy("bench", "register"), _lazy("bench", "run")),
     *(Command(c, _lazy("cli_experiment", f"register_{c}"), _lazy("cli_experiment", f"run_{c}")) for c in ("estimate", "identify", "example")),
 ]
 """The subcommands, in ``--help`` order; see the module docstring to add one."""

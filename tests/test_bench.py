@@ -1,0 +1,39 @@
+"""Smoke test of ``tendoscope bench --quick --json`` (keys only, never timings)."""
+
+from __future__ import annotations
+
+import json
+
+from tendoscope.cli import main
+
+KEYS = ("machine", "model_eval_us", "model_eval_us_1tendon", "forward_dynamics_us",
+        "forward_dynamics_us_1tendon", "jit_first_call_s", "jit_cache_warm", "jit_compile_s",
+        "sim10_t_r", "sim10", "observer_update_us", "table2_t_r", "riccati_us")
+
+
+def test_bench_quick_json(capsys):
+    rc = main(["bench", "--quick", "--json"])
+    out, err = capsys.readouterr()
+    assert rc == 0, err
+    d = json.loads(out)
+    for key in KEYS:
+        assert key in d, key
+    dofs = {str(i) for i in range(1, 11)}
+    for key in ("model_eval_us", "model_eval_us_1tendon", "forward_dynamics_us",
+                "forward_dynamics_us_1tendon"):
+        assert set(d[key]) == dofs
+        assert all(isinstance(v, float) for v in d[key].values())
+    assert {"1tendon-1dof", "1tendon-2dof", "1tendon-3dof", "1tendon-4dof",
+            "3tendon-7dof"} <= set(d["observer_update_us"])
+    assert set(d["riccati_us"]) == {"4dof", "7dof-3tendon"}
+    for v in d["riccati_us"].values():
+        for k in ("scipy_us", "cold_us", "warm_us", "max_rel_diff_cold", "max_rel_diff_warm"):
+            assert k in v
+    runs = d["sim10"]["runs"]
+    assert {"stiff rtol=1e-3", "stiff rtol=1e-4", "stiff rtol=1e-5"} <= set(runs)
+    for v in runs.values():
+        assert {"t_r", "steps", "f_evals", "max_tip_error_m"} <= set(v)
+    assert isinstance(d["sim10_t_r"], float)
+    assert isinstance(d["jit_first_call_s"], float)
+    assert d["table2_t_r"] is None  # skipped in --quick
+    assert {"cpu_count", "python", "numpy", "numba", "openblas_coretype_set"} <= set(d["machine"])
