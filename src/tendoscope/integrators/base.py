@@ -282,6 +282,35 @@ class DenseOutputs:
         return self.t_eval[: self.i].copy(), self.x[: self.i].copy()
 
 
+class StepOutputs:
+    """Where an adaptive solver's outputs go: at the user times ``t_eval`` (``dense``, a
+    :class:`DenseOutputs`) or, without ``t_eval``, at every accepted step (``ts``/``xs``
+    lists); plus the run's :class:`Progress` (started here)."""
+
+    __slots__ = ("dense", "ts", "xs", "prog")
+
+    def __init__(self, t_eval, t0: float, x0: np.ndarray, progress: ProgressFn | None, tf: float):
+        self.dense = DenseOutputs(t_eval, t0, x0) if t_eval is not None else None
+        self.ts = [t0] if self.dense is None else None
+        self.xs = [x0.copy()] if self.dense is None else None
+        self.prog = Progress(progress, t0, tf)
+        self.prog.start()
+
+    @property
+    def next_te(self) -> float:
+        return self.dense.next_te if self.dense is not None else math.inf
+
+    def arrays(self, success: bool):
+        """``(t, x)`` reached so far; reports completion when ``success``."""
+        if self.dense is not None:
+            t_out, x_out = self.dense.result(success)
+        else:
+            t_out, x_out = np.array(self.ts), np.array(self.xs)
+        if success:
+            self.prog.finish()
+        return t_out, x_out
+
+
 def rms_norm(v: np.ndarray) -> float:
     """Root-mean-square norm of a 1-D or 2-D array (fast for small arrays)."""
     v = v.ravel()

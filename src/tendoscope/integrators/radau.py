@@ -38,11 +38,10 @@ from scipy.linalg.lapack import dgetrf, dgetrs, zgetrf, zgetrs
 from .base import (
     EPS,
     Adaptive,
-    DenseOutputs,
     Implicit,
     Integrator,
-    Progress,
     Solution,
+    StepOutputs,
     UsesJacobian,
     as_tol,
     initial_step,
@@ -169,21 +168,13 @@ class Radau5(Integrator, Adaptive, Implicit, UsesJacobian):
         method = self.name
         counts = {"nfev": 1, "njev": 0, "steps": 0, "rej": 0}
 
-        dense = DenseOutputs(t_eval, t0, y) if t_eval is not None else None
-        ts = [t0] if dense is None else None
-        xs = [y.copy()] if dense is None else None
-        next_te = dense.next_te if dense is not None else math.inf
-        prog = Progress(progress, t0, tf)
-        prog.start()
+        out = StepOutputs(t_eval, t0, y, progress, tf)
+        dense, ts, xs, prog = out.dense, out.ts, out.xs, out.prog
+        next_te = out.next_te
         p_next = prog.next_t
 
         def finish(success, message):
-            if dense is not None:
-                t_out, x_out = dense.result(success)
-            else:
-                t_out, x_out = np.array(ts), np.array(xs)
-            if success:
-                prog.finish()
+            t_out, x_out = out.arrays(success)
             return Solution(
                 t_out,
                 x_out,

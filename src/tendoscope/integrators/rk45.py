@@ -19,10 +19,9 @@ import numpy as np
 from .base import (
     EPS,
     Adaptive,
-    DenseOutputs,
     Integrator,
-    Progress,
     Solution,
+    StepOutputs,
     as_tol,
     initial_step,
     nonfinite_message,
@@ -103,21 +102,13 @@ class RK45(Integrator, Adaptive):
         span = tf - t0
         method = self.name
 
-        dense = DenseOutputs(t_eval, t0, y) if t_eval is not None else None
-        ts = [t0] if dense is None else None
-        xs = [y.copy()] if dense is None else None
-        next_te = dense.next_te if dense is not None else math.inf
-        prog = Progress(progress, t0, tf)
-        prog.start()
+        out = StepOutputs(t_eval, t0, y, progress, tf)
+        dense, ts, xs, prog = out.dense, out.ts, out.xs, out.prog
+        next_te = out.next_te
         p_next = prog.next_t
 
         def finish(success, message):
-            if dense is not None:
-                t_out, x_out = dense.result(success)
-            else:
-                t_out, x_out = np.array(ts), np.array(xs)
-            if success:
-                prog.finish()
+            t_out, x_out = out.arrays(success)
             return Solution(t_out, x_out, n_steps, n_rej, nfev, 0, success, message, method)
 
         if not np.isfinite(f0).all():
