@@ -268,3 +268,16 @@ def test_paper_rod_preset_values():
     rob = preset("paper-3tendon")
     y, z, _, _ = rob.tendons[1].offset(np.array([0.0]), rob.rod)
     assert y[0] == pytest.approx(-0.0125 * np.cos(np.pi / 6)) and z[0] == pytest.approx(-0.0125 * 0.5)
+
+
+def test_basis_polynomials_against_numpy():
+    from numpy.polynomial import chebyshev, legendre
+
+    s = np.linspace(0, 1, 7)
+    b = StrainBasis.parse("ky=5")
+    P = b.evaluate(s * 0.25, 0.25)[:, 1, :] * 0.25  # undo the 1/L scaling of angular rows
+    for n in range(6):
+        assert np.allclose(P[:, n], legendre.legval(2 * s - 1, np.eye(6)[n]), atol=1e-14)
+    P = StrainBasis.parse("chebyshev:ex=4").evaluate(s * 0.25, 0.25)[:, 3, :]
+    for n in range(5):
+        assert np.allclose(P[:, n], chebyshev.chebval(2 * s - 1, np.eye(5)[n]), atol=1e-14)

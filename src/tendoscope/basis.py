@@ -30,28 +30,27 @@ XI_STAR = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
 """Rest strain of a straight rod along its local x axis [1/m, -]."""
 
 
-def _legendre(s: np.ndarray, d: int) -> np.ndarray:
-    """Shifted (unnormalised) Legendre polynomials ``P_n(2 s - 1)``, n = 0..d, at ``s``."""
+def _three_term(s: np.ndarray, d: int, step) -> np.ndarray:
+    """Polynomials ``p_0 = 1``, ``p_1 = x``, ``p_(n+1) = step(n, x, p_n, p_(n-1))`` of
+    ``x = 2 s - 1`` (the abscissa shifted to [-1, 1]), n = 0..d, at ``s``."""
     x = 2.0 * s - 1.0
     out = np.empty((d + 1,) + s.shape)
     out[0] = 1.0
     if d >= 1:
         out[1] = x
     for n in range(1, d):
-        out[n + 1] = ((2 * n + 1) * x * out[n] - n * out[n - 1]) / (n + 1)
+        out[n + 1] = step(n, x, out[n], out[n - 1])
     return out
+
+
+def _legendre(s: np.ndarray, d: int) -> np.ndarray:
+    """Shifted (unnormalised) Legendre polynomials ``P_n(2 s - 1)``, n = 0..d, at ``s``."""
+    return _three_term(s, d, lambda n, x, p, pm: ((2 * n + 1) * x * p - n * pm) / (n + 1))
 
 
 def _chebyshev(s: np.ndarray, d: int) -> np.ndarray:
     """Shifted Chebyshev polynomials of the first kind ``T_n(2 s - 1)``, n = 0..d."""
-    x = 2.0 * s - 1.0
-    out = np.empty((d + 1,) + s.shape)
-    out[0] = 1.0
-    if d >= 1:
-        out[1] = x
-    for n in range(1, d):
-        out[n + 1] = 2.0 * x * out[n] - out[n - 1]
-    return out
+    return _three_term(s, d, lambda n, x, p, pm: 2.0 * x * p - pm)
 
 
 def _monomial(s: np.ndarray, d: int) -> np.ndarray:

@@ -9,10 +9,24 @@ import numpy as np
 def _plt():
     import matplotlib
 
-    matplotlib.use("Agg")
+    if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
+        try:
+            matplotlib.use("Agg", force=True)
+        except Exception:  # pragma: no cover - backend already in use
+            pass
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def save_figure(fig, path, dpi=110):
+    """Write ``fig`` as PNG to ``path`` atomically (never a half-written file), close it."""
+    from .recording import atomic_write
+
+    try:
+        return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"), suffix=".png")
+    finally:
+        _plt().close(fig)
 
 
 def plot_simulation(sim, model, path, n_snapshots: int = 6):
@@ -39,8 +53,7 @@ def plot_simulation(sim, model, path, n_snapshots: int = 6):
     ax[1, 1].set(xlabel="x [mm]", ylabel="z [mm]", title="shape (x-z projection)", aspect="equal")
     ax[1, 1].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def plot_tip_errors(cases, path, title):
@@ -55,8 +68,7 @@ def plot_tip_errors(cases, path, title):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def plot_fig3(cases, path, times=(0.0, 0.5, 1.0, 2.2, 3.0, 4.5)):
@@ -90,5 +102,4 @@ def plot_fig3(cases, path, times=(0.0, 0.5, 1.0, 2.2, 3.0, 4.5)):
         ax2.legend(fontsize=7)
         ax3.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_figure(fig, path, dpi=100)

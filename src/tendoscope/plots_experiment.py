@@ -11,46 +11,10 @@ path. Lengths are shown in mm, forces in N, times in s.
 
 from __future__ import annotations
 
-import os
-import tempfile
-
 import numpy as np
 
-
-def _plt():
-    import matplotlib
-
-    if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
-        try:
-            matplotlib.use("Agg", force=True)
-        except Exception:  # pragma: no cover - backend already in use
-            pass
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, path, dpi=110):
-    p = os.fspath(path)
-    d = os.path.dirname(os.path.abspath(p))
-    os.makedirs(d, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(p) + ".", suffix=".png", dir=d)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=dpi, format="png")
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)
-        os.replace(tmp, p)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    finally:
-        _plt().close(fig)
-    return p
+from .plots import _plt
+from .plots import save_figure as _save
 
 
 def _actuator_axes(ax_f, ax_y, rec):

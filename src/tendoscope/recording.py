@@ -638,16 +638,17 @@ def _file_mode(path) -> int:
         return 0o666 & ~mask
 
 
-def atomic_write_text(path, text: str) -> None:
-    """Write ``text`` to ``path`` atomically: a temporary file in the same directory, then
-    :func:`os.replace` (the old file, if any, stays intact when anything fails)."""
+def atomic_write(path, write, suffix: str = ".tmp") -> str:
+    """Create ``path`` atomically: ``write(tmp_path)`` fills a temporary file in the same
+    directory, which then replaces ``path`` with :func:`os.replace` (the old file, if any,
+    stays intact when anything fails). Returns the path."""
     p = os.fspath(path)
     d = os.path.dirname(os.path.abspath(p))
     os.makedirs(d, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(p) + ".", suffix=".tmp", dir=d)
+    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(p) + ".", suffix=suffix, dir=d)
+    os.close(fd)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
+        write(tmp)
         os.chmod(tmp, _file_mode(p))
         os.replace(tmp, p)
     except BaseException:
@@ -656,6 +657,17 @@ def atomic_write_text(path, text: str) -> None:
         except OSError:
             pass
         raise
+    return p
+
+
+def atomic_write_text(path, text: str) -> None:
+    """Write ``text`` (UTF-8, ``\\n`` line ends) to ``path`` atomically (:func:`atomic_write`)."""
+
+    def write(tmp):
+        with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write(text)
+
+    atomic_write(path, write)
 
 
 def save_recording(path, rec: Recording, *, tension_columns: bool = False,
