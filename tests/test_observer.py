@@ -148,3 +148,24 @@ def test_riccati_along_observer_trajectory_matches_scipy(one_tendon_case):
         ref = solve_continuous_are((s.A + alpha * np.eye(n2)).T, s.C.T, Q, R)
         assert res.ok
         assert np.linalg.norm(res.P - ref) <= 1e-8 * np.linalg.norm(ref)
+
+
+def test_differential_riccati_variant(one_tendon_case):
+    """The differential-Riccati variant also converges on the same scenario; its P stays
+    symmetric positive definite and close to the algebraic solution once converged."""
+    m, sim = one_tendon_case
+    runs = {}
+    for mode in ("algebraic", "differential"):
+        obs = SDREObserver(m, riccati=mode)
+        runs[mode] = (obs, obs.run(sim.t, sim.y_a, sim.u_a))
+    for mode, (_obs, run) in runs.items():
+        err = np.linalg.norm(run.tip() - sim.tip, axis=1)
+        assert np.all(err[sim.t >= 2.0] < 1e-3), mode
+    obs = runs["differential"][0]
+    assert np.linalg.eigvalsh(obs.P).min() > 0
+    from tendoscope.observers.riccati import solve_filter_are
+    from tendoscope.observers.sdc import sdc_form
+
+    s = sdc_form(m, obs.x, sim.u_a[-1])
+    P_alg = solve_filter_are(s.A, s.C, obs.Q, obs.R, obs.alpha).P
+    assert np.linalg.norm(obs.P - P_alg) < 0.5 * np.linalg.norm(P_alg)

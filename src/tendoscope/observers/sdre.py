@@ -18,6 +18,16 @@ state dependence over one part (first order in the step). The test
 ``test_observer_discretisation_matches_continuous`` compares this with a tight-tolerance
 integration of the continuous observer (Riccati solved at every right-hand-side call).
 
+Variant ``riccati="differential"`` (the paper's Section III.B title): instead of solving the
+algebraic equation (18) at every sample, ``P`` is carried along as a state of the observer
+and advanced by the differential Riccati equation
+``P' = (A + alpha I) P + P (A + alpha I)^T - P C^T R^-1 C P + Q`` with the same frozen
+coefficients, solved exactly over each part through the exponential of the Hamiltonian
+``[[F, Q], [C^T R^-1 C, -F^T]]`` (``P = X Y^-1``). It starts from the algebraic solution at
+the initial estimate. ``P`` then lags the state-dependent algebraic solution by the
+Riccati dynamics' own time scale instead of following it instantly; both converge on the
+same scenarios (``test_differential_riccati_variant``).
+
 When the Riccati equation has no stabilising solution at the current estimate (the pair
 ``(C, A + alpha I)`` is not detectable there) the observer keeps the last valid gain
 (status ``gain_fallback``), or, before any valid gain exists, uses no correction (status
@@ -31,7 +41,7 @@ import warnings
 
 import numpy as np
 
-from .._linalg import observer_flow
+from .._linalg import expm, observer_flow
 from ..errors import InputError
 from ..model import GVSModel
 from .base import (
@@ -79,13 +89,19 @@ class SDREObserver(Estimator):
         Initial estimate ``[q, qdot]`` (default straight at rest).
     substeps : int
         Frozen-coefficient parts per sample interval (default 1).
+    riccati : {"algebraic", "differential"}
+        Solve eq. (18) at every sample (default), or integrate the differential Riccati
+        equation alongside the estimate (see the module docstring).
     """
 
     name = "sdre"
 
     def __init__(self, model: GVSModel, Q=PAPER_Q, R=PAPER_R, alpha=PAPER_ALPHA, x0=None,
-                 substeps: int = 1):
+                 substeps: int = 1, riccati: str = "algebraic"):
         super().__init__(model)
+        if riccati not in ("algebraic", "differential"):
+            raise InputError("riccati", riccati, "'algebraic' or 'differential'")
+        self.riccati_mode = riccati
         n2 = 2 * model.n
         self.Q = _weight(Q, n2, "Q")
         self.R = _weight(R, model.n_a, "R")
@@ -111,6 +127,7 @@ class SDREObserver(Estimator):
         self._episode = False
         self.riccati.reset()
         self.last_riccati = None
+        self.P = None  # differential mode: the Riccati state
 
     def warmup(self) -> float:
         """Run every kernel of :meth:`update` once at the current estimate, leaving the
@@ -133,9 +150,27 @@ class SDREObserver(Estimator):
         """``(K, sdc, riccati_result)`` at ``x``: the observer gain ``K = P C^T R^-1``
         (``None`` if the Riccati equation has no stabilising solution there)."""
         s = sdc_form(self.model, x, u_a, u_e)
+        if self.riccati_mode == "differential" and self.P is not None:
+            return self.P @ (s.C.T @ self._Rinv), s, None
         res = self.riccati.solve(s.A, s.C)
         K = res.P @ (s.C.T @ self._Rinv) if res.ok else None
+        if K is not None and self.riccati_mode == "differential":
+            self.P = res.P.copy()
         return K, s, res
+
+    def _advance_P(self, s, h):
+        """Differential mode: ``P(h)`` of the frozen-coefficient Riccati ODE, exactly."""
+        N = self.P.shape[0]
+        F = s.A + self.alpha * np.eye(N)
+        G = s.C.T @ self._Rinv @ s.C
+        Ham = np.block([[F, self.Q], [G, -F.T]])
+        E = expm(h * Ham)
+        X = E[:N, :N] @ self.P + E[:N, N:]
+        Y = E[N:, :N] @ self.P + E[N:, N:]
+        P = np.linalg.solve(Y.T, X.T).T
+        P = 0.5 * (P + P.T)
+        if np.all(np.isfinite(P)):
+            self.P = P
 
     def update(self, t, y_a, u_a, u_e=None) -> Estimate:
         t, y, u, ue = self._check_sample(t, y_a, u_a, u_e)
@@ -178,6 +213,8 @@ class SDREObserver(Estimator):
                 self.K = K
                 self._episode = False
             xn = observer_flow(s.A, s.B, s.C, s.z, K, wa, wb, ya, yb, h, x)
+            if self.P is not None and self.riccati_mode == "differential":
+                self._advance_P(s, h)
             if not math.isfinite(float(xn @ xn)):
                 status = STATUS_DIVERGED
                 msg = f"t = {t:.4f} s: observer propagation gave non-finite values; estimate held"
