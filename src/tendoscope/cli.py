@@ -105,6 +105,20 @@ def parse_floats(field: str, text: str, n: int | None = None, unit: str | tuple[
     return out
 
 
+def check_output_path(field: str, path: str | None) -> None:
+    """Raise :class:`InputError` unless ``path`` can be created as a file: its directory
+    exists and ``path`` is not a directory. Call before a long run, not after it."""
+    import os
+
+    if path is None:
+        return
+    d = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(d) or os.path.isdir(path):
+        raise InputError(field, path, "a file path in an existing directory")
+    if not os.access(d, os.W_OK):
+        raise InputError(field, path, "a file path in a writable directory")
+
+
 def parse_int(field: str, text: str, minimum: int | None = None) -> int:
     """An integer option value (``>= minimum`` if given)."""
     try:
@@ -440,6 +454,10 @@ def main(argv: list[str] | None = None) -> int:
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
+    except OSError as e:  # a file could not be read or written: say which, no traceback
+        where = f"{e.filename}: " if getattr(e, "filename", None) else ""
+        print(f"{PROG}: error: {where}{e.strerror or e}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -4,7 +4,14 @@ from __future__ import annotations
 
 import argparse
 
-from .cli import FRAMES_HELP, add_model_arguments, model_from_args, parse_floats, print_json
+from .cli import (
+    FRAMES_HELP,
+    add_model_arguments,
+    check_output_path,
+    model_from_args,
+    parse_floats,
+    print_json,
+)
 from .errors import InputError
 
 _SIM_DESC = """\
@@ -57,14 +64,21 @@ def run_simulate(args) -> int:
         raise InputError("duration", duration, "a simulated time > 0 [s]")
     if not 0 < dt_out <= duration:
         raise InputError("dt_out", dt_out, f"an output interval in (0, {duration}] s")
-    model = model_from_args(args)
-    wave = parse_input(args.input, model.n_a)
+    check_output_path("plot", args.plot)
     opts = {}
     if args.integrator == "rk4":
         (opts["dt"],) = parse_floats("dt", args.dt, n=1, unit="s")
+        if not 0 < opts["dt"] <= duration:
+            raise InputError("dt", opts["dt"], f"a step in (0, {duration}] s")
     else:
         (opts["rtol"],) = parse_floats("rtol", args.rtol, n=1)
         (opts["atol"],) = parse_floats("atol", args.atol, n=1)
+        if not 1e-13 <= opts["rtol"] < 1:
+            raise InputError("rtol", opts["rtol"], "a relative tolerance in [1e-13, 1)")
+        if not opts["atol"] > 0:
+            raise InputError("atol", opts["atol"], "an absolute tolerance > 0")
+    model = model_from_args(args)
+    wave = parse_input(args.input, model.n_a)
     q0 = solve_statics(model, np.zeros(model.n_a), raise_on_fail=True).q
     bar = ProgressBar("simulate", force=args.progress)
     sim = simulate(model, duration, wave, x0=np.r_[q0, 0 * q0], integrator=args.integrator,
@@ -191,6 +205,7 @@ def run_reproduce(args) -> int:
     from . import scenarios
     from .progress import ProgressBar
 
+    check_output_path("plot", args.plot)
     fn, summarize = scenarios.SCENARIOS[args.study]
     bar = ProgressBar(args.study, force=args.progress)
     cases = fn(progress=bar)

@@ -399,5 +399,7 @@ def dump_robot(robot: Robot) -> str:
 
 
 def save_robot(robot: Robot, path: str | os.PathLike) -> None:
-    """Write :func:`dump_robot` of ``robot`` to ``path`` (UTF-8)."""
-    Path(path).write_text(dump_robot(robot), encoding="utf-8")
+    """Write :func:`dump_robot` of ``robot`` to ``path`` (UTF-8), atomically."""
+    from .recording import atomic_write_text
+
+    atomic_write_text(path, dump_robot(robot))
