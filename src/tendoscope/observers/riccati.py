@@ -239,10 +239,11 @@ def _symmetrize(M):
 
 
 @njit(cache=True, error_model="numpy")
-def _cholesky_ok(S):
-    """True iff the symmetric matrix S is (numerically) positive definite."""
+def _cholesky(S, L):
+    """Lower Cholesky factor of the symmetric ``S`` into ``L``; False (``L`` partial) if
+    ``S`` is not (numerically) positive definite."""
     n = S.shape[0]
-    L = np.zeros((n, n))
+    L[:, :] = 0.0
     for j in range(n):
         d = S[j, j]
         for k in range(j):
@@ -257,6 +258,13 @@ def _cholesky_ok(S):
                 s -= L[i, k] * L[j, k]
             L[i, j] = s / d
     return True
+
+
+@njit(cache=True, error_model="numpy")
+def _cholesky_ok(S):
+    """True iff the symmetric matrix S is (numerically) positive definite."""
+    n = S.shape[0]
+    return _cholesky(S, np.empty((n, n)))
 
 
 @njit(cache=True, error_model="numpy")
@@ -719,19 +727,8 @@ def _chol_inv(R):
         for j in range(i + 1, m):
             if abs(R[i, j] - R[j, i]) > 1e-10 * max(abs(R[i, i]), abs(R[j, j]), 1e-300):
                 return Li, False
-    for j in range(m):
-        d = R[j, j]
-        for k in range(j):
-            d -= L[j, k] * L[j, k]
-        if not (d > 0.0):
-            return Li, False
-        d = math.sqrt(d)
-        L[j, j] = d
-        for i in range(j + 1, m):
-            s = R[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = s / d
+    if not _cholesky(R, L):
+        return Li, False
     for c in range(m):
         for i in range(c, m):
             s = 1.0 if i == c else 0.0
