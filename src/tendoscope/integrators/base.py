@@ -282,6 +282,23 @@ class DenseOutputs:
         return self.t_eval[: self.i].copy(), self.x[: self.i].copy()
 
 
+def set_step_options(obj, rtol, atol, h0, h_max, max_steps) -> None:
+    """Validate and store the options every adaptive solver takes: ``rtol``, ``atol``
+    (scalars or per component), first step ``h0`` (None: automatic), ``h_max``,
+    ``max_steps``; ``ValueError`` on a bad value."""
+    obj.rtol = as_tol(rtol, None, "rtol", floor=100 * EPS)
+    obj.atol = as_tol(atol, None, "atol")
+    if h0 is not None and not h0 > 0:
+        raise ValueError(f"h0 must be positive, got {h0!r}")
+    if not h_max > 0:
+        raise ValueError(f"h_max must be positive, got {h_max!r}")
+    if int(max_steps) < 1:
+        raise ValueError("max_steps must be >= 1")
+    obj.h0 = h0
+    obj.h_max = float(h_max)
+    obj.max_steps = int(max_steps)
+
+
 class StepOutputs:
     """Where an adaptive solver's outputs go: at the user times ``t_eval`` (``dense``, a
     :class:`DenseOutputs`) or, without ``t_eval``, at every accepted step (``ts``/``xs``

@@ -47,6 +47,7 @@ from .base import (
     initial_step,
     nonfinite_message,
     prepare,
+    set_step_options,
 )
 
 __all__ = ["Radau5", "Stiff"]
@@ -135,19 +136,9 @@ class Radau5(Integrator, Adaptive, Implicit, UsesJacobian):
         jac_update=None,
         newton_tol=None,
     ):
-        self.rtol = as_tol(rtol, None, "rtol", floor=100 * EPS)
-        self.atol = as_tol(atol, None, "atol")
-        if h0 is not None and not h0 > 0:
-            raise ValueError(f"h0 must be positive, got {h0!r}")
-        if not h_max > 0:
-            raise ValueError(f"h_max must be positive, got {h_max!r}")
-        if int(max_steps) < 1:
-            raise ValueError("max_steps must be >= 1")
+        set_step_options(self, rtol, atol, h0, h_max, max_steps)
         if jac_update is not None and not jac_update >= 0:
             raise ValueError("jac_update must be >= 0")
-        self.h0 = h0
-        self.h_max = float(h_max)
-        self.max_steps = int(max_steps)
         self.jac_update = jac_update
         self.newton_tol = newton_tol
 

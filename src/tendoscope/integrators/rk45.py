@@ -26,6 +26,7 @@ from .base import (
     initial_step,
     nonfinite_message,
     prepare,
+    set_step_options,
 )
 
 __all__ = ["RK45", "DormandPrince"]
@@ -80,17 +81,7 @@ class RK45(Integrator, Adaptive):
     name = "rk45"
 
     def __init__(self, rtol=1e-6, atol=1e-9, h0=None, h_max=math.inf, max_steps=1_000_000):
-        self.rtol = as_tol(rtol, None, "rtol", floor=100 * EPS)
-        self.atol = as_tol(atol, None, "atol")
-        if h0 is not None and not h0 > 0:
-            raise ValueError(f"h0 must be positive, got {h0!r}")
-        if not h_max > 0:
-            raise ValueError(f"h_max must be positive, got {h_max!r}")
-        if int(max_steps) < 1:
-            raise ValueError("max_steps must be >= 1")
-        self.h0 = h0
-        self.h_max = float(h_max)
-        self.max_steps = int(max_steps)
+        set_step_options(self, rtol, atol, h0, h_max, max_steps)
 
     def integrate(self, f, t_span, x0, t_eval=None, jac=None, progress=None) -> Solution:
         f, t0, tf, y, f0, t_eval = prepare(f, t_span, x0, t_eval)
