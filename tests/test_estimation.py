@@ -62,8 +62,26 @@ def report(recording_file):
     return estimate_recording(rec, model)
 
 
+def own_tip_errors(report, path):
+    """The tip errors recomputed here from the report's per-sample estimates and the
+    recording's ground truth (read again from the file), with a hand-written linear
+    interpolation in time: ``(truth_t, e)``."""
+    rec = load_recording(path, 1, robot_length=ROBOT.rod.L)
+    t, tip = report.t, report.tip
+    tt, meas = rec.truth_t, rec.truth_tip
+    keep = (tt >= t[0]) & (tt <= t[-1])
+    tt, meas = tt[keep], meas[keep]
+    e = np.empty(len(tt))
+    for j, tj in enumerate(tt):
+        i = min(int(np.searchsorted(t, tj, side="right")) - 1, len(t) - 2)
+        w = (tj - t[i]) / (t[i + 1] - t[i])
+        p_hat = (1.0 - w) * tip[i] + w * tip[i + 1]
+        e[j] = np.sqrt(np.sum((p_hat - meas[j]) ** 2))
+    return tt, e
+
+
 def test_estimates_are_finite_and_converge(report, recording_file):
-    _, sim = recording_file
+    p, sim = recording_file
     assert report.samples == int(round(DURATION * 100)) + 1
     assert np.all(np.isfinite(report.q)) and np.all(np.isfinite(report.qdot))
     assert np.all(np.isfinite(report.tip))
@@ -73,13 +91,26 @@ def test_estimates_are_finite_and_converge(report, recording_file):
     e = np.linalg.norm(est - sim.tip, axis=1)
     assert e[0] > 0.03                       # the observer starts straight, the robot is bent
     late = sim.t > DURATION - 1.0
-    assert e[late].mean() < 0.3 * e[0]
-    # the report's own metrics agree
-    assert report.tip_error[0] > 0.03
-    assert report.convergence_time is not None and report.convergence_time < 2.0
-    assert report.mean_tip_error_converged < report.tip_error[0]
-    assert report.mean_tip_error <= report.max_tip_error
-    assert report.rms_tip_error >= report.mean_tip_error
+    # measured: mean 8.0 mm, max 11.8 mm over the last second (observer ky=2 vs plant ky=3)
+    assert e[late].mean() < 0.02 and e[late].max() < 0.03
+    # the report's metrics against the errors recomputed here
+    tt, e_own = own_tip_errors(report, p)
+    assert len(report.tip_error) == len(tt) == 271        # 90 Hz over 3 s
+    np.testing.assert_allclose(report.truth_t, tt)
+    np.testing.assert_allclose(report.tip_error, e_own, rtol=1e-9, atol=1e-12)
+    assert report.mean_tip_error == pytest.approx(float(np.mean(e_own)), rel=1e-9)
+    assert report.rms_tip_error == pytest.approx(float(np.sqrt(np.mean(e_own**2))), rel=1e-9)
+    assert report.max_tip_error == pytest.approx(float(np.max(e_own)), rel=1e-9)
+    assert report.initial_tip_error == pytest.approx(float(np.max(e_own[tt <= 0.2 + 1e-12])), rel=1e-9)
+    assert report.initial_tip_error > 0.03
+    # measured: converged at 0.93 s below a 11.4 mm threshold (twice the late level 5.7 mm)
+    tc = report.convergence_time
+    assert tc is not None and 0.2 < tc < 2.0
+    assert report.convergence_threshold == pytest.approx(max(2 * np.median(e_own[tt >= 1.5]), 1e-3), rel=1e-9)
+    after = tt >= tc - 1e-12
+    assert np.all(e_own[after & (tt < tc + 0.5)] <= report.convergence_threshold)
+    assert report.mean_tip_error_converged == pytest.approx(float(np.mean(e_own[after])), rel=1e-9)
+    assert report.mean_tip_error_converged < 0.015
     assert 0 < report.real_time_ratio < 5
 
 
@@ -92,7 +123,24 @@ def test_convergence_time_definition():
     e2 = e.copy()
     e2[12] = 0.05                              # a relapse shortly after: converged after it
     assert convergence_time(t, e2, hold=0.5)[0] == pytest.approx(1.3)
-    assert convergence_time(t, np.full_like(t, 0.01))[0] == pytest.approx(0.0)
+    # an error that does not fall does not converge
+    assert convergence_time(t, np.full_like(t, 0.01))[0] is None            # constant 10 mm
+    rng = np.random.default_rng(0)
+    noisy = 0.01 + rng.normal(0, 3e-4, len(t))
+    assert convergence_time(t, noisy)[0] is None                            # constant + noise
+    assert convergence_time(t, 0.001 + 0.002 * t)[0] is None                # growing 1 -> 21 mm
+    assert convergence_time(t, np.where(t < 5, 0.002, 0.03))[0] is None     # diverging
+    # a final run below the threshold shorter than the hold does not count ...
+    e3 = np.where(t < 1.0, 0.05, 0.002)
+    k = np.arange(len(t))
+    e3[(k >= 10) & ((k - 10) % 4 == 3)] = 0.02               # spikes every 0.4 s: runs of 0.3 s
+    assert np.round(t[e3 == 0.02][-2:], 6).tolist() == [9.3, 9.7]   # final run 9.8 .. 9.9 s
+    assert convergence_time(t, e3, hold=0.5) == (None, pytest.approx(0.004))
+    # ... one that lasts the full hold does
+    e4 = e3.copy()
+    e4[np.isclose(t, 9.7)] = 0.002                             # final run 9.4 .. 9.9 s: 0.5 s
+    assert convergence_time(t, e4, hold=0.5)[0] == pytest.approx(9.4)
+    assert convergence_time(t[:0], e[:0]) == (None, None)
 
 
 def test_write_estimates_csv_and_atomicity(report, tmp_path, monkeypatch):

@@ -102,6 +102,57 @@ def test_hand_written_file_with_tensions_comments_and_short_rows(tmp_path):
     np.testing.assert_array_equal(r.lines, [5, 7, 9])
 
 
+def test_tip_only_round_trip_with_5_percent_dropouts(tmp_path):
+    """A tip-only recording (no markers) whose mocap drops 5 % of its samples: the dropouts
+    are not written as bare ``t`` rows (which would read as actuator gaps), so it loads."""
+    ta = np.arange(0, 3.0 + 1e-9, 0.01)
+    tm = np.arange(0, 3.0 + 1e-9, 1 / 90)
+    rng = np.random.default_rng(1)
+    tip = np.stack([0.24 + 0 * tm, 0 * tm, 0.02 * np.sin(tm)], axis=1)
+    drop = rng.choice(len(tm), size=int(round(0.05 * len(tm))), replace=False)
+    drop[0] = 9          # t = 0.1 s: a dropout at a time shared with an actuator sample
+    tip[drop] = np.nan
+    rec = Recording(ta, -0.001 * np.sin(ta)[:, None], (-1.0 - 0 * ta)[:, None], tm, tip)
+    p = tmp_path / "tip.csv"
+    save_recording(p, rec)
+    text = p.read_text()
+    data = [ln for ln in text.splitlines() if ln and not ln.startswith("#")][1:]
+    assert all(len(ln.split(",")) >= 3 for ln in data)        # no row with nothing but t
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RecordingWarning)     # nothing to warn about
+        back = load_recording(p, 1, robot_length=0.25)
+    assert back.n_samples == len(ta) and back.skipped == []
+    keep = np.isfinite(tip[:, 0])
+    np.testing.assert_allclose(back.truth_t, tm[keep], atol=1e-5)
+    np.testing.assert_allclose(back.truth_tip, tip[keep], atol=1e-5)
+    # the shared-time dropout is an actuator row with empty tip cells
+    assert any(ln.startswith("0.10000,") and ln.count(",") == 2 for ln in data)
+
+
+def test_mocap_row_without_usable_triple_is_a_mocap_dropout(tmp_path):
+    """Mocap-only rows whose triple is incomplete or bad (occlusion) are mocap skips, counted
+    once each, never actuator gaps -- even when there are more than 1 % of them."""
+    out = [HEAD]
+    bad_lines = []
+    for k in range(200):
+        t = k * 0.01
+        out.append(f"{t:.4f},-0.001,-1.0")
+        if k % 10 == 5:                            # 20 mocap rows, all unusable (10 %)
+            out.append(f"{t + 0.005:.4f},,,0.24,,0.01" if k % 20 == 5 else f"{t + 0.005:.4f},,,nan,0,0")
+            bad_lines.append(len(out))
+        elif k % 10 == 7:
+            out.append(f"{t + 0.005:.4f},,,0.24,0.0,0.01")
+    p = write(tmp_path, "\n".join(out) + "\n")
+    with pytest.warns(RecordingWarning, match=r"dropped 20 bad motion-capture.*line 8 \(t = 0.055 s\), column tip_y"):
+        r = load_recording(p, 1, robot_length=0.25)
+    assert r.n_samples == 200 and r.skipped_samples == 0 and r.skipped_mocap == 20
+    assert [s.line for s in r.skipped] == bad_lines
+    assert {s.column for s in r.skipped} == {"tip_y", "tip_x"}
+    assert all(s.kind == "mocap" for s in r.skipped)
+    assert len(r.mocap_t) == 20 and r.has_tip       # only the usable mocap rows
+    np.testing.assert_allclose(r.mocap_t, [k * 0.01 + 0.005 for k in range(7, 200, 10)])
+
+
 # --------------------------------------------------------------------------- structural errors
 
 
@@ -216,3 +267,12 @@ def test_save_is_atomic(tmp_path, monkeypatch):
         save_recording(p, rec)
     assert p.read_text() == "old contents\n"
     assert sorted(os.listdir(tmp_path)) == ["r.csv"]   # no temporary file left behind
+
+
+def test_save_does_not_create_directories(tmp_path):
+    rec = Recording(np.array([0.0, 0.01]), np.zeros((2, 1)), -np.ones((2, 1)))
+    (tmp_path / "afile").write_text("x")
+    for bad in (tmp_path / "no" / "such" / "r.csv", tmp_path / "afile" / "r.csv", tmp_path):
+        with pytest.raises(InputError, match="a file path in an existing directory"):
+            save_recording(bad, rec)
+    assert sorted(os.listdir(tmp_path)) == ["afile"]

@@ -3,7 +3,9 @@
 - ``tendoscope estimate RUN [--robot NAME|FILE] [--basis SPEC] [--out FILE] [--plot FILE]
   [--json] [--Q ..] [--R ..] [--alpha ..] ...``: run the SDRE observer over a recording
   (``RUN`` a recording .csv, or ``example`` for the shipped one) and compare it with the
-  recording's motion-capture ground truth.
+  recording's motion-capture ground truth. Without ``--robot``, ``example`` is estimated
+  with the robot identified from the shipped identification data
+  (``data/prototype-identified.toml``), any other recording with the ``prototype`` preset.
 - ``tendoscope identify [RUN] [--weights FILE] [--tensions FILE] [--free FILE] ...``:
   identify E, rho (tip weights), mu (tensions) and eta (free response); ``RUN = example``
   uses the shipped identification files.
@@ -16,7 +18,9 @@ and sets ``args.func`` (``args.func(args) -> int``). For ``tendoscope.cli``'s
 (``register_fn(subparsers) -> parser``). numpy and the library are imported inside the
 handlers, so ``tendoscope --help`` stays fast. Bad input raises
 :class:`~tendoscope.errors.InputError`, which the ``tendoscope`` entry point prints as one
-line with exit code 2.
+line with exit code 2. Output paths (``--out``, ``--plot``) are checked before the long
+run (their directory must exist; none is created), and the results are printed before
+the files are written.
 """
 
 from __future__ import annotations
@@ -65,9 +69,13 @@ Run the SDRE observer (paper eqs. 16-18) over a recording at its own sample rate
 the actuator readings (tendon length change y, actuator force u); where the recording has
 motion-capture ground truth, compare the estimated tip with it: mean / RMS / max tip error,
 convergence time (first time from which the tip error stays below max(2 x its median over
-the second half, 1 mm) for 0.5 s), marker errors, and the real-time ratio (observer wall
-time / recording duration). RUN is a recording .csv (format: tendoscope.recording) or
-'example' for the shipped 35 s prototype recording.
+the second half, 1 mm) for a full 0.5 s; 'not converged' / null unless that median is below
+0.3 x the largest error of the first 0.2 s), marker errors, and the real-time ratio
+(observer wall time / recording duration). RUN is a recording .csv (format:
+tendoscope.recording) or 'example' for the shipped 35 s prototype recording, estimated by
+default with the robot identified from the shipped identification data
+(`tendoscope identify example`, stored as data/prototype-identified.toml), as the real
+prototype would be.
 """
 
 
@@ -78,8 +86,10 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
                               description=_EST_DESC, epilog=_UNITS,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run", metavar="RUN", help="recording .csv file, or 'example'")
-    p.add_argument("--robot", default="prototype", metavar="NAME|FILE",
-                   help="robot preset or .toml file (default: prototype)")
+    p.add_argument("--robot", default=None, metavar="NAME|FILE",
+                   help="robot preset or .toml file (default: for RUN 'example' the identified "
+                        "robot shipped with it, data/prototype-identified.toml; otherwise the "
+                        "prototype preset; '--robot prototype' gives the true example parameters)")
     p.add_argument("--basis", default=OBSERVER_BASIS, metavar="SPEC",
                    help=f"observer strain basis (default: {OBSERVER_BASIS}; the paper's experiment "
                         "used ky=1,ex=0)")
@@ -117,19 +127,46 @@ def _weights(field, text, unit=""):
     return vals[0] if len(vals) == 1 else vals
 
 
+def _basis(field, text):
+    """A strain basis spec; errors name ``field`` (the option)."""
+    from .basis import StrainBasis
+
+    try:
+        return StrainBasis.parse(text)
+    except InputError as e:
+        sub = e.field[len("basis"):] if e.field.startswith("basis") else f".{e.field}"
+        raise InputError(field + sub, e.value, e.expected) from None
+
+
+def _estimate_robot(args):
+    """``(robot source, note)``: the ``--robot`` given, else the identified example robot for
+    ``example`` and the prototype preset otherwise."""
+    from .experiment import example_path
+
+    if args.robot is not None:
+        return args.robot, None
+    if args.run == EXAMPLE:
+        p = example_path("identified")
+        return p, (f"robot: identified from the shipped identification data ({p}; "
+                   "--robot prototype for the true parameters)")
+    return "prototype", None
+
+
 def run_estimate(args) -> int:
     import warnings
 
-    from .basis import StrainBasis
-    from .cli import parse_floats, parse_int, print_json
+    from .cli import check_output_path, parse_floats, parse_int, print_json
     from .estimation import estimate_recording, format_report, write_estimates
     from .experiment import PROTOTYPE_GRAVITY, example_path
     from .model import GVSModel, Loads
     from .recording import RecordingWarning, load_recording
     from .robotfile import resolve_robot
 
-    robot = resolve_robot(args.robot)
-    basis = StrainBasis.parse(args.basis)
+    check_output_path("out", args.out)      # before the long run, not after it
+    check_output_path("plot", args.plot)
+    robot_src, note = _estimate_robot(args)
+    robot = resolve_robot(robot_src)
+    basis = _basis("basis", args.basis)
     path = example_path("recording") if args.run == EXAMPLE else args.run
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RecordingWarning)  # reported in the output instead
@@ -151,22 +188,26 @@ def run_estimate(args) -> int:
     finally:
         if bar:
             bar.close()
-    if args.out:
-        write_estimates(args.out, report)
-    if args.plot:
-        from .plots_experiment import plot_report
-
-        plot_report(report, args.plot)
+    # the results first, then the files (a failed write does not lose them)
     if args.json:
         s = report.summary()
+        s["robot_file"] = robot_src if os.path.isfile(robot_src) else None
         s["out"] = args.out
         s["plot"] = args.plot
         print_json(s)
     else:
+        if note:
+            print(note)
         print(format_report(report))
-        if args.out:
+    if args.out:
+        write_estimates(args.out, report)
+        if not args.json:
             print(f"estimates written to {args.out}")
-        if args.plot:
+    if args.plot:
+        from .plots_experiment import plot_report
+
+        plot_report(report, args.plot)
+        if not args.json:
             print(f"plot written to {args.plot}")
     return 0
 
@@ -228,12 +269,16 @@ def _parse_initial(text):
 def run_identify(args) -> int:
     import json
 
-    from .cli import print_json
+    from .cli import check_output_path, print_json
     from .experiment import example_path
-    from .identify import identify, load_free_response, load_static_tests
+    from .identify import identify, load_identification
     from .robotfile import resolve_robot, save_robot
 
+    check_output_path("out", args.out)      # before the fits, not after them
     robot = resolve_robot(args.robot)
+    basis = _basis("basis", args.basis)
+    dynamic_basis = _basis("dynamic-basis", args.dynamic_basis)
+    initial = _parse_initial(args.initial)
     files = {"weights": args.weights, "tensions": args.tensions, "free": args.free}
     truth = None
     if args.run is not None:
@@ -245,39 +290,37 @@ def run_identify(args) -> int:
             truth = json.load(fh)["true_parameters"]
     if not any(files.values()):
         raise InputError("identify", "no data", "--weights, --tensions and/or --free files, or 'example'")
-    n = robot.n_tendons
-    w = load_static_tests(files["weights"], max(n, 1)) if files["weights"] else None
-    t = load_static_tests(files["tensions"], max(n, 1)) if files["tensions"] else None
-    f = load_free_response(files["free"]) if files["free"] else None
+    w, t, f = load_identification(robot, files["weights"], files["tensions"], files["free"])
     bar = _progress(args, "identify")
     try:
-        rep = identify(robot, w, t, f, basis=args.basis, dynamic_basis=args.dynamic_basis,
-                       initial=_parse_initial(args.initial), progress=bar)
+        rep = identify(robot, w, t, f, basis=basis, dynamic_basis=dynamic_basis,
+                       initial=initial, progress=bar)
     finally:
         if bar:
             bar.close()
-    if args.out:
-        save_robot(rep.robot, args.out)
+    # the results first, then the robot file (a failed write does not lose them)
     if args.json:
         d = rep.as_dict()
         d["files"] = files
         d["true_parameters"] = truth
         d["out"] = args.out
         print_json(d)
-        return 0
-    names = {"E": "E_Pa", "rho": "rho_kg_m3", "eta": "eta_Pa_s", "mu": "mu"}
-    for fit in rep.fits():
-        print(fit.describe())
-        if truth is not None:
-            parts = []
-            for nme, v in zip(fit.names, fit.values, strict=True):
-                tv = truth[names[nme]]
-                tv = tv[0] if isinstance(tv, list) else tv
-                parts.append(f"{nme}: true {tv:.4g}, error {100 * (v - tv) / tv:+.2f} %")
-            print("    " + "; ".join(parts))
-    print(f"total {rep.wall_time:.2f} s")
+    else:
+        names = {"E": "E_Pa", "rho": "rho_kg_m3", "eta": "eta_Pa_s", "mu": "mu"}
+        for fit in rep.fits():
+            print(fit.describe())
+            if truth is not None:
+                parts = []
+                for nme, v in zip(fit.names, fit.values, strict=True):
+                    tv = truth[names[nme]]
+                    tv = tv[0] if isinstance(tv, list) else tv
+                    parts.append(f"{nme}: true {tv:.4g}, error {100 * (v - tv) / tv:+.2f} %")
+                print("    " + "; ".join(parts))
+        print(f"total {rep.wall_time:.2f} s")
     if args.out:
-        print(f"fitted robot written to {args.out}")
+        save_robot(rep.robot, args.out)
+        if not args.json:
+            print(f"fitted robot written to {args.out}")
     return 0
 
 
@@ -287,8 +330,10 @@ _EX_DESC = """\
 The synthetic prototype example (tendoscope.experiment): 'generate OUT_DIR' simulates a
 35 s random-pull recording with a 9-DoF plant (basis ky=5,ex=2, disk friction) and realistic
 sensors (4096-count encoder on a 6 mm pulley, 0.01 N load-cell noise, 90 Hz motion capture
-with 0.3 mm noise; markers at L/2, 3L/4, L), plus matching identification data. Seeded and
-deterministic; takes about a minute. 'list' prints the shipped files.
+with 0.3 mm noise; markers at L/2, 3L/4, L), plus matching identification data and the
+robot identified from it (prototype-identified.toml, as `tendoscope identify example`;
+`tendoscope estimate example` uses it). Seeded and deterministic; takes about a minute.
+OUT_DIR is created if missing. 'list' prints the shipped files.
 """
 
 

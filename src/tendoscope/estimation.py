@@ -14,14 +14,26 @@ Metrics (all in metres and seconds)
   the actuator clock, 100 Hz). As in the paper, the Euclidean norm over the three
   coordinates, *including* the initial transient.
 - ``mean_tip_error``, ``rms_tip_error``, ``max_tip_error``: over all ``e_j``.
-- *Convergence time* ``t_c``: the first ground-truth time, relative to the first
-  actuator sample, from which the tip error stays below the threshold
-  ``max(2 * median(e over the second half of the recording), 1 mm)`` for at least
-  :data:`CONVERGENCE_HOLD` (0.5 s) of recording without interruption (so a later
-  short spike during fast motion does not move it). ``None`` when that never happens. The
-  threshold ("twice the steady error level") adapts to the model mismatch, which sets the
-  floor of the error.
-- ``mean_tip_error_converged``: the mean error from ``t_c`` on.
+- *Convergence* of the tip error, with its *initial level* ``e_0``, the largest error over
+  the first :data:`CONVERGENCE_WINDOW` (0.2 s) of ground truth (the peak of the initial
+  transient, which at the paper's gains may be over in tens of ms), and its *late level*
+  ``e_late``, the median error over the second half of the recording:
+
+  1. the error must have fallen: ``e_late < CONVERGENCE_DROP * e_0`` (0.3). A constant or
+     growing error, or an estimate that starts at its steady level, does not converge
+     (there is no transient to time);
+  2. the threshold is ``max(2 e_late, 1 mm)`` ("twice the steady error level": it adapts to
+     the model mismatch, which sets the floor of the error);
+  3. the *convergence time* ``t_c`` is the first ground-truth time, relative to the first
+     actuator sample, from which the error stays at or below the threshold for at least
+     :data:`CONVERGENCE_HOLD` (0.5 s) of recording without interruption (so a later short
+     spike during fast motion does not move it). A run still unbroken at the end of the
+     recording counts only if it already lasts the full hold.
+
+  ``t_c`` is ``None`` (``convergence_time_s: null`` in the JSON) when the error did not
+  converge by these rules; the JSON also gives ``initial_tip_error_m`` (``e_0``) and
+  ``late_tip_error_m`` (``e_late``) to show why.
+- ``mean_tip_error_converged``: the mean error from ``t_c`` on (``None`` without ``t_c``).
 - *Marker errors*: for each marker ``i`` at arc length ``X_i``, the mean distance between the
   measured marker and the estimated centre line at ``X_i`` (estimate ``q`` interpolated
   linearly in time at the mocap times).
@@ -34,7 +46,6 @@ Plots are in :mod:`tendoscope.plots_experiment` (matplotlib is imported only the
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass, field
 
@@ -49,6 +60,12 @@ CONVERGENCE_HOLD = 0.5
 
 CONVERGENCE_FLOOR = 1e-3
 """[m] smallest convergence threshold."""
+
+CONVERGENCE_WINDOW = 0.2
+"""[s] the initial error level is the largest error over this first part of the ground truth."""
+
+CONVERGENCE_DROP = 0.3
+"""The late error level must be below this fraction of the initial level to converge."""
 
 
 @dataclass
@@ -79,6 +96,8 @@ class EstimationReport:
     convergence_time: float | None
     marker_errors: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
+    initial_tip_error: float | None = None
+    late_tip_error: float | None = None
 
     # ------------------------------------------------------------------ metrics
 
@@ -137,6 +156,8 @@ class EstimationReport:
             "max_tip_error_m": self.max_tip_error,
             "convergence_time_s": self.convergence_time,
             "convergence_threshold_m": self.convergence_threshold,
+            "initial_tip_error_m": self.initial_tip_error,
+            "late_tip_error_m": self.late_tip_error,
             "mean_tip_error_after_convergence_m": self.mean_tip_error_converged,
             "marker_errors": self.marker_errors,
             "truth_samples": int(len(self.tip_error)),
@@ -160,16 +181,34 @@ class EstimationReport:
 # --------------------------------------------------------------------------- core
 
 
-def convergence_time(t, e, t0: float = 0.0, hold: float = CONVERGENCE_HOLD,
-                     floor: float = CONVERGENCE_FLOOR):
-    """``(t_c, threshold)`` for errors ``e`` at times ``t`` (definition in the module
-    docstring); ``t_c`` relative to ``t0``, ``None`` if never converged."""
+def error_levels(t, e, window: float = CONVERGENCE_WINDOW):
+    """``(e_0, e_late)``: the largest error over the first ``window`` seconds of ``t`` (at
+    least the first sample) and the median error over the second half of the time span
+    (``None, None`` without samples)."""
     t = np.asarray(t, dtype=float)
     e = np.asarray(e, dtype=float)
     if len(e) == 0:
         return None, None
+    first = t <= t[0] + window + 1e-12
     half = t >= 0.5 * (t[0] + t[-1])
-    thr = max(2.0 * float(np.median(e[half])), floor)
+    return float(np.max(e[first])), float(np.median(e[half]))
+
+
+def convergence_time(t, e, t0: float = 0.0, hold: float = CONVERGENCE_HOLD,
+                     floor: float = CONVERGENCE_FLOOR, window: float = CONVERGENCE_WINDOW,
+                     drop: float = CONVERGENCE_DROP):
+    """``(t_c, threshold)`` for errors ``e`` at times ``t`` (definition in the module
+    docstring); ``t_c`` relative to ``t0``, ``None`` if the error did not converge (it did
+    not fall below ``drop`` times its initial level, or never stayed below the threshold
+    for ``hold`` seconds). ``threshold`` is ``None`` without samples."""
+    t = np.asarray(t, dtype=float)
+    e = np.asarray(e, dtype=float)
+    if len(e) == 0:
+        return None, None
+    e0, late = error_levels(t, e, window)
+    thr = max(2.0 * late, floor)
+    if not late < drop * e0:
+        return None, thr
     below = e <= thr
     n = len(e)
     k = 0
@@ -180,8 +219,10 @@ def convergence_time(t, e, t0: float = 0.0, hold: float = CONVERGENCE_HOLD,
         j = k
         while j < n and below[j]:
             j += 1
-        # run of errors below the threshold: samples k .. j-1, broken at t[j] (or never)
-        if j == n or t[j] - t[k] >= hold - 1e-12:
+        # run of errors below the threshold: samples k .. j-1, broken at t[j] (or unbroken
+        # to the end of the recording, t[n-1]); it must last the full hold either way
+        end = t[j] if j < n else t[n - 1]
+        if end - t[k] >= hold - 1e-12:
             return float(t[k] - t0), thr
         k = j
     return None, thr
@@ -237,6 +278,7 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
     est = np.stack([np.interp(tt, t, tip[:, k]) for k in range(3)], axis=1) if len(tt) else np.zeros((0, 3))
     err = np.linalg.norm(est - meas, axis=1) if len(tt) else np.zeros(0)
     tc, thr = convergence_time(tt, err, t0=float(t[0]))
+    e0, e_late = error_levels(tt, err)
     # ---- markers
     merr = []
     if len(recording.marker_X) and len(recording.mocap_t):
@@ -262,7 +304,7 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
     if not len(tt):
         warn.append("no motion-capture ground truth in the recording: no errors computed")
     return EstimationReport(t, run.q, run.qdot, tip, run.status, run.messages, run.wall_time, model,
-                            recording, opts, tt, meas, est, err, thr, tc, merr, warn)
+                            recording, opts, tt, meas, est, err, thr, tc, merr, warn, e0, e_late)
 
 
 def _jsonable_weight(W):
@@ -318,9 +360,17 @@ def format_report(report: EstimationReport) -> str:
         out.append(f"tip error vs ground truth ({s['truth_samples']} samples): mean {mm(s['mean_tip_error_m'])}, "
                    f"rms {mm(s['rms_tip_error_m'])}, max {mm(s['max_tip_error_m'])}")
         ct = s["convergence_time_s"]
-        out.append("convergence time: " + ("not converged" if ct is None else f"{ct:.3f} s")
-                   + f" (threshold {mm(s['convergence_threshold_m'])}); mean error after it "
-                   f"{mm(s['mean_tip_error_after_convergence_m'])}")
+        e0, el = s["initial_tip_error_m"], s["late_tip_error_m"]
+        if ct is not None:
+            out.append(f"convergence time: {ct:.3f} s (error stays below {mm(s['convergence_threshold_m'])} "
+                       f"for {CONVERGENCE_HOLD:g} s; initial {mm(e0)}, late {mm(el)}); mean error after it "
+                       f"{mm(s['mean_tip_error_after_convergence_m'])}")
+        elif el is not None and not el < CONVERGENCE_DROP * e0:
+            out.append(f"convergence time: not converged (late error {mm(el)} is not below "
+                       f"{CONVERGENCE_DROP:g} x the initial {mm(e0)})")
+        else:
+            out.append(f"convergence time: not converged (the error never stays below "
+                       f"{mm(s['convergence_threshold_m'])} for {CONVERGENCE_HOLD:g} s)")
         for me in s["marker_errors"]:
             out.append(f"marker at X = {me['X_m'] * 1e3:.1f} mm: mean error {mm(me['mean_error_m'])}")
     else:
@@ -336,9 +386,3 @@ def format_report(report: EstimationReport) -> str:
         out.append(f"warning: {w}")
     return "\n".join(out)
 
-
-def finite_or_none(v):
-    """``None`` for non-finite floats (JSON helper)."""
-    if v is None:
-        return None
-    return v if math.isfinite(v) else None

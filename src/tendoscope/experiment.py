@@ -41,15 +41,23 @@ A *plant* of higher fidelity than any observer -- basis :data:`PLANT_BASIS`
     of eta).
 ``example_truth.json``
     the true parameters and every generator setting.
+``prototype-identified.toml``
+    the robot identified from the three identification files above, exactly as
+    ``tendoscope identify example`` does it (:func:`~tendoscope.identify.identify` with its
+    default bases and starting values; geometry and ``nu`` of the prototype): a robot file
+    (:mod:`tendoscope.robotfile`) named ``prototype-identified``. ``tendoscope estimate
+    example`` uses it by default, so the shipped job estimates the recording *with the
+    identified model*, as on the real prototype (``--robot prototype`` for the true values).
 
 Formats of the identification files: :mod:`tendoscope.identify`. Everything is seeded and
 deterministic (``numpy.random.default_rng(seed)``).
 
-Results on the shipped example (``tendoscope estimate example``, paper Q, R, alpha, observer
-started straight): basis ``ky=3,ex=0`` (our default) mean tip error 2.7 mm, convergence
-1.9 s; the paper's ``ky=1,ex=0`` 13.7 mm (paper: 17.9 mm on its prototype), convergence
-0.5 s; both 30-70x faster than real time. ``tendoscope identify example`` recovers E, rho,
-mu, eta within 0.02 %, 0.07 %, 0.9 %, 0.3 %.
+Results on the shipped example (``tendoscope estimate example``: the identified robot, paper
+Q, R, alpha, observer started straight): basis ``ky=3,ex=0`` (our default) mean tip error
+2.6 mm (2.7 mm with the true parameters), convergence 1.9 s; the paper's ``ky=1,ex=0``
+13.7 mm (paper: 17.9 mm on its prototype), convergence 0.5 s; real-time ratios about 0.01
+(70-100x faster than real time on one core). ``tendoscope identify example`` recovers E,
+rho, mu, eta within 0.03 %, 0.07 %, 0.9 %, 0.3 % of the true values.
 """
 
 from __future__ import annotations
@@ -71,6 +79,9 @@ PROTOTYPE_GRAVITY: tuple[float, float, float] = (0.0, 0.0, -9.81)
 """Gravity [m/s^2] in the base frame of the prototype set-up (our choice): the rod is
 clamped horizontally along +x with tendon 1 (+z) on top, so gravity acts along -z and
 pulling the tendon lifts the tip against it."""
+
+IDENTIFIED_ROBOT_NAME = "prototype-identified"
+"""Name of the robot in the shipped ``prototype-identified.toml``."""
 
 PLANT_BASIS = "ky=5,ex=2"
 """Strain basis of the plant that generates the example (9 DoF)."""
@@ -102,6 +113,7 @@ EXAMPLE_FILES = {
     "tensions": "example_static_tensions.csv",
     "free": "example_free_response.csv",
     "truth": "example_truth.json",
+    "identified": "prototype-identified.toml",
 }
 """The shipped example files in ``tendoscope/data`` by role."""
 
@@ -136,8 +148,8 @@ class Sensors:
         """Load-cell noise std [N]."""
         return self.force_range * self.force_accuracy
 
-    def length(self, y, rng=None):
-        """Encoder reading of the tendon length change ``y`` [m] (quantised)."""
+    def length(self, y):
+        """Encoder reading of the tendon length change ``y`` [m] (quantised, noise-free)."""
         res = self.encoder_resolution
         return np.round(np.asarray(y, dtype=float) / res) * res
 
@@ -334,15 +346,43 @@ def free_response(robot: Robot, release_mass: float, duration: float, sensors: S
     return sim.t, sensors.position(sim.tip, rng), sim.tip
 
 
+def identified_robot_file(report, sources=(), name: str = IDENTIFIED_ROBOT_NAME) -> str:
+    """The robot file (TOML text) of an :class:`~tendoscope.identify.IdentificationReport`'s
+    robot, renamed ``name``, with the fits (value +- 1 sigma, rms residual) as comments."""
+    from .robotfile import dump_robot
+
+    lines = [f"# {name}: robot identified by tendoscope.identify (`tendoscope identify example`)"]
+    if sources:
+        lines.append("# from " + ", ".join(os.path.basename(os.fspath(p)) for p in sources))
+    for fit in report.fits():
+        vals = ", ".join(f"{n} = {v:.6g} +- {sg:.2g}" for n, v, sg in zip(fit.names, fit.values, fit.sigma, strict=True))
+        lines.append(f"# {fit.step} ({fit.basis}): {vals}; residual rms {fit.rms_residual * 1e3:.3f} mm")
+    lines.append("# geometry and nu: the robot given to the identification")
+    return "\n".join(lines) + "\n" + dump_robot(report.robot.replace(name=name))
+
+
+def identify_example(paths, robot: Robot | None = None, progress=None):
+    """``tendoscope identify example``'s identification on the example files ``paths``
+    (roles ``weights``, ``tensions``, ``free``; default bases and starting values):
+    an :class:`~tendoscope.identify.IdentificationReport`."""
+    from .identify import identify, load_identification
+
+    robot = prototype_robot() if robot is None else robot
+    w, t, f = load_identification(robot, paths.get("weights"), paths.get("tensions"), paths.get("free"))
+    return identify(robot, w, t, f, progress=progress)
+
+
 def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=None,
                      robot: Robot | None = None, sensors: Sensors | None = None,
                      basis: str = PLANT_BASIS) -> dict[str, str]:
-    """Generate the example data set (see the module docstring) into ``out_dir``.
+    """Generate the example data set (see the module docstring) into ``out_dir``, including
+    the identified robot file (:func:`identify_example` on the generated files).
 
     ``progress(fraction)`` is called during the (long) recording simulation. Returns the
     written paths by role (:data:`EXAMPLE_FILES`). Deterministic for a given ``seed``.
     """
     from .identify import save_free_response, save_static_tests
+    from .robot import DiskTendon
 
     robot = prototype_robot() if robot is None else robot
     sensors = Sensors() if sensors is None else sensors
@@ -362,7 +402,7 @@ def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=No
         return lambda f: progress(a + (b - a) * f)
 
     rec, _ = simulate_experiment(robot, pull, duration, sensors, rng_rec, basis, g,
-                                 progress=sub(0.0, 0.9))
+                                 progress=sub(0.0, 0.85))
     save_recording(paths["recording"], rec, t_decimals=5, y_decimals=7, force_decimals=3,
                    position_decimals=5)
     masses = WEIGHT_MASSES_KG
@@ -374,7 +414,7 @@ def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=No
     save_static_tests(paths["tensions"], [0.0] * len(tens), tens, mX, noisy, gravity=g, decimals=6,
                       comment="static tension tests (no weight), synthetic")
     if progress:
-        progress(0.95)
+        progress(0.87)
     t, tip, _ = free_response(robot, RELEASE_MASS_KG, FREE_RESPONSE_S, sensors, rng_f, basis, g)
     save_free_response(paths["free"], t, tip, release_mass=RELEASE_MASS_KG, gravity=g,
                        comment="free response after releasing a tip weight, synthetic")
@@ -399,6 +439,14 @@ def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=No
         "free_response_s": FREE_RESPONSE_S,
     }
     atomic_write_text(paths["truth"], json.dumps(truth, indent=1) + "\n")
+    if progress:
+        progress(0.9)
+    # the identified robot: `tendoscope identify example` on the files just written (the
+    # tension tests only identify mu of disk-guided tendons)
+    roles = ("weights", "tensions", "free") if any(isinstance(t, DiskTendon) for t in robot.tendons) \
+        else ("weights", "free")
+    ident = identify_example({r: paths[r] for r in roles}, robot, progress=sub(0.9, 1.0))
+    atomic_write_text(paths["identified"], identified_robot_file(ident, [paths[r] for r in roles]))
     if progress:
         progress(1.0)
     return paths

@@ -23,7 +23,9 @@ Each fit reports the fitted values, 1-sigma uncertainties from the Jacobian at t
 uncertainties include model error as well as noise), the residuals [m], and the
 parameter correlation. The parameters are fitted as ratios to their starting values (so
 the problem is well scaled) with positivity bounds; the equilibria are warm-started from the
-previous evaluation. Default model bases: :data:`~tendoscope.experiment.IDENTIFY_BASIS`
+previous evaluation. The model is built once per fit and re-parametrised for each
+evaluation (:class:`ModelFamily`: ``K`` scales with ``E``, ``D`` with ``eta``, the mass with
+``rho``; the disk friction is set per tendon), not rebuilt. Default model bases: :data:`~tendoscope.experiment.IDENTIFY_BASIS`
 (``ky=5,ex=1``, 7 DoF) for the static fits, where the strongly bent tip at high tension
 needs high-order curvature, and :data:`~tendoscope.experiment.IDENTIFY_DYNAMIC_BASIS`
 (``ky=3,ex=0``, 5 DoF) for the free-response fit, where every evaluation is a simulation.
@@ -73,7 +75,10 @@ Free response::
 
 Bad files raise :class:`~tendoscope.errors.InputError` naming line and column (missing or
 duplicated columns, non-numeric cells, negative masses or tensions, time not increasing,
-coordinates that look like millimetres).
+coordinates that look like millimetres). The table reading (comments, metadata, header,
+short rows, number cells) and the millimetre check are those of
+:mod:`tendoscope.recording`: a coordinate larger than ``3 L`` (1 m without a robot length,
+:func:`~tendoscope.recording.position_limit`) is rejected.
 """
 
 from __future__ import annotations
@@ -89,15 +94,23 @@ import numpy as np
 
 from .errors import InputError
 from .model import GVSModel, Loads, PointLoad
-from .recording import _where, atomic_write_text, header_columns, parse_vector, read_table
+from .recording import (
+    _where,
+    atomic_write_text,
+    check_position,
+    header_columns,
+    number_cell,
+    pad_row,
+    parse_vector,
+    position_limit,
+    read_table,
+)
 from .robot import DiskTendon, Robot
 
 INITIAL_GUESS = {"E": 1.0e6, "rho": 1000.0, "mu": 0.05, "eta": 1000.0}
 """Default starting values: E [Pa], rho [kg/m^3], mu [-], eta [Pa*s]."""
 
 PARAMETER_UNITS = {"E": "Pa", "rho": "kg/m^3", "mu": "-", "eta": "Pa*s"}
-
-_MAX_POSITION = 1.0  # m: larger coordinates look like millimetres
 
 LARGE_RESIDUAL = 5e-3
 """[m] a fit whose rms residual exceeds this is flagged (motion capture is sub-millimetre)."""
@@ -107,6 +120,11 @@ def _default_gravity():
     from .experiment import PROTOTYPE_GRAVITY
 
     return PROTOTYPE_GRAVITY
+
+
+def _spec(basis) -> str:
+    """The spec text of a basis given as a :class:`~tendoscope.basis.StrainBasis` or a string."""
+    return basis.spec if hasattr(basis, "spec") else str(basis)
 
 
 def _default_basis(dynamic: bool = False):
@@ -154,31 +172,19 @@ class FreeResponse:
     path: str | None = None
 
 
-def _cell(path, lineno, col, text, *, nonneg=False, unit=""):
-    try:
-        v = float(text)
-    except ValueError:
-        raise InputError(_where(path, lineno, col), text, f"a number [{unit}]") from None
-    if not math.isfinite(v):
-        raise InputError(_where(path, lineno, col), text, f"a finite number [{unit}]")
-    if nonneg and v < 0:
-        raise InputError(_where(path, lineno, col), v, f"a number >= 0 [{unit}]")
-    return v
-
-
-def _position(path, lineno, col, text):
+def _position(path, lineno, col, text, limit):
+    """A position cell [m]: ``NaN`` when empty (not seen), else a finite number within
+    ``limit`` (the millimetre check of :mod:`tendoscope.recording`)."""
     if text == "":
         return math.nan
-    v = _cell(path, lineno, col, text, unit="m")
-    if abs(v) > _MAX_POSITION:
-        raise InputError(_where(path, lineno, col), v, f"a position within {_MAX_POSITION:g} m of "
-                         "the base [m] (values this large look like millimetres)")
-    return v
+    return check_position(path, lineno, col, number_cell(path, lineno, col, text, "m"), limit)
 
 
-def load_static_tests(path, n_tendons: int = 1) -> StaticTests:
-    """Read a static-tests CSV (format in the module docstring)."""
+def load_static_tests(path, n_tendons: int = 1, robot_length: float | None = None) -> StaticTests:
+    """Read a static-tests CSV (format in the module docstring); ``robot_length`` [m] sets
+    the millimetre check (coordinates within ``3 L``; 1 m without it)."""
     p = os.fspath(path)
+    pmax = position_limit(robot_length)
     meta, header, hl, rows = read_table(p, "static tests")
     if header is None:
         raise InputError(_where(p), "no header line", "a header mass_kg,tension_N,m1_x,m1_z,...")
@@ -212,18 +218,16 @@ def load_static_tests(path, n_tendons: int = 1) -> StaticTests:
     g = parse_vector("gravity", meta["gravity"], 3, "m/s^2", p) if "gravity" in meta else _default_gravity()
     masses, tens, mk, lines = [], [], [], []
     for lineno, cells in rows:
-        if len(cells) > len(header):
-            raise InputError(_where(p, lineno), f"{len(cells)} cells", f"at most {len(header)} cells")
-        cells = cells + [""] * (len(header) - len(cells))
-        masses.append(_cell(p, lineno, "mass_kg", cells[cols["mass_kg"]], nonneg=True, unit="kg"))
-        tens.append([_cell(p, lineno, c, cells[cols[c]], nonneg=True, unit="N") for c in tcols]
+        cells = pad_row(p, lineno, cells, len(header))
+        masses.append(number_cell(p, lineno, "mass_kg", cells[cols["mass_kg"]], "kg", nonneg=True))
+        tens.append([number_cell(p, lineno, c, cells[cols[c]], "N", nonneg=True) for c in tcols]
                     or [0.0] * n_tendons)
         pos = np.full((nm, 3), np.nan)
         for i in range(nm):
             for k, a in enumerate("xyz"):
                 c = f"m{i + 1}_{a}"
                 if c in cols:
-                    pos[i, k] = _position(p, lineno, c, cells[cols[c]])
+                    pos[i, k] = _position(p, lineno, c, cells[cols[c]], pmax)
             if np.isnan(pos[i, 0]) != np.isnan(pos[i, 2]):
                 c = f"m{i + 1}_x" if np.isnan(pos[i, 0]) else f"m{i + 1}_z"
                 raise InputError(_where(p, lineno, c), "", "both x and z of a marker (or neither)")
@@ -235,9 +239,11 @@ def load_static_tests(path, n_tendons: int = 1) -> StaticTests:
                        tuple(g), np.array(lines), p)
 
 
-def load_free_response(path) -> FreeResponse:
-    """Read a free-response CSV (format in the module docstring)."""
+def load_free_response(path, robot_length: float | None = None) -> FreeResponse:
+    """Read a free-response CSV (format in the module docstring); ``robot_length`` [m] as
+    for :func:`load_static_tests`."""
     p = os.fspath(path)
+    pmax = position_limit(robot_length)
     meta, header, hl, rows = read_table(p, "free response")
     if header is None:
         raise InputError(_where(p), "no header line", "a header t,tip_x,tip_y,tip_z")
@@ -260,17 +266,15 @@ def load_free_response(path) -> FreeResponse:
     t, tip = [], []
     t_prev, l_prev = -math.inf, None
     for lineno, cells in rows:
-        if len(cells) > len(header):
-            raise InputError(_where(p, lineno), f"{len(cells)} cells", f"at most {len(header)} cells")
-        cells = cells + [""] * (len(header) - len(cells))
-        tv = _cell(p, lineno, "t", cells[cols["t"]], unit="s")
+        cells = pad_row(p, lineno, cells, len(header))
+        tv = number_cell(p, lineno, "t", cells[cols["t"]], "s")
         if not tv > t_prev:
             raise InputError(_where(p, lineno, "t"), tv,
                              f"a time later than {t_prev:.9g} s (line {l_prev}): strictly increasing")
         t_prev, l_prev = tv, lineno
         if tv < 0:
             continue
-        v = [(_position(p, lineno, c, cells[cols[c]]) if c in cols else math.nan)
+        v = [(_position(p, lineno, c, cells[cols[c]], pmax) if c in cols else math.nan)
              for c in ("tip_x", "tip_y", "tip_z")]
         if np.isnan(v[0]) != np.isnan(v[2]):
             raise InputError(_where(p, lineno, "tip_x" if np.isnan(v[0]) else "tip_z"), "",
@@ -280,6 +284,16 @@ def load_free_response(path) -> FreeResponse:
     if sum(1 for v in tip if not math.isnan(v[0])) < 3:
         raise InputError(_where(p), f"{len(tip)} samples", "at least 3 tip samples at t >= 0")
     return FreeResponse(np.array(t), np.array(tip), tuple(F), tuple(g), p)
+
+
+def load_identification(robot: Robot, weights=None, tensions=None, free=None):
+    """``(weights, tensions, free)``: the identification files given (``None`` for the
+    others) read for ``robot`` (its tendon count and its length for the millimetre check)."""
+    n, L = max(robot.n_tendons, 1), robot.rod.L
+    w = load_static_tests(weights, n, robot_length=L) if weights else None
+    t = load_static_tests(tensions, n, robot_length=L) if tensions else None
+    f = load_free_response(free, robot_length=L) if free else None
+    return w, t, f
 
 
 def save_static_tests(path, masses, tensions, marker_X, positions, gravity=None,
@@ -462,8 +476,47 @@ def with_parameters(robot: Robot, E=None, rho=None, eta=None, mu=None) -> Robot:
     return robot.replace(rod=rod, tendons=tendons)
 
 
+class ModelFamily:
+    """One :class:`~tendoscope.model.GVSModel` for every parameter value of a fit.
+
+    The model is built once (grid, basis, cross-sections, disk geometry) from ``robot`` with
+    unit ``E``, ``rho`` and ``eta``; :meth:`at` sets it to a robot that differs only in those
+    and in the disk friction ``mu``: ``K = E K_1`` (the shear modulus ``G = E / (2 (1 + nu))``
+    scales with ``E`` at fixed ``nu``), ``D = eta D_1``, ``Ms = rho Ms_1`` (so the gravity load
+    and the mass scale with ``rho``), and ``mu`` of each disk routing. The same model object is
+    returned every time (do not keep two parameter sets at once).
+    """
+
+    def __init__(self, robot: Robot, basis, loads: Loads | None = None, extra_points=()):
+        self._unit = self._key(robot)
+        self.model = GVSModel(self._unit, basis, loads, extra_points=extra_points)
+        m = self.model
+        self._K1, self._D1, self._Ms1, self._mass1 = m.K.copy(), m.D.copy(), m.Ms.copy(), m.mass
+
+    @staticmethod
+    def _key(robot: Robot) -> Robot:
+        return with_parameters(robot, E=1.0, rho=1.0, eta=1.0, mu=0.0)
+
+    def at(self, robot: Robot) -> GVSModel:
+        """The model of ``robot`` (same geometry as the family's; :class:`ValueError` else)."""
+        if self._key(robot) != self._unit:
+            raise ValueError("ModelFamily.at: the robot differs in more than E, rho, eta, mu")
+        m = self.model
+        rod = robot.rod
+        m.K = rod.E * self._K1
+        m.D = rod.eta * self._D1
+        m.Ms = rod.rho * self._Ms1
+        m.mass = rod.rho * self._mass1
+        for k, dm in zip(m._disk, m._disk_models, strict=True):
+            dm.tendon = robot.tendons[k]
+            dm.mu = float(robot.tendons[k].mu)
+        m.robot = robot
+        return m
+
+
 class _StaticsProblem:
-    """Residuals of static tests for a robot built from parameters (warm-started)."""
+    """Residuals of static tests for a robot built from parameters (warm-started; one
+    :class:`ModelFamily` per problem)."""
 
     def __init__(self, tests: StaticTests, make_robot, basis):
         from .basis import StrainBasis
@@ -474,14 +527,18 @@ class _StaticsProblem:
         self.cache: dict[int, np.ndarray] = {}
         self.mask = np.isfinite(tests.markers)
         self.failures = 0
+        self.family: ModelFamily | None = None
 
     def model(self, robot):
-        L = robot.rod.L
-        for X in self.tests.marker_X:
-            if X > L * (1 + 1e-9):
-                raise InputError("markers", X, f"marker arc lengths within the robot length L = {L} m")
-        loads = Loads(gravity=self.tests.gravity, points=(PointLoad(L, tuple(self.tests.gravity)),))
-        return GVSModel(robot, self.basis, loads, extra_points=tuple(min(X, L) for X in self.tests.marker_X))
+        if self.family is None:
+            L = robot.rod.L
+            for X in self.tests.marker_X:
+                if X > L * (1 + 1e-9):
+                    raise InputError("markers", X, f"marker arc lengths within the robot length L = {L} m")
+            loads = Loads(gravity=self.tests.gravity, points=(PointLoad(L, tuple(self.tests.gravity)),))
+            self.family = ModelFamily(robot, self.basis, loads,
+                                      extra_points=tuple(min(X, L) for X in self.tests.marker_X))
+        return self.family.at(robot)
 
     def predict(self, theta):
         from .statics import solve_statics
@@ -515,7 +572,7 @@ def fit_stiffness_density(tests: StaticTests, robot: Robot, basis=None, E0: floa
                          "at least two different tip masses (one mass fixes only rho/E)")
     prob = _StaticsProblem(tests, lambda th: with_parameters(robot, E=th[0], rho=th[1]), basis)
     x0 = [INITIAL_GUESS["E"] if E0 is None else E0, INITIAL_GUESS["rho"] if rho0 is None else rho0]
-    res = _least_squares(prob.residuals, ("E", "rho"), x0, "stiffness and density", str(basis))
+    res = _least_squares(prob.residuals, ("E", "rho"), x0, "stiffness and density", _spec(basis))
     res.extra["statics_failures"] = prob.failures
     return res
 
@@ -530,32 +587,45 @@ def fit_friction(tests: StaticTests, robot: Robot, basis=None, mu0: float | None
         raise InputError("static tests.tension_N", tests.tensions.ravel().tolist(), "tests with tensions > 0 [N]")
     prob = _StaticsProblem(tests, lambda th: with_parameters(robot, mu=th[0]), basis)
     x0 = [INITIAL_GUESS["mu"] if mu0 is None else mu0]
-    res = _least_squares(prob.residuals, ("mu",), x0, "friction", str(basis), lower=[0.0])
+    res = _least_squares(prob.residuals, ("mu",), x0, "friction", _spec(basis), lower=[0.0])
     res.extra["statics_failures"] = prob.failures
     return res
 
 
 def free_response_model(robot: Robot, release_force, gravity, basis=None) -> GVSModel:
     """The model of a free-response test: slack tendons left out (no actuation), gravity and
-    the released tip force as ``u_e = [1, 1]`` before and ``[1, 0]`` after the release."""
+    the released tip force as ``u_e = [1, 1]`` before and ``[1, 0]`` after the release
+    (``[1]`` and ``[0]`` without gravity: :func:`release_inputs`)."""
     basis = _default_basis(dynamic=True) if basis is None else basis
-    r = robot.replace(tendons=())
-    return GVSModel(r, basis, Loads(gravity=tuple(gravity),
-                                    points=(PointLoad(robot.rod.L, tuple(release_force)),)))
+    return GVSModel(robot.replace(tendons=()), basis, _free_response_loads(robot, release_force, gravity))
+
+
+def release_inputs(model: GVSModel) -> tuple[np.ndarray, np.ndarray]:
+    """External-load scales ``u_e`` of a :func:`free_response_model` before and after the
+    release (gravity, if any, stays on; the tip force goes)."""
+    if model.loads.has_gravity:
+        return np.array([1.0, 1.0]), np.array([1.0, 0.0])
+    return np.array([1.0]), np.array([0.0])
+
+
+def _free_response_loads(robot: Robot, release_force, gravity) -> Loads:
+    return Loads(gravity=tuple(gravity), points=(PointLoad(robot.rod.L, tuple(release_force)),))
 
 
 def simulate_free_response(robot: Robot, release_force, gravity, t_eval, basis=None,
-                           rtol: float = 1e-6, q0=None):
+                           rtol: float = 1e-6, q0=None, model: GVSModel | None = None):
     """Tip positions (len(t_eval), 3) [m] of the model after releasing the tip force at
-    ``t = 0`` from its static equilibrium; returns ``(tip, q_equilibrium)``."""
+    ``t = 0`` from its static equilibrium; returns ``(tip, q_equilibrium)``. ``model``: a
+    prepared :func:`free_response_model` of ``robot`` (built here when ``None``)."""
     from .integrators import RECOMMENDED, get_integrator
     from .simulate import dynamics_function
     from .statics import solve_statics
 
-    m = free_response_model(robot, release_force, gravity, basis)
-    st = solve_statics(m, np.zeros(0), u_e=[1.0, 1.0], q0=q0, raise_on_fail=True)
+    m = free_response_model(robot, release_force, gravity, basis) if model is None else model
+    before, after = release_inputs(m)
+    st = solve_statics(m, np.zeros(0), u_e=before, q0=q0, raise_on_fail=True)
     x0 = np.concatenate([st.q, np.zeros(m.n)])
-    f, jac = dynamics_function(m, None, np.array([1.0, 0.0]))
+    f, jac = dynamics_function(m, None, after)
     t_eval = np.asarray(t_eval, dtype=float)
     integ = get_integrator(RECOMMENDED, rtol=rtol, atol=rtol * 1e-3)
     sol = integ.integrate(f, (0.0, float(t_eval[-1])), x0, t_eval=t_eval, jac=jac)
@@ -579,14 +649,17 @@ def fit_damping(free: FreeResponse, robot: Robot, basis=None, eta0: float | None
         t_eval = free.t.copy()
         t_eval[0] = 0.0
     q_eq = [None]
+    base = robot.replace(tendons=())
+    family = ModelFamily(base, basis, _free_response_loads(base, free.release_force, free.gravity))
 
     def fun(theta):
-        r = with_parameters(robot, eta=theta[0])
-        tip, q_eq[0] = simulate_free_response(r, free.release_force, free.gravity, t_eval, basis, q0=q_eq[0])
+        r = with_parameters(base, eta=theta[0])
+        tip, q_eq[0] = simulate_free_response(r, free.release_force, free.gravity, t_eval, basis,
+                                              q0=q_eq[0], model=family.at(r))
         return (tip - free.tip)[mask]
 
     x0 = [INITIAL_GUESS["eta"] if eta0 is None else eta0]
-    return _least_squares(fun, ("eta",), x0, "damping", str(basis), diff_step=1e-3, max_nfev=30)
+    return _least_squares(fun, ("eta",), x0, "damping", _spec(basis), diff_step=1e-3, max_nfev=30)
 
 
 # --------------------------------------------------------------------------- all steps

@@ -54,9 +54,13 @@ def _tip_axes(ax_x, ax_z, ax_e, report):
         if report.convergence_time is not None:
             ax_e.axvline(report.t[0] + report.convergence_time, color="C2", lw=0.8, ls=":",
                          label=f"converged {report.convergence_time:.2f} s")
-            ax_e.legend(fontsize=7)
+        else:
+            ax_e.text(0.99, 0.95, "not converged", transform=ax_e.transAxes, ha="right", va="top",
+                      fontsize=7, color="C3")
         if report.convergence_threshold is not None:
-            ax_e.axhline(report.convergence_threshold * 1e3, color="0.6", lw=0.6, ls="--")
+            ax_e.axhline(report.convergence_threshold * 1e3, color="0.6", lw=0.6, ls="--",
+                         label=f"threshold {report.convergence_threshold * 1e3:.1f} mm")
+            ax_e.legend(fontsize=7)
         ax_e.set_ylabel("tip error [mm]")
         ax_e.grid(alpha=0.3)
 

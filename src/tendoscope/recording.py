@@ -61,8 +61,9 @@ one of
 
 - an *actuator row*: every ``y`` and ``u``/``T`` cell filled; the mocap cells are filled
   too when a mocap sample has the same time stamp, empty otherwise;
-- a *mocap row*: every actuator cell empty, at least one complete ``tip_*`` or ``m<i>_*``
-  triple filled.
+- a *mocap row*: every actuator cell empty, at least one ``tip_*`` or ``m<i>_*`` cell
+  filled. (A mocap row whose triples are all unusable -- occluded markers written as an
+  incomplete triple such as ``t,,,0.24,,0.01`` -- is a mocap dropout, not an actuator gap.)
 
 A row may have fewer cells than the header (missing trailing cells are empty), never more.
 The observer runs at the actuator rows' own sample times; mocap rows are ground truth only.
@@ -83,12 +84,14 @@ not for tendons 1..n, both ``u`` and ``T``, an incomplete ``m<i>`` triple, marke
 matching ``# markers:`` comment), a row with more cells than the header, a time cell that
 is empty, non-numeric or not finite, time not strictly increasing, values that look like
 millimetres (``|y| > max_length_change``, default ``0.4 L`` or 0.1 m without a robot
-length; a position coordinate ``> max_position``, default ``3 L`` or 1 m), and fewer than two
-usable actuator rows.
+length; a position coordinate ``> max_position``, default ``3 L`` or 1 m: see
+:func:`length_change_limit` and :func:`position_limit`, which :mod:`tendoscope.identify`
+uses too), and fewer than two usable actuator rows.
 
 Actuator problems within a row -- an empty cell next to filled ones, a non-numeric or
 non-finite cell, a pushing force ``u > force_tolerance`` or a negative tension
-``T < -force_tolerance``, a row with nothing but ``t`` -- make the row *bad*. Bad rows are
+``T < -force_tolerance``, a row with nothing but ``t`` (no actuator and no mocap cell) --
+make the row *bad* (its usable mocap triples, if any, are kept). Bad rows are
 skipped with a :class:`RecordingWarning` when they are isolated (no two consecutive
 actuator rows bad) and no more than ``max_skip_fraction`` (default 1 %, at least one row)
 of the actuator rows; otherwise the load fails with an :class:`InputError` naming the first
@@ -97,14 +100,19 @@ bad row and column. A force within the load-cell noise of zero, ``0 < u <= force
 tension, counted in :attr:`Recording.clipped_forces` and reported in a warning.
 
 Mocap problems -- an incomplete, non-numeric or non-finite ``tip_*``/``m<i>_*`` triple
-(dropouts, occlusions) -- drop that triple (``NaN`` in the arrays) with a warning.
-Every skipped sample, actuator or mocap, is listed in :attr:`Recording.skipped` with its
-line, column, value and reason.
+(dropouts, occlusions) -- drop that triple (``NaN`` in the arrays) with a warning naming
+the line and column. They never count against the actuator rows' ``max_skip_fraction``,
+whether the row also has actuator data or not (a mocap row left without any usable triple
+is dropped as a whole, counted once per bad triple). Every skipped sample, actuator or
+mocap, is listed in :attr:`Recording.skipped` with its line, column, value and reason.
 
 Writing
 -------
 :func:`save_recording` writes this format atomically (a temporary file in the target
 directory, then :func:`os.replace`), so a failed write never leaves a half-written file.
+The directory must exist (:func:`atomic_write` does not create directories). Mocap samples
+without any finite triple (dropouts, ``NaN`` in the arrays) are not written, except as the
+empty mocap cells of an actuator row at the same time.
 """
 
 from __future__ import annotations
@@ -128,6 +136,12 @@ DEFAULT_FORCE_TOLERANCE = 0.05
 
 DEFAULT_MAX_SKIP_FRACTION = 0.01
 """Largest fraction of actuator rows that may be skipped (isolated bad rows) [-]."""
+
+LENGTH_CHANGE_LIMIT = (0.4, 0.1)
+"""Unit check of tendon length changes: ``|y| <= 0.4 L`` (0.1 m without a robot length) [m]."""
+
+POSITION_LIMIT = (3.0, 1.0)
+"""Unit check of measured positions: ``|coordinate| <= 3 L`` (1 m without a robot length) [m]."""
 
 _TIP = ("tip_x", "tip_y", "tip_z")
 _AX = ("x", "y", "z")
@@ -359,6 +373,53 @@ def parse_vector(field_, text, n, unit, path=None):
     return _parse_vector(field_, text, n, unit, path)
 
 
+def length_change_limit(robot_length: float | None = None, override: float | None = None) -> float:
+    """Largest plausible tendon length change [m] (:data:`LENGTH_CHANGE_LIMIT`); larger
+    values look like millimetres."""
+    if override is not None:
+        return float(override)
+    f, default = LENGTH_CHANGE_LIMIT
+    return f * robot_length if robot_length is not None else default
+
+
+def position_limit(robot_length: float | None = None, override: float | None = None) -> float:
+    """Largest plausible position coordinate [m] (:data:`POSITION_LIMIT`); larger values
+    look like millimetres."""
+    if override is not None:
+        return float(override)
+    f, default = POSITION_LIMIT
+    return f * robot_length if robot_length is not None else default
+
+
+def pad_row(path, lineno: int, cells: list[str], ncol: int) -> list[str]:
+    """``cells`` padded with empty cells to the header's ``ncol``; :class:`InputError` for a
+    row with more cells than the header."""
+    if len(cells) > ncol:
+        raise InputError(_where(path, lineno), f"{len(cells)} cells",
+                         f"at most {ncol} cells (one per header column)")
+    return cells + [""] * (ncol - len(cells)) if len(cells) < ncol else cells
+
+
+def number_cell(path, lineno: int, column: str, text: str, unit: str, *, nonneg: bool = False) -> float:
+    """A required finite number in a cell (:class:`InputError` naming line and column)."""
+    v, prob = _num(text)
+    if prob:
+        what = "a finite number" if prob == "not finite" else "a number"
+        raise InputError(_where(path, lineno, column), text, f"{what} [{unit}]")
+    if nonneg and v < 0:
+        raise InputError(_where(path, lineno, column), v, f"a number >= 0 [{unit}]")
+    return v
+
+
+def check_position(path, lineno: int, column: str, v: float, limit: float) -> float:
+    """``v`` [m] unless it exceeds the unit-check ``limit`` (:func:`position_limit`)."""
+    if abs(v) > limit:
+        raise InputError(_where(path, lineno, column), v,
+                         f"a position within {limit:g} m of the base [m] "
+                         "(values this large look like millimetres)")
+    return v
+
+
 
 # --------------------------------------------------------------------------- loading
 
@@ -385,12 +446,8 @@ def load_recording(path, n_tendons: int | None = None, *, robot_length: float | 
     """
     p = os.fspath(path)
     metadata, header, header_line, rows = read_table(p, "recording")
-    if robot_length is not None:
-        ymax = 0.4 * robot_length if max_length_change is None else max_length_change
-        pmax = 3.0 * robot_length if max_position is None else max_position
-    else:
-        ymax = 0.1 if max_length_change is None else max_length_change
-        pmax = 1.0 if max_position is None else max_position
+    ymax = length_change_limit(robot_length, max_length_change)
+    pmax = position_limit(robot_length, max_position)
 
     if header is None:
         raise InputError(_where(p), "no header line", "a header row of column names (t, y1, u1 or T1, ...)")
@@ -483,11 +540,7 @@ def load_recording(path, n_tendons: int | None = None, *, robot_length: float | 
     clipped = 0
     t_prev, line_prev = -math.inf, None
     for lineno, cells in rows:
-        if len(cells) > ncol:
-            raise InputError(_where(p, lineno), f"{len(cells)} cells",
-                             f"at most {ncol} cells (one per header column)")
-        if len(cells) < ncol:
-            cells = cells + [""] * (ncol - len(cells))
+        cells = pad_row(p, lineno, cells, ncol)
         tc = cells[cols["t"]]
         tv, prob = _num(tc)
         if prob:
@@ -498,12 +551,14 @@ def load_recording(path, n_tendons: int | None = None, *, robot_length: float | 
         t_prev, line_prev = tv, lineno
         # ------- mocap triples
         pos = []
-        any_pos = False
+        any_pos = False        # a usable triple
+        any_mocap = False      # any mocap cell filled (usable or not)
         for name, idx in triples:
             raw = [cells[j] for j in idx]
             if all(c == "" for c in raw):
                 pos.append(None)
                 continue
+            any_mocap = True
             vals = [_num(c) for c in raw]
             probs = [(a, c, pr) for a, c, (_, pr) in zip(_AX, raw, vals, strict=True) if pr]
             if probs:
@@ -515,19 +570,19 @@ def load_recording(path, n_tendons: int | None = None, *, robot_length: float | 
                 continue
             v = [x for x, _ in vals]
             for a, x in zip(_AX, v, strict=True):
-                if abs(x) > pmax:
-                    raise InputError(_where(p, lineno, f"{name}_{a}"), x,
-                                     f"a position within {pmax:g} m of the base [m] "
-                                     "(values this large look like millimetres)")
+                check_position(p, lineno, f"{name}_{a}", x, pmax)
             pos.append(v)
             any_pos = True
         # ------- actuator cells
         raw = [cells[j] for j in act_idx]
         filled = [c != "" for c in raw]
         if not any(filled):
-            if any_pos:
-                mt_list.append(tv)
-                mp_list.append(pos)
+            if any_mocap:
+                # a mocap row: its bad triples are already in mocap_skips (counted once,
+                # never as an actuator gap); keep it if any triple is usable
+                if any_pos:
+                    mt_list.append(tv)
+                    mp_list.append(pos)
                 continue
             bad_flags.append(True)
             bad_rows.append(SkippedSample(lineno, tv, act_names[0], "", "row without data (gap)", "actuator"))
@@ -562,6 +617,9 @@ def load_recording(path, n_tendons: int | None = None, *, robot_length: float | 
         if problem is not None:
             bad_flags.append(True)
             bad_rows.append(SkippedSample(lineno, tv, problem[0], problem[1], problem[2], "actuator"))
+            if any_pos:   # the mocap sample of a bad actuator row is still ground truth
+                mt_list.append(tv)
+                mp_list.append(pos)
             continue
         bad_flags.append(False)
         t_list.append(tv)
@@ -638,13 +696,24 @@ def _file_mode(path) -> int:
         return 0o666 & ~mask
 
 
+def check_output_file(path, field: str = "output file") -> str:
+    """``path`` if a file can be created there: its directory exists (and is a directory)
+    and ``path`` itself is not a directory; :class:`InputError` naming ``field`` otherwise.
+    Directories are never created."""
+    p = os.fspath(path)
+    d = os.path.dirname(os.path.abspath(p))
+    if not os.path.isdir(d) or os.path.isdir(p):
+        raise InputError(field, p, "a file path in an existing directory")
+    return p
+
+
 def atomic_write(path, write, suffix: str = ".tmp") -> str:
     """Create ``path`` atomically: ``write(tmp_path)`` fills a temporary file in the same
     directory, which then replaces ``path`` with :func:`os.replace` (the old file, if any,
-    stays intact when anything fails). Returns the path."""
-    p = os.fspath(path)
+    stays intact when anything fails). Returns the path. The directory must exist
+    (:func:`check_output_file`: :class:`InputError` otherwise; none is created)."""
+    p = check_output_file(path)
     d = os.path.dirname(os.path.abspath(p))
-    os.makedirs(d, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(p) + ".", suffix=suffix, dir=d)
     os.close(fd)
     try:
@@ -676,7 +745,9 @@ def save_recording(path, rec: Recording, *, tension_columns: bool = False,
     """Write ``rec`` in the recording CSV format, atomically.
 
     Actuator samples and mocap samples are merged by time (rows with equal time stamps,
-    to within ``0.5e-{t_decimals}`` s, become one row). ``tension_columns`` writes
+    to within ``0.5e-{t_decimals}`` s, become one row). A mocap sample with no finite
+    triple (a dropout) is not written unless an actuator sample has its time (its cells
+    are then empty). ``tension_columns`` writes
     ``T1..Tn`` instead of ``u1..un``. Metadata: ``rec.metadata`` (``markers`` is rewritten
     from ``rec.marker_X``). Numbers are written with fixed decimals: ``t`` [s], ``y`` [m],
     forces [N], positions [m].
@@ -706,7 +777,12 @@ def save_recording(path, rec: Recording, *, tension_columns: bool = False,
     for k in range(rec.n_samples):
         keys.setdefault(int(round(rec.t[k] * scale)), [None, None])[0] = k
     for j in range(len(rec.mocap_t)):
-        keys.setdefault(int(round(rec.mocap_t[j] * scale)), [None, None])[1] = j
+        key = int(round(rec.mocap_t[j] * scale))
+        usable = (has_tip and bool(np.all(np.isfinite(rec.tip[j])))) or \
+            (nm > 0 and bool(np.any(np.all(np.isfinite(rec.markers[j]), axis=1))))
+        if not usable and key not in keys:
+            continue   # a dropout with no actuator sample at its time: nothing to write
+        keys.setdefault(key, [None, None])[1] = j
 
     def fmt(fmt_, v):
         s = fmt_.format(v)
