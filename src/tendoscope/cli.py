@@ -106,16 +106,16 @@ def parse_floats(field: str, text: str, n: int | None = None, unit: str | tuple[
 
 
 def check_output_path(field: str, path: str | None) -> None:
-    """Raise :class:`InputError` unless ``path`` can be created as a file: its directory
-    exists and ``path`` is not a directory. Call before a long run, not after it."""
+    """Raise :class:`InputError` unless ``path`` (if given) can be created as a file in an
+    existing, writable directory. Call it before a long run, not after it."""
     import os
 
     if path is None:
         return
-    d = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(d) or os.path.isdir(path):
-        raise InputError(field, path, "a file path in an existing directory")
-    if not os.access(d, os.W_OK):
+    from .recording import check_output_file
+
+    check_output_file(path, field)
+    if not os.access(os.path.dirname(os.path.abspath(path)), os.W_OK):
         raise InputError(field, path, "a file path in a writable directory")
 
 
