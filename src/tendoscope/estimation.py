@@ -268,7 +268,7 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
         run = obs.run(recording.t, recording.y_a, recording.u_a, progress=progress)
         caught = [str(w.message) for w in wlist]
     n = model.n
-    tip = np.array([model.tip(q)[0] for q in run.q])
+    tip = run.tip()
     # ---- ground truth
     t = run.t
     tt = recording.truth_t
