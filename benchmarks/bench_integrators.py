@@ -1,4 +1,4 @@
-"""Benchmark of tendoscope.integrators on a stiff mechanical test problem.
+"""Benchmark of tendoscope.simulation.integrators on a stiff mechanical test problem.
 
 Problem: a chain of N masses (default 10, state size 2N = 20) fixed at the
 base, with alternating links: soft springs with cubic hardening and light
@@ -29,10 +29,10 @@ from pathlib import Path
 import numpy as np
 
 try:
-    import tendoscope.integrators as ti
+    import tendoscope.simulation.integrators as ti
 except ImportError:  # run from a checkout without installing
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
-    import tendoscope.integrators as ti
+    import tendoscope.simulation.integrators as ti
 
 from scipy.integrate import solve_ivp
 

@@ -1,4 +1,4 @@
-"""Benchmark of the filter-ARE solver (tendoscope.observers.riccati) against scipy.
+"""Benchmark of the filter-ARE solver (tendoscope.estimation.riccati) against scipy.
 
 Filter ARE  0 = F P + P F^T - P C^T R^-1 C P + Q,  F = A + alpha I.
 For each (n, m) it times, in microseconds per call:
@@ -33,7 +33,7 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 import scipy.linalg  # noqa: E402
 
-from tendoscope.observers import riccati as ric  # noqa: E402
+from tendoscope.estimation import riccati as ric  # noqa: E402
 
 ALPHA = 0.2
 

@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 
 from tendoscope import cli
-from tendoscope.cli import Command, main
-from tendoscope.robot import preset
-from tendoscope.robotfile import loads_robot
+from tendoscope.cli import Command, common, main
+from tendoscope.model.robotfile import loads_robot
+from tendoscope.setups import preset
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "robots" / "paper-3tendon.toml"
@@ -40,7 +40,7 @@ def test_statics_json_keys_and_shapes(capsys):
     assert len(d["q"]) == 3 and d["basis"] == "ky=2" and d["robot"] == "paper-1tendon"
     assert d["converged"] is True and isinstance(d["iterations"], int)
     assert len(d["tip_position"]) == 3 and len(d["tendon_length_change"]) == 1
-    assert len(d["shape"]) == cli.SHAPE_STATIONS and all(len(row) == 4 for row in d["shape"])
+    assert len(d["shape"]) == common.SHAPE_STATIONS and all(len(row) == 4 for row in d["shape"])
     assert d["shape"][0] == [0.0, 0.0, 0.0, 0.0]
     assert d["shape"][-1][0] == pytest.approx(0.25)
     # the shape uses its own uniform grid: same tip up to the quadrature error (~microns)
@@ -172,7 +172,7 @@ def test_help_documents_units_and_frames(capsys):
 
 
 def test_not_converged_exits_2_after_printing_json(capsys, monkeypatch):
-    import tendoscope.statics as statics
+    import tendoscope.simulation.statics as statics
 
     real = statics.solve_statics
 

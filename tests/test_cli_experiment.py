@@ -8,9 +8,10 @@ import os
 import numpy as np
 import pytest
 
-from tendoscope import estimation, identify
 from tendoscope.cli import main
-from tendoscope.experiment import example_path
+from tendoscope.experiment import evaluation as estimation
+from tendoscope.experiment import identify
+from tendoscope.experiment.synthetic import example_path
 
 REC = "t,y1,u1,tip_x,tip_y,tip_z\n" + "".join(
     f"{k * 0.01:.2f},-0.00001,-0.2" + (",0.2499,0.0,-0.003\n" if k % 2 == 0 else "\n") for k in range(20))
@@ -107,7 +108,7 @@ def test_estimate_example_defaults_to_the_identified_robot(monkeypatch, capsys):
         main(["estimate", "example", "--no-progress"])
     robot = seen["model"].robot
     assert robot.name == "prototype-identified"
-    from tendoscope.robotfile import load_robot
+    from tendoscope.model.robotfile import load_robot
 
     assert robot == load_robot(example_path("identified"))
     with pytest.raises(SystemExit):
@@ -121,9 +122,9 @@ def test_estimate_example_defaults_to_the_identified_robot(monkeypatch, capsys):
 def test_shipped_identified_robot_is_the_identification_of_the_shipped_data():
     """data/prototype-identified.toml: the prototype's geometry with E, rho, mu, eta as
     `tendoscope identify example` finds them (close to, but not, the true values)."""
-    from tendoscope.identify import with_parameters
-    from tendoscope.robot import prototype_robot
-    from tendoscope.robotfile import load_robot
+    from tendoscope.experiment.identify import with_parameters
+    from tendoscope.model.robotfile import load_robot
+    from tendoscope.setups.prototype import prototype_robot
 
     r = load_robot(example_path("identified"))
     with open(example_path("truth"), encoding="utf-8") as fh:

@@ -6,10 +6,11 @@ model in the limit of many disks, straight-rod statics and the power balance."""
 import numpy as np
 import pytest
 
-from tendoscope.disks import DiskRouting
-from tendoscope.model import GVSModel
-from tendoscope.robot import PAPER_ROD, DiskTendon, LinearRouting, RadialRouting, Robot, Tendon
-from tendoscope.statics import solve_statics
+from tendoscope.model.disks import DiskRouting
+from tendoscope.model.gvs import GVSModel
+from tendoscope.model.robot import DiskTendon, LinearRouting, RadialRouting, Robot, Tendon
+from tendoscope.setups.paper import PAPER_ROD
+from tendoscope.simulation.statics import solve_statics
 
 L = PAPER_ROD.L
 FRAC = 0.9

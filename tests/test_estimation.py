@@ -1,5 +1,5 @@
 """Estimation over a recording: a short synthetic recording made here with a small plant
-(tendoscope.simulate, its own basis), written and read back through the CSV format, then
+(tendoscope.simulation.simulate, its own basis), written and read back through the CSV format, then
 estimated with a smaller observer started from the straight rod. Checked against the
 plant's own trajectory: finite estimates, the documented JSON keys, an error that falls
 after convergence; plus CSV output, plots, and the shipped example."""
@@ -13,15 +13,15 @@ import sys
 import numpy as np
 import pytest
 
-from tendoscope import cli_experiment
-from tendoscope.estimation import convergence_time, estimate_recording, write_estimates
-from tendoscope.experiment import EXAMPLE_FILES, PROTOTYPE_GRAVITY, data_path, example_path
-from tendoscope.model import GVSModel, Loads
-from tendoscope.recording import Recording, load_recording, save_recording
-from tendoscope.robot import prototype_robot
-from tendoscope.robotfile import save_robot
-from tendoscope.simulate import simulate
-from tendoscope.statics import solve_statics
+from tendoscope.cli import experiment as cli_experiment
+from tendoscope.experiment.evaluation import convergence_time, estimate_recording, write_estimates
+from tendoscope.experiment.recording import Recording, load_recording, save_recording
+from tendoscope.experiment.synthetic import EXAMPLE_FILES, data_path, example_path
+from tendoscope.model.gvs import GVSModel, Loads
+from tendoscope.model.robotfile import save_robot
+from tendoscope.setups.prototype import PROTOTYPE_GRAVITY, prototype_robot
+from tendoscope.simulation.simulate import simulate
+from tendoscope.simulation.statics import solve_statics
 
 ROBOT = prototype_robot(n_disks=5)
 PLANT = "ky=3,ex=0"
@@ -203,7 +203,7 @@ def test_no_ground_truth_gives_null_errors(recording_file, tmp_path, capsys):
 
 def test_wrong_tendon_count_is_an_input_error(recording_file):
     from tendoscope.errors import InputError
-    from tendoscope.robot import preset
+    from tendoscope.setups import preset
 
     p, _ = recording_file
     rec = load_recording(p, 1)
@@ -212,8 +212,8 @@ def test_wrong_tendon_count_is_an_input_error(recording_file):
 
 
 def test_physics_modules_do_not_import_matplotlib():
-    code = ("import sys; import tendoscope.recording, tendoscope.estimation, tendoscope.identify, "
-            "tendoscope.experiment, tendoscope.cli_experiment; "
+    code = ("import sys; import tendoscope.experiment.recording, tendoscope.experiment.evaluation, tendoscope.experiment.identify, "
+            "tendoscope.experiment.synthetic, tendoscope.cli.experiment; "
             "sys.exit('matplotlib' in sys.modules)")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
     assert subprocess.run([sys.executable, "-c", code], env=env).returncode == 0

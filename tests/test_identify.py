@@ -3,8 +3,8 @@
 Not circular: the data are made here with a *richer* model than the fits use (static tests
 with the plant basis ``ky=6,ex=2``, 9 DoF, fitted with the default ``ky=5,ex=1``; the free
 response simulated with ``ky=5,ex=1`` and fitted with the default ``ky=3,ex=0``), with the
-tip weight as an explicit point force per test (solve_statics, poses; tendoscope.simulate
-with a time-dependent load scale), not with tendoscope.identify, and written to / read from
+tip weight as an explicit point force per test (solve_statics, poses; tendoscope.simulation.simulate
+with a time-dependent load scale), not with tendoscope.experiment.identify, and written to / read from
 the documented CSV formats. Stated tolerances (they include the bias of the smaller fit
 basis): E, rho within 1 %, mu within 5 % (truncation bias about -2.3 % noise-free), eta
 within 2 %, and each within 4 sigma of its reported uncertainty.
@@ -22,7 +22,7 @@ from scipy.integrate import quad
 from scipy.optimize import brentq
 
 from tendoscope.errors import InputError
-from tendoscope.identify import (
+from tendoscope.experiment.identify import (
     FreeResponse,
     ModelFamily,
     StaticTests,
@@ -36,10 +36,11 @@ from tendoscope.identify import (
     save_static_tests,
     with_parameters,
 )
-from tendoscope.model import GVSModel, Loads, PointLoad
-from tendoscope.robot import Robot, Rod, Taper, prototype_robot
-from tendoscope.simulate import simulate
-from tendoscope.statics import solve_statics
+from tendoscope.model.gvs import GVSModel, Loads, PointLoad
+from tendoscope.model.robot import Robot, Rod, Taper
+from tendoscope.setups.prototype import prototype_robot
+from tendoscope.simulation.simulate import simulate
+from tendoscope.simulation.statics import solve_statics
 
 G = (0.0, 0.0, -9.81)
 PLANT = "ky=6,ex=2"          # static data (fits: the default IDENTIFY_BASIS ky=5,ex=1)
@@ -167,7 +168,7 @@ def test_bad_identification_files(tmp_path):
 
 def test_millimetre_limit_is_the_recordings(tmp_path):
     """Coordinates beyond 3 L (1 m without a robot length) look like millimetres, as in
-    tendoscope.recording."""
+    tendoscope.experiment.recording."""
     p = tmp_path / "s.csv"
     p.write_text("# markers: 0.125\nmass_kg,m1_x,m1_z\n0.01,0.8,-0.01\n")
     assert load_static_tests(p).markers[0, 0, 0] == 0.8                  # within 1 m
@@ -268,7 +269,7 @@ def test_reported_sigma_matches_the_scatter_over_noise_seeds():
 def test_eta_from_the_logarithmic_decrement_of_a_modal_free_response():
     """A uniform cantilever without gravity, a tip force P released at t = 0. With the
     model's Kelvin-Voigt convention (bending stress ``E eps + 3 eta eps_dot``, see
-    tendoscope.robot.Rod) mode n obeys ``a'' + 2 zeta_n w_n a' + w_n^2 a = 0`` with
+    tendoscope.model.robot.Rod) mode n obeys ``a'' + 2 zeta_n w_n a' + w_n^2 a = 0`` with
     ``zeta_n = 3 eta w_n / (2 E)``: the first mode's logarithmic decrement
     ``Lambda = 2 pi zeta_1 / sqrt(1 - zeta_1^2)`` gives ``eta = 2 E zeta_1 / (3 w_1)``.
     The response is the analytic modal sum (first four Euler-Bernoulli modes)."""

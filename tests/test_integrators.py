@@ -1,4 +1,4 @@
-"""Tests of tendoscope.integrators, each against an independent exact answer."""
+"""Tests of tendoscope.simulation.integrators, each against an independent exact answer."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from tendoscope.integrators import (
+from tendoscope.simulation.integrators import (
     INTEGRATORS,
     RECOMMENDED,
     RK4,

@@ -7,10 +7,12 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import eigh
 
-from tendoscope.basis import StrainBasis
-from tendoscope.model import GVSModel, Loads, PointLoad
-from tendoscope.robot import PAPER_ROD, RadialRouting, Robot, Rod, Taper, Tendon, preset
-from tendoscope.statics import residual, residual_jacobian, solve_statics
+from tendoscope.model.basis import StrainBasis
+from tendoscope.model.gvs import GVSModel, Loads, PointLoad
+from tendoscope.model.robot import RadialRouting, Robot, Rod, Taper, Tendon
+from tendoscope.setups import preset
+from tendoscope.setups.paper import PAPER_ROD
+from tendoscope.simulation.statics import residual, residual_jacobian, solve_statics
 
 RNG = np.random.default_rng(1234)
 

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from tendoscope.inputs import Waveform
-from tendoscope.model import GVSModel, Loads
-from tendoscope.observers.observability import observability_at, pbh_test
-from tendoscope.observers.sdre import SDREObserver
-from tendoscope.robot import preset
-from tendoscope.simulate import simulate
-from tendoscope.statics import solve_statics
+from tendoscope.estimation.observability import observability_at, pbh_test
+from tendoscope.estimation.sdre import SDREObserver
+from tendoscope.model.gvs import GVSModel, Loads
+from tendoscope.setups import preset
+from tendoscope.simulation.inputs import Waveform
+from tendoscope.simulation.simulate import simulate
+from tendoscope.simulation.statics import solve_statics
 
 G = Loads(gravity=(0.0, 0.0, -9.81))
 
@@ -135,8 +135,8 @@ def test_riccati_along_observer_trajectory_matches_scipy(one_tendon_case):
     """The warm-started solver on the real SDC matrices along a trajectory vs scipy."""
     from scipy.linalg import solve_continuous_are
 
-    from tendoscope.observers.riccati import RiccatiSolver
-    from tendoscope.observers.sdc import sdc_form
+    from tendoscope.estimation.riccati import RiccatiSolver
+    from tendoscope.estimation.sdc import sdc_form
 
     m, sim = one_tendon_case
     n2 = 2 * m.n
@@ -163,8 +163,8 @@ def test_differential_riccati_variant(one_tendon_case):
         assert np.all(err[sim.t >= 2.0] < 1e-3), mode
     obs = runs["differential"][0]
     assert np.linalg.eigvalsh(obs.P).min() > 0
-    from tendoscope.observers.riccati import solve_filter_are
-    from tendoscope.observers.sdc import sdc_form
+    from tendoscope.estimation.riccati import solve_filter_are
+    from tendoscope.estimation.sdc import sdc_form
 
     s = sdc_form(m, obs.x, sim.u_a[-1])
     P_alg = solve_filter_are(s.A, s.C, obs.Q, obs.R, obs.alpha).P

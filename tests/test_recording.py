@@ -9,7 +9,12 @@ import numpy as np
 import pytest
 
 from tendoscope.errors import InputError
-from tendoscope.recording import Recording, RecordingWarning, load_recording, save_recording
+from tendoscope.experiment.recording import (
+    Recording,
+    RecordingWarning,
+    load_recording,
+    save_recording,
+)
 
 HEAD = "t,y1,u1,tip_x,tip_y,tip_z"
 

@@ -1,4 +1,4 @@
-"""Tests of tendoscope.observers.riccati against scipy.linalg.solve_continuous_are.
+"""Tests of tendoscope.estimation.riccati against scipy.linalg.solve_continuous_are.
 
 Filter ARE: 0 = F P + P F^T - P C^T R^-1 C P + Q with F = A + alpha I; scipy solves the
 dual control ARE, so the reference is solve_continuous_are(a=F.T, b=C.T, q=Q, r=R).
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from tendoscope.observers.riccati import (
+from tendoscope.estimation.riccati import (
     RiccatiResult,
     RiccatiSolver,
     pbh_detectability,
@@ -310,7 +310,7 @@ def test_semidefinite_Q(n):
 @pytest.mark.parametrize("n", [3, 6, 12, 20])
 def test_lyapunov_kernels_against_scipy(n):
     # the compiled Lyapunov solvers used inside Newton-Kleinman
-    from tendoscope.observers import riccati as ric
+    from tendoscope.estimation import riccati as ric
 
     rng = np.random.default_rng(40 + n)
     M = rng.standard_normal((n, n))

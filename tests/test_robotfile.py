@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from tendoscope.errors import InputError
-from tendoscope.robot import (
-    PRESETS,
+from tendoscope.model.robot import (
     DiskTendon,
     FunctionRouting,
     LinearRouting,
@@ -20,9 +19,15 @@ from tendoscope.robot import (
     Rod,
     Taper,
     Tendon,
-    preset,
 )
-from tendoscope.robotfile import dump_robot, load_robot, loads_robot, resolve_robot, save_robot
+from tendoscope.model.robotfile import (
+    dump_robot,
+    load_robot,
+    loads_robot,
+    resolve_robot,
+    save_robot,
+)
+from tendoscope.setups import PRESETS, preset
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "robots" / "paper-3tendon.toml"
 

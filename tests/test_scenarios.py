@@ -5,8 +5,8 @@ import json
 
 import numpy as np
 
-from tendoscope import scenarios
 from tendoscope.cli import main
+from tendoscope.studies import paper as scenarios
 
 
 def test_fig2a_converges_within_2s_for_all_four_bases(monkeypatch, capsys):

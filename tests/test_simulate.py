@@ -3,10 +3,11 @@ agreement of the integrators on the stiff GVS model."""
 
 import numpy as np
 
-from tendoscope.inputs import Waveform, parse_input
-from tendoscope.model import GVSModel, Loads
-from tendoscope.robot import Robot, Rod, preset
-from tendoscope.simulate import simulate
+from tendoscope.model.gvs import GVSModel, Loads
+from tendoscope.model.robot import Robot, Rod
+from tendoscope.setups import preset
+from tendoscope.simulation.inputs import Waveform, parse_input
+from tendoscope.simulation.simulate import simulate
 
 
 def total_energy(m, sim):

@@ -1,0 +1,83 @@
+"""Small dense linear-algebra kernels (numba) for the observer's hot loop."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# Pade (6, 6) coefficients of exp: c_k = (12 - k)! 6! / (12! k! (6 - k)!)
+_PADE6 = np.array([1.0, 0.5, 5.0 / 44.0, 1.0 / 66.0, 1.0 / 792.0, 1.0 / 15840.0, 1.0 / 665280.0])
+
+
+@njit(cache=True)
+def expm(A):
+    """Matrix exponential by scaling and squaring with a (6, 6) Pade approximant after
+    scaling to ``||A||_1 <= 0.5`` (truncation error below 1e-16 relative)."""
+    n = A.shape[0]
+    nrm = 0.0
+    for j in range(n):
+        s = 0.0
+        for i in range(n):
+            s += abs(A[i, j])
+        nrm = max(nrm, s)
+    sq = 0
+    if nrm > 0.5:
+        sq = int(np.ceil(np.log2(nrm / 0.5)))
+    X = A / (2.0**sq)
+    c = _PADE6
+    I = np.eye(n)
+    X2 = X @ X
+    X4 = X2 @ X2
+    X6 = X4 @ X2
+    U = X @ (c[1] * I + c[3] * X2 + c[5] * X4)
+    V = c[0] * I + c[2] * X2 + c[4] * X4 + c[6] * X6
+    E = np.linalg.solve(V - U, V + U)
+    for _ in range(sq):
+        E = np.ascontiguousarray(E) @ np.ascontiguousarray(E)
+    return E
+
+
+@njit(cache=True)
+def affine_flow(A, b0, b1, h, x0):
+    """Exact solution at ``s = h`` of ``x' = A x + b0 + (b1 - b0) s / h``, ``x(0) = x0``,
+    from one exponential of ``h [[A, (b1-b0)/h, b0], [0, 0, 1], [0, 0, 0]]`` acting on
+    ``[x0; 0; 1]`` (first-order-hold input)."""
+    n = A.shape[0]
+    Z = np.zeros((n + 2, n + 2))
+    for i in range(n):
+        for j in range(n):
+            Z[i, j] = h * A[i, j]
+        Z[i, n] = b1[i] - b0[i]
+        Z[i, n + 1] = h * b0[i]
+    Z[n, n + 1] = h
+    E = expm(Z)
+    x = np.empty(n)
+    for i in range(n):
+        acc = E[i, n + 1]
+        for j in range(n):
+            acc += E[i, j] * x0[j]
+        x[i] = acc
+    return x
+
+
+@njit(cache=True)
+def observer_flow(A, B, Cy, z, K, u0, u1, y0, y1, h, x0):
+    """One frozen-coefficient observer step (see :mod:`tendoscope.estimation.sdre`):
+    ``x' = (A - K Cy) x + B u(s) + K (y(s) - z)`` with ``u``, ``y`` linear from ``(u0, y0)``
+    to ``(u1, y1)`` over ``[0, h]``; exact, by :func:`affine_flow`."""
+    n = A.shape[0]
+    m = Cy.shape[0]
+    Acl = A.copy()
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for k in range(m):
+                acc += K[i, k] * Cy[k, j]
+            Acl[i, j] -= acc
+    b0 = B @ u0
+    b1 = B @ u1
+    for i in range(n):
+        for k in range(m):
+            b0[i] += K[i, k] * (y0[k] - z[k])
+            b1[i] += K[i, k] * (y1[k] - z[k])
+    return affine_flow(Acl, b0, b1, h, x0)

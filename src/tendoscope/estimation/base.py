@@ -1,0 +1,152 @@
+"""The estimator interface shared by all observers (SDRE now; EKF/UKF later).
+
+An estimator is fed one sample at a time, at the sensor rate::
+
+    est = observer.update(t, y_a, u_a[, u_e])      # -> Estimate
+
+``t`` [s] increasing; ``y_a`` tendon length changes [m] (deformed minus rest, negative when
+reeled in); ``u_a`` actuator forces [N] (negative = pulling, ``u_a = -T``); ``u_e`` scales
+of the known external loads (default ones). The batch path :meth:`Estimator.run` feeds a
+whole recording through the same :meth:`update`.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from tendoscope.errors import InputError
+from tendoscope.model.gvs import GVSModel
+
+STATUS_OK = "ok"
+STATUS_FALLBACK = "gain_fallback"   # Riccati failed: last valid gain kept
+STATUS_NO_GAIN = "no_gain"          # Riccati failed and no valid gain yet: open-loop prediction
+STATUS_DIVERGED = "diverged"        # propagation gave non-finite numbers: estimate held
+STATUSES = (STATUS_OK, STATUS_FALLBACK, STATUS_NO_GAIN, STATUS_DIVERGED)
+
+
+@dataclass
+class Estimate:
+    """One estimate at time ``t`` [s]: ``q``, ``qdot`` (generalised coordinates and rates,
+    units as in :mod:`tendoscope.model.basis`), ``status`` (one of :data:`STATUSES`) and a
+    ``message`` explaining a non-ok status. ``model`` gives the shape on demand."""
+
+    t: float
+    q: np.ndarray
+    qdot: np.ndarray
+    status: str
+    message: str
+    model: GVSModel
+
+    @property
+    def x(self) -> np.ndarray:
+        return np.concatenate([self.q, self.qdot])
+
+    def tip_position(self) -> np.ndarray:
+        """Estimated tip position [m], spatial frame."""
+        return self.model.tip(self.q)[0]
+
+    def tip_pose(self):
+        """Estimated tip ``(position [m], rotation)`` in the spatial frame."""
+        return self.model.tip(self.q)
+
+    def shape(self, n_stations: int = 41):
+        """Estimated centre line ``(X (n,), r (n, 3))`` [m]."""
+        return self.model.shape(self.q, n_stations)
+
+
+@dataclass
+class EstimationRun:
+    """Estimates over a recording: ``t`` (K,), ``q``/``qdot`` (K, n), ``status`` (K,) and
+    ``wall_time`` [s] of the estimation alone (one-off JIT compilation excluded)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+    status: np.ndarray
+    messages: list
+    wall_time: float
+    model: GVSModel
+
+    @property
+    def real_time_ratio(self) -> float:
+        d = self.t[-1] - self.t[0]
+        return self.wall_time / d if d > 0 else float("nan")
+
+    def tip(self) -> np.ndarray:
+        """Estimated tip positions (K, 3) [m]."""
+        return np.array([self.model.tip(q)[0] for q in self.q])
+
+
+class Estimator(abc.ABC):
+    """Abstract online state estimator for a :class:`~tendoscope.model.gvs.GVSModel`."""
+
+    name = "estimator"
+
+    def __init__(self, model: GVSModel):
+        self.model = model
+
+    @abc.abstractmethod
+    def reset(self, x0=None, t0: float | None = None) -> None:
+        """Restart from the initial estimate ``x0 = [q, qdot]`` (default straight, at rest)."""
+
+    @abc.abstractmethod
+    def update(self, t: float, y_a, u_a, u_e=None) -> Estimate:
+        """Take one sample and return the estimate at ``t``."""
+
+    def warmup(self) -> float:
+        """Compile / load the numeric kernels without changing the estimate; returns the
+        time it took [s]. :meth:`run` calls it before timing, so that ``wall_time`` and
+        the real-time ratio do not include one-off JIT compilation."""
+        return 0.0
+
+    def _check_sample(self, t, y_a, u_a, u_e):
+        m = self.model
+        y = np.asarray(y_a, dtype=float).reshape(-1)
+        u = np.asarray(u_a, dtype=float).reshape(-1)
+        if y.shape != (m.n_a,):
+            raise InputError("y_a", y.tolist(), f"{m.n_a} tendon length changes [m]")
+        if u.shape != (m.n_a,):
+            raise InputError("u_a", u.tolist(), f"{m.n_a} actuator forces [N]")
+        if not all(map(math.isfinite, y.tolist())):
+            raise InputError("y_a", y.tolist(), "finite tendon length changes [m]")
+        if not all(map(math.isfinite, u.tolist())):
+            raise InputError("u_a", u.tolist(), "finite actuator forces [N]")
+        if not math.isfinite(t):
+            raise InputError("t", t, "a finite time [s]")
+        ue = m._ones_e if u_e is None else np.asarray(u_e, dtype=float).reshape(-1)
+        if ue.shape != (m.n_e,) or not all(map(math.isfinite, ue.tolist())):
+            raise InputError("u_e", ue.tolist(), f"{m.n_e} finite external-load scales")
+        return float(t), y, u, ue
+
+    def run(self, t, y_a, u_a, u_e=None, progress=None) -> EstimationRun:
+        """Estimate over a whole recording (arrays over samples: ``t`` (K,), ``y_a`` and
+        ``u_a`` (K, n_a), ``u_e`` (K, n_e) or None). Feeds :meth:`update` sample by sample;
+        ``wall_time`` counts the estimation alone."""
+        t = np.asarray(t, dtype=float)
+        K = len(t)
+        y_a = np.asarray(y_a, dtype=float).reshape(K, -1)
+        u_a = np.asarray(u_a, dtype=float).reshape(K, -1)
+        n = self.model.n
+        Q = np.empty((K, n))
+        Qd = np.empty((K, n))
+        st = np.empty(K, dtype=object)
+        msgs = []
+        every = max(1, K // 100)
+        self.jit_time = self.warmup()
+        wall = 0.0
+        for k in range(K):
+            ue = None if u_e is None else u_e[k]
+            t0 = time.perf_counter()
+            e = self.update(t[k], y_a[k], u_a[k], ue)
+            wall += time.perf_counter() - t0
+            Q[k], Qd[k], st[k] = e.q, e.qdot, e.status
+            if e.status != STATUS_OK and (not msgs or msgs[-1][1] != e.message):
+                msgs.append((e.t, e.message))
+            if progress is not None and (k % every == 0 or k == K - 1):
+                progress((k + 1) / K)
+        return EstimationRun(t, Q, Qd, st.astype(str), msgs, wall, self.model)

@@ -1,0 +1,238 @@
+"""SDRE observer (paper Section III.B, eqs. 16-18).
+
+    xhat' = A(xhat) xhat + B(xhat) u + K(xhat) (y - C(xhat) xhat - z(xhat))
+    K = P C^T R^-1,   0 = (A + alpha I) P + P (A + alpha I)^T - P C^T R^-1 C P + Q
+
+Discretisation between samples (documented choice)
+--------------------------------------------------
+At each new sample ``t_k`` the interval ``[t_{k-1}, t_k]`` is split into ``substeps``
+equal parts. On each part the SDC matrices, the Riccati solution and the gain are frozen at
+the current estimate, and the resulting *linear* observer ODE
+
+    xhat' = (A - K C) xhat + B u(s) + K (y(s) - z)
+
+is solved exactly with one matrix exponential, with ``u`` and ``y`` interpolated linearly
+between the two samples (first-order hold). The exponential is exact for the stiff linear
+part, so the update is stable for any sample period; the only approximation is freezing the
+state dependence over one part (first order in the step). The test
+``test_observer_discretisation_matches_continuous`` compares this with a tight-tolerance
+integration of the continuous observer (Riccati solved at every right-hand-side call).
+
+Variant ``riccati="differential"`` (the paper's Section III.B title): instead of solving the
+algebraic equation (18) at every sample, ``P`` is carried along as a state of the observer
+and advanced by the differential Riccati equation
+``P' = (A + alpha I) P + P (A + alpha I)^T - P C^T R^-1 C P + Q`` with the same frozen
+coefficients, solved exactly over each part through the exponential of the Hamiltonian
+``[[F, Q], [C^T R^-1 C, -F^T]]`` (``P = X Y^-1``). It starts from the algebraic solution at
+the initial estimate. ``P`` then lags the state-dependent algebraic solution by the
+Riccati dynamics' own time scale instead of following it instantly; both converge on the
+same scenarios (``test_differential_riccati_variant``).
+
+When the Riccati equation has no stabilising solution at the current estimate (the pair
+``(C, A + alpha I)`` is not detectable there) the observer keeps the last valid gain
+(status ``gain_fallback``), or, before any valid gain exists, uses no correction (status
+``no_gain``); a :class:`RuntimeWarning` names the time and the cause once per episode.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+from tendoscope.errors import InputError
+from tendoscope.estimation._linalg import expm, observer_flow
+from tendoscope.estimation.base import (
+    STATUS_DIVERGED,
+    STATUS_FALLBACK,
+    STATUS_NO_GAIN,
+    STATUS_OK,
+    Estimate,
+    Estimator,
+)
+from tendoscope.estimation.riccati import RiccatiSolver
+from tendoscope.estimation.sdc import sdc_form
+from tendoscope.model.gvs import GVSModel
+from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R  # noqa: F401,E402
+
+
+def _weight(W, size, name):
+    W = np.asarray(W, dtype=float)
+    if W.ndim == 0:
+        W = float(W) * np.eye(size)
+    elif W.ndim == 1:
+        W = np.diag(W)
+    if W.shape != (size, size) or not np.all(np.isfinite(W)):
+        raise InputError(name, W.shape, f"a scalar, a diagonal of {size} or a {size}x{size} matrix")
+    if np.linalg.eigvalsh(0.5 * (W + W.T)).min() <= 0:
+        raise InputError(name, "not positive definite", "a symmetric positive definite weight")
+    return W
+
+
+class SDREObserver(Estimator):
+    """Online SDRE observer for ``model``.
+
+    Parameters
+    ----------
+    model : GVSModel
+        The observer's model (its loads are the known external forces).
+    Q, R : float, array
+        Weights (paper: ``Q = 10 I``, ``R = 0.1 I``), in the units of ``x = [q, qdot]`` and
+        ``y_a`` [m].
+    alpha : float
+        Prescribed decay rate shift [1/s] (paper: 1).
+    x0 : array, optional
+        Initial estimate ``[q, qdot]`` (default straight at rest).
+    substeps : int
+        Frozen-coefficient parts per sample interval (default 1).
+    riccati : {"algebraic", "differential"}
+        Solve eq. (18) at every sample (default), or integrate the differential Riccati
+        equation alongside the estimate (see the module docstring).
+    """
+
+    name = "sdre"
+
+    def __init__(self, model: GVSModel, Q=PAPER_Q, R=PAPER_R, alpha=PAPER_ALPHA, x0=None,
+                 substeps: int = 1, riccati: str = "algebraic"):
+        super().__init__(model)
+        if riccati not in ("algebraic", "differential"):
+            raise InputError("riccati", riccati, "'algebraic' or 'differential'")
+        self.riccati_mode = riccati
+        n2 = 2 * model.n
+        self.Q = _weight(Q, n2, "Q")
+        self.R = _weight(R, model.n_a, "R")
+        if not np.isfinite(alpha) or alpha < 0:
+            raise InputError("alpha", alpha, "a decay-rate shift >= 0 [1/s]")
+        self.alpha = float(alpha)
+        if int(substeps) < 1:
+            raise InputError("substeps", substeps, "an integer >= 1")
+        self.substeps = int(substeps)
+        self._Rinv = np.linalg.inv(self.R)
+        self.riccati = RiccatiSolver(n2, model.n_a, self.Q, self.R, self.alpha)
+        self.reset(x0)
+
+    def reset(self, x0=None, t0=None):
+        n2 = 2 * self.model.n
+        x0 = np.zeros(n2) if x0 is None else np.asarray(x0, dtype=float).reshape(-1)
+        if x0.shape != (n2,) or not np.all(np.isfinite(x0)):
+            raise InputError("x0", x0.shape, f"a finite initial estimate [q, qdot] of {n2} values")
+        self.x = x0.copy()
+        self.t = t0
+        self._prev = None  # (y, u_a, u_e) of the previous sample
+        self.K = None      # last valid gain
+        self._episode = False
+        self.riccati.reset()
+        self.last_riccati = None
+        self.P = None  # differential mode: the Riccati state
+
+    def warmup(self) -> float:
+        """Run every kernel of :meth:`update` once at the current estimate, leaving the
+        estimate unchanged; returns the time taken [s] (the JIT compile on first use)."""
+        import time
+
+        t0 = time.perf_counter()
+        na = self.model.n_a
+        w = np.concatenate([np.zeros(na), self.model._ones_e])
+        for _ in range(2):  # cold then warm-started Riccati paths
+            K, s, _res = self.gain(self.x, w[:na], w[na:])
+        if K is None:
+            K = np.zeros((2 * self.model.n, na))
+        y = np.zeros(na)
+        observer_flow(s.A, s.B, s.C, s.z, K, w, w, y, y, 1e-3, self.x)
+        self.riccati.reset()
+        return time.perf_counter() - t0
+
+    def gain(self, x, u_a=None, u_e=None):
+        """``(K, sdc, riccati_result)`` at ``x``: the observer gain ``K = P C^T R^-1``
+        (``None`` if the Riccati equation has no stabilising solution there)."""
+        s = sdc_form(self.model, x, u_a, u_e)
+        if self.riccati_mode == "differential" and self.P is not None:
+            return self.P @ (s.C.T @ self._Rinv), s, None
+        res = self.riccati.solve(s.A, s.C)
+        K = res.P @ (s.C.T @ self._Rinv) if res.ok else None
+        if K is not None and self.riccati_mode == "differential":
+            self.P = res.P.copy()
+        return K, s, res
+
+    def _advance_P(self, s, h):
+        """Differential mode: ``P(h)`` of the frozen-coefficient Riccati ODE, exactly."""
+        N = self.P.shape[0]
+        F = s.A + self.alpha * np.eye(N)
+        G = s.C.T @ self._Rinv @ s.C
+        Ham = np.block([[F, self.Q], [G, -F.T]])
+        E = expm(h * Ham)
+        X = E[:N, :N] @ self.P + E[:N, N:]
+        Y = E[N:, :N] @ self.P + E[N:, N:]
+        P = np.linalg.solve(Y.T, X.T).T
+        P = 0.5 * (P + P.T)
+        if np.all(np.isfinite(P)):
+            self.P = P
+
+    def update(self, t, y_a, u_a, u_e=None) -> Estimate:
+        t, y, u, ue = self._check_sample(t, y_a, u_a, u_e)
+        n = self.model.n
+        if self._prev is None:
+            self.t = t
+            self._prev = (y, u, ue)
+            return Estimate(t, self.x[:n].copy(), self.x[n:].copy(), STATUS_OK, "", self.model)
+        if not t > self.t:
+            raise InputError("t", t, f"a time later than the previous sample ({self.t} s)")
+        y0, u0, ue0 = self._prev
+        w0 = np.concatenate([u0, ue0])
+        w1 = np.concatenate([u, ue])
+        m = self.substeps
+        h = (t - self.t) / m
+        status, msg = STATUS_OK, ""
+        x = self.x
+        na = self.model.n_a
+        for j in range(m):
+            # first-order hold of inputs and outputs over this part of the interval
+            if m == 1:
+                wa, wb, ya, yb = w0, w1, y0, y
+            else:
+                a0, a1 = j / m, (j + 1) / m
+                wa, wb = w0 + a0 * (w1 - w0), w0 + a1 * (w1 - w0)
+                ya, yb = y0 + a0 * (y - y0), y0 + a1 * (y - y0)
+            K, s, res = self.gain(x, wa[:na], wa[na:])
+            self.last_riccati = res
+            if K is None:
+                if self.K is not None:
+                    K, status = self.K, STATUS_FALLBACK
+                    msg = f"t = {t:.4f} s: Riccati failed ({res.status}: {res.message}); keeping the last valid gain"
+                else:
+                    K, status = np.zeros((2 * n, na)), STATUS_NO_GAIN
+                    msg = f"t = {t:.4f} s: Riccati failed ({res.status}: {res.message}); no valid gain yet, open-loop prediction"
+                if not self._episode:
+                    warnings.warn(msg, RuntimeWarning, stacklevel=2)
+                    self._episode = True
+            else:
+                self.K = K
+                self._episode = False
+            xn = observer_flow(s.A, s.B, s.C, s.z, K, wa, wb, ya, yb, h, x)
+            if self.P is not None and self.riccati_mode == "differential":
+                self._advance_P(s, h)
+            if not math.isfinite(float(xn @ xn)):
+                status = STATUS_DIVERGED
+                msg = f"t = {t:.4f} s: observer propagation gave non-finite values; estimate held"
+                warnings.warn(msg, RuntimeWarning, stacklevel=2)
+                break
+            x = xn
+        self.x = x
+        self.t = t
+        self._prev = (y, u, ue)
+        return Estimate(t, x[:n].copy(), x[n:].copy(), status, msg, self.model)
+
+    def continuous_rhs(self, y_fun, u_fun, ue_fun=None):
+        """Right-hand side ``f(t, xhat)`` of the continuous observer (eq. 16) with the
+        Riccati equation solved at every call, for reference integrations."""
+
+        def f(t, x):
+            ua = u_fun(t)
+            ue = None if ue_fun is None else ue_fun(t)
+            K, s, res = self.gain(x, ua, ue)
+            if K is None:
+                K = self.K
+            return s.A @ x + s.drift + K @ (y_fun(t) - s.C @ x - s.z)
+
+        return f

@@ -1,0 +1,439 @@
+"""Numeric kernels of the GVS model (numba). Private: use :class:`tendoscope.model.gvs.GVSModel`.
+
+Grid layout: ``N`` nodes ``X_0 = 0 < X_1 < ... < X_{N-1} = L`` (Gauss points, the end points
+and any inserted load/disk points). Interval ``k`` (``1..N-1``) of length ``H[k-1]`` is
+advanced by one 4th-order Zanna-collocation Magnus step using ``Phi`` and ``xi_star`` at
+``X_{k-1} + (1/2 -+ sqrt(3)/6) H``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from tendoscope.model.lie import (
+    FM,
+    Adinv_apply,
+    ad_apply,
+    ad_vec,
+    adT_apply,
+    expmap,
+    tangent_coeffs,
+)
+
+_ZC = math.sqrt(3.0) / 12.0
+
+
+@njit(cache=True, fastmath=FM)
+def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
+    """Recursive kinematics.
+
+    Writes for every node: rotation ``R`` (N,3,3) and position ``r`` (N,3) of the
+    cross-section frame in the spatial frame [m]; if ``want_J`` the body Jacobian
+    ``J`` (N,6,n) (``eta = J qdot``, body-frame twist [rad/s, m/s]); if ``want_Jd`` its time
+    derivative ``Jd = dJ/dt`` along ``qdot`` (full matrix, exact for the discrete model).
+    """
+    n = q.shape[0]
+    N = H.shape[0] + 1
+    for i in range(3):
+        for j in range(3):
+            R[0, i, j] = 1.0 if i == j else 0.0
+        r[0, i] = 0.0
+    if want_J:
+        J[0, :, :] = 0.0
+    if want_Jd:
+        Jd[0, :, :] = 0.0
+    xi1 = np.empty(6)
+    xi2 = np.empty(6)
+    tmp = np.empty(6)
+    Om = np.empty(6)
+    Rs = np.empty((3, 3))
+    rs = np.empty(3)
+    f = np.empty(4)
+    g = np.empty(4)
+    Z = np.empty((6, n))
+    T1 = np.empty((6, n))
+    T2 = np.empty((6, n))
+    A = np.empty((5, 6, n))
+    E = np.empty((6, n))
+    S = np.empty((6, n))
+    Sd = np.empty((6, n))
+    Jt = np.empty((6, n))
+    Omd = np.empty(6)
+    p1 = np.empty(6)
+    p2 = np.empty(6)
+    Sq = np.empty(6)
+    for k in range(1, N):
+        h = H[k - 1]
+        P1 = Phi1[k - 1]
+        P2 = Phi2[k - 1]
+        for i in range(6):
+            a = xs1[k - 1, i]
+            b = xs2[k - 1, i]
+            for j in range(n):
+                a += P1[i, j] * q[j]
+                b += P2[i, j] * q[j]
+            xi1[i] = a
+            xi2[i] = b
+        ad_vec(xi1, xi2, tmp)
+        ch2 = _ZC * h * h
+        for i in range(6):
+            Om[i] = 0.5 * h * (xi1[i] + xi2[i]) + ch2 * tmp[i]
+        theta = expmap(Om, Rs, rs)
+        for i in range(3):
+            acc = r[k - 1, i]
+            for m in range(3):
+                acc += R[k - 1, i, m] * rs[m]
+            r[k, i] = acc
+            for j in range(3):
+                acc = 0.0
+                for m in range(3):
+                    acc += R[k - 1, i, m] * Rs[m, j]
+                R[k, i, j] = acc
+        if not want_J:
+            continue
+        # Z = dOmega/dq
+        ad_apply(xi1, P2, T1)
+        ad_apply(xi2, P1, T2)
+        for i in range(6):
+            for j in range(n):
+                Z[i, j] = 0.5 * h * (P1[i, j] + P2[i, j]) + ch2 * (T1[i, j] - T2[i, j])
+        tangent_coeffs(theta, f, g)
+        A[0] = Z
+        for m in range(1, 5):
+            ad_apply(Om, A[m - 1], A[m])
+        for i in range(6):
+            for j in range(n):
+                S[i, j] = A[0, i, j] + f[0] * A[1, i, j] + f[1] * A[2, i, j] \
+                    + f[2] * A[3, i, j] + f[3] * A[4, i, j]
+                Jt[i, j] = J[k - 1, i, j] + S[i, j]
+        Adinv_apply(Rs, rs, Jt, J[k])
+        if not want_Jd:
+            continue
+        # Omd = Z qd; p1 = Phi1 qd; p2 = Phi2 qd
+        for i in range(6):
+            a = 0.0
+            b = 0.0
+            c = 0.0
+            s = 0.0
+            for j in range(n):
+                a += Z[i, j] * qd[j]
+                b += P1[i, j] * qd[j]
+                c += P2[i, j] * qd[j]
+                s += S[i, j] * qd[j]
+            Omd[i] = a
+            p1[i] = b
+            p2[i] = c
+            Sq[i] = s
+        wdot = Om[0] * Omd[0] + Om[1] * Omd[1] + Om[2] * Omd[2]
+        # Tdot Z = sum_i g_i wdot ad^i Z + f_i E_i, E_1 = B A0, E_i = B A_{i-1} + ad E_{i-1}
+        ad_apply(Omd, A[0], E)
+        for i in range(6):
+            for j in range(n):
+                Sd[i, j] = g[0] * wdot * A[1, i, j] + f[0] * E[i, j]
+        for m in range(2, 5):
+            ad_apply(Om, E, T1)
+            ad_apply(Omd, A[m - 1], T2)
+            for i in range(6):
+                for j in range(n):
+                    E[i, j] = T1[i, j] + T2[i, j]
+                    Sd[i, j] += g[m - 1] * wdot * A[m, i, j] + f[m - 1] * E[i, j]
+        # Zd = c h^2 (ad(P1 qd) P2 - ad(P2 qd) P1); Sd += T Zd
+        ad_apply(p1, P2, T1)
+        ad_apply(p2, P1, T2)
+        for i in range(6):
+            for j in range(n):
+                E[i, j] = ch2 * (T1[i, j] - T2[i, j])
+                Sd[i, j] += E[i, j]
+        for m in range(4):
+            ad_apply(Om, E, T1)
+            for i in range(6):
+                for j in range(n):
+                    E[i, j] = T1[i, j]
+                    Sd[i, j] += f[m] * T1[i, j]
+        # Jd_k = Ad^-1 (Jd_{k-1} + Sd - ad(S qd) (J_{k-1} + S))
+        ad_apply(Sq, Jt, T1)
+        for i in range(6):
+            for j in range(n):
+                T2[i, j] = Jd[k - 1, i, j] + Sd[i, j] - T1[i, j]
+        Adinv_apply(Rs, rs, T2, Jd[k])
+
+
+@njit(cache=True, fastmath=FM)
+def tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya):
+    """Continuous tendons (paper eqs. 11-13) at the nodes.
+
+    ``W_t`` (N, nt) tendon quadrature weights [m]; ``td``/``tdd`` (N, nt, 3) the hole
+    offset ``d`` [m] and ``d' = dd/dX`` [-] in the local frame; ``l0`` (nt,) rest lengths.
+    Writes ``Ba`` (n, nt) and ``ya`` (nt,) = deformed minus rest path length [m].
+    """
+    N = Phi_n.shape[0]
+    n = q.shape[0]
+    nt = W_t.shape[1]
+    xi = np.empty(6)
+    pa = np.empty(6)
+    Ba[:, :] = 0.0
+    for k in range(nt):
+        ya[k] = -l0[k]
+    for node in range(N):
+        P = Phi_n[node]
+        have = False
+        for k in range(nt):
+            if W_t[node, k] != 0.0:
+                have = True
+        if not have:
+            continue
+        for i in range(6):
+            a = xsn[node, i]
+            for j in range(n):
+                a += P[i, j] * q[j]
+            xi[i] = a
+        for k in range(nt):
+            w = W_t[node, k]
+            if w == 0.0:
+                continue
+            d0, d1, d2 = td[node, k, 0], td[node, k, 1], td[node, k, 2]
+            # p = v + w x d + d'
+            p0 = xi[3] + xi[1] * d2 - xi[2] * d1 + tdd[node, k, 0]
+            p1 = xi[4] + xi[2] * d0 - xi[0] * d2 + tdd[node, k, 1]
+            p2 = xi[5] + xi[0] * d1 - xi[1] * d0 + tdd[node, k, 2]
+            nrm = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+            t0, t1, t2 = p0 / nrm, p1 / nrm, p2 / nrm
+            pa[0] = d1 * t2 - d2 * t1
+            pa[1] = d2 * t0 - d0 * t2
+            pa[2] = d0 * t1 - d1 * t0
+            pa[3] = t0
+            pa[4] = t1
+            pa[5] = t2
+            ya[k] += w * nrm
+            for j in range(n):
+                acc = 0.0
+                for i in range(6):
+                    acc += P[i, j] * pa[i]
+                Ba[j, k] += w * acc
+
+
+@njit(cache=True, fastmath=FM)
+def tendon_force_jacobian(q, u, W_t, Phi_n, xsn, td, tdd, out):
+    """``out = d(Ba(q) u)/dq`` (n, n) for the continuous tendons (exact)."""
+    N = Phi_n.shape[0]
+    n = q.shape[0]
+    nt = W_t.shape[1]
+    xi = np.empty(6)
+    G6 = np.zeros((6, 6))
+    Dx = np.zeros((3, 3))
+    out[:, :] = 0.0
+    for node in range(N):
+        P = Phi_n[node]
+        for i in range(6):
+            a = xsn[node, i]
+            for j in range(n):
+                a += P[i, j] * q[j]
+            xi[i] = a
+        G6[:, :] = 0.0
+        have = False
+        for k in range(nt):
+            w = W_t[node, k]
+            if w == 0.0:
+                continue
+            have = True
+            d = td[node, k]
+            p = np.empty(3)
+            p[0] = xi[3] + xi[1] * d[2] - xi[2] * d[1] + tdd[node, k, 0]
+            p[1] = xi[4] + xi[2] * d[0] - xi[0] * d[2] + tdd[node, k, 1]
+            p[2] = xi[5] + xi[0] * d[1] - xi[1] * d[0] + tdd[node, k, 2]
+            nrm = math.sqrt(p[0] ** 2 + p[1] ** 2 + p[2] ** 2)
+            t = p / nrm
+            # dt/dp = (I - t t^T)/|p| ; dp/dxi = [-d^, I] ; Phi_a = [d^ t; t]
+            Dx[0, 0] = 0.0
+            Dx[0, 1] = -d[2]
+            Dx[0, 2] = d[1]
+            Dx[1, 0] = d[2]
+            Dx[1, 1] = 0.0
+            Dx[1, 2] = -d[0]
+            Dx[2, 0] = -d[1]
+            Dx[2, 1] = d[0]
+            Dx[2, 2] = 0.0
+            Pm = (np.eye(3) - np.outer(t, t)) / nrm
+            dp = np.zeros((3, 6))
+            dp[:, 0:3] = -Dx
+            dp[:, 3:6] = np.eye(3)
+            dt = Pm @ dp  # (3, 6)
+            G6[0:3, :] += w * u[k] * (Dx @ dt)
+            G6[3:6, :] += w * u[k] * dt
+        if have:
+            out += P.T @ G6 @ P
+
+
+@njit(cache=True, fastmath=FM)
+def assemble_dynamics(qd, W, Ms, R, J, Jd, grav, M, C, Fg):
+    """Mass matrix ``M = sum W J^T Ms J``, Coriolis matrix
+    ``C = sum W J^T (Ms Jd + (Ms ad_eta - ad_eta^T Ms) J)`` with ``eta = J qd`` (so
+    ``C qd`` is exact and ``dM/dt - 2 C`` is skew-symmetric) and gravity
+    ``Fg = sum W J^T [0; rho A R^T g]`` [N or N*m per unit of q].
+
+    ``Ms`` (N, 6) is the diagonal of the cross-section inertia ``rho diag(I, A)``.
+    Pass ``C`` of shape (0, 0) to skip it (then ``Jd`` is not read).
+    """
+    N = W.shape[0]
+    n = J.shape[2]
+    want_C = C.shape[0] > 0
+    M[:, :] = 0.0
+    if want_C:
+        C[:, :] = 0.0
+    Fg[:] = 0.0
+    MsJ = np.empty((6, n))
+    Y = np.empty((6, n))
+    T1 = np.empty((6, n))
+    eta = np.empty(6)
+    loc = np.empty(3)
+    gnz = grav[0] != 0.0 or grav[1] != 0.0 or grav[2] != 0.0
+    for k in range(N):
+        w = W[k]
+        if w == 0.0:
+            continue
+        Jk = J[k]
+        for i in range(6):
+            for j in range(n):
+                MsJ[i, j] = Ms[k, i] * Jk[i, j]
+        for a in range(n):
+            for b in range(a, n):
+                acc = 0.0
+                for i in range(6):
+                    acc += Jk[i, a] * MsJ[i, b]
+                M[a, b] += w * acc
+        if gnz:
+            for i in range(3):
+                loc[i] = Ms[k, 3] * (R[k, 0, i] * grav[0] + R[k, 1, i] * grav[1] + R[k, 2, i] * grav[2])
+            for j in range(n):
+                Fg[j] += w * (Jk[3, j] * loc[0] + Jk[4, j] * loc[1] + Jk[5, j] * loc[2])
+        if want_C:
+            Jdk = Jd[k]
+            for i in range(6):
+                acc = 0.0
+                for j in range(n):
+                    acc += Jk[i, j] * qd[j]
+                eta[i] = acc
+            # Y = Ms Jd + Ms ad_eta J - ad_eta^T (Ms J)
+            ad_apply(eta, Jk, Y)
+            adT_apply(eta, MsJ, T1)
+            for i in range(6):
+                for j in range(n):
+                    Y[i, j] = Ms[k, i] * (Jdk[i, j] + Y[i, j]) - T1[i, j]
+            for a in range(n):
+                for b in range(n):
+                    acc = 0.0
+                    for i in range(6):
+                        acc += Jk[i, a] * Y[i, b]
+                    C[a, b] += w * acc
+    for a in range(n):
+        for b in range(a):
+            M[a, b] = M[b, a]
+
+
+@njit(cache=True, fastmath=FM)
+def point_wrenches(idx, wrench, spatial, R, J, out):
+    """Generalised forces of point wrenches, one column each: ``out[:, j] = J(X_j)^T F_j``
+    with ``F_j = [R^T m; R^T f]`` for a spatial-frame wrench ``[m; f]`` (moment about the
+    cross-section origin), or ``F_j`` itself when given in the local frame."""
+    n = J.shape[2]
+    F = np.empty(6)
+    for c in range(idx.shape[0]):
+        k = idx[c]
+        if spatial[c]:
+            for i in range(3):
+                F[i] = R[k, 0, i] * wrench[c, 0] + R[k, 1, i] * wrench[c, 1] + R[k, 2, i] * wrench[c, 2]
+                F[3 + i] = R[k, 0, i] * wrench[c, 3] + R[k, 1, i] * wrench[c, 4] + R[k, 2, i] * wrench[c, 5]
+        else:
+            for i in range(6):
+                F[i] = wrench[c, i]
+        for j in range(n):
+            acc = 0.0
+            for i in range(6):
+                acc += J[k, i, j] * F[i]
+            out[j, c] = acc
+
+
+@njit(cache=True, fastmath=FM)
+def evaluate_all(q, qd, want_C, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn,
+                 W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Ba, ya):
+    """One fused call: kinematics, ``M``, ``C`` (if ``want_C``), gravity ``Fg``, point-load
+    columns ``Bpl`` and continuous-tendon ``Ba``, ``ya`` (see the individual kernels)."""
+    kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, True, want_C)
+    if want_C:
+        assemble_dynamics(qd, W, Ms, R, J, Jd, grav, M, C, Fg)
+    else:
+        assemble_dynamics(qd, W, Ms, R, J, Jd, grav, M, C[:0, :0], Fg)
+    if pl_idx.shape[0] > 0:
+        point_wrenches(pl_idx, pl_wrench, pl_spatial, R, J, Bpl)
+    if W_t.shape[1] > 0:
+        tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya)
+
+
+@njit(cache=True, fastmath=FM)
+def accelerations(q, qd, u_a, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav,
+                  Phi_n, xsn, W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, K, D, M, C, Fg,
+                  Bpl, Ba, ya):
+    """Forward dynamics (eq. 14) for models whose tendons are all continuous:
+    ``qdd = M^-1 (Ba u_a + Be u_e - (C + D) qd - K q)``."""
+    evaluate_all(q, qd, True, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn,
+                 W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Ba, ya)
+    n = q.shape[0]
+    rhs = np.empty(n)
+    c0 = 1 if has_grav else 0
+    for i in range(n):
+        acc = 0.0
+        if has_grav:
+            acc += Fg[i] * u_e[0]
+        for j in range(Bpl.shape[1]):
+            acc += Bpl[i, j] * u_e[c0 + j]
+        for j in range(Ba.shape[1]):
+            acc += Ba[i, j] * u_a[j]
+        for j in range(n):
+            acc -= (C[i, j] + D[i, j]) * qd[j] + K[i, j] * q[j]
+        rhs[i] = acc
+    return np.linalg.solve(M, rhs)
+
+
+@njit(cache=True, fastmath=FM)
+def sdc_matrices(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn, W_t, td,
+                 tdd, l0, pl_idx, pl_wrench, pl_spatial, K, D, has_grav, M, C, Fg, Bpl, Ba, ya,
+                 A, B, Cy, z):
+    """SDC form (paper eq. 15) for models whose tendons are all continuous: writes
+    ``A`` (2n, 2n), ``B`` (2n, n_a + n_e), ``Cy = [Ba^T, 0]`` (n_a, 2n) and ``z = z_a``."""
+    evaluate_all(q, qd, True, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn,
+                 W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Ba, ya)
+    n = q.shape[0]
+    na = Ba.shape[1]
+    ne = B.shape[1] - na
+    rhs = np.empty((n, 2 * n + na + ne))
+    for i in range(n):
+        for j in range(n):
+            rhs[i, j] = K[i, j]
+            rhs[i, n + j] = C[i, j] + D[i, j]
+        for j in range(na):
+            rhs[i, 2 * n + j] = Ba[i, j]
+        c0 = 2 * n + na
+        if has_grav:
+            rhs[i, c0] = Fg[i]
+            c0 += 1
+        for j in range(Bpl.shape[1]):
+            rhs[i, c0 + j] = Bpl[i, j]
+    sol = np.linalg.solve(M, rhs)
+    A[:, :] = 0.0
+    B[:, :] = 0.0
+    Cy[:, :] = 0.0
+    for i in range(n):
+        A[i, n + i] = 1.0
+        for j in range(2 * n):
+            A[n + i, j] = -sol[i, j]
+        for j in range(na + ne):
+            B[n + i, j] = sol[i, 2 * n + j]
+    for k in range(na):
+        acc = ya[k]
+        for i in range(n):
+            Cy[k, i] = Ba[i, k]
+            acc -= Ba[i, k] * q[i]
+        z[k] = acc

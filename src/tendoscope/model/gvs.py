@@ -1,0 +1,488 @@
+"""The GVS Cosserat-rod model of a tendon-driven soft manipulator (paper Section II).
+
+``GVSModel(robot, basis, loads)`` discretises the rod once (quadrature, basis values,
+cross-section matrices, tendon routing at the nodes) and then evaluates, at any state,
+
+    M(q) qdd + (C(q, qd) + D) qd + K q = Ba(q) u_a + Be(q) u_e          (eqs. 8-10)
+    y_a = Ba(q)^T q + z_a(q)                                            (eqs. 12-13)
+
+with the numeric kernels of :mod:`tendoscope.model._kernels`.
+
+Units: SI. ``q`` as documented in :mod:`tendoscope.model.basis` (angles in rad for angular
+modes, dimensionless strains otherwise); ``u_a`` actuator forces [N], negative = pulling
+(tension ``T = -u_a``); ``y_a`` tendon length change inside the robot [m], deformed minus
+rest, so negative when the tendon is reeled in. Spatial frame: base at the origin, rest
+axis along +x.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tendoscope.errors import InputError, check_finite
+from tendoscope.model import _kernels as kern
+from tendoscope.model.basis import XI_STAR, StrainBasis
+from tendoscope.model.robot import DiskTendon, Robot, Tendon
+
+_C1 = 0.5 - math.sqrt(3.0) / 6.0
+_C2 = 0.5 + math.sqrt(3.0) / 6.0
+
+
+# --------------------------------------------------------------------------- loads
+
+
+@dataclass(frozen=True)
+class PointLoad:
+    """A point wrench at arc length ``X`` [m]: ``force`` [N] and ``moment`` [N*m] (about the
+    cross-section origin), expressed in the ``frame`` ``"spatial"`` (default) or ``"local"``
+    (the cross-section frame, following the body)."""
+
+    X: float
+    force: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    moment: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    frame: str = "spatial"
+
+    def __post_init__(self):
+        check_finite("point_load.X", self.X, nonneg=True, unit="m")
+        f = tuple(check_finite(f"point_load.force[{i}]", v, unit="N") for i, v in enumerate(self.force))
+        m = tuple(check_finite(f"point_load.moment[{i}]", v, unit="N*m") for i, v in enumerate(self.moment))
+        if len(f) != 3 or len(m) != 3:
+            raise InputError("point_load", (self.force, self.moment), "3-vectors force [N] and moment [N*m]")
+        object.__setattr__(self, "force", f)
+        object.__setattr__(self, "moment", m)
+        if self.frame not in ("spatial", "local"):
+            raise InputError("point_load.frame", self.frame, "'spatial' or 'local'")
+
+    @property
+    def wrench(self) -> np.ndarray:
+        return np.array(self.moment + self.force)
+
+
+@dataclass(frozen=True)
+class Loads:
+    """Known external loads, written as ``F(q) = Be(q) u_e`` (eq. 9): one column of ``Be``
+    for gravity (if non-zero) and one per point load; ``u_e`` scales each (default 1)."""
+
+    gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    points: tuple[PointLoad, ...] = field(default_factory=tuple)
+
+    def __post_init__(self):
+        g = tuple(check_finite(f"gravity[{i}]", v, unit="m/s^2") for i, v in enumerate(self.gravity))
+        if len(g) != 3:
+            raise InputError("gravity", self.gravity, "a 3-vector gx,gy,gz [m/s^2]")
+        object.__setattr__(self, "gravity", g)
+        object.__setattr__(self, "points", tuple(self.points))
+
+    @property
+    def has_gravity(self) -> bool:
+        return any(v != 0.0 for v in self.gravity)
+
+    @property
+    def n_inputs(self) -> int:
+        return int(self.has_gravity) + len(self.points)
+
+    def names(self) -> list[str]:
+        out = ["gravity"] if self.has_gravity else []
+        return out + [f"point@{p.X:g}m" for p in self.points]
+
+
+# --------------------------------------------------------------------------- grids
+
+
+@dataclass
+class _Grid:
+    X: np.ndarray      # (N,) node arc lengths [m]
+    H: np.ndarray      # (N-1,)
+    Phi1: np.ndarray   # (N-1, 6, n)
+    Phi2: np.ndarray
+    xs1: np.ndarray    # (N-1, 6)
+    xs2: np.ndarray
+
+
+def _make_grid(X, basis: StrainBasis, L: float) -> _Grid:
+    X = np.asarray(X, dtype=float)
+    H = np.diff(X)
+    X1 = X[:-1] + _C1 * H
+    X2 = X[:-1] + _C2 * H
+    P1 = np.ascontiguousarray(basis.evaluate(X1, L))
+    P2 = np.ascontiguousarray(basis.evaluate(X2, L))
+    xs = np.tile(XI_STAR, (len(H), 1))
+    return _Grid(X, np.ascontiguousarray(H), P1, P2, xs.copy(), xs.copy())
+
+
+def default_n_gauss(basis: StrainBasis) -> int:
+    """Default number of Gauss points on the rod: ``max(8, max_degree + 6)``."""
+    return max(8, basis.max_degree + 6)
+
+
+# --------------------------------------------------------------------------- results
+
+
+@dataclass
+class ModelState:
+    """Everything the model says at one state ``(q, qdot)``.
+
+    ``M, C, D, K`` (n, n); ``Ba`` (n, n_a) [m or m*rad per unit q]; ``Be`` (n, n_e);
+    ``F = Be u_e`` (n,); ``y_a`` (n_a,) [m]; ``z_a = y_a - Ba^T q`` (n_a,) [m].
+    """
+
+    q: np.ndarray
+    qdot: np.ndarray
+    M: np.ndarray
+    C: np.ndarray | None
+    D: np.ndarray
+    K: np.ndarray
+    Ba: np.ndarray
+    Be: np.ndarray
+    F: np.ndarray
+    y_a: np.ndarray
+    z_a: np.ndarray
+
+
+# --------------------------------------------------------------------------- model
+
+
+class GVSModel:
+    """Discretised GVS model of ``robot`` with strain ``basis`` under known ``loads``.
+
+    Parameters
+    ----------
+    robot : Robot
+    basis : StrainBasis or str
+        e.g. ``"ky=4,ex=4"`` (the paper's 10-DoF model).
+    loads : Loads, optional
+        Gravity [m/s^2] and point wrenches; their points are inserted into the grid.
+    n_gauss : int, optional
+        Gauss-Legendre points on ``[0, L]``; default :func:`default_n_gauss`.
+    extra_points : sequence of float
+        More arc lengths [m] to insert as zero-weight nodes (e.g. marker positions).
+    """
+
+    def __init__(self, robot: Robot, basis: StrainBasis | str, loads: Loads | None = None,
+                 n_gauss: int | None = None, extra_points=()):
+        if isinstance(basis, str):
+            basis = StrainBasis.parse(basis)
+        self.robot = robot
+        self.basis = basis
+        self.loads = loads if loads is not None else Loads()
+        rod = robot.rod
+        L = rod.L
+        self.L = L
+        self.n = basis.ndof
+        ng = default_n_gauss(basis) if n_gauss is None else int(n_gauss)
+        if ng < 1:
+            raise InputError("n_gauss", n_gauss, "an integer >= 1")
+        self.n_gauss = ng
+        for p in self.loads.points:
+            if p.X > L * (1 + 1e-12):
+                raise InputError("point_load.X", p.X, f"an arc length in [0, L = {L} m]")
+        xg, wg = np.polynomial.legendre.leggauss(ng)
+        Xg = 0.5 * L * (xg + 1.0)
+        Wg = 0.5 * L * wg
+
+        # --- nodes: rod Gauss points, ends, load points, tendon Gauss points, disks
+        nodes: dict[float, dict] = {}
+
+        def add(X, w=0.0, tendon=None, tw=0.0):
+            X = float(min(max(X, 0.0), L))
+            for key in nodes:
+                if abs(key - X) <= 1e-12 * L:
+                    X = key
+                    break
+            e = nodes.setdefault(X, {"w": 0.0, "t": {}})
+            e["w"] += w
+            if tendon is not None:
+                e["t"][tendon] = e["t"].get(tendon, 0.0) + tw
+
+        add(0.0)
+        add(L)
+        for X, w in zip(Xg, Wg, strict=True):
+            add(X, w)
+        for p in self.loads.points:
+            add(p.X)
+        for X in extra_points:
+            add(check_finite("extra_points", X, nonneg=True, unit="m"))
+        self._cont = [k for k, t in enumerate(robot.tendons) if isinstance(t, Tendon)]
+        self._disk = [k for k, t in enumerate(robot.tendons) if isinstance(t, DiskTendon)]
+        for k in self._cont:
+            a, b = robot.tendons[k].span(L)
+            if a <= 1e-12 * L and b >= L * (1 - 1e-12):
+                for X, w in zip(Xg, Wg, strict=True):
+                    add(X, 0.0, k, w)
+            else:
+                xt = a + (b - a) * 0.5 * (xg + 1.0)
+                wt = 0.5 * (b - a) * wg
+                for X, w in zip(xt, wt, strict=True):
+                    add(X, 0.0, k, w)
+                add(a)
+                add(b)
+        for k in self._disk:
+            for X in robot.tendons[k].X:
+                add(X)
+        Xn = np.array(sorted(nodes))
+        self.X = Xn
+        N = len(Xn)
+        self.N = N
+        self.W = np.array([nodes[x]["w"] for x in Xn])
+        self._grid = _make_grid(Xn, basis, L)
+        self.Phi = np.ascontiguousarray(basis.evaluate(Xn, L))
+        self.xi_star = np.tile(XI_STAR, (N, 1))
+
+        # --- cross-section
+        r = np.asarray(rod.r(Xn), dtype=float)
+        A = np.pi * r**2
+        I = np.pi * r**4 / 4.0
+        self.area = A
+        self.Ms = rod.rho * np.stack([2 * I, I, I, A, A, A], axis=1)
+        Es = np.stack([rod.G * 2 * I, rod.E * I, rod.E * I, rod.E * A, rod.G * A, rod.G * A], axis=1)
+        Ds = rod.eta * np.stack([2 * I, 3 * I, 3 * I, 3 * A, A, A], axis=1)
+        self.K = np.einsum("k,kia,ki,kib->ab", self.W, self.Phi, Es, self.Phi)
+        self.D = np.einsum("k,kia,ki,kib->ab", self.W, self.Phi, Ds, self.Phi)
+        self.mass = float(np.sum(self.W * rod.rho * A))
+
+        # --- continuous tendons
+        nc = len(self._cont)
+        self.W_t = np.zeros((N, nc))
+        self.td = np.zeros((N, nc, 3))
+        self.tdd = np.zeros((N, nc, 3))
+        for c, k in enumerate(self._cont):
+            t = robot.tendons[k]
+            for i, x in enumerate(Xn):
+                self.W_t[i, c] = nodes[x]["t"].get(k, 0.0)
+            y, z, dy, dz = t.offset(Xn, rod)
+            self.td[:, c, 1], self.td[:, c, 2] = y, z
+            self.tdd[:, c, 1], self.tdd[:, c, 2] = dy, dz
+        mask = self.W_t != 0
+        self.td *= mask[:, :, None]
+        self.tdd *= mask[:, :, None]
+        self.l0 = np.zeros(nc)
+        Ba0 = np.zeros((self.n, nc))
+        ya0 = np.zeros(nc)
+        kern.tendon_terms(np.zeros(self.n), self.W_t, self.Phi, self.xi_star, self.td, self.tdd,
+                          self.l0, Ba0, ya0)
+        self.l0 = ya0.copy()  # rest path lengths [m]
+
+        # --- disk tendons (issue: experiment pipeline)
+        self._disk_models = []
+        if self._disk:
+            from tendoscope.model.disks import DiskRouting
+
+            for k in self._disk:
+                self._disk_models.append(DiskRouting(robot.tendons[k], Xn, rod))
+
+        # --- loads
+        self.grav = np.array(self.loads.gravity, dtype=float)
+        self.pl_idx = np.array([int(np.argmin(abs(Xn - p.X))) for p in self.loads.points], dtype=np.int64)
+        self.pl_wrench = np.array([p.wrench for p in self.loads.points]).reshape(-1, 6)
+        self.pl_spatial = np.array([p.frame == "spatial" for p in self.loads.points], dtype=np.bool_)
+        self.n_a = robot.n_tendons
+        self.n_e = self.loads.n_inputs
+
+        # --- work buffers
+        self._R = np.zeros((N, 3, 3))
+        self._r = np.zeros((N, 3))
+        self._J = np.zeros((N, 6, self.n))
+        self._Jd = np.zeros((N, 6, self.n))
+        self._shape_grids: dict[int, _Grid] = {}
+        self._ones_e = np.ones(self.n_e)
+        nc = len(self._cont)
+        self._buf = (np.empty((self.n, self.n)), np.empty((self.n, self.n)), np.empty(self.n),
+                     np.empty((self.n, len(self.pl_idx))), np.empty((self.n, nc)), np.empty(nc))
+
+    # ------------------------------------------------------------------ helpers
+
+    def _check_q(self, q, name="q"):
+        q = np.ascontiguousarray(q, dtype=float)
+        if q.shape != (self.n,):
+            raise InputError(name, q.shape, f"a vector of {self.n} generalised coordinates ({self.basis.spec})")
+        return q
+
+    def node_index(self, X: float) -> int:
+        """Index of the grid node at arc length ``X`` [m] (must be a node)."""
+        i = int(np.argmin(abs(self.X - X)))
+        if abs(self.X[i] - X) > 1e-9 * self.L:
+            raise InputError("X", X, "an arc length that is a model node (pass it in extra_points)")
+        return i
+
+    def _kin(self, q, qd=None, want_J=True, want_Jd=False):
+        qd = np.zeros(self.n) if qd is None else qd
+        g = self._grid
+        kern.kinematics(q, qd, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, self._R, self._r, self._J,
+                        self._Jd, want_J, want_Jd)
+
+    # ------------------------------------------------------------------ kinematics
+
+    def pose(self, q):
+        """Rotation ``R`` (N,3,3) and position ``r`` (N,3) [m] of every node's
+        cross-section frame in the spatial frame, at arc lengths ``self.X``."""
+        q = self._check_q(q)
+        self._kin(q, want_J=False)
+        return self._R.copy(), self._r.copy()
+
+    def jacobian(self, q, qdot=None):
+        """Body Jacobians ``J`` (N,6,n) at the nodes (twist ``eta = J qdot`` in the local
+        frame, [rad/s; m/s]) and, if ``qdot`` is given, ``Jdot`` (N,6,n) along ``qdot``."""
+        q = self._check_q(q)
+        if qdot is None:
+            self._kin(q, want_J=True)
+            return self._J.copy()
+        qdot = self._check_q(qdot, "qdot")
+        self._kin(q, qdot, want_J=True, want_Jd=True)
+        return self._J.copy(), self._Jd.copy()
+
+    def tip(self, q):
+        """Tip position [m] (3,) and rotation (3,3) in the spatial frame."""
+        R, r = self.pose(q)
+        return r[-1], R[-1]
+
+    def shape(self, q, n_stations: int = 41):
+        """Centre line at ``n_stations`` uniform arc lengths: ``(X (n,), r (n, 3))`` [m]."""
+        q = self._check_q(q)
+        g = self._shape_grids.get(n_stations)
+        if g is None:
+            g = _make_grid(np.linspace(0.0, self.L, n_stations), self.basis, self.L)
+            self._shape_grids[n_stations] = g
+        R = np.zeros((n_stations, 3, 3))
+        r = np.zeros((n_stations, 3))
+        kern.kinematics(q, np.zeros(self.n), g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, R, r,
+                        self._J[:0], self._Jd[:0], False, False)
+        return g.X.copy(), r
+
+    def strain(self, q, X):
+        """Strain twist ``xi(X) = Phi(X) q + xi_star`` (len(X), 6) [1/m, -]."""
+        q = self._check_q(q)
+        return self.basis.evaluate(X, self.L) @ q + XI_STAR
+
+    # ------------------------------------------------------------------ actuation
+
+    def tendons(self, q):
+        """``(Ba (n, n_a), y_a (n_a,))``: actuation matrix (eq. 11) and tendon length change
+        [m] (eq. 12, deformed minus rest path length) at ``q``. Needs the kinematics only
+        for disk-guided tendons."""
+        q = self._check_q(q)
+        return self._tendons(q, kin_done=False)
+
+    def _tendons(self, q, kin_done):
+        Ba = np.zeros((self.n, self.n_a))
+        ya = np.zeros(self.n_a)
+        if self._cont:
+            Bc = np.zeros((self.n, len(self._cont)))
+            yc = np.zeros(len(self._cont))
+            kern.tendon_terms(q, self.W_t, self.Phi, self.xi_star, self.td, self.tdd, self.l0, Bc, yc)
+            Ba[:, self._cont] = Bc
+            ya[self._cont] = yc
+        if self._disk_models:
+            if not kin_done:
+                self._kin(q, want_J=True)
+            for k, dm in zip(self._disk, self._disk_models, strict=True):
+                Ba[:, k], ya[k] = dm.evaluate(self._R, self._r, self._J)
+        return Ba, ya
+
+    def external(self, q, kin_done=False):
+        """``Be(q)`` (n, n_e): generalised external forces per unit ``u_e`` (gravity, then
+        point loads in the order given)."""
+        q = self._check_q(q)
+        if not kin_done:
+            self._kin(q, want_J=True)
+        Be = np.zeros((self.n, self.n_e))
+        c = 0
+        if self.loads.has_gravity:
+            M = np.zeros((self.n, self.n))
+            kern.assemble_dynamics(np.zeros(self.n), self.W, self.Ms, self._R, self._J, self._Jd,
+                                   self.grav, M, np.zeros((0, 0)), Be[:, 0])
+            c = 1
+        if len(self.pl_idx):
+            out = np.zeros((self.n, len(self.pl_idx)))
+            kern.point_wrenches(self.pl_idx, self.pl_wrench, self.pl_spatial, self._R, self._J, out)
+            Be[:, c:] = out
+        return Be
+
+    # ------------------------------------------------------------------ dynamics
+
+    def _args(self):
+        g = self._grid
+        return (g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, self._R, self._r, self._J, self._Jd, self.W,
+                self.Ms, self.grav, self.Phi, self.xi_star, self.W_t, self.td, self.tdd, self.l0,
+                self.pl_idx, self.pl_wrench, self.pl_spatial)
+
+    def _u_e(self, u_e):
+        if u_e is None:
+            return self._ones_e
+        ue = np.asarray(u_e, dtype=float).reshape(-1)
+        if ue.shape != (self.n_e,):
+            raise InputError("u_e", ue.shape, f"{self.n_e} external-load scales ({', '.join(self.loads.names()) or 'none'})")
+        return ue
+
+    def evaluate(self, q, qdot, u_e=None, want_C: bool = True) -> ModelState:
+        """All model terms at ``(q, qdot)``; ``u_e`` (n_e,) scales the external loads
+        (default ones). ``C`` is the Coriolis matrix with ``dM/dt - 2C`` skew-symmetric
+        (``None`` when ``want_C`` is false)."""
+        q = self._check_q(q)
+        qd = self._check_q(qdot, "qdot")
+        ue = self._u_e(u_e)
+        n = self.n
+        M = np.empty((n, n))
+        C = np.empty((n, n)) if want_C else np.empty((0, 0))
+        Fg = np.empty(n)
+        Bpl = np.empty((n, len(self.pl_idx)))
+        nc = len(self._cont)
+        Bc = np.empty((n, nc))
+        yc = np.empty(nc)
+        kern.evaluate_all(q, qd, want_C, *self._args(), M, C, Fg, Bpl, Bc, yc)
+        Be = np.concatenate([Fg[:, None], Bpl], axis=1) if self.loads.has_gravity else Bpl
+        if self._disk_models:
+            Ba = np.zeros((n, self.n_a))
+            ya = np.zeros(self.n_a)
+            Ba[:, self._cont] = Bc
+            ya[self._cont] = yc
+            for k, dm in zip(self._disk, self._disk_models, strict=True):
+                Ba[:, k], ya[k] = dm.evaluate(self._R, self._r, self._J)
+        else:
+            Ba, ya = Bc, yc
+        return ModelState(q, qd, M, C if want_C else None, self.D, self.K, Ba, Be, Be @ ue, ya,
+                          ya - Ba.T @ q)
+
+    def forward_dynamics(self, q, qdot, u_a, u_e=None):
+        """Generalised accelerations ``qdd`` (eq. 14) for actuator forces ``u_a`` [N]
+        (negative = pulling) and external-load scales ``u_e`` (default ones)."""
+        q = self._check_q(q)
+        qd = self._check_q(qdot, "qdot")
+        u_a = np.asarray(u_a, dtype=float).reshape(self.n_a)
+        ue = self._u_e(u_e)
+        if not self._disk_models:
+            return self._accel(q, qd, u_a, ue)
+        s = self.evaluate(q, qd, ue)
+        rhs = s.Ba @ u_a + s.F - (s.C + s.D) @ s.qdot - s.K @ s.q
+        return np.linalg.solve(s.M, rhs)
+
+    def _accel(self, q, qd, u_a, ue):
+        """Fast path of :meth:`forward_dynamics` (continuous tendons only, no checks)."""
+        b = self._buf
+        return kern.accelerations(q, qd, u_a, ue, self.loads.has_gravity, *self._args(), self.K,
+                                  self.D, b[0], b[1], b[2], b[3], b[4], b[5])
+
+    def energy(self, q, qdot, u_e=None):
+        """``(kinetic, elastic, potential)`` energy [J]: ``qd^T M qd / 2``, ``q^T K q / 2``
+        and the potential of gravity and of constant spatial point forces (moments and
+        local-frame loads have none and are left out)."""
+        q = self._check_q(q)
+        qd = self._check_q(qdot, "qdot")
+        s = self.evaluate(q, qd, u_e, want_C=False)
+        r = self._r
+        ue = np.ones(self.n_e) if u_e is None else np.asarray(u_e, dtype=float)
+        pot = 0.0
+        c = 0
+        if self.loads.has_gravity:
+            pot -= ue[0] * float(np.sum(self.W * self.rod_rhoA() * (r @ self.grav)))
+            c = 1
+        for j, p in enumerate(self.loads.points):
+            if p.frame == "spatial":
+                pot -= ue[c + j] * float(np.dot(p.force, r[self.pl_idx[j]]))
+        return 0.5 * qd @ s.M @ qd, 0.5 * q @ self.K @ q, pot
+
+    def rod_rhoA(self):
+        """Mass per unit length ``rho A`` [kg/m] at the nodes."""
+        return self.robot.rod.rho * self.area

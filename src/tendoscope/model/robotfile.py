@@ -1,0 +1,404 @@
+"""Robot description files (TOML): read, write and resolve robots by name or path.
+
+A robot file says everything a built-in preset (:data:`tendoscope.setups.PRESETS`) can
+say. Units are SI (m, Pa, kg/m^3, Pa*s), angles in degrees. Frames: the rod is clamped
+at the spatial origin with its rest axis along +x; tendon hole positions ``(y, z)`` are
+in the local cross-section frame (x = rod tangent at rest). Example::
+
+    [robot]
+    name = "paper-3tendon"      # optional, default: the file name without .toml
+
+    [rod]
+    L = 0.25                    # length [m]                          (required)
+    E = 2.0e6                   # Young's modulus [Pa]                 (required)
+    nu = 0.5                    # Poisson ratio [-], -1 < nu <= 0.5   (required)
+    rho = 1121.0                # density [kg/m^3]                     (required)
+    eta = 5.0e3                 # Kelvin-Voigt damping [Pa*s]          (optional, 0)
+
+    [rod.radius]                # circular cross-section radius        (required)
+    kind = "taper"              # r(X) = r_base + (r_tip - r_base) X / L
+    r_base = 0.0125             # [m]
+    r_tip = 0.003               # [m]
+
+    [[tendon]]                  # one table per tendon, in actuator order (optional)
+    kind = "radial"
+    angle_deg = 90.0            # [deg] in the local y-z plane, from +y toward +z
+
+Keys
+----
+``[robot]`` (optional table)
+    ``name`` (string, optional): the robot's name; default the file stem.
+``[rod]`` (required table)
+    ``L`` [m] > 0, ``E`` [Pa] > 0, ``nu`` [-] in (-1, 0.5], ``rho`` [kg/m^3] > 0,
+    ``eta`` [Pa*s] >= 0 (optional, default 0), and the table ``radius``.
+``[rod.radius]`` (required table), by ``kind``:
+    ``kind = "taper"``: ``r_base``, ``r_tip`` [m] > 0, linear in X.
+    ``kind = "table"``: ``X = [...]`` [m] strictly increasing from 0 to L and
+    ``r = [...]`` [m] > 0, same length (>= 2), piecewise linear.
+``[[tendon]]`` (array of tables, optional; zero tendons is allowed), by ``kind``:
+    Common optional key ``name`` (string, default "").
+
+    ``kind = "radial"`` (continuous routing, a hole at a fixed angle and fraction of the
+    local radius, ``d(X) = fraction r(X) [0, cos a, sin a]``): ``angle_deg`` [deg]
+    (required), ``fraction`` [-] in [0, 1] (optional, default 1), ``X_start`` [m]
+    (optional, default 0), ``X_end`` [m] (optional, default L = tip; the anchor).
+
+    ``kind = "linear"`` (continuous routing moving linearly from ``(y0, z0)`` at X_start
+    to ``(y1, z1)`` at X_end): ``y0, z0, y1, z1`` [m] (required), ``X_start``, ``X_end``
+    [m] as for radial.
+
+    ``kind = "disks"`` (external routing through guide disks, anchored at the last
+    disk): ``X = [...]`` [m] disk arc lengths, strictly increasing in (0, L] (required);
+    ``offsets = [[y, z], ...]`` [m] hole positions per disk, local frame, one per disk
+    (required); ``mu`` [-] >= 0 capstan friction coefficient (optional, default 0);
+    ``base_offset = [y, z]`` [m] hole in the base plate at X = 0 (optional, default the
+    first disk's offset).
+
+Continuous tendons must lie inside the cross-section (``|d(X)| <= r(X)``) over their span.
+
+Errors
+------
+Unknown keys, missing required keys, wrong types, non-finite or out-of-range values
+raise :class:`~tendoscope.errors.InputError` whose field names the file and the key
+path, e.g. ``robot.toml: tendon[2].angle_deg``; ``[[tendon]]`` entries are counted from
+0 in the order they appear.
+
+Robots using Python callables (:class:`~tendoscope.model.robot.RadiusFunction`,
+:class:`~tendoscope.model.robot.FunctionRouting`) cannot be written to a file;
+:func:`dump_robot` raises :class:`InputError` for them.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from pathlib import Path
+
+from tendoscope.errors import InputError
+from tendoscope.model.robot import (
+    DiskTendon,
+    LinearRouting,
+    RadialRouting,
+    RadiusTable,
+    Robot,
+    Rod,
+    Taper,
+    Tendon,
+)
+from tendoscope.setups import PRESETS, preset
+
+__all__ = ["load_robot", "loads_robot", "dump_robot", "save_robot", "resolve_robot"]
+
+_TOP_KEYS = ("robot", "rod", "tendon")
+_ROBOT_KEYS = ("name",)
+_ROD_KEYS = ("L", "E", "nu", "rho", "eta", "radius")
+_RADIUS_KEYS = {"taper": ("kind", "r_base", "r_tip"), "table": ("kind", "X", "r")}
+_SPAN_KEYS = ("X_start", "X_end")
+_TENDON_KEYS = {
+    "radial": ("kind", "name", "angle_deg", "fraction") + _SPAN_KEYS,
+    "linear": ("kind", "name", "y0", "z0", "y1", "z1") + _SPAN_KEYS,
+    "disks": ("kind", "name", "X", "offsets", "mu", "base_offset"),
+}
+
+
+# --------------------------------------------------------------------------- reading
+
+
+class _Reader:
+    """Typed access to the parsed TOML with key paths in every error."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def error(self, key: str, value, expected: str) -> InputError:
+        return InputError(f"{self.source}: {key}", value, expected)
+
+    def table(self, parent: dict, key: str, path: str, required: bool = True) -> dict | None:
+        if key not in parent:
+            if required:
+                raise self.error(path, "nothing", "a table [" + path + "]")
+            return None
+        v = parent[key]
+        if not isinstance(v, dict):
+            raise self.error(path, v, "a table [" + path + "]")
+        return v
+
+    def check_keys(self, d: dict, allowed, path: str):
+        for k in d:
+            if k not in allowed:
+                where = f"{path}.{k}" if path else k
+                raise self.error(where, d[k], "no such key (allowed here: " + ", ".join(allowed) + ")")
+
+    def number(self, d: dict, key: str, path: str, unit: str, required: bool = True,
+               default: float | None = None) -> float | None:
+        if key not in d:
+            if required:
+                raise self.error(f"{path}.{key}", "nothing", f"a number [{unit}] (required key)")
+            return default
+        return self.as_number(d[key], f"{path}.{key}", unit)
+
+    def as_number(self, v, path: str, unit: str) -> float:
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise self.error(path, v, f"a number [{unit}]")
+        v = float(v)
+        if not math.isfinite(v):
+            raise self.error(path, v, f"a finite number [{unit}]")
+        return v
+
+    def numbers(self, d: dict, key: str, path: str, unit: str) -> tuple[float, ...]:
+        if key not in d:
+            raise self.error(f"{path}.{key}", "nothing", f"a list of numbers [{unit}] (required key)")
+        v = d[key]
+        if not isinstance(v, list):
+            raise self.error(f"{path}.{key}", v, f"a list of numbers [{unit}]")
+        return tuple(self.as_number(x, f"{path}.{key}[{i}]", unit) for i, x in enumerate(v))
+
+    def pair(self, v, path: str, unit: str) -> tuple[float, float]:
+        if not isinstance(v, list) or len(v) != 2:
+            raise self.error(path, v, f"a pair [y, z] [{unit}]")
+        return (self.as_number(v[0], path + "[0]", unit), self.as_number(v[1], path + "[1]", unit))
+
+    def string(self, d: dict, key: str, path: str, default: str | None = None) -> str:
+        if key not in d:
+            if default is None:
+                raise self.error(f"{path}.{key}", "nothing", "a string (required key)")
+            return default
+        v = d[key]
+        if not isinstance(v, str):
+            raise self.error(f"{path}.{key}", v, "a string")
+        return v
+
+    def kind(self, d: dict, path: str, kinds) -> str:
+        k = self.string(d, "kind", path)
+        if k not in kinds:
+            raise self.error(f"{path}.kind", k, "one of " + ", ".join(f'"{x}"' for x in kinds))
+        return k
+
+    def construct(self, fn, renames: tuple[tuple[str, str], ...]):
+        """Call ``fn()``; an :class:`InputError` from the library gets the file's key path."""
+        try:
+            return fn()
+        except InputError as e:
+            field = e.field
+            for old, new in renames:
+                if field.startswith(old):
+                    field = new + field[len(old):]
+                    break
+            raise self.error(field, e.value, e.expected) from None
+
+
+def _read_radius(rd: _Reader, rod: dict):
+    t = rd.table(rod, "radius", "rod.radius")
+    kind = rd.kind(t, "rod.radius", tuple(_RADIUS_KEYS))
+    rd.check_keys(t, _RADIUS_KEYS[kind], "rod.radius")
+    if kind == "taper":
+        rb = rd.number(t, "r_base", "rod.radius", "m")
+        rt = rd.number(t, "r_tip", "rod.radius", "m")
+        return rd.construct(lambda: Taper(rb, rt), ())
+    X = rd.numbers(t, "X", "rod.radius", "m")
+    r = rd.numbers(t, "r", "rod.radius", "m")
+    return rd.construct(lambda: RadiusTable(X, r), ())
+
+
+def _read_tendon(rd: _Reader, t, k: int):
+    path = f"tendon[{k}]"
+    if not isinstance(t, dict):
+        raise rd.error(path, t, "a [[tendon]] table")
+    kind = rd.kind(t, path, tuple(_TENDON_KEYS))
+    rd.check_keys(t, _TENDON_KEYS[kind], path)
+    name = rd.string(t, "name", path, default="")
+    if kind == "disks":
+        X = rd.numbers(t, "X", path, "m")
+        if "offsets" not in t:
+            raise rd.error(f"{path}.offsets", "nothing", "a list of [y, z] pairs [m] (required key)")
+        offs = t["offsets"]
+        if not isinstance(offs, list):
+            raise rd.error(f"{path}.offsets", offs, "a list of [y, z] pairs [m], one per disk")
+        offsets = tuple(rd.pair(o, f"{path}.offsets[{i}]", "m") for i, o in enumerate(offs))
+        if len(offsets) != len(X):
+            raise rd.error(f"{path}.offsets", len(offsets), f"one [y, z] pair per disk ({len(X)} disks in X)")
+        mu = rd.number(t, "mu", path, "-", required=False, default=0.0)
+        base = t.get("base_offset")
+        base = None if base is None else rd.pair(base, f"{path}.base_offset", "m")
+        return rd.construct(lambda: DiskTendon(X, offsets, mu, base, name),
+                            (("disk_tendon", path),))
+    if kind == "radial":
+        a = rd.number(t, "angle_deg", path, "deg")
+        f = rd.number(t, "fraction", path, "-", required=False, default=1.0)
+        routing = rd.construct(lambda: RadialRouting(a, f), (("routing", path),))
+    else:
+        y0, z0, y1, z1 = (rd.number(t, n, path, "m") for n in ("y0", "z0", "y1", "z1"))
+        routing = rd.construct(lambda: LinearRouting(y0, z0, y1, z1), (("routing", path),))
+    xs = rd.number(t, "X_start", path, "m", required=False, default=0.0)
+    xe = rd.number(t, "X_end", path, "m", required=False, default=None)
+    return Tendon(routing, xs, xe, name)
+
+
+def _robot_from_dict(data: dict, source: str, default_name: str) -> Robot:
+    rd = _Reader(source)
+    rd.check_keys(data, _TOP_KEYS, "")
+    rob = rd.table(data, "robot", "robot", required=False) or {}
+    rd.check_keys(rob, _ROBOT_KEYS, "robot")
+    name = rd.string(rob, "name", "robot", default=default_name)
+    rod_t = rd.table(data, "rod", "rod")
+    rd.check_keys(rod_t, _ROD_KEYS, "rod")
+    L, E, nu, rho = (rd.number(rod_t, k, "rod", u) for k, u in
+                     (("L", "m"), ("E", "Pa"), ("nu", "-"), ("rho", "kg/m^3")))
+    eta = rd.number(rod_t, "eta", "rod", "Pa*s", required=False, default=0.0)
+    radius = _read_radius(rd, rod_t)
+    rod = rd.construct(lambda: Rod(L, radius, E, nu, rho, eta), ())
+    tl = data.get("tendon", [])
+    if not isinstance(tl, list):
+        raise rd.error("tendon", tl, "an array of tables [[tendon]]")
+    tendons = tuple(_read_tendon(rd, t, k) for k, t in enumerate(tl))
+    # Robot-level checks (span, tendon inside the cross-section) name ``tendons[k].<...>``.
+    renames = tuple((f"tendons[{k}].routing", f"tendon[{k}]") for k in range(len(tendons)))
+    renames += (("tendons[", "tendon["),)
+    return rd.construct(lambda: Robot(rod, tendons, name), renames)
+
+
+def loads_robot(text: str, source: str = "<string>", default_name: str = "robot") -> Robot:
+    """Parse robot-file TOML ``text``; ``source`` names it in error messages."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(source, str(e), "a valid TOML robot file") from None
+    return _robot_from_dict(data, source, default_name)
+
+
+def load_robot(path: str | os.PathLike) -> Robot:
+    """Read a robot description file (TOML, keys in this module's docstring)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("robot", str(path), "an existing robot .toml file") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError("robot", str(path), f"a readable UTF-8 robot .toml file ({e})") from None
+    return loads_robot(text, source=str(path), default_name=p.stem)
+
+
+def resolve_robot(name_or_path: str | os.PathLike) -> Robot:
+    """A preset by name (see :data:`~tendoscope.setups.PRESETS`) or a robot ``.toml`` file."""
+    s = os.fspath(name_or_path)
+    if s in PRESETS:
+        return preset(s)
+    if s.endswith(".toml") or os.sep in s or os.path.exists(s):
+        if not os.path.exists(s):
+            raise InputError("robot", s, "one of " + ", ".join(sorted(PRESETS))
+                             + " or an existing robot .toml file")
+        return load_robot(s)
+    return preset(s)  # raises InputError listing the presets
+
+
+# --------------------------------------------------------------------------- writing
+
+def _str(s: str) -> str:
+    """A TOML basic string."""
+    out = ['"']
+    for ch in s:
+        c = ord(ch)
+        if ch == '"':
+            out.append('\\"')
+        elif ch == "\\":
+            out.append("\\\\")
+        elif ch == "\n":
+            out.append("\\n")
+        elif ch == "\t":
+            out.append("\\t")
+        elif c < 0x20 or c == 0x7F:
+            out.append(f"\\u{c:04X}")
+        else:
+            out.append(ch)
+    out.append('"')
+    return "".join(out)
+
+
+def _num(v: float) -> str:
+    """A TOML float that reads back to exactly ``v`` (``repr`` of a finite float is valid TOML)."""
+    return repr(float(v))
+
+
+def _list(vs) -> str:
+    return "[" + ", ".join(_num(v) for v in vs) + "]"
+
+
+def _pair(p) -> str:
+    return f"[{_num(p[0])}, {_num(p[1])}]"
+
+
+def dump_robot(robot: Robot) -> str:
+    """The robot file (TOML text) describing ``robot``; :func:`loads_robot` of it gives an
+    equal :class:`Robot`. Raises :class:`InputError` for radius functions or routing
+    functions (Python callables), which a file cannot hold."""
+    rod = robot.rod
+    lines = [
+        "# tendoscope robot file. Units: SI (m, Pa, kg/m^3, Pa*s), angles in degrees.",
+        "# Frames: base at the spatial origin, rest axis +x; tendon holes (y, z) in the local",
+        "# cross-section frame. Keys: see the README or `tendoscope.model.robotfile`.",
+        "",
+        "[robot]",
+        f"name = {_str(robot.name)}",
+        "",
+        "[rod]",
+        f"L = {_num(rod.L)}  # length [m]",
+        f"E = {_num(rod.E)}  # Young's modulus [Pa]",
+        f"nu = {_num(rod.nu)}  # Poisson ratio [-]",
+        f"rho = {_num(rod.rho)}  # density [kg/m^3]",
+        f"eta = {_num(rod.eta)}  # Kelvin-Voigt damping [Pa*s]",
+        "",
+        "[rod.radius]",
+    ]
+    rad = rod.radius
+    if isinstance(rad, Taper):
+        lines += ['kind = "taper"  # r(X) = r_base + (r_tip - r_base) X / L',
+                  f"r_base = {_num(rad.r_base)}  # [m]",
+                  f"r_tip = {_num(rad.r_tip)}  # [m]"]
+    elif isinstance(rad, RadiusTable):
+        lines += ['kind = "table"  # piecewise linear through (X, r)',
+                  f"X = {_list(rad.X)}  # [m]",
+                  f"r = {_list(rad.r)}  # [m]"]
+    else:
+        raise InputError("rod.radius", type(rad).__name__,
+                         "a taper or a radius table (a Python radius function cannot be written to a robot file)")
+    for k, t in enumerate(robot.tendons):
+        lines += ["", "[[tendon]]"]
+        if isinstance(t, DiskTendon):
+            lines += ['kind = "disks"']
+            if t.name:
+                lines.append(f"name = {_str(t.name)}")
+            lines += [f"X = {_list(t.X)}  # disk arc lengths [m]",
+                      "offsets = [" + ", ".join(_pair(o) for o in t.offsets) + "]  # [y, z] per disk [m]",
+                      f"mu = {_num(t.mu)}  # capstan friction [-]",
+                      f"base_offset = {_pair(t.base_offset)}  # base-plate hole [y, z] [m]"]
+            continue
+        rt = t.routing
+        if isinstance(rt, RadialRouting):
+            lines += ['kind = "radial"']
+            if t.name:
+                lines.append(f"name = {_str(t.name)}")
+            lines += [f"angle_deg = {_num(rt.angle_deg)}  # [deg], from local +y toward +z",
+                      f"fraction = {_num(rt.fraction)}  # of the local radius [-]"]
+        elif isinstance(rt, LinearRouting):
+            lines += ['kind = "linear"']
+            if t.name:
+                lines.append(f"name = {_str(t.name)}")
+            lines += [f"y0 = {_num(rt.y0)}  # [m] at X_start", f"z0 = {_num(rt.z0)}  # [m] at X_start",
+                      f"y1 = {_num(rt.y1)}  # [m] at X_end", f"z1 = {_num(rt.z1)}  # [m] at X_end"]
+        else:
+            raise InputError(f"tendons[{k}].routing", type(rt).__name__,
+                             "radial or linear routing (a Python routing function cannot be written to a robot file)")
+        lines.append(f"X_start = {_num(t.X_start)}  # [m]")
+        if t.X_end is None:
+            lines.append("# X_end omitted: anchored at the tip (X = L)")
+        else:
+            lines.append(f"X_end = {_num(t.X_end)}  # anchor [m]")
+    return "\n".join(lines) + "\n"
+
+
+def save_robot(robot: Robot, path: str | os.PathLike) -> None:
+    """Write :func:`dump_robot` of ``robot`` to ``path`` (UTF-8), atomically."""
+    from tendoscope.fileio import atomic_write_text
+
+    atomic_write_text(path, dump_robot(robot))
