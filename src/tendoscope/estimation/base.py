@@ -33,7 +33,11 @@ STATUSES = (STATUS_OK, STATUS_FALLBACK, STATUS_NO_GAIN, STATUS_DIVERGED)
 class Estimate:
     """One estimate at time ``t`` [s]: ``q``, ``qdot`` (generalised coordinates and rates,
     units as in :mod:`tendoscope.model.basis`), ``status`` (one of :data:`STATUSES`) and a
-    ``message`` explaining a non-ok status. ``model`` gives the shape on demand."""
+    ``message`` explaining a non-ok status. ``model`` gives the shape on demand. With
+    load estimation (:mod:`tendoscope.estimation.load`), ``load`` is the estimated load
+    (a :class:`~tendoscope.estimation.load.LoadEstimate`: values, per-component status);
+    filters (EKF, UKF) also give the state covariance ``P`` and the ``innovation``
+    ``y_a - y_hat`` [m] of this sample."""
 
     t: float
     q: np.ndarray
@@ -41,6 +45,9 @@ class Estimate:
     status: str
     message: str
     model: GVSModel
+    load: object = None
+    P: np.ndarray | None = None
+    innovation: np.ndarray | None = None
 
     @property
     def x(self) -> np.ndarray:
@@ -62,7 +69,9 @@ class Estimate:
 @dataclass
 class EstimationRun:
     """Estimates over a recording: ``t`` (K,), ``q``/``qdot`` (K, n), ``status`` (K,) and
-    ``wall_time`` [s] of the estimation alone (one-off JIT compilation excluded)."""
+    ``wall_time`` [s] of the estimation alone (one-off JIT compilation excluded). With
+    load estimation: ``load`` (K, n_w) [N, N*m; spatial frame], its ``load_labels`` and
+    ``load_status`` per component (see :mod:`tendoscope.estimation.load`)."""
 
     t: np.ndarray
     q: np.ndarray
@@ -71,6 +80,9 @@ class EstimationRun:
     messages: list
     wall_time: float
     model: GVSModel
+    load: np.ndarray | None = None
+    load_labels: list | None = None
+    load_status: list | None = None
 
     @property
     def real_time_ratio(self) -> float:
@@ -139,14 +151,22 @@ class Estimator(abc.ABC):
         every = max(1, K // 100)
         self.jit_time = self.warmup()
         wall = 0.0
+        loads = []
+        last = None
         for k in range(K):
             ue = None if u_e is None else u_e[k]
             t0 = time.perf_counter()
             e = self.update(t[k], y_a[k], u_a[k], ue)
             wall += time.perf_counter() - t0
             Q[k], Qd[k], st[k] = e.q, e.qdot, e.status
+            if e.load is not None:
+                loads.append(e.load.values)
+                last = e.load
             if e.status != STATUS_OK and (not msgs or msgs[-1][1] != e.message):
                 msgs.append((e.t, e.message))
             if progress is not None and (k % every == 0 or k == K - 1):
                 progress((k + 1) / K)
-        return EstimationRun(t, Q, Qd, st.astype(str), msgs, wall, self.model)
+        run = EstimationRun(t, Q, Qd, st.astype(str), msgs, wall, self.model)
+        if last is not None:
+            run.load, run.load_labels, run.load_status = np.array(loads), last.labels, last.status
+        return run

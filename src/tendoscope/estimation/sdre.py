@@ -40,6 +40,7 @@ import math
 import warnings
 
 import numpy as np
+import scipy.linalg
 
 from tendoscope.errors import InputError
 from tendoscope.estimation._linalg import expm, observer_flow
@@ -89,18 +90,26 @@ class SDREObserver(Estimator):
     riccati : {"algebraic", "differential"}
         Solve eq. (18) at every sample (default), or integrate the differential Riccati
         equation alongside the estimate (see the module docstring).
+    load : LoadAugmentation, optional
+        Estimate unknown loads too (:mod:`tendoscope.estimation.load`): the state becomes
+        ``[q, qdot, w]`` and ``Q`` gets the block ``diag(load.noise^2)`` for ``w``.
     """
 
     name = "sdre"
 
     def __init__(self, model: GVSModel, Q=PAPER_Q, R=PAPER_R, alpha=PAPER_ALPHA, x0=None,
-                 substeps: int = 1, riccati: str = "algebraic"):
+                 substeps: int = 1, riccati: str = "algebraic", load=None):
         super().__init__(model)
+        self.load = load
         if riccati not in ("algebraic", "differential"):
             raise InputError("riccati", riccati, "'algebraic' or 'differential'")
         self.riccati_mode = riccati
         n2 = 2 * model.n
         self.Q = _weight(Q, n2, "Q")
+        if load is not None:
+            self.Q = scipy.linalg.block_diag(self.Q, np.diag(load.noise**2))
+            n2 = load.nx
+        self.nx = n2
         self.R = _weight(R, model.n_a, "R")
         if not np.isfinite(alpha) or alpha < 0:
             raise InputError("alpha", alpha, "a decay-rate shift >= 0 [1/s]")
@@ -117,7 +126,7 @@ class SDREObserver(Estimator):
         x0 = np.zeros(n2) if x0 is None else np.asarray(x0, dtype=float).reshape(-1)
         if x0.shape != (n2,) or not np.all(np.isfinite(x0)):
             raise InputError("x0", x0.shape, f"a finite initial estimate [q, qdot] of {n2} values")
-        self.x = x0.copy()
+        self.x = np.concatenate([x0, np.zeros(self.nx - n2)])  # unknown loads start at zero
         self.t = t0
         self._prev = None  # (y, u_a, u_e) of the previous sample
         self.K = None      # last valid gain
@@ -137,7 +146,7 @@ class SDREObserver(Estimator):
         for _ in range(2):  # cold then warm-started Riccati paths
             K, s, _res = self.gain(self.x, w[:na], w[na:])
         if K is None:
-            K = np.zeros((2 * self.model.n, na))
+            K = np.zeros((self.nx, na))
         y = np.zeros(na)
         observer_flow(s.A, s.B, s.C, s.z, K, w, w, y, y, 1e-3, self.x)
         self.riccati.reset()
@@ -146,7 +155,7 @@ class SDREObserver(Estimator):
     def gain(self, x, u_a=None, u_e=None):
         """``(K, sdc, riccati_result)`` at ``x``: the observer gain ``K = P C^T R^-1``
         (``None`` if the Riccati equation has no stabilising solution there)."""
-        s = sdc_form(self.model, x, u_a, u_e)
+        s = sdc_form(self.model, x, u_a, u_e) if self.load is None else self.load.sdc(x, u_a, u_e)
         if self.riccati_mode == "differential" and self.P is not None:
             return self.P @ (s.C.T @ self._Rinv), s, None
         res = self.riccati.solve(s.A, s.C)
@@ -175,7 +184,7 @@ class SDREObserver(Estimator):
         if self._prev is None:
             self.t = t
             self._prev = (y, u, ue)
-            return Estimate(t, self.x[:n].copy(), self.x[n:].copy(), STATUS_OK, "", self.model)
+            return self._estimate(t, self.x, STATUS_OK, "")
         if not t > self.t:
             raise InputError("t", t, f"a time later than the previous sample ({self.t} s)")
         y0, u0, ue0 = self._prev
@@ -201,7 +210,7 @@ class SDREObserver(Estimator):
                     K, status = self.K, STATUS_FALLBACK
                     msg = f"t = {t:.4f} s: Riccati failed ({res.status}: {res.message}); keeping the last valid gain"
                 else:
-                    K, status = np.zeros((2 * n, na)), STATUS_NO_GAIN
+                    K, status = np.zeros((self.nx, na)), STATUS_NO_GAIN
                     msg = f"t = {t:.4f} s: Riccati failed ({res.status}: {res.message}); no valid gain yet, open-loop prediction"
                 if not self._episode:
                     warnings.warn(msg, RuntimeWarning, stacklevel=2)
@@ -221,7 +230,12 @@ class SDREObserver(Estimator):
         self.x = x
         self.t = t
         self._prev = (y, u, ue)
-        return Estimate(t, x[:n].copy(), x[n:].copy(), status, msg, self.model)
+        return self._estimate(t, x, status, msg)
+
+    def _estimate(self, t, x, status, msg) -> Estimate:
+        n = self.model.n
+        load = None if self.load is None else self.load.estimate(x[2 * n:])
+        return Estimate(t, x[:n].copy(), x[n:2 * n].copy(), status, msg, self.model, load)
 
     def continuous_rhs(self, y_fun, u_fun, ue_fun=None):
         """Right-hand side ``f(t, xhat)`` of the continuous observer (eq. 16) with the

@@ -1,0 +1,52 @@
+"""Extended Kalman filter (continuous-discrete) on the GVS model.
+
+Prediction over a sample interval ``h`` (inputs held at the previous sample): one
+exponential-Euler step of the nonlinear model with its Jacobian ``J = df/dx`` at the
+estimate, ``x <- x + h phi1(h J) f(x)``, and the covariance ``P <- Phi P Phi^T + Qd`` with
+``Phi = e^{h J}`` and Van Loan's ``Qd`` (:mod:`tendoscope.estimation.filtering`). ``J`` is
+the model's linearisation (:func:`~tendoscope.simulation.simulate.dynamics_function`: mass,
+stiffness, tendon-force and damping terms; the derivatives of ``M`` and ``C`` are left out
+there) plus the exact load columns ``M^-1 Bw``.
+
+Correction with the tendon lengths ``y_a`` and their exact Jacobian ``H = [Ba^T, 0]``
+(``d y_a / d q = Ba^T``): gain ``K = P H^T S^-1``, ``S = H P H^T + R``, state
+``x <- x + K (y - h(x))`` and the covariance in **Joseph form**
+``P <- (I - K H) P (I - K H)^T + K R K^T`` (symmetric positive definite by construction;
+symmetrised against rounding). The innovation ``y - h(x)`` [m] and ``P`` are reported on every
+:class:`~tendoscope.estimation.base.Estimate`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tendoscope.estimation.filtering import KalmanFilterBase, exponential_step, van_loan
+
+
+class EKF(KalmanFilterBase):
+    """Extended Kalman filter; parameters as :class:`~tendoscope.estimation.filtering.KalmanFilterBase`."""
+
+    name = "ekf"
+
+    def predict(self, h, u_a, u_e):
+        sysm = self.system
+        J = sysm.jacobian(self.x, u_a, u_e)
+        dx, _ = exponential_step(J, sysm.f(self.x, u_a, u_e), h)
+        Phi, Qd = van_loan(J, self.Qc, h)
+        self.x = self.x + dx
+        P = Phi @ self.P @ Phi.T + Qd
+        self.P = 0.5 * (P + P.T)
+
+    def correct(self, y):
+        sysm = self.system
+        H = sysm.H(self.x)
+        nu = y - sysm.h(self.x)
+        PHt = self.P @ H.T
+        S = H @ PHt + self.R
+        K = np.linalg.solve(S, PHt.T).T
+        self.x = self.x + K @ nu
+        IKH = np.eye(self.nx) - K @ H
+        P = IKH @ self.P @ IKH.T + K @ self.R @ K.T
+        self.P = 0.5 * (P + P.T)
+        self.innovation = nu
+        self.S = S

@@ -1,0 +1,316 @@
+"""What the Kalman filters (:mod:`~tendoscope.estimation.ekf`, :mod:`~tendoscope.estimation.ukf`)
+need of a system, and the shared continuous-discrete machinery.
+
+A *system* for the filters is ``x' = f(x, u) + noise`` (process noise of spectral density
+``Qc`` [x-unit^2/s]), sampled ``y_k = h(x_k) + v_k`` (``v_k`` of covariance ``R``). It offers
+``nx``, ``ny``, ``f(x, u_a, u_e)``, ``jacobian(x, u_a, u_e)`` (df/dx), ``linear_part(x,
+u_a, u_e)`` (a cheaper matrix with the stiff part of ``df/dx``; the UKF uses it only to
+step stably), ``h(x)`` and ``H(x)`` (dh/dx).
+
+:class:`GVSSystem` is the GVS model (optionally with the unknown load of
+:class:`~tendoscope.estimation.load.LoadAugmentation`); :class:`LinearSystem` is
+``x' = A x + B u``, ``y = C x`` (tests, and comparison with textbook filters).
+
+Discretisation between samples (both filters)
+----------------------------------------------
+Over a sample interval ``h`` the input is held at the previous sample (zero-order hold) and
+the state advanced by one exponential-Euler step with the linearisation ``J``::
+
+    x(t + h) = x + h phi1(h J) f(x),      phi1(z) = (e^z - 1) / z
+
+exact for linear systems and stable for the stiff modes of the rod at any ``h``; the
+discrete covariance of the process noise is Van Loan's ``Qd = int_0^h e^{J s} Qc e^{J^T s} ds``.
+Both come from matrix exponentials (``_linalg.expm``).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from tendoscope.errors import InputError
+from tendoscope.estimation._linalg import expm
+from tendoscope.estimation.base import STATUS_DIVERGED, STATUS_OK, Estimate, Estimator
+from tendoscope.estimation.load import LoadAugmentation
+from tendoscope.model.gvs import GVSModel
+
+DEFAULT_MEASUREMENT_NOISE_M = 1e-4
+"""[m] default standard deviation of a tendon-length reading for the filters: it must cover
+the sensor (about 1e-6 m for a 4096-count encoder on a 6 mm pulley) *and* the model's
+reduction error on tendon lengths (a reduced basis misses about 0.1 mm), the larger."""
+
+DEFAULT_Q_NOISE = 1e-3
+"""[q-unit/sqrt(s)] default process-noise intensity on each generalised coordinate."""
+
+DEFAULT_QDOT_NOISE = 3.0
+"""[q-unit/s/sqrt(s)] default process-noise intensity on each generalised rate: unmodelled
+generalised accelerations (basis truncation, unknown disturbances)."""
+
+DEFAULT_P0_Q = 0.5
+"""[q-unit] default initial standard deviation of ``q`` (the rod may start bent)."""
+DEFAULT_P0_QDOT = 1.0
+"""[q-unit/s] default initial standard deviation of ``qdot``."""
+DEFAULT_P0_LOAD = 0.5
+"""[N] default initial standard deviation of an unknown load component."""
+
+
+class GVSSystem:
+    """The GVS model as a filter system, state ``[q, qdot]`` or ``[q, qdot, w]`` with
+    ``load`` (units: :mod:`tendoscope.model.basis`; ``w`` in N, N*m, spatial frame).
+    Uses the public model API: :func:`~tendoscope.simulation.simulate.dynamics_function`
+    (``f`` and its Jacobian), :func:`~tendoscope.estimation.sdc.sdc_form` (the load columns
+    ``M^-1 Bw`` and the linear part) and :meth:`GVSModel.tendons` (``h = y_a``,
+    ``H = [Ba^T, 0]``)."""
+
+    def __init__(self, model: GVSModel, load: LoadAugmentation | None = None):
+        from tendoscope.simulation.simulate import dynamics_function
+
+        if load is not None and load.model is not model:
+            raise InputError("load", "another model", "a LoadAugmentation of the estimator's model")
+        self.model = model
+        self.load = load
+        self.n = model.n
+        self.nx = 2 * model.n if load is None else load.nx
+        self.ny = model.n_a
+        self._m = model if load is None else load.load_model
+        self._u = [np.zeros(model.n_a), model._ones_e]
+        self._f, self._jac = dynamics_function(self._m, lambda t: self._u[0], lambda t: self._u[1])
+
+    def _set(self, x, u_a, u_e):
+        ue = self.model._ones_e if u_e is None else np.asarray(u_e, dtype=float)
+        ua = np.asarray(u_a, dtype=float)
+        self._u[0] = ua
+        self._u[1] = ue if self.load is None else self.load.u_e(ue, x[2 * self.n:])
+        return ua, ue
+
+    def f(self, x, u_a, u_e=None) -> np.ndarray:
+        self._set(x, u_a, u_e)
+        out = np.zeros(self.nx)
+        out[:2 * self.n] = self._f(0.0, x[:2 * self.n])
+        return out
+
+    def linear_part(self, x, u_a, u_e=None) -> np.ndarray:
+        """SDC matrix ``A(x)`` (with the load columns), a cheap stiff linear part."""
+        ua, ue = self._set(x, u_a, u_e)
+        if self.load is None:
+            from tendoscope.estimation.sdc import sdc_form
+
+            return sdc_form(self.model, x, ua, ue).A
+        return self.load.sdc(x, ua, ue).A
+
+    def jacobian(self, x, u_a, u_e=None) -> np.ndarray:
+        """``df/dx``: the model's linearisation (``dynamics_function``: stiffness, tendon
+        force and damping terms) plus the load columns ``M^-1 Bw``."""
+        self._set(x, u_a, u_e)
+        n2 = 2 * self.n
+        J = np.zeros((self.nx, self.nx))
+        J[:n2, :n2] = self._jac(0.0, x[:n2])
+        if self.load is not None:
+            J[:n2, n2:] = self.linear_part(x, u_a, u_e)[:n2, n2:]
+        return J
+
+    def h(self, x) -> np.ndarray:
+        return self.model.tendons(x[:self.n])[1]
+
+    def H(self, x) -> np.ndarray:
+        out = np.zeros((self.ny, self.nx))
+        out[:, :self.n] = self.model.tendons(x[:self.n])[0].T
+        return out
+
+
+class LinearSystem:
+    """``x' = A x + B u``, ``y = C x`` (``u = u_a``; ``u_e`` ignored)."""
+
+    def __init__(self, A, B, C):
+        self.A = np.asarray(A, dtype=float)
+        self.B = np.asarray(B, dtype=float)
+        self.C = np.asarray(C, dtype=float)
+        self.nx = self.A.shape[0]
+        self.ny = self.C.shape[0]
+
+    def f(self, x, u_a, u_e=None):
+        return self.A @ x + self.B @ np.asarray(u_a, dtype=float)
+
+    def jacobian(self, x, u_a, u_e=None):
+        return self.A
+
+    linear_part = jacobian
+
+    def h(self, x):
+        return self.C @ x
+
+    def H(self, x):
+        return self.C
+
+
+def exponential_step(J, fx, h):
+    """``(h phi1(h J) fx, e^{h J})`` from one exponential of ``h [[J, fx], [0, 0]]``."""
+    N = J.shape[0]
+    Z = np.zeros((N + 1, N + 1))
+    Z[:N, :N] = h * J
+    Z[:N, N] = h * fx
+    E = expm(Z)
+    return E[:N, N].copy(), np.ascontiguousarray(E[:N, :N])
+
+
+def phi1_times_h(J, h):
+    """``h phi1(h J)`` from one exponential of ``h [[J, I], [0, 0]]``."""
+    N = J.shape[0]
+    Z = np.zeros((2 * N, 2 * N))
+    Z[:N, :N] = h * J
+    Z[:N, N:] = h * np.eye(N)
+    return np.ascontiguousarray(expm(Z)[:N, N:])
+
+
+def van_loan(J, Qc, h):
+    """``(Phi, Qd)``: ``Phi = e^{h J}``, ``Qd = int_0^h e^{J s} Qc e^{J^T s} ds``."""
+    N = J.shape[0]
+    Z = np.zeros((2 * N, 2 * N))
+    Z[:N, :N] = -h * J
+    Z[:N, N:] = h * Qc
+    Z[N:, N:] = h * J.T
+    E = expm(Z)
+    Phi = np.ascontiguousarray(E[N:, N:].T)
+    Qd = Phi @ E[:N, N:]
+    return Phi, 0.5 * (Qd + Qd.T)
+
+
+def covariance(W, size, name, unit):
+    """A covariance from a scalar standard deviation, a diagonal of standard deviations or a
+    full matrix (checked symmetric positive definite)."""
+    W = np.asarray(W, dtype=float)
+    if W.ndim == 0:
+        W = float(W) ** 2 * np.eye(size)
+    elif W.ndim == 1 and W.shape == (size,):
+        W = np.diag(W**2)
+    if W.shape != (size, size) or not np.all(np.isfinite(W)):
+        raise InputError(name, W.shape, f"a standard deviation [{unit}], {size} of them, or a {size}x{size} covariance")
+    W = 0.5 * (W + W.T)
+    if np.linalg.eigvalsh(W).min() <= 0:
+        raise InputError(name, "not positive definite", "positive standard deviations or an SPD covariance")
+    return W
+
+
+def default_noises(system, process_noise=None, P0=None):
+    """``(Qc, P0)`` for a :class:`GVSSystem` from the documented defaults (the load block
+    from ``load.noise`` [N/sqrt(s)] and :data:`DEFAULT_P0_LOAD`)."""
+    n = system.n
+    load = system.load
+    if process_noise is None:
+        sd = np.r_[np.full(n, DEFAULT_Q_NOISE), np.full(n, DEFAULT_QDOT_NOISE)]
+        if load is not None:
+            sd = np.r_[sd, load.noise]
+        Qc = np.diag(sd**2)
+    else:
+        Qc = covariance(process_noise, system.nx, "process_noise", "x-unit/sqrt(s)")
+    if P0 is None:
+        sd = np.r_[np.full(n, DEFAULT_P0_Q), np.full(n, DEFAULT_P0_QDOT)]
+        if load is not None:
+            sd = np.r_[sd, np.full(load.n_w, DEFAULT_P0_LOAD)]
+        P = np.diag(sd**2)
+    else:
+        P = covariance(P0, system.nx, "P0", "x-unit")
+    return Qc, P
+
+
+class KalmanFilterBase(Estimator):
+    """Shared sample handling of the EKF and UKF: at each sample ``t_k`` predict from
+    ``t_{k-1}`` with the inputs of ``t_{k-1}`` held, then correct with ``y_a(t_k)`` (the
+    first sample only corrects). ``model`` may be a :class:`GVSModel` (the filter builds a
+    :class:`GVSSystem`, with ``load``) or, for tests, a :class:`LinearSystem`.
+
+    ``measurement_noise``: standard deviation(s) [m] of the tendon-length readings or their
+    covariance; ``process_noise``: intensities [x-unit/sqrt(s)] of ``x = [q, qdot(, w)]``
+    (the spectral density is their square) or a covariance density; ``P0``: initial standard
+    deviations or covariance. Defaults: the ``DEFAULT_*`` constants of this module and
+    ``load.noise``."""
+
+    def __init__(self, model, process_noise=None, measurement_noise=DEFAULT_MEASUREMENT_NOISE_M,
+                 P0=None, x0=None, load=None):
+        if isinstance(model, LinearSystem):
+            super().__init__(None)
+            self.system = model
+            self.Qc = covariance(1.0 if process_noise is None else process_noise, model.nx,
+                                 "process_noise", "x-unit/sqrt(s)")
+            self.P0 = covariance(1.0 if P0 is None else P0, model.nx, "P0", "x-unit")
+        else:
+            super().__init__(model)
+            self.system = GVSSystem(model, load)
+            self.Qc, self.P0 = default_noises(self.system, process_noise, P0)
+        self.load = load
+        self.nx = self.system.nx
+        self.R = covariance(measurement_noise, self.system.ny, "measurement_noise", "m")
+        self.reset(x0)
+
+    def reset(self, x0=None, t0=None):
+        nx = self.nx
+        nq = nx if self.model is None else 2 * self.model.n
+        x0 = np.zeros(nq) if x0 is None else np.asarray(x0, dtype=float).reshape(-1)
+        if x0.shape != (nq,) or not np.all(np.isfinite(x0)):
+            raise InputError("x0", x0.shape, f"a finite initial estimate [q, qdot] of {nq} values")
+        self.x = np.concatenate([x0, np.zeros(nx - nq)])
+        self.P = self.P0.copy()
+        self.t = t0
+        self._prev = None
+        self.innovation = np.zeros(self.system.ny)
+        self.S = None
+
+    def warmup(self) -> float:
+        import time
+
+        t0 = time.perf_counter()
+        x, P = self.x.copy(), self.P.copy()
+        ua = np.zeros(self.system.ny)
+        ue = None if self.model is None else self.model._ones_e
+        self.predict(1e-3, ua, ue)
+        self.correct(self.system.h(self.x))
+        self.x, self.P = x, P
+        return time.perf_counter() - t0
+
+    def _check_sample(self, t, y_a, u_a, u_e):
+        if self.model is not None:
+            return super()._check_sample(t, y_a, u_a, u_e)
+        y = np.asarray(y_a, dtype=float).reshape(-1)
+        u = np.asarray(u_a, dtype=float).reshape(-1)
+        if y.shape != (self.system.ny,) or not np.all(np.isfinite(y)):
+            raise InputError("y_a", y.tolist(), f"{self.system.ny} finite outputs")
+        return float(t), y, u, None
+
+    def update(self, t, y_a, u_a, u_e=None) -> Estimate:
+        t, y, u, ue = self._check_sample(t, y_a, u_a, u_e)
+        status, msg = STATUS_OK, ""
+        x_old, P_old = self.x.copy(), self.P.copy()
+        try:
+            if self._prev is not None:
+                if not t > self.t:
+                    raise InputError("t", t, f"a time later than the previous sample ({self.t} s)")
+                self.predict(t - self.t, *self._prev)
+            self.correct(y)
+            ok = np.all(np.isfinite(self.x)) and np.all(np.isfinite(self.P))
+        except (np.linalg.LinAlgError, FloatingPointError):
+            ok = False
+        if not ok:
+            self.x, self.P = x_old, P_old
+            status = STATUS_DIVERGED
+            msg = f"t = {t:.4f} s: filter step gave non-finite values or lost positive definiteness; estimate held"
+            warnings.warn(msg, RuntimeWarning, stacklevel=2)
+        self.t = t
+        self._prev = (u, ue)
+        return self._estimate(t, status, msg)
+
+    def _estimate(self, t, status, msg) -> Estimate:
+        x = self.x
+        if self.model is None:
+            return Estimate(t, x.copy(), np.zeros(0), status, msg, None, None, self.P.copy(),
+                            self.innovation.copy())
+        n = self.model.n
+        load = None if self.load is None else self.load.estimate(x[2 * n:])
+        return Estimate(t, x[:n].copy(), x[n:2 * n].copy(), status, msg, self.model, load,
+                        self.P.copy(), self.innovation.copy())
+
+    def predict(self, h, u_a, u_e):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def correct(self, y):  # pragma: no cover - abstract
+        raise NotImplementedError

@@ -1,0 +1,257 @@
+"""Unknown external loads as part of the estimated state (issue 10).
+
+The observer state ``x = [q, qdot]`` is augmented with ``w``: the components of unknown point
+wrenches (default: a force at the tip, 3 components in the spatial frame [N]; optionally the
+moment [N*m] too, or more points). The load is a random walk, ``w' = 0 + process noise`` of
+spectral density ``load_noise^2`` [N^2/s] (``load_noise`` in N/sqrt(s)), and enters the
+dynamics as a generalised force ``Bw(q) w`` (the columns of ``Be(q)`` of unit point loads,
+exactly as known point loads do in :class:`tendoscope.model.gvs.Loads`)::
+
+    [q; qdot; w]' = [[0, I, 0], [-M^-1 K, -M^-1 (C + D), M^-1 Bw], [0, 0, 0]] [q; qdot; w]
+                    + [0; M^-1 [Ba, Be] u; 0],       y_a = [Ba^T, 0, 0] [q; qdot; w] + z_a
+
+Observability of a constant load
+--------------------------------
+At an eigenvalue 0 of the random walk, the PBH vector ``[xi; v]`` of the augmented pair
+solves ``A xi + G v = 0`` and ``C xi = 0`` (``G = [0; M^-1 Bw]``), i.e. ``O_w v = 0`` with
+the *static load-to-output map* ``O_w = -C A^-1 G = Ba^T K^-1 Bw`` (n_a x n_w) [m per unit
+load]: a constant load is observable exactly when it changes the tendon lengths at steady
+state. So with one tendon in the x-z plane, a tip force along y (perpendicular to the
+bending plane) is not observable, and the force is observable only in as many directions as
+there are tendons. Such a direction would be an unobservable mode at ``alpha >= 0`` and the
+Riccati equation would have no stabilising solution, so the estimator does not estimate it:
+
+Documented behaviour for unobservable components
+------------------------------------------------
+:func:`select_components` visits the components in order of decreasing static gain
+(column norm of ``O_w`` at the reference state, by default the model's rest state
+``x = 0``) and keeps each one that adds a new direction: its distance from the span of the
+kept columns is above :data:`LOAD_OBSERVABILITY_RTOL` times the largest column norm (at
+most ``n_a`` components: one per tendon reading). Where only a combination of components
+is observable (e.g. one tendon, one bending mode, a bent rod: ``Fx`` and ``Fz`` act
+through the same mode), the strongest component carries it. Only the kept components
+are states of the estimator; the others are **held at zero** with the status
+``"unobservable"`` in :attr:`LoadEstimate.status` (never an invented value).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from tendoscope.errors import InputError, check_finite
+from tendoscope.estimation.sdc import SDC, sdc_form
+from tendoscope.model.gvs import GVSModel, Loads, PointLoad
+
+LOAD_OBSERVABILITY_RTOL = 0.05
+"""Relative tolerance of :func:`select_components`: a load component whose static
+output column lies within this fraction (of the largest column norm) of the span of the
+components already kept counts as unobservable. Not a rounding level but a practical one:
+on the paper's rod an axial tip force changes the tendon lengths only through elongation,
+50 times less than a lateral one (about 1 mm/N against 53 mm/N), so a reduced model's
+0.1 mm tendon-length error would read as several newtons of axial load."""
+
+DEFAULT_LOAD_NOISE = 10.0
+"""[N/sqrt(s)] default random-walk intensity of an estimated force component (a 0.15 N
+load step is then tracked within a second at 100 Hz, see docs/estimators.md);
+moments use it times ``L`` [N*m/sqrt(s)]."""
+
+LOAD_STATUS_ESTIMATED = "estimated"
+LOAD_STATUS_UNOBSERVABLE = "unobservable"   # held at zero, see the module docstring
+
+_AXES = "xyz"
+
+
+def parse_load_spec(text: str, L: float) -> float:
+    """Arc length [m] of ``--load tip`` (``L``) or ``--load X=0.2``."""
+    s = str(text).strip()
+    if s == "tip":
+        return float(L)
+    k, sep, v = s.partition("=")
+    if not sep or k.strip() != "X":
+        raise InputError("load", text, "'tip' or 'X=<arc length [m]>'")
+    X = check_finite("load.X", v.strip(), nonneg=True, unit="m")
+    if X > L * (1 + 1e-12):
+        raise InputError("load.X", X, f"an arc length in [0, L = {L} m]")
+    return float(X)
+
+
+@dataclass
+class LoadEstimate:
+    """The estimated load at one time: ``values`` (n_w,) in the units of :attr:`labels`
+    (N for ``F*``, N*m for ``M*``, spatial frame), ``status`` per component
+    (``"estimated"`` or ``"unobservable"`` = held at zero) and ``labels``
+    (e.g. ``"Fx@0.25m"``)."""
+
+    values: np.ndarray
+    status: list
+    labels: list
+
+    def force(self, point: int = 0) -> np.ndarray:
+        """Force [N] (3,), spatial frame, at the ``point``-th load point."""
+        i = [j for j, lab in enumerate(self.labels) if lab[0] == "F"][3 * point:3 * point + 3]
+        return self.values[i]
+
+
+class LoadAugmentation:
+    """Augments a model's state with unknown point loads.
+
+    Parameters
+    ----------
+    model : GVSModel
+        The observer's model (its own loads stay the known loads).
+    points : sequence of float
+        Arc lengths [m] of the unknown loads (default: the tip, ``L``).
+    moment : bool
+        Also estimate a moment [N*m] at each point (default: forces only).
+    load_noise : float
+        Random-walk intensity [N/sqrt(s)] of each force component (moments: times ``L``).
+    components : sequence of str, optional
+        Labels of the components to estimate (default: the observable ones, chosen by
+        :func:`select_components` at ``x_ref``); e.g. ``["Fz@0.25m"]``.
+    x_ref : array, optional
+        Reference state for the selection (default the rest state, zeros).
+    """
+
+    def __init__(self, model: GVSModel, points=None, moment: bool = False,
+                 load_noise: float = DEFAULT_LOAD_NOISE, components=None, x_ref=None):
+        self.model = model
+        L = model.L
+        pts = [L] if points is None else [check_finite("load.X", X, nonneg=True, unit="m") for X in points]
+        if not pts:
+            raise InputError("load.points", pts, "at least one arc length [m]")
+        for X in pts:
+            if X > L * (1 + 1e-12):
+                raise InputError("load.X", X, f"an arc length in [0, L = {L} m]")
+        self.load_noise = check_finite("load_noise", load_noise, positive=True, unit="N/sqrt(s)")
+        self.points = tuple(float(X) for X in pts)
+        unit, labels, scale = [], [], []
+        for X in self.points:
+            for i in range(3):
+                e = [0.0, 0.0, 0.0]
+                e[i] = 1.0
+                unit.append(PointLoad(X, force=tuple(e)))
+                labels.append(f"F{_AXES[i]}@{X:g}m")
+                scale.append(1.0)
+            if moment:
+                for i in range(3):
+                    e = [0.0, 0.0, 0.0]
+                    e[i] = 1.0
+                    unit.append(PointLoad(X, moment=tuple(e)))
+                    labels.append(f"M{_AXES[i]}@{X:g}m")
+                    scale.append(L)
+        self.labels = labels
+        self.n_all = len(labels)
+        known = model.loads
+        # the observer's model with one unit point load per load component appended
+        self.load_model = GVSModel(model.robot, model.basis, Loads(known.gravity, known.points + tuple(unit)),
+                                   n_gauss=model.n_gauss)
+        self.n = model.n
+        self.n_a = model.n_a
+        self.n_e = model.n_e
+        self._noise_all = self.load_noise * np.asarray(scale)
+        x_ref = np.zeros(2 * model.n) if x_ref is None else np.asarray(x_ref, dtype=float)
+        if components is None:
+            keep = select_components(self, x_ref)
+        else:
+            comps = list(components)
+            bad = [c for c in comps if c not in labels]
+            if bad or not comps:
+                raise InputError("load.components", comps, "labels among " + ", ".join(labels))
+            keep = [labels.index(c) for c in comps]
+        self.keep = np.array(sorted(keep), dtype=np.int64)
+        self.n_w = len(self.keep)
+        self.status = [LOAD_STATUS_ESTIMATED if j in set(self.keep.tolist()) else LOAD_STATUS_UNOBSERVABLE
+                       for j in range(self.n_all)]
+
+    # ------------------------------------------------------------------ state
+
+    @property
+    def nx(self) -> int:
+        """Size of the augmented state ``[q, qdot, w]``."""
+        return 2 * self.n + self.n_w
+
+    @property
+    def noise(self) -> np.ndarray:
+        """Random-walk intensities [N/sqrt(s) or N*m/sqrt(s)] of the estimated components."""
+        return self._noise_all[self.keep]
+
+    def full_load(self, w) -> np.ndarray:
+        """All ``n_all`` components from the estimated ones (unobservable held at zero)."""
+        out = np.zeros(self.n_all)
+        out[self.keep] = w
+        return out
+
+    def estimate(self, w) -> LoadEstimate:
+        return LoadEstimate(self.full_load(w), list(self.status), list(self.labels))
+
+    def u_e(self, u_e, w) -> np.ndarray:
+        """External-load scales of :attr:`load_model`: the known ones then the load."""
+        ue = self.model._u_e(u_e)
+        return np.concatenate([ue, self.full_load(w)])
+
+    # ------------------------------------------------------------------ SDC
+
+    def sdc(self, x, u_a=None, u_e=None) -> SDC:
+        """SDC form of the augmented state ``x = [q, qdot, w]`` (module docstring): the
+        load columns of ``B`` move into ``A``; ``u`` stays ``[u_a; u_e]`` (known loads)."""
+        n2 = 2 * self.n
+        x = np.asarray(x, dtype=float)
+        w = x[n2:]
+        ua = np.zeros(self.n_a) if u_a is None else np.asarray(u_a, dtype=float)
+        ue = self.model._ones_e if u_e is None else np.asarray(u_e, dtype=float)
+        s = sdc_form(self.load_model, x[:n2], ua, self.u_e(ue, w))
+        nu = self.n_a + self.n_e
+        N = self.nx
+        A = np.zeros((N, N))
+        A[:n2, :n2] = s.A
+        A[:n2, n2:] = s.B[:, nu + self.keep]
+        B = np.zeros((N, nu))
+        B[:n2] = s.B[:, :nu]
+        C = np.zeros((self.n_a, N))
+        C[:, :n2] = s.C
+        return SDC(A, B, C, s.z, np.concatenate([ua, ue]))
+
+    def output_map(self, x=None, u_e=None) -> np.ndarray:
+        """Static load-to-output map ``O_w = -C A^-1 G`` (n_a, n_all) [m per N or N*m] at
+        state ``x = [q, qdot]`` (default rest), all components."""
+        n2 = 2 * self.n
+        x = np.zeros(n2) if x is None else np.asarray(x, dtype=float)[:n2]
+        ue = self.model._ones_e if u_e is None else np.asarray(u_e, dtype=float)
+        s = sdc_form(self.load_model, x, None, np.concatenate([ue, np.zeros(self.n_all)]))
+        G = s.B[:, self.n_a + self.n_e:]
+        return -s.C @ np.linalg.solve(s.A, G)
+
+
+def select_components(aug: LoadAugmentation, x_ref=None) -> list[int]:
+    """Indices of the observable load components at ``x_ref`` (module docstring)."""
+    O = aug.output_map(x_ref)
+    norms = np.linalg.norm(O, axis=0)
+    top = float(norms.max()) if norms.size else 0.0
+    keep: list[int] = []
+    if top == 0.0:
+        return keep
+    for j in np.argsort(-norms, kind="stable"):
+        j = int(j)
+        v = O[:, j]
+        if keep:
+            Qb, _ = np.linalg.qr(O[:, keep])
+            v = v - Qb @ (Qb.T @ v)
+        if np.linalg.norm(v) > LOAD_OBSERVABILITY_RTOL * top and len(keep) < aug.n_a:
+            keep.append(j)
+    return sorted(keep)
+
+
+def load_observability(model: GVSModel, x=None, points=None, moment: bool = False) -> dict:
+    """Which load components are observable at state ``x`` (default rest): a dict with
+    ``labels``, ``observable`` (bool per component), ``rank`` of ``O_w`` and its singular
+    values [m per unit load]."""
+    aug = LoadAugmentation(model, points, moment)
+    x = np.zeros(2 * model.n) if x is None else np.asarray(x, dtype=float)
+    keep = set(select_components(aug, x))
+    O = aug.output_map(x)
+    sv = np.linalg.svd(O, compute_uv=False)
+    rank = int(np.sum(sv > LOAD_OBSERVABILITY_RTOL * max(float(sv.max()) if sv.size else 0.0, 1e-300)))
+    return {"labels": aug.labels, "observable": [j in keep for j in range(aug.n_all)],
+            "rank": rank, "singular_values": sv.tolist()}

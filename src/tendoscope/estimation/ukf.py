@@ -1,0 +1,96 @@
+"""Unscented Kalman filter (continuous-discrete) on the GVS model.
+
+Sigma points: the scaled unscented transform (Van der Merwe), ``2 N + 1`` points
+``x``, ``x +- (sqrt((N + lambda) P))_i`` (columns of the lower Cholesky factor),
+``lambda = alpha^2 (N + kappa) - N``, weights ``Wm_0 = lambda / (N + lambda)``,
+``Wc_0 = Wm_0 + 1 - alpha^2 + beta``, ``W_i = 1 / (2 (N + lambda))``; defaults
+``alpha = UKF_ALPHA``, ``beta = 2``, ``kappa = 3 - N`` clipped at 0.
+
+Prediction over ``h`` (inputs held): every sigma point goes through the compiled model
+``f`` and one exponential-Euler step ``X_i <- X_i + h phi1(h A) f(X_i)`` whose linear part
+``A`` (the SDC matrix at the mean, with the load columns) is shared by all points: it only
+makes the step stable for the stiff rod modes (exact for linear systems); the nonlinearity
+is in ``f(X_i)``. Mean and covariance from the weighted points plus Van Loan's ``Qd``.
+Correction: sigma points redrawn from the predicted mean and covariance (so they carry
+``Qd``, as filterpy 2.0 does) through ``h = y_a(q)``, ``S = Pyy + R``,
+``K = Pxy S^-1``, ``x <- x + K (y - y_hat)``, ``P <- P - K S K^T`` (symmetrised; a failing
+Cholesky factorisation on the next prediction is reported as ``diverged`` and the estimate
+held).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tendoscope.errors import InputError
+from tendoscope.estimation.filtering import KalmanFilterBase, phi1_times_h, van_loan
+
+UKF_ALPHA = 1.0
+"""Default sigma-point spread ``alpha`` (1: the points sit at ``sqrt(N + kappa)`` standard
+deviations, all weights positive with ``kappa >= 0``; small values put the points close to
+the mean and give a large negative centre weight)."""
+
+
+class UKF(KalmanFilterBase):
+    """Unscented Kalman filter; parameters as
+    :class:`~tendoscope.estimation.filtering.KalmanFilterBase` plus the sigma-point
+    parameters ``alpha``, ``beta``, ``kappa`` (default ``max(3 - N, 0)``)."""
+
+    name = "ukf"
+
+    def __init__(self, model, process_noise=None, measurement_noise=None, P0=None, x0=None, load=None,
+                 alpha: float = UKF_ALPHA, beta: float = 2.0, kappa: float | None = None):
+        kw = {} if measurement_noise is None else {"measurement_noise": measurement_noise}
+        super().__init__(model, process_noise, P0=P0, x0=x0, load=load, **kw)
+        N = self.nx
+        kappa = max(3.0 - N, 0.0) if kappa is None else float(kappa)
+        if not (np.isfinite(alpha) and alpha > 0):
+            raise InputError("alpha", alpha, "a sigma-point spread > 0")
+        lam = alpha**2 * (N + kappa) - N
+        if not N + lam > 0:
+            raise InputError("kappa", kappa, f"N + lambda > 0 (N = {N})")
+        self.lam = lam
+        self.Wm = np.full(2 * N + 1, 0.5 / (N + lam))
+        self.Wc = self.Wm.copy()
+        self.Wm[0] = lam / (N + lam)
+        self.Wc[0] = self.Wm[0] + 1.0 - alpha**2 + beta
+
+    def sigma_points(self, x, P):
+        N = self.nx
+        Lc = np.linalg.cholesky((N + self.lam) * P)
+        X = np.empty((2 * N + 1, N))
+        X[0] = x
+        X[1:N + 1] = x + Lc.T
+        X[N + 1:] = x - Lc.T
+        return X
+
+    def predict(self, h, u_a, u_e):
+        sysm = self.system
+        A = sysm.linear_part(self.x, u_a, u_e)
+        N = self.nx
+        X = self.sigma_points(self.x, self.P)
+        F = np.array([sysm.f(Xi, u_a, u_e) for Xi in X])
+        Xf = X + F @ phi1_times_h(A, h).T
+        _, Qd = van_loan(A, self.Qc, h)
+        x = self.Wm @ Xf
+        D = Xf - x
+        P = (D.T * self.Wc) @ D + Qd
+        self.x = x
+        self.P = 0.5 * (P + P.T)
+
+    def correct(self, y):
+        sysm = self.system
+        X = self.sigma_points(self.x, self.P)  # redrawn: they carry Qd too
+        Y = np.array([sysm.h(Xi) for Xi in X])
+        yp = self.Wm @ Y
+        Dy = Y - yp
+        Dx = X - self.Wm @ X
+        S = (Dy.T * self.Wc) @ Dy + self.R
+        Pxy = (Dx.T * self.Wc) @ Dy
+        K = np.linalg.solve(S, Pxy.T).T
+        nu = y - yp
+        self.x = self.x + K @ nu
+        P = self.P - K @ S @ K.T
+        self.P = 0.5 * (P + P.T)
+        self.innovation = nu
+        self.S = S

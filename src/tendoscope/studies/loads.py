@@ -1,0 +1,79 @@
+"""The unknown-load scenario of issue 10 (load estimation, EKF/UKF comparison).
+
+A simulated three-tendon run (the paper's rod and Table I tendons, gravity) with a constant
+tip force, unknown to the observer, switched on and off: off on ``[0, t_on)``, on on
+``[t_on, t_off)``, off after. The plant has a richer basis (``LOAD_PLANT_BASIS``, 13 DoF)
+than the observers (the 7-DoF ``FIG3_BASIS``), so the estimators never see their own model
+(no inverse crime). Choices made here (the issue leaves them open), in one place:
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from tendoscope.model.gvs import GVSModel, Loads, PointLoad
+from tendoscope.setups import preset
+from tendoscope.setups.paper import FIG3_BASIS, GRAVITY, PLANT_ATOL, PLANT_RTOL, SAMPLE_RATE_HZ
+from tendoscope.simulation.inputs import Waveform
+from tendoscope.simulation.simulate import simulate
+from tendoscope.simulation.statics import solve_statics
+
+LOAD_PLANT_BASIS = "ky=3,kz=3,ex=2"
+"""Plant basis of the load-step run (13 DoF; the observers use ``FIG3_BASIS``, 7 DoF)."""
+LOAD_STEP_FORCE = (0.0, 0.12, -0.1)
+"""[N] spatial frame, at the tip: the unknown load (|F| = 0.156 N)."""
+LOAD_STEP_WINDOW = (2.0, 5.0)
+"""[s] the load is on over ``[t_on, t_off)``; the run lasts ``LOAD_STEP_DURATION``."""
+LOAD_STEP_DURATION = 8.0
+LOAD_SETTLING_S = 1.0
+"""[s] settling time after each switch before the load error is judged."""
+LOAD_STEP_INPUT = Waveform("circle", 3, 2.0, 2.0)
+"""Tensions of the load-step run: the circle input, 2 N at 2 rad/s (slow, moderate
+bending, so the load and the actuation are of similar size)."""
+
+
+@dataclass
+class LoadStepRun:
+    """Plant samples at ``SAMPLE_RATE_HZ``: ``t``, ``y_a``, ``u_a``, true ``tip`` (K, 3) [m]
+    and the true tip force ``force`` (K, 3) [N, spatial]."""
+
+    t: np.ndarray
+    y_a: np.ndarray
+    u_a: np.ndarray
+    tip: np.ndarray
+    force: np.ndarray
+    plant: GVSModel
+
+
+def load_step_run(duration: float = LOAD_STEP_DURATION, force=LOAD_STEP_FORCE,
+                  window=LOAD_STEP_WINDOW, basis: str = LOAD_PLANT_BASIS) -> LoadStepRun:
+    """Simulate the load-step run (module docstring)."""
+    robot = preset("paper-3tendon")
+    L = robot.rod.L
+    plant = GVSModel(robot, basis, Loads(GRAVITY, (PointLoad(L, tuple(force)),)))
+    t0, t1 = window
+
+    def u_e(t):
+        return np.array([1.0, 1.0 if t0 <= t < t1 else 0.0])
+
+    q0 = solve_statics(plant, np.zeros(3), u_e(-1.0), raise_on_fail=True).q
+    sim = simulate(plant, duration, LOAD_STEP_INPUT, u_e, x0=np.concatenate([q0, np.zeros(plant.n)]),
+                   dt_out=1.0 / SAMPLE_RATE_HZ, rtol=PLANT_RTOL, atol=PLANT_ATOL)
+    if not sim.success:
+        raise RuntimeError(f"plant simulation failed: {sim.message}")
+    F = np.array([u_e(t)[1] * np.asarray(force) for t in sim.t])
+    return LoadStepRun(sim.t, sim.y_a, sim.u_a, sim.tip, F, plant)
+
+
+def observer_model() -> GVSModel:
+    """The observers' model of the load-step run (7 DoF, gravity known)."""
+    return GVSModel(preset("paper-3tendon"), FIG3_BASIS, Loads(GRAVITY))
+
+
+def settled_mask(t, window=LOAD_STEP_WINDOW, settling: float = LOAD_SETTLING_S):
+    """Samples at least ``settling`` seconds after the start and after each switch."""
+    t = np.asarray(t)
+    t0, t1 = window
+    return ((t >= settling) & (t < t0)) | ((t >= t0 + settling) & (t < t1)) | (t >= t1 + settling)
