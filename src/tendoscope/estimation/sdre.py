@@ -180,7 +180,6 @@ class SDREObserver(Estimator):
 
     def update(self, t, y_a, u_a, u_e=None) -> Estimate:
         t, y, u, ue = self._check_sample(t, y_a, u_a, u_e)
-        n = self.model.n
         if self._prev is None:
             self.t = t
             self._prev = (y, u, ue)

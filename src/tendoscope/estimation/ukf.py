@@ -67,7 +67,6 @@ class UKF(KalmanFilterBase):
     def predict(self, h, u_a, u_e):
         sysm = self.system
         A = sysm.linear_part(self.x, u_a, u_e)
-        N = self.nx
         X = self.sigma_points(self.x, self.P)
         F = np.array([sysm.f(Xi, u_a, u_e) for Xi in X])
         Xf = X + F @ phi1_times_h(A, h).T
