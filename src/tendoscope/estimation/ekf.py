@@ -3,7 +3,8 @@
 Prediction over a sample interval ``h`` (inputs held at the previous sample): one
 exponential-Euler step of the nonlinear model with its Jacobian ``J = df/dx`` at the
 estimate, ``x <- x + h phi1(h J) f(x)``, and the covariance ``P <- Phi P Phi^T + Qd`` with
-``Phi = e^{h J}`` and Van Loan's ``Qd`` (:mod:`tendoscope.estimation.filtering`). ``J`` is
+``Phi = e^{h J}`` and Van Loan's ``Qd``, all three from one matrix exponential
+(:func:`~tendoscope.estimation.filtering.ekf_step`). ``J`` is
 the model's linearisation (:func:`~tendoscope.simulation.simulate.dynamics_function`: mass,
 stiffness, tendon-force and damping terms; the derivatives of ``M`` and ``C`` are left out
 there) plus the exact load columns ``M^-1 Bw``.
@@ -20,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tendoscope.estimation.filtering import KalmanFilterBase, exponential_step, van_loan
+from tendoscope.estimation.filtering import KalmanFilterBase, ekf_step
 
 
 class EKF(KalmanFilterBase):
@@ -31,8 +32,7 @@ class EKF(KalmanFilterBase):
     def predict(self, h, u_a, u_e):
         sysm = self.system
         J = sysm.jacobian(self.x, u_a, u_e)
-        dx, _ = exponential_step(J, sysm.f(self.x, u_a, u_e), h)
-        Phi, Qd = van_loan(J, self.Qc, h)
+        dx, Phi, Qd = ekf_step(J, self.Qc, sysm.f(self.x, u_a, u_e), h)
         self.x = self.x + dx
         P = Phi @ self.P @ Phi.T + Qd
         self.P = 0.5 * (P + P.T)

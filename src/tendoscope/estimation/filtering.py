@@ -32,7 +32,7 @@ import numpy as np
 from tendoscope.errors import InputError
 from tendoscope.estimation._linalg import expm
 from tendoscope.estimation.base import STATUS_DIVERGED, STATUS_OK, Estimate, Estimator
-from tendoscope.estimation.load import LoadAugmentation
+from tendoscope.estimation.load import FILTER_LOAD_NOISE, LoadAugmentation
 from tendoscope.model.gvs import GVSModel
 
 DEFAULT_MEASUREMENT_NOISE_M = 1e-4
@@ -44,8 +44,14 @@ DEFAULT_Q_NOISE = 1e-3
 """[q-unit/sqrt(s)] default process-noise intensity on each generalised coordinate."""
 
 DEFAULT_QDOT_NOISE = 3.0
-"""[q-unit/s/sqrt(s)] default process-noise intensity on each generalised rate: unmodelled
-generalised accelerations (basis truncation, unknown disturbances)."""
+"""[q-unit/s/sqrt(s)] default process-noise intensity on each generalised rate without load
+estimation: unmodelled generalised accelerations (basis truncation and the unknown loads,
+which it must absorb)."""
+
+DEFAULT_QDOT_NOISE_WITH_LOAD = 0.3
+"""[q-unit/s/sqrt(s)] the same with load estimation, where the load state takes up the
+unknown forces (a larger value lets the rates absorb them instead, and the load estimate
+wanders)."""
 
 DEFAULT_P0_Q = 0.5
 """[q-unit] default initial standard deviation of ``q`` (the rod may start bent)."""
@@ -144,16 +150,6 @@ class LinearSystem:
         return self.C
 
 
-def exponential_step(J, fx, h):
-    """``(h phi1(h J) fx, e^{h J})`` from one exponential of ``h [[J, fx], [0, 0]]``."""
-    N = J.shape[0]
-    Z = np.zeros((N + 1, N + 1))
-    Z[:N, :N] = h * J
-    Z[:N, N] = h * fx
-    E = expm(Z)
-    return E[:N, N].copy(), np.ascontiguousarray(E[:N, :N])
-
-
 def phi1_times_h(J, h):
     """``h phi1(h J)`` from one exponential of ``h [[J, I], [0, 0]]``."""
     N = J.shape[0]
@@ -161,6 +157,22 @@ def phi1_times_h(J, h):
     Z[:N, :N] = h * J
     Z[:N, N:] = h * np.eye(N)
     return np.ascontiguousarray(expm(Z)[:N, N:])
+
+
+def ekf_step(J, Qc, fx, h):
+    """``(h phi1(h J) fx, Phi, Qd)`` from one exponential of
+    ``h [[J, Qc, fx], [0, -J^T, 0], [0, 0, 0]] = [[Phi, G, d], [0, Phi^-T, 0], [0, 0, 1]]``:
+    ``d = h phi1(h J) fx`` and Van Loan's ``Qd = G Phi^T``."""
+    N = J.shape[0]
+    Z = np.zeros((2 * N + 1, 2 * N + 1))
+    Z[:N, :N] = h * J
+    Z[:N, N:2 * N] = h * Qc
+    Z[N:2 * N, N:2 * N] = -h * J.T
+    Z[:N, 2 * N] = h * fx
+    E = expm(Z)
+    Phi = np.ascontiguousarray(E[:N, :N])
+    Qd = E[:N, N:2 * N] @ Phi.T
+    return E[:N, 2 * N].copy(), Phi, 0.5 * (Qd + Qd.T)
 
 
 def van_loan(J, Qc, h):
@@ -194,13 +206,14 @@ def covariance(W, size, name, unit):
 
 def default_noises(system, process_noise=None, P0=None):
     """``(Qc, P0)`` for a :class:`GVSSystem` from the documented defaults (the load block
-    from ``load.noise`` [N/sqrt(s)] and :data:`DEFAULT_P0_LOAD`)."""
+    from ``load.noise`` [N/sqrt(s)] (default :data:`~tendoscope.estimation.load.FILTER_LOAD_NOISE`) and :data:`DEFAULT_P0_LOAD`)."""
     n = system.n
     load = system.load
     if process_noise is None:
-        sd = np.r_[np.full(n, DEFAULT_Q_NOISE), np.full(n, DEFAULT_QDOT_NOISE)]
+        sd = np.r_[np.full(n, DEFAULT_Q_NOISE),
+                   np.full(n, DEFAULT_QDOT_NOISE if load is None else DEFAULT_QDOT_NOISE_WITH_LOAD)]
         if load is not None:
-            sd = np.r_[sd, load.noise]
+            sd = np.r_[sd, load.noise(FILTER_LOAD_NOISE)]
         Qc = np.diag(sd**2)
     else:
         Qc = covariance(process_noise, system.nx, "process_noise", "x-unit/sqrt(s)")

@@ -52,10 +52,16 @@ on the paper's rod an axial tip force changes the tendon lengths only through el
 50 times less than a lateral one (about 1 mm/N against 53 mm/N), so a reduced model's
 0.1 mm tendon-length error would read as several newtons of axial load."""
 
-DEFAULT_LOAD_NOISE = 10.0
-"""[N/sqrt(s)] default random-walk intensity of an estimated force component (a 0.15 N
-load step is then tracked within a second at 100 Hz, see docs/estimators.md);
-moments use it times ``L`` [N*m/sqrt(s)]."""
+FILTER_LOAD_NOISE = 0.1
+"""[N/sqrt(s)] default random-walk intensity of an estimated force component in the EKF and
+UKF, whose noises are physical (a 0.15 N step is then tracked within about a second at
+100 Hz with a steady error of a few per cent, see docs/estimators.md); moments use it times ``L`` [N*m/sqrt(s)]."""
+
+SDRE_LOAD_NOISE = 10.0
+"""Default load weight of the SDRE observer, as ``load_noise`` [N/sqrt(s)]: the SDRE's
+weights are not covariances (the paper's ``Q = 10 I`` on ``[q, qdot]``, ``R = 0.1 I`` on
+``y_a`` [m]), so the load block ``load_noise^2`` of ``Q`` is a weight in those units, and
+with ``R`` that large it must be large too to track a load step within a second."""
 
 LOAD_STATUS_ESTIMATED = "estimated"
 LOAD_STATUS_UNOBSERVABLE = "unobservable"   # held at zero, see the module docstring
@@ -105,8 +111,9 @@ class LoadAugmentation:
         Arc lengths [m] of the unknown loads (default: the tip, ``L``).
     moment : bool
         Also estimate a moment [N*m] at each point (default: forces only).
-    load_noise : float
-        Random-walk intensity [N/sqrt(s)] of each force component (moments: times ``L``).
+    load_noise : float, optional
+        Random-walk intensity [N/sqrt(s)] of each force component (moments: times ``L``);
+        default: the estimator's (:data:`FILTER_LOAD_NOISE`, :data:`SDRE_LOAD_NOISE`).
     components : sequence of str, optional
         Labels of the components to estimate (default: the observable ones, chosen by
         :func:`select_components` at ``x_ref``); e.g. ``["Fz@0.25m"]``.
@@ -115,7 +122,7 @@ class LoadAugmentation:
     """
 
     def __init__(self, model: GVSModel, points=None, moment: bool = False,
-                 load_noise: float = DEFAULT_LOAD_NOISE, components=None, x_ref=None):
+                 load_noise: float | None = None, components=None, x_ref=None):
         self.model = model
         L = model.L
         pts = [L] if points is None else [check_finite("load.X", X, nonneg=True, unit="m") for X in points]
@@ -124,7 +131,8 @@ class LoadAugmentation:
         for X in pts:
             if X > L * (1 + 1e-12):
                 raise InputError("load.X", X, f"an arc length in [0, L = {L} m]")
-        self.load_noise = check_finite("load_noise", load_noise, positive=True, unit="N/sqrt(s)")
+        self.load_noise = None if load_noise is None else check_finite("load_noise", load_noise, positive=True,
+                                                                        unit="N/sqrt(s)")
         self.points = tuple(float(X) for X in pts)
         unit, labels, scale = [], [], []
         for X in self.points:
@@ -150,7 +158,7 @@ class LoadAugmentation:
         self.n = model.n
         self.n_a = model.n_a
         self.n_e = model.n_e
-        self._noise_all = self.load_noise * np.asarray(scale)
+        self._scale = np.asarray(scale)
         x_ref = np.zeros(2 * model.n) if x_ref is None else np.asarray(x_ref, dtype=float)
         if components is None:
             keep = select_components(self, x_ref)
@@ -172,10 +180,11 @@ class LoadAugmentation:
         """Size of the augmented state ``[q, qdot, w]``."""
         return 2 * self.n + self.n_w
 
-    @property
-    def noise(self) -> np.ndarray:
-        """Random-walk intensities [N/sqrt(s) or N*m/sqrt(s)] of the estimated components."""
-        return self._noise_all[self.keep]
+    def noise(self, default: float) -> np.ndarray:
+        """Random-walk intensities [N/sqrt(s) or N*m/sqrt(s)] of the estimated components
+        (``load_noise``, or ``default`` when it was not given)."""
+        v = default if self.load_noise is None else self.load_noise
+        return v * self._scale[self.keep]
 
     def full_load(self, w) -> np.ndarray:
         """All ``n_all`` components from the estimated ones (unobservable held at zero)."""

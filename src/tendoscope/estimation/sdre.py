@@ -52,6 +52,7 @@ from tendoscope.estimation.base import (
     Estimate,
     Estimator,
 )
+from tendoscope.estimation.load import SDRE_LOAD_NOISE
 from tendoscope.estimation.riccati import RiccatiSolver
 from tendoscope.estimation.sdc import sdc_form
 from tendoscope.model.gvs import GVSModel
@@ -92,7 +93,8 @@ class SDREObserver(Estimator):
         equation alongside the estimate (see the module docstring).
     load : LoadAugmentation, optional
         Estimate unknown loads too (:mod:`tendoscope.estimation.load`): the state becomes
-        ``[q, qdot, w]`` and ``Q`` gets the block ``diag(load.noise^2)`` for ``w``.
+        ``[q, qdot, w]`` and ``Q`` gets the block ``load_noise^2 I`` for ``w`` (default
+        :data:`~tendoscope.estimation.load.SDRE_LOAD_NOISE`).
     """
 
     name = "sdre"
@@ -107,7 +109,7 @@ class SDREObserver(Estimator):
         n2 = 2 * model.n
         self.Q = _weight(Q, n2, "Q")
         if load is not None:
-            self.Q = scipy.linalg.block_diag(self.Q, np.diag(load.noise**2))
+            self.Q = scipy.linalg.block_diag(self.Q, np.diag(load.noise(SDRE_LOAD_NOISE) ** 2))
             n2 = load.nx
         self.nx = n2
         self.R = _weight(R, model.n_a, "R")

@@ -1,10 +1,16 @@
 """Unscented Kalman filter (continuous-discrete) on the GVS model.
 
-Sigma points: the scaled unscented transform (Van der Merwe), ``2 N + 1`` points
-``x``, ``x +- (sqrt((N + lambda) P))_i`` (columns of the lower Cholesky factor),
-``lambda = alpha^2 (N + kappa) - N``, weights ``Wm_0 = lambda / (N + lambda)``,
-``Wc_0 = Wm_0 + 1 - alpha^2 + beta``, ``W_i = 1 / (2 (N + lambda))``; defaults
-``alpha = UKF_ALPHA``, ``beta = 2``, ``kappa = 3 - N`` clipped at 0.
+Sigma points (``points``):
+
+- ``"merwe"``: the scaled unscented transform (Van der Merwe), ``2 N + 1`` points
+  ``x``, ``x +- (sqrt((N + lambda) P))_i`` (columns of the lower Cholesky factor),
+  ``lambda = alpha^2 (N + kappa) - N``, weights ``Wm_0 = lambda / (N + lambda)``,
+  ``Wc_0 = Wm_0 + 1 - alpha^2 + beta``, ``W_i = 1 / (2 (N + lambda))``; defaults
+  ``alpha = UKF_ALPHA``, ``beta = 2``, ``kappa = 3 - N`` clipped at 0;
+- ``"simplex"`` (default, :data:`UKF_POINTS`): the ``N + 1`` spherical-simplex points of
+  Moireau and Chapelle (as filterpy's ``SimplexSigmaPoints``), weights ``1 / (N + 1)``:
+  they match the mean and covariance like the ``2 N + 1`` set, with half the model
+  evaluations (the model call dominates the update time).
 
 Prediction over ``h`` (inputs held): every sigma point goes through the compiled model
 ``f`` and one exponential-Euler step ``X_i <- X_i + h phi1(h A) f(X_i)`` whose linear part
@@ -25,6 +31,9 @@ import numpy as np
 from tendoscope.errors import InputError
 from tendoscope.estimation.filtering import KalmanFilterBase, phi1_times_h, van_loan
 
+UKF_POINTS = "simplex"
+"""Default sigma-point set (see the module docstring)."""
+
 UKF_ALPHA = 1.0
 """Default sigma-point spread ``alpha`` (1: the points sit at ``sqrt(N + kappa)`` standard
 deviations, all weights positive with ``kappa >= 0``; small values put the points close to
@@ -33,13 +42,18 @@ the mean and give a large negative centre weight)."""
 
 class UKF(KalmanFilterBase):
     """Unscented Kalman filter; parameters as
-    :class:`~tendoscope.estimation.filtering.KalmanFilterBase` plus the sigma-point
-    parameters ``alpha``, ``beta``, ``kappa`` (default ``max(3 - N, 0)``)."""
+    :class:`~tendoscope.estimation.filtering.KalmanFilterBase` plus the sigma-point set
+    ``points`` (``"simplex"`` or ``"merwe"``) and the ``"merwe"`` parameters ``alpha``,
+    ``beta``, ``kappa`` (default ``max(3 - N, 0)``)."""
 
     name = "ukf"
 
     def __init__(self, model, process_noise=None, measurement_noise=None, P0=None, x0=None, load=None,
-                 alpha: float = UKF_ALPHA, beta: float = 2.0, kappa: float | None = None):
+                 points: str = UKF_POINTS, alpha: float = UKF_ALPHA, beta: float = 2.0,
+                 kappa: float | None = None):
+        if points not in ("simplex", "merwe"):
+            raise InputError("points", points, "'simplex' or 'merwe'")
+        self.points = points
         kw = {} if measurement_noise is None else {"measurement_noise": measurement_noise}
         super().__init__(model, process_noise, P0=P0, x0=x0, load=load, **kw)
         N = self.nx
@@ -54,9 +68,15 @@ class UKF(KalmanFilterBase):
         self.Wc = self.Wm.copy()
         self.Wm[0] = lam / (N + lam)
         self.Wc[0] = self.Wm[0] + 1.0 - alpha**2 + beta
+        if points == "simplex":
+            self.Wm = self.Wc = np.full(N + 1, 1.0 / (N + 1))
+            self._simplex = _simplex_directions(N)
 
     def sigma_points(self, x, P):
+        """Sigma points (rows) of mean ``x`` and covariance ``P``."""
         N = self.nx
+        if self.points == "simplex":
+            return x + (np.linalg.cholesky(P) @ self._simplex).T
         Lc = np.linalg.cholesky((N + self.lam) * P)
         X = np.empty((2 * N + 1, N))
         X[0] = x
@@ -93,3 +113,14 @@ class UKF(KalmanFilterBase):
         self.P = 0.5 * (P + P.T)
         self.innovation = nu
         self.S = S
+
+
+def _simplex_directions(n):
+    """``sqrt(n) I*`` (n, n + 1): the unit spherical simplex of Moireau and Chapelle."""
+    lam = n / (n + 1)
+    Ist = np.array([[-1.0 / np.sqrt(2 * lam), 1.0 / np.sqrt(2 * lam)]])
+    for d in range(2, n + 1):
+        row = np.full((1, Ist.shape[1] + 1), 1.0 / np.sqrt(lam * d * (d + 1)))
+        row[0, -1] = -d / np.sqrt(lam * d * (d + 1))
+        Ist = np.r_[np.c_[Ist, np.zeros(Ist.shape[0])], row]
+    return np.sqrt(n) * Ist
