@@ -97,14 +97,30 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
                    help="gravity [m/s^2], base frame (default: the recording's '# gravity:' "
                         "comment, else 0,0,-9.81)")
     p.add_argument("--n-gauss", metavar="N", help="Gauss points of the observer model")
-    p.add_argument("--Q", default="10", metavar="Q",
-                   help="state weight: a scalar (Q I) or a comma-separated diagonal of 2n values "
+    p.add_argument("--estimator", default="sdre", choices=("sdre", "ekf", "ukf"),
+                   help="SDRE observer (default, the paper's), extended or unscented Kalman filter "
+                        "(see docs/estimators.md)")
+    p.add_argument("--load", metavar="tip|X=ARC",
+                   help="also estimate an unknown point force [N, spatial frame] at the tip or at arc "
+                        "length X [m]; components that the tendons cannot see are held at zero "
+                        "(status 'unobservable'); output columns load_x, load_y, load_z")
+    p.add_argument("--load-noise", metavar="N",
+                   help="random-walk intensity of the load [N/sqrt(s)] (default: 10 for sdre, whose "
+                        "weights are not covariances; 0.1 for ekf/ukf)")
+    p.add_argument("--Q", default=None, metavar="Q",
+                   help="sdre state weight: a scalar (Q I) or a comma-separated diagonal of 2n values "
                         "(default 10, the paper's)")
-    p.add_argument("--R", default="0.1", metavar="R",
-                   help="output weight: scalar or diagonal of n_tendons values (default 0.1)")
-    p.add_argument("--alpha", default="1", metavar="A", help="decay-rate shift [1/s] (default 1)")
-    p.add_argument("--substeps", default="1", metavar="N",
-                   help="frozen-coefficient parts per sample interval (default 1)")
+    p.add_argument("--R", default=None, metavar="R",
+                   help="sdre output weight: scalar or diagonal of n_tendons values (default 0.1)")
+    p.add_argument("--alpha", default=None, metavar="A", help="sdre decay-rate shift [1/s] (default 1)")
+    p.add_argument("--substeps", default=None, metavar="N",
+                   help="sdre frozen-coefficient parts per sample interval (default 1)")
+    p.add_argument("--measurement-noise", metavar="M",
+                   help="ekf/ukf: standard deviation of each tendon length reading [m], scalar or one "
+                        "per tendon (default 1e-4: sensor plus model reduction error)")
+    p.add_argument("--process-noise", metavar="S",
+                   help="ekf/ukf: process-noise intensities of [q, qdot(, load)] [unit/sqrt(s)], a "
+                        "scalar or one per state (default 1e-3 on q, 3 on qdot (0.3 with --load))")
     p.add_argument("--x0", default="straight", choices=("straight", "statics"),
                    help="initial estimate: straight at rest (default, as the paper) or the model's "
                         "equilibrium under the first force sample")
@@ -113,7 +129,8 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
                    help="write a PNG: actuator readings, tip x/z vs measured, tip error, shapes")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object (samples, skipped_samples, mean_tip_error_m, "
-                        "rms_tip_error_m, max_tip_error_m, convergence_time_s, real_time_ratio, ...)")
+                        "rms_tip_error_m, max_tip_error_m, convergence_time_s, real_time_ratio, "
+                        "estimator, load_labels, load_status, final_load, mean_load_error_N, ...)")
     _add_progress(p)
     return p
 
@@ -178,14 +195,36 @@ def run_estimate(args) -> int:
         g = rec.gravity or PROTOTYPE_GRAVITY
     n_gauss = None if args.n_gauss is None else parse_int("n_gauss", args.n_gauss, minimum=1)
     model = GVSModel(robot, basis, Loads(gravity=g), n_gauss=n_gauss)
-    Q = _weights("Q", args.Q)
-    R = _weights("R", args.R, "m")
-    (alpha,) = parse_floats("alpha", args.alpha, n=1, unit="1/s", nonneg=True)
-    substeps = parse_int("substeps", args.substeps, minimum=1)
+    sdre_only = {"Q": args.Q, "R": args.R, "alpha": args.alpha, "substeps": args.substeps}
+    filter_only = {"measurement-noise": args.measurement_noise, "process-noise": args.process_noise}
+    for k, v in (filter_only if args.estimator == "sdre" else sdre_only).items():
+        if v is not None:
+            raise InputError(k, v, f"no --{k} with --estimator {args.estimator} (see --help)")
+    Q = _weights("Q", args.Q or "10")
+    R = _weights("R", args.R or "0.1", "m")
+    (alpha,) = parse_floats("alpha", args.alpha or "1", n=1, unit="1/s", nonneg=True)
+    substeps = parse_int("substeps", args.substeps or "1", minimum=1)
+    fopts = {}
+    if args.measurement_noise is not None:
+        fopts["measurement_noise"] = _weights("measurement-noise", args.measurement_noise, "m")
+    if args.process_noise is not None:
+        fopts["process_noise"] = _weights("process-noise", args.process_noise)
+    load_points = load_noise = None
+    if args.load is not None:
+        from tendoscope.estimation.load import parse_load_spec
+
+        load_points = [parse_load_spec(args.load, model.L)]
+    if args.load_noise is not None:
+        if args.load is None:
+            raise InputError("load-noise", args.load_noise, "--load-noise only with --load")
+        (load_noise,) = parse_floats("load-noise", args.load_noise, n=1, unit="N/sqrt(s)")
+        if not load_noise > 0:
+            raise InputError("load-noise", load_noise, "a random-walk intensity > 0 [N/sqrt(s)]")
     bar = _progress(args, f"estimate {os.path.basename(path)}")
     try:
         report = estimate_recording(rec, model, Q=Q, R=R, alpha=alpha, x0=args.x0,
-                                    substeps=substeps, progress=bar)
+                                    substeps=substeps, progress=bar, estimator=args.estimator,
+                                    load_points=load_points, load_noise=load_noise, filter_options=fopts)
     finally:
         if bar:
             bar.close()

@@ -39,6 +39,12 @@ Metrics (all in metres and seconds)
   linearly in time at the mocap times).
 - *Real-time ratio*: observer wall time (the :meth:`update` calls alone) divided by the
   recording duration; below 1 means faster than real time.
+- *Load error* (with load estimation and ``Fext_*`` ground truth in the recording):
+  ``|F_hat(t_j) - F(t_j)|`` [N] (Euclidean, all three components, so a component held at
+  zero as unobservable counts with its true value) at the ground-truth times, the estimate
+  interpolated linearly; ``mean_load_error_N`` averages it *after convergence*: from the
+  tip-error convergence time ``t_c`` when there is one, else from
+  :data:`LOAD_SETTLING_S` (1 s) after the first sample.
 
 Plots are in :mod:`tendoscope.plots.experiment` (matplotlib is imported only there).
 :func:`write_estimates` writes the per-sample estimates as CSV, atomically.
@@ -66,6 +72,10 @@ CONVERGENCE_WINDOW = 0.2
 
 CONVERGENCE_DROP = 0.3
 """The late error level must be below this fraction of the initial level to converge."""
+
+LOAD_SETTLING_S = 1.0
+"""[s] without a tip-error convergence time, the load error is averaged from this long after
+the first sample."""
 
 
 @dataclass
@@ -98,6 +108,11 @@ class EstimationReport:
     warnings: list = field(default_factory=list)
     initial_tip_error: float | None = None
     late_tip_error: float | None = None
+    load: np.ndarray | None = None          # (K, 3 per point) estimated load [N], spatial
+    load_labels: list | None = None
+    load_status: list | None = None
+    load_error: np.ndarray | None = None    # (M,) [N] at load_truth_t
+    load_truth_t: np.ndarray | None = None
 
     # ------------------------------------------------------------------ metrics
 
@@ -139,6 +154,15 @@ class EstimationReport:
             return None
         return self._stat(np.mean, self.truth_t - self.t[0] >= self.convergence_time - 1e-12)
 
+    @property
+    def mean_load_error(self) -> float | None:
+        """Mean load error [N] after convergence (module docstring), ``None`` without."""
+        if self.load_error is None or not len(self.load_error):
+            return None
+        t0 = self.t[0] + (self.convergence_time if self.convergence_time is not None else LOAD_SETTLING_S)
+        e = self.load_error[self.load_truth_t >= t0 - 1e-12]
+        return float(np.mean(e)) if len(e) else None
+
     def status_counts(self) -> dict[str, int]:
         vals, counts = np.unique(self.status, return_counts=True)
         return {str(v): int(c) for v, c in zip(vals, counts, strict=True)}
@@ -175,6 +199,12 @@ class EstimationReport:
             "recording": rec.path,
             "final_tip_m": self.tip[-1].tolist(),
             "warnings": list(self.warnings),
+            "estimator": self.options.get("estimator", "sdre"),
+            "load_labels": self.load_labels,
+            "load_status": self.load_status,
+            "final_load": None if self.load is None else self.load[-1].tolist(),
+            "mean_load_error_N": self.mean_load_error,
+            "load_truth_samples": None if self.load_error is None else int(len(self.load_error)),
         }
 
 
@@ -243,16 +273,22 @@ def _initial_state(model: GVSModel, x0, u_a0):
 
 
 def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, alpha=None,
-                       x0=None, substeps: int = 1, progress=None) -> EstimationReport:
-    """Run the SDRE observer (paper eqs. 16-18) over ``recording`` with ``model``.
+                       x0=None, substeps: int = 1, progress=None, estimator: str = "sdre",
+                       load_points=None, load_noise=None, filter_options=None) -> EstimationReport:
+    """Run an estimator (default the SDRE observer, paper eqs. 16-18) over ``recording``
+    with ``model``.
 
-    ``Q``, ``R``, ``alpha``: observer weights and decay shift (default the paper's 10, 0.1,
+    ``Q``, ``R``, ``alpha``: SDRE weights and decay shift (default the paper's 10, 0.1,
     1); ``x0``: initial estimate ``[q, qdot]``, ``"straight"`` (default: straight at rest,
     as in the paper) or ``"statics"`` (the model's equilibrium under the first sample's
     forces); ``substeps``: frozen-coefficient parts per sample interval.
+    ``estimator``: ``"sdre"``, ``"ekf"`` or ``"ukf"`` (:mod:`tendoscope.estimation.estimators`;
+    the filters take ``filter_options`` such as ``process_noise``, ``measurement_noise``);
+    ``load_points``: arc lengths [m] of unknown point forces to estimate too (e.g.
+    ``[model.L]``), ``load_noise`` their random-walk intensity [N/sqrt(s)].
     ``progress(fraction)`` is called about 100 times.
     """
-    from tendoscope.estimation.sdre import SDREObserver
+    from tendoscope.estimation.estimators import make_estimator
     from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R
 
     if recording.n_tendons != model.n_a:
@@ -262,7 +298,11 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
     R = PAPER_R if R is None else R
     alpha = PAPER_ALPHA if alpha is None else alpha
     x_init = _initial_state(model, x0, recording.u_a[0])
-    obs = SDREObserver(model, Q=Q, R=R, alpha=alpha, x0=x_init, substeps=substeps)
+    if estimator == "sdre":
+        opts = {"Q": Q, "R": R, "alpha": alpha, "substeps": substeps}
+    else:
+        opts = dict(filter_options or {})
+    obs = make_estimator(estimator, model, x0=x_init, load_points=load_points, load_noise=load_noise, **opts)
     caught = []
     with warnings.catch_warnings(record=True) as wlist:
         warnings.simplefilter("always", RuntimeWarning)
@@ -300,12 +340,26 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
             merr.append({"X_m": X, "mean_error_m": float(np.mean(d)), "rms_error_m":
                          float(np.sqrt(np.mean(d**2))), "samples": int(good.sum())})
     opts = {"Q": _jsonable_weight(Q), "R": _jsonable_weight(R), "alpha": float(alpha),
-            "substeps": int(substeps), "x0": x0 if isinstance(x0, str) or x0 is None else "given"}
+            "substeps": int(substeps), "x0": x0 if isinstance(x0, str) or x0 is None else "given",
+            "estimator": estimator}
+    if estimator != "sdre":
+        opts.update({k: _jsonable_weight(v) for k, v in (filter_options or {}).items() if v is not None})
+    if load_points is not None:
+        opts["load_points_m"] = [float(X) for X in load_points]
+        opts["load_noise_N_sqrt_s"] = None if load_noise is None else float(load_noise)
+    lerr = lt = None
+    if run.load is not None and recording.has_load_truth:
+        lt = recording.load_truth_t
+        inside_l = (lt >= t[0] - 1e-12) & (lt <= t[-1] + 1e-12)
+        lt = lt[inside_l]
+        F = np.stack([np.interp(lt, t, run.load[:, k]) for k in range(3)], axis=1)
+        lerr = np.linalg.norm(F - recording.load_truth[inside_l], axis=1)
     warn = list(recording.warnings) + caught
     if not len(tt):
         warn.append("no motion-capture ground truth in the recording: no errors computed")
     return EstimationReport(t, run.q, run.qdot, tip, run.status, run.messages, run.wall_time, model,
-                            recording, opts, tt, meas, est, err, thr, tc, merr, warn, e0, e_late)
+                            recording, opts, tt, meas, est, err, thr, tc, merr, warn, e0, e_late,
+                            run.load, run.load_labels, run.load_status, lerr, lt)
 
 
 def _jsonable_weight(W):
@@ -321,29 +375,55 @@ def write_estimates(path, report: EstimationReport, decimals: int = 7) -> None:
 
     Columns: ``t`` [s], ``status``, ``q1..qn``, ``qd1..qdn`` (units of
     :mod:`tendoscope.model.basis`: rad or -, per second for ``qd``), ``tip_x, tip_y, tip_z`` [m]
-    (base frame). ``#`` comment lines before the header give the robot, the basis, the
-    observer options and the summary metrics.
+    (base frame); with load estimation ``load_x, load_y, load_z`` [N] (spatial frame; the
+    force at the first load point; further points ``load2_x``, ...; moments ``moment_x``,
+    ... [N*m]). ``#`` comment lines before the header give the robot, the basis, the
+    estimator and its options, the load components' status and the summary metrics.
     """
     n = report.model.n
     s = report.summary()
     lines = ["# tendoscope estimates v1",
              f"# robot: {s['robot']}",
              f"# basis: {s['basis']} ({n} DoF)",
-             f"# observer: Q={s['observer']['Q']}, R={s['observer']['R']}, alpha={s['observer']['alpha']}, "
-             f"substeps={s['observer']['substeps']}"]
+             f"# estimator: {s['estimator']}"]
+    o = s["observer"]
+    if s["estimator"] == "sdre":
+        lines.append(f"# observer: Q={o['Q']}, R={o['R']}, alpha={o['alpha']}, substeps={o['substeps']}")
+    else:
+        lines.append("# filter: " + ", ".join(f"{k}={o[k]}" for k in ("process_noise", "measurement_noise")
+                                               if k in o) or "# filter: default noises")
+    load_cols = load_columns(report.load_labels) if report.load is not None else []
+    if load_cols:
+        lines.append("# load status: " + ", ".join(f"{c}={st}" for c, st in zip(load_cols, report.load_status,
+                                                                                 strict=True)))
     for k in ("samples", "skipped_samples", "mean_tip_error_m", "rms_tip_error_m", "max_tip_error_m",
               "convergence_time_s", "real_time_ratio"):
         v = s[k]
         lines.append(f"# {k}: {'' if v is None else (f'{v:.6g}' if isinstance(v, float) else v)}")
     head = ["t", "status"] + [f"q{j + 1}" for j in range(n)] + [f"qd{j + 1}" for j in range(n)] + \
-        ["tip_x", "tip_y", "tip_z"]
+        ["tip_x", "tip_y", "tip_z"] + load_cols
     lines.append(",".join(head))
     f = f"{{:.{decimals}g}}"
     for k in range(report.samples):
         vals = [f.format(v) for v in report.q[k]] + [f.format(v) for v in report.qdot[k]] + \
                [f.format(v) for v in report.tip[k]]
+        if load_cols:
+            vals += [f.format(v) for v in report.load[k]]
         lines.append(f"{report.t[k]:.6f},{report.status[k]}," + ",".join(vals))
     atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def load_columns(labels) -> list[str]:
+    """Estimates-file column names of the load components ``labels`` (``"Fx@0.25m"``, ...)."""
+    points: list[str] = []
+    out = []
+    for lab in labels:
+        kind, axis, at = lab[0], lab[1], lab.split("@", 1)[1]
+        if at not in points:
+            points.append(at)
+        p = points.index(at)
+        out.append(f"{'load' if kind == 'F' else 'moment'}{'' if p == 0 else p + 1}_{axis}")
+    return out
 
 
 def format_report(report: EstimationReport) -> str:
@@ -376,7 +456,15 @@ def format_report(report: EstimationReport) -> str:
             out.append(f"marker at X = {me['X_m'] * 1e3:.1f} mm: mean error {mm(me['mean_error_m'])}")
     else:
         out.append("no ground truth in the recording: errors not computed")
-    out.append(f"observer wall time {s['wall_time_s']:.3f} s, real-time ratio {s['real_time_ratio']:.4f} "
+    if report.load is not None:
+        F = s["final_load"]
+        parts = [f"{c} {v:+.4f} ({st})" for c, v, st in zip(load_columns(report.load_labels), F, report.load_status,
+                                                             strict=True)]
+        out.append("final estimated load [N, N*m]: " + ", ".join(parts))
+        if s["mean_load_error_N"] is not None:
+            out.append(f"load error vs ground truth ({s['load_truth_samples']} samples): mean "
+                       f"{s['mean_load_error_N']:.4f} N after convergence")
+    out.append(f"{s['estimator']} wall time {s['wall_time_s']:.3f} s, real-time ratio {s['real_time_ratio']:.4f} "
                f"({'faster' if s['real_time_ratio'] < 1 else 'slower'} than real time)")
     sc = s["status_counts"]
     if set(sc) - {"ok"}:

@@ -45,6 +45,10 @@ column                      unit   meaning
 ``m<i>_x, m<i>_y, m<i>_z``  m      optional measured position of marker ``i`` (1-based,
                                    consecutive), base frame, at the arc length given by the
                                    ``# markers:`` comment
+``Fext_x, Fext_y, Fext_z``  N      optional ground-truth external tip force (unknown to the
+                                   estimator; for ``tendoscope estimate --load``), spatial
+                                   frame; filled like the mocap cells (a row with only
+                                   these is a ground-truth row)
 ==========================  =====  ==========================================================
 
 Tendon ``k`` is the ``k``-th tendon of the robot description (``y<k>``, ``u<k>``/``T<k>``).
@@ -144,6 +148,7 @@ POSITION_LIMIT = (3.0, 1.0)
 """Unit check of measured positions: ``|coordinate| <= 3 L`` (1 m without a robot length) [m]."""
 
 _TIP = ("tip_x", "tip_y", "tip_z")
+_FEXT = ("Fext_x", "Fext_y", "Fext_z")
 _AX = ("x", "y", "z")
 _COL_Y = re.compile(r"^y(\d+)$")
 _COL_U = re.compile(r"^u(\d+)$")
@@ -184,6 +189,8 @@ class Recording:
     u_a : (K, n) actuator forces [N] (negative = pulling, ``u = -T``).
     mocap_t : (M,) times [s] of the rows carrying motion-capture data.
     tip : (M, 3) measured tip positions [m] (base frame), ``NaN`` rows where missing.
+    fext : (M, 3) ground-truth external tip force [N] (spatial frame), ``NaN`` rows where
+        missing (``None``: no ``Fext_*`` columns).
     marker_X : arc lengths [m] of the markers (``m1``, ``m2``, ...).
     markers : (M, n_markers, 3) measured marker positions [m], ``NaN`` where missing.
     skipped : every skipped sample (see :class:`SkippedSample`).
@@ -209,6 +216,7 @@ class Recording:
     lines: np.ndarray | None = None
     path: str | None = None
     warnings: list[str] = field(default_factory=list)
+    fext: np.ndarray | None = None
 
     def __post_init__(self):
         self.t = np.asarray(self.t, dtype=float).reshape(-1)
@@ -223,6 +231,8 @@ class Recording:
         if self.markers is None:
             self.markers = np.full((M, nm, 3), np.nan)
         self.markers = np.asarray(self.markers, dtype=float).reshape(M, nm, 3)
+        if self.fext is not None:
+            self.fext = np.asarray(self.fext, dtype=float).reshape(M, 3)
 
     # ------------------------------------------------------------------ summaries
 
@@ -268,6 +278,20 @@ class Recording:
     def truth_tip(self) -> np.ndarray:
         """Measured tip positions [m] (rows with a tip only), (M', 3)."""
         return self.tip[np.isfinite(self.tip[:, 0])] if len(self.tip) else np.zeros((0, 3))
+
+    @property
+    def has_load_truth(self) -> bool:
+        return self.fext is not None and bool(np.any(np.isfinite(self.fext[:, 0])))
+
+    @property
+    def load_truth_t(self) -> np.ndarray:
+        """Times [s] of the rows with a ground-truth external force."""
+        return self.mocap_t[np.isfinite(self.fext[:, 0])] if self.has_load_truth else np.zeros(0)
+
+    @property
+    def load_truth(self) -> np.ndarray:
+        """Ground-truth external tip forces [N] (rows that have one), (M', 3)."""
+        return self.fext[np.isfinite(self.fext[:, 0])] if self.has_load_truth else np.zeros((0, 3))
 
     @property
     def gravity(self) -> tuple[float, float, float] | None:
@@ -456,7 +480,7 @@ def load_recording(path, n_tendons: int | None = None, *, robot_length: float | 
         raise InputError(_where(p, header_line, "t"), "missing", "a time column 't' [s]")
     ys, us, Ts, ms, unknown = {}, {}, {}, {}, []
     for name, j in cols.items():
-        if name == "t" or name in _TIP:
+        if name == "t" or name in _TIP or name in _FEXT:
             continue
         for rx, d in ((_COL_Y, ys), (_COL_U, us), (_COL_T, Ts)):
             mt = rx.match(name)
@@ -497,6 +521,10 @@ def load_recording(path, n_tendons: int | None = None, *, robot_length: float | 
     if tip_present and len(tip_present) != 3:
         miss = [c for c in _TIP if c not in cols][0]
         raise InputError(_where(p, header_line, miss), "missing", "all of tip_x, tip_y, tip_z [m]")
+    fext_present = [c for c in _FEXT if c in cols]
+    if fext_present and len(fext_present) != 3:
+        miss = [c for c in _FEXT if c not in cols][0]
+        raise InputError(_where(p, header_line, miss), "missing", "all of Fext_x, Fext_y, Fext_z [N]")
     if ms:
         if sorted(ms) != list(range(1, len(ms) + 1)):
             raise InputError(_where(p, header_line, "m<i>_*"), sorted(ms),
@@ -529,6 +557,8 @@ def load_recording(path, n_tendons: int | None = None, *, robot_length: float | 
         triples.append(("tip", [cols[c] for c in _TIP]))
     for i in range(1, len(ms) + 1):
         triples.append((f"m{i}", [ms[i][a] for a in _AX]))
+    if fext_present:
+        triples.append(("Fext", [cols[c] for c in _FEXT]))
     ncol = len(header)
 
     # ---------------------------------------------------------------- rows
@@ -570,7 +600,8 @@ def load_recording(path, n_tendons: int | None = None, *, robot_length: float | 
                 continue
             v = [x for x, _ in vals]
             for a, x in zip(_AX, v, strict=True):
-                check_position(p, lineno, f"{name}_{a}", x, pmax)
+                if name != "Fext":   # a force [N], not a position
+                    check_position(p, lineno, f"{name}_{a}", x, pmax)
             pos.append(v)
             any_pos = True
         # ------- actuator cells
@@ -669,6 +700,7 @@ def load_recording(path, n_tendons: int | None = None, *, robot_length: float | 
     nm = len(ms)
     tip = np.full((M, 3), np.nan)
     mk = np.full((M, nm, 3), np.nan)
+    fext = np.full((M, 3), np.nan)
     for r, pos in enumerate(mp_list):
         off = 0
         if tip_present:
@@ -678,9 +710,11 @@ def load_recording(path, n_tendons: int | None = None, *, robot_length: float | 
         for i in range(nm):
             if pos[off + i] is not None:
                 mk[r, i] = pos[off + i]
+        if fext_present and pos[-1] is not None:
+            fext[r] = pos[-1]
     return Recording(np.array(t_list), np.array(y_list).reshape(-1, n), np.array(u_list).reshape(-1, n),
                      np.array(mt_list), tip, marker_X, mk, skipped, clipped, metadata, fam,
-                     np.array(line_list, dtype=int), p, msgs)
+                     np.array(line_list, dtype=int), p, msgs, fext if fext_present else None)
 
 
 # --------------------------------------------------------------------------- saving
@@ -716,6 +750,9 @@ def save_recording(path, rec: Recording, *, tension_columns: bool = False,
         head += list(_TIP)
     for i in range(1, nm + 1):
         head += [f"m{i}_{a}" for a in _AX]
+    has_fext = rec.fext is not None
+    if has_fext:
+        head += list(_FEXT)
     lines.append(",".join(head))
     tf, yf, ff, pf = (f"{{:.{t_decimals}f}}", f"{{:.{y_decimals}f}}", f"{{:.{force_decimals}f}}",
                       f"{{:.{position_decimals}f}}")
@@ -726,7 +763,8 @@ def save_recording(path, rec: Recording, *, tension_columns: bool = False,
     for j in range(len(rec.mocap_t)):
         key = int(round(rec.mocap_t[j] * scale))
         usable = (has_tip and bool(np.all(np.isfinite(rec.tip[j])))) or \
-            (nm > 0 and bool(np.any(np.all(np.isfinite(rec.markers[j]), axis=1))))
+            (nm > 0 and bool(np.any(np.all(np.isfinite(rec.markers[j]), axis=1)))) or \
+            (has_fext and bool(np.all(np.isfinite(rec.fext[j]))))
         if not usable and key not in keys:
             continue   # a dropout with no actuator sample at its time: nothing to write
         keys.setdefault(key, [None, None])[1] = j
@@ -735,7 +773,7 @@ def save_recording(path, rec: Recording, *, tension_columns: bool = False,
         s = fmt_.format(v)
         return "0" + s[2:] if s.startswith("-0") and float(s) == 0.0 else s
 
-    nmcell = (3 if has_tip else 0) + 3 * nm
+    nmcell = (3 if has_tip else 0) + 3 * nm + (3 if has_fext else 0)
     for key in sorted(keys):
         k, j = keys[key]
         tval = rec.t[k] if k is not None else rec.mocap_t[j]
@@ -751,6 +789,8 @@ def save_recording(path, rec: Recording, *, tension_columns: bool = False,
             if has_tip:
                 trip.append(rec.tip[j])
             trip += [rec.markers[j, i] for i in range(nm)]
+            if has_fext:
+                trip.append(rec.fext[j])
             for v in trip:
                 if np.all(np.isfinite(v)):
                     cells += [fmt(pf, x) for x in v]

@@ -77,3 +77,13 @@ def settled_mask(t, window=LOAD_STEP_WINDOW, settling: float = LOAD_SETTLING_S):
     t = np.asarray(t)
     t0, t1 = window
     return ((t >= settling) & (t < t0)) | ((t >= t0 + settling) & (t < t1)) | (t >= t1 + settling)
+
+
+def as_recording(run: LoadStepRun):
+    """The run as a :class:`~tendoscope.experiment.recording.Recording` with the true tip
+    and the true tip force (``Fext_*``) as ground truth at every sample."""
+    from tendoscope.experiment.recording import Recording
+
+    return Recording(run.t, run.y_a, run.u_a, mocap_t=run.t, tip=run.tip, fext=run.force,
+                     metadata={"gravity": ", ".join(f"{g:g}" for g in GRAVITY),
+                               "source": f"tendoscope load-step run, plant {run.plant.basis.spec}"})
