@@ -126,6 +126,11 @@ def register_observability(sub):
     p.add_argument("--alpha", default="1.0", help="observer decay shift alpha [1/s] (paper: 1)")
     p.add_argument("--max-tension", default="7.0", metavar="T", help="largest tension [N] (default 7)")
     p.add_argument("--levels", default="4", help="tension levels per tendon (default 4)")
+    p.add_argument("--load", metavar="tip|X=ARC",
+                   help="also test an unknown point force [N, spatial frame] at the tip or at arc length "
+                        "X [m] as part of the state (random walk): which of its components the tendons "
+                        "see (static load-to-tendon map Ba^T K^-1 Bw, tendoscope.estimation.load) and "
+                        "whether the augmented pair with the observable ones is detectable")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 
@@ -148,6 +153,11 @@ def run_observability(args) -> int:
     levels = parse_int("levels", args.levels, minimum=1)
     model = model_from_args(args)
     n = model.n
+    load_X = None
+    if args.load is not None:
+        from tendoscope.estimation.load import parse_load_spec
+
+        load_X = parse_load_spec(args.load, model.L)
     states = [("rest (zero tension)", np.zeros(model.n_a))]
     for k in range(model.n_a):
         for T in np.linspace(tmax / levels, tmax, levels):
@@ -161,12 +171,21 @@ def run_observability(args) -> int:
         r = observability_at(model, x, alpha)
         s = sdc_form(model, x, u)
         ric = solve_filter_are(s.A, s.C, 10 * np.eye(2 * n), 0.1 * np.eye(model.n_a), alpha)
-        rows.append({"state": label, "statics_converged": res.converged, **r.as_dict(),
-                     "riccati": ric.status})
+        row = {"state": label, "statics_converged": res.converged, **r.as_dict(), "riccati": ric.status}
+        if load_X is not None:
+            row["load"] = _load_row(model, x, u, load_X, alpha)
+        rows.append(row)
     ok = all(r["detectable"] for r in rows)
     summary = {"robot": model.robot.name, "basis": model.basis.spec, "ndof": n,
                "n_tendons": model.n_a, "alpha": alpha, "observable_everywhere": all(r["observable"] for r in rows),
                "detectable_everywhere": ok, "min_margin": min(r["margin"] for r in rows), "states": rows}
+    if load_X is not None:
+        labels = rows[0]["load"]["labels"]
+        summary["load_point_m"] = load_X
+        summary["load_observable_everywhere"] = {lab: all(r["load"]["observable"][j] for r in rows)
+                                                 for j, lab in enumerate(labels)}
+        summary["load_observable_somewhere"] = {lab: any(r["load"]["observable"][j] for r in rows)
+                                                for j, lab in enumerate(labels)}
     if args.json:
         print_json(summary)
     else:
@@ -178,8 +197,33 @@ def run_observability(args) -> int:
         if bad:
             lam = bad[0]["unobservable_eigenvalues"][0]
             print(f"not observable at {len(bad)} state(s), e.g. {bad[0]['state']}: mode lambda = {lam[0]:.3g}{lam[1]:+.3g}j of A + alpha I is invisible to the tendons")
+        if load_X is not None:
+            print(f"unknown force at X = {load_X:g} m (spatial components; 'unobservable' ones are held at zero by the estimators):")
+            for r in rows:
+                ld = r["load"]
+                seen = [lab.split("@")[0] for lab, o in zip(ld["labels"], ld["observable"], strict=True) if o]
+                print(f"  {r['state']:22s} observable: {', '.join(seen) or 'none':10s} rank {ld['rank']}  "
+                      f"augmented pair detectable: {ld['augmented_detectable']}")
         print("verdict: " + ("detectable everywhere tested (the SDRE observer has a stabilising gain)" if ok else "NOT detectable somewhere: the Riccati equation has no stabilising solution there"))
     return 0 if ok else 1
+
+
+def _load_row(model, x, u, X, alpha):
+    """Load observability at state ``x`` under ``u`` for the ``observability --load`` table."""
+    import numpy as np
+
+    from tendoscope.estimation.load import LoadAugmentation, load_observability
+    from tendoscope.estimation.observability import pbh_test
+
+    d = load_observability(model, x, points=[X])
+    keep = [lab for lab, o in zip(d["labels"], d["observable"], strict=True) if o]
+    det = None
+    if keep:
+        aug = LoadAugmentation(model, [X], components=keep)
+        s = aug.sdc(np.r_[x, np.zeros(aug.n_w)], u)
+        det = pbh_test(s.A, s.C, alpha).detectable
+    d["augmented_detectable"] = det
+    return d
 
 
 _REP_DESC = """\

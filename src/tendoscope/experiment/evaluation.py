@@ -390,8 +390,8 @@ def write_estimates(path, report: EstimationReport, decimals: int = 7) -> None:
     if s["estimator"] == "sdre":
         lines.append(f"# observer: Q={o['Q']}, R={o['R']}, alpha={o['alpha']}, substeps={o['substeps']}")
     else:
-        lines.append("# filter: " + ", ".join(f"{k}={o[k]}" for k in ("process_noise", "measurement_noise")
-                                               if k in o) or "# filter: default noises")
+        given = ", ".join(f"{k}={o[k]}" for k in ("process_noise", "measurement_noise") if k in o)
+        lines.append("# filter: " + (given or "default noises"))
     load_cols = load_columns(report.load_labels) if report.load is not None else []
     if load_cols:
         lines.append("# load status: " + ", ".join(f"{c}={st}" for c, st in zip(load_cols, report.load_status,
