@@ -192,6 +192,8 @@ def covariance(W, size, name, unit):
     """A covariance from a scalar standard deviation, a diagonal of standard deviations or a
     full matrix (checked symmetric positive definite)."""
     W = np.asarray(W, dtype=float)
+    if W.ndim <= 1 and not (np.all(np.isfinite(W)) and np.all(W > 0)):
+        raise InputError(name, W.tolist(), f"standard deviations > 0 [{unit}]")
     if W.ndim == 0:
         W = float(W) ** 2 * np.eye(size)
     elif W.ndim == 1 and W.shape == (size,):
