@@ -1,0 +1,201 @@
+"""Unknown-load estimation (issue 10): the observability of a load matches a hand-derived
+case, and on a simulated three-tendon run (13-DoF plant, 7-DoF estimators) with a constant
+unknown tip force switched on and off, each observable component is estimated within 20 %
+after 1 s of settling in every phase, and the tip error under load beats the observer
+without load estimation. Plus the recording format's Fext columns and the CLI."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from tendoscope.cli import main
+from tendoscope.errors import InputError
+from tendoscope.estimation.ekf import EKF
+from tendoscope.estimation.load import LoadAugmentation, load_observability, parse_load_spec
+from tendoscope.estimation.observability import pbh_test
+from tendoscope.estimation.sdre import SDREObserver
+from tendoscope.estimation.ukf import UKF
+from tendoscope.experiment.recording import load_recording, save_recording
+from tendoscope.model.gvs import GVSModel, Loads
+from tendoscope.setups import preset
+from tendoscope.simulation.statics import solve_statics
+from tendoscope.studies.loads import (
+    LOAD_STEP_FORCE,
+    LOAD_STEP_WINDOW,
+    as_recording,
+    load_step_run,
+    observer_model,
+    settled_mask,
+)
+
+G = (0.0, 0.0, -9.81)
+
+
+def _arc_tip_derivative(R_tip, L):
+    """Hand derivation: a constant-curvature arc of bending angle th in the x-z plane has
+    its tip at L/th [sin th, 0, s (1 - cos th)] (s = +-1, the bending side), so
+    d r_tip / d th = L [(th cos th - sin th), 0, s (th sin th - 1 + cos th)] / th^2, which
+    tends to [0, 0, s L / 2] on the straight rod."""
+    t = R_tip[:, 0]                      # tip tangent = [cos th, 0, s sin th]
+    th = math.atan2(abs(t[2]), t[0])
+    s = 1.0 if t[2] >= 0 else -1.0
+    if th < 1e-8:
+        return np.array([0.0, 0.0, s * L / 2])
+    return L * np.array([th * math.cos(th) - math.sin(th), 0.0,
+                         s * (th * math.sin(th) - 1 + math.cos(th))]) / th**2
+
+
+@pytest.mark.parametrize("tension", [0.0, 2.0, 6.0])
+def test_load_observability_matches_the_hand_derived_single_planar_tendon(tension):
+    """One tendon, one constant-curvature mode (ky=0): a constant tip force F changes the
+    tendon length at steady state through the generalised force (d r_tip/dq) . F only, so
+    the load-to-tendon map O_w = Ba^T K^-1 Bw is a single row parallel to d r_tip / d th:
+    F_y (perpendicular to the bending plane) is never observable, and only one combination
+    of F_x, F_z is (at rest: F_z alone)."""
+    robot = preset("paper-1tendon")
+    m = GVSModel(robot, "ky=0", Loads(G))
+    q = solve_statics(m, [-tension], raise_on_fail=True).q
+    x = np.r_[q, np.zeros(m.n)]
+    aug = LoadAugmentation(m)
+    O = aug.output_map(x)
+    assert O.shape == (1, 3)
+    d = _arc_tip_derivative(m.tip(q)[1], robot.rod.L)
+    cos = abs(O[0] @ d) / (np.linalg.norm(O[0]) * np.linalg.norm(d))
+    assert cos == pytest.approx(1.0, abs=1e-9)
+    assert abs(O[0, 1]) <= 1e-12 * np.abs(O).max()
+    info = load_observability(m, x)
+    assert info["rank"] == 1 and info["observable"][1] is False and sum(info["observable"]) == 1
+    if tension == 0.0:
+        assert info["observable"] == [False, False, True]
+    # the augmented PBH test agrees: with all three components in the state, two modes at
+    # lambda = alpha (the unobservable constant loads) fail; with the observable one, none
+    full = LoadAugmentation(m, components=aug.labels)
+    s = full.sdc(np.r_[x, np.zeros(3)])
+    r = pbh_test(s.A, s.C, 1.0)
+    assert r.rank == s.A.shape[0] - 2 and not r.detectable
+    assert all(abs(z - 1.0) < 1e-6 for z in r.unobservable)
+    s1 = aug.sdc(np.r_[x, np.zeros(aug.n_w)])
+    assert pbh_test(s1.A, s1.C, 1.0).detectable
+
+
+# --------------------------------------------------------------------------- load-step run
+
+
+@pytest.fixture(scope="module")
+def load_run():
+    return load_step_run()
+
+
+@pytest.fixture(scope="module")
+def load_results(load_run):
+    r = load_run
+    m = observer_model()
+    out = {}
+    for name, make in [("sdre", lambda a: SDREObserver(m, load=a)), ("ekf", lambda a: EKF(m, load=a)),
+                       ("ukf", lambda a: UKF(m, load=a))]:
+        out[name] = make(None).run(r.t, r.y_a, r.u_a)
+        out[name + "+load"] = make(LoadAugmentation(m)).run(r.t, r.y_a, r.u_a)
+    return out
+
+
+@pytest.mark.parametrize("name", ["sdre", "ekf", "ukf"])
+def test_unknown_tip_force_is_estimated_within_20_percent(load_run, load_results, name):
+    run = load_results[name + "+load"]
+    assert set(run.status) == {"ok"}
+    F = np.asarray(LOAD_STEP_FORCE)
+    assert run.load_labels == ["Fx@0.25m", "Fy@0.25m", "Fz@0.25m"]
+    # Fx acts on the tendons only through elongation (50x weaker): held at zero, flagged
+    assert run.load_status == ["unobservable", "estimated", "estimated"]
+    assert np.all(run.load[:, 0] == 0.0)
+    settled = settled_mask(load_run.t)
+    on = (load_run.t >= LOAD_STEP_WINDOW[0]) & (load_run.t < LOAD_STEP_WINDOW[1])
+    for i in (1, 2):
+        err = np.abs(run.load[settled, i] - load_run.force[settled, i])
+        assert err.max() <= 0.2 * abs(F[i]), (name, i, err.max())
+        assert np.all(np.sign(run.load[settled & on, i]) == np.sign(F[i]))
+
+
+def test_tip_error_under_load_beats_the_observer_without_load_estimation(load_run, load_results):
+    t = load_run.t
+    during = (t >= LOAD_STEP_WINDOW[0] + 1.0) & (t < LOAD_STEP_WINDOW[1])
+
+    def err(run):
+        return float(np.mean(np.linalg.norm(run.tip()[during] - load_run.tip[during], axis=1)))
+
+    e0, e1 = err(load_results["sdre"]), err(load_results["sdre+load"])
+    assert e1 < 0.5 * e0, (e0, e1)
+
+
+# --------------------------------------------------------------------------- format and CLI
+
+
+@pytest.fixture(scope="module")
+def load_csv(load_run, tmp_path_factory):
+    p = tmp_path_factory.mktemp("loads") / "loadstep.csv"
+    save_recording(p, as_recording(load_run))
+    return p
+
+
+def test_recording_fext_columns_round_trip(load_run, load_csv, tmp_path):
+    rec = load_recording(load_csv, 3)
+    assert rec.has_load_truth
+    assert np.allclose(rec.load_truth, load_run.force, atol=1e-5)
+    assert np.allclose(rec.load_truth_t, load_run.t)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,y1,u1,Fext_x,Fext_y\n0,0,0,0,0\n0.01,0,0,0,0\n")
+    with pytest.raises(InputError, match="Fext_z"):
+        load_recording(bad, 1)
+    plain = tmp_path / "plain.csv"
+    plain.write_text("t,y1,u1\n0,0,0\n0.01,0,0\n")
+    assert not load_recording(plain, 1).has_load_truth
+
+
+@pytest.mark.parametrize("estimator", ["sdre", "ukf"])
+def test_cli_estimate_with_load(load_csv, tmp_path, capsys, estimator):
+    out = tmp_path / f"est-{estimator}.csv"
+    rc = main(["estimate", str(load_csv), "--robot", "paper-3tendon", "--basis", "ky=2,kz=2,ex=0",
+               "--load", "tip", "--estimator", estimator, "--out", str(out), "--json", "--no-progress"])
+    assert rc == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["estimator"] == estimator and d["load_status"] == ["unobservable", "estimated", "estimated"]
+    assert 0 < d["mean_load_error_N"] < 0.2 * np.linalg.norm(LOAD_STEP_FORCE)
+    text = out.read_text().splitlines()
+    head = next(line for line in text if not line.startswith("#")).split(",")
+    assert head[-3:] == ["load_x", "load_y", "load_z"]
+    assert any(line.startswith("# load status: load_x=unobservable") for line in text)
+
+
+@pytest.mark.parametrize("argv, field", [
+    (["--load", "middle"], "load"),
+    (["--load", "X=0.9"], "load.X"),
+    (["--load-noise", "1"], "load-noise"),
+    (["--load", "tip", "--load-noise", "-1"], "load-noise"),
+    (["--estimator", "ekf", "--Q", "5"], "Q"),
+    (["--measurement-noise", "1e-4"], "measurement-noise"),
+    (["--estimator", "ukf", "--measurement-noise", "0"], "measurement-noise"),
+])
+def test_cli_estimate_load_errors(load_csv, capsys, argv, field):
+    rc = main(["estimate", str(load_csv), "--robot", "paper-3tendon", "--basis", "ky=1,kz=1,ex=0",
+               "--no-progress"] + argv)
+    assert rc == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"tendoscope: error: {field}"), err
+
+
+def test_cli_observability_reports_load_components(capsys):
+    assert main(["observability", "--robot", "paper-1tendon", "--basis", "ky=1,kz=1", "--load", "tip",
+                 "--levels", "1", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["load_observable_somewhere"]["Fy@0.25m"] is False       # perpendicular to the bending plane
+    assert d["states"][0]["load"]["observable"] == [False, False, True]
+    assert all(s["load"]["augmented_detectable"] for s in d["states"])
+
+
+def test_parse_load_spec():
+    assert parse_load_spec("tip", 0.25) == 0.25
+    assert parse_load_spec("X=0.1", 0.25) == 0.1
+    for bad in ("Y=0.1", "X=abc", "X=-1"):
+        with pytest.raises(InputError):
+            parse_load_spec(bad, 0.25)
