@@ -8,7 +8,7 @@ from tendoscope.cli import main
 
 KEYS = ("machine", "model_eval_us", "model_eval_us_1tendon", "forward_dynamics_us",
         "forward_dynamics_us_1tendon", "jit_first_call_s", "jit_cache_warm", "jit_compile_s",
-        "sim10_t_r", "sim10", "observer_update_us", "table2_t_r", "riccati_us")
+        "sim10_t_r", "sim10", "observer_update_us", "table2_t_r", "riccati_us", "estimator_update_us")
 
 
 def test_bench_quick_json(capsys):
@@ -26,6 +26,8 @@ def test_bench_quick_json(capsys):
     assert {"1tendon-1dof", "1tendon-2dof", "1tendon-3dof", "1tendon-4dof",
             "3tendon-7dof"} <= set(d["observer_update_us"])
     assert set(d["riccati_us"]) == {"4dof", "7dof-3tendon"}
+    assert set(d["estimator_update_us"]) == {"sdre", "ekf", "ukf"}
+    assert all(isinstance(v, float) and v > 0 for v in d["estimator_update_us"].values())
     for v in d["riccati_us"].values():
         for k in ("scipy_us", "cold_us", "warm_us", "max_rel_diff_cold", "max_rel_diff_warm"):
             assert k in v

@@ -103,6 +103,20 @@ def format_report(r: dict) -> str:
             tgt = ""
         L.append(f"  {name:<14} {v['basis']:<16} {us:11.1f} {v['t_r']:8.4f}  {tgt}")
     L.append("")
+    eu = r.get("estimator_update_us")
+    if eu:
+        L.append("estimator update with the tip-load state, 3tendon-7dof (median of per-update minima)")
+        for name, us in eu.items():
+            key = f"estimator_update_us_{name}"
+            tgt = f"< {T[key]:g} us  {_ok(us, T[key])}" if key in T else ""
+            L.append(f"  {name:<6} {us:11.1f} us  {tgt}")
+        L.append("")
+    if r.get("estimator_comparison"):
+        from tendoscope.studies.estimators import markdown_table
+
+        L.append("estimator comparison (docs/estimators.md)")
+        L.extend("  " + line for line in markdown_table(r["estimator_comparison"]).splitlines())
+        L.append("")
     if r["table2_t_r"] is None:
         L.append("table2: skipped (--quick)")
     else:

@@ -69,6 +69,13 @@ Figures (JSON keys)
     cases ``1tendon-4dof`` (state 8, 1 output) and ``3tendon-7dof`` (state 14, 3 outputs):
     ``scipy.linalg.solve_continuous_are``, ``solve_filter_are`` (cold), ``RiccatiSolver.solve``
     (warm, along the samples), and the max relative Frobenius difference to scipy.
+``estimator_update_us``
+    ``{sdre, ekf, ukf}``: one update of each estimator (:mod:`tendoscope.studies.estimators`)
+    on the ``3tendon-7dof`` observer recording with the tip-load state (the observable force
+    components), median over the updates after the first 10 of the per-update minimum over
+    repeats. ``estimator_comparison`` (not with ``--quick``): every estimator with and
+    without load estimation on the load-step run, fig. 3, fig. 2a and the shipped example
+    (:func:`tendoscope.studies.estimators.compare`).
 ``machine``
     CPU count, load average, python/numpy/scipy/numba versions, BLAS, OpenBLAS core and
     threads, whether ``OPENBLAS_CORETYPE`` is set.
@@ -130,6 +137,9 @@ TARGETS = {
     "observer_update_us_7dof": 500.0,  # 3tendon-7dof
     "observer_update_us_4dof": 100.0,  # = table2 t_r <= 0.01 at 100 Hz
     "table2_t_r": 0.01,
+    "estimator_update_us_ekf": 500.0,  # issue 10: 3tendon-7dof plus the tip-load state
+    "estimator_update_us_ukf": 1000.0,
+    "load_error_fraction": 0.2,        # after 1 s of settling
 }
 """The targets the human report compares with (from the issues)."""
 
@@ -599,6 +609,14 @@ def run_benchmarks(quick: bool = False, log: Log = None, bars: bool = False) -> 
     obs = bench_observer(data, repeats=2 if quick else 3)
     out["observer_update_us"] = {k: v["update_us"] for k, v in obs.items()}
     out["observer"] = obs
+
+    from tendoscope.studies.estimators import compare, update_times
+
+    _say(log, "estimators: SDRE / EKF / UKF updates with the tip-load state")
+    out["estimator_update_us"] = update_times(*data["3tendon-7dof"], repeats=2 if quick else 3)
+    if not quick:
+        _say(log, "estimators: comparison on the load-step run, fig3, fig2a, example (~2 min)")
+        out["estimator_comparison"] = compare(log=log)
 
     _say(log, "riccati: scipy vs cold vs warm")
     out["riccati_us"] = {key: bench_riccati(*data[case], samples=40 if quick else 100,
