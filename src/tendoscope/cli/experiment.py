@@ -117,7 +117,7 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
                    help="sdre frozen-coefficient parts per sample interval (default 1)")
     p.add_argument("--measurement-noise", metavar="M",
                    help="ekf/ukf: standard deviation of each tendon length reading [m], scalar or one "
-                        "per tendon (default 1e-4: sensor plus model reduction error)")
+                        "per tendon (default 3e-4: sensor plus model error)")
     p.add_argument("--process-noise", metavar="S",
                    help="ekf/ukf: process-noise intensities of [q, qdot(, load)] [unit/sqrt(s)], a "
                         "scalar or one per state (default 1e-3 on q, 3 on qdot (0.3 with --load))")

@@ -35,10 +35,13 @@ from tendoscope.estimation.base import STATUS_DIVERGED, STATUS_OK, Estimate, Est
 from tendoscope.estimation.load import FILTER_LOAD_NOISE, LoadAugmentation
 from tendoscope.model.gvs import GVSModel
 
-DEFAULT_MEASUREMENT_NOISE_M = 1e-4
+DEFAULT_MEASUREMENT_NOISE_M = 3e-4
 """[m] default standard deviation of a tendon-length reading for the filters: it must cover
 the sensor (about 1e-6 m for a 4096-count encoder on a 6 mm pulley) *and* the model's
-reduction error on tendon lengths (a reduced basis misses about 0.1 mm), the larger."""
+error on tendon lengths, which is far larger (a reduced basis misses about 0.1 mm, disk
+friction and identified parameters up to about 1 mm on the shipped example; measured in
+docs/estimators.md: 1e-4 m makes the filters over-trust the model there, 1e-3 m makes them
+slow to follow unknown loads)."""
 
 DEFAULT_Q_NOISE = 1e-3
 """[q-unit/sqrt(s)] default process-noise intensity on each generalised coordinate."""
@@ -53,8 +56,11 @@ DEFAULT_QDOT_NOISE_WITH_LOAD = 0.3
 unknown forces (a larger value lets the rates absorb them instead, and the load estimate
 wanders)."""
 
-DEFAULT_P0_Q = 0.5
-"""[q-unit] default initial standard deviation of ``q`` (the rod may start bent)."""
+DEFAULT_P0_Q = 0.1
+"""[q-unit] default initial standard deviation of ``q``. Larger values spread the UKF's
+sigma points over strongly bent shapes at the first sample (0.5 rad made it diverge on the
+fig. 3 start and on the shipped example); the first correction still removes an initial
+error of 0.8 rad (fig. 3)."""
 DEFAULT_P0_QDOT = 1.0
 """[q-unit/s] default initial standard deviation of ``qdot``."""
 DEFAULT_P0_LOAD = 0.5
