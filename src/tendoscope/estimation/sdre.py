@@ -102,6 +102,8 @@ class SDREObserver(Estimator):
     def __init__(self, model: GVSModel, Q=PAPER_Q, R=PAPER_R, alpha=PAPER_ALPHA, x0=None,
                  substeps: int = 1, riccati: str = "algebraic", load=None):
         super().__init__(model)
+        if load is not None and load.model is not model:
+            raise InputError("load", "another model", "a LoadAugmentation of the observer's model")
         self.load = load
         if riccati not in ("algebraic", "differential"):
             raise InputError("riccati", riccati, "'algebraic' or 'differential'")
