@@ -1,0 +1,114 @@
+"""Plant recordings: run the independent PyElastica plant under a tension input and sample it
+with the paper's sensor model (:class:`tendoscope.experiment.synthetic.Sensors`)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from tendoscope.errors import InputError, check_finite
+from tendoscope.experiment.recording import Recording
+from tendoscope.model.robot import DiskTendon, Robot
+
+DYNAMIC_ELEMENT_LENGTH = 0.25 / 20
+"""Element length [m] of the plant in recordings (20 elements on the 0.25 m rods). The
+explicit Kelvin-Voigt step limit scales with its square, so 40 elements cost 8x more; the
+tip moves by less than 0.5 mm between 20 and 40 elements (docs/plant.md)."""
+
+
+def disk_guided(robot: Robot, n_disks: int = 20, mu: float = 0.1) -> Robot:
+    """``robot`` with every continuous tendon replaced by a disk-guided one: ``n_disks``
+    evenly spaced disks (``X_i = i X_end / n_disks``) with the holes at the continuous
+    routing's offset, base hole at its offset at X = 0, capstan friction ``mu``."""
+    from tendoscope.model.robot import Tendon
+
+    tendons = []
+    L = robot.rod.L
+    for t in robot.tendons:
+        if isinstance(t, Tendon):
+            a, b = t.span(L)
+            X = np.array([b * (i + 1) / n_disks for i in range(n_disks)])
+            y, z, _, _ = t.offset(X, robot.rod)
+            y0, z0, _, _ = t.offset(np.array([0.0]), robot.rod)
+            tendons.append(DiskTendon(tuple(X), tuple(zip(y, z, strict=True)), mu=mu,
+                                      base_offset=(float(y0[0]), float(z0[0])), name=t.name))
+        else:
+            tendons.append(t)
+    return robot.replace(tendons=tuple(tendons), name=f"{robot.name}-disks{n_disks}")
+
+
+def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
+           law: str = "native", gravity=(0.0, 0.0, -9.81), marker_fractions=(0.5, 0.75, 1.0),
+           element_length: float = DYNAMIC_ELEMENT_LENGTH, progress=None):
+    """Simulate the plant of ``robot`` under ``u_fun`` (``t [s] -> u_a [N]``, ``u = -T``)
+    for ``duration`` [s], from rest at its static equilibrium under ``u_fun(0)``, and sample
+    it with ``sensors`` (default :class:`~tendoscope.experiment.synthetic.Sensors`: actuators
+    at 100 Hz, encoder-quantised ``y_a``, load-cell noise; mocap at 90 Hz with 0.3 mm noise
+    on the markers at ``marker_fractions`` of L, the last one the tip). Noise seeded by
+    ``seed``. The tension is linear between the samples of the 900 Hz base clock.
+
+    Returns ``(Recording, truth)``; ``truth`` holds the noise-free arrays ``t_act``, ``y``
+    (K, n) [m], ``u`` (K, n) [N], ``t_mocap``, ``tip`` (M, 3) [m], ``markers`` (M, m, 3) [m]
+    (spatial frame) and ``wall_time_s``.
+    """
+    import time
+
+    from tendoscope.experiment.synthetic import Sensors
+    from tendoscope.plant.rod import ElasticaPlant
+
+    sensors = Sensors() if sensors is None else sensors
+    check_finite("duration", duration, positive=True, unit="s")
+    L = robot.rod.L
+    mX = tuple(float(f) * L for f in marker_fractions)
+    plant = ElasticaPlant(robot, element_length=element_length, law=law, gravity=gravity,
+                          extra_points=mX)
+    fa, fm = sensors.actuator_rate, sensors.mocap_rate
+    if abs(fa - round(fa)) > 1e-9 or abs(fm - round(fm)) > 1e-9:
+        raise InputError("sensors", (fa, fm), "integer sample rates [Hz]")
+    base = math.lcm(int(round(fa)), int(round(fm)))
+    ka, km = base // int(round(fa)), base // int(round(fm))
+    nb = int(round(duration * base))
+
+    def tension(t):
+        u = np.asarray(u_fun(t), dtype=float).reshape(robot.n_tendons)
+        return np.maximum(-u, 0.0)
+
+    w0 = time.perf_counter()
+    plant.relax(tension(0.0))
+    plant.t = 0.0
+    t_act, y, u, t_moc, pos = [], [], [], [], []
+    for i in range(nb + 1):
+        t = i / base
+        if i % ka == 0:
+            t_act.append(t)
+            y.append(plant.y_a())
+            u.append(np.asarray(u_fun(t), dtype=float).reshape(robot.n_tendons))
+        if i % km == 0:
+            t_moc.append(t)
+            pos.append([plant.point(X) for X in mX])
+        if i < nb:
+            plant.advance(1.0 / base, tension(t), tension((i + 1) / base))
+        if progress is not None and i % 90 == 0:
+            progress(i / nb)
+    wall = time.perf_counter() - w0
+    t_act, y, u = np.array(t_act), np.array(y), np.array(u)
+    t_moc, pos = np.array(t_moc), np.array(pos)
+    if not (np.all(np.isfinite(y)) and np.all(np.isfinite(pos))):
+        from tendoscope.errors import TendoscopeError
+        raise TendoscopeError("plant recording: non-finite results")
+    rng = np.random.default_rng(seed)
+    rec = Recording(
+        t=t_act, y_a=sensors.length(y), u_a=sensors.force(u, rng), mocap_t=t_moc,
+        tip=sensors.position(pos[:, -1], rng), marker_X=mX[:-1],
+        markers=sensors.position(pos[:, :-1], rng),
+        metadata={"robot": robot.name, "gravity": ", ".join(f"{g:g}" for g in gravity),
+                  "source": (f"tendoscope.plant (PyElastica Cosserat rod, {plant.n} elements, "
+                             f"law {law}, dt {plant.dt:.3g} s), synthetic"),
+                  "sensors": (f"encoder {sensors.encoder_counts} counts/rev on r = "
+                              f"{sensors.pulley_radius * 1e3:g} mm; load cell noise "
+                              f"{sensors.force_noise:g} N; mocap {fm:g} Hz, noise "
+                              f"{sensors.mocap_noise * 1e3:g} mm")})
+    truth = {"t_act": t_act, "y": y, "u": u, "t_mocap": t_moc, "tip": pos[:, -1],
+             "markers": pos, "wall_time_s": wall, "n_elements": plant.n, "dt": plant.dt}
+    return rec, truth
