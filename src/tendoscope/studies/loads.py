@@ -87,3 +87,55 @@ def as_recording(run: LoadStepRun):
     return Recording(run.t, run.y_a, run.u_a, mocap_t=run.t, tip=run.tip, fext=run.force,
                      metadata={"gravity": ", ".join(f"{g:g}" for g in GRAVITY),
                                "source": f"tendoscope load-step run, plant {run.plant.basis.spec}"})
+
+
+def elastica_load_step(duration: float = LOAD_STEP_DURATION, force=LOAD_STEP_FORCE, window=LOAD_STEP_WINDOW,
+                       seed: int = 0, progress=None):
+    """The load-step run on the independent PyElastica plant (:mod:`tendoscope.plant`,
+    optional extra ``plant``): same robot, input, gravity and tip force as
+    :func:`load_step_run`, the force added to the plant's tip node over ``window``. Sampled
+    at 100 Hz with the paper's sensors (:class:`~tendoscope.experiment.synthetic.Sensors`:
+    quantised encoder, load-cell noise); ground truth (noise-free) tip and tip force at the
+    same times. Returns a :class:`~tendoscope.experiment.recording.Recording`."""
+    from tendoscope.experiment.recording import Recording
+    from tendoscope.experiment.synthetic import Sensors
+    from tendoscope.plant.record import DYNAMIC_ELEMENT_LENGTH
+    from tendoscope.plant.rod import ElasticaPlant
+
+    robot = preset("paper-3tendon")
+    L = robot.rod.L
+    plant = ElasticaPlant(robot, element_length=DYNAMIC_ELEMENT_LENGTH, gravity=GRAVITY)
+    k_tip = plant.node_index(L)
+    F = np.asarray(force, dtype=float)
+    h = 1.0 / SAMPLE_RATE_HZ
+    K = int(round(duration / h)) + 1
+
+    def tension(t):
+        return -np.asarray(LOAD_STEP_INPUT(t), dtype=float)
+
+    plant.relax(tension(0.0))
+    plant.t = 0.0
+    t0, t1 = window
+    on = False
+    ts, ys, us, tips, Fs = [], [], [], [], []
+    for k in range(K):
+        t = k * h
+        want = t0 <= t + 1e-12 < t1
+        if want != on:
+            plant.Fext[:, k_tip] += F if want else -F
+            on = want
+        ts.append(t)
+        ys.append(plant.y_a())
+        us.append(np.asarray(LOAD_STEP_INPUT(t), dtype=float))
+        tips.append(plant.tip())
+        Fs.append(F if on else np.zeros(3))
+        if k < K - 1:
+            plant.advance(h, tension(t), tension(t + h))
+        if progress is not None and k % 50 == 0:
+            progress(k / K)
+    s = Sensors()
+    rng = np.random.default_rng(seed)
+    ts = np.array(ts)
+    return Recording(ts, s.length(np.array(ys)), s.force(np.array(us), rng), mocap_t=ts, tip=np.array(tips),
+                     fext=np.array(Fs), metadata={"gravity": ", ".join(f"{g:g}" for g in GRAVITY),
+                                                  "source": "tendoscope.plant (PyElastica) load-step run"})
