@@ -28,7 +28,8 @@ _PUBLIC = {
     # simulation
     "solve_statics": "tendoscope.simulation.statics", "simulate": "tendoscope.simulation.simulate",
     # estimation
-    "SDREObserver": "tendoscope.estimation.sdre",
+    "SDREObserver": "tendoscope.estimation.sdre", "EKF": "tendoscope.estimation.ekf",
+    "UKF": "tendoscope.estimation.ukf", "LoadAugmentation": "tendoscope.estimation.load",
     "observability_at": "tendoscope.estimation.observability",
     # experiment
     "load_recording": "tendoscope.experiment.recording",

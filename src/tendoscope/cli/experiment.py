@@ -65,8 +65,11 @@ def _add_progress(p):
 # --------------------------------------------------------------------------- estimate
 
 _EST_DESC = """\
-Run the SDRE observer (paper eqs. 16-18) over a recording at its own sample rate, using only
-the actuator readings (tendon length change y, actuator force u); where the recording has
+Run the SDRE observer (paper eqs. 16-18; or --estimator ekf|ukf, Kalman filters with
+physical noises) over a recording at its own sample rate, using only the actuator readings
+(tendon length change y, actuator force u), optionally also estimating an unknown point
+force (--load; ground truth Fext_x/y/z [N] in the recording gives mean_load_error_N after
+convergence; see docs/estimators.md); where the recording has
 motion-capture ground truth, compare the estimated tip with it: mean / RMS / max tip error,
 convergence time (first time from which the tip error stays below max(2 x its median over
 the second half, 1 mm) for a full 0.5 s; 'not converged' / null unless that median is below
