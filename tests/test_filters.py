@@ -178,3 +178,15 @@ def test_bad_filter_inputs_are_one_line_errors():
     f.update(0.0, [0.0], [0.0])
     with pytest.raises(InputError, match="t"):
         f.update(0.0, [0.0], [0.0])
+
+
+def test_a_failed_step_holds_the_estimate_and_restarts_the_covariance():
+    m = GVSModel(preset("paper-1tendon"), "ky=1", Loads(G))
+    f = UKF(m)
+    f.update(0.0, [0.0], [0.0])
+    x = f.x.copy()
+    f.P = -np.eye(f.nx)          # not positive definite: the next Cholesky fails
+    with pytest.warns(RuntimeWarning, match="covariance restarted"):
+        e = f.update(0.01, [0.0], [0.0])
+    assert e.status == "diverged" and np.array_equal(f.x, x) and np.array_equal(f.P, f.P0)
+    assert f.update(0.02, [0.0], [0.0]).status == "ok"

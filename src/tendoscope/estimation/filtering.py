@@ -245,7 +245,9 @@ class KalmanFilterBase(Estimator):
     covariance; ``process_noise``: intensities [x-unit/sqrt(s)] of ``x = [q, qdot(, w)]``
     (the spectral density is their square) or a covariance density; ``P0``: initial standard
     deviations or covariance. Defaults: the ``DEFAULT_*`` constants of this module and
-    ``load.noise``."""
+    ``load.noise``. A step that gives non-finite numbers or a covariance that is no longer
+    positive definite (UKF Cholesky) holds the estimate, restarts the covariance from
+    ``P0`` and reports the status ``diverged`` with a warning."""
 
     def __init__(self, model, process_noise=None, measurement_noise=DEFAULT_MEASUREMENT_NOISE_M,
                  P0=None, x0=None, load=None):
@@ -301,7 +303,7 @@ class KalmanFilterBase(Estimator):
     def update(self, t, y_a, u_a, u_e=None) -> Estimate:
         t, y, u, ue = self._check_sample(t, y_a, u_a, u_e)
         status, msg = STATUS_OK, ""
-        x_old, P_old = self.x.copy(), self.P.copy()
+        x_old = self.x.copy()
         try:
             if self._prev is not None:
                 if not t > self.t:
@@ -312,9 +314,12 @@ class KalmanFilterBase(Estimator):
         except (np.linalg.LinAlgError, FloatingPointError):
             ok = False
         if not ok:
-            self.x, self.P = x_old, P_old
+            # hold the estimate; restart the covariance from P0 so that the next samples
+            # can pull the filter back (a covariance that lost definiteness would fail again)
+            self.x, self.P = x_old, self.P0.copy()
             status = STATUS_DIVERGED
-            msg = f"t = {t:.4f} s: filter step gave non-finite values or lost positive definiteness; estimate held"
+            msg = (f"t = {t:.4f} s: filter step gave non-finite values or lost positive definiteness; "
+                   "estimate held, covariance restarted from P0")
             warnings.warn(msg, RuntimeWarning, stacklevel=2)
         self.t = t
         self._prev = (u, ue)
