@@ -26,6 +26,7 @@ from tendoscope.errors import InputError, check_finite
 from tendoscope.model import _kernels as kern
 from tendoscope.model.basis import XI_STAR, StrainBasis
 from tendoscope.model.robot import DiskTendon, Robot, Tendon
+from tendoscope.model.transmission import ContinuousTendons, DiskTendons, TendonTransmission
 
 _C1 = 0.5 - math.sqrt(3.0) / 6.0
 _C2 = 0.5 + math.sqrt(3.0) / 6.0
@@ -243,35 +244,30 @@ class GVSModel:
         self.D = np.einsum("k,kia,ki,kib->ab", self.W, self.Phi, Ds, self.Phi)
         self.mass = float(np.sum(self.W * rod.rho * A))
 
-        # --- continuous tendons
+        # --- tendons: one transmission (continuous part fused into the kernels)
         nc = len(self._cont)
-        self.W_t = np.zeros((N, nc))
-        self.td = np.zeros((N, nc, 3))
-        self.tdd = np.zeros((N, nc, 3))
+        W_t = np.zeros((N, nc))
+        td = np.zeros((N, nc, 3))
+        tdd = np.zeros((N, nc, 3))
         for c, k in enumerate(self._cont):
             t = robot.tendons[k]
             for i, x in enumerate(Xn):
-                self.W_t[i, c] = nodes[x]["t"].get(k, 0.0)
+                W_t[i, c] = nodes[x]["t"].get(k, 0.0)
             y, z, dy, dz = t.offset(Xn, rod)
-            self.td[:, c, 1], self.td[:, c, 2] = y, z
-            self.tdd[:, c, 1], self.tdd[:, c, 2] = dy, dz
-        mask = self.W_t != 0
-        self.td *= mask[:, :, None]
-        self.tdd *= mask[:, :, None]
-        self.l0 = np.zeros(nc)
-        Ba0 = np.zeros((self.n, nc))
-        ya0 = np.zeros(nc)
-        kern.tendon_terms(np.zeros(self.n), self.W_t, self.Phi, self.xi_star, self.td, self.tdd,
-                          self.l0, Ba0, ya0)
-        self.l0 = ya0.copy()  # rest path lengths [m]
-
-        # --- disk tendons (issue: experiment pipeline)
-        self._disk_models = []
+            td[:, c, 1], td[:, c, 2] = y, z
+            tdd[:, c, 1], tdd[:, c, 2] = dy, dz
+        mask = W_t != 0
+        td *= mask[:, :, None]
+        tdd *= mask[:, :, None]
+        others = []
         if self._disk:
             from tendoscope.model.disks import DiskRouting
 
-            for k in self._disk:
-                self._disk_models.append(DiskRouting(robot.tendons[k], Xn, rod))
+            others.append(DiskTendons(self._disk, [DiskRouting(robot.tendons[k], Xn, rod)
+                                                   for k in self._disk]))
+        self.transmission = TendonTransmission(
+            self.n, robot.n_tendons, ContinuousTendons(self._cont, W_t, td, tdd, self.Phi, self.xi_star),
+            others)
 
         # --- loads
         self.grav = np.array(self.loads.gravity, dtype=float)
@@ -366,20 +362,45 @@ class GVSModel:
         return self._tendons(q, kin_done=False)
 
     def _tendons(self, q, kin_done):
-        Ba = np.zeros((self.n, self.n_a))
-        ya = np.zeros(self.n_a)
-        if self._cont:
-            Bc = np.zeros((self.n, len(self._cont)))
-            yc = np.zeros(len(self._cont))
-            kern.tendon_terms(q, self.W_t, self.Phi, self.xi_star, self.td, self.tdd, self.l0, Bc, yc)
-            Ba[:, self._cont] = Bc
-            ya[self._cont] = yc
-        if self._disk_models:
-            if not kin_done:
-                self._kin(q, want_J=True)
-            for k, dm in zip(self._disk, self._disk_models, strict=True):
-                Ba[:, k], ya[k] = dm.evaluate(self._R, self._r, self._J)
-        return Ba, ya
+        tr = self.transmission
+        if tr.uses_pose and not kin_done:
+            self._kin(q, want_J=True)
+        return tr.evaluate(q, (self._R, self._r, self._J) if tr.uses_pose else None)
+
+    def tendon_force_jacobian(self, q, u_a):
+        """``d(Ba(q) u_a)/dq`` (n, n) for actuator forces ``u_a`` (n_a,) [N]: exact for
+        continuous tendons, central differences for disk-guided ones
+        (:meth:`TendonTransmission.force_jacobian`)."""
+        q = self._check_q(q)
+        u_a = np.asarray(u_a, dtype=float).reshape(self.n_a)
+        return self.transmission.force_jacobian(q, u_a, self._pose_at)
+
+    def _pose_at(self, q):
+        """Copies of the node poses ``(R, r, J)`` at ``q`` (for finite differences)."""
+        self._kin(np.ascontiguousarray(q, dtype=float), want_J=True)
+        return self._R.copy(), self._r.copy(), self._J.copy()
+
+    # compatibility views of the transmission (read-only)
+    @property
+    def _disk_models(self):
+        return [dm for p in self.transmission.pose_parts for dm in getattr(p, "routings", ())]
+
+    @property
+    def W_t(self):
+        return self.transmission.continuous.W_t
+
+    @property
+    def td(self):
+        return self.transmission.continuous.td
+
+    @property
+    def tdd(self):
+        return self.transmission.continuous.tdd
+
+    @property
+    def l0(self):
+        """Rest path lengths [m] of the continuous tendons."""
+        return self.transmission.continuous.l0
 
     def external(self, q, kin_done=False):
         """``Be(q)`` (n, n_e): generalised external forces per unit ``u_e`` (gravity, then
@@ -433,15 +454,7 @@ class GVSModel:
         yc = np.empty(nc)
         kern.evaluate_all(q, qd, want_C, *self._args(), M, C, Fg, Bpl, Bc, yc)
         Be = np.concatenate([Fg[:, None], Bpl], axis=1) if self.loads.has_gravity else Bpl
-        if self._disk_models:
-            Ba = np.zeros((n, self.n_a))
-            ya = np.zeros(self.n_a)
-            Ba[:, self._cont] = Bc
-            ya[self._cont] = yc
-            for k, dm in zip(self._disk, self._disk_models, strict=True):
-                Ba[:, k], ya[k] = dm.evaluate(self._R, self._r, self._J)
-        else:
-            Ba, ya = Bc, yc
+        Ba, ya = self.transmission.complete(Bc, yc, (self._R, self._r, self._J))
         return ModelState(q, qd, M, C if want_C else None, self.D, self.K, Ba, Be, Be @ ue, ya,
                           ya - Ba.T @ q)
 
@@ -452,7 +465,7 @@ class GVSModel:
         qd = self._check_q(qdot, "qdot")
         u_a = np.asarray(u_a, dtype=float).reshape(self.n_a)
         ue = self._u_e(u_e)
-        if not self._disk_models:
+        if not self.transmission.uses_pose:
             return self._accel(q, qd, u_a, ue)
         s = self.evaluate(q, qd, ue)
         rhs = s.Ba @ u_a + s.F - (s.C + s.D) @ s.qdot - s.K @ s.q

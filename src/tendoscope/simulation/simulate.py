@@ -16,7 +16,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from tendoscope.errors import InputError, TendoscopeError
-from tendoscope.model import _kernels as kern
 from tendoscope.model.gvs import GVSModel
 from tendoscope.simulation.integrators import RECOMMENDED, get_integrator
 from tendoscope.simulation.integrators.base import Integrator
@@ -91,13 +90,7 @@ def dynamics_function(model: GVSModel, u_a: Callable | None = None, u_e: Callabl
         q = np.ascontiguousarray(x[:n])
         qd = np.ascontiguousarray(x[n:])
         s = model.evaluate(q, qd, ue_f(t))
-        Kt = model.K.copy()
-        if model._cont:
-            dB = np.zeros((n, n))
-            ua = np.asarray(ua_f(t), dtype=float)
-            kern.tendon_force_jacobian(q, np.ascontiguousarray(ua[model._cont]), model.W_t, model.Phi,
-                                       model.xi_star, model.td, model.tdd, dB)
-            Kt -= dB
+        Kt = model.K - model.tendon_force_jacobian(q, np.asarray(ua_f(t), dtype=float))
         Minv = np.linalg.inv(s.M)
         Jm = np.zeros((2 * n, 2 * n))
         Jm[:n, n:] = np.eye(n)

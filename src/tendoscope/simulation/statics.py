@@ -12,7 +12,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from tendoscope.errors import ConvergenceError
-from tendoscope.model import _kernels as kern
 from tendoscope.model.gvs import GVSModel
 
 
@@ -81,29 +80,9 @@ def residual_jacobian(model: GVSModel, q, u_a, u_e=None):
     """Exact ``dr/dq = K - d(Ba u_a)/dq - d(Be u_e)/dq``."""
     q = np.ascontiguousarray(q, dtype=float)
     u_a = np.asarray(u_a, dtype=float)
-    Jt = np.zeros((model.n, model.n))
-    if model._cont:
-        kern.tendon_force_jacobian(q, np.ascontiguousarray(u_a[model._cont]), model.W_t, model.Phi,
-                                   model.xi_star, model.td, model.tdd, Jt)
-    if model._disk_models:
-        Jt += _fd_disk_jacobian(model, q, u_a)
+    Jt = model.tendon_force_jacobian(q, u_a)
     Jl = load_jacobian(model, q, u_e) if model.n_e else 0.0
     return model.K - Jt - Jl
-
-
-def _fd_disk_jacobian(model, q, u_a, h=1e-7):
-    """Central-difference ``d(Ba_disk u)/dq`` for disk-guided tendons."""
-    n = model.n
-    out = np.zeros((n, n))
-    ud = np.zeros_like(u_a)
-    ud[model._disk] = u_a[model._disk]
-    for i in range(n):
-        e = np.zeros(n)
-        e[i] = h
-        Bp, _ = model.tendons(q + e)
-        Bm, _ = model.tendons(q - e)
-        out[:, i] = (Bp - Bm) @ ud / (2 * h)
-    return out
 
 
 def _newton(model, q0, u_a, u_e, tol, max_iter):
