@@ -118,7 +118,7 @@ class Estimator(abc.ABC):
             raise InputError("u_a", u.tolist(), "finite actuator forces [N]")
         if not math.isfinite(t):
             raise InputError("t", t, "a finite time [s]")
-        ue = m._ones_e if u_e is None else np.asarray(u_e, dtype=float).reshape(-1)
+        ue = m.system.default_u_e if u_e is None else np.asarray(u_e, dtype=float).reshape(-1)
         if ue.shape != (m.n_e,) or not all(map(math.isfinite, ue.tolist())):
             raise InputError("u_e", ue.tolist(), f"{m.n_e} finite external-load scales")
         return float(t), y, u, ue

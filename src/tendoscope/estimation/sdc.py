@@ -11,61 +11,19 @@ exactly because ``C(q, qdot) qdot`` is the exact Coriolis/centrifugal force.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from tendoscope.model import _kernels as kern
 from tendoscope.model.gvs import GVSModel
+from tendoscope.model.system import SDC
 
-
-@dataclass
-class SDC:
-    """SDC matrices at one state and the input ``u`` they were asked for."""
-
-    A: np.ndarray   # (2n, 2n)
-    B: np.ndarray   # (2n, n_a + n_e)
-    C: np.ndarray   # (n_a, 2n)
-    z: np.ndarray   # (n_a,)
-    u: np.ndarray   # (n_a + n_e,) the input [u_a; u_e]
-
-    @property
-    def drift(self) -> np.ndarray:
-        """``B u`` (2n,)."""
-        return self.B @ self.u
+__all__ = ["SDC", "sdc_form"]
 
 
 def sdc_form(model: GVSModel, x, u_a=None, u_e=None) -> SDC:
-    """The SDC matrices of eq. (15) at state ``x = [q, qdot]``."""
-    n = model.n
+    """The SDC matrices of eq. (15) at state ``x = [q, qdot]`` (``u_a`` default zeros,
+    ``u_e`` default ones): :meth:`model.system.sdc <tendoscope.model.system.System.sdc>`."""
+    sys_ = model.system
     x = np.asarray(x, dtype=float)
     ua = np.zeros(model.n_a) if u_a is None else np.asarray(u_a, dtype=float)
-    ue = model._ones_e if u_e is None else np.asarray(u_e, dtype=float)
-    if not model._disk_models:
-        A, B, Cy, z = _fast_sdc(model, np.ascontiguousarray(x[:n]), np.ascontiguousarray(x[n:]))
-        return SDC(A, B, Cy, z, np.concatenate([ua, ue]))
-    s = model.evaluate(x[:n], x[n:], u_e)
-    rhs = np.concatenate([s.K, s.C + s.D, s.Ba, s.Be], axis=1)
-    sol = np.linalg.solve(s.M, rhs)
-    A = np.zeros((2 * n, 2 * n))
-    A[:n, n:] = np.eye(n)
-    A[n:, :n] = -sol[:, :n]
-    A[n:, n:] = -sol[:, n:2 * n]
-    B = np.zeros((2 * n, model.n_a + model.n_e))
-    B[n:] = sol[:, 2 * n:]
-    Cy = np.zeros((model.n_a, 2 * n))
-    Cy[:, :n] = s.Ba.T
-    return SDC(A, B, Cy, s.z_a, np.concatenate([ua, ue]))
-
-
-def _fast_sdc(model: GVSModel, q, qd):
-    """Compiled path of :func:`sdc_form` (continuous tendons only)."""
-    n, na, ne = model.n, model.n_a, model.n_e
-    b = model._buf
-    A = np.empty((2 * n, 2 * n))
-    B = np.empty((2 * n, na + ne))
-    Cy = np.empty((na, 2 * n))
-    z = np.empty(na)
-    kern.sdc_matrices(q, qd, *model._args(), model.K, model.D, model.loads.has_gravity, b[0], b[1],
-                      b[2], b[3], b[4], b[5], A, B, Cy, z)
-    return A, B, Cy, z
+    ue = sys_.default_u_e if u_e is None else np.asarray(u_e, dtype=float)
+    return sys_._sdc(x, ua, ue)

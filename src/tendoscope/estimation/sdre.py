@@ -133,7 +133,7 @@ class SDREObserver(Estimator):
 
         t0 = time.perf_counter()
         na = self.model.n_a
-        w = np.concatenate([np.zeros(na), self.model._ones_e])
+        w = np.concatenate([np.zeros(na), self.model.system.default_u_e])
         for _ in range(2):  # cold then warm-started Riccati paths
             K, s, _res = self.gain(self.x, w[:na], w[na:])
         if K is None:

@@ -26,6 +26,7 @@ from tendoscope.errors import InputError, check_finite
 from tendoscope.model import _kernels as kern
 from tendoscope.model.basis import XI_STAR, StrainBasis
 from tendoscope.model.robot import DiskTendon, Robot, Tendon
+from tendoscope.model.system import System
 from tendoscope.model.transmission import ContinuousTendons, DiskTendons, TendonTransmission
 
 _C1 = 0.5 - math.sqrt(3.0) / 6.0
@@ -465,17 +466,20 @@ class GVSModel:
         qd = self._check_q(qdot, "qdot")
         u_a = np.asarray(u_a, dtype=float).reshape(self.n_a)
         ue = self._u_e(u_e)
-        if not self.transmission.uses_pose:
-            return self._accel(q, qd, u_a, ue)
-        s = self.evaluate(q, qd, ue)
-        rhs = s.Ba @ u_a + s.F - (s.C + s.D) @ s.qdot - s.K @ s.q
-        return np.linalg.solve(s.M, rhs)
+        return self.system._accel(q, qd, u_a, ue)
 
     def _accel(self, q, qd, u_a, ue):
-        """Fast path of :meth:`forward_dynamics` (continuous tendons only, no checks)."""
-        b = self._buf
-        return kern.accelerations(q, qd, u_a, ue, self.loads.has_gravity, *self._args(), self.K,
-                                  self.D, b[0], b[1], b[2], b[3], b[4], b[5])
+        """Unchecked :meth:`forward_dynamics` (kept for callers of the old fast path)."""
+        return self.system._accel(q, qd, u_a, ue)
+
+    @property
+    def system(self):
+        """The :class:`~tendoscope.model.system.System` contract of this model (``f(t, x, u)``,
+        its Jacobian, the SDC form and the statics residual), built on first use."""
+        sys_ = self.__dict__.get("_system")
+        if sys_ is None:
+            sys_ = self._system = System(self)
+        return sys_
 
     def energy(self, q, qdot, u_e=None):
         """``(kinetic, elastic, potential)`` energy [J]: ``qd^T M qd / 2``, ``q^T K q / 2``

@@ -65,38 +65,20 @@ def dynamics_function(model: GVSModel, u_a: Callable | None = None, u_e: Callabl
     ``M``, ``C`` and the external loads are left out: they do not carry the stiffness, and an
     implicit integrator only needs a good approximation)."""
     n = model.n
+    sys_ = model.system
     ua_f = _as_fun(u_a, model.n_a, "u_a")
-    ue_f = (lambda t: model._ones_e) if u_e is None else _as_fun(u_e, model.n_e, "u_e")
-    fast = not model._disk_models
+    ue_f = (lambda t: sys_.default_u_e) if u_e is None else _as_fun(u_e, model.n_e, "u_e")
 
     def f(t, x):
-        q = x[:n]
-        qd = x[n:]
         ua = np.asarray(ua_f(t), dtype=float)
         ue = np.asarray(ue_f(t), dtype=float)
         try:
-            if fast:
-                qdd = model._accel(np.ascontiguousarray(q), np.ascontiguousarray(qd), ua, ue)
-            else:
-                qdd = model.forward_dynamics(q, qd, ua, ue)
+            return sys_._rhs(x, ua, ue)
         except np.linalg.LinAlgError:  # non-finite state: let the integrator report it
-            qdd = np.full(n, np.nan)
-        out = np.empty(2 * n)
-        out[:n] = qd
-        out[n:] = qdd
-        return out
+            return np.concatenate([x[n:], np.full(n, np.nan)])
 
     def jac(t, x):
-        q = np.ascontiguousarray(x[:n])
-        qd = np.ascontiguousarray(x[n:])
-        s = model.evaluate(q, qd, ue_f(t))
-        Kt = model.K - model.tendon_force_jacobian(q, np.asarray(ua_f(t), dtype=float))
-        Minv = np.linalg.inv(s.M)
-        Jm = np.zeros((2 * n, 2 * n))
-        Jm[:n, n:] = np.eye(n)
-        Jm[n:, :n] = -Minv @ Kt
-        Jm[n:, n:] = -Minv @ (s.C + s.D)
-        return Jm
+        return sys_.jacobian(t, x, ua_f(t), ue_f(t))
 
     return f, jac
 

@@ -29,60 +29,20 @@ class StaticsResult:
 
 
 def residual(model: GVSModel, q, u_a, u_e=None):
-    """``r(q) = K q - Ba(q) u_a - Be(q) u_e`` [generalised force] and its scale."""
-    Ba, _ = model.tendons(q)
-    Be = model.external(q)
-    ue = np.ones(model.n_e) if u_e is None else np.asarray(u_e, dtype=float)
-    Kq = model.K @ q
-    act = Ba @ u_a
-    F = Be @ ue
-    scale = max(np.linalg.norm(Kq), np.linalg.norm(act), np.linalg.norm(F), 1e-300)
-    return Kq - act - F, scale
+    """``r(q) = K q - Ba(q) u_a - Be(q) u_e`` [generalised force] and its scale
+    (:meth:`~tendoscope.model.system.System.static_residual`)."""
+    return model.system.static_residual(q, u_a, u_e)
 
 
 def load_jacobian(model: GVSModel, q, u_e=None):
-    """``d(Be(q) u_e)/dq`` (n, n), exact: uses ``dJ/dq_i`` from the ``Jdot`` recursion with
-    ``qdot = e_i`` and ``d(R^T x)/dq_i = -[omega_i]^ R^T x`` for spatial-frame loads."""
-    n = model.n
-    ue = np.ones(model.n_e) if u_e is None else np.asarray(u_e, dtype=float)
-    q = np.ascontiguousarray(q, dtype=float)
-    J = model.jacobian(q)
-    R = model._R.copy()
-    # local-frame wrenches per node, from spatial loads (force/moment per node)
-    N = model.N
-    Fsp = np.zeros((N, 6))  # spatial wrench at nodes
-    Floc_fixed = np.zeros((N, 6))
-    c = 0
-    if model.loads.has_gravity:
-        Fsp[:, 3:] += ue[0] * (model.W * model.rod_rhoA())[:, None] * model.grav[None, :]
-        c = 1
-    for j, p in enumerate(model.loads.points):
-        k = model.pl_idx[j]
-        if p.frame == "spatial":
-            Fsp[k] += ue[c + j] * p.wrench
-        else:
-            Floc_fixed[k] += ue[c + j] * p.wrench
-    Floc = np.concatenate([np.einsum("kji,kj->ki", R, Fsp[:, :3]),
-                           np.einsum("kji,kj->ki", R, Fsp[:, 3:])], axis=1) + Floc_fixed
-    out = np.zeros((n, n))
-    for i in range(n):
-        e = np.zeros(n)
-        e[i] = 1.0
-        _, dJ = model.jacobian(q, e)
-        w = J[:, :3, i]  # (N, 3) body angular velocity per unit qdot_i
-        dF = np.concatenate([-np.cross(w, Floc[:, :3] - Floc_fixed[:, :3]),
-                             -np.cross(w, Floc[:, 3:] - Floc_fixed[:, 3:])], axis=1)
-        out[:, i] = np.einsum("kji,kj->i", dJ, Floc) + np.einsum("kji,kj->i", J, dF)
-    return out
+    """``d(Be(q) u_e)/dq`` (n, n), exact (:meth:`~tendoscope.model.system.System.load_jacobian`)."""
+    return model.system.load_jacobian(q, u_e)
 
 
 def residual_jacobian(model: GVSModel, q, u_a, u_e=None):
-    """Exact ``dr/dq = K - d(Ba u_a)/dq - d(Be u_e)/dq``."""
-    q = np.ascontiguousarray(q, dtype=float)
-    u_a = np.asarray(u_a, dtype=float)
-    Jt = model.tendon_force_jacobian(q, u_a)
-    Jl = load_jacobian(model, q, u_e) if model.n_e else 0.0
-    return model.K - Jt - Jl
+    """Exact ``dr/dq = K - d(Ba u_a)/dq - d(Be u_e)/dq``
+    (:meth:`~tendoscope.model.system.System.static_jacobian`)."""
+    return model.system.static_jacobian(q, u_a, u_e)
 
 
 def _newton(model, q0, u_a, u_e, tol, max_iter):

@@ -1,0 +1,213 @@
+"""The system contract of a GVS model: ``x' = f(t, x, u)``, its Jacobian, its SDC form and
+its statics, in one object (``model.system``).
+
+State ``x = [q; qdot]`` (2n,), inputs ``u_a`` (n_a,) actuator forces [N] (negative = pulling)
+and ``u_e`` (n_e,) external-load scales (default ones), output ``y = y_a(q)`` (n_a,) tendon
+length changes [m]. Units and frames as in :mod:`tendoscope.model.gvs`.
+
+Statics (:mod:`tendoscope.simulation.statics`), simulation
+(:mod:`tendoscope.simulation.simulate`), the observers (:mod:`tendoscope.estimation`) and
+identification use only this object. The public methods validate their arguments; the
+``_rhs`` / ``_sdc`` methods are the stable private fast paths (no checks, contiguous float
+arrays of the right shapes), as python-control's ``_rhs`` is for ``dynamics()``. Which
+tendons are fused into the compiled kernels and which need the node poses is decided here
+and in :class:`~tendoscope.model.transmission.TendonTransmission`, nowhere else.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from tendoscope.errors import InputError
+from tendoscope.model import _kernels as kern
+
+if TYPE_CHECKING:
+    from tendoscope.model.gvs import GVSModel
+
+
+@dataclass
+class SDC:
+    """SDC matrices (paper eq. 15) at one state and the input ``u`` they were asked for:
+    ``x' = A x + B u``, ``y = C x + z``."""
+
+    A: np.ndarray   # (2n, 2n)
+    B: np.ndarray   # (2n, n_a + n_e)
+    C: np.ndarray   # (n_a, 2n)
+    z: np.ndarray   # (n_a,)
+    u: np.ndarray   # (n_a + n_e,) the input [u_a; u_e]
+
+    @property
+    def drift(self) -> np.ndarray:
+        """``B u`` (2n,)."""
+        return self.B @ self.u
+
+
+class System:
+    """``x' = f(t, x, u)`` of one :class:`~tendoscope.model.gvs.GVSModel` (time-invariant: ``t``
+    is accepted for the integrator interface and ignored)."""
+
+    def __init__(self, model: GVSModel):
+        self.model = model
+        self.n = model.n
+        self.n_x = 2 * model.n
+        self.n_a = model.n_a
+        self.n_e = model.n_e
+        ones = np.ones(model.n_e)
+        ones.flags.writeable = False
+        self.default_u_e = ones   #: the default external-load scales (read-only ones)
+        self._fused = not model.transmission.uses_pose
+
+    # ------------------------------------------------------------------ validation
+
+    def _x(self, x):
+        x = np.asarray(x, dtype=float).reshape(-1)
+        if x.shape != (self.n_x,):
+            raise InputError("x", x.shape, f"a state [q, qdot] of {self.n_x} values")
+        return x
+
+    def _ua(self, u_a):
+        if u_a is None:
+            return np.zeros(self.n_a)
+        u = np.asarray(u_a, dtype=float).reshape(-1)
+        if u.shape != (self.n_a,):
+            raise InputError("u_a", u.shape, f"{self.n_a} actuator forces [N]")
+        return u
+
+    def _ue(self, u_e):
+        return self.default_u_e if u_e is None else self.model._u_e(u_e)
+
+    # ------------------------------------------------------------------ dynamics
+
+    def dynamics(self, t, x, u_a=None, u_e=None) -> np.ndarray:
+        """``x' = [qdot; qdd]`` (2n,) with ``qdd`` from eq. (14)."""
+        return self._rhs(self._x(x), self._ua(u_a), self._ue(u_e))
+
+    def _rhs(self, x, u_a, u_e) -> np.ndarray:
+        n = self.n
+        out = np.empty(2 * n)
+        out[:n] = x[n:]
+        out[n:] = self._accel(np.ascontiguousarray(x[:n]), np.ascontiguousarray(x[n:]), u_a, u_e)
+        return out
+
+    def _accel(self, q, qd, u_a, u_e):
+        """``qdd`` (eq. 14) without checks: one fused kernel when no tendon needs node poses."""
+        m = self.model
+        if self._fused:
+            b = m._buf
+            return kern.accelerations(q, qd, u_a, u_e, m.loads.has_gravity, *m._args(), m.K, m.D,
+                                      b[0], b[1], b[2], b[3], b[4], b[5])
+        s = m.evaluate(q, qd, u_e)
+        return np.linalg.solve(s.M, s.Ba @ u_a + s.F - (s.C + s.D) @ qd - s.K @ q)
+
+    def jacobian(self, t, x, u_a=None, u_e=None) -> np.ndarray:
+        """Linearisation ``[[0, I], [-M^-1 (K - d(Ba u_a)/dq), -M^-1 (C + D)]]`` (2n, 2n) of
+        :meth:`dynamics` (the derivatives of ``M``, ``C`` and the external loads are left out:
+        they do not carry the stiffness, and an implicit integrator only needs a good
+        approximation)."""
+        x, ua, ue = self._x(x), self._ua(u_a), self._ue(u_e)
+        n = self.n
+        q = np.ascontiguousarray(x[:n])
+        s = self.model.evaluate(q, x[n:], ue)
+        Kt = self.model.K - self.model.tendon_force_jacobian(q, ua)
+        Minv = np.linalg.inv(s.M)
+        Jm = np.zeros((2 * n, 2 * n))
+        Jm[:n, n:] = np.eye(n)
+        Jm[n:, :n] = -Minv @ Kt
+        Jm[n:, n:] = -Minv @ (s.C + s.D)
+        return Jm
+
+    def output(self, x) -> np.ndarray:
+        """``y = y_a(q)`` (n_a,) [m]."""
+        return self.model.tendons(self._x(x)[:self.n])[1]
+
+    # ------------------------------------------------------------------ SDC
+
+    def sdc(self, x, u_a=None, u_e=None) -> SDC:
+        """The SDC matrices of eq. (15) at ``x = [q, qdot]`` (see :mod:`tendoscope.estimation.sdc`)."""
+        x = self._x(x)
+        return self._sdc(x, self._ua(u_a), self._ue(u_e))
+
+    def _sdc(self, x, ua, ue) -> SDC:
+        m, n, na, ne = self.model, self.n, self.n_a, self.n_e
+        q, qd = np.ascontiguousarray(x[:n]), np.ascontiguousarray(x[n:])
+        u = np.concatenate([ua, ue])
+        if self._fused:
+            b = m._buf
+            A = np.empty((2 * n, 2 * n))
+            B = np.empty((2 * n, na + ne))
+            Cy = np.empty((na, 2 * n))
+            z = np.empty(na)
+            kern.sdc_matrices(q, qd, *m._args(), m.K, m.D, m.loads.has_gravity, b[0], b[1],
+                              b[2], b[3], b[4], b[5], A, B, Cy, z)
+            return SDC(A, B, Cy, z, u)
+        s = m.evaluate(q, qd, ue)
+        sol = np.linalg.solve(s.M, np.concatenate([s.K, s.C + s.D, s.Ba, s.Be], axis=1))
+        A = np.zeros((2 * n, 2 * n))
+        A[:n, n:] = np.eye(n)
+        A[n:, :n] = -sol[:, :n]
+        A[n:, n:] = -sol[:, n:2 * n]
+        B = np.zeros((2 * n, na + ne))
+        B[n:] = sol[:, 2 * n:]
+        Cy = np.zeros((na, 2 * n))
+        Cy[:, :n] = s.Ba.T
+        return SDC(A, B, Cy, s.z_a, u)
+
+    # ------------------------------------------------------------------ statics
+
+    def static_residual(self, q, u_a, u_e=None):
+        """``r(q) = K q - Ba(q) u_a - Be(q) u_e`` [generalised force] and its scale
+        ``max(|K q|, |Ba u_a|, |Be u_e|, tiny)``."""
+        m = self.model
+        Ba, _ = m.tendons(q)
+        Be = m.external(q)
+        ue = self._ue(u_e)
+        Kq = m.K @ q
+        act = Ba @ np.asarray(u_a, dtype=float)
+        F = Be @ ue
+        scale = max(np.linalg.norm(Kq), np.linalg.norm(act), np.linalg.norm(F), 1e-300)
+        return Kq - act - F, scale
+
+    def static_jacobian(self, q, u_a, u_e=None):
+        """Exact ``dr/dq = K - d(Ba u_a)/dq - d(Be u_e)/dq`` (disk tendons: central differences)."""
+        q = np.ascontiguousarray(q, dtype=float)
+        Jt = self.model.tendon_force_jacobian(q, u_a)
+        Jl = self.load_jacobian(q, u_e) if self.n_e else 0.0
+        return self.model.K - Jt - Jl
+
+    def load_jacobian(self, q, u_e=None):
+        """``d(Be(q) u_e)/dq`` (n, n), exact: uses ``dJ/dq_i`` from the ``Jdot`` recursion with
+        ``qdot = e_i`` and ``d(R^T x)/dq_i = -[omega_i]^ R^T x`` for spatial-frame loads."""
+        m = self.model
+        n = m.n
+        ue = self._ue(u_e)
+        q = np.ascontiguousarray(q, dtype=float)
+        R, _ = m.pose(q)
+        J = m.jacobian(q)
+        N = m.N
+        Fsp = np.zeros((N, 6))  # spatial wrench at the nodes
+        Floc_fixed = np.zeros((N, 6))
+        c = 0
+        if m.loads.has_gravity:
+            Fsp[:, 3:] += ue[0] * (m.W * m.rod_rhoA())[:, None] * m.grav[None, :]
+            c = 1
+        for j, p in enumerate(m.loads.points):
+            k = m.pl_idx[j]
+            if p.frame == "spatial":
+                Fsp[k] += ue[c + j] * p.wrench
+            else:
+                Floc_fixed[k] += ue[c + j] * p.wrench
+        Floc = np.concatenate([np.einsum("kji,kj->ki", R, Fsp[:, :3]),
+                               np.einsum("kji,kj->ki", R, Fsp[:, 3:])], axis=1) + Floc_fixed
+        out = np.zeros((n, n))
+        for i in range(n):
+            e = np.zeros(n)
+            e[i] = 1.0
+            _, dJ = m.jacobian(q, e)
+            w = J[:, :3, i]  # (N, 3) body angular velocity per unit qdot_i
+            dF = np.concatenate([-np.cross(w, Floc[:, :3] - Floc_fixed[:, :3]),
+                                 -np.cross(w, Floc[:, 3:] - Floc_fixed[:, 3:])], axis=1)
+            out[:, i] = np.einsum("kji,kj->i", dJ, Floc) + np.einsum("kji,kj->i", J, dF)
+        return out

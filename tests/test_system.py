@@ -1,0 +1,70 @@
+"""The system contract ``model.system``: f(t, x, u), its Jacobian, the SDC form and the statics,
+checked against finite differences of f at an equilibrium (where the left-out dM/dq and dC/dq
+terms vanish, so the Jacobian must be exact) and against each other's independent paths."""
+
+import numpy as np
+import pytest
+
+from tendoscope.errors import InputError
+from tendoscope.model.gvs import GVSModel
+from tendoscope.model.robot import DiskTendon, RadialRouting, Robot, Tendon
+from tendoscope.setups.paper import PAPER_ROD
+from tendoscope.simulation.statics import solve_statics
+
+L = PAPER_ROD.L
+BASIS = "ky=2,kz=1,ex=0"
+
+
+def _robots():
+    X = tuple(L * (i + 1) / 5 for i in range(5))
+    disk = DiskTendon(X, tuple((0.0, 0.8 * float(PAPER_ROD.r(x))) for x in X), mu=0.1,
+                      base_offset=(0.0, 0.8 * float(PAPER_ROD.r(0.0))))
+    cont = (Tendon(RadialRouting(90.0)), Tendon(RadialRouting(210.0)))
+    return {"continuous": Robot(PAPER_ROD, cont), "mixed": Robot(PAPER_ROD, (disk, cont[1]))}
+
+
+@pytest.mark.parametrize("kind", ["continuous", "mixed"])
+def test_jacobian_is_exact_at_an_equilibrium(kind):
+    m = GVSModel(_robots()[kind], BASIS)
+    sys_ = m.system
+    u = np.array([-3.0, -1.0])
+    st = solve_statics(m, u)
+    assert st.converged
+    x = np.concatenate([st.q, np.zeros(m.n)])
+    assert np.abs(sys_.dynamics(0.0, x, u)).max() < 1e-6 * np.abs(m.K @ st.q).max()
+    Jm = sys_.jacobian(0.0, x, u)
+    h = 1e-6
+    fd = np.zeros_like(Jm)
+    for i in range(2 * m.n):
+        e = np.zeros(2 * m.n)
+        e[i] = h
+        fd[:, i] = (sys_.dynamics(0.0, x + e, u) - sys_.dynamics(0.0, x - e, u)) / (2 * h)
+    assert np.abs(Jm - fd).max() <= 1e-5 * np.abs(fd).max()
+
+
+@pytest.mark.parametrize("kind", ["continuous", "mixed"])
+def test_sdc_reproduces_dynamics_and_statics(kind):
+    m = GVSModel(_robots()[kind], BASIS)
+    sys_ = m.system
+    rng = np.random.default_rng(7)
+    x = rng.normal(size=2 * m.n) * 0.3
+    x[m.n - 1] *= 0.01
+    u = np.array([-2.0, -0.5])
+    s = sys_.sdc(x, u)
+    np.testing.assert_allclose(s.A @ x + s.drift, sys_.dynamics(0.0, x, u), rtol=1e-9,
+                               atol=1e-9 * np.abs(s.A @ x).max())
+    np.testing.assert_allclose(s.C @ x + s.z, sys_.output(x), rtol=1e-12, atol=1e-15)
+    # at rest, M qdd = -r(q): the statics residual is the dynamics' generalised force
+    x0 = np.concatenate([x[:m.n], np.zeros(m.n)])
+    r, _ = sys_.static_residual(x[:m.n], u)
+    M = m.evaluate(x[:m.n], np.zeros(m.n), want_C=False).M
+    np.testing.assert_allclose(M @ sys_.dynamics(0.0, x0, u)[m.n:], -r, rtol=1e-9,
+                               atol=1e-9 * np.abs(r).max())
+
+
+def test_bad_inputs_raise_input_error():
+    sys_ = GVSModel(_robots()["continuous"], BASIS).system
+    with pytest.raises(InputError, match="x"):
+        sys_.dynamics(0.0, np.zeros(3), np.zeros(2))
+    with pytest.raises(InputError, match="u_a"):
+        sys_.sdc(np.zeros(sys_.n_x), np.zeros(5))
