@@ -68,3 +68,37 @@ def test_bad_inputs_raise_input_error():
         sys_.dynamics(0.0, np.zeros(3), np.zeros(2))
     with pytest.raises(InputError, match="u_a"):
         sys_.sdc(np.zeros(sys_.n_x), np.zeros(5))
+
+
+# --------------------------------------------------------------------------- with_material
+
+
+def test_with_material_equals_a_rebuilt_model_and_leaves_the_original_alone():
+    """Cheap re-parametrisation (shared discretisation) == a model built from scratch."""
+    robot = _robots()["mixed"]
+    m = GVSModel(robot, BASIS)
+    K0, D0, M0 = m.K.copy(), m.D.copy(), m.Ms.copy()
+    rng = np.random.default_rng(11)
+    q, qd = rng.normal(size=m.n) * 0.3, rng.normal(size=m.n)
+    s0 = m.evaluate(q, qd)
+    u = np.array([-2.0, -1.0])
+    for E, rho, eta, mu in ((3.1e6, 800.0, 2e3, 0.25), (0.7e6, 1500.0, 0.0, 0.0)):
+        cheap = m.with_material(E=E, rho=rho, eta=eta, mu=mu)
+        fresh = GVSModel(robot.with_material(E=E, rho=rho, eta=eta, mu=mu), BASIS)
+        assert cheap.robot == fresh.robot and cheap is not m
+        assert cheap.Phi is m.Phi and cheap._R is not m._R  # shared structure, own buffers
+        sc, sf = cheap.evaluate(q, qd), fresh.evaluate(q, qd)
+        for a in ("M", "C", "D", "K", "Ba", "Be", "y_a"):
+            np.testing.assert_allclose(getattr(sc, a), getattr(sf, a), rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(cheap.system.dynamics(0, np.r_[q, qd], u),
+                                   fresh.system.dynamics(0, np.r_[q, qd], u), rtol=1e-10)
+        assert cheap.mass == pytest.approx(fresh.mass, rel=1e-13)
+    # the original is untouched (no shared mutation)
+    np.testing.assert_array_equal(m.K, K0)
+    np.testing.assert_array_equal(m.D, D0)
+    np.testing.assert_array_equal(m.Ms, M0)
+    np.testing.assert_allclose(m.evaluate(q, qd).Ba, s0.Ba, rtol=0, atol=0)
+    with pytest.raises(InputError, match="rod.E"):
+        m.with_material(E=-1.0)
+    with pytest.raises(InputError, match="robot"):
+        m.with_robot(robot.replace(tendons=robot.tendons[:1]))

@@ -83,7 +83,6 @@ short rows, number cells) and the millimetre check are those of
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 import re
@@ -465,53 +464,25 @@ def _least_squares(fun, names, x0, step, basis, lower=None, diff_step=1e-5, max_
 
 def with_parameters(robot: Robot, E=None, rho=None, eta=None, mu=None) -> Robot:
     """A copy of ``robot`` with some rod parameters and the friction of every disk-guided
-    tendon changed."""
-    rod = robot.rod
-    ch = {k: v for k, v in (("E", E), ("rho", rho), ("eta", eta)) if v is not None}
-    rod = dataclasses.replace(rod, **ch) if ch else rod
-    tendons = robot.tendons
-    if mu is not None:
-        tendons = tuple(dataclasses.replace(t, mu=float(mu)) if isinstance(t, DiskTendon) else t
-                        for t in tendons)
-    return robot.replace(rod=rod, tendons=tendons)
+    tendon changed (:meth:`Robot.with_material <tendoscope.model.robot.Robot.with_material>`)."""
+    return robot.with_material(E=E, rho=rho, eta=eta, mu=mu)
 
 
 class ModelFamily:
-    """One :class:`~tendoscope.model.gvs.GVSModel` for every parameter value of a fit.
+    """One discretisation for every parameter value of a fit.
 
-    The model is built once (grid, basis, cross-sections, disk geometry) from ``robot`` with
-    unit ``E``, ``rho`` and ``eta``; :meth:`at` sets it to a robot that differs only in those
-    and in the disk friction ``mu``: ``K = E K_1`` (the shear modulus ``G = E / (2 (1 + nu))``
-    scales with ``E`` at fixed ``nu``), ``D = eta D_1``, ``Ms = rho Ms_1`` (so the gravity load
-    and the mass scale with ``rho``), and ``mu`` of each disk routing. The same model object is
-    returned every time (do not keep two parameter sets at once).
+    The model is built once (grid, basis, cross-sections, disk geometry) from ``robot``;
+    :meth:`at` returns a cheap new model (:meth:`GVSModel.with_robot
+    <tendoscope.model.gvs.GVSModel.with_robot>`) for a robot that differs only in ``E``,
+    ``rho``, ``eta`` and the disk friction ``mu``. No model is changed in place.
     """
 
     def __init__(self, robot: Robot, basis, loads: Loads | None = None, extra_points=()):
-        self._unit = self._key(robot)
-        self.model = GVSModel(self._unit, basis, loads, extra_points=extra_points)
-        m = self.model
-        self._K1, self._D1, self._Ms1, self._mass1 = m.K.copy(), m.D.copy(), m.Ms.copy(), m.mass
-
-    @staticmethod
-    def _key(robot: Robot) -> Robot:
-        return with_parameters(robot, E=1.0, rho=1.0, eta=1.0, mu=0.0)
+        self.model = GVSModel(robot, basis, loads, extra_points=extra_points)
 
     def at(self, robot: Robot) -> GVSModel:
-        """The model of ``robot`` (same geometry as the family's; :class:`ValueError` else)."""
-        if self._key(robot) != self._unit:
-            raise ValueError("ModelFamily.at: the robot differs in more than E, rho, eta, mu")
-        m = self.model
-        rod = robot.rod
-        m.K = rod.E * self._K1
-        m.D = rod.eta * self._D1
-        m.Ms = rod.rho * self._Ms1
-        m.mass = rod.rho * self._mass1
-        for k, dm in zip(m._disk, m._disk_models, strict=True):
-            dm.tendon = robot.tendons[k]
-            dm.mu = float(robot.tendons[k].mu)
-        m.robot = robot
-        return m
+        """The model of ``robot`` (same geometry as the family's; :class:`InputError` else)."""
+        return self.model.with_robot(robot)
 
 
 class _StaticsProblem:

@@ -17,6 +17,7 @@ axis along +x.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 
@@ -238,12 +239,14 @@ class GVSModel:
         A = np.pi * r**2
         I = np.pi * r**4 / 4.0
         self.area = A
-        self.Ms = rod.rho * np.stack([2 * I, I, I, A, A, A], axis=1)
-        Es = np.stack([rod.G * 2 * I, rod.E * I, rod.E * I, rod.E * A, rod.G * A, rod.G * A], axis=1)
-        Ds = rod.eta * np.stack([2 * I, 3 * I, 3 * I, 3 * A, A, A], axis=1)
-        self.K = np.einsum("k,kia,ki,kib->ab", self.W, self.Phi, Es, self.Phi)
-        self.D = np.einsum("k,kia,ki,kib->ab", self.W, self.Phi, Ds, self.Phi)
-        self.mass = float(np.sum(self.W * rod.rho * A))
+        # structure (per unit material parameter), built once; see with_material
+        z = np.zeros_like(A)
+        self._Ms1 = np.stack([2 * I, I, I, A, A, A], axis=1)                # rho = 1
+        self._K_E = self._project(np.stack([z, I, I, A, z, z], axis=1))      # E = 1
+        self._K_G = self._project(np.stack([2 * I, z, z, z, A, A], axis=1))  # G = 1
+        self._D1 = self._project(np.stack([2 * I, 3 * I, 3 * I, 3 * A, A, A], axis=1))  # eta = 1
+        self._mass1 = float(np.sum(self.W * A))
+        self._set_material(rod)
 
         # --- tendons: one transmission (continuous part fused into the kernels)
         nc = len(self._cont)
@@ -278,16 +281,55 @@ class GVSModel:
         self.n_a = robot.n_tendons
         self.n_e = self.loads.n_inputs
 
-        # --- work buffers
+        self._new_buffers()
+
+    def _new_buffers(self):
+        """Work buffers of the kernels (one set per model object: never shared)."""
+        N = self.N
+        nc = len(self._cont)
+        self._system = None
         self._R = np.zeros((N, 3, 3))
         self._r = np.zeros((N, 3))
         self._J = np.zeros((N, 6, self.n))
         self._Jd = np.zeros((N, 6, self.n))
         self._shape_grids: dict[int, _Grid] = {}
         self._ones_e = np.ones(self.n_e)
-        nc = len(self._cont)
         self._buf = (np.empty((self.n, self.n)), np.empty((self.n, self.n)), np.empty(self.n),
                      np.empty((self.n, len(self.pl_idx))), np.empty((self.n, nc)), np.empty(nc))
+
+    # ------------------------------------------------------------------ material
+
+    def _project(self, diag):
+        """``sum_k W_k Phi_k^T diag_k Phi_k`` (n, n) for per-node diagonal section matrices."""
+        return np.einsum("k,kia,ki,kib->ab", self.W, self.Phi, diag, self.Phi)
+
+    def _set_material(self, rod):
+        self.Ms = rod.rho * self._Ms1
+        self.K = rod.E * self._K_E + rod.G * self._K_G
+        self.D = rod.eta * self._D1
+        self.mass = rod.rho * self._mass1
+
+    def with_material(self, E=None, rho=None, eta=None, mu=None) -> GVSModel:
+        """A new model for the same robot with other material parameters (``E`` [Pa], ``rho``
+        [kg/m^3], ``eta`` [Pa*s], disk friction ``mu`` [-]; ``None`` keeps a value; see
+        :meth:`Robot.with_material <tendoscope.model.robot.Robot.with_material>`). It shares
+        the discretisation (grid, basis values, cross-sections, tendon routing) with this
+        model and costs a few matrix scalings; this model is not changed."""
+        return self.with_robot(self.robot.with_material(E=E, rho=rho, eta=eta, mu=mu))
+
+    def with_robot(self, robot: Robot) -> GVSModel:
+        """A new model of ``robot``, which must differ from this model's robot only in
+        material (``E``, ``rho``, ``eta``, disk ``mu``), sharing this model's discretisation."""
+        if not isinstance(robot, Robot) or robot.geometry_key() != self.robot.geometry_key():
+            raise InputError("robot", getattr(robot, "name", robot),
+                             f"robot '{self.robot.name}' with other E, rho, eta or disk mu only")
+        new = copy.copy(self)
+        new.robot = robot
+        new._set_material(robot.rod)
+        if self.transmission.pose_parts:
+            new.transmission = self.transmission.with_disk_friction(robot)
+        new._new_buffers()
+        return new
 
     # ------------------------------------------------------------------ helpers
 
@@ -476,7 +518,7 @@ class GVSModel:
     def system(self):
         """The :class:`~tendoscope.model.system.System` contract of this model (``f(t, x, u)``,
         its Jacobian, the SDC form and the statics residual), built on first use."""
-        sys_ = self.__dict__.get("_system")
+        sys_ = self._system
         if sys_ is None:
             sys_ = self._system = System(self)
         return sys_

@@ -342,3 +342,23 @@ class Robot:
         import dataclasses
 
         return dataclasses.replace(self, **changes)
+
+    def with_material(self, E=None, rho=None, eta=None, mu=None) -> Robot:
+        """A copy with some material parameters changed: Young's modulus ``E`` [Pa] (the shear
+        modulus follows at fixed ``nu``), density ``rho`` [kg/m^3], Kelvin-Voigt viscosity
+        ``eta`` [Pa*s] and the capstan friction ``mu`` [-] of every disk-guided tendon
+        (``None`` keeps a value). Validated like the constructors."""
+        import dataclasses
+
+        ch = {k: v for k, v in (("E", E), ("rho", rho), ("eta", eta)) if v is not None}
+        rod = dataclasses.replace(self.rod, **ch) if ch else self.rod
+        tendons = self.tendons
+        if mu is not None:
+            tendons = tuple(dataclasses.replace(t, mu=float(mu)) if isinstance(t, DiskTendon) else t
+                            for t in tendons)
+        return dataclasses.replace(self, rod=rod, tendons=tendons)
+
+    def geometry_key(self) -> Robot:
+        """This robot with unit ``E``, ``rho``, ``eta`` and zero disk friction: two robots with
+        the same key differ only in material (see :meth:`with_material`)."""
+        return self.with_material(E=1.0, rho=1.0, eta=1.0, mu=0.0)
