@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import scipy.linalg
 
+from tendoscope.estimation.pbh import pbh_test
 from tendoscope.estimation.riccati import (
     RiccatiResult,
     RiccatiSolver,
-    pbh_detectability,
     solve_filter_are,
 )
 
@@ -163,8 +163,8 @@ def test_undetectable_reports_not_detectable(alpha, hidden):
     rng = np.random.default_rng(3)
     A, C, Q, R = undetectable_problem(rng, alpha, hidden)
     n = A.shape[0]
-    det, smin = pbh_detectability(A, C, alpha)
-    assert not det and smin < 1e-9
+    pbh = pbh_test(A, C, alpha)
+    assert not pbh.detectable and pbh.margin_unstable < 1e-9
     for P0 in (None, np.eye(n)):
         res = solve_filter_are(A, C, Q, R, alpha, P0=P0)
         assert not res.ok
@@ -183,21 +183,21 @@ def test_hidden_stable_mode_is_fine_without_shift():
     # same construction as above with a stable hidden mode and alpha = 0: detectable
     rng = np.random.default_rng(3)
     A, C, Q, R = undetectable_problem(rng, 0.0, [[-0.2]])
-    assert pbh_detectability(A, C, 0.0)[0]
+    assert pbh_test(A, C, 0.0).detectable
     check_solution(solve_filter_are(A, C, Q, R, 0.0), A, C, Q, R, 0.0)
 
 
 def test_pbh_detectability_matches_observability_of_unstable_part():
     rng = np.random.default_rng(11)
     A, C, Q, R = random_problem(rng, 6, 1, 0.0, 2)
-    det, smin = pbh_detectability(A, C)
-    assert det and smin > 1e-6
+    pbh = pbh_test(A, C)
+    assert pbh.detectable and pbh.observable and pbh.margin_unstable > 1e-6
     # independent: rank of the observability matrix (observable => detectable)
     O = np.vstack([C @ np.linalg.matrix_power(A, k) for k in range(6)])
     assert np.linalg.matrix_rank(O) == 6
     # a fully stable A is detectable with any C, even C = 0
-    det0, smin0 = pbh_detectability(-np.eye(3), np.zeros((1, 3)))
-    assert det0 and smin0 == np.inf
+    pbh0 = pbh_test(-np.eye(3), np.zeros((1, 3)))
+    assert pbh0.detectable and not pbh0.observable and pbh0.margin_unstable == np.inf
 
 
 @pytest.mark.parametrize("kind", ["zeros", "negative", "anti_stabilising", "tiny"])

@@ -55,6 +55,7 @@ def run_simulate(args) -> int:
 
     from tendoscope.progress import ProgressBar
     from tendoscope.simulation.inputs import parse_input
+    from tendoscope.simulation.integrators import get_integrator
     from tendoscope.simulation.simulate import simulate
     from tendoscope.simulation.statics import solve_statics
 
@@ -68,21 +69,18 @@ def run_simulate(args) -> int:
     opts = {}
     if args.integrator == "rk4":
         (opts["dt"],) = parse_floats("dt", args.dt, n=1, unit="s")
-        if not 0 < opts["dt"] <= duration:
+        if opts["dt"] > duration:
             raise InputError("dt", opts["dt"], f"a step in (0, {duration}] s")
     else:
         (opts["rtol"],) = parse_floats("rtol", args.rtol, n=1)
         (opts["atol"],) = parse_floats("atol", args.atol, n=1)
-        if not 1e-13 <= opts["rtol"] < 1:
-            raise InputError("rtol", opts["rtol"], "a relative tolerance in [1e-13, 1)")
-        if not opts["atol"] > 0:
-            raise InputError("atol", opts["atol"], "an absolute tolerance > 0")
+    integrator = get_integrator(args.integrator, **opts)  # validates the options (InputError)
     model = model_from_args(args)
     wave = parse_input(args.input, model.n_a)
     q0 = solve_statics(model, np.zeros(model.n_a), raise_on_fail=True).q
     bar = ProgressBar("simulate", force=args.progress)
-    sim = simulate(model, duration, wave, x0=np.r_[q0, 0 * q0], integrator=args.integrator,
-                   dt_out=dt_out, progress=bar, **opts)
+    sim = simulate(model, duration, wave, x0=np.r_[q0, 0 * q0], integrator=integrator,
+                   dt_out=dt_out, progress=bar)
     bar.close()
     if args.plot:
         from tendoscope.plots.figures import plot_simulation

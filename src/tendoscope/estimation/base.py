@@ -21,11 +21,13 @@ import numpy as np
 
 from tendoscope.errors import InputError
 from tendoscope.model.gvs import GVSModel
+from tendoscope.status import Status
 
-STATUS_OK = "ok"
-STATUS_FALLBACK = "gain_fallback"   # Riccati failed: last valid gain kept
-STATUS_NO_GAIN = "no_gain"          # Riccati failed and no valid gain yet: open-loop prediction
-STATUS_DIVERGED = "diverged"        # propagation gave non-finite numbers: estimate held
+# estimator outcomes (members of the one Status vocabulary, tendoscope.status)
+STATUS_OK = Status.OK
+STATUS_FALLBACK = Status.GAIN_FALLBACK  # Riccati failed: last valid gain kept
+STATUS_NO_GAIN = Status.NO_GAIN         # Riccati failed and no valid gain yet: open-loop prediction
+STATUS_DIVERGED = Status.DIVERGED       # propagation gave non-finite numbers: estimate held
 STATUSES = (STATUS_OK, STATUS_FALLBACK, STATUS_NO_GAIN, STATUS_DIVERGED)
 
 
@@ -38,7 +40,7 @@ class Estimate:
     t: float
     q: np.ndarray
     qdot: np.ndarray
-    status: str
+    status: Status
     message: str
     model: GVSModel
 

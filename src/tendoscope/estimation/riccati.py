@@ -72,10 +72,13 @@ import numpy as np
 import scipy.linalg
 from numba import njit
 
+from tendoscope.errors import InputError
+from tendoscope.estimation.pbh import pbh_test
+from tendoscope.status import Status
+
 __all__ = [
     "RiccatiResult",
     "RiccatiSolver",
-    "pbh_detectability",
     "solve_filter_are",
     "KRON_MAX_N",
     "TOL_FLOOR",
@@ -112,7 +115,7 @@ class RiccatiResult:
         the warm start (or zeros when there is none) -- never NaN -- and ``status`` says why.
     ok : True iff ``P`` is the stabilising solution to tolerance (finite, symmetric,
         ``residual <= tol`` or at rounding level, ``F - P G`` verified Hurwitz).
-    status : ``"ok"``, ``"not_detectable"`` (no stabilising solution: a mode of
+    status : a :class:`~tendoscope.status.Status`: ``"ok"``, ``"not_detectable"`` (no stabilising solution: a mode of
         ``A + alpha I`` with ``Re >= 0`` is unobservable through ``C``), ``"not_converged"``
         (no method reached ``tol``/verification although the PBH test passed, e.g. an
         extremely ill-conditioned problem), ``"invalid_input"`` (shapes, non-finite
@@ -127,7 +130,7 @@ class RiccatiResult:
 
     P: np.ndarray
     ok: bool
-    status: str
+    status: Status
     message: str
     iterations: int
     residual: float
@@ -784,30 +787,6 @@ def _run_cold(F, K, Q, tol, max_newton, kind):
     return P, _finish(F, K, P, code), it, res
 
 
-def pbh_detectability(A, C, alpha=0.0, tol=1e-9):
-    """PBH test for detectability of ``(C, A + alpha I)``.
-
-    Returns ``(detectable, sigma_min)``.  ``sigma_min`` is the smallest singular value of
-    ``[lambda I - (A + alpha I); C]`` over the eigenvalues ``lambda`` of ``A + alpha I``
-    with ``Re(lambda) >= -tol * scale`` (``inf`` if there are none); the pair is declared
-    detectable iff ``sigma_min > tol * scale``, with
-    ``scale = max(1, ||A + alpha I||_F, ||C||_F)``.
-    """
-    A = np.asarray(A, dtype=np.float64)
-    C = np.atleast_2d(np.asarray(C, dtype=np.float64))
-    n = A.shape[0]
-    F = A + float(alpha) * np.eye(n)
-    scale = max(1.0, float(np.linalg.norm(F)), float(np.linalg.norm(C)))
-    lam = np.linalg.eigvals(F)
-    smin = np.inf
-    eye = np.eye(n)
-    for lv in lam:
-        if lv.real >= -tol * scale:
-            M = np.vstack([lv * eye - F, C.astype(complex)])
-            smin = min(smin, float(np.linalg.svd(M, compute_uv=False)[-1]))
-    return bool(smin > tol * scale), smin
-
-
 def _sym_copy(P):
     return np.ascontiguousarray(0.5 * (P + P.T))
 
@@ -819,7 +798,7 @@ def _solve_prepared(F, K, Q, R, A, C, alpha, P0, tol, max_newton, kind=0, notes=
     if P0 is not None:
         P, code, it, res = _run_nk(F, K, Q, P0, tol, max_newton, kind)
         if code == _OK:
-            return RiccatiResult(P, True, "ok", "converged", it, float(res), "newton-kleinman")
+            return RiccatiResult(P, True, Status.OK, "converged", it, float(res), "newton-kleinman")
         if code == _NOT_HURWITZ and it == 0:
             notes.append("warm start not stabilising")
         else:
@@ -827,19 +806,20 @@ def _solve_prepared(F, K, Q, R, A, C, alpha, P0, tol, max_newton, kind=0, notes=
     P, code, it, res = _run_cold(F, K, Q, tol, max_newton, kind)
     if code == _OK:
         msg = "converged" if not notes else "; ".join(notes) + "; used the direct solve"
-        return RiccatiResult(P, True, "ok", msg, it, float(res), "hamiltonian")
+        return RiccatiResult(P, True, Status.OK, msg, it, float(res), "hamiltonian")
     notes.append(f"direct solve failed ({_CODE_TEXT[code]})")
 
     # Failure path: never return a wrong P.  Fall back to the warm start (or zeros).
     Pfail = np.zeros((n, n)) if P0 is None else _sym_copy(P0)
     res_fail = float(_residual(F, K, Q, Pfail)[0])
-    det, smin = pbh_detectability(A, C, alpha, _PBH_CLASSIFY_TOL)
+    pbh = pbh_test(A, C, alpha, _PBH_CLASSIFY_TOL)
+    det, smin = pbh.detectable, pbh.margin_unstable
     if not det:
         msg = (
             "(C, A + alpha I) is not detectable: a mode with Re >= 0 is unobservable "
-            f"(PBH sigma_min = {smin:.3g}); no stabilising solution exists"
+            f"(relative PBH margin {smin:.3g}); no stabilising solution exists"
         )
-        return RiccatiResult(Pfail, False, "not_detectable", msg, 0, res_fail, "hamiltonian")
+        return RiccatiResult(Pfail, False, Status.NOT_DETECTABLE, msg, 0, res_fail, "hamiltonian")
     try:
         Ps = scipy.linalg.solve_continuous_are(F.T, C.T, Q, R)
         if np.all(np.isfinite(Ps)):
@@ -849,13 +829,13 @@ def _solve_prepared(F, K, Q, R, A, C, alpha, P0, tol, max_newton, kind=0, notes=
             hurwitz = _certify_hurwitz(Ps, PGP, FP) or _closed_loop_hurwitz(F, K, Ps)
             if hurwitz and (res_s <= tol or res_r <= _ROUND_TOL):
                 msg = "; ".join(notes) + "; solved by scipy"
-                return RiccatiResult(Ps, True, "ok", msg, 0, res_s, "scipy")
+                return RiccatiResult(Ps, True, Status.OK, msg, 0, res_s, "scipy")
             notes.append(f"scipy result rejected (residual {res_s:.3g}, Hurwitz {hurwitz})")
         else:
             notes.append("scipy returned non-finite values")
     except (np.linalg.LinAlgError, ValueError) as exc:
         notes.append(f"scipy failed ({exc})")
-    return RiccatiResult(Pfail, False, "not_converged", "; ".join(notes), 0, res_fail, "scipy")
+    return RiccatiResult(Pfail, False, Status.NOT_CONVERGED, "; ".join(notes), 0, res_fail, "scipy")
 
 
 def _invalid(n, P0, msg):
@@ -867,7 +847,7 @@ def _invalid(n, P0, msg):
                 P = _sym_copy(P0a)
         except (TypeError, ValueError):
             pass
-    return RiccatiResult(P, False, "invalid_input", msg, 0, float("inf"), "newton-kleinman")
+    return RiccatiResult(P, False, Status.INVALID_INPUT, msg, 0, float("inf"), "newton-kleinman")
 
 
 def _f64(x):
@@ -961,19 +941,19 @@ class RiccatiSolver:
         Q = _f64(Q)
         R = _f64(np.atleast_2d(R))
         if Q.shape != (self.n, self.n) or R.shape != (self.m, self.m):
-            raise ValueError(f"Q {Q.shape} / R {R.shape}, expected ({n},{n}) / ({m},{m})")
+            raise InputError("Q/R", (Q.shape, R.shape), f"weights of shapes ({n},{n}) / ({m},{m})")
         if not np.all(np.isfinite(Q)) or np.max(np.abs(Q - Q.T)) > 1e-10 * max(
             1.0, np.max(np.abs(Q))
         ):
-            raise ValueError("Q must be finite and symmetric")
+            raise InputError("Q", "non-finite or asymmetric", "a finite symmetric state weight")
         self.Q = _sym_copy(Q)
         self._Linv, rok = _chol_inv(R)
         if not rok:
-            raise ValueError("R must be symmetric positive definite")
+            raise InputError("R", "not SPD", "a symmetric positive definite output weight")
         self.R = _sym_copy(R)
         self.alpha = float(alpha)
         if not (self.alpha >= 0.0 and math.isfinite(self.alpha)):
-            raise ValueError(f"alpha = {alpha} must be finite and >= 0")
+            raise InputError("alpha", alpha, "a finite decay shift >= 0 [1/s]")
         self.tol = max(float(tol), TOL_FLOOR)
         self.max_newton = int(max_newton)
         self.extrapolate = bool(extrapolate)
@@ -1003,7 +983,7 @@ class RiccatiSolver:
         if code != _OK:
             return None
         return RiccatiResult(
-            P, True, "ok", "converged (extrapolated warm start)", it, float(res), "newton-kleinman"
+            P, True, Status.OK, "converged (extrapolated warm start)", it, float(res), "newton-kleinman"
         )
 
     def solve(self, A, C) -> RiccatiResult:

@@ -105,6 +105,7 @@ from tendoscope.experiment.recording import (
 )
 from tendoscope.model.gvs import GVSModel, Loads, PointLoad
 from tendoscope.model.robot import DiskTendon, Robot
+from tendoscope.status import Status
 
 INITIAL_GUESS = {"E": 1.0e6, "rho": 1000.0, "mu": 0.05, "eta": 1000.0}
 """Default starting values: E [Pa], rho [kg/m^3], mu [-], eta [Pa*s]."""
@@ -370,6 +371,11 @@ class FitResult:
     extra: dict = field(default_factory=dict)
 
     @property
+    @property
+    def status(self) -> Status:
+        """:class:`~tendoscope.status.Status` ``OK`` or ``NOT_CONVERGED`` (= ``success``)."""
+        return Status.of(self.success)
+
     def warnings(self) -> list[str]:
         """Reasons to distrust the fit (empty when none)."""
         out = []

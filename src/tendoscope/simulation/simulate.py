@@ -19,6 +19,7 @@ from tendoscope.errors import InputError, TendoscopeError
 from tendoscope.model.gvs import GVSModel
 from tendoscope.simulation.integrators import RECOMMENDED, get_integrator
 from tendoscope.simulation.integrators.base import Integrator
+from tendoscope.status import Status
 
 
 @dataclass
@@ -40,6 +41,12 @@ class SimulationResult:
     wall_time: float
     success: bool
     message: str
+
+    @property
+    def status(self) -> Status:
+        """:class:`~tendoscope.status.Status` ``OK`` or ``FAILED`` (``success`` is the same
+        flag, kept for the JSON output)."""
+        return Status.of(self.success, Status.FAILED)
 
     @property
     def real_time_ratio(self) -> float:

@@ -13,6 +13,7 @@ import numpy as np
 
 from tendoscope.errors import ConvergenceError
 from tendoscope.model.gvs import GVSModel
+from tendoscope.status import Status
 
 
 @dataclass
@@ -26,6 +27,12 @@ class StaticsResult:
     residual: float
     load_steps: int
     message: str
+
+    @property
+    def status(self) -> Status:
+        """:class:`~tendoscope.status.Status` ``OK`` or ``NOT_CONVERGED`` (``converged`` is
+        the same flag, kept for the JSON output)."""
+        return Status.of(self.converged)
 
 
 def residual(model: GVSModel, q, u_a, u_e=None):

@@ -16,6 +16,7 @@ Use :func:`get_integrator` to build one by name::
 
 from __future__ import annotations
 
+from tendoscope.errors import InputError
 from tendoscope.simulation.integrators.base import (
     Adaptive,
     Implicit,
@@ -67,13 +68,13 @@ def get_integrator(name: str, **options) -> Integrator:
     ones) and ``TypeError`` for options the integrator does not take.
     """
     if not isinstance(name, str):
-        raise ValueError(f"integrator name must be a string, got {name!r}")
+        raise InputError("integrator", name, "an integrator name (a string)")
     key = name.strip().lower()
     try:
         cls = INTEGRATORS[key]
     except KeyError:
         valid = ", ".join(repr(k) for k in INTEGRATORS)
-        raise ValueError(f"unknown integrator {name!r}; valid names: {valid}") from None
+        raise InputError("integrator", name, f"one of {valid}") from None
     try:
         return cls(**options)
     except TypeError as exc:

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tendoscope.errors import InputError
+
 __all__ = [
     "Solution",
     "Integrator",
@@ -53,6 +55,13 @@ class Solution:
     success: bool
     message: str
     method: str
+
+    @property
+    def status(self):
+        """:class:`~tendoscope.status.Status` ``OK`` or ``FAILED`` (= ``success``)."""
+        from tendoscope.status import Status
+
+        return Status.of(self.success, Status.FAILED)
 
     def __repr__(self) -> str:  # the arrays can be huge: keep the repr short
         return (
@@ -128,25 +137,24 @@ def prepare(f: RHS, t_span, x0, t_eval):
     try:
         t0, tf = (float(v) for v in t_span)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"t_span must be a pair (t0, tf), got {t_span!r}") from exc
+        raise InputError("t_span", t_span, "a pair (t0, tf) [s]") from exc
     if not (math.isfinite(t0) and math.isfinite(tf)):
-        raise ValueError(f"t_span must be finite, got {t_span!r}")
+        raise InputError("t_span", t_span, "finite times (t0, tf) [s]")
     if not tf > t0:
-        raise ValueError(f"t_span must satisfy tf > t0 (forward integration), got {t_span!r}")
+        raise InputError("t_span", t_span, "tf > t0 (forward integration) [s]")
     x0 = np.array(x0, dtype=float)
     if x0.ndim != 1 or x0.size == 0:
-        raise ValueError(f"x0 must be a non-empty 1-D array, got shape {x0.shape}")
+        raise InputError("x0", x0.shape, "a non-empty 1-D state array")
     if not np.isfinite(x0).all():
-        raise ValueError("x0 is not finite: " + nonfinite_detail(x0))
+        raise InputError("x0", nonfinite_detail(x0), "a finite initial state (x0 is not finite)")
     n = x0.size
 
     f0 = f(t0, x0.copy())
     if not (isinstance(f0, np.ndarray) and f0.dtype == np.float64 and f0.shape == (n,)):
         f0 = np.asarray(f0, dtype=float)
         if f0.size != n:
-            raise ValueError(
-                f"f(t0, x0) returned {f0.size} values for a state of size {n} (shape {f0.shape})"
-            )
+            raise InputError("f", f"f(t0, x0) returned {f0.size} values (shape {f0.shape})",
+                             f"a derivative of the state size {n}")
         f_user = f
 
         def f(t, x, _f=f_user, _n=n):
@@ -157,14 +165,13 @@ def prepare(f: RHS, t_span, x0, t_eval):
     if t_eval is not None:
         t_eval = np.array(t_eval, dtype=float).ravel()
         if t_eval.size and not np.isfinite(t_eval).all():
-            raise ValueError("t_eval must be finite")
+            raise InputError("t_eval", "non-finite times", "finite output times [s]")
         if t_eval.size > 1 and np.any(np.diff(t_eval) < 0):
-            raise ValueError("t_eval must be sorted in increasing order")
+            raise InputError("t_eval", "unsorted times", "output times sorted in increasing order [s]")
         tol = 4 * EPS * max(abs(t0), abs(tf))
         if t_eval.size and (t_eval[0] < t0 - tol or t_eval[-1] > tf + tol):
-            raise ValueError(
-                f"t_eval must lie inside t_span [{t0}, {tf}], got [{t_eval[0]}, {t_eval[-1]}]"
-            )
+            raise InputError("t_eval", (float(t_eval[0]), float(t_eval[-1])),
+                             f"output times inside t_span [{t0}, {tf}] s")
         t_eval = np.clip(t_eval, t0, tf)
     return f, t0, tf, x0, f0, t_eval
 
@@ -285,15 +292,15 @@ class DenseOutputs:
 def set_step_options(obj, rtol, atol, h0, h_max, max_steps) -> None:
     """Validate and store the options every adaptive solver takes: ``rtol``, ``atol``
     (scalars or per component), first step ``h0`` (None: automatic), ``h_max``,
-    ``max_steps``; ``ValueError`` on a bad value."""
+    ``max_steps``; :class:`~tendoscope.errors.InputError` on a bad value."""
     obj.rtol = as_tol(rtol, None, "rtol", floor=100 * EPS)
     obj.atol = as_tol(atol, None, "atol")
     if h0 is not None and not h0 > 0:
-        raise ValueError(f"h0 must be positive, got {h0!r}")
+        raise InputError("h0", h0, "a first step > 0 [s] (or None: automatic)")
     if not h_max > 0:
-        raise ValueError(f"h_max must be positive, got {h_max!r}")
+        raise InputError("h_max", h_max, "a largest step > 0 [s]")
     if int(max_steps) < 1:
-        raise ValueError("max_steps must be >= 1")
+        raise InputError("max_steps", max_steps, "an integer >= 1")
     obj.h0 = h0
     obj.h_max = float(h_max)
     obj.max_steps = int(max_steps)
@@ -365,12 +372,12 @@ def as_tol(value, n: int | None, name: str, floor: float = 0.0) -> np.ndarray | 
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
         v = float(arr)
-        if not (v > 0 and math.isfinite(v)):
-            raise ValueError(f"{name} must be positive and finite, got {value!r}")
+        if not (v > 0 and math.isfinite(v)) or (name == "rtol" and v >= 1):
+            raise InputError(name, value, "a finite tolerance > 0" + (" and < 1" if name == "rtol" else ""))
         return max(v, floor)
     if arr.ndim != 1 or (n is not None and arr.shape != (n,)):
         want = f"({n},)" if n is not None else "(n,)"
-        raise ValueError(f"{name} must be a scalar or have shape {want}, got {arr.shape}")
+        raise InputError(name, arr.shape, f"a scalar tolerance or one of shape {want}")
     if not (np.all(arr > 0) and np.isfinite(arr).all()):
-        raise ValueError(f"{name} must be positive and finite")
+        raise InputError(name, arr.tolist(), "finite tolerances > 0")
     return np.maximum(arr, floor)

@@ -35,6 +35,7 @@ import math
 import numpy as np
 from scipy.linalg.lapack import dgetrf, dgetrs, zgetrf, zgetrs
 
+from tendoscope.errors import InputError
 from tendoscope.simulation.integrators.base import (
     EPS,
     Adaptive,
@@ -138,7 +139,7 @@ class Radau5(Integrator, Adaptive, Implicit, UsesJacobian):
     ):
         set_step_options(self, rtol, atol, h0, h_max, max_steps)
         if jac_update is not None and not jac_update >= 0:
-            raise ValueError("jac_update must be >= 0")
+            raise InputError("jac_update", jac_update, "a number of steps >= 0")
         self.jac_update = jac_update
         self.newton_tol = newton_tol
 
@@ -187,7 +188,7 @@ class Radau5(Integrator, Adaptive, Implicit, UsesJacobian):
             def jacobian(t, y, fy):
                 J = np.asarray(jac(t, y), dtype=float)
                 if J.shape != (n, n):
-                    raise ValueError(f"jac(t, x) returned shape {J.shape}, expected ({n}, {n})")
+                    raise InputError("jac", J.shape, f"jac(t, x) of shape ({n}, {n})")
                 counts["njev"] += 1
                 return J
 

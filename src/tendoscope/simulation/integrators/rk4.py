@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from tendoscope.errors import InputError
 from tendoscope.simulation.integrators.base import (
     DenseOutputs,
     Integrator,
@@ -42,7 +43,7 @@ class RK4(Integrator):
     def __init__(self, dt: float, max_steps: int = 100_000_000):
         dt = float(dt)
         if not (dt > 0 and math.isfinite(dt)):
-            raise ValueError(f"dt must be positive and finite, got {dt!r}")
+            raise InputError("dt", dt, "a finite step > 0 [s]")
         self.dt = dt
         self.max_steps = int(max_steps)
 
@@ -57,9 +58,8 @@ class RK4(Integrator):
         n_total = n_full + (1 if rem > 1e-9 * dt else 0)
         n_total = max(n_total, 1)
         if n_total > self.max_steps:
-            raise ValueError(
-                f"RK4(dt={dt}) needs {n_total} steps on {t_span}, more than max_steps={self.max_steps}"
-            )
+            raise InputError("dt", dt, f"a step giving at most max_steps = {self.max_steps} steps on "
+                             f"{t_span} (it needs {n_total})")
         method = self.name
         nfev = 1
 
