@@ -50,3 +50,12 @@ def test_solver_options_raise_input_error(make, field):
     with pytest.raises(InputError) as exc:
         make()
     assert exc.value.field == field and "expected" in str(exc.value)
+
+
+def test_fit_result_status_and_warnings():
+    from tendoscope.experiment.identify import FitResult
+
+    z = np.zeros(1)
+    f = FitResult("s", ("E",), z + 1, z, z + 1, z, np.eye(1), 1, False, "max nfev", 0.0, "ky=1")
+    assert f.status is Status.NOT_CONVERGED
+    assert any("did not converge" in w for w in f.warnings)
