@@ -60,9 +60,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from tendoscope.errors import InputError
-from tendoscope.experiment.recording import (
+from tendoscope.experiment.table import (
     _where,
-    atomic_write_text,
     check_position,
     header_columns,
     number_cell,
@@ -71,6 +70,7 @@ from tendoscope.experiment.recording import (
     position_limit,
     read_table,
 )
+from tendoscope.fileio import atomic_write_text
 from tendoscope.model.robot import Robot
 
 

@@ -121,11 +121,26 @@ import math
 import os
 import re
 import warnings
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from tendoscope.errors import InputError
+from tendoscope.experiment.recording_types import Recording, RecordingWarning, SkippedSample
+from tendoscope.experiment.table import (  # noqa: F401  (re-exported)
+    LENGTH_CHANGE_LIMIT,
+    POSITION_LIMIT,
+    _num,
+    _parse_vector,
+    _where,
+    check_position,
+    header_columns,
+    length_change_limit,
+    number_cell,
+    pad_row,
+    parse_vector,
+    position_limit,
+    read_table,
+)
 from tendoscope.fileio import atomic_write, atomic_write_text, check_output_file  # noqa: F401  (re-exported)
 
 FORMAT_TAG = "tendoscope recording v1"
@@ -137,288 +152,12 @@ DEFAULT_FORCE_TOLERANCE = 0.05
 DEFAULT_MAX_SKIP_FRACTION = 0.01
 """Largest fraction of actuator rows that may be skipped (isolated bad rows) [-]."""
 
-LENGTH_CHANGE_LIMIT = (0.4, 0.1)
-"""Unit check of tendon length changes: ``|y| <= 0.4 L`` (0.1 m without a robot length) [m]."""
-
-POSITION_LIMIT = (3.0, 1.0)
-"""Unit check of measured positions: ``|coordinate| <= 3 L`` (1 m without a robot length) [m]."""
-
 _TIP = ("tip_x", "tip_y", "tip_z")
 _AX = ("x", "y", "z")
 _COL_Y = re.compile(r"^y(\d+)$")
 _COL_U = re.compile(r"^u(\d+)$")
 _COL_T = re.compile(r"^T(\d+)$")
 _COL_M = re.compile(r"^m(\d+)_([xyz])$")
-
-
-class RecordingWarning(UserWarning):
-    """Bad samples were skipped (or forces clipped) while reading a recording."""
-
-
-@dataclass(frozen=True)
-class SkippedSample:
-    """One skipped sample: file ``line`` (1-based), time ``t`` [s] (``None`` if unknown),
-    the ``column`` at fault, its ``value`` as written, the ``reason`` and the ``kind``
-    (``"actuator"``: the whole row was dropped; ``"mocap"``: one position triple)."""
-
-    line: int
-    t: float | None
-    column: str
-    value: str
-    reason: str
-    kind: str
-
-    def describe(self) -> str:
-        when = f" (t = {self.t:.6g} s)" if self.t is not None else ""
-        return f"line {self.line}{when}, column {self.column}: {self.value!r} -- {self.reason}"
-
-
-@dataclass
-class Recording:
-    """A loaded (or generated) experiment recording; see the module docstring.
-
-    Attributes
-    ----------
-    t : (K,) actuator sample times [s], strictly increasing.
-    y_a : (K, n) tendon length changes [m] (negative = reeled in).
-    u_a : (K, n) actuator forces [N] (negative = pulling, ``u = -T``).
-    mocap_t : (M,) times [s] of the rows carrying motion-capture data.
-    tip : (M, 3) measured tip positions [m] (base frame), ``NaN`` rows where missing.
-    marker_X : arc lengths [m] of the markers (``m1``, ``m2``, ...).
-    markers : (M, n_markers, 3) measured marker positions [m], ``NaN`` where missing.
-    skipped : every skipped sample (see :class:`SkippedSample`).
-    clipped_forces : number of force cells within ``force_tolerance`` above zero, read as 0.
-    metadata : ``# key: value`` comments before the header (keys lower-cased).
-    force_columns : ``"u"`` or ``"T"`` (what the file had).
-    lines : (K,) file line of each actuator sample (``None`` for generated recordings).
-    path : the file it was read from, if any.
-    warnings : the warning messages issued while reading.
-    """
-
-    t: np.ndarray
-    y_a: np.ndarray
-    u_a: np.ndarray
-    mocap_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    tip: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    marker_X: tuple[float, ...] = ()
-    markers: np.ndarray | None = None
-    skipped: list[SkippedSample] = field(default_factory=list)
-    clipped_forces: int = 0
-    metadata: dict[str, str] = field(default_factory=dict)
-    force_columns: str = "u"
-    lines: np.ndarray | None = None
-    path: str | None = None
-    warnings: list[str] = field(default_factory=list)
-
-    def __post_init__(self):
-        self.t = np.asarray(self.t, dtype=float).reshape(-1)
-        K = len(self.t)
-        self.y_a = np.asarray(self.y_a, dtype=float).reshape(K, -1)
-        self.u_a = np.asarray(self.u_a, dtype=float).reshape(K, -1)
-        self.mocap_t = np.asarray(self.mocap_t, dtype=float).reshape(-1)
-        M = len(self.mocap_t)
-        self.tip = np.asarray(self.tip, dtype=float).reshape(M, 3) if M else np.zeros((0, 3))
-        self.marker_X = tuple(float(x) for x in self.marker_X)
-        nm = len(self.marker_X)
-        if self.markers is None:
-            self.markers = np.full((M, nm, 3), np.nan)
-        self.markers = np.asarray(self.markers, dtype=float).reshape(M, nm, 3)
-
-    # ------------------------------------------------------------------ summaries
-
-    @property
-    def n_tendons(self) -> int:
-        return self.y_a.shape[1]
-
-    @property
-    def n_samples(self) -> int:
-        """Number of actuator samples used."""
-        return len(self.t)
-
-    @property
-    def skipped_samples(self) -> int:
-        """Number of actuator rows skipped."""
-        return sum(1 for s in self.skipped if s.kind == "actuator")
-
-    @property
-    def skipped_mocap(self) -> int:
-        """Number of mocap triples dropped."""
-        return sum(1 for s in self.skipped if s.kind == "mocap")
-
-    @property
-    def duration(self) -> float:
-        """Time span of the actuator samples [s]."""
-        return float(self.t[-1] - self.t[0]) if len(self.t) > 1 else 0.0
-
-    @property
-    def sample_rate(self) -> float:
-        """Median actuator sample rate [Hz]."""
-        return float(1.0 / np.median(np.diff(self.t))) if len(self.t) > 1 else float("nan")
-
-    @property
-    def has_tip(self) -> bool:
-        return bool(np.any(np.isfinite(self.tip[:, 0]))) if len(self.tip) else False
-
-    @property
-    def truth_t(self) -> np.ndarray:
-        """Times [s] of the rows with a measured tip position."""
-        return self.mocap_t[np.isfinite(self.tip[:, 0])] if len(self.tip) else np.zeros(0)
-
-    @property
-    def truth_tip(self) -> np.ndarray:
-        """Measured tip positions [m] (rows with a tip only), (M', 3)."""
-        return self.tip[np.isfinite(self.tip[:, 0])] if len(self.tip) else np.zeros((0, 3))
-
-    @property
-    def gravity(self) -> tuple[float, float, float] | None:
-        """The ``# gravity:`` metadata [m/s^2], or ``None``."""
-        g = self.metadata.get("gravity")
-        if g is None:
-            return None
-        return _parse_vector("gravity", g, 3, "m/s^2", self.path)
-
-    def tension(self) -> np.ndarray:
-        """Tendon tensions ``T = -u_a`` [N], (K, n)."""
-        return -self.u_a
-
-
-# --------------------------------------------------------------------------- helpers
-
-
-def _where(path, line=None, column=None) -> str:
-    s = os.fspath(path) if path is not None else "recording"
-    if line is not None:
-        s += f" line {line}"
-    if column is not None:
-        s += f", column {column}"
-    return s
-
-
-def _parse_vector(field_, text, n, unit, path=None):
-    parts = [p.strip() for p in str(text).split(",")]
-    out = []
-    try:
-        out = [float(p) for p in parts]
-    except ValueError:
-        out = []
-    if len(out) != n or not all(math.isfinite(v) for v in out):
-        raise InputError(f"{_where(path)} '# {field_}:'", text, f"{n} comma-separated finite numbers [{unit}]")
-    return tuple(out)
-
-
-def _num(cell: str):
-    """``(value, problem)``: a float, or ``None`` and what is wrong with the cell."""
-    if cell == "":
-        return None, "empty"
-    try:
-        v = float(cell)
-    except ValueError:
-        return None, "not a number"
-    if not math.isfinite(v):
-        return None, "not finite"
-    return v, None
-
-
-def read_table(path, what: str = "file"):
-    """Read a comma-separated table with ``#`` comments: ``(metadata, header, header_line,
-    rows)`` with ``metadata`` the ``# key: value`` comments before the header (keys
-    lower-cased), ``header`` the list of column names (``None`` if there is none) and
-    ``rows`` a list of ``(line_number, cells)`` (cells stripped, 1-based line numbers)."""
-    p = os.fspath(path)
-    try:
-        with open(p, encoding="utf-8") as fh:
-            text = fh.read()
-    except FileNotFoundError:
-        raise InputError(what, p, f"an existing {what} .csv file") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise InputError(what, p, f"a readable UTF-8 .csv file ({e})") from None
-    metadata: dict[str, str] = {}
-    header = None
-    header_line = 0
-    rows: list[tuple[int, list[str]]] = []
-    for lineno, raw in enumerate(text.splitlines(), start=1):
-        s = raw.strip()
-        if not s:
-            continue
-        if s.startswith("#"):
-            if header is None:
-                key, sep, val = s[1:].partition(":")
-                if sep and key.strip():
-                    metadata[key.strip().lower()] = val.strip()
-            continue
-        cells = [c.strip() for c in s.split(",")]
-        if header is None:
-            header, header_line = cells, lineno
-        else:
-            rows.append((lineno, cells))
-    return metadata, header, header_line, rows
-
-
-def header_columns(path, header, header_line) -> dict[str, int]:
-    """Column name -> index; :class:`InputError` for an empty or duplicated name."""
-    cols: dict[str, int] = {}
-    for j, name in enumerate(header):
-        if name == "":
-            raise InputError(_where(path, header_line, f"#{j + 1}"), name, "a non-empty column name")
-        if name in cols:
-            raise InputError(_where(path, header_line, name), f"column {name!r} twice",
-                             "each column at most once")
-        cols[name] = j
-    return cols
-
-
-def parse_vector(field_, text, n, unit, path=None):
-    """``n`` comma-separated finite numbers from a metadata value (:class:`InputError`
-    otherwise)."""
-    return _parse_vector(field_, text, n, unit, path)
-
-
-def length_change_limit(robot_length: float | None = None, override: float | None = None) -> float:
-    """Largest plausible tendon length change [m] (:data:`LENGTH_CHANGE_LIMIT`); larger
-    values look like millimetres."""
-    if override is not None:
-        return float(override)
-    f, default = LENGTH_CHANGE_LIMIT
-    return f * robot_length if robot_length is not None else default
-
-
-def position_limit(robot_length: float | None = None, override: float | None = None) -> float:
-    """Largest plausible position coordinate [m] (:data:`POSITION_LIMIT`); larger values
-    look like millimetres."""
-    if override is not None:
-        return float(override)
-    f, default = POSITION_LIMIT
-    return f * robot_length if robot_length is not None else default
-
-
-def pad_row(path, lineno: int, cells: list[str], ncol: int) -> list[str]:
-    """``cells`` padded with empty cells to the header's ``ncol``; :class:`InputError` for a
-    row with more cells than the header."""
-    if len(cells) > ncol:
-        raise InputError(_where(path, lineno), f"{len(cells)} cells",
-                         f"at most {ncol} cells (one per header column)")
-    return cells + [""] * (ncol - len(cells)) if len(cells) < ncol else cells
-
-
-def number_cell(path, lineno: int, column: str, text: str, unit: str, *, nonneg: bool = False) -> float:
-    """A required finite number in a cell (:class:`InputError` naming line and column)."""
-    v, prob = _num(text)
-    if prob:
-        what = "a finite number" if prob == "not finite" else "a number"
-        raise InputError(_where(path, lineno, column), text, f"{what} [{unit}]")
-    if nonneg and v < 0:
-        raise InputError(_where(path, lineno, column), v, f"a number >= 0 [{unit}]")
-    return v
-
-
-def check_position(path, lineno: int, column: str, v: float, limit: float) -> float:
-    """``v`` [m] unless it exceeds the unit-check ``limit`` (:func:`position_limit`)."""
-    if abs(v) > limit:
-        raise InputError(_where(path, lineno, column), v,
-                         f"a position within {limit:g} m of the base [m] "
-                         "(values this large look like millimetres)")
-    return v
-
 
 
 # --------------------------------------------------------------------------- loading

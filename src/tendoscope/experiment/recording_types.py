@@ -1,0 +1,143 @@
+"""The in-memory experiment recording (:class:`Recording`) and what reading one reports
+(:class:`SkippedSample`, :class:`RecordingWarning`). The CSV format, its reader and writer are
+in :mod:`tendoscope.experiment.recording`, which re-exports these names.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tendoscope.experiment.table import _parse_vector
+
+
+class RecordingWarning(UserWarning):
+    """Bad samples were skipped (or forces clipped) while reading a recording."""
+
+
+@dataclass(frozen=True)
+class SkippedSample:
+    """One skipped sample: file ``line`` (1-based), time ``t`` [s] (``None`` if unknown),
+    the ``column`` at fault, its ``value`` as written, the ``reason`` and the ``kind``
+    (``"actuator"``: the whole row was dropped; ``"mocap"``: one position triple)."""
+
+    line: int
+    t: float | None
+    column: str
+    value: str
+    reason: str
+    kind: str
+
+    def describe(self) -> str:
+        when = f" (t = {self.t:.6g} s)" if self.t is not None else ""
+        return f"line {self.line}{when}, column {self.column}: {self.value!r} -- {self.reason}"
+
+
+@dataclass
+class Recording:
+    """A loaded (or generated) experiment recording; see the module docstring.
+
+    Attributes
+    ----------
+    t : (K,) actuator sample times [s], strictly increasing.
+    y_a : (K, n) tendon length changes [m] (negative = reeled in).
+    u_a : (K, n) actuator forces [N] (negative = pulling, ``u = -T``).
+    mocap_t : (M,) times [s] of the rows carrying motion-capture data.
+    tip : (M, 3) measured tip positions [m] (base frame), ``NaN`` rows where missing.
+    marker_X : arc lengths [m] of the markers (``m1``, ``m2``, ...).
+    markers : (M, n_markers, 3) measured marker positions [m], ``NaN`` where missing.
+    skipped : every skipped sample (see :class:`SkippedSample`).
+    clipped_forces : number of force cells within ``force_tolerance`` above zero, read as 0.
+    metadata : ``# key: value`` comments before the header (keys lower-cased).
+    force_columns : ``"u"`` or ``"T"`` (what the file had).
+    lines : (K,) file line of each actuator sample (``None`` for generated recordings).
+    path : the file it was read from, if any.
+    warnings : the warning messages issued while reading.
+    """
+
+    t: np.ndarray
+    y_a: np.ndarray
+    u_a: np.ndarray
+    mocap_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    tip: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    marker_X: tuple[float, ...] = ()
+    markers: np.ndarray | None = None
+    skipped: list[SkippedSample] = field(default_factory=list)
+    clipped_forces: int = 0
+    metadata: dict[str, str] = field(default_factory=dict)
+    force_columns: str = "u"
+    lines: np.ndarray | None = None
+    path: str | None = None
+    warnings: list[str] = field(default_factory=list)
+
+    def __post_init__(self):
+        self.t = np.asarray(self.t, dtype=float).reshape(-1)
+        K = len(self.t)
+        self.y_a = np.asarray(self.y_a, dtype=float).reshape(K, -1)
+        self.u_a = np.asarray(self.u_a, dtype=float).reshape(K, -1)
+        self.mocap_t = np.asarray(self.mocap_t, dtype=float).reshape(-1)
+        M = len(self.mocap_t)
+        self.tip = np.asarray(self.tip, dtype=float).reshape(M, 3) if M else np.zeros((0, 3))
+        self.marker_X = tuple(float(x) for x in self.marker_X)
+        nm = len(self.marker_X)
+        if self.markers is None:
+            self.markers = np.full((M, nm, 3), np.nan)
+        self.markers = np.asarray(self.markers, dtype=float).reshape(M, nm, 3)
+
+    # ------------------------------------------------------------------ summaries
+
+    @property
+    def n_tendons(self) -> int:
+        return self.y_a.shape[1]
+
+    @property
+    def n_samples(self) -> int:
+        """Number of actuator samples used."""
+        return len(self.t)
+
+    @property
+    def skipped_samples(self) -> int:
+        """Number of actuator rows skipped."""
+        return sum(1 for s in self.skipped if s.kind == "actuator")
+
+    @property
+    def skipped_mocap(self) -> int:
+        """Number of mocap triples dropped."""
+        return sum(1 for s in self.skipped if s.kind == "mocap")
+
+    @property
+    def duration(self) -> float:
+        """Time span of the actuator samples [s]."""
+        return float(self.t[-1] - self.t[0]) if len(self.t) > 1 else 0.0
+
+    @property
+    def sample_rate(self) -> float:
+        """Median actuator sample rate [Hz]."""
+        return float(1.0 / np.median(np.diff(self.t))) if len(self.t) > 1 else float("nan")
+
+    @property
+    def has_tip(self) -> bool:
+        return bool(np.any(np.isfinite(self.tip[:, 0]))) if len(self.tip) else False
+
+    @property
+    def truth_t(self) -> np.ndarray:
+        """Times [s] of the rows with a measured tip position."""
+        return self.mocap_t[np.isfinite(self.tip[:, 0])] if len(self.tip) else np.zeros(0)
+
+    @property
+    def truth_tip(self) -> np.ndarray:
+        """Measured tip positions [m] (rows with a tip only), (M', 3)."""
+        return self.tip[np.isfinite(self.tip[:, 0])] if len(self.tip) else np.zeros((0, 3))
+
+    @property
+    def gravity(self) -> tuple[float, float, float] | None:
+        """The ``# gravity:`` metadata [m/s^2], or ``None``."""
+        g = self.metadata.get("gravity")
+        if g is None:
+            return None
+        return _parse_vector("gravity", g, 3, "m/s^2", self.path)
+
+    def tension(self) -> np.ndarray:
+        """Tendon tensions ``T = -u_a`` [N], (K, n)."""
+        return -self.u_a
