@@ -442,7 +442,10 @@ def load_recording(path, n_tendons: int | None = None, *, robot_length: float | 
     max_skip_fraction : largest fraction of actuator rows that may be skipped.
     warn : issue a :class:`RecordingWarning` for skipped samples / clipped forces.
 
-    Raises :class:`~tendoscope.errors.InputError` (naming line and column) for bad files.
+    Raises
+    ------
+    InputError
+        For a bad file, naming the line and the column.
     """
     p = os.fspath(path)
     metadata, header, header_line, rows = read_table(p, "recording")

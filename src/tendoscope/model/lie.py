@@ -1,6 +1,6 @@
 """SE(3) operators used by the GVS kinematics (numba-compiled, allocation-light).
 
-Conventions (see ``../shared/design``): twists ``[omega; v]`` (angular first), wrenches
+Conventions (see ``docs/design/gvs-implementation-notes.md``): twists ``[omega; v]`` (angular first), wrenches
 ``[moment; force]``; ``ad_x = [[w^, 0], [v^, w^]]``; ``Ad_g = [[R, 0], [r^ R, R]]``.
 
 The scalar coefficient functions of the exponential and of the tangent operator are
