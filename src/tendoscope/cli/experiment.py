@@ -180,7 +180,7 @@ def run_estimate(args) -> int:
     model = GVSModel(robot, basis, Loads(gravity=g), n_gauss=n_gauss)
     Q = _weights("Q", args.Q)
     R = _weights("R", args.R, "m")
-    (alpha,) = parse_floats("alpha", args.alpha, n=1, unit="1/s", nonneg=True)
+    (alpha,) = parse_floats("alpha", args.alpha, n=1, unit="1/s")  # range: RiccatiSolver
     substeps = parse_int("substeps", args.substeps, minimum=1)
     bar = _progress(args, f"estimate {os.path.basename(path)}")
     try:

@@ -139,8 +139,6 @@ def run_observability(args) -> int:
 
     (alpha,) = parse_floats("alpha", args.alpha, n=1, unit="1/s")
     (tmax,) = parse_floats("max_tension", args.max_tension, n=1, unit="N")
-    if alpha < 0:
-        raise InputError("alpha", alpha, "a decay shift >= 0 [1/s]")
     if tmax < 0:
         raise InputError("max_tension", tmax, "a tension >= 0 [N]")
     levels = parse_int("levels", args.levels, minimum=1)

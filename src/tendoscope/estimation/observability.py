@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from tendoscope.errors import check_finite
 from tendoscope.estimation.pbh import PBHResult, pbh_test
 from tendoscope.estimation.sdc import sdc_form
 from tendoscope.model.gvs import GVSModel
@@ -20,7 +21,8 @@ __all__ = ["PBHResult", "observability_along", "observability_at", "pbh_test"]
 
 
 def observability_at(model: GVSModel, x, alpha: float = 1.0, u_e=None, rtol: float = 1e-10) -> PBHResult:
-    """PBH test of the model's SDC pair at state ``x = [q, qdot]``."""
+    """PBH test of the model's SDC pair at state ``x = [q, qdot]`` (``alpha`` [1/s] >= 0)."""
+    alpha = check_finite("alpha", alpha, nonneg=True, unit="1/s")
     s = sdc_form(model, x, None, u_e)
     return pbh_test(s.A, s.C, alpha, rtol)
 

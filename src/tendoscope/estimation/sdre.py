@@ -102,9 +102,7 @@ class SDREObserver(Estimator):
         n2 = 2 * model.n
         self.Q = _weight(Q, n2, "Q")
         self.R = _weight(R, model.n_a, "R")
-        if not np.isfinite(alpha) or alpha < 0:
-            raise InputError("alpha", alpha, "a decay-rate shift >= 0 [1/s]")
-        self.alpha = float(alpha)
+        self.alpha = float(alpha)  # validated (InputError) by the RiccatiSolver below
         if int(substeps) < 1:
             raise InputError("substeps", substeps, "an integer >= 1")
         self.substeps = int(substeps)
