@@ -102,3 +102,23 @@ def test_with_material_equals_a_rebuilt_model_and_leaves_the_original_alone():
         m.with_material(E=-1.0)
     with pytest.raises(InputError, match="robot"):
         m.with_robot(robot.replace(tendons=robot.tendons[:1]))
+
+
+def test_fused_kernels_agree_with_the_general_path():
+    """The one remaining branch (fused kernels for pose-free tendons vs evaluate + solve)
+    gives the same dynamics and SDC matrices on a continuous-tendon model."""
+    from tendoscope.model.system import System
+
+    m = GVSModel(_robots()["continuous"], BASIS)
+    fused, general = m.system, System(m)
+    general._fused = False
+    rng = np.random.default_rng(5)
+    x = rng.normal(size=2 * m.n) * 0.3
+    u = np.array([-2.0, -0.7])
+    assert fused._fused
+    np.testing.assert_allclose(fused.dynamics(0, x, u), general.dynamics(0, x, u), rtol=1e-10,
+                               atol=1e-10 * np.abs(general.dynamics(0, x, u)).max())
+    a, b = fused.sdc(x, u), general.sdc(x, u)
+    for k in ("A", "B", "C", "z"):
+        np.testing.assert_allclose(getattr(a, k), getattr(b, k), rtol=1e-10,
+                                   atol=1e-10 * np.abs(getattr(b, k)).max())
