@@ -55,9 +55,9 @@ class System:
         self.n_x = 2 * model.n
         self.n_a = model.n_a
         self.n_e = model.n_e
-        ones = np.ones(model.n_e)
-        ones.flags.writeable = False
-        self.default_u_e = ones   #: the default external-load scales (read-only ones)
+        #: the default external-load scales, ones (n_e,): shared, do not modify (kept writable
+        #: so the compiled kernels see one array type and compile once)
+        self.default_u_e = model._ones_e
         self._fused = not model.transmission.uses_pose
 
     # ------------------------------------------------------------------ validation
