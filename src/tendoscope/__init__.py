@@ -35,6 +35,7 @@ _PUBLIC = {
     "estimate_recording": "tendoscope.experiment.evaluation",
     # errors
     "InputError": "tendoscope.errors", "TendoscopeError": "tendoscope.errors",
+    "Status": "tendoscope.status",
 }
 
 __all__ = sorted(_PUBLIC) + ["__version__"]
