@@ -14,7 +14,7 @@ from tendoscope.cli import main
 from tendoscope.errors import InputError
 from tendoscope.estimation.ekf import EKF
 from tendoscope.estimation.load import LoadAugmentation, load_observability, parse_load_spec
-from tendoscope.estimation.observability import pbh_test
+from tendoscope.estimation.pbh import pbh_test
 from tendoscope.estimation.sdre import SDREObserver
 from tendoscope.estimation.ukf import UKF
 from tendoscope.experiment.recording import load_recording, save_recording

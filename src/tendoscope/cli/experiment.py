@@ -205,7 +205,7 @@ def run_estimate(args) -> int:
             raise InputError(k, v, f"no --{k} with --estimator {args.estimator} (see --help)")
     Q = _weights("Q", args.Q or "10")
     R = _weights("R", args.R or "0.1", "m")
-    (alpha,) = parse_floats("alpha", args.alpha or "1", n=1, unit="1/s", nonneg=True)
+    (alpha,) = parse_floats("alpha", args.alpha or "1", n=1, unit="1/s")  # range: RiccatiSolver
     substeps = parse_int("substeps", args.substeps or "1", minimum=1)
     fopts = {}
     if args.measurement_noise is not None:

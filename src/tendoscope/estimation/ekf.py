@@ -5,7 +5,7 @@ exponential-Euler step of the nonlinear model with its Jacobian ``J = df/dx`` at
 estimate, ``x <- x + h phi1(h J) f(x)``, and the covariance ``P <- Phi P Phi^T + Qd`` with
 ``Phi = e^{h J}`` and Van Loan's ``Qd``, all three from one matrix exponential
 (:func:`~tendoscope.estimation.filtering.ekf_step`). ``J`` is
-the model's linearisation (:func:`~tendoscope.simulation.simulate.dynamics_function`: mass,
+the model's linearisation (:meth:`~tendoscope.model.system.System.jacobian`: mass,
 stiffness, tendon-force and damping terms; the derivatives of ``M`` and ``C`` are left out
 there) plus the exact load columns ``M^-1 Bw``.
 

@@ -70,14 +70,14 @@ DEFAULT_P0_LOAD = 0.5
 class GVSSystem:
     """The GVS model as a filter system, state ``[q, qdot]`` or ``[q, qdot, w]`` with
     ``load`` (units: :mod:`tendoscope.model.basis`; ``w`` in N, N*m, spatial frame).
-    Uses the public model API: :func:`~tendoscope.simulation.simulate.dynamics_function`
-    (``f`` and its Jacobian), :func:`~tendoscope.estimation.sdc.sdc_form` (the load columns
-    ``M^-1 Bw`` and the linear part) and :meth:`GVSModel.tendons` (``h = y_a``,
-    ``H = [Ba^T, 0]``)."""
+    Uses the model's system contract (:mod:`tendoscope.model.system`): ``f`` from its
+    unchecked fast path ``_rhs`` (the inputs are checked once per sample by the estimator),
+    ``df/dx`` from :meth:`~tendoscope.model.system.System.jacobian` plus the load columns
+    ``M^-1 Bw`` of the SDC form, ``h = y_a`` and ``H = [Ba^T, 0]`` from
+    :meth:`GVSModel.tendons`. With a load, the system is that of
+    :attr:`LoadAugmentation.load_model` (the unit loads appended to the known ones)."""
 
     def __init__(self, model: GVSModel, load: LoadAugmentation | None = None):
-        from tendoscope.simulation.simulate import dynamics_function
-
         if load is not None and load.model is not model:
             raise InputError("load", "another model", "a LoadAugmentation of the estimator's model")
         self.model = model
@@ -85,39 +85,33 @@ class GVSSystem:
         self.n = model.n
         self.nx = 2 * model.n if load is None else load.nx
         self.ny = model.n_a
-        self._m = model if load is None else load.load_model
-        self._u = [np.zeros(model.n_a), model._ones_e]
-        self._f, self._jac = dynamics_function(self._m, lambda t: self._u[0], lambda t: self._u[1])
+        self._sys = (model if load is None else load.load_model).system
 
-    def _set(self, x, u_a, u_e):
-        ue = self.model._ones_e if u_e is None else np.asarray(u_e, dtype=float)
+    def _inputs(self, x, u_a, u_e):
+        ue = self.model.system.default_u_e if u_e is None else np.asarray(u_e, dtype=float)
         ua = np.asarray(u_a, dtype=float)
-        self._u[0] = ua
-        self._u[1] = ue if self.load is None else self.load.u_e(ue, x[2 * self.n:])
-        return ua, ue
+        return ua, ue, (ue if self.load is None else self.load.u_e(ue, x[2 * self.n:]))
 
     def f(self, x, u_a, u_e=None) -> np.ndarray:
-        self._set(x, u_a, u_e)
+        ua, _, ue = self._inputs(x, u_a, u_e)
         out = np.zeros(self.nx)
-        out[:2 * self.n] = self._f(0.0, x[:2 * self.n])
+        out[:2 * self.n] = self._sys._rhs(x[:2 * self.n], ua, ue)
         return out
 
     def linear_part(self, x, u_a, u_e=None) -> np.ndarray:
         """SDC matrix ``A(x)`` (with the load columns), a cheap stiff linear part."""
-        ua, ue = self._set(x, u_a, u_e)
+        ua, ue, ue_all = self._inputs(x, u_a, u_e)
         if self.load is None:
-            from tendoscope.estimation.sdc import sdc_form
-
-            return sdc_form(self.model, x, ua, ue).A
+            return self._sys.sdc(x, ua, ue).A
         return self.load.sdc(x, ua, ue).A
 
     def jacobian(self, x, u_a, u_e=None) -> np.ndarray:
-        """``df/dx``: the model's linearisation (``dynamics_function``: stiffness, tendon
-        force and damping terms) plus the load columns ``M^-1 Bw``."""
-        self._set(x, u_a, u_e)
+        """``df/dx``: the model's linearisation (``System.jacobian``: stiffness, tendon
+        force and damping terms) plus the exact load columns ``M^-1 Bw``."""
+        ua, _, ue = self._inputs(x, u_a, u_e)
         n2 = 2 * self.n
         J = np.zeros((self.nx, self.nx))
-        J[:n2, :n2] = self._jac(0.0, x[:n2])
+        J[:n2, :n2] = self._sys.jacobian(0.0, x[:n2], ua, ue)
         if self.load is not None:
             J[:n2, n2:] = self.linear_part(x, u_a, u_e)[:n2, n2:]
         return J
@@ -285,7 +279,7 @@ class KalmanFilterBase(Estimator):
         t0 = time.perf_counter()
         x, P = self.x.copy(), self.P.copy()
         ua = np.zeros(self.system.ny)
-        ue = None if self.model is None else self.model._ones_e
+        ue = None if self.model is None else self.model.system.default_u_e
         self.predict(1e-3, ua, ue)
         self.correct(self.system.h(self.x))
         self.x, self.P = x, P

@@ -209,7 +209,7 @@ class LoadAugmentation:
         x = np.asarray(x, dtype=float)
         w = x[n2:]
         ua = np.zeros(self.n_a) if u_a is None else np.asarray(u_a, dtype=float)
-        ue = self.model._ones_e if u_e is None else np.asarray(u_e, dtype=float)
+        ue = self.model.system.default_u_e if u_e is None else np.asarray(u_e, dtype=float)
         s = sdc_form(self.load_model, x[:n2], ua, self.u_e(ue, w))
         nu = self.n_a + self.n_e
         N = self.nx
@@ -227,7 +227,7 @@ class LoadAugmentation:
         state ``x = [q, qdot]`` (default rest), all components."""
         n2 = 2 * self.n
         x = np.zeros(n2) if x is None else np.asarray(x, dtype=float)[:n2]
-        ue = self.model._ones_e if u_e is None else np.asarray(u_e, dtype=float)
+        ue = self.model.system.default_u_e if u_e is None else np.asarray(u_e, dtype=float)
         s = sdc_form(self.load_model, x, None, np.concatenate([ue, np.zeros(self.n_all)]))
         G = s.B[:, self.n_a + self.n_e:]
         return -s.C @ np.linalg.solve(s.A, G)
