@@ -6,6 +6,7 @@ without load estimation. Plus the recording format's Fext columns and the CLI.""
 
 import json
 import math
+import os
 
 import numpy as np
 import pytest
@@ -199,3 +200,36 @@ def test_parse_load_spec():
     for bad in ("Y=0.1", "X=abc", "X=-1"):
         with pytest.raises(InputError):
             parse_load_spec(bad, 0.25)
+
+
+# --------------------------------------------------------------------------- independent plant
+
+PLANT_LOAD_STEP = os.path.join(os.path.dirname(__file__), "data", "plant", "load_step.csv")
+
+
+def test_load_estimation_on_the_independent_pyelastica_plant():
+    """The load-step run recorded from the PyElastica plant (tests/data/plant/load_step.csv,
+    made by ``tendoscope.studies.loads.elastica_load_step()``: a discrete Cosserat rod, 20
+    elements, the paper's sensors). The 7-DoF SDRE with load estimation finds the unknown
+    tip force: its mean over the settled load phase is within 25 % of the applied one in
+    each observable component (the reduced model's compliance differs from the plant's;
+    docs/estimators.md), the load-free phases read near zero, and the tip error under load
+    is a quarter of that without load estimation."""
+    rec = load_recording(PLANT_LOAD_STEP, 3, warn=False)   # load-cell noise clips a few forces
+    assert rec.has_load_truth and "PyElastica" in rec.metadata["source"]
+    m = observer_model()
+    t = rec.t
+    F = np.asarray(LOAD_STEP_FORCE)
+    plain = SDREObserver(m).run(t, rec.y_a, rec.u_a)
+    run = SDREObserver(m, load=LoadAugmentation(m)).run(t, rec.y_a, rec.u_a)
+    settled = settled_mask(t)
+    on = (t >= LOAD_STEP_WINDOW[0]) & (t < LOAD_STEP_WINDOW[1])
+    for i in (1, 2):
+        assert np.mean(run.load[settled & on, i]) == pytest.approx(F[i], rel=0.25)
+        assert np.max(np.abs(run.load[settled & ~on, i])) < 0.25 * abs(F[i])
+    during = (t >= LOAD_STEP_WINDOW[0] + 1.0) & on
+
+    def err(r):
+        return float(np.mean(np.linalg.norm(r.tip()[during] - rec.truth_tip[during], axis=1)))
+
+    assert err(run) < 0.25 * err(plain)
