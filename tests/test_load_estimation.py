@@ -233,3 +233,18 @@ def test_load_estimation_on_the_independent_pyelastica_plant():
         return float(np.mean(np.linalg.norm(r.tip()[during] - rec.truth_tip[during], axis=1)))
 
     assert err(run) < 0.25 * err(plain)
+
+
+def test_moments_and_several_points_run_through_the_estimators(load_run):
+    """Python API: a force and a moment at two points; at most one observable component per
+    tendon is kept, the rest held at zero, and the estimators run on the load-step data."""
+    m = observer_model()
+    aug = LoadAugmentation(m, points=[m.L / 2, m.L], moment=True)
+    assert len(aug.labels) == 12 and aug.labels[3] == "Mx@0.125m"
+    assert 1 <= aug.n_w <= m.n_a and aug.status.count("estimated") == aug.n_w
+    for cls in (SDREObserver, EKF, UKF):
+        run = cls(m, load=LoadAugmentation(m, points=[m.L / 2, m.L], moment=True)).run(
+            load_run.t[:50], load_run.y_a[:50], load_run.u_a[:50])
+        assert run.load.shape == (50, 12) and np.all(np.isfinite(run.load))
+        held = [j for j, s in enumerate(run.load_status) if s == "unobservable"]
+        assert np.all(run.load[:, held] == 0.0)

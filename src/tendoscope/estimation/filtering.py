@@ -64,7 +64,8 @@ error of 0.8 rad (fig. 3)."""
 DEFAULT_P0_QDOT = 1.0
 """[q-unit/s] default initial standard deviation of ``qdot``."""
 DEFAULT_P0_LOAD = 0.5
-"""[N] default initial standard deviation of an unknown load component."""
+"""[N] default initial standard deviation of an unknown force component (moments: times
+``L``, [N*m])."""
 
 
 class GVSSystem:
@@ -222,7 +223,7 @@ def default_noises(system, process_noise=None, P0=None):
     if P0 is None:
         sd = np.r_[np.full(n, DEFAULT_P0_Q), np.full(n, DEFAULT_P0_QDOT)]
         if load is not None:
-            sd = np.r_[sd, np.full(load.n_w, DEFAULT_P0_LOAD)]
+            sd = np.r_[sd, DEFAULT_P0_LOAD * load.scale]
         P = np.diag(sd**2)
     else:
         P = covariance(P0, system.nx, "P0", "x-unit")

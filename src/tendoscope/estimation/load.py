@@ -25,7 +25,7 @@ Documented behaviour for unobservable components
 ------------------------------------------------
 :func:`select_components` visits the components in order of decreasing static gain
 (column norm of ``O_w`` at the reference state, by default the model's rest state
-``x = 0``) and keeps each one that adds a new direction: its distance from the span of the
+``x = 0``; moment columns times ``L``, so that they compare as force equivalents) and keeps each one that adds a new direction: its distance from the span of the
 kept columns is above :data:`LOAD_OBSERVABILITY_RTOL` times the largest column norm (at
 most ``n_a`` components: one per tendon reading). Where only a combination of components
 is observable (e.g. one tendon, one bending mode, a bent rod: ``Fx`` and ``Fz`` act
@@ -180,6 +180,12 @@ class LoadAugmentation:
         """Size of the augmented state ``[q, qdot, w]``."""
         return 2 * self.n + self.n_w
 
+    @property
+    def scale(self) -> np.ndarray:
+        """Unit scale of the estimated components: 1 for forces [N], ``L`` for moments
+        [N*m] (a moment ``F L`` acts like a force ``F`` at the end of the rod)."""
+        return self._scale[self.keep]
+
     def noise(self, default: float) -> np.ndarray:
         """Random-walk intensities [N/sqrt(s) or N*m/sqrt(s)] of the estimated components
         (``load_noise``, or ``default`` when it was not given)."""
@@ -235,7 +241,7 @@ class LoadAugmentation:
 
 def select_components(aug: LoadAugmentation, x_ref=None) -> list[int]:
     """Indices of the observable load components at ``x_ref`` (module docstring)."""
-    O = aug.output_map(x_ref)
+    O = aug.output_map(x_ref) * aug._scale[None, :]   # per force-equivalent unit (moments x L)
     norms = np.linalg.norm(O, axis=0)
     top = float(norms.max()) if norms.size else 0.0
     keep: list[int] = []
