@@ -97,6 +97,19 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
                    help="gravity [m/s^2], base frame (default: the recording's '# gravity:' "
                         "comment, else 0,0,-9.81)")
     p.add_argument("--n-gauss", metavar="N", help="Gauss points of the observer model")
+    add_observer_arguments(p)
+    p.add_argument("--out", metavar="FILE", help="write per-sample estimates (CSV) to FILE")
+    p.add_argument("--plot", metavar="FILE",
+                   help="write a PNG: actuator readings, tip x/z vs measured, tip error, shapes")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object (samples, skipped_samples, mean_tip_error_m, "
+                        "rms_tip_error_m, max_tip_error_m, convergence_time_s, real_time_ratio, ...)")
+    _add_progress(p)
+    return p
+
+
+def add_observer_arguments(p) -> None:
+    """The observer options shared by ``estimate`` and ``live`` (see :func:`observer_options`)."""
     p.add_argument("--Q", default="10", metavar="Q",
                    help="state weight: a scalar (Q I) or a comma-separated diagonal of 2n values "
                         "(default 10, the paper's)")
@@ -108,14 +121,34 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--x0", default="straight", choices=("straight", "statics"),
                    help="initial estimate: straight at rest (default, as the paper) or the model's "
                         "equilibrium under the first force sample")
-    p.add_argument("--out", metavar="FILE", help="write per-sample estimates (CSV) to FILE")
-    p.add_argument("--plot", metavar="FILE",
-                   help="write a PNG: actuator readings, tip x/z vs measured, tip error, shapes")
-    p.add_argument("--json", action="store_true",
-                   help="print one JSON object (samples, skipped_samples, mean_tip_error_m, "
-                        "rms_tip_error_m, max_tip_error_m, convergence_time_s, real_time_ratio, ...)")
-    _add_progress(p)
-    return p
+    p.add_argument("--estimator", default="sdre", metavar="NAME",
+                   help="estimator (tendoscope.estimation.registry; default sdre, the paper's observer)")
+
+
+def observer_options(args) -> dict:
+    """The keyword arguments of :func:`tendoscope.experiment.evaluation.make_observer` from
+    :func:`add_observer_arguments`' options."""
+    from tendoscope.cli.common import parse_floats, parse_int
+
+    (alpha,) = parse_floats("alpha", args.alpha, n=1, unit="1/s", nonneg=True)
+    return {"Q": _weights("Q", args.Q), "R": _weights("R", args.R, "m"), "alpha": alpha,
+            "x0": args.x0, "substeps": parse_int("substeps", args.substeps, minimum=1),
+            "estimator": args.estimator}
+
+
+def estimation_model(args, robot, basis, recorded_gravity=None):
+    """The observer's model: ``--gravity``, else the recording's ``# gravity:``, else the
+    prototype set-up's gravity; ``--n-gauss``."""
+    from tendoscope.cli.common import parse_floats, parse_int
+    from tendoscope.model.gvs import GVSModel, Loads
+    from tendoscope.setups.prototype import PROTOTYPE_GRAVITY
+
+    if args.gravity is not None:
+        g = tuple(parse_floats("gravity", args.gravity, n=3, unit="m/s^2"))
+    else:
+        g = recorded_gravity or PROTOTYPE_GRAVITY
+    n_gauss = None if args.n_gauss is None else parse_int("n_gauss", args.n_gauss, minimum=1)
+    return GVSModel(robot, basis, Loads(gravity=g), n_gauss=n_gauss)
 
 
 def _weights(field, text, unit=""):
@@ -155,13 +188,11 @@ def _estimate_robot(args):
 def run_estimate(args) -> int:
     import warnings
 
-    from tendoscope.cli.common import check_output_path, parse_floats, parse_int, print_json
+    from tendoscope.cli.common import check_output_path, print_json
     from tendoscope.experiment.evaluation import estimate_recording, format_report, write_estimates
     from tendoscope.experiment.recording import RecordingWarning, load_recording
     from tendoscope.experiment.synthetic import example_path
-    from tendoscope.model.gvs import GVSModel, Loads
     from tendoscope.model.robotfile import resolve_robot
-    from tendoscope.setups.prototype import PROTOTYPE_GRAVITY
 
     check_output_path("out", args.out)      # before the long run, not after it
     check_output_path("plot", args.plot)
@@ -172,20 +203,11 @@ def run_estimate(args) -> int:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RecordingWarning)  # reported in the output instead
         rec = load_recording(path, robot.n_tendons, robot_length=robot.rod.L)
-    if args.gravity is not None:
-        g = tuple(parse_floats("gravity", args.gravity, n=3, unit="m/s^2"))
-    else:
-        g = rec.gravity or PROTOTYPE_GRAVITY
-    n_gauss = None if args.n_gauss is None else parse_int("n_gauss", args.n_gauss, minimum=1)
-    model = GVSModel(robot, basis, Loads(gravity=g), n_gauss=n_gauss)
-    Q = _weights("Q", args.Q)
-    R = _weights("R", args.R, "m")
-    (alpha,) = parse_floats("alpha", args.alpha, n=1, unit="1/s", nonneg=True)
-    substeps = parse_int("substeps", args.substeps, minimum=1)
+    model = estimation_model(args, robot, basis, rec.gravity)
+    opts = observer_options(args)
     bar = _progress(args, f"estimate {os.path.basename(path)}")
     try:
-        report = estimate_recording(rec, model, Q=Q, R=R, alpha=alpha, x0=args.x0,
-                                    substeps=substeps, progress=bar)
+        report = estimate_recording(rec, model, progress=bar, **opts)
     finally:
         if bar:
             bar.close()

@@ -242,27 +242,44 @@ def _initial_state(model: GVSModel, x0, u_a0):
     return np.asarray(x0, dtype=float)
 
 
+def make_observer(model: GVSModel, u_a0, Q=None, R=None, alpha=None, x0=None, substeps: int = 1,
+                  estimator: str = "sdre"):
+    """``(estimator, options)``: the observer :func:`estimate_recording` runs (and
+    ``tendoscope live`` runs sample by sample), built from the registry
+    (:mod:`tendoscope.estimation.registry`) with the defaults documented there; ``u_a0`` is
+    the first sample's forces [N] (for ``x0 = "statics"``); ``options`` is the JSON record
+    of the settings."""
+    from tendoscope.estimation.registry import make_estimator
+    from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R
+
+    Q = PAPER_Q if Q is None else Q
+    R = PAPER_R if R is None else R
+    alpha = PAPER_ALPHA if alpha is None else alpha
+    x_init = _initial_state(model, x0, u_a0)
+    obs = make_estimator(estimator, model, x_init, Q=Q, R=R, alpha=alpha, substeps=substeps)
+    opts = {"Q": _jsonable_weight(Q), "R": _jsonable_weight(R), "alpha": float(alpha),
+            "substeps": int(substeps), "x0": x0 if isinstance(x0, str) or x0 is None else "given"}
+    if estimator != "sdre":
+        opts["estimator"] = estimator
+    return obs, opts
+
+
 def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, alpha=None,
-                       x0=None, substeps: int = 1, progress=None) -> EstimationReport:
+                       x0=None, substeps: int = 1, progress=None, estimator: str = "sdre") -> EstimationReport:
     """Run the SDRE observer (paper eqs. 16-18) over ``recording`` with ``model``.
 
     ``Q``, ``R``, ``alpha``: observer weights and decay shift (default the paper's 10, 0.1,
     1); ``x0``: initial estimate ``[q, qdot]``, ``"straight"`` (default: straight at rest,
     as in the paper) or ``"statics"`` (the model's equilibrium under the first sample's
-    forces); ``substeps``: frozen-coefficient parts per sample interval.
+    forces); ``substeps``: frozen-coefficient parts per sample interval; ``estimator``: a
+    name of :mod:`tendoscope.estimation.registry` (default the SDRE observer).
     ``progress(fraction)`` is called about 100 times.
     """
-    from tendoscope.estimation.sdre import SDREObserver
-    from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R
-
     if recording.n_tendons != model.n_a:
         raise InputError("recording", f"{recording.n_tendons} tendon(s)",
                          f"one y/u column pair per tendon of robot {model.robot.name!r} ({model.n_a})")
-    Q = PAPER_Q if Q is None else Q
-    R = PAPER_R if R is None else R
-    alpha = PAPER_ALPHA if alpha is None else alpha
-    x_init = _initial_state(model, x0, recording.u_a[0])
-    obs = SDREObserver(model, Q=Q, R=R, alpha=alpha, x0=x_init, substeps=substeps)
+    obs, opts = make_observer(model, recording.u_a[0], Q=Q, R=R, alpha=alpha, x0=x0, substeps=substeps,
+                              estimator=estimator)
     caught = []
     with warnings.catch_warnings(record=True) as wlist:
         warnings.simplefilter("always", RuntimeWarning)
@@ -299,8 +316,6 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
             d = np.linalg.norm(p - meas_i[good], axis=1)
             merr.append({"X_m": X, "mean_error_m": float(np.mean(d)), "rms_error_m":
                          float(np.sqrt(np.mean(d**2))), "samples": int(good.sum())})
-    opts = {"Q": _jsonable_weight(Q), "R": _jsonable_weight(R), "alpha": float(alpha),
-            "substeps": int(substeps), "x0": x0 if isinstance(x0, str) or x0 is None else "given"}
     warn = list(recording.warnings) + caught
     if not len(tt):
         warn.append("no motion-capture ground truth in the recording: no errors computed")

@@ -1,0 +1,163 @@
+"""``tendoscope live`` (estimate from a stream) and ``tendoscope replay`` (send a recording
+as a stream). Thin: the stream logic is in :mod:`tendoscope.live`."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+_LIVE_DESC = """\
+Run the observer sample by sample as readings arrive, and write one estimate per actuator
+sample as soon as it is computed. The observer is the one of `tendoscope estimate` (same
+initial state, weights and discretisation): on the same samples the estimates are equal to
+floating-point round-off.
+
+input (SRC):
+  -                    CSV lines on stdin: the recording format's '#' comments and header
+                       first (t, y1..yn [m], u1..un or T1..Tn [N], optional tip_x,tip_y,tip_z [m])
+  udp://HOST:PORT      bind and receive one datagram per sample
+  zmq+tcp://HOST:PORT  connect a ZeroMQ SUB socket to a publisher bound there
+  A socket message is a JSON object {"t": s, "y": [m, ...], "u": [N, ...]} ("T": [N, ...]
+  for tensions; optional "tip": [x, y, z] m), or one CSV line (columns t,y1..,u1..,tip_x..
+  unless a header line message came first); {"end": true} ends the run.
+output (DST):
+  -                    JSON lines on stdout: {"t", "q", "qdot", "tip": [x,y,z] m, "status",
+                       "latency_us"} (+ "load" for estimators that estimate loads)
+  zmq+tcp://HOST:PORT  bind a ZeroMQ PUB socket, one JSON message per estimate
+  FILE.csv             CSV (columns of `estimate --out` + latency_us), each row flushed as
+                       it is written (not atomic: after a crash it holds the rows so far);
+                       an existing file is refused without --overwrite
+bad and late samples (counted, skipped, never fatal): rows the recording format rejects
+(bad cells, pushing forces, mm-sized values), duplicate times, out-of-order (late)
+samples; a gap over --max-gap restarts the observer from its current estimate (status
+"reset", warning). A summary line goes to stderr at the end (EOF, end message,
+--idle-timeout, --max-samples or Ctrl-C): samples, skipped, p50/p99/max latency from
+arrival of a sample to its estimate being written [us]; --json prints it as JSON.
+"""
+
+
+def register_live(subparsers) -> argparse.ArgumentParser:
+    from tendoscope.cli.experiment import _UNITS, add_observer_arguments
+    from tendoscope.live import DEFAULT_MAX_GAP
+    from tendoscope.setups.prototype import OBSERVER_BASIS
+
+    p = subparsers.add_parser("live", help="estimate shape and velocity from streamed readings",
+                              description=_LIVE_DESC, epilog=_UNITS,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--robot", required=True, metavar="NAME|FILE", help="robot preset or .toml file")
+    p.add_argument("--basis", default=OBSERVER_BASIS, metavar="SPEC",
+                   help=f"observer strain basis (default: {OBSERVER_BASIS})")
+    p.add_argument("--gravity", metavar="GX,GY,GZ",
+                   help="gravity [m/s^2], base frame (default: the stdin stream's '# gravity:' "
+                        "comment, else 0,0,-9.81)")
+    p.add_argument("--n-gauss", metavar="N", help="Gauss points of the observer model")
+    p.add_argument("--input", default="-", metavar="SRC", help="'-', udp://HOST:PORT or zmq+tcp://HOST:PORT")
+    p.add_argument("--output", default="-", metavar="DST", help="'-', zmq+tcp://HOST:PORT or a .csv file")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing output CSV file")
+    add_observer_arguments(p)
+    p.add_argument("--max-gap", default=str(DEFAULT_MAX_GAP), metavar="S",
+                   help=f"longest time between actuator samples before the observer restarts [s] "
+                        f"(default {DEFAULT_MAX_GAP:g})")
+    p.add_argument("--idle-timeout", metavar="S",
+                   help="stop after S seconds without a message [s] (default: wait for ever)")
+    p.add_argument("--max-samples", metavar="N", help="stop after N estimates")
+    p.add_argument("--view", nargs="?", const="8080", default=None, metavar="PORT",
+                   help="serve a live 3D view in the browser at http://127.0.0.1:PORT (default 8080; "
+                        "needs the 'viewer' extra)")
+    p.add_argument("--json", action="store_true", help="print the end summary as one JSON object on stderr")
+    return p
+
+
+def run_live(args) -> int:
+    import json
+
+    from tendoscope.cli.common import parse_floats, parse_int
+    from tendoscope.cli.experiment import _basis, estimation_model, observer_options
+    from tendoscope.live.engine import LiveEstimator, read_preamble, run_stream
+    from tendoscope.live.rows import Layout
+    from tendoscope.live.transport import open_sink, open_source, parse_address
+    from tendoscope.model.robotfile import resolve_robot
+
+    src = parse_address("input", args.input)
+    dst = parse_address("output", args.output, files=True)
+    if dst.kind == "udp":
+        from tendoscope.errors import InputError
+
+        raise InputError("output", args.output, "'-', zmq+tcp://HOST:PORT or a .csv file")
+    robot = resolve_robot(args.robot)
+    basis = _basis("basis", args.basis)
+    opts = observer_options(args)
+    (max_gap,) = parse_floats("max_gap", args.max_gap, n=1, unit="s")
+    idle = None if args.idle_timeout is None else parse_floats("idle_timeout", args.idle_timeout, n=1,
+                                                               unit="s", nonneg=True)[0]
+    nmax = None if args.max_samples is None else parse_int("max_samples", args.max_samples, minimum=1)
+    source = open_source(src)
+    try:
+        layout, gravity = None, None
+        if src.kind == "stdio":
+            meta, header = read_preamble(source)
+            if "gravity" in meta:
+                from tendoscope.experiment.recording import parse_vector
+
+                gravity = parse_vector("gravity", meta["gravity"], 3, "m/s^2", "stdin")
+            layout = Layout.from_header(header, robot.n_tendons, "stdin header")
+        model = estimation_model(args, robot, basis, gravity)
+        live = LiveEstimator(model, opts, max_gap=max_gap, layout=layout)
+        viewer = None
+        if args.view is not None:
+            from tendoscope.view.scene import LiveView
+
+            viewer = LiveView(model, port=parse_int("view", args.view, minimum=1))
+            viewer.attach(live)
+            print(f"tendoscope: live view at {viewer.url}", file=sys.stderr)
+        sink = open_sink(dst, overwrite=args.overwrite)
+        try:
+            stats = run_stream(live, source, sink, csv=dst.kind == "file", idle_timeout=idle,
+                               max_samples=nmax)
+        finally:
+            sink.close()
+            if viewer is not None:
+                viewer.close()
+    finally:
+        source.close()
+    print(json.dumps(stats.summary()) if args.json else stats.summary_line(), file=sys.stderr)
+    return 0
+
+
+_REPLAY_DESC = """\
+Send a recording as a live stream, each row at its own time stamp: to '-' as CSV lines on
+stdout (comments and header first), to udp://HOST:PORT or zmq+tcp://HOST:PORT as one JSON
+message per row {"t": s, "y": [m...], "u": [N...], "tip": [x,y,z] m} then {"end": true}.
+For ZeroMQ, replay binds HOST:PORT (XPUB) and waits for the first subscriber (--wait).
+Rows are sent as written, bad rows too (the receiver counts and skips them).
+"""
+
+
+def register_replay(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser("replay", help="send a recording as a live stream",
+                              description=_REPLAY_DESC,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("run", metavar="RUN", help="recording .csv file, or 'example'")
+    p.add_argument("--to", default="-", metavar="DST", help="'-', udp://HOST:PORT or zmq+tcp://HOST:PORT")
+    p.add_argument("--speed", default="1", metavar="X",
+                   help="time scale: 1 real time (default), 2 twice as fast, 0 as fast as possible")
+    p.add_argument("--wait", default="10", metavar="S",
+                   help="ZeroMQ: longest wait for a subscriber before sending [s] (default 10)")
+    return p
+
+
+def run_replay(args) -> int:
+    from tendoscope.cli.common import parse_floats
+    from tendoscope.experiment.synthetic import example_path
+    from tendoscope.live.replay import replay
+    from tendoscope.live.transport import parse_address
+
+    addr = parse_address("to", args.to)
+    (speed,) = parse_floats("speed", args.speed, n=1, nonneg=True)
+    (wait,) = parse_floats("wait", args.wait, n=1, unit="s", nonneg=True)
+    path = example_path("recording") if args.run == "example" else args.run
+    r = replay(path, addr, speed=speed, wait_s=wait)
+    if addr.kind != "stdio":
+        print(f"replay: {r['messages']} messages in {r['duration_s']:.3f} s "
+              f"(at most {r['late_max_s'] * 1e3:.2f} ms behind schedule)", file=sys.stderr)
+    return 0
