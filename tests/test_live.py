@@ -1,0 +1,307 @@
+"""Live estimation and replay: the streamed estimates equal the batch estimates of
+`tendoscope estimate` (estimate_recording) on the same samples, through stdin, UDP and
+ZeroMQ on loopback; bad, duplicate, late and dropped samples are counted and skipped as
+documented in tendoscope.live.engine. Every socket has a timeout; runs are bounded."""
+
+import io
+import json
+import os
+import socket
+import subprocess
+import sys
+import threading
+import warnings
+
+import numpy as np
+import pytest
+
+from tendoscope.cli import main
+from tendoscope.experiment.evaluation import estimate_recording
+from tendoscope.experiment.recording import load_recording
+from tendoscope.experiment.synthetic import example_path
+from tendoscope.live.engine import LiveEstimator, read_preamble, run_stream
+from tendoscope.live.replay import replay
+from tendoscope.live.rows import Layout
+from tendoscope.live.transport import LineSink, LineSource, UdpSource, ZmqSource, parse_address
+from tendoscope.model.gvs import GVSModel, Loads
+from tendoscope.model.robotfile import resolve_robot
+
+ROBOT = example_path("identified")
+BASIS = "ky=3,ex=0"
+N_ROWS = 181   # the first 1.0 s of the example: 101 actuator rows + their 90 Hz mocap rows
+
+
+@pytest.fixture(scope="module")
+def short(tmp_path_factory):
+    """The first second of the shipped example recording, its text unchanged."""
+    lines = open(example_path("recording"), encoding="utf-8").read().splitlines()
+    head = [i for i, s in enumerate(lines) if not s.startswith("#")][0]
+    p = tmp_path_factory.mktemp("live") / "short.csv"
+    p.write_text("\n".join(lines[:head + 1 + N_ROWS]) + "\n")
+    return str(p)
+
+
+@pytest.fixture(scope="module")
+def model():
+    robot = resolve_robot(ROBOT)
+    return GVSModel(robot, BASIS, Loads(gravity=(0.0, 0.0, -9.81)))
+
+
+def batch(path, model):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rec = load_recording(path, model.n_a, robot_length=model.L)
+        return estimate_recording(rec, model)
+
+
+def collect(live):
+    out = []
+    live.on_estimate = lambda rec, est, s: out.append(rec)
+    return out
+
+
+class ListSink:
+    def __init__(self):
+        self.lines = []
+
+    def send(self, text):
+        self.lines.append(text)
+
+    def close(self):
+        pass
+
+
+def assert_same(records, report):
+    assert len(records) == report.samples
+    t = np.array([r["t"] for r in records])
+    q = np.array([r["q"] for r in records])
+    qd = np.array([r["qdot"] for r in records])
+    tip = np.array([r["tip"] for r in records])
+    np.testing.assert_array_equal(t, report.t)
+    np.testing.assert_allclose(q, report.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(qd, report.qdot, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(tip, report.tip, rtol=0, atol=1e-12)
+
+
+def free_port(kind=socket.SOCK_DGRAM):
+    s = socket.socket(socket.AF_INET, kind)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def live_thread(model, source, **kw):
+    live = LiveEstimator(model)
+    recs = collect(live)
+    live.warmup()
+    th = threading.Thread(target=run_stream, args=(live, source, ListSink()),
+                          kwargs={"idle_timeout": 5.0, **kw}, daemon=True)
+    th.start()
+    return live, recs, th
+
+
+# --------------------------------------------------------------------------- equality
+
+
+def test_stdin_replay_equals_batch(short, model):
+    text = io.StringIO()
+    replay(short, parse_address("to", "-"), speed=0, stdout=text)
+    text.seek(0)
+    src = LineSource(text)
+    meta, header = read_preamble(src)
+    assert meta["gravity"] == "0, 0, -9.81"
+    live = LiveEstimator(model, layout=Layout.from_header(header, 1))
+    sink = ListSink()
+    stats = run_stream(live, src, sink)
+    recs = [json.loads(s) for s in sink.lines]
+    report = batch(short, model)
+    assert_same(recs, report)
+    rec = report.recording
+    assert stats.samples == 101 == rec.n_samples
+    assert stats.mocap == np.sum(~np.isin(rec.mocap_t, rec.t)) > 50   # mocap-only rows
+    assert stats.skipped_total == 0 and stats.resets == 0
+    assert all(r["latency_us"] > 0 for r in recs)
+
+
+def test_cli_pipe_replay_into_live(short, tmp_path):
+    """Two processes, a real pipe: `tendoscope replay RUN --to - | tendoscope live`, and the
+    CSV output (full precision) equals the batch estimate."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    out = tmp_path / "live.csv"
+    cmd = (f"{sys.executable} -m tendoscope replay {short} --speed 0 | {sys.executable} -m tendoscope "
+           f"live --robot {ROBOT} --basis {BASIS} --output {out}")
+    r = subprocess.run(cmd, shell=True, env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "live: 101 samples, 0 skipped" in r.stderr and "p99" in r.stderr
+    lines = [s for s in out.read_text().splitlines() if not s.startswith("#")]
+    head = lines[0].split(",")
+    assert head[:2] == ["t", "status"] and head[-1] == "latency_us"
+    rows = [s.split(",") for s in lines[1:]]
+    m = GVSModel(resolve_robot(ROBOT), BASIS, Loads(gravity=(0, 0, -9.81)))
+    recs = [{"t": float(c[0]), "q": [float(v) for v in c[2:2 + m.n]],
+             "qdot": [float(v) for v in c[2 + m.n:2 + 2 * m.n]],
+             "tip": [float(v) for v in c[2 + 2 * m.n:5 + 2 * m.n]]} for c in rows]
+    assert_same(recs, batch(short, m))
+    # an existing output is never clobbered without --overwrite
+    r2 = subprocess.run(cmd, shell=True, env=env, capture_output=True, text=True, timeout=300)
+    assert r2.returncode == 2 and "--overwrite" in r2.stderr.strip().splitlines()[-1]
+
+
+def test_udp_replay_equals_batch(short, model):
+    port = free_port()
+    src = UdpSource(parse_address("input", f"udp://127.0.0.1:{port}"))
+    try:
+        live, recs, th = live_thread(model, src)
+        replay(short, parse_address("to", f"udp://127.0.0.1:{port}"), speed=0)
+        th.join(timeout=60)
+        assert not th.is_alive() and live.ended   # stopped on the end message
+    finally:
+        src.close()
+    assert_same(recs, batch(short, model))
+
+
+def test_zmq_replay_equals_batch(short, model):
+    pytest.importorskip("zmq")
+    port = free_port(socket.SOCK_STREAM)
+    src = ZmqSource(parse_address("input", f"zmq+tcp://127.0.0.1:{port}"))
+    try:
+        live, recs, th = live_thread(model, src)
+        replay(short, parse_address("to", f"zmq+tcp://127.0.0.1:{port}"), speed=0, wait_s=10)
+        th.join(timeout=60)
+        assert not th.is_alive() and live.ended
+    finally:
+        src.close()
+    assert_same(recs, batch(short, model))
+
+
+def test_zmq_output_publishes_the_estimates(short, model):
+    zmq = pytest.importorskip("zmq")
+    from tendoscope.live.transport import ZmqSink
+
+    port = free_port(socket.SOCK_STREAM)
+    sink = ZmqSink(parse_address("output", f"zmq+tcp://127.0.0.1:{port}"), xpub=True)
+    sub = zmq.Context.instance().socket(zmq.SUB)
+    sub.setsockopt(zmq.LINGER, 0)
+    sub.setsockopt_string(zmq.SUBSCRIBE, "")
+    sub.connect(f"tcp://127.0.0.1:{port}")
+    try:
+        assert sink.wait_subscriber(10)
+        live = LiveEstimator(model)
+        for i, line in enumerate(open(short).read().splitlines()):
+            if not line.startswith("#") and not line.startswith("t,"):
+                rec = live.handle(line)
+                if rec is not None:
+                    from tendoscope.live.engine import json_line
+
+                    sink.send(json_line(rec))
+            if i > 40:
+                break
+        got = []
+        while sub.poll(2000):
+            got.append(json.loads(sub.recv()))
+            if len(got) == live.stats.samples:
+                break
+    finally:
+        sub.close()
+        sink.close()
+    assert len(got) == live.stats.samples > 10
+    assert set(got[0]) == {"t", "q", "qdot", "tip", "status", "latency_us"}
+
+
+# --------------------------------------------------------------------------- bad samples
+
+
+def msg(t, y=-1e-5, u=-0.2, **extra):
+    return json.dumps({"t": t, "y": [y], "u": [u], **extra})
+
+
+def test_bad_late_duplicate_and_dropped_samples_are_counted(model, tmp_path):
+    """Accepted samples give exactly the batch estimate of a file holding just them; each
+    rejected one is counted under its reason; a gap over max_gap restarts the observer."""
+    good = [(k * 0.01, -1e-5 * k, -0.05 * k) for k in range(12)]
+    stream = [msg(*good[0]), msg(*good[1]),
+              msg(*good[1]),                              # duplicate
+              msg(*good[2]), msg(*good[4]),               # good[3] dropped (0.02 s < max_gap)
+              msg(*good[3]),                              # ... then arrives late: out of order
+              msg(0.045, u=0.3),                          # pushing force: bad
+              json.dumps({"t": 0.047, "y": ["nan"], "u": [-0.1]}),   # not finite: bad
+              json.dumps({"t": 0.048, "y": [1e-5, 2e-5], "u": [-0.1]}),  # wrong count: bad
+              "{not json",                                # malformed: bad
+              msg(*good[5]), msg(*good[6]),
+              msg(0.065, u=0.01),                          # within the load-cell noise: read as 0
+              msg(0.065, u=0.01),                          # duplicate
+              json.dumps({"t": 0.07, "tip": [0.25, 0.0, -0.01]}),  # mocap only
+              msg(*good[7]), msg(*good[8])]
+    warned = []
+    live = LiveEstimator(model, warn=warned.append)
+    recs = [r for r in (live.handle(s) for s in stream) if r is not None]
+    s = live.stats
+    assert s.skipped == {"bad": 4, "duplicate": 2, "out_of_order": 1}
+    assert s.samples == 9 and s.mocap == 1 and s.resets == 0 and s.clipped_forces == 1
+    kept = [good[0], good[1], good[2], good[4], good[5], good[6], (0.065, -1e-5, 0.0), good[7], good[8]]
+    rec_csv = tmp_path / "kept.csv"
+    rec_csv.write_text("t,y1,u1\n" + "".join(f"{t!r},{y!r},{u!r}\n" for t, y, u in sorted(kept)))
+    assert_same(recs, batch(str(rec_csv), model))
+    assert any("duplicate" in w for w in warned) and any("out-of-order" in w for w in warned)
+
+    # a gap over max_gap: restart from the current estimate, status "reset", warned
+    q_before = np.array(recs[-1]["q"])
+    r = live.handle(msg(0.08 + 0.5, -8e-5, -0.4))
+    assert r["status"] == "reset" and live.stats.resets == 1
+    np.testing.assert_array_equal(r["q"], q_before)
+    assert any("gap of 0.5 s" in w for w in warned)
+    r2 = live.handle(msg(0.59, -8e-5, -0.4))
+    assert r2["status"] == "ok" and not np.array_equal(r2["q"], q_before)
+
+
+def test_bad_udp_packets_are_counted(model):
+    """The same rules over a real socket: duplicate and late datagrams, a CSV line
+    message after a header message, an end message."""
+    port = free_port()
+    src = UdpSource(parse_address("input", f"udp://127.0.0.1:{port}"))
+    out = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        live, recs, th = live_thread(model, src)
+        for m in [msg(0.0), msg(0.01), msg(0.01), msg(0.03), msg(0.02), "t,T1,y1", "0.04,0.2,-1e-5",
+                  "0.05,-0.3,-1e-5", '{"end": true}']:
+            out.sendto(m.encode(), ("127.0.0.1", port))
+        th.join(timeout=30)
+    finally:
+        out.close()
+        src.close()
+    assert live.ended
+    assert live.stats.samples == 4
+    assert live.stats.skipped == {"bad": 1, "duplicate": 1, "out_of_order": 1}   # T = -0.3 N: bad
+    assert recs[-1]["t"] == 0.04
+
+
+# --------------------------------------------------------------------------- CLI errors
+
+
+@pytest.mark.parametrize("argv, field", [
+    (["live", "--robot", "prototype", "--input", "tcp://x:1"], "input"),
+    (["live", "--robot", "prototype", "--input", "udp://127.0.0.1:0"], "input"),
+    (["live", "--robot", "prototype", "--output", "udp://127.0.0.1:9"], "output"),
+    (["live", "--robot", "prototype", "--max-gap", "-1", "--input", "udp://127.0.0.1:1"], "max_gap"),
+    (["live", "--robot", "prototype", "--estimator", "kalman", "--input", "udp://127.0.0.1:1"], "estimator"),
+    (["replay", "example", "--speed", "-1"], "speed"),
+    (["replay", "nofile.csv"], "recording"),
+])
+def test_cli_errors_are_one_line(argv, field, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"tendoscope: error: {field}"), err
+
+
+def test_live_stdin_without_header_is_an_error(monkeypatch, capsys):
+    monkeypatch.setattr(sys, "stdin", io.StringIO("0.0,1e-5,-0.2\n"))
+    assert main(["live", "--robot", "prototype"]) == 2
+    assert "header" in capsys.readouterr().err
+
+
+def test_line_sink_flushes():
+    buf = io.StringIO()
+    LineSink(buf).send("x")
+    assert buf.getvalue() == "x\n"
