@@ -38,7 +38,7 @@ import argparse
 import sys
 
 from tendoscope import __version__
-from tendoscope.cli import bench, experiment, live, sim, statics
+from tendoscope.cli import bench, experiment, live, sim, statics, view
 from tendoscope.cli.common import (  # noqa: F401  (the helpers named in the docstring)
     FRAMES_HELP,
     PROG,
@@ -68,6 +68,7 @@ COMMANDS: list[Command] = [
     Command("example", experiment.register_example, experiment.run_example),
     Command("live", live.register_live, live.run_live),
     Command("replay", live.register_replay, live.run_replay),
+    Command("view", view.register, view.run),
 ]
 """The subcommands, in ``--help`` order; see the module docstring to add one."""
 

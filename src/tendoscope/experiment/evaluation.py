@@ -361,6 +361,41 @@ def write_estimates(path, report: EstimationReport, decimals: int = 7) -> None:
     atomic_write_text(path, "\n".join(lines) + "\n")
 
 
+def read_estimates(path):
+    """Read an estimates CSV (:func:`write_estimates`, or ``tendoscope live --output
+    FILE.csv``): ``(metadata, t (K,) [s], q (K, n), qdot (K, n), status (K,))``, with
+    ``metadata`` the ``# key: value`` comments (``basis`` is the spec, without the DoF
+    note). :class:`InputError` naming the line and column for a bad file."""
+    from tendoscope.experiment.recording import header_columns, number_cell, read_table
+
+    meta, header, hline, rows = read_table(path, "estimates")
+    if header is None:
+        raise InputError(str(path), "no header line", "an estimates file (t, status, q1.., qd1..)")
+    cols = header_columns(path, header, hline)
+    n = sum(1 for c in cols if c[:1] == "q" and c[1:].isdigit())
+    need = ["t", "status"] + [f"q{j}" for j in range(1, n + 1)] + [f"qd{j}" for j in range(1, n + 1)]
+    miss = [c for c in need if c not in cols]
+    if n == 0 or miss:
+        raise InputError(f"{path} line {hline}, column {miss[0] if miss else 'q1'}", "missing",
+                         "the columns t, status, q1..qn, qd1..qdn of an estimates file")
+    if "basis" in meta:
+        meta["basis"] = meta["basis"].split(" (")[0].strip()
+    t, q, qd, st = [], [], [], []
+    for line, cells in rows:
+        cells = cells + [""] * (len(header) - len(cells))
+
+        def num(c, line=line, cells=cells):
+            return number_cell(path, line, c, cells[cols[c]], "s" if c == "t" else "-")
+
+        t.append(num("t"))
+        q.append([num(f"q{j}") for j in range(1, n + 1)])
+        qd.append([num(f"qd{j}") for j in range(1, n + 1)])
+        st.append(cells[cols["status"]])
+    if not t:
+        raise InputError(str(path), "no rows", "at least one estimate")
+    return meta, np.array(t), np.array(q).reshape(-1, n), np.array(qd).reshape(-1, n), st
+
+
 def format_report(report: EstimationReport) -> str:
     """Human-readable summary with units."""
     s = report.summary()

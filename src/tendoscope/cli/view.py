@@ -1,0 +1,105 @@
+"""``tendoscope view RUN.csv --robot R``: a finished run in the browser (viser)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+_DESC = """\
+Show a finished run in 3D in the browser: the estimated centre line and tube, the tendon
+paths and the motion-capture tip, with a time slider and a play checkbox. RUN is either an
+estimates file (`tendoscope estimate --out FILE.csv` or `tendoscope live --output
+FILE.csv`: the basis is read from its '# basis:' comment unless --basis is given), or a
+recording (estimated on the fly with the observer of `tendoscope estimate`, whose options
+apply), or 'example'. The server runs until Ctrl-C (or --duration seconds).
+Scene frame: the spatial frame, metres, base at the origin, rest axis +x, +z up.
+"""
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    from tendoscope.cli.experiment import add_observer_arguments
+
+    p = subparsers.add_parser("view", help="3D view of a run in the browser", description=_DESC,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("run", metavar="RUN", help="estimates .csv, recording .csv, or 'example'")
+    p.add_argument("--robot", default=None, metavar="NAME|FILE",
+                   help="robot preset or .toml file (default: as `tendoscope estimate`)")
+    p.add_argument("--basis", default=None, metavar="SPEC",
+                   help="strain basis (default: the estimates file's, else the observer default)")
+    p.add_argument("--gravity", metavar="GX,GY,GZ", help="gravity [m/s^2] for estimating a recording")
+    p.add_argument("--n-gauss", metavar="N", help="Gauss points of the observer model")
+    p.add_argument("--recording", metavar="FILE",
+                   help="recording whose motion-capture tip is shown with an estimates file "
+                        "('example': the shipped one, and its identified robot by default)")
+    p.add_argument("--port", default="8080", metavar="PORT", help="HTTP port (default 8080; 0: any free)")
+    p.add_argument("--host", default="127.0.0.1", metavar="HOST",
+                   help="address to serve on (default loopback; 0.0.0.0 for the network)")
+    p.add_argument("--duration", metavar="S", help="stop serving after S seconds (default: Ctrl-C)")
+    add_observer_arguments(p)
+    return p
+
+
+def run(args) -> int:
+    import time
+    import warnings
+
+    from tendoscope.cli.common import parse_floats, parse_int
+    from tendoscope.cli.experiment import (
+        EXAMPLE,
+        _basis,
+        _estimate_robot,
+        estimation_model,
+        observer_options,
+    )
+    from tendoscope.experiment.evaluation import estimate_recording, read_estimates
+    from tendoscope.experiment.recording import RecordingWarning, load_recording, read_table
+    from tendoscope.experiment.synthetic import example_path
+    from tendoscope.model.robotfile import resolve_robot
+    from tendoscope.setups.prototype import OBSERVER_BASIS
+    from tendoscope.view.scene import RunView
+
+    port = parse_int("port", args.port, minimum=0)
+    duration = None if args.duration is None else parse_floats("duration", args.duration, n=1, unit="s",
+                                                               nonneg=True)[0]
+    path = example_path("recording") if args.run == EXAMPLE else args.run
+    if args.recording == EXAMPLE:
+        args.recording = example_path("recording")
+        if args.robot is None:
+            args.robot = example_path("identified")
+    robot_src, _ = _estimate_robot(args)
+    robot = resolve_robot(robot_src)
+    meta, header, _, _ = read_table(path, "run")
+    is_estimates = header is not None and header[:2] == ["t", "status"]
+
+    def truth(p):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RecordingWarning)
+            return load_recording(p, robot.n_tendons, robot_length=robot.rod.L)
+
+    if is_estimates:
+        meta, t, q, _, status = read_estimates(path)
+        basis = _basis("basis", args.basis or meta.get("basis", OBSERVER_BASIS))
+        rec = truth(args.recording) if args.recording else None
+        model = estimation_model(args, robot, basis, rec.gravity if rec else None)
+        if q.shape[1] != model.n:
+            from tendoscope.errors import InputError
+
+            raise InputError("basis", basis.spec, f"a basis of {q.shape[1]} DoF (the estimates' q1..q{q.shape[1]})")
+    else:
+        rec = truth(path)
+        basis = _basis("basis", args.basis or OBSERVER_BASIS)
+        model = estimation_model(args, robot, basis, rec.gravity)
+        report = estimate_recording(rec, model, **observer_options(args))
+        t, q, status = report.t, report.q, report.status
+    tt, tip = (rec.truth_t, rec.truth_tip) if rec is not None else (None, None)
+    view = RunView(model, t, q, status, tt, tip, port=port, host=args.host)
+    print(f"tendoscope: view of {path} at {view.url} (Ctrl-C to stop)", file=sys.stderr)
+    try:
+        end = None if duration is None else time.monotonic() + duration
+        while end is None or time.monotonic() < end:
+            time.sleep(0.1)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        view.close()
+    return 0

@@ -1,0 +1,213 @@
+"""The 3D scene in the browser (viser): rod centre line and tube, tendon paths, measured tip.
+
+Scene nodes (spatial frame, metres; +z up, the rod's rest axis along +x):
+
+``/rod/centre_line``   line segments through the drawing model's nodes
+``/rod/tube``          a tube of the rod's radius ``r(X)`` around it (semi-transparent)
+``/rod/tendon<k>``     the path of tendon ``k`` (1-based)
+``/mocap/tip``         the motion-capture tip, when the run has one (a small sphere)
+``/estimate/tip``      the estimated tip (a small sphere)
+
+GUI: the time [s] and status; for a finished run (:class:`RunView`) a time slider and a
+play checkbox (real-time playback). :class:`LiveView` redraws at most
+:data:`LIVE_REDRAW_HZ` times a second so the viewer never slows the estimator.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+
+from tendoscope.errors import InputError
+from tendoscope.view.geometry import RodGeometry, segments
+
+LIVE_REDRAW_HZ = 30.0
+"""Largest redraw rate of the live view [Hz]."""
+
+ROD_COLOR = (90, 160, 230)
+LINE_COLOR = (20, 40, 120)
+TENDON_COLORS = ((220, 60, 40), (40, 170, 70), (230, 160, 20), (150, 60, 200), (20, 170, 190))
+MOCAP_COLOR = (250, 40, 160)
+TIP_COLOR = (20, 40, 120)
+
+
+def _viser():
+    try:
+        import viser
+    except ImportError:
+        raise InputError("view", "viser not installed", "pip install 'tendoscope[viewer]' for the 3D view") from None
+    return viser
+
+
+class RodScene:
+    """A viser server showing ``model`` (a :class:`~tendoscope.model.gvs.GVSModel`) at a
+    configuration; :meth:`show` redraws it. ``port``: 0 picks a free port; the URL is
+    :attr:`url` (loopback by default: ``host="0.0.0.0"`` to serve the network)."""
+
+    def __init__(self, model, port: int = 8080, host: str = "127.0.0.1", title: str = "tendoscope"):
+        viser = _viser()
+        if port == 0:
+            import socket
+
+            s = socket.socket()
+            s.bind((host, 0))
+            port = s.getsockname()[1]
+            s.close()
+        import contextlib
+        import sys
+
+        with contextlib.redirect_stdout(sys.stderr):   # stdout may carry the estimates
+            self.server = viser.ViserServer(host=host, port=port, label=title, verbose=False)
+        self.host = host
+        self.geom = RodGeometry(model)
+        self.model = model
+        self.lock = threading.Lock()
+        sc = self.server.scene
+        sc.set_up_direction("+z")
+        L = model.L
+        self.server.initial_camera.position = (0.55 * L, -0.95 * L, 0.3 * L)
+        self.server.initial_camera.look_at = (0.5 * L, 0.0, -0.05 * L)
+        sc.add_grid("/grid", width=2 * L, height=2 * L, cell_size=L / 10, position=(0.5 * L, 0, -0.5 * L))
+        sc.add_frame("/base", axes_length=0.2 * L, axes_radius=0.01 * L)
+        q0 = np.zeros(model.n)
+        poses = self.geom.poses(q0)
+        self.line = sc.add_line_segments("/rod/centre_line", segments(poses[1]), LINE_COLOR,
+                                         thickness=0.004 * L)
+        self.tube = sc.add_mesh_simple("/rod/tube", self.geom.tube(q0, poses), self.geom.faces,
+                                       color=ROD_COLOR, opacity=0.55, side="double")
+        self.tendons = [sc.add_line_segments(f"/rod/tendon{k + 1}", segments(p),
+                                             TENDON_COLORS[k % len(TENDON_COLORS)], thickness=0.003 * L)
+                        for k, p in enumerate(self.geom.tendon_paths(q0, poses))]
+        self.tip = sc.add_icosphere("/estimate/tip", radius=0.015 * L, color=TIP_COLOR,
+                                    position=tuple(poses[1][-1]))
+        self.mocap = None
+        gui = self.server.gui
+        gui.add_markdown(f"**{title}**: {model.robot.name}, basis `{model.basis.spec}` ({model.n} DoF)")
+        self.time_text = gui.add_text("time [s]", initial_value="-", disabled=True)
+        self.status_text = gui.add_text("status", initial_value="-", disabled=True)
+        self.q = q0
+
+    @property
+    def url(self) -> str:
+        return f"http://{self.host}:{self.server.get_port()}"
+
+    def show(self, q, t=None, status=None) -> None:
+        """Draw the rod at ``q`` (and label it with time ``t`` [s] and ``status``)."""
+        q = np.asarray(q, dtype=float)
+        with self.lock:
+            poses = self.geom.poses(q)
+            self.line.points = segments(poses[1]).astype(np.float32)
+            self.tube.vertices = self.geom.tube(q, poses).astype(np.float32)
+            for h, p in zip(self.tendons, self.geom.tendon_paths(q, poses), strict=True):
+                h.points = segments(p).astype(np.float32)
+            self.tip.position = tuple(poses[1][-1])
+            self.q = q
+            if t is not None:
+                self.time_text.value = f"{t:.3f}"
+            if status is not None:
+                self.status_text.value = str(status)
+
+    def show_mocap(self, tip) -> None:
+        """Draw the measured tip [m] (hidden when ``None`` or not finite)."""
+        with self.lock:
+            ok = tip is not None and bool(np.all(np.isfinite(tip)))
+            if self.mocap is None:
+                if not ok:
+                    return
+                self.mocap = self.server.scene.add_icosphere("/mocap/tip", radius=0.012 * self.model.L,
+                                                             color=MOCAP_COLOR, position=tuple(tip))
+            self.mocap.visible = ok
+            if ok:
+                self.mocap.position = tuple(float(v) for v in tip)
+
+    def node_names(self) -> list[str]:
+        """Names of the drawn scene nodes (for checks)."""
+        names = ["/rod/centre_line", "/rod/tube", "/estimate/tip"] + [f"/rod/tendon{k + 1}"
+                                                                       for k in range(len(self.tendons))]
+        return names + (["/mocap/tip"] if self.mocap is not None else [])
+
+    def close(self) -> None:
+        import contextlib
+        import sys
+
+        with contextlib.redirect_stdout(sys.stderr):
+            self.server.stop()
+
+
+class LiveView(RodScene):
+    """The view of ``tendoscope live --view``: :meth:`attach` to a
+    :class:`~tendoscope.live.engine.LiveEstimator`; redraws at most
+    :data:`LIVE_REDRAW_HZ` times a second."""
+
+    def __init__(self, model, port: int = 8080, host: str = "127.0.0.1"):
+        super().__init__(model, port, host, title="tendoscope live")
+        self._last = 0.0
+
+    def attach(self, live) -> None:
+        def on_estimate(rec, est, sample):
+            now = time.perf_counter()
+            if now - self._last >= 1.0 / LIVE_REDRAW_HZ:
+                self._last = now
+                self.show(est.q, rec["t"], rec["status"])
+            if sample.tip is not None:
+                self.show_mocap(sample.tip)
+
+        live.on_estimate = on_estimate
+        live.on_mocap = lambda t, tip: self.show_mocap(tip)
+
+
+class RunView(RodScene):
+    """A finished run: estimates ``t`` (K,) [s], ``q`` (K, n), ``status`` (K,), optional
+    measured tip ``truth_t`` (M,), ``truth_tip`` (M, 3) [m]; a time slider picks the sample
+    shown (the measured tip shown is the nearest one in time, within 50 ms), and the play
+    checkbox plays the run in real time."""
+
+    def __init__(self, model, t, q, status=None, truth_t=None, truth_tip=None, port: int = 8080,
+                 host: str = "127.0.0.1", title: str = "tendoscope view"):
+        super().__init__(model, port, host, title=title)
+        self.t = np.asarray(t, dtype=float)
+        self.qs = np.asarray(q, dtype=float).reshape(len(self.t), model.n)
+        self.status = ["ok"] * len(self.t) if status is None else list(status)
+        self.truth_t = np.zeros(0) if truth_t is None else np.asarray(truth_t, dtype=float)
+        self.truth_tip = np.zeros((0, 3)) if truth_tip is None else np.asarray(truth_tip, dtype=float)
+        gui = self.server.gui
+        K = len(self.t)
+        self.slider = gui.add_slider("sample", min=0, max=max(K - 1, 1), step=1, initial_value=0)
+        self.play = gui.add_checkbox("play", initial_value=False)
+        self.slider.on_update(lambda _: self._draw(int(self.slider.value)))
+        self._stop = threading.Event()
+        self._player = threading.Thread(target=self._play_loop, daemon=True)
+        self._player.start()
+        self.select(0)
+
+    def select(self, k: int) -> None:
+        """Show sample ``k`` (and move the slider there)."""
+        k = int(np.clip(k, 0, len(self.t) - 1))
+        self._draw(k)
+        if int(self.slider.value) != k:
+            self.slider.value = k
+
+    def _draw(self, k: int) -> None:
+        k = int(np.clip(k, 0, len(self.t) - 1))
+        self.index = k
+        self.show(self.qs[k], self.t[k], self.status[k])
+        if len(self.truth_t):
+            j = int(np.argmin(np.abs(self.truth_t - self.t[k])))
+            self.show_mocap(self.truth_tip[j] if abs(self.truth_t[j] - self.t[k]) <= 0.05 else None)
+
+    def _play_loop(self):
+        while not self._stop.wait(1.0 / LIVE_REDRAW_HZ):
+            if not self.play.value or len(self.t) < 2:
+                continue
+            k = self.index
+            target = self.t[k] + 1.0 / LIVE_REDRAW_HZ
+            k2 = int(np.searchsorted(self.t, target))
+            if k2 >= len(self.t):
+                k2 = 0
+            self.select(k2)
+
+    def close(self) -> None:
+        self._stop.set()
+        super().close()
