@@ -38,7 +38,7 @@ import argparse
 import sys
 
 from tendoscope import __version__
-from tendoscope.cli import bench, experiment, live, sim, statics, view
+from tendoscope.cli import bench, convert, experiment, live, sim, statics, view
 from tendoscope.cli.common import (  # noqa: F401  (the helpers named in the docstring)
     FRAMES_HELP,
     PROG,
@@ -69,6 +69,7 @@ COMMANDS: list[Command] = [
     Command("live", live.register_live, live.run_live),
     Command("replay", live.register_replay, live.run_replay),
     Command("view", view.register, view.run),
+    Command("convert", convert.register, convert.run),
 ]
 """The subcommands, in ``--help`` order; see the module docstring to add one."""
 

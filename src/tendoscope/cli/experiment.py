@@ -85,7 +85,8 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser("estimate", help="estimate shape and velocity from a recording",
                               description=_EST_DESC, epilog=_UNITS,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("run", metavar="RUN", help="recording .csv file, or 'example'")
+    p.add_argument("run", metavar="RUN", help="recording .csv file (or .mcap / .h5 in tendoscope's layout, "
+                   "see `tendoscope convert`), or 'example'")
     p.add_argument("--robot", default=None, metavar="NAME|FILE",
                    help="robot preset or .toml file (default: for RUN 'example' the identified "
                         "robot shipped with it, data/prototype-identified.toml; otherwise the "
@@ -202,7 +203,12 @@ def run_estimate(args) -> int:
     path = example_path("recording") if args.run == EXAMPLE else args.run
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RecordingWarning)  # reported in the output instead
-        rec = load_recording(path, robot.n_tendons, robot_length=robot.rod.L)
+        if os.path.splitext(path)[1].lower() in (".mcap", ".h5", ".hdf5"):
+            from tendoscope.experiment.bags import read_any  # tendoscope's own layout
+
+            rec = read_any(path, n_tendons=robot.n_tendons, robot_length=robot.rod.L)
+        else:
+            rec = load_recording(path, robot.n_tendons, robot_length=robot.rod.L)
     model = estimation_model(args, robot, basis, rec.gravity)
     opts = observer_options(args)
     bar = _progress(args, f"estimate {os.path.basename(path)}")

@@ -1,0 +1,492 @@
+"""Import and export of recordings as ROS 2 bags (MCAP) and HDF5 files (extra ``bags``).
+
+Both convert to and from :class:`~tendoscope.experiment.recording.Recording`; the
+converted recording is checked with the CSV loader's own rules
+(:func:`~tendoscope.experiment.recording.load_recording`) before it is written.
+
+MCAP (ROS 2, CDR)
+-----------------
+A *map* says which topic and field give each column family (``--map ROLE=TOPIC:FIELD``,
+repeatable):
+
+=========  =====================================  ===================================
+role       meaning [unit]                          typical message and field
+=========  =====================================  ===================================
+``y``      tendon length changes, one per tendon  ``sensor_msgs/JointState:position``,
+           [m] (negative = reeled in)             ``std_msgs/Float64MultiArray:data``
+``u``      actuator forces [N] (``u = -T <= 0``)   ``sensor_msgs/JointState:effort``
+``T``      *or* tensions [N] (``T >= 0``)          ``std_msgs/Float64MultiArray:data``
+``tip``    measured tip position [m], base frame  ``geometry_msgs/PointStamped:point``
+``m<i>``   measured marker ``i`` [m]               ``geometry_msgs/PointStamped:point``
+=========  =====================================  ===================================
+
+``FIELD`` is a dotted attribute path in the decoded message; its value is a sequence of
+numbers (``data``, ``position``, ``effort``) or a point (``x, y, z``). Tendon ``k`` is
+element ``k`` of the sequence, in the message's order. Time stamps are the message header
+stamp (``--time header``, the default; messages without a header, such as
+``Float64MultiArray``, need ``--time log``) or the bag's log time (``--time log``), in
+seconds from the Unix epoch (or whatever clock the robot used). An actuator sample is a
+``y`` message; its forces are those of the ``u``/``T`` message with the same time stamp,
+or the nearest one within ``--sync`` seconds (default 0: the same stamp; ``y`` samples
+without forces are dropped, with a warning). Markers need the ``markers`` metadata.
+
+The layout tendoscope writes (``tendoscope convert REC.csv -o OUT.mcap``), which is also
+the default map when none is given: ``/tendons`` (``sensor_msgs/JointState``, names
+``tendon1..n``, ``position = y`` [m], ``effort = u`` [N]), ``/mocap/tip`` and
+``/mocap/marker<i>`` (``geometry_msgs/PointStamped``, ``frame_id`` ``base``), header stamp
+= log time = ``t``; the recording's metadata (``gravity``, ``markers``, ...) in an MCAP
+metadata record named ``tendoscope``.
+
+HDF5
+----
+Datasets (float64) and attributes, the layout written and read by default::
+
+    /actuator/t        (K,)        s
+    /actuator/y        (K, n)      m
+    /actuator/u        (K, n)      N        (or /actuator/T: tensions, N)
+    /mocap/t           (M,)        s        (optional group)
+    /mocap/tip         (M, 3)      m        NaN where missing
+    /mocap/markers     (M, nm, 3)  m        NaN where missing; attribute marker_X [m]
+    attributes of /: the recording metadata (strings), format = "tendoscope recording v1"
+
+Other dataset names are given with ``--map ROLE=/path`` for the roles ``t``, ``y``,
+``u`` (or ``T``), ``mocap_t``, ``tip``.
+
+Round trips CSV -> MCAP -> CSV and CSV -> HDF5 -> CSV keep every value: times travel as
+integer nanoseconds (MCAP) or float64 (HDF5) and are written back with
+:data:`CSV_DECIMALS`, which holds every value of a recording at those resolutions exactly.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+import warnings
+
+import numpy as np
+
+from tendoscope.errors import InputError
+from tendoscope.experiment.recording import (
+    FORMAT_TAG,
+    Recording,
+    RecordingWarning,
+    load_recording,
+    save_recording,
+)
+from tendoscope.fileio import atomic_write
+
+CSV_DECIMALS = {"t_decimals": 9, "y_decimals": 10, "force_decimals": 7, "position_decimals": 8}
+"""Decimals of a converted CSV: 1 ns, 0.1 nm, 0.1 uN, 10 nm (below any sensor's resolution)."""
+
+METADATA_NAME = "tendoscope"
+"""Name of the MCAP metadata record holding the recording's metadata."""
+
+TENDONS_TOPIC = "/tendons"
+TIP_TOPIC = "/mocap/tip"
+MARKER_TOPIC = "/mocap/marker{i}"
+
+_ROLE = re.compile(r"^(y|u|T|tip|m\d+)$")
+_H5_ROLES = ("t", "y", "u", "T", "mocap_t", "tip")
+
+# ROS 2 message definitions (inline, as in a bag's schema records)
+_HEADER_DEF = "builtin_interfaces/Time stamp\nstring frame_id\n"
+_TIME_DEF = "int32 sec\nuint32 nanosec\n"
+_SEP = "=" * 80 + "\n"
+JOINT_STATE_DEF = ("std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\n"
+                   "float64[] effort\n" + _SEP + "MSG: std_msgs/Header\n" + _HEADER_DEF + _SEP
+                   + "MSG: builtin_interfaces/Time\n" + _TIME_DEF)
+POINT_STAMPED_DEF = ("std_msgs/Header header\ngeometry_msgs/Point point\n" + _SEP + "MSG: std_msgs/Header\n"
+                     + _HEADER_DEF + _SEP + "MSG: builtin_interfaces/Time\n" + _TIME_DEF + _SEP
+                     + "MSG: geometry_msgs/Point\nfloat64 x\nfloat64 y\nfloat64 z\n")
+
+
+def _need(module: str):
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise InputError("convert", f"{module.split('.')[0]} not installed",
+                         "pip install 'tendoscope[bags]' for MCAP and HDF5 files") from None
+
+
+def parse_map(items, h5: bool = False) -> dict[str, tuple[str, str]]:
+    """``ROLE=TOPIC:FIELD`` (MCAP) or ``ROLE=/dataset`` (HDF5) items -> ``{role: (topic or
+    dataset, field)}``."""
+    out: dict[str, tuple[str, str]] = {}
+    for i, item in enumerate(items or []):
+        role, sep, rest = str(item).partition("=")
+        role = role.strip()
+        if role in out:
+            raise InputError(f"map[{i}]", item, f"each role once ({role} is mapped twice)")
+        ok = role in _H5_ROLES if h5 else bool(_ROLE.match(role))
+        if not sep or not ok or not rest.strip():
+            exp = ("ROLE=/dataset with ROLE one of " + ", ".join(_H5_ROLES) if h5 else
+                   "ROLE=TOPIC:FIELD with ROLE y, u, T, tip or m<i> (e.g. y=/tendons:position)")
+            raise InputError(f"map[{i}]", item, exp)
+        if h5:
+            out[role] = (rest.strip(), "")
+        else:
+            topic, sep2, fld = rest.strip().rpartition(":")
+            if not sep2 or not topic or not fld:
+                raise InputError(f"map[{i}]", item, "ROLE=TOPIC:FIELD, e.g. u=/tendons:effort")
+            out[role] = (topic, fld)
+    if "u" in out and "T" in out:
+        raise InputError("map", "both u and T", "forces u or tensions T, not both")
+    return out
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def _checked(rec: Recording, out_csv: str | None, n_tendons, robot_length) -> Recording:
+    """Write ``rec`` as CSV (atomically, to ``out_csv`` if given) after checking it with the
+    loader's rules; returns the loaded recording."""
+    d = os.path.dirname(os.path.abspath(out_csv)) if out_csv else None
+    fd, tmp = tempfile.mkstemp(prefix=".tendoscope-convert.", suffix=".csv", dir=d)
+    os.close(fd)
+    try:
+        save_recording(tmp, rec, **CSV_DECIMALS)
+        with warnings.catch_warnings(record=True) as wl:
+            warnings.simplefilter("always", RecordingWarning)
+            try:
+                loaded = load_recording(tmp, n_tendons, robot_length=robot_length)
+            except InputError as e:
+                raise InputError(f"converted recording: {e.field.replace(tmp, 'row')}", e.value,
+                                 e.expected) from None
+        for w in wl:
+            warnings.warn(str(w.message).replace(tmp, "converted recording"), RecordingWarning, stacklevel=3)
+        if out_csv:
+            os.chmod(tmp, 0o644)
+            os.replace(tmp, out_csv)
+            loaded.path = out_csv
+        return loaded
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def _stack(where: str, rows: list, width: int | None):
+    try:
+        a = np.array(rows, dtype=float)
+    except (ValueError, TypeError):
+        raise InputError(where, "rows of different lengths", "the same number of values in every message") from None
+    if a.ndim != 2 or (width is not None and a.shape[1] != width):
+        raise InputError(where, f"{a.shape[1] if a.ndim == 2 else '?'} values",
+                         f"{width} values per message" if width else "a sequence of numbers")
+    return a
+
+
+# --------------------------------------------------------------------------- MCAP
+
+
+def _field(msg, path: str, where: str):
+    v = msg
+    for part in path.split("."):
+        if not hasattr(v, part):
+            raise InputError(where, f"no field {path!r}", "a field of the message (e.g. position, effort, "
+                             "data, point)")
+        v = getattr(v, part)
+    if all(hasattr(v, a) for a in ("x", "y", "z")):
+        return [float(v.x), float(v.y), float(v.z)]
+    try:
+        return [float(x) for x in v]
+    except TypeError:
+        return [float(v)]
+
+
+def _stamp_ns(msg, where):
+    h = getattr(msg, "header", None)
+    if h is None or not hasattr(h, "stamp"):
+        raise InputError(where, "no header stamp", "messages with a header (or --time log)")
+    return int(h.stamp.sec) * 1_000_000_000 + int(h.stamp.nanosec)
+
+
+def default_mcap_map(topics) -> dict[str, tuple[str, str]]:
+    """The map of tendoscope's own layout (the topics present among ``topics``)."""
+    m = {"y": (TENDONS_TOPIC, "position"), "u": (TENDONS_TOPIC, "effort")}
+    if TIP_TOPIC in topics:
+        m["tip"] = (TIP_TOPIC, "point")
+    i = 1
+    while MARKER_TOPIC.format(i=i) in topics:
+        m[f"m{i}"] = (MARKER_TOPIC.format(i=i), "point")
+        i += 1
+    return m
+
+
+def read_mcap(path, mapping=None, time_source: str = "header", sync: float = 0.0) -> Recording:
+    """A :class:`Recording` from a ROS 2 MCAP bag (see the module docstring); not yet
+    checked with the CSV rules (:func:`convert` does that)."""
+    _need("mcap")
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    if time_source not in ("header", "log"):
+        raise InputError("time", time_source, "'header' or 'log'")
+    if not sync >= 0:
+        raise InputError("sync", sync, "a time tolerance >= 0 [s]")
+    p = os.fspath(path)
+    try:
+        fh = open(p, "rb")
+    except OSError as e:
+        raise InputError("input", p, f"a readable .mcap file ({e.strerror or e})") from None
+    with fh:
+        try:
+            reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+            summary = reader.get_summary()
+            topics = {c.topic for c in summary.channels.values()} if summary else set()
+            metadata = {}
+            for m in reader.iter_metadata():
+                if m.name == METADATA_NAME:
+                    metadata.update(m.metadata)
+            mapping = dict(mapping) if mapping else default_mcap_map(topics)
+            for role, (topic, _) in mapping.items():
+                if summary is not None and topic not in topics:
+                    raise InputError(f"map {role}", topic, "a topic of the bag (" + ", ".join(sorted(topics)) + ")")
+            if "y" not in mapping or not ({"u", "T"} & set(mapping)):
+                raise InputError("map", ",".join(mapping), "roles y and u (or T) at least")
+            by_topic: dict[str, list[tuple[str, str]]] = {}
+            for role, (topic, fld) in mapping.items():
+                by_topic.setdefault(topic, []).append((role, fld))
+            data: dict[str, dict[int, list]] = {r: {} for r in mapping}
+            for _schema, channel, message, ros in reader.iter_decoded_messages(topics=list(by_topic)):
+                for role, fld in by_topic[channel.topic]:
+                    where = f"{channel.topic} (role {role}) at log time {message.log_time} ns"
+                    ns = message.log_time if time_source == "log" else _stamp_ns(ros, where)
+                    data[role][ns] = _field(ros, fld, where)
+        except InputError:
+            raise
+        except Exception as e:  # a damaged or foreign file
+            raise InputError("input", p, f"a readable ROS 2 MCAP bag ({type(e).__name__}: {e})") from None
+    fam = "T" if "T" in mapping else "u"
+    ys = data["y"]
+    fs = data[fam]
+    if not ys:
+        raise InputError(f"map y ({mapping['y'][0]})", "no messages", "tendon length samples")
+    y_ns = np.array(sorted(ys), dtype=np.int64)
+    f_ns = np.array(sorted(fs), dtype=np.int64)
+    keep, f_rows = [], []
+    tol = int(round(sync * 1e9))
+    for k, ns in enumerate(y_ns):
+        if ns in fs:
+            keep.append(k)
+            f_rows.append(fs[ns])
+            continue
+        if not len(f_ns) or tol == 0:
+            continue
+        j = int(np.searchsorted(f_ns, ns))
+        cand = [c for c in (j - 1, j) if 0 <= c < len(f_ns)]
+        best = min(cand, key=lambda c: abs(int(f_ns[c]) - int(ns)))
+        if abs(int(f_ns[best]) - int(ns)) <= tol:
+            keep.append(k)
+            f_rows.append(fs[int(f_ns[best])])
+    if len(keep) < len(y_ns):
+        warnings.warn(f"{p}: {len(y_ns) - len(keep)} of {len(y_ns)} length samples without a force sample "
+                      f"within {sync:g} s dropped", RecordingWarning, stacklevel=2)
+    y = _stack(f"map y ({mapping['y'][0]})", [ys[int(y_ns[k])] for k in keep], None)
+    f = _stack(f"map {fam} ({mapping[fam][0]})", f_rows, y.shape[1])
+    u = -f if fam == "T" else f
+    t = y_ns[keep] / 1e9
+    # mocap: the union of the tip / marker times
+    mroles = [r for r in mapping if r == "tip" or r.startswith("m")]
+    marker_roles = sorted((r for r in mroles if r != "tip"), key=lambda r: int(r[1:]))
+    if marker_roles and [int(r[1:]) for r in marker_roles] != list(range(1, len(marker_roles) + 1)):
+        raise InputError("map", ",".join(marker_roles), "markers m1, m2, ... numbered consecutively")
+    m_ns = sorted(set().union(*[data[r].keys() for r in mroles])) if mroles else []
+    tip = np.full((len(m_ns), 3), np.nan)
+    mk = np.full((len(m_ns), len(marker_roles), 3), np.nan)
+    for j, ns in enumerate(m_ns):
+        if "tip" in data and ns in data["tip"]:
+            tip[j] = _stack(f"map tip ({mapping['tip'][0]})", [data["tip"][ns]], 3)[0]
+        for i, r in enumerate(marker_roles):
+            if ns in data[r]:
+                mk[j, i] = _stack(f"map {r} ({mapping[r][0]})", [data[r][ns]], 3)[0]
+    marker_X = ()
+    if marker_roles:
+        if "markers" not in metadata:
+            raise InputError("map", ",".join(marker_roles), "marker arc lengths in the bag's tendoscope metadata "
+                             "('markers'); convert without the marker roles otherwise")
+        from tendoscope.experiment.recording import parse_vector
+
+        marker_X = parse_vector("markers", metadata["markers"], len(marker_roles), "m", p)
+    return Recording(t, y, u, np.array(m_ns, dtype=np.int64) / 1e9, tip if "tip" in mapping else
+                     np.full((len(m_ns), 3), np.nan), marker_X, mk, metadata=dict(metadata), path=p)
+
+
+def _ns(t: float) -> int:
+    return int(round(float(t) * 1e9))
+
+
+def _stamp(ns: int) -> dict:
+    sec, nsec = divmod(int(ns), 1_000_000_000)
+    return {"sec": sec, "nanosec": nsec}
+
+
+def write_mcap(path, rec: Recording) -> None:
+    """Write ``rec`` as a ROS 2 MCAP bag in tendoscope's layout (module docstring),
+    atomically."""
+    _need("mcap_ros2")
+    from mcap_ros2.writer import Writer
+
+    n = rec.n_tendons
+    names = [f"tendon{k + 1}" for k in range(n)]
+
+    def write(tmp):
+        with open(tmp, "wb") as fh:
+            w = Writer(fh)
+            js = w.register_msgdef("sensor_msgs/msg/JointState", JOINT_STATE_DEF)
+            ps = w.register_msgdef("geometry_msgs/msg/PointStamped", POINT_STAMPED_DEF)
+            meta = {k: str(v) for k, v in rec.metadata.items()}
+            if rec.marker_X:
+                meta["markers"] = ", ".join(repr(float(x)) for x in rec.marker_X)
+            w.add_metadata(METADATA_NAME, meta)
+            events = [(_ns(t), 0, k) for k, t in enumerate(rec.t)]
+            events += [(_ns(t), 1, j) for j, t in enumerate(rec.mocap_t)]
+            for ns, kind, k in sorted(events):
+                if kind == 0:
+                    w.write_message(TENDONS_TOPIC, js, {
+                        "header": {"stamp": _stamp(ns), "frame_id": "base"}, "name": names,
+                        "position": [float(v) for v in rec.y_a[k]], "velocity": [],
+                        "effort": [float(v) for v in rec.u_a[k]]}, log_time=ns, publish_time=ns)
+                    continue
+                triples = [(TIP_TOPIC, rec.tip[k])] + [(MARKER_TOPIC.format(i=i + 1), rec.markers[k, i])
+                                                      for i in range(len(rec.marker_X))]
+                for topic, p in triples:
+                    if np.all(np.isfinite(p)):
+                        w.write_message(topic, ps, {"header": {"stamp": _stamp(ns), "frame_id": "base"},
+                                                    "point": {"x": float(p[0]), "y": float(p[1]),
+                                                              "z": float(p[2])}},
+                                        log_time=ns, publish_time=ns)
+            w.finish()
+
+    atomic_write(path, write)
+
+
+# --------------------------------------------------------------------------- HDF5
+
+
+def read_hdf5(path, mapping=None) -> Recording:
+    """A :class:`Recording` from an HDF5 file (layout in the module docstring)."""
+    h5py = _need("h5py")
+    p = os.fspath(path)
+    m = {"t": "/actuator/t", "y": "/actuator/y", "mocap_t": "/mocap/t", "tip": "/mocap/tip"}
+    given = {k: v for k, (v, _) in (mapping or {}).items()}
+    m.update(given)
+    try:
+        fh = h5py.File(p, "r")
+    except OSError as e:
+        raise InputError("input", p, f"a readable HDF5 file ({e})") from None
+    with fh:
+        fam = "T" if "T" in given or ("u" not in given and "/actuator/T" in fh) else "u"
+        m.setdefault(fam, f"/actuator/{fam}")
+
+        def ds(role, required=True, ndim=None, width=None):
+            name = m[role]
+            if name not in fh:
+                if required or role in given:
+                    raise InputError(f"map {role}", name, "a dataset of the file")
+                return None
+            a = np.asarray(fh[name][()], dtype=float)
+            if ndim == 2 and a.ndim == 1:
+                a = a[:, None]
+            if (ndim is not None and a.ndim != ndim) or (width is not None and a.shape[-1] != width):
+                raise InputError(f"map {role}", f"{name} of shape {a.shape}",
+                                 f"a {ndim}-d dataset" + (f" with {width} columns" if width else ""))
+            return a
+
+        t = ds("t", ndim=1)
+        y = ds("y", ndim=2)
+        f = ds(fam, ndim=2, width=y.shape[1])
+        for role, a in (("y", y), (fam, f)):
+            if len(a) != len(t):
+                raise InputError(f"map {role}", f"{len(a)} rows", f"one row per time sample ({len(t)})")
+        mt = ds("mocap_t", required=False, ndim=1)
+        tip = ds("tip", required=False, ndim=2, width=3)
+        markers, marker_X = None, ()
+        if "/mocap/markers" in fh:
+            markers = np.asarray(fh["/mocap/markers"][()], dtype=float)
+            marker_X = tuple(float(x) for x in np.atleast_1d(fh["/mocap/markers"].attrs.get("marker_X", [])))
+            if markers.ndim != 3 or markers.shape[1:] != (len(marker_X), 3):
+                raise InputError("/mocap/markers", f"shape {markers.shape}", "(M, n_markers, 3) with "
+                                 "attribute marker_X holding n_markers arc lengths [m]")
+        if mt is None:
+            mt = np.zeros(0)
+        if tip is None:
+            tip = np.full((len(mt), 3), np.nan)
+        if len(tip) != len(mt) or (markers is not None and len(markers) != len(mt)):
+            raise InputError("map tip", f"{len(tip)} rows", f"one row per mocap time ({len(mt)})")
+        meta = {str(k): (v.decode() if isinstance(v, bytes) else str(v)) for k, v in fh.attrs.items()
+                if k != "format"}
+    return Recording(t, y, -f if fam == "T" else f, mt, tip, marker_X, markers, metadata=meta, path=p)
+
+
+def write_hdf5(path, rec: Recording) -> None:
+    """Write ``rec`` as HDF5 in tendoscope's layout (module docstring), atomically."""
+    h5py = _need("h5py")
+
+    def write(tmp):
+        with h5py.File(tmp, "w") as fh:
+            fh.attrs["format"] = FORMAT_TAG
+            for k, v in rec.metadata.items():
+                if k != "markers":
+                    fh.attrs[k] = str(v)
+            fh["/actuator/t"] = rec.t
+            fh["/actuator/y"] = rec.y_a
+            fh["/actuator/u"] = rec.u_a
+            fh["/mocap/t"] = rec.mocap_t
+            fh["/mocap/tip"] = rec.tip
+            if rec.marker_X:
+                fh["/mocap/markers"] = rec.markers
+                fh["/mocap/markers"].attrs["marker_X"] = np.array(rec.marker_X)
+            for name, unit in (("/actuator/t", "s"), ("/actuator/y", "m"), ("/actuator/u", "N"),
+                               ("/mocap/t", "s"), ("/mocap/tip", "m")):
+                fh[name].attrs["unit"] = unit
+
+    atomic_write(path, write)
+
+
+# --------------------------------------------------------------------------- convert
+
+
+def kind_of(path) -> str:
+    """``"mcap"``, ``"hdf5"`` or ``"csv"`` from the file name."""
+    ext = os.path.splitext(os.fspath(path))[1].lower()
+    if ext == ".mcap":
+        return "mcap"
+    if ext in (".h5", ".hdf5", ".hdf"):
+        return "hdf5"
+    if ext == ".csv":
+        return "csv"
+    raise InputError("file", os.fspath(path), "a .csv, .mcap or .h5/.hdf5 file")
+
+
+def read_any(path, mapping_items=None, time_source="header", sync=0.0, n_tendons=None,
+             robot_length=None) -> Recording:
+    """Any supported file as a checked :class:`Recording` (CSV rules applied)."""
+    kind = kind_of(path)
+    if kind == "csv":
+        return load_recording(path, n_tendons, robot_length=robot_length)
+    if kind == "mcap":
+        rec = read_mcap(path, parse_map(mapping_items), time_source, sync)
+    else:
+        rec = read_hdf5(path, parse_map(mapping_items, h5=True))
+    return _checked(rec, None, n_tendons, robot_length)
+
+
+def convert(src, dst, mapping_items=None, time_source="header", sync=0.0, n_tendons=None,
+            robot_length=None) -> Recording:
+    """Convert between CSV, MCAP and HDF5 (by file extension); the result is written
+    atomically and returned."""
+    ko = kind_of(dst)
+    if ko == "csv":
+        ki = kind_of(src)
+        if ki == "csv":
+            rec = load_recording(src, n_tendons, robot_length=robot_length)
+            return _checked(rec, os.fspath(dst), n_tendons, robot_length)
+        rec = read_mcap(src, parse_map(mapping_items), time_source, sync) if ki == "mcap" else \
+            read_hdf5(src, parse_map(mapping_items, h5=True))
+        return _checked(rec, os.fspath(dst), n_tendons, robot_length)
+    rec = read_any(src, mapping_items, time_source, sync, n_tendons, robot_length)
+    (write_mcap if ko == "mcap" else write_hdf5)(dst, rec)
+    return rec
