@@ -1,0 +1,122 @@
+"""Latency of `tendoscope live`: a recording replayed by `tendoscope replay` (a separate
+process) through a pipe, estimated in this process by the same loop as the CLI.
+
+    PYTHONPATH=src python benchmarks/bench_live.py [--quick] [--json]
+
+Cases: the default one-tendon observer (prototype example, identified robot, ky=3,ex=0,
+5 DoF) and the three-tendon observer (paper-3tendon, ky=2,kz=2,ex=0, 7 DoF) on a 35 s
+three-tendon recording simulated once (cached in benchmarks/out/); each replayed at real
+time (100 Hz), at 10x (1 kHz input) and at full speed. Figures: latency p50/p99/max
+(arrival of a line -> estimate ready, us), and for the timed replays the lag behind the
+replay's schedule at the end and at worst (a growing lag means falling behind), and the
+throughput at full speed (samples/s). `--quick`: 5 s of each recording.
+"""
+
+import json
+import os
+import subprocess
+import sys
+import time
+import warnings
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+
+
+def three_tendon_recording(path, duration=35.0):
+    from tendoscope.experiment.recording import save_recording
+    from tendoscope.experiment.synthetic import RandomPull, Sensors, simulate_experiment
+    from tendoscope.setups import preset
+
+    pulls = [RandomPull(seed=s, duration=duration, T_min=0.0, T_max=4.0, T_start=0.0) for s in (1, 2, 3)]
+    rec, _ = simulate_experiment(preset("paper-3tendon"), lambda t: np.array([-p.tension(t) for p in pulls]),
+                                 duration, Sensors(), np.random.default_rng(0), basis="ky=3,kz=3,ex=1",
+                                 gravity=(0.0, 0.0, 0.0))
+    save_recording(path, rec)
+
+
+def shorten(src, dst, seconds):
+    lines = open(src).read().splitlines()
+    head = [i for i, s in enumerate(lines) if not s.startswith("#")][0]
+    out = lines[:head + 1] + [s for s in lines[head + 1:] if float(s.split(",")[0]) <= seconds + 1e-9]
+    open(dst, "w").write("\n".join(out) + "\n")
+
+
+def run_case(model, path, speed):
+    from tendoscope.live.engine import LiveEstimator, read_preamble
+    from tendoscope.live.rows import Layout
+    from tendoscope.live.transport import LineSource
+
+    env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "src"))
+    proc = subprocess.Popen([sys.executable, "-m", "tendoscope", "replay", path, "--speed", str(speed)],
+                            stdout=subprocess.PIPE, text=True, env=env, bufsize=1)
+    src = LineSource(proc.stdout)
+    _, header = read_preamble(src)
+    live = LiveEstimator(model, layout=Layout.from_header(header, model.n_a), warn=lambda m: None)
+    live.warmup()
+    t_first = a_first = None
+    lags = []
+    while True:
+        try:
+            text, arrival = src.receive()
+        except EOFError:
+            break
+        rec = live.handle(text, arrival)
+        if rec is None:
+            continue
+        now = time.perf_counter()
+        if t_first is None:
+            t_first, a_first = rec["t"], arrival
+        if speed > 0:
+            lags.append(now - (a_first + (rec["t"] - t_first) / speed))
+    proc.wait(timeout=60)
+    s = live.stats.summary()
+    out = {k: s[k] for k in ("samples", "skipped", "latency_p50_us", "latency_p99_us", "latency_max_us")}
+    if speed > 0:
+        out["lag_end_ms"] = 1e3 * lags[-1]
+        out["lag_max_ms"] = 1e3 * max(lags)
+    else:
+        out["throughput_hz"] = s["samples"] / s["wall_time_s"]
+    return out
+
+
+def main():
+    quick = "--quick" in sys.argv
+    from tendoscope.experiment.synthetic import example_path
+    from tendoscope.model.gvs import GVSModel, Loads
+    from tendoscope.model.robotfile import resolve_robot
+    from tendoscope.setups import preset
+
+    os.makedirs(os.path.join(HERE, "out"), exist_ok=True)
+    rec3 = os.path.join(HERE, "out", "paper-3tendon-35s.csv")
+    if not os.path.exists(rec3):
+        print("simulating the three-tendon recording (once)...", file=sys.stderr)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            three_tendon_recording(rec3)
+    cases = [("prototype 1 tendon ky=3,ex=0 (5 DoF)", GVSModel(resolve_robot(example_path("identified")),
+              "ky=3,ex=0", Loads(gravity=(0, 0, -9.81))), example_path("recording")),
+             ("paper-3tendon ky=2,kz=2,ex=0 (7 DoF)", GVSModel(preset("paper-3tendon"), "ky=2,kz=2,ex=0"), rec3)]
+    results = []
+    for name, model, path in cases:
+        if quick:
+            short = os.path.join(HERE, "out", "quick-" + os.path.basename(path))
+            shorten(path, short, 5.0)
+            path = short
+        for speed in (1, 10, 0):
+            r = run_case(model, path, speed)
+            r.update(case=name, speed=speed)
+            results.append(r)
+            print(f"{name:40s} speed {speed:>2}: {r['samples']} samples, p50 {r['latency_p50_us']:.0f} us, "
+                  f"p99 {r['latency_p99_us']:.0f} us, max {r['latency_max_us']:.0f} us"
+                  + (f", lag end {r['lag_end_ms']:.2f} ms, max {r['lag_max_ms']:.2f} ms" if speed else
+                     f", throughput {r['throughput_hz']:.0f} samples/s"), file=sys.stderr)
+    info = {"nproc": os.cpu_count(), "loadavg": os.getloadavg(), "results": results}
+    if "--json" in sys.argv:
+        print(json.dumps(info))
+
+
+if __name__ == "__main__":
+    main()
