@@ -96,16 +96,22 @@ def _zmq():
 # --------------------------------------------------------------------------- sources
 
 
-class Source:
+class _Endpoint:
+    def close(self) -> None:
+        """Release the socket / file (nothing for stdin and stdout)."""
+
+
+def _udp_socket(host: str):
+    return socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_DGRAM)
+
+
+class Source(_Endpoint):
     """Messages in: :meth:`receive` returns ``(text, arrival)`` with ``arrival`` the
     ``time.perf_counter()`` when the message was received, ``(None, t)`` when nothing came
     within :data:`POLL_INTERVAL`, and raises ``EOFError`` at the end of the stream."""
 
     def receive(self):
         raise NotImplementedError
-
-    def close(self) -> None:
-        pass
 
 
 class LineSource(Source):
@@ -124,7 +130,7 @@ class LineSource(Source):
 
 class UdpSource(Source):
     def __init__(self, addr: Address):
-        self.sock = socket.socket(socket.AF_INET6 if ":" in addr.host else socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock = _udp_socket(addr.host)
         try:
             self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RECEIVE_BUFFER)
             self.sock.bind((addr.host, addr.port))
@@ -179,14 +185,11 @@ def open_source(addr: Address, stdin=None) -> Source:
 # --------------------------------------------------------------------------- sinks
 
 
-class Sink:
+class Sink(_Endpoint):
     """Messages out, one text message per :meth:`send`."""
 
     def send(self, text: str) -> None:
         raise NotImplementedError
-
-    def close(self) -> None:
-        pass
 
 
 class LineSink(Sink):
@@ -202,7 +205,7 @@ class LineSink(Sink):
 
 class UdpSink(Sink):
     def __init__(self, addr: Address):
-        self.sock = socket.socket(socket.AF_INET6 if ":" in addr.host else socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock = _udp_socket(addr.host)
         self.target = (addr.host, addr.port)
 
     def send(self, text):
