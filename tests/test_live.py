@@ -305,3 +305,41 @@ def test_line_sink_flushes():
     buf = io.StringIO()
     LineSink(buf).send("x")
     assert buf.getvalue() == "x\n"
+
+
+def test_registered_estimator_plugs_in_with_loads_and_non_finite_exits_1(monkeypatch, capsys):
+    """A third-party estimator registered by name runs in `live --estimator`; its `load`
+    is passed on; a non-finite estimate is written as null and makes the exit code 1."""
+    from dataclasses import dataclass
+
+    from tendoscope.estimation import registry
+    from tendoscope.estimation.base import Estimate, Estimator
+
+    @dataclass
+    class LoadEstimate(Estimate):
+        load: tuple = (0.0,)
+
+    class Fake(Estimator):
+        name = "fake"
+
+        def __init__(self, model, x0, **_):
+            super().__init__(model)
+            self.k = 0
+
+        def reset(self, x0=None, t0=None):
+            self.k = 0
+
+        def update(self, t, y_a, u_a, u_e=None):
+            self.k += 1
+            q = np.full(self.model.n, np.nan if self.k == 3 else 0.0)
+            return LoadEstimate(t, q, np.zeros(self.model.n), "ok", "", self.model, (0.1 * self.k,))
+
+    monkeypatch.setitem(registry.ESTIMATORS, "fake", Fake)
+    monkeypatch.setattr(sys, "stdin", io.StringIO("t,y1,u1\n0,0,-0.1\n0.01,0,-0.1\n0.02,0,-0.1\n0.03,0,-0.1\n"))
+    assert main(["live", "--robot", "prototype", "--estimator", "fake", "--json"]) == 1
+    cap = capsys.readouterr()
+    recs = [json.loads(s) for s in cap.out.splitlines()]
+    assert [r["load"][0] for r in recs] == pytest.approx([0.1, 0.2, 0.3, 0.4])
+    assert recs[2]["q"][0] is None and recs[2]["tip"][0] is None and recs[1]["q"][0] == 0.0
+    summary = json.loads(cap.err.strip().splitlines()[-1])
+    assert summary["non_finite"] == 1 and summary["samples"] == 4

@@ -32,7 +32,8 @@ bad and late samples (counted, skipped, never fatal): rows the recording format 
 samples; a gap over --max-gap restarts the observer from its current estimate (status
 "reset", warning). A summary line goes to stderr at the end (EOF, end message,
 --idle-timeout, --max-samples or Ctrl-C): samples, skipped, p50/p99/max latency from
-arrival of a sample to its estimate being written [us]; --json prints it as JSON.
+arrival of a sample to its estimate being ready [us]; --json prints it as JSON.
+Exit code 0, or 1 when any estimate was non-finite or diverged, 2 for bad options.
 """
 
 
@@ -121,7 +122,7 @@ def run_live(args) -> int:
     finally:
         source.close()
     print(json.dumps(stats.summary()) if args.json else stats.summary_line(), file=sys.stderr)
-    return 0
+    return 1 if stats.non_finite else 0   # non-finite or diverged estimates never exit 0
 
 
 _REPLAY_DESC = """\

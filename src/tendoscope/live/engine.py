@@ -50,6 +50,7 @@ from tendoscope.live.rows import (
     Layout,
     Limits,
     check_row,
+    finite,
     json_cells,
     parse_message,
 )
@@ -66,6 +67,7 @@ class LiveStats:
     skipped: dict = field(default_factory=lambda: {r: 0 for r in SKIP_REASONS})
     resets: int = 0
     clipped_forces: int = 0
+    non_finite: int = 0
     latency_us: list = field(default_factory=list)
     messages: list = field(default_factory=list)
     started: float = field(default_factory=time.perf_counter)
@@ -81,7 +83,7 @@ class LiveStats:
         lat = self.latency_us
         return {"samples": self.samples, "skipped": self.skipped_total, **{f"skipped_{k}": v for k, v in
                 self.skipped.items()}, "resets": self.resets, "mocap": self.mocap,
-                "clipped_forces": self.clipped_forces,
+                "clipped_forces": self.clipped_forces, "non_finite": self.non_finite,
                 "latency_p50_us": self.percentile(50), "latency_p99_us": self.percentile(99),
                 "latency_max_us": float(max(lat)) if lat else None,
                 "wall_time_s": time.perf_counter() - self.started}
@@ -94,7 +96,9 @@ class LiveStats:
 
         sk = ", ".join(f"{v} {k.replace('_', '-')}" for k, v in self.skipped.items() if v)
         return (f"live: {s['samples']} samples, {s['skipped']} skipped{f' ({sk})' if sk else ''}, "
-                f"{s['resets']} gap resets, {s['mocap']} mocap; latency p50 {us(s['latency_p50_us'])}, "
+                f"{s['resets']} gap resets, {s['mocap']} mocap"
+                + (f", {s['non_finite']} NON-FINITE or diverged estimates" if s["non_finite"] else "")
+                + f"; latency p50 {us(s['latency_p50_us'])}, "
                 f"p99 {us(s['latency_p99_us'])}, max {us(s['latency_max_us'])}")
 
 
@@ -212,6 +216,8 @@ class LiveEstimator:
             rec["load"] = np.asarray(load, dtype=float).tolist()
         self.stats.samples += 1
         self.stats.latency_us.append(lat)
+        if est.status == "diverged" or not (finite(rec["q"]) and finite(rec["qdot"]) and finite(rec["tip"])):
+            self.stats.non_finite += 1
         if self.on_estimate:
             self.on_estimate(rec, est, s)
         return rec
