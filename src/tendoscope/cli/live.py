@@ -144,11 +144,17 @@ def register_replay(subparsers) -> argparse.ArgumentParser:
                    help="time scale: 1 real time (default), 2 twice as fast, 0 as fast as possible")
     p.add_argument("--wait", default="10", metavar="S",
                    help="ZeroMQ: longest wait for a subscriber before sending [s] (default 10)")
+    from tendoscope.cli.experiment import _add_progress
+
+    _add_progress(p)
     return p
 
 
 def run_replay(args) -> int:
+    import os
+
     from tendoscope.cli.common import parse_floats
+    from tendoscope.cli.experiment import _progress
     from tendoscope.experiment.synthetic import example_path
     from tendoscope.live.replay import replay
     from tendoscope.live.transport import parse_address
@@ -157,7 +163,12 @@ def run_replay(args) -> int:
     (speed,) = parse_floats("speed", args.speed, n=1, nonneg=True)
     (wait,) = parse_floats("wait", args.wait, n=1, unit="s", nonneg=True)
     path = example_path("recording") if args.run == "example" else args.run
-    r = replay(path, addr, speed=speed, wait_s=wait)
+    bar = _progress(args, f"replay {os.path.basename(path)}")
+    try:
+        r = replay(path, addr, speed=speed, wait_s=wait, progress=bar)
+    finally:
+        if bar:
+            bar.close()
     if addr.kind != "stdio":
         print(f"replay: {r['messages']} messages in {r['duration_s']:.3f} s "
               f"(at most {r['late_max_s'] * 1e3:.2f} ms behind schedule)", file=sys.stderr)
