@@ -49,13 +49,16 @@ def run_case(model, path, speed):
     from tendoscope.live.rows import Layout
     from tendoscope.live.transport import LineSource
 
-    env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "src"))
-    proc = subprocess.Popen([sys.executable, "-m", "tendoscope", "replay", path, "--speed", str(speed)],
-                            stdout=subprocess.PIPE, text=True, env=env, bufsize=1)
-    src = LineSource(proc.stdout)
-    _, header = read_preamble(src)
+    from tendoscope.experiment.recording import read_table
+
+    header = read_table(path)[1]
     live = LiveEstimator(model, layout=Layout.from_header(header, model.n_a), warn=lambda m: None)
-    live.warmup()
+    live.warmup()   # before the replay starts, as `tendoscope live` does before reading samples
+    env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "src"))
+    proc = subprocess.Popen([sys.executable, "-m", "tendoscope", "replay", path, "--speed", str(speed),
+                             "--no-progress"], stdout=subprocess.PIPE, text=True, env=env, bufsize=1)
+    src = LineSource(proc.stdout)
+    read_preamble(src)
     t_first = a_first = None
     lags = []
     while True:
