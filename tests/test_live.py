@@ -143,9 +143,10 @@ def test_cli_pipe_replay_into_live(short, tmp_path):
              "qdot": [float(v) for v in c[2 + m.n:2 + 2 * m.n]],
              "tip": [float(v) for v in c[2 + 2 * m.n:5 + 2 * m.n]]} for c in rows]
     assert_same(recs, batch(short, m))
-    # an existing output is never clobbered without --overwrite
-    r2 = subprocess.run(cmd, shell=True, env=env, capture_output=True, text=True, timeout=300)
-    assert r2.returncode == 2 and "--overwrite" in r2.stderr.strip().splitlines()[-1]
+    # an existing output is never clobbered without --overwrite (checked before reading)
+    before = out.read_text()
+    assert main(["live", "--robot", ROBOT, "--output", str(out)]) == 2
+    assert out.read_text() == before
 
 
 def test_udp_replay_equals_batch(short, model):

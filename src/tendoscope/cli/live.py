@@ -71,9 +71,12 @@ def register_live(subparsers) -> argparse.ArgumentParser:
 
 def run_live(args) -> int:
     import json
+    import os
 
     from tendoscope.cli.common import parse_floats, parse_int
     from tendoscope.cli.experiment import _basis, estimation_model, observer_options
+    from tendoscope.errors import InputError
+    from tendoscope.fileio import check_output_file
     from tendoscope.live.engine import LiveEstimator, read_preamble, run_stream
     from tendoscope.live.rows import Layout
     from tendoscope.live.transport import open_sink, open_source, parse_address
@@ -82,9 +85,11 @@ def run_live(args) -> int:
     src = parse_address("input", args.input)
     dst = parse_address("output", args.output, files=True)
     if dst.kind == "udp":
-        from tendoscope.errors import InputError
-
         raise InputError("output", args.output, "'-', zmq+tcp://HOST:PORT or a .csv file")
+    if dst.kind == "file":   # before any reading: never clobber, fail fast
+        if os.path.exists(dst.path) and not args.overwrite:
+            raise InputError("output", dst.path, "a new file (it exists; --overwrite to replace it)")
+        check_output_file(dst.path, "output")
     robot = resolve_robot(args.robot)
     basis = _basis("basis", args.basis)
     opts = observer_options(args)
