@@ -10,6 +10,7 @@ import socket
 import subprocess
 import sys
 import threading
+import time
 import warnings
 
 import numpy as np
@@ -143,6 +144,12 @@ def test_cli_pipe_replay_into_live(short, tmp_path):
              "qdot": [float(v) for v in c[2 + m.n:2 + 2 * m.n]],
              "tip": [float(v) for v in c[2 + 2 * m.n:5 + 2 * m.n]]} for c in rows]
     assert_same(recs, batch(short, m))
+    # the live CSV is an estimates file for `tendoscope view`
+    from tendoscope.experiment.evaluation import read_estimates
+
+    meta, t, q, _, status = read_estimates(out)
+    assert meta["basis"] == BASIS and status[0] == "ok"
+    np.testing.assert_array_equal(q, [r["q"] for r in recs])
     # an existing output is never clobbered without --overwrite (checked before reading)
     before = out.read_text()
     assert main(["live", "--robot", ROBOT, "--output", str(out)]) == 2
@@ -344,3 +351,36 @@ def test_registered_estimator_plugs_in_with_loads_and_non_finite_exits_1(monkeyp
     assert recs[2]["q"][0] is None and recs[2]["tip"][0] is None and recs[1]["q"][0] == 0.0
     summary = json.loads(cap.err.strip().splitlines()[-1])
     assert summary["non_finite"] == 1 and summary["samples"] == 4
+
+
+def test_ctrl_c_prints_the_summary(tmp_path):
+    """SIGINT while waiting on a UDP socket: the run ends cleanly with the summary line."""
+    import select
+    import signal
+
+    port = free_port()
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    proc = subprocess.Popen([sys.executable, "-m", "tendoscope", "live", "--robot", "prototype",
+                             "--input", f"udp://127.0.0.1:{port}"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, env=env, bufsize=0)
+    out = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    data = b""
+    try:
+        k = 0
+        deadline = time.monotonic() + 120
+        while data.count(b"\n") < 3 and time.monotonic() < deadline:   # until it is up and estimating
+            out.sendto(msg(0.01 * k).encode(), ("127.0.0.1", port))
+            k += 1
+            if select.select([proc.stdout], [], [], 0.2)[0]:
+                data += os.read(proc.stdout.fileno(), 65536)
+        assert data.count(b"\n") >= 3
+        proc.send_signal(signal.SIGINT)
+        rest, err = proc.communicate(timeout=30)
+        err = err.decode()
+    finally:
+        out.close()
+        if proc.poll() is None:
+            proc.kill()
+    n = (data + rest).count(b"\n")
+    assert proc.returncode == 0, err
+    assert f"live: {n} samples, 0 skipped" in err.strip().splitlines()[-1]

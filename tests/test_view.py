@@ -187,3 +187,23 @@ def test_live_view_follows_the_estimates(monkeypatch):
         np.testing.assert_allclose(np.asarray(view.tip.position), view.geom.centre_line(view.q)[-1], atol=1e-6)
     finally:
         view.close()
+
+
+def test_view_cli_serves_a_recording_and_an_estimates_file(tmp_path, capsys):
+    pytest.importorskip("viser")
+    from tendoscope.cli import main
+    from tendoscope.experiment.synthetic import example_path
+
+    lines = open(example_path("recording")).read().splitlines()
+    head = [i for i, s in enumerate(lines) if not s.startswith("#")][0]
+    rec = tmp_path / "rec.csv"
+    rec.write_text("\n".join(lines[:head + 1 + 90]) + "\n")
+    robot = example_path("identified")
+    assert main(["view", str(rec), "--robot", robot, "--port", "0", "--duration", "0"]) == 0
+    assert "view of" in capsys.readouterr().err
+    est = tmp_path / "est.csv"
+    assert main(["estimate", str(rec), "--robot", robot, "--out", str(est)]) == 0
+    assert main(["view", str(est), "--robot", robot, "--recording", str(rec), "--port", "0",
+                 "--duration", "0"]) == 0
+    assert main(["view", str(est), "--robot", robot, "--basis", "ky=2", "--port", "0"]) == 2
+    assert "basis" in capsys.readouterr().err.strip().splitlines()[-1]

@@ -63,8 +63,8 @@ def register_live(subparsers) -> argparse.ArgumentParser:
                    help="stop after S seconds without a message [s] (default: wait for ever)")
     p.add_argument("--max-samples", metavar="N", help="stop after N estimates")
     p.add_argument("--view", nargs="?", const="8080", default=None, metavar="PORT",
-                   help="serve a live 3D view in the browser at http://127.0.0.1:PORT (default 8080; "
-                        "needs the 'viewer' extra)")
+                   help="serve a live 3D view in the browser at http://127.0.0.1:PORT (default 8080, 0: any "
+                        "free port; needs the 'viewer' extra)")
     p.add_argument("--json", action="store_true", help="print the end summary as one JSON object on stderr")
     return p
 
@@ -113,7 +113,7 @@ def run_live(args) -> int:
         if args.view is not None:
             from tendoscope.view.scene import LiveView
 
-            viewer = LiveView(model, port=parse_int("view", args.view, minimum=1))
+            viewer = LiveView(model, port=parse_int("view", args.view, minimum=0))
             viewer.attach(live)
             print(f"tendoscope: live view at {viewer.url}", file=sys.stderr)
         sink = open_sink(dst, overwrite=args.overwrite)

@@ -210,7 +210,7 @@ class LiveEstimator:
         tip = est.tip_position()
         lat = (time.perf_counter() - arrival) * 1e6
         rec = {"t": est.t, "q": est.q.tolist(), "qdot": est.qdot.tolist(), "tip": tip.tolist(),
-               "status": status or est.status, "latency_us": lat}
+               "status": status or est.status, "latency_us": round(lat, 1)}
         load = getattr(est, "load", None)
         if load is not None:
             rec["load"] = np.asarray(load, dtype=float).tolist()
