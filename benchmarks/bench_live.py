@@ -45,11 +45,10 @@ def shorten(src, dst, seconds):
 
 
 def run_case(model, path, speed):
+    from tendoscope.experiment.recording import read_table
     from tendoscope.live.engine import LiveEstimator, read_preamble
     from tendoscope.live.rows import Layout
     from tendoscope.live.transport import LineSource
-
-    from tendoscope.experiment.recording import read_table
 
     header = read_table(path)[1]
     live = LiveEstimator(model, layout=Layout.from_header(header, model.n_a), warn=lambda m: None)

@@ -6,7 +6,7 @@ Writes, from the first DURATION seconds of tendoscope's example recording
 (``tendoscope/data/example_recording.csv``), files laid out as a lab's DAQ might write
 them (not tendoscope's own layout, so that they show ``--map``):
 
-``example.mcap`` (ROS 2, CDR; message definitions inline below)
+``example.mcap`` (ROS 2, CDR; message definitions inline in tendoscope.experiment.bags)
     ``/daq/tendon_length``   std_msgs/Float64MultiArray, data = [y1] [m], log time = t
     ``/daq/tendon_tension``  std_msgs/Float64MultiArray, data = [T1] [N] (T = -u >= 0), log time = t
     ``/vicon/tip``           geometry_msgs/PointStamped, point = tip [m], header stamp = log time = t
@@ -32,22 +32,16 @@ import h5py
 import numpy as np
 from mcap_ros2.writer import Writer
 
+from tendoscope.experiment.bags import FLOAT64_MULTI_ARRAY_DEF, POINT_STAMPED_DEF
 from tendoscope.experiment.recording import load_recording
 from tendoscope.experiment.synthetic import example_path
 
 DURATION = 5.0
 """[s] length of the example excerpt."""
 
-SEP = "=" * 80 + "\n"
-FLOAT64_MULTI_ARRAY = (
-    "std_msgs/MultiArrayLayout layout\nfloat64[] data\n" + SEP
-    + "MSG: std_msgs/MultiArrayLayout\nstd_msgs/MultiArrayDimension[] dim\nuint32 data_offset\n" + SEP
-    + "MSG: std_msgs/MultiArrayDimension\nstring label\nuint32 size\nuint32 stride\n")
-POINT_STAMPED = (
-    "std_msgs/Header header\ngeometry_msgs/Point point\n" + SEP
-    + "MSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n" + SEP
-    + "MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n" + SEP
-    + "MSG: geometry_msgs/Point\nfloat64 x\nfloat64 y\nfloat64 z\n")
+# the ROS 2 message definitions, inline (the text of the bag's schema records)
+FLOAT64_MULTI_ARRAY = FLOAT64_MULTI_ARRAY_DEF
+POINT_STAMPED = POINT_STAMPED_DEF
 
 
 def excerpt():

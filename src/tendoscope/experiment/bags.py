@@ -89,13 +89,17 @@ MARKER_TOPIC = "/mocap/marker{i}"
 _ROLE = re.compile(r"^(y|u|T|tip|m\d+)$")
 _H5_ROLES = ("t", "y", "u", "T", "mocap_t", "tip")
 
-# ROS 2 message definitions (inline, as in a bag's schema records)
+# ROS 2 message definitions (inline, as in a bag's schema records: no ROS install needed)
 _HEADER_DEF = "builtin_interfaces/Time stamp\nstring frame_id\n"
 _TIME_DEF = "int32 sec\nuint32 nanosec\n"
 _SEP = "=" * 80 + "\n"
 JOINT_STATE_DEF = ("std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\n"
                    "float64[] effort\n" + _SEP + "MSG: std_msgs/Header\n" + _HEADER_DEF + _SEP
                    + "MSG: builtin_interfaces/Time\n" + _TIME_DEF)
+FLOAT64_MULTI_ARRAY_DEF = (
+    "std_msgs/MultiArrayLayout layout\nfloat64[] data\n" + _SEP
+    + "MSG: std_msgs/MultiArrayLayout\nstd_msgs/MultiArrayDimension[] dim\nuint32 data_offset\n" + _SEP
+    + "MSG: std_msgs/MultiArrayDimension\nstring label\nuint32 size\nuint32 stride\n")
 POINT_STAMPED_DEF = ("std_msgs/Header header\ngeometry_msgs/Point point\n" + _SEP + "MSG: std_msgs/Header\n"
                      + _HEADER_DEF + _SEP + "MSG: builtin_interfaces/Time\n" + _TIME_DEF + _SEP
                      + "MSG: geometry_msgs/Point\nfloat64 x\nfloat64 y\nfloat64 z\n")
