@@ -354,7 +354,8 @@ def test_registered_estimator_plugs_in_with_loads_and_non_finite_exits_1(monkeyp
 
 
 def test_ctrl_c_prints_the_summary(tmp_path):
-    """SIGINT while waiting on a UDP socket: the run ends cleanly with the summary line."""
+    """SIGINT while waiting on a UDP socket (in a process started with SIGINT ignored, as a
+    background job is): the run ends cleanly with the summary line."""
     import select
     import signal
 
@@ -362,7 +363,8 @@ def test_ctrl_c_prints_the_summary(tmp_path):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
     proc = subprocess.Popen([sys.executable, "-m", "tendoscope", "live", "--robot", "prototype",
                              "--input", f"udp://127.0.0.1:{port}"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, env=env, bufsize=0)
+                            stderr=subprocess.PIPE, env=env, bufsize=0,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))  # as a background job
     out = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     data = b""
     try:

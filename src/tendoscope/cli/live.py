@@ -70,16 +70,13 @@ def register_live(subparsers) -> argparse.ArgumentParser:
 
 
 def run_live(args) -> int:
-    import json
     import os
 
     from tendoscope.cli.common import parse_floats, parse_int
-    from tendoscope.cli.experiment import _basis, estimation_model, observer_options
+    from tendoscope.cli.experiment import _basis, observer_options
     from tendoscope.errors import InputError
     from tendoscope.fileio import check_output_file
-    from tendoscope.live.engine import LiveEstimator, read_preamble, run_stream
-    from tendoscope.live.rows import Layout
-    from tendoscope.live.transport import open_sink, open_source, parse_address
+    from tendoscope.live.transport import parse_address
     from tendoscope.model.robotfile import resolve_robot
 
     src = parse_address("input", args.input)
@@ -97,6 +94,22 @@ def run_live(args) -> int:
     idle = None if args.idle_timeout is None else parse_floats("idle_timeout", args.idle_timeout, n=1,
                                                                unit="s", nonneg=True)[0]
     nmax = None if args.max_samples is None else parse_int("max_samples", args.max_samples, minimum=1)
+    restore = _stop_on_signals()
+    try:
+        return _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax)
+    finally:
+        restore()
+
+
+def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax) -> int:
+    import json
+
+    from tendoscope.cli.common import parse_int
+    from tendoscope.cli.experiment import estimation_model
+    from tendoscope.live.engine import LiveEstimator, read_preamble, run_stream
+    from tendoscope.live.rows import Layout
+    from tendoscope.live.transport import open_sink, open_source
+
     source = open_source(src)
     try:
         layout, gravity = None, None
@@ -128,6 +141,28 @@ def run_live(args) -> int:
         source.close()
     print(json.dumps(stats.summary()) if args.json else stats.summary_line(), file=sys.stderr)
     return 1 if stats.non_finite else 0   # non-finite or diverged estimates never exit 0
+
+
+def _stop_on_signals() -> None:
+    """Ctrl-C (SIGINT) and SIGTERM end the run with the summary line, even when the process
+    was started with SIGINT ignored (a background job); returns the function that puts the
+    previous handlers back."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def restore():
+        for s, h in old.items():
+            signal.signal(s, h)
+
+    return restore
 
 
 _REPLAY_DESC = """\
