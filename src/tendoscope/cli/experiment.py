@@ -131,7 +131,7 @@ def observer_options(args) -> dict:
     :func:`add_observer_arguments`' options."""
     from tendoscope.cli.common import parse_floats, parse_int
 
-    (alpha,) = parse_floats("alpha", args.alpha, n=1, unit="1/s", nonneg=True)
+    (alpha,) = parse_floats("alpha", args.alpha, n=1, unit="1/s")  # range: RiccatiSolver
     return {"Q": _weights("Q", args.Q), "R": _weights("R", args.R, "m"), "alpha": alpha,
             "x0": args.x0, "substeps": parse_int("substeps", args.substeps, minimum=1),
             "estimator": args.estimator}
