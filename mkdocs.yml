@@ -21,6 +21,7 @@ nav:
       - Simulation: api/simulation.md
       - Estimation: api/estimation.md
       - Experiment: api/experiment.md
+      - Live and view: api/live.md
       - Studies: api/studies.md
 plugins:
   - search
