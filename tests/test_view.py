@@ -118,12 +118,15 @@ def test_view_in_a_real_browser(tmp_path):
         rec = load_recording(p, 1, robot_length=robot.rod.L)
     model = GVSModel(robot, "ky=3,ex=0", Loads(gravity=rec.gravity))
     rep = estimate_recording(rec, model)
-    view = RunView(model, rep.t, rep.q, rep.status, rec.truth_t, rec.truth_tip, port=0)
+    view = RunView(model, rep.t, rep.q, rep.status, rec.truth_t, rec.truth_tip, port=0,
+                   marker_t=rec.mocap_t, markers=rec.markers)
     try:
         # the server's scene state: every drawn node is registered and holds the rod
         nodes = view.server.scene._handle_from_node_name
-        for name in ("/rod/centre_line", "/rod/tube", "/rod/tendon1", "/estimate/tip", "/mocap/tip"):
+        for name in ("/rod/centre_line", "/rod/tube", "/rod/tendon1", "/estimate/tip", "/mocap/tip",
+                     "/mocap/markers"):
             assert name in nodes, name
+        assert np.asarray(view.markers.points).shape == (2, 3)   # the example's two markers
         verts = np.asarray(view.tube.vertices)
         assert verts.shape == (len(view.geom.X) * view.geom.sides, 3)
         assert verts[:, 0].max() > 0.8 * model.L and verts[:, 0].min() < 0.01 * model.L

@@ -7,7 +7,7 @@ import sys
 
 _DESC = """\
 Show a finished run in 3D in the browser: the estimated centre line and tube, the tendon
-paths and the motion-capture tip, with a time slider and a play checkbox. RUN is either an
+paths and the motion-capture tip and markers, with a time slider and a play checkbox. RUN is either an
 estimates file (`tendoscope estimate --out FILE.csv` or `tendoscope live --output
 FILE.csv`: the basis is read from its '# basis:' comment unless --basis is given), or a
 recording (estimated on the fly with the observer of `tendoscope estimate`, whose options
@@ -92,7 +92,8 @@ def run(args) -> int:
         report = estimate_recording(rec, model, **observer_options(args))
         t, q, status = report.t, report.q, report.status
     tt, tip = (rec.truth_t, rec.truth_tip) if rec is not None else (None, None)
-    view = RunView(model, t, q, status, tt, tip, port=port, host=args.host)
+    mt, mk = (rec.mocap_t, rec.markers) if rec is not None else (None, None)
+    view = RunView(model, t, q, status, tt, tip, port=port, host=args.host, marker_t=mt, markers=mk)
     print(f"tendoscope: view of {path} at {view.url} (Ctrl-C to stop)", file=sys.stderr)
     try:
         end = None if duration is None else time.monotonic() + duration

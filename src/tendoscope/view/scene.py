@@ -6,6 +6,7 @@ Scene nodes (spatial frame, metres; +z up, the rod's rest axis along +x):
 ``/rod/tube``          a tube of the rod's radius ``r(X)`` around it (semi-transparent)
 ``/rod/tendon<k>``     the path of tendon ``k`` (1-based)
 ``/mocap/tip``         the motion-capture tip, when the run has one (a small sphere)
+``/mocap/markers``     the motion-capture markers along the rod, when the run has them
 ``/estimate/tip``      the estimated tip (a small sphere)
 
 GUI: the time [s] and status; for a finished run (:class:`RunView`) a time slider and a
@@ -25,6 +26,9 @@ from tendoscope.view.geometry import RodGeometry, segments
 
 LIVE_REDRAW_HZ = 30.0
 """Largest redraw rate of the live view [Hz]."""
+
+TRUTH_WINDOW = 0.05
+"""[s] a measured tip or marker is shown with an estimate this close in time."""
 
 ROD_COLOR = (90, 160, 230)
 LINE_COLOR = (20, 40, 120)
@@ -83,6 +87,7 @@ class RodScene:
         self.tip = sc.add_icosphere("/estimate/tip", radius=0.015 * L, color=TIP_COLOR,
                                     position=tuple(poses[1][-1]))
         self.mocap = None
+        self.markers = None
         gui = self.server.gui
         gui.add_markdown(f"**{title}**: {model.robot.name}, basis `{model.basis.spec}` ({model.n} DoF)")
         self.time_text = gui.add_text("time [s]", initial_value="-", disabled=True)
@@ -122,11 +127,28 @@ class RodScene:
             if ok:
                 self.mocap.position = tuple(float(v) for v in tip)
 
+    def show_markers(self, points) -> None:
+        """Draw measured marker positions ``(k, 3)`` [m] (rows with NaN are not drawn)."""
+        with self.lock:
+            p = np.asarray(points, dtype=float).reshape(-1, 3)
+            p = p[np.all(np.isfinite(p), axis=1)]
+            if self.markers is None:
+                if not len(p):
+                    return
+                self.markers = self.server.scene.add_point_cloud(
+                    "/mocap/markers", p.astype(np.float32), MOCAP_COLOR, point_size=0.02 * self.model.L,
+                    point_shape="circle")
+            self.markers.visible = bool(len(p))
+            if len(p):
+                self.markers.points = p.astype(np.float32)
+                self.markers.colors = np.tile(np.array(MOCAP_COLOR, dtype=np.uint8), (len(p), 1))
+
     def node_names(self) -> list[str]:
         """Names of the drawn scene nodes (for checks)."""
         names = ["/rod/centre_line", "/rod/tube", "/estimate/tip"] + [f"/rod/tendon{k + 1}"
                                                                        for k in range(len(self.tendons))]
-        return names + (["/mocap/tip"] if self.mocap is not None else [])
+        return names + (["/mocap/tip"] if self.mocap is not None else []) + \
+            (["/mocap/markers"] if self.markers is not None else [])
 
     def close(self) -> None:
         import contextlib
@@ -160,18 +182,21 @@ class LiveView(RodScene):
 
 class RunView(RodScene):
     """A finished run: estimates ``t`` (K,) [s], ``q`` (K, n), ``status`` (K,), optional
-    measured tip ``truth_t`` (M,), ``truth_tip`` (M, 3) [m]; a time slider picks the sample
-    shown (the measured tip shown is the nearest one in time, within 50 ms), and the play
-    checkbox plays the run in real time."""
+    measured tip ``truth_t`` (M,), ``truth_tip`` (M, 3) [m] and markers ``marker_t`` (M',),
+    ``markers`` (M', n_markers, 3) [m]; a time slider picks the sample shown (the measured
+    tip and markers shown are the nearest in time, within :data:`TRUTH_WINDOW`), and the
+    play checkbox plays the run in real time."""
 
     def __init__(self, model, t, q, status=None, truth_t=None, truth_tip=None, port: int = 8080,
-                 host: str = "127.0.0.1", title: str = "tendoscope view"):
+                 host: str = "127.0.0.1", title: str = "tendoscope view", marker_t=None, markers=None):
         super().__init__(model, port, host, title=title)
         self.t = np.asarray(t, dtype=float)
         self.qs = np.asarray(q, dtype=float).reshape(len(self.t), model.n)
         self.status = ["ok"] * len(self.t) if status is None else list(status)
         self.truth_t = np.zeros(0) if truth_t is None else np.asarray(truth_t, dtype=float)
         self.truth_tip = np.zeros((0, 3)) if truth_tip is None else np.asarray(truth_tip, dtype=float)
+        self.marker_t = np.zeros(0) if marker_t is None or markers is None else np.asarray(marker_t, dtype=float)
+        self.marker_pos = None if markers is None else np.asarray(markers, dtype=float).reshape(len(self.marker_t), -1, 3)
         gui = self.server.gui
         K = len(self.t)
         self.slider = gui.add_slider("sample", min=0, max=max(K - 1, 1), step=1, initial_value=0)
@@ -195,7 +220,11 @@ class RunView(RodScene):
         self.show(self.qs[k], self.t[k], self.status[k])
         if len(self.truth_t):
             j = int(np.argmin(np.abs(self.truth_t - self.t[k])))
-            self.show_mocap(self.truth_tip[j] if abs(self.truth_t[j] - self.t[k]) <= 0.05 else None)
+            self.show_mocap(self.truth_tip[j] if abs(self.truth_t[j] - self.t[k]) <= TRUTH_WINDOW else None)
+        if len(self.marker_t) and self.marker_pos.shape[1]:
+            j = int(np.argmin(np.abs(self.marker_t - self.t[k])))
+            near = abs(self.marker_t[j] - self.t[k]) <= TRUTH_WINDOW
+            self.show_markers(self.marker_pos[j] if near else np.zeros((0, 3)))
 
     def _play_loop(self):
         while not self._stop.wait(1.0 / LIVE_REDRAW_HZ):
