@@ -2,15 +2,46 @@
 
 A file is written to a temporary file in the same directory and then moved over the target
 with :func:`os.replace`, so a reader never sees a half-written file and the old file stays
-intact when anything fails. Directories are never created.
+intact when anything fails (including Ctrl-C / SIGTERM: the temporary file is removed).
+Directories are never created.
+
+What may be written (:func:`check_output_file`):
+
+- a new path in an existing, writable directory, or an existing *regular* file;
+- never a directory, device node (``/dev/null``, ``/dev/stdout``), FIFO or socket;
+- a **symlink** is followed: its final target (which must itself be a regular file or a
+  new path) is replaced atomically and the link stays a link to it;
+- a **read-only** existing file (no write permission bit set, or not writable by this
+  user; also for root) is refused unless writing is forced (``--force`` on the command
+  line, :func:`forcing` in Python); a forced write keeps the file's permissions;
+- nothing under ``/dev``, ``/proc`` or ``/sys`` (``/dev/stdout`` is never replaced).
 """
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import os
+import stat
 import tempfile
 
 from tendoscope.errors import InputError
+
+_SPECIAL_DIRS = ("/dev/", "/proc/", "/sys/")
+"""Output paths under these are refused even when they resolve to a regular file
+(``/dev/stdout`` redirected to a file, ``/proc/self/fd/N``)."""
+
+_FORCE: contextvars.ContextVar[bool] = contextvars.ContextVar("tendoscope_force", default=False)
+
+
+@contextlib.contextmanager
+def forcing(force: bool = True):
+    """Within this block, :func:`atomic_write` may replace read-only files (``--force``)."""
+    token = _FORCE.set(bool(force))
+    try:
+        yield
+    finally:
+        _FORCE.reset(token)
 
 
 def _file_mode(path) -> int:
@@ -23,37 +54,85 @@ def _file_mode(path) -> int:
         return 0o666 & ~mask
 
 
-def check_output_file(path, field: str = "output file") -> str:
-    """``path`` if a file can be created there: its directory exists (and is a directory)
-    and ``path`` itself is not a directory; :class:`InputError` naming ``field`` otherwise.
-    Directories are never created."""
+def _kind(mode: int) -> str:
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a FIFO"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def check_output_file(path, field: str = "output file", force: bool | None = None) -> str:
+    """The path to write for output ``path``: ``path`` itself, or the final target of a
+    symlink. It must be a new path in an existing, writable directory or an existing regular
+    file (writable, unless ``force``; default: :func:`forcing` in effect). Anything else --
+    a directory, device, FIFO, socket, missing or read-only directory -- raises
+    :class:`InputError` naming ``field``. Directories are never created."""
     p = os.fspath(path)
-    d = os.path.dirname(os.path.abspath(p))
-    if not os.path.isdir(d) or os.path.isdir(p):
-        raise InputError(field, p, "a file path in an existing directory")
-    return p
+    if p == "":
+        raise InputError(field, p, "a file path")
+    force = _FORCE.get() if force is None else force
+    target = os.path.realpath(p) if os.path.islink(p) else p
+    try:
+        st = os.stat(target)
+    except FileNotFoundError:
+        st = None
+    except OSError as e:
+        raise InputError(field, p, f"a file path that can be written ({e.strerror})") from None
+    via = f" (symlink to {target})" if target != p else ""
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        raise InputError(field, p, f"a regular file or a new path, not {_kind(st.st_mode)}{via}")
+    for q in {os.path.abspath(p), target}:
+        if q.startswith(_SPECIAL_DIRS):
+            raise InputError(field, p, f"a regular file or a new path, not a device or process file{via}")
+    d = os.path.dirname(os.path.abspath(target))
+    if not os.path.isdir(d):
+        raise InputError(field, p, f"a file path in an existing directory{via}")
+    if not os.access(d, os.W_OK | os.X_OK):
+        raise InputError(field, p, f"a file path in a writable directory{via}")
+    if st is not None and not force and (not st.st_mode & 0o222 or not os.access(target, os.W_OK)):
+        raise InputError(field, p, f"a writable file (it is read-only{via}; --force replaces it)")
+    return target
 
 
-def atomic_write(path, write, suffix: str = ".tmp") -> str:
+def check_distinct_outputs(paths: dict[str, str | None], inputs: dict[str, str | None] | None = None) -> None:
+    """:class:`InputError` if two outputs (``{field: path}``, ``None`` = not asked for), or
+    an output and an input file, are the same file (compared after following symlinks)."""
+    seen: dict[str, str] = {}
+    for field, p in (inputs or {}).items():
+        if p is not None and os.path.exists(p):
+            seen[os.path.realpath(p)] = field
+    for field, p in paths.items():
+        if p is None:
+            continue
+        key = os.path.realpath(p)
+        if key in seen:
+            raise InputError(field, p, f"a different file from {seen[key]} (the same path was given twice)")
+        seen[key] = field
+
+
+def atomic_write(path, write, suffix: str = ".tmp", field: str = "output file") -> str:
     """Create ``path`` atomically: ``write(tmp_path)`` fills a temporary file in the same
-    directory, which then replaces ``path`` with :func:`os.replace` (the old file, if any,
-    stays intact when anything fails). Returns the path. The directory must exist
-    (:func:`check_output_file`: :class:`InputError` otherwise; none is created)."""
-    p = check_output_file(path)
-    d = os.path.dirname(os.path.abspath(p))
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(p) + ".", suffix=suffix, dir=d)
+    directory, which then replaces the target with :func:`os.replace` (the old file, if any,
+    stays intact when anything fails, and the temporary file is removed). The target is
+    checked with :func:`check_output_file` (a symlink's target is written). Returns
+    ``path``."""
+    target = check_output_file(path, field)
+    d = os.path.dirname(os.path.abspath(target))
+    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(target) + ".", suffix=suffix, dir=d)
     os.close(fd)
     try:
         write(tmp)
-        os.chmod(tmp, _file_mode(p))
-        os.replace(tmp, p)
+        os.chmod(tmp, _file_mode(target))
+        os.replace(tmp, target)
     except BaseException:
         try:
             os.unlink(tmp)
         except OSError:
             pass
         raise
-    return p
+    return os.fspath(path)
 
 
 def atomic_write_text(path, text: str) -> None:

@@ -5,7 +5,9 @@ tendoscope`` is the same. Run ``tendoscope <command> --help`` for units and fram
 
 Exit codes: 0 success; 2 for every user mistake (one line ``tendoscope: error: <field>:
 got <value>, expected <...>`` on stderr, never a traceback) and for a numerical solve
-that did not converge.
+that did not converge; 130 when interrupted (Ctrl-C or SIGTERM: one line
+``tendoscope: interrupted``; an output file being written is left as it was and no
+temporary file remains).
 
 Adding a subcommand
 -------------------
@@ -92,8 +94,20 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as e:  # argparse: --help (0) or a usage error (2)
         return e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
+    import signal
+
+    from tendoscope.fileio import forcing
+
+    def _terminate(signum, frame):  # SIGTERM -> the same clean stop as Ctrl-C
+        raise KeyboardInterrupt
+
+    old_term = signal.signal(signal.SIGTERM, _terminate) if _main_thread() else None
     try:
-        return int(args._run(args))
+        with forcing(bool(getattr(args, "force", False))):
+            return int(args._run(args))
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except TendoscopeError as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2
@@ -106,6 +120,19 @@ def main(argv: list[str] | None = None) -> int:
         where = f"{e.filename}: " if getattr(e, "filename", None) else ""
         print(f"{PROG}: error: {where}{e.strerror or e}", file=sys.stderr)
         return 2
+    finally:
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
+
+
+EXIT_INTERRUPTED = 130
+"""Exit code after Ctrl-C or SIGTERM (128 + SIGINT, the shell convention)."""
+
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
 
 
 if __name__ == "__main__":

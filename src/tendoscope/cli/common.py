@@ -75,17 +75,35 @@ def parse_floats(field: str, text: str, n: int | None = None, unit: str | tuple[
 
 
 def check_output_path(field: str, path: str | None) -> None:
-    """Raise :class:`InputError` unless ``path`` (if given) can be created as a file in an
-    existing, writable directory. Call it before a long run, not after it."""
-    import os
-
+    """Raise :class:`InputError` unless ``path`` (if given) can be written as a file: a new
+    path in an existing, writable directory or a regular file (a symlink's target; a
+    read-only file only with ``--force``); never a directory, device or FIFO (see
+    :mod:`tendoscope.fileio`). Call it before a long run, not after it."""
     if path is None:
         return
     from tendoscope.fileio import check_output_file
 
     check_output_file(path, field)
-    if not os.access(os.path.dirname(os.path.abspath(path)), os.W_OK):
-        raise InputError(field, path, "a file path in a writable directory")
+
+
+def check_outputs(args, fields: tuple[str, ...] = ("out", "plot"), inputs: dict | None = None) -> None:
+    """:func:`check_output_path` for each output option of ``args`` named in ``fields``, and
+    no two of them (or an output and an input file of ``inputs``, ``{field: path}``) the
+    same file."""
+    from tendoscope.fileio import check_distinct_outputs
+
+    paths = {f: getattr(args, f, None) for f in fields}
+    for f, p in paths.items():
+        check_output_path(f, p)
+    check_distinct_outputs(paths, inputs)
+
+
+FORCE_HELP = "replace an existing read-only output file (default: refuse it)"
+
+
+def add_force_argument(p: argparse.ArgumentParser) -> None:
+    """``--force``: output files may replace read-only files (:func:`tendoscope.fileio.forcing`)."""
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
 
 
 def parse_int(field: str, text: str, minimum: int | None = None) -> int:

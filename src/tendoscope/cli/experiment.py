@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import os
 
+from tendoscope.cli.common import add_force_argument
 from tendoscope.errors import InputError
 
 EXAMPLE = "example"
@@ -111,6 +112,7 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="FILE", help="write per-sample estimates (CSV) to FILE")
     p.add_argument("--plot", metavar="FILE",
                    help="write a PNG: actuator readings, tip x/z vs measured, tip error, shapes")
+    add_force_argument(p)
     p.add_argument("--json", action="store_true",
                    help="print one JSON object (samples, skipped_samples, mean_tip_error_m, "
                         "rms_tip_error_m, max_tip_error_m, convergence_time_s, real_time_ratio, ...)")
@@ -155,7 +157,7 @@ def _estimate_robot(args):
 def run_estimate(args) -> int:
     import warnings
 
-    from tendoscope.cli.common import check_output_path, parse_floats, parse_int, print_json
+    from tendoscope.cli.common import check_outputs, parse_floats, parse_int, print_json
     from tendoscope.experiment.evaluation import estimate_recording, format_report, write_estimates
     from tendoscope.experiment.recording import RecordingWarning, load_recording
     from tendoscope.experiment.synthetic import example_path
@@ -163,12 +165,12 @@ def run_estimate(args) -> int:
     from tendoscope.model.robotfile import resolve_robot
     from tendoscope.setups.prototype import PROTOTYPE_GRAVITY
 
-    check_output_path("out", args.out)      # before the long run, not after it
-    check_output_path("plot", args.plot)
     robot_src, note = _estimate_robot(args)
+    path = example_path("recording") if args.run == EXAMPLE else args.run
+    # before the long run, not after it; never over an input file
+    check_outputs(args, ("out", "plot"), {"RUN": path, "robot": robot_src})
     robot = resolve_robot(robot_src)
     basis = _basis("basis", args.basis)
-    path = example_path("recording") if args.run == EXAMPLE else args.run
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RecordingWarning)  # reported in the output instead
         rec = load_recording(path, robot.n_tendons, robot_length=robot.rod.L)
@@ -246,6 +248,7 @@ def register_identify(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--initial", metavar="K=V,...",
                    help="starting values, e.g. E=1e6,rho=1000,mu=0.05,eta=1000 (these are the defaults)")
     p.add_argument("--out", metavar="FILE", help="write the fitted robot as a .toml robot file")
+    add_force_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object with every fit")
     _add_progress(p)
     return p
@@ -270,12 +273,14 @@ def _parse_initial(text):
 def run_identify(args) -> int:
     import json
 
-    from tendoscope.cli.common import check_output_path, print_json
+    from tendoscope.cli.common import check_outputs, print_json
     from tendoscope.experiment.identify import identify, load_identification
     from tendoscope.experiment.synthetic import example_path
     from tendoscope.model.robotfile import resolve_robot, save_robot
 
-    check_output_path("out", args.out)      # before the fits, not after them
+    # before the fits, not after them; never over an input file
+    check_outputs(args, ("out",), {"robot": args.robot, "weights": args.weights,
+                                   "tensions": args.tensions, "free": args.free})
     robot = resolve_robot(args.robot)
     basis = _basis("basis", args.basis)
     dynamic_basis = _basis("dynamic-basis", args.dynamic_basis)
@@ -347,6 +352,7 @@ def register_example(subparsers) -> argparse.ArgumentParser:
     g.add_argument("out_dir", metavar="OUT_DIR")
     g.add_argument("--seed", default="0", metavar="N", help="random seed (default 0)")
     g.add_argument("--duration", default="35", metavar="S", help="recording length [s] (default 35)")
+    add_force_argument(g)
     _add_progress(g)
     sub.add_parser("list", help="print the shipped example files")
     return p

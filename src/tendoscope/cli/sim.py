@@ -6,8 +6,9 @@ import argparse
 
 from tendoscope.cli.common import (
     FRAMES_HELP,
+    add_force_argument,
     add_model_arguments,
-    check_output_path,
+    check_outputs,
     model_from_args,
     parse_floats,
     print_json,
@@ -46,6 +47,7 @@ def register_simulate(sub):
     p.add_argument("--dt-out", default="0.01", metavar="S", help="output interval [s] (default 0.01)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE.png", help="write a figure")
+    add_force_argument(p)
     p.add_argument("--progress", action="store_true", help="show a progress bar even if stderr is not a terminal")
     return p
 
@@ -64,7 +66,7 @@ def run_simulate(args) -> int:
         raise InputError("duration", duration, "a simulated time > 0 [s]")
     if not 0 < dt_out <= duration:
         raise InputError("dt_out", dt_out, f"an output interval in (0, {duration}] s")
-    check_output_path("plot", args.plot)
+    check_outputs(args, ("plot",))
     opts = {}
     if args.integrator == "rk4":
         (opts["dt"],) = parse_floats("dt", args.dt, n=1, unit="s")
@@ -81,9 +83,11 @@ def run_simulate(args) -> int:
     wave = parse_input(args.input, model.n_a)
     q0 = solve_statics(model, np.zeros(model.n_a), raise_on_fail=True).q
     bar = ProgressBar("simulate", force=args.progress)
-    sim = simulate(model, duration, wave, x0=np.r_[q0, 0 * q0], integrator=args.integrator,
-                   dt_out=dt_out, progress=bar, **opts)
-    bar.close()
+    try:
+        sim = simulate(model, duration, wave, x0=np.r_[q0, 0 * q0], integrator=args.integrator,
+                       dt_out=dt_out, progress=bar, **opts)
+    finally:
+        bar.close()
     if args.plot:
         from tendoscope.plots.figures import plot_simulation
 
@@ -197,6 +201,7 @@ def register_reproduce(sub):
     p.add_argument("study", choices=["fig2a", "table2", "fig3"])
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--plot", metavar="FILE.png", help="write the figure")
+    add_force_argument(p)
     p.add_argument("--progress", action="store_true", help="progress bar even if stderr is not a terminal")
     return p
 
@@ -205,11 +210,13 @@ def run_reproduce(args) -> int:
     from tendoscope.progress import ProgressBar
     from tendoscope.studies import paper as scenarios
 
-    check_output_path("plot", args.plot)
+    check_outputs(args, ("plot",))
     fn, summarize = scenarios.SCENARIOS[args.study]
     bar = ProgressBar(args.study, force=args.progress)
-    cases = fn(progress=bar)
-    bar.close()
+    try:
+        cases = fn(progress=bar)
+    finally:
+        bar.close()
     summary = summarize(cases)
     if args.plot:
         from tendoscope.plots import figures as plots
