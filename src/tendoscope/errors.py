@@ -28,7 +28,9 @@ class InputError(TendoscopeError, ValueError):
         self.field = field
         self.value = value
         self.expected = expected
-        super().__init__(f"{field}: got {value!r}, expected {expected}")
+        from tendoscope.limits import escape_control, shorten
+
+        super().__init__(f"{escape_control(str(field))}: got {shorten(value)}, expected {expected}")
 
 
 class ConvergenceError(TendoscopeError, RuntimeError):

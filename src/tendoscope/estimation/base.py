@@ -13,14 +13,13 @@ whole recording through the same :meth:`update`.
 from __future__ import annotations
 
 import abc
-import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from tendoscope.errors import InputError
-from tendoscope.model.gvs import GVSModel
+from tendoscope.errors import InputError, check_finite
+from tendoscope.model.gvs import GVSModel, check_model, check_vector
 
 STATUS_OK = "ok"
 STATUS_FALLBACK = "gain_fallback"   # Riccati failed: last valid gain kept
@@ -88,7 +87,7 @@ class Estimator(abc.ABC):
     name = "estimator"
 
     def __init__(self, model: GVSModel):
-        self.model = model
+        self.model = check_model(model)
 
     @abc.abstractmethod
     def reset(self, x0=None, t0: float | None = None) -> None:
@@ -106,31 +105,27 @@ class Estimator(abc.ABC):
 
     def _check_sample(self, t, y_a, u_a, u_e):
         m = self.model
-        y = np.asarray(y_a, dtype=float).reshape(-1)
-        u = np.asarray(u_a, dtype=float).reshape(-1)
-        if y.shape != (m.n_a,):
-            raise InputError("y_a", y.tolist(), f"{m.n_a} tendon length changes [m]")
-        if u.shape != (m.n_a,):
-            raise InputError("u_a", u.tolist(), f"{m.n_a} actuator forces [N]")
-        if not all(map(math.isfinite, y.tolist())):
-            raise InputError("y_a", y.tolist(), "finite tendon length changes [m]")
-        if not all(map(math.isfinite, u.tolist())):
-            raise InputError("u_a", u.tolist(), "finite actuator forces [N]")
-        if not math.isfinite(t):
-            raise InputError("t", t, "a finite time [s]")
-        ue = m._ones_e if u_e is None else np.asarray(u_e, dtype=float).reshape(-1)
-        if ue.shape != (m.n_e,) or not all(map(math.isfinite, ue.tolist())):
-            raise InputError("u_e", ue.tolist(), f"{m.n_e} finite external-load scales")
-        return float(t), y, u, ue
+        y = check_vector("y_a", y_a, m.n_a, "tendon length changes [m], one per tendon", flatten=True)
+        u = m.check_u_a(u_a)
+        t = check_finite("t", t, unit="s")
+        return t, y, u, m.check_u_e(u_e)
 
     def run(self, t, y_a, u_a, u_e=None, progress=None) -> EstimationRun:
         """Estimate over a whole recording (arrays over samples: ``t`` (K,), ``y_a`` and
         ``u_a`` (K, n_a), ``u_e`` (K, n_e) or None). Feeds :meth:`update` sample by sample;
         ``wall_time`` counts the estimation alone."""
         t = np.asarray(t, dtype=float)
+        if t.ndim != 1 or len(t) == 0:
+            raise InputError("t", t.shape, "a 1-D array of one or more sample times [s]")
         K = len(t)
-        y_a = np.asarray(y_a, dtype=float).reshape(K, -1)
-        u_a = np.asarray(u_a, dtype=float).reshape(K, -1)
+        na = self.model.n_a
+        y_a, u_a = np.asarray(y_a, dtype=float), np.asarray(u_a, dtype=float)
+        for name, a in (("y_a", y_a), ("u_a", u_a)):
+            if a.size != K * na:
+                raise InputError(name, a.shape, f"({K}, {na}) values: one row per sample time, one column per tendon")
+        y_a, u_a = y_a.reshape(K, na), u_a.reshape(K, na)
+        if u_e is not None:
+            u_e = np.asarray(u_e, dtype=float).reshape(K, -1)
         n = self.model.n
         Q = np.empty((K, n))
         Qd = np.empty((K, n))

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tendoscope.model import _kernels as kern
-from tendoscope.model.gvs import GVSModel
+from tendoscope.model.gvs import GVSModel, check_model
 
 
 @dataclass
@@ -37,10 +37,11 @@ class SDC:
 
 def sdc_form(model: GVSModel, x, u_a=None, u_e=None) -> SDC:
     """The SDC matrices of eq. (15) at state ``x = [q, qdot]``."""
+    check_model(model)
     n = model.n
-    x = np.asarray(x, dtype=float)
-    ua = np.zeros(model.n_a) if u_a is None else np.asarray(u_a, dtype=float)
-    ue = model._ones_e if u_e is None else np.asarray(u_e, dtype=float)
+    x = model.check_state(x)
+    ua = np.zeros(model.n_a) if u_a is None else model.check_u_a(u_a)
+    ue = model.check_u_e(u_e)
     if not model._disk_models:
         A, B, Cy, z = _fast_sdc(model, np.ascontiguousarray(x[:n]), np.ascontiguousarray(x[n:]))
         return SDC(A, B, Cy, z, np.concatenate([ua, ue]))

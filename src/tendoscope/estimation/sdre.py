@@ -41,7 +41,8 @@ import warnings
 
 import numpy as np
 
-from tendoscope.errors import InputError
+from tendoscope import limits
+from tendoscope.errors import InputError, check_finite
 from tendoscope.estimation._linalg import expm, observer_flow
 from tendoscope.estimation.base import (
     STATUS_DIVERGED,
@@ -102,12 +103,8 @@ class SDREObserver(Estimator):
         n2 = 2 * model.n
         self.Q = _weight(Q, n2, "Q")
         self.R = _weight(R, model.n_a, "R")
-        if not np.isfinite(alpha) or alpha < 0:
-            raise InputError("alpha", alpha, "a decay-rate shift >= 0 [1/s]")
-        self.alpha = float(alpha)
-        if int(substeps) < 1:
-            raise InputError("substeps", substeps, "an integer >= 1")
-        self.substeps = int(substeps)
+        self.alpha = check_finite("alpha", alpha, nonneg=True, unit="1/s")
+        self.substeps = limits.check_count("substeps", substeps, "substeps")
         self._Rinv = np.linalg.inv(self.R)
         self.riccati = RiccatiSolver(n2, model.n_a, self.Q, self.R, self.alpha)
         self.reset(x0)

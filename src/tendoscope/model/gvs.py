@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tendoscope import limits
 from tendoscope.errors import InputError, check_finite
 from tendoscope.model import _kernels as kern
 from tendoscope.model.basis import XI_STAR, StrainBasis
@@ -29,6 +30,39 @@ from tendoscope.model.robot import DiskTendon, Robot, Tendon
 
 _C1 = 0.5 - math.sqrt(3.0) / 6.0
 _C2 = 0.5 + math.sqrt(3.0) / 6.0
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def check_vector(field: str, x, n: int, what: str, limit: str | None = None,
+                 flatten: bool = False) -> np.ndarray:
+    """The one gate of arrays entering compiled code: ``x`` as a C-contiguous float64 vector
+    of exactly ``n`` finite real numbers (ints and floats only: no strings, booleans,
+    complex or objects), each within ``tendoscope.limits.LIMITS[limit]`` if given.
+    ``flatten`` accepts any shape with ``n`` elements. :class:`InputError` naming ``field``
+    otherwise (``what`` says what the numbers are, with units)."""
+    try:
+        a = np.asarray(x)
+    except Exception:  # ragged sequences and the like
+        raise InputError(field, x, f"{n} numbers: {what}") from None
+    if a.dtype.kind not in "iuf" or (a.ndim != 1 and not flatten) or a.size != n:
+        shown = a.shape if a.dtype.kind in "iufb" else x
+        raise InputError(field, shown, f"a vector of {n} real numbers: {what}")
+    a = np.ascontiguousarray(a, dtype=np.float64).reshape(n)
+    if not np.all(np.isfinite(a)):
+        raise InputError(field, a.tolist(), f"finite numbers: {what}")
+    if limit is not None:
+        for i, v in enumerate(a.tolist()):
+            limits.check(f"{field}[{i}]", v, limit)
+    return a
+
+
+def check_model(model, field: str = "model"):
+    """``model`` if it is a :class:`GVSModel`; :class:`InputError` otherwise (e.g. ``None``)."""
+    if not isinstance(model, GVSModel):
+        raise InputError(field, type(model).__name__, "a GVSModel (tendoscope.model.gvs.GVSModel(robot, basis))")
+    return model
 
 
 # --------------------------------------------------------------------------- loads
@@ -47,10 +81,8 @@ class PointLoad:
 
     def __post_init__(self):
         check_finite("point_load.X", self.X, nonneg=True, unit="m")
-        f = tuple(check_finite(f"point_load.force[{i}]", v, unit="N") for i, v in enumerate(self.force))
-        m = tuple(check_finite(f"point_load.moment[{i}]", v, unit="N*m") for i, v in enumerate(self.moment))
-        if len(f) != 3 or len(m) != 3:
-            raise InputError("point_load", (self.force, self.moment), "3-vectors force [N] and moment [N*m]")
+        f = tuple(check_vector("point_load.force", self.force, 3, "force [N]", "force").tolist())
+        m = tuple(check_vector("point_load.moment", self.moment, 3, "moment [N*m]", "moment").tolist())
         object.__setattr__(self, "force", f)
         object.__setattr__(self, "moment", m)
         if self.frame not in ("spatial", "local"):
@@ -70,9 +102,8 @@ class Loads:
     points: tuple[PointLoad, ...] = field(default_factory=tuple)
 
     def __post_init__(self):
-        g = tuple(check_finite(f"gravity[{i}]", v, unit="m/s^2") for i, v in enumerate(self.gravity))
-        if len(g) != 3:
-            raise InputError("gravity", self.gravity, "a 3-vector gx,gy,gz [m/s^2]")
+        g = tuple(check_vector("gravity", self.gravity, 3, "gx, gy, gz [m/s^2]").tolist())
+        limits.check("gravity", math.hypot(*g), "gravity")
         object.__setattr__(self, "gravity", g)
         object.__setattr__(self, "points", tuple(self.points))
 
@@ -163,8 +194,14 @@ class GVSModel:
 
     def __init__(self, robot: Robot, basis: StrainBasis | str, loads: Loads | None = None,
                  n_gauss: int | None = None, extra_points=()):
+        if not isinstance(robot, Robot):
+            raise InputError("robot", type(robot).__name__, "a tendoscope Robot (e.g. preset('paper-3tendon'))")
         if isinstance(basis, str):
             basis = StrainBasis.parse(basis)
+        if not isinstance(basis, StrainBasis):
+            raise InputError("basis", type(basis).__name__, "a StrainBasis or a spec such as 'ky=2'")
+        if loads is not None and not isinstance(loads, Loads):
+            raise InputError("loads", type(loads).__name__, "a Loads (gravity, point loads) or None")
         self.robot = robot
         self.basis = basis
         self.loads = loads if loads is not None else Loads()
@@ -172,9 +209,7 @@ class GVSModel:
         L = rod.L
         self.L = L
         self.n = basis.ndof
-        ng = default_n_gauss(basis) if n_gauss is None else int(n_gauss)
-        if ng < 1:
-            raise InputError("n_gauss", n_gauss, "an integer >= 1")
+        ng = default_n_gauss(basis) if n_gauss is None else limits.check_count("n_gauss", n_gauss, "n_gauss")
         self.n_gauss = ng
         for p in self.loads.points:
             if p.X > L * (1 + 1e-12):
@@ -204,7 +239,10 @@ class GVSModel:
         for p in self.loads.points:
             add(p.X)
         for X in extra_points:
-            add(check_finite("extra_points", X, nonneg=True, unit="m"))
+            X = check_finite("extra_points", X, nonneg=True, unit="m")
+            if X > L * (1 + 1e-12):
+                raise InputError("extra_points", X, f"an arc length in [0, L = {L} m]")
+            add(X)
         self._cont = [k for k, t in enumerate(robot.tendons) if isinstance(t, Tendon)]
         self._disk = [k for k, t in enumerate(robot.tendons) if isinstance(t, DiskTendon)]
         for k in self._cont:
@@ -294,14 +332,32 @@ class GVSModel:
 
     # ------------------------------------------------------------------ helpers
 
-    def _check_q(self, q, name="q"):
-        q = np.ascontiguousarray(q, dtype=float)
-        if q.shape != (self.n,):
-            raise InputError(name, q.shape, f"a vector of {self.n} generalised coordinates ({self.basis.spec})")
-        return q
+    def check_q(self, q, name: str = "q") -> np.ndarray:
+        """``q`` (or ``qdot``) as the ``(n,)`` finite float64 vector the kernels need
+        (:func:`check_vector`); :class:`InputError` otherwise."""
+        return check_vector(name, q, self.n, f"generalised coordinates ({self.basis.spec})")
+
+    _check_q = check_q
+
+    def check_state(self, x, name: str = "x") -> np.ndarray:
+        """A state ``x = [q, qdot]`` (2n,) (:func:`check_vector`)."""
+        return check_vector(name, x, 2 * self.n, f"state [q, qdot] ({self.basis.spec})")
+
+    def check_u_a(self, u_a, name: str = "u_a") -> np.ndarray:
+        """Actuator forces ``u_a`` (n_a,) [N], finite and within the force limit."""
+        return check_vector(name, u_a, self.n_a, "actuator forces u_a = -T [N], one per tendon",
+                            "force", flatten=True)
+
+    def check_u_e(self, u_e, name: str = "u_e") -> np.ndarray:
+        """External-load scales ``u_e`` (n_e,) [-] (``None``: ones)."""
+        if u_e is None:
+            return self._ones_e
+        return check_vector(name, u_e, self.n_e, "external-load scales ("
+                            + (", ".join(self.loads.names()) or "none") + ")", flatten=True)
 
     def node_index(self, X: float) -> int:
         """Index of the grid node at arc length ``X`` [m] (must be a node)."""
+        X = check_finite("X", X, unit="m")
         i = int(np.argmin(abs(self.X - X)))
         if abs(self.X[i] - X) > 1e-9 * self.L:
             raise InputError("X", X, "an arc length that is a model node (pass it in extra_points)")
@@ -341,6 +397,7 @@ class GVSModel:
     def shape(self, q, n_stations: int = 41):
         """Centre line at ``n_stations`` uniform arc lengths: ``(X (n,), r (n, 3))`` [m]."""
         q = self._check_q(q)
+        n_stations = limits.check_count("n_stations", n_stations, "shape stations", lo=2)
         g = self._shape_grids.get(n_stations)
         if g is None:
             g = _make_grid(np.linspace(0.0, self.L, n_stations), self.basis, self.L)
@@ -354,7 +411,10 @@ class GVSModel:
     def strain(self, q, X):
         """Strain twist ``xi(X) = Phi(X) q + xi_star`` (len(X), 6) [1/m, -]."""
         q = self._check_q(q)
-        return self.basis.evaluate(X, self.L) @ q + XI_STAR
+        Xa = np.asarray(X, dtype=float)
+        if not np.all(np.isfinite(Xa)) or np.any(Xa < 0) or np.any(Xa > self.L * (1 + 1e-12)):
+            raise InputError("X", X, f"arc lengths in [0, L = {self.L} m]")
+        return self.basis.evaluate(Xa, self.L) @ q + XI_STAR
 
     # ------------------------------------------------------------------ actuation
 
@@ -408,13 +468,7 @@ class GVSModel:
                 self.Ms, self.grav, self.Phi, self.xi_star, self.W_t, self.td, self.tdd, self.l0,
                 self.pl_idx, self.pl_wrench, self.pl_spatial)
 
-    def _u_e(self, u_e):
-        if u_e is None:
-            return self._ones_e
-        ue = np.asarray(u_e, dtype=float).reshape(-1)
-        if ue.shape != (self.n_e,):
-            raise InputError("u_e", ue.shape, f"{self.n_e} external-load scales ({', '.join(self.loads.names()) or 'none'})")
-        return ue
+    _u_e = check_u_e
 
     def evaluate(self, q, qdot, u_e=None, want_C: bool = True) -> ModelState:
         """All model terms at ``(q, qdot)``; ``u_e`` (n_e,) scales the external loads
@@ -450,7 +504,7 @@ class GVSModel:
         (negative = pulling) and external-load scales ``u_e`` (default ones)."""
         q = self._check_q(q)
         qd = self._check_q(qdot, "qdot")
-        u_a = np.asarray(u_a, dtype=float).reshape(self.n_a)
+        u_a = self.check_u_a(u_a)
         ue = self._u_e(u_e)
         if not self._disk_models:
             return self._accel(q, qd, u_a, ue)
@@ -472,7 +526,7 @@ class GVSModel:
         qd = self._check_q(qdot, "qdot")
         s = self.evaluate(q, qd, u_e, want_C=False)
         r = self._r
-        ue = np.ones(self.n_e) if u_e is None else np.asarray(u_e, dtype=float)
+        ue = self.check_u_e(u_e)
         pot = 0.0
         c = 0
         if self.loads.has_gravity:

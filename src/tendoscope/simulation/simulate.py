@@ -15,9 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tendoscope.errors import InputError, TendoscopeError
+from tendoscope import limits
+from tendoscope.errors import InputError, TendoscopeError, check_finite
 from tendoscope.model import _kernels as kern
-from tendoscope.model.gvs import GVSModel
+from tendoscope.model.gvs import GVSModel, check_model, check_vector
 from tendoscope.simulation.integrators import RECOMMENDED, get_integrator
 from tendoscope.simulation.integrators.base import Integrator
 
@@ -54,10 +55,22 @@ def _as_fun(u, size, name):
         return lambda t: z
     if callable(u):
         return u
-    arr = np.asarray(u, dtype=float).reshape(-1)
-    if arr.shape != (size,):
-        raise InputError(name, arr.tolist(), f"{size} values")
+    arr = check_vector(name, u, size, "constant input values", "force" if name == "u_a" else None,
+                       flatten=True)
     return lambda t: arr
+
+
+def check_output_rows(duration: float, dt_out: float) -> int:
+    """The number of output samples ``floor(duration / dt_out) + 1``, after checking
+    ``0 < dt_out <= duration`` and the :data:`tendoscope.limits.MAX_OUTPUT_ROWS` limit."""
+    if not 0 < dt_out <= duration:
+        raise InputError("dt_out", dt_out, f"an output interval in (0, duration = {duration:g}] s")
+    rows = duration / dt_out + 1
+    if rows > limits.MAX_OUTPUT_ROWS:
+        raise InputError("dt_out", dt_out, f"an output interval >= {duration / (limits.MAX_OUTPUT_ROWS - 1):.3g} s "
+                         f"(duration / dt_out gives {rows:.3g} output rows, at most "
+                         f"{limits.MAX_OUTPUT_ROWS}; tendoscope.limits)")
+    return int(rows)
 
 
 def dynamics_function(model: GVSModel, u_a: Callable | None = None, u_e: Callable | None = None):
@@ -65,12 +78,15 @@ def dynamics_function(model: GVSModel, u_a: Callable | None = None, u_e: Callabl
     linearisation ``[[0, I], [-M^-1 (K - d(Ba u_a)/dq), -M^-1 (C + D)]]`` (the derivatives of
     ``M``, ``C`` and the external loads are left out: they do not carry the stiffness, and an
     implicit integrator only needs a good approximation)."""
+    check_model(model)
     n = model.n
     ua_f = _as_fun(u_a, model.n_a, "u_a")
     ue_f = (lambda t: model._ones_e) if u_e is None else _as_fun(u_e, model.n_e, "u_e")
     fast = not model._disk_models
 
     def f(t, x):
+        if not np.all(np.isfinite(x)):  # a blown-up state: let the integrator report it
+            return np.full(2 * n, np.nan)
         q = x[:n]
         qd = x[n:]
         ua = np.asarray(ua_f(t), dtype=float)
@@ -118,12 +134,12 @@ def simulate(model: GVSModel, duration: float, u_a=None, u_e=None, x0=None,
     (``"stiff"`` recommended, ``"rk45"``, ``"rk4"`` with ``dt=...``) or an
     :class:`~tendoscope.simulation.integrators.base.Integrator`.
     """
-    if not np.isfinite(duration) or duration <= 0:
-        raise InputError("duration", duration, "a simulated time > 0 [s]")
+    check_model(model)
+    duration = check_finite("duration", duration, positive=True, unit="s")
+    dt_out = check_finite("dt_out", dt_out, positive=True, unit="s")
+    check_output_rows(duration, dt_out)
     n = model.n
-    x0 = np.zeros(2 * n) if x0 is None else np.asarray(x0, dtype=float).reshape(-1)
-    if x0.shape != (2 * n,):
-        raise InputError("x0", x0.shape, f"a state [q, qdot] of {2 * n} values")
+    x0 = np.zeros(2 * n) if x0 is None else model.check_state(x0, "x0")
     integ = get_integrator(integrator, **integrator_options) if isinstance(integrator, str) else integrator
     f, jac = dynamics_function(model, u_a, u_e)
     t_eval = np.arange(0.0, duration + 0.5 * dt_out, dt_out)

@@ -11,9 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tendoscope.errors import ConvergenceError
+from tendoscope import limits
+from tendoscope.errors import ConvergenceError, check_finite
 from tendoscope.model import _kernels as kern
-from tendoscope.model.gvs import GVSModel
+from tendoscope.model.gvs import GVSModel, check_model
 
 
 @dataclass
@@ -31,9 +32,10 @@ class StaticsResult:
 
 def residual(model: GVSModel, q, u_a, u_e=None):
     """``r(q) = K q - Ba(q) u_a - Be(q) u_e`` [generalised force] and its scale."""
+    u_a = model.check_u_a(u_a)
+    ue = model.check_u_e(u_e)
     Ba, _ = model.tendons(q)
     Be = model.external(q)
-    ue = np.ones(model.n_e) if u_e is None else np.asarray(u_e, dtype=float)
     Kq = model.K @ q
     act = Ba @ u_a
     F = Be @ ue
@@ -45,8 +47,8 @@ def load_jacobian(model: GVSModel, q, u_e=None):
     """``d(Be(q) u_e)/dq`` (n, n), exact: uses ``dJ/dq_i`` from the ``Jdot`` recursion with
     ``qdot = e_i`` and ``d(R^T x)/dq_i = -[omega_i]^ R^T x`` for spatial-frame loads."""
     n = model.n
-    ue = np.ones(model.n_e) if u_e is None else np.asarray(u_e, dtype=float)
-    q = np.ascontiguousarray(q, dtype=float)
+    ue = model.check_u_e(u_e)
+    q = model.check_q(q)
     J = model.jacobian(q)
     R = model._R.copy()
     # local-frame wrenches per node, from spatial loads (force/moment per node)
@@ -79,8 +81,8 @@ def load_jacobian(model: GVSModel, q, u_e=None):
 
 def residual_jacobian(model: GVSModel, q, u_a, u_e=None):
     """Exact ``dr/dq = K - d(Ba u_a)/dq - d(Be u_e)/dq``."""
-    q = np.ascontiguousarray(q, dtype=float)
-    u_a = np.asarray(u_a, dtype=float)
+    q = model.check_q(q)
+    u_a = model.check_u_a(u_a)
     Jt = np.zeros((model.n, model.n))
     if model._cont:
         kern.tendon_force_jacobian(q, np.ascontiguousarray(u_a[model._cont]), model.W_t, model.Phi,
@@ -121,9 +123,10 @@ def _newton(model, q0, u_a, u_e, tol, max_iter):
         nr = np.linalg.norm(r)
         for _ in range(30):
             qn = q + lam * dq
-            rn, scale = residual(model, qn, u_a, u_e)
-            if np.all(np.isfinite(rn)) and np.linalg.norm(rn) < (1 - 1e-4 * lam) * nr:
-                break
+            if np.all(np.isfinite(qn)):
+                rn, scale = residual(model, qn, u_a, u_e)
+                if np.all(np.isfinite(rn)) and np.linalg.norm(rn) < (1 - 1e-4 * lam) * nr:
+                    break
             lam *= 0.5
         else:
             return q, False, it, nr / scale
@@ -146,9 +149,13 @@ def solve_statics(model: GVSModel, u_a, u_e=None, q0=None, tol: float = 1e-10,
     adaptive increments. With ``raise_on_fail``, a non-converged solve raises
     :class:`~tendoscope.errors.ConvergenceError`.
     """
-    u_a = np.asarray(u_a, dtype=float).reshape(model.n_a)
-    ue = np.ones(model.n_e) if u_e is None else np.asarray(u_e, dtype=float)
-    q0 = np.zeros(model.n) if q0 is None else np.asarray(q0, dtype=float).copy()
+    check_model(model)
+    u_a = model.check_u_a(u_a)
+    ue = model.check_u_e(u_e).copy()
+    q0 = np.zeros(model.n) if q0 is None else model.check_q(q0, "q0").copy()
+    check_finite("tol", tol, positive=True)
+    max_iter = limits.check_count("max_iter", max_iter, "substeps")
+    max_load_steps = limits.check_count("max_load_steps", max_load_steps, "substeps")
     q, ok, it, rel = _newton(model, q0, u_a, ue, tol, max_iter)
     total_it = it
     steps = 1
@@ -168,6 +175,7 @@ def solve_statics(model: GVSModel, u_a, u_e=None, q0=None, tol: float = 1e-10,
                 if dlam < 1e-6:
                     break
         ok = lam >= 1.0 and okn
+    ok = bool(ok) and bool(np.isfinite(rel)) and bool(np.all(np.isfinite(q)))  # never converged with NaN
     msg = "converged" if ok else "statics did not converge (try a smaller load or more load steps)"
     res = StaticsResult(q, bool(ok), total_it, float(rel), steps, msg)
     if raise_on_fail and not ok:

@@ -1,0 +1,158 @@
+"""Plausibility limits: the one table of ranges for every physical input and every resource.
+
+A value outside its range is an :class:`~tendoscope.errors.InputError` naming the field, the
+value and the range, wherever it enters (robot descriptions and robot files, the command
+line, recordings, the Python API). The ranges are deliberately wide -- they separate a
+soft manipulator from a unit mistake (mm for m, mN for N, ms for s) or a typo (``1e300``),
+not one robot from another. The table is printed by ``tendoscope limits`` and in the README
+(:func:`limits_table` makes both). Nothing in the physics depends on these numbers.
+
+Resource limits (``n_gauss``, observer substeps, output rows, integrator steps, line and
+cell lengths of text inputs) bound memory and run time so that a typo cannot exhaust the
+machine; each is far above anything the studies use.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from tendoscope.errors import InputError
+
+
+class Limit(NamedTuple):
+    """A closed range ``lo <= value <= hi`` (``abs(value)`` when ``absolute``) of one input."""
+
+    lo: float
+    hi: float
+    unit: str
+    meaning: str
+    absolute: bool = False
+
+
+# ----------------------------------------------------------------------- physical inputs
+LIMITS: dict[str, Limit] = {
+    "L": Limit(1e-3, 100.0, "m", "rod length"),
+    "radius": Limit(1e-6, 1.0, "m", "cross-section radius (also <= L)"),
+    "E": Limit(1e3, 1e12, "Pa", "Young's modulus (gel ~1e3 to steel 2e11)"),
+    "rho": Limit(1.0, 1e5, "kg/m^3", "density (foam to tungsten)"),
+    "eta": Limit(0.0, 1e9, "Pa*s", "Kelvin-Voigt damping coefficient"),
+    "mu": Limit(0.0, 10.0, "-", "capstan friction coefficient"),
+    "hole_offset": Limit(0.0, 5.0, "radii", "disk hole distance from the centre line, in local radii", True),
+    "gravity": Limit(0.0, 100.0, "m/s^2", "gravity vector norm (Earth 9.81)", True),
+    "force": Limit(0.0, 1e4, "N", "tendon tension, actuator force, point force (each component)", True),
+    "moment": Limit(0.0, 1e3, "N*m", "point moment (each component)", True),
+    "length_change": Limit(0.0, 0.4, "L", "tendon length change |y_a|, as a fraction of L", True),
+    "position": Limit(0.0, 3.0, "L", "measured position coordinate, as a multiple of L", True),
+    "input_frequency": Limit(0.0, 100.0, "Hz", "simulation input frequency (omega / 2 pi, bandwidth)", True),
+    "sample_rate": Limit(1.0, 1e5, "Hz", "recording actuator sample rate (median)"),
+    "time_gap": Limit(0.0, 10.0, "s", "largest gap between actuator samples of a recording"),
+}
+"""Physical ranges, by name (see the module docstring)."""
+
+# ----------------------------------------------------------------------- resources
+MAX_N_GAUSS = 1000
+"""Largest number of Gauss points on the rod (memory grows as n_gauss * DoF^2)."""
+MAX_SHAPE_STATIONS = 100_000
+"""Largest number of centre-line stations asked of :meth:`GVSModel.shape`."""
+MAX_SUBSTEPS = 1000
+"""Largest number of observer sub-steps per sample interval."""
+MAX_OUTPUT_ROWS = 1_000_000
+"""Largest number of output samples of a simulation (duration / dt_out + 1)."""
+MAX_FIXED_STEPS = 100_000_000
+"""Largest number of steps of the fixed-step integrator (duration / dt)."""
+MAX_LINE_CHARS = 65_536
+"""Longest line of a recording or robot file [characters]."""
+MAX_CELL_CHARS = 64
+"""Longest cell of a recording [characters] (a float needs at most ~25)."""
+MAX_ROBOT_FILE_BYTES = 1_000_000
+"""Largest robot file [bytes]."""
+MAX_ROBOT_FILE_DEPTH = 8
+"""Deepest nesting of tables/arrays in a robot file."""
+MAX_LIST_ITEMS = 10_000
+"""Longest list in a robot file (radius tables, disks)."""
+MAX_ECHO_CHARS = 60
+"""Longest value echoed in an error or warning message [characters]."""
+
+RESOURCES: dict[str, tuple[int, str]] = {
+    "n_gauss": (MAX_N_GAUSS, "Gauss points on the rod (--n-gauss)"),
+    "shape stations": (MAX_SHAPE_STATIONS, "centre-line stations of a shape"),
+    "substeps": (MAX_SUBSTEPS, "observer sub-steps per sample (--substeps)"),
+    "output rows": (MAX_OUTPUT_ROWS, "simulation output samples (--duration / --dt-out)"),
+    "rk4 steps": (MAX_FIXED_STEPS, "fixed steps of rk4 (--duration / --dt)"),
+    "line length": (MAX_LINE_CHARS, "characters per line of a recording or robot file"),
+    "cell length": (MAX_CELL_CHARS, "characters per recording cell"),
+    "robot file size": (MAX_ROBOT_FILE_BYTES, "bytes of a robot file"),
+    "robot file depth": (MAX_ROBOT_FILE_DEPTH, "nesting levels of a robot file"),
+    "list length": (MAX_LIST_ITEMS, "items of a robot-file list"),
+}
+"""Resource limits, by name: ``(largest value, meaning)``."""
+
+
+def _fmt(v: float) -> str:
+    return f"{v:g}"
+
+
+def describe(name: str) -> str:
+    """``"a value in [lo, hi] unit"`` (or ``"|value| <= hi"``) for the range ``name``."""
+    lim = LIMITS[name]
+    if lim.absolute:
+        return f"|value| <= {_fmt(lim.hi)} [{lim.unit}]"
+    return f"a value in [{_fmt(lim.lo)}, {_fmt(lim.hi)}] [{lim.unit}]"
+
+
+def check(field: str, value: float, name: str, scale: float = 1.0) -> float:
+    """``float(value)`` if it is finite and within the range ``name`` (the bounds times
+    ``scale``, for ranges relative to ``L`` or a radius); :class:`InputError` naming
+    ``field`` otherwise."""
+    lim = LIMITS[name]
+    try:
+        v = float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(field, value, f"a number [{lim.unit}]") from None
+    lo, hi = lim.lo * scale, lim.hi * scale
+    x = abs(v) if lim.absolute else v
+    if not math.isfinite(v) or not lo <= x <= hi:
+        rng = f"|value| <= {_fmt(hi)}" if lim.absolute else f"a value in [{_fmt(lo)}, {_fmt(hi)}]"
+        unit = lim.unit if scale == 1.0 else _base_unit(lim.unit)
+        raise InputError(field, value, f"{rng} [{unit}] ({lim.meaning}; tendoscope.limits)")
+    return v
+
+
+def _base_unit(unit: str) -> str:
+    return {"L": "m", "radii": "m"}.get(unit, unit)
+
+
+def check_count(field: str, value, name: str, lo: int = 1) -> int:
+    """An integer ``lo <= value <= RESOURCES[name]`` (no bool, float or string);
+    :class:`InputError` naming ``field`` otherwise."""
+    hi, meaning = RESOURCES[name]
+    import numbers
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not lo <= int(value) <= hi:
+        raise InputError(field, value, f"an integer in [{lo}, {hi}] ({meaning}; tendoscope.limits)")
+    return int(value)
+
+
+def limits_table() -> str:
+    """The plausibility and resource limits as a plain-text table (``--help``, README)."""
+    rows = [("input", "range", "unit", "meaning")]
+    for k, lim in LIMITS.items():
+        rng = f"|x| <= {_fmt(lim.hi)}" if lim.absolute else f"{_fmt(lim.lo)} .. {_fmt(lim.hi)}"
+        rows.append((k, rng, lim.unit, lim.meaning))
+    for k, (hi, meaning) in RESOURCES.items():
+        rows.append((k, f"<= {hi}", "-", meaning))
+    w = [max(len(r[i]) for r in rows) for i in range(3)]
+    return "\n".join(f"  {a:<{w[0]}}  {b:<{w[1]}}  {c:<{w[2]}}  {d}" for a, b, c, d in rows)
+
+
+def shorten(value, n: int = MAX_ECHO_CHARS) -> str:
+    """``repr(value)``, at most ``n`` characters, with control characters escaped (safe to
+    print on a terminal)."""
+    s = escape_control(repr(value))
+    return s if len(s) <= n else s[: n - 12] + f"...({len(s)} chars)"
+
+
+def escape_control(s: str) -> str:
+    """``s`` with control characters (ANSI escapes, newlines, ...) written as ``\\xNN``."""
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in s)
