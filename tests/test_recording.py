@@ -278,6 +278,6 @@ def test_save_does_not_create_directories(tmp_path):
     rec = Recording(np.array([0.0, 0.01]), np.zeros((2, 1)), -np.ones((2, 1)))
     (tmp_path / "afile").write_text("x")
     for bad in (tmp_path / "no" / "such" / "r.csv", tmp_path / "afile" / "r.csv", tmp_path):
-        with pytest.raises(InputError, match="a file path in an existing directory"):
+        with pytest.raises(InputError, match="a file path in an existing directory|not a directory"):
             save_recording(bad, rec)
     assert sorted(os.listdir(tmp_path)) == ["afile"]

@@ -22,15 +22,20 @@ class InputError(TendoscopeError, ValueError):
         The value that was given.
     expected : str
         What was expected instead, in words ("a finite number > 0 [Pa]").
+    full : bool
+        Echo a long value (a file path) up to :data:`tendoscope.limits.MAX_PATH_ECHO_CHARS`
+        characters instead of :data:`~tendoscope.limits.MAX_ECHO_CHARS`. Control
+        characters are always escaped.
     """
 
-    def __init__(self, field: str, value: object, expected: str):
+    def __init__(self, field: str, value: object, expected: str, *, full: bool = False):
         self.field = field
         self.value = value
         self.expected = expected
-        from tendoscope.limits import escape_control, shorten
+        from tendoscope.limits import MAX_PATH_ECHO_CHARS, escape_control, shorten
 
-        super().__init__(f"{escape_control(str(field))}: got {shorten(value)}, expected {expected}")
+        shown = shorten(value, MAX_PATH_ECHO_CHARS) if full else shorten(value)
+        super().__init__(f"{escape_control(str(field))}: got {shown}, expected {expected}")
 
 
 class ConvergenceError(TendoscopeError, RuntimeError):
@@ -41,14 +46,17 @@ def check_finite(field: str, value: float, *, positive: bool = False, nonneg: bo
                  unit: str = "") -> float:
     """Return ``float(value)`` after checking it is finite (and > 0 or >= 0 if asked).
 
-    Raises :class:`InputError` naming ``field`` otherwise.
+    Raises :class:`InputError` naming ``field`` otherwise. Text is parsed strictly
+    (:func:`tendoscope.parsing.parse_float`: ASCII decimal only).
     """
     import math
 
+    from tendoscope.parsing import parse_float
+
     suffix = f" [{unit}]" if unit else ""
     try:
-        v = float(value)
-    except (TypeError, ValueError):
+        v = parse_float(value) if isinstance(value, str) else float(value)
+    except (TypeError, ValueError, OverflowError):
         raise InputError(field, value, "a number" + suffix) from None
     if not math.isfinite(v):
         raise InputError(field, value, "a finite number" + suffix)

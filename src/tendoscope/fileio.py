@@ -71,28 +71,30 @@ def check_output_file(path, field: str = "output file", force: bool | None = Non
     :class:`InputError` naming ``field``. Directories are never created."""
     p = os.fspath(path)
     if p == "":
-        raise InputError(field, p, "a file path")
+        raise InputError(field, p, "a file path", full=True)
     force = _FORCE.get() if force is None else force
     target = os.path.realpath(p) if os.path.islink(p) else p
     try:
         st = os.stat(target)
     except FileNotFoundError:
         st = None
+    except NotADirectoryError:
+        raise InputError(field, p, full=True, expected="a file path in an existing directory") from None
     except OSError as e:
-        raise InputError(field, p, f"a file path that can be written ({e.strerror})") from None
+        raise InputError(field, p, full=True, expected=f"a file path that can be written ({e.strerror})") from None
     via = f" (symlink to {target})" if target != p else ""
     if st is not None and not stat.S_ISREG(st.st_mode):
-        raise InputError(field, p, f"a regular file or a new path, not {_kind(st.st_mode)}{via}")
+        raise InputError(field, p, full=True, expected=f"a regular file or a new path, not {_kind(st.st_mode)}{via}")
     for q in {os.path.abspath(p), target}:
         if q.startswith(_SPECIAL_DIRS):
-            raise InputError(field, p, f"a regular file or a new path, not a device or process file{via}")
+            raise InputError(field, p, full=True, expected=f"a regular file or a new path, not a device or process file{via}")
     d = os.path.dirname(os.path.abspath(target))
     if not os.path.isdir(d):
-        raise InputError(field, p, f"a file path in an existing directory{via}")
+        raise InputError(field, p, full=True, expected=f"a file path in an existing directory{via}")
     if not os.access(d, os.W_OK | os.X_OK):
-        raise InputError(field, p, f"a file path in a writable directory{via}")
+        raise InputError(field, p, full=True, expected=f"a file path in a writable directory{via}")
     if st is not None and not force and (not st.st_mode & 0o222 or not os.access(target, os.W_OK)):
-        raise InputError(field, p, f"a writable file (it is read-only{via}; --force replaces it)")
+        raise InputError(field, p, full=True, expected=f"a writable file (it is read-only{via}; --force replaces it)")
     return target
 
 
@@ -108,7 +110,7 @@ def check_distinct_outputs(paths: dict[str, str | None], inputs: dict[str, str |
             continue
         key = os.path.realpath(p)
         if key in seen:
-            raise InputError(field, p, f"a different file from {seen[key]} (the same path was given twice)")
+            raise InputError(field, p, full=True, expected=f"a different file from {seen[key]} (the same path was given twice)")
         seen[key] = field
 
 

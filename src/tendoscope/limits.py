@@ -73,6 +73,8 @@ MAX_LIST_ITEMS = 10_000
 """Longest list in a robot file (radius tables, disks)."""
 MAX_ECHO_CHARS = 60
 """Longest value echoed in an error or warning message [characters]."""
+MAX_PATH_ECHO_CHARS = 4096
+"""Longest file path echoed in an error message [characters] (PATH_MAX)."""
 
 RESOURCES: dict[str, tuple[int, str]] = {
     "n_gauss": (MAX_N_GAUSS, "Gauss points on the rod (--n-gauss)"),
@@ -101,10 +103,10 @@ def describe(name: str) -> str:
     return f"a value in [{_fmt(lim.lo)}, {_fmt(lim.hi)}] [{lim.unit}]"
 
 
-def check(field: str, value: float, name: str, scale: float = 1.0) -> float:
+def check(field: str, value: float, name: str, scale: float = 1.0, unit: str | None = None) -> float:
     """``float(value)`` if it is finite and within the range ``name`` (the bounds times
-    ``scale``, for ranges relative to ``L`` or a radius); :class:`InputError` naming
-    ``field`` otherwise."""
+    ``scale``, for ranges relative to ``L`` or given in other units; ``unit`` is then the
+    unit of ``value``); :class:`InputError` naming ``field`` otherwise."""
     lim = LIMITS[name]
     try:
         v = float(value)
@@ -114,8 +116,8 @@ def check(field: str, value: float, name: str, scale: float = 1.0) -> float:
     x = abs(v) if lim.absolute else v
     if not math.isfinite(v) or not lo <= x <= hi:
         rng = f"|value| <= {_fmt(hi)}" if lim.absolute else f"a value in [{_fmt(lo)}, {_fmt(hi)}]"
-        unit = lim.unit if scale == 1.0 else _base_unit(lim.unit)
-        raise InputError(field, value, f"{rng} [{unit}] ({lim.meaning}; tendoscope.limits)")
+        unit = unit or (lim.unit if scale == 1.0 else _base_unit(lim.unit))
+        raise InputError(field, v, f"{rng} [{unit}] ({lim.meaning}; tendoscope.limits)")
     return v
 
 
@@ -134,14 +136,19 @@ def check_count(field: str, value, name: str, lo: int = 1) -> int:
     return int(value)
 
 
-def limits_table() -> str:
-    """The plausibility and resource limits as a plain-text table (``--help``, README)."""
+def limits_table(markdown: bool = False) -> str:
+    """The plausibility and resource limits as a plain-text table (``tendoscope --help``)
+    or, with ``markdown``, the README's table (a test keeps the two in step)."""
     rows = [("input", "range", "unit", "meaning")]
     for k, lim in LIMITS.items():
         rng = f"|x| <= {_fmt(lim.hi)}" if lim.absolute else f"{_fmt(lim.lo)} .. {_fmt(lim.hi)}"
         rows.append((k, rng, lim.unit, lim.meaning))
     for k, (hi, meaning) in RESOURCES.items():
         rows.append((k, f"<= {hi}", "-", meaning))
+    if markdown:
+        out = ["| " + " | ".join(rows[0]) + " |", "| --- | --- | --- | --- |"]
+        out += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rows[1:]]
+        return "\n".join(out)
     w = [max(len(r[i]) for r in rows) for i in range(3)]
     return "\n".join(f"  {a:<{w[0]}}  {b:<{w[1]}}  {c:<{w[2]}}  {d}" for a, b, c, d in rows)
 

@@ -3,7 +3,8 @@
 Usage: ``tendoscope statics ...``, ``tendoscope robot show|export ...``; ``python -m
 tendoscope`` is the same. Run ``tendoscope <command> --help`` for units and frames.
 
-Exit codes: 0 success; 2 for every user mistake (one line ``tendoscope: error: <field>:
+Exit codes: 0 success; 3 when a result is not finite (NaN or inf; one line on stderr);
+2 for every user mistake (one line ``tendoscope: error: <field>:
 got <value>, expected <...>`` on stderr, never a traceback) and for a numerical solve
 that did not converge; 130 when interrupted (Ctrl-C or SIGTERM: one line
 ``tendoscope: interrupted``; an output file being written is left as it was and no
@@ -55,6 +56,7 @@ from tendoscope.cli.common import (  # noqa: F401  (the helpers named in the doc
     print_json,
 )
 from tendoscope.errors import TendoscopeError
+from tendoscope.limits import limits_table
 
 # --------------------------------------------------------------------------- main
 
@@ -78,7 +80,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog=PROG,
         description="tendoscope: shape and velocity estimation of tendon-driven soft "
                     "manipulators (GVS Cosserat model + SDRE observer).",
-        epilog=FRAMES_HELP)
+        epilog=FRAMES_HELP + "\nplausibility and resource limits (tendoscope.limits; outside them: "
+               "exit 2):\n" + limits_table())
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for cmd in COMMANDS:

@@ -10,6 +10,7 @@ import re
 from collections.abc import Callable
 from typing import NamedTuple
 
+from tendoscope import limits
 from tendoscope.errors import InputError, check_finite
 
 PROG = "tendoscope"
@@ -106,14 +107,18 @@ def add_force_argument(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
 
 
-def parse_int(field: str, text: str, minimum: int | None = None) -> int:
-    """An integer option value (``>= minimum`` if given)."""
+def parse_int(field: str, text: str, minimum: int | None = None, maximum: int | None = None) -> int:
+    """An integer option value (ASCII digits; ``minimum <= value <= maximum`` if given)."""
+    from tendoscope.parsing import parse_int as strict_int
+
     try:
-        v = int(str(text).strip())
+        v = strict_int(str(text))
     except ValueError:
-        raise InputError(field, text, "an integer") from None
+        raise InputError(field, text, "an integer (ASCII digits)") from None
     if minimum is not None and v < minimum:
         raise InputError(field, v, f"an integer >= {minimum}")
+    if maximum is not None and v > maximum:
+        raise InputError(field, v, f"an integer <= {maximum} (tendoscope.limits)")
     return v
 
 
@@ -138,6 +143,8 @@ def parse_tensions(text: str | None, robot):
             raise InputError("tension", text, f"{n} comma-separated tensions T >= 0 [N], one per "
                              f"tendon of {robot.name} ({labels})")
         T = np.array(parse_floats("tension", text, unit="N", nonneg=True))
+        for k, v in enumerate(T):
+            limits.check(f"tension[{k}]", v, "force")
     return T, -T
 
 
@@ -185,8 +192,22 @@ def model_from_args(args):
 
     robot = resolve_robot(args.robot)
     basis = StrainBasis.parse(args.basis)
-    n_gauss = None if args.n_gauss is None else parse_int("n_gauss", args.n_gauss, minimum=1)
+    n_gauss = None if args.n_gauss is None else parse_int("n_gauss", args.n_gauss, 1, limits.MAX_N_GAUSS)
     return GVSModel(robot, basis, loads=loads_from_args(args), n_gauss=n_gauss)
+
+
+EXIT_NONFINITE = 3
+"""Exit code when a computed result contains NaN or inf (never 0)."""
+
+
+def nonfinite_exit(what: str, why: str) -> int:
+    """Print the one-line error for a non-finite result ``what`` (``why``: the likely
+    cause or what to try) and return :data:`EXIT_NONFINITE`."""
+    import sys
+
+    print(f"{PROG}: error: {what}: got a non-finite result (NaN or inf), expected finite numbers; {why}",
+          file=sys.stderr)
+    return EXIT_NONFINITE
 
 
 def _jsonable(x):

@@ -161,6 +161,7 @@ def run_estimate(args) -> int:
     from tendoscope.experiment.evaluation import estimate_recording, format_report, write_estimates
     from tendoscope.experiment.recording import RecordingWarning, load_recording
     from tendoscope.experiment.synthetic import example_path
+    from tendoscope.limits import MAX_N_GAUSS, MAX_SUBSTEPS
     from tendoscope.model.gvs import GVSModel, Loads
     from tendoscope.model.robotfile import resolve_robot
     from tendoscope.setups.prototype import PROTOTYPE_GRAVITY
@@ -178,12 +179,12 @@ def run_estimate(args) -> int:
         g = tuple(parse_floats("gravity", args.gravity, n=3, unit="m/s^2"))
     else:
         g = rec.gravity or PROTOTYPE_GRAVITY
-    n_gauss = None if args.n_gauss is None else parse_int("n_gauss", args.n_gauss, minimum=1)
+    n_gauss = None if args.n_gauss is None else parse_int("n_gauss", args.n_gauss, 1, MAX_N_GAUSS)
     model = GVSModel(robot, basis, Loads(gravity=g), n_gauss=n_gauss)
     Q = _weights("Q", args.Q)
     R = _weights("R", args.R, "m")
     (alpha,) = parse_floats("alpha", args.alpha, n=1, unit="1/s", nonneg=True)
-    substeps = parse_int("substeps", args.substeps, minimum=1)
+    substeps = parse_int("substeps", args.substeps, 1, MAX_SUBSTEPS)
     bar = _progress(args, f"estimate {os.path.basename(path)}")
     try:
         report = estimate_recording(rec, model, Q=Q, R=R, alpha=alpha, x0=args.x0,
@@ -212,7 +213,24 @@ def run_estimate(args) -> int:
         plot_report(report, args.plot)
         if not args.json:
             print(f"plot written to {args.plot}")
-    return 0
+    return _estimate_exit(report)
+
+
+def _estimate_exit(report) -> int:
+    """0, or :data:`~tendoscope.cli.common.EXIT_NONFINITE` with a message when the
+    observer diverged (non-finite propagation) at any sample."""
+    import numpy as np
+
+    from tendoscope.cli.common import nonfinite_exit
+    from tendoscope.estimation.base import STATUS_DIVERGED
+
+    bad = (report.status == STATUS_DIVERGED) | ~np.all(np.isfinite(report.tip), axis=1)
+    if not np.any(bad):
+        return 0
+    k = int(np.argmax(bad))
+    return nonfinite_exit("estimate", f"the observer diverged at {int(bad.sum())} of {len(bad)} samples "
+                          f"(first at t = {report.t[k]:.6g} s); check the units of the recording, "
+                          "--gravity and the robot")
 
 
 # --------------------------------------------------------------------------- identify

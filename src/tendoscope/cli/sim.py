@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from tendoscope.cli.common import (
     FRAMES_HELP,
+    PROG,
     add_force_argument,
     add_model_arguments,
     check_outputs,
     model_from_args,
+    nonfinite_exit,
     parse_floats,
     print_json,
 )
@@ -109,7 +112,12 @@ def run_simulate(args) -> int:
         print(f"tip at t = {sim.t[-1]:g} s: x = {x:.2f} mm, y = {y:.2f} mm, z = {z:.2f} mm")
         if args.plot:
             print(f"figure written to {args.plot}")
-    return 0 if sim.success else 2
+    if not (np.all(np.isfinite(sim.q)) and np.all(np.isfinite(sim.tip))):
+        return nonfinite_exit("simulate", "the integration blew up (a stiff model: use --integrator stiff)")
+    if not sim.success:
+        print(f"{PROG}: error: simulate: {sim.message}", file=sys.stderr)
+        return 2
+    return 0
 
 
 _OBS_DESC = """\

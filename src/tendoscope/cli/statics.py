@@ -12,6 +12,7 @@ from tendoscope.cli.common import (
     SHAPE_STATIONS,
     add_model_arguments,
     model_from_args,
+    nonfinite_exit,
     parse_tensions,
     print_json,
     tendon_label,
@@ -85,6 +86,9 @@ def run_statics(args) -> int:
         })
     else:
         _print_statics(model, T, res, tip, dl)
+    if not finite or not math.isfinite(res.residual):
+        return nonfinite_exit("statics", "the loads may be too large for the model (try smaller "
+                              "tensions or loads, or a richer --basis)")
     if not res.converged:
         print(f"{PROG}: error: {res.message} (relative residual {res.residual:.3g} "
               f"after {res.iterations} Newton iterations)", file=sys.stderr)

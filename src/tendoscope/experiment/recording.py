@@ -117,16 +117,22 @@ empty mocap cells of an actuator row at the same time.
 
 from __future__ import annotations
 
+import io
 import math
 import os
 import re
+import sys
 import warnings
+from array import array
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from tendoscope import limits
 from tendoscope.errors import InputError
 from tendoscope.fileio import atomic_write, atomic_write_text, check_output_file  # noqa: F401  (re-exported)
+from tendoscope.limits import MAX_CELL_CHARS, MAX_LINE_CHARS, shorten
+from tendoscope.parsing import parse_float
 
 FORMAT_TAG = "tendoscope recording v1"
 """First comment line written by :func:`save_recording`."""
@@ -137,10 +143,10 @@ DEFAULT_FORCE_TOLERANCE = 0.05
 DEFAULT_MAX_SKIP_FRACTION = 0.01
 """Largest fraction of actuator rows that may be skipped (isolated bad rows) [-]."""
 
-LENGTH_CHANGE_LIMIT = (0.4, 0.1)
+LENGTH_CHANGE_LIMIT = (limits.LIMITS["length_change"].hi, 0.1)
 """Unit check of tendon length changes: ``|y| <= 0.4 L`` (0.1 m without a robot length) [m]."""
 
-POSITION_LIMIT = (3.0, 1.0)
+POSITION_LIMIT = (limits.LIMITS["position"].hi, 1.0)
 """Unit check of measured positions: ``|coordinate| <= 3 L`` (1 m without a robot length) [m]."""
 
 _TIP = ("tip_x", "tip_y", "tip_z")
@@ -170,7 +176,7 @@ class SkippedSample:
 
     def describe(self) -> str:
         when = f" (t = {self.t:.6g} s)" if self.t is not None else ""
-        return f"line {self.line}{when}, column {self.column}: {self.value!r} -- {self.reason}"
+        return f"line {self.line}{when}, column {self.column}: {shorten(self.value)} -- {self.reason}"
 
 
 @dataclass
@@ -296,9 +302,8 @@ def _where(path, line=None, column=None) -> str:
 
 def _parse_vector(field_, text, n, unit, path=None):
     parts = [p.strip() for p in str(text).split(",")]
-    out = []
     try:
-        out = [float(p) for p in parts]
+        out = [parse_float(p) for p in parts]
     except ValueError:
         out = []
     if len(out) != n or not all(math.isfinite(v) for v in out):
@@ -307,11 +312,15 @@ def _parse_vector(field_, text, n, unit, path=None):
 
 
 def _num(cell: str):
-    """``(value, problem)``: a float, or ``None`` and what is wrong with the cell."""
+    """``(value, problem)``: a float, or ``None`` and what is wrong with the cell (strict
+    ASCII decimal: :func:`tendoscope.parsing.parse_float`; at most
+    :data:`~tendoscope.limits.MAX_CELL_CHARS` characters)."""
     if cell == "":
         return None, "empty"
+    if len(cell) > MAX_CELL_CHARS:
+        return None, f"not a number (a cell of {len(cell)} characters)"
     try:
-        v = float(cell)
+        v = parse_float(cell)
     except ValueError:
         return None, "not a number"
     if not math.isfinite(v):
@@ -319,47 +328,122 @@ def _num(cell: str):
     return v, None
 
 
+STDIN = "-"
+"""The path that reads a table from standard input (a pipe, a FIFO or a live source)."""
+
+
+class _TextSource:
+    """A UTF-8 text source read line by line: a file, a FIFO, or stdin (``-``). A UTF-8 BOM
+    is skipped, CRLF/CR line ends are accepted; lines longer than
+    :data:`~tendoscope.limits.MAX_LINE_CHARS` (``/dev/zero``, a binary file) and undecodable
+    bytes raise :class:`InputError` naming the line."""
+
+    def __init__(self, path, what: str):
+        self.path = os.fspath(path)
+        self.what = what
+
+    def __enter__(self):
+        p = self.path
+        try:
+            if p == STDIN:
+                self.fh = io.TextIOWrapper(sys.stdin.buffer, encoding="utf-8-sig", newline=None)
+                self._detach = True
+            else:
+                if os.path.isdir(p):
+                    raise IsADirectoryError(21, "is a directory", p)
+                self.fh = open(p, encoding="utf-8-sig", newline=None)  # noqa: SIM115
+                self._detach = False
+        except FileNotFoundError:
+            raise InputError(self.what, p, f"an existing {self.what} .csv file", full=True) from None
+        except OSError as e:
+            raise InputError(self.what, p, f"a readable UTF-8 .csv file ({e.strerror or e})", full=True) from None
+        return self
+
+    def __exit__(self, *exc):
+        if self._detach:
+            self.fh.detach()
+        else:
+            self.fh.close()
+        return False
+
+    def lines(self):
+        """``(line number, stripped text)`` for every physical line (1-based)."""
+        readline = self.fh.readline
+        cap = MAX_LINE_CHARS
+        lineno = 0
+        while True:
+            try:
+                raw = readline(cap + 1)
+            except UnicodeDecodeError:
+                raise InputError(_where(self.path, lineno + 1), "bytes that are not UTF-8",
+                                 f"a UTF-8 text {self.what} file") from None
+            except OSError as e:
+                raise InputError(_where(self.path, lineno + 1), self.path,
+                                 f"a readable {self.what} file ({e.strerror or e})") from None
+            if not raw:
+                return
+            lineno += 1
+            if len(raw) > cap and raw[-1] != "\n":
+                raise InputError(_where(self.path, lineno), f"a line of more than {cap} characters",
+                                 f"lines of at most {cap} characters (is this a text {self.what} file?)")
+            yield lineno, raw.strip()
+
+
+def stream_table(path, what: str = "file"):
+    """Like :func:`read_table`, but ``rows`` is an iterator that reads the file as it goes
+    (bounded memory; the file stays open until the iterator is exhausted or closed)."""
+    src = _TextSource(path, what).__enter__()
+    it = src.lines()
+    metadata: dict[str, str] = {}
+    header = None
+    header_line = 0
+    try:
+        for lineno, s in it:
+            if not s:
+                continue
+            if s[0] == "#":
+                key, sep, val = s[1:].partition(":")
+                if sep and key.strip():
+                    metadata[key.strip().lower()] = val.strip()
+                continue
+            header, header_line = [c.strip() for c in s.split(",")], lineno
+            break
+    except BaseException:
+        src.__exit__(None, None, None)
+        raise
+
+    def rows():
+        try:
+            for lineno, s in it:
+                if s and s[0] != "#":
+                    yield lineno, (s.split(",") if " " not in s and "\t" not in s
+                                   else [c.strip() for c in s.split(",")])
+        finally:
+            src.__exit__(None, None, None)
+
+    if header is None:
+        src.__exit__(None, None, None)
+        return metadata, None, 0, iter(())
+    return metadata, header, header_line, rows()
+
+
 def read_table(path, what: str = "file"):
     """Read a comma-separated table with ``#`` comments: ``(metadata, header, header_line,
     rows)`` with ``metadata`` the ``# key: value`` comments before the header (keys
     lower-cased), ``header`` the list of column names (``None`` if there is none) and
-    ``rows`` a list of ``(line_number, cells)`` (cells stripped, 1-based line numbers)."""
-    p = os.fspath(path)
-    try:
-        with open(p, encoding="utf-8") as fh:
-            text = fh.read()
-    except FileNotFoundError:
-        raise InputError(what, p, f"an existing {what} .csv file") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise InputError(what, p, f"a readable UTF-8 .csv file ({e})") from None
-    metadata: dict[str, str] = {}
-    header = None
-    header_line = 0
-    rows: list[tuple[int, list[str]]] = []
-    for lineno, raw in enumerate(text.splitlines(), start=1):
-        s = raw.strip()
-        if not s:
-            continue
-        if s.startswith("#"):
-            if header is None:
-                key, sep, val = s[1:].partition(":")
-                if sep and key.strip():
-                    metadata[key.strip().lower()] = val.strip()
-            continue
-        cells = [c.strip() for c in s.split(",")]
-        if header is None:
-            header, header_line = cells, lineno
-        else:
-            rows.append((lineno, cells))
-    return metadata, header, header_line, rows
+    ``rows`` a list of ``(line_number, cells)`` (cells stripped, 1-based line numbers).
+    ``path`` ``-`` reads stdin; see :class:`_TextSource` for BOM, line ends and caps."""
+    metadata, header, header_line, rows = stream_table(path, what)
+    return metadata, header, header_line, list(rows)
 
 
 def header_columns(path, header, header_line) -> dict[str, int]:
-    """Column name -> index; :class:`InputError` for an empty or duplicated name."""
+    """Column name -> index; :class:`InputError` for an empty, overlong or duplicated name."""
     cols: dict[str, int] = {}
     for j, name in enumerate(header):
-        if name == "":
-            raise InputError(_where(path, header_line, f"#{j + 1}"), name, "a non-empty column name")
+        if name == "" or len(name) > MAX_CELL_CHARS:
+            raise InputError(_where(path, header_line, f"#{j + 1}"), name,
+                             f"a non-empty column name of at most {MAX_CELL_CHARS} characters")
         if name in cols:
             raise InputError(_where(path, header_line, name), f"column {name!r} twice",
                              "each column at most once")
@@ -424,19 +508,469 @@ def check_position(path, lineno: int, column: str, v: float, limit: float) -> fl
 # --------------------------------------------------------------------------- loading
 
 
+FORCE_WARN_FRACTION = 0.1
+"""Forces above this fraction of the force limit (:data:`tendoscope.limits.LIMITS`
+``force``, i.e. 1000 N) are plausible but large for a soft manipulator: a warning asks
+whether the column is in mN."""
+
+GAP_WARN_FACTOR = 50.0
+"""An actuator-sample interval longer than this many median intervals gets a warning."""
+
+
+@dataclass(slots=True)
+class RecordingRow:
+    """One data line of a recording, validated by :class:`RecordingParser`.
+
+    ``kind``: ``"actuator"`` (``y`` [m] and ``u`` [N, u = -T] filled), ``"mocap"`` (positions
+    only), ``"bad"`` (an actuator row with a problem: ``problem``; its usable positions are
+    still given) or ``"gap"`` (nothing but ``t``). ``positions``: one entry per triple (the tip
+    first if present, then markers ``m1``, ...), ``[x, y, z]`` [m] or ``None``; ``None`` as a
+    whole if no triple is usable. ``mocap_skips``: the dropped triples. ``clipped``: force
+    cells within the tolerance above zero that were read as zero."""
+
+    line: int
+    t: float
+    kind: str
+    y: list | None = None
+    u: list | None = None
+    positions: list | None = None
+    problem: SkippedSample | None = None
+    mocap_skips: list = field(default_factory=list)
+    clipped: int = 0
+
+
+class RecordingParser:
+    """The recording format's header and row rules, one line at a time (no file access).
+
+    ``load_recording`` streams a file through it; a live source can use it directly::
+
+        parser = RecordingParser("live", n_tendons=3, robot_length=0.25)
+        for line in source:                 # text lines, in order, with or without '\\n'
+            row = parser.feed(line)         # None for comments/blank/header lines
+            if row is not None and row.kind == "actuator":
+                observer.update(row.t, row.y, row.u)
+
+    Structural problems (header, a time cell, time not increasing, a value that looks like
+    millimetres or mN) raise :class:`InputError` naming the line and column; row problems
+    return ``kind == "bad"`` with :attr:`RecordingRow.problem`. The skip policy over a
+    whole file (isolated bad rows, at most ``max_skip_fraction``) and the time-scale checks
+    are :class:`RecordingAccumulator`'s, used by :func:`load_recording`.
+    """
+
+    def __init__(self, source="recording", n_tendons: int | None = None, *,
+                 robot_length: float | None = None, max_length_change: float | None = None,
+                 max_position: float | None = None, force_tolerance: float = DEFAULT_FORCE_TOLERANCE):
+        self.path = os.fspath(source)
+        self.n_tendons_arg = n_tendons
+        self.robot_length = robot_length
+        self.ymax = length_change_limit(robot_length, max_length_change)
+        self.pmax = position_limit(robot_length, max_position)
+        self.fmax = limits.LIMITS["force"].hi
+        self.force_tolerance = force_tolerance
+        self.metadata: dict[str, str] = {}
+        self.header: list[str] | None = None
+        self.header_line = 0
+        self.lineno = 0
+        self.t_prev, self.line_prev = -math.inf, None
+        self.messages: list[str] = []
+
+    # ------------------------------------------------------------------ lines
+
+    def feed(self, line: str, lineno: int | None = None) -> RecordingRow | None:
+        """Take one physical line (``lineno``: its 1-based number, default: the next);
+        returns the validated row, or ``None`` for comment, blank and header lines."""
+        self.lineno = self.lineno + 1 if lineno is None else lineno
+        if len(line) > MAX_LINE_CHARS:
+            raise InputError(_where(self.path, self.lineno), f"a line of {len(line)} characters",
+                             f"lines of at most {MAX_LINE_CHARS} characters")
+        s = line.strip()
+        if self.lineno == 1 and s.startswith("\ufeff"):
+            s = s[1:].strip()
+        if not s:
+            return None
+        if s[0] == "#":
+            if self.header is None:
+                key, sep, val = s[1:].partition(":")
+                if sep and key.strip():
+                    self.metadata[key.strip().lower()] = val.strip()
+            return None
+        cells = [c.strip() for c in s.split(",")]
+        if self.header is None:
+            self.set_header(self.metadata, cells, self.lineno)
+            return None
+        return self.row(self.lineno, cells)
+
+    # ------------------------------------------------------------------ header
+
+    def set_header(self, metadata: dict, header: list[str] | None, header_line: int) -> None:
+        """Resolve the columns (structural checks; :class:`InputError` naming the column)."""
+        p = self.path
+        self.metadata = metadata
+        if header is None:
+            raise InputError(_where(p), "no header line", "a header row of column names (t, y1, u1 or T1, ...)")
+        self.header, self.header_line = header, header_line
+        cols = header_columns(p, header, header_line)
+        if "t" not in cols:
+            raise InputError(_where(p, header_line, "t"), "missing", "a time column 't' [s]")
+        ys, us, Ts, ms, unknown = {}, {}, {}, {}, []
+        for name, j in cols.items():
+            if name == "t" or name in _TIP:
+                continue
+            for rx, d in ((_COL_Y, ys), (_COL_U, us), (_COL_T, Ts)):
+                mt = rx.match(name)
+                if mt:
+                    d[int(mt.group(1))] = j
+                    break
+            else:
+                mt = _COL_M.match(name)
+                if mt:
+                    ms.setdefault(int(mt.group(1)), {})[mt.group(2)] = j
+                else:
+                    unknown.append(name)
+        if not ys:
+            raise InputError(_where(p, header_line, "y1"), "missing",
+                             "tendon length change columns y1..yn [m]")
+        n = max(ys) if self.n_tendons_arg is None else int(self.n_tendons_arg)
+        want = set(range(1, n + 1))
+        if set(ys) != want:
+            miss = sorted(want - set(ys))
+            extra = sorted(set(ys) - want)
+            col = f"y{miss[0]}" if miss else f"y{extra[0]}"
+            raise InputError(_where(p, header_line, col), "missing" if miss else "unexpected",
+                             f"tendon length change columns y1..y{n} [m] for {n} tendon(s)")
+        if us and Ts:
+            raise InputError(_where(p, header_line, "u1/T1"), "both u and T columns",
+                             "either actuator forces u1..un [N] or tensions T1..Tn [N], not both")
+        if not us and not Ts:
+            raise InputError(_where(p, header_line, "u1"), "missing",
+                             f"actuator force columns u1..u{n} [N] (or tensions T1..T{n} [N])")
+        fam, fcols = ("u", us) if us else ("T", Ts)
+        if set(fcols) != want:
+            miss = sorted(want - set(fcols))
+            extra = sorted(set(fcols) - want)
+            col = f"{fam}{miss[0]}" if miss else f"{fam}{extra[0]}"
+            raise InputError(_where(p, header_line, col), "missing" if miss else "unexpected",
+                             f"force columns {fam}1..{fam}{n} [N] for {n} tendon(s)")
+        tip_present = [c for c in _TIP if c in cols]
+        if tip_present and len(tip_present) != 3:
+            miss = [c for c in _TIP if c not in cols][0]
+            raise InputError(_where(p, header_line, miss), "missing", "all of tip_x, tip_y, tip_z [m]")
+        if ms:
+            if sorted(ms) != list(range(1, len(ms) + 1)):
+                raise InputError(_where(p, header_line, "m<i>_*"), sorted(ms),
+                                 "markers numbered 1, 2, ... consecutively")
+            for i, d in sorted(ms.items()):
+                if set(d) != set(_AX):
+                    miss = [a for a in _AX if a not in d][0]
+                    raise InputError(_where(p, header_line, f"m{i}_{miss}"), "missing",
+                                     f"all of m{i}_x, m{i}_y, m{i}_z [m]")
+            if "markers" not in metadata:
+                raise InputError(_where(p, header_line, "m1_x"), "no '# markers:' comment",
+                                 f"a '# markers: X1, ..., X{len(ms)}' comment line [m] before the header")
+        marker_X: tuple[float, ...] = ()
+        if "markers" in metadata:
+            marker_X = _parse_vector("markers", metadata["markers"], len(ms), "m", p) if ms else ()
+            if ms and any(x < 0 for x in marker_X):
+                raise InputError(_where(p) + " '# markers:'", metadata["markers"], "arc lengths >= 0 [m]")
+            L = self.robot_length
+            if L is not None and any(x > L * (1 + 1e-9) for x in marker_X):
+                raise InputError(_where(p) + " '# markers:'", metadata["markers"],
+                                 f"arc lengths within the robot length L = {L:g} m "
+                                 "(values this large look like millimetres)")
+        if "gravity" in metadata:
+            check_gravity(_parse_vector("gravity", metadata["gravity"], 3, "m/s^2", p), p)
+        if unknown:
+            self.messages.append(f"{_where(p, header_line)}: ignored unknown column(s) {', '.join(unknown)}")
+        self.n, self.fam, self.cols, self.ms, self.marker_X = n, fam, cols, ms, marker_X
+        self.tip_present = bool(tip_present)
+        self.act_names = [f"y{k}" for k in range(1, n + 1)] + [f"{fam}{k}" for k in range(1, n + 1)]
+        self.act_idx = [ys[k] for k in range(1, n + 1)] + [fcols[k] for k in range(1, n + 1)]
+        self.triples: list[tuple[str, list[int]]] = []
+        if tip_present:
+            self.triples.append(("tip", [cols[c] for c in _TIP]))
+        for i in range(1, len(ms) + 1):
+            self.triples.append((f"m{i}", [ms[i][a] for a in _AX]))
+        self.ncol = len(header)
+        self.t_col = cols["t"]
+        self._mocap_idx = [j for _, idx in self.triples for j in idx]
+
+    # ------------------------------------------------------------------ rows
+
+    def row(self, lineno: int, cells: list[str]) -> RecordingRow:
+        """Validate one data row (cells stripped) after the header."""
+        if len(cells) != self.ncol:
+            cells = pad_row(self.path, lineno, cells, self.ncol)
+        # fast path: a clean actuator row (strict ASCII, short cells, all numbers, no
+        # clipping, in range); anything else takes the careful path below
+        joined = ",".join(cells)
+        if joined.isascii() and "_" not in joined and max(map(len, cells)) <= MAX_CELL_CHARS:
+            try:
+                tv = float(cells[self.t_col])
+                vals = [float(cells[j]) for j in self.act_idx]
+            except ValueError:
+                vals = None
+            if vals is not None and tv > self.t_prev and math.isfinite(tv) and all(map(math.isfinite, vals)):
+                n = self.n
+                y, f = vals[:n], vals[n:]
+                if self.fam == "u":
+                    ok = max(f) <= 0.0 and min(f) >= -self.fmax
+                    u = f
+                else:
+                    ok = min(f) >= 0.0 and max(f) <= self.fmax
+                    u = [-v for v in f]
+                if ok and max(map(abs, y)) <= self.ymax:
+                    self.t_prev, self.line_prev = tv, lineno
+                    if self._mocap_idx and any(cells[j] for j in self._mocap_idx):
+                        positions, skips = self._positions(lineno, tv, cells)
+                        return RecordingRow(lineno, tv, "actuator", y, u, positions, None, skips, 0)
+                    return RecordingRow(lineno, tv, "actuator", y, u, None, None, _NO_SKIPS, 0)
+        return self._row_careful(lineno, cells)
+
+    def _positions(self, lineno, tv, cells):
+        """``(positions or None, dropped triples, any mocap cell filled)`` of a row."""
+        pos = []
+        any_pos = False
+        any_mocap = False
+        skips = []
+        for name, idx in self.triples:
+            raw = [cells[j] for j in idx]
+            if raw[0] == "" and raw[1] == "" and raw[2] == "":
+                pos.append(None)
+                continue
+            any_mocap = True
+            vals = [_num(c) for c in raw]
+            probs = [(a, c, pr) for a, c, (_, pr) in zip(_AX, raw, vals, strict=True) if pr]
+            if probs:
+                a, c, pr = probs[0]
+                why = "incomplete position triple" if pr == "empty" else f"position {pr}"
+                skips.append(SkippedSample(lineno, tv, f"{name}_{a}", _clip(c), why, "mocap"))
+                pos.append(None)
+                continue
+            v = [x for x, _ in vals]
+            for a, x in zip(_AX, v, strict=True):
+                check_position(self.path, lineno, f"{name}_{a}", x, self.pmax)
+            pos.append(v)
+            any_pos = True
+        self._any_mocap = any_mocap
+        return (pos if any_pos else None), skips
+
+    def _row_careful(self, lineno: int, cells: list[str]) -> RecordingRow:
+        p, n = self.path, self.n
+        tc = cells[self.t_col]
+        tv, prob = _num(tc)
+        if prob:
+            raise InputError(_where(p, lineno, "t"), tc, "a finite time [s]")
+        if not tv > self.t_prev:
+            raise InputError(_where(p, lineno, "t"), tv,
+                             f"a time later than {self.t_prev:.9g} s (line {self.line_prev}): time must be strictly increasing")
+        self.t_prev, self.line_prev = tv, lineno
+        positions, skips = self._positions(lineno, tv, cells)
+        any_mocap = self._any_mocap
+        # ------- actuator cells
+        raw = [cells[j] for j in self.act_idx]
+        if all(c == "" for c in raw):
+            if any_mocap:
+                return RecordingRow(lineno, tv, "mocap", positions=positions, mocap_skips=skips)
+            gap = SkippedSample(lineno, tv, self.act_names[0], "", "row without data (gap)", "actuator")
+            return RecordingRow(lineno, tv, "gap", problem=gap, mocap_skips=skips)
+        problem = None
+        vals = []
+        for name, c in zip(self.act_names, raw, strict=True):
+            v, pr = _num(c)
+            if pr:
+                problem = (name, c, "empty cell (gap)" if pr == "empty" else pr)
+                break
+            if name[0] == "y":
+                if abs(v) > self.ymax:
+                    raise InputError(_where(p, lineno, name), v,
+                                     f"a tendon length change within {self.ymax:g} m [m] "
+                                     "(values this large look like millimetres)")
+            elif abs(v) > self.fmax:
+                hint = "; values this large look like millinewtons: divide by 1000" if abs(v) <= 1e3 * self.fmax else ""
+                raise InputError(_where(p, lineno, name), v,
+                                 f"a force within {self.fmax:g} N [N] (tendoscope.limits{hint})")
+            vals.append(v)
+        clipped = 0
+        u = []
+        if problem is None:
+            tol = self.force_tolerance
+            for k, v in enumerate(vals[n:]):
+                uk = v if self.fam == "u" else -v
+                if uk > tol:
+                    what = (f"a pushing force u = {v:g} N > 0 (tendons only pull: u <= 0)" if self.fam == "u"
+                            else f"a negative tension T = {v:g} N (tendons only pull: T >= 0)")
+                    problem = (f"{self.fam}{k + 1}", raw[n + k], what)
+                    break
+                if uk > 0:
+                    clipped += 1
+                    uk = 0.0
+                u.append(uk)
+        if problem is not None:
+            bad = SkippedSample(lineno, tv, problem[0], _clip(problem[1]), problem[2], "actuator")
+            return RecordingRow(lineno, tv, "bad", positions=positions, problem=bad, mocap_skips=skips)
+        return RecordingRow(lineno, tv, "actuator", vals[:n], u, positions, None, skips, clipped)
+
+
+def _clip(text: str) -> str:
+    """A cell as kept in :class:`SkippedSample` (long cells cut to the echo limit)."""
+    return text if len(text) <= limits.MAX_ECHO_CHARS else text[: limits.MAX_ECHO_CHARS] + "..."
+
+
+def check_gravity(g, path=None):
+    """A gravity vector [m/s^2] within :data:`tendoscope.limits.LIMITS` ``gravity``;
+    :class:`InputError` saying when it looks like mm/s^2."""
+    norm = math.hypot(*g)
+    hi = limits.LIMITS["gravity"].hi
+    if norm > hi:
+        hint = " (this looks like mm/s^2: divide by 1000)" if 1e3 * 1.0 <= norm <= 1e3 * hi else ""
+        raise InputError(f"{_where(path)} '# gravity:'", ", ".join(f"{v:g}" for v in g),
+                         f"a gravity vector with |g| <= {hi:g} m/s^2{hint}")
+    return g
+
+
+class RecordingAccumulator:
+    """Collects the rows of a :class:`RecordingParser` into compact arrays (8 bytes per
+    number) and applies the whole-file policy in :meth:`finish`."""
+
+    def __init__(self, parser: RecordingParser):
+        self.parser = parser
+        self.t, self.y, self.u, self.lines = array("d"), array("d"), array("d"), array("q")
+        self.mt, self.mpos = array("d"), array("d")
+        self.bad_rows: list[SkippedSample] = []
+        self.mocap_skips: list[SkippedSample] = []
+        self.n_act = 0
+        self.prev_bad = False
+        self.first_consecutive: SkippedSample | None = None
+        self.clipped = 0
+
+    def add(self, row: RecordingRow) -> None:
+        if row.mocap_skips:
+            self.mocap_skips.extend(row.mocap_skips)
+        if row.positions is not None:
+            self.mt.append(row.t)
+            for v in row.positions:
+                self.mpos.extend(v if v is not None else _NAN3)
+        if row.kind == "mocap":
+            return
+        self.n_act += 1
+        if row.kind in ("bad", "gap"):
+            self.bad_rows.append(row.problem)
+            if self.prev_bad and self.first_consecutive is None:
+                self.first_consecutive = self.bad_rows[-2]
+            self.prev_bad = True
+            return
+        self.prev_bad = False
+        self.t.append(row.t)
+        self.y.extend(row.y)
+        self.u.extend(row.u)
+        self.lines.append(row.line)
+        self.clipped += row.clipped
+
+    def finish(self, max_skip_fraction: float = DEFAULT_MAX_SKIP_FRACTION, warn: bool = True,
+               stacklevel: int = 3) -> Recording:
+        P = self.parser
+        p, n = P.path, P.n
+        msgs = list(P.messages)
+        bad_rows = self.bad_rows
+        if bad_rows:
+            allowed = max(1, int(math.floor(max_skip_fraction * self.n_act)))
+            if self.first_consecutive is not None or len(bad_rows) > allowed:
+                b = self.first_consecutive or bad_rows[0]
+                why = ("consecutive bad actuator rows (a gap in the data)" if self.first_consecutive else
+                       f"{len(bad_rows)} bad actuator rows, more than the {allowed} "
+                       f"({max_skip_fraction:.0%}) that may be skipped")
+                raise InputError(_where(p, b.line, b.column), b.value,
+                                 f"valid actuator data ({b.reason}; {why})")
+        K = len(self.t)
+        if K < 2:
+            raise InputError(_where(p), f"{K} usable actuator rows",
+                             "at least two actuator rows (t, y1.., u1.. or T1..)")
+        t = np.frombuffer(self.t, dtype=float).copy()
+        lines = np.frombuffer(self.lines, dtype=np.int64).astype(int)
+        msgs += check_time_scale(p, t, lines)
+        u = np.frombuffer(self.u, dtype=float).reshape(K, n)
+        i, k = np.unravel_index(int(np.argmax(np.abs(u))), u.shape)
+        if abs(u[i, k]) > FORCE_WARN_FRACTION * P.fmax:
+            msgs.append(f"{_where(p, int(lines[i]), f'{P.fam}{k + 1}')}: a force of {abs(u[i, k]):g} N is large "
+                        "for a soft manipulator (are the forces in mN?)")
+        skipped = sorted(bad_rows + self.mocap_skips, key=lambda s: s.line)
+        if bad_rows:
+            first = "; ".join(s.describe() for s in bad_rows[:3])
+            more = f" (and {len(bad_rows) - 3} more)" if len(bad_rows) > 3 else ""
+            msgs.append(f"{_where(p)}: skipped {len(bad_rows)} isolated bad actuator row(s): {first}{more}")
+        if self.mocap_skips:
+            ms = self.mocap_skips
+            first = "; ".join(s.describe() for s in ms[:3])
+            more = f" (and {len(ms) - 3} more)" if len(ms) > 3 else ""
+            msgs.append(f"{_where(p)}: dropped {len(ms)} bad motion-capture sample(s): {first}{more}")
+        if self.clipped:
+            msgs.append(f"{_where(p)}: {self.clipped} force reading(s) within {P.force_tolerance:g} N above zero "
+                        "read as zero tension (load-cell noise)")
+        if warn:
+            for m in msgs:
+                warnings.warn(m, RecordingWarning, stacklevel=stacklevel)
+        M = len(self.mt)
+        ntr = len(P.triples)
+        pos = np.frombuffer(self.mpos, dtype=float).reshape(M, ntr, 3) if M else np.zeros((0, ntr, 3))
+        nm = len(P.ms)
+        tip = pos[:, 0, :].copy() if P.tip_present else np.full((M, 3), np.nan)
+        mk = pos[:, (1 if P.tip_present else 0):, :].copy().reshape(M, nm, 3)
+        return Recording(t, np.frombuffer(self.y, dtype=float).reshape(K, n).copy(),
+                         u.copy(),
+                         np.frombuffer(self.mt, dtype=float).copy(), tip, P.marker_X, mk, skipped,
+                         self.clipped, P.metadata, P.fam, lines, p, msgs)
+
+
+_NAN3 = (math.nan, math.nan, math.nan)
+_NO_SKIPS: list = []   # shared, never modified
+
+
+def check_time_scale(path, t: np.ndarray, lines: np.ndarray) -> list[str]:
+    """Unit checks of actuator time stamps ``t`` [s] (at their file ``lines``): the median
+    sample rate within :data:`tendoscope.limits.LIMITS` ``sample_rate`` (else the times
+    look like ms or us: :class:`InputError` on column ``t``), no interval longer than
+    ``time_gap`` (error naming the line); warnings (returned) for intervals longer than
+    :data:`GAP_WARN_FACTOR` median intervals."""
+    dt = np.diff(t)
+    med = float(np.median(dt))
+    rate = 1.0 / med
+    lo, hi = limits.LIMITS["sample_rate"].lo, limits.LIMITS["sample_rate"].hi
+    if not lo <= rate <= hi:
+        hint = ""
+        for unit, f in (("milliseconds", 1e-3), ("microseconds", 1e-6), ("nanoseconds", 1e-9)):
+            if lo <= rate / f <= hi:
+                hint = f"; the time stamps look like {unit}: multiply by {f:g}"
+                break
+        raise InputError(_where(path, None, "t"), f"a median sample interval of {med:g} s ({rate:.3g} Hz)",
+                         f"an actuator sample rate in [{lo:g}, {hi:g}] Hz [s]{hint}")
+    i = int(np.argmax(dt))
+    gmax = limits.LIMITS["time_gap"].hi
+    if dt[i] > gmax:
+        raise InputError(_where(path, int(lines[i + 1]), "t"), float(t[i + 1]),
+                         f"at most {gmax:g} s after the previous actuator sample (line {int(lines[i])}, "
+                         f"t = {t[i]:.9g} s): a gap of {dt[i]:.4g} s; split the recording there")
+    msgs = []
+    if dt[i] > GAP_WARN_FACTOR * med:
+        big = int(np.sum(dt > GAP_WARN_FACTOR * med))
+        msgs.append(f"{_where(path, int(lines[i + 1]), 't')}: a gap of {dt[i]:.4g} s between actuator samples "
+                    f"({dt[i] / med:.0f} x the median interval {med:.3g} s; {big} such gap(s))")
+    return msgs
+
+
 def load_recording(path, n_tendons: int | None = None, *, robot_length: float | None = None,
                    max_length_change: float | None = None, max_position: float | None = None,
                    force_tolerance: float = DEFAULT_FORCE_TOLERANCE,
                    max_skip_fraction: float = DEFAULT_MAX_SKIP_FRACTION,
                    warn: bool = True) -> Recording:
-    """Read a recording CSV (format in the module docstring).
+    """Read a recording CSV (format in the module docstring), streaming: memory grows with
+    the number of samples kept (8 bytes per number), not with the file's text.
 
     Parameters
     ----------
-    path : file path.
+    path : file path, or ``-`` for standard input (a FIFO or pipe works too).
     n_tendons : number of tendons of the robot (``None``: as many as ``y<k>`` columns).
     robot_length : robot length ``L`` [m], for the unit checks (default limits: 0.1 m
-        tendon length change and 1 m position coordinates).
+        tendon length change and 1 m position coordinates) and marker arc lengths <= L.
     max_length_change, max_position : override the unit-check limits [m].
     force_tolerance : [N] largest pushing force read as zero-tension noise.
     max_skip_fraction : largest fraction of actuator rows that may be skipped.
@@ -445,242 +979,18 @@ def load_recording(path, n_tendons: int | None = None, *, robot_length: float | 
     Raises :class:`~tendoscope.errors.InputError` (naming line and column) for bad files.
     """
     p = os.fspath(path)
-    metadata, header, header_line, rows = read_table(p, "recording")
-    ymax = length_change_limit(robot_length, max_length_change)
-    pmax = position_limit(robot_length, max_position)
-
-    if header is None:
-        raise InputError(_where(p), "no header line", "a header row of column names (t, y1, u1 or T1, ...)")
-    cols = header_columns(p, header, header_line)
-    if "t" not in cols:
-        raise InputError(_where(p, header_line, "t"), "missing", "a time column 't' [s]")
-    ys, us, Ts, ms, unknown = {}, {}, {}, {}, []
-    for name, j in cols.items():
-        if name == "t" or name in _TIP:
-            continue
-        for rx, d in ((_COL_Y, ys), (_COL_U, us), (_COL_T, Ts)):
-            mt = rx.match(name)
-            if mt:
-                d[int(mt.group(1))] = j
-                break
-        else:
-            mt = _COL_M.match(name)
-            if mt:
-                ms.setdefault(int(mt.group(1)), {})[mt.group(2)] = j
-            else:
-                unknown.append(name)
-    if not ys:
-        raise InputError(_where(p, header_line, "y1"), "missing",
-                         "tendon length change columns y1..yn [m]")
-    n = max(ys) if n_tendons is None else int(n_tendons)
-    want = set(range(1, n + 1))
-    if set(ys) != want:
-        miss = sorted(want - set(ys))
-        extra = sorted(set(ys) - want)
-        col = f"y{miss[0]}" if miss else f"y{extra[0]}"
-        raise InputError(_where(p, header_line, col), "missing" if miss else "unexpected",
-                         f"tendon length change columns y1..y{n} [m] for {n} tendon(s)")
-    if us and Ts:
-        raise InputError(_where(p, header_line, "u1/T1"), "both u and T columns",
-                         "either actuator forces u1..un [N] or tensions T1..Tn [N], not both")
-    if not us and not Ts:
-        raise InputError(_where(p, header_line, "u1"), "missing",
-                         f"actuator force columns u1..u{n} [N] (or tensions T1..T{n} [N])")
-    fam, fcols = ("u", us) if us else ("T", Ts)
-    if set(fcols) != want:
-        miss = sorted(want - set(fcols))
-        extra = sorted(set(fcols) - want)
-        col = f"{fam}{miss[0]}" if miss else f"{fam}{extra[0]}"
-        raise InputError(_where(p, header_line, col), "missing" if miss else "unexpected",
-                         f"force columns {fam}1..{fam}{n} [N] for {n} tendon(s)")
-    tip_present = [c for c in _TIP if c in cols]
-    if tip_present and len(tip_present) != 3:
-        miss = [c for c in _TIP if c not in cols][0]
-        raise InputError(_where(p, header_line, miss), "missing", "all of tip_x, tip_y, tip_z [m]")
-    if ms:
-        if sorted(ms) != list(range(1, len(ms) + 1)):
-            raise InputError(_where(p, header_line, "m<i>_*"), sorted(ms),
-                             "markers numbered 1, 2, ... consecutively")
-        for i, d in sorted(ms.items()):
-            if set(d) != set(_AX):
-                miss = [a for a in _AX if a not in d][0]
-                raise InputError(_where(p, header_line, f"m{i}_{miss}"), "missing",
-                                 f"all of m{i}_x, m{i}_y, m{i}_z [m]")
-        if "markers" not in metadata:
-            raise InputError(_where(p, header_line, "m1_x"), "no '# markers:' comment",
-                             f"a '# markers: X1, ..., X{len(ms)}' comment line [m] before the header")
-    marker_X: tuple[float, ...] = ()
-    if "markers" in metadata:
-        marker_X = _parse_vector("markers", metadata["markers"], len(ms), "m", p) if ms else ()
-        if ms and any(x < 0 for x in marker_X):
-            raise InputError(_where(p) + " '# markers:'", metadata["markers"], "arc lengths >= 0 [m]")
-    if "gravity" in metadata:
-        _parse_vector("gravity", metadata["gravity"], 3, "m/s^2", p)
-    msgs: list[str] = []
-    if unknown:
-        msgs.append(f"{_where(p, header_line)}: ignored unknown column(s) {', '.join(unknown)}")
-
-    yj = [ys[k] for k in range(1, n + 1)]
-    fj = [fcols[k] for k in range(1, n + 1)]
-    act_names = [f"y{k}" for k in range(1, n + 1)] + [f"{fam}{k}" for k in range(1, n + 1)]
-    act_idx = yj + fj
-    triples: list[tuple[str, list[int]]] = []
-    if tip_present:
-        triples.append(("tip", [cols[c] for c in _TIP]))
-    for i in range(1, len(ms) + 1):
-        triples.append((f"m{i}", [ms[i][a] for a in _AX]))
-    ncol = len(header)
-
-    # ---------------------------------------------------------------- rows
-    t_list, y_list, u_list, line_list = [], [], [], []
-    mt_list, mp_list = [], []
-    bad_rows: list[SkippedSample] = []     # actuator rows found bad (decided below)
-    bad_flags: list[bool] = []             # per actuator-bearing row, in order
-    mocap_skips: list[SkippedSample] = []
-    clipped = 0
-    t_prev, line_prev = -math.inf, None
-    for lineno, cells in rows:
-        cells = pad_row(p, lineno, cells, ncol)
-        tc = cells[cols["t"]]
-        tv, prob = _num(tc)
-        if prob:
-            raise InputError(_where(p, lineno, "t"), tc, "a finite time [s]")
-        if not tv > t_prev:
-            raise InputError(_where(p, lineno, "t"), tv,
-                             f"a time later than {t_prev:.9g} s (line {line_prev}): time must be strictly increasing")
-        t_prev, line_prev = tv, lineno
-        # ------- mocap triples
-        pos = []
-        any_pos = False        # a usable triple
-        any_mocap = False      # any mocap cell filled (usable or not)
-        for name, idx in triples:
-            raw = [cells[j] for j in idx]
-            if all(c == "" for c in raw):
-                pos.append(None)
-                continue
-            any_mocap = True
-            vals = [_num(c) for c in raw]
-            probs = [(a, c, pr) for a, c, (_, pr) in zip(_AX, raw, vals, strict=True) if pr]
-            if probs:
-                a, c, pr = probs[0]
-                col = f"{name}_{a}"
-                why = "incomplete position triple" if pr == "empty" else f"position {pr}"
-                mocap_skips.append(SkippedSample(lineno, tv, col, c, why, "mocap"))
-                pos.append(None)
-                continue
-            v = [x for x, _ in vals]
-            for a, x in zip(_AX, v, strict=True):
-                check_position(p, lineno, f"{name}_{a}", x, pmax)
-            pos.append(v)
-            any_pos = True
-        # ------- actuator cells
-        raw = [cells[j] for j in act_idx]
-        filled = [c != "" for c in raw]
-        if not any(filled):
-            if any_mocap:
-                # a mocap row: its bad triples are already in mocap_skips (counted once,
-                # never as an actuator gap); keep it if any triple is usable
-                if any_pos:
-                    mt_list.append(tv)
-                    mp_list.append(pos)
-                continue
-            bad_flags.append(True)
-            bad_rows.append(SkippedSample(lineno, tv, act_names[0], "", "row without data (gap)", "actuator"))
-            continue
-        problem = None
-        vals = []
-        for name, c in zip(act_names, raw, strict=True):
-            v, pr = _num(c)
-            if pr:
-                problem = (name, c, "empty cell (gap)" if pr == "empty" else pr)
-                break
-            if name[0] == "y" and abs(v) > ymax:
-                raise InputError(_where(p, lineno, name), v,
-                                 f"a tendon length change within {ymax:g} m [m] "
-                                 "(values this large look like millimetres)")
-            vals.append(v)
-        if problem is None:
-            y = vals[:n]
-            f = vals[n:]
-            u = []
-            for k, v in enumerate(f):
-                uk = v if fam == "u" else -v
-                if uk > force_tolerance:
-                    what = (f"a pushing force u = {v:g} N > 0 (tendons only pull: u <= 0)" if fam == "u"
-                            else f"a negative tension T = {v:g} N (tendons only pull: T >= 0)")
-                    problem = (f"{fam}{k + 1}", raw[n + k], what)
-                    break
-                if uk > 0:
-                    clipped += 1
-                    uk = 0.0
-                u.append(uk)
-        if problem is not None:
-            bad_flags.append(True)
-            bad_rows.append(SkippedSample(lineno, tv, problem[0], problem[1], problem[2], "actuator"))
-            if any_pos:   # the mocap sample of a bad actuator row is still ground truth
-                mt_list.append(tv)
-                mp_list.append(pos)
-            continue
-        bad_flags.append(False)
-        t_list.append(tv)
-        y_list.append(y)
-        u_list.append(u)
-        line_list.append(lineno)
-        if any_pos:
-            mt_list.append(tv)
-            mp_list.append(pos)
-
-    # ---------------------------------------------------------------- policy
-    n_act = len(bad_flags)
-    if bad_rows:
-        allowed = max(1, int(math.floor(max_skip_fraction * n_act)))
-        consecutive = any(a and b for a, b in zip(bad_flags, bad_flags[1:], strict=False))
-        if consecutive or len(bad_rows) > allowed:
-            b = bad_rows[0]
-            if consecutive:
-                i = next(i for i, (a, c) in enumerate(zip(bad_flags, bad_flags[1:], strict=False)) if a and c)
-                b = bad_rows[sum(bad_flags[:i])]
-                why = "consecutive bad actuator rows (a gap in the data)"
-            else:
-                why = (f"{len(bad_rows)} bad actuator rows, more than the {allowed} "
-                       f"({max_skip_fraction:.0%}) that may be skipped")
-            raise InputError(_where(p, b.line, b.column), b.value,
-                             f"valid actuator data ({b.reason}; {why})")
-    if len(t_list) < 2:
-        raise InputError(_where(p), f"{len(t_list)} usable actuator rows",
-                         "at least two actuator rows (t, y1.., u1.. or T1..)")
-    skipped = sorted(bad_rows + mocap_skips, key=lambda s: s.line)
-    if bad_rows:
-        first = "; ".join(s.describe() for s in bad_rows[:3])
-        more = f" (and {len(bad_rows) - 3} more)" if len(bad_rows) > 3 else ""
-        msgs.append(f"{_where(p)}: skipped {len(bad_rows)} isolated bad actuator row(s): {first}{more}")
-    if mocap_skips:
-        first = "; ".join(s.describe() for s in mocap_skips[:3])
-        more = f" (and {len(mocap_skips) - 3} more)" if len(mocap_skips) > 3 else ""
-        msgs.append(f"{_where(p)}: dropped {len(mocap_skips)} bad motion-capture sample(s): {first}{more}")
-    if clipped:
-        msgs.append(f"{_where(p)}: {clipped} force reading(s) within {force_tolerance:g} N above zero "
-                    "read as zero tension (load-cell noise)")
-    if warn:
-        for m in msgs:
-            warnings.warn(m, RecordingWarning, stacklevel=2)
-
-    M = len(mt_list)
-    nm = len(ms)
-    tip = np.full((M, 3), np.nan)
-    mk = np.full((M, nm, 3), np.nan)
-    for r, pos in enumerate(mp_list):
-        off = 0
-        if tip_present:
-            if pos[0] is not None:
-                tip[r] = pos[0]
-            off = 1
-        for i in range(nm):
-            if pos[off + i] is not None:
-                mk[r, i] = pos[off + i]
-    return Recording(np.array(t_list), np.array(y_list).reshape(-1, n), np.array(u_list).reshape(-1, n),
-                     np.array(mt_list), tip, marker_X, mk, skipped, clipped, metadata, fam,
-                     np.array(line_list, dtype=int), p, msgs)
+    parser = RecordingParser(p, n_tendons, robot_length=robot_length, max_length_change=max_length_change,
+                             max_position=max_position, force_tolerance=force_tolerance)
+    metadata, header, header_line, rows = stream_table(p, "recording")
+    try:
+        parser.set_header(metadata, header, header_line)
+        acc = RecordingAccumulator(parser)
+        add, row = acc.add, parser.row
+        for lineno, cells in rows:
+            add(row(lineno, cells))
+    finally:
+        rows.close() if hasattr(rows, "close") else None
+    return acc.finish(max_skip_fraction, warn)
 
 
 # --------------------------------------------------------------------------- saving

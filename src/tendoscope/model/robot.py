@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tendoscope import limits
 from tendoscope.errors import InputError, check_finite
 
 # --------------------------------------------------------------------------- radius
@@ -128,6 +129,7 @@ class Rod:
 
     def __post_init__(self):
         check_finite("rod.L", self.L, positive=True, unit="m")
+        limits.check("rod.L", self.L, "L")
         check_finite("rod.E", self.E, positive=True, unit="Pa")
         check_finite("rod.rho", self.rho, positive=True, unit="kg/m^3")
         check_finite("rod.eta", self.eta, nonneg=True, unit="Pa*s")
@@ -142,6 +144,13 @@ class Rod:
         if not np.all(np.isfinite(r)) or np.any(r <= 0):
             bad = int(np.argmax(~np.isfinite(r) | (r <= 0)))
             raise InputError("rod.radius", f"r({Xs[bad]:.4g} m) = {r[bad]!r}", "a radius > 0 [m] along the rod")
+        rlim = limits.LIMITS["radius"]
+        hi = min(rlim.hi, self.L)
+        bad = (r < rlim.lo) | (r > hi)
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            raise InputError("rod.radius", f"r({Xs[i]:.4g} m) = {r[i]:.4g} m",
+                             f"a radius in [{rlim.lo:g}, {hi:g}] m (at most 1 m and at most L; tendoscope.limits)")
 
     @property
     def G(self) -> float:
@@ -291,6 +300,21 @@ AnyTendon = Tendon | DiskTendon
 # --------------------------------------------------------------------------- robot
 
 
+def check_plausible(robot: Robot) -> Robot:
+    """``robot`` if its material parameters are within :data:`tendoscope.limits.LIMITS`
+    (``E``, ``rho``, ``eta``, disk friction ``mu``); :class:`InputError` otherwise. Robot
+    files and the command line check this; the geometry is always checked by
+    :class:`Rod` and :class:`Robot` themselves (fits may pass through scaled parameters)."""
+    rod = robot.rod
+    for name in ("E", "rho", "eta"):
+        limits.check(f"rod.{name}", getattr(rod, name), name)
+    for k, t in enumerate(robot.tendons):
+        if isinstance(t, DiskTendon):
+            limits.check(f"tendons[{k}].mu", t.mu, "mu")
+    return robot
+
+
+
 @dataclass(frozen=True)
 class Robot:
     """A tendon-driven soft manipulator: one rod, clamped at the origin along +x, and its
@@ -325,11 +349,18 @@ class Robot:
             elif isinstance(t, DiskTendon):
                 if t.X[-1] > L * (1 + 1e-12):
                     raise InputError(f + ".X", t.X, f"disk positions in (0, L = {L} m]")
-                for i, (y, z) in enumerate(t.offsets):
-                    check_finite(f + f".offsets[{i}].y", y, unit="m")
-                    check_finite(f + f".offsets[{i}].z", z, unit="m")
-                    if math.hypot(y, z) <= 0:
-                        raise InputError(f + f".offsets[{i}]", (y, z), "a hole away from the centre line")
+                holes = [(f + f".offsets[{i}]", x, o) for i, (x, o) in enumerate(zip(t.X, t.offsets, strict=True))]
+                for name, X, (y, z) in holes + [(f + ".base_offset", 0.0, t.base_offset)]:
+                    check_finite(name + ".y", y, unit="m")
+                    check_finite(name + ".z", z, unit="m")
+                    d = math.hypot(y, z)
+                    if d <= 0:
+                        raise InputError(name, (y, z), "a hole away from the centre line")
+                    r = float(self.rod.r(X))
+                    lim = limits.LIMITS["hole_offset"].hi
+                    if d > lim * r:
+                        raise InputError(name, (y, z), f"a hole within {lim:g} local radii of the centre "
+                                         f"line (|d| <= {lim * r:.4g} m at X = {X:g} m; tendoscope.limits)")
             else:
                 raise InputError(f, t, "a Tendon or DiskTendon")
 

@@ -76,6 +76,12 @@ import tomllib
 from pathlib import Path
 
 from tendoscope.errors import InputError
+from tendoscope.limits import (
+    MAX_LIST_ITEMS,
+    MAX_ROBOT_FILE_BYTES,
+    MAX_ROBOT_FILE_DEPTH,
+    escape_control,
+)
 from tendoscope.model.robot import (
     DiskTendon,
     LinearRouting,
@@ -85,6 +91,7 @@ from tendoscope.model.robot import (
     Rod,
     Taper,
     Tendon,
+    check_plausible,
 )
 from tendoscope.setups import PRESETS, preset
 
@@ -141,6 +148,8 @@ class _Reader:
     def as_number(self, v, path: str, unit: str) -> float:
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise self.error(path, v, f"a number [{unit}]")
+        if isinstance(v, int) and abs(v) > _MAX_INT:   # 10**400: no float, no OverflowError
+            raise self.error(path, f"an integer of {len(str(abs(v)))} digits", f"a finite number [{unit}]")
         v = float(v)
         if not math.isfinite(v):
             raise self.error(path, v, f"a finite number [{unit}]")
@@ -152,6 +161,7 @@ class _Reader:
         v = d[key]
         if not isinstance(v, list):
             raise self.error(f"{path}.{key}", v, f"a list of numbers [{unit}]")
+        _check_list(self, v, f"{path}.{key}")
         return tuple(self.as_number(x, f"{path}.{key}[{i}]", unit) for i, x in enumerate(v))
 
     def pair(self, v, path: str, unit: str) -> tuple[float, float]:
@@ -207,7 +217,7 @@ def _read_tendon(rd: _Reader, t, k: int):
         raise rd.error(path, t, "a [[tendon]] table")
     kind = rd.kind(t, path, tuple(_TENDON_KEYS))
     rd.check_keys(t, _TENDON_KEYS[kind], path)
-    name = rd.string(t, "name", path, default="")
+    name = escape_control(rd.string(t, "name", path, default=""))
     if kind == "disks":
         X = rd.numbers(t, "X", path, "m")
         if "offsets" not in t:
@@ -215,6 +225,7 @@ def _read_tendon(rd: _Reader, t, k: int):
         offs = t["offsets"]
         if not isinstance(offs, list):
             raise rd.error(f"{path}.offsets", offs, "a list of [y, z] pairs [m], one per disk")
+        _check_list(rd, offs, f"{path}.offsets")
         offsets = tuple(rd.pair(o, f"{path}.offsets[{i}]", "m") for i, o in enumerate(offs))
         if len(offsets) != len(X):
             raise rd.error(f"{path}.offsets", len(offsets), f"one [y, z] pair per disk ({len(X)} disks in X)")
@@ -240,7 +251,7 @@ def _robot_from_dict(data: dict, source: str, default_name: str) -> Robot:
     rd.check_keys(data, _TOP_KEYS, "")
     rob = rd.table(data, "robot", "robot", required=False) or {}
     rd.check_keys(rob, _ROBOT_KEYS, "robot")
-    name = rd.string(rob, "name", "robot", default=default_name)
+    name = escape_control(rd.string(rob, "name", "robot", default=default_name))
     rod_t = rd.table(data, "rod", "rod")
     rd.check_keys(rod_t, _ROD_KEYS, "rod")
     L, E, nu, rho = (rd.number(rod_t, k, "rod", u) for k, u in
@@ -251,19 +262,70 @@ def _robot_from_dict(data: dict, source: str, default_name: str) -> Robot:
     tl = data.get("tendon", [])
     if not isinstance(tl, list):
         raise rd.error("tendon", tl, "an array of tables [[tendon]]")
+    _check_list(rd, tl, "tendon")
     tendons = tuple(_read_tendon(rd, t, k) for k, t in enumerate(tl))
     # Robot-level checks (span, tendon inside the cross-section) name ``tendons[k].<...>``.
     renames = tuple((f"tendons[{k}].routing", f"tendon[{k}]") for k in range(len(tendons)))
     renames += (("tendons[", "tendon["),)
-    return rd.construct(lambda: Robot(rod, tendons, name), renames)
+    return rd.construct(lambda: check_plausible(Robot(rod, tendons, name)), renames)
+
+
+_MAX_INT = 10**308
+"""Integers beyond this have no float value: reported, never converted."""
+
+
+def _check_list(rd: _Reader, v: list, path: str) -> None:
+    if len(v) > MAX_LIST_ITEMS:
+        raise rd.error(path, f"a list of {len(v)} items", f"at most {MAX_LIST_ITEMS} items (tendoscope.limits)")
+
+
+def _depth(text: str) -> int:
+    """Deepest nesting of ``[``/``{`` brackets in TOML ``text`` outside strings and comments
+    (an upper bound of the parsed depth, computed without recursion)."""
+    depth = deepest = 0
+    quote = None
+    i, n = 0, len(text)
+    while i < n:
+        c = text[i]
+        if quote:
+            if c == "\\" and quote == '"':
+                i += 2
+                continue
+            if c == quote:
+                quote = None
+        elif c in "\"'":
+            quote = c
+        elif c == "#":
+            j = text.find("\n", i)
+            i = n if j < 0 else j
+            continue
+        elif c in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif c in "]}":
+            depth = max(depth - 1, 0)
+        i += 1
+    return deepest
 
 
 def loads_robot(text: str, source: str = "<string>", default_name: str = "robot") -> Robot:
-    """Parse robot-file TOML ``text``; ``source`` names it in error messages."""
+    """Parse robot-file TOML ``text``; ``source`` names it in error messages. A UTF-8 BOM
+    is skipped and CRLF line ends are accepted; the size, nesting depth and list lengths
+    are bounded (:mod:`tendoscope.limits`) and every failure is an :class:`InputError`."""
+    if len(text) > MAX_ROBOT_FILE_BYTES:
+        raise InputError(source, f"{len(text)} characters", f"a robot file of at most {MAX_ROBOT_FILE_BYTES} "
+                         "bytes (tendoscope.limits)")
+    text = text.removeprefix("\ufeff")
+    d = _depth(text)
+    if d > MAX_ROBOT_FILE_DEPTH:
+        raise InputError(source, f"brackets nested {d} deep", f"at most {MAX_ROBOT_FILE_DEPTH} levels of "
+                         "nested arrays/tables (tendoscope.limits)")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise InputError(source, str(e), "a valid TOML robot file") from None
+    except (RecursionError, MemoryError, OverflowError, ValueError) as e:
+        raise InputError(source, type(e).__name__, "a valid TOML robot file of reasonable size") from None
     return _robot_from_dict(data, source, default_name)
 
 
@@ -271,11 +333,16 @@ def load_robot(path: str | os.PathLike) -> Robot:
     """Read a robot description file (TOML, keys in this module's docstring)."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        with open(p, "rb") as fh:
+            raw = fh.read(MAX_ROBOT_FILE_BYTES + 1)
+        if len(raw) > MAX_ROBOT_FILE_BYTES:
+            raise InputError("robot", str(path), f"a robot file of at most {MAX_ROBOT_FILE_BYTES} bytes "
+                             "(tendoscope.limits)", full=True)
+        text = raw.decode("utf-8")
     except FileNotFoundError:
-        raise InputError("robot", str(path), "an existing robot .toml file") from None
+        raise InputError("robot", str(path), "an existing robot .toml file", full=True) from None
     except (OSError, UnicodeDecodeError) as e:
-        raise InputError("robot", str(path), f"a readable UTF-8 robot .toml file ({e})") from None
+        raise InputError("robot", str(path), f"a readable UTF-8 robot .toml file ({e})", full=True) from None
     return loads_robot(text, source=str(path), default_name=p.stem)
 
 
@@ -287,7 +354,7 @@ def resolve_robot(name_or_path: str | os.PathLike) -> Robot:
     if s.endswith(".toml") or os.sep in s or os.path.exists(s):
         if not os.path.exists(s):
             raise InputError("robot", s, "one of " + ", ".join(sorted(PRESETS))
-                             + " or an existing robot .toml file")
+                             + " or an existing robot .toml file", full=True)
         return load_robot(s)
     return preset(s)  # raises InputError listing the presets
 

@@ -14,11 +14,14 @@ the tip draws a circle around the axis.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from tendoscope import limits
 from tendoscope.errors import InputError, check_finite
+from tendoscope.parsing import parse_float, parse_int
 
 
 @dataclass(frozen=True)
@@ -38,7 +41,14 @@ class Waveform:
         if self.kind not in WAVEFORMS:
             raise InputError("input", self.kind, "one of " + ", ".join(WAVEFORMS))
         check_finite("input.amplitude", self.amplitude, nonneg=True, unit="N")
+        limits.check("input.amplitude", self.amplitude, "force")
         check_finite("input.omega", self.omega, nonneg=True, unit="rad/s")
+        limits.check("input.omega", self.omega, "input_frequency", scale=2 * math.pi, unit="rad/s")
+        check_finite("input.t_on", self.t_on, unit="s")
+        check_finite("input.bandwidth", self.bandwidth, positive=True, unit="Hz")
+        limits.check("input.bandwidth", self.bandwidth, "input_frequency")
+        if not 0 <= int(self.seed) < 2**63:
+            raise InputError("input.seed", self.seed, "an integer seed >= 0")
         if not 0 <= self.tendon < max(self.n_tendons, 1):
             raise InputError("input.tendon", self.tendon + 1, f"a tendon number in 1..{self.n_tendons}")
         if self.kind == "circle" and self.n_tendons < 3:
@@ -97,13 +107,11 @@ def parse_input(spec: str, n_tendons: int) -> Waveform:
         if k not in names:
             raise InputError("input." + k, v, "one of keys " + ", ".join(names))
         try:
-            val = float(v)
+            val = parse_int(v) if k in ("tendon", "seed") else parse_float(v)
         except ValueError:
-            raise InputError("input." + k, v, "a number") from None
+            raise InputError("input." + k, v, "an integer" if k in ("tendon", "seed") else "a number") from None
         if k == "tendon":
-            kw["tendon"] = int(val) - 1
-        elif k == "seed":
-            kw["seed"] = int(val)
+            kw["tendon"] = val - 1
         else:
             kw[names[k]] = val
     return Waveform(kind.strip(), n_tendons, **kw)

@@ -140,6 +140,11 @@ def simulate(model: GVSModel, duration: float, u_a=None, u_e=None, x0=None,
     check_output_rows(duration, dt_out)
     n = model.n
     x0 = np.zeros(2 * n) if x0 is None else model.check_state(x0, "x0")
+    if integrator_options.get("dt") is not None:
+        dt = check_finite("dt", integrator_options["dt"], positive=True, unit="s")
+        if duration / dt > limits.MAX_FIXED_STEPS:
+            raise InputError("dt", dt, f"a step >= {duration / limits.MAX_FIXED_STEPS:.3g} s (duration / dt "
+                             f"is at most {limits.MAX_FIXED_STEPS} steps; tendoscope.limits)")
     integ = get_integrator(integrator, **integrator_options) if isinstance(integrator, str) else integrator
     f, jac = dynamics_function(model, u_a, u_e)
     t_eval = np.arange(0.0, duration + 0.5 * dt_out, dt_out)
