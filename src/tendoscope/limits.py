@@ -61,6 +61,12 @@ MAX_OUTPUT_ROWS = 1_000_000
 """Largest number of output samples of a simulation (duration / dt_out + 1)."""
 MAX_FIXED_STEPS = 100_000_000
 """Largest number of steps of the fixed-step integrator (duration / dt)."""
+MAX_STATE = 1e6
+"""A simulated state ``|q_i|`` or ``|qdot_i|`` beyond this (rad, -, rad/s, 1/s) is a blow-up
+(160 000 turns of curvature): the run stops with an error instead of printing nonsense."""
+EXPLICIT_STEPS_WARN = 20_000
+"""An explicit integration expected to need more steps than this (stiffness-limited)
+warns once, suggesting the stiff integrator."""
 MAX_LINE_CHARS = 65_536
 """Longest line of a recording or robot file [characters]."""
 MAX_CELL_CHARS = 64
@@ -82,6 +88,7 @@ RESOURCES: dict[str, tuple[int, str]] = {
     "substeps": (MAX_SUBSTEPS, "observer sub-steps per sample (--substeps)"),
     "output rows": (MAX_OUTPUT_ROWS, "simulation output samples (--duration / --dt-out)"),
     "rk4 steps": (MAX_FIXED_STEPS, "fixed steps of rk4 (--duration / --dt)"),
+    "state": (int(MAX_STATE), "|q_i|, |qdot_i| of a simulation (larger: a blow-up, error)"),
     "line length": (MAX_LINE_CHARS, "characters per line of a recording or robot file"),
     "cell length": (MAX_CELL_CHARS, "characters per recording cell"),
     "robot file size": (MAX_ROBOT_FILE_BYTES, "bytes of a robot file"),

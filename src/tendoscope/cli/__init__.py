@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 
 from tendoscope import __version__
 from tendoscope.cli import bench, experiment, sim, statics
@@ -106,7 +107,8 @@ def main(argv: list[str] | None = None) -> int:
 
     old_term = signal.signal(signal.SIGTERM, _terminate) if _main_thread() else None
     try:
-        with forcing(bool(getattr(args, "force", False))):
+        with forcing(bool(getattr(args, "force", False))), warnings.catch_warnings():
+            warnings.showwarning = _show_warning
             return int(args._run(args))
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
@@ -130,6 +132,13 @@ def main(argv: list[str] | None = None) -> int:
 
 EXIT_INTERRUPTED = 130
 """Exit code after Ctrl-C or SIGTERM (128 + SIGINT, the shell convention)."""
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Library warnings as one line ``tendoscope: warning: ...`` on stderr."""
+    from tendoscope.limits import escape_control
+
+    print(f"{PROG}: warning: {escape_control(str(message))}", file=sys.stderr)
 
 
 def _main_thread() -> bool:

@@ -60,6 +60,54 @@ def _as_fun(u, size, name):
     return lambda t: arr
 
 
+EXPLICIT = ("rk4", "rk45", "dopri5")
+"""Names of the explicit integrators (stability-limited step on stiff models)."""
+
+STABILITY = {"rk4": 2.78, "rk45": 3.3, "dopri5": 3.3}
+"""Real-axis stability limits ``h |lambda|`` of the explicit methods (classic RK4: 2.785;
+Dormand-Prince 5(4): about 3.3)."""
+
+
+STIFF_STEP = 1e-3
+"""[s] a model whose explicit stability limit is below this step is called stiff."""
+
+
+class StiffnessWarning(UserWarning):
+    """An explicit integrator on a stiff model (slow, or unstable for the given step)."""
+
+
+def stiffest_rate(jac, x0) -> float:
+    """``max |lambda|`` [1/s] of the linearisation ``jac(0, x0)`` (the stiffest mode)."""
+    try:
+        lam = np.linalg.eigvals(jac(0.0, x0))
+    except (np.linalg.LinAlgError, ValueError, InputError):
+        return float("nan")
+    lam = lam[np.isfinite(lam)]
+    return float(np.max(np.abs(lam))) if lam.size else float("nan")
+
+
+def warn_explicit(integ, rate: float, duration: float) -> None:
+    """Warn once when an explicit integrator will be slow (more than
+    :data:`tendoscope.limits.EXPLICIT_STEPS_WARN` stability-limited steps) or unstable
+    (a fixed step above the stability limit) on a model whose stiffest mode is ``rate``."""
+    import warnings
+
+    if not np.isfinite(rate) or rate <= 0:
+        return
+    h_max = STABILITY.get(integ.name, 2.78) / rate
+    dt = getattr(integ, "dt", None)
+    if dt is not None and dt > h_max:
+        warnings.warn(f"rk4 step dt = {dt:g} s is above its stability limit ~{h_max:.2g} s for this model "
+                      f"(fastest mode {rate:.3g} 1/s): expect a blow-up; use --integrator stiff",
+                      StiffnessWarning, stacklevel=3)
+        return
+    steps = duration / (h_max if dt is None else dt)
+    if h_max < STIFF_STEP and steps > limits.EXPLICIT_STEPS_WARN:
+        warnings.warn(f"{integ.name} on a stiff model (fastest mode {rate:.3g} 1/s) needs steps below "
+                      f"~{h_max:.2g} s, about {steps:.3g} steps for {duration:g} s: "
+                      "--integrator stiff is much faster", StiffnessWarning, stacklevel=3)
+
+
 def check_output_rows(duration: float, dt_out: float) -> int:
     """The number of output samples ``floor(duration / dt_out) + 1``, after checking
     ``0 < dt_out <= duration`` and the :data:`tendoscope.limits.MAX_OUTPUT_ROWS` limit."""
@@ -85,7 +133,7 @@ def dynamics_function(model: GVSModel, u_a: Callable | None = None, u_e: Callabl
     fast = not model._disk_models
 
     def f(t, x):
-        if not np.all(np.isfinite(x)):  # a blown-up state: let the integrator report it
+        if not np.all(np.abs(x) <= limits.MAX_STATE):  # non-finite or exploding: a blow-up
             return np.full(2 * n, np.nan)
         q = x[:n]
         qd = x[n:]
@@ -149,9 +197,18 @@ def simulate(model: GVSModel, duration: float, u_a=None, u_e=None, x0=None,
     f, jac = dynamics_function(model, u_a, u_e)
     t_eval = np.arange(0.0, duration + 0.5 * dt_out, dt_out)
     t_eval = t_eval[t_eval <= duration + 1e-12]
+    explicit = integ.name in EXPLICIT
+    rate = stiffest_rate(jac, x0) if explicit else None
+    if explicit:
+        warn_explicit(integ, rate, duration)
     t0 = time.perf_counter()
     sol = integ.integrate(f, (0.0, float(duration)), x0, t_eval=t_eval, jac=jac, progress=progress)
     wall = time.perf_counter() - t0
+    if not sol.success and explicit and ("non-finite" in sol.message or "too small" in sol.message):
+        raise TendoscopeError(
+            f"simulation blew up ({integ.name}): {sol.message}; the state left |x| <= {limits.MAX_STATE:g}. "
+            f"Likely cause: the model is stiff (fastest linearised mode {rate:.3g} 1/s, explicit steps must "
+            f"stay below ~{STABILITY[integ.name] / rate:.2g} s): use --integrator stiff")
     if len(sol.t) == 0:
         raise TendoscopeError(f"simulation failed at the start: {sol.message}")
     ua_f = _as_fun(u_a, model.n_a, "u_a")
