@@ -1,0 +1,300 @@
+"""Fuzz suite (issue 9, item 8): property-based tests (hypothesis) of the number parser,
+the recording parser and the robot-file reader, and a seeded corpus of CLI mutants.
+
+Invariant everywhere: either a documented error (``InputError``; on the command line exit 2
+with exactly one ``tendoscope: error:`` line on stderr, or exit 3 for a non-finite result)
+or a finite, plausible result -- never another exception, a traceback, a hang, or a
+changed file other than the named outputs.
+
+``python tests/test_fuzz.py [N]`` runs N CLI mutants and prints the outcome counts.
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import io
+import json
+import math
+import os
+import random
+import signal
+import sys
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tendoscope.errors import InputError
+from tendoscope.experiment.recording import RecordingParser, load_recording
+from tendoscope.model.robotfile import dump_robot, loads_robot
+from tendoscope.parsing import is_strict_float, parse_float
+from tendoscope.setups import preset
+
+FAST = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+# ------------------------------------------------------------------ numbers
+
+
+@FAST
+@given(st.text(max_size=30))
+def test_parse_float_is_strict(text):
+    try:
+        v = parse_float(text)
+    except ValueError:
+        assert not is_strict_float(text)
+        return
+    assert is_strict_float(text) and text.strip().isascii() and "_" not in text
+    assert v == float(text) or (math.isnan(v) and math.isnan(float(text)))
+
+
+@FAST
+@given(st.floats(allow_nan=False))
+def test_parse_float_round_trips(x):
+    assert parse_float(repr(x)) == x and parse_float(f"{x:.17e}") == x
+
+
+# ------------------------------------------------------------------ recordings
+
+BASE_REC = ("# gravity: 0, 0, -9.81\n# markers: 0.125\nt,y1,u1,tip_x,tip_y,tip_z,m1_x,m1_y,m1_z\n"
+            + "".join(f"{0.01 * k:.2f},-0.0001,-1.5" + (",0.24,0.0,0.02,0.12,0,0.01" if k % 3 == 0 else "") + "\n"
+                      for k in range(30)))
+NASTY = ["", "nan", "inf", "-inf", "1e308", "-1e308", "1_0", "１", "٣", "0x1", "1e-320", "abc", "\x1b[31m",
+         "9" * 80, ",", ",,,,,,,,,,,,", "\ufeff", "#", "-0", "1e5", "-1e4", "0.5", "\x00", " ", "t", "\r"]
+
+
+def _mutate_lines(text: str, rnd: random.Random, n_ops: int) -> str:
+    lines = text.split("\n")
+    for _ in range(n_ops):
+        i = rnd.randrange(len(lines))
+        op = rnd.randrange(6)
+        if op == 0:                      # replace one cell
+            cells = lines[i].split(",")
+            cells[rnd.randrange(len(cells))] = rnd.choice(NASTY)
+            lines[i] = ",".join(cells)
+        elif op == 1:
+            del lines[i]
+        elif op == 2:
+            lines.insert(i, lines[rnd.randrange(len(lines))])
+        elif op == 3:                    # swap two lines
+            j = rnd.randrange(len(lines))
+            lines[i], lines[j] = lines[j], lines[i]
+        elif op == 4:                    # insert random characters
+            pos = rnd.randrange(len(lines[i]) + 1)
+            lines[i] = lines[i][:pos] + rnd.choice(NASTY) + lines[i][pos:]
+        else:                            # scale a number (unit mistakes)
+            cells = lines[i].split(",")
+            j = rnd.randrange(len(cells))
+            with contextlib.suppress(ValueError):
+                cells[j] = repr(float(cells[j]) * rnd.choice([1e3, 1e-3, 1e6, -1, 1e300]))
+            lines[i] = ",".join(cells)
+        if not lines:
+            lines = [""]
+    return "\n".join(lines)
+
+
+def _check_recording(rec):
+    K, n = rec.y_a.shape
+    assert K >= 2 and n == 1 and rec.u_a.shape == (K, n)
+    assert np.isfinite(rec.t).all() and np.isfinite(rec.y_a).all() and np.isfinite(rec.u_a).all()
+    assert np.all(np.diff(rec.t) > 0) and np.all(rec.u_a <= 0) and np.all(np.abs(rec.u_a) <= 1e4)
+    assert rec.tip.shape == (len(rec.mocap_t), 3)
+
+
+@FAST
+@given(st.integers(0, 2**32 - 1), st.integers(1, 6))
+def test_recording_mutants(tmp_path_factory, seed, n_ops):
+    text = _mutate_lines(BASE_REC, random.Random(seed), n_ops)
+    p = tmp_path_factory.mktemp("rec") / "r.csv"
+    p.write_text(text, encoding="utf-8", newline="")
+    try:
+        rec = load_recording(p, 1, robot_length=0.25, warn=False)
+    except InputError as e:
+        assert len(str(e)) < 1000
+        return
+    _check_recording(rec)
+
+
+@FAST
+@given(st.lists(st.text(max_size=40), max_size=8))
+def test_row_parser_arbitrary_lines(lines):
+    parser = RecordingParser("live", 1)
+    for line in ["t,y1,u1"] + lines:
+        try:
+            row = parser.feed(line)
+        except InputError:
+            continue
+        if row is not None and row.kind == "actuator":
+            assert math.isfinite(row.t) and all(map(math.isfinite, row.y + row.u))
+
+
+@FAST
+@given(st.binary(max_size=300))
+def test_recording_random_bytes(tmp_path_factory, data):
+    p = tmp_path_factory.mktemp("bytes") / "r.csv"
+    p.write_bytes(data)
+    try:
+        _check_recording(load_recording(p, 1, warn=False))
+    except InputError:
+        pass
+
+
+# ------------------------------------------------------------------ robot files
+
+BASE_ROBOT = dump_robot(preset("paper-3tendon")) + (
+    '\n[[tendon]]\nkind = "disks"\nX = [0.1, 0.2]\noffsets = [[0.0, 0.01], [0.0, 0.008]]\nmu = 0.1\n')
+TOML_NASTY = ["1e300", "-1", "0", "nan", "inf", "1" + "0" * 400, '"x"', "[]", "[[[[[[[[[[1]]]]]]]]]]", "{a=1}",
+              "true", "1_000", "0x10", "\"\\u001b[2J\"", "1e-300", "[1,2,3]", "", "=", "[[tendon]]"]
+
+
+@FAST
+@given(st.integers(0, 2**32 - 1), st.integers(1, 4))
+def test_robot_file_mutants(seed, n_ops):
+    rnd = random.Random(seed)
+    lines = BASE_ROBOT.split("\n")
+    for _ in range(n_ops):
+        i = rnd.randrange(len(lines))
+        if "=" in lines[i] and rnd.random() < 0.7:
+            key = lines[i].split("=")[0]
+            lines[i] = f"{key}= {rnd.choice(TOML_NASTY)}"
+        elif rnd.random() < 0.5:
+            del lines[i]
+        else:
+            lines.insert(i, rnd.choice(TOML_NASTY))
+    try:
+        robot = loads_robot("\n".join(lines))
+    except InputError as e:
+        assert len(str(e)) < 2000
+        return
+    assert 1e-3 <= robot.rod.L <= 100 and 1e3 <= robot.rod.E <= 1e12
+    assert all(c.isprintable() for c in robot.name)
+
+
+@FAST
+@given(st.text(max_size=200))
+def test_robot_file_arbitrary_text(text):
+    try:
+        loads_robot(text)
+    except InputError:
+        pass
+
+
+# ------------------------------------------------------------------ CLI corpus
+
+CLI_NASTY = NASTY + ["1,2", "0,0,-9.81", "0,0,-9810", "ky=1", "ky=99", "tx=0,ky=1", "paper-1tendon",
+                     "--json", "--force", "sine:omega=1e9", "constant:amp=1e9", "-1", "100000", "2.5",
+                     "/dev/null", "/dev/stdout", "DIR", "OUT.png", "robot.toml", "rec.csv"]
+
+BASES = [
+    ["statics", "--robot", "paper-1tendon", "--basis", "ky=1", "--tension", "2", "--json"],
+    ["statics", "--robot", "paper-3tendon", "--basis", "ky=1,kz=1", "--tension", "1,0,0",
+     "--gravity", "0,0,-9.81", "--point-force", "0.25,0,0,0.01", "--n-gauss", "10", "--json"],
+    ["statics", "--robot", "robot.toml", "--basis", "ky=1", "--tension", "1,0,0"],
+    ["robot", "show", "robot.toml"],
+    ["robot", "export", "paper-3tendon"],
+    ["simulate", "--robot", "paper-1tendon", "--basis", "ky=1,ex=0", "--duration", "0.02", "--dt-out",
+     "0.01", "--input", "constant:amp=1", "--json", "--plot", "OUT.png"],
+    ["estimate", "rec.csv", "--robot", "paper-1tendon", "--basis", "ky=1", "--json", "--out", "est.csv"],
+    ["observability", "--robot", "paper-1tendon", "--basis", "ky=1", "--json"],
+]
+
+
+def _cli_mutant(rnd: random.Random) -> list[str]:
+    argv = list(rnd.choice(BASES))
+    for _ in range(rnd.randint(1, 3)):
+        op = rnd.randrange(4)
+        i = rnd.randrange(1, len(argv))
+        if op <= 1:
+            argv[i] = rnd.choice(CLI_NASTY)
+        elif op == 2:
+            del argv[i]
+        else:
+            argv.insert(i, rnd.choice(CLI_NASTY))
+    return argv
+
+
+def _finite_json(obj) -> bool:
+    if isinstance(obj, dict):
+        return all(_finite_json(v) for v in obj.values())
+    if isinstance(obj, list):
+        return all(_finite_json(v) for v in obj)
+    return not isinstance(obj, float) or math.isfinite(obj)
+
+
+def _snapshot(d):
+    return {f: (os.path.getsize(os.path.join(d, f)), os.path.getmtime(os.path.join(d, f)))
+            for f in os.listdir(d) if os.path.isfile(os.path.join(d, f))}
+
+
+def run_cli_corpus(n: int, seed: int, workdir: str) -> collections.Counter:
+    """Run ``n`` seeded CLI mutants in ``workdir``; returns outcome counts; raises
+    AssertionError on any violation of the invariant."""
+    from tendoscope.cli import main
+
+    os.makedirs(os.path.join(workdir, "DIR"), exist_ok=True)
+    with open(os.path.join(workdir, "robot.toml"), "w") as fh:
+        fh.write(dump_robot(preset("paper-3tendon")))
+    with open(os.path.join(workdir, "rec.csv"), "w") as fh:
+        fh.write("t,y1,u1,tip_x,tip_y,tip_z\n" + "".join(
+            f"{0.01 * k:.2f},-0.0001,-1.0,0.25,0,0.001\n" for k in range(30)))
+    counts: collections.Counter = collections.Counter()
+    rnd = random.Random(seed)
+    old = os.getcwd()
+    os.chdir(workdir)
+
+    def alarm(signum, frame):
+        raise TimeoutError("hang")
+
+    prev = signal.signal(signal.SIGALRM, alarm)
+    try:
+        for _ in range(n):
+            argv = _cli_mutant(rnd)
+            before = _snapshot(workdir)
+            out, err = io.StringIO(), io.StringIO()
+            signal.alarm(60)
+            try:
+                with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                    rc = main(argv)
+            finally:
+                signal.alarm(0)
+            after = _snapshot(workdir)
+            changed = {f for f in after if before.get(f) != after[f]}
+            named = {argv[i + 1] for i, a in enumerate(argv[:-1]) if a in ("--out", "--plot")}
+            assert changed <= named, (argv, changed)
+            errs = [ln for ln in err.getvalue().splitlines() if ln.startswith("tendoscope: error:")]
+            assert "Traceback" not in err.getvalue(), (argv, err.getvalue())
+            if rc == 0:
+                text = out.getvalue()
+                if "--json" in argv and argv[0] != "robot" and text.strip().startswith("{"):
+                    assert _finite_json(json.loads(text)), argv
+                assert not errs, (argv, errs)
+                counts["ok (exit 0)"] += 1
+            elif rc == 2:
+                usage = err.getvalue().startswith("usage:")
+                assert usage or len(errs) == 1, (argv, err.getvalue())
+                counts["usage error (argparse, exit 2)" if usage else "documented error (exit 2)"] += 1
+            elif rc == 3:
+                assert len(errs) == 1, (argv, err.getvalue())
+                counts["non-finite result (exit 3)"] += 1
+            elif rc == 1 and argv[0] == "observability":
+                counts["not detectable (observability exit 1)"] += 1
+            else:
+                raise AssertionError((argv, rc, err.getvalue()))
+    finally:
+        signal.signal(signal.SIGALRM, prev)
+        os.chdir(old)
+    return counts
+
+
+def test_cli_corpus(tmp_path):
+    counts = run_cli_corpus(60, seed=9, workdir=str(tmp_path))
+    assert sum(counts.values()) == 60 and counts["documented error (exit 2)"] > 0
+
+
+if __name__ == "__main__":
+    import tempfile
+
+    n = int(sys.argv[1]) if len(sys.argv) > 1 else 300
+    with tempfile.TemporaryDirectory() as d:
+        c = run_cli_corpus(n, seed=int(sys.argv[2]) if len(sys.argv) > 2 else 9, workdir=d)
+    print(json.dumps(dict(c), indent=1))
