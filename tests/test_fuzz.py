@@ -202,7 +202,7 @@ BASES = [
 def _cli_mutant(rnd: random.Random) -> list[str]:
     argv = list(rnd.choice(BASES))
     for _ in range(rnd.randint(1, 3)):
-        op = rnd.randrange(4)
+        op = rnd.randrange(4) if len(argv) > 2 else 3
         i = rnd.randrange(1, len(argv))
         if op <= 1:
             argv[i] = rnd.choice(CLI_NASTY)

@@ -106,6 +106,25 @@ whether the row also has actuator data or not (a mocap row left without any usab
 is dropped as a whole, counted once per bad triple). Every skipped sample, actuator or
 mocap, is listed in :attr:`Recording.skipped` with its line, column, value and reason.
 
+Reading, streaming and live sources
+-----------------------------------
+:func:`load_recording` reads the file line by line (``-`` is standard input; a FIFO or a
+pipe works), skipping a UTF-8 BOM and accepting CRLF line ends, and keeps the samples in
+compact arrays: memory is O(samples), not O(file text). A line longer than
+:data:`~tendoscope.limits.MAX_LINE_CHARS` (``/dev/zero``, a binary file) is an error; a cell
+longer than :data:`~tendoscope.limits.MAX_CELL_CHARS` is "not a number". Numbers are
+strict ASCII decimal (:func:`tendoscope.parsing.parse_float`: no ``1_0``, no non-ASCII
+digits). The per-line rules are :class:`RecordingParser` (``feed(line) -> RecordingRow``),
+usable on a live source one line at a time; the whole-file policy (skip fraction,
+consecutive bad rows, time-scale checks) is :class:`RecordingAccumulator`'s.
+
+Unit heuristics (errors name the column and the likely unit): forces beyond
+``tendoscope.limits`` (1e4 N: mN?) are errors, beyond 1000 N a warning; a median
+actuator sample rate outside 1 Hz .. 100 kHz (times in ms or us?) and a gap of more than
+10 s between actuator samples are errors, a gap of more than :data:`GAP_WARN_FACTOR`
+median intervals a warning; ``# gravity:`` above 100 m/s^2 (mm/s^2?) and marker arc
+lengths beyond the robot length are errors.
+
 Writing
 -------
 :func:`save_recording` writes this format atomically (a temporary file in the target
@@ -632,12 +651,7 @@ class RecordingParser:
                              "tendon length change columns y1..yn [m]")
         n = max(ys) if self.n_tendons_arg is None else int(self.n_tendons_arg)
         want = set(range(1, n + 1))
-        if set(ys) != want:
-            miss = sorted(want - set(ys))
-            extra = sorted(set(ys) - want)
-            col = f"y{miss[0]}" if miss else f"y{extra[0]}"
-            raise InputError(_where(p, header_line, col), "missing" if miss else "unexpected",
-                             f"tendon length change columns y1..y{n} [m] for {n} tendon(s)")
+        _check_family(p, header_line, ys, want, "y", f"tendon length change columns y1..y{n} [m] for {n} tendon(s)")
         if us and Ts:
             raise InputError(_where(p, header_line, "u1/T1"), "both u and T columns",
                              "either actuator forces u1..un [N] or tensions T1..Tn [N], not both")
@@ -645,12 +659,7 @@ class RecordingParser:
             raise InputError(_where(p, header_line, "u1"), "missing",
                              f"actuator force columns u1..u{n} [N] (or tensions T1..T{n} [N])")
         fam, fcols = ("u", us) if us else ("T", Ts)
-        if set(fcols) != want:
-            miss = sorted(want - set(fcols))
-            extra = sorted(set(fcols) - want)
-            col = f"{fam}{miss[0]}" if miss else f"{fam}{extra[0]}"
-            raise InputError(_where(p, header_line, col), "missing" if miss else "unexpected",
-                             f"force columns {fam}1..{fam}{n} [N] for {n} tendon(s)")
+        _check_family(p, header_line, fcols, want, fam, f"force columns {fam}1..{fam}{n} [N] for {n} tendon(s)")
         tip_present = [c for c in _TIP if c in cols]
         if tip_present and len(tip_present) != 3:
             miss = [c for c in _TIP if c not in cols][0]
@@ -809,6 +818,16 @@ class RecordingParser:
             bad = SkippedSample(lineno, tv, problem[0], _clip(problem[1]), problem[2], "actuator")
             return RecordingRow(lineno, tv, "bad", positions=positions, problem=bad, mocap_skips=skips)
         return RecordingRow(lineno, tv, "actuator", vals[:n], u, positions, None, skips, clipped)
+
+
+def _check_family(path, header_line, got: dict, want: set, prefix: str, expected: str) -> None:
+    """Columns ``prefix1..prefixn`` exactly (:class:`InputError` naming the first missing or
+    unexpected one)."""
+    if set(got) != want:
+        miss = sorted(want - set(got))
+        extra = sorted(set(got) - want)
+        col = f"{prefix}{miss[0]}" if miss else f"{prefix}{extra[0]}"
+        raise InputError(_where(path, header_line, col), "missing" if miss else "unexpected", expected)
 
 
 def _clip(text: str) -> str:
