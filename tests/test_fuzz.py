@@ -199,17 +199,30 @@ BASES = [
 ]
 
 
+OPTIONS = {"statics": ["--tension", "--gravity", "--point-force", "--n-gauss", "--basis", "--robot"],
+           "simulate": ["--duration", "--dt-out", "--input", "--gravity", "--n-gauss", "--plot", "--basis",
+                        "--robot", "--rtol", "--atol"],
+           "estimate": ["--robot", "--basis", "--gravity", "--Q", "--R", "--alpha", "--substeps", "--out",
+                        "--plot", "--n-gauss"],
+           "observability": ["--alpha", "--max-tension", "--levels", "--basis", "--robot"],
+           "robot": []}
+
+
 def _cli_mutant(rnd: random.Random) -> list[str]:
+    """A base command with 1-3 edits, mostly to option values (so most mutants get past
+    argparse and exercise the library's checks)."""
     argv = list(rnd.choice(BASES))
     for _ in range(rnd.randint(1, 3)):
-        op = rnd.randrange(4) if len(argv) > 2 else 3
-        i = rnd.randrange(1, len(argv))
-        if op <= 1:
-            argv[i] = rnd.choice(CLI_NASTY)
-        elif op == 2:
-            del argv[i]
-        else:
-            argv.insert(i, rnd.choice(CLI_NASTY))
+        values = [i for i in range(1, len(argv)) if not argv[i].startswith("--")]
+        r = rnd.random()
+        if r < 0.7 and values:                       # replace a value (or the positional)
+            argv[rnd.choice(values)] = rnd.choice(CLI_NASTY)
+        elif r < 0.85 and OPTIONS[argv[0]]:          # add an option with a nasty value
+            argv += [rnd.choice(OPTIONS[argv[0]]), rnd.choice(CLI_NASTY)]
+        elif r < 0.95 and len(argv) > 2:             # drop a token
+            del argv[rnd.randrange(1, len(argv))]
+        else:                                        # insert a raw token anywhere
+            argv.insert(rnd.randrange(1, len(argv) + 1), rnd.choice(CLI_NASTY))
     return argv
 
 
@@ -270,7 +283,8 @@ def run_cli_corpus(n: int, seed: int, workdir: str) -> collections.Counter:
                 assert not errs, (argv, errs)
                 counts["ok (exit 0)"] += 1
             elif rc == 2:
-                usage = err.getvalue().startswith("usage:")
+                lines = err.getvalue().strip().splitlines()
+                usage = len(lines) == 1 and lines[0].startswith("tendoscope ") and ": error: " in lines[0]
                 assert usage or len(errs) == 1, (argv, err.getvalue())
                 counts["usage error (argparse, exit 2)" if usage else "documented error (exit 2)"] += 1
             elif rc == 3:

@@ -70,8 +70,8 @@ def check_output_file(path, field: str = "output file", force: bool | None = Non
     a directory, device, FIFO, socket, missing or read-only directory -- raises
     :class:`InputError` naming ``field``. Directories are never created."""
     p = os.fspath(path)
-    if p == "":
-        raise InputError(field, p, "a file path", full=True)
+    if p == "" or "\x00" in p:
+        raise InputError(field, p, "a file path (non-empty, no NUL character)", full=True)
     force = _FORCE.get() if force is None else force
     target = os.path.realpath(p) if os.path.islink(p) else p
     try:

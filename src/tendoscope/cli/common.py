@@ -49,6 +49,12 @@ class _Parser(argparse.ArgumentParser):
         super().__init__(*a, **kw)
         self._negative_number_matcher = re.compile(r"^-(\.?\d|inf|nan)[^\s]*$", re.IGNORECASE)
 
+    def error(self, message: str):
+        """A usage mistake: one line ``<prog>: error: ...`` on stderr, exit 2 (no usage dump)."""
+        from tendoscope.limits import escape_control
+
+        self.exit(2, f"{self.prog}: error: {escape_control(message)} (see '{self.prog} --help')\n")
+
 
 
 # --------------------------------------------------------------------------- helpers

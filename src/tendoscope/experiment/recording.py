@@ -372,7 +372,7 @@ class _TextSource:
                     raise IsADirectoryError(21, "is a directory", p)
                 self.fh = open(p, encoding="utf-8-sig", newline=None)  # noqa: SIM115
                 self._detach = False
-        except FileNotFoundError:
+        except (FileNotFoundError, ValueError):   # ValueError: a NUL in the path
             raise InputError(self.what, p, f"an existing {self.what} .csv file", full=True) from None
         except OSError as e:
             raise InputError(self.what, p, f"a readable UTF-8 .csv file ({e.strerror or e})", full=True) from None

@@ -339,7 +339,7 @@ def load_robot(path: str | os.PathLike) -> Robot:
             raise InputError("robot", str(path), f"a robot file of at most {MAX_ROBOT_FILE_BYTES} bytes "
                              "(tendoscope.limits)", full=True)
         text = raw.decode("utf-8")
-    except FileNotFoundError:
+    except (FileNotFoundError, ValueError):   # ValueError: a NUL in the path
         raise InputError("robot", str(path), "an existing robot .toml file", full=True) from None
     except (OSError, UnicodeDecodeError) as e:
         raise InputError("robot", str(path), f"a readable UTF-8 robot .toml file ({e})", full=True) from None
