@@ -38,14 +38,19 @@ class SDC:
 def sdc_form(model: GVSModel, x, u_a=None, u_e=None) -> SDC:
     """The SDC matrices of eq. (15) at state ``x = [q, qdot]``."""
     check_model(model)
-    n = model.n
     x = model.check_state(x)
     ua = np.zeros(model.n_a) if u_a is None else model.check_u_a(u_a)
-    ue = model.check_u_e(u_e)
+    return sdc_unchecked(model, x, ua, model.check_u_e(u_e))
+
+
+def sdc_unchecked(model: GVSModel, x: np.ndarray, ua: np.ndarray, ue: np.ndarray) -> SDC:
+    """:func:`sdc_form` for arguments already validated by the caller (the observer's own
+    state and its checked sample): float64 vectors of the right sizes, finite."""
+    n = model.n
     if not model._disk_models:
         A, B, Cy, z = _fast_sdc(model, np.ascontiguousarray(x[:n]), np.ascontiguousarray(x[n:]))
         return SDC(A, B, Cy, z, np.concatenate([ua, ue]))
-    s = model.evaluate(x[:n], x[n:], u_e)
+    s = model.evaluate(x[:n], x[n:], ue)
     rhs = np.concatenate([s.K, s.C + s.D, s.Ba, s.Be], axis=1)
     sol = np.linalg.solve(s.M, rhs)
     A = np.zeros((2 * n, 2 * n))

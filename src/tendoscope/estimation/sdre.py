@@ -53,7 +53,7 @@ from tendoscope.estimation.base import (
     Estimator,
 )
 from tendoscope.estimation.riccati import RiccatiSolver
-from tendoscope.estimation.sdc import sdc_form
+from tendoscope.estimation.sdc import sdc_form, sdc_unchecked
 from tendoscope.model.gvs import GVSModel
 from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R  # noqa: F401,E402
 
@@ -143,7 +143,10 @@ class SDREObserver(Estimator):
     def gain(self, x, u_a=None, u_e=None):
         """``(K, sdc, riccati_result)`` at ``x``: the observer gain ``K = P C^T R^-1``
         (``None`` if the Riccati equation has no stabilising solution there)."""
-        s = sdc_form(self.model, x, u_a, u_e)
+        return self._gain(sdc_form(self.model, x, u_a, u_e))
+
+    def _gain(self, s):
+        """:meth:`gain` from the SDC matrices ``s``."""
         if self.riccati_mode == "differential" and self.P is not None:
             return self.P @ (s.C.T @ self._Rinv), s, None
         res = self.riccati.solve(s.A, s.C)
@@ -191,7 +194,8 @@ class SDREObserver(Estimator):
                 a0, a1 = j / m, (j + 1) / m
                 wa, wb = w0 + a0 * (w1 - w0), w0 + a1 * (w1 - w0)
                 ya, yb = y0 + a0 * (y - y0), y0 + a1 * (y - y0)
-            K, s, res = self.gain(x, wa[:na], wa[na:])
+            # x, wa: the observer's own state and the sample checked above
+            K, s, res = self._gain(sdc_unchecked(self.model, x, wa[:na], wa[na:]))
             self.last_riccati = res
             if K is None:
                 if self.K is not None:
