@@ -3,9 +3,12 @@
 Usage: ``tendoscope statics ...``, ``tendoscope robot show|export ...``; ``python -m
 tendoscope`` is the same. Run ``tendoscope <command> --help`` for units and frames.
 
-Exit codes: 0 success; 2 for every user mistake (one line ``tendoscope: error: <field>:
+Exit codes: 0 success; 3 when a result is not finite (NaN or inf; one line on stderr);
+2 for every user mistake (one line ``tendoscope: error: <field>:
 got <value>, expected <...>`` on stderr, never a traceback) and for a numerical solve
-that did not converge.
+that did not converge; 130 when interrupted (Ctrl-C or SIGTERM: one line
+``tendoscope: interrupted``; an output file being written is left as it was and no
+temporary file remains).
 
 Adding a subcommand
 -------------------
@@ -36,6 +39,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 
 from tendoscope import __version__
 from tendoscope.cli import bench, convert, experiment, live, sim, statics, view
@@ -53,6 +57,7 @@ from tendoscope.cli.common import (  # noqa: F401  (the helpers named in the doc
     print_json,
 )
 from tendoscope.errors import TendoscopeError
+from tendoscope.limits import limits_table
 
 # --------------------------------------------------------------------------- main
 
@@ -80,7 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog=PROG,
         description="tendoscope: shape and velocity estimation of tendon-driven soft "
                     "manipulators (GVS Cosserat model + SDRE observer).",
-        epilog=FRAMES_HELP)
+        epilog=FRAMES_HELP + "\nplausibility and resource limits (tendoscope.limits; outside them: "
+               "exit 2):\n" + limits_table())
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for cmd in COMMANDS:
@@ -96,8 +102,21 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as e:  # argparse: --help (0) or a usage error (2)
         return e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
+    import signal
+
+    from tendoscope.fileio import forcing
+
+    def _terminate(signum, frame):  # SIGTERM -> the same clean stop as Ctrl-C
+        raise KeyboardInterrupt
+
+    old_term = signal.signal(signal.SIGTERM, _terminate) if _main_thread() else None
     try:
-        return int(args._run(args))
+        with forcing(bool(getattr(args, "force", False))), warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            return int(args._run(args))
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except TendoscopeError as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2
@@ -110,6 +129,26 @@ def main(argv: list[str] | None = None) -> int:
         where = f"{e.filename}: " if getattr(e, "filename", None) else ""
         print(f"{PROG}: error: {where}{e.strerror or e}", file=sys.stderr)
         return 2
+    finally:
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
+
+
+EXIT_INTERRUPTED = 130
+"""Exit code after Ctrl-C or SIGTERM (128 + SIGINT, the shell convention)."""
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Library warnings as one line ``tendoscope: warning: ...`` on stderr."""
+    from tendoscope.limits import escape_control
+
+    print(f"{PROG}: warning: {escape_control(str(message))}", file=sys.stderr)
+
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
 
 
 if __name__ == "__main__":

@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import os
 
+from tendoscope.cli.common import add_force_argument
 from tendoscope.errors import InputError
 
 EXAMPLE = "example"
@@ -102,6 +103,7 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="FILE", help="write per-sample estimates (CSV) to FILE")
     p.add_argument("--plot", metavar="FILE",
                    help="write a PNG: actuator readings, tip x/z vs measured, tip error, shapes")
+    add_force_argument(p)
     p.add_argument("--json", action="store_true",
                    help="print one JSON object (samples, skipped_samples, mean_tip_error_m, "
                         "rms_tip_error_m, max_tip_error_m, convergence_time_s, real_time_ratio, ...)")
@@ -130,10 +132,11 @@ def observer_options(args) -> dict:
     """The keyword arguments of :func:`tendoscope.experiment.evaluation.make_observer` from
     :func:`add_observer_arguments`' options."""
     from tendoscope.cli.common import parse_floats, parse_int
+    from tendoscope.limits import MAX_SUBSTEPS
 
-    (alpha,) = parse_floats("alpha", args.alpha, n=1, unit="1/s")  # range: RiccatiSolver
+    (alpha,) = parse_floats("alpha", args.alpha, n=1, unit="1/s", nonneg=True)
     return {"Q": _weights("Q", args.Q), "R": _weights("R", args.R, "m"), "alpha": alpha,
-            "x0": args.x0, "substeps": parse_int("substeps", args.substeps, minimum=1),
+            "x0": args.x0, "substeps": parse_int("substeps", args.substeps, 1, MAX_SUBSTEPS),
             "estimator": args.estimator}
 
 
@@ -141,6 +144,7 @@ def estimation_model(args, robot, basis, recorded_gravity=None):
     """The observer's model: ``--gravity``, else the recording's ``# gravity:``, else the
     prototype set-up's gravity; ``--n-gauss``."""
     from tendoscope.cli.common import parse_floats, parse_int
+    from tendoscope.limits import MAX_N_GAUSS
     from tendoscope.model.gvs import GVSModel, Loads
     from tendoscope.setups.prototype import PROTOTYPE_GRAVITY
 
@@ -148,7 +152,7 @@ def estimation_model(args, robot, basis, recorded_gravity=None):
         g = tuple(parse_floats("gravity", args.gravity, n=3, unit="m/s^2"))
     else:
         g = recorded_gravity or PROTOTYPE_GRAVITY
-    n_gauss = None if args.n_gauss is None else parse_int("n_gauss", args.n_gauss, minimum=1)
+    n_gauss = None if args.n_gauss is None else parse_int("n_gauss", args.n_gauss, 1, MAX_N_GAUSS)
     return GVSModel(robot, basis, Loads(gravity=g), n_gauss=n_gauss)
 
 
@@ -189,18 +193,18 @@ def _estimate_robot(args):
 def run_estimate(args) -> int:
     import warnings
 
-    from tendoscope.cli.common import check_output_path, print_json
+    from tendoscope.cli.common import check_outputs, print_json
     from tendoscope.experiment.evaluation import estimate_recording, format_report, write_estimates
     from tendoscope.experiment.recording import RecordingWarning, load_recording
     from tendoscope.experiment.synthetic import example_path
     from tendoscope.model.robotfile import resolve_robot
 
-    check_output_path("out", args.out)      # before the long run, not after it
-    check_output_path("plot", args.plot)
     robot_src, note = _estimate_robot(args)
+    path = example_path("recording") if args.run == EXAMPLE else args.run
+    # before the long run, not after it; never over an input file
+    check_outputs(args, ("out", "plot"), {"RUN": path, "robot": robot_src})
     robot = resolve_robot(robot_src)
     basis = _basis("basis", args.basis)
-    path = example_path("recording") if args.run == EXAMPLE else args.run
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RecordingWarning)  # reported in the output instead
         if os.path.splitext(path)[1].lower() in (".mcap", ".h5", ".hdf5"):
@@ -238,7 +242,24 @@ def run_estimate(args) -> int:
         plot_report(report, args.plot)
         if not args.json:
             print(f"plot written to {args.plot}")
-    return 0
+    return _estimate_exit(report)
+
+
+def _estimate_exit(report) -> int:
+    """0, or :data:`~tendoscope.cli.common.EXIT_NONFINITE` with a message when the
+    observer diverged (non-finite propagation) at any sample."""
+    import numpy as np
+
+    from tendoscope.cli.common import nonfinite_exit
+    from tendoscope.estimation.base import STATUS_DIVERGED
+
+    bad = (report.status == STATUS_DIVERGED) | ~np.all(np.isfinite(report.tip), axis=1)
+    if not np.any(bad):
+        return 0
+    k = int(np.argmax(bad))
+    return nonfinite_exit("estimate", f"the observer diverged at {int(bad.sum())} of {len(bad)} samples "
+                          f"(first at t = {report.t[k]:.6g} s); check the units of the recording, "
+                          "--gravity and the robot")
 
 
 # --------------------------------------------------------------------------- identify
@@ -274,6 +295,7 @@ def register_identify(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--initial", metavar="K=V,...",
                    help="starting values, e.g. E=1e6,rho=1000,mu=0.05,eta=1000 (these are the defaults)")
     p.add_argument("--out", metavar="FILE", help="write the fitted robot as a .toml robot file")
+    add_force_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object with every fit")
     _add_progress(p)
     return p
@@ -298,12 +320,14 @@ def _parse_initial(text):
 def run_identify(args) -> int:
     import json
 
-    from tendoscope.cli.common import check_output_path, print_json
+    from tendoscope.cli.common import check_outputs, print_json
     from tendoscope.experiment.identify import identify, load_identification
     from tendoscope.experiment.synthetic import example_path
     from tendoscope.model.robotfile import resolve_robot, save_robot
 
-    check_output_path("out", args.out)      # before the fits, not after them
+    # before the fits, not after them; never over an input file
+    check_outputs(args, ("out",), {"robot": args.robot, "weights": args.weights,
+                                   "tensions": args.tensions, "free": args.free})
     robot = resolve_robot(args.robot)
     basis = _basis("basis", args.basis)
     dynamic_basis = _basis("dynamic-basis", args.dynamic_basis)
@@ -375,6 +399,7 @@ def register_example(subparsers) -> argparse.ArgumentParser:
     g.add_argument("out_dir", metavar="OUT_DIR")
     g.add_argument("--seed", default="0", metavar="N", help="random seed (default 0)")
     g.add_argument("--duration", default="35", metavar="S", help="recording length [s] (default 35)")
+    add_force_argument(g)
     _add_progress(g)
     sub.add_parser("list", help="print the shipped example files")
     return p

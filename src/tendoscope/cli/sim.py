@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from tendoscope.cli.common import (
     FRAMES_HELP,
+    PROG,
+    add_force_argument,
     add_model_arguments,
-    check_output_path,
+    check_outputs,
     model_from_args,
+    nonfinite_exit,
     parse_floats,
     print_json,
 )
@@ -46,6 +50,7 @@ def register_simulate(sub):
     p.add_argument("--dt-out", default="0.01", metavar="S", help="output interval [s] (default 0.01)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE.png", help="write a figure")
+    add_force_argument(p)
     p.add_argument("--progress", action="store_true", help="show a progress bar even if stderr is not a terminal")
     return p
 
@@ -65,7 +70,7 @@ def run_simulate(args) -> int:
         raise InputError("duration", duration, "a simulated time > 0 [s]")
     if not 0 < dt_out <= duration:
         raise InputError("dt_out", dt_out, f"an output interval in (0, {duration}] s")
-    check_output_path("plot", args.plot)
+    check_outputs(args, ("plot",))
     opts = {}
     if args.integrator == "rk4":
         (opts["dt"],) = parse_floats("dt", args.dt, n=1, unit="s")
@@ -79,9 +84,11 @@ def run_simulate(args) -> int:
     wave = parse_input(args.input, model.n_a)
     q0 = solve_statics(model, np.zeros(model.n_a), raise_on_fail=True).q
     bar = ProgressBar("simulate", force=args.progress)
-    sim = simulate(model, duration, wave, x0=np.r_[q0, 0 * q0], integrator=integrator,
-                   dt_out=dt_out, progress=bar)
-    bar.close()
+    try:
+        sim = simulate(model, duration, wave, x0=np.r_[q0, 0 * q0], integrator=integrator,
+                       dt_out=dt_out, progress=bar)
+    finally:
+        bar.close()
     if args.plot:
         from tendoscope.plots.figures import plot_simulation
 
@@ -103,7 +110,12 @@ def run_simulate(args) -> int:
         print(f"tip at t = {sim.t[-1]:g} s: x = {x:.2f} mm, y = {y:.2f} mm, z = {z:.2f} mm")
         if args.plot:
             print(f"figure written to {args.plot}")
-    return 0 if sim.success else 2
+    if not (np.all(np.isfinite(sim.q)) and np.all(np.isfinite(sim.tip))):
+        return nonfinite_exit("simulate", "the integration blew up (a stiff model: use --integrator stiff)")
+    if not sim.success:
+        print(f"{PROG}: error: simulate: {sim.message}", file=sys.stderr)
+        return 2
+    return 0
 
 
 _OBS_DESC = """\
@@ -193,6 +205,7 @@ def register_reproduce(sub):
     p.add_argument("study", choices=["fig2a", "table2", "fig3"])
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--plot", metavar="FILE.png", help="write the figure")
+    add_force_argument(p)
     p.add_argument("--progress", action="store_true", help="progress bar even if stderr is not a terminal")
     return p
 
@@ -201,11 +214,13 @@ def run_reproduce(args) -> int:
     from tendoscope.progress import ProgressBar
     from tendoscope.studies import paper as scenarios
 
-    check_output_path("plot", args.plot)
+    check_outputs(args, ("plot",))
     fn, summarize = scenarios.SCENARIOS[args.study]
     bar = ProgressBar(args.study, force=args.progress)
-    cases = fn(progress=bar)
-    bar.close()
+    try:
+        cases = fn(progress=bar)
+    finally:
+        bar.close()
     summary = summarize(cases)
     if args.plot:
         from tendoscope.plots import figures as plots

@@ -41,6 +41,7 @@ import warnings
 
 import numpy as np
 
+from tendoscope import limits
 from tendoscope.errors import InputError
 from tendoscope.estimation._linalg import expm, observer_flow
 from tendoscope.estimation.base import (
@@ -52,7 +53,7 @@ from tendoscope.estimation.base import (
     Estimator,
 )
 from tendoscope.estimation.riccati import RiccatiSolver
-from tendoscope.estimation.sdc import sdc_form
+from tendoscope.estimation.sdc import sdc_form, sdc_unchecked
 from tendoscope.model.gvs import GVSModel
 from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R  # noqa: F401,E402
 
@@ -103,9 +104,7 @@ class SDREObserver(Estimator):
         self.Q = _weight(Q, n2, "Q")
         self.R = _weight(R, model.n_a, "R")
         self.alpha = float(alpha)  # validated (InputError) by the RiccatiSolver below
-        if int(substeps) < 1:
-            raise InputError("substeps", substeps, "an integer >= 1")
-        self.substeps = int(substeps)
+        self.substeps = limits.check_count("substeps", substeps, "substeps")
         self._Rinv = np.linalg.inv(self.R)
         self.riccati = RiccatiSolver(n2, model.n_a, self.Q, self.R, self.alpha)
         self.reset(x0)
@@ -144,7 +143,10 @@ class SDREObserver(Estimator):
     def gain(self, x, u_a=None, u_e=None):
         """``(K, sdc, riccati_result)`` at ``x``: the observer gain ``K = P C^T R^-1``
         (``None`` if the Riccati equation has no stabilising solution there)."""
-        s = sdc_form(self.model, x, u_a, u_e)
+        return self._gain(sdc_form(self.model, x, u_a, u_e))
+
+    def _gain(self, s):
+        """:meth:`gain` from the SDC matrices ``s``."""
         if self.riccati_mode == "differential" and self.P is not None:
             return self.P @ (s.C.T @ self._Rinv), s, None
         res = self.riccati.solve(s.A, s.C)
@@ -192,7 +194,8 @@ class SDREObserver(Estimator):
                 a0, a1 = j / m, (j + 1) / m
                 wa, wb = w0 + a0 * (w1 - w0), w0 + a1 * (w1 - w0)
                 ya, yb = y0 + a0 * (y - y0), y0 + a1 * (y - y0)
-            K, s, res = self.gain(x, wa[:na], wa[na:])
+            # x, wa: the observer's own state and the sample checked above
+            K, s, res = self._gain(sdc_unchecked(self.model, x, wa[:na], wa[na:]))
             self.last_riccati = res
             if K is None:
                 if self.K is not None:

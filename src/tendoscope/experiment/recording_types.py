@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tendoscope.experiment.table import _parse_vector
+from tendoscope.limits import shorten
 
 
 class RecordingWarning(UserWarning):
@@ -31,7 +32,7 @@ class SkippedSample:
 
     def describe(self) -> str:
         when = f" (t = {self.t:.6g} s)" if self.t is not None else ""
-        return f"line {self.line}{when}, column {self.column}: {self.value!r} -- {self.reason}"
+        return f"line {self.line}{when}, column {self.column}: {shorten(self.value)} -- {self.reason}"
 
 
 @dataclass
@@ -141,3 +142,5 @@ class Recording:
     def tension(self) -> np.ndarray:
         """Tendon tensions ``T = -u_a`` [N], (K, n)."""
         return -self.u_a
+
+

@@ -7,16 +7,22 @@ checks of lengths and positions. Every problem raises :class:`~tendoscope.errors
 
 from __future__ import annotations
 
+import io
 import math
 import os
+import sys
 
+from tendoscope import limits
 from tendoscope.errors import InputError
+from tendoscope.limits import MAX_CELL_CHARS, MAX_LINE_CHARS
+from tendoscope.parsing import parse_float
 
-LENGTH_CHANGE_LIMIT = (0.4, 0.1)
+LENGTH_CHANGE_LIMIT = (limits.LIMITS["length_change"].hi, 0.1)
 """Unit check of tendon length changes: ``|y| <= 0.4 L`` (0.1 m without a robot length) [m]."""
 
-POSITION_LIMIT = (3.0, 1.0)
+POSITION_LIMIT = (limits.LIMITS["position"].hi, 1.0)
 """Unit check of measured positions: ``|coordinate| <= 3 L`` (1 m without a robot length) [m]."""
+
 
 
 def _where(path, line=None, column=None) -> str:
@@ -30,9 +36,8 @@ def _where(path, line=None, column=None) -> str:
 
 def _parse_vector(field_, text, n, unit, path=None):
     parts = [p.strip() for p in str(text).split(",")]
-    out = []
     try:
-        out = [float(p) for p in parts]
+        out = [parse_float(p) for p in parts]
     except ValueError:
         out = []
     if len(out) != n or not all(math.isfinite(v) for v in out):
@@ -41,11 +46,15 @@ def _parse_vector(field_, text, n, unit, path=None):
 
 
 def _num(cell: str):
-    """``(value, problem)``: a float, or ``None`` and what is wrong with the cell."""
+    """``(value, problem)``: a float, or ``None`` and what is wrong with the cell (strict
+    ASCII decimal: :func:`tendoscope.parsing.parse_float`; at most
+    :data:`~tendoscope.limits.MAX_CELL_CHARS` characters)."""
     if cell == "":
         return None, "empty"
+    if len(cell) > MAX_CELL_CHARS:
+        return None, f"not a number (a cell of {len(cell)} characters)"
     try:
-        v = float(cell)
+        v = parse_float(cell)
     except ValueError:
         return None, "not a number"
     if not math.isfinite(v):
@@ -53,47 +62,122 @@ def _num(cell: str):
     return v, None
 
 
+STDIN = "-"
+"""The path that reads a table from standard input (a pipe, a FIFO or a live source)."""
+
+
+class _TextSource:
+    """A UTF-8 text source read line by line: a file, a FIFO, or stdin (``-``). A UTF-8 BOM
+    is skipped, CRLF/CR line ends are accepted; lines longer than
+    :data:`~tendoscope.limits.MAX_LINE_CHARS` (``/dev/zero``, a binary file) and undecodable
+    bytes raise :class:`InputError` naming the line."""
+
+    def __init__(self, path, what: str):
+        self.path = os.fspath(path)
+        self.what = what
+
+    def __enter__(self):
+        p = self.path
+        try:
+            if p == STDIN:
+                self.fh = io.TextIOWrapper(sys.stdin.buffer, encoding="utf-8-sig", newline=None)
+                self._detach = True
+            else:
+                if os.path.isdir(p):
+                    raise IsADirectoryError(21, "is a directory", p)
+                self.fh = open(p, encoding="utf-8-sig", newline=None)  # noqa: SIM115
+                self._detach = False
+        except (FileNotFoundError, ValueError):   # ValueError: a NUL in the path
+            raise InputError(self.what, p, f"an existing {self.what} .csv file", full=True) from None
+        except OSError as e:
+            raise InputError(self.what, p, f"a readable UTF-8 .csv file ({e.strerror or e})", full=True) from None
+        return self
+
+    def __exit__(self, *exc):
+        if self._detach:
+            self.fh.detach()
+        else:
+            self.fh.close()
+        return False
+
+    def lines(self):
+        """``(line number, stripped text)`` for every physical line (1-based)."""
+        readline = self.fh.readline
+        cap = MAX_LINE_CHARS
+        lineno = 0
+        while True:
+            try:
+                raw = readline(cap + 1)
+            except UnicodeDecodeError:
+                raise InputError(_where(self.path, lineno + 1), "bytes that are not UTF-8",
+                                 f"a UTF-8 text {self.what} file") from None
+            except OSError as e:
+                raise InputError(_where(self.path, lineno + 1), self.path,
+                                 f"a readable {self.what} file ({e.strerror or e})") from None
+            if not raw:
+                return
+            lineno += 1
+            if len(raw) > cap and raw[-1] != "\n":
+                raise InputError(_where(self.path, lineno), f"a line of more than {cap} characters",
+                                 f"lines of at most {cap} characters (is this a text {self.what} file?)")
+            yield lineno, raw.strip()
+
+
+def stream_table(path, what: str = "file"):
+    """Like :func:`read_table`, but ``rows`` is an iterator that reads the file as it goes
+    (bounded memory; the file stays open until the iterator is exhausted or closed)."""
+    src = _TextSource(path, what).__enter__()
+    it = src.lines()
+    metadata: dict[str, str] = {}
+    header = None
+    header_line = 0
+    try:
+        for lineno, s in it:
+            if not s:
+                continue
+            if s[0] == "#":
+                key, sep, val = s[1:].partition(":")
+                if sep and key.strip():
+                    metadata[key.strip().lower()] = val.strip()
+                continue
+            header, header_line = [c.strip() for c in s.split(",")], lineno
+            break
+    except BaseException:
+        src.__exit__(None, None, None)
+        raise
+
+    def rows():
+        try:
+            for lineno, s in it:
+                if s and s[0] != "#":
+                    yield lineno, (s.split(",") if " " not in s and "\t" not in s
+                                   else [c.strip() for c in s.split(",")])
+        finally:
+            src.__exit__(None, None, None)
+
+    if header is None:
+        src.__exit__(None, None, None)
+        return metadata, None, 0, iter(())
+    return metadata, header, header_line, rows()
+
+
 def read_table(path, what: str = "file"):
     """Read a comma-separated table with ``#`` comments: ``(metadata, header, header_line,
     rows)`` with ``metadata`` the ``# key: value`` comments before the header (keys
     lower-cased), ``header`` the list of column names (``None`` if there is none) and
-    ``rows`` a list of ``(line_number, cells)`` (cells stripped, 1-based line numbers)."""
-    p = os.fspath(path)
-    try:
-        with open(p, encoding="utf-8") as fh:
-            text = fh.read()
-    except FileNotFoundError:
-        raise InputError(what, p, f"an existing {what} .csv file") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise InputError(what, p, f"a readable UTF-8 .csv file ({e})") from None
-    metadata: dict[str, str] = {}
-    header = None
-    header_line = 0
-    rows: list[tuple[int, list[str]]] = []
-    for lineno, raw in enumerate(text.splitlines(), start=1):
-        s = raw.strip()
-        if not s:
-            continue
-        if s.startswith("#"):
-            if header is None:
-                key, sep, val = s[1:].partition(":")
-                if sep and key.strip():
-                    metadata[key.strip().lower()] = val.strip()
-            continue
-        cells = [c.strip() for c in s.split(",")]
-        if header is None:
-            header, header_line = cells, lineno
-        else:
-            rows.append((lineno, cells))
-    return metadata, header, header_line, rows
+    ``rows`` a list of ``(line_number, cells)`` (cells stripped, 1-based line numbers).
+    ``path`` ``-`` reads stdin; see :class:`_TextSource` for BOM, line ends and caps."""
+    metadata, header, header_line, rows = stream_table(path, what)
+    return metadata, header, header_line, list(rows)
 
 
 def header_columns(path, header, header_line) -> dict[str, int]:
-    """Column name -> index; :class:`InputError` for an empty or duplicated name."""
+    """Column name -> index; :class:`InputError` for an empty, overlong or duplicated name."""
     cols: dict[str, int] = {}
     for j, name in enumerate(header):
-        if name == "":
-            raise InputError(_where(path, header_line, f"#{j + 1}"), name, "a non-empty column name")
+        if name == "" or len(name) > MAX_CELL_CHARS:
+            raise InputError(_where(path, header_line, f"#{j + 1}"), name,
+                             f"a non-empty column name of at most {MAX_CELL_CHARS} characters")
         if name in cols:
             raise InputError(_where(path, header_line, name), f"column {name!r} twice",
                              "each column at most once")
@@ -152,3 +236,6 @@ def check_position(path, lineno: int, column: str, v: float, limit: float) -> fl
                          f"a position within {limit:g} m of the base [m] "
                          "(values this large look like millimetres)")
     return v
+
+
+

@@ -21,7 +21,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tendoscope.errors import InputError
 from tendoscope.model import _kernels as kern
 
 if TYPE_CHECKING:
@@ -63,21 +62,13 @@ class System:
     # ------------------------------------------------------------------ validation
 
     def _x(self, x):
-        x = np.asarray(x, dtype=float).reshape(-1)
-        if x.shape != (self.n_x,):
-            raise InputError("x", x.shape, f"a state [q, qdot] of {self.n_x} values")
-        return x
+        return self.model.check_state(x)
 
     def _ua(self, u_a):
-        if u_a is None:
-            return np.zeros(self.n_a)
-        u = np.asarray(u_a, dtype=float).reshape(-1)
-        if u.shape != (self.n_a,):
-            raise InputError("u_a", u.shape, f"{self.n_a} actuator forces [N]")
-        return u
+        return np.zeros(self.n_a) if u_a is None else self.model.check_u_a(u_a)
 
     def _ue(self, u_e):
-        return self.default_u_e if u_e is None else self.model._u_e(u_e)
+        return self.model.check_u_e(u_e)
 
     # ------------------------------------------------------------------ dynamics
 
@@ -161,19 +152,20 @@ class System:
         """``r(q) = K q - Ba(q) u_a - Be(q) u_e`` [generalised force] and its scale
         ``max(|K q|, |Ba u_a|, |Be u_e|, tiny)``."""
         m = self.model
+        q = m.check_q(q)
         Ba, _ = m.tendons(q)
         Be = m.external(q)
         ue = self._ue(u_e)
         Kq = m.K @ q
-        act = Ba @ np.asarray(u_a, dtype=float)
+        act = Ba @ self._ua(u_a)
         F = Be @ ue
         scale = max(np.linalg.norm(Kq), np.linalg.norm(act), np.linalg.norm(F), 1e-300)
         return Kq - act - F, scale
 
     def static_jacobian(self, q, u_a, u_e=None):
         """Exact ``dr/dq = K - d(Ba u_a)/dq - d(Be u_e)/dq`` (disk tendons: central differences)."""
-        q = np.ascontiguousarray(q, dtype=float)
-        Jt = self.model.tendon_force_jacobian(q, u_a)
+        q = self.model.check_q(q)
+        Jt = self.model.tendon_force_jacobian(q, self._ua(u_a))
         Jl = self.load_jacobian(q, u_e) if self.n_e else 0.0
         return self.model.K - Jt - Jl
 
