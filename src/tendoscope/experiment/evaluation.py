@@ -243,14 +243,18 @@ def _initial_state(model: GVSModel, x0, u_a0):
 
 
 def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, alpha=None,
-                       x0=None, substeps: int = 1, progress=None) -> EstimationReport:
+                       x0=None, substeps: int = 1, progress=None,
+                       observer=None) -> EstimationReport:
     """Run the SDRE observer (paper eqs. 16-18) over ``recording`` with ``model``.
 
     ``Q``, ``R``, ``alpha``: observer weights and decay shift (default the paper's 10, 0.1,
     1); ``x0``: initial estimate ``[q, qdot]``, ``"straight"`` (default: straight at rest,
     as in the paper) or ``"statics"`` (the model's equilibrium under the first sample's
     forces); ``substeps``: frozen-coefficient parts per sample interval.
-    ``progress(fraction)`` is called about 100 times.
+    ``progress(fraction)`` is called about 100 times. ``observer``: a ready
+    :class:`~tendoscope.estimation.base.Estimator` on ``model`` to run instead of the SDRE
+    observer built from ``Q``, ``R``, ``alpha``, ``substeps`` (its ``reset(x0)`` is called
+    with the initial estimate; ``Q``, ``R``, ``alpha`` are then only reported).
     """
     from tendoscope.estimation.sdre import SDREObserver
     from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R
@@ -262,7 +266,13 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
     R = PAPER_R if R is None else R
     alpha = PAPER_ALPHA if alpha is None else alpha
     x_init = _initial_state(model, x0, recording.u_a[0])
-    obs = SDREObserver(model, Q=Q, R=R, alpha=alpha, x0=x_init, substeps=substeps)
+    if observer is None:
+        obs = SDREObserver(model, Q=Q, R=R, alpha=alpha, x0=x_init, substeps=substeps)
+    else:
+        if observer.model is not model:
+            raise InputError("observer", observer.name, "an estimator built on the given model")
+        obs = observer
+        obs.reset(x_init)
     caught = []
     with warnings.catch_warnings(record=True) as wlist:
         warnings.simplefilter("always", RuntimeWarning)
@@ -299,7 +309,7 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
             d = np.linalg.norm(p - meas_i[good], axis=1)
             merr.append({"X_m": X, "mean_error_m": float(np.mean(d)), "rms_error_m":
                          float(np.sqrt(np.mean(d**2))), "samples": int(good.sum())})
-    opts = {"Q": _jsonable_weight(Q), "R": _jsonable_weight(R), "alpha": float(alpha),
+    opts = {"estimator": obs.name, "Q": _jsonable_weight(Q), "R": _jsonable_weight(R), "alpha": float(alpha),
             "substeps": int(substeps), "x0": x0 if isinstance(x0, str) or x0 is None else "given"}
     warn = list(recording.warnings) + caught
     if not len(tt):

@@ -70,7 +70,7 @@ from importlib import resources
 
 import numpy as np
 
-from tendoscope.errors import InputError
+from tendoscope.errors import InputError, check_finite
 from tendoscope.experiment.recording import Recording, atomic_write_text, save_recording
 from tendoscope.model.gvs import GVSModel, Loads, PointLoad
 from tendoscope.model.robot import Robot
@@ -103,6 +103,12 @@ EXAMPLE_FILES = {
 
 
 
+def _quantise(v, step: float):
+    """``v`` rounded to multiples of ``step`` (unchanged when ``step`` is 0)."""
+    v = np.asarray(v, dtype=float)
+    return np.round(v / step) * step if step > 0 else v.copy()
+
+
 @dataclass(frozen=True)
 class Sensors:
     """Sensor model of the prototype (defaults: the paper's hardware, our resolutions)."""
@@ -129,22 +135,34 @@ class Sensors:
         return self.force_range * self.force_accuracy
 
     def length(self, y):
-        """Encoder reading of the tendon length change ``y`` [m] (quantised, noise-free)."""
-        res = self.encoder_resolution
-        return np.round(np.asarray(y, dtype=float) / res) * res
+        """Encoder reading of the tendon length change ``y`` [m] (quantised, noise-free;
+        exact when the resolution is 0)."""
+        return _quantise(y, self.encoder_resolution)
 
     def force(self, u, rng):
         """Load-cell reading of the actuator force ``u`` [N] (noise, rounding)."""
         u = np.asarray(u, dtype=float)
         v = u + rng.normal(0.0, self.force_noise, size=u.shape)
-        return np.round(v / self.force_step) * self.force_step
+        return _quantise(v, self.force_step)
 
     def position(self, p, rng, averaged: int = 1):
         """Motion-capture reading of positions ``p`` [m] (noise, rounding); ``averaged``
         samples averaged per reading (noise std divided by its square root)."""
         p = np.asarray(p, dtype=float)
         v = p + rng.normal(0.0, self.mocap_noise / math.sqrt(averaged), size=p.shape)
-        return np.round(v / self.mocap_step) * self.mocap_step
+        return _quantise(v, self.mocap_step)
+
+    @classmethod
+    def from_noise(cls, encoder_step: float, force_sigma: float, mocap_sigma: float,
+                   **kw) -> Sensors:
+        """Sensors with the given encoder step [m] (0: exact lengths), load-cell noise std
+        [N] and motion-capture noise std [m] per coordinate; other fields as ``kw`` or the
+        defaults. The encoder keeps :attr:`encoder_counts` and gets the pulley radius that
+        gives ``encoder_step``; the load cell keeps :attr:`force_range`."""
+        counts = kw.pop("encoder_counts", cls.encoder_counts)
+        rng_ = kw.pop("force_range", cls.force_range)
+        return cls(pulley_radius=encoder_step * counts / (2.0 * math.pi), encoder_counts=counts,
+                   force_range=rng_, force_accuracy=force_sigma / rng_, mocap_noise=mocap_sigma, **kw)
 
     @property
     def static_samples(self) -> int:
@@ -242,26 +260,42 @@ def marker_positions(model: GVSModel, q, marker_X) -> np.ndarray:
 
 def simulate_experiment(robot: Robot, u_fun, duration: float, sensors: Sensors, rng,
                         basis: str = PLANT_BASIS, gravity=PROTOTYPE_GRAVITY, progress=None,
-                        rtol: float = 1e-6) -> tuple[Recording, dict]:
+                        rtol: float = 1e-6, tip_mass: float = 0.0) -> tuple[Recording, dict]:
     """Simulate the plant under ``u_fun`` (``t -> u_a``) from rest at its static
-    equilibrium under ``u_fun(0)`` and gravity, and sample it with ``sensors``.
+    equilibrium under ``u_fun(0)`` and gravity, and sample it with ``sensors``
+    (:func:`plant_truth` then :func:`sense`).
 
     Returns the :class:`Recording` (noisy, quantised) and the noise-free truth
     (``dict`` of arrays ``t_act, y, u, t_mocap, tip, markers``).
     """
+    truth = plant_truth(robot, u_fun, duration, sensors, basis, gravity, progress, rtol, tip_mass)
+    return sense(truth, sensors, rng), truth
+
+
+def plant_truth(robot: Robot, u_fun, duration: float, sensors: Sensors,
+                basis: str = PLANT_BASIS, gravity=PROTOTYPE_GRAVITY, progress=None,
+                rtol: float = 1e-6, tip_mass: float = 0.0) -> dict:
+    """The noise-free plant run of :func:`simulate_experiment`, at the sensors' actuator
+    and mocap sample times: ``dict`` of ``t_act`` (K,) [s], ``y`` (K, n_a) [m], ``u``
+    (K, n_a) [N], ``t_mocap`` (M,), ``tip`` (M, 3) [m], ``markers`` (M, 3, 3) [m] (at
+    :data:`MARKER_FRACTIONS` of L), ``sim``, and the set-up (``robot``, ``basis``,
+    ``gravity``, ``marker_X``). ``tip_mass`` [kg] hangs a weight at the tip of the plant
+    (gravity times the mass, spatial frame), from the start and during the run."""
     from tendoscope.simulation.simulate import simulate
     from tendoscope.simulation.statics import solve_statics
 
-    m = plant_model(robot, basis, gravity=gravity)
+    check_finite("tip_mass", tip_mass, nonneg=True, unit="kg")
+    m = plant_model(robot, basis, tip_load=tip_mass > 0, gravity=gravity)
+    u_e = np.array([1.0, float(tip_mass)]) if tip_mass > 0 else None
     L = robot.rod.L
     mX = marker_arc_lengths(L)
-    st = solve_statics(m, u_fun(0.0), raise_on_fail=True)
+    st = solve_statics(m, u_fun(0.0), u_e=u_e, raise_on_fail=True)
     x0 = np.concatenate([st.q, np.zeros(m.n)])
     fa, fm = sensors.actuator_rate, sensors.mocap_rate
-    base = math.lcm(int(round(fa)), int(round(fm)))
     if abs(fa - round(fa)) > 1e-9 or abs(fm - round(fm)) > 1e-9:
         raise InputError("sensors", (fa, fm), "integer sample rates [Hz]")
-    sim = simulate(m, duration, u_a=u_fun, x0=x0, dt_out=1.0 / base, progress=progress,
+    base = math.lcm(int(round(fa)), int(round(fm)))
+    sim = simulate(m, duration, u_a=u_fun, u_e=u_e, x0=x0, dt_out=1.0 / base, progress=progress,
                    rtol=rtol, atol=1e-9)
     if not sim.success:
         raise RuntimeError(f"plant simulation failed: {sim.message}")
@@ -274,19 +308,25 @@ def simulate_experiment(robot: Robot, u_fun, duration: float, sensors: Sensors, 
     y = sim.y_a[ia]
     u = np.array([u_fun(t) for t in t_act]).reshape(len(ia), -1)
     pos = np.array([marker_positions(m, sim.q[i], mX) for i in im])   # (M, 3 markers, 3)
-    rec = Recording(
-        t=t_act, y_a=sensors.length(y), u_a=sensors.force(u, rng),
-        mocap_t=t_moc, tip=sensors.position(pos[:, -1], rng), marker_X=mX[:-1],
+    return {"t_act": t_act, "y": y, "u": u, "t_mocap": t_moc, "tip": pos[:, -1],
+            "markers": pos, "sim": sim, "robot": robot.name, "basis": basis,
+            "gravity": tuple(gravity), "marker_X": mX}
+
+
+def sense(truth: dict, sensors: Sensors, rng) -> Recording:
+    """The :class:`Recording` that ``sensors`` make of a :func:`plant_truth` run (noise
+    drawn from ``rng``: forces, then tip, then markers)."""
+    mX, pos, g = truth["marker_X"], truth["markers"], truth["gravity"]
+    return Recording(
+        t=truth["t_act"], y_a=sensors.length(truth["y"]), u_a=sensors.force(truth["u"], rng),
+        mocap_t=truth["t_mocap"], tip=sensors.position(pos[:, -1], rng), marker_X=mX[:-1],
         markers=sensors.position(pos[:, :-1], rng),
-        metadata={"robot": robot.name, "gravity": ", ".join(f"{g:g}" for g in gravity),
-                  "source": f"tendoscope.experiment.synthetic plant {basis}, synthetic",
+        metadata={"robot": truth["robot"], "gravity": ", ".join(f"{v:g}" for v in g),
+                  "source": f"tendoscope.experiment.synthetic plant {truth['basis']}, synthetic",
                   "sensors": (f"encoder {sensors.encoder_counts} counts/rev on r = "
                               f"{sensors.pulley_radius * 1e3:g} mm; load cell noise "
-                              f"{sensors.force_noise:g} N; mocap {fm:g} Hz, noise "
+                              f"{sensors.force_noise:g} N; mocap {sensors.mocap_rate:g} Hz, noise "
                               f"{sensors.mocap_noise * 1e3:g} mm")})
-    truth = {"t_act": t_act, "y": y, "u": u, "t_mocap": t_moc, "tip": pos[:, -1],
-             "markers": pos, "sim": sim}
-    return rec, truth
 
 
 def static_tests(robot: Robot, masses, tensions, sensors: Sensors, rng,

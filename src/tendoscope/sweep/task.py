@@ -1,0 +1,197 @@
+"""One sweep task: simulate the plant, estimate, and compute the metrics (one result row).
+
+:func:`run_batch` runs a list of tasks in one process; the plants and the observer models
+are kept in small per-process caches (:data:`CACHE_SIZE` each), so tasks of a batch that
+share a plant run (same robot, plant basis, scenario, sensor rates, tip load, tendon
+subset) simulate it once, and numba's kernels are loaded once per worker process.
+
+Result row (tidy: one row per task; SI units)
+--------------------------------------------
+- ``key`` (task hash), ``status`` (``"ok"`` or ``"failed"``), ``error`` (the exception of a
+  failed task, ``""`` otherwise);
+- the task's grid coordinates, one column per axis named like the setting
+  (``estimator.basis``, ``mismatch.E``, ...; a tendon subset as ``"1,2"``, ``"all"`` for
+  ``[]``), and ``observer_ndof``, ``n_tendons``, ``plant_ndof``;
+- :data:`METRICS`: the errors of :mod:`tendoscope.experiment.evaluation` (tip error against
+  the ground truth at the mocap times, including the initial transient; convergence time
+  by its rules), the observability margin and detectability (PBH test,
+  :mod:`tendoscope.estimation.observability`, at :data:`OBSERVABILITY_STATES` estimated
+  states evenly spread over the run: the smallest margin and whether every one is
+  detectable / observable), the status counts of the estimator's samples and the load
+  error (only for estimators that estimate the tip load, else empty);
+- :data:`TIMING`: ``wall_time_s`` (the whole task), ``plant_time_s`` (0 when the plant run
+  came from the cache: ``plant_cached``), ``estimate_time_s`` (the estimator's updates),
+  ``real_time_ratio`` (estimate time / duration), ``worker`` (host:pid). Timing columns
+  differ between runs; every other column is reproducible.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import socket
+import time
+import warnings
+from collections import OrderedDict
+
+import numpy as np
+
+from tendoscope.estimation.base import STATUSES
+
+CACHE_SIZE = 8
+"""Plant runs and observer models kept per worker process (least recently used dropped)."""
+
+OBSERVABILITY_STATES = 5
+"""Estimated states (evenly spread over the run) at which the PBH test is evaluated."""
+
+METRICS = ("mean_tip_error_m", "rms_tip_error_m", "max_tip_error_m", "initial_tip_error_m",
+           "late_tip_error_m", "convergence_time_s", "tip_load_N", "load_error_N",
+           "observability_margin", "detectable", "observable") + tuple(f"n_{s}" for s in STATUSES)
+"""Metric columns of a result row (see the module docstring)."""
+
+TIMING = ("wall_time_s", "plant_time_s", "plant_cached", "estimate_time_s", "real_time_ratio", "worker")
+"""Columns that depend on the machine and the run (excluded when comparing runs)."""
+
+_PLANT_KEYS = ("plant.", "scenario.", "sensors.rate", "sensors.mocap_rate", "load.")
+
+
+class _LRU(OrderedDict):
+    def get_or(self, key, make):
+        if key in self:
+            self.move_to_end(key)
+            return self[key], True
+        v = make()
+        self[key] = v
+        while len(self) > CACHE_SIZE:
+            self.popitem(last=False)
+        return v, False
+
+
+_plants = _LRU()
+_models = _LRU()
+
+
+def plant_key(settings: dict) -> str:
+    """The settings that determine the plant run (JSON text): tasks with equal keys share it."""
+    return json.dumps({k: v for k, v in settings.items() if k.startswith(_PLANT_KEYS)}, sort_keys=True)
+
+
+def format_coord(name: str, value) -> object:
+    """A grid coordinate as a table cell (lists as comma-separated text)."""
+    if isinstance(value, list):
+        if name == "plant.tendons" and not value:
+            return "all"
+        return ",".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value)
+    return value
+
+
+def task_robots(settings: dict):
+    """``(plant robot, observer robot)``: the robot file's robot with the tendon subset, and
+    the same with the ``mismatch.*`` scale factors applied to E, rho, eta and disk mu."""
+    from tendoscope.model.robot import DiskTendon
+    from tendoscope.model.robotfile import loads_robot
+
+    robot = loads_robot(settings["plant.robot_toml"], "plant.robot", settings["plant.robot"])
+    sub = settings["plant.tendons"]
+    if sub:
+        robot = robot.replace(tendons=tuple(robot.tendons[k - 1] for k in sub))
+    rod = robot.rod
+    obs_rod = dataclasses.replace(rod, E=rod.E * settings["mismatch.E"], rho=rod.rho * settings["mismatch.rho"],
+                                  eta=rod.eta * settings["mismatch.eta"])
+    mu = settings["mismatch.mu"]
+    tendons = tuple(dataclasses.replace(t, mu=t.mu * mu) if isinstance(t, DiskTendon) else t
+                    for t in robot.tendons)
+    return robot, robot.replace(rod=obs_rod, tendons=tendons)
+
+
+def task_sensors(settings: dict):
+    """The task's :class:`~tendoscope.experiment.synthetic.Sensors` (no output rounding)."""
+    from tendoscope.experiment.synthetic import Sensors
+
+    return Sensors.from_noise(settings["sensors.encoder_step"], settings["sensors.load_cell_sigma"],
+                              settings["sensors.mocap_sigma"], actuator_rate=settings["sensors.rate"],
+                              mocap_rate=settings["sensors.mocap_rate"], force_step=0.0, mocap_step=0.0)
+
+
+def _finite_or_none(v):
+    return None if v is None else float(v)
+
+
+def run_task(task: dict) -> dict:
+    """Run one task (``{"key", "coords", "settings"}``, :meth:`SweepSpec.task`) and return
+    its result row; an exception is recorded in the row (``status "failed"``), never raised."""
+    from tendoscope.sweep.estimators import ESTIMATORS
+    from tendoscope.sweep.plants import PLANTS
+
+    t0 = time.perf_counter()
+    s = task["settings"]
+    row = {"key": task["key"], "status": "ok", "error": ""}
+    row.update({k: format_coord(k, v) for k, v in task["coords"].items()})
+    row.update({k: None for k in ("observer_ndof", "n_tendons", "plant_ndof") + METRICS})
+    row.update({"plant_time_s": 0.0, "plant_cached": False, "estimate_time_s": None,
+                "real_time_ratio": None, "worker": f"{socket.gethostname()}:{os.getpid()}"})
+    try:
+        _run(s, row, PLANTS, ESTIMATORS)
+    except Exception as e:  # noqa: BLE001  (a failed task is recorded, never raised)
+        row["status"] = "failed"
+        row["error"] = f"{type(e).__name__}: {e}".splitlines()[0][:500]
+    row["wall_time_s"] = time.perf_counter() - t0
+    return row
+
+
+def _run(s: dict, row: dict, plants: dict, estimators: dict) -> None:
+    from tendoscope.estimation.observability import observability_at
+    from tendoscope.experiment.evaluation import estimate_recording
+    from tendoscope.experiment.synthetic import sense
+    from tendoscope.model.basis import StrainBasis
+    from tendoscope.model.gvs import GVSModel, Loads
+
+    plant_robot, obs_robot = task_robots(s)
+    row["n_tendons"] = plant_robot.n_tendons
+    row["observer_ndof"] = StrainBasis.parse(s["estimator.basis"]).ndof
+    row["plant_ndof"] = StrainBasis.parse(s["plant.basis"]).ndof
+    sensors = task_sensors(s)
+    g = tuple(s["plant.gravity"])
+    tp = time.perf_counter()
+    truth, cached = _plants.get_or(plant_key(s), lambda: plants[s["plant.kind"]](plant_robot, s, sensors))
+    row["plant_cached"] = cached
+    row["plant_time_s"] = 0.0 if cached else time.perf_counter() - tp
+    rec = sense(truth, sensors, np.random.default_rng(s["scenario.seed"]))
+    mkey = json.dumps([s["plant.robot_toml"], s["plant.tendons"], s["estimator.basis"], g,
+                       [s[f"mismatch.{p}"] for p in ("E", "rho", "mu", "eta")]])
+    model, _ = _models.get_or(mkey, lambda: GVSModel(obs_robot, s["estimator.basis"], Loads(gravity=g)))
+    obs = estimators[s["estimator.type"]](model, s)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)   # counted in the status columns
+        rep = estimate_recording(rec, model, s["estimator.Q"], s["estimator.R"], s["estimator.alpha"],
+                                 x0=s["estimator.x0"], substeps=s["estimator.substeps"], observer=obs)
+    row["estimate_time_s"] = rep.wall_time
+    row["real_time_ratio"] = rep.real_time_ratio
+    for k, v in (("mean_tip_error_m", rep.mean_tip_error), ("rms_tip_error_m", rep.rms_tip_error),
+                 ("max_tip_error_m", rep.max_tip_error), ("initial_tip_error_m", rep.initial_tip_error),
+                 ("late_tip_error_m", rep.late_tip_error), ("convergence_time_s", rep.convergence_time)):
+        row[k] = _finite_or_none(v)
+    counts = rep.status_counts()
+    for st in STATUSES:
+        row[f"n_{st}"] = int(counts.get(st, 0))
+    mass = s["load.tip_mass"]
+    row["tip_load_N"] = mass * math.sqrt(sum(v * v for v in g))
+    if hasattr(obs, "tip_load"):
+        true_f = mass * np.asarray(g)
+        row["load_error_N"] = float(np.linalg.norm(np.asarray(obs.tip_load(), dtype=float) - true_f))
+    idx = np.unique(np.linspace(0, rep.samples - 1, OBSERVABILITY_STATES).round().astype(int))
+    pbh = [observability_at(model, np.concatenate([rep.q[i], rep.qdot[i]]), s["estimator.alpha"]) for i in idx]
+    row["observability_margin"] = float(min(r.margin for r in pbh))
+    row["detectable"] = bool(all(r.detectable for r in pbh))
+    row["observable"] = bool(all(r.observable for r in pbh))
+    bad = [k for k in ("mean_tip_error_m", "rms_tip_error_m", "max_tip_error_m") if row[k] is None
+           or not math.isfinite(row[k])]
+    if bad or counts.get("diverged", 0):
+        raise FloatingPointError(f"non-finite estimate ({', '.join(bad) or 'diverged samples'})")
+
+
+def run_batch(tasks: list[dict]) -> list[dict]:
+    """Run tasks in order in this process (sharing its caches); one row per task."""
+    return [run_task(t) for t in tasks]
