@@ -50,3 +50,10 @@ TABLE2_PLANT = "ky=4,ex=4"
 FIG3_BASIS = "ky=2,kz=2,ex=0"
 PAPER_TABLE2 = [  # ndof, time_s, t_r, mean tip error cm (MATLAB ode45, 100 Hz)
     (1, 1.02, 0.26, 5.16), (2, 3.65, 0.91, 1.89), (3, 17.30, 4.33, 1.58), (4, 21.21, 5.30, 1.07)]
+
+# --------------------------------------------------------------------------- observability (Section IV)
+
+PAPER_OBSERVED = ((1, 1), (1, 2), (1, 3), (1, 4), (3, 7))
+"""``(tendons, DoF)`` observers the paper runs successfully (Fig. 2 and Fig. 3)."""
+PAPER_MAX_DOF_ONE_TENDON = 4
+"""Section IV: with one tendon, bases above 4 DoF fail (eq. 18 has no solution, (21) fails)."""
