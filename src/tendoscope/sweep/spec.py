@@ -196,8 +196,8 @@ class SweepSpec:
 
 
 def resolve_task(settings: dict, directory: str = ".", cache: dict | None = None) -> dict:
-    """Settings with the robot replaced by its robot-file text (``plant.robot_toml``) and
-    the tendon subset checked against it; the robot's name stays in ``plant.robot``."""
+    """Settings with the robot's robot-file text added (``plant.robot_toml``; the name or
+    path stays in ``plant.robot``), the tendon subset and the input checked against it."""
     from tendoscope.model.robotfile import dump_robot, resolve_robot
 
     s = dict(settings)
@@ -215,6 +215,14 @@ def resolve_task(settings: dict, directory: str = ".", cache: dict | None = None
     if bad:
         raise InputError("plant.tendons", s["plant.tendons"],
                          f"tendon numbers in 1..{robot.n_tendons} (robot {robot.name!r})")
+    from tendoscope.sweep.plants import scenario_input
+
+    n = len(s["plant.tendons"]) or robot.n_tendons
+    try:
+        scenario_input(s, n)
+    except InputError as e:
+        raise InputError("scenario.input", s["scenario.input"], f"an input for {n} tendon(s): "
+                         f"{e.field}: {e.expected}") from None
     s["plant.robot_toml"] = text
     return s
 
