@@ -53,7 +53,7 @@ def register(sub) -> argparse.ArgumentParser:
                         "convergence_time_s, observability_margin)")
     p.add_argument("--axes", metavar="X,Y",
                    help="two result columns for the heatmap: grid axes (e.g. mismatch.E, "
-                        "sensors.load_cell_sigma) or observer_ndof, n_tendons, plant_ndof "
+                        "sensors.load_cell_sigma) or observer_ndof, observer_family, n_tendons, plant_ndof "
                         "(default: observer_ndof,n_tendons if the grid varies the basis and the "
                         "tendons, else the first two grid axes)")
     p.add_argument("--json", action="store_true", help="print one JSON object: summary and rows")

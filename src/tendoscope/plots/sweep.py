@@ -1,7 +1,7 @@
 """Heatmaps of sweep results (matplotlib; only the CLI and scripts import this module).
 
 :func:`heatmap_grid` reduces result rows to a 2-D grid of one metric over two columns
-(grid axes or the derived ``observer_ndof``, ``n_tendons``, ``plant_ndof``): the mean over
+(grid axes or the derived columns, e.g. ``observer_ndof``, ``n_tendons``): the mean over
 the ok tasks of each cell (the other axes are averaged out). :func:`plot_heatmap` draws it
 with
 
@@ -67,7 +67,8 @@ def heatmap_grid(rows, metric: str, x: str, y: str, order: dict | None = None):
 
 
 def _label(c):
-    return {"observer_ndof": "observer DoF", "n_tendons": "tendon count", "plant_ndof": "plant DoF"}.get(c, c)
+    return {"observer_ndof": "observer DoF", "n_tendons": "tendon count", "plant_ndof": "plant DoF",
+            "observer_family": "observer basis family"}.get(c, c)
 
 
 def plot_heatmap(rows, path, metric: str = "mean_tip_error_m", x: str = "observer_ndof",
@@ -115,7 +116,7 @@ def plot_heatmap(rows, path, metric: str = "mean_tip_error_m", x: str = "observe
         if pts:
             px, py = zip(*pts, strict=True)
             ax.plot(np.add(px, 0.32), np.add(py, 0.3), "*", color="orange", ms=10, mec="k",
-                    label="paper: observer ran")
+                    label="paper: observer ran (1 tendon: planar ky/ex bases)")
         cut = at(1, PAPER_MAX_DOF_ONE_TENDON)
         if None not in cut:
             i, j = cut

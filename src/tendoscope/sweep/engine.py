@@ -90,8 +90,10 @@ def _client(workers: int, scheduler: str | None):
                          "--workers 1 (Dask is not installed; pip install 'tendoscope[sweep]')") from None
     if scheduler is not None:
         return Client(scheduler, timeout="20s"), None
+    import logging
+
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, host="127.0.0.1")
+                           dashboard_address=None, host="127.0.0.1", silence_logs=logging.CRITICAL)
     return Client(cluster), cluster
 
 

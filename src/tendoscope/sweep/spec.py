@@ -155,8 +155,9 @@ SETTINGS: dict[str, Setting] = {
 }
 """Every key of a specification (``section.key``), with its default."""
 
-DERIVED = ("observer_ndof", "n_tendons", "plant_ndof")
-"""Columns computed from a task (usable as plot axes): observer DoF, tendon count, plant DoF."""
+DERIVED = ("observer_ndof", "observer_family", "n_tendons", "plant_ndof")
+"""Columns computed from a task (usable as plot axes): observer DoF and basis family
+(legendre, chebyshev, monomial), tendon count, plant DoF."""
 
 
 @dataclass

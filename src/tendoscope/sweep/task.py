@@ -39,6 +39,7 @@ from collections import OrderedDict
 import numpy as np
 
 from tendoscope.estimation.base import STATUSES
+from tendoscope.sweep.spec import DERIVED
 
 CACHE_SIZE = 8
 """Plant runs and observer models kept per worker process (least recently used dropped)."""
@@ -129,7 +130,7 @@ def run_task(task: dict) -> dict:
     s = task["settings"]
     row = {"key": task["key"], "status": "ok", "error": ""}
     row.update({k: format_coord(k, v) for k, v in task["coords"].items()})
-    row.update({k: None for k in ("observer_ndof", "n_tendons", "plant_ndof") + METRICS})
+    row.update({k: None for k in DERIVED + METRICS})
     row.update({"plant_time_s": 0.0, "plant_cached": False, "estimate_time_s": None,
                 "real_time_ratio": None, "worker": f"{socket.gethostname()}:{os.getpid()}"})
     try:
@@ -150,7 +151,9 @@ def _run(s: dict, row: dict, plants: dict, estimators: dict) -> None:
 
     plant_robot, obs_robot = task_robots(s)
     row["n_tendons"] = plant_robot.n_tendons
-    row["observer_ndof"] = StrainBasis.parse(s["estimator.basis"]).ndof
+    ob = StrainBasis.parse(s["estimator.basis"])
+    row["observer_ndof"] = ob.ndof
+    row["observer_family"] = ob.family
     row["plant_ndof"] = StrainBasis.parse(s["plant.basis"]).ndof
     sensors = task_sensors(s)
     g = tuple(s["plant.gravity"])
