@@ -19,7 +19,8 @@ Result row (tidy: one row per task; SI units)
   states evenly spread over the run: the smallest margin and whether every one is
   detectable / observable), the status counts of the estimator's samples and the load
   error (only for estimators that estimate the tip load, else empty);
-- :data:`TIMING`: ``wall_time_s`` (the whole task), ``plant_time_s`` (0 when the plant run
+- :data:`TIMING`: ``wall_time_s`` (the whole task), ``cpu_time_s`` (its CPU time in the
+  worker process: what the task costs on an unloaded core), ``plant_time_s`` (0 when the plant run
   came from the cache: ``plant_cached``), ``estimate_time_s`` (the estimator's updates),
   ``real_time_ratio`` (estimate time / duration), ``worker`` (host:pid). Timing columns
   differ between runs; every other column is reproducible.
@@ -52,7 +53,7 @@ METRICS = ("mean_tip_error_m", "rms_tip_error_m", "max_tip_error_m", "initial_ti
            "observability_margin", "detectable", "observable") + tuple(f"n_{s}" for s in STATUSES)
 """Metric columns of a result row (see the module docstring)."""
 
-TIMING = ("wall_time_s", "plant_time_s", "plant_cached", "estimate_time_s", "real_time_ratio", "worker")
+TIMING = ("wall_time_s", "cpu_time_s", "plant_time_s", "plant_cached", "estimate_time_s", "real_time_ratio", "worker")
 """Columns that depend on the machine and the run (excluded when comparing runs)."""
 
 _PLANT_KEYS = ("plant.", "scenario.", "sensors.rate", "sensors.mocap_rate", "load.")
@@ -127,6 +128,7 @@ def run_task(task: dict) -> dict:
     from tendoscope.sweep.plants import PLANTS
 
     t0 = time.perf_counter()
+    c0 = time.process_time()
     s = task["settings"]
     row = {"key": task["key"], "status": "ok", "error": ""}
     row.update({k: format_coord(k, v) for k, v in task["coords"].items()})
@@ -139,6 +141,7 @@ def run_task(task: dict) -> dict:
         row["status"] = "failed"
         row["error"] = f"{type(e).__name__}: {e}".splitlines()[0][:500]
     row["wall_time_s"] = time.perf_counter() - t0
+    row["cpu_time_s"] = time.process_time() - c0
     return row
 
 
