@@ -89,7 +89,7 @@ def test_serial_sweep_matches_hand_built_run(serial_rows):
     from tendoscope.simulation.statics import solve_statics
 
     spec, rows = serial_rows
-    row = next(r for r in rows if r["plant.tendons"] == "1" and r["estimator.basis"] == "ky=1,kz=1")
+    row = next(r for r in rows if r["plant.tendons"] == "[1]" and r["estimator.basis"] == "ky=1,kz=1")
     full = preset("paper-3tendon")
     robot = full.replace(tendons=full.tendons[:1])
     g = (0.0, 0.0, -9.81)
@@ -105,7 +105,7 @@ def test_serial_sweep_matches_hand_built_run(serial_rows):
     assert row["observer_ndof"] == 4 and row["n_tendons"] == 1 and row["plant_ndof"] == 6
     # one tendon on +z sees no lateral (kz) bending: the PBH test must say so, while three
     # tendons 120 deg apart see both planes
-    three = next(r for r in rows if r["plant.tendons"] == "1,2,3" and r["estimator.basis"] == "ky=1,kz=1")
+    three = next(r for r in rows if r["plant.tendons"] == "[1,2,3]" and r["estimator.basis"] == "ky=1,kz=1")
     assert row["observable"] is False and row["observability_margin"] < 1e-8
     assert three["observable"] is True and three["observability_margin"] > 1e-4
 
@@ -231,9 +231,9 @@ def test_failing_task_is_recorded_and_others_finish(tmp_path, monkeypatch):
     res = run_sweep(spec, tmp_path / "f.csv")
     st = {(r["estimator.basis"], r["plant.tendons"]): r for r in res.rows}
     assert res.ran == 4 and res.failed == 2
-    assert st[("ky=1,kz=1", "1")]["status"] == "failed"
-    assert "RuntimeError: boom" in st[("ky=1,kz=1", "1")]["error"]
-    assert st[("ky=0,kz=0", "1")]["status"] == "ok" and st[("ky=0,kz=0", "1")]["mean_tip_error_m"] > 0
+    assert st[("ky=1,kz=1", "[1]")]["status"] == "failed"
+    assert "RuntimeError: boom" in st[("ky=1,kz=1", "[1]")]["error"]
+    assert st[("ky=0,kz=0", "[1]")]["status"] == "ok" and st[("ky=0,kz=0", "[1]")]["mean_tip_error_m"] > 0
     # recorded failures are skipped on a rerun unless asked for
     assert run_sweep(spec, tmp_path / "f.csv").ran == 0
     assert run_sweep(spec, tmp_path / "f.csv", retry_failed=True).ran == 2
@@ -320,3 +320,16 @@ def test_cli_sweep_errors_and_plot(tmp_path, capsys):
 
     out = json.loads(capsys.readouterr().out)
     assert out["tasks"] == 4 and len(out["rows"]) == 4 and out["failed"] == 0
+
+
+def test_csv_table_round_trip_keeps_types(tmp_path):
+    from tendoscope.sweep.store import ResultTable
+
+    t = ResultTable(tmp_path / "t.csv")
+    t.add([{"key": "0000000000000012", "status": "ok", "x": 0.1, "n": 3, "b": True, "c": None, "s": "1"},
+           {"key": "00000000000000ab", "status": "failed", "x": None, "n": 4, "b": False, "c": None, "s": "1,2"}])
+    t.flush()
+    rows = read_table(tmp_path / "t.csv")
+    assert [r["key"] for r in rows] == ["0000000000000012", "00000000000000ab"]
+    assert rows[0]["x"] == 0.1 and rows[1]["x"] is None and rows[0]["n"] == 3 and rows[1]["b"] is False
+    assert rows[0]["s"] == "1" and rows[1]["s"] == "1,2" and rows[0]["c"] is None

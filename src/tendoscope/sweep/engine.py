@@ -10,7 +10,9 @@ run go to the same batch, so it is simulated once), and runs the batches:
 - ``scheduler="tcp://HOST:PORT"``: the workers of an existing cluster (``dask scheduler`` +
   ``dask worker``; each worker needs tendoscope installed). Nothing else changes.
 
-Every batch returns one row per task (a task that raises is recorded as failed, see
+On Dask every plant run is its own task (:func:`~tendoscope.sweep.task.run_plant`), run
+once and handed to the batches that need it, so batches can be small (load balance) without
+repeating plants. Every batch returns one row per task (a task that raises is recorded as failed, see
 :mod:`tendoscope.sweep.task`); the result table is rewritten atomically after every
 finished batch. A batch lost with its worker is recorded as failed tasks, never stops the
 sweep. Rows of the same task are identical whatever the engine (apart from the timing
@@ -26,7 +28,7 @@ from dataclasses import dataclass, field
 from tendoscope.errors import InputError
 from tendoscope.sweep.spec import SweepSpec
 from tendoscope.sweep.store import ResultTable
-from tendoscope.sweep.task import plant_key, run_batch
+from tendoscope.sweep.task import failed_row, format_coord, plant_key, run_batch, run_plant
 
 BATCHES_PER_WORKER = 4
 """Default batching: about this many batches per worker slot (load balance vs. caching)."""
@@ -73,13 +75,6 @@ def make_batches(tasks: list[dict], slots: int, batch_size: int | None = None) -
     for g in sorted(groups.values(), key=len, reverse=True):
         out += [g[i:i + size] for i in range(0, len(g), size)]
     return out
-
-
-def _failed_rows(batch, err):
-    from tendoscope.sweep.task import format_coord
-
-    return [{"key": t["key"], "status": "failed", "error": err[:500],
-             **{k: format_coord(k, v) for k, v in t["coords"].items()}} for t in batch]
 
 
 def _client(workers: int, scheduler: str | None):
@@ -143,13 +138,20 @@ def run_sweep(spec: SweepSpec, out=None, workers: int = 1, scheduler: str | None
 
             n_workers = max(1, sum(client.nthreads().values()))
             batches = make_batches(todo, n_workers, batch_size)
-            futures = client.map(run_batch, batches, pure=False)
+            # every plant once, on some worker; its batches start when it is done
+            plants = {}
+            for b in batches:
+                pk = plant_key(b[0]["settings"])
+                if pk not in plants:
+                    plants[pk] = client.submit(run_plant, b[0], pure=False)
+            futures = [client.submit(run_batch, b, plants[plant_key(b[0]["settings"])], pure=False)
+                       for b in batches]
             which = {f.key: b for f, b in zip(futures, batches, strict=True)}
             for fut in as_completed(futures):
                 try:
                     rows = fut.result()
                 except Exception as e:  # noqa: BLE001  (worker lost, ...: record, go on)
-                    rows = _failed_rows(which[fut.key], f"{type(e).__name__}: {e}")
+                    rows = [failed_row(t, f"{type(e).__name__}: {e}") for t in which[fut.key]]
                 finished(rows)
         finally:
             client.close()
@@ -158,6 +160,7 @@ def run_sweep(spec: SweepSpec, out=None, workers: int = 1, scheduler: str | None
     rows = []
     for t in tasks:
         r = dict(table.rows[t["key"]])
+        r.update({k: format_coord(k, v) for k, v in t["coords"].items()})   # typed as in a fresh row
         r["_ran"] = t["key"] in ran_keys
         rows.append(r)
     failed = sum(r.get("status") != "ok" for r in rows if r["_ran"])

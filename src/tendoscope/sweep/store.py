@@ -22,6 +22,9 @@ from tendoscope.fileio import atomic_write, atomic_write_text, check_output_file
 
 FORMATS = (".parquet", ".csv")
 
+TEXT_COLUMNS = ("key", "status", "error", "worker")
+"""Columns read from CSV as text whatever they look like."""
+
 
 def table_format(path) -> str:
     """``".parquet"`` or ``".csv"`` from the file name (:class:`InputError` otherwise)."""
@@ -37,17 +40,24 @@ def table_format(path) -> str:
     return ext
 
 
-def _cell(text: str):
-    if text == "":
-        return None
-    if text in ("True", "False"):
-        return text == "True"
-    for conv in (int, float):
+def _column(cells: list[str]) -> list:
+    """CSV cells of one column with one type for the column: empty -> None, then bool if
+    every other cell is True/False, int if every one is an integer, float if every one is
+    a number, else the text."""
+    vals = [c for c in cells if c != ""]
+    for conv in (_bool, int, float):
         try:
-            return conv(text)
+            typed = {c: conv(c) for c in set(vals)}
         except ValueError:
-            pass
-    return text
+            continue
+        return [None if c == "" else typed[c] for c in cells]
+    return [None if c == "" else c for c in cells]
+
+
+def _bool(text: str) -> bool:
+    if text not in ("True", "False"):
+        raise ValueError(text)
+    return text == "True"
 
 
 def read_table(path) -> list[dict]:
@@ -63,10 +73,13 @@ def read_table(path) -> list[dict]:
         except Exception as e:  # noqa: BLE001
             raise InputError("out", p, f"a Parquet result table of tendoscope sweep ({e})") from None
     with open(p, newline="", encoding="utf-8") as fh:
-        rows = [{k: _cell(v) for k, v in r.items()} for r in csv.DictReader(fh)]
-    if rows and "key" not in rows[0]:
+        reader = csv.DictReader(fh)
+        raw = list(reader)
+        cols = reader.fieldnames or []
+    if "key" not in cols or any(None in r for r in raw):
         raise InputError("out", p, "a CSV result table of tendoscope sweep (with a key column)")
-    return rows
+    typed = {c: [r[c] for r in raw] if c in TEXT_COLUMNS else _column([r[c] or "" for r in raw]) for c in cols}
+    return [{c: typed[c][i] for c in cols} for i in range(len(raw))]
 
 
 class ResultTable:

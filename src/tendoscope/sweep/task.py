@@ -1,17 +1,18 @@
 """One sweep task: simulate the plant, estimate, and compute the metrics (one result row).
 
 :func:`run_batch` runs a list of tasks in one process; the plants and the observer models
-are kept in small per-process caches (:data:`CACHE_SIZE` each), so tasks of a batch that
-share a plant run (same robot, plant basis, scenario, sensor rates, tip load, tendon
-subset) simulate it once, and numba's kernels are loaded once per worker process.
+are kept in small per-process caches (:data:`CACHE_SIZE` each), so tasks that share a plant
+run (same robot, plant basis, scenario, sensor rates, tip load, tendon subset) simulate it
+once per process, and numba's kernels are loaded once per worker process. On a cluster the
+engine runs each plant once with :func:`run_plant` and hands it to every batch that needs it.
 
 Result row (tidy: one row per task; SI units)
 --------------------------------------------
 - ``key`` (task hash), ``status`` (``"ok"`` or ``"failed"``), ``error`` (the exception of a
   failed task, ``""`` otherwise);
 - the task's grid coordinates, one column per axis named like the setting
-  (``estimator.basis``, ``mismatch.E``, ...; a tendon subset as ``"1,2"``, ``"all"`` for
-  ``[]``), and ``observer_ndof``, ``n_tendons``, ``plant_ndof``;
+  (``estimator.basis``, ``mismatch.E``, ...; a tendon subset as ``"[1,2]"``, ``"all"``
+  for ``[]``), and ``observer_ndof``, ``n_tendons``, ``plant_ndof``;
 - :data:`METRICS`: the errors of :mod:`tendoscope.experiment.evaluation` (tip error against
   the ground truth at the mocap times, including the initial transient; convergence time
   by its rules), the observability margin and detectability (PBH test,
@@ -81,11 +82,12 @@ def plant_key(settings: dict) -> str:
 
 
 def format_coord(name: str, value) -> object:
-    """A grid coordinate as a table cell (lists as comma-separated text)."""
+    """A grid coordinate as a table cell (a list as text in brackets, ``"[1,2]"``, which
+    never reads back as a number; ``"all"`` for the empty tendon subset)."""
     if isinstance(value, list):
         if name == "plant.tendons" and not value:
             return "all"
-        return ",".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value)
+        return "[" + ",".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value) + "]"
     return value
 
 
@@ -198,6 +200,45 @@ def _run(s: dict, row: dict, plants: dict, estimators: dict) -> None:
         raise FloatingPointError(f"non-finite estimate ({', '.join(bad) or 'diverged samples'})")
 
 
-def run_batch(tasks: list[dict]) -> list[dict]:
-    """Run tasks in order in this process (sharing its caches); one row per task."""
-    return [run_task(t) for t in tasks]
+def failed_row(task: dict, error: str) -> dict:
+    """The row of a task that could not run (its coordinates, ``status "failed"``)."""
+    return {"key": task["key"], "status": "failed", "error": error.splitlines()[0][:500],
+            **{k: format_coord(k, v) for k, v in task["coords"].items()}}
+
+
+def run_plant(task: dict) -> dict:
+    """The plant run of ``task`` on its own (for an engine that shares it between workers):
+    ``{"key": plant_key, "truth", "error", "wall_s", "cpu_s", "first": task key}``; an
+    exception is returned in ``error``, never raised."""
+    from tendoscope.sweep.plants import PLANTS
+
+    s = task["settings"]
+    t0, c0 = time.perf_counter(), time.process_time()
+    out = {"key": plant_key(s), "truth": None, "error": "", "first": task["key"]}
+    try:
+        robot, _ = task_robots(s)
+        truth = PLANTS[s["plant.kind"]](robot, s, task_sensors(s))
+        out["truth"] = {k: v for k, v in truth.items() if k != "sim"}
+    except Exception as e:  # noqa: BLE001  (recorded in the rows of the plant's tasks)
+        out["error"] = f"plant: {type(e).__name__}: {e}"
+    out["wall_s"] = time.perf_counter() - t0
+    out["cpu_s"] = time.process_time() - c0
+    return out
+
+
+def run_batch(tasks: list[dict], plant: dict | None = None) -> list[dict]:
+    """Run tasks in order in this process (sharing its caches); one row per task.
+    ``plant``: the :func:`run_plant` result the tasks share, computed elsewhere (its cost is
+    booked on the row of the task it was run for, as if that task had run it)."""
+    if plant is not None:
+        if plant["error"]:
+            return [failed_row(t, plant["error"]) for t in tasks]
+        _plants[plant["key"]] = plant["truth"]
+        _plants.move_to_end(plant["key"])
+    rows = [run_task(t) for t in tasks]
+    if plant is not None:
+        for r in rows:
+            if r["key"] == plant["first"] and r["status"] == "ok":
+                r.update(plant_time_s=plant["wall_s"], plant_cached=False,
+                         wall_time_s=r["wall_time_s"] + plant["wall_s"], cpu_time_s=r["cpu_time_s"] + plant["cpu_s"])
+    return rows
