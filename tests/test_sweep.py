@@ -277,7 +277,8 @@ def test_mismatch_and_subset_reach_the_observer(tmp_path):
 
 @pytest.mark.parametrize("data, field", [
     ({"plant": {"colour": 1}}, "plant.colour"),
-    ({"plant": {"kind": "elastica"}}, "plant.kind"),
+    ({"plant": {"kind": "pybullet"}}, "plant.kind"),
+    ({"plant": {"kind": "elastica"}, "load": {"tip_mass": 0.01}}, "load.tip_mass"),
     ({"estimator": {"type": "kalman"}}, "estimator.type"),
     ({"estimator": {"Q": -1}}, "estimator.Q"),
     ({"grid": {"mismatch": {"E": []}}}, "grid.mismatch.E"),
@@ -333,3 +334,19 @@ def test_csv_table_round_trip_keeps_types(tmp_path):
     assert [r["key"] for r in rows] == ["0000000000000012", "00000000000000ab"]
     assert rows[0]["x"] == 0.1 and rows[1]["x"] is None and rows[0]["n"] == 3 and rows[1]["b"] is False
     assert rows[0]["s"] == "1" and rows[1]["s"] == "1,2" and rows[0]["c"] is None
+
+
+def test_elastica_plant_axis(tmp_path):
+    """The independent PyElastica plant as a grid value next to the GVS plant: both run,
+    and their true tips at the start (static equilibrium under gravity, 1 tendon slack)
+    agree to 10 % of the sag (the straight initial estimate's error is the sag)."""
+    pytest.importorskip("elastica")
+    spec = parse_spec({"plant": {"robot": "paper-1tendon", "basis": "ky=4,ex=2"},
+                       "scenario": {"input": "sine:amp=1,omega=5", "duration": 0.05},
+                       "estimator": {"basis": "ky=1"}, "grid": {"plant": {"kind": ["gvs", "elastica"]}}})
+    res = run_sweep(spec, tmp_path / "e.csv")
+    gvs, ela = res.rows
+    assert gvs["status"] == "ok" and ela["status"] == "ok", ela["error"]
+    assert gvs["initial_tip_error_m"] > 0.03
+    assert ela["initial_tip_error_m"] == pytest.approx(gvs["initial_tip_error_m"], rel=0.1)
+    assert ela["initial_tip_error_m"] != gvs["initial_tip_error_m"]

@@ -9,12 +9,17 @@ task's flat settings dict (:mod:`tendoscope.sweep.spec`).
 
 - ``"gvs"``: tendoscope's own GVS model in basis ``plant.basis``, stiff integrator at
   ``plant.rtol``, from rest at the static equilibrium under the first forces.
-- ``"elastica"``: the key reserved for an independent PyElastica Cosserat plant; it is not
-  part of this version, so a spec asking for it is an input error. A plant module
-  registers itself with ``PLANTS["elastica"] = fn`` (same signature).
+- ``"elastica"``: the independent PyElastica Cosserat rod (:mod:`tendoscope.plant`, extra
+  ``tendoscope[plant]``; registered only when PyElastica is installed), through
+  :func:`tendoscope.plant.record.record` with its default discretisation and law;
+  ``plant.basis`` and ``plant.rtol`` do not apply, and it takes no tip load. It shares no
+  code with the GVS model, so observer errors against it contain no inverse crime; it is
+  explicit and slow (about a minute of CPU per simulated second on this machine).
 """
 
 from __future__ import annotations
+
+import importlib.util
 
 from tendoscope.model.robot import Robot
 
@@ -43,5 +48,22 @@ def gvs_plant(robot: Robot, settings: dict, sensors) -> dict:
                        tip_mass=settings["load.tip_mass"])
 
 
+def elastica_plant(robot: Robot, settings: dict, sensors) -> dict:
+    """The PyElastica plant (see the module docstring)."""
+    from tendoscope.plant.record import record
+    from tendoscope.setups.prototype import MARKER_FRACTIONS
+
+    g = tuple(settings["plant.gravity"])
+    u = scenario_input(settings, robot.n_tendons)
+    _, truth = record(robot, u, settings["scenario.duration"], sensors, gravity=g,
+                      marker_fractions=MARKER_FRACTIONS)
+    truth.update(robot=robot.name, basis="elastica", gravity=g,
+                 marker_X=tuple(f * robot.rod.L for f in MARKER_FRACTIONS))
+    return truth
+
+
 PLANTS = {"gvs": gvs_plant}
 """Plant simulators by ``plant.kind``."""
+
+if importlib.util.find_spec("elastica") is not None:
+    PLANTS["elastica"] = elastica_plant

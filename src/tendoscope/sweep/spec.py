@@ -7,7 +7,7 @@ per grid point. The full key reference is ``docs/sweeps.md``; in short (units in
 brackets)::
 
     [sweep]      name
-    [plant]      kind ("gvs"; "elastica" when the independent plant is installed),
+    [plant]      kind ("gvs" or "elastica": the independent PyElastica plant),
                  robot (preset or robot file, relative to the spec), basis, tendons
                  (1-based subset, [] = all), gravity [m/s^2], rtol
     [scenario]   input (kind[:k=v,...] of tendoscope.simulation.inputs), duration [s],
@@ -126,7 +126,7 @@ def _nonneg(unit):
 
 SETTINGS: dict[str, Setting] = {
     "sweep.name": Setting("sweep", _str, "", "name of the sweep (titles, JSON)"),
-    "plant.kind": Setting("gvs", _registry("plant"), "", "the plant simulator: 'gvs' (tendoscope's GVS model) or 'elastica' (independent PyElastica plant, when installed)"),
+    "plant.kind": Setting("gvs", _registry("plant"), "", "the plant simulator: 'gvs' (tendoscope's GVS model) or 'elastica' (the independent PyElastica plant, tendoscope[plant])"),
     "plant.robot": Setting("paper-3tendon", _str, "", "robot preset name or robot file (.toml, relative to the spec file); the plant's true parameters"),
     "plant.basis": Setting("ky=4,kz=4,ex=2", _basis, "", "strain basis of the GVS plant"),
     "plant.tendons": Setting([], _tendons, "", "1-based subset of the robot's tendons that exist in plant and observer ([] = all)"),
@@ -217,6 +217,10 @@ def resolve_task(settings: dict, directory: str = ".", cache: dict | None = None
         raise InputError("plant.tendons", s["plant.tendons"],
                          f"tendon numbers in 1..{robot.n_tendons} (robot {robot.name!r})")
     from tendoscope.sweep.plants import scenario_input
+
+    if s["plant.kind"] == "elastica" and s["load.tip_mass"] > 0:
+        raise InputError("load.tip_mass", s["load.tip_mass"], "0 with plant.kind 'elastica' (its "
+                         "recordings take no tip load)")
 
     n = len(s["plant.tendons"]) or robot.n_tendons
     try:
