@@ -7,6 +7,9 @@ flat settings (``estimator.Q``, ``estimator.R``, ``estimator.alpha``,
 
     ESTIMATORS["ekf"] = lambda model, s: EKF(model, Q=s["estimator.Q"], R=s["estimator.R"])
 
+When :mod:`tendoscope.estimation.estimators` (EKF, UKF) is installed, ``"ekf"`` and
+``"ukf"`` are registered with their own default noise settings.
+
 An estimator that also estimates the unknown tip load may provide ``tip_load()`` -> the
 estimated tip force (3,) [N], spatial frame; the sweep then reports ``load_error_N``.
 """
@@ -23,3 +26,11 @@ def _sdre(model, s):
 
 ESTIMATORS = {"sdre": _sdre}
 """Estimator factories by ``estimator.type``."""
+
+try:  # the EKF / UKF of tendoscope.estimation.estimators (the `filters` work), when present
+    from tendoscope.estimation.estimators import make_estimator as _make
+except ImportError:
+    pass
+else:
+    # their own physical noise defaults (estimator.Q, R, alpha are the SDRE's weights)
+    ESTIMATORS.update({k: (lambda model, s, _k=k: _make(_k, model)) for k in ("ekf", "ukf")})
