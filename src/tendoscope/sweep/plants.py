@@ -14,7 +14,7 @@ task's flat settings dict (:mod:`tendoscope.sweep.spec`).
   :func:`tendoscope.plant.record.record` with its default discretisation and law;
   ``plant.basis`` and ``plant.rtol`` do not apply, and it takes no tip load. It shares no
   code with the GVS model, so observer errors against it contain no inverse crime; it is
-  explicit and slow (about a minute of CPU per simulated second on this machine).
+  explicit and slow (about 17 s of CPU per simulated second for the paper rod).
 """
 
 from __future__ import annotations
