@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 
 from tendoscope.errors import InputError
-from tendoscope.sweep import estimators
 from tendoscope.sweep.engine import run_sweep
 from tendoscope.sweep.spec import SETTINGS, load_spec, parse_spec
 from tendoscope.sweep.store import read_table
@@ -219,12 +218,14 @@ def test_killed_sweep_resumes_only_missing_tasks(tmp_path):
 
 
 def test_failing_task_is_recorded_and_others_finish(tmp_path, monkeypatch):
-    def boom(model, s):
+    from tendoscope.estimation import registry
+
+    def boom(model, x0, **options):
         if model.n > 2:
             raise RuntimeError("boom: estimator exploded")
-        return estimators.ESTIMATORS["sdre"](model, s)
+        return registry.make_estimator("sdre", model, x0, **options)
 
-    monkeypatch.setitem(estimators.ESTIMATORS, "boom", boom)
+    monkeypatch.setitem(registry.ESTIMATORS, "boom", boom)
     spec = parse_spec({"plant": {"basis": "ky=2,kz=2"}, "scenario": {"duration": 0.3},
                        "estimator": {"type": "boom"},
                        "grid": {"estimator": {"basis": ["ky=0,kz=0", "ky=1,kz=1"]}, "plant": {"tendons": [[1], [1, 2, 3]]}}})

@@ -21,11 +21,13 @@ import numpy as np
 
 from tendoscope.errors import InputError
 from tendoscope.model.gvs import GVSModel
+from tendoscope.status import Status
 
-STATUS_OK = "ok"
-STATUS_FALLBACK = "gain_fallback"   # Riccati failed: last valid gain kept
-STATUS_NO_GAIN = "no_gain"          # Riccati failed and no valid gain yet: open-loop prediction
-STATUS_DIVERGED = "diverged"        # propagation gave non-finite numbers: estimate held
+# estimator outcomes (members of the one Status vocabulary, tendoscope.status)
+STATUS_OK = Status.OK
+STATUS_FALLBACK = Status.GAIN_FALLBACK  # Riccati failed: last valid gain kept
+STATUS_NO_GAIN = Status.NO_GAIN         # Riccati failed and no valid gain yet: open-loop prediction
+STATUS_DIVERGED = Status.DIVERGED       # propagation gave non-finite numbers: estimate held
 STATUSES = (STATUS_OK, STATUS_FALLBACK, STATUS_NO_GAIN, STATUS_DIVERGED)
 
 
@@ -38,7 +40,7 @@ class Estimate:
     t: float
     q: np.ndarray
     qdot: np.ndarray
-    status: str
+    status: Status
     message: str
     model: GVSModel
 
@@ -118,7 +120,7 @@ class Estimator(abc.ABC):
             raise InputError("u_a", u.tolist(), "finite actuator forces [N]")
         if not math.isfinite(t):
             raise InputError("t", t, "a finite time [s]")
-        ue = m._ones_e if u_e is None else np.asarray(u_e, dtype=float).reshape(-1)
+        ue = m.system.default_u_e if u_e is None else np.asarray(u_e, dtype=float).reshape(-1)
         if ue.shape != (m.n_e,) or not all(map(math.isfinite, ue.tolist())):
             raise InputError("u_e", ue.tolist(), f"{m.n_e} finite external-load scales")
         return float(t), y, u, ue

@@ -102,9 +102,7 @@ class SDREObserver(Estimator):
         n2 = 2 * model.n
         self.Q = _weight(Q, n2, "Q")
         self.R = _weight(R, model.n_a, "R")
-        if not np.isfinite(alpha) or alpha < 0:
-            raise InputError("alpha", alpha, "a decay-rate shift >= 0 [1/s]")
-        self.alpha = float(alpha)
+        self.alpha = float(alpha)  # validated (InputError) by the RiccatiSolver below
         if int(substeps) < 1:
             raise InputError("substeps", substeps, "an integer >= 1")
         self.substeps = int(substeps)
@@ -133,7 +131,7 @@ class SDREObserver(Estimator):
 
         t0 = time.perf_counter()
         na = self.model.n_a
-        w = np.concatenate([np.zeros(na), self.model._ones_e])
+        w = np.concatenate([np.zeros(na), self.model.system.default_u_e])
         for _ in range(2):  # cold then warm-started Riccati paths
             K, s, _res = self.gain(self.x, w[:na], w[na:])
         if K is None:

@@ -242,37 +242,44 @@ def _initial_state(model: GVSModel, x0, u_a0):
     return np.asarray(x0, dtype=float)
 
 
+def make_observer(model: GVSModel, u_a0, Q=None, R=None, alpha=None, x0=None, substeps: int = 1,
+                  estimator: str = "sdre"):
+    """``(estimator, options)``: the observer :func:`estimate_recording` runs (and
+    ``tendoscope live`` runs sample by sample), built from the registry
+    (:mod:`tendoscope.estimation.registry`) with the defaults documented there; ``u_a0`` is
+    the first sample's forces [N] (for ``x0 = "statics"``); ``options`` is the JSON record
+    of the settings."""
+    from tendoscope.estimation.registry import make_estimator
+    from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R
+
+    Q = PAPER_Q if Q is None else Q
+    R = PAPER_R if R is None else R
+    alpha = PAPER_ALPHA if alpha is None else alpha
+    x_init = _initial_state(model, x0, u_a0)
+    obs = make_estimator(estimator, model, x_init, Q=Q, R=R, alpha=alpha, substeps=substeps)
+    opts = {"Q": _jsonable_weight(Q), "R": _jsonable_weight(R), "alpha": float(alpha),
+            "substeps": int(substeps), "x0": x0 if isinstance(x0, str) or x0 is None else "given"}
+    if estimator != "sdre":
+        opts["estimator"] = estimator
+    return obs, opts
+
+
 def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, alpha=None,
-                       x0=None, substeps: int = 1, progress=None,
-                       observer=None) -> EstimationReport:
+                       x0=None, substeps: int = 1, progress=None, estimator: str = "sdre") -> EstimationReport:
     """Run the SDRE observer (paper eqs. 16-18) over ``recording`` with ``model``.
 
     ``Q``, ``R``, ``alpha``: observer weights and decay shift (default the paper's 10, 0.1,
     1); ``x0``: initial estimate ``[q, qdot]``, ``"straight"`` (default: straight at rest,
     as in the paper) or ``"statics"`` (the model's equilibrium under the first sample's
-    forces); ``substeps``: frozen-coefficient parts per sample interval.
-    ``progress(fraction)`` is called about 100 times. ``observer``: a ready
-    :class:`~tendoscope.estimation.base.Estimator` on ``model`` to run instead of the SDRE
-    observer built from ``Q``, ``R``, ``alpha``, ``substeps`` (its ``reset(x0)`` is called
-    with the initial estimate; ``Q``, ``R``, ``alpha`` are then only reported).
+    forces); ``substeps``: frozen-coefficient parts per sample interval; ``estimator``: a
+    name of :mod:`tendoscope.estimation.registry` (default the SDRE observer).
+    ``progress(fraction)`` is called about 100 times.
     """
-    from tendoscope.estimation.sdre import SDREObserver
-    from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R
-
     if recording.n_tendons != model.n_a:
         raise InputError("recording", f"{recording.n_tendons} tendon(s)",
                          f"one y/u column pair per tendon of robot {model.robot.name!r} ({model.n_a})")
-    Q = PAPER_Q if Q is None else Q
-    R = PAPER_R if R is None else R
-    alpha = PAPER_ALPHA if alpha is None else alpha
-    x_init = _initial_state(model, x0, recording.u_a[0])
-    if observer is None:
-        obs = SDREObserver(model, Q=Q, R=R, alpha=alpha, x0=x_init, substeps=substeps)
-    else:
-        if observer.model is not model:
-            raise InputError("observer", observer.name, "an estimator built on the given model")
-        obs = observer
-        obs.reset(x_init)
+    obs, opts = make_observer(model, recording.u_a[0], Q=Q, R=R, alpha=alpha, x0=x0, substeps=substeps,
+                              estimator=estimator)
     caught = []
     with warnings.catch_warnings(record=True) as wlist:
         warnings.simplefilter("always", RuntimeWarning)
@@ -309,8 +316,6 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
             d = np.linalg.norm(p - meas_i[good], axis=1)
             merr.append({"X_m": X, "mean_error_m": float(np.mean(d)), "rms_error_m":
                          float(np.sqrt(np.mean(d**2))), "samples": int(good.sum())})
-    opts = {"estimator": obs.name, "Q": _jsonable_weight(Q), "R": _jsonable_weight(R), "alpha": float(alpha),
-            "substeps": int(substeps), "x0": x0 if isinstance(x0, str) or x0 is None else "given"}
     warn = list(recording.warnings) + caught
     if not len(tt):
         warn.append("no motion-capture ground truth in the recording: no errors computed")
@@ -354,6 +359,41 @@ def write_estimates(path, report: EstimationReport, decimals: int = 7) -> None:
                [f.format(v) for v in report.tip[k]]
         lines.append(f"{report.t[k]:.6f},{report.status[k]}," + ",".join(vals))
     atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def read_estimates(path):
+    """Read an estimates CSV (:func:`write_estimates`, or ``tendoscope live --output
+    FILE.csv``): ``(metadata, t (K,) [s], q (K, n), qdot (K, n), status (K,))``, with
+    ``metadata`` the ``# key: value`` comments (``basis`` is the spec, without the DoF
+    note). :class:`InputError` naming the line and column for a bad file."""
+    from tendoscope.experiment.recording import header_columns, number_cell, read_table
+
+    meta, header, hline, rows = read_table(path, "estimates")
+    if header is None:
+        raise InputError(str(path), "no header line", "an estimates file (t, status, q1.., qd1..)")
+    cols = header_columns(path, header, hline)
+    n = sum(1 for c in cols if c[:1] == "q" and c[1:].isdigit())
+    need = ["t", "status"] + [f"q{j}" for j in range(1, n + 1)] + [f"qd{j}" for j in range(1, n + 1)]
+    miss = [c for c in need if c not in cols]
+    if n == 0 or miss:
+        raise InputError(f"{path} line {hline}, column {miss[0] if miss else 'q1'}", "missing",
+                         "the columns t, status, q1..qn, qd1..qdn of an estimates file")
+    if "basis" in meta:
+        meta["basis"] = meta["basis"].split(" (")[0].strip()
+    t, q, qd, st = [], [], [], []
+    for line, cells in rows:
+        cells = cells + [""] * (len(header) - len(cells))
+
+        def num(c, line=line, cells=cells):
+            return number_cell(path, line, c, cells[cols[c]], "s" if c == "t" else "-")
+
+        t.append(num("t"))
+        q.append([num(f"q{j}") for j in range(1, n + 1)])
+        qd.append([num(f"qd{j}") for j in range(1, n + 1)])
+        st.append(cells[cols["status"]])
+    if not t:
+        raise InputError(str(path), "no rows", "at least one estimate")
+    return meta, np.array(t), np.array(q).reshape(-1, n), np.array(qd).reshape(-1, n), st
 
 
 def format_report(report: EstimationReport) -> str:

@@ -17,6 +17,7 @@ axis along +x.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 
@@ -26,6 +27,8 @@ from tendoscope.errors import InputError, check_finite
 from tendoscope.model import _kernels as kern
 from tendoscope.model.basis import XI_STAR, StrainBasis
 from tendoscope.model.robot import DiskTendon, Robot, Tendon
+from tendoscope.model.system import System
+from tendoscope.model.transmission import ContinuousTendons, DiskTendons, TendonTransmission
 
 _C1 = 0.5 - math.sqrt(3.0) / 6.0
 _C2 = 0.5 + math.sqrt(3.0) / 6.0
@@ -236,42 +239,39 @@ class GVSModel:
         A = np.pi * r**2
         I = np.pi * r**4 / 4.0
         self.area = A
-        self.Ms = rod.rho * np.stack([2 * I, I, I, A, A, A], axis=1)
-        Es = np.stack([rod.G * 2 * I, rod.E * I, rod.E * I, rod.E * A, rod.G * A, rod.G * A], axis=1)
-        Ds = rod.eta * np.stack([2 * I, 3 * I, 3 * I, 3 * A, A, A], axis=1)
-        self.K = np.einsum("k,kia,ki,kib->ab", self.W, self.Phi, Es, self.Phi)
-        self.D = np.einsum("k,kia,ki,kib->ab", self.W, self.Phi, Ds, self.Phi)
-        self.mass = float(np.sum(self.W * rod.rho * A))
+        # structure (per unit material parameter), built once; see with_material
+        z = np.zeros_like(A)
+        self._Ms1 = np.stack([2 * I, I, I, A, A, A], axis=1)                # rho = 1
+        self._K_E = self._project(np.stack([z, I, I, A, z, z], axis=1))      # E = 1
+        self._K_G = self._project(np.stack([2 * I, z, z, z, A, A], axis=1))  # G = 1
+        self._D1 = self._project(np.stack([2 * I, 3 * I, 3 * I, 3 * A, A, A], axis=1))  # eta = 1
+        self._mass1 = float(np.sum(self.W * A))
+        self._set_material(rod)
 
-        # --- continuous tendons
+        # --- tendons: one transmission (continuous part fused into the kernels)
         nc = len(self._cont)
-        self.W_t = np.zeros((N, nc))
-        self.td = np.zeros((N, nc, 3))
-        self.tdd = np.zeros((N, nc, 3))
+        W_t = np.zeros((N, nc))
+        td = np.zeros((N, nc, 3))
+        tdd = np.zeros((N, nc, 3))
         for c, k in enumerate(self._cont):
             t = robot.tendons[k]
             for i, x in enumerate(Xn):
-                self.W_t[i, c] = nodes[x]["t"].get(k, 0.0)
+                W_t[i, c] = nodes[x]["t"].get(k, 0.0)
             y, z, dy, dz = t.offset(Xn, rod)
-            self.td[:, c, 1], self.td[:, c, 2] = y, z
-            self.tdd[:, c, 1], self.tdd[:, c, 2] = dy, dz
-        mask = self.W_t != 0
-        self.td *= mask[:, :, None]
-        self.tdd *= mask[:, :, None]
-        self.l0 = np.zeros(nc)
-        Ba0 = np.zeros((self.n, nc))
-        ya0 = np.zeros(nc)
-        kern.tendon_terms(np.zeros(self.n), self.W_t, self.Phi, self.xi_star, self.td, self.tdd,
-                          self.l0, Ba0, ya0)
-        self.l0 = ya0.copy()  # rest path lengths [m]
-
-        # --- disk tendons (issue: experiment pipeline)
-        self._disk_models = []
+            td[:, c, 1], td[:, c, 2] = y, z
+            tdd[:, c, 1], tdd[:, c, 2] = dy, dz
+        mask = W_t != 0
+        td *= mask[:, :, None]
+        tdd *= mask[:, :, None]
+        others = []
         if self._disk:
             from tendoscope.model.disks import DiskRouting
 
-            for k in self._disk:
-                self._disk_models.append(DiskRouting(robot.tendons[k], Xn, rod))
+            others.append(DiskTendons(self._disk, [DiskRouting(robot.tendons[k], Xn, rod)
+                                                   for k in self._disk]))
+        self.transmission = TendonTransmission(
+            self.n, robot.n_tendons, ContinuousTendons(self._cont, W_t, td, tdd, self.Phi, self.xi_star),
+            others)
 
         # --- loads
         self.grav = np.array(self.loads.gravity, dtype=float)
@@ -281,16 +281,55 @@ class GVSModel:
         self.n_a = robot.n_tendons
         self.n_e = self.loads.n_inputs
 
-        # --- work buffers
+        self._new_buffers()
+
+    def _new_buffers(self):
+        """Work buffers of the kernels (one set per model object: never shared)."""
+        N = self.N
+        nc = len(self._cont)
+        self._system = None
         self._R = np.zeros((N, 3, 3))
         self._r = np.zeros((N, 3))
         self._J = np.zeros((N, 6, self.n))
         self._Jd = np.zeros((N, 6, self.n))
         self._shape_grids: dict[int, _Grid] = {}
         self._ones_e = np.ones(self.n_e)
-        nc = len(self._cont)
         self._buf = (np.empty((self.n, self.n)), np.empty((self.n, self.n)), np.empty(self.n),
                      np.empty((self.n, len(self.pl_idx))), np.empty((self.n, nc)), np.empty(nc))
+
+    # ------------------------------------------------------------------ material
+
+    def _project(self, diag):
+        """``sum_k W_k Phi_k^T diag_k Phi_k`` (n, n) for per-node diagonal section matrices."""
+        return np.einsum("k,kia,ki,kib->ab", self.W, self.Phi, diag, self.Phi)
+
+    def _set_material(self, rod):
+        self.Ms = rod.rho * self._Ms1
+        self.K = rod.E * self._K_E + rod.G * self._K_G
+        self.D = rod.eta * self._D1
+        self.mass = rod.rho * self._mass1
+
+    def with_material(self, E=None, rho=None, eta=None, mu=None) -> GVSModel:
+        """A new model for the same robot with other material parameters (``E`` [Pa], ``rho``
+        [kg/m^3], ``eta`` [Pa*s], disk friction ``mu`` [-]; ``None`` keeps a value; see
+        :meth:`Robot.with_material <tendoscope.model.robot.Robot.with_material>`). It shares
+        the discretisation (grid, basis values, cross-sections, tendon routing) with this
+        model and costs a few matrix scalings; this model is not changed."""
+        return self.with_robot(self.robot.with_material(E=E, rho=rho, eta=eta, mu=mu))
+
+    def with_robot(self, robot: Robot) -> GVSModel:
+        """A new model of ``robot``, which must differ from this model's robot only in
+        material (``E``, ``rho``, ``eta``, disk ``mu``), sharing this model's discretisation."""
+        if not isinstance(robot, Robot) or robot.geometry_key() != self.robot.geometry_key():
+            raise InputError("robot", getattr(robot, "name", robot),
+                             f"robot '{self.robot.name}' with other E, rho, eta or disk mu only")
+        new = copy.copy(self)
+        new.robot = robot
+        new._set_material(robot.rod)
+        if self.transmission.pose_parts:
+            new.transmission = self.transmission.with_disk_friction(robot)
+        new._new_buffers()
+        return new
 
     # ------------------------------------------------------------------ helpers
 
@@ -366,20 +405,45 @@ class GVSModel:
         return self._tendons(q, kin_done=False)
 
     def _tendons(self, q, kin_done):
-        Ba = np.zeros((self.n, self.n_a))
-        ya = np.zeros(self.n_a)
-        if self._cont:
-            Bc = np.zeros((self.n, len(self._cont)))
-            yc = np.zeros(len(self._cont))
-            kern.tendon_terms(q, self.W_t, self.Phi, self.xi_star, self.td, self.tdd, self.l0, Bc, yc)
-            Ba[:, self._cont] = Bc
-            ya[self._cont] = yc
-        if self._disk_models:
-            if not kin_done:
-                self._kin(q, want_J=True)
-            for k, dm in zip(self._disk, self._disk_models, strict=True):
-                Ba[:, k], ya[k] = dm.evaluate(self._R, self._r, self._J)
-        return Ba, ya
+        tr = self.transmission
+        if tr.uses_pose and not kin_done:
+            self._kin(q, want_J=True)
+        return tr.evaluate(q, (self._R, self._r, self._J) if tr.uses_pose else None)
+
+    def tendon_force_jacobian(self, q, u_a):
+        """``d(Ba(q) u_a)/dq`` (n, n) for actuator forces ``u_a`` (n_a,) [N]: exact for
+        continuous tendons, central differences for disk-guided ones
+        (:meth:`TendonTransmission.force_jacobian`)."""
+        q = self._check_q(q)
+        u_a = np.asarray(u_a, dtype=float).reshape(self.n_a)
+        return self.transmission.force_jacobian(q, u_a, self._pose_at)
+
+    def _pose_at(self, q):
+        """Copies of the node poses ``(R, r, J)`` at ``q`` (for finite differences)."""
+        self._kin(np.ascontiguousarray(q, dtype=float), want_J=True)
+        return self._R.copy(), self._r.copy(), self._J.copy()
+
+    # compatibility views of the transmission (read-only)
+    @property
+    def _disk_models(self):
+        return [dm for p in self.transmission.pose_parts for dm in getattr(p, "routings", ())]
+
+    @property
+    def W_t(self):
+        return self.transmission.continuous.W_t
+
+    @property
+    def td(self):
+        return self.transmission.continuous.td
+
+    @property
+    def tdd(self):
+        return self.transmission.continuous.tdd
+
+    @property
+    def l0(self):
+        """Rest path lengths [m] of the continuous tendons."""
+        return self.transmission.continuous.l0
 
     def external(self, q, kin_done=False):
         """``Be(q)`` (n, n_e): generalised external forces per unit ``u_e`` (gravity, then
@@ -433,15 +497,7 @@ class GVSModel:
         yc = np.empty(nc)
         kern.evaluate_all(q, qd, want_C, *self._args(), M, C, Fg, Bpl, Bc, yc)
         Be = np.concatenate([Fg[:, None], Bpl], axis=1) if self.loads.has_gravity else Bpl
-        if self._disk_models:
-            Ba = np.zeros((n, self.n_a))
-            ya = np.zeros(self.n_a)
-            Ba[:, self._cont] = Bc
-            ya[self._cont] = yc
-            for k, dm in zip(self._disk, self._disk_models, strict=True):
-                Ba[:, k], ya[k] = dm.evaluate(self._R, self._r, self._J)
-        else:
-            Ba, ya = Bc, yc
+        Ba, ya = self.transmission.complete(Bc, yc, (self._R, self._r, self._J))
         return ModelState(q, qd, M, C if want_C else None, self.D, self.K, Ba, Be, Be @ ue, ya,
                           ya - Ba.T @ q)
 
@@ -452,17 +508,20 @@ class GVSModel:
         qd = self._check_q(qdot, "qdot")
         u_a = np.asarray(u_a, dtype=float).reshape(self.n_a)
         ue = self._u_e(u_e)
-        if not self._disk_models:
-            return self._accel(q, qd, u_a, ue)
-        s = self.evaluate(q, qd, ue)
-        rhs = s.Ba @ u_a + s.F - (s.C + s.D) @ s.qdot - s.K @ s.q
-        return np.linalg.solve(s.M, rhs)
+        return self.system._accel(q, qd, u_a, ue)
 
     def _accel(self, q, qd, u_a, ue):
-        """Fast path of :meth:`forward_dynamics` (continuous tendons only, no checks)."""
-        b = self._buf
-        return kern.accelerations(q, qd, u_a, ue, self.loads.has_gravity, *self._args(), self.K,
-                                  self.D, b[0], b[1], b[2], b[3], b[4], b[5])
+        """Unchecked :meth:`forward_dynamics` (kept for callers of the old fast path)."""
+        return self.system._accel(q, qd, u_a, ue)
+
+    @property
+    def system(self):
+        """The :class:`~tendoscope.model.system.System` contract of this model (``f(t, x, u)``,
+        its Jacobian, the SDC form and the statics residual), built on first use."""
+        sys_ = self._system
+        if sys_ is None:
+            sys_ = self._system = System(self)
+        return sys_
 
     def energy(self, q, qdot, u_e=None):
         """``(kinetic, elastic, potential)`` energy [J]: ``qd^T M qd / 2``, ``q^T K q / 2``

@@ -14,7 +14,7 @@ brackets)::
                  seed (random input and sensor noise)
     [sensors]    rate [Hz], mocap_rate [Hz], encoder_step [m], load_cell_sigma [N],
                  mocap_sigma [m]
-    [estimator]  type (registry tendoscope.sweep.estimators), basis, Q, R, alpha [1/s],
+    [estimator]  type (registry tendoscope.estimation.registry), basis, Q, R, alpha [1/s],
                  x0 ("straight" | "statics"), substeps
     [mismatch]   E, rho, mu, eta: observer value / plant value
     [load]       tip_mass [kg]: weight at the plant's tip, unknown to the observer
@@ -97,9 +97,10 @@ def _choice(*names):
 
 def _registry(kind):
     def check(field_, v):
-        from tendoscope.sweep import estimators, plants
+        from tendoscope.estimation import registry
+        from tendoscope.sweep import plants
 
-        reg = {"estimator": estimators.ESTIMATORS, "plant": plants.PLANTS}[kind]
+        reg = registry.names() if kind == "estimator" else list(plants.PLANTS)
         if v not in reg:
             raise InputError(field_, v, "one of " + ", ".join(map(repr, reg)))
         return v
@@ -140,7 +141,7 @@ SETTINGS: dict[str, Setting] = {
     "sensors.encoder_step": Setting(0.0, _nonneg("m"), "m", "tendon-length quantisation step (0: exact; prototype encoder 9.2e-6)"),
     "sensors.load_cell_sigma": Setting(0.0, _nonneg("N"), "N", "Gaussian load-cell noise std (prototype 0.01)"),
     "sensors.mocap_sigma": Setting(0.0, _nonneg("m"), "m", "Gaussian noise std per coordinate of the ground-truth tip (0: the errors are against the true tip)"),
-    "estimator.type": Setting("sdre", _registry("estimator"), "", "estimator from the registry tendoscope.sweep.estimators.ESTIMATORS"),
+    "estimator.type": Setting("sdre", _registry("estimator"), "", "estimator name of the registry tendoscope.estimation.registry (its factory gets Q, R, alpha, substeps)"),
     "estimator.basis": Setting("ky=2,kz=2,ex=0", _basis, "", "strain basis of the observer's model"),
     "estimator.Q": Setting(10.0, _pos("-"), "-", "process weight Q = value * I (paper 10)"),
     "estimator.R": Setting(0.1, _pos("-"), "-", "measurement weight R = value * I (paper 0.1)"),

@@ -18,8 +18,8 @@ Result row (tidy: one row per task; SI units)
   by its rules), the observability margin and detectability (PBH test,
   :mod:`tendoscope.estimation.observability`, at :data:`OBSERVABILITY_STATES` estimated
   states evenly spread over the run: the smallest margin and whether every one is
-  detectable / observable), the status counts of the estimator's samples and the load
-  error (only for estimators that estimate the tip load, else empty);
+  detectable / observable), the status counts of the estimator's samples and the unknown
+  tip load [N];
 - :data:`TIMING`: ``wall_time_s`` (the whole task), ``cpu_time_s`` (its CPU time in the
   worker process: what the task costs on an unloaded core), ``plant_time_s`` (0 when the plant run
   came from the cache: ``plant_cached``), ``estimate_time_s`` (the estimator's updates),
@@ -50,7 +50,7 @@ OBSERVABILITY_STATES = 5
 """Estimated states (evenly spread over the run) at which the PBH test is evaluated."""
 
 METRICS = ("mean_tip_error_m", "rms_tip_error_m", "max_tip_error_m", "initial_tip_error_m",
-           "late_tip_error_m", "convergence_time_s", "tip_load_N", "load_error_N",
+           "late_tip_error_m", "convergence_time_s", "tip_load_N",
            "observability_margin", "detectable", "observable") + tuple(f"n_{s}" for s in STATUSES)
 """Metric columns of a result row (see the module docstring)."""
 
@@ -126,7 +126,6 @@ def _finite_or_none(v):
 def run_task(task: dict) -> dict:
     """Run one task (``{"key", "coords", "settings"}``, :meth:`SweepSpec.task`) and return
     its result row; an exception is recorded in the row (``status "failed"``), never raised."""
-    from tendoscope.sweep.estimators import ESTIMATORS
     from tendoscope.sweep.plants import PLANTS
 
     t0 = time.perf_counter()
@@ -138,7 +137,7 @@ def run_task(task: dict) -> dict:
     row.update({"plant_time_s": 0.0, "plant_cached": False, "estimate_time_s": None,
                 "real_time_ratio": None, "worker": f"{socket.gethostname()}:{os.getpid()}"})
     try:
-        _run(s, row, PLANTS, ESTIMATORS)
+        _run(s, row, PLANTS)
     except Exception as e:  # noqa: BLE001  (a failed task is recorded, never raised)
         row["status"] = "failed"
         row["error"] = f"{type(e).__name__}: {e}".splitlines()[0][:500]
@@ -147,7 +146,7 @@ def run_task(task: dict) -> dict:
     return row
 
 
-def _run(s: dict, row: dict, plants: dict, estimators: dict) -> None:
+def _run(s: dict, row: dict, plants: dict) -> None:
     from tendoscope.estimation.observability import observability_at
     from tendoscope.experiment.evaluation import estimate_recording
     from tendoscope.experiment.synthetic import sense
@@ -170,11 +169,11 @@ def _run(s: dict, row: dict, plants: dict, estimators: dict) -> None:
     mkey = json.dumps([s["plant.robot_toml"], s["plant.tendons"], s["estimator.basis"], g,
                        [s[f"mismatch.{p}"] for p in ("E", "rho", "mu", "eta")]])
     model, _ = _models.get_or(mkey, lambda: GVSModel(obs_robot, s["estimator.basis"], Loads(gravity=g)))
-    obs = estimators[s["estimator.type"]](model, s)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)   # counted in the status columns
         rep = estimate_recording(rec, model, s["estimator.Q"], s["estimator.R"], s["estimator.alpha"],
-                                 x0=s["estimator.x0"], substeps=s["estimator.substeps"], observer=obs)
+                                 x0=s["estimator.x0"], substeps=s["estimator.substeps"],
+                                 estimator=s["estimator.type"])
     row["estimate_time_s"] = rep.wall_time
     row["real_time_ratio"] = rep.real_time_ratio
     for k, v in (("mean_tip_error_m", rep.mean_tip_error), ("rms_tip_error_m", rep.rms_tip_error),
@@ -186,9 +185,6 @@ def _run(s: dict, row: dict, plants: dict, estimators: dict) -> None:
         row[f"n_{st}"] = int(counts.get(st, 0))
     mass = s["load.tip_mass"]
     row["tip_load_N"] = mass * math.sqrt(sum(v * v for v in g))
-    if hasattr(obs, "tip_load"):
-        true_f = mass * np.asarray(g)
-        row["load_error_N"] = float(np.linalg.norm(np.asarray(obs.tip_load(), dtype=float) - true_f))
     idx = np.unique(np.linspace(0, rep.samples - 1, OBSERVABILITY_STATES).round().astype(int))
     pbh = [observability_at(model, np.concatenate([rep.q[i], rep.qdot[i]]), s["estimator.alpha"]) for i in idx]
     row["observability_margin"] = float(min(r.margin for r in pbh))
