@@ -314,6 +314,8 @@ def test_cli_sweep_errors_and_plot(tmp_path, capsys):
     assert "out" in capsys.readouterr().err
     spec = tmp_path / "tiny.toml"
     spec.write_text(TINY.format(duration=0.2, seeds="[0]"))
+    assert main(["sweep", str(spec), "--plot", str(tmp_path / "m.png"), "--metric", "tip_err"]) == 2
+    assert "metric: got 'tip_err'" in capsys.readouterr().err
     png = tmp_path / "map.png"
     rc = main(["sweep", str(spec), "--workers", "1", "--plot", str(png), "--json", "--no-progress"])
     assert rc == 0 and png.stat().st_size > 1000

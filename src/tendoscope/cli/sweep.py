@@ -98,6 +98,14 @@ def run(args) -> int:
         table_format(args.out)
     check_output_path("plot", args.plot)
     axes = plot_axes(spec, args.axes) if args.plot else None
+    if args.plot:   # check the columns now, not after the run
+        from tendoscope.sweep.spec import DERIVED
+        from tendoscope.sweep.task import METRICS, TIMING
+
+        known = set(METRICS) | set(TIMING) | set(DERIVED) | set(spec.axes)
+        for field, col in (("metric", args.metric), ("axes", axes[0]), ("axes", axes[1])):
+            if col not in known:
+                raise InputError(field, col, "a result column: " + ", ".join(sorted(known)))
     workers = default_workers() if args.workers is None else parse_int("workers", args.workers, minimum=1)
     batch = None if args.batch_size is None else parse_int("batch_size", args.batch_size, minimum=1)
     bar = _progress(args, f"sweep {spec.name}")
