@@ -11,6 +11,7 @@ hooks:
 nav:
   - Home: index.md
   - Comparison with the paper: paper-comparison.md
+  - Design-study sweeps: sweeps.md
   - Design notes:
       - GVS implementation notes: design/gvs-implementation-notes.md
       - Package layout: design/layout.md
@@ -23,6 +24,7 @@ nav:
       - Experiment: api/experiment.md
       - Live and view: api/live.md
       - Studies: api/studies.md
+      - Sweeps: api/sweep.md
 plugins:
   - search
   - mkdocstrings:

@@ -42,7 +42,7 @@ import sys
 import warnings
 
 from tendoscope import __version__
-from tendoscope.cli import bench, convert, experiment, live, sim, statics, view
+from tendoscope.cli import bench, convert, experiment, live, sim, statics, sweep, view
 from tendoscope.cli.common import (  # noqa: F401  (the helpers named in the docstring)
     FRAMES_HELP,
     PROG,
@@ -75,6 +75,7 @@ COMMANDS: list[Command] = [
     Command("replay", live.register_replay, live.run_replay),
     Command("view", view.register, view.run),
     Command("convert", convert.register, convert.run),
+    Command("sweep", sweep.register, sweep.run),
 ]
 """The subcommands, in ``--help`` order; see the module docstring to add one."""
 
