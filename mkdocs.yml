@@ -11,6 +11,8 @@ hooks:
 nav:
   - Home: index.md
   - Comparison with the paper: paper-comparison.md
+  - Estimators and unknown loads: estimators.md
+  - Design-study sweeps: sweeps.md
   - Design notes:
       - GVS implementation notes: design/gvs-implementation-notes.md
       - Package layout: design/layout.md
@@ -21,7 +23,9 @@ nav:
       - Simulation: api/simulation.md
       - Estimation: api/estimation.md
       - Experiment: api/experiment.md
+      - Live and view: api/live.md
       - Studies: api/studies.md
+      - Sweeps: api/sweep.md
 plugins:
   - search
   - mkdocstrings:

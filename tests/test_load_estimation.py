@@ -248,3 +248,73 @@ def test_moments_and_several_points_run_through_the_estimators(load_run):
         assert run.load.shape == (50, 12) and np.all(np.isfinite(run.load))
         held = [j for j, s in enumerate(run.load_status) if s == "unobservable"]
         assert np.all(run.load[:, held] == 0.0)
+
+
+# --------------------------------------------------------------------------- registry and live
+
+
+def test_registry_builds_the_filters_and_refuses_unknown_options():
+    """EKF/UKF (and SDRE with a load) come from tendoscope.estimation.registry, the one plug-in
+    point of estimate, live and sweeps; an option an estimator does not take is an error."""
+    from tendoscope.estimation import registry
+
+    m = observer_model()
+    assert {"sdre", "ekf", "ukf"} <= set(registry.names())
+    ekf = registry.make_estimator("ekf", m, None, Q=10.0, R=0.1, alpha=1.0, substeps=1,
+                                  load_points=[m.L], measurement_noise=1e-4)
+    assert isinstance(ekf, EKF) and ekf.load is not None and np.allclose(np.diag(ekf.R), 1e-8)
+    sdre = registry.make_estimator("sdre", m, None, load_points=[m.L], load_noise=5.0)
+    assert isinstance(sdre, SDREObserver) and sdre.nx == 2 * m.n + sdre.load.n_w
+    assert isinstance(registry.make_estimator("ukf", m, None), UKF)
+    with pytest.raises(InputError, match="measurement_noise"):
+        registry.make_estimator("sdre", m, None, measurement_noise=1e-4)
+    with pytest.raises(InputError, match="load_noise"):
+        registry.make_estimator("ukf", m, None, load_noise=1.0)
+
+
+def test_live_ekf_with_load_equals_batch(load_run, load_csv, monkeypatch, capsys):
+    """`tendoscope live --estimator ekf --load tip` on the load-step recording gives the batch
+    estimates of `tendoscope estimate` (same make_observer) with the load in each record."""
+    import io
+    import sys
+
+    from tendoscope.experiment.evaluation import estimate_recording
+
+    K = 120
+    lines = open(load_csv, encoding="utf-8").read().splitlines()
+    head = [i for i, s in enumerate(lines) if not s.startswith("#")][0]
+    monkeypatch.setattr(sys, "stdin", io.StringIO("\n".join(lines[:head + 1 + K]) + "\n"))
+    argv = ["live", "--robot", "paper-3tendon", "--basis", "ky=2,kz=2,ex=0", "--gravity", "0,0,-9.81",
+            "--estimator", "ekf", "--load", "tip", "--json"]
+    assert main(argv) == 0
+    recs = [json.loads(s) for s in capsys.readouterr().out.splitlines()]
+    rec = load_recording(load_csv, 3)
+    rec.t, rec.y_a, rec.u_a = rec.t[:K], rec.y_a[:K], rec.u_a[:K]
+    rep = estimate_recording(rec, observer_model(), estimator="ekf", load_points=[0.25])
+    assert len(recs) == K
+    assert np.allclose([r["q"] for r in recs], rep.q, rtol=0, atol=1e-12)
+    assert np.allclose([r["load"] for r in recs], rep.load, rtol=0, atol=1e-12)
+    assert recs[-1]["load"][0] == 0.0 and abs(recs[-1]["load"][2]) > 0   # Fx unobservable, Fz estimated
+
+
+def test_fext_columns_next_to_tip_and_markers(tmp_path):
+    """The optional Fext triple is read after the tip and the markers without mixing them up,
+    is not checked as a position (forces may exceed the position limit), and survives
+    save_recording."""
+    p = tmp_path / "mixed.csv"
+    p.write_text("# markers: 0.1\n"
+                 "t,y1,u1,Fext_x,tip_x,tip_y,tip_z,m1_x,m1_y,m1_z,Fext_y,Fext_z\n"
+                 "0,0,-0.1,5,0.25,0,-0.01,0.1,0,0,0,-7\n"
+                 "0.01,0,-0.1,,,,,,,,,\n"
+                 "0.015,,,1,,,,,,,2,3\n"
+                 "0.02,0,-0.1,,0.24,0,-0.02,,,,,\n")
+    rec = load_recording(p, 1, robot_length=0.25)
+    assert np.allclose(rec.mocap_t, [0, 0.015, 0.02])
+    assert np.allclose(rec.fext[0], [5, 0, -7]) and np.allclose(rec.fext[1], [1, 2, 3])
+    assert np.all(np.isnan(rec.fext[2])) and np.isnan(rec.tip[1, 0]) and np.allclose(rec.tip[2], [0.24, 0, -0.02])
+    assert np.allclose(rec.markers[0, 0], [0.1, 0, 0]) and np.all(np.isnan(rec.markers[1:, 0]))
+    assert np.allclose(rec.load_truth_t, [0, 0.015])
+    save_recording(tmp_path / "again.csv", rec)
+    back = load_recording(tmp_path / "again.csv", 1, robot_length=0.25)
+    assert np.allclose(back.fext, rec.fext, equal_nan=True) and np.allclose(back.tip, rec.tip, equal_nan=True)
+    assert np.allclose(back.markers, rec.markers, equal_nan=True)

@@ -10,6 +10,7 @@ import re
 from collections.abc import Callable
 from typing import NamedTuple
 
+from tendoscope import limits
 from tendoscope.errors import InputError, check_finite
 
 PROG = "tendoscope"
@@ -48,6 +49,12 @@ class _Parser(argparse.ArgumentParser):
         super().__init__(*a, **kw)
         self._negative_number_matcher = re.compile(r"^-(\.?\d|inf|nan)[^\s]*$", re.IGNORECASE)
 
+    def error(self, message: str):
+        """A usage mistake: one line ``<prog>: error: ...`` on stderr, exit 2 (no usage dump)."""
+        from tendoscope.limits import escape_control
+
+        self.exit(2, f"{self.prog}: error: {escape_control(message)} (see '{self.prog} --help')\n")
+
 
 
 # --------------------------------------------------------------------------- helpers
@@ -75,27 +82,49 @@ def parse_floats(field: str, text: str, n: int | None = None, unit: str | tuple[
 
 
 def check_output_path(field: str, path: str | None) -> None:
-    """Raise :class:`InputError` unless ``path`` (if given) can be created as a file in an
-    existing, writable directory. Call it before a long run, not after it."""
-    import os
-
+    """Raise :class:`InputError` unless ``path`` (if given) can be written as a file: a new
+    path in an existing, writable directory or a regular file (a symlink's target; a
+    read-only file only with ``--force``); never a directory, device or FIFO (see
+    :mod:`tendoscope.fileio`). Call it before a long run, not after it."""
     if path is None:
         return
     from tendoscope.fileio import check_output_file
 
     check_output_file(path, field)
-    if not os.access(os.path.dirname(os.path.abspath(path)), os.W_OK):
-        raise InputError(field, path, "a file path in a writable directory")
 
 
-def parse_int(field: str, text: str, minimum: int | None = None) -> int:
-    """An integer option value (``>= minimum`` if given)."""
+def check_outputs(args, fields: tuple[str, ...] = ("out", "plot"), inputs: dict | None = None) -> None:
+    """:func:`check_output_path` for each output option of ``args`` named in ``fields``, and
+    no two of them (or an output and an input file of ``inputs``, ``{field: path}``) the
+    same file."""
+    from tendoscope.fileio import check_distinct_outputs
+
+    paths = {f: getattr(args, f, None) for f in fields}
+    for f, p in paths.items():
+        check_output_path(f, p)
+    check_distinct_outputs(paths, inputs)
+
+
+FORCE_HELP = "replace an existing read-only output file (default: refuse it)"
+
+
+def add_force_argument(p: argparse.ArgumentParser) -> None:
+    """``--force``: output files may replace read-only files (:func:`tendoscope.fileio.forcing`)."""
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
+
+
+def parse_int(field: str, text: str, minimum: int | None = None, maximum: int | None = None) -> int:
+    """An integer option value (ASCII digits; ``minimum <= value <= maximum`` if given)."""
+    from tendoscope.parsing import parse_int as strict_int
+
     try:
-        v = int(str(text).strip())
+        v = strict_int(str(text))
     except ValueError:
-        raise InputError(field, text, "an integer") from None
+        raise InputError(field, text, "an integer (ASCII digits)") from None
     if minimum is not None and v < minimum:
         raise InputError(field, v, f"an integer >= {minimum}")
+    if maximum is not None and v > maximum:
+        raise InputError(field, v, f"an integer <= {maximum} (tendoscope.limits)")
     return v
 
 
@@ -120,6 +149,8 @@ def parse_tensions(text: str | None, robot):
             raise InputError("tension", text, f"{n} comma-separated tensions T >= 0 [N], one per "
                              f"tendon of {robot.name} ({labels})")
         T = np.array(parse_floats("tension", text, unit="N", nonneg=True))
+        for k, v in enumerate(T):
+            limits.check(f"tension[{k}]", v, "force")
     return T, -T
 
 
@@ -167,8 +198,22 @@ def model_from_args(args):
 
     robot = resolve_robot(args.robot)
     basis = StrainBasis.parse(args.basis)
-    n_gauss = None if args.n_gauss is None else parse_int("n_gauss", args.n_gauss, minimum=1)
+    n_gauss = None if args.n_gauss is None else parse_int("n_gauss", args.n_gauss, 1, limits.MAX_N_GAUSS)
     return GVSModel(robot, basis, loads=loads_from_args(args), n_gauss=n_gauss)
+
+
+EXIT_NONFINITE = 3
+"""Exit code when a computed result contains NaN or inf (never 0)."""
+
+
+def nonfinite_exit(what: str, why: str) -> int:
+    """Print the one-line error for a non-finite result ``what`` (``why``: the likely
+    cause or what to try) and return :data:`EXIT_NONFINITE`."""
+    import sys
+
+    print(f"{PROG}: error: {what}: got a non-finite result (NaN or inf), expected finite numbers; {why}",
+          file=sys.stderr)
+    return EXIT_NONFINITE
 
 
 def _jsonable(x):

@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import os
 
+from tendoscope.cli.common import add_force_argument
 from tendoscope.errors import InputError
 
 EXAMPLE = "example"
@@ -88,7 +89,8 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser("estimate", help="estimate shape and velocity from a recording",
                               description=_EST_DESC, epilog=_UNITS,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("run", metavar="RUN", help="recording .csv file, or 'example'")
+    p.add_argument("run", metavar="RUN", help="recording .csv file (or .mcap / .h5 in tendoscope's layout, "
+                   "see `tendoscope convert`), or 'example'")
     p.add_argument("--robot", default=None, metavar="NAME|FILE",
                    help="robot preset or .toml file (default: for RUN 'example' the identified "
                         "robot shipped with it, data/prototype-identified.toml; otherwise the "
@@ -100,9 +102,26 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
                    help="gravity [m/s^2], base frame (default: the recording's '# gravity:' "
                         "comment, else 0,0,-9.81)")
     p.add_argument("--n-gauss", metavar="N", help="Gauss points of the observer model")
-    p.add_argument("--estimator", default="sdre", choices=("sdre", "ekf", "ukf"),
-                   help="SDRE observer (default, the paper's), extended or unscented Kalman filter "
-                        "(see docs/estimators.md)")
+    add_observer_arguments(p)
+    p.add_argument("--out", metavar="FILE", help="write per-sample estimates (CSV) to FILE")
+    p.add_argument("--plot", metavar="FILE",
+                   help="write a PNG: actuator readings, tip x/z vs measured, tip error, shapes")
+    add_force_argument(p)
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object (samples, skipped_samples, mean_tip_error_m, "
+                        "rms_tip_error_m, max_tip_error_m, convergence_time_s, real_time_ratio, "
+                        "estimator, load_labels, load_status, final_load, mean_load_error_N, ...)")
+    _add_progress(p)
+    return p
+
+
+def add_observer_arguments(p) -> None:
+    """The estimator options shared by ``estimate``, ``live`` and ``view`` (see
+    :func:`observer_options`)."""
+    p.add_argument("--estimator", default="sdre", metavar="NAME",
+                   help="estimator of tendoscope.estimation.registry: sdre (default, the paper's SDRE "
+                        "observer), ekf or ukf (extended / unscented Kalman filter with physical noises, "
+                        "see docs/estimators.md)")
     p.add_argument("--load", metavar="tip|X=ARC",
                    help="also estimate an unknown point force [N, spatial frame] at the tip or at arc "
                         "length X [m]; components that the tendons cannot see are held at zero "
@@ -127,15 +146,64 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--x0", default="straight", choices=("straight", "statics"),
                    help="initial estimate: straight at rest (default, as the paper) or the model's "
                         "equilibrium under the first force sample")
-    p.add_argument("--out", metavar="FILE", help="write per-sample estimates (CSV) to FILE")
-    p.add_argument("--plot", metavar="FILE",
-                   help="write a PNG: actuator readings, tip x/z vs measured, tip error, shapes")
-    p.add_argument("--json", action="store_true",
-                   help="print one JSON object (samples, skipped_samples, mean_tip_error_m, "
-                        "rms_tip_error_m, max_tip_error_m, convergence_time_s, real_time_ratio, "
-                        "estimator, load_labels, load_status, final_load, mean_load_error_N, ...)")
-    _add_progress(p)
-    return p
+
+
+def observer_options(args, robot_length: float) -> dict:
+    """The keyword arguments of :func:`tendoscope.experiment.evaluation.make_observer` from
+    :func:`add_observer_arguments`' options; ``robot_length`` [m] resolves ``--load``. The
+    SDRE's weights with ``--estimator ekf|ukf``, or the filters' noises with another
+    estimator, are errors (not silently ignored)."""
+    from tendoscope.cli.common import parse_floats, parse_int
+    from tendoscope.estimation.registry import FILTERS
+    from tendoscope.limits import MAX_SUBSTEPS
+
+    sdre_only = {"Q": args.Q, "R": args.R, "alpha": args.alpha, "substeps": args.substeps}
+    filter_only = {"measurement-noise": args.measurement_noise, "process-noise": args.process_noise}
+    for k, v in (sdre_only if args.estimator in FILTERS else filter_only).items():
+        if v is not None:
+            raise InputError(k, v, f"no --{k} with --estimator {args.estimator} (see --help)")
+
+    def given(v, default):
+        return default if v is None else v
+
+    (alpha,) = parse_floats("alpha", given(args.alpha, "1"), n=1, unit="1/s", nonneg=True)
+    fopts = {}
+    if args.measurement_noise is not None:
+        fopts["measurement_noise"] = _weights("measurement-noise", args.measurement_noise, "m")
+    if args.process_noise is not None:
+        fopts["process_noise"] = _weights("process-noise", args.process_noise)
+    load_points = load_noise = None
+    if args.load is not None:
+        from tendoscope.estimation.load import parse_load_spec
+
+        load_points = [parse_load_spec(args.load, robot_length)]
+    if args.load_noise is not None:
+        if args.load is None:
+            raise InputError("load-noise", args.load_noise, "--load-noise only with --load")
+        (load_noise,) = parse_floats("load-noise", args.load_noise, n=1, unit="N/sqrt(s)")
+        if not load_noise > 0:
+            raise InputError("load-noise", load_noise, "a random-walk intensity > 0 [N/sqrt(s)]")
+    return {"Q": _weights("Q", given(args.Q, "10")), "R": _weights("R", given(args.R, "0.1"), "m"),
+            "alpha": alpha, "x0": args.x0,
+            "substeps": parse_int("substeps", given(args.substeps, "1"), 1, MAX_SUBSTEPS),
+            "estimator": args.estimator, "load_points": load_points, "load_noise": load_noise,
+            "filter_options": fopts}
+
+
+def estimation_model(args, robot, basis, recorded_gravity=None):
+    """The observer's model: ``--gravity``, else the recording's ``# gravity:``, else the
+    prototype set-up's gravity; ``--n-gauss``."""
+    from tendoscope.cli.common import parse_floats, parse_int
+    from tendoscope.limits import MAX_N_GAUSS
+    from tendoscope.model.gvs import GVSModel, Loads
+    from tendoscope.setups.prototype import PROTOTYPE_GRAVITY
+
+    if args.gravity is not None:
+        g = tuple(parse_floats("gravity", args.gravity, n=3, unit="m/s^2"))
+    else:
+        g = recorded_gravity or PROTOTYPE_GRAVITY
+    n_gauss = None if args.n_gauss is None else parse_int("n_gauss", args.n_gauss, 1, MAX_N_GAUSS)
+    return GVSModel(robot, basis, Loads(gravity=g), n_gauss=n_gauss)
 
 
 def _weights(field, text, unit=""):
@@ -175,59 +243,31 @@ def _estimate_robot(args):
 def run_estimate(args) -> int:
     import warnings
 
-    from tendoscope.cli.common import check_output_path, parse_floats, parse_int, print_json
+    from tendoscope.cli.common import check_outputs, print_json
     from tendoscope.experiment.evaluation import estimate_recording, format_report, write_estimates
     from tendoscope.experiment.recording import RecordingWarning, load_recording
     from tendoscope.experiment.synthetic import example_path
-    from tendoscope.model.gvs import GVSModel, Loads
     from tendoscope.model.robotfile import resolve_robot
-    from tendoscope.setups.prototype import PROTOTYPE_GRAVITY
 
-    check_output_path("out", args.out)      # before the long run, not after it
-    check_output_path("plot", args.plot)
     robot_src, note = _estimate_robot(args)
+    path = example_path("recording") if args.run == EXAMPLE else args.run
+    # before the long run, not after it; never over an input file
+    check_outputs(args, ("out", "plot"), {"RUN": path, "robot": robot_src})
     robot = resolve_robot(robot_src)
     basis = _basis("basis", args.basis)
-    path = example_path("recording") if args.run == EXAMPLE else args.run
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RecordingWarning)  # reported in the output instead
-        rec = load_recording(path, robot.n_tendons, robot_length=robot.rod.L)
-    if args.gravity is not None:
-        g = tuple(parse_floats("gravity", args.gravity, n=3, unit="m/s^2"))
-    else:
-        g = rec.gravity or PROTOTYPE_GRAVITY
-    n_gauss = None if args.n_gauss is None else parse_int("n_gauss", args.n_gauss, minimum=1)
-    model = GVSModel(robot, basis, Loads(gravity=g), n_gauss=n_gauss)
-    sdre_only = {"Q": args.Q, "R": args.R, "alpha": args.alpha, "substeps": args.substeps}
-    filter_only = {"measurement-noise": args.measurement_noise, "process-noise": args.process_noise}
-    for k, v in (filter_only if args.estimator == "sdre" else sdre_only).items():
-        if v is not None:
-            raise InputError(k, v, f"no --{k} with --estimator {args.estimator} (see --help)")
-    Q = _weights("Q", args.Q or "10")
-    R = _weights("R", args.R or "0.1", "m")
-    (alpha,) = parse_floats("alpha", args.alpha or "1", n=1, unit="1/s")  # range: RiccatiSolver
-    substeps = parse_int("substeps", args.substeps or "1", minimum=1)
-    fopts = {}
-    if args.measurement_noise is not None:
-        fopts["measurement_noise"] = _weights("measurement-noise", args.measurement_noise, "m")
-    if args.process_noise is not None:
-        fopts["process_noise"] = _weights("process-noise", args.process_noise)
-    load_points = load_noise = None
-    if args.load is not None:
-        from tendoscope.estimation.load import parse_load_spec
+        if os.path.splitext(path)[1].lower() in (".mcap", ".h5", ".hdf5"):
+            from tendoscope.experiment.bags import read_any  # tendoscope's own layout
 
-        load_points = [parse_load_spec(args.load, model.L)]
-    if args.load_noise is not None:
-        if args.load is None:
-            raise InputError("load-noise", args.load_noise, "--load-noise only with --load")
-        (load_noise,) = parse_floats("load-noise", args.load_noise, n=1, unit="N/sqrt(s)")
-        if not load_noise > 0:
-            raise InputError("load-noise", load_noise, "a random-walk intensity > 0 [N/sqrt(s)]")
+            rec = read_any(path, n_tendons=robot.n_tendons, robot_length=robot.rod.L)
+        else:
+            rec = load_recording(path, robot.n_tendons, robot_length=robot.rod.L)
+    model = estimation_model(args, robot, basis, rec.gravity)
+    opts = observer_options(args, model.L)
     bar = _progress(args, f"estimate {os.path.basename(path)}")
     try:
-        report = estimate_recording(rec, model, Q=Q, R=R, alpha=alpha, x0=args.x0,
-                                    substeps=substeps, progress=bar, estimator=args.estimator,
-                                    load_points=load_points, load_noise=load_noise, filter_options=fopts)
+        report = estimate_recording(rec, model, progress=bar, **opts)
     finally:
         if bar:
             bar.close()
@@ -252,7 +292,24 @@ def run_estimate(args) -> int:
         plot_report(report, args.plot)
         if not args.json:
             print(f"plot written to {args.plot}")
-    return 0
+    return _estimate_exit(report)
+
+
+def _estimate_exit(report) -> int:
+    """0, or :data:`~tendoscope.cli.common.EXIT_NONFINITE` with a message when the
+    observer diverged (non-finite propagation) at any sample."""
+    import numpy as np
+
+    from tendoscope.cli.common import nonfinite_exit
+    from tendoscope.estimation.base import STATUS_DIVERGED
+
+    bad = (report.status == STATUS_DIVERGED) | ~np.all(np.isfinite(report.tip), axis=1)
+    if not np.any(bad):
+        return 0
+    k = int(np.argmax(bad))
+    return nonfinite_exit("estimate", f"the observer diverged at {int(bad.sum())} of {len(bad)} samples "
+                          f"(first at t = {report.t[k]:.6g} s); check the units of the recording, "
+                          "--gravity and the robot")
 
 
 # --------------------------------------------------------------------------- identify
@@ -288,6 +345,7 @@ def register_identify(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--initial", metavar="K=V,...",
                    help="starting values, e.g. E=1e6,rho=1000,mu=0.05,eta=1000 (these are the defaults)")
     p.add_argument("--out", metavar="FILE", help="write the fitted robot as a .toml robot file")
+    add_force_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object with every fit")
     _add_progress(p)
     return p
@@ -312,12 +370,14 @@ def _parse_initial(text):
 def run_identify(args) -> int:
     import json
 
-    from tendoscope.cli.common import check_output_path, print_json
+    from tendoscope.cli.common import check_outputs, print_json
     from tendoscope.experiment.identify import identify, load_identification
     from tendoscope.experiment.synthetic import example_path
     from tendoscope.model.robotfile import resolve_robot, save_robot
 
-    check_output_path("out", args.out)      # before the fits, not after them
+    # before the fits, not after them; never over an input file
+    check_outputs(args, ("out",), {"robot": args.robot, "weights": args.weights,
+                                   "tensions": args.tensions, "free": args.free})
     robot = resolve_robot(args.robot)
     basis = _basis("basis", args.basis)
     dynamic_basis = _basis("dynamic-basis", args.dynamic_basis)
@@ -389,6 +449,7 @@ def register_example(subparsers) -> argparse.ArgumentParser:
     g.add_argument("out_dir", metavar="OUT_DIR")
     g.add_argument("--seed", default="0", metavar="N", help="random seed (default 0)")
     g.add_argument("--duration", default="35", metavar="S", help="recording length [s] (default 35)")
+    add_force_argument(g)
     _add_progress(g)
     sub.add_parser("list", help="print the shipped example files")
     return p

@@ -247,7 +247,7 @@ class KalmanFilterBase(Estimator):
     def __init__(self, model, process_noise=None, measurement_noise=DEFAULT_MEASUREMENT_NOISE_M,
                  P0=None, x0=None, load=None):
         if isinstance(model, LinearSystem):
-            super().__init__(None)
+            self.model = None   # a test system, not a GVSModel: Estimator.__init__'s check does not apply
             self.system = model
             self.Qc = covariance(1.0 if process_noise is None else process_noise, model.nx,
                                  "process_noise", "x-unit/sqrt(s)")

@@ -41,8 +41,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from tendoscope.errors import InputError, check_finite
-from tendoscope.estimation.sdc import SDC, sdc_form
-from tendoscope.model.gvs import GVSModel, Loads, PointLoad
+from tendoscope.estimation.sdc import SDC, sdc_form, sdc_unchecked
+from tendoscope.model.gvs import GVSModel, Loads, PointLoad, check_vector
 
 LOAD_OBSERVABILITY_RTOL = 0.05
 """Relative tolerance of :func:`select_components`: a load component whose static
@@ -203,20 +203,27 @@ class LoadAugmentation:
 
     def u_e(self, u_e, w) -> np.ndarray:
         """External-load scales of :attr:`load_model`: the known ones then the load."""
-        ue = self.model._u_e(u_e)
-        return np.concatenate([ue, self.full_load(w)])
+        return np.concatenate([self.model.check_u_e(u_e), self.full_load(w)])
 
     # ------------------------------------------------------------------ SDC
 
-    def sdc(self, x, u_a=None, u_e=None) -> SDC:
+    def sdc(self, x, u_a=None, u_e=None, *, checked: bool = True) -> SDC:
         """SDC form of the augmented state ``x = [q, qdot, w]`` (module docstring): the
-        load columns of ``B`` move into ``A``; ``u`` stays ``[u_a; u_e]`` (known loads)."""
+        load columns of ``B`` move into ``A``; ``u`` stays ``[u_a; u_e]`` (known loads).
+        ``checked=False``: the arguments are already validated float64 vectors of the right
+        sizes (an estimator's own state and its checked sample), as for
+        :func:`~tendoscope.estimation.sdc.sdc_unchecked`."""
         n2 = 2 * self.n
-        x = np.asarray(x, dtype=float)
-        w = x[n2:]
-        ua = np.zeros(self.n_a) if u_a is None else np.asarray(u_a, dtype=float)
-        ue = self.model.system.default_u_e if u_e is None else np.asarray(u_e, dtype=float)
-        s = sdc_form(self.load_model, x[:n2], ua, self.u_e(ue, w))
+        if checked:
+            x = check_vector("x", x, self.nx, "augmented state [q, qdot, w] (" + ", ".join(
+                self.labels[j] for j in self.keep) + ")")
+            ua = np.zeros(self.n_a) if u_a is None else self.model.check_u_a(u_a)
+            ue = self.model.check_u_e(u_e)
+            s = sdc_form(self.load_model, x[:n2], ua, self.u_e(ue, x[n2:]))
+        else:
+            ua, ue = u_a, u_e
+            s = sdc_unchecked(self.load_model, x[:n2], ua,
+                              np.concatenate([ue, self.full_load(x[n2:])]))
         nu = self.n_a + self.n_e
         N = self.nx
         A = np.zeros((N, N))

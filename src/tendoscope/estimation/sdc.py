@@ -13,17 +13,23 @@ from __future__ import annotations
 
 import numpy as np
 
-from tendoscope.model.gvs import GVSModel
+from tendoscope.model.gvs import GVSModel, check_model
 from tendoscope.model.system import SDC
 
-__all__ = ["SDC", "sdc_form"]
+__all__ = ["SDC", "sdc_form", "sdc_unchecked"]
 
 
 def sdc_form(model: GVSModel, x, u_a=None, u_e=None) -> SDC:
     """The SDC matrices of eq. (15) at state ``x = [q, qdot]`` (``u_a`` default zeros,
-    ``u_e`` default ones): :meth:`model.system.sdc <tendoscope.model.system.System.sdc>`."""
-    sys_ = model.system
-    x = np.asarray(x, dtype=float)
-    ua = np.zeros(model.n_a) if u_a is None else np.asarray(u_a, dtype=float)
-    ue = sys_.default_u_e if u_e is None else np.asarray(u_e, dtype=float)
-    return sys_._sdc(x, ua, ue)
+    ``u_e`` default ones), after checking every argument:
+    :meth:`model.system.sdc <tendoscope.model.system.System.sdc>`."""
+    check_model(model)
+    x = model.check_state(x)
+    ua = np.zeros(model.n_a) if u_a is None else model.check_u_a(u_a)
+    return sdc_unchecked(model, x, ua, model.check_u_e(u_e))
+
+
+def sdc_unchecked(model: GVSModel, x: np.ndarray, ua: np.ndarray, ue: np.ndarray) -> SDC:
+    """:func:`sdc_form` for arguments already validated by the caller (the observer's own
+    state and its checked sample): float64 vectors of the right sizes, finite."""
+    return model.system._sdc(x, ua, ue)

@@ -272,6 +272,46 @@ def _initial_state(model: GVSModel, x0, u_a0):
     return np.asarray(x0, dtype=float)
 
 
+def make_observer(model: GVSModel, u_a0, Q=None, R=None, alpha=None, x0=None, substeps: int = 1,
+                  estimator: str = "sdre", load_points=None, load_noise=None, filter_options=None):
+    """``(estimator, options)``: the observer :func:`estimate_recording` runs (and
+    ``tendoscope live`` runs sample by sample), built from the registry
+    (:mod:`tendoscope.estimation.registry`) with the defaults documented there; ``u_a0`` is
+    the first sample's forces [N] (for ``x0 = "statics"``); ``options`` is the JSON record
+    of the settings.
+
+    ``load_points``: arc lengths [m] of unknown point forces to estimate too (e.g.
+    ``[model.L]``), ``load_noise`` their random-walk intensity [N/sqrt(s)] (default the
+    estimator's); ``filter_options``: the Kalman filters' ``process_noise``,
+    ``measurement_noise`` [m], ``P0`` (``None`` values: defaults)."""
+    from tendoscope.estimation.registry import FILTERS, make_estimator
+    from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R
+
+    Q = PAPER_Q if Q is None else Q
+    R = PAPER_R if R is None else R
+    alpha = PAPER_ALPHA if alpha is None else alpha
+    x_init = _initial_state(model, x0, u_a0)
+    extra = {k: v for k, v in (filter_options or {}).items() if v is not None}
+    if load_points is not None:
+        extra["load_points"] = [float(X) for X in load_points]
+    if load_noise is not None:
+        if load_points is None:
+            raise InputError("load_noise", load_noise, "a load noise only with load_points (unknown loads)")
+        extra["load_noise"] = load_noise
+    obs = make_estimator(estimator, model, x_init, Q=Q, R=R, alpha=alpha, substeps=substeps, **extra)
+    opts = {"Q": _jsonable_weight(Q), "R": _jsonable_weight(R), "alpha": float(alpha),
+            "substeps": int(substeps), "x0": x0 if isinstance(x0, str) or x0 is None else "given"}
+    if estimator in FILTERS:   # the SDRE weights do not apply (tendoscope.estimation.registry)
+        opts = {"x0": opts["x0"]}
+    if estimator != "sdre":
+        opts["estimator"] = estimator
+    opts.update({k: _jsonable_weight(v) for k, v in (filter_options or {}).items() if v is not None})
+    if load_points is not None:
+        opts["load_points_m"] = extra["load_points"]
+        opts["load_noise_N_sqrt_s"] = None if load_noise is None else float(load_noise)
+    return obs, opts
+
+
 def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, alpha=None,
                        x0=None, substeps: int = 1, progress=None, estimator: str = "sdre",
                        load_points=None, load_noise=None, filter_options=None) -> EstimationReport:
@@ -281,28 +321,20 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
     ``Q``, ``R``, ``alpha``: SDRE weights and decay shift (default the paper's 10, 0.1,
     1); ``x0``: initial estimate ``[q, qdot]``, ``"straight"`` (default: straight at rest,
     as in the paper) or ``"statics"`` (the model's equilibrium under the first sample's
-    forces); ``substeps``: frozen-coefficient parts per sample interval.
-    ``estimator``: ``"sdre"``, ``"ekf"`` or ``"ukf"`` (:mod:`tendoscope.estimation.estimators`;
-    the filters take ``filter_options`` such as ``process_noise``, ``measurement_noise``);
-    ``load_points``: arc lengths [m] of unknown point forces to estimate too (e.g.
-    ``[model.L]``), ``load_noise`` their random-walk intensity [N/sqrt(s)].
+    forces); ``substeps``: frozen-coefficient parts per sample interval; ``estimator``: a
+    name of :mod:`tendoscope.estimation.registry` (default the SDRE observer; ``"ekf"``,
+    ``"ukf"``: the Kalman filters, which take ``filter_options`` such as
+    ``process_noise``, ``measurement_noise``); ``load_points``: arc lengths [m] of unknown
+    point forces to estimate too (e.g. ``[model.L]``), ``load_noise`` their random-walk
+    intensity [N/sqrt(s)] (see :func:`make_observer`).
     ``progress(fraction)`` is called about 100 times.
     """
-    from tendoscope.estimation.estimators import make_estimator
-    from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R
-
     if recording.n_tendons != model.n_a:
         raise InputError("recording", f"{recording.n_tendons} tendon(s)",
                          f"one y/u column pair per tendon of robot {model.robot.name!r} ({model.n_a})")
-    Q = PAPER_Q if Q is None else Q
-    R = PAPER_R if R is None else R
-    alpha = PAPER_ALPHA if alpha is None else alpha
-    x_init = _initial_state(model, x0, recording.u_a[0])
-    if estimator == "sdre":
-        opts = {"Q": Q, "R": R, "alpha": alpha, "substeps": substeps}
-    else:
-        opts = dict(filter_options or {})
-    obs = make_estimator(estimator, model, x0=x_init, load_points=load_points, load_noise=load_noise, **opts)
+    obs, opts = make_observer(model, recording.u_a[0], Q=Q, R=R, alpha=alpha, x0=x0, substeps=substeps,
+                              estimator=estimator, load_points=load_points, load_noise=load_noise,
+                              filter_options=filter_options)
     caught = []
     with warnings.catch_warnings(record=True) as wlist:
         warnings.simplefilter("always", RuntimeWarning)
@@ -339,14 +371,6 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
             d = np.linalg.norm(p - meas_i[good], axis=1)
             merr.append({"X_m": X, "mean_error_m": float(np.mean(d)), "rms_error_m":
                          float(np.sqrt(np.mean(d**2))), "samples": int(good.sum())})
-    opts = {"Q": _jsonable_weight(Q), "R": _jsonable_weight(R), "alpha": float(alpha),
-            "substeps": int(substeps), "x0": x0 if isinstance(x0, str) or x0 is None else "given",
-            "estimator": estimator}
-    if estimator != "sdre":
-        opts.update({k: _jsonable_weight(v) for k, v in (filter_options or {}).items() if v is not None})
-    if load_points is not None:
-        opts["load_points_m"] = [float(X) for X in load_points]
-        opts["load_noise_N_sqrt_s"] = None if load_noise is None else float(load_noise)
     lerr = lt = None
     if run.load is not None and recording.has_load_truth:
         lt = recording.load_truth_t
@@ -387,7 +411,7 @@ def write_estimates(path, report: EstimationReport, decimals: int = 7) -> None:
              f"# basis: {s['basis']} ({n} DoF)",
              f"# estimator: {s['estimator']}"]
     o = s["observer"]
-    if s["estimator"] == "sdre":
+    if "Q" in o:
         lines.append(f"# observer: Q={o['Q']}, R={o['R']}, alpha={o['alpha']}, substeps={o['substeps']}")
     else:
         given = ", ".join(f"{k}={o[k]}" for k in ("process_noise", "measurement_noise") if k in o)
@@ -424,6 +448,41 @@ def load_columns(labels) -> list[str]:
         p = points.index(at)
         out.append(f"{'load' if kind == 'F' else 'moment'}{'' if p == 0 else p + 1}_{axis}")
     return out
+
+
+def read_estimates(path):
+    """Read an estimates CSV (:func:`write_estimates`, or ``tendoscope live --output
+    FILE.csv``): ``(metadata, t (K,) [s], q (K, n), qdot (K, n), status (K,))``, with
+    ``metadata`` the ``# key: value`` comments (``basis`` is the spec, without the DoF
+    note). :class:`InputError` naming the line and column for a bad file."""
+    from tendoscope.experiment.recording import header_columns, number_cell, read_table
+
+    meta, header, hline, rows = read_table(path, "estimates")
+    if header is None:
+        raise InputError(str(path), "no header line", "an estimates file (t, status, q1.., qd1..)")
+    cols = header_columns(path, header, hline)
+    n = sum(1 for c in cols if c[:1] == "q" and c[1:].isdigit())
+    need = ["t", "status"] + [f"q{j}" for j in range(1, n + 1)] + [f"qd{j}" for j in range(1, n + 1)]
+    miss = [c for c in need if c not in cols]
+    if n == 0 or miss:
+        raise InputError(f"{path} line {hline}, column {miss[0] if miss else 'q1'}", "missing",
+                         "the columns t, status, q1..qn, qd1..qdn of an estimates file")
+    if "basis" in meta:
+        meta["basis"] = meta["basis"].split(" (")[0].strip()
+    t, q, qd, st = [], [], [], []
+    for line, cells in rows:
+        cells = cells + [""] * (len(header) - len(cells))
+
+        def num(c, line=line, cells=cells):
+            return number_cell(path, line, c, cells[cols[c]], "s" if c == "t" else "-")
+
+        t.append(num("t"))
+        q.append([num(f"q{j}") for j in range(1, n + 1)])
+        qd.append([num(f"qd{j}") for j in range(1, n + 1)])
+        st.append(cells[cols["status"]])
+    if not t:
+        raise InputError(str(path), "no rows", "at least one estimate")
+    return meta, np.array(t), np.array(q).reshape(-1, n), np.array(qd).reshape(-1, n), st
 
 
 def format_report(report: EstimationReport) -> str:

@@ -11,8 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tendoscope.errors import ConvergenceError
-from tendoscope.model.gvs import GVSModel
+from tendoscope import limits
+from tendoscope.errors import ConvergenceError, check_finite
+from tendoscope.model.gvs import GVSModel, check_model
 from tendoscope.status import Status
 
 
@@ -43,7 +44,7 @@ def residual(model: GVSModel, q, u_a, u_e=None):
 
 def load_jacobian(model: GVSModel, q, u_e=None):
     """``d(Be(q) u_e)/dq`` (n, n), exact (:meth:`~tendoscope.model.system.System.load_jacobian`)."""
-    return model.system.load_jacobian(q, u_e)
+    return model.system.load_jacobian(model.check_q(q), u_e)
 
 
 def residual_jacobian(model: GVSModel, q, u_a, u_e=None):
@@ -67,9 +68,10 @@ def _newton(model, q0, u_a, u_e, tol, max_iter):
         nr = np.linalg.norm(r)
         for _ in range(30):
             qn = q + lam * dq
-            rn, scale = residual(model, qn, u_a, u_e)
-            if np.all(np.isfinite(rn)) and np.linalg.norm(rn) < (1 - 1e-4 * lam) * nr:
-                break
+            if np.all(np.isfinite(qn)):
+                rn, scale = residual(model, qn, u_a, u_e)
+                if np.all(np.isfinite(rn)) and np.linalg.norm(rn) < (1 - 1e-4 * lam) * nr:
+                    break
             lam *= 0.5
         else:
             return q, False, it, nr / scale
@@ -92,9 +94,13 @@ def solve_statics(model: GVSModel, u_a, u_e=None, q0=None, tol: float = 1e-10,
     adaptive increments. With ``raise_on_fail``, a non-converged solve raises
     :class:`~tendoscope.errors.ConvergenceError`.
     """
-    u_a = np.asarray(u_a, dtype=float).reshape(model.n_a)
-    ue = np.ones(model.n_e) if u_e is None else np.asarray(u_e, dtype=float)
-    q0 = np.zeros(model.n) if q0 is None else np.asarray(q0, dtype=float).copy()
+    check_model(model)
+    u_a = model.check_u_a(u_a)
+    ue = model.check_u_e(u_e).copy()
+    q0 = np.zeros(model.n) if q0 is None else model.check_q(q0, "q0").copy()
+    check_finite("tol", tol, positive=True)
+    max_iter = limits.check_count("max_iter", max_iter, "substeps")
+    max_load_steps = limits.check_count("max_load_steps", max_load_steps, "substeps")
     q, ok, it, rel = _newton(model, q0, u_a, ue, tol, max_iter)
     total_it = it
     steps = 1
@@ -114,6 +120,7 @@ def solve_statics(model: GVSModel, u_a, u_e=None, q0=None, tol: float = 1e-10,
                 if dlam < 1e-6:
                     break
         ok = lam >= 1.0 and okn
+    ok = bool(ok) and bool(np.isfinite(rel)) and bool(np.all(np.isfinite(q)))  # never converged with NaN
     msg = "converged" if ok else "statics did not converge (try a smaller load or more load steps)"
     res = StaticsResult(q, bool(ok), total_it, float(rel), steps, msg)
     if raise_on_fail and not ok:

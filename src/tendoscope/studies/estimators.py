@@ -27,7 +27,10 @@ import warnings
 
 import numpy as np
 
-from tendoscope.estimation.estimators import ESTIMATORS, make_estimator
+from tendoscope.estimation.registry import FILTERS, make_estimator
+
+ESTIMATORS = ("sdre",) + FILTERS
+"""The estimators compared (names of :mod:`tendoscope.estimation.registry`)."""
 
 
 def _case(name, t, y_a, u_a, tip, model, x0=None, force=None, settled=None):

@@ -1,0 +1,127 @@
+"""Estimators by name, for ``tendoscope estimate`` / ``tendoscope live --estimator NAME`` and
+sweeps (``estimator.type``).
+
+Each entry of :data:`ESTIMATORS` maps a name to a factory
+``factory(model, x0, **options) -> Estimator`` (see :mod:`tendoscope.estimation.base`),
+where ``x0`` is the initial estimate ``[q, qdot]`` and ``options`` the estimator's settings.
+:func:`tendoscope.experiment.evaluation.make_observer` always passes the SDRE observer's
+settings ``Q``, ``R``, ``alpha``, ``substeps``; with unknown-load estimation also
+``load_points`` (arc lengths [m]) and ``load_noise`` [N/sqrt(s)], and the Kalman filters'
+``process_noise``, ``measurement_noise`` [m] and ``P0`` when they are given.
+
+Built in:
+
+- ``sdre``: :class:`~tendoscope.estimation.sdre.SDREObserver` (the paper's observer; with
+  ``load_points`` the load-augmented SDRE);
+- ``ekf``, ``ukf``: :class:`~tendoscope.estimation.ekf.EKF`,
+  :class:`~tendoscope.estimation.ukf.UKF` (physical noises, see
+  :mod:`tendoscope.estimation.filtering`). The SDRE's weights ``Q``, ``R``, ``alpha`` and
+  ``substeps`` are not covariances and do not apply to them: the filters accept and ignore
+  them (so that a sweep or ``make_observer`` can pass the same settings to every estimator;
+  the CLI refuses ``--Q`` etc. with ``--estimator ekf|ukf``).
+
+Another estimator plugs in with one :func:`register` call; ``options`` there names the
+settings it takes, and any other option passed to :func:`make_estimator` is an
+:class:`InputError` (a typo is not silently ignored); without ``options`` the factory gets
+every option. An estimator that also estimates loads gives its
+:class:`~tendoscope.estimation.base.Estimate` a ``load`` attribute, which the live output
+passes on.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from tendoscope.errors import InputError
+
+ESTIMATORS: dict[str, Callable] = {}
+"""Name -> factory ``(model, x0, **options) -> Estimator``."""
+
+OPTIONS: dict[str, frozenset | None] = {}
+"""Name -> the option names its factory takes (``None``: any)."""
+
+DEFAULT_ESTIMATOR = "sdre"
+
+SDRE_SETTINGS = ("Q", "R", "alpha", "substeps")
+"""The SDRE observer's settings, which every estimator is given."""
+
+LOAD_OPTIONS = ("load_points", "load_noise")
+"""Unknown-load estimation: arc lengths [m] of point forces, random-walk intensity [N/sqrt(s)]."""
+
+FILTERS = ("ekf", "ukf")
+"""The Kalman filters, whose noises are physical: the SDRE settings do not apply to them."""
+
+FILTER_OPTIONS = ("process_noise", "measurement_noise", "P0")
+"""The Kalman filters' noises (:class:`~tendoscope.estimation.filtering.KalmanFilterBase`)."""
+
+
+def register(name: str, factory: Callable, options=None) -> None:
+    """Make ``factory`` available as ``--estimator name``; ``options``: the option names it
+    takes (default: any)."""
+    ESTIMATORS[name] = factory
+    OPTIONS[name] = None if options is None else frozenset(options)
+
+
+def _load(model, load_points, load_noise):
+    """The :class:`~tendoscope.estimation.load.LoadAugmentation` of the options, or ``None``."""
+    if load_points is None:
+        if load_noise is not None:
+            raise InputError("load_noise", load_noise, "a load noise only with load_points (unknown loads)")
+        return None
+    from tendoscope.estimation.load import LoadAugmentation
+
+    return LoadAugmentation(model, load_points, load_noise=load_noise)
+
+
+def _sdre(model, x0, Q=None, R=None, alpha=None, substeps: int = 1, load_points=None, load_noise=None):
+    from tendoscope.estimation.sdre import SDREObserver
+    from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R
+
+    return SDREObserver(model, Q=PAPER_Q if Q is None else Q, R=PAPER_R if R is None else R,
+                        alpha=PAPER_ALPHA if alpha is None else alpha, x0=x0, substeps=substeps,
+                        load=_load(model, load_points, load_noise))
+
+
+def _filter(kind: str) -> Callable:
+    def factory(model, x0, Q=None, R=None, alpha=None, substeps=None, load_points=None, load_noise=None,
+                process_noise=None, measurement_noise=None, P0=None):
+        # Q, R, alpha, substeps: the SDRE's settings, not used (module docstring)
+        if kind == "ekf":
+            from tendoscope.estimation.ekf import EKF as cls
+        else:
+            from tendoscope.estimation.ukf import UKF as cls
+        kw = {} if measurement_noise is None else {"measurement_noise": measurement_noise}
+        return cls(model, process_noise=process_noise, P0=P0, x0=x0,
+                   load=_load(model, load_points, load_noise), **kw)
+
+    factory.__name__ = f"_{kind}"
+    return factory
+
+
+def _builtin() -> None:
+    if "sdre" not in ESTIMATORS:
+        register("sdre", _sdre, SDRE_SETTINGS + LOAD_OPTIONS)
+    for kind in FILTERS:
+        if kind not in ESTIMATORS:
+            register(kind, _filter(kind), SDRE_SETTINGS + LOAD_OPTIONS + FILTER_OPTIONS)
+
+
+def names() -> list[str]:
+    """The registered estimator names."""
+    _builtin()
+    return sorted(ESTIMATORS)
+
+
+def make_estimator(name: str, model, x0=None, **options):
+    """The estimator ``name`` for ``model`` starting at ``x0`` (:class:`InputError` for an
+    unknown name or an option it does not take)."""
+    _builtin()
+    if name not in ESTIMATORS:
+        raise InputError("estimator", name, "one of " + ", ".join(names()))
+    takes = OPTIONS.get(name)
+    if takes is not None:
+        bad = sorted(set(options) - takes)
+        if bad:
+            raise InputError(bad[0], options[bad[0]],
+                             f"an option of the {name} estimator ({', '.join(sorted(takes))})")
+    return ESTIMATORS[name](model, x0, **options)
