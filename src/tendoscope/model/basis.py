@@ -8,13 +8,36 @@ constant-curvature coordinate of a bending mode is the bending angle in radians
 (``q = kappa L``) and linear coordinates are dimensionless strains. The observer weights
 ``Q``, ``R`` refer to these units.
 
-Columns are ordered by strain mode (tx, ky, kz, ex, sy, sz), then by degree; a mode of
-degree ``d`` adds ``d + 1`` DoF.
+Columns are ordered by strain mode (tx, ky, kz, ex, sy, sz), then by section, then by
+degree; a mode of degree ``d`` adds ``d + 1`` DoF per section.
+
+Families beyond polynomials in ``X`` (issue 8; derivation and study in ``docs/bases.md``):
+
+- ``compliance:`` each mode's polynomials times that mode's section-compliance profile
+  ``w_i(X) = c_i(X) / mean_[0,L](c_i)``, ``c_i = 1 / (section stiffness of mode i)``:
+  ``1/I`` for bending and torsion, ``1/A`` for elongation and shear (for a circular section
+  ``(r0/r)^4`` and ``(r0/r)^2`` up to the normalisation). Under a tendon the section moment
+  is ``T d(X)`` and the axial force ``-T``, so the linear-law static strain is
+  ``T d(X) / (E I(X))`` and ``-T / (E A(X))``: for a linear taper and a hole offset linear
+  in ``X`` (surface routing, disks with constant clearance) degree 1 in bending and degree
+  0 in elongation reproduce it exactly. The weights have unit mean, so the degree-0
+  coordinate of a bending mode is still the total bending angle [rad].
+- ``sections=N:`` / ``sections=disks:`` piecewise polynomials, one independent polynomial per
+  section (equal sections, or the intervals between consecutive guide disks of the robot's
+  disk-guided tendons); the strain may jump at a section joint, as it does at a disk. The
+  model puts its Gauss points per section and a node at every joint, so neither the
+  quadrature nor the Magnus recursion straddles a jump. Combine as
+  ``compliance:sections=disks:ky=4,ex=2``.
+- a basis file written by ``tendoscope basis fit`` (snapshot/POD modes):
+  :class:`tendoscope.model.fitted_basis.FittedBasis`; :meth:`StrainBasis.parse` accepts its path.
+
+Bases that depend on the robot (``compliance``, ``sections=disks``) are bound to it by
+:meth:`StrainBasis.bind`, which :class:`~tendoscope.model.gvs.GVSModel` calls.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -61,6 +84,33 @@ def _monomial(s: np.ndarray, d: int) -> np.ndarray:
 FAMILIES = {"legendre": _legendre, "chebyshev": _chebyshev, "monomial": _monomial}
 
 
+WEIGHTINGS = ("none", "compliance")
+"""Mode weightings: ``none`` (plain polynomials) or ``compliance`` (see the module notes)."""
+
+MAX_SECTIONS = 64
+"""Largest number of equal sections accepted by ``sections=N`` (a sanity bound)."""
+
+_MEAN_POINTS = 96
+"""Gauss points used to normalise a compliance weight to unit mean over [0, L]."""
+
+
+def compliance_profiles(rod, X) -> np.ndarray:
+    """Section compliance of each strain mode relative to its mean over ``[0, L]``:
+    array ``(len(X), 6)``, ``[1/J, 1/I, 1/I, 1/A, 1/A, 1/A]`` (polar and bending second
+    moments, area of the circular section of radius ``rod.r(X)``) each divided by its
+    mean along the rod. The material moduli are constant along the rod and cancel."""
+    X = np.atleast_1d(np.asarray(X, dtype=float))
+    xg, wg = np.polynomial.legendre.leggauss(_MEAN_POINTS)
+    Xg = 0.5 * rod.L * (xg + 1.0)
+
+    def raw(x):
+        r = np.asarray(rod.r(x), dtype=float)
+        return np.stack([r**-4, r**-4, r**-4, r**-2, r**-2, r**-2], axis=1)
+
+    mean = 0.5 * wg @ raw(Xg)
+    return raw(X) / mean
+
+
 @dataclass(frozen=True)
 class StrainBasis:
     """A polynomial strain basis with an independent degree per strain mode.
@@ -72,11 +122,24 @@ class StrainBasis:
         off (its strain stays at rest).
     family : str
         ``"legendre"`` (default, as in the paper), ``"chebyshev"`` or ``"monomial"``,
-        all on the normalised abscissa ``s = X / L``.
+        on the normalised abscissa of each section (``s = X / L`` for one section).
+    weighting : str
+        ``"none"`` (default) or ``"compliance"`` (polynomials times the mode's normalised
+        section-compliance profile, :func:`compliance_profiles`).
+    sections : int or "disks"
+        ``1`` (default, one polynomial on ``[0, L]``), ``N`` equal sections, or ``"disks"``
+        (the intervals between consecutive guide disks of the robot).
+
+    ``compliance`` and ``sections="disks"`` need the robot: :meth:`bind` returns the bound
+    copy that :meth:`evaluate` uses (the model binds it at construction).
     """
 
     degrees: tuple[int, int, int, int, int, int]
     family: str = "legendre"
+    weighting: str = "none"
+    sections: int | str = 1
+    _rod: object = field(default=None, compare=False, repr=False)
+    _breaks: tuple | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
         degs = tuple(int(d) for d in self.degrees)
@@ -88,24 +151,60 @@ class StrainBasis:
                 raise InputError(f"basis.{m}", d, "a degree in 0..30 (or -1 for off)")
         if self.family not in FAMILIES:
             raise InputError("basis.family", self.family, "one of " + ", ".join(FAMILIES))
-        if self.ndof == 0:
+        if self.weighting not in WEIGHTINGS:
+            raise InputError("basis.weighting", self.weighting, "one of " + ", ".join(WEIGHTINGS))
+        sec = self.sections
+        if sec != "disks":
+            if isinstance(sec, bool) or not isinstance(sec, int | np.integer) or not 1 <= sec <= MAX_SECTIONS:
+                raise InputError("basis.sections", sec, f"an integer 1..{MAX_SECTIONS} or 'disks'")
+            object.__setattr__(self, "sections", int(sec))
+        if sum(d + 1 for d in degs) == 0:
             raise InputError("basis", self.spec, "at least one strain mode switched on (zero DoF)")
 
     @classmethod
-    def parse(cls, spec: str) -> StrainBasis:
-        """Parse ``"[family:]mode=degree,..."``, e.g. ``"ky=4,ex=4"`` or ``"chebyshev:ky=2"``.
+    def parse(cls, spec: str):
+        """Parse ``"[prefix:]...mode=degree,..."``, e.g. ``"ky=4,ex=4"``, ``"chebyshev:ky=2"``,
+        ``"compliance:ky=1,ex=0"``, ``"sections=4:ky=4,ex=2"`` or
+        ``"compliance:sections=disks:ky=4,ex=2"``; or the path of a fitted basis file
+        (``*.json``, from ``tendoscope basis fit``), which returns a
+        :class:`~tendoscope.model.fitted_basis.FittedBasis`.
 
         Modes: ``tx`` torsion, ``ky``/``kz`` bending about y/z, ``ex`` elongation,
-        ``sy``/``sz`` shear. Modes not named are off.
+        ``sy``/``sz`` shear. Modes not named are off. Prefixes: a family (``legendre``,
+        ``chebyshev``, ``monomial``), ``compliance``, ``sections=N`` or ``sections=disks``.
         """
         if not isinstance(spec, str) or not spec.strip():
             raise InputError("basis", spec, "a list like 'ky=4,ex=4' (modes tx, ky, kz, ex, sy, sz)")
-        family = "legendre"
         body = spec.strip()
-        if ":" in body:
-            family, body = (p.strip() for p in body.split(":", 1))
-            if family not in FAMILIES:
-                raise InputError("basis family", family, "one of " + ", ".join(FAMILIES))
+        if body.lower().endswith(".json"):
+            from tendoscope.model.fitted_basis import FittedBasis
+
+            return FittedBasis.load(body)
+        family, weighting, sections = "legendre", "none", 1
+        *prefixes, body = (p.strip() for p in body.split(":"))
+        seen = set()
+        for pre in prefixes:
+            key = "sections" if pre.startswith("sections") else ("family" if pre in FAMILIES else pre)
+            if key in seen:
+                raise InputError("basis prefix", pre, f"each of family, compliance, sections given once")
+            seen.add(key)
+            if pre in FAMILIES:
+                family = pre
+            elif pre in WEIGHTINGS:
+                weighting = pre
+            elif pre.startswith("sections"):
+                val = pre.split("=", 1)[1].strip() if "=" in pre else ""
+                if val == "disks":
+                    sections = "disks"
+                else:
+                    try:
+                        sections = int(val)
+                    except ValueError:
+                        raise InputError("basis.sections", val or pre,
+                                         f"sections=N (1..{MAX_SECTIONS}) or sections=disks") from None
+            else:
+                raise InputError("basis family", pre, "one of " + ", ".join(FAMILIES)
+                                 + ", compliance, sections=N, sections=disks, or a basis .json file")
         degs = [-1] * 6
         for item in body.split(","):
             item = item.strip()
@@ -125,41 +224,112 @@ class StrainBasis:
             if degs[MODES.index(m)] != -1:
                 raise InputError("basis", m, "each mode named once")
             degs[MODES.index(m)] = di
-        return cls(tuple(degs), family)
+        return cls(tuple(degs), family, weighting, sections)
+
+    # ------------------------------------------------------------------ binding
+
+    @property
+    def needs_robot(self) -> bool:
+        return self.weighting != "none" or self.sections == "disks"
+
+    def bind(self, robot) -> StrainBasis:
+        """The copy of this basis bound to ``robot`` (its rod profile and disk positions)."""
+        breaks = None
+        if self.sections == "disks":
+            from tendoscope.model.robot import DiskTendon
+
+            L = robot.rod.L
+            X = sorted({x for t in robot.tendons if isinstance(t, DiskTendon) for x in t.X})
+            if not X:
+                raise InputError("basis.sections", "disks", "a robot with disk-guided tendons "
+                                 "(or sections=N for N equal sections)")
+            inner = [x for x in X if 1e-9 * L < x < L * (1 - 1e-9)]
+            breaks = tuple([0.0] + inner + [L])
+        return replace(self, _rod=robot.rod, _breaks=breaks)
+
+    def _need_bound(self):
+        if self.needs_robot and self._rod is None:
+            raise InputError("basis", self.spec, "a basis bound to a robot (GVSModel(robot, basis) binds it)")
+
+    @property
+    def n_sections(self) -> int:
+        if self.sections == "disks":
+            return len(self._breaks) - 1 if self._breaks is not None else 1
+        return int(self.sections)
+
+    def breaks(self, L: float) -> np.ndarray:
+        """Section boundaries ``[0, ..., L]`` [m]."""
+        if self.sections == "disks":
+            self._need_bound()
+            return np.array(self._breaks, dtype=float)
+        return np.linspace(0.0, L, int(self.sections) + 1)
+
+    def default_n_gauss(self) -> int:
+        """Default Gauss points per section: ``max(8, max_degree + 6)``; twice as many with the
+        compliance weighting (its weights vary by a factor ``(r_base/r_tip)^4``, not a
+        polynomial)."""
+        n = max(8, self.max_degree + 6)
+        return 2 * n if self.weighting == "compliance" else n
+
+    def quadrature(self, L: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Gauss-Legendre points [m] and weights [m], ``n`` per section."""
+        xg, wg = np.polynomial.legendre.leggauss(int(n))
+        b = self.breaks(L)
+        a, h = b[:-1, None], np.diff(b)[:, None]
+        return (a + 0.5 * h * (xg + 1.0)).ravel(), (0.5 * h * wg).ravel()
+
+    # ------------------------------------------------------------------ description
 
     @property
     def ndof(self) -> int:
-        return sum(d + 1 for d in self.degrees)
+        return self.n_sections * sum(d + 1 for d in self.degrees)
 
     @property
     def spec(self) -> str:
         body = ",".join(f"{m}={d}" for m, d in zip(MODES, self.degrees, strict=True) if d >= 0)
-        return body if self.family == "legendre" else f"{self.family}:{body}"
+        pre = [] if self.weighting == "none" else [self.weighting]
+        if self.family != "legendre":
+            pre.append(self.family)
+        if self.sections != 1:
+            pre.append(f"sections={self.sections}")
+        return ":".join(pre + [body])
 
     @property
     def max_degree(self) -> int:
         return max(self.degrees)
 
     def labels(self) -> list[str]:
-        """Names of the generalised coordinates, e.g. ``["ky0", "ky1", "ex0"]``."""
-        return [f"{m}{j}" for m, d in zip(MODES, self.degrees, strict=True) for j in range(d + 1)]
+        """Names of the generalised coordinates, e.g. ``["ky0", "ky1", "ex0"]`` (with a
+        section suffix ``"ky0.s2"`` for several sections)."""
+        ns = self.n_sections
+        sfx = [""] if ns == 1 else [f".s{j + 1}" for j in range(ns)]
+        return [f"{m}{j}{s}" for m, d in zip(MODES, self.degrees, strict=True)
+                for s in sfx for j in range(d + 1)]
 
     def units(self) -> list[str]:
         """Unit of each coordinate: ``rad`` for angular modes, ``-`` for linear ones."""
-        return [("rad" if ANGULAR[i] else "-") for i, d in enumerate(self.degrees) for _ in range(d + 1)]
+        return [("rad" if ANGULAR[i] else "-") for i, d in enumerate(self.degrees)
+                for _ in range(self.n_sections * (d + 1))]
 
     def evaluate(self, X, L: float) -> np.ndarray:
-        """``Phi(X)`` at arc lengths ``X`` [m]: array of shape ``(len(X), 6, ndof)``."""
+        """``Phi(X)`` at arc lengths ``X`` [m]: array of shape ``(len(X), 6, ndof)``. At a
+        section joint the section to its right is used (the last section at ``X = L``)."""
+        self._need_bound()
         X = np.atleast_1d(np.asarray(X, dtype=float))
-        s = X / L
+        b = self.breaks(L)
+        ns = len(b) - 1
+        sec = np.clip(np.searchsorted(b, X, side="right") - 1, 0, ns - 1)
+        s = (X - b[sec]) / (b[sec + 1] - b[sec])
         fam = FAMILIES[self.family]
+        w = compliance_profiles(self._rod, X) if self.weighting == "compliance" else np.ones((X.size, 6))
         out = np.zeros((X.size, 6, self.ndof))
         col = 0
+        rows = np.arange(X.size)
         for i, d in enumerate(self.degrees):
             if d < 0:
                 continue
-            vals = fam(s, d)  # (d+1, N)
-            scale = 1.0 / L if ANGULAR[i] else 1.0
-            out[:, i, col:col + d + 1] = vals.T * scale
-            col += d + 1
+            vals = fam(s, d).T * (w[:, i] * (1.0 / L if ANGULAR[i] else 1.0))[:, None]  # (N, d+1)
+            for j in range(d + 1):
+                out[rows, i, col + sec * (d + 1) + j] = vals[:, j]
+            col += ns * (d + 1)
         return out

@@ -114,8 +114,9 @@ def _make_grid(X, basis: StrainBasis, L: float) -> _Grid:
 
 
 def default_n_gauss(basis: StrainBasis) -> int:
-    """Default number of Gauss points on the rod: ``max(8, max_degree + 6)``."""
-    return max(8, basis.max_degree + 6)
+    """Default number of Gauss points per basis section (:meth:`StrainBasis.default_n_gauss`;
+    ``max(8, max_degree + 6)`` for plain polynomials)."""
+    return basis.default_n_gauss()
 
 
 # --------------------------------------------------------------------------- results
@@ -156,7 +157,8 @@ class GVSModel:
     loads : Loads, optional
         Gravity [m/s^2] and point wrenches; their points are inserted into the grid.
     n_gauss : int, optional
-        Gauss-Legendre points on ``[0, L]``; default :func:`default_n_gauss`.
+        Gauss-Legendre points per basis section (``[0, L]`` for a one-section basis);
+        default :func:`default_n_gauss`.
     extra_points : sequence of float
         More arc lengths [m] to insert as zero-weight nodes (e.g. marker positions).
     """
@@ -165,6 +167,7 @@ class GVSModel:
                  n_gauss: int | None = None, extra_points=()):
         if isinstance(basis, str):
             basis = StrainBasis.parse(basis)
+        basis = basis.bind(robot)
         self.robot = robot
         self.basis = basis
         self.loads = loads if loads is not None else Loads()
@@ -180,8 +183,7 @@ class GVSModel:
             if p.X > L * (1 + 1e-12):
                 raise InputError("point_load.X", p.X, f"an arc length in [0, L = {L} m]")
         xg, wg = np.polynomial.legendre.leggauss(ng)
-        Xg = 0.5 * L * (xg + 1.0)
-        Wg = 0.5 * L * wg
+        Xg, Wg = basis.quadrature(L, ng)
 
         # --- nodes: rod Gauss points, ends, load points, tendon Gauss points, disks
         nodes: dict[float, dict] = {}
@@ -201,6 +203,8 @@ class GVSModel:
         add(L)
         for X, w in zip(Xg, Wg, strict=True):
             add(X, w)
+        for X in basis.breaks(L):
+            add(X)  # section joints are nodes: no Magnus step straddles a strain jump
         for p in self.loads.points:
             add(p.X)
         for X in extra_points:
