@@ -2,7 +2,7 @@
 
 Test reference only: it shares nothing with tendoscope's GVS code (no basis, no Magnus
 expansion, no kernels) -- it integrates the classical strong form with scipy's ``solve_ivp``
-and closes the boundary-value problem by shooting with ``scipy.optimize.root``.
+and closes the boundary-value problem by shooting (Newton's method on the unknowns below).
 
 Rod (spatial frame, base clamped at the origin along +x, ``R(0) = I``)::
 
@@ -29,11 +29,6 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.optimize import root
-
-
-def _hat(v):
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 class DiskRodShooting:
@@ -63,17 +58,25 @@ class DiskRodShooting:
         r = float(self.r_of(X))
         A, I = np.pi * r**2, np.pi * r**4 / 4
         ml, nl = R.T @ m, R.T @ n
-        kappa = ml / np.array([self.G * 2 * I, self.E * I, self.E * I])
+        k0, k1, k2 = ml[0] / (self.G * 2 * I), ml[1] / (self.E * I), ml[2] / (self.E * I)
         nu = np.array([1.0 + nl[0] / (self.E * A),
                        nl[1] / (self.G * A) if self.shear else 0.0,
                        nl[2] / (self.G * A) if self.shear else 0.0])
         dr = R @ nu
-        return np.concatenate([dr, (R @ _hat(kappa)).ravel(), -self.rho * A * self.g, -np.cross(dr, n)])
+        Kh = np.array([[0.0, -k2, k1], [k2, 0.0, -k0], [-k1, k0, 0.0]])
+        out = np.empty(18)
+        out[:3] = dr
+        out[3:12] = (R @ Kh).ravel()
+        out[12:15] = -self.rho * A * self.g
+        out[15] = -(dr[1] * n[2] - dr[2] * n[1])
+        out[16] = -(dr[2] * n[0] - dr[0] * n[2])
+        out[17] = -(dr[0] * n[1] - dr[1] * n[0])
+        return out
 
     def _forces(self, holes, tensions):
         """Forces (spatial) on the rod at each disk of each tendon."""
         out = []
-        for (X, d, d0, mu), P, T in zip(self.tendons, holes, tensions, strict=True):
+        for (_X, _d, d0, mu), P, T in zip(self.tendons, holes, tensions, strict=True):
             pts = np.vstack([d0, P])
             ch = np.diff(pts, axis=0)
             e = ch / np.linalg.norm(ch, axis=1)[:, None]
@@ -97,7 +100,7 @@ class DiskRodShooting:
         mism = [np.zeros((n_, 3)) for n_ in nd]
         sols = []
         for a, b in zip(self.cuts[:-1], self.cuts[1:], strict=True):
-            sol = solve_ivp(self._rhs, (a, b), s, method="DOP853", rtol=self.rtol, atol=1e-12,
+            sol = solve_ivp(self._rhs, (a, b), s, method="DOP853", rtol=self.rtol, atol=1e-14,
                             dense_output=dense)
             if dense:
                 sols.append(sol)
@@ -113,9 +116,35 @@ class DiskRodShooting:
         res = np.concatenate([s[12:18]] + [mm.ravel() for mm in mism])
         return res, s, sols
 
+    def _root(self, T, x0, tol=1e-9, max_iter=12):
+        """Newton's method with a forward-difference Jacobian and step halving; ``None``
+        when it does not converge (the caller takes a smaller load step)."""
+        x = x0.copy()
+        f = self.integrate(x, T)[0]
+        for _ in range(max_iter):
+            if np.max(np.abs(f)) <= tol:
+                return x
+            J = np.empty((f.size, x.size))
+            for k in range(x.size):
+                h = 1e-6 * max(1.0, abs(x[k]))
+                xp = x.copy()
+                xp[k] += h
+                J[:, k] = (self.integrate(xp, T)[0] - f) / h
+            dx = np.linalg.lstsq(J, -f, rcond=None)[0]
+            for _ in range(6):
+                fn = self.integrate(x + dx, T)[0]
+                if np.linalg.norm(fn) < np.linalg.norm(f):
+                    break
+                dx *= 0.5
+            else:
+                return None
+            x, f = x + dx, fn
+        return x if np.max(np.abs(f)) <= tol else None
+
     def solve(self, tensions, steps=1):
         """Equilibrium under ``tensions`` [N] (one per tendon, >= 0), by ``steps`` load steps
-        from the last solution (or the straight rod). Returns the tip position [m]."""
+        (halved on failure) from the last solution (or the straight rod). Returns the tip
+        position [m]."""
         tensions = np.asarray(tensions, float)
         if self.x is None:
             x = [np.zeros(6)]
@@ -123,15 +152,28 @@ class DiskRodShooting:
                 x.append((np.column_stack([X, np.zeros_like(X), np.zeros_like(X)]) + d).ravel())
             self.x = np.concatenate(x)
             self.t_last = np.zeros_like(tensions)
+            self.t_cur, self._prev = self.t_last, None
         t0 = self.t_last
-        for lam in np.linspace(0, 1, steps + 1)[1:]:
-            T = t0 + lam * (tensions - t0)
-            sol = root(lambda x, T=T: self.integrate(x, T)[0], self.x, method="hybr",
-                       options={"xtol": 1e-12})
-            res = self.integrate(sol.x, T)[0]
-            if np.max(np.abs(res)) > 1e-8:
-                raise RuntimeError(f"shooting did not converge at T = {T}: residual {np.max(np.abs(res)):.3g}")
-            self.x = sol.x
+        lam, dlam = 0.0, 1.0 / steps
+        while lam < 1.0 - 1e-12:
+            nxt = min(1.0, lam + dlam)
+            T = t0 + nxt * (tensions - t0)
+            guess = self.x
+            if self._prev is not None:          # secant predictor along the load path
+                (Tp, xp) = self._prev
+                dT, dTp = np.linalg.norm(T - self.t_cur), np.linalg.norm(self.t_cur - Tp)
+                if dTp > 0:
+                    guess = self.x + (self.x - xp) * dT / dTp
+            x = self._root(T, guess)
+            if x is None and guess is not self.x:
+                x = self._root(T, self.x)
+            if x is None:
+                dlam /= 2
+                if dlam < 1e-3:
+                    raise RuntimeError(f"shooting did not converge on the way to T = {tensions}")
+                continue
+            self._prev = (self.t_cur, self.x)
+            self.x, self.t_cur, lam = x, T, nxt
         self.t_last = tensions
         return self.integrate(self.x, tensions)[1][:3]
 

@@ -132,7 +132,10 @@ def add_model_arguments(p: argparse.ArgumentParser, loads: bool = True) -> None:
     p.add_argument("--basis", required=True, metavar="SPEC",
                    help="strain basis, e.g. 'ky=2' or 'ky=4,ex=4': mode=degree for modes tx "
                         "(torsion), ky, kz (bending), ex (elongation), sy, sz (shear); "
-                        "optional family prefix 'chebyshev:' or 'monomial:' (default Legendre)")
+                        "optional prefixes 'chebyshev:' or 'monomial:' (default Legendre), "
+                        "'compliance:' (modes weighted by the section-compliance profile), "
+                        "'sections=N:' or 'sections=disks:' (one polynomial per section), e.g. "
+                        "'compliance:ky=1,ex=0'; or a basis .json file from 'tendoscope basis fit'")
     if loads:
         p.add_argument("--gravity", metavar="GX,GY,GZ",
                        help="gravity vector [m/s^2] in the spatial frame, e.g. 0,0,-9.81 "
@@ -141,7 +144,8 @@ def add_model_arguments(p: argparse.ArgumentParser, loads: bool = True) -> None:
                        help="point force at arc length X [m], force [N] in the spatial frame; "
                             "repeatable")
     p.add_argument("--n-gauss", metavar="N",
-                   help="Gauss points on the rod (default max(8, max degree + 6))")
+                   help="Gauss points per basis section (default max(8, max degree + 6), doubled "
+                        "for compliance bases)")
 
 
 def loads_from_args(args):

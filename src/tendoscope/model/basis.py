@@ -186,7 +186,7 @@ class StrainBasis:
         for pre in prefixes:
             key = "sections" if pre.startswith("sections") else ("family" if pre in FAMILIES else pre)
             if key in seen:
-                raise InputError("basis prefix", pre, f"each of family, compliance, sections given once")
+                raise InputError("basis prefix", pre, "each of family, compliance, sections given once")
             seen.add(key)
             if pre in FAMILIES:
                 family = pre

@@ -1,0 +1,125 @@
+"""Fitted strain bases by energy-weighted POD of static strain snapshots (issue 8).
+
+:func:`fit_pod_basis` solves the statics of a converged reference model
+(:func:`tendoscope.setups.bases.reference_basis`) over the actuation envelope -- loading
+rays from zero to ``max_tension`` along each tendon, each pair of tendons and a few seeded
+random directions, with load continuation along every ray, under the given gravity -- and
+collects the strain deviations ``xi(X) - xi_star`` on a fine grid per section.
+
+POD with the strain-energy inner product ``<a, b> = int a(X)^T K_s(X) b(X) dX``,
+``K_s = diag(G J, E I, E I, E A, G A, G A)``: with trapezoid weights ``w`` on the grid and
+``W = sqrt(w K_s)``, the SVD ``W S = U Sigma V^T`` of the weighted snapshot matrix gives the
+modes ``phi_k = W^-1 U_k``, orthonormal in that inner product, and the strain energy they
+capture ``Sigma_k^2 / sum Sigma^2``. Each mode is then scaled so that its largest snapshot
+coefficient is 1 (dimensionless ``q``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tendoscope.errors import InputError, check_finite
+from tendoscope.model.basis import XI_STAR
+from tendoscope.model.fitted_basis import FittedBasis
+from tendoscope.model.gvs import GVSModel, Loads
+from tendoscope.setups.bases import (
+    POD_GRID_PER_SECTION,
+    POD_GRID_SINGLE,
+    POD_LEVELS,
+    POD_RANDOM_RAYS,
+    reference_basis,
+)
+from tendoscope.simulation.statics import solve_statics
+
+
+def loading_rays(n_tendons: int, seed: int = 0) -> np.ndarray:
+    """Unit-max tension directions (n_rays, n_tendons): each tendon alone, each pair, and
+    :data:`~tendoscope.setups.bases.POD_RANDOM_RAYS` random ones for several tendons."""
+    eye = np.eye(n_tendons)
+    rays = list(eye)
+    for i in range(n_tendons):
+        for j in range(i + 1, n_tendons):
+            rays.append(eye[i] + eye[j])
+    if n_tendons > 1:
+        rng = np.random.default_rng(seed)
+        for _ in range(POD_RANDOM_RAYS):
+            v = rng.uniform(0.0, 1.0, n_tendons)
+            rays.append(v / v.max())
+    return np.array(rays)
+
+
+def strain_snapshots(robot, max_tension: float, gravity=(0.0, 0.0, 0.0), reference: str | None = None,
+                     levels: int = POD_LEVELS, progress=None):
+    """``(X, segments, breaks, S, model)``: grid [m], section index ranges, joints [m] and the
+    snapshot matrix ``S`` (6 * len(X), n_snapshots) of strain deviations from the reference
+    model's equilibria over the envelope (see the module notes)."""
+    check_finite("max_tension", max_tension, positive=True, unit="N")
+    if robot.n_tendons < 1:
+        raise InputError("robot", robot.name, "a robot with at least one tendon")
+    spec = reference if reference is not None else reference_basis(robot, gravity)
+    model = GVSModel(robot, spec, Loads(gravity=tuple(gravity)))
+    L = robot.rod.L
+    br = model.basis.breaks(L)
+    per = POD_GRID_SINGLE if len(br) == 2 else POD_GRID_PER_SECTION
+    Xs, segs, Xeval = [], [], []
+    for a, b in zip(br[:-1], br[1:], strict=True):
+        x = np.linspace(a, b, per)
+        xe = x.copy()
+        xe[-1] = b - 1e-9 * L       # left limit at the section's right end
+        segs.append((len(np.concatenate(Xs)) if Xs else 0, (len(np.concatenate(Xs)) if Xs else 0) + per))
+        Xs.append(x)
+        Xeval.append(xe)
+    X = np.concatenate(Xs)
+    Xe = np.concatenate(Xeval)
+    rays = loading_rays(robot.n_tendons)
+    snaps = []
+    total = len(rays) * levels
+    done = 0
+    for ray in rays:
+        q = np.zeros(model.n)
+        for lev in np.linspace(0.0, 1.0, levels):
+            res = solve_statics(model, -max_tension * lev * ray, q0=q)
+            if not res.converged:
+                raise InputError("max_tension", max_tension, "a tension range whose statics converge "
+                                 f"(failed at {max_tension * lev * ray} N)")
+            q = res.q
+            snaps.append((model.strain(q, Xe) - XI_STAR).T.ravel())   # rows: 6 strains x grid
+            done += 1
+            if progress is not None:
+                progress(done / total)
+    return X, tuple(segs), br, np.array(snaps).T, model
+
+
+def fit_pod_basis(robot, ndof: int, max_tension: float, gravity=(0.0, 0.0, 0.0),
+                  reference: str | None = None, progress=None) -> FittedBasis:
+    """Energy-weighted POD basis of ``ndof`` modes for ``robot`` (see the module notes)."""
+    if isinstance(ndof, bool) or not isinstance(ndof, int | np.integer) or not 1 <= ndof <= 60:
+        raise InputError("dof", ndof, "an integer number of modes in 1..60")
+    X, segs, br, S, model = strain_snapshots(robot, max_tension, gravity, reference, progress=progress)
+    rod = robot.rod
+    r = np.asarray(rod.r(X), dtype=float)
+    A, I = np.pi * r**2, np.pi * r**4 / 4
+    Ks = np.stack([rod.G * 2 * I, rod.E * I, rod.E * I, rod.E * A, rod.G * A, rod.G * A])  # (6, nX)
+    w = np.zeros(X.size)
+    for a, b in segs:
+        h = np.diff(X[a:b])
+        w[a:b - 1] += 0.5 * h
+        w[a + 1:b] += 0.5 * h
+    Wt = np.sqrt(Ks * w[None, :]).ravel()                 # (6 nX,)
+    U, sig, Vt = np.linalg.svd(Wt[:, None] * S, full_matrices=False)
+    rank = int(np.sum(sig > sig[0] * 1e-12)) if sig.size and sig[0] > 0 else 0
+    if ndof > rank:
+        raise InputError("dof", ndof, f"at most {rank} modes (the rank of the {S.shape[1]} snapshots)")
+    energy = sig**2 / np.sum(sig**2)
+    modes = U[:, :ndof] / Wt[:, None]                     # orthonormal in the energy product
+    coef = sig[:ndof, None] * Vt[:ndof]                   # snapshot coefficients
+    scale = np.max(np.abs(coef), axis=1)
+    sign = np.sign(coef[np.arange(ndof), np.argmax(np.abs(coef), axis=1)])
+    modes = modes * (scale * sign)[None, :]
+    modes = modes.T.reshape(ndof, 6, X.size)
+    source = {"reference_basis": model.basis.spec, "max_tension_N": float(max_tension),
+              "gravity_m_s2": [float(g) for g in gravity], "snapshots": int(S.shape[1]),
+              "energy_fraction_all": [float(e) for e in energy[:max(ndof, 12)]],
+              "inner_product": "int xi^T K_s xi dX, K_s = diag(GJ, EI, EI, EA, GA, GA)"}
+    return FittedBasis._checked(X, segs, modes, np.asarray(br, float), float(rod.L), energy[:ndof],
+                                robot.name, "", source)
