@@ -52,7 +52,7 @@ POD_GRID_PER_SECTION = 41
 """Grid points per section of a fitted basis file (a single-section basis gets
 ``POD_GRID_SINGLE``)."""
 POD_GRID_SINGLE = 401
-POD_LEVELS = 8
+POD_LEVELS = 15
 """Tension levels per loading ray in the POD snapshot envelope (from 0 to the maximum)."""
 POD_RANDOM_RAYS = 6
 """Random loading directions added to the single-tendon and pairwise rays for robots with
