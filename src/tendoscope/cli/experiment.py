@@ -80,7 +80,7 @@ prototype would be.
 
 
 def register_estimate(subparsers) -> argparse.ArgumentParser:
-    from tendoscope.setups.prototype import OBSERVER_BASIS
+    from tendoscope.setups.bases import DEFAULT_OBSERVER_BASIS_MULTI, DEFAULT_OBSERVER_BASIS_ONE
 
     p = subparsers.add_parser("estimate", help="estimate shape and velocity from a recording",
                               description=_EST_DESC, epilog=_UNITS,
@@ -90,9 +90,10 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
                    help="robot preset or .toml file (default: for RUN 'example' the identified "
                         "robot shipped with it, data/prototype-identified.toml; otherwise the "
                         "prototype preset; '--robot prototype' gives the true example parameters)")
-    p.add_argument("--basis", default=OBSERVER_BASIS, metavar="SPEC",
-                   help=f"observer strain basis (default: {OBSERVER_BASIS}; the paper's experiment "
-                        "used ky=1,ex=0)")
+    p.add_argument("--basis", default=None, metavar="SPEC|FILE",
+                   help=f"observer strain basis or fitted basis file (default: {DEFAULT_OBSERVER_BASIS_ONE} "
+                        f"for one tendon, {DEFAULT_OBSERVER_BASIS_MULTI} for more, chosen in docs/bases.md; "
+                        "the paper's experiment used ky=1,ex=0)")
     p.add_argument("--gravity", metavar="GX,GY,GZ",
                    help="gravity [m/s^2], base frame (default: the recording's '# gravity:' "
                         "comment, else 0,0,-9.81)")
@@ -167,6 +168,10 @@ def run_estimate(args) -> int:
     check_output_path("plot", args.plot)
     robot_src, note = _estimate_robot(args)
     robot = resolve_robot(robot_src)
+    if args.basis is None:
+        from tendoscope.setups.bases import default_observer_basis
+
+        args.basis = default_observer_basis(robot)
     basis = _basis("basis", args.basis)
     path = example_path("recording") if args.run == EXAMPLE else args.run
     with warnings.catch_warnings():

@@ -6,20 +6,37 @@ from __future__ import annotations
 
 from tendoscope.model.robot import DiskTendon, Robot
 
-REFERENCE_BASIS_DISKS = "sections=disks:ky=4,kz=4,ex=2"
-"""Converged reference for disk-guided robots: one degree-4 polynomial per disk interval
-(the curvature jumps at every disk). Matches an independent shooting solution of the same
-statics to 0.05 mm at the tip at 1-7 N (tests/test_bases.py)."""
+REFERENCE_BASIS_DISKS = "sections=disks:ky=4,kz=4,ex=2,sy=2,sz=2"
+"""Converged reference for disk-guided robots: one polynomial per disk interval (the
+curvature jumps at every disk), degree 4 in bending, 2 in elongation and shear. Without the
+shear modes it matches an independent shooting solution of the shear-rigid statics to
+0.05 mm at the tip at 1-7 N (tests/test_bases.py); the shear modes move the prototype's tip
+by 1.5 mm at 3 N, toward the PyElastica plant (which has shear)."""
 
-REFERENCE_BASIS_PLANAR_DISKS = "sections=disks:ky=4,ex=2"
+REFERENCE_BASIS_PLANAR_DISKS = "sections=disks:ky=4,ex=2,sz=2"
 """As :data:`REFERENCE_BASIS_DISKS` for robots whose tendons all lie in the x-z plane
-(bending about y only), e.g. the prototype."""
+(bending about y, shear along z only), e.g. the prototype."""
 
-REFERENCE_BASIS_CONTINUOUS = "compliance:ky=6,kz=6,ex=3"
+REFERENCE_BASIS_CONTINUOUS = "compliance:ky=6,kz=6,ex=3,sy=2,sz=2"
 """Converged reference for continuous tendons: compliance-weighted polynomials of high
-degree (the strain is smooth; the tip moves < 0.01 mm from ``compliance:ky=8,kz=8,ex=5``)."""
+degree (the strain is smooth between the ends), with shear."""
 
-REFERENCE_BASIS_PLANAR_CONTINUOUS = "compliance:ky=6,ex=3"
+REFERENCE_BASIS_PLANAR_CONTINUOUS = "compliance:ky=6,ex=3,sz=2"
+
+DEFAULT_OBSERVER_BASIS_ONE = "compliance:ky=4,ex=1"
+"""Default observer basis for one tendon (``tendoscope estimate`` without ``--basis``): the
+fewest DoF (7) of the robot-independent families within 3 mm of the converged reference at
+0-7 N with gravity on the prototype (docs/bases.md). A fitted basis
+(``tendoscope basis fit --dof 3``) reaches that with 3 DoF for one given robot."""
+
+DEFAULT_OBSERVER_BASIS_MULTI = "compliance:ky=2,kz=2,ex=0"
+"""Default observer basis for two or more tendons: the fewest DoF (7) within 3 mm on
+paper-3tendon (docs/bases.md)."""
+
+
+def default_observer_basis(robot: Robot) -> str:
+    """The default observer basis spec for ``robot`` (by its number of tendons)."""
+    return DEFAULT_OBSERVER_BASIS_ONE if robot.n_tendons <= 1 else DEFAULT_OBSERVER_BASIS_MULTI
 
 
 def _planar(robot: Robot) -> bool:
