@@ -329,11 +329,13 @@ def run_identify(args) -> int:
 
 _EX_DESC = """\
 The synthetic prototype example (tendoscope.experiment.synthetic): 'generate OUT_DIR' simulates a
-35 s random-pull recording with a 9-DoF plant (basis ky=5,ex=2, disk friction) and realistic
-sensors (4096-count encoder on a 6 mm pulley, 0.01 N load-cell noise, 90 Hz motion capture
+35 s random-pull recording (0-7 N) with an independent plant (--plant elastica, the default: a
+PyElastica discrete Cosserat rod, tendoscope.plant, needs tendoscope[plant]; or --plant gvs:
+tendoscope's own 9-DoF model, basis ky=5,ex=2, pulls 0.2-2.5 N) and realistic sensors (4096-count encoder on a 6 mm pulley, 0.01 N load-cell noise, 90 Hz motion capture
 with 0.3 mm noise; markers at L/2, 3L/4, L), plus matching identification data and the
 robot identified from it (prototype-identified.toml, as `tendoscope identify example`;
-`tendoscope estimate example` uses it). Seeded and deterministic; takes about a minute.
+`tendoscope estimate example` uses it). Seeded and deterministic; takes about 10 minutes
+with the elastica plant (about a minute with gvs).
 OUT_DIR is created if missing. 'list' prints the shipped files.
 """
 
@@ -347,6 +349,9 @@ def register_example(subparsers) -> argparse.ArgumentParser:
     g.add_argument("out_dir", metavar="OUT_DIR")
     g.add_argument("--seed", default="0", metavar="N", help="random seed (default 0)")
     g.add_argument("--duration", default="35", metavar="S", help="recording length [s] (default 35)")
+    g.add_argument("--plant", default="elastica", choices=("elastica", "gvs"),
+                   help="plant that generates the data (default elastica: the independent "
+                        "PyElastica rod; gvs: tendoscope's own model)")
     _add_progress(g)
     sub.add_parser("list", help="print the shipped example files")
     return p
@@ -369,7 +374,8 @@ def run_example(args) -> int:
         raise InputError("duration", duration, "a recording length > 0 [s]")
     bar = _progress(args, "generate")
     try:
-        paths = generate_example(args.out_dir, seed=seed, duration=duration, progress=bar)
+        paths = generate_example(args.out_dir, seed=seed, duration=duration, progress=bar,
+                                 plant=args.plant)
     finally:
         if bar:
             bar.close()

@@ -75,6 +75,8 @@ from tendoscope.experiment.recording import Recording, atomic_write_text, save_r
 from tendoscope.model.gvs import GVSModel, Loads, PointLoad
 from tendoscope.model.robot import Robot
 from tendoscope.setups.prototype import (  # noqa: F401  (re-exported)
+    EXAMPLE_PLANTS,
+    EXAMPLE_PULL_RANGE_N,
     FREE_RESPONSE_S,
     IDENTIFIED_ROBOT_NAME,
     IDENTIFY_BASIS,
@@ -354,9 +356,12 @@ def identify_example(paths, robot: Robot | None = None, progress=None):
 
 def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=None,
                      robot: Robot | None = None, sensors: Sensors | None = None,
-                     basis: str = PLANT_BASIS) -> dict[str, str]:
+                     basis: str = PLANT_BASIS, plant: str = "elastica") -> dict[str, str]:
     """Generate the example data set (see the module docstring) into ``out_dir``, including
     the identified robot file (:func:`identify_example` on the generated files).
+
+    ``plant``: ``"elastica"`` (default) the independent PyElastica plant
+    (:mod:`tendoscope.plant`, native law), ``"gvs"`` tendoscope's GVS model at ``basis``.
 
     ``progress(fraction)`` is called during the (long) recording simulation. Returns the
     written paths by role (:data:`EXAMPLE_FILES`). Deterministic for a given ``seed``.
@@ -368,10 +373,13 @@ def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=No
     sensors = Sensors() if sensors is None else sensors
     if not (np.isfinite(duration) and duration > 0):
         raise InputError("duration", duration, "a recording length > 0 [s]")
+    if plant not in EXAMPLE_PLANTS:
+        raise InputError("plant", plant, "one of " + ", ".join(EXAMPLE_PLANTS))
     os.makedirs(out_dir, exist_ok=True)
     rng = np.random.default_rng(seed)
     rng_rec, rng_w, rng_t, rng_f = (np.random.default_rng(s) for s in rng.integers(0, 2**32, 4))
-    pull = RandomPull(seed=seed, duration=duration)
+    lo, hi = EXAMPLE_PULL_RANGE_N[plant]
+    pull = RandomPull(seed=seed, duration=duration, T_min=lo, T_max=hi)
     paths = {k: os.path.join(out_dir, v) for k, v in EXAMPLE_FILES.items()}
     mX = marker_arc_lengths(robot.rod.L)
     g = PROTOTYPE_GRAVITY
@@ -381,21 +389,34 @@ def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=No
             return None
         return lambda f: progress(a + (b - a) * f)
 
-    rec, _ = simulate_experiment(robot, pull, duration, sensors, rng_rec, basis, g,
-                                 progress=sub(0.0, 0.85))
+    if plant == "elastica":
+        from tendoscope.plant import record as pr
+
+        rec, _ = pr.record(robot, pull, duration, sensors, gravity=g, rng=rng_rec,
+                           marker_fractions=MARKER_FRACTIONS, progress=sub(0.0, 0.85))
+        tests, free = pr.static_tests, pr.free_response
+    else:
+        rec, _ = simulate_experiment(robot, pull, duration, sensors, rng_rec, basis, g,
+                                     progress=sub(0.0, 0.85))
+
+        def tests(robot, masses, tensions, sensors, rng, gravity):
+            return static_tests(robot, masses, tensions, sensors, rng, basis, gravity)
+
+        def free(robot, mass, duration, sensors, rng, gravity):
+            return free_response(robot, mass, duration, sensors, rng, basis, gravity)
     save_recording(paths["recording"], rec, t_decimals=5, y_decimals=7, force_decimals=3,
                    position_decimals=5)
     masses = WEIGHT_MASSES_KG
-    noisy, _ = static_tests(robot, masses, [0.0] * len(masses), sensors, rng_w, basis, g)
+    noisy, _ = tests(robot, masses, [0.0] * len(masses), sensors, rng_w, g)
     save_static_tests(paths["weights"], masses, [0.0] * len(masses), mX, noisy, gravity=g, decimals=6,
                       comment="static weight tests (unactuated), synthetic")
     tens = TENSION_TESTS_N
-    noisy, _ = static_tests(robot, [0.0] * len(tens), tens, sensors, rng_t, basis, g)
+    noisy, _ = tests(robot, [0.0] * len(tens), tens, sensors, rng_t, g)
     save_static_tests(paths["tensions"], [0.0] * len(tens), tens, mX, noisy, gravity=g, decimals=6,
                       comment="static tension tests (no weight), synthetic")
     if progress:
         progress(0.87)
-    t, tip, _ = free_response(robot, RELEASE_MASS_KG, FREE_RESPONSE_S, sensors, rng_f, basis, g)
+    t, tip, _ = free(robot, RELEASE_MASS_KG, FREE_RESPONSE_S, sensors, rng_f, g)
     save_free_response(paths["free"], t, tip, release_mass=RELEASE_MASS_KG, gravity=g,
                        comment="free response after releasing a tip weight, synthetic")
     rod = robot.rod
@@ -406,7 +427,8 @@ def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=No
         "disks": [{"X_m": list(t.X), "offsets_m": [list(o) for o in t.offsets],
                    "base_offset_m": list(t.base_offset)} for t in robot.tendons if hasattr(t, "offsets")],
         "gravity_m_s2": list(g),
-        "plant_basis": basis,
+        "plant": plant,
+        "plant_basis": basis if plant == "gvs" else None,
         "seed": seed,
         "duration_s": duration,
         "input": asdict(pull),

@@ -40,13 +40,13 @@ def disk_guided(robot: Robot, n_disks: int = 20, mu: float = 0.1) -> Robot:
 
 def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
            law: str = "native", gravity=(0.0, 0.0, -9.81), marker_fractions=(0.5, 0.75, 1.0),
-           element_length: float = DYNAMIC_ELEMENT_LENGTH, progress=None):
+           element_length: float = DYNAMIC_ELEMENT_LENGTH, progress=None, rng=None):
     """Simulate the plant of ``robot`` under ``u_fun`` (``t [s] -> u_a [N]``, ``u = -T``)
     for ``duration`` [s], from rest at its static equilibrium under ``u_fun(0)``, and sample
     it with ``sensors`` (default :class:`~tendoscope.experiment.synthetic.Sensors`: actuators
     at 100 Hz, encoder-quantised ``y_a``, load-cell noise; mocap at 90 Hz with 0.3 mm noise
     on the markers at ``marker_fractions`` of L, the last one the tip). Noise seeded by
-    ``seed``. The tension is linear between the samples of the 900 Hz base clock.
+    ``seed`` (or drawn from the generator ``rng`` if given). The tension is linear between the samples of the 900 Hz base clock.
 
     Returns ``(Recording, truth)``; ``truth`` holds the noise-free arrays ``t_act``, ``y``
     (K, n) [m], ``u`` (K, n) [N], ``t_mocap``, ``tip`` (M, 3) [m], ``markers`` (M, m, 3) [m]
@@ -97,7 +97,7 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
     if not (np.all(np.isfinite(y)) and np.all(np.isfinite(pos))):
         from tendoscope.errors import TendoscopeError
         raise TendoscopeError("plant recording: non-finite results")
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(seed) if rng is None else rng
     rec = Recording(
         t=t_act, y_a=sensors.length(y), u_a=sensors.force(u, rng), mocap_t=t_moc,
         tip=sensors.position(pos[:, -1], rng), marker_X=mX[:-1],
@@ -112,3 +112,58 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
     truth = {"t_act": t_act, "y": y, "u": u, "t_mocap": t_moc, "tip": pos[:, -1],
              "markers": pos, "wall_time_s": wall, "n_elements": plant.n, "dt": plant.dt}
     return rec, truth
+
+
+def static_tests(robot: Robot, masses, tensions, sensors, rng, gravity, marker_fractions=(0.5, 0.75, 1.0),
+                 law: str = "native", element_length: float = DYNAMIC_ELEMENT_LENGTH):
+    """Plant version of :func:`tendoscope.experiment.synthetic.static_tests`: noisy marker
+    readings (n_tests, m, 3) [m] of static equilibria with ``masses`` [kg] hung at the tip
+    (force ``mass * gravity``) and tendon ``tensions`` [N] (all tendons), and the noise-free
+    positions."""
+    from tendoscope.plant.rod import ElasticaPlant
+
+    L = robot.rod.L
+    mX = tuple(float(f) * L for f in marker_fractions)
+    g = np.asarray(gravity, dtype=float)
+    clean = []
+    state = None
+    for mass, T in zip(masses, tensions, strict=True):
+        plant = ElasticaPlant(robot, element_length=element_length, law=law, gravity=gravity,
+                              point_loads=[(L, tuple(float(mass) * g), (0.0, 0.0, 0.0))],
+                              extra_points=mX)
+        if state is not None:
+            plant.set_state(state)
+        plant.relax([float(T)] * robot.n_tendons)
+        state = plant.state()
+        clean.append([plant.point(X) for X in mX])
+    clean = np.array(clean)
+    return sensors.position(clean, rng, averaged=sensors.static_samples), clean
+
+
+def free_response(robot: Robot, release_mass: float, duration: float, sensors, rng, gravity,
+                  law: str = "native", element_length: float = DYNAMIC_ELEMENT_LENGTH):
+    """Plant version of :func:`tendoscope.experiment.synthetic.free_response`: tip positions
+    at the mocap rate after a tip weight ``release_mass`` [kg] is released at t = 0 from
+    static equilibrium (tendons slack): ``(t, noisy, clean)``."""
+    from tendoscope.plant.rod import ElasticaPlant
+
+    L = robot.rod.L
+    g = np.asarray(gravity, dtype=float)
+    zero = [0.0] * robot.n_tendons
+    loaded = ElasticaPlant(robot, element_length=element_length, law=law, gravity=gravity,
+                           point_loads=[(L, tuple(float(release_mass) * g), (0.0, 0.0, 0.0))])
+    loaded.relax(zero)
+    plant = ElasticaPlant(robot, element_length=element_length, law=law, gravity=gravity)
+    s = loaded.state()
+    s.t = 0.0
+    plant.set_state(s)
+    fm = sensors.mocap_rate
+    n = int(round(duration * fm))
+    t, tip = [], []
+    for i in range(n + 1):
+        t.append(i / fm)
+        tip.append(plant.tip())
+        if i < n:
+            plant.advance(1.0 / fm, zero)
+    t, tip = np.array(t), np.array(tip)
+    return t, sensors.position(tip, rng), tip

@@ -309,7 +309,10 @@ class ElasticaPlant:
         ``kappa^T B kappa / 2`` per Voronoi node, times the rest lengths) and gravity
         potential energy [J]."""
         w = self._work
-        from elastica.rod.cosserat_rod import _compute_bending_twist_strains, _compute_shear_stretch_strains
+        from elastica.rod.cosserat_rod import (
+            _compute_bending_twist_strains,
+            _compute_shear_stretch_strains,
+        )
 
         _compute_shear_stretch_strains(self.x, w["volume"], w["lengths"], w["tangents"], w["radius"],
                                        w["rest_lengths"], w["rest_voronoi_lengths"], w["dilatation"],

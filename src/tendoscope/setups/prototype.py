@@ -47,6 +47,15 @@ pulling the tendon lifts the tip against it."""
 IDENTIFIED_ROBOT_NAME = "prototype-identified"
 """Name of the robot in the shipped ``prototype-identified.toml``."""
 
+EXAMPLE_PLANTS = ("elastica", "gvs")
+"""Plants of ``tendoscope example generate``: the independent PyElastica rod (default) or
+tendoscope's own GVS model at :data:`PLANT_BASIS`."""
+
+EXAMPLE_PULL_RANGE_N = {"elastica": (0.0, 7.0), "gvs": (0.2, 2.5)}
+"""Tension range [N] of the example's random pulls per plant: the prototype's full pulling
+range 0-7 N on the independent plant; 0.2-2.5 N on the GVS plant (in that model a 2.5 N pull
+already bends the tip through about 170 deg)."""
+
 PLANT_BASIS = "ky=5,ex=2"
 """Strain basis of the plant that generates the example (9 DoF)."""
 
