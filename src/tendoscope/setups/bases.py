@@ -23,11 +23,12 @@ degree (the strain is smooth between the ends), with shear."""
 
 REFERENCE_BASIS_PLANAR_CONTINUOUS = "compliance:ky=6,ex=3,sz=2"
 
-DEFAULT_OBSERVER_BASIS_ONE = "compliance:ky=4,ex=1"
+DEFAULT_OBSERVER_BASIS_ONE = "compliance:ky=5,ex=1"
 """Default observer basis for one tendon (``tendoscope estimate`` without ``--basis``): the
-fewest DoF (7) of the robot-independent families within 3 mm of the converged reference at
-0-7 N with gravity on the prototype (docs/bases.md). A fitted basis
-(``tendoscope basis fit --dof 3``) reaches that with 3 DoF for one given robot."""
+fewest DoF (8) of the robot-independent families within 3 mm of the converged reference at
+0-7 N with gravity on the prototype (docs/bases.md); 4.9 mm mean tip error on the plant
+recording. A fitted basis (``tendoscope basis fit --dof 3``) is within 3 mm with 3 DoF for
+the robot it was fitted to."""
 
 DEFAULT_OBSERVER_BASIS_MULTI = "compliance:ky=2,kz=2,ex=0"
 """Default observer basis for two or more tendons: the fewest DoF (7) within 3 mm on
