@@ -223,22 +223,23 @@ def internal_forces(law, x, v, Q, omega, volume, lengths, tangents, radius, rest
 
 
 @njit(cache=True)
-def kinematic_half(h, x, Q, v, omega, Q0):
-    """Half kinematic step of position Verlet with the base clamp (node 0 at the origin,
-    element 0 frame ``Q0``)."""
+def kinematic_half(h, x, Q, v, omega, Q0, xfix):
+    """Half kinematic step of position Verlet with the base clamp: nodes 0 and 1 at
+    ``xfix`` (the ghost element inside the base and the origin), element 0 frame ``Q0``."""
     for i in range(3):
         for k in range(x.shape[1]):
             x[i, k] += h * v[i, k]
     R = _get_rotation_matrix(h, omega)
     Q[:] = _batch_matmul(R, Q)
     for i in range(3):
-        x[i, 0] = 0.0
+        x[i, 0] = xfix[i, 0]
+        x[i, 1] = xfix[i, 1]
         for j in range(3):
             Q[i, j, 0] = Q0[i, j]
 
 
 @njit(cache=True)
-def advance(nsteps, dt, T0, T1, law, vdamp, x, Q, v, omega, Q0, mass, J, Jinv, volume, lengths,
+def advance(nsteps, dt, T0, T1, law, vdamp, x, Q, v, omega, Q0, xfix, mass, J, Jinv, volume, lengths,
             tangents, radius, rest_lengths, rest_vor, dil, vdil, dil_rate, sigma, rest_sigma, S,
             kappa, rest_kappa, B, Dsig, Dkap, sig_prev, kap_prev, started, Fext, Mnode,
             t_start, t_nodes, t_d, t_p0, t_mu, frames, P, Fint, Tint, F, C, lengths_out):
@@ -254,7 +255,7 @@ def advance(nsteps, dt, T0, T1, law, vdamp, x, Q, v, omega, Q0, mass, J, Jinv, v
     fac = math.exp(-vdamp * dt)
     for step in range(nsteps):
         s = (step + 0.5) / nsteps
-        kinematic_half(0.5 * dt, x, Q, v, omega, Q0)
+        kinematic_half(0.5 * dt, x, Q, v, omega, Q0, xfix)
         inv_dt = 1.0 / dt if started[0] else 0.0
         started[0] = True
         internal_forces(law, x, v, Q, omega, volume, lengths, tangents, radius, rest_lengths,
@@ -290,8 +291,9 @@ def advance(nsteps, dt, T0, T1, law, vdamp, x, Q, v, omega, Q0, mass, J, Jinv, v
                 omega[i, k] = fac * (omega[i, k] + dt * sc * acc)
         for i in range(3):
             v[i, 0] = 0.0
+            v[i, 1] = 0.0
             omega[i, 0] = 0.0
-        kinematic_half(0.5 * dt, x, Q, v, omega, Q0)
+        kinematic_half(0.5 * dt, x, Q, v, omega, Q0, xfix)
     # tendon lengths at the final configuration
     for i in range(nt):
         a, b = t_start[i], t_start[i + 1]

@@ -150,23 +150,31 @@ class ElasticaPlant:
                                      "a continuous tendon starting at the base (X_start = 0) in the plant")
                 breaks.append(b)
         Xn = _interval_grid(L, breaks, h)
+        # the clamp: a fixed ghost element [-h0, 0] inside the base (both its nodes and its
+        # frame fixed), so that the first Voronoi node -- where the base moment acts -- is
+        # at X = 0 (PyElastica's usual clamp, fixing node 0 and element 0 of the rod itself,
+        # makes the first half element rigid: an O(h) error, 7 % of a tip deflection at 20
+        # elements)
+        h0 = Xn[1] - Xn[0]
+        Xn = np.concatenate([[-h0], Xn])
         self.robot = robot
         self.law = law
-        self.X = Xn                                   # node arc lengths [m]
+        self.X = Xn          # node arc lengths [m]; node 0 is the ghost at -h0, node 1 at X = 0
         self.n = n = len(Xn) - 1
         self.gravity = g
-        ra = np.asarray(rod.r(Xn[:-1]), dtype=float)
-        rb = np.asarray(rod.r(Xn[1:]), dtype=float)
+        Xc = np.maximum(Xn, 0.0)
+        ra = np.asarray(rod.r(Xc[:-1]), dtype=float)
+        rb = np.asarray(rod.r(Xc[1:]), dtype=float)
         A_el = np.pi * (ra * ra + ra * rb + rb * rb) / 3.0      # exact mean area of a taper
         r_el = np.sqrt(A_el / np.pi)
         pos = np.zeros((3, n + 1))
         pos[0] = Xn
         prod = CosseratRod.straight_rod(
-            n, np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), L, r_el,
+            n, np.array([-h0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), L + h0, r_el,
             rod.rho, youngs_modulus=rod.E, shear_modulus=rod.G, position=pos)
         self._pe = prod
         # stiffness and damping as tendoscope's cross-section law
-        Xm = 0.5 * (Xn[:-1] + Xn[1:])
+        Xm = np.maximum(0.5 * (Xn[:-1] + Xn[1:]), 0.0)
         rm = np.asarray(rod.r(Xm), dtype=float)
         Am = np.pi * rm**2
         rv = np.asarray(rod.r(Xn[1:-1]), dtype=float)
@@ -175,13 +183,20 @@ class ElasticaPlant:
         S[0, 0], S[1, 1], S[2, 2] = rod.G * Am, rod.G * Am, rod.E * Am
         B = np.zeros((3, 3, n - 1))
         B[0, 0], B[1, 1], B[2, 2] = rod.E * Iv, rod.E * Iv, rod.G * 2 * Iv
+        # the first Voronoi node (X = 0, between the ghost element and element 1) bends only
+        # over its half outside the base, [0, h/2]: its stiffness per rest Voronoi length
+        # doubles, so that the clamp is at X = 0 to O(h^2)
+        B[:, :, 0] *= 2.0
         self.S, self.B = S, B
         self.Dsig = rod.eta * np.stack([SHEAR_DAMPING * Am, SHEAR_DAMPING * Am, 3 * Am])
         self.Dkap = rod.eta * np.stack([3 * Iv, 3 * Iv, 2 * Iv])
+        self.Dkap[:, 0] *= 2.0
         self.mass = np.array(prod.mass, dtype=float)
         self.J = np.array(prod.mass_second_moment_of_inertia, dtype=float)
         self.Jinv = np.array(prod.inv_mass_second_moment_of_inertia, dtype=float)
         self.Q0 = np.array(prod.director_collection[:, :, 0], dtype=float)
+        self.xfix = np.zeros((3, 2))
+        self.xfix[0, 0] = -h0
         # constant nodal loads
         self.Fext = self.mass[None, :] * g[:, None]
         self.Mnode = np.zeros((3, n + 1))
@@ -199,7 +214,7 @@ class ElasticaPlant:
                 mu = t.mu
             else:
                 a, b = t.span(L)
-                idx = [k for k in range(1, n + 1) if Xn[k] <= b * (1 + 1e-12)]
+                idx = [k for k in range(2, n + 1) if Xn[k] <= b * (1 + 1e-12)]
                 y, z, _, _ = t.offset(Xn[idx], rod)
                 d = list(zip(np.atleast_1d(y), np.atleast_1d(z), strict=True))
                 y0, z0, _, _ = t.offset(np.array([0.0]), rod)
@@ -270,8 +285,9 @@ class ElasticaPlant:
     # ------------------------------------------------------------------ outputs
 
     def positions(self) -> np.ndarray:
-        """Centre-line node positions (n+1, 3) [m], spatial frame, base to tip."""
-        return self.x.T.copy()
+        """Centre-line node positions [m], spatial frame, from the base (X = 0, row 0) to the
+        tip, at the arc lengths ``X[1:]`` (without the ghost node)."""
+        return self.x[:, 1:].T.copy()
 
     def tip(self) -> np.ndarray:
         """Tip position [m], spatial frame."""
@@ -351,7 +367,7 @@ class ElasticaPlant:
         # equilibrium and would limit the time step)
         Dsig, Dkap = (0 * self.Dsig, 0 * self.Dkap) if vdamp > 0 else (self.Dsig, self.Dkap)
         K.advance(nsteps, self.dt, T0, T1, K.LAW_NATIVE if self.law == "native" else K.LAW_LINEAR,
-                  float(vdamp), self.x, self.Q, self.v, self.omega, self.Q0, self.mass, self.J,
+                  float(vdamp), self.x, self.Q, self.v, self.omega, self.Q0, self.xfix, self.mass, self.J,
                   self.Jinv, w["volume"], w["lengths"], w["tangents"], w["radius"],
                   w["rest_lengths"], w["rest_voronoi_lengths"], w["dilatation"],
                   w["voronoi_dilatation"], w["dilatation_rate"], w["sigma"], w["rest_sigma"],
@@ -395,7 +411,7 @@ class ElasticaPlant:
         """Velocity damping [1/s] for :meth:`relax`: twice the first bending frequency of a
         uniform cantilever with the rod's mean section (order of magnitude is enough)."""
         rod = self.robot.rod
-        r = float(np.mean(rod.r(self.X)))
+        r = float(np.mean(rod.r(self.X[1:])))
         EI = rod.E * np.pi * r**4 / 4
         rhoA = rod.rho * np.pi * r**2
         w1 = 1.875**2 * math.sqrt(EI / (rhoA * rod.L**4))
@@ -412,7 +428,7 @@ def stable_dt(plant: ElasticaPlant, damped: bool = True) -> float:
     ``4 * 3 eta A / (rho A h^2)``)."""
     rod = plant.robot.rod
     h = float(np.min(np.diff(plant.X)))
-    r_min = float(np.min(rod.r(plant.X)))
+    r_min = float(np.min(rod.r(plant.X[1:])))
     dt = min(h / math.sqrt(rod.E / rod.rho), r_min * math.sqrt(rod.rho / rod.G))
     if damped and rod.eta > 0:
         dt = min(dt, rod.rho * h * h / (12.0 * rod.eta))
