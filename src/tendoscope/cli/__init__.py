@@ -38,7 +38,7 @@ import argparse
 import sys
 
 from tendoscope import __version__
-from tendoscope.cli import bench, experiment, sim, statics
+from tendoscope.cli import bench, experiment, plant, sim, statics
 from tendoscope.cli.common import (  # noqa: F401  (the helpers named in the docstring)
     FRAMES_HELP,
     PROG,
@@ -66,6 +66,7 @@ COMMANDS: list[Command] = [
     Command("estimate", experiment.register_estimate, experiment.run_estimate),
     Command("identify", experiment.register_identify, experiment.run_identify),
     Command("example", experiment.register_example, experiment.run_example),
+    Command("plant", plant.register, plant.run),
 ]
 """The subcommands, in ``--help`` order; see the module docstring to add one."""
 
