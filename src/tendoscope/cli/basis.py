@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from tendoscope.cli.common import FRAMES_HELP
+from tendoscope.cli.experiment import _add_progress
 
 _FIT_DESC = """\
 Fit a strain basis of N modes to a robot: statics of a converged reference model (one
@@ -40,10 +41,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     f.add_argument("--out", required=True, metavar="FILE.json", help="basis file to write")
     f.add_argument("--json", action="store_true",
                    help="print one JSON object: out, dof, energy_fraction, reference_basis, snapshots")
-    g = f.add_mutually_exclusive_group()
-    g.add_argument("--progress", dest="progress", action="store_true", default=None,
-                   help="show a progress bar on stderr (default: only when stderr is a terminal)")
-    g.add_argument("--no-progress", dest="progress", action="store_false", help="never show a progress bar")
+    _add_progress(f)
     return p
 
 

@@ -111,6 +111,15 @@ def compliance_profiles(rod, X) -> np.ndarray:
     return raw(X) / mean
 
 
+def section_quadrature(breaks, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre points [m] and weights [m], ``n`` per section between consecutive
+    ``breaks`` [m] (so no quadrature interval straddles a section joint)."""
+    xg, wg = np.polynomial.legendre.leggauss(int(n))
+    b = np.asarray(breaks, dtype=float)
+    a, h = b[:-1, None], np.diff(b)[:, None]
+    return (a + 0.5 * h * (xg + 1.0)).ravel(), (0.5 * h * wg).ravel()
+
+
 @dataclass(frozen=True)
 class StrainBasis:
     """A polynomial strain basis with an independent degree per strain mode.
@@ -273,10 +282,7 @@ class StrainBasis:
 
     def quadrature(self, L: float, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Gauss-Legendre points [m] and weights [m], ``n`` per section."""
-        xg, wg = np.polynomial.legendre.leggauss(int(n))
-        b = self.breaks(L)
-        a, h = b[:-1, None], np.diff(b)[:, None]
-        return (a + 0.5 * h * (xg + 1.0)).ravel(), (0.5 * h * wg).ravel()
+        return section_quadrature(self.breaks(L), n)
 
     # ------------------------------------------------------------------ description
 

@@ -155,10 +155,9 @@ class FittedBasis:
         return self.breaks_m.copy()
 
     def quadrature(self, L: float, n: int):
-        xg, wg = np.polynomial.legendre.leggauss(int(n))
-        b = self.breaks_m
-        a, h = b[:-1, None], np.diff(b)[:, None]
-        return (a + 0.5 * h * (xg + 1.0)).ravel(), (0.5 * h * wg).ravel()
+        from tendoscope.model.basis import section_quadrature
+
+        return section_quadrature(self.breaks_m, n)
 
     def labels(self) -> list[str]:
         return [f"pod{k + 1}" for k in range(self.ndof)]
