@@ -156,6 +156,9 @@ def test_sections_quadrature_and_jumps():
         th += k * h
     tip = m.tip(q)[0]
     np.testing.assert_allclose(tip, [x, 0.0, z], atol=1e-12)
+    Xs, rs = m.shape(q, n_stations=8)      # stations that do not fall on the joints
+    np.testing.assert_allclose(rs[-1], [x, 0.0, z], atol=1e-12)
+    assert len(Xs) == 8 and abs(Xs[-1] - L) < 1e-15
 
 
 @pytest.fixture(scope="module")

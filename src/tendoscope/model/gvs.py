@@ -290,7 +290,7 @@ class GVSModel:
         self._r = np.zeros((N, 3))
         self._J = np.zeros((N, 6, self.n))
         self._Jd = np.zeros((N, 6, self.n))
-        self._shape_grids: dict[int, _Grid] = {}
+        self._shape_grids: dict[int, tuple] = {}
         self._ones_e = np.ones(self.n_e)
         nc = len(self._cont)
         self._buf = (np.empty((self.n, self.n)), np.empty((self.n, self.n)), np.empty(self.n),
@@ -346,14 +346,17 @@ class GVSModel:
         """Centre line at ``n_stations`` uniform arc lengths: ``(X (n,), r (n, 3))`` [m]."""
         q = self._check_q(q)
         g = self._shape_grids.get(n_stations)
-        if g is None:
-            g = _make_grid(np.linspace(0.0, self.L, n_stations), self.basis, self.L)
+        if g is None:  # stations plus the basis's section joints (no step across a jump)
+            Xs = np.linspace(0.0, self.L, n_stations)
+            Xg = np.union1d(Xs, self.basis.breaks(self.L))
+            g = (_make_grid(Xg, self.basis, self.L), np.searchsorted(Xg, Xs), Xs)
             self._shape_grids[n_stations] = g
-        R = np.zeros((n_stations, 3, 3))
-        r = np.zeros((n_stations, 3))
+        g, idx, Xs = g
+        R = np.zeros((len(g.X), 3, 3))
+        r = np.zeros((len(g.X), 3))
         kern.kinematics(q, np.zeros(self.n), g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, R, r,
                         self._J[:0], self._Jd[:0], False, False)
-        return g.X.copy(), r
+        return Xs.copy(), r[idx]
 
     def strain(self, q, X):
         """Strain twist ``xi(X) = Phi(X) q + xi_star`` (len(X), 6) [1/m, -]."""
