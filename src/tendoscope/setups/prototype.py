@@ -63,9 +63,9 @@ PAPER_OBSERVER_BASIS = "ky=1,ex=0"
 """The paper's experimental observer basis (linear curvature + constant elongation, 3 DoF)."""
 
 OBSERVER_BASIS = "ky=3,ex=0"
-"""Our default observer basis for the prototype (cubic curvature + constant elongation,
-5 DoF): about 5x smaller tip error than the paper's 3 DoF on the example, still ~20x
-faster than real time."""
+"""The observer basis used before issue 8 (cubic curvature + constant elongation, 5 DoF),
+kept for reference; ``tendoscope estimate`` now defaults to
+:func:`tendoscope.setups.bases.default_observer_basis` (docs/bases.md)."""
 
 IDENTIFY_BASIS = "ky=5,ex=1"
 """Default model basis of the static identification fits (E, rho, mu; 7 DoF). Statics are
