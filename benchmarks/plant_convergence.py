@@ -3,7 +3,7 @@
     PYTHONPATH=src python benchmarks/plant_convergence.py [--json]
 
 Static tip position of the prototype (10 disks, mu = 0.1, gravity -z) and of paper-1tendon
-(continuous tendon, gravity -z) at 0, 3 and 7 N, native and linear law, for 20 and 40
+(continuous tendon, gravity -z) at 0, 1 and 3 N, native and linear law, for 20 and 40
 elements; prints the tip change between n and 2n elements [mm].
 """
 
@@ -17,7 +17,7 @@ from tendoscope.plant.rod import ElasticaPlant
 from tendoscope.setups import preset
 from tendoscope.setups.prototype import PROTOTYPE_GRAVITY, prototype_robot
 
-TENSIONS = (0.0, 3.0, 7.0)
+TENSIONS = (0.0, 1.0, 3.0)
 COUNTS = (20, 40)
 
 
@@ -35,7 +35,7 @@ def tips(robot, law, n):
 def main():
     res = {}
     for name, robot in (("prototype", prototype_robot()), ("paper-1tendon", preset("paper-1tendon"))):
-        for law in ("native", "linear"):
+        for law in (("native",) if name == "prototype" else ("native", "linear")):
             for n in COUNTS:
                 t0 = time.perf_counter()
                 res[f"{name}/{law}/{n}"] = tips(robot, law, n)

@@ -156,3 +156,15 @@ def test_shipped_plant_recordings(name):
     err = rec.tip[ok] - tip[: len(rec.tip)][ok]
     assert 0.2e-3 < np.std(err) < 0.4e-3
     assert np.all(np.isfinite(rec.y_a))
+
+
+def test_plant_record_cli_errors(capsys):
+    from tendoscope.cli import main
+
+    assert main(["plant", "record", "--robot", "paper-1tendon", "--duration", "-1",
+                 "--out", "x.csv"]) == 2
+    assert "duration" in capsys.readouterr().err
+    assert main(["plant", "record", "--robot", "paper-1tendon", "--duration", "1",
+                 "--out", "/nonexistent-dir/x.csv"]) == 2
+    assert main(["plant", "record", "--robot", "paper-1tendon", "--duration", "1",
+                 "--out", "x.txt"]) == 2

@@ -231,6 +231,14 @@ class ElasticaPlant:
         self.t_start = np.array(start, dtype=np.int64)
         self.t_p0 = np.array(p0s, dtype=float).reshape(nt, 3)
         self.t_mu = np.array(mus, dtype=float)
+        # smallest (hole-node mass) x (adjacent chord length) [kg m], for the string limit
+        self._string_mc = math.inf
+        for i in range(nt):
+            ks = self.t_nodes[self.t_start[i]:self.t_start[i + 1]]
+            Xk = np.concatenate([[0.0], self.X[ks]])
+            c = np.diff(Xk)
+            cmin = np.minimum(c, np.concatenate([c[1:], [np.inf]]))
+            self._string_mc = min(self._string_mc, float(np.min(self.mass[ks] * cmin)))
         self._frames = np.zeros((3, 3, max(1, len(nodes))))
         self._P = np.zeros((len(nodes) + nt, 3))
         self._Fint = np.zeros((3, n + 1))
@@ -352,21 +360,30 @@ class ElasticaPlant:
             raise InputError("tension", T.tolist(), "finite tensions T >= 0 [N]")
         return T
 
-    def advance(self, duration: float, T0, T1=None, vdamp: float = 0.0):
+    def advance(self, duration: float, T0, T1=None, vdamp: float = 0.0, kv: bool = True):
         """Integrate ``duration`` [s] (rounded to whole time steps) with the tensions going
         linearly from ``T0`` to ``T1`` (default ``T0``) [N]. ``vdamp`` [1/s]: extra velocity
-        damping (only to relax to equilibrium). Raises :class:`TendoscopeError` if the
+        damping (only to relax to equilibrium); ``kv=False`` switches the Kelvin-Voigt damping
+        off (relaxation only). Raises :class:`TendoscopeError` if the
         state becomes non-finite."""
         from tendoscope.plant import _kernels as K
 
         T0 = self._tensions(T0)
         T1 = T0 if T1 is None else self._tensions(T1)
-        nsteps = max(1, int(round(duration / self.dt)))
+        dt = self.dt
+        Tmax = float(max(np.max(T0, initial=0.0), np.max(T1, initial=0.0)))
+        if Tmax > 0:
+            # a tendon under tension T is a string of lateral stiffness T / chord on the
+            # light hole nodes: explicit limit 2 sqrt(m c / T)
+            dt = min(dt, DT_SAFETY * 2.0 * math.sqrt(self._string_mc / Tmax))
+        if dt < self.dt:
+            nsteps = max(1, int(math.ceil(duration / dt - 1e-9)))
+            dt = duration / nsteps
+        else:
+            nsteps = max(1, int(round(duration / dt)))
         w = self._work
-        # relaxation to equilibrium: no strain-rate damping (it does not change the
-        # equilibrium and would limit the time step)
-        Dsig, Dkap = (0 * self.Dsig, 0 * self.Dkap) if vdamp > 0 else (self.Dsig, self.Dkap)
-        K.advance(nsteps, self.dt, T0, T1, K.LAW_NATIVE if self.law == "native" else K.LAW_LINEAR,
+        Dsig, Dkap = (self.Dsig, self.Dkap) if kv else (0 * self.Dsig, 0 * self.Dkap)
+        K.advance(nsteps, dt, T0, T1, K.LAW_NATIVE if self.law == "native" else K.LAW_LINEAR,
                   float(vdamp), self.x, self.Q, self.v, self.omega, self.Q0, self.xfix, self.mass, self.J,
                   self.Jinv, w["volume"], w["lengths"], w["tangents"], w["radius"],
                   w["rest_lengths"], w["rest_voronoi_lengths"], w["dilatation"],
@@ -375,7 +392,7 @@ class ElasticaPlant:
                   self._sig_prev, self._kap_prev, self._started, self.Fext, self.Mnode,
                   self.t_start, self.t_nodes, self.t_d, self.t_p0, self.t_mu, self._frames,
                   self._P, self._Fint, self._Tint, self._F, self._C, self._len)
-        self.t += nsteps * self.dt
+        self.t += nsteps * dt
         if not (np.all(np.isfinite(self.x)) and np.all(np.isfinite(self.v))):
             raise TendoscopeError(f"plant: the state became non-finite at t = {self.t:.6g} s "
                                   f"(dt = {self.dt:.3g} s too large?)")
@@ -383,28 +400,36 @@ class ElasticaPlant:
 
     def relax(self, T, max_time: float = 20.0, check: float = 0.02, tol: float = STATIC_TOL,
               vdamp: float | None = None) -> float:
-        """Bring the rod to static equilibrium under tensions ``T`` [N] (dynamic relaxation
-        with an added velocity damping ``vdamp`` [1/s], default about twice the first
-        bending frequency; the equilibrium does not depend on it). Returns the relaxation
-        time used [s]; raises :class:`TendoscopeError` if not settled within ``max_time``."""
+        """Bring the rod to static equilibrium under tensions ``T`` [N] by dynamic relaxation
+        with an added velocity damping ``vdamp`` [1/s] (default about twice the first bending
+        frequency; the equilibrium does not depend on it): first without the Kelvin-Voigt
+        damping (larger time step); if that does not settle (the capstan forces are not
+        conservative and can keep the undamped high-frequency modes ringing at large
+        tension), again from there with it. Settled: the largest nodal speed below ``tol``
+        [m/s]. Returns the relaxation time used [s]; raises :class:`TendoscopeError` if not
+        settled within ``max_time`` per attempt."""
         vd = self.relaxation_damping() if vdamp is None else vdamp
-        t = 0.0
-        prev = self.tip()
-        dt, self.dt = self.dt, stable_dt(self, damped=False)
-        try:
-            while t < max_time:
-                self.advance(check, T, vdamp=vd)
-                t += check
-                tip = self.tip()
-                moved = float(np.linalg.norm(tip - prev))
-                prev = tip
-                if float(np.max(np.abs(self.v))) < tol and moved < tol * check:
-                    self.v[:] = 0.0
-                    self.omega[:] = 0.0
-                    self._started[0] = False
-                    return t
-        finally:
-            self.dt = dt
+        used = 0.0
+        start = self.state()
+        for kv in (False, True):
+            t = 0.0
+            dt = self.dt
+            if not kv:
+                self.dt = stable_dt(self, damped=False)
+            try:
+                while t < max_time:
+                    self.advance(check, T, vdamp=vd, kv=kv)
+                    t += check
+                    if float(np.max(np.abs(self.v))) < tol:
+                        self.v[:] = 0.0
+                        self.omega[:] = 0.0
+                        self._started[0] = False
+                        return used + t
+            except TendoscopeError:
+                self.set_state(start)
+            finally:
+                self.dt = dt
+            used += t
         raise TendoscopeError(f"plant: no static equilibrium within {max_time:g} s of relaxation")
 
     def relaxation_damping(self) -> float:
@@ -419,7 +444,9 @@ class ElasticaPlant:
 
 
 def stable_dt(plant: ElasticaPlant, damped: bool = True) -> float:
-    """Time step [s] of the explicit position-Verlet scheme: :data:`DT_SAFETY` times the
+    """Time step [s] of the explicit position-Verlet scheme (:meth:`ElasticaPlant.advance`
+    also keeps below the tendon string limit ``2 sqrt(m c / T)`` of a hole node of mass ``m``
+    between chords of length ``c``): :data:`DT_SAFETY` times the
     smallest of the elastic wave limit ``h / c`` (``c = sqrt(E / rho)``), the limit
     ``r_min sqrt(rho / G)`` of the shear-rotation mode of an element (shear stiffness
     ``G A`` on the rotary inertia ``rho I h``) and, when
