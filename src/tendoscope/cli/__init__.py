@@ -42,7 +42,7 @@ import sys
 import warnings
 
 from tendoscope import __version__
-from tendoscope.cli import bench, convert, experiment, live, sim, statics, sweep, view
+from tendoscope.cli import basis, bench, convert, experiment, live, plant, sim, statics, sweep, view
 from tendoscope.cli.common import (  # noqa: F401  (the helpers named in the docstring)
     FRAMES_HELP,
     PROG,
@@ -76,6 +76,8 @@ COMMANDS: list[Command] = [
     Command("view", view.register, view.run),
     Command("convert", convert.register, convert.run),
     Command("sweep", sweep.register, sweep.run),
+    Command("plant", plant.register, plant.run),
+    Command("basis", basis.register, basis.run),
 ]
 """The subcommands, in ``--help`` order; see the module docstring to add one."""
 

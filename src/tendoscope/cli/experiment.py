@@ -84,7 +84,7 @@ prototype would be.
 
 
 def register_estimate(subparsers) -> argparse.ArgumentParser:
-    from tendoscope.setups.prototype import OBSERVER_BASIS
+    from tendoscope.setups.bases import DEFAULT_OBSERVER_BASIS_MULTI, DEFAULT_OBSERVER_BASIS_ONE
 
     p = subparsers.add_parser("estimate", help="estimate shape and velocity from a recording",
                               description=_EST_DESC, epilog=_UNITS,
@@ -95,9 +95,10 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
                    help="robot preset or .toml file (default: for RUN 'example' the identified "
                         "robot shipped with it, data/prototype-identified.toml; otherwise the "
                         "prototype preset; '--robot prototype' gives the true example parameters)")
-    p.add_argument("--basis", default=OBSERVER_BASIS, metavar="SPEC",
-                   help=f"observer strain basis (default: {OBSERVER_BASIS}; the paper's experiment "
-                        "used ky=1,ex=0)")
+    p.add_argument("--basis", default=None, metavar="SPEC|FILE",
+                   help=f"observer strain basis or fitted basis file (default: {DEFAULT_OBSERVER_BASIS_ONE} "
+                        f"for one tendon, {DEFAULT_OBSERVER_BASIS_MULTI} for more, chosen in docs/bases.md; "
+                        "the paper's experiment used ky=1,ex=0)")
     p.add_argument("--gravity", metavar="GX,GY,GZ",
                    help="gravity [m/s^2], base frame (default: the recording's '# gravity:' "
                         "comment, else 0,0,-9.81)")
@@ -254,6 +255,10 @@ def run_estimate(args) -> int:
     # before the long run, not after it; never over an input file
     check_outputs(args, ("out", "plot"), {"RUN": path, "robot": robot_src})
     robot = resolve_robot(robot_src)
+    if args.basis is None:
+        from tendoscope.setups.bases import default_observer_basis
+
+        args.basis = default_observer_basis(robot)
     basis = _basis("basis", args.basis)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RecordingWarning)  # reported in the output instead
@@ -431,11 +436,13 @@ def run_identify(args) -> int:
 
 _EX_DESC = """\
 The synthetic prototype example (tendoscope.experiment.synthetic): 'generate OUT_DIR' simulates a
-35 s random-pull recording with a 9-DoF plant (basis ky=5,ex=2, disk friction) and realistic
-sensors (4096-count encoder on a 6 mm pulley, 0.01 N load-cell noise, 90 Hz motion capture
+35 s random-pull recording (0-7 N) with an independent plant (--plant elastica, the default: a
+PyElastica discrete Cosserat rod, tendoscope.plant, needs tendoscope[plant]; or --plant gvs:
+tendoscope's own 9-DoF model, basis ky=5,ex=2, pulls 0.2-2.5 N) and realistic sensors (4096-count encoder on a 6 mm pulley, 0.01 N load-cell noise, 90 Hz motion capture
 with 0.3 mm noise; markers at L/2, 3L/4, L), plus matching identification data and the
 robot identified from it (prototype-identified.toml, as `tendoscope identify example`;
-`tendoscope estimate example` uses it). Seeded and deterministic; takes about a minute.
+`tendoscope estimate example` uses it). Seeded and deterministic; takes about 10 minutes
+with the elastica plant (about a minute with gvs).
 OUT_DIR is created if missing. 'list' prints the shipped files.
 """
 
@@ -450,6 +457,9 @@ def register_example(subparsers) -> argparse.ArgumentParser:
     g.add_argument("--seed", default="0", metavar="N", help="random seed (default 0)")
     g.add_argument("--duration", default="35", metavar="S", help="recording length [s] (default 35)")
     add_force_argument(g)
+    g.add_argument("--plant", default="elastica", choices=("elastica", "gvs"),
+                   help="plant that generates the data (default elastica: the independent "
+                        "PyElastica rod; gvs: tendoscope's own model)")
     _add_progress(g)
     sub.add_parser("list", help="print the shipped example files")
     return p
@@ -472,7 +482,8 @@ def run_example(args) -> int:
         raise InputError("duration", duration, "a recording length > 0 [s]")
     bar = _progress(args, "generate")
     try:
-        paths = generate_example(args.out_dir, seed=seed, duration=duration, progress=bar)
+        paths = generate_example(args.out_dir, seed=seed, duration=duration, progress=bar,
+                                 plant=args.plant)
     finally:
         if bar:
             bar.close()

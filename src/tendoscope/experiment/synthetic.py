@@ -75,6 +75,8 @@ from tendoscope.experiment.recording import Recording, atomic_write_text, save_r
 from tendoscope.model.gvs import GVSModel, Loads, PointLoad
 from tendoscope.model.robot import Robot
 from tendoscope.setups.prototype import (  # noqa: F401  (re-exported)
+    EXAMPLE_PLANTS,
+    EXAMPLE_PULL_RANGE_N,
     FREE_RESPONSE_S,
     IDENTIFIED_ROBOT_NAME,
     IDENTIFY_BASIS,
@@ -103,71 +105,7 @@ EXAMPLE_FILES = {
 
 
 
-def _quantise(v, step: float):
-    """``v`` rounded to multiples of ``step`` (unchanged when ``step`` is 0)."""
-    v = np.asarray(v, dtype=float)
-    return np.round(v / step) * step if step > 0 else v.copy()
-
-
-@dataclass(frozen=True)
-class Sensors:
-    """Sensor model of the prototype (defaults: the paper's hardware, our resolutions)."""
-
-    actuator_rate: float = 100.0      # Hz
-    mocap_rate: float = 90.0          # Hz (OptiTrack Prime X 22)
-    pulley_radius: float = 0.006      # m
-    encoder_counts: int = 4096        # counts per revolution
-    force_range: float = 20.0         # N (load cell B313-20N)
-    force_accuracy: float = 0.0005    # fraction of full scale (0.05 % F.S.) = noise std
-    force_step: float = 0.001         # N, written resolution
-    mocap_noise: float = 0.3e-3       # m, std per coordinate
-    mocap_step: float = 1e-5          # m, written resolution
-    static_hold: float = 1.0          # s of mocap averaged per static test reading
-
-    @property
-    def encoder_resolution(self) -> float:
-        """Tendon length per encoder count [m]."""
-        return 2.0 * math.pi * self.pulley_radius / self.encoder_counts
-
-    @property
-    def force_noise(self) -> float:
-        """Load-cell noise std [N]."""
-        return self.force_range * self.force_accuracy
-
-    def length(self, y):
-        """Encoder reading of the tendon length change ``y`` [m] (quantised, noise-free;
-        exact when the resolution is 0)."""
-        return _quantise(y, self.encoder_resolution)
-
-    def force(self, u, rng):
-        """Load-cell reading of the actuator force ``u`` [N] (noise, rounding)."""
-        u = np.asarray(u, dtype=float)
-        v = u + rng.normal(0.0, self.force_noise, size=u.shape)
-        return _quantise(v, self.force_step)
-
-    def position(self, p, rng, averaged: int = 1):
-        """Motion-capture reading of positions ``p`` [m] (noise, rounding); ``averaged``
-        samples averaged per reading (noise std divided by its square root)."""
-        p = np.asarray(p, dtype=float)
-        v = p + rng.normal(0.0, self.mocap_noise / math.sqrt(averaged), size=p.shape)
-        return _quantise(v, self.mocap_step)
-
-    @classmethod
-    def from_noise(cls, encoder_step: float, force_sigma: float, mocap_sigma: float,
-                   **kw) -> Sensors:
-        """Sensors with the given encoder step [m] (0: exact lengths), load-cell noise std
-        [N] and motion-capture noise std [m] per coordinate; other fields as ``kw`` or the
-        defaults. The encoder keeps :attr:`encoder_counts` and gets the pulley radius that
-        gives ``encoder_step``; the load cell keeps :attr:`force_range`."""
-        counts = kw.pop("encoder_counts", cls.encoder_counts)
-        rng_ = kw.pop("force_range", cls.force_range)
-        return cls(pulley_radius=encoder_step * counts / (2.0 * math.pi), encoder_counts=counts,
-                   force_range=rng_, force_accuracy=force_sigma / rng_, mocap_noise=mocap_sigma, **kw)
-
-    @property
-    def static_samples(self) -> int:
-        """Mocap samples averaged per static-test reading."""
-        return max(1, int(round(self.static_hold * self.mocap_rate)))
+from tendoscope.experiment.sensors import Sensors, _quantise  # noqa: E402,F401  (re-exported)
 
 
 @dataclass(frozen=True)
@@ -394,9 +332,12 @@ def identify_example(paths, robot: Robot | None = None, progress=None):
 
 def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=None,
                      robot: Robot | None = None, sensors: Sensors | None = None,
-                     basis: str = PLANT_BASIS) -> dict[str, str]:
+                     basis: str = PLANT_BASIS, plant: str = "elastica") -> dict[str, str]:
     """Generate the example data set (see the module docstring) into ``out_dir``, including
     the identified robot file (:func:`identify_example` on the generated files).
+
+    ``plant``: ``"elastica"`` (default) the independent PyElastica plant
+    (:mod:`tendoscope.plant`, native law), ``"gvs"`` tendoscope's GVS model at ``basis``.
 
     ``progress(fraction)`` is called during the (long) recording simulation. Returns the
     written paths by role (:data:`EXAMPLE_FILES`). Deterministic for a given ``seed``.
@@ -408,10 +349,13 @@ def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=No
     sensors = Sensors() if sensors is None else sensors
     if not (np.isfinite(duration) and duration > 0):
         raise InputError("duration", duration, "a recording length > 0 [s]")
+    if plant not in EXAMPLE_PLANTS:
+        raise InputError("plant", plant, "one of " + ", ".join(EXAMPLE_PLANTS))
     os.makedirs(out_dir, exist_ok=True)
     rng = np.random.default_rng(seed)
     rng_rec, rng_w, rng_t, rng_f = (np.random.default_rng(s) for s in rng.integers(0, 2**32, 4))
-    pull = RandomPull(seed=seed, duration=duration)
+    lo, hi = EXAMPLE_PULL_RANGE_N[plant]
+    pull = RandomPull(seed=seed, duration=duration, T_min=lo, T_max=hi)
     paths = {k: os.path.join(out_dir, v) for k, v in EXAMPLE_FILES.items()}
     mX = marker_arc_lengths(robot.rod.L)
     g = PROTOTYPE_GRAVITY
@@ -421,21 +365,34 @@ def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=No
             return None
         return lambda f: progress(a + (b - a) * f)
 
-    rec, _ = simulate_experiment(robot, pull, duration, sensors, rng_rec, basis, g,
-                                 progress=sub(0.0, 0.85))
+    if plant == "elastica":
+        from tendoscope.plant import record as pr
+
+        rec, _ = pr.record(robot, pull, duration, sensors, gravity=g, rng=rng_rec,
+                           marker_fractions=MARKER_FRACTIONS, progress=sub(0.0, 0.85))
+        tests, free = pr.static_tests, pr.free_response
+    else:
+        rec, _ = simulate_experiment(robot, pull, duration, sensors, rng_rec, basis, g,
+                                     progress=sub(0.0, 0.85))
+
+        def tests(robot, masses, tensions, sensors, rng, gravity):
+            return static_tests(robot, masses, tensions, sensors, rng, basis, gravity)
+
+        def free(robot, mass, duration, sensors, rng, gravity):
+            return free_response(robot, mass, duration, sensors, rng, basis, gravity)
     save_recording(paths["recording"], rec, t_decimals=5, y_decimals=7, force_decimals=3,
                    position_decimals=5)
     masses = WEIGHT_MASSES_KG
-    noisy, _ = static_tests(robot, masses, [0.0] * len(masses), sensors, rng_w, basis, g)
+    noisy, _ = tests(robot, masses, [0.0] * len(masses), sensors, rng_w, g)
     save_static_tests(paths["weights"], masses, [0.0] * len(masses), mX, noisy, gravity=g, decimals=6,
                       comment="static weight tests (unactuated), synthetic")
     tens = TENSION_TESTS_N
-    noisy, _ = static_tests(robot, [0.0] * len(tens), tens, sensors, rng_t, basis, g)
+    noisy, _ = tests(robot, [0.0] * len(tens), tens, sensors, rng_t, g)
     save_static_tests(paths["tensions"], [0.0] * len(tens), tens, mX, noisy, gravity=g, decimals=6,
                       comment="static tension tests (no weight), synthetic")
     if progress:
         progress(0.87)
-    t, tip, _ = free_response(robot, RELEASE_MASS_KG, FREE_RESPONSE_S, sensors, rng_f, basis, g)
+    t, tip, _ = free(robot, RELEASE_MASS_KG, FREE_RESPONSE_S, sensors, rng_f, g)
     save_free_response(paths["free"], t, tip, release_mass=RELEASE_MASS_KG, gravity=g,
                        comment="free response after releasing a tip weight, synthetic")
     rod = robot.rod
@@ -446,7 +403,8 @@ def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=No
         "disks": [{"X_m": list(t.X), "offsets_m": [list(o) for o in t.offsets],
                    "base_offset_m": list(t.base_offset)} for t in robot.tendons if hasattr(t, "offsets")],
         "gravity_m_s2": list(g),
-        "plant_basis": basis,
+        "plant": plant,
+        "plant_basis": basis if plant == "gvs" else None,
         "seed": seed,
         "duration_s": duration,
         "input": asdict(pull),

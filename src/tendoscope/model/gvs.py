@@ -153,8 +153,9 @@ def _make_grid(X, basis: StrainBasis, L: float) -> _Grid:
 
 
 def default_n_gauss(basis: StrainBasis) -> int:
-    """Default number of Gauss points on the rod: ``max(8, max_degree + 6)``."""
-    return max(8, basis.max_degree + 6)
+    """Default number of Gauss points per basis section (:meth:`StrainBasis.default_n_gauss`;
+    ``max(8, max_degree + 6)`` for plain polynomials)."""
+    return basis.default_n_gauss()
 
 
 # --------------------------------------------------------------------------- results
@@ -195,7 +196,8 @@ class GVSModel:
     loads : Loads, optional
         Gravity [m/s^2] and point wrenches; their points are inserted into the grid.
     n_gauss : int, optional
-        Gauss-Legendre points on ``[0, L]``; default :func:`default_n_gauss`.
+        Gauss-Legendre points per basis section (``[0, L]`` for a one-section basis);
+        default :func:`default_n_gauss`.
     extra_points : sequence of float
         More arc lengths [m] to insert as zero-weight nodes (e.g. marker positions).
     """
@@ -206,10 +208,14 @@ class GVSModel:
             raise InputError("robot", type(robot).__name__, "a tendoscope Robot (e.g. preset('paper-3tendon'))")
         if isinstance(basis, str):
             basis = StrainBasis.parse(basis)
-        if not isinstance(basis, StrainBasis):
-            raise InputError("basis", type(basis).__name__, "a StrainBasis or a spec such as 'ky=2'")
+        from tendoscope.model.fitted_basis import FittedBasis
+
+        if not isinstance(basis, StrainBasis | FittedBasis):
+            raise InputError("basis", type(basis).__name__,
+                             "a StrainBasis, a FittedBasis or a spec such as 'ky=2' or FILE.json")
         if loads is not None and not isinstance(loads, Loads):
             raise InputError("loads", type(loads).__name__, "a Loads (gravity, point loads) or None")
+        basis = basis.bind(robot)
         self.robot = robot
         self.basis = basis
         self.loads = loads if loads is not None else Loads()
@@ -223,8 +229,7 @@ class GVSModel:
             if p.X > L * (1 + 1e-12):
                 raise InputError("point_load.X", p.X, f"an arc length in [0, L = {L} m]")
         xg, wg = np.polynomial.legendre.leggauss(ng)
-        Xg = 0.5 * L * (xg + 1.0)
-        Wg = 0.5 * L * wg
+        Xg, Wg = basis.quadrature(L, ng)
 
         # --- nodes: rod Gauss points, ends, load points, tendon Gauss points, disks
         nodes: dict[float, dict] = {}
@@ -244,6 +249,8 @@ class GVSModel:
         add(L)
         for X, w in zip(Xg, Wg, strict=True):
             add(X, w)
+        for X in basis.breaks(L):
+            add(X)  # section joints are nodes: no Magnus step straddles a strain jump
         for p in self.loads.points:
             add(p.X)
         for X in extra_points:
@@ -335,7 +342,7 @@ class GVSModel:
         self._r = np.zeros((N, 3))
         self._J = np.zeros((N, 6, self.n))
         self._Jd = np.zeros((N, 6, self.n))
-        self._shape_grids: dict[int, _Grid] = {}
+        self._shape_grids: dict[int, tuple] = {}
         self._ones_e = np.ones(self.n_e)
         self._buf = (np.empty((self.n, self.n)), np.empty((self.n, self.n)), np.empty(self.n),
                      np.empty((self.n, len(self.pl_idx))), np.empty((self.n, nc)), np.empty(nc))
@@ -443,14 +450,17 @@ class GVSModel:
         q = self._check_q(q)
         n_stations = limits.check_count("n_stations", n_stations, "shape stations", lo=2)
         g = self._shape_grids.get(n_stations)
-        if g is None:
-            g = _make_grid(np.linspace(0.0, self.L, n_stations), self.basis, self.L)
+        if g is None:  # stations plus the basis's section joints (no step across a jump)
+            Xs = np.linspace(0.0, self.L, n_stations)
+            Xg = np.union1d(Xs, self.basis.breaks(self.L))
+            g = (_make_grid(Xg, self.basis, self.L), np.searchsorted(Xg, Xs), Xs)
             self._shape_grids[n_stations] = g
-        R = np.zeros((n_stations, 3, 3))
-        r = np.zeros((n_stations, 3))
+        g, idx, Xs = g
+        R = np.zeros((len(g.X), 3, 3))
+        r = np.zeros((len(g.X), 3))
         kern.kinematics(q, np.zeros(self.n), g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, R, r,
                         self._J[:0], self._Jd[:0], False, False)
-        return g.X.copy(), r
+        return Xs.copy(), r[idx]
 
     def strain(self, q, X):
         """Strain twist ``xi(X) = Phi(X) q + xi_star`` (len(X), 6) [1/m, -]."""

@@ -150,23 +150,31 @@ class ElasticaPlant:
                                      "a continuous tendon starting at the base (X_start = 0) in the plant")
                 breaks.append(b)
         Xn = _interval_grid(L, breaks, h)
+        # the clamp: a fixed ghost element [-h0, 0] inside the base (both its nodes and its
+        # frame fixed), so that the first Voronoi node -- where the base moment acts -- is
+        # at X = 0 (PyElastica's usual clamp, fixing node 0 and element 0 of the rod itself,
+        # makes the first half element rigid: an O(h) error, 7 % of a tip deflection at 20
+        # elements)
+        h0 = Xn[1] - Xn[0]
+        Xn = np.concatenate([[-h0], Xn])
         self.robot = robot
         self.law = law
-        self.X = Xn                                   # node arc lengths [m]
+        self.X = Xn          # node arc lengths [m]; node 0 is the ghost at -h0, node 1 at X = 0
         self.n = n = len(Xn) - 1
         self.gravity = g
-        ra = np.asarray(rod.r(Xn[:-1]), dtype=float)
-        rb = np.asarray(rod.r(Xn[1:]), dtype=float)
+        Xc = np.maximum(Xn, 0.0)
+        ra = np.asarray(rod.r(Xc[:-1]), dtype=float)
+        rb = np.asarray(rod.r(Xc[1:]), dtype=float)
         A_el = np.pi * (ra * ra + ra * rb + rb * rb) / 3.0      # exact mean area of a taper
         r_el = np.sqrt(A_el / np.pi)
         pos = np.zeros((3, n + 1))
         pos[0] = Xn
         prod = CosseratRod.straight_rod(
-            n, np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), L, r_el,
+            n, np.array([-h0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), L + h0, r_el,
             rod.rho, youngs_modulus=rod.E, shear_modulus=rod.G, position=pos)
         self._pe = prod
         # stiffness and damping as tendoscope's cross-section law
-        Xm = 0.5 * (Xn[:-1] + Xn[1:])
+        Xm = np.maximum(0.5 * (Xn[:-1] + Xn[1:]), 0.0)
         rm = np.asarray(rod.r(Xm), dtype=float)
         Am = np.pi * rm**2
         rv = np.asarray(rod.r(Xn[1:-1]), dtype=float)
@@ -175,13 +183,20 @@ class ElasticaPlant:
         S[0, 0], S[1, 1], S[2, 2] = rod.G * Am, rod.G * Am, rod.E * Am
         B = np.zeros((3, 3, n - 1))
         B[0, 0], B[1, 1], B[2, 2] = rod.E * Iv, rod.E * Iv, rod.G * 2 * Iv
+        # the first Voronoi node (X = 0, between the ghost element and element 1) bends only
+        # over its half outside the base, [0, h/2]: its stiffness per rest Voronoi length
+        # doubles, so that the clamp is at X = 0 to O(h^2)
+        B[:, :, 0] *= 2.0
         self.S, self.B = S, B
         self.Dsig = rod.eta * np.stack([SHEAR_DAMPING * Am, SHEAR_DAMPING * Am, 3 * Am])
         self.Dkap = rod.eta * np.stack([3 * Iv, 3 * Iv, 2 * Iv])
+        self.Dkap[:, 0] *= 2.0
         self.mass = np.array(prod.mass, dtype=float)
         self.J = np.array(prod.mass_second_moment_of_inertia, dtype=float)
         self.Jinv = np.array(prod.inv_mass_second_moment_of_inertia, dtype=float)
         self.Q0 = np.array(prod.director_collection[:, :, 0], dtype=float)
+        self.xfix = np.zeros((3, 2))
+        self.xfix[0, 0] = -h0
         # constant nodal loads
         self.Fext = self.mass[None, :] * g[:, None]
         self.Mnode = np.zeros((3, n + 1))
@@ -199,7 +214,7 @@ class ElasticaPlant:
                 mu = t.mu
             else:
                 a, b = t.span(L)
-                idx = [k for k in range(1, n + 1) if Xn[k] <= b * (1 + 1e-12)]
+                idx = [k for k in range(2, n + 1) if Xn[k] <= b * (1 + 1e-12)]
                 y, z, _, _ = t.offset(Xn[idx], rod)
                 d = list(zip(np.atleast_1d(y), np.atleast_1d(z), strict=True))
                 y0, z0, _, _ = t.offset(np.array([0.0]), rod)
@@ -216,6 +231,14 @@ class ElasticaPlant:
         self.t_start = np.array(start, dtype=np.int64)
         self.t_p0 = np.array(p0s, dtype=float).reshape(nt, 3)
         self.t_mu = np.array(mus, dtype=float)
+        # smallest (hole-node mass) x (adjacent chord length) [kg m], for the string limit
+        self._string_mc = math.inf
+        for i in range(nt):
+            ks = self.t_nodes[self.t_start[i]:self.t_start[i + 1]]
+            Xk = np.concatenate([[0.0], self.X[ks]])
+            c = np.diff(Xk)
+            cmin = np.minimum(c, np.concatenate([c[1:], [np.inf]]))
+            self._string_mc = min(self._string_mc, float(np.min(self.mass[ks] * cmin)))
         self._frames = np.zeros((3, 3, max(1, len(nodes))))
         self._P = np.zeros((len(nodes) + nt, 3))
         self._Fint = np.zeros((3, n + 1))
@@ -270,8 +293,9 @@ class ElasticaPlant:
     # ------------------------------------------------------------------ outputs
 
     def positions(self) -> np.ndarray:
-        """Centre-line node positions (n+1, 3) [m], spatial frame, base to tip."""
-        return self.x.T.copy()
+        """Centre-line node positions [m], spatial frame, from the base (X = 0, row 0) to the
+        tip, at the arc lengths ``X[1:]`` (without the ghost node)."""
+        return self.x[:, 1:].T.copy()
 
     def tip(self) -> np.ndarray:
         """Tip position [m], spatial frame."""
@@ -336,22 +360,31 @@ class ElasticaPlant:
             raise InputError("tension", T.tolist(), "finite tensions T >= 0 [N]")
         return T
 
-    def advance(self, duration: float, T0, T1=None, vdamp: float = 0.0):
+    def advance(self, duration: float, T0, T1=None, vdamp: float = 0.0, kv: bool = True):
         """Integrate ``duration`` [s] (rounded to whole time steps) with the tensions going
         linearly from ``T0`` to ``T1`` (default ``T0``) [N]. ``vdamp`` [1/s]: extra velocity
-        damping (only to relax to equilibrium). Raises :class:`TendoscopeError` if the
+        damping (only to relax to equilibrium); ``kv=False`` switches the Kelvin-Voigt damping
+        off (relaxation only). Raises :class:`TendoscopeError` if the
         state becomes non-finite."""
         from tendoscope.plant import _kernels as K
 
         T0 = self._tensions(T0)
         T1 = T0 if T1 is None else self._tensions(T1)
-        nsteps = max(1, int(round(duration / self.dt)))
+        dt = self.dt
+        Tmax = float(max(np.max(T0, initial=0.0), np.max(T1, initial=0.0)))
+        if Tmax > 0:
+            # a tendon under tension T is a string of lateral stiffness T / chord on the
+            # light hole nodes: explicit limit 2 sqrt(m c / T)
+            dt = min(dt, DT_SAFETY * 2.0 * math.sqrt(self._string_mc / Tmax))
+        if dt < self.dt:
+            nsteps = max(1, int(math.ceil(duration / dt - 1e-9)))
+            dt = duration / nsteps
+        else:
+            nsteps = max(1, int(round(duration / dt)))
         w = self._work
-        # relaxation to equilibrium: no strain-rate damping (it does not change the
-        # equilibrium and would limit the time step)
-        Dsig, Dkap = (0 * self.Dsig, 0 * self.Dkap) if vdamp > 0 else (self.Dsig, self.Dkap)
-        K.advance(nsteps, self.dt, T0, T1, K.LAW_NATIVE if self.law == "native" else K.LAW_LINEAR,
-                  float(vdamp), self.x, self.Q, self.v, self.omega, self.Q0, self.mass, self.J,
+        Dsig, Dkap = (self.Dsig, self.Dkap) if kv else (0 * self.Dsig, 0 * self.Dkap)
+        K.advance(nsteps, dt, T0, T1, K.LAW_NATIVE if self.law == "native" else K.LAW_LINEAR,
+                  float(vdamp), self.x, self.Q, self.v, self.omega, self.Q0, self.xfix, self.mass, self.J,
                   self.Jinv, w["volume"], w["lengths"], w["tangents"], w["radius"],
                   w["rest_lengths"], w["rest_voronoi_lengths"], w["dilatation"],
                   w["voronoi_dilatation"], w["dilatation_rate"], w["sigma"], w["rest_sigma"],
@@ -359,7 +392,7 @@ class ElasticaPlant:
                   self._sig_prev, self._kap_prev, self._started, self.Fext, self.Mnode,
                   self.t_start, self.t_nodes, self.t_d, self.t_p0, self.t_mu, self._frames,
                   self._P, self._Fint, self._Tint, self._F, self._C, self._len)
-        self.t += nsteps * self.dt
+        self.t += nsteps * dt
         if not (np.all(np.isfinite(self.x)) and np.all(np.isfinite(self.v))):
             raise TendoscopeError(f"plant: the state became non-finite at t = {self.t:.6g} s "
                                   f"(dt = {self.dt:.3g} s too large?)")
@@ -367,35 +400,43 @@ class ElasticaPlant:
 
     def relax(self, T, max_time: float = 20.0, check: float = 0.02, tol: float = STATIC_TOL,
               vdamp: float | None = None) -> float:
-        """Bring the rod to static equilibrium under tensions ``T`` [N] (dynamic relaxation
-        with an added velocity damping ``vdamp`` [1/s], default about twice the first
-        bending frequency; the equilibrium does not depend on it). Returns the relaxation
-        time used [s]; raises :class:`TendoscopeError` if not settled within ``max_time``."""
+        """Bring the rod to static equilibrium under tensions ``T`` [N] by dynamic relaxation
+        with an added velocity damping ``vdamp`` [1/s] (default about twice the first bending
+        frequency; the equilibrium does not depend on it): first without the Kelvin-Voigt
+        damping (larger time step); if that does not settle (the capstan forces are not
+        conservative and can keep the undamped high-frequency modes ringing at large
+        tension), again from there with it. Settled: the largest nodal speed below ``tol``
+        [m/s]. Returns the relaxation time used [s]; raises :class:`TendoscopeError` if not
+        settled within ``max_time`` per attempt."""
         vd = self.relaxation_damping() if vdamp is None else vdamp
-        t = 0.0
-        prev = self.tip()
-        dt, self.dt = self.dt, stable_dt(self, damped=False)
-        try:
-            while t < max_time:
-                self.advance(check, T, vdamp=vd)
-                t += check
-                tip = self.tip()
-                moved = float(np.linalg.norm(tip - prev))
-                prev = tip
-                if float(np.max(np.abs(self.v))) < tol and moved < tol * check:
-                    self.v[:] = 0.0
-                    self.omega[:] = 0.0
-                    self._started[0] = False
-                    return t
-        finally:
-            self.dt = dt
+        used = 0.0
+        start = self.state()
+        for kv in (False, True):
+            t = 0.0
+            dt = self.dt
+            if not kv:
+                self.dt = stable_dt(self, damped=False)
+            try:
+                while t < max_time:
+                    self.advance(check, T, vdamp=vd, kv=kv)
+                    t += check
+                    if float(np.max(np.abs(self.v))) < tol:
+                        self.v[:] = 0.0
+                        self.omega[:] = 0.0
+                        self._started[0] = False
+                        return used + t
+            except TendoscopeError:
+                self.set_state(start)
+            finally:
+                self.dt = dt
+            used += t
         raise TendoscopeError(f"plant: no static equilibrium within {max_time:g} s of relaxation")
 
     def relaxation_damping(self) -> float:
         """Velocity damping [1/s] for :meth:`relax`: twice the first bending frequency of a
         uniform cantilever with the rod's mean section (order of magnitude is enough)."""
         rod = self.robot.rod
-        r = float(np.mean(rod.r(self.X)))
+        r = float(np.mean(rod.r(self.X[1:])))
         EI = rod.E * np.pi * r**4 / 4
         rhoA = rod.rho * np.pi * r**2
         w1 = 1.875**2 * math.sqrt(EI / (rhoA * rod.L**4))
@@ -403,7 +444,9 @@ class ElasticaPlant:
 
 
 def stable_dt(plant: ElasticaPlant, damped: bool = True) -> float:
-    """Time step [s] of the explicit position-Verlet scheme: :data:`DT_SAFETY` times the
+    """Time step [s] of the explicit position-Verlet scheme (:meth:`ElasticaPlant.advance`
+    also keeps below the tendon string limit ``2 sqrt(m c / T)`` of a hole node of mass ``m``
+    between chords of length ``c``): :data:`DT_SAFETY` times the
     smallest of the elastic wave limit ``h / c`` (``c = sqrt(E / rho)``), the limit
     ``r_min sqrt(rho / G)`` of the shear-rotation mode of an element (shear stiffness
     ``G A`` on the rotary inertia ``rho I h``) and, when
@@ -412,7 +455,7 @@ def stable_dt(plant: ElasticaPlant, damped: bool = True) -> float:
     ``4 * 3 eta A / (rho A h^2)``)."""
     rod = plant.robot.rod
     h = float(np.min(np.diff(plant.X)))
-    r_min = float(np.min(rod.r(plant.X)))
+    r_min = float(np.min(rod.r(plant.X[1:])))
     dt = min(h / math.sqrt(rod.E / rod.rho), r_min * math.sqrt(rod.rho / rod.G))
     if damped and rod.eta > 0:
         dt = min(dt, rod.rho * h * h / (12.0 * rod.eta))

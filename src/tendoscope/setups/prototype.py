@@ -47,6 +47,15 @@ pulling the tendon lifts the tip against it."""
 IDENTIFIED_ROBOT_NAME = "prototype-identified"
 """Name of the robot in the shipped ``prototype-identified.toml``."""
 
+EXAMPLE_PLANTS = ("elastica", "gvs")
+"""Plants of ``tendoscope example generate``: the independent PyElastica rod (default) or
+tendoscope's own GVS model at :data:`PLANT_BASIS`."""
+
+EXAMPLE_PULL_RANGE_N = {"elastica": (0.0, 7.0), "gvs": (0.2, 2.5)}
+"""Tension range [N] of the example's random pulls per plant: the prototype's full pulling
+range 0-7 N on the independent plant; 0.2-2.5 N on the GVS plant (in that model a 2.5 N pull
+already bends the tip through about 170 deg)."""
+
 PLANT_BASIS = "ky=5,ex=2"
 """Strain basis of the plant that generates the example (9 DoF)."""
 
@@ -54,9 +63,9 @@ PAPER_OBSERVER_BASIS = "ky=1,ex=0"
 """The paper's experimental observer basis (linear curvature + constant elongation, 3 DoF)."""
 
 OBSERVER_BASIS = "ky=3,ex=0"
-"""Our default observer basis for the prototype (cubic curvature + constant elongation,
-5 DoF): about 5x smaller tip error than the paper's 3 DoF on the example, still ~20x
-faster than real time."""
+"""The observer basis used before issue 8 (cubic curvature + constant elongation, 5 DoF),
+kept for reference; ``tendoscope estimate`` now defaults to
+:func:`tendoscope.setups.bases.default_observer_basis` (docs/bases.md)."""
 
 IDENTIFY_BASIS = "ky=5,ex=1"
 """Default model basis of the static identification fits (E, rho, mu; 7 DoF). Statics are
