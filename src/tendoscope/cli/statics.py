@@ -165,7 +165,7 @@ def describe_robot(robot) -> str:
         rtxt = "Python function"
     lines = [f"robot   {robot.name}",
              f"rod     L = {mm(rod.L)}, E = {rod.E:g} Pa, nu = {rod.nu:g}, rho = {rod.rho:g} kg/m^3, "
-             f"eta = {rod.eta:g} Pa*s",
+             f"eta = {rod.eta:g} Pa*s, law = {rod.law}",
              f"radius  {rtxt}",
              f"tendons {robot.n_tendons}"]
     for k, t in enumerate(robot.tendons):

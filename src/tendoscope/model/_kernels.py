@@ -437,3 +437,81 @@ def sdc_matrices(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n
             Cy[k, i] = Ba[i, k]
             acc -= Ba[i, k] * q[i]
         z[k] = acc
+
+
+@njit(cache=True, fastmath=FM)
+def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
+    """The incompressible law (docs/constitutive-law.md) at ``q``: with ``xi = Phi q + xi*``,
+    the stretch ``e = |v|`` and the section factors ``s = (e^-3, e^-3, e^-3, e^-1, e^-1, e^-1)``
+    at every node of weight ``W > 0``, writes
+
+    - ``K = sum W Phi^T diag(ks s) Phi`` (n, n), so ``K q`` is the elastic force,
+    - ``D = sum W Phi^T diag(ds s) Phi`` (n, n), the Kelvin-Voigt damping,
+    - if ``want_jac``, ``dKq = (dK/dq) q`` (n, n) with
+      ``dKq[a, b] = sum W (Phi^T diag(ks ds/de) Phi q)_a de/dq_b``,
+      ``de/dq_b = v . Phi_v[:, b] / e`` (so ``d(K q)/dq = K + dKq``).
+
+    ``ks``, ``ds`` (N, 6) are the diagonals of the rest section stiffness ``diag(G J, E I,
+    E I, E A, G A, G A)`` and damping ``Ds``.
+    """
+    N = W.shape[0]
+    n = q.shape[0]
+    K[:, :] = 0.0
+    D[:, :] = 0.0
+    if want_jac:
+        dKq[:, :] = 0.0
+    xi = np.empty(6)
+    kd = np.empty(6)
+    dd = np.empty(6)
+    c = np.empty(6)
+    ca = np.empty(n)
+    de = np.empty(n)
+    for k in range(N):
+        w = W[k]
+        if w == 0.0:
+            continue
+        P = Phi_n[k]
+        for i in range(6):
+            a = xsn[k, i]
+            for j in range(n):
+                a += P[i, j] * q[j]
+            xi[i] = a
+        e = math.sqrt(xi[3] * xi[3] + xi[4] * xi[4] + xi[5] * xi[5])
+        ie = 1.0 / e
+        ie3 = ie * ie * ie
+        for i in range(6):
+            s = ie3 if i < 3 else ie
+            kd[i] = w * ks[k, i] * s
+            dd[i] = w * ds[k, i] * s
+        for a in range(n):
+            for b in range(a, n):
+                acck = 0.0
+                accd = 0.0
+                for i in range(6):
+                    pp = P[i, a] * P[i, b]
+                    acck += pp * kd[i]
+                    accd += pp * dd[i]
+                K[a, b] += acck
+                D[a, b] += accd
+        if not want_jac:
+            continue
+        # c = d(section force)/de = ks ds/de (xi - xi*), ds/de = (-3 e^-4, -e^-2)
+        for i in range(6):
+            ds_de = -3.0 * ie3 * ie if i < 3 else -ie * ie
+            c[i] = w * ks[k, i] * ds_de * (xi[i] - xsn[k, i])
+        for a in range(n):
+            acc = 0.0
+            acd = 0.0
+            for i in range(6):
+                acc += P[i, a] * c[i]
+            ca[a] = acc
+            for i in range(3, 6):
+                acd += xi[i] * P[i, a]
+            de[a] = acd * ie
+        for a in range(n):
+            for b in range(n):
+                dKq[a, b] += ca[a] * de[b]
+    for a in range(n):
+        for b in range(a):
+            K[a, b] = K[b, a]
+            D[a, b] = D[b, a]

@@ -4,6 +4,8 @@
 cross-section matrices, tendon routing at the nodes) and then evaluates, at any state,
 
     M(q) qdd + (C(q, qd) + D) qd + K q = Ba(q) u_a + Be(q) u_e          (eqs. 8-10)
+
+(``K``, ``D`` depend on ``q`` under the incompressible law, :meth:`GVSModel.stiffness`)
     y_a = Ba(q)^T q + z_a(q)                                            (eqs. 12-13)
 
 with the numeric kernels of :mod:`tendoscope.model._kernels`.
@@ -23,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tendoscope.errors import InputError, check_finite
+from tendoscope.errors import InputError, TendoscopeError, check_finite
 from tendoscope.model import _kernels as kern
 from tendoscope.model.basis import XI_STAR, StrainBasis
 from tendoscope.model.robot import DiskTendon, Robot, Tendon
@@ -242,9 +244,12 @@ class GVSModel:
         # structure (per unit material parameter), built once; see with_material
         z = np.zeros_like(A)
         self._Ms1 = np.stack([2 * I, I, I, A, A, A], axis=1)                # rho = 1
-        self._K_E = self._project(np.stack([z, I, I, A, z, z], axis=1))      # E = 1
-        self._K_G = self._project(np.stack([2 * I, z, z, z, A, A], axis=1))  # G = 1
-        self._D1 = self._project(np.stack([2 * I, 3 * I, 3 * I, 3 * A, A, A], axis=1))  # eta = 1
+        self._ks_E = np.stack([z, I, I, A, z, z], axis=1)                    # E = 1
+        self._ks_G = np.stack([2 * I, z, z, z, A, A], axis=1)                # G = 1
+        self._ds1 = np.stack([2 * I, 3 * I, 3 * I, 3 * A, A, A], axis=1)     # eta = 1
+        self._K_E = self._project(self._ks_E)
+        self._K_G = self._project(self._ks_G)
+        self._D1 = self._project(self._ds1)
         self._mass1 = float(np.sum(self.W * A))
         self._set_material(rod)
 
@@ -305,9 +310,58 @@ class GVSModel:
 
     def _set_material(self, rod):
         self.Ms = rod.rho * self._Ms1
+        #: rest stiffness and damping (n, n): the linear law's ``K``, ``D``; the
+        #: incompressible law's at ``q = 0`` (see :meth:`stiffness`)
         self.K = rod.E * self._K_E + rod.G * self._K_G
         self.D = rod.eta * self._D1
         self.mass = rod.rho * self._mass1
+        self.law = rod.law
+        self._linear = rod.law == "linear"
+        # section diagonals at the nodes (incompressible law, kernels.stretch_stiffness)
+        self._ks = np.ascontiguousarray(rod.E * self._ks_E + rod.G * self._ks_G)
+        self._ds = np.ascontiguousarray(rod.eta * self._ds1)
+
+    # ------------------------------------------------------------------ constitutive law
+
+    def stiffness(self, q):
+        """``(K(q), D(q))`` (n, n) each: the stiffness whose ``K(q) q`` is the elastic force
+        and the Kelvin-Voigt damping at ``q`` [generalised force per unit q, per unit qdot
+        (s)]. The linear law returns the constant :attr:`K`, :attr:`D`; the incompressible
+        law scales each Gauss point's section stiffness and damping by ``e^-3`` (bending,
+        torsion) and ``e^-1`` (stretch, shear), ``e = |v|`` the local stretch
+        (docs/constitutive-law.md)."""
+        q = self._check_q(q)
+        if self._linear:
+            return self.K, self.D
+        return self._stiffness(q, False)[:2]
+
+    def _stiffness(self, q, want_jac):
+        n = self.n
+        K = np.empty((n, n))
+        D = np.empty((n, n))
+        dKq = np.empty((n, n) if want_jac else (0, 0))
+        kern.stretch_stiffness(q, self.W, self.Phi, self.xi_star, self._ks, self._ds, want_jac,
+                               K, D, dKq)
+        if not (np.all(np.isfinite(K)) and np.all(np.isfinite(D))):
+            raise InputError("q", "a state with zero or non-finite stretch |v|",
+                             "a configuration with stretch e = |v| > 0 at every Gauss point")
+        return K, D, dKq
+
+    def elastic_force(self, q):
+        """``K(q) q`` (n,): generalised elastic force of the constitutive law at ``q``."""
+        q = self._check_q(q)
+        if self._linear:
+            return self.K @ q
+        return self._stiffness(q, False)[0] @ q
+
+    def elastic_force_jacobian(self, q):
+        """``d(K(q) q)/dq`` (n, n), exact: ``K`` for the linear law, ``K(q) + (dK/dq) q``
+        for the incompressible one (:func:`~tendoscope.model._kernels.stretch_stiffness`)."""
+        q = self._check_q(q)
+        if self._linear:
+            return self.K
+        K, _, dKq = self._stiffness(q, True)
+        return K + dKq
 
     def with_material(self, E=None, rho=None, eta=None, mu=None) -> GVSModel:
         """A new model for the same robot with other material parameters (``E`` [Pa], ``rho``
@@ -498,7 +552,8 @@ class GVSModel:
         kern.evaluate_all(q, qd, want_C, *self._args(), M, C, Fg, Bpl, Bc, yc)
         Be = np.concatenate([Fg[:, None], Bpl], axis=1) if self.loads.has_gravity else Bpl
         Ba, ya = self.transmission.complete(Bc, yc, (self._R, self._r, self._J))
-        return ModelState(q, qd, M, C if want_C else None, self.D, self.K, Ba, Be, Be @ ue, ya,
+        K, D = (self.K, self.D) if self._linear else self._stiffness(q, False)[:2]
+        return ModelState(q, qd, M, C if want_C else None, D, K, Ba, Be, Be @ ue, ya,
                           ya - Ba.T @ q)
 
     def forward_dynamics(self, q, qdot, u_a, u_e=None):
@@ -526,7 +581,11 @@ class GVSModel:
     def energy(self, q, qdot, u_e=None):
         """``(kinetic, elastic, potential)`` energy [J]: ``qd^T M qd / 2``, ``q^T K q / 2``
         and the potential of gravity and of constant spatial point forces (moments and
-        local-frame loads have none and are left out)."""
+        local-frame loads have none and are left out). Linear law only: the incompressible
+        law has no stored-energy function (docs/constitutive-law.md)."""
+        if not self._linear:
+            raise TendoscopeError(f"energy: the '{self.law}' law has no elastic potential "
+                                  "(not hyperelastic); energy is defined for law = 'linear'")
         q = self._check_q(q)
         qd = self._check_q(qdot, "qdot")
         s = self.evaluate(q, qd, u_e, want_C=False)

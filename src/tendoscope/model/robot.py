@@ -97,6 +97,14 @@ class RadiusFunction:
 
 # --------------------------------------------------------------------------- rod
 
+LAWS = ("linear", "incompressible")
+"""Constitutive laws of the rod (``Rod.law``; docs/constitutive-law.md):
+
+- ``"linear"``: fixed section stiffness, internal wrench ``Ks (xi - xi*)``;
+- ``"incompressible"``: the section follows the local stretch ``e = |v|`` of an
+  incompressible material, couple ``Ks_ang (k - k*) / e^3`` and force
+  ``Ks_lin (v - v*) / e``, the law of PyElastica's Cosserat rod."""
+
 
 @dataclass(frozen=True)
 class Rod:
@@ -117,6 +125,8 @@ class Rod:
     eta : float
         Elastic (Kelvin-Voigt) damping coefficient [Pa*s]; damping cross-section matrix
         ``Ds = eta diag(I_x, 3 I_y, 3 I_z, 3 A, A, A)`` as in SoRoSim.
+    law : str
+        Constitutive law, one of :data:`LAWS` (default ``"linear"``).
     """
 
     L: float
@@ -125,8 +135,11 @@ class Rod:
     nu: float
     rho: float
     eta: float = 0.0
+    law: str = "linear"
 
     def __post_init__(self):
+        if self.law not in LAWS:
+            raise InputError("rod.law", self.law, "one of " + ", ".join(f'"{x}"' for x in LAWS))
         check_finite("rod.L", self.L, positive=True, unit="m")
         check_finite("rod.E", self.E, positive=True, unit="Pa")
         check_finite("rod.rho", self.rho, positive=True, unit="kg/m^3")

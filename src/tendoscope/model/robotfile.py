@@ -14,6 +14,7 @@ in the local cross-section frame (x = rod tangent at rest). Example::
     nu = 0.5                    # Poisson ratio [-], -1 < nu <= 0.5   (required)
     rho = 1121.0                # density [kg/m^3]                     (required)
     eta = 5.0e3                 # Kelvin-Voigt damping [Pa*s]          (optional, 0)
+    law = "linear"              # constitutive law                     (optional, "linear")
 
     [rod.radius]                # circular cross-section radius        (required)
     kind = "taper"              # r(X) = r_base + (r_tip - r_base) X / L
@@ -30,7 +31,9 @@ Keys
     ``name`` (string, optional): the robot's name; default the file stem.
 ``[rod]`` (required table)
     ``L`` [m] > 0, ``E`` [Pa] > 0, ``nu`` [-] in (-1, 0.5], ``rho`` [kg/m^3] > 0,
-    ``eta`` [Pa*s] >= 0 (optional, default 0), and the table ``radius``.
+    ``eta`` [Pa*s] >= 0 (optional, default 0), ``law`` (optional, ``"linear"`` (default:
+    fixed section stiffness) or ``"incompressible"`` (section stiffness follows the local
+    stretch, PyElastica's law; docs/constitutive-law.md)), and the table ``radius``.
 ``[rod.radius]`` (required table), by ``kind``:
     ``kind = "taper"``: ``r_base``, ``r_tip`` [m] > 0, linear in X.
     ``kind = "table"``: ``X = [...]`` [m] strictly increasing from 0 to L and
@@ -92,7 +95,7 @@ __all__ = ["load_robot", "loads_robot", "dump_robot", "save_robot", "resolve_rob
 
 _TOP_KEYS = ("robot", "rod", "tendon")
 _ROBOT_KEYS = ("name",)
-_ROD_KEYS = ("L", "E", "nu", "rho", "eta", "radius")
+_ROD_KEYS = ("L", "E", "nu", "rho", "eta", "law", "radius")
 _RADIUS_KEYS = {"taper": ("kind", "r_base", "r_tip"), "table": ("kind", "X", "r")}
 _SPAN_KEYS = ("X_start", "X_end")
 _TENDON_KEYS = {
@@ -246,8 +249,9 @@ def _robot_from_dict(data: dict, source: str, default_name: str) -> Robot:
     L, E, nu, rho = (rd.number(rod_t, k, "rod", u) for k, u in
                      (("L", "m"), ("E", "Pa"), ("nu", "-"), ("rho", "kg/m^3")))
     eta = rd.number(rod_t, "eta", "rod", "Pa*s", required=False, default=0.0)
+    law = rd.string(rod_t, "law", "rod", default="linear")
     radius = _read_radius(rd, rod_t)
-    rod = rd.construct(lambda: Rod(L, radius, E, nu, rho, eta), ())
+    rod = rd.construct(lambda: Rod(L, radius, E, nu, rho, eta, law), ())
     tl = data.get("tendon", [])
     if not isinstance(tl, list):
         raise rd.error("tendon", tl, "an array of tables [[tendon]]")
@@ -347,6 +351,7 @@ def dump_robot(robot: Robot) -> str:
         f"nu = {_num(rod.nu)}  # Poisson ratio [-]",
         f"rho = {_num(rod.rho)}  # density [kg/m^3]",
         f"eta = {_num(rod.eta)}  # Kelvin-Voigt damping [Pa*s]",
+        f"law = {_str(rod.law)}  # constitutive law: linear | incompressible",
         "",
         "[rod.radius]",
     ]

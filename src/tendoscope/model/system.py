@@ -97,21 +97,22 @@ class System:
         m = self.model
         if self._fused:
             b = m._buf
-            return kern.accelerations(q, qd, u_a, u_e, m.loads.has_gravity, *m._args(), m.K, m.D,
+            K, D = (m.K, m.D) if m._linear else m._stiffness(q, False)[:2]
+            return kern.accelerations(q, qd, u_a, u_e, m.loads.has_gravity, *m._args(), K, D,
                                       b[0], b[1], b[2], b[3], b[4], b[5])
         s = m.evaluate(q, qd, u_e)
         return np.linalg.solve(s.M, s.Ba @ u_a + s.F - (s.C + s.D) @ qd - s.K @ q)
 
     def jacobian(self, t, x, u_a=None, u_e=None) -> np.ndarray:
-        """Linearisation ``[[0, I], [-M^-1 (K - d(Ba u_a)/dq), -M^-1 (C + D)]]`` (2n, 2n) of
-        :meth:`dynamics` (the derivatives of ``M``, ``C`` and the external loads are left out:
-        they do not carry the stiffness, and an implicit integrator only needs a good
-        approximation)."""
+        """Linearisation ``[[0, I], [-M^-1 (d(K q)/dq - d(Ba u_a)/dq), -M^-1 (C + D)]]``
+        (2n, 2n) of :meth:`dynamics` (the derivatives of ``M``, ``C``, of a stretch-dependent
+        ``D`` and of the external loads are left out: they do not carry the stiffness, and
+        an implicit integrator only needs a good approximation)."""
         x, ua, ue = self._x(x), self._ua(u_a), self._ue(u_e)
         n = self.n
         q = np.ascontiguousarray(x[:n])
         s = self.model.evaluate(q, x[n:], ue)
-        Kt = self.model.K - self.model.tendon_force_jacobian(q, ua)
+        Kt = self.model.elastic_force_jacobian(q) - self.model.tendon_force_jacobian(q, ua)
         Minv = np.linalg.inv(s.M)
         Jm = np.zeros((2 * n, 2 * n))
         Jm[:n, n:] = np.eye(n)
@@ -140,7 +141,8 @@ class System:
             B = np.empty((2 * n, na + ne))
             Cy = np.empty((na, 2 * n))
             z = np.empty(na)
-            kern.sdc_matrices(q, qd, *m._args(), m.K, m.D, m.loads.has_gravity, b[0], b[1],
+            K, D = (m.K, m.D) if m._linear else m._stiffness(q, False)[:2]
+            kern.sdc_matrices(q, qd, *m._args(), K, D, m.loads.has_gravity, b[0], b[1],
                               b[2], b[3], b[4], b[5], A, B, Cy, z)
             return SDC(A, B, Cy, z, u)
         s = m.evaluate(q, qd, ue)
@@ -158,24 +160,25 @@ class System:
     # ------------------------------------------------------------------ statics
 
     def static_residual(self, q, u_a, u_e=None):
-        """``r(q) = K q - Ba(q) u_a - Be(q) u_e`` [generalised force] and its scale
+        """``r(q) = K(q) q - Ba(q) u_a - Be(q) u_e`` [generalised force] and its scale
         ``max(|K q|, |Ba u_a|, |Be u_e|, tiny)``."""
         m = self.model
         Ba, _ = m.tendons(q)
         Be = m.external(q)
         ue = self._ue(u_e)
-        Kq = m.K @ q
+        Kq = m.elastic_force(q)
         act = Ba @ np.asarray(u_a, dtype=float)
         F = Be @ ue
         scale = max(np.linalg.norm(Kq), np.linalg.norm(act), np.linalg.norm(F), 1e-300)
         return Kq - act - F, scale
 
     def static_jacobian(self, q, u_a, u_e=None):
-        """Exact ``dr/dq = K - d(Ba u_a)/dq - d(Be u_e)/dq`` (disk tendons: central differences)."""
+        """Exact ``dr/dq = d(K q)/dq - d(Ba u_a)/dq - d(Be u_e)/dq`` (disk tendons: central
+        differences; ``d(K q)/dq = K`` for the linear law)."""
         q = np.ascontiguousarray(q, dtype=float)
         Jt = self.model.tendon_force_jacobian(q, u_a)
         Jl = self.load_jacobian(q, u_e) if self.n_e else 0.0
-        return self.model.K - Jt - Jl
+        return self.model.elastic_force_jacobian(q) - Jt - Jl
 
     def load_jacobian(self, q, u_e=None):
         """``d(Be(q) u_e)/dq`` (n, n), exact: uses ``dJ/dq_i`` from the ``Jdot`` recursion with
