@@ -340,8 +340,11 @@ class GVSModel:
         K = np.empty((n, n))
         D = np.empty((n, n))
         dKq = np.empty((n, n) if want_jac else (0, 0))
-        kern.stretch_stiffness(q, self.W, self.Phi, self.xi_star, self._ks, self._ds, want_jac,
-                               K, D, dKq)
+        try:
+            kern.stretch_stiffness(q, self.W, self.Phi, self.xi_star, self._ks, self._ds,
+                                   want_jac, K, D, dKq)
+        except ZeroDivisionError:
+            K[0, 0] = np.nan
         if not (np.all(np.isfinite(K)) and np.all(np.isfinite(D))):
             raise InputError("q", "a state with zero or non-finite stretch |v|",
                              "a configuration with stretch e = |v| > 0 at every Gauss point")
