@@ -452,7 +452,8 @@ def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
       ``de/dq_b = v . Phi_v[:, b] / e`` (so ``d(K q)/dq = K + dKq``).
 
     ``ks``, ``ds`` (N, 6) are the diagonals of the rest section stiffness ``diag(G J, E I,
-    E I, E A, G A, G A)`` and damping ``Ds``.
+    E I, E A, G A, G A)`` and damping ``Ds``. Returns the smallest stretch ``e`` [-], or
+    ``-1.0`` (outputs unfinished) at the first node whose ``e`` is not finite and > 0.
     """
     N = W.shape[0]
     n = q.shape[0]
@@ -466,6 +467,7 @@ def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
     c = np.empty(6)
     ca = np.empty(n)
     de = np.empty(n)
+    emin = math.inf
     for k in range(N):
         w = W[k]
         if w == 0.0:
@@ -477,6 +479,9 @@ def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
                 a += P[i, j] * q[j]
             xi[i] = a
         e = math.sqrt(xi[3] * xi[3] + xi[4] * xi[4] + xi[5] * xi[5])
+        if not (e > 0.0 and e < math.inf):
+            return -1.0
+        emin = min(emin, e)
         ie = 1.0 / e
         ie3 = ie * ie * ie
         for i in range(6):
@@ -515,3 +520,4 @@ def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
         for b in range(a):
             K[a, b] = K[b, a]
             D[a, b] = D[b, a]
+    return emin

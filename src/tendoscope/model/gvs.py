@@ -299,6 +299,8 @@ class GVSModel:
         self._Jd = np.zeros((N, 6, self.n))
         self._shape_grids: dict[int, _Grid] = {}
         self._ones_e = np.ones(self.n_e)
+        self._KD = (np.empty((self.n, self.n)), np.empty((self.n, self.n)))
+        self._no_jac = np.empty((0, 0))
         self._buf = (np.empty((self.n, self.n)), np.empty((self.n, self.n)), np.empty(self.n),
                      np.empty((self.n, len(self.pl_idx))), np.empty((self.n, nc)), np.empty(nc))
 
@@ -335,17 +337,15 @@ class GVSModel:
             return self.K, self.D
         return self._stiffness(q, False)[:2]
 
-    def _stiffness(self, q, want_jac):
+    def _stiffness(self, q, want_jac, out=None):
+        """Unchecked ``(K(q), D(q), (dK/dq) q)`` of the incompressible law, into ``out =
+        (K, D)`` if given (the fused paths reuse one pair per model)."""
         n = self.n
-        K = np.empty((n, n))
-        D = np.empty((n, n))
-        dKq = np.empty((n, n) if want_jac else (0, 0))
-        try:
-            kern.stretch_stiffness(q, self.W, self.Phi, self.xi_star, self._ks, self._ds,
-                                   want_jac, K, D, dKq)
-        except ZeroDivisionError:
-            K[0, 0] = np.nan
-        if not (np.all(np.isfinite(K)) and np.all(np.isfinite(D))):
+        K, D = (np.empty((n, n)), np.empty((n, n))) if out is None else out
+        dKq = np.empty((n, n)) if want_jac else self._no_jac
+        emin = kern.stretch_stiffness(q, self.W, self.Phi, self.xi_star, self._ks, self._ds,
+                                      want_jac, K, D, dKq)
+        if not emin > 0.0:
             raise InputError("q", "a state with zero or non-finite stretch |v|",
                              "a configuration with stretch e = |v| > 0 at every Gauss point")
         return K, D, dKq

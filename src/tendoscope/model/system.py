@@ -97,7 +97,7 @@ class System:
         m = self.model
         if self._fused:
             b = m._buf
-            K, D = (m.K, m.D) if m._linear else m._stiffness(q, False)[:2]
+            K, D = (m.K, m.D) if m._linear else m._stiffness(q, False, m._KD)[:2]
             return kern.accelerations(q, qd, u_a, u_e, m.loads.has_gravity, *m._args(), K, D,
                                       b[0], b[1], b[2], b[3], b[4], b[5])
         s = m.evaluate(q, qd, u_e)
@@ -141,7 +141,7 @@ class System:
             B = np.empty((2 * n, na + ne))
             Cy = np.empty((na, 2 * n))
             z = np.empty(na)
-            K, D = (m.K, m.D) if m._linear else m._stiffness(q, False)[:2]
+            K, D = (m.K, m.D) if m._linear else m._stiffness(q, False, m._KD)[:2]
             kern.sdc_matrices(q, qd, *m._args(), K, D, m.loads.has_gravity, b[0], b[1],
                               b[2], b[3], b[4], b[5], A, B, Cy, z)
             return SDC(A, B, Cy, z, u)
