@@ -11,6 +11,7 @@ hooks:
 nav:
   - Home: index.md
   - Comparison with the paper: paper-comparison.md
+  - Constitutive law: constitutive-law.md
   - Design notes:
       - GVS implementation notes: design/gvs-implementation-notes.md
       - Package layout: design/layout.md
