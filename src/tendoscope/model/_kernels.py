@@ -162,6 +162,17 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
 
 
 @njit(cache=True, fastmath=FM)
+def node_strain(P, xs, q, xi):
+    """``xi = P q + xs`` (6,) at one node: ``P`` (6, n) basis values, ``xs`` (6,) rest strain."""
+    n = q.shape[0]
+    for i in range(6):
+        a = xs[i]
+        for j in range(n):
+            a += P[i, j] * q[j]
+        xi[i] = a
+
+
+@njit(cache=True, fastmath=FM)
 def tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya):
     """Continuous tendons (paper eqs. 11-13) at the nodes.
 
@@ -185,11 +196,7 @@ def tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya):
                 have = True
         if not have:
             continue
-        for i in range(6):
-            a = xsn[node, i]
-            for j in range(n):
-                a += P[i, j] * q[j]
-            xi[i] = a
+        node_strain(P, xsn[node], q, xi)
         for k in range(nt):
             w = W_t[node, k]
             if w == 0.0:
@@ -219,7 +226,6 @@ def tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya):
 def tendon_force_jacobian(q, u, W_t, Phi_n, xsn, td, tdd, out):
     """``out = d(Ba(q) u)/dq`` (n, n) for the continuous tendons (exact)."""
     N = Phi_n.shape[0]
-    n = q.shape[0]
     nt = W_t.shape[1]
     xi = np.empty(6)
     G6 = np.zeros((6, 6))
@@ -227,11 +233,7 @@ def tendon_force_jacobian(q, u, W_t, Phi_n, xsn, td, tdd, out):
     out[:, :] = 0.0
     for node in range(N):
         P = Phi_n[node]
-        for i in range(6):
-            a = xsn[node, i]
-            for j in range(n):
-                a += P[i, j] * q[j]
-            xi[i] = a
+        node_strain(P, xsn[node], q, xi)
         G6[:, :] = 0.0
         have = False
         for k in range(nt):
@@ -473,11 +475,7 @@ def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
         if w == 0.0:
             continue
         P = Phi_n[k]
-        for i in range(6):
-            a = xsn[k, i]
-            for j in range(n):
-                a += P[i, j] * q[j]
-            xi[i] = a
+        node_strain(P, xsn[k], q, xi)
         e = math.sqrt(xi[3] * xi[3] + xi[4] * xi[4] + xi[5] * xi[5])
         if not (e > 0.0 and e < math.inf):
             return -1.0
