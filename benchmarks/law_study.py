@@ -21,6 +21,7 @@ import time
 
 import numpy as np
 
+from tendoscope.errors import TendoscopeError
 from tendoscope.model.gvs import GVSModel, Loads
 from tendoscope.setups import preset
 from tendoscope.simulation.statics import solve_statics
@@ -29,6 +30,8 @@ TENSIONS = (1.0, 3.0, 7.0)
 GRAVITY = (0.0, 0.0, -9.81)
 #: high-degree reference bases (the disk robot's curvature jumps at the disks: see issue 8)
 BASES = {"prototype": "ky=8,ex=6,sz=6", "paper-3tendon": "ky=8,ex=6"}
+#: longest dynamic relaxation of the plant per case [s of simulated time]
+RELAX_MAX_S = 40.0
 
 
 def _with_law(robot, law):
@@ -65,7 +68,12 @@ def plant_tips(name: str) -> dict:
         for T in TENSIONS:
             Tv = np.zeros(rob.n_tendons)
             Tv[0] = T
-            p.relax(Tv)
+            try:
+                p.relax(Tv, max_time=RELAX_MAX_S)
+            except TendoscopeError as e:  # not settled: no plant figure for this case
+                print(f"  plant {name} {law} {T:g} N: {e}", file=sys.stderr)
+                tips.append(None)
+                continue
             tips.append(p.tip().tolist())
             print(f"  plant {name} {law} {T:g} N: {np.round(p.tip() * 1e3, 2)} mm", file=sys.stderr)
         out[law] = tips
@@ -88,7 +96,9 @@ def main(argv=None):
                 print("plant not installed (tendoscope[plant]); model only", file=sys.stderr)
         res["robots"][name] = r
     res["wall_s"] = time.perf_counter() - t0
-    mm = lambda a, b: 1e3 * float(np.linalg.norm(np.subtract(a, b)))  # noqa: E731
+    def mm(a, b):
+        return float("nan") if a is None or b is None else 1e3 * float(np.linalg.norm(np.subtract(a, b)))
+
     print(f"{'robot':14s} {'T [N]':>5s} {'tip lin [mm]':>26s} {'tip inc [mm]':>26s} {'|lin-inc|':>9s}"
           f" {'lin-plant':>9s} {'inc-plant':>9s} {'lin-plantlin':>12s}")
     for name, r in res["robots"].items():
