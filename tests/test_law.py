@@ -190,3 +190,30 @@ def test_linear_law_unchanged_and_energy_only_for_it():
         qbad = np.zeros(m.n)
         qbad[m.basis.labels().index("ex0")] = -1.0
         m.stiffness(qbad)
+
+
+def test_incompressible_model_matches_the_pyelastica_plant():
+    """Against the independent plant (PyElastica, native law n/e, m/e^3; tip positions from
+    benchmarks/law_study.py, stored in tests/data/law/plant_tips.json): paper-3tendon, tendon 1
+    pulled, gravity -z. The matched law is within 1 mm of the plant; the linear law is
+    not (it bends ~4 mm further at 3 N)."""
+    import json
+    from pathlib import Path
+
+    from tendoscope.model.gvs import Loads
+    from tendoscope.setups import preset
+
+    ref = json.loads((Path(__file__).parent / "data" / "law" / "plant_tips.json").read_text())
+    rob = preset(ref["robot"])
+    err = {}
+    for law in ("linear", "incompressible"):
+        m = GVSModel(_law(rob, law), ref["basis"], Loads(gravity=tuple(ref["gravity_m_s2"])))
+        q = None
+        err[law] = []
+        for T, tip in zip(ref["tensions_N"], ref["plant_native_tip_m"], strict=True):
+            st = solve_statics(m, [-T, 0.0, 0.0], q0=q)
+            assert st.converged
+            q = st.q
+            err[law].append(float(np.linalg.norm(m.tip(q)[0] - tip)))
+    assert max(err["incompressible"]) < 1e-3
+    assert err["linear"][1] > 3e-3 and err["linear"][2] > 3e-3
