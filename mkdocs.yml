@@ -13,6 +13,7 @@ nav:
   - Comparison with the paper: paper-comparison.md
   - Estimators and unknown loads: estimators.md
   - Design-study sweeps: sweeps.md
+  - Constitutive law: constitutive-law.md
   - Design notes:
       - GVS implementation notes: design/gvs-implementation-notes.md
       - Package layout: design/layout.md

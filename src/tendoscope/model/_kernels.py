@@ -162,6 +162,17 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
 
 
 @njit(cache=True, fastmath=FM)
+def node_strain(P, xs, q, xi):
+    """``xi = P q + xs`` (6,) at one node: ``P`` (6, n) basis values, ``xs`` (6,) rest strain."""
+    n = q.shape[0]
+    for i in range(6):
+        a = xs[i]
+        for j in range(n):
+            a += P[i, j] * q[j]
+        xi[i] = a
+
+
+@njit(cache=True, fastmath=FM)
 def tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya):
     """Continuous tendons (paper eqs. 11-13) at the nodes.
 
@@ -185,11 +196,7 @@ def tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya):
                 have = True
         if not have:
             continue
-        for i in range(6):
-            a = xsn[node, i]
-            for j in range(n):
-                a += P[i, j] * q[j]
-            xi[i] = a
+        node_strain(P, xsn[node], q, xi)
         for k in range(nt):
             w = W_t[node, k]
             if w == 0.0:
@@ -219,7 +226,6 @@ def tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya):
 def tendon_force_jacobian(q, u, W_t, Phi_n, xsn, td, tdd, out):
     """``out = d(Ba(q) u)/dq`` (n, n) for the continuous tendons (exact)."""
     N = Phi_n.shape[0]
-    n = q.shape[0]
     nt = W_t.shape[1]
     xi = np.empty(6)
     G6 = np.zeros((6, 6))
@@ -227,11 +233,7 @@ def tendon_force_jacobian(q, u, W_t, Phi_n, xsn, td, tdd, out):
     out[:, :] = 0.0
     for node in range(N):
         P = Phi_n[node]
-        for i in range(6):
-            a = xsn[node, i]
-            for j in range(n):
-                a += P[i, j] * q[j]
-            xi[i] = a
+        node_strain(P, xsn[node], q, xi)
         G6[:, :] = 0.0
         have = False
         for k in range(nt):
@@ -437,3 +439,83 @@ def sdc_matrices(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n
             Cy[k, i] = Ba[i, k]
             acc -= Ba[i, k] * q[i]
         z[k] = acc
+
+
+@njit(cache=True, fastmath=FM)
+def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
+    """The incompressible law (docs/constitutive-law.md) at ``q``: with ``xi = Phi q + xi*``,
+    the stretch ``e = |v|`` and the section factors ``s = (e^-3, e^-3, e^-3, e^-1, e^-1, e^-1)``
+    at every node of weight ``W > 0``, writes
+
+    - ``K = sum W Phi^T diag(ks s) Phi`` (n, n), so ``K q`` is the elastic force,
+    - ``D = sum W Phi^T diag(ds s) Phi`` (n, n), the Kelvin-Voigt damping,
+    - if ``want_jac``, ``dKq = (dK/dq) q`` (n, n) with
+      ``dKq[a, b] = sum W (Phi^T diag(ks ds/de) Phi q)_a de/dq_b``,
+      ``de/dq_b = v . Phi_v[:, b] / e`` (so ``d(K q)/dq = K + dKq``).
+
+    ``ks``, ``ds`` (N, 6) are the diagonals of the rest section stiffness ``diag(G J, E I,
+    E I, E A, G A, G A)`` and damping ``Ds``. Returns the smallest stretch ``e`` [-], or
+    ``-1.0`` (outputs unfinished) at the first node whose ``e`` is not finite and > 0.
+    """
+    N = W.shape[0]
+    n = q.shape[0]
+    K[:, :] = 0.0
+    D[:, :] = 0.0
+    if want_jac:
+        dKq[:, :] = 0.0
+    xi = np.empty(6)
+    kd = np.empty(6)
+    dd = np.empty(6)
+    c = np.empty(6)
+    ca = np.empty(n)
+    de = np.empty(n)
+    emin = math.inf
+    for k in range(N):
+        w = W[k]
+        if w == 0.0:
+            continue
+        P = Phi_n[k]
+        node_strain(P, xsn[k], q, xi)
+        e = math.sqrt(xi[3] * xi[3] + xi[4] * xi[4] + xi[5] * xi[5])
+        if not (e > 0.0 and e < math.inf):
+            return -1.0
+        emin = min(emin, e)
+        ie = 1.0 / e
+        ie3 = ie * ie * ie
+        for i in range(6):
+            s = ie3 if i < 3 else ie
+            kd[i] = w * ks[k, i] * s
+            dd[i] = w * ds[k, i] * s
+        for a in range(n):
+            for b in range(a, n):
+                acck = 0.0
+                accd = 0.0
+                for i in range(6):
+                    pp = P[i, a] * P[i, b]
+                    acck += pp * kd[i]
+                    accd += pp * dd[i]
+                K[a, b] += acck
+                D[a, b] += accd
+        if not want_jac:
+            continue
+        # c = d(section force)/de = ks ds/de (xi - xi*), ds/de = (-3 e^-4, -e^-2)
+        for i in range(6):
+            ds_de = -3.0 * ie3 * ie if i < 3 else -ie * ie
+            c[i] = w * ks[k, i] * ds_de * (xi[i] - xsn[k, i])
+        for a in range(n):
+            acc = 0.0
+            acd = 0.0
+            for i in range(6):
+                acc += P[i, a] * c[i]
+            ca[a] = acc
+            for i in range(3, 6):
+                acd += xi[i] * P[i, a]
+            de[a] = acd * ie
+        for a in range(n):
+            for b in range(n):
+                dKq[a, b] += ca[a] * de[b]
+    for a in range(n):
+        for b in range(a):
+            K[a, b] = K[b, a]
+            D[a, b] = D[b, a]
+    return emin
