@@ -20,6 +20,7 @@ axis along +x.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -117,8 +118,9 @@ class Loads:
         object.__setattr__(self, "gravity", g)
         object.__setattr__(self, "points", tuple(self.points))
 
-    @property
+    @functools.cached_property
     def has_gravity(self) -> bool:
+        """Whether the gravity vector is non-zero (cached: read on every model call)."""
         return any(v != 0.0 for v in self.gravity)
 
     @property
@@ -440,16 +442,24 @@ class GVSModel:
 
     # ------------------------------------------------------------------ helpers
 
+    @functools.cached_property
+    def _what(self) -> dict[str, str]:
+        """The validators' messages, built once (``basis.spec`` is not free: the checks run
+        on every public call)."""
+        return {"q": f"generalised coordinates ({self.basis.spec})",
+                "x": f"state [q, qdot] ({self.basis.spec})",
+                "u_e": "external-load scales (" + (", ".join(self.loads.names()) or "none") + ")"}
+
     def check_q(self, q, name: str = "q") -> np.ndarray:
         """``q`` (or ``qdot``) as the ``(n,)`` finite float64 vector the kernels need
         (:func:`check_vector`); :class:`InputError` otherwise."""
-        return check_vector(name, q, self.n, f"generalised coordinates ({self.basis.spec})")
+        return check_vector(name, q, self.n, self._what["q"])
 
     _check_q = check_q
 
     def check_state(self, x, name: str = "x") -> np.ndarray:
         """A state ``x = [q, qdot]`` (2n,) (:func:`check_vector`)."""
-        return check_vector(name, x, 2 * self.n, f"state [q, qdot] ({self.basis.spec})")
+        return check_vector(name, x, 2 * self.n, self._what["x"])
 
     def check_u_a(self, u_a, name: str = "u_a") -> np.ndarray:
         """Actuator forces ``u_a`` (n_a,) [N], finite and within the force limit."""
@@ -460,8 +470,7 @@ class GVSModel:
         """External-load scales ``u_e`` (n_e,) [-] (``None``: ones)."""
         if u_e is None:
             return self._ones_e
-        return check_vector(name, u_e, self.n_e, "external-load scales ("
-                            + (", ".join(self.loads.names()) or "none") + ")", flatten=True)
+        return check_vector(name, u_e, self.n_e, self._what["u_e"], flatten=True)
 
     def node_index(self, X: float) -> int:
         """Index of the grid node at arc length ``X`` [m] (must be a node)."""
