@@ -15,7 +15,12 @@ import pytest
 
 from tendoscope.cli import experiment as cli_experiment
 from tendoscope.experiment.evaluation import convergence_time, estimate_recording, write_estimates
-from tendoscope.experiment.recording import Recording, load_recording, save_recording
+from tendoscope.experiment.recording import (
+    Recording,
+    RecordingWarning,
+    load_recording,
+    save_recording,
+)
 from tendoscope.experiment.synthetic import EXAMPLE_FILES, data_path, example_path
 from tendoscope.model.gvs import GVSModel, Loads
 from tendoscope.model.robotfile import save_robot
@@ -222,8 +227,12 @@ def test_physics_modules_do_not_import_matplotlib():
 def test_shipped_example_is_small_and_loads():
     total = sum(os.path.getsize(data_path(n)) for n in EXAMPLE_FILES.values())
     assert total < 1_000_000
-    rec = load_recording(example_path("recording"), 1, robot_length=0.25)
+    # the example pulls over the prototype's full range 0-7 N: near 0 N the load-cell noise
+    # gives a few readings just above zero, which the reader reports and reads as slack
+    with pytest.warns(RecordingWarning, match="read as zero tension"):
+        rec = load_recording(example_path("recording"), 1, robot_length=0.25)
     assert rec.n_samples == 3501 and rec.sample_rate == pytest.approx(100.0)
     assert len(rec.truth_t) == 3151 and rec.marker_X == (0.125, 0.1875)
     assert rec.skipped == [] and rec.gravity == PROTOTYPE_GRAVITY
-    assert np.all(rec.u_a < 0)
+    assert np.all(rec.u_a <= 0) and rec.clipped_forces < 10
+    assert -rec.u_a.min() > 6.5
