@@ -7,6 +7,7 @@ apply); the fixture test reads recordings made with the native law."""
 import json
 import math
 import os
+import warnings
 
 import numpy as np
 import pytest
@@ -138,13 +139,15 @@ def test_bad_inputs_are_input_errors():
 def test_shipped_plant_recordings(name):
     """The shipped fixtures load, cover 0-7 N, and their mocap is the noise-free truth plus
     the 0.3 mm sensor noise."""
-    from tendoscope.experiment.recording import load_recording
+    from tendoscope.experiment.recording import RecordingWarning, load_recording
     from tendoscope.model.robotfile import load_robot
 
     path = os.path.join(DATA, name + ".csv")
     if not os.path.exists(path):
         pytest.skip("fixture not generated")
-    rec = load_recording(path)
+    with warnings.catch_warnings():      # load-cell noise near 0 N: readings read as slack
+        warnings.simplefilter("ignore", RecordingWarning)
+        rec = load_recording(path)
     robot = load_robot(os.path.join(DATA, name + "_robot.toml"))
     with open(os.path.join(DATA, name + "_truth.json"), encoding="utf-8") as f:
         truth = json.load(f)

@@ -18,16 +18,18 @@ Set-up (our choices where the paper is silent)
 
 The shipped example (``tendoscope/data``, :func:`generate_example`)
 -------------------------------------------------------------------
-A *plant* of higher fidelity than any observer -- basis :data:`PLANT_BASIS`
-(``ky=5,ex=2``, 9 DoF, disk friction, the stiff integrator at rtol 1e-6) -- produces
+An *independent plant* -- by default (``plant="elastica"``) the PyElastica discrete Cosserat
+rod of :mod:`tendoscope.plant` (native law, 20 elements, Kelvin-Voigt damping, capstan
+friction at the disks; docs/plant.md), or with ``plant="gvs"`` tendoscope's own model at
+:data:`PLANT_BASIS` (``ky=5,ex=2``, 9 DoF, the stiff integrator at rtol 1e-6) -- produces
 
 ``example_recording.csv``
     35 s under a random pulling input (:class:`RandomPull`): the ``Waveform("random")``
     signal (seeded, 2 Hz bandwidth, below the first bending mode at about 4 Hz) mapped
-    affinely onto tensions between a 0.2 N pretension and 2.5 N. (The paper does not give
-    its input range; in this model a 2.5 N pull already bends the tip through about 170 deg,
-    and the paper's 6-7 N would curl it past a full turn.) The recording starts with the
-    robot at rest in its equilibrium under gravity and a 2 N pull (tip lifted about 6 cm),
+    affinely onto tensions over :data:`EXAMPLE_PULL_RANGE_N`: the prototype's full pulling
+    range 0-7 N on the elastica plant (0.2-2.5 N on the GVS plant, where a 2.5 N pull already
+    bends the tip through about 170 deg). The recording starts with the
+    robot at rest in its equilibrium under gravity and a 2 N pull,
     blending into the random input over the first 2 s; the observer starts from the
     straight rod, so the recording shows the initial convergence (paper Fig. 6, first zoom).
     Recording format: :mod:`tendoscope.experiment.recording`.
@@ -53,11 +55,13 @@ Formats of the identification files: :mod:`tendoscope.experiment.identify`. Ever
 deterministic (``numpy.random.default_rng(seed)``).
 
 Results on the shipped example (``tendoscope estimate example``: the identified robot, paper
-Q, R, alpha, observer started straight): basis ``ky=3,ex=0`` (our default) mean tip error
-2.6 mm (2.7 mm with the true parameters), convergence 1.9 s; the paper's ``ky=1,ex=0``
-13.7 mm (paper: 17.9 mm on its prototype), convergence 0.5 s; real-time ratios about 0.01
-(70-100x faster than real time on one core). ``tendoscope identify example`` recovers E,
-rho, mu, eta within 0.03 %, 0.07 %, 0.9 %, 0.3 % of the true values.
+Q, R, alpha, observer started straight; elastica plant, 0-7 N): basis ``ky=3,ex=0`` (our
+default) mean tip error 10.0 mm; on a 10 s plant recording of the same kind
+(tests/data/plant) the paper's ``ky=1,ex=0`` gives 31 mm -- the reduced basis, not the
+observer, limits it (issue 8). ``tendoscope identify example`` recovers E, rho, eta within
+0.7 %, 0.6 %, 1.1 % of the true values; mu comes out 0.17 for a true 0.1 (the GVS model
+cannot follow the plant's curvature jumps at the disks). With ``--plant gvs`` (0.2-2.5 N):
+2.6 mm with ``ky=3,ex=0`` and 13.7 mm with ``ky=1,ex=0``.
 """
 
 from __future__ import annotations
