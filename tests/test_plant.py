@@ -171,3 +171,25 @@ def test_plant_record_cli_errors(capsys):
                  "--out", "/nonexistent-dir/x.csv"]) == 2
     assert main(["plant", "record", "--robot", "paper-1tendon", "--duration", "1",
                  "--out", "x.txt"]) == 2
+
+
+def test_disk_forces_follow_the_capstan_law_of_model_disks():
+    """On a bent rod with mu = 0.3 the plant's hole forces (spatial) equal
+    tendoscope.model.disks' ``T_{i-1} v_L + T_i v_R`` with ``T_j = T exp(-mu sum phi)`` from
+    the same hole positions: one law in both."""
+    from tendoscope.model.disks import DiskRouting
+    from tendoscope.plant import _kernels as K
+    from tendoscope.setups.prototype import prototype_robot
+
+    robot = prototype_robot(n_disks=5, mu=0.3)
+    p = ElasticaPlant(robot, element_length=robot.rod.L / 10)
+    p.relax([1.0])
+    nodes = np.arange(1, p.n + 1)
+    fr = np.zeros((3, 3, len(nodes)))
+    K.node_frames(p.Q, nodes, fr)
+    R = np.stack([np.stack([fr[2, :, j], fr[0, :, j], fr[1, :, j]], axis=1) for j in range(len(nodes))])
+    R[0] = np.eye(3)
+    st = DiskRouting(robot.tendons[0], p.X[1:], robot.rod).evaluate_full(R, p.positions(), T=2.0)
+    assert np.max(st.phi) > 0.05                              # real wrap angles
+    assert st.tension[-1] < 0.9 * st.tension[0]               # a real capstan drop
+    np.testing.assert_allclose(p.hole_forces(0, 2.0), st.force, atol=1e-10)

@@ -328,6 +328,19 @@ class ElasticaPlant:
         a, b = self.t_start[i], self.t_start[i + 1]
         return self._P[a + i:b + i + 1].copy()
 
+    def hole_forces(self, i: int, T: float) -> np.ndarray:
+        """Forces (nd, 3) [N, spatial frame] of tendon ``i`` at tension ``T`` [N] on the rod
+        at each of its holes, at the current configuration."""
+        from tendoscope.plant import _kernels as K
+
+        T = float(self._tensions([T if k == i else 0.0 for k in range(self.robot.n_tendons)])[i])
+        F = np.zeros((3, self.n + 1))
+        C = np.zeros((3, self.n))
+        a, b = self.t_start[i], self.t_start[i + 1]
+        K.apply_tendon(self.x, self.Q, self.t_nodes[a:b], self.t_d[a:b], self.t_p0[i],
+                       self.t_mu[i], T, self._frames[:, :, a:b], self._P[a + i:b + i + 1], F, C)
+        return F[:, self.t_nodes[a:b]].T.copy()
+
     def energy(self) -> dict:
         """Kinetic, elastic (linear law: ``sigma^T S sigma / 2`` per element and
         ``kappa^T B kappa / 2`` per Voronoi node, times the rest lengths) and gravity
