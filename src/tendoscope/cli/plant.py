@@ -57,11 +57,7 @@ def run(args) -> int:
         raise InputError("out", args.out, "a .csv file path")
     check_output_path("out", args.out)
     wave = parse_input(args.input, robot.n_tendons)
-    try:
-        from tendoscope.plant.record import record
-    except ImportError:
-        raise InputError("plant", "pyelastica not installed",
-                         "pip install 'tendoscope[plant]'") from None
+    from tendoscope.plant import record
     bar = ProgressBar("plant", force=args.progress)
     try:
         rec, truth = record(robot, wave, duration, seed=seed, law=args.law, gravity=gravity,

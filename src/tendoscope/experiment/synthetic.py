@@ -394,7 +394,7 @@ def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=No
         return lambda f: progress(a + (b - a) * f)
 
     if plant == "elastica":
-        from tendoscope.plant import record as pr
+        from tendoscope.plant import recordings as pr
 
         rec, _ = pr.record(robot, pull, duration, sensors, gravity=g, rng=rng_rec,
                            marker_fractions=MARKER_FRACTIONS, progress=sub(0.0, 0.85))

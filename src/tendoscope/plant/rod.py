@@ -111,8 +111,11 @@ class ElasticaPlant:
 
     def __init__(self, robot: Robot, element_length: float | None = None, law: str = "native",
                  gravity=(0.0, 0.0, 0.0), point_loads=(), extra_points=(), dt: float | None = None):
-        import elastica  # noqa: F401  (optional dependency: tendoscope[plant])
-        from elastica.rod.cosserat_rod import CosseratRod
+        try:
+            from elastica.rod.cosserat_rod import CosseratRod
+        except ImportError:
+            raise InputError("plant", "pyelastica is not installed",
+                             "the optional dependency: pip install 'tendoscope[plant]'") from None
 
         if not isinstance(robot, Robot):
             raise InputError("robot", robot, "a tendoscope Robot")

@@ -22,7 +22,7 @@ import numpy as np
 from tendoscope.experiment.recording import save_recording
 from tendoscope.experiment.synthetic import RandomPull
 from tendoscope.model.robotfile import dump_robot
-from tendoscope.plant.record import disk_guided, record
+from tendoscope.plant import disk_guided, record
 from tendoscope.setups import preset
 from tendoscope.setups.prototype import PROTOTYPE_GRAVITY, prototype_robot
 from tendoscope.simulation.inputs import Waveform
