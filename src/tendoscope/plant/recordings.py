@@ -11,10 +11,11 @@ from tendoscope.errors import InputError, check_finite
 from tendoscope.experiment.recording import Recording
 from tendoscope.model.robot import DiskTendon, Robot
 
-DYNAMIC_ELEMENT_LENGTH = 0.25 / 20
-"""Element length [m] of the plant in recordings (20 elements on the 0.25 m rods). The
-explicit Kelvin-Voigt step limit scales with its square, so 40 elements cost 8x more; the
-tip moves by less than 0.5 mm between 20 and 40 elements (docs/plant.md)."""
+DYNAMIC_ELEMENT_LENGTH = 0.25 / 40
+"""Element length [m] of the plant in recordings (40 elements on the 0.25 m rods): the tip
+moves by 0.2-0.35 mm between 40 and 80 elements under 3 N (docs/plant.md). The explicit
+Kelvin-Voigt step limit scales with its square: about 35 s of one core per simulated second
+for the prototype (7 s at 20 elements, whose tip is 0.1-1.9 mm off)."""
 
 
 def disk_guided(robot: Robot, n_disks: int = 20, mu: float = 0.1) -> Robot:

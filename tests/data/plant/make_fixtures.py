@@ -8,7 +8,9 @@
     the body surface, mu = 0.1; robot file ``paper3_disks20.toml``), gravity -z, the circle
     input 0-7 N per tendon (omega 5 rad/s), 10 s.
 
-Both: native law (PyElastica's n/e, m/e^3), 20 elements, the paper's sensors
+Both: native law (PyElastica's n/e, m/e^3), the paper's sensors; (a) 40 elements (the
+default, within 0.5 mm of 80), (b) 20 elements (40 would take 30 min of one core; its tip is
+up to ~2 mm from the converged one at 3 N, docs/plant.md);
 (tendoscope.experiment.synthetic.Sensors), noise seed 0. ``<name>_truth.json``: noise-free
 tip and markers at the mocap times, and the settings.
 """
@@ -31,8 +33,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 DURATION = 10.0
 
 
-def write(name, robot, u_fun, gravity, settings):
-    rec, truth = record(robot, u_fun, DURATION, seed=0, gravity=gravity)
+def write(name, robot, u_fun, gravity, settings, **kw):
+    rec, truth = record(robot, u_fun, DURATION, seed=0, gravity=gravity, **kw)
     save_recording(os.path.join(HERE, name + ".csv"), rec, t_decimals=5, y_decimals=7,
                    force_decimals=3, position_decimals=5)
     with open(os.path.join(HERE, name + "_robot.toml"), "w") as f:
@@ -57,7 +59,7 @@ def main(which):
         robot = disk_guided(preset("paper-3tendon"), n_disks=20, mu=0.1)
         w = Waveform("circle", 3, amplitude=7.0, omega=5.0)
         write("paper3_circle", robot, w, (0.0, 0.0, -9.81),
-              {"input": "Waveform('circle', amplitude=7, omega=5)"})
+              {"input": "Waveform('circle', amplitude=7, omega=5)"}, element_length=0.25 / 20)
 
 
 if __name__ == "__main__":
