@@ -19,7 +19,8 @@ Set-up (our choices where the paper is silent)
 The shipped example (``tendoscope/data``, :func:`generate_example`)
 -------------------------------------------------------------------
 An *independent plant* -- by default (``plant="elastica"``) the PyElastica discrete Cosserat
-rod of :mod:`tendoscope.plant` (native law, 20 elements, Kelvin-Voigt damping, capstan
+rod of :mod:`tendoscope.plant` (native law, :data:`EXAMPLE_PLANT_ELEMENTS` = 20 elements,
+Kelvin-Voigt damping, capstan
 friction at the disks; docs/plant.md), or with ``plant="gvs"`` tendoscope's own model at
 :data:`PLANT_BASIS` (``ky=5,ex=2``, 9 DoF, the stiff integrator at rtol 1e-6) -- produces
 
@@ -79,6 +80,7 @@ from tendoscope.experiment.recording import Recording, atomic_write_text, save_r
 from tendoscope.model.gvs import GVSModel, Loads, PointLoad
 from tendoscope.model.robot import Robot
 from tendoscope.setups.prototype import (  # noqa: F401  (re-exported)
+    EXAMPLE_PLANT_ELEMENTS,
     EXAMPLE_PLANTS,
     EXAMPLE_PULL_RANGE_N,
     FREE_RESPONSE_S,
@@ -396,9 +398,16 @@ def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=No
     if plant == "elastica":
         from tendoscope.plant import recordings as pr
 
+        h = robot.rod.L / EXAMPLE_PLANT_ELEMENTS
         rec, _ = pr.record(robot, pull, duration, sensors, gravity=g, rng=rng_rec,
-                           marker_fractions=MARKER_FRACTIONS, progress=sub(0.0, 0.85))
-        tests, free = pr.static_tests, pr.free_response
+                           marker_fractions=MARKER_FRACTIONS, progress=sub(0.0, 0.85),
+                           element_length=h)
+
+        def tests(robot, masses, tensions, sensors, rng, gravity):
+            return pr.static_tests(robot, masses, tensions, sensors, rng, gravity, element_length=h)
+
+        def free(robot, mass, duration, sensors, rng, gravity):
+            return pr.free_response(robot, mass, duration, sensors, rng, gravity, element_length=h)
     else:
         rec, _ = simulate_experiment(robot, pull, duration, sensors, rng_rec, basis, g,
                                      progress=sub(0.0, 0.85))
