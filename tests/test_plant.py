@@ -7,6 +7,7 @@ apply); the fixture test reads recordings made with the native law."""
 import json
 import math
 import os
+import warnings
 
 import numpy as np
 import pytest
@@ -138,13 +139,15 @@ def test_bad_inputs_are_input_errors():
 def test_shipped_plant_recordings(name):
     """The shipped fixtures load, cover 0-7 N, and their mocap is the noise-free truth plus
     the 0.3 mm sensor noise."""
-    from tendoscope.experiment.recording import load_recording
+    from tendoscope.experiment.recording import RecordingWarning, load_recording
     from tendoscope.model.robotfile import load_robot
 
     path = os.path.join(DATA, name + ".csv")
     if not os.path.exists(path):
         pytest.skip("fixture not generated")
-    rec = load_recording(path)
+    with warnings.catch_warnings():      # load-cell noise near 0 N: readings read as slack
+        warnings.simplefilter("ignore", RecordingWarning)
+        rec = load_recording(path)
     robot = load_robot(os.path.join(DATA, name + "_robot.toml"))
     with open(os.path.join(DATA, name + "_truth.json"), encoding="utf-8") as f:
         truth = json.load(f)
@@ -168,3 +171,25 @@ def test_plant_record_cli_errors(capsys):
                  "--out", "/nonexistent-dir/x.csv"]) == 2
     assert main(["plant", "record", "--robot", "paper-1tendon", "--duration", "1",
                  "--out", "x.txt"]) == 2
+
+
+def test_disk_forces_follow_the_capstan_law_of_model_disks():
+    """On a bent rod with mu = 0.3 the plant's hole forces (spatial) equal
+    tendoscope.model.disks' ``T_{i-1} v_L + T_i v_R`` with ``T_j = T exp(-mu sum phi)`` from
+    the same hole positions: one law in both."""
+    from tendoscope.model.disks import DiskRouting
+    from tendoscope.plant import _kernels as K
+    from tendoscope.setups.prototype import prototype_robot
+
+    robot = prototype_robot(n_disks=5, mu=0.3)
+    p = ElasticaPlant(robot, element_length=robot.rod.L / 10)
+    p.relax([1.0])
+    nodes = np.arange(1, p.n + 1)
+    fr = np.zeros((3, 3, len(nodes)))
+    K.node_frames(p.Q, nodes, fr)
+    R = np.stack([np.stack([fr[2, :, j], fr[0, :, j], fr[1, :, j]], axis=1) for j in range(len(nodes))])
+    R[0] = np.eye(3)
+    st = DiskRouting(robot.tendons[0], p.X[1:], robot.rod).evaluate_full(R, p.positions(), T=2.0)
+    assert np.max(st.phi) > 0.05                              # real wrap angles
+    assert st.tension[-1] < 0.9 * st.tension[0]               # a real capstan drop
+    np.testing.assert_allclose(p.hole_forces(0, 2.0), st.force, atol=1e-10)
