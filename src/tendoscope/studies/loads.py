@@ -99,7 +99,7 @@ def elastica_load_step(duration: float = LOAD_STEP_DURATION, force=LOAD_STEP_FOR
     same times. Returns a :class:`~tendoscope.experiment.recording.Recording`."""
     from tendoscope.experiment.recording import Recording
     from tendoscope.experiment.synthetic import Sensors
-    from tendoscope.plant.record import DYNAMIC_ELEMENT_LENGTH
+    from tendoscope.plant.recordings import DYNAMIC_ELEMENT_LENGTH
     from tendoscope.plant.rod import ElasticaPlant
 
     robot = preset("paper-3tendon")

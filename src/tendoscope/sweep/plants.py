@@ -11,7 +11,7 @@ task's flat settings dict (:mod:`tendoscope.sweep.spec`).
   ``plant.rtol``, from rest at the static equilibrium under the first forces.
 - ``"elastica"``: the independent PyElastica Cosserat rod (:mod:`tendoscope.plant`, extra
   ``tendoscope[plant]``; registered only when PyElastica is installed), through
-  :func:`tendoscope.plant.record.record` with its default discretisation and law;
+  :func:`tendoscope.plant.recordings.record` with its default discretisation and law;
   ``plant.basis`` and ``plant.rtol`` do not apply, and it takes no tip load. It shares no
   code with the GVS model, so observer errors against it contain no inverse crime; it is
   explicit and slow (about 17 s of CPU per simulated second for the paper rod).
@@ -50,7 +50,7 @@ def gvs_plant(robot: Robot, settings: dict, sensors) -> dict:
 
 def elastica_plant(robot: Robot, settings: dict, sensors) -> dict:
     """The PyElastica plant (see the module docstring)."""
-    from tendoscope.plant.record import record
+    from tendoscope.plant.recordings import record
     from tendoscope.setups.prototype import MARKER_FRACTIONS
 
     g = tuple(settings["plant.gravity"])
