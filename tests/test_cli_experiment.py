@@ -134,7 +134,7 @@ def test_shipped_identified_robot_is_the_identification_of_the_shipped_data():
         assert fitted[k] != tv and abs(fitted[k] / tv - 1) < 0.02, (k, fitted[k], tv)
     # mu: the data come from the independent PyElastica plant (disk-guided tendon, native law),
     # which the GVS polynomial model fitting it cannot follow exactly (curvature jumps at the
-    # disks, stretch-dependent section): the fitted friction absorbs that mismatch (0.17 for
+    # disks, stretch-dependent section): the fitted friction absorbs that mismatch (0.15 for
     # a true 0.1 on the shipped data), so only its order of magnitude is checked
     assert 0.5 < fitted["mu"] / true["mu"][0] < 2.0, ("mu", fitted["mu"], true["mu"][0])
     assert r == with_parameters(prototype_robot(), **fitted).replace(name="prototype-identified")

@@ -19,7 +19,7 @@ Set-up (our choices where the paper is silent)
 The shipped example (``tendoscope/data``, :func:`generate_example`)
 -------------------------------------------------------------------
 An *independent plant* -- by default (``plant="elastica"``) the PyElastica discrete Cosserat
-rod of :mod:`tendoscope.plant` (native law, :data:`EXAMPLE_PLANT_ELEMENTS` = 20 elements,
+rod of :mod:`tendoscope.plant` (native law, :data:`EXAMPLE_PLANT_ELEMENTS` = 40 elements,
 Kelvin-Voigt damping, capstan
 friction at the disks; docs/plant.md), or with ``plant="gvs"`` tendoscope's own model at
 :data:`PLANT_BASIS` (``ky=5,ex=2``, 9 DoF, the stiff integrator at rtol 1e-6) -- produces
@@ -57,10 +57,9 @@ deterministic (``numpy.random.default_rng(seed)``).
 
 Results on the shipped example (``tendoscope estimate example``: the identified robot, paper
 Q, R, alpha, observer started straight; elastica plant, 0-7 N): basis ``ky=3,ex=0`` (our
-default) mean tip error 10.0 mm; on a 10 s plant recording of the same kind
-(tests/data/plant) the paper's ``ky=1,ex=0`` gives 31 mm -- the reduced basis, not the
+default) mean tip error 8.1 mm, the paper's ``ky=1,ex=0`` 36.2 mm -- the reduced basis, not the
 observer, limits it (issue 8). ``tendoscope identify example`` recovers E, rho, eta within
-0.7 %, 0.6 %, 1.1 % of the true values; mu comes out 0.17 for a true 0.1 (the GVS model
+0.8 %, 0.3 %, 1.0 % of the true values; mu comes out 0.15 for a true 0.1 (the GVS model
 cannot follow the plant's curvature jumps at the disks). With ``--plant gvs`` (0.2-2.5 N):
 2.6 mm with ``ky=3,ex=0`` and 13.7 mm with ``ky=1,ex=0``.
 """

@@ -56,11 +56,9 @@ EXAMPLE_PULL_RANGE_N = {"elastica": (0.0, 7.0), "gvs": (0.2, 2.5)}
 range 0-7 N on the independent plant; 0.2-2.5 N on the GVS plant (in that model a 2.5 N pull
 already bends the tip through about 170 deg)."""
 
-EXAMPLE_PLANT_ELEMENTS = 20
-"""Elements of the elastica plant that makes the shipped example (our choice, for cost: 35 s
-take about 4 min of one core at 20 elements, 20 min at 40). Its tip is 0.1-1.9 mm from the
-40-element one under 0-3 N (docs/plant.md): not within the 0.5 mm convergence bound that 40
-elements meet; the observer errors measured on it are several mm."""
+EXAMPLE_PLANT_ELEMENTS = 40
+"""Elements of the elastica plant that makes the shipped example: 40, within the 0.5 mm
+convergence bound (docs/plant.md); 35 s take about 20 min of one core (4 min at 20)."""
 
 PLANT_BASIS = "ky=5,ex=2"
 """Strain basis of the plant that generates the example (9 DoF)."""
