@@ -13,6 +13,8 @@ nav:
   - Comparison with the paper: paper-comparison.md
   - Estimators and unknown loads: estimators.md
   - Design-study sweeps: sweeps.md
+  - Independent plant (PyElastica): plant.md
+  - Strain bases: bases.md
   - Constitutive law: constitutive-law.md
   - Design notes:
       - GVS implementation notes: design/gvs-implementation-notes.md
@@ -27,6 +29,7 @@ nav:
       - Live and view: api/live.md
       - Studies: api/studies.md
       - Sweeps: api/sweep.md
+      - Plant: api/plant.md
 plugins:
   - search
   - mkdocstrings:

@@ -673,7 +673,10 @@ def load_recording(path, n_tendons: int | None = None, *, robot_length: float | 
     max_skip_fraction : largest fraction of actuator rows that may be skipped.
     warn : issue a :class:`RecordingWarning` for skipped samples / clipped forces.
 
-    Raises :class:`~tendoscope.errors.InputError` (naming line and column) for bad files.
+    Raises
+    ------
+    InputError
+        For a bad file, naming the line and the column.
     """
     p = os.fspath(path)
     parser = RecordingParser(p, n_tendons, robot_length=robot_length, max_length_change=max_length_change,

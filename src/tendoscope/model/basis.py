@@ -131,6 +131,8 @@ class StrainBasis:
         ``1`` (default, one polynomial on ``[0, L]``), ``N`` equal sections, or ``"disks"``
         (the intervals between consecutive guide disks of the robot).
 
+    Notes
+    -----
     ``compliance`` and ``sections="disks"`` need the robot: :meth:`bind` returns the bound
     copy that :meth:`evaluate` uses (the model binds it at construction).
     """
