@@ -72,19 +72,19 @@ class ListSink:
         pass
 
 
-def assert_same(records, report, rtol=0.0):
+def assert_same(records, report, rel=0.0):
     """Live records equal the batch estimate: to the last bits in one process; across two
-    processes (``rtol`` given) to relative round-off, since the BLAS kernels a process picks
-    may sum in another order (seen in CI: 2e-11 relative after 100 samples)."""
+    processes (``rel`` given) to round-off relative to each array's largest value, since the
+    BLAS kernels a process picks may sum in another order (seen in CI: about 1e-11 of the
+    largest value after 100 samples)."""
     assert len(records) == report.samples
     t = np.array([r["t"] for r in records])
     q = np.array([r["q"] for r in records])
     qd = np.array([r["qdot"] for r in records])
     tip = np.array([r["tip"] for r in records])
     np.testing.assert_array_equal(t, report.t)
-    np.testing.assert_allclose(q, report.q, rtol=rtol, atol=1e-12)
-    np.testing.assert_allclose(qd, report.qdot, rtol=rtol, atol=1e-10)
-    np.testing.assert_allclose(tip, report.tip, rtol=rtol, atol=1e-12)
+    for got, want, floor in ((q, report.q, 1e-12), (qd, report.qdot, 1e-10), (tip, report.tip, 1e-12)):
+        np.testing.assert_allclose(got, want, rtol=0, atol=max(floor, rel * np.abs(want).max()))
 
 
 def free_port(kind=socket.SOCK_DGRAM):
@@ -146,7 +146,7 @@ def test_cli_pipe_replay_into_live(short, tmp_path):
     recs = [{"t": float(c[0]), "q": [float(v) for v in c[2:2 + m.n]],
              "qdot": [float(v) for v in c[2 + m.n:2 + 2 * m.n]],
              "tip": [float(v) for v in c[2 + 2 * m.n:5 + 2 * m.n]]} for c in rows]
-    assert_same(recs, batch(short, m), rtol=1e-9)
+    assert_same(recs, batch(short, m), rel=1e-9)
     # the live CSV is an estimates file for `tendoscope view`
     from tendoscope.experiment.evaluation import read_estimates
 
