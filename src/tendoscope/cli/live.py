@@ -40,14 +40,15 @@ Exit code 0, or 1 when any estimate was non-finite or diverged, 2 for bad option
 def register_live(subparsers) -> argparse.ArgumentParser:
     from tendoscope.cli.experiment import _UNITS, add_observer_arguments
     from tendoscope.live import DEFAULT_MAX_GAP
-    from tendoscope.setups.prototype import OBSERVER_BASIS
+    from tendoscope.setups.bases import DEFAULT_OBSERVER_BASIS_MULTI, DEFAULT_OBSERVER_BASIS_ONE
 
     p = subparsers.add_parser("live", help="estimate shape and velocity from streamed readings",
                               description=_LIVE_DESC, epilog=_UNITS,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--robot", required=True, metavar="NAME|FILE", help="robot preset or .toml file")
-    p.add_argument("--basis", default=OBSERVER_BASIS, metavar="SPEC",
-                   help=f"observer strain basis (default: {OBSERVER_BASIS})")
+    p.add_argument("--basis", default=None, metavar="SPEC|FILE",
+                   help=f"observer strain basis (default, as for estimate: {DEFAULT_OBSERVER_BASIS_ONE} "
+                        f"for one tendon, {DEFAULT_OBSERVER_BASIS_MULTI} for more)")
     p.add_argument("--gravity", metavar="GX,GY,GZ",
                    help="gravity [m/s^2], base frame (default: the stdin stream's '# gravity:' "
                         "comment, else 0,0,-9.81)")
@@ -88,7 +89,9 @@ def run_live(args) -> int:
             raise InputError("output", dst.path, "a new file (it exists; --overwrite to replace it)")
         check_output_file(dst.path, "output")
     robot = resolve_robot(args.robot)
-    basis = _basis("basis", args.basis)
+    from tendoscope.setups.bases import default_observer_basis
+
+    basis = _basis("basis", args.basis or default_observer_basis(robot))
     opts = observer_options(args, robot.rod.L)
     (max_gap,) = parse_floats("max_gap", args.max_gap, n=1, unit="s")
     idle = None if args.idle_timeout is None else parse_floats("idle_timeout", args.idle_timeout, n=1,

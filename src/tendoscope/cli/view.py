@@ -55,7 +55,7 @@ def run(args) -> int:
     from tendoscope.experiment.recording import RecordingWarning, load_recording, read_table
     from tendoscope.experiment.synthetic import example_path
     from tendoscope.model.robotfile import resolve_robot
-    from tendoscope.setups.prototype import OBSERVER_BASIS
+    from tendoscope.setups.bases import default_observer_basis
     from tendoscope.view.scene import RunView
 
     port = parse_int("port", args.port, minimum=0)
@@ -78,7 +78,7 @@ def run(args) -> int:
 
     if is_estimates:
         meta, t, q, _, status = read_estimates(path)
-        basis = _basis("basis", args.basis or meta.get("basis", OBSERVER_BASIS))
+        basis = _basis("basis", args.basis or meta.get("basis") or default_observer_basis(robot))
         rec = truth(args.recording) if args.recording else None
         model = estimation_model(args, robot, basis, rec.gravity if rec else None)
         if q.shape[1] != model.n:
@@ -87,7 +87,7 @@ def run(args) -> int:
             raise InputError("basis", basis.spec, f"a basis of {q.shape[1]} DoF (the estimates' q1..q{q.shape[1]})")
     else:
         rec = truth(path)
-        basis = _basis("basis", args.basis or OBSERVER_BASIS)
+        basis = _basis("basis", args.basis or default_observer_basis(robot))
         model = estimation_model(args, robot, basis, rec.gravity)
         report = estimate_recording(rec, model, **observer_options(args, robot.rod.L))
         t, q, status = report.t, report.q, report.status
