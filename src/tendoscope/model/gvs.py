@@ -646,10 +646,6 @@ class GVSModel:
         ue = self._u_e(u_e)
         return self.system._accel(q, qd, u_a, ue)
 
-    def _accel(self, q, qd, u_a, ue):
-        """Unchecked :meth:`forward_dynamics` (kept for callers of the old fast path)."""
-        return self.system._accel(q, qd, u_a, ue)
-
     @property
     def system(self):
         """The :class:`~tendoscope.model.system.System` contract of this model (``f(t, x, u)``,
