@@ -97,14 +97,14 @@ def run_live(args) -> int:
     idle = None if args.idle_timeout is None else parse_floats("idle_timeout", args.idle_timeout, n=1,
                                                                unit="s", nonneg=True)[0]
     nmax = None if args.max_samples is None else parse_int("max_samples", args.max_samples, minimum=1)
-    restore = _stop_on_signals()
+    restore, stop = _stop_on_signals()
     try:
-        return _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax)
+        return _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop)
     finally:
         restore()
 
 
-def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax) -> int:
+def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop=None) -> int:
     import json
 
     from tendoscope.cli.common import parse_int
@@ -135,7 +135,7 @@ def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax) -> int:
         sink = open_sink(dst, overwrite=args.overwrite)
         try:
             stats = run_stream(live, source, sink, csv=dst.kind == "file", idle_timeout=idle,
-                               max_samples=nmax)
+                               max_samples=nmax, stop=stop)
         finally:
             sink.close()
             if viewer is not None:
@@ -146,26 +146,34 @@ def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax) -> int:
     return 1 if stats.non_finite else 0   # non-finite or diverged estimates never exit 0
 
 
-def _stop_on_signals() -> None:
+def _stop_on_signals():
     """Ctrl-C (SIGINT) and SIGTERM end the run with the summary line, even when the process
-    was started with SIGINT ignored (a background job); returns the function that puts the
-    previous handlers back."""
+    was started with SIGINT ignored (a background job). Returns ``(restore, stop)``:
+    ``restore()`` puts the previous handlers back; ``stop`` is the
+    :class:`~tendoscope.live.engine.StopRequest` the loop polls. The handler interrupts only
+    a wait for input; during an update (compiled code) it just sets the request, which the
+    loop honours after that sample."""
     import signal
     import threading
 
+    from tendoscope.live.engine import StopRequest
+
+    stop = StopRequest()
     if threading.current_thread() is not threading.main_thread():
-        return lambda: None
+        return (lambda: None), stop
 
-    def stop(signum, frame):
-        raise KeyboardInterrupt
+    def handler(signum, frame):
+        stop.requested = True
+        if stop.waiting:
+            raise KeyboardInterrupt
 
-    old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
 
     def restore():
         for s, h in old.items():
             signal.signal(s, h)
 
-    return restore
+    return restore, stop
 
 
 _REPLAY_DESC = """\

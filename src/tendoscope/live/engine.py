@@ -294,22 +294,36 @@ def read_preamble(source):
         return metadata, payload
 
 
+class StopRequest:
+    """A stop asked for by a signal handler: ``requested`` is polled by :func:`run_stream`
+    between samples; ``waiting`` is true while the loop blocks on input, the only time a
+    handler may raise ``KeyboardInterrupt`` (never inside compiled code)."""
+
+    def __init__(self):
+        self.requested = False
+        self.waiting = False
+
+
 def run_stream(live: LiveEstimator, source, sink, csv: bool = False, idle_timeout: float | None = None,
-               max_samples: int | None = None) -> LiveStats:
+               max_samples: int | None = None, stop: StopRequest | None = None) -> LiveStats:
     """Feed ``source`` into ``live`` and write each estimate to ``sink`` (JSON lines, or
     CSV rows with ``csv``) until EOF, the end message, ``idle_timeout`` seconds [s] without
-    a message, ``max_samples`` estimates, or Ctrl-C."""
+    a message, ``max_samples`` estimates, Ctrl-C, or ``stop.requested``."""
+    stop = StopRequest() if stop is None else stop
     if csv:
         for h in csv_header(live.model):
             sink.send(h)
     live.warmup()
     last = time.perf_counter()
     try:
-        while not live.ended:
+        while not live.ended and not stop.requested:
             try:
+                stop.waiting = True
                 text, arrival = source.receive()
             except EOFError:
                 break
+            finally:
+                stop.waiting = False
             if text is None:
                 if idle_timeout is not None and arrival - last > idle_timeout:
                     break
