@@ -169,7 +169,7 @@ def shooting_reference():
 def test_disk_sections_match_shooting_1_3_7N(shooting_reference):
     """The converged reference for disk-guided robots: within 0.5 mm at the tip and 1 % in
     the deflection (z here) of the shooting solution under 1-7 N with gravity."""
-    robot = preset("prototype")
+    robot = preset("prototype").with_law("linear")    # the shooting solver's law
     d = shooting_reference
     Xs = np.array(d["stations_m"])
     m = GVSModel(robot, "sections=disks:ky=4,ex=2", Loads(gravity=PROTOTYPE_GRAVITY), extra_points=Xs)
@@ -194,7 +194,7 @@ def test_disk_sections_match_shooting_1_3_7N(shooting_reference):
 def fitted_prototype(tmp_path_factory):
     from tendoscope.simulation.basis_fit import fit_pod_basis
 
-    fb = fit_pod_basis(preset("prototype"), 3, 7.0, PROTOTYPE_GRAVITY)
+    fb = fit_pod_basis(preset("prototype").with_law("linear"), 3, 7.0, PROTOTYPE_GRAVITY)
     path = tmp_path_factory.mktemp("basis") / "proto3.json"
     fb.save(path)
     return fb, path
@@ -225,7 +225,7 @@ def test_fitted_3dof_statics_within_1pct_of_shooting(fitted_prototype, shooting_
     """3 POD modes: tip within 1 % of L of the independent shooting solution at 1 and 3 N
     (and 7 N, the top of the envelope), where Legendre ky=1,ex=0 is 3-13 % of L off."""
     fb, path = fitted_prototype
-    robot = preset("prototype")
+    robot = preset("prototype").with_law("linear")    # the shooting solver's law
     L = robot.rod.L
     tips = ramp(GVSModel(robot, fb, Loads(gravity=PROTOTYPE_GRAVITY)), [1.0, 3.0, 7.0])
     plain = ramp(GVSModel(robot, "ky=1,ex=0", Loads(gravity=PROTOTYPE_GRAVITY)), [1.0, 3.0])
@@ -251,3 +251,57 @@ def test_cli_basis_fit(tmp_path):
     p = subprocess.run(env_py + ["basis", "fit", "--robot", "paper-1tendon", "--dof", "0", "--out", str(out)],
                        capture_output=True, text=True)
     assert p.returncode == 2 and "dof" in p.stderr and "Traceback" not in p.stderr
+
+
+# --------------------------------------------------------------------------- run-time POD
+
+
+def test_pod_spec_parse_and_errors():
+    from tendoscope.simulation.basis_fit import PodSpec, is_pod_spec, parse_pod_spec
+
+    assert parse_pod_spec("pod:dof=3") == PodSpec(3, 7.0)
+    assert parse_pod_spec(" POD: dof=2 , T=3.5") == PodSpec(2, 3.5)
+    assert parse_pod_spec("pod:dof=2,T=3.5").spec == "pod:dof=2,T=3.5"
+    assert is_pod_spec("pod:dof=1") and not is_pod_spec("ky=2") and not is_pod_spec(None)
+    for bad, field in (("pod:", "basis"), ("pod:dof=0", "basis.dof"), ("pod:dof=2,T=-1", "basis.T"),
+                       ("pod:dof=2,dof=3", "basis"), ("pod:dof=1_0", "basis.dof"), ("pod:dof=2,x=1", "basis"),
+                       ("pod:dof=2,T=nan", "basis.T"), ("pod:dof=13", "basis.dof")):
+        with pytest.raises(InputError, match=field):
+            parse_pod_spec(bad)
+    with pytest.raises(InputError, match="resolve_basis"):   # the model layer cannot fit
+        StrainBasis.parse("pod:dof=3")
+
+
+def test_pod_resolves_once_and_matches_the_converged_statics():
+    """``pod:`` is fitted to the robot at run time, once per process; its 2 modes follow the
+    converged reference statics of paper-1tendon under 0-2 N with gravity within 1 % of L,
+    where the 2-DoF Legendre basis ky=0,ex=0 is several % of L off."""
+    from tendoscope.setups.bases import reference_basis
+    from tendoscope.simulation.basis_fit import PodSpec, resolve_basis
+    from tendoscope.studies.bases import tip_path
+
+    robot = preset("paper-1tendon")
+    g = (0.0, 0.0, -9.81)
+    fb = resolve_basis("pod:dof=2,T=2", robot, g)
+    assert isinstance(fb, FittedBasis) and fb.ndof == 2 and fb.spec == "pod:dof=2,T=2"
+    assert resolve_basis(PodSpec(2, 2.0), robot, g) is fb
+    assert resolve_basis("ky=2", robot, g) == "ky=2"
+    L = robot.rod.L
+    ref = tip_path(robot, reference_basis(robot, g), (1.0, 2.0), g)
+    pod = tip_path(robot, fb, (1.0, 2.0), g)
+    plain = tip_path(robot, "ky=0,ex=0", (1.0, 2.0), g)
+    for T in (1.0, 2.0):
+        assert np.linalg.norm(pod[T] - ref[T]) < 0.01 * L
+        assert np.linalg.norm(plain[T] - ref[T]) > 0.03 * L
+
+
+def test_cli_pod_basis(tmp_path):
+    env_py = [sys.executable, "-m", "tendoscope"]
+    p = subprocess.run(env_py + ["statics", "--robot", "paper-1tendon", "--basis", "pod:dof=2,T=2",
+                                 "--tension", "1", "--json"], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    p = subprocess.run(env_py + ["statics", "--robot", "paper-1tendon", "--basis", "pod:dof=x",
+                                 "--tension", "1"], capture_output=True, text=True)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "basis.dof" in p.stderr
+    p = subprocess.run(env_py + ["identify", "example", "--basis", "pod:dof=2"], capture_output=True, text=True)
+    assert p.returncode == 2 and "pod:" in p.stderr

@@ -181,7 +181,8 @@ def test_friction_reduces_tip_deflection():
         tips[mu] = r_tip
         Ba, ya = m.tendons(res.q)
         assert ya[0] < 0  # reeled in
-        np.testing.assert_allclose(m.K @ res.q, Ba[:, 0] * -T, atol=1e-8 * np.abs(m.K @ res.q).max())
+        f = m.elastic_force(res.q)   # K(q) q (the rod's own law)
+        np.testing.assert_allclose(f, Ba[:, 0] * -T, atol=1e-8 * np.abs(f).max())
     print("tip mu=0", tips[0.0], "mu=0.1", tips[0.1])
     assert tips[0.0][2] > 0.02  # bends toward the tendon (+z) by a few cm
     assert 0 < tips[0.1][2] < tips[0.0][2]

@@ -7,7 +7,9 @@ tip weight as an explicit point force per test (solve_statics, poses; tendoscope
 with a time-dependent load scale), not with tendoscope.experiment.identify, and written to / read from
 the documented CSV formats. Stated tolerances (they include the bias of the smaller fit
 basis): E, rho within 1 %, mu within 5 % (truncation bias about -2.3 % noise-free), eta
-within 2 %, and each within 4 sigma of its reported uncertainty.
+within 2 %, and each within 4 sigma of its reported uncertainty. The linear law throughout: these
+tests check the fits' numerics (under the default incompressible law the ky=5,ex=1 fit of
+ky=6,ex=2 data biases mu by about +7 %; the shipped data are identified under the plant's law).
 
 Independent of the model code: Euler-Bernoulli closed forms for a uniform cantilever --
 static deflection under a tip weight and its own weight (E and rho within 1 %), and the
@@ -47,7 +49,7 @@ PLANT = "ky=6,ex=2"          # static data (fits: the default IDENTIFY_BASIS ky=
 DYN_PLANT = "ky=5,ex=1"      # free-response data (fit: the default ky=3,ex=0)
 TRUE = {"E": 2.0e6, "rho": 1121.0, "mu": 0.1, "eta": 3300.0}
 NOISE = 5e-5   # m, static readings (averaged mocap)
-ROBOT = with_parameters(prototype_robot(n_disks=6), **TRUE)
+ROBOT = with_parameters(prototype_robot(n_disks=6).with_law("linear"), **TRUE)
 L = ROBOT.rod.L
 MX = (0.5 * L, 0.75 * L, L)
 
@@ -95,7 +97,7 @@ def data(tmp_path_factory):
 def test_stiffness_and_density_from_tip_weights(data):
     w = load_static_tests(data / "w.csv")
     assert w.marker_X == MX and np.isnan(w.markers[:, :, 1]).all()   # no y columns in the file
-    fit = fit_stiffness_density(w, prototype_robot(n_disks=6))   # default basis; starts at 1 MPa, 1000
+    fit = fit_stiffness_density(w, prototype_robot(n_disks=6).with_law("linear"))   # default basis; starts at 1 MPa, 1000
     assert fit.basis == "ky=5,ex=1"
     check(fit, "E", 0.01)
     check(fit, "rho", 0.01)
@@ -133,7 +135,7 @@ def test_damping_from_free_response(data):
 def test_identify_chains_the_steps(data):
     w = load_static_tests(data / "w.csv")
     t = load_static_tests(data / "t.csv")
-    rep = identify(prototype_robot(n_disks=6), w, t, None)
+    rep = identify(prototype_robot(n_disks=6).with_law("linear"), w, t, None)
     assert rep.damping is None
     assert abs(rep.robot.rod.E / TRUE["E"] - 1) < 0.01
     assert abs(rep.robot.tendons[0].mu / TRUE["mu"] - 1) < 0.05
@@ -199,7 +201,7 @@ def test_model_family_equals_a_rebuilt_model():
         q2 = solve_statics(fresh, [-1.5], u_e=[1.0, 0.01]).q
         np.testing.assert_allclose(q1, q2, rtol=1e-9, atol=1e-12)
     with pytest.raises(ValueError):
-        fam.at(prototype_robot(n_disks=5))
+        fam.at(prototype_robot(n_disks=5).with_law("linear"))
 
 
 # --------------------------------------------------------------------------- closed forms

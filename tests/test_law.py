@@ -46,7 +46,8 @@ def test_robot_file_round_trip_show_and_validation():
     text = dump_robot(rob)
     assert 'law = "incompressible"' in text
     assert loads_robot(text) == rob
-    assert loads_robot(text.replace('law = "incompressible"', "")).rod.law == "linear"
+    assert loads_robot(text.replace('law = "incompressible"', "")).rod.law == "incompressible"  # default
+    assert loads_robot(text.replace('law = "incompressible"', 'law = "linear"')).rod.law == "linear"
     with pytest.raises(InputError, match="rod.law"):
         loads_robot(text.replace('law = "incompressible"', 'law = "neo-hookean"'))
     with pytest.raises(InputError, match="rod.law"):

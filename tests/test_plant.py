@@ -57,7 +57,7 @@ def test_linear_law_matches_converged_gvs_statics():
     from tendoscope.model.gvs import GVSModel, Loads
     from tendoscope.simulation.statics import solve_statics
 
-    robot = preset("paper-1tendon")
+    robot = preset("paper-1tendon").with_law("linear")    # matched to the plant's law="linear"
     g = (0.0, 0.0, -9.81)
     m = GVSModel(robot, "ky=8,ex=6", Loads(gravity=g))
     st = solve_statics(m, [-2.0], raise_on_fail=True)

@@ -16,7 +16,7 @@ def total_energy(m, sim):
 
 def test_energy_conserved_without_damping():
     rod = preset("paper-1tendon").rod
-    rob = Robot(Rod(rod.L, rod.radius, rod.E, rod.nu, rod.rho, eta=0.0), ())
+    rob = Robot(Rod(rod.L, rod.radius, rod.E, rod.nu, rod.rho, eta=0.0, law="linear"), ())  # energy: linear law
     m = GVSModel(rob, "ky=2,kz=1,ex=0", Loads(gravity=(0.0, 0.0, -9.81)))
     x0 = np.zeros(2 * m.n)
     x0[0], x0[3] = 0.6, 0.4  # released from a bent shape: large swinging motion in 3D
@@ -28,7 +28,7 @@ def test_energy_conserved_without_damping():
 
 
 def test_energy_decays_with_damping():
-    m = GVSModel(preset("paper-1tendon"), "ky=2,ex=0", Loads(gravity=(0.0, 0.0, -9.81)))
+    m = GVSModel(preset("paper-1tendon").with_law("linear"), "ky=2,ex=0", Loads(gravity=(0.0, 0.0, -9.81)))
     x0 = np.zeros(2 * m.n)
     x0[0] = 0.6
     sim = simulate(m, 0.3, x0=x0, rtol=1e-10, atol=1e-12, dt_out=0.0005)

@@ -166,7 +166,9 @@ def add_model_arguments(p: argparse.ArgumentParser, loads: bool = True) -> None:
                         "optional prefixes 'chebyshev:' or 'monomial:' (default Legendre), "
                         "'compliance:' (modes weighted by the section-compliance profile), "
                         "'sections=N:' or 'sections=disks:' (one polynomial per section), e.g. "
-                        "'compliance:ky=1,ex=0'; or a basis .json file from 'tendoscope basis fit'")
+                        "'compliance:ky=1,ex=0'; or a basis .json file from 'tendoscope basis fit'; "
+                        "or 'pod:dof=N[,T=TMAX]', N modes fitted at start-up to the robot's statics "
+                        "over 0..TMAX N of tension (default 7), about 5 s")
     if loads:
         p.add_argument("--gravity", metavar="GX,GY,GZ",
                        help="gravity vector [m/s^2] in the spatial frame, e.g. 0,0,-9.81 "
@@ -194,16 +196,31 @@ def loads_from_args(args):
     return Loads(gravity=g, points=tuple(points))
 
 
+def basis_from_text(field: str, text: str):
+    """The strain basis named by ``text`` (a spec, a fitted basis file, or a run-time POD spec
+    ``pod:dof=N[,T=TMAX]``, returned unfitted as a
+    :class:`~tendoscope.simulation.basis_fit.PodSpec`); errors name ``field`` (the option)."""
+    from tendoscope.model.basis import StrainBasis
+    from tendoscope.simulation.basis_fit import is_pod_spec, parse_pod_spec
+
+    try:
+        return parse_pod_spec(text) if is_pod_spec(text) else StrainBasis.parse(text)
+    except InputError as e:
+        sub = e.field[len("basis"):] if e.field.startswith("basis") else f".{e.field}"
+        raise InputError(field + sub, e.value, e.expected) from None
+
+
 def model_from_args(args):
     """The :class:`~tendoscope.model.gvs.GVSModel` described by :func:`add_model_arguments`."""
-    from tendoscope.model.basis import StrainBasis
     from tendoscope.model.gvs import GVSModel
     from tendoscope.model.robotfile import resolve_robot
+    from tendoscope.simulation.basis_fit import resolve_basis
 
     robot = resolve_robot(args.robot)
-    basis = StrainBasis.parse(args.basis)
+    basis = basis_from_text("basis", args.basis)
     n_gauss = None if args.n_gauss is None else parse_int("n_gauss", args.n_gauss, 1, limits.MAX_N_GAUSS)
-    return GVSModel(robot, basis, loads=loads_from_args(args), n_gauss=n_gauss)
+    loads = loads_from_args(args)
+    return GVSModel(robot, resolve_basis(basis, robot, loads.gravity), loads=loads, n_gauss=n_gauss)
 
 
 EXIT_NONFINITE = 3

@@ -204,7 +204,9 @@ def estimation_model(args, robot, basis, recorded_gravity=None):
     else:
         g = recorded_gravity or PROTOTYPE_GRAVITY
     n_gauss = None if args.n_gauss is None else parse_int("n_gauss", args.n_gauss, 1, MAX_N_GAUSS)
-    return GVSModel(robot, basis, Loads(gravity=g), n_gauss=n_gauss)
+    from tendoscope.simulation.basis_fit import resolve_basis
+
+    return GVSModel(robot, resolve_basis(basis, robot, g), Loads(gravity=g), n_gauss=n_gauss)
 
 
 def _weights(field, text, unit=""):
@@ -218,13 +220,9 @@ def _weights(field, text, unit=""):
 
 def _basis(field, text):
     """A strain basis spec; errors name ``field`` (the option)."""
-    from tendoscope.model.basis import StrainBasis
+    from tendoscope.cli.common import basis_from_text
 
-    try:
-        return StrainBasis.parse(text)
-    except InputError as e:
-        sub = e.field[len("basis"):] if e.field.startswith("basis") else f".{e.field}"
-        raise InputError(field + sub, e.value, e.expected) from None
+    return basis_from_text(field, text)
 
 
 def _estimate_robot(args):
@@ -386,6 +384,11 @@ def run_identify(args) -> int:
     robot = resolve_robot(args.robot)
     basis = _basis("basis", args.basis)
     dynamic_basis = _basis("dynamic-basis", args.dynamic_basis)
+    from tendoscope.simulation.basis_fit import PodSpec
+
+    for name, b in (("basis", basis), ("dynamic-basis", dynamic_basis)):
+        if isinstance(b, PodSpec):   # its modes would follow the material being fitted
+            raise InputError(name, b.spec, "a basis spec or basis file (not a run-time 'pod:' basis)")
     initial = _parse_initial(args.initial)
     files = {"weights": args.weights, "tensions": args.tensions, "free": args.free}
     truth = None

@@ -179,6 +179,9 @@ class StrainBasis:
         if not isinstance(spec, str) or not spec.strip():
             raise InputError("basis", spec, "a list like 'ky=4,ex=4' (modes tx, ky, kz, ex, sy, sz)")
         body = spec.strip()
+        if body.lower().split(":", 1)[0].strip() == "pod":
+            raise InputError("basis", spec, "a spec the model builds directly: 'pod:' bases are fitted "
+                             "at run time by tendoscope.simulation.basis_fit.resolve_basis")
         if body.lower().endswith(".json"):
             from tendoscope.model.fitted_basis import FittedBasis
 

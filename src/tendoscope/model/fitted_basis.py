@@ -138,7 +138,7 @@ class FittedBasis:
 
     @property
     def spec(self) -> str:
-        return self.path or f"fitted:{self.ndof}"
+        return self.path or self.source.get("spec") or f"fitted:{self.ndof}"
 
     @property
     def max_degree(self) -> int:

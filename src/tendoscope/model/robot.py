@@ -106,6 +106,14 @@ LAWS = ("linear", "incompressible")
   incompressible material, couple ``Ks_ang (k - k*) / e^3`` and force
   ``Ks_lin (v - v*) / e``, the law of PyElastica's Cosserat rod."""
 
+DEFAULT_LAW = "incompressible"
+"""The constitutive law of a rod (preset or robot file) that names none. Soft-robot rods are
+silicone-like (nu ~ 0.5) and their thin, tapered tips compress by 5-18 % under a few newtons
+of tendon tension; the incompressible law models the widening of a compressed section and
+matches the independent PyElastica plant, the linear law bends up to ~10 mm further at the tip
+(docs/constitutive-law.md). It equals the linear law to first order in the strain. Use
+``law = "linear"`` for the paper's model and for energy balances (``GVSModel.energy``)."""
+
 
 @dataclass(frozen=True)
 class Rod:
@@ -127,7 +135,8 @@ class Rod:
         Elastic (Kelvin-Voigt) damping coefficient [Pa*s]; damping cross-section matrix
         ``Ds = eta diag(I_x, 3 I_y, 3 I_z, 3 A, A, A)`` as in SoRoSim.
     law : str
-        Constitutive law, one of :data:`LAWS` (default ``"linear"``).
+        Constitutive law, one of :data:`LAWS` (default :data:`DEFAULT_LAW`,
+        ``"incompressible"``).
     """
 
     L: float
@@ -136,7 +145,7 @@ class Rod:
     nu: float
     rho: float
     eta: float = 0.0
-    law: str = "linear"
+    law: str = DEFAULT_LAW
 
     def __post_init__(self):
         if self.law not in LAWS:
@@ -401,6 +410,12 @@ class Robot:
             tendons = tuple(dataclasses.replace(t, mu=float(mu)) if isinstance(t, DiskTendon) else t
                             for t in tendons)
         return dataclasses.replace(self, rod=rod, tendons=tendons)
+
+    def with_law(self, law: str) -> Robot:
+        """A copy whose rod follows the constitutive law ``law`` (one of :data:`LAWS`)."""
+        import dataclasses
+
+        return dataclasses.replace(self, rod=dataclasses.replace(self.rod, law=law))
 
     def geometry_key(self) -> Robot:
         """This robot with unit ``E``, ``rho``, ``eta`` and zero disk friction: two robots with

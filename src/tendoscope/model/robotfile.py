@@ -14,7 +14,7 @@ in the local cross-section frame (x = rod tangent at rest). Example::
     nu = 0.5                    # Poisson ratio [-], -1 < nu <= 0.5   (required)
     rho = 1121.0                # density [kg/m^3]                     (required)
     eta = 5.0e3                 # Kelvin-Voigt damping [Pa*s]          (optional, 0)
-    law = "linear"              # constitutive law                     (optional, "linear")
+    law = "incompressible"      # constitutive law            (optional, "incompressible")
 
     [rod.radius]                # circular cross-section radius        (required)
     kind = "taper"              # r(X) = r_base + (r_tip - r_base) X / L
@@ -31,9 +31,9 @@ Keys
     ``name`` (string, optional): the robot's name; default the file stem.
 ``[rod]`` (required table)
     ``L`` [m] > 0, ``E`` [Pa] > 0, ``nu`` [-] in (-1, 0.5], ``rho`` [kg/m^3] > 0,
-    ``eta`` [Pa*s] >= 0 (optional, default 0), ``law`` (optional, ``"linear"`` (default:
-    fixed section stiffness) or ``"incompressible"`` (section stiffness follows the local
-    stretch, PyElastica's law; docs/constitutive-law.md)), and the table ``radius``.
+    ``eta`` [Pa*s] >= 0 (optional, default 0), ``law`` (optional, ``"incompressible"`` (default:
+    section stiffness follows the local stretch, PyElastica's law; docs/constitutive-law.md)
+    or ``"linear"`` (fixed section stiffness, the paper's model)), and the table ``radius``.
 ``[rod.radius]`` (required table), by ``kind``:
     ``kind = "taper"``: ``r_base``, ``r_tip`` [m] > 0, linear in X.
     ``kind = "table"``: ``X = [...]`` [m] strictly increasing from 0 to L and
@@ -86,6 +86,7 @@ from tendoscope.limits import (
     escape_control,
 )
 from tendoscope.model.robot import (
+    DEFAULT_LAW,
     DiskTendon,
     LinearRouting,
     RadialRouting,
@@ -260,7 +261,7 @@ def _robot_from_dict(data: dict, source: str, default_name: str) -> Robot:
     L, E, nu, rho = (rd.number(rod_t, k, "rod", u) for k, u in
                      (("L", "m"), ("E", "Pa"), ("nu", "-"), ("rho", "kg/m^3")))
     eta = rd.number(rod_t, "eta", "rod", "Pa*s", required=False, default=0.0)
-    law = rd.string(rod_t, "law", "rod", default="linear")
+    law = rd.string(rod_t, "law", "rod", default=DEFAULT_LAW)
     radius = _read_radius(rd, rod_t)
     rod = rd.construct(lambda: Rod(L, radius, E, nu, rho, eta, law), ())
     tl = data.get("tendon", [])

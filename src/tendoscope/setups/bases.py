@@ -23,16 +23,18 @@ degree (the strain is smooth between the ends), with shear."""
 
 REFERENCE_BASIS_PLANAR_CONTINUOUS = "compliance:ky=6,ex=3,sz=2"
 
-DEFAULT_OBSERVER_BASIS_ONE = "compliance:ky=5,ex=1"
-"""Default observer basis for one tendon (``tendoscope estimate`` without ``--basis``): the
-fewest DoF (8) of the robot-independent families within 3 mm of the converged reference at
-0-7 N with gravity on the prototype (docs/bases.md); 4.9 mm mean tip error on the plant
-recording. A fitted basis (``tendoscope basis fit --dof 3``) is within 3 mm with 3 DoF for
-the robot it was fitted to."""
+DEFAULT_OBSERVER_BASIS_ONE = "pod:dof=3"
+"""Default observer basis for one tendon (``tendoscope estimate`` without ``--basis``): 3
+energy-weighted POD modes fitted at start-up to the given robot's own statics over 0-7 N
+(:func:`tendoscope.simulation.basis_fit.resolve_basis`, about 5 s), the fewest DoF within
+3 mm of the converged reference at 0-7 N with gravity on the prototype (docs/bases.md);
+1.5 mm mean tip error on the plant recording (the best robot-independent spec basis within
+3 mm, ``compliance:ky=5,ex=1``, needs 8 DoF and gives 3.8 mm)."""
 
-DEFAULT_OBSERVER_BASIS_MULTI = "compliance:ky=2,kz=2,ex=0"
-"""Default observer basis for two or more tendons: the fewest DoF (7) within 3 mm on
-paper-3tendon (docs/bases.md)."""
+DEFAULT_OBSERVER_BASIS_MULTI = "pod:dof=4"
+"""Default observer basis for two or more tendons: 4 run-time POD modes, the fewest DoF
+within 3 mm on paper-3tendon (docs/bases.md); 4.4 mm on the three-tendon plant recording
+against 5.6 mm for ``compliance:ky=2,kz=2,ex=0`` (7 DoF)."""
 
 
 def default_observer_basis(robot: Robot) -> str:
@@ -75,3 +77,50 @@ POD_LEVELS = 15
 POD_RANDOM_RAYS = 6
 """Random loading directions added to the single-tendon and pairwise rays for robots with
 more than one tendon (seeded, reproducible)."""
+
+
+# --------------------------------------------------------------------------- run-time POD
+
+POD_SPEC_PREFIX = "pod"
+"""Basis specs ``pod:dof=N[,T=TMAX]`` are fitted at run time
+(:func:`tendoscope.simulation.basis_fit.resolve_basis`): the POD of
+:func:`~tendoscope.simulation.basis_fit.fit_pod_basis` over the robot's own statics, with
+the cheaper run-time reference below, so that the default observer basis follows whichever
+robot is given (a basis file from ``tendoscope basis fit`` is the careful, stored variant)."""
+
+POD_RUNTIME_MAX_TENSION = 7.0
+"""Default top of the tension envelope [N] of a run-time POD basis (``T=`` in the spec): the
+pulling range of the prototype and of the paper's experiments (0-7 N). Statics beyond it are
+extrapolated by the modes; give ``T=`` for robots pulled harder."""
+
+POD_RUNTIME_LEVELS = 6
+"""Tension levels per loading ray of a run-time POD fit (15 for ``tendoscope basis fit``):
+the modes of 6 and 15 levels give the same observer error on the plant recording to 0.1 mm."""
+
+POD_RUNTIME_REFERENCE_PLANAR_DISKS = "sections=disks:ky=3,ex=1"
+POD_RUNTIME_REFERENCE_DISKS = "sections=disks:ky=3,kz=3,ex=1"
+POD_RUNTIME_REFERENCE_PLANAR_CONTINUOUS = "compliance:ky=5,ex=2"
+POD_RUNTIME_REFERENCE_CONTINUOUS = "compliance:ky=5,kz=5,ex=2"
+"""Snapshot models of a run-time POD fit: shear-rigid and of lower degree than
+:func:`reference_basis` (the statics Jacobians are by differences, their cost grows with the
+square of the DoF). Disk-guided robots get one polynomial per disk interval while that has at
+most :data:`POD_RUNTIME_MAX_REFERENCE_DOF` DoF, else the compliance-weighted polynomials.
+Measured on the plant recordings (docs/bases.md): prototype, 3 modes, 1.5 mm mean tip error
+from the per-disk reference (5 s fit) and 2.2 mm from ``compliance:ky=5,ex=2`` (2.6 s);
+paper-3tendon with 20 disks, 4 modes from ``compliance:ky=5,kz=5,ex=2``: 4.4 mm (10 s)."""
+
+POD_RUNTIME_MAX_REFERENCE_DOF = 60
+"""Largest per-disk snapshot model of a run-time POD fit [DoF] (60: the prototype's 10 disk
+intervals, planar)."""
+
+
+def pod_runtime_reference(robot: Robot, gravity=(0.0, 0.0, 0.0)) -> str:
+    """The snapshot model spec of a run-time POD fit for ``robot`` under ``gravity``."""
+    from tendoscope.model.basis import StrainBasis
+
+    planar = _planar(robot) and abs(gravity[1]) == 0
+    if any(isinstance(t, DiskTendon) for t in robot.tendons):
+        spec = POD_RUNTIME_REFERENCE_PLANAR_DISKS if planar else POD_RUNTIME_REFERENCE_DISKS
+        if StrainBasis.parse(spec).bind(robot).ndof <= POD_RUNTIME_MAX_REFERENCE_DOF:
+            return spec
+    return POD_RUNTIME_REFERENCE_PLANAR_CONTINUOUS if planar else POD_RUNTIME_REFERENCE_CONTINUOUS

@@ -16,6 +16,9 @@ coefficient is 1 (dimensionless ``q``).
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
+
 import numpy as np
 
 from tendoscope.errors import InputError, check_finite
@@ -27,6 +30,10 @@ from tendoscope.setups.bases import (
     POD_GRID_SINGLE,
     POD_LEVELS,
     POD_RANDOM_RAYS,
+    POD_RUNTIME_LEVELS,
+    POD_RUNTIME_MAX_TENSION,
+    POD_SPEC_PREFIX,
+    pod_runtime_reference,
     reference_basis,
 )
 from tendoscope.simulation.statics import solve_statics
@@ -91,11 +98,14 @@ def strain_snapshots(robot, max_tension: float, gravity=(0.0, 0.0, 0.0), referen
 
 
 def fit_pod_basis(robot, ndof: int, max_tension: float, gravity=(0.0, 0.0, 0.0),
-                  reference: str | None = None, progress=None) -> FittedBasis:
-    """Energy-weighted POD basis of ``ndof`` modes for ``robot`` (see the module notes)."""
+                  reference: str | None = None, progress=None, levels: int = POD_LEVELS) -> FittedBasis:
+    """Energy-weighted POD basis of ``ndof`` modes for ``robot`` (see the module notes), from
+    ``levels`` tension levels per loading ray up to ``max_tension`` [N] under ``gravity``
+    [m/s^2] (spatial frame)."""
     if isinstance(ndof, bool) or not isinstance(ndof, int | np.integer) or not 1 <= ndof <= 60:
         raise InputError("dof", ndof, "an integer number of modes in 1..60")
-    X, segs, br, S, model = strain_snapshots(robot, max_tension, gravity, reference, progress=progress)
+    X, segs, br, S, model = strain_snapshots(robot, max_tension, gravity, reference, levels=levels,
+                                             progress=progress)
     rod = robot.rod
     r = np.asarray(rod.r(X), dtype=float)
     A, I = np.pi * r**2, np.pi * r**4 / 4
@@ -123,3 +133,96 @@ def fit_pod_basis(robot, ndof: int, max_tension: float, gravity=(0.0, 0.0, 0.0),
               "inner_product": "int xi^T K_s xi dX, K_s = diag(GJ, EI, EI, EA, GA, GA)"}
     return FittedBasis._checked(X, segs, modes, np.asarray(br, float), float(rod.L), energy[:ndof],
                                 robot.name, "", source)
+
+
+# --------------------------------------------------------------------------- run-time POD specs
+
+
+@dataclass(frozen=True)
+class PodSpec:
+    """A parsed ``pod:dof=N[,T=TMAX]`` basis spec (fitted at run time, see
+    :func:`resolve_basis`): ``dof`` modes, tension envelope 0..``max_tension`` [N]."""
+
+    dof: int
+    max_tension: float = POD_RUNTIME_MAX_TENSION
+
+    @property
+    def spec(self) -> str:
+        return f"{POD_SPEC_PREFIX}:dof={self.dof},T={self.max_tension:g}"
+
+    @property
+    def ndof(self) -> int:
+        return self.dof
+
+
+def is_pod_spec(spec) -> bool:
+    """Whether ``spec`` is a run-time POD basis spec (``pod:...``)."""
+    return isinstance(spec, str) and spec.strip().lower().split(":", 1)[0].strip() == POD_SPEC_PREFIX
+
+
+def parse_pod_spec(spec: str) -> PodSpec:
+    """Parse ``pod:dof=N[,T=TMAX]`` (N in 1..12 modes, TMAX [N] > 0); one-line
+    :class:`InputError` naming the part otherwise."""
+    from tendoscope.parsing import parse_float, parse_int
+
+    if not is_pod_spec(spec):
+        raise InputError("basis", spec, f"'{POD_SPEC_PREFIX}:dof=N[,T=TMAX]'")
+    body = spec.strip().split(":", 1)[1] if ":" in spec else ""
+    vals = {}
+    for item in body.split(","):
+        item = item.strip()
+        if not item:
+            continue
+        k, sep, v = (p.strip() for p in item.partition("="))
+        if not sep or k not in ("dof", "T") or k in vals:
+            raise InputError("basis", item, "pod:dof=N[,T=TMAX] (each key once)")
+        vals[k] = v
+    if "dof" not in vals:
+        raise InputError("basis", spec, "pod:dof=N[,T=TMAX] (dof is required)")
+    try:
+        dof = parse_int(vals["dof"])
+    except ValueError:
+        raise InputError("basis.dof", vals["dof"], "an integer number of modes in 1..12") from None
+    if not 1 <= dof <= 12:
+        raise InputError("basis.dof", dof, "a number of modes in 1..12")
+    try:
+        T = parse_float(vals["T"]) if "T" in vals else POD_RUNTIME_MAX_TENSION
+    except ValueError:
+        raise InputError("basis.T", vals["T"], "a tension [N] > 0") from None
+    check_finite("basis.T", T, positive=True, unit="N")
+    return PodSpec(dof, float(T))
+
+
+_POD_CACHE: dict = {}
+_POD_CACHE_SIZE = 8
+
+
+def resolve_basis(basis, robot, gravity=(0.0, 0.0, 0.0), progress=None):
+    """The strain basis to build a model of ``robot`` with: a run-time POD spec (``pod:...``
+    string or :class:`PodSpec`) is fitted here (:func:`fit_pod_basis` with the run-time
+    reference, levels and envelope of :mod:`tendoscope.setups.bases`, under ``gravity``
+    [m/s^2]) and kept for the process, so the same robot, spec and gravity are fitted
+    once; anything else is returned unchanged."""
+    if is_pod_spec(basis):
+        basis = parse_pod_spec(basis)
+    if not isinstance(basis, PodSpec):
+        return basis
+    g = tuple(float(x) for x in gravity)
+    try:
+        key = (robot, basis, g)
+        hash(key)
+    except TypeError:      # a robot with an unhashable radius function: no caching
+        key = None
+    if key is not None and key in _POD_CACHE:
+        return _POD_CACHE[key]
+    try:
+        fb = fit_pod_basis(robot, basis.dof, basis.max_tension, g, reference=pod_runtime_reference(robot, g),
+                           levels=POD_RUNTIME_LEVELS, progress=progress)
+    except InputError as e:
+        raise InputError("basis", basis.spec, f"a POD basis whose fit works ({e})") from None
+    fb = dataclasses.replace(fb, source={**fb.source, "spec": basis.spec})
+    if key is not None:
+        if len(_POD_CACHE) >= _POD_CACHE_SIZE:
+            _POD_CACHE.pop(next(iter(_POD_CACHE)))
+        _POD_CACHE[key] = fb
+    return fb
