@@ -208,5 +208,5 @@ def test_view_cli_serves_a_recording_and_an_estimates_file(tmp_path, capsys):
     assert main(["estimate", str(rec), "--robot", robot, "--out", str(est)]) == 0
     assert main(["view", str(est), "--robot", robot, "--recording", str(rec), "--port", "0",
                  "--duration", "0"]) == 0
-    assert main(["view", str(est), "--robot", robot, "--basis", "ky=2", "--port", "0"]) == 2
+    assert main(["view", str(est), "--robot", robot, "--basis", "ky=3", "--port", "0"]) == 2   # 4 DoF, not 3
     assert "basis" in capsys.readouterr().err.strip().splitlines()[-1]

@@ -56,12 +56,12 @@ Formats of the identification files: :mod:`tendoscope.experiment.identify`. Ever
 deterministic (``numpy.random.default_rng(seed)``).
 
 Results on the shipped example (``tendoscope estimate example``: the identified robot, paper
-Q, R, alpha, observer started straight; elastica plant, 0-7 N): basis ``ky=3,ex=0`` (our
-default) mean tip error 8.1 mm, the paper's ``ky=1,ex=0`` 36.2 mm -- the reduced basis, not the
-observer, limits it (issue 8). ``tendoscope identify example`` recovers E, rho, eta within
-0.8 %, 0.3 %, 1.0 % of the true values; mu comes out 0.15 for a true 0.1 (the GVS model
-cannot follow the plant's curvature jumps at the disks). With ``--plant gvs`` (0.2-2.5 N):
-2.6 mm with ``ky=3,ex=0`` and 13.7 mm with ``ky=1,ex=0``.
+Q, R, alpha, observer started straight; elastica plant, 0-7 N; the default incompressible law
+and the default basis ``pod:dof=3``): mean tip error 2.32 mm, 2.16 mm after convergence at
+1.09 s. The previous version (``compliance:ky=5,ex=1``, linear law) gave 4.5 mm.
+``tendoscope identify example`` (incompressible law) recovers E, rho and eta with errors of
+-0.64 %, +0.50 % and -1.0 %, and mu = 0.109 for a true 0.1 (+9 %; 0.154 under the linear
+law, where the friction absorbed the law's error).
 """
 
 from __future__ import annotations

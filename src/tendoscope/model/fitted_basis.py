@@ -50,6 +50,7 @@ class FittedBasis:
     robot_name: str = ""
     path: str = ""
     source: dict = field(default_factory=dict)
+    gauss_per_section: int = FITTED_N_GAUSS   # default Gauss points per section (not stored)
 
     # ------------------------------------------------------------------ file
 
@@ -149,7 +150,7 @@ class FittedBasis:
         return len(self.segments)
 
     def default_n_gauss(self) -> int:
-        return FITTED_N_GAUSS
+        return self.gauss_per_section
 
     def breaks(self, L: float) -> np.ndarray:
         return self.breaks_m.copy()

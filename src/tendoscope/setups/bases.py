@@ -28,8 +28,9 @@ DEFAULT_OBSERVER_BASIS_ONE = "pod:dof=3"
 energy-weighted POD modes fitted at start-up to the given robot's own statics over 0-7 N
 (:func:`tendoscope.simulation.basis_fit.resolve_basis`, about 5 s), the fewest DoF within
 3 mm of the converged reference at 0-7 N with gravity on the prototype (docs/bases.md);
-1.5 mm mean tip error on the plant recording (the best robot-independent spec basis within
-3 mm, ``compliance:ky=5,ex=1``, needs 8 DoF and gives 3.8 mm)."""
+1.5 mm mean tip error on the plant recording. The previous default, the spec basis
+``compliance:ky=5,ex=1`` (8 DoF), is 3.7 mm off statically and gives 3.8 mm on the recording
+under the same law. The strict rule would give 2 modes (2.2 mm); docs/bases.md says why 3."""
 
 DEFAULT_OBSERVER_BASIS_MULTI = "pod:dof=4"
 """Default observer basis for two or more tendons: 4 run-time POD modes, the fewest DoF
@@ -108,6 +109,12 @@ most :data:`POD_RUNTIME_MAX_REFERENCE_DOF` DoF, else the compliance-weighted pol
 Measured on the plant recordings (docs/bases.md): prototype, 3 modes, 1.5 mm mean tip error
 from the per-disk reference (5 s fit) and 2.2 mm from ``compliance:ky=5,ex=2`` (2.6 s);
 paper-3tendon with 20 disks, 4 modes from ``compliance:ky=5,kz=5,ex=2``: 4.4 mm (10 s)."""
+
+POD_RUNTIME_GAUSS_PER_SECTION = 4
+"""Gauss points per disk interval of a run-time POD basis fitted from a per-disk snapshot
+model: its modes are cubic in bending per interval, and 4 points give the same observer
+error on the plant recording as 12 (1.50 mm) at half the update cost. A single-section
+(compliance-weighted) fit keeps the fitted-basis default of 12."""
 
 POD_RUNTIME_MAX_REFERENCE_DOF = 60
 """Largest per-disk snapshot model of a run-time POD fit [DoF] (60: the prototype's 10 disk

@@ -24,6 +24,12 @@ def paper_robot(n: int) -> Robot:
 
 
 
+PAPER_LAW = "linear"
+"""The paper's constitutive law (fixed section stiffness). The presets follow the library
+default (:data:`tendoscope.model.robot.DEFAULT_LAW`); the speed benchmarks use this law so
+that their figures compare with the paper's and with earlier versions."""
+
+
 # --------------------------------------------------------------------------- observer (Section III)
 
 PAPER_Q = 10.0

@@ -30,6 +30,7 @@ from tendoscope.setups.bases import (
     POD_GRID_SINGLE,
     POD_LEVELS,
     POD_RANDOM_RAYS,
+    POD_RUNTIME_GAUSS_PER_SECTION,
     POD_RUNTIME_LEVELS,
     POD_RUNTIME_MAX_TENSION,
     POD_SPEC_PREFIX,
@@ -220,7 +221,10 @@ def resolve_basis(basis, robot, gravity=(0.0, 0.0, 0.0), progress=None):
                            levels=POD_RUNTIME_LEVELS, progress=progress)
     except InputError as e:
         raise InputError("basis", basis.spec, f"a POD basis whose fit works ({e})") from None
-    fb = dataclasses.replace(fb, source={**fb.source, "spec": basis.spec})
+    extra = {}
+    if fb.n_sections > 1:     # per-disk cubic modes: few points per interval suffice
+        extra["gauss_per_section"] = POD_RUNTIME_GAUSS_PER_SECTION
+    fb = dataclasses.replace(fb, source={**fb.source, "spec": basis.spec}, **extra)
     if key is not None:
         if len(_POD_CACHE) >= _POD_CACHE_SIZE:
             _POD_CACHE.pop(next(iter(_POD_CACHE)))

@@ -149,8 +149,9 @@ import json
 import numpy as np
 from tendoscope.model.gvs import GVSModel, Loads
 from tendoscope.setups import preset
+from tendoscope.setups.paper import PAPER_LAW
 t1 = time.perf_counter()
-m = GVSModel(preset("paper-3tendon"), "ky=4,ex=4", Loads(gravity=(0, 0, -9.81)))
+m = GVSModel(preset("paper-3tendon").with_law(PAPER_LAW), "ky=4,ex=4", Loads(gravity=(0, 0, -9.81)))
 m.evaluate(np.full(m.n, 0.1), np.full(m.n, 0.1))
 t2 = time.perf_counter()
 print("BENCH-JIT " + json.dumps({"first_call_s": t2 - t, "import_s": t1 - t,
@@ -293,7 +294,9 @@ def _model(robot: str, basis: str):
     from tendoscope.model.gvs import GVSModel, Loads
     from tendoscope.setups import preset
 
-    return GVSModel(preset(robot), basis, Loads(gravity=GRAVITY))
+    from tendoscope.setups.paper import PAPER_LAW
+
+    return GVSModel(preset(robot).with_law(PAPER_LAW), basis, Loads(gravity=GRAVITY))
 
 
 def _equilibrium_x0(model):
