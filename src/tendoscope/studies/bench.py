@@ -293,7 +293,6 @@ def _state(model, seed: int = 0):
 def _model(robot: str, basis: str):
     from tendoscope.model.gvs import GVSModel, Loads
     from tendoscope.setups import preset
-
     from tendoscope.setups.paper import PAPER_LAW
 
     return GVSModel(preset(robot).with_law(PAPER_LAW), basis, Loads(gravity=GRAVITY))
