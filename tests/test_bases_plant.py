@@ -61,7 +61,7 @@ def _plant_recording(name, robot):
 def test_fitted_observer_on_plant_recording(pod4, k, limit_mm):
     """Mean tip error after convergence on the plant recording (a), with the modes of a
     stored fit (``tendoscope basis fit``). Measured: 1.5 mm with 3 modes, 1.1 mm with 4
-    (31 mm for the paper's ky=1,ex=0; with the linear law, 5.6 and 4.8 mm)."""
+    (30.5 mm for the paper's ky=1,ex=0)."""
     from tendoscope.experiment.evaluation import estimate_recording
 
     robot = preset("prototype")

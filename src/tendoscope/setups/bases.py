@@ -29,7 +29,7 @@ energy-weighted POD modes fitted at start-up to the given robot's own statics ov
 (:func:`tendoscope.simulation.basis_fit.resolve_basis`, about 5 s), the fewest DoF within
 3 mm of the converged reference at 0-7 N with gravity on the prototype (docs/bases.md);
 1.5 mm mean tip error on the plant recording. The previous default, the spec basis
-``compliance:ky=5,ex=1`` (8 DoF), is 3.7 mm off statically and gives 3.8 mm on the recording
+``compliance:ky=5,ex=1`` (8 DoF), is 3.7 mm off statically and gives 2.2 mm on the recording
 under the same law. The strict rule would give 2 modes (2.2 mm); docs/bases.md says why 3."""
 
 DEFAULT_OBSERVER_BASIS_MULTI = "pod:dof=4"
