@@ -112,6 +112,16 @@ def compliance_profiles(rod, X) -> np.ndarray:
     return raw(X) / mean
 
 
+
+POD_SPEC_PREFIX = "pod"
+"""Prefix of the run-time POD basis specs ``pod:dof=N[,T=TMAX]``: fitted to the robot's statics
+by :func:`tendoscope.simulation.basis_fit.resolve_basis` (the model layer cannot run statics)."""
+
+
+def is_pod_spec(spec) -> bool:
+    """Whether ``spec`` is a run-time POD basis spec (``pod:...``)."""
+    return isinstance(spec, str) and spec.strip().lower().split(":", 1)[0].strip() == POD_SPEC_PREFIX
+
 @dataclass(frozen=True)
 class StrainBasis:
     """A polynomial strain basis with an independent degree per strain mode.
@@ -179,7 +189,7 @@ class StrainBasis:
         if not isinstance(spec, str) or not spec.strip():
             raise InputError("basis", spec, "a list like 'ky=4,ex=4' (modes tx, ky, kz, ex, sy, sz)")
         body = spec.strip()
-        if body.lower().split(":", 1)[0].strip() == "pod":
+        if is_pod_spec(body):
             raise InputError("basis", spec, "a spec the model builds directly: 'pod:' bases are fitted "
                              "at run time by tendoscope.simulation.basis_fit.resolve_basis")
         if body.lower().endswith(".json"):

@@ -60,10 +60,16 @@ def _planar(robot: Robot) -> bool:
     return True
 
 
+def _kind(robot: Robot, gravity) -> tuple[bool, bool]:
+    """``(planar, disks)``: bending about y only (tendons and gravity in the x-z plane), and
+    whether any tendon is disk-guided."""
+    return (_planar(robot) and abs(gravity[1]) == 0,
+            any(isinstance(t, DiskTendon) for t in robot.tendons))
+
+
 def reference_basis(robot: Robot, gravity=(0.0, 0.0, 0.0)) -> str:
     """The converged reference basis spec for ``robot`` (under ``gravity`` [m/s^2])."""
-    planar = _planar(robot) and abs(gravity[1]) == 0
-    disks = any(isinstance(t, DiskTendon) for t in robot.tendons)
+    planar, disks = _kind(robot, gravity)
     if disks:
         return REFERENCE_BASIS_PLANAR_DISKS if planar else REFERENCE_BASIS_DISKS
     return REFERENCE_BASIS_PLANAR_CONTINUOUS if planar else REFERENCE_BASIS_CONTINUOUS
@@ -82,13 +88,10 @@ more than one tendon (seeded, reproducible)."""
 
 # --------------------------------------------------------------------------- run-time POD
 
-POD_SPEC_PREFIX = "pod"
-"""Basis specs ``pod:dof=N[,T=TMAX]`` are fitted at run time
-(:func:`tendoscope.simulation.basis_fit.resolve_basis`): the POD of
-:func:`~tendoscope.simulation.basis_fit.fit_pod_basis` over the robot's own statics, with
-the cheaper run-time reference below, so that the default observer basis follows whichever
-robot is given (a basis file from ``tendoscope basis fit`` is the careful, stored variant)."""
-
+# Basis specs ``pod:dof=N[,T=TMAX]`` (tendoscope.model.basis.POD_SPEC_PREFIX) are fitted at run
+# time (tendoscope.simulation.basis_fit.resolve_basis) over the robot's own statics, with the
+# cheaper reference below, so the default observer basis follows whichever robot is given (a
+# basis file from `tendoscope basis fit` is the careful, stored variant).
 POD_RUNTIME_MAX_TENSION = 7.0
 """Default top of the tension envelope [N] of a run-time POD basis (``T=`` in the spec): the
 pulling range of the prototype and of the paper's experiments (0-7 N). Statics beyond it are
@@ -125,8 +128,8 @@ def pod_runtime_reference(robot: Robot, gravity=(0.0, 0.0, 0.0)) -> str:
     """The snapshot model spec of a run-time POD fit for ``robot`` under ``gravity``."""
     from tendoscope.model.basis import StrainBasis
 
-    planar = _planar(robot) and abs(gravity[1]) == 0
-    if any(isinstance(t, DiskTendon) for t in robot.tendons):
+    planar, disks = _kind(robot, gravity)
+    if disks:
         spec = POD_RUNTIME_REFERENCE_PLANAR_DISKS if planar else POD_RUNTIME_REFERENCE_DISKS
         if StrainBasis.parse(spec).bind(robot).ndof <= POD_RUNTIME_MAX_REFERENCE_DOF:
             return spec

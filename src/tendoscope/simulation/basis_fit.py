@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tendoscope.errors import InputError, check_finite
-from tendoscope.model.basis import XI_STAR
+from tendoscope.model.basis import POD_SPEC_PREFIX, XI_STAR, is_pod_spec
 from tendoscope.model.fitted_basis import FittedBasis
 from tendoscope.model.gvs import GVSModel, Loads
 from tendoscope.setups.bases import (
@@ -33,7 +33,6 @@ from tendoscope.setups.bases import (
     POD_RUNTIME_GAUSS_PER_SECTION,
     POD_RUNTIME_LEVELS,
     POD_RUNTIME_MAX_TENSION,
-    POD_SPEC_PREFIX,
     pod_runtime_reference,
     reference_basis,
 )
@@ -150,15 +149,6 @@ class PodSpec:
     @property
     def spec(self) -> str:
         return f"{POD_SPEC_PREFIX}:dof={self.dof},T={self.max_tension:g}"
-
-    @property
-    def ndof(self) -> int:
-        return self.dof
-
-
-def is_pod_spec(spec) -> bool:
-    """Whether ``spec`` is a run-time POD basis spec (``pod:...``)."""
-    return isinstance(spec, str) and spec.strip().lower().split(":", 1)[0].strip() == POD_SPEC_PREFIX
 
 
 def parse_pod_spec(spec: str) -> PodSpec:
