@@ -122,3 +122,30 @@ def test_fused_kernels_agree_with_the_general_path():
     for k in ("A", "B", "C", "z"):
         np.testing.assert_allclose(getattr(a, k), getattr(b, k), rtol=1e-10,
                                    atol=1e-10 * np.abs(getattr(b, k)).max())
+
+
+def test_jacobian_carries_the_stiffness_of_a_tip_load():
+    """Issue 19: with gravity and a 1 N tip load the Jacobian is exact at an equilibrium
+    (central differences of the dynamics), and the load term matters there (without it the
+    Jacobian is off by far more than the tolerance)."""
+    from tendoscope.model.gvs import Loads, PointLoad
+
+    robot = _robots()["continuous"]
+    m = GVSModel(robot, BASIS, Loads((0.0, 0.0, -9.81), (PointLoad(robot.rod.L, (1.0, 0.0, 0.0)),)))
+    sys_ = m.system
+    u = np.array([-2.0, -0.5])
+    st = solve_statics(m, u)
+    assert st.converged
+    x = np.concatenate([st.q, np.zeros(m.n)])
+    Jm = sys_.jacobian(0.0, x, u)
+    h = 1e-6
+    fd = np.zeros_like(Jm)
+    for i in range(2 * m.n):
+        e = np.zeros(2 * m.n)
+        e[i] = h
+        fd[:, i] = (sys_.dynamics(0.0, x + e, u) - sys_.dynamics(0.0, x - e, u)) / (2 * h)
+    assert np.abs(Jm - fd).max() <= 1e-5 * np.abs(fd).max()
+    n = m.n
+    M = m.evaluate(st.q, np.zeros(n), want_C=False).M
+    without = Jm[n:, :n] - np.linalg.solve(M, sys_.load_jacobian(st.q))
+    assert np.abs(without - fd[n:, :n]).max() > 1e-2 * np.abs(fd[n:, :n]).max()

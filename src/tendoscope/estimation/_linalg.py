@@ -81,3 +81,59 @@ def observer_flow(A, B, Cy, z, K, u0, u1, y0, y1, h, x0):
             b0[i] += K[i, k] * (y0[k] - z[k])
             b1[i] += K[i, k] * (y1[k] - z[k])
     return affine_flow(Acl, b0, b1, h, x0)
+
+
+@njit(cache=True)
+def discretise(J, Qc, B, h):
+    """Zero- and first-order-hold discretisation of ``x' = J x + b(s) + noise`` (spectral
+    density ``Qc``) over ``[0, h]``, stable for stiff damped ``J`` at any ``h``:
+    ``(Phi, Qd, G0, G1)`` with ``Phi = e^{h J}``, ``Qd = int_0^h e^{J s} Qc e^{J^T s} ds``,
+    ``G0 = int_0^h e^{J (h - s)} ds B`` (``= h phi1(h J) B``) and
+    ``G1 = int_0^h e^{J (h - s)} (s / h) ds B`` (``= h phi2(h J) B``), so that
+    ``x(h) = Phi x(0) + G0 b0 + G1 (b1 - b0)`` for ``b`` linear from ``B b0`` to ``B b1``.
+
+    Scaling and squaring of the Van Loan block: one exponential of
+    ``tau [[J, Qc, B, 0], [0, -J^T, 0, 0], [0, 0, 0, I/tau], [0, 0, 0, 0]]`` at
+    ``tau = h / 2^s`` with ``||tau J||_1 <= 1/2`` (where ``e^{-tau J^T}`` is harmless),
+    then ``s`` doublings ``Qd <- Qd + Phi Qd Phi^T``, ``G0 <- G0 + Phi G0``,
+    ``R <- R + Phi R + tau G0`` (``R = int_0^tau e^{J (tau - s)} s ds B``),
+    ``Phi <- Phi^2``, ``tau <- 2 tau``: every term is a decaying exponential, unlike the
+    single exponential of the whole interval, whose ``e^{-h J^T}`` block grows as
+    ``e^{h |lambda|}`` and loses all precision beyond ``h |lambda|`` of about 35."""
+    N = J.shape[0]
+    m = B.shape[1]
+    nrm = 0.0
+    for j in range(N):
+        acc = 0.0
+        for i in range(N):
+            acc += abs(J[i, j])
+        nrm = max(nrm, acc)
+    nrm *= h
+    s = 0
+    if nrm > 0.5:
+        s = int(np.ceil(np.log2(nrm / 0.5)))
+    tau = h / (2.0**s)
+    M = 2 * N + 2 * m
+    Z = np.zeros((M, M))
+    for i in range(N):
+        for j in range(N):
+            Z[i, j] = tau * J[i, j]
+            Z[i, N + j] = tau * Qc[i, j]
+            Z[N + i, N + j] = -tau * J[j, i]
+        for j in range(m):
+            Z[i, 2 * N + j] = tau * B[i, j]
+    for j in range(m):
+        Z[2 * N + j, 2 * N + m + j] = 1.0
+    E = expm(Z)
+    Phi = np.ascontiguousarray(E[:N, :N])
+    Qd = np.ascontiguousarray(E[:N, N:2 * N]) @ Phi.T
+    G0 = np.ascontiguousarray(E[:N, 2 * N:2 * N + m])
+    R = tau * np.ascontiguousarray(E[:N, 2 * N + m:])
+    for _ in range(s):
+        Qd = Qd + Phi @ Qd @ Phi.T
+        R = R + Phi @ R + tau * G0
+        G0 = G0 + Phi @ G0
+        Phi = Phi @ Phi
+        tau *= 2.0
+    Qd = 0.5 * (Qd + Qd.T)
+    return Phi, Qd, G0, R / h

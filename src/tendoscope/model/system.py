@@ -95,15 +95,19 @@ class System:
         return np.linalg.solve(s.M, s.Ba @ u_a + s.F - (s.C + s.D) @ qd - s.K @ q)
 
     def jacobian(self, t, x, u_a=None, u_e=None) -> np.ndarray:
-        """Linearisation ``[[0, I], [-M^-1 (d(K q)/dq - d(Ba u_a)/dq), -M^-1 (C + D)]]``
-        (2n, 2n) of :meth:`dynamics` (the derivatives of ``M``, ``C``, of a stretch-dependent
-        ``D`` and of the external loads are left out: they do not carry the stiffness, and
-        an implicit integrator only needs a good approximation)."""
+        """Linearisation ``[[0, I], [-M^-1 (d(K q)/dq - d(Ba u_a)/dq - d(Be u_e)/dq),
+        -M^-1 (C + D)]]`` (2n, 2n) of :meth:`dynamics`. The external loads (gravity, point
+        loads) carry stiffness: a 1 N tip load moves the softest eigenvalue by about half,
+        so their exact term :meth:`load_jacobian` is included. The derivatives of ``M``, ``C``
+        and of a stretch-dependent ``D`` are left out (they multiply accelerations and rates,
+        not the static balance)."""
         x, ua, ue = self._x(x), self._ua(u_a), self._ue(u_e)
         n = self.n
         q = np.ascontiguousarray(x[:n])
         s = self.model.evaluate(q, x[n:], ue)
         Kt = self.model.elastic_force_jacobian(q) - self.model.tendon_force_jacobian(q, ua)
+        if self.n_e and np.any(ue != 0.0):
+            Kt = Kt - self.load_jacobian(q, ue)
         Minv = np.linalg.inv(s.M)
         Jm = np.zeros((2 * n, 2 * n))
         Jm[:n, n:] = np.eye(n)
@@ -196,13 +200,22 @@ class System:
                 Floc_fixed[k] += ue[c + j] * p.wrench
         Floc = np.concatenate([np.einsum("kji,kj->ki", R, Fsp[:, :3]),
                                np.einsum("kji,kj->ki", R, Fsp[:, 3:])], axis=1) + Floc_fixed
-        out = np.zeros((n, n))
+        Frot = Floc - Floc_fixed  # the rotated spatial-frame part (6 per node)
+        w = J[:, :3, :]           # (N, 3, n) body angular velocity per unit qdot_i
+        # d(R^T x)/dq_i = -omega_i x (R^T x), for force and moment rows at once: (N, 6, n)
+        dF = -np.concatenate([_cross(w, Frot[:, :3, None]), _cross(w, Frot[:, 3:, None])], axis=1)
+        out = np.einsum("kji,kjl->il", J, dF)
+        e = np.zeros(n)
         for i in range(n):
-            e = np.zeros(n)
+            e[:] = 0.0
             e[i] = 1.0
             _, dJ = m.jacobian(q, e)
-            w = J[:, :3, i]  # (N, 3) body angular velocity per unit qdot_i
-            dF = np.concatenate([-np.cross(w, Floc[:, :3] - Floc_fixed[:, :3]),
-                                 -np.cross(w, Floc[:, 3:] - Floc_fixed[:, 3:])], axis=1)
-            out[:, i] = np.einsum("kji,kj->i", dJ, Floc) + np.einsum("kji,kj->i", J, dF)
+            out[:, i] += np.einsum("kji,kj->i", dJ, Floc)
         return out
+
+
+def _cross(a, b):
+    """``a x b`` over axis 1 of (N, 3, ...) arrays (broadcast), without numpy.cross's overhead."""
+    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+                     a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
