@@ -35,7 +35,9 @@ X0 = np.array([0.1, 0.0, -0.2, 0.0])
 
 
 def _discrete(h):
-    """Textbook zero-order-hold discretisation (scipy): F, Bd and Van Loan's Qd."""
+    """Textbook first-order-hold discretisation (scipy): F, the input matrices [B0, B1] of
+    ``x_k = F x_{k-1} + B0 u_{k-1} + B1 u_k`` (u linear between the samples) and Van Loan's Qd
+    (well conditioned here: h |lambda| is small)."""
     N = 4
     M = np.zeros((2 * N, 2 * N))
     M[:N, :N] = -A * h
@@ -43,8 +45,14 @@ def _discrete(h):
     M[N:, N:] = A.T * h
     E = scipy.linalg.expm(M)
     F = E[N:, N:].T
-    Z = scipy.linalg.expm(np.block([[A, B], [np.zeros((1, 5))]]) * h)
-    return F, Z[:N, N:], F @ E[:N, N:]
+    # [[A h, B h, 0], [0, 0, I], [0, 0, 0]]: G0 = int e^{A(h-s)} B ds, G1 = int e^{A(h-s)} B s/h ds
+    Z = np.zeros((N + 2, N + 2))
+    Z[:N, :N] = A * h
+    Z[:N, N:N + 1] = B * h
+    Z[N, N + 1] = 1.0
+    Ez = scipy.linalg.expm(Z)
+    G0, G1 = Ez[:N, N:N + 1], Ez[:N, N + 1:]
+    return F, np.c_[G0 - G1, G1], F @ E[:N, N:]
 
 
 @pytest.mark.parametrize("kind", ["ekf", "ukf-merwe", "ukf-simplex"])
@@ -59,13 +67,13 @@ def test_filters_match_filterpy_on_a_linear_system(kind):
     sysm = LinearSystem(A, B, C)
     if kind == "ekf":
         ours = EKF(sysm, process_noise=QC, measurement_noise=RM, P0=P0, x0=X0)
-        ref = KalmanFilter(4, 2, 1)
+        ref = KalmanFilter(4, 2, 2)
         ref.F, ref.B, ref.H, ref.Q, ref.R = F, Bd, C, Qd, RM
     else:
         pts = (MerweScaledSigmaPoints(4, 1.0, 2.0, 0.0) if kind == "ukf-merwe" else SimplexSigmaPoints(4))
         ours = UKF(sysm, process_noise=QC, measurement_noise=RM, P0=P0, x0=X0, points=kind[4:])
         ref = UnscentedKalmanFilter(4, 2, h, hx=lambda x: C @ x,
-                                    fx=lambda x, dt, u=0.0: F @ x + Bd @ np.atleast_1d(u), points=pts)
+                                    fx=lambda x, dt, u=np.zeros(2): F @ x + Bd @ u, points=pts)
         ref.Q, ref.R = Qd, RM
         ref.sigmas_f = pts.sigma_points(X0, P0)   # filterpy corrects with the drawn points
     ref.x, ref.P = X0.copy(), P0.copy()
@@ -73,7 +81,7 @@ def test_filters_match_filterpy_on_a_linear_system(kind):
     for k in range(K):
         e = ours.update(t[k], y[k], u[k])
         if k:
-            ref.predict(u=u[k - 1])
+            ref.predict(u=np.r_[u[k - 1], u[k]])
         ref.update(y[k])
         err = max(err, np.abs(e.q - ref.x).max(), np.abs(e.P - ref.P).max() / np.abs(ref.P).max())
         assert np.allclose(e.innovation, ref.y, rtol=0, atol=1e-10)

@@ -1,13 +1,14 @@
 """Extended Kalman filter (continuous-discrete) on the GVS model.
 
-Prediction over a sample interval ``h`` (inputs held at the previous sample): one
-exponential-Euler step of the nonlinear model with its Jacobian ``J = df/dx`` at the
-estimate, ``x <- x + h phi1(h J) f(x)``, and the covariance ``P <- Phi P Phi^T + Qd`` with
-``Phi = e^{h J}`` and Van Loan's ``Qd``, all three from one matrix exponential
-(:func:`~tendoscope.estimation.filtering.ekf_step`). ``J`` is
-the model's linearisation (:meth:`~tendoscope.model.system.System.jacobian`: mass,
-stiffness, tendon-force and damping terms; the derivatives of ``M`` and ``C`` are left out
-there) plus the exact load columns ``M^-1 Bw``.
+Prediction over a sample interval ``h`` (inputs interpolated linearly between the two
+samples): one exponential-Euler step of the nonlinear model with its Jacobian ``J = df/dx``
+at the estimate, ``x <- x + h phi1(h J) f(x, u_{k-1}) + h phi2(h J) (f(x, u_k) -
+f(x, u_{k-1}))``, and the covariance ``P <- Phi P Phi^T + Qd`` with ``Phi = e^{h J}`` and
+``Qd = int_0^h e^{J s} Qc e^{J^T s} ds``, all from one stable discretisation
+(:func:`~tendoscope.estimation.filtering.ekf_step`). ``J`` is the model's linearisation
+(:meth:`~tendoscope.model.system.System.jacobian`: mass, stiffness, tendon-force, damping
+and external-load stiffness terms, the unknown load included at its estimate; the
+derivatives of ``M`` and ``C`` are left out there) plus the exact load columns ``M^-1 Bw``.
 
 Correction with the tendon lengths ``y_a`` and their exact Jacobian ``H = [Ba^T, 0]``
 (``d y_a / d q = Ba^T``): gain ``K = P H^T S^-1``, ``S = H P H^T + R``, state
@@ -29,10 +30,11 @@ class EKF(KalmanFilterBase):
 
     name = "ekf"
 
-    def predict(self, h, u_a, u_e):
+    def predict(self, h, u_a, u_e, u_a1, u_e1):
         sysm = self.system
         J = sysm.jacobian(self.x, u_a, u_e)
-        dx, Phi, Qd = ekf_step(J, self.Qc, sysm.f(self.x, u_a, u_e), h)
+        f0 = sysm.f(self.x, u_a, u_e)
+        dx, Phi, Qd = ekf_step(J, self.Qc, f0, sysm.f(self.x, u_a1, u_e1) - f0, h)
         self.x = self.x + dx
         P = Phi @ self.P @ Phi.T + Qd
         self.P = 0.5 * (P + P.T)

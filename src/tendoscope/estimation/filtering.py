@@ -13,14 +13,27 @@ step stably), ``h(x)`` and ``H(x)`` (dh/dx).
 
 Discretisation between samples (both filters)
 ----------------------------------------------
-Over a sample interval ``h`` the input is held at the previous sample (zero-order hold) and
-the state advanced by one exponential-Euler step with the linearisation ``J``::
+Over a sample interval ``h`` the inputs ``u_a``, ``u_e`` are interpolated linearly between
+the two samples (first-order hold, as the SDRE observer does) and the state advanced by one
+exponential-Euler step with the linearisation ``J``::
 
-    x(t + h) = x + h phi1(h J) f(x),      phi1(z) = (e^z - 1) / z
+    x(t + h) = x + h phi1(h J) f(x, u_{k-1}) + h phi2(h J) (f(x, u_k) - f(x, u_{k-1})),
+    phi1(z) = (e^z - 1) / z,   phi2(z) = (e^z - 1 - z) / z^2
 
-exact for linear systems and stable for the stiff modes of the rod at any ``h``; the
-discrete covariance of the process noise is Van Loan's ``Qd = int_0^h e^{J s} Qc e^{J^T s} ds``.
-Both come from matrix exponentials (``_linalg.expm``).
+exact for linear systems (``f`` is affine in the inputs) and stable for the stiff modes of
+the rod at any ``h``; the discrete covariance of the process noise is
+``Qd = int_0^h e^{J s} Qc e^{J^T s} ds``. All of them come from
+:func:`~tendoscope.estimation._linalg.discretise`: scaling and squaring of the Van Loan
+block, stable at any ``h |lambda|`` (a single exponential of the whole interval contains
+``e^{+h |lambda|}`` and loses all precision beyond ``h |lambda|`` of about 35, which every
+elongation or shear mode exceeds at 100 Hz; ``benchmarks/process_noise.py``).
+
+A non-finite or diverged state
+------------------------------
+A step that gives non-finite numbers, a covariance that is no longer positive definite, or a
+state beyond :data:`~tendoscope.limits.MAX_STATE` holds the estimate, restarts the
+covariance from ``P0`` and reports the estimator's own status ``diverged`` with a message
+naming the filter and the time.
 """
 
 from __future__ import annotations
@@ -29,8 +42,9 @@ import warnings
 
 import numpy as np
 
+from tendoscope import limits
 from tendoscope.errors import InputError
-from tendoscope.estimation._linalg import expm
+from tendoscope.estimation._linalg import discretise
 from tendoscope.estimation.base import STATUS_DIVERGED, STATUS_OK, Estimate, Estimator
 from tendoscope.estimation.load import FILTER_LOAD_NOISE, LoadAugmentation
 from tendoscope.model.gvs import GVSModel
@@ -68,12 +82,17 @@ DEFAULT_P0_LOAD = 0.5
 ``L``, [N*m])."""
 
 
+class _Diverged(Exception):
+    """A filter step left the state non-finite or beyond the state bound."""
+
+
 class GVSSystem:
     """The GVS model as a filter system, state ``[q, qdot]`` or ``[q, qdot, w]`` with
     ``load`` (units: :mod:`tendoscope.model.basis`; ``w`` in N, N*m, spatial frame).
     Uses the model's system contract (:mod:`tendoscope.model.system`): ``f`` from its
     unchecked fast path ``_rhs`` (the inputs are checked once per sample by the estimator),
-    ``df/dx`` from :meth:`~tendoscope.model.system.System.jacobian` plus the load columns
+    ``df/dx`` from :meth:`~tendoscope.model.system.System.jacobian` (with the stiffness of
+    the known and unknown loads) plus the load columns
     ``M^-1 Bw`` of the SDC form, ``h = y_a`` and ``H = [Ba^T, 0]`` from
     :meth:`GVSModel.tendons`. With a load, the system is that of
     :attr:`LoadAugmentation.load_model` (the unit loads appended to the known ones)."""
@@ -100,11 +119,17 @@ class GVSSystem:
         return out
 
     def linear_part(self, x, u_a, u_e=None) -> np.ndarray:
-        """SDC matrix ``A(x)`` (with the load columns), a cheap stiff linear part."""
+        """SDC matrix ``A(x)`` (with the load columns) plus the stiffness of the external
+        loads, ``M^-1 d(Be u_e)/dq`` (the unknown load at its estimate): a cheap stiff linear
+        part (the tendon-force derivative is left out)."""
         ua, ue, ue_all = self._inputs(x, u_a, u_e)
-        if self.load is None:
-            return self._sys.sdc(x, ua, ue).A
-        return self.load.sdc(x, ua, ue).A
+        A = self._sys.sdc(x[:2 * self.n], ua, ue).A if self.load is None else self.load.sdc(x, ua, ue).A
+        n = self.n
+        if self._sys.n_e and np.any(ue_all != 0.0):
+            q = np.ascontiguousarray(x[:n])
+            M = self._sys.model.evaluate(q, x[n:2 * n], ue_all, want_C=False).M
+            A[n:2 * n, :n] += np.linalg.solve(M, self._sys.load_jacobian(q, ue_all))
+        return A
 
     def jacobian(self, x, u_a, u_e=None) -> np.ndarray:
         """``df/dx``: the model's linearisation (``System.jacobian``: stiffness, tendon
@@ -114,7 +139,7 @@ class GVSSystem:
         J = np.zeros((self.nx, self.nx))
         J[:n2, :n2] = self._sys.jacobian(0.0, x[:n2], ua, ue)
         if self.load is not None:
-            J[:n2, n2:] = self.linear_part(x, u_a, u_e)[:n2, n2:]
+            J[:n2, n2:] = self.load.sdc(x, ua, self._inputs(x, u_a, u_e)[1]).A[:n2, n2:]
         return J
 
     def h(self, x) -> np.ndarray:
@@ -151,42 +176,24 @@ class LinearSystem:
         return self.C
 
 
-def phi1_times_h(J, h):
-    """``h phi1(h J)`` from one exponential of ``h [[J, I], [0, 0]]``."""
-    N = J.shape[0]
-    Z = np.zeros((2 * N, 2 * N))
-    Z[:N, :N] = h * J
-    Z[:N, N:] = h * np.eye(N)
-    return np.ascontiguousarray(expm(Z)[:N, N:])
+def ekf_step(J, Qc, f0, df, h):
+    """``(dx, Phi, Qd)`` over ``h`` (module docstring): ``dx = h phi1(h J) f0 + h phi2(h J) df``
+    (``df = f(x, u_k) - f(x, u_{k-1})``, the first-order hold of the inputs),
+    ``Phi = e^{h J}`` and ``Qd``, from :func:`~tendoscope.estimation._linalg.discretise`
+    (stable for stiff ``J`` at any ``h``)."""
+    Phi, Qd, G0, G1 = discretise(J, Qc, np.ascontiguousarray(np.stack([f0, df], axis=1)), h)
+    return G0[:, 0] + G1[:, 1], Phi, Qd
 
 
-def ekf_step(J, Qc, fx, h):
-    """``(h phi1(h J) fx, Phi, Qd)`` from one exponential of
-    ``h [[J, Qc, fx], [0, -J^T, 0], [0, 0, 0]] = [[Phi, G, d], [0, Phi^-T, 0], [0, 0, 1]]``:
-    ``d = h phi1(h J) fx`` and Van Loan's ``Qd = G Phi^T``."""
-    N = J.shape[0]
-    Z = np.zeros((2 * N + 1, 2 * N + 1))
-    Z[:N, :N] = h * J
-    Z[:N, N:2 * N] = h * Qc
-    Z[N:2 * N, N:2 * N] = -h * J.T
-    Z[:N, 2 * N] = h * fx
-    E = expm(Z)
-    Phi = np.ascontiguousarray(E[:N, :N])
-    Qd = E[:N, N:2 * N] @ Phi.T
-    return E[:N, 2 * N].copy(), Phi, 0.5 * (Qd + Qd.T)
+def flow_matrices(J, Qc, h):
+    """``(Phi, Qd, h phi1(h J), h phi2(h J))`` over ``h`` (the UKF's shared step)."""
+    return discretise(J, Qc, np.eye(J.shape[0]), h)
 
 
 def van_loan(J, Qc, h):
-    """``(Phi, Qd)``: ``Phi = e^{h J}``, ``Qd = int_0^h e^{J s} Qc e^{J^T s} ds``."""
-    N = J.shape[0]
-    Z = np.zeros((2 * N, 2 * N))
-    Z[:N, :N] = -h * J
-    Z[:N, N:] = h * Qc
-    Z[N:, N:] = h * J.T
-    E = expm(Z)
-    Phi = np.ascontiguousarray(E[N:, N:].T)
-    Qd = Phi @ E[:N, N:]
-    return Phi, 0.5 * (Qd + Qd.T)
+    """``(Phi, Qd)``: ``Phi = e^{h J}``, ``Qd = int_0^h e^{J s} Qc e^{J^T s} ds`` (stable)."""
+    Phi, Qd, _, _ = discretise(J, Qc, np.zeros((J.shape[0], 1)), h)
+    return Phi, Qd
 
 
 def covariance(W, size, name, unit):
@@ -232,7 +239,7 @@ def default_noises(system, process_noise=None, P0=None):
 
 class KalmanFilterBase(Estimator):
     """Shared sample handling of the EKF and UKF: at each sample ``t_k`` predict from
-    ``t_{k-1}`` with the inputs of ``t_{k-1}`` held, then correct with ``y_a(t_k)`` (the
+    ``t_{k-1}`` with the inputs interpolated linearly from ``t_{k-1}`` to ``t_k``, then correct with ``y_a(t_k)`` (the
     first sample only corrects). ``model`` may be a :class:`GVSModel` (the filter builds a
     :class:`GVSSystem`, with ``load``) or, for tests, a :class:`LinearSystem`.
 
@@ -240,9 +247,10 @@ class KalmanFilterBase(Estimator):
     covariance; ``process_noise``: intensities [x-unit/sqrt(s)] of ``x = [q, qdot(, w)]``
     (the spectral density is their square) or a covariance density; ``P0``: initial standard
     deviations or covariance. Defaults: the ``DEFAULT_*`` constants of this module and
-    ``load.noise``. A step that gives non-finite numbers or a covariance that is no longer
-    positive definite (UKF Cholesky) holds the estimate, restarts the covariance from
-    ``P0`` and reports the status ``diverged`` with a warning."""
+    ``load.noise``. A step that gives non-finite numbers, a state beyond
+    :data:`~tendoscope.limits.MAX_STATE` or a covariance that is no longer positive definite
+    (UKF Cholesky) holds the estimate, restarts the covariance from ``P0`` and reports the
+    status ``diverged`` with a warning naming the filter and the time."""
 
     def __init__(self, model, process_noise=None, measurement_noise=DEFAULT_MEASUREMENT_NOISE_M,
                  P0=None, x0=None, load=None):
@@ -281,7 +289,7 @@ class KalmanFilterBase(Estimator):
         x, P = self.x.copy(), self.P.copy()
         ua = np.zeros(self.system.ny)
         ue = None if self.model is None else self.model.system.default_u_e
-        self.predict(1e-3, ua, ue)
+        self.predict(1e-3, ua, ue, ua, ue)
         self.correct(self.system.h(self.x))
         self.x, self.P = x, P
         return time.perf_counter() - t0
@@ -297,28 +305,39 @@ class KalmanFilterBase(Estimator):
 
     def update(self, t, y_a, u_a, u_e=None) -> Estimate:
         t, y, u, ue = self._check_sample(t, y_a, u_a, u_e)
+        if self._prev is not None and not t > self.t:
+            raise InputError("t", t, f"a time later than the previous sample ({self.t} s)")
         status, msg = STATUS_OK, ""
         x_old = self.x.copy()
+        why = "non-finite values or a covariance that lost positive definiteness"
         try:
             if self._prev is not None:
-                if not t > self.t:
-                    raise InputError("t", t, f"a time later than the previous sample ({self.t} s)")
-                self.predict(t - self.t, *self._prev)
+                self.predict(t - self.t, *self._prev, u, ue)
+                if not self._sane():
+                    raise _Diverged
             self.correct(y)
-            ok = np.all(np.isfinite(self.x)) and np.all(np.isfinite(self.P))
-        except (np.linalg.LinAlgError, FloatingPointError):
+            ok = self._sane() and bool(np.all(np.isfinite(self.P)))
+        except (np.linalg.LinAlgError, FloatingPointError, _Diverged):
             ok = False
+        if ok is False and np.all(np.isfinite(self.x)) and not self._sane():
+            why = f"a state beyond |x_i| = {limits.MAX_STATE:g} (limits.MAX_STATE)"
         if not ok:
             # hold the estimate; restart the covariance from P0 so that the next samples
             # can pull the filter back (a covariance that lost definiteness would fail again)
             self.x, self.P = x_old, self.P0.copy()
             status = STATUS_DIVERGED
-            msg = (f"t = {t:.4f} s: filter step gave non-finite values or lost positive definiteness; "
+            msg = (f"{self.name} diverged at t = {t:.4f} s ({why}); "
                    "estimate held, covariance restarted from P0")
             warnings.warn(msg, RuntimeWarning, stacklevel=2)
         self.t = t
         self._prev = (u, ue)
         return self._estimate(t, status, msg)
+
+    def _sane(self) -> bool:
+        """The state is finite and within :data:`~tendoscope.limits.MAX_STATE` (generalised
+        coordinates and rates; the load components likewise)."""
+        x = self.x
+        return bool(np.all(np.isfinite(x))) and (x.size == 0 or float(np.abs(x).max()) <= limits.MAX_STATE)
 
     def _estimate(self, t, status, msg) -> Estimate:
         x = self.x
@@ -330,7 +349,9 @@ class KalmanFilterBase(Estimator):
         return Estimate(t, x[:n].copy(), x[n:2 * n].copy(), status, msg, self.model, load,
                         self.P.copy(), self.innovation.copy())
 
-    def predict(self, h, u_a, u_e):  # pragma: no cover - abstract
+    def predict(self, h, u_a, u_e, u_a1, u_e1):  # pragma: no cover - abstract
+        """Advance ``x``, ``P`` over ``h`` with the inputs linear from ``(u_a, u_e)`` (the
+        previous sample) to ``(u_a1, u_e1)`` (this one)."""
         raise NotImplementedError
 
     def correct(self, y):  # pragma: no cover - abstract

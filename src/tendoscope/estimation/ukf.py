@@ -12,11 +12,15 @@ Sigma points (``points``):
   they match the mean and covariance like the ``2 N + 1`` set, with half the model
   evaluations (the model call dominates the update time).
 
-Prediction over ``h`` (inputs held): every sigma point goes through the compiled model
-``f`` and one exponential-Euler step ``X_i <- X_i + h phi1(h A) f(X_i)`` whose linear part
-``A`` (the SDC matrix at the mean, with the load columns) is shared by all points: it only
-makes the step stable for the stiff rod modes (exact for linear systems); the nonlinearity
-is in ``f(X_i)``. Mean and covariance from the weighted points plus Van Loan's ``Qd``.
+Prediction over ``h`` (inputs interpolated linearly between the samples): every sigma point
+goes through the compiled model ``f`` and one exponential-Euler step
+``X_i <- X_i + h phi1(h A) f(X_i, u_{k-1}) + h phi2(h A) df`` whose linear part ``A`` (the
+SDC matrix at the mean with the load columns, plus the stiffness of the loads
+``M^-1 d(Be u_e)/dq``, unknown load included) and input change
+``df = f(x, u_k) - f(x, u_{k-1})`` at the mean are shared by all points: ``A`` only makes
+the step stable for the stiff rod modes (exact for linear systems); the nonlinearity is in
+``f(X_i)``. Mean and covariance from the weighted points plus ``Qd`` (stable
+discretisation, :func:`~tendoscope.estimation.filtering.flow_matrices`).
 Correction: sigma points redrawn from the predicted mean and covariance (so they carry
 ``Qd``, as filterpy 2.0 does) through ``h = y_a(q)``, ``S = Pyy + R``,
 ``K = Pxy S^-1``, ``x <- x + K (y - y_hat)``, ``P <- P - K S K^T`` (symmetrised; a failing
@@ -29,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from tendoscope.errors import InputError
-from tendoscope.estimation.filtering import KalmanFilterBase, phi1_times_h, van_loan
+from tendoscope.estimation.filtering import KalmanFilterBase, flow_matrices
 
 UKF_POINTS = "simplex"
 """Default sigma-point set (see the module docstring)."""
@@ -84,13 +88,14 @@ class UKF(KalmanFilterBase):
         X[N + 1:] = x - Lc.T
         return X
 
-    def predict(self, h, u_a, u_e):
+    def predict(self, h, u_a, u_e, u_a1, u_e1):
         sysm = self.system
         A = sysm.linear_part(self.x, u_a, u_e)
         X = self.sigma_points(self.x, self.P)
         F = np.array([sysm.f(Xi, u_a, u_e) for Xi in X])
-        Xf = X + F @ phi1_times_h(A, h).T
-        _, Qd = van_loan(A, self.Qc, h)
+        dF = sysm.f(self.x, u_a1, u_e1) - sysm.f(self.x, u_a, u_e)
+        _, Qd, G0, G1 = flow_matrices(A, self.Qc, h)
+        Xf = X + F @ G0.T + G1 @ dF
         x = self.Wm @ Xf
         D = Xf - x
         P = (D.T * self.Wc) @ D + Qd
