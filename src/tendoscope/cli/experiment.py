@@ -310,9 +310,11 @@ def _estimate_exit(report) -> int:
     if not np.any(bad):
         return 0
     k = int(np.argmax(bad))
-    return nonfinite_exit("estimate", f"the observer diverged at {int(bad.sum())} of {len(bad)} samples "
-                          f"(first at t = {report.t[k]:.6g} s); check the units of the recording, "
-                          "--gravity and the robot")
+    name = report.options.get("estimator", "sdre")
+    first = next((m for _, m in report.messages if "diverged" in m), None)
+    why = f": {first}" if first else ""
+    return nonfinite_exit("estimate", f"{name} diverged at {int(bad.sum())} of {len(bad)} samples "
+                          f"(first at t = {report.t[k]:.6g} s){why}")
 
 
 # --------------------------------------------------------------------------- identify

@@ -116,6 +116,8 @@ class GVSSystem:
         ua, _, ue = self._inputs(x, u_a, u_e)
         out = np.zeros(self.nx)
         out[:2 * self.n] = self._sys._rhs(x[:2 * self.n], ua, ue)
+        if self.load is not None:
+            out[2 * self.n:] = -self.load.leak * x[2 * self.n:]
         return out
 
     def linear_part(self, x, u_a, u_e=None) -> np.ndarray:
@@ -139,7 +141,7 @@ class GVSSystem:
         J = np.zeros((self.nx, self.nx))
         J[:n2, :n2] = self._sys.jacobian(0.0, x[:n2], ua, ue)
         if self.load is not None:
-            J[:n2, n2:] = self.load.sdc(x, ua, self._inputs(x, u_a, u_e)[1]).A[:n2, n2:]
+            J[:, n2:] = self.load.sdc(x, ua, self._inputs(x, u_a, u_e)[1]).A[:, n2:]
         return J
 
     def h(self, x) -> np.ndarray:

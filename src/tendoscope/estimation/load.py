@@ -2,12 +2,13 @@
 
 The observer state ``x = [q, qdot]`` is augmented with ``w``: the components of unknown point
 wrenches (default: a force at the tip, 3 components in the spatial frame [N]; optionally the
-moment [N*m] too, or more points). The load is a random walk, ``w' = 0 + process noise`` of
-spectral density ``load_noise^2`` [N^2/s] (``load_noise`` in N/sqrt(s)), and enters the
+moment [N*m] too, or more points). The load is a bounded random walk,
+``w' = -w / tau + process noise`` of spectral density ``load_noise^2`` [N^2/s]
+(``load_noise`` in N/sqrt(s); ``tau`` = :data:`LOAD_CORRELATION_TIME`), and enters the
 dynamics as a generalised force ``Bw(q) w`` (the columns of ``Be(q)`` of unit point loads,
 exactly as known point loads do in :class:`tendoscope.model.gvs.Loads`)::
 
-    [q; qdot; w]' = [[0, I, 0], [-M^-1 K, -M^-1 (C + D), M^-1 Bw], [0, 0, 0]] [q; qdot; w]
+    [q; qdot; w]' = [[0, I, 0], [-M^-1 K, -M^-1 (C + D), M^-1 Bw], [0, 0, -I / tau]] [q; qdot; w]
                     + [0; M^-1 [Ba, Be] u; 0],       y_a = [Ba^T, 0, 0] [q; qdot; w] + z_a
 
 Observability of a constant load
@@ -62,6 +63,18 @@ SDRE_LOAD_NOISE = 10.0
 weights are not covariances (the paper's ``Q = 10 I`` on ``[q, qdot]``, ``R = 0.1 I`` on
 ``y_a`` [m]), so the load block ``load_noise^2`` of ``Q`` is a weight in those units, and
 with ``R`` that large it must be large too to track a load step within a second."""
+
+LOAD_CORRELATION_TIME = 10.0
+"""[s] time constant ``tau`` of the load model ``w' = -w / tau + noise`` (a bounded random walk,
+first-order Gauss-Markov): a prior that unknown loads are about zero unless the tendon
+readings say otherwise. Without it, a load direction the tendons see only weakly (PBH
+margins near 1e-8 at bent states of the shipped example) is a marginal mode nothing
+corrects: the SDRE's Riccati equation has no stabilising solution there (75 failures and a
+traceback on the example) and the filters' load variance grows without bound, so that
+model error reads as load. With ``tau``, that mode is stable (detectable) and its variance
+bounded (``load_noise^2 tau / 2``). The cost is a bias toward zero of a constant load of
+about ``1 / (1 + k tau)`` (``k`` the rate at which the readings correct the load, about
+1/s for the defaults: a few per cent), measured in docs/estimators.md."""
 
 LOAD_STATUS_ESTIMATED = "estimated"
 LOAD_STATUS_UNOBSERVABLE = "unobservable"   # held at zero, see the module docstring
@@ -172,6 +185,8 @@ class LoadAugmentation:
         self.n_w = len(self.keep)
         self.status = [LOAD_STATUS_ESTIMATED if j in set(self.keep.tolist()) else LOAD_STATUS_UNOBSERVABLE
                        for j in range(self.n_all)]
+        #: [1/s] decay rate of the load model, ``1 / tau`` (:data:`LOAD_CORRELATION_TIME`)
+        self.leak = 1.0 / LOAD_CORRELATION_TIME
 
     # ------------------------------------------------------------------ state
 
@@ -229,6 +244,7 @@ class LoadAugmentation:
         A = np.zeros((N, N))
         A[:n2, :n2] = s.A
         A[:n2, n2:] = s.B[:, nu + self.keep]
+        A[n2:, n2:] = -self.leak * np.eye(self.n_w)
         B = np.zeros((N, nu))
         B[:n2] = s.B[:, :nu]
         C = np.zeros((self.n_a, N))

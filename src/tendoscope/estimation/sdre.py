@@ -164,16 +164,28 @@ class SDREObserver(Estimator):
         """:meth:`gain` from the SDC matrices ``s``."""
         if self.riccati_mode == "differential" and self.P is not None:
             return self.P @ (s.C.T @ self._Rinv), s, None
-        res = self.riccati.solve(s.A, s.C)
+        res = self.riccati.solve(self._design(s.A), s.C)
         K = res.P @ (s.C.T @ self._Rinv) if res.ok else None
         if K is not None and self.riccati_mode == "differential":
             self.P = res.P.copy()
         return K, s, res
 
+    def _design(self, A):
+        """The matrix whose ``alpha``-shift the Riccati equation uses: ``A`` with the shift
+        taken back out of the load block (the prescribed decay applies to ``[q, qdot]``; the
+        load modes keep their own decay ``1 / tau``, so that a load direction the tendons
+        barely see stays detectable, :data:`~tendoscope.estimation.load.LOAD_CORRELATION_TIME`)."""
+        if self.load is None:
+            return A
+        n2 = 2 * self.model.n
+        A = A.copy()
+        A[n2:, n2:] -= self.alpha * np.eye(self.nx - n2)
+        return A
+
     def _advance_P(self, s, h):
         """Differential mode: ``P(h)`` of the frozen-coefficient Riccati ODE, exactly."""
         N = self.P.shape[0]
-        F = s.A + self.alpha * np.eye(N)
+        F = self._design(s.A) + self.alpha * np.eye(N)
         G = s.C.T @ self._Rinv @ s.C
         Ham = np.block([[F, self.Q], [G, -F.T]])
         E = expm(h * Ham)
@@ -209,10 +221,17 @@ class SDREObserver(Estimator):
                 wa, wb = w0 + a0 * (w1 - w0), w0 + a1 * (w1 - w0)
                 ya, yb = y0 + a0 * (y - y0), y0 + a1 * (y - y0)
             # x, wa: the observer's own state and the sample checked above
-            if self.load is None:
-                K, s, res = self._gain(sdc_unchecked(self.model, x, wa[:na], wa[na:]))
-            else:
-                K, s, res = self._gain(self.load.sdc(x, wa[:na], wa[na:], checked=False))
+            try:
+                if self.load is None:
+                    K, s, res = self._gain(sdc_unchecked(self.model, x, wa[:na], wa[na:]))
+                else:
+                    K, s, res = self._gain(self.load.sdc(x, wa[:na], wa[na:], checked=False))
+            except (np.linalg.LinAlgError, FloatingPointError) as e:   # e.g. a singular mass matrix
+                status = STATUS_DIVERGED
+                msg = f"sdre diverged at t = {t:.4f} s (model terms at the estimate: {e}); estimate held"
+                warnings.warn(msg, RuntimeWarning, stacklevel=2)
+                x = self.x
+                break
             self.last_riccati = res
             if K is None:
                 if self.K is not None:
@@ -230,9 +249,11 @@ class SDREObserver(Estimator):
             xn = observer_flow(s.A, s.B, s.C, s.z, K, wa, wb, ya, yb, h, x)
             if self.P is not None and self.riccati_mode == "differential":
                 self._advance_P(s, h)
-            if not math.isfinite(float(xn @ xn)):
+            if not math.isfinite(float(xn @ xn)) or float(np.abs(xn).max()) > limits.MAX_STATE:
                 status = STATUS_DIVERGED
-                msg = f"t = {t:.4f} s: observer propagation gave non-finite values; estimate held"
+                why = ("non-finite values" if not math.isfinite(float(xn @ xn)) else
+                       f"a state beyond |x_i| = {limits.MAX_STATE:g} (limits.MAX_STATE)")
+                msg = f"sdre diverged at t = {t:.4f} s (propagation gave {why}); estimate held"
                 warnings.warn(msg, RuntimeWarning, stacklevel=2)
                 break
             x = xn
