@@ -3,8 +3,9 @@ the filter's own stochastic system, so that any departure from ``nx`` (NEES) and
 (NIS) is the filter's own bookkeeping (discretisation of the process noise, Jacobian,
 inputs between samples), not model error.
 
-Truth: the observer's model (same robot and basis) under gravity and a tip force along z of
-``1 N + a random walk`` (intensity ``SIG_W`` [N/sqrt(s)], the only process noise), pulled by
+Truth: the observer's model (same robot and basis) under gravity and a tip force along z
+that starts at 1 N and follows the filter's own load model (a random walk of intensity
+``SIG_W`` [N/sqrt(s)], bounded by ``LOAD_CORRELATION_TIME``; the only process noise), pulled by
 a 3 N, 3 rad/s sine on tendon 1, integrated by the stiff Radau integrator at tight
 tolerance; tendon lengths with white noise ``SIG_Y`` [m]. The filter estimates the unknown
 tip force (load augmentation, component ``Fz``) from zero, with the true noise intensities
@@ -21,6 +22,7 @@ import argparse
 
 import numpy as np
 
+from tendoscope.estimation import load as load_module
 from tendoscope.estimation.ekf import EKF
 from tendoscope.estimation.load import LoadAugmentation
 from tendoscope.estimation.ukf import UKF
@@ -48,7 +50,14 @@ def truth_run(robot_name, basis, T, seed=1, load=1.0, sig_w=SIG_W):
     L = robot.rod.L
     plant = GVSModel(robot, basis, Loads(G, (PointLoad(L, (0.0, 0.0, 1.0)),)))
     K = int(round(T / H)) + 1
-    w = load + np.cumsum(np.r_[0.0, rng.normal(size=K - 1) * sig_w * np.sqrt(H)])
+    # the filter's load model, sampled exactly: w' = -w / tau + noise (tau infinite before issue 19)
+    tau = getattr(load_module, "LOAD_CORRELATION_TIME", np.inf)
+    a = np.exp(-H / tau)
+    sd = sig_w * np.sqrt(H) if np.isinf(tau) else sig_w * np.sqrt(tau / 2 * (1 - a * a))
+    w = np.empty(K)
+    w[0] = load
+    for k in range(1, K):
+        w[k] = a * w[k - 1] + sd * rng.normal()
     tk = np.arange(K) * H
     sim = simulate(plant, T, Waveform("sine", 1, 3.0, 3.0), lambda t: np.array([1.0, np.interp(t, tk, w)]),
                    dt_out=H, rtol=1e-8, atol=1e-10)
@@ -63,7 +72,7 @@ def nees_nis(cls, model, t, y, u_a, truth, with_load=True):
     """Mean NEES and NIS of filter class ``cls`` over the run (after ``SKIP``)."""
     n = model.n
     if with_load:
-        aug = LoadAugmentation(model, load_noise=SIG_W, components=["Fz@%gm" % model.L])
+        aug = LoadAugmentation(model, load_noise=SIG_W, components=[f"Fz@{model.L:g}m"])
         f = cls(model, load=aug, process_noise=np.r_[np.full(2 * n, SIG_X), SIG_W], measurement_noise=SIG_Y,
                 P0=np.r_[np.full(n, 1e-3), np.full(n, 1e-2), 1.0], x0=truth[0, :2 * n])
         ref = truth

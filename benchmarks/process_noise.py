@@ -52,7 +52,7 @@ def reference_quadrature(J, Qc, h):
     pts = [h * min(1.0, 2.0**-k * 40.0 / (lam * h)) for k in range(12, -1, -1)]
     edges = np.unique(np.r_[0.0, pts, h])
     out = 0.0
-    for a, b in zip(edges[:-1], edges[1:]):
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
         out = out + scipy.integrate.quad_vec(lambda s: scipy.linalg.expm(J * s) @ Qc @ scipy.linalg.expm(J.T * s),
                                              a, b, epsabs=0.0, epsrel=1e-12)[0]
     return out

@@ -73,7 +73,7 @@ def test_filters_match_filterpy_on_a_linear_system(kind):
         pts = (MerweScaledSigmaPoints(4, 1.0, 2.0, 0.0) if kind == "ukf-merwe" else SimplexSigmaPoints(4))
         ours = UKF(sysm, process_noise=QC, measurement_noise=RM, P0=P0, x0=X0, points=kind[4:])
         ref = UnscentedKalmanFilter(4, 2, h, hx=lambda x: C @ x,
-                                    fx=lambda x, dt, u=np.zeros(2): F @ x + Bd @ u, points=pts)
+                                    fx=lambda x, dt, u=None: F @ x + Bd @ u, points=pts)
         ref.Q, ref.R = Qd, RM
         ref.sigmas_f = pts.sigma_points(X0, P0)   # filterpy corrects with the drawn points
     ref.x, ref.P = X0.copy(), P0.copy()
