@@ -98,7 +98,7 @@ def test_a_diverging_filter_reports_its_own_status(cls):
     """A state beyond limits.MAX_STATE (here: a huge initial rate) is the filter's 'diverged'
     status with a message naming the filter and the time, never an InputError about q."""
     m = GVSModel(preset("paper-1tendon"), "ky=1", Loads(G))
-    f = cls(m, x0=[0.0, 0.0])
+    f = cls(m)
     f.update(0.0, [0.0], [0.0])
     f.x[1] = 1e7
     with pytest.warns(RuntimeWarning, match=f"{cls.name} diverged at t = 0.0100 s"):

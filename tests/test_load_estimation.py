@@ -76,7 +76,8 @@ def test_load_observability_matches_the_hand_derived_single_planar_tendon(tensio
     s = full.sdc(np.r_[x, np.zeros(3)])
     r = pbh_test(s.A, s.C, 1.0)
     assert r.rank == s.A.shape[0] - 2 and not r.detectable
-    assert all(abs(z - 1.0) < 1e-6 for z in r.unobservable)
+    # (the load model decays at 1/tau, LOAD_CORRELATION_TIME: the shifted modes sit at alpha - 1/tau)
+    assert all(abs(z - (1.0 - full.leak)) < 1e-6 for z in r.unobservable)
     s1 = aug.sdc(np.r_[x, np.zeros(aug.n_w)])
     assert pbh_test(s1.A, s1.C, 1.0).detectable
 
