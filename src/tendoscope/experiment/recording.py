@@ -49,6 +49,11 @@ column                      unit   meaning
                                    estimator; for ``tendoscope estimate --load``), spatial
                                    frame; filled like the mocap cells (a row with only
                                    these is a ground-truth row)
+``Fb_x, Fb_y, Fb_z``        N      optional measured base wrench (a force/torque sensor at
+``Mb_x, Mb_y, Mb_z``        N m    the base): force and moment about the sensor origin, as
+                                   the sensor reports them, axes of the base frame; each
+                                   triple filled like the mocap cells (not used by the
+                                   estimators; kept in :attr:`Recording.base_wrench`)
 ==========================  =====  ==========================================================
 
 Tendon ``k`` is the ``k``-th tendon of the robot description (``y<k>``, ``u<k>``/``T<k>``).
@@ -165,6 +170,8 @@ DEFAULT_MAX_SKIP_FRACTION = 0.01
 
 _TIP = ("tip_x", "tip_y", "tip_z")
 _FEXT = ("Fext_x", "Fext_y", "Fext_z")
+_BASE = {"Fb": ("Fb_x", "Fb_y", "Fb_z"), "Mb": ("Mb_x", "Mb_y", "Mb_z")}   # base wrench [N], [N m]
+_BASE_COLS = _BASE["Fb"] + _BASE["Mb"]
 _AX = ("x", "y", "z")
 _COL_Y = re.compile(r"^y(\d+)$")
 _COL_U = re.compile(r"^u(\d+)$")
@@ -301,7 +308,7 @@ class RecordingParser:
             raise InputError(_where(p, header_line, "t"), "missing", "a time column 't' [s]")
         ys, us, Ts, ms, unknown = {}, {}, {}, {}, []
         for name, j in cols.items():
-            if name == "t" or name in _TIP or name in _FEXT:
+            if name == "t" or name in _TIP or name in _FEXT or name in _BASE_COLS:
                 continue
             for rx, d in ((_COL_Y, ys), (_COL_U, us), (_COL_T, Ts)):
                 mt = rx.match(name)
@@ -336,6 +343,13 @@ class RecordingParser:
         if fext_present and len(fext_present) != 3:
             miss = [c for c in _FEXT if c not in cols][0]
             raise InputError(_where(p, header_line, miss), "missing", "all of Fext_x, Fext_y, Fext_z [N]")
+        base_present = {}
+        for key, names in _BASE.items():
+            got = [c for c in names if c in cols]
+            if got and len(got) != 3:
+                miss = [c for c in names if c not in cols][0]
+                raise InputError(_where(p, header_line, miss), "missing", f"all of {', '.join(names)}")
+            base_present[key] = bool(got)
         if ms:
             if sorted(ms) != list(range(1, len(ms) + 1)):
                 raise InputError(_where(p, header_line, "m<i>_*"), sorted(ms),
@@ -372,6 +386,10 @@ class RecordingParser:
             self.triples.append(("tip", [cols[c] for c in _TIP]))
         for i in range(1, len(ms) + 1):
             self.triples.append((f"m{i}", [ms[i][a] for a in _AX]))
+        self.base_present = base_present
+        for key, names in _BASE.items():   # after the markers, before Fext
+            if base_present[key]:
+                self.triples.append((key, [cols[c] for c in names]))
         if fext_present:
             self.triples.append(("Fext", [cols[c] for c in _FEXT]))   # last: a force [N]
         self.ncol = len(header)
@@ -431,7 +449,7 @@ class RecordingParser:
                 pos.append(None)
                 continue
             v = [x for x, _ in vals]
-            if name != "Fext":   # a force [N], not a position
+            if name not in ("Fext", "Fb", "Mb"):   # forces and moments, not positions
                 for a, x in zip(_AX, v, strict=True):
                     check_position(self.path, lineno, f"{name}_{a}", x, self.pmax)
             pos.append(v)
@@ -612,10 +630,18 @@ class RecordingAccumulator:
         m0 = 1 if P.tip_present else 0
         mk = pos[:, m0:m0 + nm, :].copy().reshape(M, nm, 3)
         fext = pos[:, -1, :].copy() if P.fext_present else None
+        base = None
+        if any(P.base_present.values()):
+            base = np.full((M, 6), np.nan)
+            j = m0 + nm
+            for i, key in enumerate(_BASE):
+                if P.base_present[key]:
+                    base[:, 3 * i:3 * i + 3] = pos[:, j, :]
+                    j += 1
         return Recording(t, np.frombuffer(self.y, dtype=float).reshape(K, n).copy(),
                          u.copy(),
                          np.frombuffer(self.mt, dtype=float).copy(), tip, P.marker_X, mk, skipped,
-                         self.clipped, P.metadata, P.fam, lines, p, msgs, fext)
+                         self.clipped, P.metadata, P.fam, lines, p, msgs, fext, base)
 
 
 _NAN3 = (math.nan, math.nan, math.nan)
@@ -726,6 +752,9 @@ def save_recording(path, rec: Recording, *, tension_columns: bool = False,
         head += list(_TIP)
     for i in range(1, nm + 1):
         head += [f"m{i}_{a}" for a in _AX]
+    has_base = rec.base_wrench is not None
+    if has_base:
+        head += list(_BASE_COLS)
     has_fext = rec.fext is not None
     if has_fext:
         head += list(_FEXT)
@@ -740,7 +769,8 @@ def save_recording(path, rec: Recording, *, tension_columns: bool = False,
         key = int(round(rec.mocap_t[j] * scale))
         usable = (has_tip and bool(np.all(np.isfinite(rec.tip[j])))) or \
             (nm > 0 and bool(np.any(np.all(np.isfinite(rec.markers[j]), axis=1)))) or \
-            (has_fext and bool(np.all(np.isfinite(rec.fext[j]))))
+            (has_fext and bool(np.all(np.isfinite(rec.fext[j])))) or \
+            (has_base and bool(np.any(np.isfinite(rec.base_wrench[j]))))
         if not usable and key not in keys:
             continue   # a dropout with no actuator sample at its time: nothing to write
         keys.setdefault(key, [None, None])[1] = j
@@ -749,7 +779,7 @@ def save_recording(path, rec: Recording, *, tension_columns: bool = False,
         s = fmt_.format(v)
         return "0" + s[2:] if s.startswith("-0") and float(s) == 0.0 else s
 
-    nmcell = (3 if has_tip else 0) + 3 * nm + (3 if has_fext else 0)
+    nmcell = (3 if has_tip else 0) + 3 * nm + (6 if has_base else 0) + (3 if has_fext else 0)
     for key in sorted(keys):
         k, j = keys[key]
         tval = rec.t[k] if k is not None else rec.mocap_t[j]
@@ -765,6 +795,8 @@ def save_recording(path, rec: Recording, *, tension_columns: bool = False,
             if has_tip:
                 trip.append(rec.tip[j])
             trip += [rec.markers[j, i] for i in range(nm)]
+            if has_base:
+                trip += [rec.base_wrench[j, :3], rec.base_wrench[j, 3:]]
             if has_fext:
                 trip.append(rec.fext[j])
             for v in trip:

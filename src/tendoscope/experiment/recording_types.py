@@ -48,6 +48,8 @@ class Recording:
     tip : (M, 3) measured tip positions [m] (base frame), ``NaN`` rows where missing.
     fext : (M, 3) ground-truth external tip force [N] (spatial frame), ``NaN`` rows where
         missing (``None``: no ``Fext_*`` columns).
+    base_wrench : (M, 6) measured base wrench ``[Fb_x, Fb_y, Fb_z, Mb_x, Mb_y, Mb_z]`` [N, N m]
+        (base-frame axes), ``NaN`` where missing (``None``: no ``Fb_*``/``Mb_*`` columns).
     marker_X : arc lengths [m] of the markers (``m1``, ``m2``, ...).
     markers : (M, n_markers, 3) measured marker positions [m], ``NaN`` where missing.
     skipped : every skipped sample (see :class:`SkippedSample`).
@@ -74,6 +76,7 @@ class Recording:
     path: str | None = None
     warnings: list[str] = field(default_factory=list)
     fext: np.ndarray | None = None
+    base_wrench: np.ndarray | None = None
 
     def __post_init__(self):
         self.t = np.asarray(self.t, dtype=float).reshape(-1)
@@ -90,6 +93,8 @@ class Recording:
         self.markers = np.asarray(self.markers, dtype=float).reshape(M, nm, 3)
         if self.fext is not None:
             self.fext = np.asarray(self.fext, dtype=float).reshape(M, 3)
+        if self.base_wrench is not None:
+            self.base_wrench = np.asarray(self.base_wrench, dtype=float).reshape(M, 6)
 
     # ------------------------------------------------------------------ summaries
 

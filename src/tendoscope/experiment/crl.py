@@ -1,0 +1,378 @@
+"""Import of the CRL tendon-driven continuum robot dataset (``tendoscope convert crl``).
+
+The dataset (Continuum Robotics Laboratory, University of Toronto; public repository
+github.com/aGotelli/dataset_CR_dynamics, **no licence**: evaluation only) has one folder per
+run; its ``processed/`` folder holds four CSV files on one 100 Hz grid (no header):
+
+==========================  ===============================================================
+file                        columns
+==========================  ===============================================================
+``angles.csv``              ``t, th1..th4``: motor angles [rad]
+``cable_tensions.csv``      ``t, F1..F4``: tendon tensions [N], read **negative**
+``vicon_frames.csv``        5 disks x ``[t, x, y, z, eulX, eulY, eulZ]`` [s, m, rad]: motion
+                            capture of the disks at :data:`~tendoscope.setups.crl.CRL_TRACKED_X`
+``base_wrench.csv``         ``t, Fx, Fy, Fz, Tx, Ty, Tz`` [N, N m] at the base
+==========================  ===============================================================
+
+Conventions of the recording written (see :func:`to_recording`):
+
+- ``y_k = s_k r (theta_k - theta_k(0))`` [m] with the spool radius ``r`` =
+  :data:`~tendoscope.setups.crl.CRL_SPOOL_RADIUS` and the motor signs ``s`` =
+  :data:`~tendoscope.setups.crl.CRL_MOTOR_SIGNS`: negative when reeled in, zero at start-up.
+  It is measured at the motor, so it includes tendon stretch.
+- ``T_k = -F_k`` [N] >= 0; a positive ``F_k`` up to
+  :data:`~tendoscope.setups.crl.CRL_TENSION_RINGING` (filter ringing near slack) becomes
+  ``T_k = 0`` and is counted; a larger one is an error.
+- The base frame is derived from the data, not from the processed rotation (wrong in some
+  runs): origin at disk 0 (its mean position), +x along the rest axis (base to tip over the
+  samples where every ``|y_k| <= CRL_REST_Y``), and the rotation about +x that puts the
+  lateral tip direction of each pulled tendon at its hole angle (least squares over the
+  pulled tendons; each must agree within ``CRL_AZIMUTH_TOLERANCE_DEG``). Gravity
+  ``+9.81`` m/s^2 along +x (``# gravity:``).
+- Disks 1..3 are markers ``m1..m3`` (``# markers:`` with their arc lengths), disk 4 the tip.
+- The base wrench is rotated into the base frame (``Fb_*`` [N], ``Mb_*`` [N m], about the
+  sensor origin); the Euler angles are not used (filtered across the +-pi wrap).
+- The motion-capture lead ``d`` [s] over the actuator stream is estimated by a lagged least
+  squares fit of the lateral tip displacement on the tendon displacements (the lag that
+  explains most variance, refined to a fraction of a sample): the tip at stamp ``t``
+  matches the tendons at ``t + d``. ``mocap_delay`` shifts the motion-capture stamps by
+  ``+mocap_delay`` (give the estimate to undo the lead); samples that leave the actuator
+  time span are dropped.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tendoscope.errors import InputError
+from tendoscope.experiment.recording_types import Recording
+from tendoscope.setups import crl as C
+
+FILES = {"angles": ["t", "th1", "th2", "th3", "th4"],
+         "cable_tensions": ["t", "F1", "F2", "F3", "F4"],
+         "vicon_frames": [f"disk{i}_{c}" for i in range(5) for c in ("t", "x", "y", "z", "eulX", "eulY", "eulZ")],
+         "base_wrench": ["t", "Fx", "Fy", "Fz", "Tx", "Ty", "Tz"]}
+"""Processed file stem -> its column names (the files have no header)."""
+
+_VICON_STRIDE = 7
+_LIMITS = {"angles": 1e3, "cable_tensions": 1e3, "vicon_frames": 10.0, "base_wrench": 1e3}
+"""Largest plausible magnitude per file (rad, N, m / rad, N and N m)."""
+
+
+@dataclass
+class CrlRun:
+    """The processed files of one run, validated: ``t`` (K,) [s]; ``theta`` (K, 4) [rad];
+    ``F`` (K, 4) tension readings [N] (negative = pulling); ``disks`` (K, 5, 3) positions [m]
+    in the processed motion-capture frame; ``wrench`` (K, 6) [N, N m] or ``None``."""
+
+    path: str
+    t: np.ndarray
+    theta: np.ndarray
+    F: np.ndarray
+    disks: np.ndarray
+    wrench: np.ndarray | None
+
+
+@dataclass
+class CrlFrame:
+    """The base frame derived from a run: ``p_base = R (p - origin)``."""
+
+    R: np.ndarray
+    origin: np.ndarray
+    azimuth_deg: dict = field(default_factory=dict)   # tendon (1-based) -> measured azimuth [deg]
+    n_rest: int = 0
+
+
+@dataclass
+class CrlImport:
+    """A converted run: the :class:`Recording`, its frame, the estimated motion-capture lead
+    ``lead`` [s], the delay applied [s], the clipped tension count and dropped mocap samples."""
+
+    recording: Recording
+    frame: CrlFrame
+    lead: float
+    delay: float
+    clipped: int
+    dropped_mocap: int
+
+
+# --------------------------------------------------------------------------- reading
+
+
+def _read_csv(path: str, names: list, limit: float) -> np.ndarray:
+    ncol = len(names)
+    if not os.path.isfile(path):
+        raise InputError(path, "missing", "a processed file of the CRL dataset layout", full=True)
+    rows = []
+    with open(path, encoding="utf-8-sig") as fh:
+        for i, line in enumerate(fh, 1):
+            s = line.strip()
+            if not s:
+                continue
+            cells = s.split(",")
+            if len(cells) != ncol:
+                raise InputError(f"{path}:{i}", f"{len(cells)} columns",
+                                 f"{ncol} comma-separated numbers ({', '.join(names[:8])}{', ...' if ncol > 8 else ''})",
+                                 full=True)
+            try:
+                v = [float(c) for c in cells]
+            except ValueError:
+                bad = next(j for j, c in enumerate(cells) if not _isnum(c))
+                raise InputError(f"{path}:{i} column {bad + 1} ({names[bad]})", cells[bad], "a number",
+                                 full=True) from None
+            for j, x in enumerate(v):
+                lim = 1e6 if names[j].endswith("t") else limit
+                if not math.isfinite(x) or abs(x) > lim:
+                    raise InputError(f"{path}:{i} column {j + 1} ({names[j]})", x,
+                                     f"a finite number of magnitude <= {lim:g}", full=True)
+            rows.append(v)
+    if len(rows) < 2:
+        raise InputError(path, f"{len(rows)} rows", "at least two samples", full=True)
+    return np.asarray(rows)
+
+
+def _isnum(c: str) -> bool:
+    try:
+        float(c)
+    except ValueError:
+        return False
+    return True
+
+
+def read_run(run_dir) -> CrlRun:
+    """Read and validate ``RUN_DIR/processed/*.csv`` (or ``RUN_DIR`` itself if it holds the
+    files). Every file must share the angles' time column (strictly increasing, seconds);
+    ``base_wrench.csv`` is optional. :class:`InputError` names the file, line and column."""
+    d = os.fspath(run_dir)
+    if not os.path.isdir(d):
+        raise InputError("RUN_DIR", d, "a run folder of the CRL dataset (with processed/)", full=True)
+    proc = os.path.join(d, "processed")
+    if not os.path.isdir(proc):
+        proc = d
+    arr = {}
+    for stem, names in FILES.items():
+        p = os.path.join(proc, stem + ".csv")
+        if stem == "base_wrench" and not os.path.exists(p):
+            arr[stem] = None
+            continue
+        arr[stem] = _read_csv(p, names, _LIMITS[stem])
+    a = arr["angles"]
+    t = a[:, 0]
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        i = int(np.argmax(dt <= 0)) + 1
+        raise InputError(f"{os.path.join(proc, 'angles.csv')}:{i + 1} column 1 (t)", t[i],
+                         f"a time later than {t[i - 1]:.9g} s (strictly increasing)", full=True)
+    for stem in ("cable_tensions", "vicon_frames", "base_wrench"):
+        b = arr[stem]
+        if b is None:
+            continue
+        p = os.path.join(proc, stem + ".csv")
+        if len(b) != len(t):
+            raise InputError(p, f"{len(b)} rows", f"as many rows as angles.csv ({len(t)}): one time grid", full=True)
+        tcols = range(0, b.shape[1], _VICON_STRIDE) if stem == "vicon_frames" else (0,)
+        for c in tcols:
+            err = np.abs(b[:, c] - t)
+            if err.max() > 1e-6:
+                i = int(np.argmax(err))
+                raise InputError(f"{p}:{i + 1} column {c + 1} ({FILES[stem][c]})", b[i, c],
+                                 f"the time of angles.csv line {i + 1} ({t[i]:.9g} s)", full=True)
+    v = arr["vicon_frames"]
+    disks = np.stack([v[:, 1 + _VICON_STRIDE * i:4 + _VICON_STRIDE * i] for i in range(5)], axis=1)
+    w = arr["base_wrench"]
+    return CrlRun(d, t - t[0], a[:, 1:].copy(), arr["cable_tensions"][:, 1:].copy(), disks,
+                  None if w is None else w[:, 1:].copy())
+
+
+# --------------------------------------------------------------------------- conventions
+
+
+def tendon_displacement(theta: np.ndarray) -> np.ndarray:
+    """``y`` (K, 4) [m] from the motor angles ``theta`` (K, 4) [rad]: ``s_k r (theta_k - theta_k(0))``."""
+    s = np.asarray(C.CRL_MOTOR_SIGNS, dtype=float)
+    return s * C.CRL_SPOOL_RADIUS * (theta - theta[0])
+
+
+def tensions(F: np.ndarray, path: str = "cable_tensions.csv") -> tuple[np.ndarray, int]:
+    """``(T, clipped)``: tensions ``T = -F >= 0`` [N] from the negative readings ``F`` (K, 4);
+    positive readings up to :data:`CRL_TENSION_RINGING` are set to 0 and counted."""
+    bad = F > C.CRL_TENSION_RINGING
+    if np.any(bad):
+        i, k = np.argwhere(bad)[0]
+        raise InputError(f"{path}:{i + 1} column {k + 2} (F{k + 1})", float(F[i, k]),
+                         f"a tension reading <= {C.CRL_TENSION_RINGING:g} N (this dataset's tensions "
+                         "read negative; setups.crl.CRL_TENSION_RINGING)", full=True)
+    T = -F
+    clip = T < 0
+    return np.where(clip, 0.0, T), int(clip.sum())
+
+
+def derive_frame(t, y, disks, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, path="vicon_frames.csv") -> CrlFrame:
+    """The base frame (see the module docstring) from the tendon displacements ``y`` (K, n)
+    [m] and the tracked disk positions ``disks`` (K, 5, 3) [m] (disk 0 the base, the last the
+    tip); ``hole_angles_deg`` [deg] the robot's hole azimuth per tendon."""
+    n = y.shape[1]
+    if len(hole_angles_deg) != n:
+        raise InputError("hole_angles_deg", tuple(hole_angles_deg), f"one hole azimuth per tendon ({n})")
+    origin = disks[:, 0, :].mean(axis=0)
+    rest = np.max(np.abs(y), axis=1) <= C.CRL_REST_Y
+    if rest.sum() < 10:
+        raise InputError(f"{path}", f"{int(rest.sum())} samples with every |y_k| <= {C.CRL_REST_Y:g} m",
+                         "at least 10 samples at rest (they set the rest axis)", full=True)
+    axis = (disks[rest, -1, :] - disks[rest, 0, :]).mean(axis=0)
+    if np.linalg.norm(axis) < 0.1 * C.CRL_LENGTH:
+        raise InputError(path, f"a rest tip {np.linalg.norm(axis):.4g} m from disk 0",
+                         f"a tip about L = {C.CRL_LENGTH:g} m from the base at rest", full=True)
+    ex = axis / np.linalg.norm(axis)
+    tip = disks[:, -1, :] - origin
+    rest_tip = tip[rest].mean(axis=0)
+    lat = tip - rest_tip
+    lat = lat - np.outer(lat @ ex, ex)
+    # an arbitrary right-handed (u, v) pair spanning the cross-section
+    a0 = np.eye(3)[int(np.argmin(np.abs(ex)))]
+    u = np.cross(ex, a0)
+    u /= np.linalg.norm(u)
+    v = np.cross(ex, u)
+    reel = np.maximum(-y, 0.0)
+    most = np.argmax(reel, axis=1)
+    meas, want, w = {}, [], []
+    for k in range(n):
+        m = reel[:, k].max()
+        if m < C.CRL_MIN_PULL:
+            continue
+        sel = (most == k) & (reel[:, k] >= C.CRL_PULL_FRACTION * m)
+        if sel.sum() < 5:
+            continue
+        d = lat[sel].mean(axis=0)
+        meas[k + 1] = math.atan2(float(d @ v), float(d @ u))
+        want.append(math.radians(hole_angles_deg[k]))
+        w.append(float(np.linalg.norm(d)))
+    if not meas:
+        raise InputError("y", f"no tendon reeled in by {C.CRL_MIN_PULL:g} m or more",
+                         "a run in which at least one tendon pulls (it sets the azimuth)")
+    # rotation phi about ex: azimuth_base = azimuth_uv + phi
+    diffs = np.array(want) - np.array(list(meas.values()))
+    phi = math.atan2(float(np.sum(np.array(w) * np.sin(diffs))), float(np.sum(np.array(w) * np.cos(diffs))))
+    az = {}
+    for (k, a), h in zip(meas.items(), want, strict=True):
+        b = (a + phi + math.pi) % (2 * math.pi) - math.pi
+        az[k] = math.degrees(b)
+        err = math.degrees((b - h + math.pi) % (2 * math.pi) - math.pi)
+        if abs(err) > C.CRL_AZIMUTH_TOLERANCE_DEG:
+            raise InputError(f"{path} (tendon {k})", f"the tip moving at azimuth {az[k]:.1f} deg when it pulls",
+                             f"its hole angle {math.degrees(h):.1f} deg +- {C.CRL_AZIMUTH_TOLERANCE_DEG:g} "
+                             "(a tendon order or mirrored frame that the robot's holes do not match)")
+    # base axes: a direction at uv-azimuth alpha is at base azimuth alpha + phi
+    ey = math.cos(phi) * u - math.sin(phi) * v
+    ez = math.sin(phi) * u + math.cos(phi) * v
+    return CrlFrame(np.vstack([ex, ey, ez]), origin, az, int(rest.sum()))
+
+
+def estimate_lead(t, y, tip, max_lag: float = C.CRL_MAX_LAG) -> float:
+    """Motion-capture lead ``d`` [s]: the tip at stamp ``t`` best matches the tendons at
+    ``t + d``. For each whole-sample lag the lateral tip displacement ``tip`` (K, 2 or 3) [m]
+    is fitted by least squares as an affine function of ``y`` (K, n) [m]; the lag with the
+    smallest residual wins, refined by a parabola through its neighbours. ``t`` is a uniform
+    grid [s]."""
+    dt = float(np.median(np.diff(t)))
+    K = len(t)
+    nlag = int(round(max_lag / dt))
+    if K < 4 * nlag + 10:
+        raise InputError("t", f"{K} samples", f"at least {4 * nlag + 10} samples to estimate a lag of up to {max_lag:g} s")
+    ok = np.all(np.isfinite(tip), axis=1)
+    res = []
+    lags = np.arange(-nlag, nlag + 1)
+    sl = slice(nlag, K - nlag)
+    P = tip[sl]
+    m = ok[sl]
+    for lag in lags:
+        X = np.column_stack([y[nlag + lag:K - nlag + lag], np.ones(K - 2 * nlag)])[m]
+        coef, *_ = np.linalg.lstsq(X, P[m], rcond=None)
+        res.append(float(np.sum((X @ coef - P[m]) ** 2)))
+    res = np.array(res)
+    i = int(np.argmin(res))
+    frac = 0.0
+    if 0 < i < len(res) - 1:
+        a, b, c = res[i - 1], res[i], res[i + 1]
+        den = a - 2 * b + c
+        if den > 0:
+            frac = 0.5 * (a - c) / den
+    return float((lags[i] + frac) * dt)
+
+
+# --------------------------------------------------------------------------- conversion
+
+
+def to_recording(run: CrlRun, *, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, mocap_delay: float = 0.0,
+                 robot_name: str | None = None) -> CrlImport:
+    """The run as a tendoscope :class:`Recording` in the derived base frame (module
+    docstring); ``mocap_delay`` [s] is added to the motion-capture time stamps."""
+    if not math.isfinite(mocap_delay) or abs(mocap_delay) > C.CRL_MAX_LAG * 3:
+        raise InputError("mocap_delay", mocap_delay, f"a finite delay of magnitude <= {3 * C.CRL_MAX_LAG:g} s")
+    proc = os.path.join(run.path, "processed")
+    y = tendon_displacement(run.theta)
+    T, clipped = tensions(run.F, os.path.join(proc, "cable_tensions.csv"))
+    fr = derive_frame(run.t, y, run.disks, hole_angles_deg, os.path.join(proc, "vicon_frames.csv"))
+    pos = (run.disks - fr.origin) @ fr.R.T          # (K, 5, 3) base frame
+    lead = estimate_lead(run.t, y, pos[:, -1, 1:])
+    tm = run.t + mocap_delay
+    keep = (tm >= run.t[0] - 1e-9) & (tm <= run.t[-1] + 1e-9)
+    dropped = int((~keep).sum())
+    X = C.CRL_TRACKED_X
+    meta = {"source": f"CRL dataset run {os.path.basename(os.path.normpath(run.path))} "
+                      "(github aGotelli/dataset_CR_dynamics, no licence: evaluation only)",
+            "gravity": ", ".join(f"{g:g}" for g in C.CRL_GRAVITY),
+            "frame": "base at disk 0, +x rest axis (derived from the data)",
+            "mocap_lead_s": f"{lead:.4f}", "mocap_delay_applied_s": f"{mocap_delay:g}"}
+    if robot_name:
+        meta["robot"] = robot_name
+    base = None
+    if run.wrench is not None:
+        base = np.hstack([run.wrench[:, :3] @ fr.R.T, run.wrench[:, 3:] @ fr.R.T])
+    if mocap_delay == 0.0:
+        mt, tip, mk, bw = run.t, pos[:, -1], pos[:, 1:-1], base
+    else:   # mocap rows at their own (shifted) times, the wrench on the actuator rows
+        mt = np.concatenate([run.t, tm[keep]])
+        nan = np.full((len(run.t), 3), np.nan)
+        tip = np.concatenate([nan, pos[keep, -1]])
+        mk = np.concatenate([np.full((len(run.t), 3, 3), np.nan), pos[keep, 1:-1]])
+        bw = None if base is None else np.concatenate([base, np.full((int(keep.sum()), 6), np.nan)])
+        # one row per time stamp (a delay of whole samples puts mocap on actuator rows)
+        key = np.round(mt * 1e6).astype(np.int64)
+        uniq, inv = np.unique(key, return_inverse=True)
+        mt_u = np.zeros(len(uniq))
+        mt_u[inv] = mt
+        merged = []
+        for arr in (tip, mk, bw):
+            if arr is None:
+                merged.append(None)
+                continue
+            out = np.full((len(uniq),) + arr.shape[1:], np.nan)
+            fin = ~np.all(np.isnan(arr.reshape(len(arr), -1)), axis=1)
+            out[inv[fin]] = arr[fin]
+            merged.append(out)
+        mt, (tip, mk, bw) = mt_u, merged
+    rec = Recording(run.t, y, -T, mt, tip, X[1:-1], mk, clipped_forces=clipped, metadata=meta,
+                    force_columns="T", base_wrench=bw)
+    return CrlImport(rec, fr, lead, mocap_delay, clipped, dropped)
+
+
+def hole_angles(robot) -> tuple[float, ...]:
+    """Hole azimuth [deg] of each tendon of a robot description at its anchor (the last disk
+    of a disk-guided tendon, the span end of a continuous one), from +y toward +z."""
+    from tendoscope.model.robot import DiskTendon
+
+    out = []
+    for t in robot.tendons:
+        if isinstance(t, DiskTendon):
+            yv, zv = t.offsets[-1]
+        else:
+            _, b = t.span(robot.rod.L)
+            yv, zv, _, _ = t.offset(np.array([b]), robot.rod)
+            yv, zv = float(np.ravel(yv)[0]), float(np.ravel(zv)[0])
+        out.append(math.degrees(math.atan2(zv, yv)))
+    return tuple(out)

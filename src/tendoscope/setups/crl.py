@@ -1,0 +1,72 @@
+"""Constants of the CRL tendon-driven continuum robot (Continuum Robotics Laboratory,
+University of Toronto; public dataset github.com/aGotelli/dataset_CR_dynamics, no licence:
+evaluation only). Figures from the dataset's paper draft, acquisition code and README, in
+one place; :mod:`tendoscope.experiment.crl` (the importer) and the bench-fact script use them.
+
+Frames: tendoscope's base frame has its origin at the clamped base centre (disk 0) and the
+rest axis +x; the robot hangs tip-down, so gravity is ``+9.81`` along +x. Tendon ``k``'s hole
+lies at azimuth :data:`CRL_HOLE_ANGLES_DEG` ``[k-1]`` in the cross-section (y, z) plane,
+measured from +y toward +z (the robot-file convention).
+"""
+
+from __future__ import annotations
+
+CRL_SPOOL_RADIUS = 0.02
+"""[m] motor spool radius: tendon displacement = radius x spool angle."""
+
+CRL_MOTOR_SIGNS: tuple[int, ...] = (+1, -1, +1, -1)
+"""[-] ``s_k``: ``y_k = s_k CRL_SPOOL_RADIUS (theta_k - theta_k(0))`` is negative when tendon
+``k`` is reeled in (motors 1 and 3 reel in with a negative angle, 2 and 4 with a positive one)."""
+
+CRL_N_TENDONS = 4
+
+CRL_LENGTH = 0.48
+"""[m] backbone length (nitinol rod, radius :data:`CRL_ROD_RADIUS`)."""
+
+CRL_ROD_RADIUS = 0.002
+"""[m] backbone radius."""
+
+CRL_HOLE_RADIUS = 0.0375
+"""[m] distance of the tendon holes from the centre line (spacer disks)."""
+
+CRL_DISK_X: tuple[float, ...] = tuple(0.06 * i for i in range(1, 9))
+"""[m] arc lengths of the 8 spacer disks (one every 6 cm; the base plate at 0)."""
+
+CRL_TRACKED_X: tuple[float, ...] = (0.0, 0.1189, 0.2388, 0.3577, 0.48)
+"""[m] arc lengths of the 5 motion-capture-tracked disks (disk 0 is the base, the last the tip)."""
+
+CRL_HOLE_ANGLES_DEG: tuple[float, ...] = (0.0, 90.0, 180.0, 270.0)
+"""[deg] hole azimuth of tendons 1..4 in tendoscope's base frame (from +y toward +z). The
+pairs 1 & 3 and 2 & 4 are antagonistic; the order (counter-clockwise about +x, the rest
+axis pointing to the tip) is the one the development runs show (pulling tendon 2 moves the
+tip +90 deg from where pulling tendon 1 does)."""
+
+CRL_GRAVITY: tuple[float, float, float] = (9.81, 0.0, 0.0)
+"""[m/s^2] gravity in the base frame: the robot hangs tip-down along +x."""
+
+CRL_MASS = 0.102
+"""[kg] whole robot (backbone plus spacer disks), from the dataset's paper."""
+
+CRL_AUTHORS_EI = 0.092
+"""[N m^2] bending stiffness the dataset authors fitted from their static holds (for comparison only)."""
+
+CRL_TENSION_RINGING = 0.2
+"""[N] the processed tensions read negative; a positive reading up to this is filter ringing
+near slack (clipped to T = 0 and counted); anything larger is refused as a sign error."""
+
+CRL_REST_Y = 0.002
+"""[m] samples with every tendon within this of its start-up length are 'at rest' (they set
+the rest axis)."""
+
+CRL_PULL_FRACTION = 0.5
+"""[-] a sample shows where tendon k pulls when k is the most reeled-in tendon and reeled in
+by at least this fraction of its largest reel-in in the run."""
+
+CRL_AZIMUTH_TOLERANCE_DEG = 30.0
+"""[deg] largest disagreement between a tendon's measured pulling azimuth and its hole angle."""
+
+CRL_MAX_LAG = 0.3
+"""[s] largest mocap/actuator time offset the cross-correlation searches."""
+
+CRL_MIN_PULL = 0.005
+"""[m] a tendon reeled in by less than this in a run does not set an azimuth."""
