@@ -273,6 +273,30 @@ def runs(D: Path):
     return out
 
 
+def gvs_check(EI, tensions=(2.082, 5.942, 9.977)):
+    """Tip of tendoscope's GVS statics (the equivalent rod of crl_before.py, ky=6,kz=6,ex=2,
+    tendon 1 pulled, gravity +x) against this elastica at the same EI, frictionless."""
+    import json
+    import subprocess
+    import tempfile
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from crl_before import equivalent_robot
+
+    w = mass_nodes("uniform")
+    with tempfile.TemporaryDirectory() as d:
+        robot = Path(d) / "eq.toml"
+        equivalent_robot(robot, EI, 0.0)
+        for T in tensions:
+            x, z = elastica(EI, T, 0.0, w)
+            p = subprocess.run([sys.executable, "-m", "tendoscope", "statics", "--robot", str(robot), "--basis",
+                                "ky=6,kz=6,ex=2", "--gravity", "9.81,0,0", "--tension", f"{T},0,0,0", "--json"],
+                               capture_output=True, text=True, check=True)
+            tip = json.loads(p.stdout)["tip_position"]
+            print(f"  T {T:.3f} N: elastica tip ({x[-1] * 1e3:.1f}, {z[-1] * 1e3:.1f}) mm, GVS ({tip[0] * 1e3:.1f}, "
+                  f"{tip[1] * 1e3:.1f}) mm, distance {math.hypot(tip[0] - x[-1], tip[1] - z[-1]) * 1e3:.1f} mm")
+
+
 def main() -> int:
     base = data_dir()
     A = base / "ACQUISITION_1711_vicon-m10"
@@ -301,6 +325,8 @@ def main() -> int:
         per["all"] = (EI, sd, EI2, sd2, mu2, sdmu)
         if model == "uniform":
             fits = per
+    print("== cross-check: tendoscope GVS statics against the elastica")
+    gvs_check(fits["all"][0])
     print("== tip releases (damped sinusoid on the tip's lateral displacement)")
     rel = [release(str(f)) for f in sorted(glob.glob(str(A / "tip_release*")))]
     for r in rel:

@@ -138,7 +138,7 @@ def _run_crl(args) -> int:
     az = ", ".join(f"T{k} {a:.1f}" for k, a in imp.frame.azimuth_deg.items())
     print(f"{args.out}: {rec.n_samples} actuator samples (4 tendons) over {rec.duration:.3f} s, "
           f"{int(rec.has_tip and len(rec.truth_t))} mocap samples; {imp.clipped} tension reading(s) "
-          "above zero (filter ringing) clipped to 0")
+          f"above zero (filter ringing, at most {imp.clipped_max:.3g} N) clipped to 0")
     print(f"frame: +x rest axis from {imp.frame.n_rest} samples at rest; tip azimuth when pulling [deg]: {az}")
     print(f"mocap lead over the actuators: {imp.lead * 1e3:.1f} ms (estimated); applied --mocap-delay "
           f"{imp.delay * 1e3:.1f} ms" + (f", {imp.dropped_mocap} mocap sample(s) outside the actuator span dropped"

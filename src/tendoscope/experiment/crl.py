@@ -90,7 +90,8 @@ class CrlFrame:
 @dataclass
 class CrlImport:
     """A converted run: the :class:`Recording`, its frame, the estimated motion-capture lead
-    ``lead`` [s], the delay applied [s], the clipped tension count and dropped mocap samples."""
+    ``lead`` [s], the delay applied [s], the clipped tension count and the largest reading
+    clipped [N], and the dropped mocap samples."""
 
     recording: Recording
     frame: CrlFrame
@@ -98,6 +99,7 @@ class CrlImport:
     delay: float
     clipped: int
     dropped_mocap: int
+    clipped_max: float = 0.0
 
 
 # --------------------------------------------------------------------------- reading
@@ -358,7 +360,7 @@ def to_recording(run: CrlRun, *, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, mocap_de
         mt, (tip, mk, bw) = mt_u, merged
     rec = Recording(run.t, y, -T, mt, tip, X[1:-1], mk, clipped_forces=clipped, metadata=meta,
                     force_columns="T", base_wrench=bw)
-    return CrlImport(rec, fr, lead, mocap_delay, clipped, dropped)
+    return CrlImport(rec, fr, lead, mocap_delay, clipped, dropped, float(max(np.max(run.F), 0.0)))
 
 
 def hole_angles(robot) -> tuple[float, ...]:
