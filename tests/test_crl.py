@@ -204,3 +204,12 @@ def test_real_runs_convert_in_the_base_frame(run, pair):
         assert np.all(np.abs(lat[big, 1]) < 0.35 * np.abs(lat[big, 0]))   # along the x pair's azimuth
     assert 0.0 < imp.lead < 0.1
     assert np.all(rec.u_a <= 0)
+
+
+def test_hole_angles_of_a_robot_description():
+    from tendoscope.setups import preset
+
+    r = preset("prototype")                  # one disk-guided tendon, holes at (0, +z)
+    assert crl.hole_angles(r) == (90.0,)
+    with pytest.raises(InputError, match="one hole azimuth per tendon"):
+        crl.derive_frame(np.zeros(3), np.zeros((3, 4)), np.zeros((3, 5, 3)), hole_angles_deg=(90.0,))
