@@ -46,6 +46,7 @@ def data_dir() -> Path:
 
 def equivalent_robot(path: Path, EI: float, eta: float, mu: float = 0.0) -> None:
     """Write the equivalent-rod robot file (see the module docstring)."""
+    EI, eta, mu = float(EI), float(eta), float(mu)
     I = math.pi * R_EQ ** 4 / 4
     E = EI / I
     rho = C.CRL_MASS / (math.pi * R_EQ ** 2 * C.CRL_LENGTH)
