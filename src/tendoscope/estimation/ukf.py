@@ -15,8 +15,9 @@ Sigma points (``points``):
 Prediction over ``h`` (inputs interpolated linearly between the samples): every sigma point
 goes through the compiled model ``f`` and one exponential-Euler step
 ``X_i <- X_i + h phi1(h A) f(X_i, u_{k-1}) + h phi2(h A) df`` whose linear part ``A`` (the
-SDC matrix at the mean with the load columns, plus the stiffness of the loads
-``M^-1 d(Be u_e)/dq``, unknown load included) and input change
+EKF's Jacobian at the mean: stiffness, tendon-force, load-stiffness and damping terms and
+the load columns; the SDC matrix alone, without the tendon-force and load derivatives, left
+the stiff modes of ``ky=4,ex=4`` explicit and the NEES at 56 for 21 states) and input change
 ``df = f(x, u_k) - f(x, u_{k-1})`` at the mean are shared by all points: ``A`` only makes
 the step stable for the stiff rod modes (exact for linear systems); the nonlinearity is in
 ``f(X_i)``. Mean and covariance from the weighted points plus ``Qd`` (stable
@@ -90,7 +91,7 @@ class UKF(KalmanFilterBase):
 
     def predict(self, h, u_a, u_e, u_a1, u_e1):
         sysm = self.system
-        A = sysm.linear_part(self.x, u_a, u_e)
+        A = sysm.jacobian(self.x, u_a, u_e)
         X = self.sigma_points(self.x, self.P)
         F = np.array([sysm.f(Xi, u_a, u_e) for Xi in X])
         dF = sysm.f(self.x, u_a1, u_e1) - sysm.f(self.x, u_a, u_e)
