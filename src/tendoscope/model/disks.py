@@ -213,6 +213,14 @@ class DiskRouting:
         length = _disk_kernel(R, r, J, self.idx, self.d, self.d0, self.mu, Ba)
         return Ba, length - self.rest_length
 
+    def length_gradient(self, R, r, J):
+        """Exact ``d y_a/dq`` (n,) at the node poses: ``sum_j e_j . d(p_{j+1} - p_j)/dq``,
+        which is the frictionless ``Ba`` (all chord tensions equal: the virtual work of the
+        module docstring). With ``mu > 0`` it differs from ``Ba^T``."""
+        g = np.zeros(J.shape[2])
+        _disk_kernel(R, r, J, self.idx, self.d, self.d0, 0.0, g)
+        return g
+
 
 @njit(cache=True)
 def _disk_kernel(R, r, J, idx, d, d0, mu, Ba):

@@ -21,8 +21,7 @@ from __future__ import annotations
 
 import copy
 import functools
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -30,136 +29,22 @@ from tendoscope import limits
 from tendoscope.errors import InputError, TendoscopeError, check_finite
 from tendoscope.model import _kernels as kern
 from tendoscope.model.basis import XI_STAR, StrainBasis
-from tendoscope.model.robot import DiskTendon, Robot, Tendon
+from tendoscope.model.checks import check_model, check_vector
+from tendoscope.model.discretisation import (
+    KernelArgs,
+    Work,
+    build_nodes,
+    default_n_gauss,
+    make_grid,
+)
+from tendoscope.model.loads import Loads, PointLoad
+from tendoscope.model.robot import Robot
 from tendoscope.model.system import System
-from tendoscope.model.transmission import ContinuousTendons, DiskTendons, TendonTransmission
+from tendoscope.model.tendon_kinds import ModelGrid, group_by_kind
+from tendoscope.model.transmission import ContinuousTendons, TendonTransmission
 
-_C1 = 0.5 - math.sqrt(3.0) / 6.0
-_C2 = 0.5 + math.sqrt(3.0) / 6.0
-
-
-# --------------------------------------------------------------------------- validation
-
-
-def check_vector(field: str, x, n: int, what: str, limit: str | None = None,
-                 flatten: bool = False) -> np.ndarray:
-    """The one gate of arrays entering compiled code: ``x`` as a C-contiguous float64 vector
-    of exactly ``n`` finite real numbers (ints and floats only: no strings, booleans,
-    complex or objects), each within ``tendoscope.limits.LIMITS[limit]`` if given.
-    ``flatten`` accepts any shape with ``n`` elements. :class:`InputError` naming ``field``
-    otherwise (``what`` says what the numbers are, with units). A valid float64 vector is
-    returned as is (no copy; a few microseconds per call)."""
-    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,) and x.flags.c_contiguous:
-        a = x
-    else:
-        try:
-            a = np.asarray(x)
-        except Exception:  # ragged sequences and the like
-            raise InputError(field, x, f"{n} numbers: {what}") from None
-        if a.dtype.kind not in "iuf" or (a.ndim != 1 and not flatten) or a.size != n:
-            shown = a.shape if a.dtype.kind in "iufb" else x
-            raise InputError(field, shown, f"a vector of {n} real numbers: {what}")
-        a = np.ascontiguousarray(a, dtype=np.float64).reshape(n)
-    vals = a.tolist()
-    if not all(map(math.isfinite, vals)):
-        raise InputError(field, vals, f"finite numbers: {what}")
-    if limit is not None and vals and max(map(abs, vals)) > limits.LIMITS[limit].hi:
-        for i, v in enumerate(vals):
-            limits.check(f"{field}[{i}]", v, limit)
-    return a
-
-
-def check_model(model, field: str = "model"):
-    """``model`` if it is a :class:`GVSModel`; :class:`InputError` otherwise (e.g. ``None``)."""
-    if not isinstance(model, GVSModel):
-        raise InputError(field, type(model).__name__, "a GVSModel (tendoscope.model.gvs.GVSModel(robot, basis))")
-    return model
-
-
-# --------------------------------------------------------------------------- loads
-
-
-@dataclass(frozen=True)
-class PointLoad:
-    """A point wrench at arc length ``X`` [m]: ``force`` [N] and ``moment`` [N*m] (about the
-    cross-section origin), expressed in the ``frame`` ``"spatial"`` (default) or ``"local"``
-    (the cross-section frame, following the body)."""
-
-    X: float
-    force: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    moment: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    frame: str = "spatial"
-
-    def __post_init__(self):
-        check_finite("point_load.X", self.X, nonneg=True, unit="m")
-        f = tuple(check_vector("point_load.force", self.force, 3, "force [N]", "force").tolist())
-        m = tuple(check_vector("point_load.moment", self.moment, 3, "moment [N*m]", "moment").tolist())
-        object.__setattr__(self, "force", f)
-        object.__setattr__(self, "moment", m)
-        if self.frame not in ("spatial", "local"):
-            raise InputError("point_load.frame", self.frame, "'spatial' or 'local'")
-
-    @property
-    def wrench(self) -> np.ndarray:
-        return np.array(self.moment + self.force)
-
-
-@dataclass(frozen=True)
-class Loads:
-    """Known external loads, written as ``F(q) = Be(q) u_e`` (eq. 9): one column of ``Be``
-    for gravity (if non-zero) and one per point load; ``u_e`` scales each (default 1)."""
-
-    gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    points: tuple[PointLoad, ...] = field(default_factory=tuple)
-
-    def __post_init__(self):
-        g = tuple(check_vector("gravity", self.gravity, 3, "gx, gy, gz [m/s^2]").tolist())
-        limits.check("gravity", math.hypot(*g), "gravity")
-        object.__setattr__(self, "gravity", g)
-        object.__setattr__(self, "points", tuple(self.points))
-
-    @functools.cached_property
-    def has_gravity(self) -> bool:
-        """Whether the gravity vector is non-zero (cached: read on every model call)."""
-        return any(v != 0.0 for v in self.gravity)
-
-    @property
-    def n_inputs(self) -> int:
-        return int(self.has_gravity) + len(self.points)
-
-    def names(self) -> list[str]:
-        out = ["gravity"] if self.has_gravity else []
-        return out + [f"point@{p.X:g}m" for p in self.points]
-
-
-# --------------------------------------------------------------------------- grids
-
-
-@dataclass
-class _Grid:
-    X: np.ndarray      # (N,) node arc lengths [m]
-    H: np.ndarray      # (N-1,)
-    Phi1: np.ndarray   # (N-1, 6, n)
-    Phi2: np.ndarray
-    xs1: np.ndarray    # (N-1, 6)
-    xs2: np.ndarray
-
-
-def _make_grid(X, basis: StrainBasis, L: float) -> _Grid:
-    X = np.asarray(X, dtype=float)
-    H = np.diff(X)
-    X1 = X[:-1] + _C1 * H
-    X2 = X[:-1] + _C2 * H
-    P1 = np.ascontiguousarray(basis.evaluate(X1, L))
-    P2 = np.ascontiguousarray(basis.evaluate(X2, L))
-    xs = np.tile(XI_STAR, (len(H), 1))
-    return _Grid(X, np.ascontiguousarray(H), P1, P2, xs.copy(), xs.copy())
-
-
-def default_n_gauss(basis: StrainBasis) -> int:
-    """Default number of Gauss points per basis section (:meth:`StrainBasis.default_n_gauss`;
-    ``max(8, max_degree + 6)`` for plain polynomials)."""
-    return basis.default_n_gauss()
+__all__ = ["GVSModel", "Loads", "ModelState", "PointLoad", "check_model", "check_vector",
+           "default_n_gauss"]
 
 
 # --------------------------------------------------------------------------- results
@@ -232,59 +117,13 @@ class GVSModel:
         for p in self.loads.points:
             if p.X > L * (1 + 1e-12):
                 raise InputError("point_load.X", p.X, f"an arc length in [0, L = {L} m]")
-        xg, wg = np.polynomial.legendre.leggauss(ng)
-        Xg, Wg = basis.quadrature(L, ng)
-
-        # --- nodes: rod Gauss points, ends, load points, tendon Gauss points, disks
-        nodes: dict[float, dict] = {}
-
-        def add(X, w=0.0, tendon=None, tw=0.0):
-            X = float(min(max(X, 0.0), L))
-            for key in nodes:
-                if abs(key - X) <= 1e-12 * L:
-                    X = key
-                    break
-            e = nodes.setdefault(X, {"w": 0.0, "t": {}})
-            e["w"] += w
-            if tendon is not None:
-                e["t"][tendon] = e["t"].get(tendon, 0.0) + tw
-
-        add(0.0)
-        add(L)
-        for X, w in zip(Xg, Wg, strict=True):
-            add(X, w)
-        for X in basis.breaks(L):
-            add(X)  # section joints are nodes: no Magnus step straddles a strain jump
-        for p in self.loads.points:
-            add(p.X)
-        for X in extra_points:
-            X = check_finite("extra_points", X, nonneg=True, unit="m")
-            if X > L * (1 + 1e-12):
-                raise InputError("extra_points", X, f"an arc length in [0, L = {L} m]")
-            add(X)
-        self._cont = [k for k, t in enumerate(robot.tendons) if isinstance(t, Tendon)]
-        self._disk = [k for k, t in enumerate(robot.tendons) if isinstance(t, DiskTendon)]
-        for k in self._cont:
-            a, b = robot.tendons[k].span(L)
-            if a <= 1e-12 * L and b >= L * (1 - 1e-12):
-                for X, w in zip(Xg, Wg, strict=True):
-                    add(X, 0.0, k, w)
-            else:
-                xt = a + (b - a) * 0.5 * (xg + 1.0)
-                wt = 0.5 * (b - a) * wg
-                for X, w in zip(xt, wt, strict=True):
-                    add(X, 0.0, k, w)
-                add(a)
-                add(b)
-        for k in self._disk:
-            for X in robot.tendons[k].X:
-                add(X)
-        Xn = np.array(sorted(nodes))
+        nodes = build_nodes(robot, basis, self.loads, ng, extra_points)
+        Xn = nodes.X
         self.X = Xn
         N = len(Xn)
         self.N = N
-        self.W = np.array([nodes[x]["w"] for x in Xn])
-        self._grid = _make_grid(Xn, basis, L)
+        self.W = nodes.W
+        self._grid = make_grid(Xn, basis, L)
         self.Phi = np.ascontiguousarray(basis.evaluate(Xn, L))
         self.xi_star = np.tile(XI_STAR, (N, 1))
 
@@ -305,30 +144,21 @@ class GVSModel:
         self._mass1 = float(np.sum(self.W * A))
         self._set_material(rod)
 
-        # --- tendons: one transmission (continuous part fused into the kernels)
-        nc = len(self._cont)
-        W_t = np.zeros((N, nc))
-        td = np.zeros((N, nc, 3))
-        tdd = np.zeros((N, nc, 3))
-        for c, k in enumerate(self._cont):
-            t = robot.tendons[k]
-            for i, x in enumerate(Xn):
-                W_t[i, c] = nodes[x]["t"].get(k, 0.0)
-            y, z, dy, dz = t.offset(Xn, rod)
-            td[:, c, 1], td[:, c, 2] = y, z
-            tdd[:, c, 1], tdd[:, c, 2] = dy, dz
-        mask = W_t != 0
-        td *= mask[:, :, None]
-        tdd *= mask[:, :, None]
-        others = []
-        if self._disk:
-            from tendoscope.model.disks import DiskRouting
-
-            others.append(DiskTendons(self._disk, [DiskRouting(robot.tendons[k], Xn, rod)
-                                                   for k in self._disk]))
-        self.transmission = TendonTransmission(
-            self.n, robot.n_tendons, ContinuousTendons(self._cont, W_t, td, tdd, self.Phi, self.xi_star),
-            others)
+        # --- tendons: one transmission part per tendon kind; the continuous part is fused
+        # into the kernels (tendon_kinds.ContinuousKind)
+        cont, others = None, []
+        for kind, cols in group_by_kind(robot.tendons):
+            grid = ModelGrid(Xn, nodes.tendon_weights(cols), rod, self.Phi, self.xi_star)
+            part = kind.transmission(cols, [robot.tendons[k] for k in cols], grid)
+            if type(part) is ContinuousTendons and cont is None:
+                cont = part
+            else:
+                others.append(part)
+        if cont is None:
+            z = np.zeros((N, 0, 3))
+            cont = ContinuousTendons((), np.zeros((N, 0)), z, z.copy(), self.Phi, self.xi_star)
+        self._cont = list(cont.columns)
+        self.transmission = TendonTransmission(self.n, robot.n_tendons, cont, others)
 
         # --- loads
         self.grav = np.array(self.loads.gravity, dtype=float)
@@ -353,8 +183,12 @@ class GVSModel:
         self._ones_e = np.ones(self.n_e)
         self._KD = (np.empty((self.n, self.n)), np.empty((self.n, self.n)))
         self._no_jac = np.empty((0, 0))
-        self._buf = (np.empty((self.n, self.n)), np.empty((self.n, self.n)), np.empty(self.n),
-                     np.empty((self.n, len(self.pl_idx))), np.empty((self.n, nc)), np.empty(nc))
+        self._work = Work.empty(self.n, len(self.pl_idx), nc)
+        g = self._grid
+        self._kargs = KernelArgs(g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, self._R, self._r, self._J,
+                                 self._Jd, self.W, self.Ms, self.grav, self.Phi, self.xi_star,
+                                 self.W_t, self.td, self.tdd, self.l0, self.pl_idx,
+                                 self.pl_wrench, self.pl_spatial)
 
     # ------------------------------------------------------------------ material
 
@@ -519,7 +353,7 @@ class GVSModel:
         if g is None:  # stations plus the basis's section joints (no step across a jump)
             Xs = np.linspace(0.0, self.L, n_stations)
             Xg = np.union1d(Xs, self.basis.breaks(self.L))
-            g = (_make_grid(Xg, self.basis, self.L), np.searchsorted(Xg, Xs), Xs)
+            g = (make_grid(Xg, self.basis, self.L), np.searchsorted(Xg, Xs), Xs)
             self._shape_grids[n_stations] = g
         g, idx, Xs = g
         R = np.zeros((len(g.X), 3, 3))
@@ -558,6 +392,16 @@ class GVSModel:
         q = self._check_q(q)
         u_a = np.asarray(u_a, dtype=float).reshape(self.n_a)
         return self.transmission.force_jacobian(q, u_a, self._pose_at)
+
+    def tendon_length_jacobian(self, q):
+        """Exact ``d y_a/dq`` (n_a, n) at ``q`` [m per unit q]: ``Ba^T`` for continuous and
+        frictionless disk tendons, the chord-length gradient for disk tendons with capstan
+        friction (where ``Ba^T`` is not a gradient; :mod:`tendoscope.model.disks`)."""
+        q = self._check_q(q)
+        tr = self.transmission
+        if tr.uses_pose:
+            self._kin(q, want_J=True)
+        return tr.length_jacobian(q, (self._R, self._r, self._J) if tr.uses_pose else None)
 
     def _pose_at(self, q):
         """Copies of the node poses ``(R, r, J)`` at ``q`` (for finite differences)."""
@@ -607,12 +451,6 @@ class GVSModel:
 
     # ------------------------------------------------------------------ dynamics
 
-    def _args(self):
-        g = self._grid
-        return (g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, self._R, self._r, self._J, self._Jd, self.W,
-                self.Ms, self.grav, self.Phi, self.xi_star, self.W_t, self.td, self.tdd, self.l0,
-                self.pl_idx, self.pl_wrench, self.pl_spatial)
-
     _u_e = check_u_e
 
     def evaluate(self, q, qdot, u_e=None, want_C: bool = True) -> ModelState:
@@ -630,7 +468,7 @@ class GVSModel:
         nc = len(self._cont)
         Bc = np.empty((n, nc))
         yc = np.empty(nc)
-        kern.evaluate_all(q, qd, want_C, *self._args(), M, C, Fg, Bpl, Bc, yc)
+        kern.evaluate_all(q, qd, want_C, *self._kargs, M, C, Fg, Bpl, Bc, yc)
         Be = np.concatenate([Fg[:, None], Bpl], axis=1) if self.loads.has_gravity else Bpl
         Ba, ya = self.transmission.complete(Bc, yc, (self._R, self._r, self._J))
         K, D = (self.K, self.D) if self._linear else self._stiffness(q, False)[:2]
@@ -654,6 +492,12 @@ class GVSModel:
         if sys_ is None:
             sys_ = self._system = System(self)
         return sys_
+
+    def system_with(self, measurement) -> System:
+        """A :class:`~tendoscope.model.system.System` of this model whose output is
+        ``measurement`` (a :class:`~tendoscope.model.measurement.Measurement` of this model,
+        e.g. a :class:`~tendoscope.model.measurement.Stack` of sensors); ``None``: :attr:`system`."""
+        return self.system if measurement is None else System(self, measurement)
 
     def energy(self, q, qdot, u_e=None):
         """``(kinetic, elastic, potential)`` energy [J]: ``qd^T M qd / 2``, ``q^T K q / 2``

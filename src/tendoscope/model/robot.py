@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -225,6 +226,7 @@ class LinearRouting:
     z0: float
     y1: float
     z1: float
+    needs_span: ClassVar[bool] = True  # offset() takes the tendon's X_start, X_end (class attribute, not a field)
 
     def __post_init__(self):
         for n in ("y0", "z0", "y1", "z1"):
@@ -255,7 +257,15 @@ class FunctionRouting:
         return (np.asarray(y) * one, np.asarray(z) * one, np.asarray(dy) * one, np.asarray(dz) * one)
 
 
-Routing = RadialRouting | LinearRouting | FunctionRouting
+@runtime_checkable
+class Routing(Protocol):
+    """What a continuous tendon's routing provides: ``offset(X, rod) -> (y, z, dy/dX,
+    dz/dX)`` [m, -] of the hole in the local frame (open: any object with this method;
+    :class:`RadialRouting`, :class:`LinearRouting`, :class:`FunctionRouting` are built in).
+    A routing with ``needs_span = True`` also takes the tendon's ``X_start``, ``X_end``."""
+
+    def offset(self, X, rod: Rod):
+        ...
 
 
 @dataclass(frozen=True)
@@ -276,7 +286,7 @@ class Tendon:
 
     def offset(self, X, rod: Rod):
         """``(y, z, dy/dX, dz/dX)`` of the tendon hole at arc lengths ``X`` [m]."""
-        if isinstance(self.routing, LinearRouting):
+        if getattr(self.routing, "needs_span", False):
             a, b = self.span(rod.L)
             return self.routing.offset(X, rod, a, b)
         return self.routing.offset(X, rod)
@@ -317,6 +327,8 @@ class DiskTendon:
 
 
 AnyTendon = Tendon | DiskTendon
+"""The built-in tendon kinds (any type registered in :mod:`tendoscope.model.tendon_kinds` is
+accepted as a robot tendon)."""
 
 
 # --------------------------------------------------------------------------- robot
@@ -330,9 +342,12 @@ def check_plausible(robot: Robot) -> Robot:
     rod = robot.rod
     for name in ("E", "rho", "eta"):
         limits.check(f"rod.{name}", getattr(rod, name), name)
+    from tendoscope.model.tendon_kinds import kind_of
+
     for k, t in enumerate(robot.tendons):
-        if isinstance(t, DiskTendon):
-            limits.check(f"tendons[{k}].mu", t.mu, "mu")
+        mu = kind_of(t).friction(t)
+        if mu is not None:
+            limits.check(f"tendons[{k}].mu", mu, "mu")
     return robot
 
 
@@ -343,48 +358,16 @@ class Robot:
     tendons (continuous :class:`Tendon` or disk-guided :class:`DiskTendon`)."""
 
     rod: Rod
-    tendons: tuple[AnyTendon, ...] = field(default_factory=tuple)
+    tendons: tuple = field(default_factory=tuple)
     name: str = "robot"
 
     def __post_init__(self):
         object.__setattr__(self, "tendons", tuple(self.tendons))
-        L = self.rod.L
+        from tendoscope.model.tendon_kinds import kind_of
+
         for k, t in enumerate(self.tendons):
             f = f"tendons[{k}]"
-            if isinstance(t, Tendon):
-                a, b = t.span(L)
-                check_finite(f + ".X_start", a, nonneg=True, unit="m")
-                check_finite(f + ".X_end", b, positive=True, unit="m")
-                if not (0 <= a < b <= L * (1 + 1e-12)):
-                    raise InputError(f + ".X_end", (a, b), f"a span 0 <= X_start < X_end <= L = {L} m")
-                Xs = np.linspace(a, b, 41)
-                y, z, dy, dz = t.offset(Xs, self.rod)
-                rad = np.asarray(self.rod.r(Xs))
-                dist = np.hypot(y, z)
-                if not np.all(np.isfinite(dist)) or not np.all(np.isfinite(dy)) or not np.all(np.isfinite(dz)):
-                    raise InputError(f + ".routing", t.routing, "finite offsets and slopes along the span")
-                bad = dist > rad * (1 + 1e-9)
-                if np.any(bad):
-                    i = int(np.argmax(bad))
-                    raise InputError(f + ".routing", f"|d({Xs[i]:.4g} m)| = {dist[i]:.4g} m",
-                                     f"a tendon inside the cross-section (|d| <= r = {rad[i]:.4g} m)")
-            elif isinstance(t, DiskTendon):
-                if t.X[-1] > L * (1 + 1e-12):
-                    raise InputError(f + ".X", t.X, f"disk positions in (0, L = {L} m]")
-                holes = [(f + f".offsets[{i}]", x, o) for i, (x, o) in enumerate(zip(t.X, t.offsets, strict=True))]
-                for name, X, (y, z) in holes + [(f + ".base_offset", 0.0, t.base_offset)]:
-                    check_finite(name + ".y", y, unit="m")
-                    check_finite(name + ".z", z, unit="m")
-                    d = math.hypot(y, z)
-                    if d <= 0:
-                        raise InputError(name, (y, z), "a hole away from the centre line")
-                    r = float(self.rod.r(X))
-                    lim = limits.LIMITS["hole_offset"].hi
-                    if d > lim * r:
-                        raise InputError(name, (y, z), f"a hole within {lim:g} local radii of the centre "
-                                         f"line (|d| <= {lim * r:.4g} m at X = {X:g} m; tendoscope.limits)")
-            else:
-                raise InputError(f, t, "a Tendon or DiskTendon")
+            kind_of(t, f).check(t, self.rod, f)
 
     @property
     def n_tendons(self) -> int:
@@ -407,8 +390,9 @@ class Robot:
         rod = dataclasses.replace(self.rod, **ch) if ch else self.rod
         tendons = self.tendons
         if mu is not None:
-            tendons = tuple(dataclasses.replace(t, mu=float(mu)) if isinstance(t, DiskTendon) else t
-                            for t in tendons)
+            from tendoscope.model.tendon_kinds import kind_of
+
+            tendons = tuple(kind_of(t).with_friction(t, float(mu)) for t in tendons)
         return dataclasses.replace(self, rod=rod, tendons=tendons)
 
     def with_law(self, law: str) -> Robot:

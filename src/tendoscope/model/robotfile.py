@@ -87,16 +87,13 @@ from tendoscope.limits import (
 )
 from tendoscope.model.robot import (
     DEFAULT_LAW,
-    DiskTendon,
-    LinearRouting,
-    RadialRouting,
     RadiusTable,
     Robot,
     Rod,
     Taper,
-    Tendon,
     check_plausible,
 )
+from tendoscope.model.tendon_kinds import file_kind, file_kind_names, kind_of
 from tendoscope.setups import PRESETS, preset
 
 __all__ = ["load_robot", "loads_robot", "dump_robot", "save_robot", "resolve_robot"]
@@ -105,12 +102,6 @@ _TOP_KEYS = ("robot", "rod", "tendon")
 _ROBOT_KEYS = ("name",)
 _ROD_KEYS = ("L", "E", "nu", "rho", "eta", "law", "radius")
 _RADIUS_KEYS = {"taper": ("kind", "r_base", "r_tip"), "table": ("kind", "X", "r")}
-_SPAN_KEYS = ("X_start", "X_end")
-_TENDON_KEYS = {
-    "radial": ("kind", "name", "angle_deg", "fraction") + _SPAN_KEYS,
-    "linear": ("kind", "name", "y0", "z0", "y1", "z1") + _SPAN_KEYS,
-    "disks": ("kind", "name", "X", "offsets", "mu", "base_offset"),
-}
 
 
 # --------------------------------------------------------------------------- reading
@@ -216,38 +207,16 @@ def _read_radius(rd: _Reader, rod: dict):
 
 
 def _read_tendon(rd: _Reader, t, k: int):
+    """One ``[[tendon]]`` table, read by the tendon kind that its ``kind`` names
+    (:func:`tendoscope.model.tendon_kinds.file_kind`)."""
     path = f"tendon[{k}]"
     if not isinstance(t, dict):
         raise rd.error(path, t, "a [[tendon]] table")
-    kind = rd.kind(t, path, tuple(_TENDON_KEYS))
-    rd.check_keys(t, _TENDON_KEYS[kind], path)
+    kind = rd.kind(t, path, file_kind_names())
+    tk = file_kind(kind)
+    rd.check_keys(t, tk.file_keys[kind], path)
     name = escape_control(rd.string(t, "name", path, default=""))
-    if kind == "disks":
-        X = rd.numbers(t, "X", path, "m")
-        if "offsets" not in t:
-            raise rd.error(f"{path}.offsets", "nothing", "a list of [y, z] pairs [m] (required key)")
-        offs = t["offsets"]
-        if not isinstance(offs, list):
-            raise rd.error(f"{path}.offsets", offs, "a list of [y, z] pairs [m], one per disk")
-        _check_list(rd, offs, f"{path}.offsets")
-        offsets = tuple(rd.pair(o, f"{path}.offsets[{i}]", "m") for i, o in enumerate(offs))
-        if len(offsets) != len(X):
-            raise rd.error(f"{path}.offsets", len(offsets), f"one [y, z] pair per disk ({len(X)} disks in X)")
-        mu = rd.number(t, "mu", path, "-", required=False, default=0.0)
-        base = t.get("base_offset")
-        base = None if base is None else rd.pair(base, f"{path}.base_offset", "m")
-        return rd.construct(lambda: DiskTendon(X, offsets, mu, base, name),
-                            (("disk_tendon", path),))
-    if kind == "radial":
-        a = rd.number(t, "angle_deg", path, "deg")
-        f = rd.number(t, "fraction", path, "-", required=False, default=1.0)
-        routing = rd.construct(lambda: RadialRouting(a, f), (("routing", path),))
-    else:
-        y0, z0, y1, z1 = (rd.number(t, n, path, "m") for n in ("y0", "z0", "y1", "z1"))
-        routing = rd.construct(lambda: LinearRouting(y0, z0, y1, z1), (("routing", path),))
-    xs = rd.number(t, "X_start", path, "m", required=False, default=0.0)
-    xe = rd.number(t, "X_end", path, "m", required=False, default=None)
-    return Tendon(routing, xs, xe, name)
+    return tk.read(rd, t, path, kind, name)
 
 
 def _robot_from_dict(data: dict, source: str, default_name: str) -> Robot:
@@ -436,37 +405,7 @@ def dump_robot(robot: Robot) -> str:
         raise InputError("rod.radius", type(rad).__name__,
                          "a taper or a radius table (a Python radius function cannot be written to a robot file)")
     for k, t in enumerate(robot.tendons):
-        lines += ["", "[[tendon]]"]
-        if isinstance(t, DiskTendon):
-            lines += ['kind = "disks"']
-            if t.name:
-                lines.append(f"name = {_str(t.name)}")
-            lines += [f"X = {_list(t.X)}  # disk arc lengths [m]",
-                      "offsets = [" + ", ".join(_pair(o) for o in t.offsets) + "]  # [y, z] per disk [m]",
-                      f"mu = {_num(t.mu)}  # capstan friction [-]",
-                      f"base_offset = {_pair(t.base_offset)}  # base-plate hole [y, z] [m]"]
-            continue
-        rt = t.routing
-        if isinstance(rt, RadialRouting):
-            lines += ['kind = "radial"']
-            if t.name:
-                lines.append(f"name = {_str(t.name)}")
-            lines += [f"angle_deg = {_num(rt.angle_deg)}  # [deg], from local +y toward +z",
-                      f"fraction = {_num(rt.fraction)}  # of the local radius [-]"]
-        elif isinstance(rt, LinearRouting):
-            lines += ['kind = "linear"']
-            if t.name:
-                lines.append(f"name = {_str(t.name)}")
-            lines += [f"y0 = {_num(rt.y0)}  # [m] at X_start", f"z0 = {_num(rt.z0)}  # [m] at X_start",
-                      f"y1 = {_num(rt.y1)}  # [m] at X_end", f"z1 = {_num(rt.z1)}  # [m] at X_end"]
-        else:
-            raise InputError(f"tendons[{k}].routing", type(rt).__name__,
-                             "radial or linear routing (a Python routing function cannot be written to a robot file)")
-        lines.append(f"X_start = {_num(t.X_start)}  # [m]")
-        if t.X_end is None:
-            lines.append("# X_end omitted: anchored at the tip (X = L)")
-        else:
-            lines.append(f"X_end = {_num(t.X_end)}  # anchor [m]")
+        lines += ["", "[[tendon]]", *kind_of(t, f"tendons[{k}]").write(t, k)]
     return "\n".join(lines) + "\n"
 
 

@@ -2,8 +2,11 @@
 its statics, in one object (``model.system``).
 
 State ``x = [q; qdot]`` (2n,), inputs ``u_a`` (n_a,) actuator forces [N] (negative = pulling)
-and ``u_e`` (n_e,) external-load scales (default ones), output ``y = y_a(q)`` (n_a,) tendon
-length changes [m]. Units and frames as in :mod:`tendoscope.model.gvs`.
+and ``u_e`` (n_e,) external-load scales (default ones), output ``y = h(x)`` (ny,) of the
+system's :class:`~tendoscope.model.measurement.Measurement` (default
+:class:`~tendoscope.model.measurement.TendonLengths`: ``y_a(q)`` (n_a,) tendon length changes
+[m]; ``GVSModel.system_with(measurement)`` for other sensors). Units and frames as in
+:mod:`tendoscope.model.gvs`.
 
 Statics (:mod:`tendoscope.simulation.statics`), simulation
 (:mod:`tendoscope.simulation.simulate`), the observers (:mod:`tendoscope.estimation`) and
@@ -21,7 +24,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from tendoscope.errors import InputError
 from tendoscope.model import _kernels as kern
+from tendoscope.model.checks import check_vector
+from tendoscope.model.measurement import Measurement, TendonLengths, is_tendon_lengths
 
 if TYPE_CHECKING:
     from tendoscope.model.gvs import GVSModel
@@ -34,8 +40,8 @@ class SDC:
 
     A: np.ndarray   # (2n, 2n)
     B: np.ndarray   # (2n, n_a + n_e)
-    C: np.ndarray   # (n_a, 2n)
-    z: np.ndarray   # (n_a,)
+    C: np.ndarray   # (ny, 2n) output rows of the measurement (paper: [Ba^T, 0])
+    z: np.ndarray   # (ny,)
     u: np.ndarray   # (n_a + n_e,) the input [u_a; u_e]
 
     @property
@@ -48,8 +54,17 @@ class System:
     """``x' = f(t, x, u)`` of one :class:`~tendoscope.model.gvs.GVSModel` (time-invariant: ``t``
     is accepted for the integrator interface and ignored)."""
 
-    def __init__(self, model: GVSModel):
+    def __init__(self, model: GVSModel, measurement: Measurement | None = None):
         self.model = model
+        #: the output ``y = h(x)`` (default the tendon length changes, paper eq. 12)
+        self.measurement = TendonLengths(model) if measurement is None else measurement
+        if not isinstance(self.measurement, Measurement) or self.measurement.model is not model:
+            raise InputError("measurement", type(self.measurement).__name__,
+                             "a Measurement of this model (tendoscope.model.measurement)")
+        self.ny = self.measurement.ny
+        self._tendons_only = is_tendon_lengths(self.measurement)
+        self._y_what = ("tendon length changes [m], one per tendon" if self._tendons_only
+                        else "readings " + self.measurement.describe())
         self.n = model.n
         self.n_x = 2 * model.n
         self.n_a = model.n_a
@@ -87,10 +102,9 @@ class System:
         """``qdd`` (eq. 14) without checks: one fused kernel when no tendon needs node poses."""
         m = self.model
         if self._fused:
-            b = m._buf
             K, D = (m.K, m.D) if m._linear else m._stiffness(q, False, m._KD)[:2]
-            return kern.accelerations(q, qd, u_a, u_e, m.loads.has_gravity, *m._args(), K, D,
-                                      b[0], b[1], b[2], b[3], b[4], b[5])
+            return kern.accelerations(q, qd, u_a, u_e, m.loads.has_gravity, *m._kargs, K, D,
+                                      *m._work)
         s = m.evaluate(q, qd, u_e)
         return np.linalg.solve(s.M, s.Ba @ u_a + s.F - (s.C + s.D) @ qd - s.K @ q)
 
@@ -112,8 +126,16 @@ class System:
         return Jm
 
     def output(self, x) -> np.ndarray:
-        """``y = y_a(q)`` (n_a,) [m]."""
-        return self.model.tendons(self._x(x)[:self.n])[1]
+        """``y = h(x)`` (ny,) of the :attr:`measurement` (default ``y_a(q)`` [m])."""
+        return self.measurement.h(self._x(x))
+
+    def output_jacobian(self, x) -> np.ndarray:
+        """Exact ``dh/dx`` (ny, 2n) of the :attr:`measurement`."""
+        return self.measurement.H(self._x(x))
+
+    def check_output(self, y, name: str = "y_a") -> np.ndarray:
+        """A reading ``y`` (ny,) of the :attr:`measurement`: finite, one per output."""
+        return check_vector(name, y, self.ny, self._y_what, flatten=True)
 
     # ------------------------------------------------------------------ SDC
 
@@ -127,14 +149,14 @@ class System:
         q, qd = np.ascontiguousarray(x[:n]), np.ascontiguousarray(x[n:])
         u = np.concatenate([ua, ue])
         if self._fused:
-            b = m._buf
             A = np.empty((2 * n, 2 * n))
             B = np.empty((2 * n, na + ne))
             Cy = np.empty((na, 2 * n))
             z = np.empty(na)
             K, D = (m.K, m.D) if m._linear else m._stiffness(q, False, m._KD)[:2]
-            kern.sdc_matrices(q, qd, *m._args(), K, D, m.loads.has_gravity, b[0], b[1],
-                              b[2], b[3], b[4], b[5], A, B, Cy, z)
+            kern.sdc_matrices(q, qd, *m._kargs, K, D, m.loads.has_gravity, *m._work, A, B, Cy, z)
+            if not self._tendons_only:
+                Cy, z = self.measurement.sdc(x)
             return SDC(A, B, Cy, z, u)
         s = m.evaluate(q, qd, ue)
         sol = np.linalg.solve(s.M, np.concatenate([s.K, s.C + s.D, s.Ba, s.Be], axis=1))
@@ -144,6 +166,8 @@ class System:
         A[n:, n:] = -sol[:, n:2 * n]
         B = np.zeros((2 * n, na + ne))
         B[n:] = sol[:, 2 * n:]
+        if not self._tendons_only:
+            return SDC(A, B, *self.measurement.sdc(x), u)
         Cy = np.zeros((na, 2 * n))
         Cy[:, :n] = s.Ba.T
         return SDC(A, B, Cy, s.z_a, u)

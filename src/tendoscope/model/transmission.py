@@ -9,6 +9,9 @@ into ``robot.tendons``) at a configuration ``q``:
     change ``y_a`` (k,) [m] (deformed minus rest, negative when reeled in);
 ``force_jacobian(q, u, pose_at) -> (n, n)``
     ``d(Ba(q) u)/dq`` for the forces ``u`` (k,) [N] of these tendons;
+``length_jacobian(q, pose) -> (k, n)``
+    the exact ``d y_a / dq`` of these tendons (the measurement Jacobian: ``Ba^T`` when the
+    tension is uniform along the tendon, not with capstan friction);
 ``uses_pose``
     whether ``evaluate`` needs the node poses (``pose = (R, r, J)`` from the model's
     kinematics at ``q``: rotations (N,3,3), positions (N,3) [m], body Jacobians (N,6,n)).
@@ -54,6 +57,9 @@ class Transmission(Protocol):
                        pose_at: Callable[[np.ndarray], Pose]) -> np.ndarray:
         ...
 
+    def length_jacobian(self, q: np.ndarray, pose: Pose | None) -> np.ndarray:
+        ...
+
 
 class ContinuousTendons:
     """Continuous tendons at the model nodes (compiled kernels of :mod:`tendoscope.model._kernels`).
@@ -82,6 +88,11 @@ class ContinuousTendons:
         kern.tendon_terms(q, self.W_t, self.Phi, self.xi_star, self.td, self.tdd, self.l0, Ba, ya)
         return Ba, ya
 
+    def length_jacobian(self, q, pose=None):
+        """``d y_a/dq = Ba^T`` (k, n): the tension of a glued tendon is uniform, so its
+        virtual work is ``-T dl`` (paper eq. 12)."""
+        return self.evaluate(q)[0].T
+
     def force_jacobian(self, q, u, pose_at=None):
         """Exact ``d(Ba u)/dq`` (compiled)."""
         n = self.Phi.shape[2]
@@ -108,6 +119,13 @@ class DiskTendons:
         for j, dm in enumerate(self.routings):
             Ba[:, j], ya[j] = dm.evaluate(R, r, J)
         return Ba, ya
+
+    def length_jacobian(self, q, pose):
+        """Exact ``d y_a/dq`` (k, n): the gradient of the chord lengths, i.e. ``Ba^T`` of the
+        same routing without friction (:meth:`DiskRouting.length_gradient
+        <tendoscope.model.disks.DiskRouting.length_gradient>`)."""
+        R, r, J = pose
+        return np.array([dm.length_gradient(R, r, J) for dm in self.routings]).reshape(-1, J.shape[2])
 
     def force_jacobian(self, q, u, pose_at):
         """Central-difference ``d(Ba u)/dq`` (step :data:`DISK_FD_STEP`); ``pose_at(q)`` gives
@@ -179,6 +197,14 @@ class TendonTransmission:
         for p in self.pose_parts:
             Ba[:, list(p.columns)], ya[list(p.columns)] = p.evaluate(None, pose)
         return Ba, ya
+
+    def length_jacobian(self, q, pose=None):
+        """Exact ``d y_a/dq`` (n_a, n) at ``q`` (``pose`` needed when :attr:`uses_pose`)."""
+        out = np.zeros((self.n_a, self.n))
+        for p in self.parts:
+            if p.columns:
+                out[list(p.columns)] = p.length_jacobian(q, pose)
+        return out
 
     def force_jacobian(self, q, u_a, pose_at: Callable | None = None):
         """``d(Ba(q) u_a)/dq`` (n, n) for actuator forces ``u_a`` (n_a,) [N]: the sum over parts."""

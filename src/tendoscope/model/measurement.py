@@ -1,0 +1,179 @@
+"""The measurement seam: what a sensor reads from the state ``x = [q; qdot]`` (``model.measurement``).
+
+A :class:`Measurement` is bound to one :class:`~tendoscope.model.gvs.GVSModel` and gives
+
+``h(x)``
+    the predicted reading (ny,) in the sensor's physical units;
+``H(x)``
+    its exact Jacobian ``dh/dx`` (ny, 2n) (the Kalman filters' output matrix);
+``sdc(x)``
+    a state-dependent factorisation ``h(x) = C(x) x + z(x)`` (the SDRE's output matrix;
+    default ``C = H``, ``z = h - H x``);
+``ny``, ``labels``, ``units``, ``std``, ``columns``
+    the number of outputs, a label and a unit per output, the noise standard deviation per
+    output in the same units, and the recording columns the readings come from (one per output).
+
+:class:`TendonLengths` is the paper's output ``y = y_a(q)`` (eq. 12) and the default of every
+observer; :class:`Stack` composes several measurements into one (its outputs are the parts'
+outputs in order), so a second sensor is one new class plus its recording columns. The
+system contract (:class:`~tendoscope.model.system.System`) carries one measurement; the
+observers, the sample checks and the PBH test read it.
+
+Example -- a tip-height sensor next to the tendon readings::
+
+    class TipHeight(MeasurementBase):
+        def __init__(self, model, std=1e-3):
+            super().__init__(model, ("tip_z",), ("m",), std, ("tip_z",))
+        def h(self, x):
+            return self.model.tip(x[:self.model.n])[0][2:]
+        def H(self, x):
+            q = x[:self.model.n]
+            R, _ = self.model.pose(q)
+            J = self.model.jacobian(q)[-1]          # body Jacobian of the tip (6, n)
+            out = np.zeros((1, 2 * self.model.n))
+            out[0, :self.model.n] = (R[-1] @ J[3:])[2]
+            return out
+
+    system = model.system_with(Stack([TendonLengths(model), TipHeight(model)]))
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
+
+import numpy as np
+
+from tendoscope.errors import InputError
+
+if TYPE_CHECKING:
+    from tendoscope.model.gvs import GVSModel
+
+TENDON_LENGTH_STD_M = 3e-4
+"""[m] default noise standard deviation of a tendon-length reading (encoder quantisation and
+tendon slack of a bench pulley; the Kalman filters' default measurement noise)."""
+
+
+@runtime_checkable
+class Measurement(Protocol):
+    """What a sensor provides (see the module docstring for units and shapes)."""
+
+    model: GVSModel
+    ny: int
+    labels: tuple[str, ...]
+    units: tuple[str, ...]
+    std: np.ndarray
+    columns: tuple[str, ...]
+
+    def h(self, x: np.ndarray) -> np.ndarray:
+        ...
+
+    def H(self, x: np.ndarray) -> np.ndarray:
+        ...
+
+    def sdc(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ...
+
+
+class MeasurementBase:
+    """Shared bookkeeping of a measurement of ``model``: ``labels``, ``units``, ``std``
+    (a number or one per output, > 0, in the outputs' units) and recording ``columns``
+    (default the labels). Subclasses define :meth:`h` and :meth:`H`; :meth:`sdc` defaults
+    to ``C = H``, ``z = h - H x``."""
+
+    def __init__(self, model: GVSModel, labels: Sequence[str], units: Sequence[str], std,
+                 columns: Sequence[str] | None = None):
+        self.model = model
+        self.labels = tuple(labels)
+        self.units = tuple(units)
+        self.ny = len(self.labels)
+        if len(self.units) != self.ny:
+            raise InputError("measurement.units", self.units, f"{self.ny} units, one per output")
+        s = np.broadcast_to(np.asarray(std, dtype=float), (self.ny,)).copy()
+        if not np.all(np.isfinite(s)) or np.any(s <= 0):
+            raise InputError("measurement.std", s.tolist(),
+                             "noise standard deviations > 0 in the outputs' units")
+        self.std = s
+        self.columns = self.labels if columns is None else tuple(columns)
+        if len(self.columns) != self.ny:
+            raise InputError("measurement.columns", self.columns, f"{self.ny} recording columns")
+
+    def h(self, x):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def H(self, x):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def sdc(self, x):
+        """``(C (ny, 2n), z (ny,))`` with ``h(x) = C x + z``: ``C = H(x)`` by default."""
+        C = self.H(x)
+        return C, self.h(x) - C @ x
+
+    def describe(self) -> str:
+        return ", ".join(f"{a} [{u}]" for a, u in zip(self.labels, self.units, strict=True))
+
+
+class TendonLengths(MeasurementBase):
+    """Tendon length changes ``y_a(q)`` (n_a,) [m] (paper eq. 12), recording columns
+    ``y1 .. yn``. ``H = [dy_a/dq, 0]`` exactly (``Ba^T`` for continuous and frictionless disk
+    tendons, the chord-length gradient for disk tendons with capstan friction); the SDC
+    factorisation is the paper's ``C = [Ba^T, 0]``, ``z = z_a``."""
+
+    def __init__(self, model: GVSModel, std=TENDON_LENGTH_STD_M):
+        na = model.n_a
+        super().__init__(model, tuple(f"y{k + 1}" for k in range(na)), ("m",) * na, std)
+
+    def h(self, x):
+        return self.model.tendons(x[:self.model.n])[1]
+
+    def H(self, x):
+        n = self.model.n
+        out = np.zeros((self.ny, 2 * n))
+        out[:, :n] = self.model.tendon_length_jacobian(x[:n])
+        return out
+
+    def sdc(self, x):
+        n = self.model.n
+        q = x[:n]
+        Ba, ya = self.model.tendons(q)
+        C = np.zeros((self.ny, 2 * n))
+        C[:, :n] = Ba.T
+        return C, ya - Ba.T @ q
+
+
+class Stack(MeasurementBase):
+    """Several measurements of one model as one: outputs, labels, units, noise and
+    columns concatenated in the order given."""
+
+    def __init__(self, parts: Sequence[Measurement]):
+        parts = tuple(parts)
+        if not parts:
+            raise InputError("measurement", "[]", "at least one measurement")
+        model = parts[0].model
+        for i, p in enumerate(parts):
+            if not isinstance(p, Measurement):
+                raise InputError(f"measurement[{i}]", type(p).__name__,
+                                 "a Measurement (h, H, sdc, ny, labels, units, std, columns)")
+            if p.model is not model:
+                raise InputError(f"measurement[{i}]", "another model", "measurements of one model")
+        self.parts = parts
+        super().__init__(model, [a for p in parts for a in p.labels],
+                         [u for p in parts for u in p.units],
+                         np.concatenate([p.std for p in parts]),
+                         [c for p in parts for c in p.columns])
+
+    def h(self, x):
+        return np.concatenate([p.h(x) for p in self.parts])
+
+    def H(self, x):
+        return np.concatenate([p.H(x) for p in self.parts], axis=0)
+
+    def sdc(self, x):
+        Cz = [p.sdc(x) for p in self.parts]
+        return np.concatenate([c for c, _ in Cz], axis=0), np.concatenate([z for _, z in Cz])
+
+
+def is_tendon_lengths(m: Measurement) -> bool:
+    """Whether ``m`` is exactly the paper's output (a plain :class:`TendonLengths`): the
+    fused kernels then give its SDC rows directly."""
+    return type(m) is TendonLengths
