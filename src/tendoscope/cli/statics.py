@@ -156,7 +156,8 @@ def run_robot(args) -> int:
 
 def describe_robot(robot) -> str:
     """A readable multi-line summary of a :class:`~tendoscope.model.robot.Robot` (lengths in mm)."""
-    from tendoscope.model.robot import DiskTendon, LinearRouting, RadialRouting, RadiusTable, Taper
+    from tendoscope.model.robot import RadiusTable, Taper
+    from tendoscope.model.tendon_kinds import kind_of
 
     rod = robot.rod
     mm = lambda v: f"{v * 1e3:g} mm"  # noqa: E731
@@ -174,20 +175,7 @@ def describe_robot(robot) -> str:
              f"tendons {robot.n_tendons}"]
     for k, t in enumerate(robot.tendons):
         label = f"  [{k}] {tendon_label(robot, k)}:"
-        if isinstance(t, DiskTendon):
-            holes = ", ".join(f"X = {mm(x)}: ({mm(o[0])}, {mm(o[1])})" for x, o in zip(t.X, t.offsets, strict=True))
-            lines.append(f"{label} disks, base hole ({mm(t.base_offset[0])}, {mm(t.base_offset[1])}), "
-                         f"{holes}; mu = {t.mu:g}")
-            continue
-        a, b = t.span(rod.L)
-        rt = t.routing
-        if isinstance(rt, RadialRouting):
-            how = f"radial, angle {rt.angle_deg:g} deg, fraction {rt.fraction:g} of r(X)"
-        elif isinstance(rt, LinearRouting):
-            how = (f"linear, (y, z) = ({mm(rt.y0)}, {mm(rt.z0)}) -> ({mm(rt.y1)}, {mm(rt.z1)})")
-        else:
-            how = "Python function"
-        lines.append(f"{label} {how}, X = {mm(a)} .. {mm(b)}")
+        lines.append(f"{label} {kind_of(t).describe(t, rod, mm)}")
     return "\n".join(lines)
 
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tendoscope.errors import InputError, check_finite
-from tendoscope.model.gvs import GVSModel, check_model, check_vector
+from tendoscope.model.gvs import GVSModel, check_model
 from tendoscope.status import Status
 
 # estimator outcomes (members of the one Status vocabulary, tendoscope.status)
@@ -103,8 +103,12 @@ class Estimator(abc.ABC):
 
     name = "estimator"
 
-    def __init__(self, model: GVSModel):
+    def __init__(self, model: GVSModel, measurement=None):
         self.model = check_model(model)
+        #: the system whose output the estimator reads (``model.system_with(measurement)``)
+        self.output_system = model.system_with(measurement)
+        #: the composed :class:`~tendoscope.model.measurement.Measurement` (default tendon lengths)
+        self.measurement = self.output_system.measurement
 
     @abc.abstractmethod
     def reset(self, x0=None, t0: float | None = None) -> None:
@@ -122,7 +126,7 @@ class Estimator(abc.ABC):
 
     def _check_sample(self, t, y_a, u_a, u_e):
         m = self.model
-        y = check_vector("y_a", y_a, m.n_a, "tendon length changes [m], one per tendon", flatten=True)
+        y = self.output_system.check_output(y_a)
         u = m.check_u_a(u_a)
         t = check_finite("t", t, unit="s")
         return t, y, u, m.check_u_e(u_e)
@@ -136,11 +140,12 @@ class Estimator(abc.ABC):
             raise InputError("t", t.shape, "a 1-D array of one or more sample times [s]")
         K = len(t)
         na = self.model.n_a
+        ny = self.output_system.ny if hasattr(self, "output_system") else na
         y_a, u_a = np.asarray(y_a, dtype=float), np.asarray(u_a, dtype=float)
-        for name, a in (("y_a", y_a), ("u_a", u_a)):
-            if a.size != K * na:
-                raise InputError(name, a.shape, f"({K}, {na}) values: one row per sample time, one column per tendon")
-        y_a, u_a = y_a.reshape(K, na), u_a.reshape(K, na)
+        for name, a, m, what in (("y_a", y_a, ny, "output"), ("u_a", u_a, na, "tendon")):
+            if a.size != K * m:
+                raise InputError(name, a.shape, f"({K}, {m}) values: one row per sample time, one column per {what}")
+        y_a, u_a = y_a.reshape(K, ny), u_a.reshape(K, na)
         if u_e is not None:
             u_e = np.asarray(u_e, dtype=float).reshape(K, -1)
         n = self.model.n

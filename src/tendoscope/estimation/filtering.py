@@ -34,8 +34,9 @@ from tendoscope.estimation._linalg import expm
 from tendoscope.estimation.base import STATUS_DIVERGED, STATUS_OK, Estimate, Estimator
 from tendoscope.estimation.load import FILTER_LOAD_NOISE, LoadAugmentation
 from tendoscope.model.gvs import GVSModel
+from tendoscope.model.measurement import TENDON_LENGTH_STD_M
 
-DEFAULT_MEASUREMENT_NOISE_M = 3e-4
+DEFAULT_MEASUREMENT_NOISE_M = TENDON_LENGTH_STD_M
 """[m] default standard deviation of a tendon-length reading for the filters: it must cover
 the sensor (about 1e-6 m for a 4096-count encoder on a 6 mm pulley) *and* the model's
 error on tendon lengths, which is far larger (a reduced basis misses about 0.1 mm, disk
@@ -78,14 +79,16 @@ class GVSSystem:
     :meth:`GVSModel.tendons`. With a load, the system is that of
     :attr:`LoadAugmentation.load_model` (the unit loads appended to the known ones)."""
 
-    def __init__(self, model: GVSModel, load: LoadAugmentation | None = None):
+    def __init__(self, model: GVSModel, load: LoadAugmentation | None = None, measurement=None):
         if load is not None and load.model is not model:
             raise InputError("load", "another model", "a LoadAugmentation of the estimator's model")
         self.model = model
         self.load = load
         self.n = model.n
         self.nx = 2 * model.n if load is None else load.nx
-        self.ny = model.n_a
+        #: the readings (:mod:`tendoscope.model.measurement`; default the tendon lengths)
+        self.measurement = model.system_with(measurement).measurement
+        self.ny = self.measurement.ny
         self._sys = (model if load is None else load.load_model).system
 
     def _inputs(self, x, u_a, u_e):
@@ -118,11 +121,14 @@ class GVSSystem:
         return J
 
     def h(self, x) -> np.ndarray:
-        return self.model.tendons(x[:self.n])[1]
+        """The measurement's ``h`` at ``[q, qdot]`` (default ``y_a(q)`` [m])."""
+        return self.measurement.h(x[:2 * self.n])
 
     def H(self, x) -> np.ndarray:
+        """The measurement's exact Jacobian ``dh/dx`` (load columns zero): for tendon
+        lengths ``[dy_a/dq, 0]``, which is ``Ba^T`` except for disk tendons with friction."""
         out = np.zeros((self.ny, self.nx))
-        out[:, :self.n] = self.model.tendons(x[:self.n])[0].T
+        out[:, :2 * self.n] = self.measurement.H(x[:2 * self.n])
         return out
 
 
@@ -236,16 +242,17 @@ class KalmanFilterBase(Estimator):
     first sample only corrects). ``model`` may be a :class:`GVSModel` (the filter builds a
     :class:`GVSSystem`, with ``load``) or, for tests, a :class:`LinearSystem`.
 
-    ``measurement_noise``: standard deviation(s) [m] of the tendon-length readings or their
-    covariance; ``process_noise``: intensities [x-unit/sqrt(s)] of ``x = [q, qdot(, w)]``
+    ``measurement``: what the readings are (:mod:`tendoscope.model.measurement`; default
+    the tendon lengths); ``measurement_noise``: standard deviation(s) of the readings, in
+    their units, or their covariance (default the measurement's ``std``: 3e-4 m per tendon); ``process_noise``: intensities [x-unit/sqrt(s)] of ``x = [q, qdot(, w)]``
     (the spectral density is their square) or a covariance density; ``P0``: initial standard
     deviations or covariance. Defaults: the ``DEFAULT_*`` constants of this module and
     ``load.noise``. A step that gives non-finite numbers or a covariance that is no longer
     positive definite (UKF Cholesky) holds the estimate, restarts the covariance from
     ``P0`` and reports the status ``diverged`` with a warning."""
 
-    def __init__(self, model, process_noise=None, measurement_noise=DEFAULT_MEASUREMENT_NOISE_M,
-                 P0=None, x0=None, load=None):
+    def __init__(self, model, process_noise=None, measurement_noise=None,
+                 P0=None, x0=None, load=None, measurement=None):
         if isinstance(model, LinearSystem):
             self.model = None   # a test system, not a GVSModel: Estimator.__init__'s check does not apply
             self.system = model
@@ -253,11 +260,14 @@ class KalmanFilterBase(Estimator):
                                  "process_noise", "x-unit/sqrt(s)")
             self.P0 = covariance(1.0 if P0 is None else P0, model.nx, "P0", "x-unit")
         else:
-            super().__init__(model)
-            self.system = GVSSystem(model, load)
+            super().__init__(model, measurement)
+            self.system = GVSSystem(model, load, self.measurement)
             self.Qc, self.P0 = default_noises(self.system, process_noise, P0)
         self.load = load
         self.nx = self.system.nx
+        if measurement_noise is None:  # the measurement's own noise (default 3e-4 m per tendon)
+            measurement_noise = (DEFAULT_MEASUREMENT_NOISE_M if self.model is None
+                                 else self.system.measurement.std)
         self.R = covariance(measurement_noise, self.system.ny, "measurement_noise", "m")
         self.reset(x0)
 
@@ -279,7 +289,7 @@ class KalmanFilterBase(Estimator):
 
         t0 = time.perf_counter()
         x, P = self.x.copy(), self.P.copy()
-        ua = np.zeros(self.system.ny)
+        ua = np.zeros(self.system.ny if self.model is None else self.model.n_a)
         ue = None if self.model is None else self.model.system.default_u_e
         self.predict(1e-3, ua, ue)
         self.correct(self.system.h(self.x))

@@ -207,12 +207,14 @@ class LoadAugmentation:
 
     # ------------------------------------------------------------------ SDC
 
-    def sdc(self, x, u_a=None, u_e=None, *, checked: bool = True) -> SDC:
+    def sdc(self, x, u_a=None, u_e=None, *, checked: bool = True, measurement=None) -> SDC:
         """SDC form of the augmented state ``x = [q, qdot, w]`` (module docstring): the
         load columns of ``B`` move into ``A``; ``u`` stays ``[u_a; u_e]`` (known loads).
         ``checked=False``: the arguments are already validated float64 vectors of the right
         sizes (an estimator's own state and its checked sample), as for
-        :func:`~tendoscope.estimation.sdc.sdc_unchecked`."""
+        :func:`~tendoscope.estimation.sdc.sdc_unchecked`. ``measurement`` (a
+        :class:`~tendoscope.model.measurement.Measurement` of :attr:`model`; default the
+        tendon lengths) gives the output rows (it reads ``[q, qdot]`` only)."""
         n2 = 2 * self.n
         if checked:
             x = check_vector("x", x, self.nx, "augmented state [q, qdot, w] (" + ", ".join(
@@ -231,9 +233,10 @@ class LoadAugmentation:
         A[:n2, n2:] = s.B[:, nu + self.keep]
         B = np.zeros((N, nu))
         B[:n2] = s.B[:, :nu]
-        C = np.zeros((self.n_a, N))
-        C[:, :n2] = s.C
-        return SDC(A, B, C, s.z, np.concatenate([ua, ue]))
+        Cx, z = (s.C, s.z) if measurement is None else measurement.sdc(x[:n2])
+        C = np.zeros((Cx.shape[0], N))
+        C[:, :n2] = Cx
+        return SDC(A, B, C, z, np.concatenate([ua, ue]))
 
     def output_map(self, x=None, u_e=None) -> np.ndarray:
         """Static load-to-output map ``O_w = -C A^-1 G`` (n_a, n_all) [m per N or N*m] at

@@ -15,18 +15,27 @@ import numpy as np
 from tendoscope.errors import check_finite
 from tendoscope.estimation.pbh import PBHResult, pbh_test
 from tendoscope.estimation.sdc import sdc_form
-from tendoscope.model.gvs import GVSModel
+from tendoscope.model.gvs import GVSModel, check_model
 
 __all__ = ["PBHResult", "observability_along", "observability_at", "pbh_test"]
 
 
-def observability_at(model: GVSModel, x, alpha: float = 1.0, u_e=None, rtol: float = 1e-10) -> PBHResult:
-    """PBH test of the model's SDC pair at state ``x = [q, qdot]`` (``alpha`` [1/s] >= 0)."""
+def observability_at(model: GVSModel, x, alpha: float = 1.0, u_e=None, rtol: float = 1e-10,
+                     measurement=None) -> PBHResult:
+    """PBH test of the model's SDC pair at state ``x = [q, qdot]`` (``alpha`` [1/s] >= 0)
+    with the output rows of ``measurement`` (a :class:`~tendoscope.model.measurement.Measurement`
+    of ``model``, e.g. a :class:`~tendoscope.model.measurement.Stack` of sensors; default
+    the tendon lengths)."""
     alpha = check_finite("alpha", alpha, nonneg=True, unit="1/s")
-    s = sdc_form(model, x, None, u_e)
+    if measurement is None:
+        s = sdc_form(model, x, None, u_e)
+    else:
+        s = check_model(model).system_with(measurement).sdc(x, None, u_e)
     return pbh_test(s.A, s.C, alpha, rtol)
 
 
-def observability_along(model: GVSModel, states, alpha: float = 1.0, rtol: float = 1e-10) -> list[PBHResult]:
+def observability_along(model: GVSModel, states, alpha: float = 1.0, rtol: float = 1e-10,
+                        measurement=None) -> list[PBHResult]:
     """PBH test at every state of a trajectory ``states`` (K, 2n)."""
-    return [observability_at(model, x, alpha, rtol=rtol) for x in np.asarray(states)]
+    return [observability_at(model, x, alpha, rtol=rtol, measurement=measurement)
+            for x in np.asarray(states)]

@@ -45,6 +45,10 @@ DEFAULT_ESTIMATOR = "sdre"
 SDRE_SETTINGS = ("Q", "R", "alpha", "substeps")
 """The SDRE observer's settings, which every estimator is given."""
 
+MEASUREMENT_OPTIONS = ("measurement",)
+"""What the readings are (a :class:`~tendoscope.model.measurement.Measurement` of the model;
+default the tendon lengths): every built-in estimator takes it."""
+
 LOAD_OPTIONS = ("load_points", "load_noise")
 """Unknown-load estimation: arc lengths [m] of point forces, random-walk intensity [N/sqrt(s)]."""
 
@@ -73,18 +77,20 @@ def _load(model, load_points, load_noise):
     return LoadAugmentation(model, load_points, load_noise=load_noise)
 
 
-def _sdre(model, x0, Q=None, R=None, alpha=None, substeps: int = 1, load_points=None, load_noise=None):
+def _sdre(model, x0, Q=None, R=None, alpha=None, substeps: int = 1, load_points=None, load_noise=None,
+          measurement=None):
     from tendoscope.estimation.sdre import SDREObserver
-    from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R
+    from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q
 
-    return SDREObserver(model, Q=PAPER_Q if Q is None else Q, R=PAPER_R if R is None else R,
+    # R None: SDREObserver's default (the paper's 0.1 per tendon reading, others by noise)
+    return SDREObserver(model, Q=PAPER_Q if Q is None else Q, R=R,
                         alpha=PAPER_ALPHA if alpha is None else alpha, x0=x0, substeps=substeps,
-                        load=_load(model, load_points, load_noise))
+                        load=_load(model, load_points, load_noise), measurement=measurement)
 
 
 def _filter(kind: str) -> Callable:
     def factory(model, x0, Q=None, R=None, alpha=None, substeps=None, load_points=None, load_noise=None,
-                process_noise=None, measurement_noise=None, P0=None):
+                process_noise=None, measurement_noise=None, P0=None, measurement=None):
         # Q, R, alpha, substeps: the SDRE's settings, not used (module docstring)
         if kind == "ekf":
             from tendoscope.estimation.ekf import EKF as cls
@@ -92,7 +98,7 @@ def _filter(kind: str) -> Callable:
             from tendoscope.estimation.ukf import UKF as cls
         kw = {} if measurement_noise is None else {"measurement_noise": measurement_noise}
         return cls(model, process_noise=process_noise, P0=P0, x0=x0,
-                   load=_load(model, load_points, load_noise), **kw)
+                   load=_load(model, load_points, load_noise), measurement=measurement, **kw)
 
     factory.__name__ = f"_{kind}"
     return factory
@@ -100,10 +106,10 @@ def _filter(kind: str) -> Callable:
 
 def _builtin() -> None:
     if "sdre" not in ESTIMATORS:
-        register("sdre", _sdre, SDRE_SETTINGS + LOAD_OPTIONS)
+        register("sdre", _sdre, SDRE_SETTINGS + LOAD_OPTIONS + MEASUREMENT_OPTIONS)
     for kind in FILTERS:
         if kind not in ESTIMATORS:
-            register(kind, _filter(kind), SDRE_SETTINGS + LOAD_OPTIONS + FILTER_OPTIONS)
+            register(kind, _filter(kind), SDRE_SETTINGS + LOAD_OPTIONS + FILTER_OPTIONS + MEASUREMENT_OPTIONS)
 
 
 def names() -> list[str]:

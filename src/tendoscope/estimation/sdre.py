@@ -55,9 +55,17 @@ from tendoscope.estimation.base import (
 )
 from tendoscope.estimation.load import SDRE_LOAD_NOISE
 from tendoscope.estimation.riccati import RiccatiSolver
-from tendoscope.estimation.sdc import sdc_form, sdc_unchecked
-from tendoscope.model.gvs import GVSModel
+from tendoscope.model.gvs import GVSModel, check_model
+from tendoscope.model.measurement import TENDON_LENGTH_STD_M
 from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R  # noqa: F401,E402
+
+
+def default_R(measurement) -> np.ndarray:
+    """The default output weight (diagonal, ny): the paper's ``R = 0.1`` for a tendon reading
+    of the default noise :data:`~tendoscope.model.measurement.TENDON_LENGTH_STD_M`, and for
+    every output ``0.1 (std_i / TENDON_LENGTH_STD_M)^2``: each sensor weighted by its noise
+    variance relative to the tendon readings (the paper's weights for tendons alone)."""
+    return PAPER_R * (np.asarray(measurement.std, dtype=float) / TENDON_LENGTH_STD_M) ** 2
 
 
 def _weight(W, size, name):
@@ -82,7 +90,8 @@ class SDREObserver(Estimator):
         The observer's model (its loads are the known external forces).
     Q, R : float, array
         Weights (paper: ``Q = 10 I``, ``R = 0.1 I``), in the units of ``x = [q, qdot]`` and
-        ``y_a`` [m].
+        of the outputs (``y_a`` [m]). ``R`` default :func:`default_R` (the paper's for tendon
+        readings, each other sensor weighted by its noise).
     alpha : float
         Prescribed decay rate shift [1/s] (paper: 1).
     x0 : array, optional
@@ -96,13 +105,16 @@ class SDREObserver(Estimator):
         Estimate unknown loads too (:mod:`tendoscope.estimation.load`): the state becomes
         ``[q, qdot, w]`` and ``Q`` gets the block ``load_noise^2 I`` for ``w`` (default
         :data:`~tendoscope.estimation.load.SDRE_LOAD_NOISE`).
+    measurement : Measurement, optional
+        What the readings ``y`` are (:mod:`tendoscope.model.measurement`; default the tendon
+        length changes): its SDC rows are the output matrix ``C``, its ``ny`` the size of ``y``.
     """
 
     name = "sdre"
 
-    def __init__(self, model: GVSModel, Q=PAPER_Q, R=PAPER_R, alpha=PAPER_ALPHA, x0=None,
-                 substeps: int = 1, riccati: str = "algebraic", load=None):
-        super().__init__(model)
+    def __init__(self, model: GVSModel, Q=PAPER_Q, R=None, alpha=PAPER_ALPHA, x0=None,
+                 substeps: int = 1, riccati: str = "algebraic", load=None, measurement=None):
+        super().__init__(model, measurement)
         if load is not None and load.model is not model:
             raise InputError("load", "another model", "a LoadAugmentation of the observer's model")
         self.load = load
@@ -115,11 +127,13 @@ class SDREObserver(Estimator):
             self.Q = scipy.linalg.block_diag(self.Q, np.diag(load.noise(SDRE_LOAD_NOISE) ** 2))
             n2 = load.nx
         self.nx = n2
-        self.R = _weight(R, model.n_a, "R")
+        self.ny = self.output_system.ny
+        self.R = _weight(default_R(self.measurement) if R is None else R, self.ny, "R")
         self.alpha = float(alpha)  # validated (InputError) by the RiccatiSolver below
         self.substeps = limits.check_count("substeps", substeps, "substeps")
         self._Rinv = np.linalg.inv(self.R)
-        self.riccati = RiccatiSolver(n2, model.n_a, self.Q, self.R, self.alpha)
+        self.riccati = RiccatiSolver(n2, self.ny, self.Q, self.R, self.alpha)
+        self._load_meas = None if self.output_system._tendons_only else self.measurement
         self.reset(x0)
 
     def reset(self, x0=None, t0=None):
@@ -147,8 +161,8 @@ class SDREObserver(Estimator):
         for _ in range(2):  # cold then warm-started Riccati paths
             K, s, _res = self.gain(self.x, w[:na], w[na:])
         if K is None:
-            K = np.zeros((self.nx, na))
-        y = np.zeros(na)
+            K = np.zeros((self.nx, self.ny))
+        y = np.zeros(self.ny)
         observer_flow(s.A, s.B, s.C, s.z, K, w, w, y, y, 1e-3, self.x)
         self.riccati.reset()
         return time.perf_counter() - t0
@@ -157,8 +171,11 @@ class SDREObserver(Estimator):
         """``(K, sdc, riccati_result)`` at ``x``: the observer gain ``K = P C^T R^-1``
         (``None`` if the Riccati equation has no stabilising solution there)."""
         if self.load is None:
-            return self._gain(sdc_form(self.model, x, u_a, u_e))
-        return self._gain(self.load.sdc(x, u_a, u_e))
+            check_model(self.model)
+            x = self.model.check_state(x)
+            ua = np.zeros(self.model.n_a) if u_a is None else self.model.check_u_a(u_a)
+            return self._gain(self.output_system._sdc(x, ua, self.model.check_u_e(u_e)))
+        return self._gain(self.load.sdc(x, u_a, u_e, measurement=self._load_meas))
 
     def _gain(self, s):
         """:meth:`gain` from the SDC matrices ``s``."""
@@ -210,16 +227,17 @@ class SDREObserver(Estimator):
                 ya, yb = y0 + a0 * (y - y0), y0 + a1 * (y - y0)
             # x, wa: the observer's own state and the sample checked above
             if self.load is None:
-                K, s, res = self._gain(sdc_unchecked(self.model, x, wa[:na], wa[na:]))
+                K, s, res = self._gain(self.output_system._sdc(x, wa[:na], wa[na:]))
             else:
-                K, s, res = self._gain(self.load.sdc(x, wa[:na], wa[na:], checked=False))
+                K, s, res = self._gain(self.load.sdc(x, wa[:na], wa[na:], checked=False,
+                                                     measurement=self._load_meas))
             self.last_riccati = res
             if K is None:
                 if self.K is not None:
                     K, status = self.K, STATUS_FALLBACK
                     msg = f"t = {t:.4f} s: Riccati failed ({res.status}: {res.message}); keeping the last valid gain"
                 else:
-                    K, status = np.zeros((self.nx, na)), STATUS_NO_GAIN
+                    K, status = np.zeros((self.nx, self.ny)), STATUS_NO_GAIN
                     msg = f"t = {t:.4f} s: Riccati failed ({res.status}: {res.message}); no valid gain yet, open-loop prediction"
                 if not self._episode:
                     warnings.warn(msg, RuntimeWarning, stacklevel=2)

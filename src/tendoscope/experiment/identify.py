@@ -56,7 +56,8 @@ from tendoscope.experiment.identify_data import (  # noqa: F401 (re-exported)
     save_static_tests,
 )
 from tendoscope.model.gvs import GVSModel, Loads, PointLoad
-from tendoscope.model.robot import DiskTendon, Robot
+from tendoscope.model.robot import Robot
+from tendoscope.model.tendon_kinds import has_friction, kind_of
 from tendoscope.status import Status
 
 INITIAL_GUESS = {"E": 1.0e6, "rho": 1000.0, "mu": 0.05, "eta": 1000.0}
@@ -293,7 +294,7 @@ def fit_friction(tests: StaticTests, robot: Robot, basis=None, mu0: float | None
     """Step (b): fit the capstan friction ``mu`` [-] of the disk-guided tendons to static
     tension tests; ``E``, ``rho`` from ``robot`` (fit them first)."""
     basis = _default_basis() if basis is None else basis
-    if not any(isinstance(t, DiskTendon) for t in robot.tendons):
+    if not has_friction(robot.tendons):
         raise InputError("robot", robot.name, "a robot with disk-guided tendons (mu is their friction)")
     if not np.any(tests.tensions > 0):
         raise InputError("static tests.tension_N", tests.tensions.ravel().tolist(), "tests with tensions > 0 [N]")
@@ -395,7 +396,7 @@ class IdentificationReport:
         rod = self.robot.rod
         out = {"robot": self.robot.name,
                "fitted": {"E_Pa": rod.E, "rho_kg_m3": rod.rho, "eta_Pa_s": rod.eta,
-                          "mu": [t.mu for t in self.robot.tendons if isinstance(t, DiskTendon)]},
+                          "mu": [mu for t in self.robot.tendons if (mu := kind_of(t).friction(t)) is not None]},
                "wall_time_s": self.wall_time}
         for f in self.fits():
             out[f.step.replace(" ", "_")] = f.as_dict()

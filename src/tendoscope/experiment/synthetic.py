@@ -348,7 +348,7 @@ def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=No
     written paths by role (:data:`EXAMPLE_FILES`). Deterministic for a given ``seed``.
     """
     from tendoscope.experiment.identify import save_free_response, save_static_tests
-    from tendoscope.model.robot import DiskTendon
+    from tendoscope.model.tendon_kinds import has_friction
 
     robot = prototype_robot() if robot is None else robot
     sensors = Sensors() if sensors is None else sensors
@@ -433,7 +433,7 @@ def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=No
         progress(0.9)
     # the identified robot: `tendoscope identify example` on the files just written (the
     # tension tests only identify mu of disk-guided tendons)
-    roles = ("weights", "tensions", "free") if any(isinstance(t, DiskTendon) for t in robot.tendons) \
+    roles = ("weights", "tensions", "free") if has_friction(robot.tendons) \
         else ("weights", "free")
     ident = identify_example({r: paths[r] for r in roles}, robot, progress=sub(0.9, 1.0))
     atomic_write_text(paths["identified"], identified_robot_file(ident, [paths[r] for r in roles]))

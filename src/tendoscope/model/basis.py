@@ -252,10 +252,10 @@ class StrainBasis:
         """The copy of this basis bound to ``robot`` (its rod profile and disk positions)."""
         breaks = None
         if self.sections == "disks":
-            from tendoscope.model.robot import DiskTendon
+            from tendoscope.model.tendon_kinds import kind_of
 
             L = robot.rod.L
-            X = sorted({x for t in robot.tendons if isinstance(t, DiskTendon) for x in t.X})
+            X = sorted({x for t in robot.tendons for x in kind_of(t).disk_positions(t)})
             if not X:
                 raise InputError("basis.sections", "disks", "a robot with disk-guided tendons "
                                  "(or sections=N for N equal sections)")

@@ -216,11 +216,14 @@ class TendonTransmission:
         return out
 
     def with_disk_friction(self, robot) -> TendonTransmission:
-        """A copy whose disk-guided parts take the friction ``mu`` of ``robot``'s tendons."""
+        """A copy whose parts with friction (a ``with_friction(mu, tendons)`` method, e.g.
+        :class:`DiskTendons`) take the friction ``mu`` of ``robot``'s tendons."""
+        from tendoscope.model.tendon_kinds import kind_of
+
         others = []
         for p in self.parts[1:]:
-            if isinstance(p, DiskTendons):
+            if hasattr(p, "with_friction"):
                 ts = [robot.tendons[c] for c in p.columns]
-                p = p.with_friction([t.mu for t in ts], ts)
+                p = p.with_friction([kind_of(t).friction(t) for t in ts], ts)
             others.append(p)
         return TendonTransmission(self.n, self.n_a, self.continuous, others)

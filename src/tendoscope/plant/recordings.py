@@ -22,12 +22,12 @@ def disk_guided(robot: Robot, n_disks: int = 20, mu: float = 0.1) -> Robot:
     """``robot`` with every continuous tendon replaced by a disk-guided one: ``n_disks``
     evenly spaced disks (``X_i = i X_end / n_disks``) with the holes at the continuous
     routing's offset, base hole at its offset at X = 0, capstan friction ``mu``."""
-    from tendoscope.model.robot import Tendon
+    from tendoscope.model.tendon_kinds import CONTINUOUS, kind_of
 
     tendons = []
     L = robot.rod.L
     for t in robot.tendons:
-        if isinstance(t, Tendon):
+        if kind_of(t) is CONTINUOUS:
             a, b = t.span(L)
             X = np.array([b * (i + 1) / n_disks for i in range(n_disks)])
             y, z, _, _ = t.offset(X, robot.rod)

@@ -44,7 +44,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from tendoscope.errors import InputError, TendoscopeError, check_finite
-from tendoscope.model.robot import DiskTendon, Robot, Tendon
+from tendoscope.model.robot import Robot
+from tendoscope.model.tendon_kinds import kind_of
 
 LAWS = ("native", "linear")
 """Constitutive laws of the plant (see the module docstring)."""
@@ -144,14 +145,7 @@ class ElasticaPlant:
         extra = [check_finite(f"extra_points[{i}]", X, nonneg=True, unit="m") for i, X in enumerate(extra_points)]
         breaks = list(extra) + [X for X, _, _ in loads]
         for k, t in enumerate(robot.tendons):
-            if isinstance(t, DiskTendon):
-                breaks.extend(t.X)
-            elif isinstance(t, Tendon):
-                a, b = t.span(L)
-                if a > 0.0:
-                    raise InputError(f"tendons[{k}].X_start", a,
-                                     "a continuous tendon starting at the base (X_start = 0) in the plant")
-                breaks.append(b)
+            breaks.extend(kind_of(t, f"tendons[{k}]").breaks(t, L, f"tendons[{k}]"))
         Xn = _interval_grid(L, breaks, h)
         # the clamp: a fixed ghost element [-h0, 0] inside the base (both its nodes and its
         # frame fixed), so that the first Voronoi node -- where the base moment acts -- is
@@ -209,20 +203,16 @@ class ElasticaPlant:
             self.Mnode[:, k] += m
         # tendons: guide nodes, hole offsets (y, z), base hole, friction
         nodes, offs, start, p0s, mus = [], [], [0], [], []
-        for t in robot.tendons:
-            if isinstance(t, DiskTendon):
-                idx = [self.node_index(X) for X in t.X]
-                d = list(t.offsets)
-                p0 = (0.0, *t.base_offset)
-                mu = t.mu
-            else:
-                a, b = t.span(L)
-                idx = [k for k in range(2, n + 1) if Xn[k] <= b * (1 + 1e-12)]
-                y, z, _, _ = t.offset(Xn[idx], rod)
-                d = list(zip(np.atleast_1d(y), np.atleast_1d(z), strict=True))
-                y0, z0, _, _ = t.offset(np.array([0.0]), rod)
-                p0 = (0.0, float(np.atleast_1d(y0)[0]), float(np.atleast_1d(z0)[0]))
-                mu = 0.0
+        for k, t in enumerate(robot.tendons):
+            # the kind's guide holes on the plant nodes X > 0 (tendon_kinds.Guides): disks at
+            # their own nodes, continuous tendons at every node of their span
+            g = kind_of(t).guides(t, Xn[2:], rod)
+            if g.base is None:
+                raise InputError(f"tendons[{k}]", type(t).__name__, "a tendon that starts at the base hole (X = 0) in the plant")
+            idx = [self.node_index(X) for X in g.X]
+            d = [tuple(o) for o in g.offsets]
+            p0 = (0.0, *g.base)
+            mu = g.mu
             nodes.extend(idx)
             offs.extend(d)
             start.append(len(nodes))

@@ -4,7 +4,8 @@ basis study and the POD snapshots, and the default observer bases chosen by the 
 
 from __future__ import annotations
 
-from tendoscope.model.robot import DiskTendon, Robot
+from tendoscope.model.robot import Robot
+from tendoscope.model.tendon_kinds import kind_of
 
 REFERENCE_BASIS_DISKS = "sections=disks:ky=4,kz=4,ex=2,sy=2,sz=2"
 """Converged reference for disk-guided robots: one polynomial per disk interval (the
@@ -45,18 +46,13 @@ def default_observer_basis(robot: Robot) -> str:
 
 def _planar(robot: Robot) -> bool:
     """All tendon holes on the local z axis (y = 0): bending about y only."""
-    from tendoscope.model.robot import Tendon
+    import numpy as np
 
+    rod = robot.rod
     for t in robot.tendons:
-        if isinstance(t, DiskTendon):
-            if any(abs(y) > 0 for y, _ in t.offsets) or abs(t.base_offset[0]) > 0:
-                return False
-        elif isinstance(t, Tendon):
-            import numpy as np
-
-            y = t.offset(np.linspace(*t.span(robot.rod.L), 9), robot.rod)[0]
-            if np.any(np.abs(y) > 1e-12):
-                return False
+        g = kind_of(t).guides(t, np.linspace(0.0, rod.L, 9), rod)
+        if np.any(np.abs(g.offsets[:, 0]) > 1e-12) or (g.base is not None and abs(g.base[0]) > 1e-12):
+            return False
     return True
 
 
@@ -64,7 +60,7 @@ def _kind(robot: Robot, gravity) -> tuple[bool, bool]:
     """``(planar, disks)``: bending about y only (tendons and gravity in the x-z plane), and
     whether any tendon is disk-guided."""
     return (_planar(robot) and abs(gravity[1]) == 0,
-            any(isinstance(t, DiskTendon) for t in robot.tendons))
+            any(kind_of(t).guides(t, (robot.rod.L,), robot.rod).chords for t in robot.tendons))
 
 
 def reference_basis(robot: Robot, gravity=(0.0, 0.0, 0.0)) -> str:

@@ -94,8 +94,8 @@ def format_coord(name: str, value) -> object:
 def task_robots(settings: dict):
     """``(plant robot, observer robot)``: the robot file's robot with the tendon subset, and
     the same with the ``mismatch.*`` scale factors applied to E, rho, eta and disk mu."""
-    from tendoscope.model.robot import DiskTendon
     from tendoscope.model.robotfile import loads_robot
+    from tendoscope.model.tendon_kinds import kind_of
 
     robot = loads_robot(settings["plant.robot_toml"], "plant.robot", settings["plant.robot"])
     sub = settings["plant.tendons"]
@@ -105,7 +105,7 @@ def task_robots(settings: dict):
     obs_rod = dataclasses.replace(rod, E=rod.E * settings["mismatch.E"], rho=rod.rho * settings["mismatch.rho"],
                                   eta=rod.eta * settings["mismatch.eta"])
     mu = settings["mismatch.mu"]
-    tendons = tuple(dataclasses.replace(t, mu=t.mu * mu) if isinstance(t, DiskTendon) else t
+    tendons = tuple(t if kind_of(t).friction(t) is None else kind_of(t).with_friction(t, kind_of(t).friction(t) * mu)
                     for t in robot.tendons)
     return robot, robot.replace(rod=obs_rod, tendons=tendons)
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tendoscope.model.robot import DiskTendon
+from tendoscope.model.tendon_kinds import kind_of
 
 TUBE_SIDES = 16
 """Vertices per ring of the drawn tube."""
@@ -51,17 +51,14 @@ class RodGeometry:
         self._tendons = []
         rod = model.robot.rod
         for t in model.robot.tendons:
-            if isinstance(t, DiskTendon):
-                idx = [int(np.argmin(np.abs(self.X - x))) for x in t.X]
-                d = np.array([[0.0, *t.base_offset]] + [[0.0, y, z] for y, z in t.offsets])
-                self._tendons.append(("disks", [0] + idx, d))
-            else:
-                a, b = t.span(rod.L)
-                keep = np.nonzero((self.X >= a - 1e-12) & (self.X <= b + 1e-12))[0]
-                y, z, _, _ = t.offset(self.X[keep], rod)
-                d = np.stack([np.zeros(len(keep)), np.asarray(y) * np.ones(len(keep)),
-                              np.asarray(z) * np.ones(len(keep))], axis=1)
-                self._tendons.append(("continuous", list(keep), d))
+            # the kind's guide holes on the display nodes (tendon_kinds.Guides), base hole first
+            g = kind_of(t).guides(t, self.X, rod)
+            idx = [int(np.argmin(np.abs(self.X - x))) for x in g.X]
+            offs = [tuple(o) for o in g.offsets]
+            if g.base is not None:
+                idx, offs = [0] + idx, [tuple(g.base)] + offs
+            d = np.array([[0.0, y, z] for y, z in offs]).reshape(-1, 3)
+            self._tendons.append(("disks" if g.chords else "continuous", idx, d))
 
     def poses(self, q):
         """Node rotations ``(N, 3, 3)`` and positions ``(N, 3)`` [m]."""
