@@ -58,7 +58,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tendoscope.errors import InputError
-from tendoscope.experiment.recording import Recording, atomic_write_text
+from tendoscope.experiment.recording import Recording, atomic_write_text, measurement_readings
 from tendoscope.model.gvs import GVSModel
 
 CONVERGENCE_HOLD = 0.5
@@ -338,7 +338,9 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
     caught = []
     with warnings.catch_warnings(record=True) as wlist:
         warnings.simplefilter("always", RuntimeWarning)
-        run = obs.run(recording.t, recording.y_a, recording.u_a, progress=progress)
+        meas = getattr(obs, "measurement", None)   # the readings it takes (default the y columns)
+        y = recording.y_a if meas is None else measurement_readings(recording, meas)
+        run = obs.run(recording.t, y, recording.u_a, progress=progress)
         caught = [str(w.message) for w in wlist]
     n = model.n
     tip = run.tip()

@@ -298,6 +298,26 @@ class RecordingAccumulator:
 _NAN3 = (math.nan, math.nan, math.nan)
 
 
+def measurement_readings(rec: Recording, measurement) -> np.ndarray:
+    """The readings (K, ny) of ``measurement`` (a
+    :class:`~tendoscope.model.measurement.Measurement`) at the actuator rows of ``rec``, by
+    its ``columns``: ``y<k>`` from :attr:`Recording.y_a`, any other column from
+    ``rec.sensors`` (a dict column -> (K,) array; :class:`InputError` naming the column
+    when the recording has none)."""
+    cols = []
+    extra = getattr(rec, "sensors", None) or {}
+    for c in measurement.columns:
+        mt = _COL_Y.match(c)
+        if mt and 1 <= int(mt.group(1)) <= rec.n_tendons:
+            cols.append(rec.y_a[:, int(mt.group(1)) - 1])
+        elif c in extra:
+            cols.append(np.asarray(extra[c], dtype=float).reshape(len(rec.t)))
+        else:
+            raise InputError(f"{rec.path}: column {c}", "missing",
+                             f"the column of the observer's {c!r} reading")
+    return np.stack(cols, axis=1) if cols else np.zeros((len(rec.t), 0))
+
+
 def check_time_scale(path, t: np.ndarray, lines: np.ndarray) -> list[str]:
     """Unit checks of actuator time stamps ``t`` [s] (at their file ``lines``): the median
     sample rate within :data:`tendoscope.limits.LIMITS` ``sample_rate`` (else the times

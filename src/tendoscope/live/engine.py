@@ -110,18 +110,22 @@ class LiveEstimator:
     ``x0``, ``substeps``, ``estimator``). ``layout``: the CSV column layout if known in
     advance (stdin reads it from the header line; sockets use :meth:`Layout.default`
     until a header message arrives). ``on_estimate(record, estimate)`` and
-    ``on_mocap(t, tip)`` are called for each output (the viewer uses them).
+    ``on_mocap(t, tip)`` are called for each output (the viewer uses them). ``sensors``:
+    the recording columns of the observer's measurement beyond ``y1..yn``
+    (:attr:`Measurement.columns <tendoscope.model.measurement.Measurement>`), read into each
+    sample after the tendon lengths.
     """
 
     def __init__(self, model, observer_options=None, max_gap: float = DEFAULT_MAX_GAP,
-                 layout: Layout | None = None, warn=None):
+                 layout: Layout | None = None, warn=None, sensors=()):
         if not (isinstance(max_gap, int | float) and max_gap > 0 and math.isfinite(max_gap)):
             raise InputError("max_gap", max_gap, "a time > 0 [s]")
         self.model = model
         self.options = dict(observer_options or {})
         self.max_gap = float(max_gap)
         self.layout = layout
-        self.default_layout = Layout.default(model.n_a)
+        self.sensors = tuple(sensors)
+        self.default_layout = Layout.default(model.n_a, self.sensors)
         self.limits = Limits.for_length(model.L)
         self.stats = LiveStats()
         self.observer = None
@@ -152,7 +156,7 @@ class LiveEstimator:
 
     def header(self, cells, where="stream header") -> None:
         """Use the columns of a recording header from now on."""
-        self.layout = Layout.from_header(cells, self.model.n_a, where)
+        self.layout = Layout.from_header(cells, self.model.n_a, where, self.sensors)
 
     def handle(self, text: str, arrival: float | None = None):
         """Take one message; returns the output record (a dict) for an estimate, else

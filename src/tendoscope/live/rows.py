@@ -47,7 +47,10 @@ SKIP_REASONS = (SKIP_BAD, SKIP_DUPLICATE, SKIP_OUT_OF_ORDER)
 @dataclass(frozen=True)
 class Layout:
     """Where the cells of a row are: ``n`` tendons, column indices of ``t``, ``y1..yn``,
-    the forces (``fam`` ``"u"`` or ``"T"``) and the tip triple (``None`` without one)."""
+    the forces (``fam`` ``"u"`` or ``"T"``) and the tip triple (``None`` without one);
+    ``sensors``: the indices of further sensor columns (named ``sensor_names``: the
+    ``columns`` of the observer's :class:`~tendoscope.model.measurement.Measurement` beyond
+    ``y1..yn``), read after the tendon lengths into :attr:`Sample.y`."""
 
     n: int
     ncol: int
@@ -57,16 +60,18 @@ class Layout:
     fam: str
     tip: tuple[int, int, int] | None
     header: tuple[str, ...]
+    sensors: tuple[int, ...] = ()
+    sensor_names: tuple[str, ...] = ()
 
     @classmethod
-    def default(cls, n: int) -> Layout:
-        """``t, y1..yn, u1..un, tip_x, tip_y, tip_z``: the layout of JSON messages and of
-        CSV messages sent without a header."""
+    def default(cls, n: int, sensors=()) -> Layout:
+        """``t, y1..yn, u1..un, tip_x, tip_y, tip_z`` (then the ``sensors`` columns): the
+        layout of JSON messages and of CSV messages sent without a header."""
         head = ["t"] + [f"y{k}" for k in range(1, n + 1)] + [f"u{k}" for k in range(1, n + 1)] + list(_TIP)
-        return cls.from_header(head, n)
+        return cls.from_header(head + [c for c in sensors if c not in head], n, sensors=sensors)
 
     @classmethod
-    def from_header(cls, header, n: int, where: str = "stream header") -> Layout:
+    def from_header(cls, header, n: int, where: str = "stream header", sensors=()) -> Layout:
         """The layout of a recording-format header (:class:`InputError` naming the column
         for a header that the file loader would reject); marker and unknown columns are
         ignored."""
@@ -93,9 +98,14 @@ class Layout:
         tips = [c for c in _TIP if c in cols]
         if tips and len(tips) != 3:
             raise InputError(f"{where}, column tip", ",".join(tips), "all of tip_x, tip_y, tip_z [m]")
+        extra = tuple(c for c in sensors if not _COL_Y.match(c))
+        for c in extra:
+            if c not in cols:
+                raise InputError(f"{where}, column {c}", "missing", f"the sensor column {c!r} of the observer's measurement")
         return cls(n, len(header), cols["t"], tuple(ys[k] for k in sorted(ys)),
                    tuple(fc[k] for k in sorted(fc)), fam,
-                   tuple(cols[c] for c in _TIP) if tips else None, tuple(header))
+                   tuple(cols[c] for c in _TIP) if tips else None, tuple(header),
+                   tuple(cols[c] for c in extra), extra)
 
 
 @dataclass
@@ -165,6 +175,8 @@ def check_row(layout: Layout, cells, where: str, t_last: float, limits: Limits):
                 raise InputError(f"{where}, column y{k + 1}", v, f"a tendon length change within "
                                  f"{limits.ymax:g} m [m] (values this large look like millimetres)")
         forces = [number_cell(where, None, f"{layout.fam}{k + 1}", c, "N") for k, c in enumerate(act[n:])]
+        vals += [number_cell(where, None, c, cells[j], "sensor unit")
+                 for c, j in zip(layout.sensor_names, layout.sensors, strict=True)]
     except InputError as e:
         return None, (SKIP_BAD, str(e))
     u = []
