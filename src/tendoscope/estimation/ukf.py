@@ -50,12 +50,12 @@ class UKF(KalmanFilterBase):
 
     def __init__(self, model, process_noise=None, measurement_noise=None, P0=None, x0=None, load=None,
                  points: str = UKF_POINTS, alpha: float = UKF_ALPHA, beta: float = 2.0,
-                 kappa: float | None = None):
+                 kappa: float | None = None, measurement=None):
         if points not in ("simplex", "merwe"):
             raise InputError("points", points, "'simplex' or 'merwe'")
         self.points = points
         kw = {} if measurement_noise is None else {"measurement_noise": measurement_noise}
-        super().__init__(model, process_noise, P0=P0, x0=x0, load=load, **kw)
+        super().__init__(model, process_noise, P0=P0, x0=x0, load=load, measurement=measurement, **kw)
         N = self.nx
         kappa = max(3.0 - N, 0.0) if kappa is None else float(kappa)
         if not (np.isfinite(alpha) and alpha > 0):
