@@ -162,8 +162,8 @@ GRAPH = import_graph(SRC, PACKAGE)
 def test_the_graph_is_read():
     assert len(GRAPH) > 30
     assert "tendoscope.model.gvs" in GRAPH["tendoscope.simulation.statics"]
-    # function-level imports count: GVSModel builds disk routings lazily
-    assert "tendoscope.model.disks" in GRAPH["tendoscope.model.gvs"]
+    # function-level imports count: the disk tendon kind builds disk routings lazily
+    assert "tendoscope.model.disks" in GRAPH["tendoscope.model.tendon_kinds"]
 
 
 def test_no_import_cycles():

@@ -1,5 +1,5 @@
 """Input validation shared by the model and the layers above it (``model.checks``): the one
-gate of arrays entering compiled code (:func:`check_vector`) and the model-type check."""
+gate of arrays entering compiled code (:func:`check_vector`)."""
 
 from __future__ import annotations
 
@@ -37,13 +37,3 @@ def check_vector(field: str, x, n: int, what: str, limit: str | None = None,
         for i, v in enumerate(vals):
             limits.check(f"{field}[{i}]", v, limit)
     return a
-
-
-def check_model(model, field: str = "model"):
-    """``model`` if it is a :class:`~tendoscope.model.gvs.GVSModel`; :class:`InputError`
-    otherwise (e.g. ``None``)."""
-    from tendoscope.model.gvs import GVSModel
-
-    if not isinstance(model, GVSModel):
-        raise InputError(field, type(model).__name__, "a GVSModel (tendoscope.model.gvs.GVSModel(robot, basis))")
-    return model

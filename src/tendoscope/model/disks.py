@@ -77,12 +77,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
 
 from tendoscope.errors import InputError
-from tendoscope.model.robot import DiskTendon, Rod
+from tendoscope.model.tendons import DiskTendon
+
+if TYPE_CHECKING:
+    from tendoscope.model.robot import Rod
 
 
 @dataclass

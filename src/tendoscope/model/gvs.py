@@ -29,7 +29,7 @@ from tendoscope import limits
 from tendoscope.errors import InputError, TendoscopeError, check_finite
 from tendoscope.model import _kernels as kern
 from tendoscope.model.basis import XI_STAR, StrainBasis
-from tendoscope.model.checks import check_model, check_vector
+from tendoscope.model.checks import check_vector
 from tendoscope.model.discretisation import (
     KernelArgs,
     Work,
@@ -40,11 +40,18 @@ from tendoscope.model.discretisation import (
 from tendoscope.model.loads import Loads, PointLoad
 from tendoscope.model.robot import Robot
 from tendoscope.model.system import System
-from tendoscope.model.tendon_kinds import ModelGrid, group_by_kind
+from tendoscope.model.tendon_kinds import ModelGrid, group_by_kind, kind_of
 from tendoscope.model.transmission import ContinuousTendons, TendonTransmission
 
 __all__ = ["GVSModel", "Loads", "ModelState", "PointLoad", "check_model", "check_vector",
            "default_n_gauss"]
+
+
+def check_model(model, field: str = "model"):
+    """``model`` if it is a :class:`GVSModel`; :class:`InputError` otherwise (e.g. ``None``)."""
+    if not isinstance(model, GVSModel):
+        raise InputError(field, type(model).__name__, "a GVSModel (tendoscope.model.gvs.GVSModel(robot, basis))")
+    return model
 
 
 # --------------------------------------------------------------------------- results
@@ -270,7 +277,8 @@ class GVSModel:
         new.robot = robot
         new._set_material(robot.rod)
         if self.transmission.pose_parts:
-            new.transmission = self.transmission.with_disk_friction(robot)
+            new.transmission = self.transmission.with_friction(
+                robot.tendons, [kind_of(t).friction(t) for t in robot.tendons])
         new._new_buffers()
         return new
 

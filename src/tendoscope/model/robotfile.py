@@ -94,6 +94,7 @@ from tendoscope.model.robot import (
     check_plausible,
 )
 from tendoscope.model.tendon_kinds import file_kind, file_kind_names, kind_of
+from tendoscope.model.toml_text import toml_list, toml_num, toml_pair, toml_str
 from tendoscope.setups import PRESETS, preset
 
 __all__ = ["load_robot", "loads_robot", "dump_robot", "save_robot", "resolve_robot"]
@@ -335,38 +336,7 @@ def resolve_robot(name_or_path: str | os.PathLike) -> Robot:
 
 # --------------------------------------------------------------------------- writing
 
-def _str(s: str) -> str:
-    """A TOML basic string."""
-    out = ['"']
-    for ch in s:
-        c = ord(ch)
-        if ch == '"':
-            out.append('\\"')
-        elif ch == "\\":
-            out.append("\\\\")
-        elif ch == "\n":
-            out.append("\\n")
-        elif ch == "\t":
-            out.append("\\t")
-        elif c < 0x20 or c == 0x7F:
-            out.append(f"\\u{c:04X}")
-        else:
-            out.append(ch)
-    out.append('"')
-    return "".join(out)
-
-
-def _num(v: float) -> str:
-    """A TOML float that reads back to exactly ``v`` (``repr`` of a finite float is valid TOML)."""
-    return repr(float(v))
-
-
-def _list(vs) -> str:
-    return "[" + ", ".join(_num(v) for v in vs) + "]"
-
-
-def _pair(p) -> str:
-    return f"[{_num(p[0])}, {_num(p[1])}]"
+_str, _num, _list, _pair = toml_str, toml_num, toml_list, toml_pair
 
 
 def dump_robot(robot: Robot) -> str:

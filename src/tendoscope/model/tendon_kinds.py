@@ -47,6 +47,8 @@ import numpy as np
 
 from tendoscope import limits
 from tendoscope.errors import InputError, check_finite
+from tendoscope.model.tendons import DiskTendon, LinearRouting, RadialRouting, Tendon
+from tendoscope.model.toml_text import toml_list, toml_num, toml_pair, toml_str
 
 
 @dataclass(frozen=True)
@@ -201,10 +203,7 @@ class ContinuousKind(TendonKind):
     file_keys = {"radial": ("kind", "name", "angle_deg", "fraction") + _SPAN,
                  "linear": ("kind", "name", "y0", "z0", "y1", "z1") + _SPAN}
 
-    def __init__(self):
-        from tendoscope.model.robot import Tendon
-
-        self.tendon_type = Tendon
+    tendon_type = Tendon
 
     def check(self, t, rod, f):
         L = rod.L
@@ -226,8 +225,6 @@ class ContinuousKind(TendonKind):
                              f"a tendon inside the cross-section (|d| <= r = {rad[i]:.4g} m)")
 
     def describe(self, t, rod, mm):
-        from tendoscope.model.robot import LinearRouting, RadialRouting
-
         a, b = t.span(rod.L)
         rt = t.routing
         if isinstance(rt, RadialRouting):
@@ -282,8 +279,6 @@ class ContinuousKind(TendonKind):
         return [b]
 
     def read(self, rd, t, path, kind, name):
-        from tendoscope.model.robot import LinearRouting, RadialRouting, Tendon
-
         if kind == "radial":
             a = rd.number(t, "angle_deg", path, "deg")
             f = rd.number(t, "fraction", path, "-", required=False, default=1.0)
@@ -296,9 +291,7 @@ class ContinuousKind(TendonKind):
         return Tendon(routing, xs, xe, name)
 
     def write(self, t, k):
-        from tendoscope.model.robot import LinearRouting, RadialRouting
-        from tendoscope.model.robotfile import _num, _str
-
+        _num, _str = toml_num, toml_str
         rt = t.routing
         name = [f"name = {_str(t.name)}"] if t.name else []
         if isinstance(rt, RadialRouting):
@@ -327,10 +320,7 @@ class DiskKind(TendonKind):
     name = "disks"
     file_keys = {"disks": ("kind", "name", "X", "offsets", "mu", "base_offset")}
 
-    def __init__(self):
-        from tendoscope.model.robot import DiskTendon
-
-        self.tendon_type = DiskTendon
+    tendon_type = DiskTendon
 
     def check(self, t, rod, f):
         L = rod.L
@@ -379,16 +369,15 @@ class DiskKind(TendonKind):
         return list(t.X)
 
     def read(self, rd, t, path, kind, name):
-        from tendoscope.model.robot import DiskTendon
-        from tendoscope.model.robotfile import _check_list
-
         X = rd.numbers(t, "X", path, "m")
         if "offsets" not in t:
             raise rd.error(f"{path}.offsets", "nothing", "a list of [y, z] pairs [m] (required key)")
         offs = t["offsets"]
         if not isinstance(offs, list):
             raise rd.error(f"{path}.offsets", offs, "a list of [y, z] pairs [m], one per disk")
-        _check_list(rd, offs, f"{path}.offsets")
+        if len(offs) > limits.MAX_LIST_ITEMS:
+            raise rd.error(f"{path}.offsets", f"a list of {len(offs)} items",
+                           f"at most {limits.MAX_LIST_ITEMS} items (tendoscope.limits)")
         offsets = tuple(rd.pair(o, f"{path}.offsets[{i}]", "m") for i, o in enumerate(offs))
         if len(offsets) != len(X):
             raise rd.error(f"{path}.offsets", len(offsets), f"one [y, z] pair per disk ({len(X)} disks in X)")
@@ -398,8 +387,7 @@ class DiskKind(TendonKind):
         return rd.construct(lambda: DiskTendon(X, offsets, mu, base, name), (("disk_tendon", path),))
 
     def write(self, t, k):
-        from tendoscope.model.robotfile import _list, _num, _pair, _str
-
+        _list, _num, _pair, _str = toml_list, toml_num, toml_pair, toml_str
         return ['kind = "disks"', *([f"name = {_str(t.name)}"] if t.name else []),
                 f"X = {_list(t.X)}  # disk arc lengths [m]",
                 "offsets = [" + ", ".join(_pair(o) for o in t.offsets) + "]  # [y, z] per disk [m]",

@@ -215,15 +215,13 @@ class TendonTransmission:
                 out += p.force_jacobian(q, u_a[list(p.columns)], pose_at)
         return out
 
-    def with_disk_friction(self, robot) -> TendonTransmission:
+    def with_friction(self, tendons, mu) -> TendonTransmission:
         """A copy whose parts with friction (a ``with_friction(mu, tendons)`` method, e.g.
-        :class:`DiskTendons`) take the friction ``mu`` of ``robot``'s tendons."""
-        from tendoscope.model.tendon_kinds import kind_of
-
+        :class:`DiskTendons`) take the friction ``mu[k]`` [-] of the robot's ``tendons[k]``."""
         others = []
         for p in self.parts[1:]:
             if hasattr(p, "with_friction"):
-                ts = [robot.tendons[c] for c in p.columns]
-                p = p.with_friction([kind_of(t).friction(t) for t in ts], ts)
+                ts = [tendons[c] for c in p.columns]
+                p = p.with_friction([mu[c] for c in p.columns], ts)
             others.append(p)
         return TendonTransmission(self.n, self.n_a, self.continuous, others)
