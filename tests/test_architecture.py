@@ -223,6 +223,7 @@ def test_checker_finds_layer_violations(importer, target):
 
 PRIVATE_MODEL_ATTRS = {"_args", "_buf", "_cont", "_disk", "_disk_models", "_R", "_r", "_J", "_Jd",
                        "_accel", "_kin", "_grid", "_ones_e"}
+PRIVATE_MODEL_ATTRS |= {"_kernel_args", "_kernel_work"}   # the kernels' named records (model.discretisation)
 
 
 def private_reaches(root: Path, package: str = PACKAGE) -> list[str]:

@@ -190,9 +190,9 @@ class GVSModel:
         self._ones_e = np.ones(self.n_e)
         self._KD = (np.empty((self.n, self.n)), np.empty((self.n, self.n)))
         self._no_jac = np.empty((0, 0))
-        self._work = Work.empty(self.n, len(self.pl_idx), nc)
+        self._kernel_work = Work.empty(self.n, len(self.pl_idx), nc)
         g = self._grid
-        self._kargs = KernelArgs(g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, self._R, self._r, self._J,
+        self._kernel_args = KernelArgs(g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, self._R, self._r, self._J,
                                  self._Jd, self.W, self.Ms, self.grav, self.Phi, self.xi_star,
                                  self.W_t, self.td, self.tdd, self.l0, self.pl_idx,
                                  self.pl_wrench, self.pl_spatial)
@@ -476,7 +476,7 @@ class GVSModel:
         nc = len(self._cont)
         Bc = np.empty((n, nc))
         yc = np.empty(nc)
-        kern.evaluate_all(q, qd, want_C, *self._kargs, M, C, Fg, Bpl, Bc, yc)
+        kern.evaluate_all(q, qd, want_C, *self._kernel_args, M, C, Fg, Bpl, Bc, yc)
         Be = np.concatenate([Fg[:, None], Bpl], axis=1) if self.loads.has_gravity else Bpl
         Ba, ya = self.transmission.complete(Bc, yc, (self._R, self._r, self._J))
         K, D = (self.K, self.D) if self._linear else self._stiffness(q, False)[:2]

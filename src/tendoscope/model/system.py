@@ -103,8 +103,8 @@ class System:
         m = self.model
         if self._fused:
             K, D = (m.K, m.D) if m._linear else m._stiffness(q, False, m._KD)[:2]
-            return kern.accelerations(q, qd, u_a, u_e, m.loads.has_gravity, *m._kargs, K, D,
-                                      *m._work)
+            return kern.accelerations(q, qd, u_a, u_e, m.loads.has_gravity, *m._kernel_args, K, D,
+                                      *m._kernel_work)
         s = m.evaluate(q, qd, u_e)
         return np.linalg.solve(s.M, s.Ba @ u_a + s.F - (s.C + s.D) @ qd - s.K @ q)
 
@@ -154,7 +154,7 @@ class System:
             Cy = np.empty((na, 2 * n))
             z = np.empty(na)
             K, D = (m.K, m.D) if m._linear else m._stiffness(q, False, m._KD)[:2]
-            kern.sdc_matrices(q, qd, *m._kargs, K, D, m.loads.has_gravity, *m._work, A, B, Cy, z)
+            kern.sdc_matrices(q, qd, *m._kernel_args, K, D, m.loads.has_gravity, *m._kernel_work, A, B, Cy, z)
             if not self._tendons_only:
                 Cy, z = self.measurement.sdc(x)
             return SDC(A, B, Cy, z, u)
