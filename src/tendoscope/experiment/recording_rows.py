@@ -31,19 +31,21 @@ DEFAULT_FORCE_TOLERANCE = 0.05
 
 _TIP = ("tip_x", "tip_y", "tip_z")
 _FEXT = ("Fext_x", "Fext_y", "Fext_z")
+_BASE = {"Fb": ("Fb_x", "Fb_y", "Fb_z"), "Mb": ("Mb_x", "Mb_y", "Mb_z")}   # base wrench [N], [N m]
+_BASE_COLS = _BASE["Fb"] + _BASE["Mb"]
 _AX = ("x", "y", "z")
 _COL_Y = re.compile(r"^y(\d+)$")
 _COL_U = re.compile(r"^u(\d+)$")
 _COL_T = re.compile(r"^T(\d+)$")
 _COL_M = re.compile(r"^m(\d+)_([xyz])$")
 
+_NO_SKIPS: list = []   # shared, never modified
+
 
 FORCE_WARN_FRACTION = 0.1
 """Forces above this fraction of the force limit (:data:`tendoscope.limits.LIMITS`
 ``force``, i.e. 1000 N) are plausible but large for a soft manipulator: a warning asks
 whether the column is in mN."""
-_NO_SKIPS: list = []   # shared, never modified
-
 
 @dataclass(slots=True)
 class RecordingRow:
@@ -143,7 +145,7 @@ class RecordingParser:
             raise InputError(_where(p, header_line, "t"), "missing", "a time column 't' [s]")
         ys, us, Ts, ms, unknown = {}, {}, {}, {}, []
         for name, j in cols.items():
-            if name == "t" or name in _TIP or name in _FEXT:
+            if name == "t" or name in _TIP or name in _FEXT or name in _BASE_COLS:
                 continue
             for rx, d in ((_COL_Y, ys), (_COL_U, us), (_COL_T, Ts)):
                 mt = rx.match(name)
@@ -178,6 +180,13 @@ class RecordingParser:
         if fext_present and len(fext_present) != 3:
             miss = [c for c in _FEXT if c not in cols][0]
             raise InputError(_where(p, header_line, miss), "missing", "all of Fext_x, Fext_y, Fext_z [N]")
+        base_present = {}
+        for key, names in _BASE.items():
+            got = [c for c in names if c in cols]
+            if got and len(got) != 3:
+                miss = [c for c in names if c not in cols][0]
+                raise InputError(_where(p, header_line, miss), "missing", f"all of {', '.join(names)}")
+            base_present[key] = bool(got)
         if ms:
             if sorted(ms) != list(range(1, len(ms) + 1)):
                 raise InputError(_where(p, header_line, "m<i>_*"), sorted(ms),
@@ -214,6 +223,10 @@ class RecordingParser:
             self.triples.append(("tip", [cols[c] for c in _TIP]))
         for i in range(1, len(ms) + 1):
             self.triples.append((f"m{i}", [ms[i][a] for a in _AX]))
+        self.base_present = base_present
+        for key, names in _BASE.items():   # after the markers, before Fext
+            if base_present[key]:
+                self.triples.append((key, [cols[c] for c in names]))
         if fext_present:
             self.triples.append(("Fext", [cols[c] for c in _FEXT]))   # last: a force [N]
         self.ncol = len(header)
@@ -273,7 +286,7 @@ class RecordingParser:
                 pos.append(None)
                 continue
             v = [x for x, _ in vals]
-            if name != "Fext":   # a force [N], not a position
+            if name not in ("Fext", "Fb", "Mb"):   # forces and moments, not positions
                 for a, x in zip(_AX, v, strict=True):
                     check_position(self.path, lineno, f"{name}_{a}", x, self.pmax)
             pos.append(v)
