@@ -366,15 +366,10 @@ def to_recording(run: CrlRun, *, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, mocap_de
 def hole_angles(robot) -> tuple[float, ...]:
     """Hole azimuth [deg] of each tendon of a robot description at its anchor (the last disk
     of a disk-guided tendon, the span end of a continuous one), from +y toward +z."""
-    from tendoscope.model.robot import DiskTendon
+    from tendoscope.model.tendon_kinds import kind_of
 
     out = []
     for t in robot.tendons:
-        if isinstance(t, DiskTendon):
-            yv, zv = t.offsets[-1]
-        else:
-            _, b = t.span(robot.rod.L)
-            yv, zv, _, _ = t.offset(np.array([b]), robot.rod)
-            yv, zv = float(np.ravel(yv)[0]), float(np.ravel(zv)[0])
+        _, (yv, zv) = kind_of(t).anchor(t, robot.rod)
         out.append(math.degrees(math.atan2(zv, yv)))
     return tuple(out)

@@ -130,6 +130,10 @@ class TendonKind:
         """Arc lengths [m] that must be nodes of a plant grid for ``tendon``."""
         return []
 
+    def anchor(self, tendon, rod) -> tuple[float, tuple[float, float]]:
+        """``(X [m], (y, z) [m])``: where ``tendon`` is anchored and its local hole offset there."""
+        raise InputError("tendon", type(tendon).__name__, f"a tendon kind with an anchor ('{self.name}' has none)")
+
     # --- robot file
     def read(self, rd, table: dict, path: str, kind: str, name: str):
         """The tendon of a ``[[tendon]]`` table with ``kind = kind`` (``rd``: the robot-file
@@ -271,6 +275,11 @@ class ContinuousKind(TendonKind):
             base = (float(np.atleast_1d(y0)[0]), float(np.atleast_1d(z0)[0]))
         return Guides(keep, offs, base, 0.0, False)
 
+    def anchor(self, t, rod):
+        b = t.span(rod.L)[1]
+        y, z, _, _ = t.offset(np.array([b]), rod)
+        return b, (float(np.ravel(y)[0]), float(np.ravel(z)[0]))
+
     def breaks(self, t, L, field):
         a, b = t.span(L)
         if a > 0.0:
@@ -367,6 +376,9 @@ class DiskKind(TendonKind):
 
     def breaks(self, t, L, field):
         return list(t.X)
+
+    def anchor(self, t, rod):
+        return t.X[-1], t.offsets[-1]
 
     def read(self, rd, t, path, kind, name):
         X = rd.numbers(t, "X", path, "m")
