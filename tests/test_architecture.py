@@ -162,8 +162,8 @@ GRAPH = import_graph(SRC, PACKAGE)
 def test_the_graph_is_read():
     assert len(GRAPH) > 30
     assert "tendoscope.model.gvs" in GRAPH["tendoscope.simulation.statics"]
-    # function-level imports count: GVSModel builds disk routings lazily
-    assert "tendoscope.model.disks" in GRAPH["tendoscope.model.gvs"]
+    # function-level imports count: the disk tendon kind builds disk routings lazily
+    assert "tendoscope.model.disks" in GRAPH["tendoscope.model.tendon_kinds"]
 
 
 def test_no_import_cycles():
@@ -223,6 +223,7 @@ def test_checker_finds_layer_violations(importer, target):
 
 PRIVATE_MODEL_ATTRS = {"_args", "_buf", "_cont", "_disk", "_disk_models", "_R", "_r", "_J", "_Jd",
                        "_accel", "_kin", "_grid", "_ones_e"}
+PRIVATE_MODEL_ATTRS |= {"_kernel_args", "_kernel_work"}   # the kernels' named records (model.discretisation)
 
 
 def private_reaches(root: Path, package: str = PACKAGE) -> list[str]:
