@@ -248,7 +248,7 @@ def test_bad_late_duplicate_and_dropped_samples_are_counted(model, tmp_path):
     live = LiveEstimator(model, warn=warned.append)
     recs = [r for r in (live.handle(s) for s in stream) if r is not None]
     s = live.stats
-    assert s.skipped == {"bad": 4, "duplicate": 2, "out_of_order": 1}
+    assert s.skipped == {"bad": 4, "duplicate": 2, "out_of_order": 1, "clock_jump": 0, "other_sender": 0}
     assert s.samples == 9 and s.mocap == 1 and s.resets == 0 and s.clipped_forces == 1
     kept = [good[0], good[1], good[2], good[4], good[5], good[6], (0.065, -1e-5, 0.0), good[7], good[8]]
     rec_csv = tmp_path / "kept.csv"
@@ -283,7 +283,7 @@ def test_bad_udp_packets_are_counted(model):
         src.close()
     assert live.ended
     assert live.stats.samples == 4
-    assert live.stats.skipped == {"bad": 1, "duplicate": 1, "out_of_order": 1}   # T = -0.3 N: bad
+    assert live.stats.skipped == {"bad": 1, "duplicate": 1, "out_of_order": 1, "clock_jump": 0, "other_sender": 0}   # T = -0.3 N: bad
     assert recs[-1]["t"] == 0.04
 
 
@@ -320,7 +320,9 @@ def test_line_sink_flushes():
 
 def test_registered_estimator_plugs_in_with_loads_and_non_finite_exits_1(monkeypatch, capsys):
     """A third-party estimator registered by name runs in `live --estimator`; its `load`
-    is passed on; a non-finite estimate is written as null and makes the exit code 1."""
+    is passed on; a non-finite estimate is a divergence: the record carries the restarted
+    (straight, at rest, zero load) state with the status "diverged", never the NaN, and
+    the exit code is 1."""
     from dataclasses import dataclass
 
     from tendoscope.estimation import registry
@@ -350,15 +352,18 @@ def test_registered_estimator_plugs_in_with_loads_and_non_finite_exits_1(monkeyp
     assert main(["live", "--robot", "prototype", "--estimator", "fake", "--json"]) == 1
     cap = capsys.readouterr()
     recs = [json.loads(s) for s in cap.out.splitlines()]
-    assert [r["load"][0] for r in recs] == pytest.approx([0.1, 0.2, 0.3, 0.4])
-    assert recs[2]["q"][0] is None and recs[2]["tip"][0] is None and recs[1]["q"][0] == 0.0
+    assert [r["load"][0] for r in recs] == pytest.approx([0.1, 0.2, 0.0, 0.1])   # reset after #3
+    assert [r["status"] for r in recs] == ["ok", "ok", "diverged", "ok"]
+    assert recs[2]["q"][0] == 0.0 and recs[2]["tip"] == pytest.approx([0.25, 0, 0], abs=1e-9)
     summary = json.loads(cap.err.strip().splitlines()[-1])
-    assert summary["non_finite"] == 1 and summary["samples"] == 4
+    assert summary["non_finite"] == 1 and summary["diverged"] == 1 and summary["samples"] == 4
+    assert "observer diverged" in cap.err
 
 
 def test_ctrl_c_prints_the_summary(tmp_path):
     """SIGINT while waiting on a UDP socket (in a process started with SIGINT ignored, as a
-    background job is): the run ends cleanly with the summary line."""
+    background job is): the run ends cleanly with the summary line and exit code 130 (the
+    README's promise for Ctrl-C); the ready line came first."""
     import select
     import signal
 
@@ -387,5 +392,6 @@ def test_ctrl_c_prints_the_summary(tmp_path):
         if proc.poll() is None:
             proc.kill()
     n = (data + rest).count(b"\n")
-    assert proc.returncode == 0, err
+    assert proc.returncode == 130, err
     assert f"live: {n} samples, 0 skipped" in err.strip().splitlines()[-1]
+    assert "live: ready" in err.strip().splitlines()[0]

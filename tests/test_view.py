@@ -167,10 +167,11 @@ def test_view_in_a_real_browser(tmp_path):
         view.close()
 
 
-def test_live_view_follows_the_estimates(monkeypatch):
+def test_live_view_follows_the_estimates():
+    """The redraw runs on its own thread: the estimator's callback only fills a slot, frames
+    the thread had no time for are dropped (counted), the last one is always drawn."""
     pytest.importorskip("viser")
     from tendoscope.live.engine import LiveEstimator
-    from tendoscope.view import scene
     from tendoscope.view.scene import LiveView
 
     m = GVSModel(preset("prototype"), "ky=3,ex=0", Loads(gravity=(0, 0, -9.81)))
@@ -179,11 +180,12 @@ def test_live_view_follows_the_estimates(monkeypatch):
         live = LiveEstimator(m, warn=lambda s: None)
         view.attach(live)
         v0 = np.asarray(view.tube.vertices).copy()
-        monkeypatch.setattr(scene, "LIVE_REDRAW_HZ", 1e9)   # redraw on every estimate for the check
         for k in range(30):
             live.handle(f'{{"t": {k * 0.01}, "y": [{-1e-3 * k}], "u": [{-0.1 * k}]}}')
         live.handle('{"t": 0.3, "tip": [0.2, 0.0, 0.05]}')
         assert live.stats.samples == 30
+        assert view.flush()   # the redraw thread has drawn the latest estimate and tip
+        assert view.frames_drawn >= 1 and view.frames_drawn + view.frames_dropped == 30
         assert "/mocap/tip" in view.node_names()
         np.testing.assert_allclose(view.mocap.position, [0.2, 0.0, 0.05])
         assert np.abs(np.asarray(view.tube.vertices) - v0).max() > 1e-4   # the tube moved

@@ -83,6 +83,8 @@ MAX_ROBOT_FILE_DEPTH = 8
 """Deepest nesting of tables/arrays in a robot file."""
 MAX_LIST_ITEMS = 10_000
 """Longest list in a robot file (radius tables, disks)."""
+MAX_MESSAGE_DEPTH = 4
+"""Deepest nesting of arrays/objects in a live JSON message (a sample message needs 2)."""
 
 RESOURCES: dict[str, tuple[int, str]] = {
     "n_gauss": (MAX_N_GAUSS, "Gauss points on the rod (--n-gauss)"),
@@ -96,6 +98,7 @@ RESOURCES: dict[str, tuple[int, str]] = {
     "robot file size": (MAX_ROBOT_FILE_BYTES, "bytes of a robot file"),
     "robot file depth": (MAX_ROBOT_FILE_DEPTH, "nesting levels of a robot file"),
     "list length": (MAX_LIST_ITEMS, "items of a robot-file list"),
+    "message depth": (MAX_MESSAGE_DEPTH, "nesting levels of a live JSON message (longer messages: line length)"),
 }
 """Resource limits, by name: ``(largest value, meaning)``."""
 

@@ -27,13 +27,26 @@ output (DST):
   FILE.csv             CSV (columns of `estimate --out` + latency_us), each row flushed as
                        it is written (not atomic: after a crash it holds the rows so far);
                        an existing file is refused without --overwrite
-bad and late samples (counted, skipped, never fatal): rows the recording format rejects
-(bad cells, pushing forces, mm-sized values), duplicate times, out-of-order (late)
-samples; a gap over --max-gap restarts the observer from its current estimate (status
-"reset", warning). A summary line goes to stderr at the end (EOF, end message,
---idle-timeout, --max-samples or Ctrl-C): samples, skipped, p50/p99/max latency from
-arrival of a sample to its estimate being ready [us]; --json prints it as JSON.
-Exit code 0, or 1 when any estimate was non-finite or diverged, 2 for bad options.
+  Optional JSON fields: "seq" (integer: gaps are counted as lost), "sent" (sender's Unix
+  time [s]: latency is measured from it), "sender" (id: only the first sender is used).
+bad and late samples (counted, skipped, never fatal; no message can end the run):
+unreadable messages (over 65536 characters, JSON nested over 4 levels, numbers over 64
+characters, a bad header line), rows the recording format rejects (bad cells, pushing
+forces, forces beyond the limits, mm-sized values), duplicate times, out-of-order (late)
+samples, messages from a second sender (the first UDP address / "sender" id is kept). A
+gap over --max-gap restarts the observer from its current estimate (status "reset",
+warning). A clock jump (a sample more than --max-gap back, or more than 100 x --max-gap
+ahead) is skipped until 3 agreeing samples resynchronise the stream on the new clock
+(warning, counted). An update that fails or gives an implausible state (strain > 100 %)
+restarts the observer straight at rest (status "diverged", warning).
+A ready line goes to stderr once listening. A summary line goes to stderr at the end (EOF,
+end message, --idle-timeout after the last sample, --max-samples or Ctrl-C): samples,
+skipped by reason, losses (seq gaps; datagrams the OS dropped), p50/p99/max latency from
+the sender's "sent" stamp (else from arrival) to the estimate being ready [us]; --json
+prints it as JSON.
+Security: no transport authenticates; keep HOST on 127.0.0.1 or a trusted network.
+Exit code 0, 1 when any estimate was non-finite or diverged, 2 for bad options, 130 on
+Ctrl-C or SIGTERM (after the summary line).
 """
 
 
@@ -61,7 +74,8 @@ def register_live(subparsers) -> argparse.ArgumentParser:
                    help=f"longest time between actuator samples before the observer restarts [s] "
                         f"(default {DEFAULT_MAX_GAP:g})")
     p.add_argument("--idle-timeout", metavar="S",
-                   help="stop after S seconds without a message [s] (default: wait for ever)")
+                   help="stop after S seconds without an accepted sample [s], counted from the last one "
+                        "(or from ready) (default: wait for ever)")
     p.add_argument("--max-samples", metavar="N", help="stop after N estimates")
     p.add_argument("--view", nargs="?", const="8080", default=None, metavar="PORT",
                    help="serve a live 3D view in the browser at http://127.0.0.1:PORT (default 8080, 0: any "
@@ -122,7 +136,7 @@ def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop=None
                 from tendoscope.experiment.recording import parse_vector
 
                 gravity = parse_vector("gravity", meta["gravity"], 3, "m/s^2", "stdin")
-            layout = Layout.from_header(header, robot.n_tendons, "stdin header")
+            layout = Layout.from_header(header, robot.n_tendons, "stdin header", meta)
         model = estimation_model(args, robot, basis, gravity)
         live = LiveEstimator(model, opts, max_gap=max_gap, layout=layout)
         viewer = None
@@ -133,9 +147,13 @@ def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop=None
             viewer.attach(live)
             print(f"tendoscope: live view at {viewer.url}", file=sys.stderr)
         sink = open_sink(dst, overwrite=args.overwrite)
+
+        def ready():
+            print(f"tendoscope: live: ready, reading {src.text}", file=sys.stderr, flush=True)
+
         try:
             stats = run_stream(live, source, sink, csv=dst.kind == "file", idle_timeout=idle,
-                               max_samples=nmax, stop=stop)
+                               max_samples=nmax, stop=stop, on_ready=ready)
         finally:
             sink.close()
             if viewer is not None:
@@ -143,6 +161,10 @@ def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop=None
     finally:
         source.close()
     print(json.dumps(stats.summary()) if args.json else stats.summary_line(), file=sys.stderr)
+    if stats.interrupted:
+        from tendoscope.cli import EXIT_INTERRUPTED
+
+        return EXIT_INTERRUPTED   # 130 on Ctrl-C or SIGTERM, as every command (the README's promise)
     return 1 if stats.non_finite else 0   # non-finite or diverged estimates never exit 0
 
 
@@ -164,6 +186,7 @@ def _stop_on_signals():
 
     def handler(signum, frame):
         stop.requested = True
+        stop.signal = int(signum)
         if stop.waiting:
             raise KeyboardInterrupt
 
@@ -222,5 +245,7 @@ def run_replay(args) -> int:
             bar.close()
     if addr.kind != "stdio":
         print(f"replay: {r['messages']} messages in {r['duration_s']:.3f} s "
-              f"(at most {r['late_max_s'] * 1e3:.2f} ms behind schedule)", file=sys.stderr)
+              f"(at most {r['late_max_s'] * 1e3:.2f} ms behind schedule"
+              + (f", {r['dropped']} dropped: subscriber too slow" if r["dropped"] else "") + ")",
+              file=sys.stderr)
     return 0

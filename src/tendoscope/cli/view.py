@@ -11,7 +11,8 @@ paths and the motion-capture tip and markers, with a time slider and a play chec
 estimates file (`tendoscope estimate --out FILE.csv` or `tendoscope live --output
 FILE.csv`: the basis is read from its '# basis:' comment unless --basis is given), or a
 recording (estimated on the fly with the observer of `tendoscope estimate`, whose options
-apply), or 'example'. The server runs until Ctrl-C (or --duration seconds).
+apply), or 'example'. The server runs until Ctrl-C (exit 130) or --duration seconds (exit 0).
+The viewer has no authentication: it serves loopback unless --host says otherwise.
 Scene frame: the spatial frame, metres, base at the origin, rest axis +x, +z up.
 """
 
@@ -33,7 +34,9 @@ def register(subparsers) -> argparse.ArgumentParser:
                         "('example': the shipped one, and its identified robot by default)")
     p.add_argument("--port", default="8080", metavar="PORT", help="HTTP port (default 8080; 0: any free)")
     p.add_argument("--host", default="127.0.0.1", metavar="HOST",
-                   help="address to serve on (default loopback; 0.0.0.0 for the network)")
+                   help="address to serve on (default loopback). The viewer has no authentication: "
+                        "anyone who can reach HOST:PORT sees the run; prefer loopback and an ssh tunnel "
+                        "(ssh -L PORT:127.0.0.1:PORT) over 0.0.0.0")
     p.add_argument("--duration", metavar="S", help="stop serving after S seconds (default: Ctrl-C)")
     add_observer_arguments(p)
     return p
@@ -95,12 +98,10 @@ def run(args) -> int:
     mt, mk = (rec.mocap_t, rec.markers) if rec is not None else (None, None)
     view = RunView(model, t, q, status, tt, tip, port=port, host=args.host, marker_t=mt, markers=mk)
     print(f"tendoscope: view of {path} at {view.url} (Ctrl-C to stop)", file=sys.stderr)
-    try:
+    try:   # Ctrl-C / SIGTERM propagate: the command line exits 130 (tendoscope.cli)
         end = None if duration is None else time.monotonic() + duration
         while end is None or time.monotonic() < end:
             time.sleep(0.1)
-    except KeyboardInterrupt:
-        pass
     finally:
         view.close()
     return 0

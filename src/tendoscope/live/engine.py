@@ -16,17 +16,39 @@ Output record per estimate (one JSON line on stdout / one ZeroMQ message)::
 plus ``"load"`` when the estimator estimates loads (its estimate has a ``load``
 attribute). ``status`` ``"reset"`` marks the first estimate after a gap (below).
 
-Rules for bad and late samples (counted in :class:`LiveStats`, never fatal):
+Rules for bad and late samples (counted in :class:`~tendoscope.live.stats.LiveStats`,
+never fatal: no message can end the run):
 
-- a row the recording format would reject or skip (see :mod:`tendoscope.live.rows`) is
-  skipped as ``bad``; a force within the load-cell tolerance above zero is read as zero,
-  as in a file;
-- a time equal to the last accepted sample's is a ``duplicate``, an earlier one
-  ``out_of_order`` (a late packet): skipped;
+- a message that cannot be read (too long, too deeply nested, a too long number, malformed
+  JSON, a bad CSV header line: see :mod:`tendoscope.live.rows`) or a row the recording
+  format would reject or skip (bad cells, mm-sized values, forces beyond the range of
+  :mod:`tendoscope.limits`, pushing forces) is skipped as ``bad``; a force within the
+  load-cell tolerance above zero is read as zero, as in a file. Any exception while reading
+  one message is caught and counted as ``bad``;
+- a time equal to the last accepted sample's is a ``duplicate``, an earlier one by at most
+  ``max_gap`` ``out_of_order`` (a late packet): skipped;
 - a gap longer than ``max_gap`` (default :data:`DEFAULT_MAX_GAP`) since the last accepted
   sample: the observer is restarted *from its current estimate* at the new sample (the
   readings over the gap are unknown, so no first-order hold is drawn across it), a warning
   is printed and the gap counted in ``resets``;
+- **clock jumps**: a sample more than ``max_gap`` *before* the last accepted one, or more
+  than :data:`CLOCK_JUMP_FACTOR` x ``max_gap`` after it, is not trusted alone (skipped as
+  ``clock_jump``): one wild time stamp (``t = 1e300``) changes nothing. When
+  :data:`RESYNC_SAMPLES` such samples in a row agree with each other (increasing, spaced by
+  at most ``max_gap``) -- a sender that restarted its clock, or a real pause longer than the
+  jump threshold -- the stream is **resynchronised** on them: a warning, ``resyncs``
+  counted, the observer restarted from its current estimate at the new clock (status
+  ``reset``);
+- **several senders**: the first sender of an accepted sample is kept (its UDP source
+  address, and its ``"sender"`` id when the messages carry one); messages from any other
+  are skipped as ``other_sender``, with one warning;
+- **divergence**: an update that raises (e.g. ``LinAlgError``), or gives a non-finite or
+  implausible state (a strain beyond :data:`DIVERGENCE_STRAIN` anywhere on the rod: a
+  surface bending strain ``r |kappa|`` or a stretch/shear over 100 % is not a rod), is
+  reported with the status ``diverged`` and the observer restarted straight and at rest
+  at that sample, with a warning; the record then carries that safe state, never the
+  divergent numbers. Counted in ``diverged`` (the run exits 1);
+- ``"seq"`` numbers (optional) that skip values count the missing messages as ``lost``;
 - a mocap-only row (actuator cells empty, tip filled) is ground truth: counted in
   ``mocap``, passed to the viewer, not estimated.
 """
@@ -38,15 +60,17 @@ import math
 import sys
 import time
 import warnings
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from tendoscope.errors import InputError
-from tendoscope.live import DEFAULT_MAX_GAP
+from tendoscope.live import CLOCK_JUMP_FACTOR, DEFAULT_MAX_GAP, DIVERGENCE_STRAIN, RESYNC_SAMPLES
 from tendoscope.live.rows import (
     SKIP_BAD,
-    SKIP_REASONS,
+    SKIP_CLOCK,
+    SKIP_DUPLICATE,
+    SKIP_OUT_OF_ORDER,
+    SKIP_SENDER,
     Layout,
     Limits,
     check_row,
@@ -54,52 +78,21 @@ from tendoscope.live.rows import (
     json_cells,
     parse_message,
 )
+from tendoscope.live.stats import LiveStats
 
 STATUS_RESET = "reset"
+STATUS_DIVERGED = "diverged"
+WARN_EACH = 3
+"""Warnings per kind printed in full; later ones of that kind are counted only."""
 
 
-@dataclass
-class LiveStats:
-    """Counts and latencies of a live run (latencies in microseconds)."""
-
-    samples: int = 0
-    mocap: int = 0
-    skipped: dict = field(default_factory=lambda: {r: 0 for r in SKIP_REASONS})
-    resets: int = 0
-    clipped_forces: int = 0
-    non_finite: int = 0
-    latency_us: list = field(default_factory=list)
-    messages: list = field(default_factory=list)
-    started: float = field(default_factory=time.perf_counter)
-
-    @property
-    def skipped_total(self) -> int:
-        return sum(self.skipped.values())
-
-    def percentile(self, p: float) -> float | None:
-        return float(np.percentile(self.latency_us, p)) if self.latency_us else None
-
-    def summary(self) -> dict:
-        lat = self.latency_us
-        return {"samples": self.samples, "skipped": self.skipped_total, **{f"skipped_{k}": v for k, v in
-                self.skipped.items()}, "resets": self.resets, "mocap": self.mocap,
-                "clipped_forces": self.clipped_forces, "non_finite": self.non_finite,
-                "latency_p50_us": self.percentile(50), "latency_p99_us": self.percentile(99),
-                "latency_max_us": float(max(lat)) if lat else None,
-                "wall_time_s": time.perf_counter() - self.started}
-
-    def summary_line(self) -> str:
-        s = self.summary()
-
-        def us(v):
-            return "n/a" if v is None else f"{v:.0f} us"
-
-        sk = ", ".join(f"{v} {k.replace('_', '-')}" for k, v in self.skipped.items() if v)
-        return (f"live: {s['samples']} samples, {s['skipped']} skipped{f' ({sk})' if sk else ''}, "
-                f"{s['resets']} gap resets, {s['mocap']} mocap"
-                + (f", {s['non_finite']} NON-FINITE or diverged estimates" if s["non_finite"] else "")
-                + f"; latency p50 {us(s['latency_p50_us'])}, "
-                f"p99 {us(s['latency_p99_us'])}, max {us(s['latency_max_us'])}")
+def _int_field(obj, key):
+    v = obj.get(key)
+    if v is None:
+        return None
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v != int(v) or v < 0:
+        raise ValueError(f'"{key}" must be an integer >= 0')
+    return int(v)
 
 
 class LiveEstimator:
@@ -109,7 +102,7 @@ class LiveEstimator:
     :func:`~tendoscope.experiment.evaluation.make_observer` (``Q``, ``R``, ``alpha``,
     ``x0``, ``substeps``, ``estimator``). ``layout``: the CSV column layout if known in
     advance (stdin reads it from the header line; sockets use :meth:`Layout.default`
-    until a header message arrives). ``on_estimate(record, estimate)`` and
+    until a header message arrives). ``on_estimate(record, estimate, sample)`` and
     ``on_mocap(t, tip)`` are called for each output (the viewer uses them).
     """
 
@@ -129,9 +122,25 @@ class LiveEstimator:
         self.ended = False
         self.on_estimate = None
         self.on_mocap = None
-        self._warn = warn or (lambda m: print(f"tendoscope: warning: {m}", file=sys.stderr))
+        self._warn_fn = warn or (lambda m: print(f"tendoscope: warning: {m}", file=sys.stderr))
+        self._warned: dict[str, int] = {}
         self._n_msg = 0
         self._last_x = None
+        self._candidates: list[float] = []
+        self.sender = None          # (address, id) of the kept sender
+        self._seq_last = None
+        r = np.sqrt(np.asarray(model.area, dtype=float) / np.pi)
+        # strain scale per node and component: r for the bending/twist rows, 1 for stretch/shear
+        self._strain_scale = np.concatenate([np.repeat(r[:, None], 3, axis=1),
+                                             np.ones((len(r), 3))], axis=1)
+
+    def _warn(self, message: str, kind: str = "") -> None:
+        k = self._warned.get(kind, 0) + 1
+        self._warned[kind] = k
+        if not kind or k <= WARN_EACH:
+            self._warn_fn(message)
+        elif k == WARN_EACH + 1:
+            self._warn_fn(f"further {kind.replace('_', '-')} warnings are counted only (see the summary)")
 
     # ------------------------------------------------------------------ observer
 
@@ -148,85 +157,211 @@ class LiveEstimator:
         if self.observer is None and self.options.get("x0") in (None, "straight"):
             self._start(np.zeros(self.model.n_a) if u0 is None else u0)
 
+    def plausible(self, q) -> bool:
+        """``q`` finite and every strain within :data:`DIVERGENCE_STRAIN` (surface bending and
+        twist ``r |kappa|``, stretch and shear) at every node of the rod."""
+        q = np.asarray(q, dtype=float)
+        if not np.all(np.isfinite(q)):
+            return False
+        xi = np.abs(self.model.Phi @ q) * self._strain_scale
+        return bool(np.all(xi <= DIVERGENCE_STRAIN))
+
     # ------------------------------------------------------------------ messages
 
     def header(self, cells, where="stream header") -> None:
         """Use the columns of a recording header from now on."""
         self.layout = Layout.from_header(cells, self.model.n_a, where)
 
-    def handle(self, text: str, arrival: float | None = None):
+    def handle(self, text: str, arrival: float | None = None, address=None):
         """Take one message; returns the output record (a dict) for an estimate, else
-        ``None``. ``arrival``: its ``time.perf_counter()`` on reception."""
+        ``None``. ``arrival``: its ``time.perf_counter()`` on reception; ``address``: the
+        transport's sender address (UDP), if any. Never raises for a bad message: it is
+        counted and skipped (an error of the observer itself is a divergence, see the
+        module docstring)."""
         arrival = time.perf_counter() if arrival is None else arrival
         self._n_msg += 1
         where = f"message {self._n_msg}"
+        try:
+            parsed = self._parse(text, where, address)
+        except Exception as e:   # noqa: BLE001 -- an untrusted message can never end the run
+            return self._skip(SKIP_BAD, f"{where}: unreadable ({type(e).__name__}: {str(e)[:80]})")
+        if parsed is None or isinstance(parsed, tuple) and parsed[0] == "skip":
+            return None if parsed is None else self._skip(*parsed[1:])
+        layout, cells, sender, seq, sent = parsed
+        return self.sample(layout, cells, where, arrival, sender=sender, seq=seq, sent=sent)
+
+    def _parse(self, text, where, address):
         kind, payload = parse_message(text)
         if kind in ("empty", "comment"):
             return None
+        sender_id = seq = sent = None
         if kind == "json":
             if isinstance(payload, dict) and payload.get("end") is True:
-                self.ended = True
+                if self.sender is None or self.sender[0] == address:
+                    self.ended = True
                 return None
             cells = json_cells(payload, self.default_layout)
             layout = self.default_layout
             if cells is None:
-                return self._skip(SKIP_BAD, f"{where}: not a sample message {{\"t\", \"y\", \"u\"}}")
+                return "skip", SKIP_BAD, f"{where}: not a sample message {{\"t\", \"y\", \"u\"}}"
+            sid = payload.get("sender")
+            if sid is not None and not isinstance(sid, str):
+                return "skip", SKIP_BAD, f'{where}: "sender" must be a string'
+            sender_id = sid
+            try:
+                seq = _int_field(payload, "seq")
+                st = payload.get("sent")
+                if st is not None and not (isinstance(st, float) and math.isfinite(st) and st > 0):
+                    raise ValueError('"sent" must be a Unix time > 0 [s]')
+                sent = st
+            except ValueError as e:
+                return "skip", SKIP_BAD, f"{where}: {e}"
         elif kind == "csv":
             if payload and payload[0] == "t":
-                self.header(payload, f"{where} (header)")
+                if self._other(address, None):
+                    return "skip", SKIP_SENDER, f"{where}: a header from another sender ({address})"
+                try:
+                    self.header(payload, f"{where} (header)")
+                except InputError as e:
+                    return "skip", SKIP_BAD, f"{e} (header message ignored)"
                 return None
             cells, layout = payload, self.layout or self.default_layout
         else:
-            return self._skip(SKIP_BAD, f"{where}: malformed JSON")
-        return self.sample(layout, cells, where, arrival)
+            return "skip", SKIP_BAD, f"{where}: {payload}"
+        return layout, cells, (address, sender_id), seq, sent
 
-    def sample(self, layout, cells, where, arrival):
-        s, skip = check_row(layout, cells, where, self.t_last, self.limits)
+    def _other(self, address, sender_id) -> bool:
+        return self.sender is not None and (self.sender[0] != address
+                                            or (sender_id is not None and self.sender[1] != sender_id))
+
+    def sample(self, layout, cells, where, arrival, sender=(None, None), seq=None, sent=None):
+        """Check and estimate one row of cells (see :meth:`handle`)."""
+        if self._other(*sender):
+            self._warn(f"{where}: a message from a second sender ({sender[0] or ''}"
+                       f"{' id ' + repr(sender[1]) if sender[1] is not None else ''}); only the first "
+                       f"({self.sender[0] or ''}{' id ' + repr(self.sender[1]) if self.sender[1] is not None else ''})"
+                       " is used", SKIP_SENDER)
+            self.stats.skipped[SKIP_SENDER] += 1
+            return None
+        s, skip = check_row(layout, cells, where, -math.inf, self.limits)
         if skip is not None:
             return self._skip(*skip)
+        status = self._clock(s.t, where)
+        if status == "skip":
+            return None
+        if self.sender is None:
+            self.sender = sender
+        if seq is not None:
+            if self._seq_last is not None and self._seq_last < seq <= self._seq_last + 1_000_000:
+                self.stats.lost += seq - self._seq_last - 1
+            self._seq_last = seq
         if s.y is None:
             self.stats.mocap += 1
             if self.on_mocap:
                 self.on_mocap(s.t, s.tip)
             return None
         self.stats.clipped_forces += s.clipped
-        status = None
         if self.observer is None:
             self._start(s.u)
-        elif s.t - self.t_last > self.max_gap and math.isfinite(self.t_last):
-            gap = s.t - self.t_last
+            status = None
+        elif status == STATUS_RESET:
             self.observer.reset(self._last_x)
-            self.stats.resets += 1
-            status = STATUS_RESET
-            self._warn(f"{where}: gap of {gap:.4g} s > {self.max_gap:g} s after t = {self.t_last:.6g} s: "
-                       "observer restarted from its current estimate")
         self.t_last = s.t
-        with warnings.catch_warnings(record=True) as wl:
-            warnings.simplefilter("always", RuntimeWarning)
-            est = self.observer.update(s.t, s.y, s.u)
-        self._last_x = est.x
-        for w in wl:
-            self._warn(str(w.message))
+        est, status = self._update(s, where, status)
         tip = est.tip_position()
-        lat = (time.perf_counter() - arrival) * 1e6
+        now = time.perf_counter()
+        proc = (now - arrival) * 1e6
+        lat = proc if sent is None else (time.time() - sent) * 1e6
         rec = {"t": est.t, "q": est.q.tolist(), "qdot": est.qdot.tolist(), "tip": tip.tolist(),
                "status": status or est.status, "latency_us": round(lat, 1)}
         load = getattr(est, "load", None)
         if load is not None:   # a LoadEstimate (tendoscope.estimation.load) or a plain sequence
             rec["load"] = np.asarray(getattr(load, "values", load), dtype=float).tolist()
         self.stats.samples += 1
-        self.stats.latency_us.append(lat)
-        if est.status == "diverged" or not (finite(rec["q"]) and finite(rec["qdot"]) and finite(rec["tip"])):
+        self.stats.latency.add(lat)
+        self.stats.processing.add(proc)
+        self.stats.sender_stamped += sent is not None
+        if rec["status"] == STATUS_DIVERGED or not (finite(rec["q"]) and finite(rec["qdot"])
+                                                     and finite(rec["tip"])):
             self.stats.non_finite += 1
         if self.on_estimate:
             self.on_estimate(rec, est, s)
         return rec
 
+    def _clock(self, t, where):
+        """The time rules of the module docstring: ``"skip"``, ``STATUS_RESET`` or ``None``."""
+        t_last, gap = self.t_last, self.max_gap
+        if not math.isfinite(t_last):
+            return None
+        if t == t_last:
+            self._skip(SKIP_DUPLICATE, f"{where}: t = {t:.9g} s repeats the last sample")
+            return "skip"
+        if t_last - gap <= t < t_last:
+            self._skip(SKIP_OUT_OF_ORDER, f"{where}: t = {t:.9g} s is before the last sample ({t_last:.9g} s)")
+            return "skip"
+        if t < t_last - gap or t > t_last + CLOCK_JUMP_FACTOR * gap:
+            c = self._candidates
+            if c and c[-1] < t <= c[-1] + gap:
+                c.append(t)
+            else:
+                c[:] = [t]
+            if len(c) < RESYNC_SAMPLES:
+                self._skip(SKIP_CLOCK, f"{where}: t = {t:.9g} s jumps {t - t_last:+.4g} s from the last "
+                                       f"sample ({t_last:.9g} s); waiting for {RESYNC_SAMPLES} agreeing samples")
+                return "skip"
+            self.stats.resyncs += 1
+            self._warn(f"{where}: the sender's clock jumped from t = {t_last:.9g} s to {c[0]:.9g} s "
+                       f"({len(c)} samples agree): resynchronised, observer restarted from its current "
+                       "estimate", "resync")
+            c.clear()
+            return STATUS_RESET
+        self._candidates.clear()
+        if t - t_last > gap:
+            self.stats.resets += 1
+            self._warn(f"{where}: gap of {t - t_last:.4g} s > {gap:g} s after t = {t_last:.6g} s: "
+                       "observer restarted from its current estimate", "gap")
+            return STATUS_RESET
+        return None
+
+    def _update(self, s, where, status):
+        """One observer update, with the divergence rule of the module docstring."""
+        problem, est = None, None
+        try:
+            with warnings.catch_warnings(record=True) as wl:
+                warnings.simplefilter("always", RuntimeWarning)
+                est = self.observer.update(s.t, s.y, s.u)
+            for w in wl:
+                self._warn(str(w.message), "runtime")
+            if est.status == STATUS_DIVERGED:
+                problem = est.message or "the estimator reported divergence"
+            elif not (self.plausible(est.q) and np.all(np.isfinite(est.qdot))):
+                problem = f"implausible state (max |q| = {np.max(np.abs(est.q)):.3g})"
+        except Exception as e:   # noqa: BLE001 -- a numerical failure of the update is a divergence
+            problem = f"{type(e).__name__}: {str(e)[:120]}"
+        if problem is None:
+            self._last_x = est.x
+            return est, status
+        self.stats.diverged += 1
+        self._warn(f"{where} (t = {s.t:.6g} s): observer diverged ({problem}): restarted straight and "
+                   "at rest", "diverged")
+        self.observer.reset(None, s.t)
+        self._last_x = None
+        from tendoscope.estimation.base import STATUS_DIVERGED as DIVERGED
+        from tendoscope.estimation.base import Estimate
+
+        n = self.model.n
+        safe = Estimate(s.t, np.zeros(n), np.zeros(n), DIVERGED, problem, self.model)
+        load = getattr(est, "load", None)
+        if load is not None:   # the restarted observer's loads: zero, of the same shape
+            try:
+                safe.load = np.zeros(np.asarray(getattr(load, "values", load), dtype=float).shape)
+            except (TypeError, ValueError):
+                safe.load = None
+        return safe, STATUS_DIVERGED
+
     def _skip(self, reason, message):
         self.stats.skipped[reason] += 1
-        self.stats.messages.append(message)
-        if self.stats.skipped[reason] <= 3:
-            self._warn(f"skipped ({reason.replace('_', '-')}): {message}")
+        self._warn(f"skipped ({reason.replace('_', '-')}): {message}", reason)
         return None
 
 
@@ -297,24 +432,34 @@ def read_preamble(source):
 class StopRequest:
     """A stop asked for by a signal handler: ``requested`` is polled by :func:`run_stream`
     between samples; ``waiting`` is true while the loop blocks on input, the only time a
-    handler may raise ``KeyboardInterrupt`` (never inside compiled code)."""
+    handler may raise ``KeyboardInterrupt`` (never inside compiled code); ``signal`` the
+    number of the signal that asked (``None``: none)."""
 
     def __init__(self):
         self.requested = False
         self.waiting = False
+        self.signal = None
 
 
 def run_stream(live: LiveEstimator, source, sink, csv: bool = False, idle_timeout: float | None = None,
-               max_samples: int | None = None, stop: StopRequest | None = None) -> LiveStats:
+               max_samples: int | None = None, stop: StopRequest | None = None, on_ready=None) -> LiveStats:
     """Feed ``source`` into ``live`` and write each estimate to ``sink`` (JSON lines, or
     CSV rows with ``csv``) until EOF, the end message, ``idle_timeout`` seconds [s] without
-    a message, ``max_samples`` estimates, Ctrl-C, or ``stop.requested``."""
+    an accepted sample (counted from the last one, or from ready), ``max_samples``
+    estimates, Ctrl-C, or ``stop.requested``. ``on_ready()`` is called once the observer is
+    compiled and the source is listening. ``stats.interrupted`` is set on Ctrl-C."""
+    from tendoscope.limits import MAX_LINE_CHARS
+
     stop = StopRequest() if stop is None else stop
     if csv:
         for h in csv_header(live.model):
             sink.send(h)
     live.warmup()
+    if on_ready is not None:
+        on_ready()
+    stats = live.stats
     last = time.perf_counter()
+    seen = stats.samples + stats.mocap
     try:
         while not live.ended and not stop.requested:
             try:
@@ -324,18 +469,27 @@ def run_stream(live: LiveEstimator, source, sink, csv: bool = False, idle_timeou
                 break
             finally:
                 stop.waiting = False
+            if seen != stats.samples + stats.mocap:
+                seen, last = stats.samples + stats.mocap, arrival
+            elif idle_timeout is not None and arrival - last > idle_timeout:
+                break
             if text is None:
-                if idle_timeout is not None and arrival - last > idle_timeout:
-                    break
                 continue
-            last = arrival
-            for line in text.splitlines() or [""]:
-                rec = live.handle(line, arrival)
+            address = getattr(source, "last_address", None)
+            lines = [text] if len(text) > MAX_LINE_CHARS else (text.splitlines() or [""])
+            for line in lines:
+                rec = live.handle(line, arrival, address)
                 if rec is not None:
                     sink.send(csv_line(rec) if csv else json_line(rec))
-                    if max_samples is not None and live.stats.samples >= max_samples:
+                    if max_samples is not None and stats.samples >= max_samples:
                         live.ended = True
                         break
+            if seen != stats.samples + stats.mocap:
+                seen, last = stats.samples + stats.mocap, time.perf_counter()
     except KeyboardInterrupt:
-        pass
-    return live.stats
+        stop.requested = True
+    finally:
+        stats.os_dropped = getattr(source, "dropped", None)
+    if stop.requested:
+        stats.interrupted = stop.signal or 2
+    return stats

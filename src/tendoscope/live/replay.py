@@ -10,7 +10,13 @@ rows too, so that the receiver's rules can be exercised):
   "u": [N, ...]}`` (``"T"`` for a file with tension columns), plus ``"tip": [x, y, z]`` m
   when the row has a tip triple; empty cells are ``null``, unreadable cells their text,
   numbers exactly as written (a decimal string read as a float, which JSON carries
-  without loss). Then the end message ``{"end": true}``.
+  without loss), plus ``"seq"`` (0, 1, ... : the receiver counts gaps as lost messages)
+  and ``"sent"`` (Unix time [s] of sending: the receiver measures latency from it). Then
+  the end message ``{"end": true}``.
+
+On ZeroMQ the XPUB socket queues at most :data:`~tendoscope.live.transport.ZMQ_HWM`
+messages for a subscriber that does not keep up and drops the rest (counted in
+``dropped``), so a stalled subscriber cannot grow the sender.
 
 Times are taken relative to the first row; a row whose time cell is unreadable is sent
 without waiting.
@@ -77,8 +83,8 @@ def replay(path, addr: Address, speed: float = 1.0, stdout=None, wait_s: float =
            progress=None) -> dict:
     """Send the recording ``path`` to ``addr`` at ``speed`` x real time (0: at once).
     For ZeroMQ, waits up to ``wait_s`` [s] for the first subscriber. Returns
-    ``{"messages", "duration_s", "late_max_s"}`` (``late``: how far behind schedule a
-    send was)."""
+    ``{"messages", "duration_s", "late_max_s", "dropped"}`` (``late``: how far behind
+    schedule a send was; ``dropped``: ZeroMQ messages dropped at the high-water mark)."""
     if not (speed >= 0 and speed != float("inf")):
         raise InputError("speed", speed, "a speed factor >= 0 (1 = real time, 0 = as fast as possible)")
     comments, header, rows = row_messages(path)
@@ -110,12 +116,19 @@ def replay(path, addr: Address, speed: float = 1.0, stdout=None, wait_s: float =
                     time.sleep(wait)
                 else:
                     late = max(late, -wait)
-            sink.send(msg if as_json else line)
+            if as_json:
+                sink.send(f'{msg[:-1]}, "seq": {i}, "sent": {time.time():.6f}}}')
+            else:
+                sink.send(line)
             if progress is not None and (i % every == 0 or i == len(rows) - 1):
                 progress((i + 1) / len(rows))
         if as_json:
-            sink.send(END_MESSAGE)
+            if isinstance(sink, ZmqSink):
+                sink.send(END_MESSAGE, wait_s=2.0)
+            else:
+                sink.send(END_MESSAGE)
         elapsed = time.perf_counter() - start
     finally:
         sink.close()
-    return {"messages": len(rows), "duration_s": elapsed, "late_max_s": late}
+    return {"messages": len(rows), "duration_s": elapsed, "late_max_s": late,
+            "dropped": getattr(sink, "dropped", 0)}

@@ -1,47 +1,96 @@
-"""One sample row of a live stream: the column layout and the row check.
+"""One message of a live stream: the parser, the column layout and the row check.
 
-The stream carries the recording format of :mod:`tendoscope.experiment.recording` (its
-columns, units and per-cell checks: :func:`~tendoscope.experiment.recording.number_cell`,
-:func:`~tendoscope.experiment.recording.check_position`, the unit-check limits and the
-load-cell force tolerance), one row at a time. :func:`check_row` is the whole per-row
-logic, in one function, so that it can be replaced by the recording loader's row validator
-when that is shared.
+Every message is untrusted (anyone who can reach the port can send one), so
+:func:`parse_message` bounds what it reads before it parses: at most
+:data:`~tendoscope.limits.MAX_LINE_CHARS` characters (the recording format's line length),
+JSON nesting at most :data:`~tendoscope.limits.MAX_MESSAGE_DEPTH` levels (checked before
+``json.loads``, so a deeply nested datagram cannot raise ``RecursionError``), numbers at most
+:data:`~tendoscope.limits.MAX_CELL_CHARS` characters (a 400-digit number is a bad message,
+not an ``OverflowError``). It never raises: anything it cannot read is the kind ``"bad"``.
+
+The rows carry the recording format of :mod:`tendoscope.experiment.recording` (its
+columns, units and per-cell checks), one row at a time: :func:`check_row` runs the
+recording loader's own row validator (:class:`~tendoscope.experiment.recording.RecordingParser`,
+the one source of truth for the unit checks, the force range of :mod:`tendoscope.limits`
+and the load-cell force tolerance).
 
 What differs from loading a file (a live stream cannot be rejected as a whole): every
 problem that would make the file loader fail or skip a row makes the live row *skipped and
 counted* instead, under one of the reasons in :data:`SKIP_REASONS`.
+
+Optional fields of a JSON sample message (ignored when absent, a bad value makes the
+message ``bad``): ``"seq"`` an integer sequence number (gaps are counted as lost
+messages), ``"sent"`` the sender's Unix time [s] when it sent the message (the latency is
+then measured from it, so time queued in buffers counts), ``"sender"`` a sender id
+(string; see the several-senders rule of :mod:`tendoscope.live.engine`).
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
+import re
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from tendoscope.errors import InputError
 from tendoscope.experiment.recording import (
+    _COL_M,
     _COL_T,
     _COL_U,
     _COL_Y,
     _TIP,
     DEFAULT_FORCE_TOLERANCE,
-    check_position,
+    RecordingParser,
     header_columns,
     length_change_limit,
     number_cell,
     position_limit,
 )
+from tendoscope.limits import MAX_CELL_CHARS, MAX_LINE_CHARS, MAX_MESSAGE_DEPTH
 
 SKIP_BAD = "bad"
-"""A bad cell: time not a finite number, an actuator cell empty / not a number / not
-finite / looking like millimetres, a pushing force, a malformed message."""
+"""A bad message: unreadable (too long, too deep, a too long number, malformed JSON, a bad
+header line), or a bad cell (time not a finite number, an actuator cell empty / not a
+number / not finite / looking like millimetres or beyond the force range, a pushing force)."""
 SKIP_DUPLICATE = "duplicate"
 """Time equal to the last accepted sample's (a repeated packet)."""
 SKIP_OUT_OF_ORDER = "out_of_order"
-"""Time earlier than the last accepted sample's (a late packet)."""
-SKIP_REASONS = (SKIP_BAD, SKIP_DUPLICATE, SKIP_OUT_OF_ORDER)
+"""Time earlier than the last accepted sample's by at most the clock-jump threshold (a late
+packet); see :mod:`tendoscope.live.engine` for larger backward jumps."""
+SKIP_CLOCK = "clock_jump"
+"""A sample far before the last accepted one (a sender clock restart, or the last sample was
+a wild time stamp), waiting for the resynchronisation rule of :mod:`tendoscope.live.engine`."""
+SKIP_SENDER = "other_sender"
+"""A message from a second sender (another UDP source address or ``"sender"`` id)."""
+SKIP_REASONS = (SKIP_BAD, SKIP_DUPLICATE, SKIP_OUT_OF_ORDER, SKIP_CLOCK, SKIP_SENDER)
+
+_STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
+_BRACKET = re.compile(r"[\[\]{}]")
+
+
+class _TooLong(ValueError):
+    pass
+
+
+def _number(text: str) -> float:
+    """A JSON number as a float, refusing number texts over ``MAX_CELL_CHARS``."""
+    if len(text) > MAX_CELL_CHARS:
+        raise _TooLong(f"a number of {len(text)} characters (at most {MAX_CELL_CHARS})")
+    return float(text)
+
+
+def json_depth(text: str) -> int:
+    """Deepest nesting of arrays/objects in JSON ``text`` (brackets in strings ignored);
+    linear time, no recursion."""
+    if text.count("[") + text.count("{") <= MAX_MESSAGE_DEPTH:
+        return text.count("[") + text.count("{")
+    stripped = _STRING.sub("", text) if '"' in text else text
+    steps = (1 if b in "[{" else -1 for b in _BRACKET.findall(stripped))
+    return max(itertools.accumulate(steps, initial=0))
 
 
 @dataclass(frozen=True)
@@ -57,6 +106,7 @@ class Layout:
     fam: str
     tip: tuple[int, int, int] | None
     header: tuple[str, ...]
+    metadata: tuple[tuple[str, str], ...] = ()
 
     @classmethod
     def default(cls, n: int) -> Layout:
@@ -66,10 +116,11 @@ class Layout:
         return cls.from_header(head, n)
 
     @classmethod
-    def from_header(cls, header, n: int, where: str = "stream header") -> Layout:
+    def from_header(cls, header, n: int, where: str = "stream header", metadata=None) -> Layout:
         """The layout of a recording-format header (:class:`InputError` naming the column
-        for a header that the file loader would reject); marker and unknown columns are
-        ignored."""
+        for a header that the file loader would reject, with the ``metadata`` comments read
+        before it, e.g. ``# markers:``); marker and unknown columns are ignored."""
+        RecordingParser(where, n).set_header(dict(metadata or {}), _parser_header(header, metadata), 0)
         cols = header_columns(where, list(header), None)
         if "t" not in cols:
             raise InputError(f"{where}, column t", "missing", "a time column 't' [s]")
@@ -95,7 +146,8 @@ class Layout:
             raise InputError(f"{where}, column tip", ",".join(tips), "all of tip_x, tip_y, tip_z [m]")
         return cls(n, len(header), cols["t"], tuple(ys[k] for k in sorted(ys)),
                    tuple(fc[k] for k in sorted(fc)), fam,
-                   tuple(cols[c] for c in _TIP) if tips else None, tuple(header))
+                   tuple(cols[c] for c in _TIP) if tips else None, tuple(header),
+                   tuple(sorted((metadata or {}).items())))
 
 
 @dataclass
@@ -124,13 +176,30 @@ class Limits:
         return cls(length_change_limit(L), position_limit(L))
 
 
+@lru_cache(maxsize=8)
+def _parser(layout: Layout, limits: Limits) -> RecordingParser:
+    p = RecordingParser("stream", layout.n, max_length_change=limits.ymax, max_position=limits.pmax,
+                        force_tolerance=limits.force_tolerance)
+    p.set_header(dict(layout.metadata), _parser_header(layout.header, dict(layout.metadata)), 0)
+    return p
+
+
+def _parser_header(header, metadata) -> list[str]:
+    """The header as the recording parser should see it: marker columns (not used live)
+    renamed to unknown names when no ``# markers:`` comment gives their arc lengths."""
+    if metadata and "markers" in metadata:
+        return list(header)
+    return [f"~{c}" if _COL_M.match(c) else c for c in header]
+
+
 def check_row(layout: Layout, cells, where: str, t_last: float, limits: Limits):
-    """Check one row of cells (strings, stripped) against the recording rules.
+    """Check one row of cells (strings, stripped) with the recording loader's row rules
+    (:class:`~tendoscope.experiment.recording.RecordingParser`).
 
     Returns ``(sample, None)`` for a usable actuator or mocap row, or ``(None, (reason,
     message))`` for a skipped one, ``reason`` in :data:`SKIP_REASONS`. ``t_last`` is the
-    time of the last accepted sample [s] (``-inf`` before the first); ``where`` names the
-    row in messages.
+    time of the last accepted sample [s] (``-inf``: no time-order check, the caller's
+    job); ``where`` names the row in messages.
     """
     if len(cells) > layout.ncol:
         return None, (SKIP_BAD, f"{where}: {len(cells)} cells, expected at most {layout.ncol}")
@@ -143,42 +212,25 @@ def check_row(layout: Layout, cells, where: str, t_last: float, limits: Limits):
         return None, (SKIP_DUPLICATE, f"{where}: t = {t:.9g} s repeats the last sample")
     if t < t_last:
         return None, (SKIP_OUT_OF_ORDER, f"{where}: t = {t:.9g} s is before the last sample ({t_last:.9g} s)")
-    tip = None
-    if layout.tip is not None:
-        raw = [cells[j] for j in layout.tip]
-        if all(c != "" for c in raw):
-            try:
-                tip = np.array([check_position(where, None, c, number_cell(where, None, c, v, "m"), limits.pmax)
-                                for c, v in zip(_TIP, raw, strict=True)])
-            except InputError:
-                tip = None   # a bad mocap triple is dropped, as in a file
-    act = [cells[j] for j in layout.y + layout.f]
-    if all(c == "" for c in act):
-        if tip is not None:
-            return Sample(t, None, None, tip), None
-        return None, (SKIP_BAD, f"{where}: row without data (gap)")
-    n = layout.n
+    parser = _parser(layout, limits)
+    parser.t_prev, parser.path = -math.inf, where
     try:
-        vals = [number_cell(where, None, f"y{k + 1}", c, "m") for k, c in enumerate(act[:n])]
-        for k, v in enumerate(vals):
-            if abs(v) > limits.ymax:
-                raise InputError(f"{where}, column y{k + 1}", v, f"a tendon length change within "
-                                 f"{limits.ymax:g} m [m] (values this large look like millimetres)")
-        forces = [number_cell(where, None, f"{layout.fam}{k + 1}", c, "N") for k, c in enumerate(act[n:])]
+        row = parser.row(None, cells)
     except InputError as e:
         return None, (SKIP_BAD, str(e))
-    u = []
-    clipped = 0
-    for k, v in enumerate(forces):
-        uk = v if layout.fam == "u" else -v
-        if uk > limits.force_tolerance:
-            return None, (SKIP_BAD, f"{where}, column {layout.fam}{k + 1}: got {v:g}, expected "
-                          + ("u <= 0 [N] (tendons only pull)" if layout.fam == "u" else "T >= 0 [N]"))
-        if uk > 0:
-            clipped += 1
-            uk = 0.0
-        u.append(uk)
-    return Sample(t, np.array(vals), np.array(u), tip, clipped), None
+    tip = None
+    if layout.tip is not None and row.positions is not None and row.positions[0] is not None:
+        tip = np.array(row.positions[0], dtype=float)
+    if row.kind == "mocap":
+        if tip is not None:
+            return Sample(t, None, None, tip), None
+        return None, (SKIP_BAD, f"{where}: a motion-capture row without a tip")
+    if row.kind == "gap":
+        return None, (SKIP_BAD, f"{where}: row without data (gap)")
+    if row.kind == "bad":
+        pr = row.problem
+        return None, (SKIP_BAD, f"{where}, column {pr.column}: {pr.value!r} -- {pr.reason}")
+    return Sample(t, np.array(row.y, dtype=float), np.array(row.u, dtype=float), tip, row.clipped), None
 
 
 def _cell(v) -> str:
@@ -220,19 +272,29 @@ def json_cells(obj, layout: Layout):
 
 
 def parse_message(text: str):
-    """``("json", obj)`` or ``("csv", cells)`` for one stream message (stripped);
-    ``("comment", text)`` for a ``#`` line, ``("empty", "")`` for a blank one, and
-    ``("bad", text)`` for JSON that does not parse."""
+    """One stream message (stripped): ``("json", obj)``, ``("csv", cells)``,
+    ``("comment", text)`` for a ``#`` line, ``("empty", "")`` for a blank one, or
+    ``("bad", why)`` for anything unreadable (over :data:`~tendoscope.limits.MAX_LINE_CHARS`
+    characters, JSON nested deeper than :data:`~tendoscope.limits.MAX_MESSAGE_DEPTH` or with
+    a number over :data:`~tendoscope.limits.MAX_CELL_CHARS` characters, malformed JSON).
+    Never raises for any ``str``."""
+    if len(text) > MAX_LINE_CHARS:
+        return "bad", f"a message of {len(text)} characters (at most {MAX_LINE_CHARS})"
     s = text.strip()
     if not s:
         return "empty", ""
     if s.startswith("#"):
         return "comment", s
-    if s.startswith("{"):
+    if s.startswith(("{", "[")):
         try:
-            return "json", json.loads(s)
-        except ValueError:
-            return "bad", s
+            d = json_depth(s)
+            if d > MAX_MESSAGE_DEPTH:
+                return "bad", f"JSON nested {d} levels deep (at most {MAX_MESSAGE_DEPTH})"
+            return "json", json.loads(s, parse_int=_number, parse_float=_number)
+        except _TooLong as e:
+            return "bad", f"JSON with {e}"
+        except (ValueError, RecursionError, MemoryError, OverflowError):
+            return "bad", "malformed JSON"
     return "csv", [c.strip() for c in s.split(",")]
 
 

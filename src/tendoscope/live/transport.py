@@ -13,9 +13,25 @@ Addresses (``SRC`` of ``tendoscope live --input`` and ``DST`` of ``--output`` /
     to a publisher that binds ``HOST:PORT`` (a DAQ, ``tendoscope replay``); as an output,
     ``live`` *binds* a PUB socket there. ``replay`` binds an XPUB socket and waits for the
     first subscriber before it starts, so that no sample is lost to ZeroMQ's slow-joiner
-    effect. No high-water mark: a slow subscriber queues messages rather than dropping them.
+    effect.
 anything else (``live --output`` only)
     a CSV file path (see :class:`CsvSink`).
+
+Memory is bounded on every transport: a stdin line or a datagram is read up to
+:data:`~tendoscope.limits.MAX_LINE_CHARS` characters (the rest of a longer line is read and
+discarded: one ``bad`` message); the ZeroMQ SUB socket queues at most :data:`ZMQ_HWM`
+messages (``RCVHWM``) and refuses messages over :data:`ZMQ_MAX_MESSAGE_BYTES`
+(``MAXMSGSIZE``: ZeroMQ drops the connection of a peer that sends one, and reconnects);
+PUB / XPUB sockets queue at most :data:`ZMQ_HWM` messages per subscriber (``SNDHWM``) and
+then *drop* for a subscriber that does not read, so a stalled subscriber never grows the
+sender. Losses are reported, never hidden: the UDP receiver reads the kernel's drop
+counter (Linux ``SO_RXQ_OVFL``) into ``os_dropped``; any transport's losses show as gaps of
+the ``"seq"`` numbers that ``replay`` puts in its messages.
+
+Security: none of these transports authenticates or encrypts. Anyone who can reach a bound
+port can send samples (UDP) or read the estimates (ZeroMQ PUB); keep them on loopback
+(``127.0.0.1``, the default of every example) or a trusted network, and tunnel (``ssh -L``)
+to reach another machine.
 
 Every receive has a timeout (:data:`POLL_INTERVAL`), so a quiet stream never blocks the
 loop: ``live`` ends after ``--idle-timeout`` seconds without a message, on the end message
@@ -31,6 +47,7 @@ import time
 from dataclasses import dataclass
 
 from tendoscope.errors import InputError
+from tendoscope.limits import MAX_LINE_CHARS
 
 POLL_INTERVAL = 0.05
 """[s] longest a receive call blocks before the loop checks its time limits."""
@@ -38,6 +55,17 @@ POLL_INTERVAL = 0.05
 UDP_RECEIVE_BUFFER = 4 * 1024 * 1024
 """[bytes] UDP receive buffer asked of the OS, so that bursts (a replay at full speed) are
 queued rather than dropped while an estimate is computed."""
+
+ZMQ_HWM = 1000
+"""ZeroMQ high-water mark [messages] of every socket (``RCVHWM`` / ``SNDHWM``): 1 s at 1 kHz;
+beyond it ZeroMQ drops (counted as ``"seq"`` gaps by the receiver)."""
+
+ZMQ_MAX_MESSAGE_BYTES = MAX_LINE_CHARS
+"""Largest ZeroMQ message ``live`` accepts [bytes] (``MAXMSGSIZE``)."""
+
+SO_RXQ_OVFL = getattr(socket, "SO_RXQ_OVFL", 40)
+"""Linux socket option: each datagram carries the kernel's count of datagrams dropped on
+this socket so far (``socket(7)``)."""
 
 END_MESSAGE = '{"end": true}'
 """The last message ``replay`` sends on a socket; ``live`` stops when it arrives."""
@@ -115,20 +143,48 @@ class Source(_Endpoint):
 
 
 class LineSource(Source):
-    """Text lines from a stream (stdin): blocks until a line or EOF."""
+    """Text lines from a stream (stdin: its bytes decoded as UTF-8, undecodable bytes
+    replaced): blocks until a line or EOF. A line longer than
+    :data:`~tendoscope.limits.MAX_LINE_CHARS` is returned cut to that length plus one
+    character (so that the parser refuses it) after the rest of it has been read and
+    discarded: memory stays bounded on ``< /dev/zero``."""
 
     def __init__(self, stream=None):
-        self.stream = sys.stdin if stream is None else stream
+        self._detach = False
+        if stream is None:
+            stream = sys.stdin
+            if getattr(stream, "buffer", None) is not None:
+                import io
+
+                stream = io.TextIOWrapper(stream.buffer, encoding="utf-8", errors="replace", newline=None)
+                self._detach = True
+        self.stream = stream
 
     def receive(self):
-        line = self.stream.readline()
+        cap = MAX_LINE_CHARS
+        line = self.stream.readline(cap + 1)
         t = time.perf_counter()
         if line == "":
             raise EOFError
+        if len(line) > cap and not line.endswith("\n"):
+            while True:   # discard the rest of the over-long line
+                rest = self.stream.readline(cap + 1)
+                if rest == "" or rest.endswith("\n"):
+                    break
         return line, t
+
+    def close(self):
+        if self._detach:
+            self.stream.detach()
+            self._detach = False
 
 
 class UdpSource(Source):
+    """Datagrams on a bound UDP socket. ``last_address``: the source address of the last
+    datagram (the engine keeps one sender); ``dropped``: the kernel's count of datagrams
+    dropped on this socket because its buffer was full (Linux ``SO_RXQ_OVFL``; ``None``
+    where the platform does not give it)."""
+
     def __init__(self, addr: Address):
         self.sock = _udp_socket(addr.host)
         try:
@@ -138,12 +194,29 @@ class UdpSource(Source):
             self.sock.close()
             raise InputError("input", addr.text, f"an address this machine can bind ({e.strerror or e})") from None
         self.sock.settimeout(POLL_INTERVAL)
+        self.last_address = None
+        self.dropped = None
+        self._anc = 0
+        if sys.platform.startswith("linux") and hasattr(self.sock, "recvmsg"):
+            try:
+                self.sock.setsockopt(socket.SOL_SOCKET, SO_RXQ_OVFL, 1)
+                self._anc = socket.CMSG_SPACE(4)
+                self.dropped = 0
+            except OSError:
+                pass
 
     def receive(self):
         try:
-            data = self.sock.recv(65536)
+            if self._anc:
+                data, anc, _, addr = self.sock.recvmsg(65536, self._anc)
+                for level, kind, val in anc:
+                    if level == socket.SOL_SOCKET and kind == SO_RXQ_OVFL and len(val) >= 4:
+                        self.dropped = int.from_bytes(val[:4], sys.byteorder)
+            else:
+                data, addr = self.sock.recvfrom(65536)
         except TimeoutError:
             return None, time.perf_counter()
+        self.last_address = f"{addr[0]}:{addr[1]}"
         return data.decode("utf-8", errors="replace"), time.perf_counter()
 
     def close(self):
@@ -155,7 +228,8 @@ class ZmqSource(Source):
         zmq = _zmq()
         self.ctx = zmq.Context.instance()
         self.sock = self.ctx.socket(zmq.SUB)
-        self.sock.setsockopt(zmq.RCVHWM, 0)
+        self.sock.setsockopt(zmq.RCVHWM, ZMQ_HWM)
+        self.sock.setsockopt(zmq.MAXMSGSIZE, ZMQ_MAX_MESSAGE_BYTES)
         self.sock.setsockopt(zmq.LINGER, 0)
         self.sock.setsockopt_string(zmq.SUBSCRIBE, "")
         self.sock.connect(f"tcp://{addr.host}:{addr.port}")
@@ -223,8 +297,11 @@ class ZmqSink(Sink):
         self.zmq = zmq
         self.ctx = zmq.Context.instance()
         self.sock = self.ctx.socket(zmq.XPUB if xpub else zmq.PUB)
-        self.sock.setsockopt(zmq.SNDHWM, 0)
+        self.sock.setsockopt(zmq.SNDHWM, ZMQ_HWM)
+        if xpub:   # at the high-water mark, send() says so (Again) and the drop is counted
+            self.sock.setsockopt(zmq.XPUB_NODROP, 1)
         self.sock.setsockopt(zmq.LINGER, int(linger_s * 1000))
+        self.dropped = 0
         try:
             self.sock.bind(f"tcp://{addr.host}:{addr.port}")
         except zmq.ZMQError as e:
@@ -238,8 +315,19 @@ class ZmqSink(Sink):
             return True
         return False
 
-    def send(self, text):
-        self.sock.send_string(text)
+    def send(self, text, wait_s: float = 0.0):
+        """Send without blocking: at the high-water mark the message is dropped (PUB: per
+        subscriber, silently; XPUB: counted in ``dropped``). ``wait_s`` > 0 (XPUB): wait
+        up to that long for room instead (the end message)."""
+        zmq = self.zmq
+        try:
+            if wait_s > 0:
+                self.sock.setsockopt(zmq.SNDTIMEO, int(wait_s * 1000))
+                self.sock.send_string(text)
+            else:
+                self.sock.send_string(text, zmq.NOBLOCK)
+        except zmq.Again:
+            self.dropped += 1
 
     def close(self):
         self.sock.close()

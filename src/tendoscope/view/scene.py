@@ -160,24 +160,82 @@ class RodScene:
 
 class LiveView(RodScene):
     """The view of ``tendoscope live --view``: :meth:`attach` to a
-    :class:`~tendoscope.live.engine.LiveEstimator`; redraws at most
-    :data:`LIVE_REDRAW_HZ` times a second."""
+    :class:`~tendoscope.live.engine.LiveEstimator`. The estimator's callback only stores
+    the latest estimate (and measured tip) in a slot, which takes microseconds; a redraw
+    thread draws the slot at most :data:`LIVE_REDRAW_HZ` times a second and *drops* the
+    frames it had no time for (``frames_drawn``, ``frames_dropped``), so a slow browser or
+    a slow redraw never delays an estimate."""
 
     def __init__(self, model, port: int = 8080, host: str = "127.0.0.1"):
         super().__init__(model, port, host, title="tendoscope live")
-        self._last = 0.0
+        self._slot = None          # (q, t, status) of the latest estimate not drawn yet
+        self._tip_slot = None      # (tip,) of the latest measured tip not drawn yet
+        self._cond = threading.Condition()
+        self._stop = threading.Event()
+        self.frames_drawn = 0
+        self.frames_dropped = 0
+        self._busy = False
+        self._drawer = threading.Thread(target=self._draw_loop, name="tendoscope-live-view", daemon=True)
+        self._drawer.start()
 
     def attach(self, live) -> None:
         def on_estimate(rec, est, sample):
-            now = time.perf_counter()
-            if now - self._last >= 1.0 / LIVE_REDRAW_HZ:
-                self._last = now
-                self.show(est.q, rec["t"], rec["status"])
-            if sample.tip is not None:
-                self.show_mocap(sample.tip)
+            with self._cond:
+                if self._slot is not None:
+                    self.frames_dropped += 1
+                self._slot = (np.array(est.q, dtype=float), rec["t"], rec["status"])
+                if sample.tip is not None:
+                    self._tip_slot = (np.array(sample.tip, dtype=float),)
+                self._cond.notify()
+
+        def on_mocap(t, tip):
+            with self._cond:
+                self._tip_slot = (None if tip is None else np.array(tip, dtype=float),)
+                self._cond.notify()
 
         live.on_estimate = on_estimate
-        live.on_mocap = lambda t, tip: self.show_mocap(tip)
+        live.on_mocap = on_mocap
+
+    def _draw_loop(self):
+        period = 1.0 / LIVE_REDRAW_HZ
+        while not self._stop.is_set():
+            with self._cond:
+                while self._slot is None and self._tip_slot is None and not self._stop.is_set():
+                    self._cond.wait(0.2)
+                frame, tip = self._slot, self._tip_slot
+                self._slot = self._tip_slot = None
+                self._busy = frame is not None or tip is not None
+            start = time.perf_counter()
+            try:
+                if frame is not None:
+                    self.show(*frame)
+                    self.frames_drawn += 1
+                if tip is not None:
+                    self.show_mocap(tip[0])
+            except Exception:   # noqa: BLE001 -- a failed redraw (browser gone) never stops the run
+                pass
+            finally:
+                self._busy = False
+            rest = period - (time.perf_counter() - start)
+            if rest > 0:
+                self._stop.wait(rest)
+
+    def flush(self, timeout: float = 2.0) -> bool:
+        """Wait until the latest estimate has been drawn (for checks); ``False`` on timeout."""
+        end = time.perf_counter() + timeout
+        while time.perf_counter() < end:
+            with self._cond:
+                if self._slot is None and self._tip_slot is None and not self._busy:
+                    return True
+            time.sleep(0.005)
+        return False
+
+    def close(self) -> None:
+        self._stop.set()
+        with self._cond:
+            self._cond.notify()
+        self._drawer.join(timeout=2.0)
+        super().close()
 
 
 class RunView(RodScene):
