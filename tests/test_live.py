@@ -395,3 +395,111 @@ def test_ctrl_c_prints_the_summary(tmp_path):
     assert proc.returncode == 130, err
     assert f"live: {n} samples, 0 skipped" in err.strip().splitlines()[-1]
     assert "live: ready" in err.strip().splitlines()[0]
+
+
+# --------------------------------------------------------------------------- untrusted input (issue 20)
+
+
+def test_hostile_messages_are_counted_and_skipped_never_fatal(model):
+    """Each message that used to end a run (RecursionError, OverflowError, exit 2) is one
+    counted `bad` skip; the good samples around them are estimated."""
+    deep = "[" * 2000 + "]" * 2000                       # 4 KB deeply nested datagram
+    hostile = [deep, '{"t": ' + deep + "}", '{"t": 0.015, "y": [' + "9" * 400 + '], "u": [-0.1]}',
+               "t,foo",                                  # a bad header message
+               msg(0.025, u=-1e9),                       # beyond the force limit of tendoscope.limits
+               msg(0.027, y=1e300), "x" * 70_000, '{"t": 1e999, "y": [0], "u": [0]}',
+               '{"t": 0.03, "y": [0], "u": [0], "seq": -1}', '{"t": 0.03, "y": [0], "u": [0], "sent": "x"}',
+               "\x00" * 100, '{"t": NaN, "y": [0], "u": [0]}', '{"t": [1], "y": {"a": 1}, "u": 3}']
+    warned = []
+    live = LiveEstimator(model, warn=warned.append)
+    good = [msg(0.01 * k) for k in range(5)]
+    recs = [live.handle(s) for s in good[:2] + hostile + good[2:]]
+    assert sum(r is not None for r in recs) == 5 and live.stats.samples == 5
+    assert live.stats.skipped["bad"] == len(hostile)
+    assert any("nested" in w for w in warned) and any("characters" in w for w in warned)
+    assert any("counted only" in w for w in warned) and len(warned) < 10   # warnings bounded too
+    assert live.layout is None                          # the bad header was not taken
+    warned.clear()
+    live = LiveEstimator(model, warn=warned.append)
+    assert live.handle(msg(0.0, u=-1e9)) is None
+    assert "force within 10000 N" in warned[0]   # the recording loader's own force check
+
+
+def test_divergence_is_a_status_and_the_observer_restarts(model):
+    """Readings inside the limits that drive the observer away (u = -3000 N, y = -0.02 m):
+    never a traceback, never an implausible q marked ok."""
+    warned = []
+    live = LiveEstimator(model, warn=warned.append)
+    recs = [live.handle(msg(0.01 * k, y=-0.02, u=-3000.0)) for k in range(40)]
+    assert all(r is not None for r in recs)
+    for r in recs:
+        assert r["status"] in ("ok", "gain_fallback", "no_gain", "reset", "diverged")
+        assert live.plausible(r["q"]), r
+    assert live.stats.diverged >= 1 and any(r["status"] == "diverged" for r in recs)
+    assert any("observer diverged" in w for w in warned)
+    rec = live.handle(msg(0.41))   # plausible readings again: estimates go on
+    assert rec is not None and live.plausible(rec["q"])
+
+
+def test_clock_jumps_resynchronise(model):
+    """One wild stamp (t = 1e300) changes nothing; a sender restarting its clock at 0 is
+    followed after RESYNC_SAMPLES agreeing samples, with a warning and a count."""
+    from tendoscope.live import RESYNC_SAMPLES
+
+    warned = []
+    live = LiveEstimator(model, warn=warned.append)
+    ts = [1.0 + 0.01 * k for k in range(5)] + [1e300] + [1.05 + 0.01 * k for k in range(3)]
+    recs = [live.handle(msg(t)) for t in ts]
+    assert sum(r is not None for r in recs) == 8 and live.stats.skipped["clock_jump"] == 1
+    assert live.stats.resyncs == 0
+    restart = [0.01 * k for k in range(6)]                # the sender restarts at 0
+    recs = [live.handle(msg(t)) for t in restart]
+    assert [r is None for r in recs] == [True] * (RESYNC_SAMPLES - 1) + [False] * (7 - RESYNC_SAMPLES)
+    assert recs[RESYNC_SAMPLES - 1]["status"] == "reset" and live.stats.resyncs == 1
+    assert live.stats.skipped["clock_jump"] == 1 + RESYNC_SAMPLES - 1
+    assert any("resynchronised" in w for w in warned)
+    assert live.handle(msg(0.045)) is None and live.stats.skipped["out_of_order"] == 1   # late: still late
+
+
+def test_second_sender_is_skipped_with_one_warning(model):
+    warned = []
+    live = LiveEstimator(model, warn=warned.append)
+    a, b = "127.0.0.1:1000", "127.0.0.1:2000"
+    for k in range(6):
+        live.handle(msg(0.01 * k), address=a)
+        live.handle(msg(0.01 * k + 0.003), address=b)
+        live.handle(msg(0.01 * k + 0.005, sender="other"), address=a)
+    assert live.stats.samples == 6 and live.stats.skipped["other_sender"] == 12
+    assert sum("second sender" in w for w in warned) == 3   # then counted only
+    assert sum("counted only" in w for w in warned) == 1
+
+
+def test_sequence_gaps_and_sender_latency(model):
+    live = LiveEstimator(model, warn=lambda m: None)
+    for k in (0, 1, 2, 5, 6, 10):
+        rec = live.handle(msg(0.01 * k, seq=k, sent=time.time() - 0.5))
+    assert live.stats.lost == 2 + 3
+    assert rec["latency_us"] > 4e5   # measured from the sender's stamp: the 0.5 s counts
+    s = live.stats.summary()
+    assert s["latency_from"] == "sender" and s["processing_p99_us"] < s["latency_p50_us"]
+
+
+def test_latency_histogram_percentiles():
+    from tendoscope.live.stats import LatencyHistogram
+
+    h = LatencyHistogram()
+    rng = np.random.default_rng(0)
+    x = rng.lognormal(4.0, 1.0, 20_000)
+    for v in x:
+        h.add(float(v))
+    for p in (50, 99):
+        assert h.percentile(p) == pytest.approx(np.percentile(x, p), rel=0.015)
+    assert h.max == x.max() and h.count == len(x) and h.bins.nbytes < 32_000
+
+
+def test_stdin_line_cap_discards_overlong_lines():
+    big = io.StringIO("a" * 300_000 + "\nnext\n")
+    src = LineSource(big)
+    line, _ = src.receive()
+    assert len(line) == 65_537
+    assert src.receive()[0] == "next\n"

@@ -113,7 +113,44 @@ def test_local_cluster_and_csv_reread_match_serial(serial_rows, tmp_path):
     pytest.importorskip("distributed")
     pytest.importorskip("pyarrow")
     spec, rows = serial_rows
-    res = run_sweep(spec, tmp_path / "local.parquet", workers=2)
+    from tendoscope.sweep import engine
+
+    made, checked = [], []
+    real_client = engine._client
+
+    def spy(*a, **k):
+        client, cluster = real_client(*a, **k)
+        made.append(cluster)
+        return client, cluster
+
+    def check_locked(_rows):
+        """While the cluster runs: TLS on loopback; a client without its certificate (any
+        other local user) is refused; the HTTP server is not on 8787 and serves nothing."""
+        if checked:
+            return
+        from distributed import Client
+
+        addr = made[0].scheduler_address
+        assert addr.startswith("tls://127.0.0.1:")
+        for bad in (addr.replace("tls://", "tcp://"), addr):
+            with pytest.raises(Exception):   # noqa: B017 -- refused, however Dask says it
+                Client(bad, timeout="2s")
+        port = made[0].scheduler.http_server.port
+        assert port != 8787
+        import urllib.error
+        import urllib.request
+
+        with pytest.raises(urllib.error.HTTPError):
+            urllib.request.urlopen(f"http://127.0.0.1:{port}/json/identity.json", timeout=5)
+        checked.append(True)
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(engine, "_client", spy)
+    try:
+        res = run_sweep(spec, tmp_path / "local.parquet", workers=2, on_batch=check_locked)
+    finally:
+        mp.undo()
+    assert checked
     assert res.engine == "LocalCluster" and res.ran == 4
     assert_same_rows(rows, res.rows)
     assert_same_rows(rows, read_table(tmp_path / "local.parquet"))

@@ -43,7 +43,10 @@ def register(sub) -> argparse.ArgumentParser:
                    help="worker processes: 1 = serial in this process (no Dask needed), N > 1 = "
                         "a Dask LocalCluster (default: the CPUs available, 1 without Dask)")
     g.add_argument("--scheduler", metavar="ADDRESS",
-                   help="address of an existing Dask scheduler, e.g. tcp://10.0.0.1:8786")
+                   help="address of an existing Dask scheduler, e.g. tcp://10.0.0.1:8786 (plain tcp:// "
+                        "has no authentication: a trusted network only)")
+    p.add_argument("--dashboard", action="store_true",
+                   help="serve the local cluster's Dask dashboard at http://127.0.0.1:8787 (default: none)")
     p.add_argument("--batch-size", metavar="N", help="tasks per batch (default: about 4 batches "
                    "per worker; tasks sharing a plant run are batched together)")
     p.add_argument("--retry-failed", action="store_true", help="rerun tasks recorded as failed in --out")
@@ -111,7 +114,7 @@ def run(args) -> int:
     bar = _progress(args, f"sweep {spec.name}")
     try:
         res = run_sweep(spec, args.out, workers=workers, scheduler=args.scheduler, progress=bar,
-                        retry_failed=args.retry_failed, batch_size=batch)
+                        retry_failed=args.retry_failed, batch_size=batch, dashboard=args.dashboard)
     finally:
         if bar is not None:
             bar.close()

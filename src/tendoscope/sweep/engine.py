@@ -10,6 +10,14 @@ run go to the same batch, so it is simulated once), and runs the batches:
 - ``scheduler="tcp://HOST:PORT"``: the workers of an existing cluster (``dask scheduler`` +
   ``dask worker``; each worker needs tendoscope installed). Nothing else changes.
 
+Security: the local cluster listens on loopback only and speaks TLS with a certificate made
+for this run (:func:`local_security`), so other users of the machine cannot submit code to
+it; it serves no dashboard unless asked (``dashboard=True``, loopback only). An existing
+cluster given by ``scheduler`` is used as it is: a plain ``tcp://`` Dask scheduler runs any
+code anyone who can reach it sends, so keep it on a trusted network (or start it with
+Dask's TLS options and pass a ``tls://`` address with a Dask configuration that holds
+the certificates).
+
 On Dask every plant run is its own task (:func:`~tendoscope.sweep.task.run_plant`), run
 once and handed to the batches that need it, so batches can be small (load balance) without
 repeating plants. Every batch returns one row per task (a task that raises is recorded as failed, see
@@ -77,7 +85,27 @@ def make_batches(tasks: list[dict], slots: int, batch_size: int | None = None) -
     return out
 
 
-def _client(workers: int, scheduler: str | None):
+DASHBOARD_ADDRESS = "127.0.0.1:8787"
+"""Where the local cluster's dashboard listens with ``dashboard=True`` (loopback only)."""
+
+
+def local_security():
+    """A :class:`distributed.security.Security` with a fresh self-signed certificate
+    (``Security.temporary()``, kept in memory only): the local cluster's scheduler and
+    workers speak TLS and require this certificate of every peer, so another local user
+    cannot connect to them or submit code (Dask over plain TCP accepts anyone who can reach
+    the port). Needs the ``cryptography`` package (extra ``sweep``)."""
+    try:
+        from distributed.security import Security
+
+        return Security.temporary()
+    except ImportError:
+        raise InputError("workers", "cryptography not installed",
+                         "--workers 1, or pip install 'tendoscope[sweep]' (the local Dask cluster "
+                         "needs TLS, from the cryptography package)") from None
+
+
+def _client(workers: int, scheduler: str | None, dashboard: bool = False):
     try:
         from distributed import Client, LocalCluster
     except ImportError:
@@ -87,17 +115,27 @@ def _client(workers: int, scheduler: str | None):
         return Client(scheduler, timeout="20s"), None
     import logging
 
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, host="127.0.0.1", silence_logs=logging.CRITICAL)
-    return Client(cluster), cluster
+    import dask
+
+    sec = local_security()
+    # the scheduler's HTTP server always starts: without --dashboard it gets a random
+    # loopback port and no routes at all (no dashboard, no /json or /metrics views)
+    cfg = {} if dashboard else {"distributed.scheduler.http.routes": []}
+    with dask.config.set(cfg):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, protocol="tls://",
+                               security=sec, host="127.0.0.1",
+                               dashboard_address=DASHBOARD_ADDRESS if dashboard else "127.0.0.1:0",
+                               silence_logs=logging.CRITICAL)
+    return Client(cluster, security=sec), cluster
 
 
 def run_sweep(spec: SweepSpec, out=None, workers: int = 1, scheduler: str | None = None,
               progress=None, retry_failed: bool = False, batch_size: int | None = None,
-              on_batch=None) -> SweepResult:
+              on_batch=None, dashboard: bool = False) -> SweepResult:
     """Run ``spec`` (see the module docstring), streaming rows to ``out`` (``.parquet`` or
     ``.csv``; ``None``: no file). ``progress(fraction)`` after every batch; ``on_batch(rows)``
-    too (tests). Returns a :class:`SweepResult`."""
+    too (tests); ``dashboard``: serve the local cluster's dashboard at
+    :data:`DASHBOARD_ADDRESS`. Returns a :class:`SweepResult`."""
     if int(workers) < 1:
         raise InputError("workers", workers, "an integer >= 1")
     if batch_size is not None and int(batch_size) < 1:
@@ -132,7 +170,7 @@ def run_sweep(spec: SweepSpec, out=None, workers: int = 1, scheduler: str | None
         for b in batches:
             finished(run_batch(b))
     elif todo:
-        client, cluster = _client(workers, scheduler)
+        client, cluster = _client(workers, scheduler, dashboard)
         try:
             from distributed import as_completed
 
