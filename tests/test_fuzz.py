@@ -1,12 +1,14 @@
-"""Fuzz suite (issue 9, item 8): property-based tests (hypothesis) of the number parser,
-the recording parser and the robot-file reader, and a seeded corpus of CLI mutants.
+"""Fuzz suite (issue 9, item 8; issue 20): property-based tests (hypothesis) of the number
+parser, the recording parser, the robot-file reader and the live message parser, a seeded
+corpus of CLI mutants and a seeded corpus of hostile live messages.
 
 Invariant everywhere: either a documented error (``InputError``; on the command line exit 2
 with exactly one ``tendoscope: error:`` line on stderr, or exit 3 for a non-finite result)
 or a finite, plausible result -- never another exception, a traceback, a hang, or a
 changed file other than the named outputs.
 
-``python tests/test_fuzz.py [N]`` runs N CLI mutants and prints the outcome counts.
+``python tests/test_fuzz.py [N]`` runs N CLI mutants and prints the outcome counts;
+``python tests/test_fuzz.py live [N]`` the same for N live messages.
 """
 
 from __future__ import annotations
@@ -305,9 +307,142 @@ def test_cli_corpus(tmp_path):
     assert sum(counts.values()) == 60 and counts["documented error (exit 2)"] > 0
 
 
+# ------------------------------------------------------------------ live messages (issue 20)
+#
+# Invariant of tendoscope.live: any message is either no output (a header, comment, blank or
+# end message), a counted skip under one of SKIP_REASONS, a mocap row, or an estimate whose
+# numbers are finite and plausible with a documented status -- never an exception.
+
+LIVE_STATUSES = {"ok", "gain_fallback", "no_gain", "reset", "diverged"}
+_LIVE = {}
+
+
+def _live_model():
+    if "model" not in _LIVE:
+        from tendoscope.model.gvs import GVSModel, Loads
+
+        _LIVE["model"] = GVSModel(preset("prototype"), "ky=3,ex=0", Loads(gravity=(0, 0, -9.81)))
+    return _LIVE["model"]
+
+
+def _live_outcome(live, text, address=None) -> str:
+    """Feed one message; the outcome category (AssertionError on a violation)."""
+    from tendoscope.live.rows import SKIP_REASONS
+
+    st0 = live.stats
+    before = (dict(st0.skipped), st0.mocap, st0.samples)
+    rec = live.handle(text, address=address)   # must not raise, whatever the text
+    st1 = live.stats
+    if rec is not None:
+        assert rec["status"] in LIVE_STATUSES, rec
+        assert all(math.isfinite(v) for v in rec["q"] + rec["qdot"] + rec["tip"]), rec
+        assert live.plausible(rec["q"]), rec
+        assert st1.samples == before[2] + 1
+        return f"estimate ({rec['status']})"
+    new = [r for r in SKIP_REASONS if st1.skipped[r] != before[0][r]]
+    assert len(new) <= 1 and st1.samples == before[2], (text[:200], new)
+    if new:
+        return f"skipped ({new[0]})"
+    if st1.mocap != before[1]:
+        return "mocap row"
+    return "no output (header, comment, blank, end)"
+
+
+def _live_messages(rnd: random.Random):
+    """One hostile or ordinary message (text) from a seeded generator."""
+    t = rnd.choice([rnd.uniform(0, 10), 0.0, -1.0, 1e300, -1e300, 1e-300, rnd.randrange(0, 1000) * 0.01])
+    good = {"t": t, "y": [rnd.uniform(-0.02, 0.0)], "u": [rnd.uniform(-3000.0, 0.0)]}
+    k = rnd.randrange(12)
+    if k == 0:
+        return json.dumps(good)
+    if k == 1:                                   # a field replaced by anything
+        key = rnd.choice(["t", "y", "u", "T", "tip", "seq", "sent", "sender", "end"])
+        good[key] = rnd.choice([None, True, "x", [], {}, [1, 2, 3], -1, 2**70, 1e308, "nan", [None], [[0.0]]])
+        return json.dumps(good)
+    if k == 2:                                   # deep nesting
+        d = rnd.choice([3, 5, 50, 2000])
+        o, c = rnd.choice([("[", "]"), ('{"a":', "}")])
+        return o * d + "0" + c * d
+    if k == 3:                                   # long numbers
+        return '{"t": 0.5, "y": [' + "9" * rnd.choice([20, 64, 65, 400, 5000]) + '], "u": [-1]}'
+    if k == 4:                                   # random bytes as text
+        return bytes(rnd.randrange(256) for _ in range(rnd.randrange(200))).decode("utf-8", "replace")
+    if k == 5:                                   # CSV row or header
+        return rnd.choice(["t,foo", "t,y1,u1", "t,y1,T1,tip_x,tip_y,tip_z", "t,y1,u1,u1", "t,y1",
+                           f"{t},-0.001,-1", f"{t},,", f"{t},1,1", f"{t},-0.001,-1,0.2,0,0", "1,2,3,4,5,6,7,8"])
+    if k == 6:                                   # a character-level mutation of a good message
+        m = list(json.dumps(good))
+        for _ in range(rnd.randrange(1, 5)):
+            m[rnd.randrange(len(m))] = rnd.choice('{}[]",:0123456789-eE.ntfx ')
+        return "".join(m)
+    if k == 7:
+        return rnd.choice(["", "#", "# comment", "{}", "[]", "null", '{"end": true}', '{"end": 1}', "\x00" * 70_000,
+                           "{" * 70_000])
+    if k == 8:                                   # mocap rows
+        return json.dumps({"t": t, "tip": [rnd.uniform(-1, 1) for _ in range(3)]})
+    if k == 9:                                   # tensions, a duplicate stamp
+        return json.dumps({"t": t, "y": good["y"], "T": [rnd.uniform(-1, 100)], "seq": rnd.randrange(10**6)})
+    if k == 10:
+        return json.dumps({**good, "sender": rnd.choice(["a", "b"]), "sent": rnd.uniform(0, 2e9)})
+    return json.dumps({"t": rnd.uniform(0, 1), "y": [rnd.uniform(-1, 1)], "u": [rnd.uniform(-2e4, 2e4)]})
+
+
+def run_live_corpus(n: int, seed: int) -> collections.Counter:
+    """``n`` seeded messages through one :class:`~tendoscope.live.engine.LiveEstimator`
+    (two UDP-like source addresses); outcome counts by category."""
+    from tendoscope.live.engine import LiveEstimator
+
+    rnd = random.Random(seed)
+    live = LiveEstimator(_live_model(), warn=lambda m: None)
+    counts: collections.Counter = collections.Counter()
+    for _ in range(n):
+        addr = rnd.choice(["127.0.0.1:5000"] * 9 + ["127.0.0.1:6000"])
+        live.ended = False
+        counts[_live_outcome(live, _live_messages(rnd), addr)] += 1
+    return counts
+
+
+def test_live_corpus():
+    counts = run_live_corpus(400, seed=20)
+    assert sum(counts.values()) == 400
+    assert counts["skipped (bad)"] > 50 and any(k.startswith("estimate") for k in counts)
+
+
+@FAST
+@given(st.text(max_size=300))
+def test_live_parse_message_never_raises(text):
+    from tendoscope.live.rows import parse_message
+
+    kind, _ = parse_message(text)
+    assert kind in ("json", "csv", "comment", "empty", "bad")
+
+
+_JSON = st.recursive(st.none() | st.booleans() | st.floats() | st.integers() | st.text(max_size=8),
+                     lambda c: st.lists(c, max_size=4) | st.dictionaries(
+                         st.sampled_from(["t", "y", "u", "T", "tip", "seq", "sent", "sender", "end", "x"]), c,
+                         max_size=5), max_leaves=30)
+
+
+@FAST
+@given(_JSON)
+def test_live_json_values_never_raise(obj):
+    from tendoscope.live.engine import LiveEstimator
+
+    live = _LIVE.get("live")
+    if live is None:
+        live = _LIVE["live"] = LiveEstimator(_live_model(), warn=lambda m: None)
+    live.ended = False
+    _live_outcome(live, json.dumps(obj, allow_nan=True))
+
+
 if __name__ == "__main__":
     import tempfile
 
+    if sys.argv[1:2] == ["live"]:   # python tests/test_fuzz.py live [N [SEED]]
+        c = run_live_corpus(int(sys.argv[2]) if len(sys.argv) > 2 else 5000,
+                            int(sys.argv[3]) if len(sys.argv) > 3 else 20)
+        print(json.dumps(dict(sorted(c.items())), indent=1))
+        sys.exit(0)
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 300
     with tempfile.TemporaryDirectory() as d:
         c = run_cli_corpus(n, seed=int(sys.argv[2]) if len(sys.argv) > 2 else 9, workdir=d)
