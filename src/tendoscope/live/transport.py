@@ -219,7 +219,26 @@ class UdpSource(Source):
         self.last_address = f"{addr[0]}:{addr[1]}"
         return data.decode("utf-8", errors="replace"), time.perf_counter()
 
+    def kernel_drops(self) -> int | None:
+        """The kernel's drop count of this socket now (Linux ``/proc/net/udp``: it also
+        counts drops after the last datagram received, which ``SO_RXQ_OVFL`` cannot
+        report); ``None`` where not available."""
+        try:
+            ino = str(os.fstat(self.sock.fileno()).st_ino)
+            for table in ("/proc/net/udp", "/proc/net/udp6"):
+                with open(table) as fh:
+                    for line in fh:
+                        f = line.split()
+                        if len(f) > 12 and f[9] == ino:
+                            return int(f[12])
+        except (OSError, ValueError):
+            return None
+        return None
+
     def close(self):
+        d = self.kernel_drops()
+        if d is not None:
+            self.dropped = max(self.dropped or 0, d)
         self.sock.close()
 
 
