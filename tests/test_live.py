@@ -502,4 +502,4 @@ def test_stdin_line_cap_discards_overlong_lines():
     src = LineSource(big)
     line, _ = src.receive()
     assert len(line) == 65_537
-    assert src.receive()[0] == "next\n"
+    assert [src.receive()[0] for _ in range(5)] == [None] * 4 + ["next\n"]   # the rest dropped

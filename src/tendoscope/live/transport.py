@@ -146,11 +146,13 @@ class LineSource(Source):
     """Text lines from a stream (stdin: its bytes decoded as UTF-8, undecodable bytes
     replaced): blocks until a line or EOF. A line longer than
     :data:`~tendoscope.limits.MAX_LINE_CHARS` is returned cut to that length plus one
-    character (so that the parser refuses it) after the rest of it has been read and
-    discarded: memory stays bounded on ``< /dev/zero``."""
+    character (so that the parser refuses it: one ``bad`` message); the rest of it is read
+    in chunks of that size and dropped (``receive`` returns ``(None, t)`` meanwhile, so the
+    loop stays responsive): memory stays bounded on ``< /dev/zero``."""
 
     def __init__(self, stream=None):
         self._detach = False
+        self._discarding = False
         if stream is None:
             stream = sys.stdin
             if getattr(stream, "buffer", None) is not None:
@@ -166,11 +168,11 @@ class LineSource(Source):
         t = time.perf_counter()
         if line == "":
             raise EOFError
+        if self._discarding:   # the rest of an over-long line: read, dropped, not counted again
+            self._discarding = not line.endswith("\n")
+            return None, t
         if len(line) > cap and not line.endswith("\n"):
-            while True:   # discard the rest of the over-long line
-                rest = self.stream.readline(cap + 1)
-                if rest == "" or rest.endswith("\n"):
-                    break
+            self._discarding = True
         return line, t
 
     def close(self):
