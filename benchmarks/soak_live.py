@@ -110,11 +110,11 @@ def live_flood(kind: str, duration: float, src=None, payload_rate: float | None 
             except OSError:
                 pass
     proc = subprocess.Popen([sys.executable, "-m", "tendoscope", "live", "--robot", ROBOT, "--input", url,
-                             "--output", "-", "--idle-timeout", "3", "--json"],
+                             "--output", "-", "--idle-timeout", "3" if interrupt_after is None else "600", "--json"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=_env(src))
-    ready = _wait_line(proc, "ready", 120.0)
-    if not ready:   # code without a ready line: give it time to compile
-        time.sleep(20.0)
+    ready = _wait_line(proc, "ready", 120.0 if src is None or os.path.samefile(src, SRC) else 0.0)
+    if not ready:   # code without a ready line (before issue 20): give it time to start
+        time.sleep(30.0)
     rss, stop = [], threading.Event()
     th = threading.Thread(target=_sampler, args=(proc.pid, 0.5, rss, stop), daemon=True)
     th.start()

@@ -393,8 +393,9 @@ def test_ctrl_c_prints_the_summary(tmp_path):
             proc.kill()
     n = (data + rest).count(b"\n")
     assert proc.returncode == 130, err
-    assert f"live: {n} samples, 0 skipped" in err.strip().splitlines()[-1]
-    assert "live: ready" in err.strip().splitlines()[0]
+    lines = err.strip().splitlines()
+    assert f"live: {n} samples, 0 skipped" in lines[-2] and lines[-1] == "tendoscope: interrupted"
+    assert "live: ready" in lines[0]
 
 
 # --------------------------------------------------------------------------- untrusted input (issue 20)

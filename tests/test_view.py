@@ -212,3 +212,28 @@ def test_view_cli_serves_a_recording_and_an_estimates_file(tmp_path, capsys):
                  "--duration", "0"]) == 0
     assert main(["view", str(est), "--robot", robot, "--basis", "ky=3", "--port", "0"]) == 2   # 4 DoF, not 3
     assert "basis" in capsys.readouterr().err.strip().splitlines()[-1]
+
+
+def test_view_ctrl_c_exits_130(tmp_path, capsys, monkeypatch):
+    """Ctrl-C while `view` serves: the server is closed and the exit code is 130 (README)."""
+    pytest.importorskip("viser")
+    import threading
+    import time
+
+    from tendoscope.cli import main
+    from tendoscope.experiment.synthetic import example_path
+
+    lines = open(example_path("recording")).read().splitlines()
+    head = [i for i, s in enumerate(lines) if not s.startswith("#")][0]
+    rec = tmp_path / "rec.csv"
+    rec.write_text("\n".join(lines[:head + 1 + 30]) + "\n")
+    real_sleep = time.sleep
+
+    def sleep(s):
+        if threading.current_thread() is threading.main_thread():
+            raise KeyboardInterrupt   # what SIGINT does in the serving loop
+        real_sleep(s)
+
+    monkeypatch.setattr(time, "sleep", sleep)
+    assert main(["view", str(rec), "--robot", example_path("identified"), "--port", "0"]) == 130
+    assert capsys.readouterr().err.strip().splitlines()[-1] == "tendoscope: interrupted"

@@ -161,10 +161,8 @@ def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop=None
     finally:
         source.close()
     print(json.dumps(stats.summary()) if args.json else stats.summary_line(), file=sys.stderr)
-    if stats.interrupted:
-        from tendoscope.cli import EXIT_INTERRUPTED
-
-        return EXIT_INTERRUPTED   # 130 on Ctrl-C or SIGTERM, as every command (the README's promise)
+    if stats.interrupted:   # after the summary: the command line's own exit 130 (tendoscope.cli)
+        raise KeyboardInterrupt
     return 1 if stats.non_finite else 0   # non-finite or diverged estimates never exit 0
 
 
