@@ -504,3 +504,52 @@ def test_stdin_line_cap_discards_overlong_lines():
     line, _ = src.receive()
     assert len(line) == 65_537
     assert [src.receive()[0] for _ in range(5)] == [None] * 4 + ["next\n"]   # the rest dropped
+
+
+def test_idle_timeout_counts_from_the_last_sample(model):
+    """A stream of junk keeps arriving: --idle-timeout still ends the run, counted from the
+    last accepted sample, and the ready callback came first."""
+
+    class Junk:
+        def __init__(self):
+            self.k = 0
+
+        def receive(self):
+            self.k += 1
+            time.sleep(0.002)
+            if self.k <= 3:
+                return msg(0.01 * self.k), time.perf_counter()
+            return "junk", time.perf_counter()
+
+    events = []
+    live = LiveEstimator(model, warn=lambda m: None)
+    t0 = time.perf_counter()
+    stats = run_stream(live, Junk(), ListSink(), idle_timeout=0.3, on_ready=lambda: events.append("ready"))
+    assert events == ["ready"] and stats.samples == 3 and stats.skipped["bad"] > 10
+    assert 0.3 <= time.perf_counter() - t0 < 30
+
+
+def test_zmq_oversized_message_is_refused(model):
+    """MAXMSGSIZE: a 100 kB message never reaches the parser (ZeroMQ drops the peer for
+    good; the source sees it on the socket monitor and reconnects); the next normal message
+    arrives."""
+    zmq = pytest.importorskip("zmq")
+    port = free_port(socket.SOCK_STREAM)
+    pub = zmq.Context.instance().socket(zmq.PUB)
+    pub.bind(f"tcp://127.0.0.1:{port}")
+    src = ZmqSource(parse_address("input", f"zmq+tcp://127.0.0.1:{port}"))
+    try:
+        time.sleep(0.3)
+        pub.send(b"x" * 100_000)
+        got = []
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and "small" not in got:
+            pub.send(b"small")
+            text, _ = src.receive()
+            if text is not None:
+                got.append(text)
+        assert "small" in got and all(len(g) < 65_537 for g in got)
+        assert src.reconnects == 1
+    finally:
+        src.close()
+        pub.close(0)

@@ -492,6 +492,7 @@ def run_stream(live: LiveEstimator, source, sink, csv: bool = False, idle_timeou
         drops = getattr(source, "kernel_drops", None)
         d = drops() if drops is not None else None
         stats.os_dropped = getattr(source, "dropped", None) if d is None else max(d, source.dropped or 0)
+        stats.reconnects = getattr(source, "reconnects", 0)
     if stop.requested:
         stats.interrupted = stop.signal or 2
     return stats

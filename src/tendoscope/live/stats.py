@@ -67,6 +67,7 @@ class LiveStats:
     replaced by an observer restart (see :mod:`tendoscope.live.engine`); ``lost`` messages
     missing from the ``"seq"`` numbers; ``os_dropped`` datagrams the kernel dropped on a
     full receive buffer (Linux ``SO_RXQ_OVFL``; ``None`` where not available);
+    ``reconnects`` ZeroMQ connections dropped (an oversized message) and made again;
     ``latency`` from the sender's ``"sent"`` stamp when messages carry one, else from
     arrival; ``processing`` always from arrival."""
 
@@ -80,6 +81,7 @@ class LiveStats:
     non_finite: int = 0
     lost: int = 0
     os_dropped: int | None = None
+    reconnects: int = 0
     latency: LatencyHistogram = field(default_factory=LatencyHistogram)
     processing: LatencyHistogram = field(default_factory=LatencyHistogram)
     sender_stamped: int = 0
@@ -101,7 +103,7 @@ class LiveStats:
                 self.skipped.items()}, "resets": self.resets, "resyncs": self.resyncs,
                 "diverged": self.diverged, "mocap": self.mocap,
                 "clipped_forces": self.clipped_forces, "non_finite": self.non_finite,
-                "lost": self.lost, "os_dropped": self.os_dropped,
+                "lost": self.lost, "os_dropped": self.os_dropped, "reconnects": self.reconnects,
                 "latency_from": src, "latency_p50_us": lat.percentile(50), "latency_p99_us": lat.percentile(99),
                 "latency_max_us": lat.max, "processing_p50_us": proc.percentile(50),
                 "processing_p99_us": proc.percentile(99), "processing_max_us": proc.max,
@@ -119,6 +121,8 @@ class LiveStats:
             loss.append(f"{s['lost']} lost (seq gaps)")
         if s["os_dropped"]:
             loss.append(f"{s['os_dropped']} dropped by the OS (receive buffer full)")
+        if s["reconnects"]:
+            loss.append(f"{s['reconnects']} ZeroMQ reconnects (oversized message)")
         return (f"live: {s['samples']} samples, {s['skipped']} skipped{f' ({sk})' if sk else ''}, "
                 f"{s['resets']} gap resets, {s['resyncs']} clock resyncs, {s['mocap']} mocap"
                 + (f", {'; '.join(loss)}" if loss else "")

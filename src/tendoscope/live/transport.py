@@ -63,6 +63,10 @@ beyond it ZeroMQ drops (counted as ``"seq"`` gaps by the receiver)."""
 ZMQ_MAX_MESSAGE_BYTES = MAX_LINE_CHARS
 """Largest ZeroMQ message ``live`` accepts [bytes] (``MAXMSGSIZE``)."""
 
+ZMQ_REDIAL_S = 0.5
+"""[s] after a ZeroMQ disconnection with no new connection this long (and nothing left to
+read), the SUB dials the publisher again (ZeroMQ itself does not after a protocol error)."""
+
 SO_RXQ_OVFL = getattr(socket, "SO_RXQ_OVFL", 40)
 """Linux socket option: each datagram carries the kernel's count of datagrams dropped on
 this socket so far (``socket(7)``)."""
@@ -245,25 +249,64 @@ class UdpSource(Source):
 
 
 class ZmqSource(Source):
+    """A SUB socket connected to a publisher. A message over :data:`ZMQ_MAX_MESSAGE_BYTES`
+    makes ZeroMQ drop the connection for good (a protocol error: unlike a lost connection,
+    no automatic reconnect); the socket's monitor sees the disconnection, and when no new
+    connection came within :data:`ZMQ_REDIAL_S` and every queued message has been read, the
+    source dials again (counted in ``reconnects``). The oversized message itself is never
+    read into memory."""
+
     def __init__(self, addr: Address):
         zmq = _zmq()
+        self.zmq = zmq
         self.ctx = zmq.Context.instance()
+        self.url = f"tcp://{addr.host}:{addr.port}"
         self.sock = self.ctx.socket(zmq.SUB)
         self.sock.setsockopt(zmq.RCVHWM, ZMQ_HWM)
         self.sock.setsockopt(zmq.MAXMSGSIZE, ZMQ_MAX_MESSAGE_BYTES)
         self.sock.setsockopt(zmq.LINGER, 0)
         self.sock.setsockopt_string(zmq.SUBSCRIBE, "")
-        self.sock.connect(f"tcp://{addr.host}:{addr.port}")
+        self.monitor = self.sock.get_monitor_socket(zmq.EVENT_DISCONNECTED | zmq.EVENT_CONNECTED)
+        self.sock.connect(self.url)
+        self.reconnects = 0
+        self._lost_at = None
         self.poller = zmq.Poller()
         self.poller.register(self.sock, zmq.POLLIN)
+        self.poller.register(self.monitor, zmq.POLLIN)
+
+    def _events(self):
+        from zmq.utils.monitor import parse_monitor_message
+
+        while self.monitor.poll(0):
+            ev = parse_monitor_message(self.monitor.recv_multipart())["event"]
+            if ev == self.zmq.EVENT_DISCONNECTED:
+                self._lost_at = time.perf_counter()
+            elif ev == self.zmq.EVENT_CONNECTED:
+                self._lost_at = None
 
     def receive(self):
-        if not self.poller.poll(int(POLL_INTERVAL * 1000)):
+        ready = dict(self.poller.poll(int(POLL_INTERVAL * 1000)))
+        if self.monitor in ready:
+            self._events()
+        if self.sock not in ready:
+            if self._lost_at is not None and time.perf_counter() - self._lost_at > ZMQ_REDIAL_S:
+                self._lost_at = None   # queue drained, nobody reconnected: dial again
+                self.reconnects += 1
+                try:
+                    self.sock.disconnect(self.url)
+                except self.zmq.ZMQError:
+                    pass
+                self.sock.connect(self.url)
             return None, time.perf_counter()
         data = self.sock.recv()
         return data.decode("utf-8", errors="replace"), time.perf_counter()
 
     def close(self):
+        try:
+            self.sock.disable_monitor()
+        except self.zmq.ZMQError:
+            pass
+        self.monitor.close(0)
         self.sock.close()
 
 

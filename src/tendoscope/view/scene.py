@@ -48,7 +48,9 @@ def _viser():
 class RodScene:
     """A viser server showing ``model`` (a :class:`~tendoscope.model.gvs.GVSModel`) at a
     configuration; :meth:`show` redraws it. ``port``: 0 picks a free port; the URL is
-    :attr:`url` (loopback by default: ``host="0.0.0.0"`` to serve the network)."""
+    :attr:`url` (loopback by default). The server has no authentication: anyone who can
+    reach ``host:port`` sees the scene, so serve another address only on a trusted network
+    (an SSH tunnel to loopback is the safer way to watch from another machine)."""
 
     def __init__(self, model, port: int = 8080, host: str = "127.0.0.1", title: str = "tendoscope"):
         viser = _viser()
