@@ -136,7 +136,7 @@ def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop=None
                 from tendoscope.experiment.recording import parse_vector
 
                 gravity = parse_vector("gravity", meta["gravity"], 3, "m/s^2", "stdin")
-            layout = Layout.from_header(header, robot.n_tendons, "stdin header", meta)
+            layout = Layout.from_header(header, robot.n_tendons, "stdin header", metadata=meta)
         model = estimation_model(args, robot, basis, gravity)
         live = LiveEstimator(model, opts, max_gap=max_gap, layout=layout)
         viewer = None

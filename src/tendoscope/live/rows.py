@@ -96,7 +96,10 @@ def json_depth(text: str) -> int:
 @dataclass(frozen=True)
 class Layout:
     """Where the cells of a row are: ``n`` tendons, column indices of ``t``, ``y1..yn``,
-    the forces (``fam`` ``"u"`` or ``"T"``) and the tip triple (``None`` without one)."""
+    the forces (``fam`` ``"u"`` or ``"T"``) and the tip triple (``None`` without one);
+    ``sensors``: the indices of further sensor columns (named ``sensor_names``: the
+    ``columns`` of the observer's :class:`~tendoscope.model.measurement.Measurement` beyond
+    ``y1..yn``), read after the tendon lengths into :attr:`Sample.y`."""
 
     n: int
     ncol: int
@@ -107,16 +110,18 @@ class Layout:
     tip: tuple[int, int, int] | None
     header: tuple[str, ...]
     metadata: tuple[tuple[str, str], ...] = ()
+    sensors: tuple[int, ...] = ()
+    sensor_names: tuple[str, ...] = ()
 
     @classmethod
-    def default(cls, n: int) -> Layout:
-        """``t, y1..yn, u1..un, tip_x, tip_y, tip_z``: the layout of JSON messages and of
-        CSV messages sent without a header."""
+    def default(cls, n: int, sensors=()) -> Layout:
+        """``t, y1..yn, u1..un, tip_x, tip_y, tip_z`` (then the ``sensors`` columns): the
+        layout of JSON messages and of CSV messages sent without a header."""
         head = ["t"] + [f"y{k}" for k in range(1, n + 1)] + [f"u{k}" for k in range(1, n + 1)] + list(_TIP)
-        return cls.from_header(head, n)
+        return cls.from_header(head + [c for c in sensors if c not in head], n, sensors=sensors)
 
     @classmethod
-    def from_header(cls, header, n: int, where: str = "stream header", metadata=None) -> Layout:
+    def from_header(cls, header, n: int, where: str = "stream header", sensors=(), metadata=None) -> Layout:
         """The layout of a recording-format header (:class:`InputError` naming the column
         for a header that the file loader would reject, with the ``metadata`` comments read
         before it, e.g. ``# markers:``); marker and unknown columns are ignored."""
@@ -144,10 +149,14 @@ class Layout:
         tips = [c for c in _TIP if c in cols]
         if tips and len(tips) != 3:
             raise InputError(f"{where}, column tip", ",".join(tips), "all of tip_x, tip_y, tip_z [m]")
+        extra = tuple(c for c in sensors if not _COL_Y.match(c))
+        for c in extra:
+            if c not in cols:
+                raise InputError(f"{where}, column {c}", "missing", f"the sensor column {c!r} of the observer's measurement")
         return cls(n, len(header), cols["t"], tuple(ys[k] for k in sorted(ys)),
                    tuple(fc[k] for k in sorted(fc)), fam,
                    tuple(cols[c] for c in _TIP) if tips else None, tuple(header),
-                   tuple(sorted((metadata or {}).items())))
+                   tuple(sorted((metadata or {}).items())), tuple(cols[c] for c in extra), extra)
 
 
 @dataclass
@@ -216,6 +225,8 @@ def check_row(layout: Layout, cells, where: str, t_last: float, limits: Limits):
     parser.t_prev, parser.path = -math.inf, where
     try:
         row = parser.row(None, cells)
+        extra = [number_cell(where, None, c, cells[j], "sensor unit")
+                 for c, j in zip(layout.sensor_names, layout.sensors, strict=True)]
     except InputError as e:
         return None, (SKIP_BAD, str(e))
     tip = None
@@ -230,7 +241,8 @@ def check_row(layout: Layout, cells, where: str, t_last: float, limits: Limits):
     if row.kind == "bad":
         pr = row.problem
         return None, (SKIP_BAD, f"{where}, column {pr.column}: {pr.value!r} -- {pr.reason}")
-    return Sample(t, np.array(row.y, dtype=float), np.array(row.u, dtype=float), tip, row.clipped), None
+    return Sample(t, np.array(list(row.y) + extra, dtype=float), np.array(row.u, dtype=float), tip,
+                  row.clipped), None
 
 
 def _cell(v) -> str:
