@@ -248,7 +248,7 @@ def test_bad_late_duplicate_and_dropped_samples_are_counted(model, tmp_path):
     live = LiveEstimator(model, warn=warned.append)
     recs = [r for r in (live.handle(s) for s in stream) if r is not None]
     s = live.stats
-    assert s.skipped == {"bad": 4, "duplicate": 2, "out_of_order": 1}
+    assert s.skipped == {"bad": 4, "duplicate": 2, "out_of_order": 1, "clock_jump": 0, "other_sender": 0}
     assert s.samples == 9 and s.mocap == 1 and s.resets == 0 and s.clipped_forces == 1
     kept = [good[0], good[1], good[2], good[4], good[5], good[6], (0.065, -1e-5, 0.0), good[7], good[8]]
     rec_csv = tmp_path / "kept.csv"
@@ -283,7 +283,7 @@ def test_bad_udp_packets_are_counted(model):
         src.close()
     assert live.ended
     assert live.stats.samples == 4
-    assert live.stats.skipped == {"bad": 1, "duplicate": 1, "out_of_order": 1}   # T = -0.3 N: bad
+    assert live.stats.skipped == {"bad": 1, "duplicate": 1, "out_of_order": 1, "clock_jump": 0, "other_sender": 0}   # T = -0.3 N: bad
     assert recs[-1]["t"] == 0.04
 
 
@@ -320,7 +320,9 @@ def test_line_sink_flushes():
 
 def test_registered_estimator_plugs_in_with_loads_and_non_finite_exits_1(monkeypatch, capsys):
     """A third-party estimator registered by name runs in `live --estimator`; its `load`
-    is passed on; a non-finite estimate is written as null and makes the exit code 1."""
+    is passed on; a non-finite estimate is a divergence: the record carries the restarted
+    (straight, at rest, zero load) state with the status "diverged", never the NaN, and
+    the exit code is 1."""
     from dataclasses import dataclass
 
     from tendoscope.estimation import registry
@@ -350,15 +352,18 @@ def test_registered_estimator_plugs_in_with_loads_and_non_finite_exits_1(monkeyp
     assert main(["live", "--robot", "prototype", "--estimator", "fake", "--json"]) == 1
     cap = capsys.readouterr()
     recs = [json.loads(s) for s in cap.out.splitlines()]
-    assert [r["load"][0] for r in recs] == pytest.approx([0.1, 0.2, 0.3, 0.4])
-    assert recs[2]["q"][0] is None and recs[2]["tip"][0] is None and recs[1]["q"][0] == 0.0
+    assert [r["load"][0] for r in recs] == pytest.approx([0.1, 0.2, 0.0, 0.1])   # reset after #3
+    assert [r["status"] for r in recs] == ["ok", "ok", "diverged", "ok"]
+    assert recs[2]["q"][0] == 0.0 and recs[2]["tip"] == pytest.approx([0.25, 0, 0], abs=1e-9)
     summary = json.loads(cap.err.strip().splitlines()[-1])
-    assert summary["non_finite"] == 1 and summary["samples"] == 4
+    assert summary["non_finite"] == 1 and summary["diverged"] == 1 and summary["samples"] == 4
+    assert "observer diverged" in cap.err
 
 
 def test_ctrl_c_prints_the_summary(tmp_path):
     """SIGINT while waiting on a UDP socket (in a process started with SIGINT ignored, as a
-    background job is): the run ends cleanly with the summary line."""
+    background job is): the run ends cleanly with the summary line and exit code 130 (the
+    README's promise for Ctrl-C); the ready line came first."""
     import select
     import signal
 
@@ -387,5 +392,164 @@ def test_ctrl_c_prints_the_summary(tmp_path):
         if proc.poll() is None:
             proc.kill()
     n = (data + rest).count(b"\n")
-    assert proc.returncode == 0, err
-    assert f"live: {n} samples, 0 skipped" in err.strip().splitlines()[-1]
+    assert proc.returncode == 130, err
+    lines = err.strip().splitlines()
+    assert f"live: {n} samples, 0 skipped" in lines[-2] and lines[-1] == "tendoscope: interrupted"
+    assert "live: ready" in lines[0]
+
+
+# --------------------------------------------------------------------------- untrusted input (issue 20)
+
+
+def test_hostile_messages_are_counted_and_skipped_never_fatal(model):
+    """Each message that used to end a run (RecursionError, OverflowError, exit 2) is one
+    counted `bad` skip; the good samples around them are estimated."""
+    deep = "[" * 2000 + "]" * 2000                       # 4 KB deeply nested datagram
+    hostile = [deep, '{"t": ' + deep + "}", '{"t": 0.015, "y": [' + "9" * 400 + '], "u": [-0.1]}',
+               "t,foo",                                  # a bad header message
+               msg(0.025, u=-1e9),                       # beyond the force limit of tendoscope.limits
+               msg(0.027, y=1e300), "x" * 70_000, '{"t": 1e999, "y": [0], "u": [0]}',
+               '{"t": 0.03, "y": [0], "u": [0], "seq": -1}', '{"t": 0.03, "y": [0], "u": [0], "sent": "x"}',
+               "\x00" * 100, '{"t": NaN, "y": [0], "u": [0]}', '{"t": [1], "y": {"a": 1}, "u": 3}']
+    warned = []
+    live = LiveEstimator(model, warn=warned.append)
+    good = [msg(0.01 * k) for k in range(5)]
+    recs = [live.handle(s) for s in good[:2] + hostile + good[2:]]
+    assert sum(r is not None for r in recs) == 5 and live.stats.samples == 5
+    assert live.stats.skipped["bad"] == len(hostile)
+    assert any("nested" in w for w in warned) and any("characters" in w for w in warned)
+    assert any("counted only" in w for w in warned) and len(warned) < 10   # warnings bounded too
+    assert live.layout is None                          # the bad header was not taken
+    warned.clear()
+    live = LiveEstimator(model, warn=warned.append)
+    assert live.handle(msg(0.0, u=-1e9)) is None
+    assert "force within 10000 N" in warned[0]   # the recording loader's own force check
+
+
+def test_divergence_is_a_status_and_the_observer_restarts(model):
+    """Readings inside the limits that drive the observer away (u = -3000 N, y = -0.02 m):
+    never a traceback, never an implausible q marked ok."""
+    warned = []
+    live = LiveEstimator(model, warn=warned.append)
+    recs = [live.handle(msg(0.01 * k, y=-0.02, u=-3000.0)) for k in range(40)]
+    assert all(r is not None for r in recs)
+    for r in recs:
+        assert r["status"] in ("ok", "gain_fallback", "no_gain", "reset", "diverged")
+        assert live.plausible(r["q"]), r
+    assert live.stats.diverged >= 1 and any(r["status"] == "diverged" for r in recs)
+    assert any("observer diverged" in w for w in warned)
+    rec = live.handle(msg(0.41))   # plausible readings again: estimates go on
+    assert rec is not None and live.plausible(rec["q"])
+
+
+def test_clock_jumps_resynchronise(model):
+    """One wild stamp (t = 1e300) changes nothing; a sender restarting its clock at 0 is
+    followed after RESYNC_SAMPLES agreeing samples, with a warning and a count."""
+    from tendoscope.live import RESYNC_SAMPLES
+
+    warned = []
+    live = LiveEstimator(model, warn=warned.append)
+    ts = [1.0 + 0.01 * k for k in range(5)] + [1e300] + [1.05 + 0.01 * k for k in range(3)]
+    recs = [live.handle(msg(t)) for t in ts]
+    assert sum(r is not None for r in recs) == 8 and live.stats.skipped["clock_jump"] == 1
+    assert live.stats.resyncs == 0
+    restart = [0.01 * k for k in range(6)]                # the sender restarts at 0
+    recs = [live.handle(msg(t)) for t in restart]
+    assert [r is None for r in recs] == [True] * (RESYNC_SAMPLES - 1) + [False] * (7 - RESYNC_SAMPLES)
+    assert recs[RESYNC_SAMPLES - 1]["status"] == "reset" and live.stats.resyncs == 1
+    assert live.stats.skipped["clock_jump"] == 1 + RESYNC_SAMPLES - 1
+    assert any("resynchronised" in w for w in warned)
+    assert live.handle(msg(0.045)) is None and live.stats.skipped["out_of_order"] == 1   # late: still late
+
+
+def test_second_sender_is_skipped_with_one_warning(model):
+    warned = []
+    live = LiveEstimator(model, warn=warned.append)
+    a, b = "127.0.0.1:1000", "127.0.0.1:2000"
+    for k in range(6):
+        live.handle(msg(0.01 * k), address=a)
+        live.handle(msg(0.01 * k + 0.003), address=b)
+        live.handle(msg(0.01 * k + 0.005, sender="other"), address=a)
+    assert live.stats.samples == 6 and live.stats.skipped["other_sender"] == 12
+    assert sum("second sender" in w for w in warned) == 3   # then counted only
+    assert sum("counted only" in w for w in warned) == 1
+
+
+def test_sequence_gaps_and_sender_latency(model):
+    live = LiveEstimator(model, warn=lambda m: None)
+    for k in (0, 1, 2, 5, 6, 10):
+        rec = live.handle(msg(0.01 * k, seq=k, sent=time.time() - 0.5))
+    assert live.stats.lost == 2 + 3
+    assert rec["latency_us"] > 4e5   # measured from the sender's stamp: the 0.5 s counts
+    s = live.stats.summary()
+    assert s["latency_from"] == "sender" and s["processing_p99_us"] < s["latency_p50_us"]
+
+
+def test_latency_histogram_percentiles():
+    from tendoscope.live.stats import LatencyHistogram
+
+    h = LatencyHistogram()
+    rng = np.random.default_rng(0)
+    x = rng.lognormal(4.0, 1.0, 20_000)
+    for v in x:
+        h.add(float(v))
+    for p in (50, 99):
+        assert h.percentile(p) == pytest.approx(np.percentile(x, p), rel=0.015)
+    assert h.max == x.max() and h.count == len(x) and h.bins.nbytes < 32_000
+
+
+def test_stdin_line_cap_discards_overlong_lines():
+    big = io.StringIO("a" * 300_000 + "\nnext\n")
+    src = LineSource(big)
+    line, _ = src.receive()
+    assert len(line) == 65_537
+    assert [src.receive()[0] for _ in range(5)] == [None] * 4 + ["next\n"]   # the rest dropped
+
+
+def test_idle_timeout_counts_from_the_last_sample(model):
+    """A stream of junk keeps arriving: --idle-timeout still ends the run, counted from the
+    last accepted sample, and the ready callback came first."""
+
+    class Junk:
+        def __init__(self):
+            self.k = 0
+
+        def receive(self):
+            self.k += 1
+            time.sleep(0.002)
+            if self.k <= 3:
+                return msg(0.01 * self.k), time.perf_counter()
+            return "junk", time.perf_counter()
+
+    events = []
+    live = LiveEstimator(model, warn=lambda m: None)
+    t0 = time.perf_counter()
+    stats = run_stream(live, Junk(), ListSink(), idle_timeout=0.3, on_ready=lambda: events.append("ready"))
+    assert events == ["ready"] and stats.samples == 3 and stats.skipped["bad"] > 10
+    assert 0.3 <= time.perf_counter() - t0 < 30
+
+
+def test_zmq_oversized_message_is_refused(model):
+    """MAXMSGSIZE: a 100 kB message never reaches the parser (ZeroMQ drops the peer for
+    good; the source sees it on the socket monitor and reconnects); the next normal message
+    arrives."""
+    zmq = pytest.importorskip("zmq")
+    port = free_port(socket.SOCK_STREAM)
+    pub = zmq.Context.instance().socket(zmq.PUB)
+    pub.bind(f"tcp://127.0.0.1:{port}")
+    src = ZmqSource(parse_address("input", f"zmq+tcp://127.0.0.1:{port}"))
+    try:
+        time.sleep(0.3)
+        pub.send(b"x" * 100_000)
+        got = []
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and "small" not in got:
+            pub.send(b"small")
+            text, _ = src.receive()
+            if text is not None:
+                got.append(text)
+        assert "small" in got and all(len(g) < 65_537 for g in got)
+        assert src.reconnects == 1
+    finally:
+        src.close()
+        pub.close(0)
