@@ -149,3 +149,29 @@ def test_jacobian_carries_the_stiffness_of_a_tip_load():
     M = m.evaluate(st.q, np.zeros(n), want_C=False).M
     without = Jm[n:, :n] - np.linalg.solve(M, sys_.load_jacobian(st.q))
     assert np.abs(without - fd[n:, :n]).max() > 1e-2 * np.abs(fd[n:, :n]).max()
+
+
+def test_load_jacobian_matches_central_differences_of_the_external_forces():
+    """The compiled load stiffness d(Be(q) u_e)/dq (gravity, spatial force and moment at
+    the tip, a local-frame force mid-rod, unequal scales) against central differences of
+    ``Be(q) u_e`` at a bent, twisted and stretched state; zero without loads."""
+    from tendoscope.model.gvs import Loads, PointLoad
+
+    robot = _robots()["continuous"]
+    L = robot.rod.L
+    loads = Loads((0.0, 0.0, -9.81), (PointLoad(L, (0.3, -0.7, 0.5), (0.01, 0.02, -0.015)),
+                                      PointLoad(0.5 * L, (0.2, 0.4, -0.1), frame="local")))
+    m = GVSModel(robot, "ky=2,kz=2,tx=0,ex=0", loads)
+    rng = np.random.default_rng(3)
+    q = 2.0 * rng.standard_normal(m.n)
+    ue = np.array([1.7, 0.8, -1.3])
+    Jl = m.system.load_jacobian(q, ue)
+    h = 1e-6
+    fd = np.empty((m.n, m.n))
+    for i in range(m.n):
+        e = np.zeros(m.n)
+        e[i] = h
+        fd[:, i] = (m.external(q + e) @ ue - m.external(q - e) @ ue) / (2 * h)
+    assert np.abs(fd).max() > 1e-3
+    np.testing.assert_allclose(Jl, fd, rtol=0, atol=1e-6 * np.abs(fd).max())
+    assert not np.any(m.system.load_jacobian(q, np.zeros(3)))

@@ -26,6 +26,7 @@ import numpy as np
 
 from tendoscope.errors import InputError
 from tendoscope.model import _kernels as kern
+from tendoscope.model._load_kernels import load_stiffness
 from tendoscope.model.checks import check_vector
 from tendoscope.model.measurement import Measurement, TendonLengths, is_tendon_lengths
 
@@ -73,6 +74,7 @@ class System:
         #: so the compiled kernels see one array type and compile once)
         self.default_u_e = model._ones_e
         self._fused = not model.transmission.uses_pose
+        self._load_work = None   # (N, 6) work arrays of load_jacobian, made on first use
 
     # ------------------------------------------------------------------ validation
 
@@ -201,45 +203,21 @@ class System:
         return self.model.elastic_force_jacobian(q) - Jt - Jl
 
     def load_jacobian(self, q, u_e=None):
-        """``d(Be(q) u_e)/dq`` (n, n), exact: uses ``dJ/dq_i`` from the ``Jdot`` recursion with
-        ``qdot = e_i`` and ``d(R^T x)/dq_i = -[omega_i]^ R^T x`` for spatial-frame loads."""
+        """``d(Be(q) u_e)/dq`` (n, n), exact for the discrete model, in one compiled call
+        (:func:`tendoscope.model._load_kernels.load_stiffness`: ``dJ/dq_i`` from the
+        ``Jdot`` recursion with ``qdot = e_i`` and ``d(R^T x)/dq_i = -[omega_i]x R^T x``
+        for spatial-frame loads). Zero without external loads."""
         m = self.model
         n = m.n
         ue = self._ue(u_e)
         q = np.ascontiguousarray(q, dtype=float)
-        R, _ = m.pose(q)
-        J = m.jacobian(q)
-        N = m.N
-        Fsp = np.zeros((N, 6))  # spatial wrench at the nodes
-        Floc_fixed = np.zeros((N, 6))
-        c = 0
-        if m.loads.has_gravity:
-            Fsp[:, 3:] += ue[0] * (m.W * m.rod_rhoA())[:, None] * m.grav[None, :]
-            c = 1
-        for j, p in enumerate(m.loads.points):
-            k = m.pl_idx[j]
-            if p.frame == "spatial":
-                Fsp[k] += ue[c + j] * p.wrench
-            else:
-                Floc_fixed[k] += ue[c + j] * p.wrench
-        Floc = np.concatenate([np.einsum("kji,kj->ki", R, Fsp[:, :3]),
-                               np.einsum("kji,kj->ki", R, Fsp[:, 3:])], axis=1) + Floc_fixed
-        Frot = Floc - Floc_fixed  # the rotated spatial-frame part (6 per node)
-        w = J[:, :3, :]           # (N, 3, n) body angular velocity per unit qdot_i
-        # d(R^T x)/dq_i = -omega_i x (R^T x), for force and moment rows at once: (N, 6, n)
-        dF = -np.concatenate([_cross(w, Frot[:, :3, None]), _cross(w, Frot[:, 3:, None])], axis=1)
-        out = np.einsum("kji,kjl->il", J, dF)
-        e = np.zeros(n)
-        for i in range(n):
-            e[:] = 0.0
-            e[i] = 1.0
-            _, dJ = m.jacobian(q, e)
-            out[:, i] += np.einsum("kji,kj->i", dJ, Floc)
+        out = np.zeros((n, n))
+        if not self.n_e or not np.any(ue != 0.0):
+            return out
+        if self._load_work is None:
+            self._load_work = (np.empty((m.N, 6)), np.empty((m.N, 6)))
+        g = m._grid
+        load_stiffness(q, ue, m.loads.has_gravity, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, m._R, m._r,
+                       m._J, m._Jd, m.W, m.Ms, m.grav, m.pl_idx, m.pl_wrench, m.pl_spatial,
+                       *self._load_work, out)
         return out
-
-
-def _cross(a, b):
-    """``a x b`` over axis 1 of (N, 3, ...) arrays (broadcast), without numpy.cross's overhead."""
-    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
-                     a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
