@@ -115,10 +115,7 @@ def test_unknown_tip_force_is_estimated_within_20_percent(load_run, load_results
     on = (load_run.t >= LOAD_STEP_WINDOW[0]) & (load_run.t < LOAD_STEP_WINDOW[1])
     for i in (1, 2):
         err = np.abs(run.load[settled, i] - load_run.force[settled, i])
-        # the SDRE's load prior (LOAD_CORRELATION_TIME, its detectable design without the
-        # alpha shift on the load, issue 19) costs it accuracy on a real load: 36 % (Fy) and
-        # 43 % (Fz) at worst over the settled phases
-        assert err.max() <= (0.45 if name == "sdre" else 0.2) * abs(F[i]), (name, i, err.max())
+        assert err.max() <= 0.2 * abs(F[i]), (name, i, err.max())
         assert np.all(np.sign(run.load[settled & on, i]) == np.sign(F[i]))
 
 
@@ -165,8 +162,7 @@ def test_cli_estimate_with_load(load_csv, tmp_path, capsys, estimator):
     assert rc == 0
     d = json.loads(capsys.readouterr().out)
     assert d["estimator"] == estimator and d["load_status"] == ["unobservable", "estimated", "estimated"]
-    # sdre: 22 % since issue 19 (the load prior and its detectable design, docs/estimators.md)
-    assert 0 < d["mean_load_error_N"] < (0.3 if estimator == "sdre" else 0.2) * np.linalg.norm(LOAD_STEP_FORCE)
+    assert 0 < d["mean_load_error_N"] < 0.2 * np.linalg.norm(LOAD_STEP_FORCE)
     text = out.read_text().splitlines()
     head = next(line for line in text if not line.startswith("#")).split(",")
     assert head[-3:] == ["load_x", "load_y", "load_z"]
@@ -230,15 +226,15 @@ def test_load_estimation_on_the_independent_pyelastica_plant():
     settled = settled_mask(t)
     on = (t >= LOAD_STEP_WINDOW[0]) & (t < LOAD_STEP_WINDOW[1])
     for i in (1, 2):
-        # 35 %: since issue 19 the load prior biases the SDRE's estimate low (28 %, 34 %)
-        assert np.mean(run.load[settled & on, i]) == pytest.approx(F[i], rel=0.35)
+        # the detectability-aware load model (issue 19): 8 % (Fy), 14 % (Fz) low
+        assert np.mean(run.load[settled & on, i]) == pytest.approx(F[i], rel=0.25)
         assert np.max(np.abs(run.load[settled & ~on, i])) < 0.25 * abs(F[i])
     during = (t >= LOAD_STEP_WINDOW[0] + 1.0) & on
 
     def err(r):
         return float(np.mean(np.linalg.norm(r.tip()[during] - rec.truth_tip[during], axis=1)))
 
-    assert err(run) < 0.3 * err(plain)   # 13.6 mm against 54 mm (issue 19; 0.25 before)
+    assert err(run) < 0.25 * err(plain)   # 8.3 mm against 54 mm
 
 
 def test_moments_and_several_points_run_through_the_estimators(load_run):
@@ -324,3 +320,25 @@ def test_fext_columns_next_to_tip_and_markers(tmp_path):
     back = load_recording(tmp_path / "again.csv", 1, robot_length=0.25)
     assert np.allclose(back.fext, rec.fext, equal_nan=True) and np.allclose(back.tip, rec.tip, equal_nan=True)
     assert np.allclose(back.markers, rec.markers, equal_nan=True)
+
+
+def test_load_decay_is_detectability_aware():
+    """The load model decays at 1/tau only along load directions the tendons do not see
+    (the unobservable Fx of the three-tendon rod, and Fy of the planar single tendon) and at
+    1/tau_observed along the observed ones (steady-state bias of a constant load about
+    1 / (1 + alpha tau_observed)); the SDRE's alpha shift acts on the observed part only."""
+    from tendoscope.estimation.load import LOAD_CORRELATION_TIME, LOAD_CORRELATION_TIME_OBSERVED
+
+    m = observer_model()
+    full = LoadAugmentation(m, components=["Fx@0.25m", "Fy@0.25m", "Fz@0.25m"])
+    x = np.zeros(full.nx)
+    Lam = full.leak_matrix(x)
+    np.testing.assert_allclose(Lam, Lam.T, atol=1e-15)
+    ev = np.sort(np.linalg.eigvalsh(Lam))
+    # Fx: static gain about 1/50 of the lateral ones, inside the weak band (phi of order 1)
+    assert ev[-1] > 0.5 / LOAD_CORRELATION_TIME
+    np.testing.assert_allclose(ev[:2], 1.0 / LOAD_CORRELATION_TIME_OBSERVED, rtol=0.01)
+    s = full.sdc(x)
+    np.testing.assert_allclose(-s.A[2 * m.n:, 2 * m.n:], Lam, atol=1e-15)
+    W = full.weak_projector()
+    assert np.linalg.eigvalsh(W)[-1] > 0.99 and abs(np.trace(W) - 1.0) < 0.01

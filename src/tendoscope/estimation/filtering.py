@@ -109,6 +109,9 @@ class GVSSystem:
         self.measurement = model.system_with(measurement).measurement
         self.ny = self.measurement.ny
         self._sys = (model if load is None else load.load_model).system
+        #: the load model's decay matrix (LoadAugmentation.leak_matrix), taken at the mean by
+        #: :meth:`jacobian` once per prediction and held over the step (sigma points too)
+        self._leak = None if load is None else load.leak * np.eye(load.n_w)
 
     def _inputs(self, x, u_a, u_e):
         ue = self.model.system.default_u_e if u_e is None else np.asarray(u_e, dtype=float)
@@ -120,7 +123,7 @@ class GVSSystem:
         out = np.zeros(self.nx)
         out[:2 * self.n] = self._sys._rhs(x[:2 * self.n], ua, ue)
         if self.load is not None:
-            out[2 * self.n:] = -self.load.leak * x[2 * self.n:]
+            out[2 * self.n:] = -self._leak @ x[2 * self.n:]
         return out
 
     def linear_part(self, x, u_a, u_e=None) -> np.ndarray:
@@ -145,6 +148,7 @@ class GVSSystem:
         J[:n2, :n2] = self._sys.jacobian(0.0, x[:n2], ua, ue)
         if self.load is not None:
             J[:, n2:] = self.load.sdc(x, ua, self._inputs(x, u_a, u_e)[1]).A[:, n2:]
+            self._leak = -J[n2:, n2:]
         return J
 
     def h(self, x) -> np.ndarray:

@@ -76,6 +76,23 @@ bounded (``load_noise^2 tau / 2``). The cost is a bias toward zero of a constant
 about ``1 / (1 + k tau)`` (``k`` the rate at which the readings correct the load, about
 1/s for the defaults: a few per cent), measured in docs/estimators.md."""
 
+LOAD_CORRELATION_TIME_OBSERVED = 30.0
+"""[s] the load model's time constant along well-observed load directions (those whose static
+gain is far above :attr:`LoadAugmentation.weak_gain`; :meth:`LoadAugmentation.leak_matrix`).
+Steady-state bias of a constant load there: ``a / (a + k)`` with ``a = 1 / 30 s`` and ``k``
+the rate at which the readings correct the load (at least the SDRE's prescribed decay
+``alpha = 1/s`` there, far more for the filters): about 3 %. It is kept finite (not
+infinite) as a mild prior against phantom loads from the model's own tendon-length error
+(the shipped example, no load: 3.3 mm with it, 5.3 mm without any decay along
+observed directions)."""
+
+LOAD_SHIFT_GAIN = 4.0
+"""The SDRE applies its prescribed decay ``alpha`` to a load direction in proportion to
+``psi = s^4 / (1 + s^4)``, ``s = sigma / (LOAD_SHIFT_GAIN * weak_gain)`` (``sigma`` its static gain):
+fully where the tendons see it well (20 % of the rest gain and above), not at all where they
+barely do (there a shifted mode would be unstable and almost unobservable: 300 Riccati failures on
+the shipped example with a shift in every direction but the unobservable ones)."""
+
 LOAD_STATUS_ESTIMATED = "estimated"
 LOAD_STATUS_UNOBSERVABLE = "unobservable"   # held at zero, see the module docstring
 
@@ -185,8 +202,14 @@ class LoadAugmentation:
         self.n_w = len(self.keep)
         self.status = [LOAD_STATUS_ESTIMATED if j in set(self.keep.tolist()) else LOAD_STATUS_UNOBSERVABLE
                        for j in range(self.n_all)]
-        #: [1/s] decay rate of the load model, ``1 / tau`` (:data:`LOAD_CORRELATION_TIME`)
+        #: [1/s] largest decay rate of the load model, ``1 / tau`` (:data:`LOAD_CORRELATION_TIME`),
+        #: applied only along weakly observable load directions (:meth:`leak_matrix`)
         self.leak = 1.0 / LOAD_CORRELATION_TIME
+        O = self.output_map(x_ref)[:, self.keep] * self.scale[None, :]
+        #: [m per force-equivalent unit] the static gain below which a load direction counts
+        #: as weak: LOAD_OBSERVABILITY_RTOL times the strongest column at ``x_ref``
+        self._last_svd = (np.zeros(self.n_w), np.eye(self.n_w))   # of the last sdc() call
+        self.weak_gain = LOAD_OBSERVABILITY_RTOL * (float(np.linalg.norm(O, axis=0).max()) if O.size else 0.0)
 
     # ------------------------------------------------------------------ state
 
@@ -246,13 +269,59 @@ class LoadAugmentation:
         A = np.zeros((N, N))
         A[:n2, :n2] = s.A
         A[:n2, n2:] = s.B[:, nu + self.keep]
-        A[n2:, n2:] = -self.leak * np.eye(self.n_w)
+        Cx, z = (s.C, s.z) if measurement is None else measurement.sdc(x[:n2])
+        A[n2:, n2:] = -self._leak_from(s.A, A[:n2, n2:], Cx)
         B = np.zeros((N, nu))
         B[:n2] = s.B[:, :nu]
-        Cx, z = (s.C, s.z) if measurement is None else measurement.sdc(x[:n2])
         C = np.zeros((Cx.shape[0], N))
         C[:, :n2] = Cx
         return SDC(A, B, C, z, np.concatenate([ua, ue]))
+
+    def leak_matrix(self, x, u_e=None) -> np.ndarray:
+        """Decay matrix ``Lambda(x)`` (n_w, n_w) [1/s] of the load model ``w' = -Lambda w +
+        noise`` at the augmented state ``x`` (detectability-aware): ``leak * V diag(phi) V^T``
+        over the right singular directions ``v`` of the static load-to-output map ``O_w(x)``
+        (module docstring; per force-equivalent unit) with singular values ``sigma``,
+        ``phi = f + (1 - f) / (1 + (sigma / weak_gain)^2)``, ``f = tau / tau_observed``
+        (:data:`LOAD_CORRELATION_TIME`, :data:`LOAD_CORRELATION_TIME_OBSERVED`). A direction
+        the tendons barely see decays at ``1 / tau`` = 0.1/s (detectable, variance bounded); one
+        they see well (``sigma`` of order the rest gain, 20 times ``weak_gain``) at
+        ``1 / tau_observed``, so that a constant load there is recovered within about 3 %."""
+        n2 = 2 * self.n
+        ue = self.model.system.default_u_e if u_e is None else np.asarray(u_e, dtype=float)
+        s = sdc_form(self.load_model, np.asarray(x, dtype=float)[:n2], None, self.u_e(ue, np.asarray(x)[n2:]))
+        G = s.B[:, self.n_a + self.n_e + self.keep]
+        return self._leak_from(s.A, G, s.C)
+
+    def _leak_from(self, A, G, C):
+        """:meth:`leak_matrix` from the SDC blocks ``A`` (2n, 2n), ``G`` (2n, n_w) (load columns)
+        and ``C`` (n_y, 2n) at the state."""
+        nw = self.n_w
+        if nw == 0:
+            return np.zeros((0, 0))
+        try:
+            O = -C @ np.linalg.solve(A, G) * self.scale[None, :]
+        except np.linalg.LinAlgError:
+            self._last_svd = (np.zeros(nw), np.eye(nw))
+            return self.leak * np.eye(nw)
+        if not np.all(np.isfinite(O)) or self.weak_gain <= 0.0:
+            self._last_svd = (np.zeros(nw), np.eye(nw))
+            return self.leak * np.eye(nw)
+        _, sv, Vt = np.linalg.svd(O, full_matrices=True)
+        sig = np.zeros(nw)
+        sig[:sv.size] = sv
+        self._last_svd = (sig, Vt)
+        fl = LOAD_CORRELATION_TIME / LOAD_CORRELATION_TIME_OBSERVED
+        phi = fl + (1.0 - fl) / (1.0 + (sig / self.weak_gain) ** 2)
+        return self.leak * (Vt.T * phi) @ Vt
+
+    def weak_projector(self) -> np.ndarray:
+        """``V diag(1 - psi) V^T`` (n_w, n_w) at the state of the last :meth:`sdc` call: 1 along
+        load directions the tendons barely see, 0 along well-observed ones
+        (:data:`LOAD_SHIFT_GAIN`); the SDRE keeps its ``alpha`` shift off the weak part."""
+        sig, Vt = self._last_svd
+        s4 = (sig / (LOAD_SHIFT_GAIN * self.weak_gain)) ** 4 if self.weak_gain > 0 else np.zeros_like(sig)
+        return (Vt.T * (1.0 / (1.0 + s4))) @ Vt
 
     def output_map(self, x=None, u_e=None) -> np.ndarray:
         """Static load-to-output map ``O_w = -C A^-1 G`` (n_a, n_all) [m per N or N*m] at

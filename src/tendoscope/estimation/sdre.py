@@ -188,15 +188,19 @@ class SDREObserver(Estimator):
         return K, s, res
 
     def _design(self, A):
-        """The matrix whose ``alpha``-shift the Riccati equation uses: ``A`` with the shift
-        taken back out of the load block (the prescribed decay applies to ``[q, qdot]``; the
-        load modes keep their own decay ``1 / tau``, so that a load direction the tendons
-        barely see stays detectable, :data:`~tendoscope.estimation.load.LOAD_CORRELATION_TIME`)."""
+        """The matrix whose ``alpha``-shift the Riccati equation uses: ``A`` (the SDC matrix of
+        the last ``load.sdc`` call) with the shift taken back out of the weakly observable
+        load directions (:meth:`~tendoscope.estimation.load.LoadAugmentation.weak_projector`):
+        the prescribed decay applies to ``[q, qdot]`` and to the load directions the tendons
+        see well (so a constant load there converges at ``alpha`` or faster: its bias is
+        about ``1 / (1 + alpha tau_observed)``, 3 %); a direction they barely see keeps only its
+        own decay ``1 / tau`` and stays detectable
+        (:data:`~tendoscope.estimation.load.LOAD_CORRELATION_TIME`)."""
         if self.load is None:
             return A
         n2 = 2 * self.model.n
         A = A.copy()
-        A[n2:, n2:] -= self.alpha * np.eye(self.nx - n2)
+        A[n2:, n2:] -= self.alpha * self.load.weak_projector()
         return A
 
     def _advance_P(self, s, h):
