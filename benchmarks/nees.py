@@ -5,7 +5,7 @@ inputs between samples), not model error.
 
 Truth: the observer's model (same robot and basis) under gravity and a tip force along z
 that starts at 1 N and follows the filter's own load model (a random walk of intensity
-``SIG_W`` [N/sqrt(s)], bounded by ``LOAD_CORRELATION_TIME``; the only process noise), pulled by
+``SIG_W`` [N/sqrt(s)], bounded by ``LOAD_CORRELATION_TIME_OBSERVED``; the only process noise), pulled by
 a 3 N, 3 rad/s sine on tendon 1, integrated by the stiff Radau integrator at tight
 tolerance; tendon lengths with white noise ``SIG_Y`` [m]. The filter estimates the unknown
 tip force (load augmentation, component ``Fz``) from zero, with the true noise intensities
@@ -50,8 +50,10 @@ def truth_run(robot_name, basis, T, seed=1, load=1.0, sig_w=SIG_W):
     L = robot.rod.L
     plant = GVSModel(robot, basis, Loads(G, (PointLoad(L, (0.0, 0.0, 1.0)),)))
     K = int(round(T / H)) + 1
-    # the filter's load model, sampled exactly: w' = -w / tau + noise (tau infinite before issue 19)
-    tau = getattr(load_module, "LOAD_CORRELATION_TIME", np.inf)
+    # the filter's load model, sampled exactly: w' = -w / tau + noise (tau infinite before issue 19;
+    # since the detectability-aware load model, tau_observed along a well-observed direction, as Fz)
+    tau = getattr(load_module, "LOAD_CORRELATION_TIME_OBSERVED",
+                  getattr(load_module, "LOAD_CORRELATION_TIME", np.inf))
     a = np.exp(-H / tau)
     sd = sig_w * np.sqrt(H) if np.isinf(tau) else sig_w * np.sqrt(tau / 2 * (1 - a * a))
     w = np.empty(K)
