@@ -200,7 +200,7 @@ def test_model_family_equals_a_rebuilt_model():
         q1 = solve_statics(m, [-1.5], u_e=[1.0, 0.01]).q
         q2 = solve_statics(fresh, [-1.5], u_e=[1.0, 0.01]).q
         np.testing.assert_allclose(q1, q2, rtol=1e-9, atol=1e-12)
-    with pytest.raises(ValueError):
+    with pytest.raises(InputError):
         fam.at(prototype_robot(n_disks=5).with_law("linear"))
 
 

@@ -9,6 +9,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
+from tendoscope.errors import InputError
 from tendoscope.simulation.integrators import (
     INTEGRATORS,
     RECOMMENDED,
@@ -271,9 +272,9 @@ def test_t_eval_edge_cases():
         assert empty.success and empty.t.shape == (0,) and empty.x.shape == (0, 2)
         dup = integ.integrate(lin(A_OSC), (0.0, 1.0), x0, t_eval=[0.0, 0.5, 0.5, 1.0])
         np.testing.assert_array_equal(dup.x[1], dup.x[2])
-        with pytest.raises(ValueError, match="sorted"):
+        with pytest.raises(InputError, match="sorted"):
             integ.integrate(lin(A_OSC), (0.0, 1.0), x0, t_eval=[0.5, 0.2])
-        with pytest.raises(ValueError, match="inside t_span"):
+        with pytest.raises(InputError, match="inside t_span"):
             integ.integrate(lin(A_OSC), (0.0, 1.0), x0, t_eval=[0.5, 1.5])
 
 
@@ -325,21 +326,21 @@ def test_max_steps():
 
 def test_input_validation():
     f = lin(A_OSC)
-    with pytest.raises(ValueError, match="tf > t0"):
+    with pytest.raises(InputError, match="tf > t0"):
         RK45().integrate(f, (1.0, 0.0), [1.0, 0.0])
-    with pytest.raises(ValueError, match="1-D"):
+    with pytest.raises(InputError, match="1-D"):
         RK45().integrate(f, (0.0, 1.0), [[1.0, 0.0]])
-    with pytest.raises(ValueError, match="not finite"):
+    with pytest.raises(InputError, match="not finite"):
         RK45().integrate(f, (0.0, 1.0), [np.nan, 0.0])
-    with pytest.raises(ValueError, match="returned 3 values"):
+    with pytest.raises(InputError, match="returned 3 values"):
         RK45().integrate(lambda t, x: np.zeros(3), (0.0, 1.0), [1.0, 0.0])
-    with pytest.raises(ValueError, match="jac"):
+    with pytest.raises(InputError, match="jac"):
         Radau5().integrate(f, (0.0, 1.0), [1.0, 0.0], jac=lambda t, x: np.eye(3))
-    with pytest.raises(ValueError):
+    with pytest.raises(InputError):
         RK45(atol=0.0)
-    with pytest.raises(ValueError):
+    with pytest.raises(InputError):
         RK4(dt=-1.0)
-    with pytest.raises(ValueError, match="shape"):
+    with pytest.raises(InputError, match="shape"):
         RK45(atol=[1e-6, 1e-6, 1e-6]).integrate(f, (0.0, 1.0), [1.0, 0.0])
 
 
@@ -390,7 +391,7 @@ def test_get_integrator_and_markers():
 
 
 def test_get_integrator_errors():
-    with pytest.raises(ValueError) as exc:
+    with pytest.raises(InputError) as exc:
         get_integrator("euler")
     for name in ("rk45", "rk4", "stiff", "radau5"):
         assert repr(name) in str(exc.value)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
+from tendoscope.errors import InputError
 from tendoscope.estimation.pbh import pbh_test
 from tendoscope.estimation.riccati import (
     RiccatiResult,
@@ -264,7 +265,7 @@ def test_invalid_input_is_reported():
         res = solve_filter_are(args["A"], args["C"], args["Q"], args["R"], args["alpha"])
         assert not res.ok and res.status == "invalid_input" and res.message
         assert np.all(np.isfinite(res.P))
-    with pytest.raises(ValueError):
+    with pytest.raises(InputError):
         RiccatiSolver(4, 2, Q, -R, 0.0)
 
 

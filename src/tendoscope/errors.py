@@ -11,8 +11,14 @@ class TendoscopeError(Exception):
     """Base class of all errors tendoscope raises on purpose."""
 
 
-class InputError(TendoscopeError, ValueError):
+class InputError(TendoscopeError):
     """A user-supplied value is invalid.
+
+    Deliberately *not* a :class:`ValueError`: code that catches ``ValueError`` from a parser
+    (``float("x")``, :mod:`tomllib`, :mod:`json`) must not swallow an ``InputError`` raised
+    inside the same ``try`` and replace its message (a robot file over the size limit was
+    once reported as "expected an existing robot .toml file"). Catch :class:`InputError` (or
+    :class:`TendoscopeError`) for every input problem tendoscope reports.
 
     Parameters
     ----------

@@ -98,20 +98,55 @@ def check_output_file(path, field: str = "output file", force: bool | None = Non
     return target
 
 
+def file_identity(path) -> tuple[int, int] | None:
+    """``(st_dev, st_ino)`` of the file ``path`` resolves to (symlinks followed), of standard
+    input for ``"-"``, ``None`` when there is no such file (a new path)."""
+    try:
+        st = os.fstat(0) if os.fspath(path) == "-" else os.stat(path)
+    except (OSError, ValueError):
+        return None
+    return st.st_dev, st.st_ino
+
+
+def same_file(a, b) -> bool:
+    """Whether the paths ``a`` and ``b`` (``"-"``: standard input) name the same file: the
+    same real path, or the same device and inode (hard links, bind mounts, ``< FILE``)."""
+    sa, sb = os.fspath(a), os.fspath(b)
+    if sa != "-" and sb != "-" and os.path.realpath(sa) == os.path.realpath(sb):
+        return True
+    ia, ib = file_identity(sa), file_identity(sb)
+    return ia is not None and ia == ib
+
+
+def check_not_input(field: str, path, inputs: dict) -> None:
+    """:class:`InputError` naming ``field`` if the output ``path`` is one of the input files
+    ``{field: path}`` (``"-"``: standard input, so ``estimate - --out R < R`` is refused),
+    compared by :func:`same_file` (real path, device and inode). ``None`` paths are
+    skipped. Call it before the input is read to the end and before anything is written."""
+    if path is None:
+        return
+    for name, p in inputs.items():
+        if p is None or (os.fspath(p) != "-" and not os.path.exists(p)):
+            continue   # not a file (a preset name) or not there
+        if same_file(path, p):
+            what = "standard input" if os.fspath(p) == "-" else name
+            raise InputError(field, os.fspath(path), full=True,
+                             expected=f"a file other than the input ({what} is the same file)")
+
+
 def check_distinct_outputs(paths: dict[str, str | None], inputs: dict[str, str | None] | None = None) -> None:
     """:class:`InputError` if two outputs (``{field: path}``, ``None`` = not asked for), or
-    an output and an input file, are the same file (compared after following symlinks)."""
-    seen: dict[str, str] = {}
-    for field, p in (inputs or {}).items():
-        if p is not None and os.path.exists(p):
-            seen[os.path.realpath(p)] = field
-    for field, p in paths.items():
-        if p is None:
-            continue
-        key = os.path.realpath(p)
-        if key in seen:
-            raise InputError(field, p, full=True, expected=f"a different file from {seen[key]} (the same path was given twice)")
-        seen[key] = field
+    an output and an input file (``"-"``: standard input), are the same file (compared by
+    real path, device and inode: :func:`same_file`)."""
+    given = {f: p for f, p in paths.items() if p is not None}
+    for field, p in given.items():
+        check_not_input(field, p, inputs or {})
+    names = list(given)
+    for i, a in enumerate(names):
+        for b in names[:i]:
+            if same_file(given[a], given[b]):
+                raise InputError(a, given[a], full=True,
+                                 expected=f"a different file from {b} (the same path was given twice)")
 
 
 def atomic_write(path, write, suffix: str = ".tmp", field: str = "output file") -> str:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from tendoscope.cli.common import add_force_argument
+
 _DESC = """\
 Convert a recording between the CSV recording format, ROS 2 bags (.mcap) and HDF5
 (.h5/.hdf5), by file extension. The converted recording is checked with the CSV loader's
@@ -22,6 +24,9 @@ stamps).
 --map ROLE=/dataset (HDF5) for the roles t, y, u or T, mocap_t, tip; default layout
 /actuator/{t,y,u}, /mocap/{t,tip,markers}. Full description: tendoscope.experiment.bags.
 Round trips CSV -> MCAP -> CSV and CSV -> HDF5 -> CSV keep every value.
+The output is written atomically; an existing OUT needs --overwrite (and --force when it is
+read-only); a symlink OUT is followed and its target replaced (the link stays); OUT may not
+be the input file (compared by real path, device and inode).
 """
 
 
@@ -39,6 +44,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--robot", default=None, metavar="NAME|FILE",
                    help="robot (its tendon count and length set the unit checks; default: from the file)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
+    add_force_argument(p)
     return p
 
 
@@ -50,14 +56,14 @@ def run(args) -> int:
     from tendoscope.errors import InputError
     from tendoscope.experiment.bags import convert, kind_of
     from tendoscope.experiment.recording import RecordingWarning
+    from tendoscope.fileio import check_not_input
 
     kind_of(args.input)
     kind_of(args.out)
     check_output_path("out", args.out)
     if os.path.exists(args.out) and not args.overwrite:
         raise InputError("out", args.out, "a new file (it exists; --overwrite to replace it)")
-    if os.path.abspath(args.out) == os.path.abspath(args.input):
-        raise InputError("out", args.out, "a file other than the input")
+    check_not_input("out", args.out, {"IN": args.input})   # real path, device and inode
     (sync,) = parse_floats("sync", args.sync, n=1, unit="s", nonneg=True)
     n, L = None, None
     if args.robot is not None:

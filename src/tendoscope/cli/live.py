@@ -76,7 +76,7 @@ def run_live(args) -> int:
     from tendoscope.cli.common import parse_floats, parse_int
     from tendoscope.cli.experiment import _basis, observer_options
     from tendoscope.errors import InputError
-    from tendoscope.fileio import check_output_file
+    from tendoscope.fileio import check_not_input, check_output_file
     from tendoscope.live.transport import parse_address
     from tendoscope.model.robotfile import resolve_robot
 
@@ -88,6 +88,7 @@ def run_live(args) -> int:
         if os.path.exists(dst.path) and not args.overwrite:
             raise InputError("output", dst.path, "a new file (it exists; --overwrite to replace it)")
         check_output_file(dst.path, "output")
+        check_not_input("output", dst.path, {"input": "-" if src.kind == "stdio" else src.path})
     robot = resolve_robot(args.robot)
     from tendoscope.setups.bases import default_observer_basis
 

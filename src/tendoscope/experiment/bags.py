@@ -145,9 +145,12 @@ def parse_map(items, h5: bool = False) -> dict[str, tuple[str, str]]:
 
 
 def _checked(rec: Recording, out_csv: str | None, n_tendons, robot_length) -> Recording:
-    """Write ``rec`` as CSV (atomically, to ``out_csv`` if given) after checking it with the
-    loader's rules; returns the loaded recording."""
-    d = os.path.dirname(os.path.abspath(out_csv)) if out_csv else None
+    """Write ``rec`` as CSV (atomically, to ``out_csv`` if given, through
+    :func:`tendoscope.fileio.atomic_write`: a symlink's target is replaced and the umask
+    respected) after checking it with the loader's rules; returns the loaded recording."""
+    from tendoscope.fileio import check_output_file
+
+    d = os.path.dirname(os.path.abspath(check_output_file(out_csv, "out"))) if out_csv else None
     fd, tmp = tempfile.mkstemp(prefix=".tendoscope-convert.", suffix=".csv", dir=d)
     os.close(fd)
     try:
@@ -162,8 +165,7 @@ def _checked(rec: Recording, out_csv: str | None, n_tendons, robot_length) -> Re
         for w in wl:
             warnings.warn(str(w.message).replace(tmp, "converted recording"), RecordingWarning, stacklevel=3)
         if out_csv:
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, out_csv)
+            atomic_write(out_csv, lambda t2: os.replace(tmp, t2), field="out")
             loaded.path = out_csv
         return loaded
     finally:
