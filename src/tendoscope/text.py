@@ -13,8 +13,12 @@ MAX_PATH_ECHO_CHARS = 4096
 
 def shorten(value, n: int = MAX_ECHO_CHARS) -> str:
     """``repr(value)``, at most ``n`` characters, with control characters escaped (safe to
-    print on a terminal)."""
-    s = escape_control(repr(value))
+    print on a terminal). A value too deeply nested to ``repr`` is named by its type."""
+    try:
+        r = repr(value)
+    except (RecursionError, MemoryError):
+        r = f"<a {type(value).__name__} nested too deeply to show>"
+    s = escape_control(r)
     return s if len(s) <= n else s[: n - 12] + f"...({len(s)} chars)"
 
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tendoscope.errors import InputError, check_finite
+from tendoscope.limits import MAX_STATE
 from tendoscope.model.gvs import GVSModel, check_model, check_vector
 from tendoscope.status import Status
 
@@ -56,10 +57,9 @@ class Estimate:
 
     def tip_position(self) -> np.ndarray:
         """Estimated tip position [m], spatial frame (``NaN`` when the estimate is not finite,
-        e.g. a diverged custom estimator: no tip is invented)."""
-        if not np.all(np.isfinite(self.q)):
-            return np.full(3, np.nan)
-        return self.model.tip(self.q)[0]
+        e.g. a diverged custom estimator, or beyond :data:`tendoscope.limits.MAX_STATE`, a
+        blow-up: no tip is invented)."""
+        return _tip_or_nan(self.model, self.q)
 
     def tip_pose(self):
         """Estimated tip ``(position [m], rotation)`` in the spatial frame."""
@@ -94,8 +94,17 @@ class EstimationRun:
         return self.wall_time / d if d > 0 else float("nan")
 
     def tip(self) -> np.ndarray:
-        """Estimated tip positions (K, 3) [m]."""
-        return np.array([self.model.tip(q)[0] for q in self.q])
+        """Estimated tip positions (K, 3) [m] (``NaN`` where ``q`` is not finite or beyond
+        :data:`tendoscope.limits.MAX_STATE`)."""
+        return np.array([_tip_or_nan(self.model, q) for q in self.q]).reshape(-1, 3)
+
+
+def _tip_or_nan(model: GVSModel, q) -> np.ndarray:
+    """The tip position [m] of ``q``, ``NaN`` for a non-finite or blown-up ``q``."""
+    q = np.asarray(q, dtype=float)
+    if not np.all(np.isfinite(q)) or (q.size and float(np.max(np.abs(q))) > MAX_STATE):
+        return np.full(3, np.nan)
+    return model.tip(q)[0]
 
 
 class Estimator(abc.ABC):

@@ -74,6 +74,7 @@ from importlib import resources
 
 import numpy as np
 
+from tendoscope import limits
 from tendoscope.errors import InputError, check_finite
 from tendoscope.experiment.recording import Recording, atomic_write_text, save_recording
 from tendoscope.model.gvs import GVSModel, Loads, PointLoad
@@ -354,6 +355,10 @@ def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=No
     sensors = Sensors() if sensors is None else sensors
     if not (np.isfinite(duration) and duration > 0):
         raise InputError("duration", duration, "a recording length > 0 [s]")
+    rate = max(sensors.actuator_rate, sensors.mocap_rate)
+    if duration * rate + 1 > limits.MAX_OUTPUT_ROWS:   # the same bound as `simulate`
+        raise InputError("duration", duration, f"a recording length <= {(limits.MAX_OUTPUT_ROWS - 1) / rate:g} s "
+                         f"({rate:g} Hz samples, at most {limits.MAX_OUTPUT_ROWS} output rows; tendoscope.limits)")
     if plant not in EXAMPLE_PLANTS:
         raise InputError("plant", plant, "one of " + ", ".join(EXAMPLE_PLANTS))
     os.makedirs(out_dir, exist_ok=True)

@@ -196,6 +196,8 @@ class StrainBasis:
             from tendoscope.model.fitted_basis import FittedBasis
 
             return FittedBasis.load(body)
+        from tendoscope.parsing import parse_int
+
         family, weighting, sections = "legendre", "none", 1
         *prefixes, body = (p.strip() for p in body.split(":"))
         seen = set()
@@ -214,7 +216,7 @@ class StrainBasis:
                     sections = "disks"
                 else:
                     try:
-                        sections = int(val)
+                        sections = parse_int(val)
                     except ValueError:
                         raise InputError("basis.sections", val or pre,
                                          f"sections=N (1..{MAX_SECTIONS}) or sections=disks") from None
@@ -224,15 +226,15 @@ class StrainBasis:
         degs = [-1] * 6
         for item in body.split(","):
             item = item.strip()
-            if not item:
-                continue
+            if not item:   # 'ky=2,,' or a trailing comma: a typo, not a mode list
+                raise InputError("basis", spec, "mode=degree items separated by single commas, e.g. ky=2,ex=0")
             if "=" not in item:
                 raise InputError("basis", item, "mode=degree, e.g. ky=2")
             m, d = (p.strip() for p in item.split("=", 1))
             if m not in MODES:
                 raise InputError("basis mode", m, "one of tx, ky, kz, ex, sy, sz")
             try:
-                di = int(d)
+                di = parse_int(d)
             except ValueError:
                 raise InputError(f"basis.{m}", d, "an integer polynomial degree >= 0") from None
             if di < 0:

@@ -452,8 +452,14 @@ class GVSModel:
 
     def check_q(self, q, name: str = "q") -> np.ndarray:
         """``q`` (or ``qdot``) as the ``(n,)`` finite float64 vector the kernels need
-        (:func:`check_vector`); :class:`InputError` otherwise."""
-        return check_vector(name, q, self.n, self._what["q"])
+        (:func:`check_vector`), each ``|q_i| <=`` :data:`tendoscope.limits.MAX_STATE` (larger
+        is a blow-up or a unit mistake, not a shape); :class:`InputError` otherwise."""
+        a = check_vector(name, q, self.n, self._what["q"])
+        if self.n and max(map(abs, a.tolist())) > limits.MAX_STATE:
+            i = int(np.argmax(np.abs(a)))
+            raise InputError(f"{name}[{i}]", float(a[i]), f"|value| <= {limits.MAX_STATE:g} (generalised "
+                             "coordinate or rate; larger is a blow-up: tendoscope.limits 'state')")
+        return a
 
     _check_q = check_q
 

@@ -331,7 +331,23 @@ def loads_robot(text: str, source: str = "<string>", default_name: str = "robot"
         raise InputError(source, str(e), "a valid TOML robot file") from None
     except (RecursionError, MemoryError, OverflowError, ValueError) as e:
         raise InputError(source, type(e).__name__, "a valid TOML robot file of reasonable size") from None
+    d = _data_depth(data)
+    if d > MAX_ROBOT_FILE_DEPTH:   # dotted headers ([a.a.a...]) nest without brackets
+        raise InputError(source, f"tables and arrays nested more than {MAX_ROBOT_FILE_DEPTH} deep", f"at most {MAX_ROBOT_FILE_DEPTH} "
+                         "levels of nested tables/arrays, dotted keys included (tendoscope.limits)")
     return _robot_from_dict(data, source, default_name)
+
+
+def _data_depth(data) -> int:
+    """Deepest nesting of dicts and lists in parsed TOML ``data`` (iterative: no recursion)."""
+    deepest, stack = 0, [(data, 0)]
+    while stack:
+        v, d = stack.pop()
+        if isinstance(v, dict | list):
+            deepest = max(deepest, d)
+            if d <= MAX_ROBOT_FILE_DEPTH:   # deeper than the limit: no need to look further
+                stack.extend((x, d + 1) for x in (v.values() if isinstance(v, dict) else v))
+    return deepest
 
 
 def load_robot(path: str | os.PathLike) -> Robot:
