@@ -83,6 +83,20 @@ MAX_ROBOT_FILE_DEPTH = 8
 """Deepest nesting of tables/arrays in a robot file."""
 MAX_LIST_ITEMS = 10_000
 """Longest list in a robot file (radius tables, disks)."""
+MAX_BAG_CHUNK_BYTES = 64 * 2**20
+"""Largest decompressed MCAP chunk [bytes] (ROS 2 writes chunks of about 1 MiB)."""
+MAX_BAG_BYTES = 512 * 2**20
+"""Largest total decompressed size of an MCAP bag [bytes] (about 3e6 JointState messages):
+checked chunk by chunk before the messages are read, so a small file that decompresses to
+gigabytes is refused without allocating it."""
+MAX_DATASET_VALUES = 50_000_000
+"""Largest HDF5 dataset read [values] (400 MB as float64), checked on the declared shape
+before reading."""
+MAX_SWEEP_TASKS = 100_000
+"""Largest sweep grid [tasks] unless ``tendoscope sweep --max-tasks`` raises it (the grid
+size is the product of the axis lengths, computed before the grid is expanded)."""
+MAX_SPEC_DEPTH = 16
+"""Deepest nesting of tables/arrays in a sweep spec."""
 
 RESOURCES: dict[str, tuple[int, str]] = {
     "n_gauss": (MAX_N_GAUSS, "Gauss points on the rod (--n-gauss)"),
@@ -96,6 +110,11 @@ RESOURCES: dict[str, tuple[int, str]] = {
     "robot file size": (MAX_ROBOT_FILE_BYTES, "bytes of a robot file"),
     "robot file depth": (MAX_ROBOT_FILE_DEPTH, "nesting levels of a robot file"),
     "list length": (MAX_LIST_ITEMS, "items of a robot-file list"),
+    "bag chunk": (MAX_BAG_CHUNK_BYTES, "decompressed bytes of one MCAP chunk"),
+    "bag size": (MAX_BAG_BYTES, "decompressed bytes of an MCAP bag"),
+    "dataset size": (MAX_DATASET_VALUES, "values of one HDF5 dataset"),
+    "sweep tasks": (MAX_SWEEP_TASKS, "tasks of a sweep grid (--max-tasks raises it)"),
+    "sweep spec depth": (MAX_SPEC_DEPTH, "nesting levels of a sweep spec"),
 }
 """Resource limits, by name: ``(largest value, meaning)``."""
 

@@ -76,8 +76,18 @@ from tendoscope.experiment.recording import (
 )
 from tendoscope.fileio import atomic_write
 
-CSV_DECIMALS = {"t_decimals": 9, "y_decimals": 10, "force_decimals": 7, "position_decimals": 8}
-"""Decimals of a converted CSV: 1 ns, 0.1 nm, 0.1 uN, 10 nm (below any sensor's resolution)."""
+CSV_DECIMALS = {"t_decimals": None, "y_decimals": None, "force_decimals": None, "position_decimals": None}
+"""Numbers of a converted CSV: ``repr`` (shortest text that reads back as the same float64),
+so every value round-trips exactly."""
+
+TIME_ORIGIN_KEY = "time_origin_ns"
+"""Metadata key: the instant [integer ns, the bag's clock] the recording's times ``t`` count
+from (absent: 0)."""
+
+ABSOLUTE_TIME_MAX_NS = 10**15
+"""Bag stamps up to this [ns] (11.6 days) are kept as absolute seconds (float64 resolves
+them to well below 1 ns); later stamps, such as Unix-epoch times, make the times relative to
+the first stamp, with the origin in :data:`TIME_ORIGIN_KEY`."""
 
 METADATA_NAME = "tendoscope"
 """Name of the MCAP metadata record holding the recording's metadata."""
@@ -221,6 +231,66 @@ def default_mcap_map(topics) -> dict[str, tuple[str, str]]:
     return m
 
 
+def _decompressed_size(chunk, cap: int) -> int:
+    """The size of ``chunk`` decompressed, read with a bounded output (at most ``cap + 1``
+    bytes are ever produced), so a compression bomb is measured, not allocated."""
+    if chunk.compression in ("", "none"):
+        return len(chunk.data)
+    if chunk.compression == "zstd":
+        import io
+
+        import zstandard
+
+        declared = zstandard.frame_content_size(chunk.data)
+        if declared > cap:
+            return declared
+        with zstandard.ZstdDecompressor().stream_reader(io.BytesIO(chunk.data)) as r:
+            n = 0
+            while n <= cap:
+                part = r.read(min(1 << 20, cap + 1 - n))
+                if not part:
+                    break
+                n += len(part)
+            return n
+    if chunk.compression == "lz4":
+        import lz4.frame
+
+        d = lz4.frame.LZ4FrameDecompressor()
+        n = len(d.decompress(chunk.data, max_length=min(1 << 20, cap + 1)))
+        while n <= cap and not d.needs_input and not d.eof:
+            n += len(d.decompress(b"", max_length=min(1 << 20, cap + 1 - n)))
+        return n
+    raise InputError("input", chunk.compression, "MCAP chunks compressed with zstd, lz4 or not at all")
+
+
+def check_mcap_size(path) -> None:
+    """:class:`InputError` if the MCAP bag at ``path`` decompresses to more than
+    :data:`tendoscope.limits.MAX_BAG_BYTES` in all or
+    :data:`~tendoscope.limits.MAX_BAG_CHUNK_BYTES` in one chunk. Every chunk is measured
+    (its declared size and its actual bounded decompression) before any message is read."""
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    from tendoscope.limits import MAX_BAG_BYTES, MAX_BAG_CHUNK_BYTES
+
+    p = os.fspath(path)
+    total = 0
+    with open(p, "rb") as fh:
+        for rec in StreamReader(fh, emit_chunks=True).records:
+            if not isinstance(rec, Chunk):
+                continue
+            n = max(int(rec.uncompressed_size), 0)
+            if n <= MAX_BAG_CHUNK_BYTES:
+                n = max(n, _decompressed_size(rec, MAX_BAG_CHUNK_BYTES))
+            if n > MAX_BAG_CHUNK_BYTES:
+                raise InputError("input", p, f"an MCAP bag whose chunks decompress to at most {MAX_BAG_CHUNK_BYTES} "
+                                 f"bytes (a chunk of {n} bytes; tendoscope.limits)", full=True)
+            total += n
+            if total > MAX_BAG_BYTES:
+                raise InputError("input", p, f"an MCAP bag that decompresses to at most {MAX_BAG_BYTES} bytes "
+                                 "(tendoscope.limits); split the bag", full=True)
+
+
 def read_mcap(path, mapping=None, time_source: str = "header", sync: float = 0.0) -> Recording:
     """A :class:`Recording` from a ROS 2 MCAP bag (see the module docstring); not yet
     checked with the CSV rules (:func:`convert` does that)."""
@@ -239,6 +309,7 @@ def read_mcap(path, mapping=None, time_source: str = "header", sync: float = 0.0
         raise InputError("input", p, f"a readable .mcap file ({e.strerror or e})") from None
     with fh:
         try:
+            check_mcap_size(p)
             reader = make_reader(fh, decoder_factories=[DecoderFactory()])
             summary = reader.get_summary()
             topics = {c.topic for c in summary.channels.values()} if summary else set()
@@ -293,13 +364,17 @@ def read_mcap(path, mapping=None, time_source: str = "header", sync: float = 0.0
     y = _stack(f"map y ({mapping['y'][0]})", [ys[int(y_ns[k])] for k in keep], None)
     f = _stack(f"map {fam} ({mapping[fam][0]})", f_rows, y.shape[1])
     u = -f if fam == "T" else f
-    t = y_ns[keep] / 1e9
     # mocap: the union of the tip / marker times
     mroles = [r for r in mapping if r == "tip" or r.startswith("m")]
     marker_roles = sorted((r for r in mroles if r != "tip"), key=lambda r: int(r[1:]))
     if marker_roles and [int(r[1:]) for r in marker_roles] != list(range(1, len(marker_roles) + 1)):
         raise InputError("map", ",".join(marker_roles), "markers m1, m2, ... numbered consecutively")
     m_ns = sorted(set().union(*[data[r].keys() for r in mroles])) if mroles else []
+    origin = _time_origin([int(y_ns[0])] + m_ns[:1], int(max(y_ns[-1], m_ns[-1] if m_ns else 0)))
+    metadata.pop(TIME_ORIGIN_KEY, None)
+    if origin:
+        metadata[TIME_ORIGIN_KEY] = str(origin)
+    t = (y_ns[keep] - origin) / 1e9   # exact integer difference, then one rounding
     tip = np.full((len(m_ns), 3), np.nan)
     mk = np.full((len(m_ns), len(marker_roles), 3), np.nan)
     for j, ns in enumerate(m_ns):
@@ -316,12 +391,29 @@ def read_mcap(path, mapping=None, time_source: str = "header", sync: float = 0.0
         from tendoscope.experiment.recording import parse_vector
 
         marker_X = parse_vector("markers", metadata["markers"], len(marker_roles), "m", p)
-    return Recording(t, y, u, np.array(m_ns, dtype=np.int64) / 1e9, tip if "tip" in mapping else
+    return Recording(t, y, u, (np.array(m_ns, dtype=np.int64) - origin) / 1e9, tip if "tip" in mapping else
                      np.full((len(m_ns), 3), np.nan), marker_X, mk, metadata=dict(metadata), path=p)
 
 
-def _ns(t: float) -> int:
-    return int(round(float(t) * 1e9))
+def _time_origin(firsts: list[int], last: int) -> int:
+    """0 when stamps up to ``last`` [ns] are exact as float64 seconds; else the earliest of
+    ``firsts`` (times are then kept relative to it)."""
+    return min(firsts) if last > ABSOLUTE_TIME_MAX_NS else 0
+
+
+def _origin_ns(rec: Recording) -> int:
+    """The recording's :data:`TIME_ORIGIN_KEY` metadata [ns] (0 without)."""
+    v = str(rec.metadata.get(TIME_ORIGIN_KEY, "0")).strip()
+    try:
+        from tendoscope.parsing import parse_int
+
+        return parse_int(v)
+    except ValueError:
+        raise InputError(f"metadata[{TIME_ORIGIN_KEY!r}]", v, "an integer number of nanoseconds") from None
+
+
+def _ns(t: float, origin: int = 0) -> int:
+    return origin + int(round(float(t) * 1e9))
 
 
 def _stamp(ns: int) -> dict:
@@ -347,8 +439,9 @@ def write_mcap(path, rec: Recording) -> None:
             if rec.marker_X:
                 meta["markers"] = ", ".join(repr(float(x)) for x in rec.marker_X)
             w.add_metadata(METADATA_NAME, meta)
-            events = [(_ns(t), 0, k) for k, t in enumerate(rec.t)]
-            events += [(_ns(t), 1, j) for j, t in enumerate(rec.mocap_t)]
+            o = _origin_ns(rec)
+            events = [(_ns(t, o), 0, k) for k, t in enumerate(rec.t)]
+            events += [(_ns(t, o), 1, j) for j, t in enumerate(rec.mocap_t)]
             for ns, kind, k in sorted(events):
                 if kind == 0:
                     w.write_message(TENDONS_TOPIC, js, {
@@ -383,17 +476,19 @@ def read_hdf5(path, mapping=None) -> Recording:
         fh = h5py.File(p, "r")
     except OSError as e:
         raise InputError("input", p, f"a readable HDF5 file ({e})") from None
+    except Exception as e:   # a damaged file can raise anything from the C library
+        raise InputError("input", p, f"a readable HDF5 file ({type(e).__name__})") from None
     with fh:
-        fam = "T" if "T" in given or ("u" not in given and "/actuator/T" in fh) else "u"
+        fam = "T" if "T" in given or ("u" not in given and _h5_has(fh, "/actuator/T", "map T")) else "u"
         m.setdefault(fam, f"/actuator/{fam}")
 
         def ds(role, required=True, ndim=None, width=None):
             name = m[role]
-            if name not in fh:
+            if not _h5_has(fh, name, f"map {role}"):
                 if required or role in given:
                     raise InputError(f"map {role}", name, "a dataset of the file")
                 return None
-            a = np.asarray(fh[name][()], dtype=float)
+            a = _h5_read(fh, name, f"map {role}")
             if ndim == 2 and a.ndim == 1:
                 a = a[:, None]
             if (ndim is not None and a.ndim != ndim) or (width is not None and a.shape[-1] != width):
@@ -410,9 +505,12 @@ def read_hdf5(path, mapping=None) -> Recording:
         mt = ds("mocap_t", required=False, ndim=1)
         tip = ds("tip", required=False, ndim=2, width=3)
         markers, marker_X = None, ()
-        if "/mocap/markers" in fh:
-            markers = np.asarray(fh["/mocap/markers"][()], dtype=float)
-            marker_X = tuple(float(x) for x in np.atleast_1d(fh["/mocap/markers"].attrs.get("marker_X", [])))
+        if _h5_has(fh, "/mocap/markers", "/mocap/markers"):
+            markers = _h5_read(fh, "/mocap/markers", "/mocap/markers")
+            try:
+                marker_X = tuple(float(x) for x in np.atleast_1d(fh["/mocap/markers"].attrs.get("marker_X", [])))
+            except (TypeError, ValueError):
+                raise InputError("/mocap/markers", "attribute marker_X", "marker arc lengths [m] (numbers)") from None
             if markers.ndim != 3 or markers.shape[1:] != (len(marker_X), 3):
                 raise InputError("/mocap/markers", f"shape {markers.shape}", "(M, n_markers, 3) with "
                                  "attribute marker_X holding n_markers arc lengths [m]")
@@ -422,9 +520,93 @@ def read_hdf5(path, mapping=None) -> Recording:
             tip = np.full((len(mt), 3), np.nan)
         if len(tip) != len(mt) or (markers is not None and len(markers) != len(mt)):
             raise InputError("map tip", f"{len(tip)} rows", f"one row per mocap time ({len(mt)})")
-        meta = {str(k): (v.decode() if isinstance(v, bytes) else str(v)) for k, v in fh.attrs.items()
-                if k != "format"}
+        meta = _h5_metadata(fh)
     return Recording(t, y, -f if fam == "T" else f, mt, tip, marker_X, markers, metadata=meta, path=p)
+
+
+def _h5_has(fh, name: str, field: str) -> bool:
+    """Whether ``name`` exists in ``fh``; every link on its path must be a hard or soft link
+    inside the file (an external link, which would read another file, is an error)."""
+    import h5py
+
+    if not name.startswith("/"):
+        name = "/" + name
+    parts = [q for q in name.split("/") if q]
+    if not parts:
+        raise InputError(field, name, "a dataset path such as /actuator/t")
+    cur = ""
+    for q in parts:
+        parent, cur = cur or "/", cur + "/" + q
+        try:
+            if q not in fh[parent]:
+                return False
+            link = fh[parent].get(q, getlink=True)
+        except (KeyError, TypeError, AttributeError, OSError, RuntimeError):
+            return False
+        if isinstance(link, h5py.ExternalLink):
+            raise InputError(field, f"{name} (an external link to {link.filename}:{link.path})",
+                             "a dataset stored in this file (external links are not followed)")
+    return True
+
+
+def _h5_read(fh, name: str, field: str) -> np.ndarray:
+    """Dataset ``name`` as float64, after checking what it is before reading any data: a
+    dataset (not a group), of integers or floats (not strings, compounds, references),
+    stored in this file (no external storage, no virtual dataset), with at most
+    :data:`tendoscope.limits.MAX_DATASET_VALUES` values."""
+    import h5py
+
+    from tendoscope.limits import MAX_DATASET_VALUES
+
+    try:
+        obj = fh[name]
+    except Exception as e:
+        raise InputError(field, name, f"a readable dataset ({type(e).__name__})") from None
+    if not isinstance(obj, h5py.Dataset):
+        raise InputError(field, f"{name} (a {type(obj).__name__.lower()})", "a dataset of numbers")
+    if obj.dtype.kind not in "iuf" or obj.dtype.fields is not None or obj.dtype.subdtype is not None:
+        raise InputError(field, f"{name} of type {obj.dtype}", "a dataset of integers or floats")
+    if obj.external or obj.is_virtual:
+        raise InputError(field, name, "a dataset stored in this file (external or virtual storage, "
+                         "which reads other files, is refused)")
+    size = 1
+    for d in obj.shape or ():
+        size *= int(d)
+    if size > MAX_DATASET_VALUES:
+        raise InputError(field, f"{name} of shape {obj.shape}", f"at most {MAX_DATASET_VALUES} values "
+                         "(tendoscope.limits)")
+    try:
+        return np.asarray(obj[()], dtype=float)
+    except Exception as e:   # a damaged file, a filter that is not available, ...
+        raise InputError(field, name, f"a readable dataset ({type(e).__name__}: {str(e)[:80]})") from None
+
+
+def _h5_metadata(fh) -> dict:
+    """The root attributes (but ``format``) as text metadata, each at most
+    :data:`tendoscope.limits.MAX_LINE_CHARS` characters; strings or numbers only."""
+    from tendoscope.limits import MAX_LINE_CHARS
+
+    meta = {}
+    for k in fh.attrs:
+        if k == "format":
+            continue
+        try:
+            aid = fh.attrs.get_id(k)
+            if aid.get_storage_size() > MAX_LINE_CHARS:
+                raise InputError(f"attribute {k!r}", f"{aid.get_storage_size()} bytes",
+                                 f"metadata of at most {MAX_LINE_CHARS} bytes")
+            v = fh.attrs[k]
+        except InputError:
+            raise
+        except Exception as e:
+            raise InputError(f"attribute {k!r}", type(e).__name__, "a readable string or number") from None
+        if isinstance(v, bytes):
+            v = v.decode("utf-8", "replace")
+        text = str(v)
+        if len(text) > MAX_LINE_CHARS or "\n" in text:
+            raise InputError(f"attribute {k!r}", text, "a one-line metadata value")
+        meta[str(k)] = text
+    return meta
 
 
 def write_hdf5(path, rec: Recording) -> None:

@@ -697,8 +697,8 @@ def load_recording(path, n_tendons: int | None = None, *, robot_length: float | 
 
 
 def save_recording(path, rec: Recording, *, tension_columns: bool = False,
-                   t_decimals: int = 5, y_decimals: int = 7, force_decimals: int = 4,
-                   position_decimals: int = 5) -> None:
+                   t_decimals: int | None = 5, y_decimals: int | None = 7,
+                   force_decimals: int | None = 4, position_decimals: int | None = 5) -> None:
     """Write ``rec`` in the recording CSV format, atomically.
 
     Actuator samples and mocap samples are merged by time (rows with equal time stamps,
@@ -707,7 +707,8 @@ def save_recording(path, rec: Recording, *, tension_columns: bool = False,
     are then empty). ``tension_columns`` writes
     ``T1..Tn`` instead of ``u1..un``. Metadata: ``rec.metadata`` (``markers`` is rewritten
     from ``rec.marker_X``). Numbers are written with fixed decimals: ``t`` [s], ``y`` [m],
-    forces [N], positions [m].
+    forces [N], positions [m]; a ``*_decimals`` of ``None`` writes ``repr`` (every float64
+    reads back exactly).
     """
     n = rec.n_tendons
     nm = len(rec.marker_X)
@@ -730,14 +731,18 @@ def save_recording(path, rec: Recording, *, tension_columns: bool = False,
     if has_fext:
         head += list(_FEXT)
     lines.append(",".join(head))
-    tf, yf, ff, pf = (f"{{:.{t_decimals}f}}", f"{{:.{y_decimals}f}}", f"{{:.{force_decimals}f}}",
-                      f"{{:.{position_decimals}f}}")
-    scale = 10.0 ** t_decimals
-    keys: dict[int, list] = {}
+    tf, yf, ff, pf = ("{!r}" if d is None else f"{{:.{d}f}}"   # None: repr, exact round trip
+                      for d in (t_decimals, y_decimals, force_decimals, position_decimals))
+    scale = 10.0 ** (t_decimals if t_decimals is not None else 0)
+
+    def tkey(v):   # rows merged on equal written times (exactly equal times with repr)
+        return float(v) if t_decimals is None else int(round(v * scale))
+
+    keys: dict = {}
     for k in range(rec.n_samples):
-        keys.setdefault(int(round(rec.t[k] * scale)), [None, None])[0] = k
+        keys.setdefault(tkey(rec.t[k]), [None, None])[0] = k
     for j in range(len(rec.mocap_t)):
-        key = int(round(rec.mocap_t[j] * scale))
+        key = tkey(rec.mocap_t[j])
         usable = (has_tip and bool(np.all(np.isfinite(rec.tip[j])))) or \
             (nm > 0 and bool(np.any(np.all(np.isfinite(rec.markers[j]), axis=1)))) or \
             (has_fext and bool(np.all(np.isfinite(rec.fext[j]))))
@@ -746,7 +751,7 @@ def save_recording(path, rec: Recording, *, tension_columns: bool = False,
         keys.setdefault(key, [None, None])[1] = j
 
     def fmt(fmt_, v):
-        s = fmt_.format(v)
+        s = fmt_.format(float(v))
         return "0" + s[2:] if s.startswith("-0") and float(s) == 0.0 else s
 
     nmcell = (3 if has_tip else 0) + 3 * nm + (3 if has_fext else 0)
