@@ -56,6 +56,8 @@ def register(sub) -> argparse.ArgumentParser:
                         "sensors.load_cell_sigma) or observer_ndof, observer_family, n_tendons, plant_ndof "
                         "(default: observer_ndof,n_tendons if the grid varies the basis and the "
                         "tendons, else the first two grid axes)")
+    p.add_argument("--max-tasks", metavar="N", help="largest grid accepted (default "
+                   "100000, tendoscope.limits MAX_SWEEP_TASKS; checked before the grid is expanded)")
     p.add_argument("--json", action="store_true", help="print one JSON object: summary and rows")
     _add_progress(p)
     return p
@@ -92,11 +94,16 @@ def run(args) -> int:
     from tendoscope.sweep.store import table_format
     from tendoscope.sweep.task import format_coord
 
-    spec = load_spec(example_spec_path() if args.spec == "example" else args.spec)
+    from tendoscope.fileio import check_distinct_outputs
+
+    max_tasks = None if args.max_tasks is None else parse_int("max_tasks", args.max_tasks, minimum=1)
+    spec_path = example_spec_path() if args.spec == "example" else args.spec
     if args.out:
         check_output_path("out", args.out)
         table_format(args.out)
     check_output_path("plot", args.plot)
+    check_distinct_outputs({"out": args.out, "plot": args.plot}, {"SPEC": spec_path})
+    spec = load_spec(spec_path, max_tasks)
     axes = plot_axes(spec, args.axes) if args.plot else None
     if args.plot:   # check the columns now, not after the run
         from tendoscope.sweep.spec import DERIVED

@@ -82,9 +82,13 @@ def _tendons(field_, v):
 
 
 def _gravity(field_, v):
+    from tendoscope import limits
+
     if not isinstance(v, list) or len(v) != 3:
         raise InputError(field_, v, "[gx, gy, gz] [m/s^2]")
-    return [_num(f"{field_}[{i}]", g, unit="m/s^2") for i, g in enumerate(v)]
+    g = [_num(f"{field_}[{i}]", x, unit="m/s^2") for i, x in enumerate(v)]
+    limits.check(f"{field_} (norm)", math.sqrt(sum(x * x for x in g)), "gravity")
+    return g
 
 
 def _choice(*names):
@@ -121,6 +125,53 @@ def _pos(unit):
     return lambda f, v: _num(f, v, positive=True, unit=unit)
 
 
+def _limited(name, positive=False):
+    """A number within ``tendoscope.limits.LIMITS[name]`` (and > 0 if ``positive``)."""
+    from tendoscope import limits
+
+    def check(f, v):
+        x = _num(f, v, positive=positive, unit=limits.LIMITS[name].unit)
+        return limits.check(f, x, name)
+    return check
+
+
+def _below(hi, unit, what):
+    def check(f, v):
+        x = _num(f, v, minimum=0.0, unit=unit)
+        if x > hi:
+            raise InputError(f, x, f"a value in [0, {hi:g}] [{unit}] ({what}; tendoscope.limits)")
+        return x
+    return check
+
+
+def _rtol(f, v):
+    x = _num(f, v, positive=True)
+    if not x < 1:
+        raise InputError(f, x, "a relative tolerance in (0, 1)")
+    return x
+
+
+def _ratio(f, v, nonneg=False):
+    x = _num(f, v, minimum=0.0) if nonneg else _num(f, v, positive=True)
+    if x > MAX_MISMATCH:
+        raise InputError(f, x, f"an observer/plant ratio <= {MAX_MISMATCH:g}")
+    return x
+
+
+def _substeps(f, v):
+    from tendoscope.limits import MAX_SUBSTEPS
+
+    x = _int(f, v, 1)
+    if x > MAX_SUBSTEPS:
+        raise InputError(f, x, f"an integer in [1, {MAX_SUBSTEPS}] (tendoscope.limits)")
+    return x
+
+
+MAX_MISMATCH = 1e3
+"""Largest observer/plant parameter ratio of ``[mismatch]`` (the observer's value is also
+checked against the plausibility limits of :mod:`tendoscope.limits`)."""
+
+
 def _nonneg(unit):
     return lambda f, v: _num(f, v, minimum=0.0, unit=unit)
 
@@ -132,27 +183,27 @@ SETTINGS: dict[str, Setting] = {
     "plant.basis": Setting("ky=4,kz=4,ex=2", _basis, "", "strain basis of the GVS plant"),
     "plant.tendons": Setting([], _tendons, "", "1-based subset of the robot's tendons that exist in plant and observer ([] = all)"),
     "plant.gravity": Setting([0.0, 0.0, -9.81], _gravity, "m/s^2", "gravity, spatial frame (known to the observer)"),
-    "plant.rtol": Setting(1e-6, _pos("-"), "-", "relative tolerance of the plant's stiff integrator"),
+    "plant.rtol": Setting(1e-6, _rtol, "-", "relative tolerance of the plant's stiff integrator"),
     "scenario.input": Setting("random:amp=3,bandwidth=1.5", _str, "", "tension input kind[:k=v,...] (tendoscope.simulation.inputs: sine, circle, random, constant, step, zero; amp [N], omega [rad/s], tendon, t_on [s], bandwidth [Hz]); the random input's seed is scenario.seed"),
     "scenario.duration": Setting(3.0, _pos("s"), "s", "simulated time"),
     "scenario.seed": Setting(0, lambda f, v: _int(f, v, 0), "", "seed of the random input and of the sensor noise"),
-    "sensors.rate": Setting(100.0, _pos("Hz"), "Hz", "actuator sample rate (tendon lengths and forces); an integer"),
-    "sensors.mocap_rate": Setting(100.0, _pos("Hz"), "Hz", "rate of the ground-truth tip samples the errors are computed at; an integer"),
-    "sensors.encoder_step": Setting(0.0, _nonneg("m"), "m", "tendon-length quantisation step (0: exact; prototype encoder 9.2e-6)"),
-    "sensors.load_cell_sigma": Setting(0.0, _nonneg("N"), "N", "Gaussian load-cell noise std (prototype 0.01)"),
-    "sensors.mocap_sigma": Setting(0.0, _nonneg("m"), "m", "Gaussian noise std per coordinate of the ground-truth tip (0: the errors are against the true tip)"),
+    "sensors.rate": Setting(100.0, _limited("sample_rate", True), "Hz", "actuator sample rate (tendon lengths and forces); an integer"),
+    "sensors.mocap_rate": Setting(100.0, _limited("sample_rate", True), "Hz", "rate of the ground-truth tip samples the errors are computed at; an integer"),
+    "sensors.encoder_step": Setting(0.0, _below(1.0, "m", "tendon-length step"), "m", "tendon-length quantisation step (0: exact; prototype encoder 9.2e-6)"),
+    "sensors.load_cell_sigma": Setting(0.0, _below(1e4, "N", "force noise, at most the force limit"), "N", "Gaussian load-cell noise std (prototype 0.01)"),
+    "sensors.mocap_sigma": Setting(0.0, _below(1.0, "m", "position noise"), "m", "Gaussian noise std per coordinate of the ground-truth tip (0: the errors are against the true tip)"),
     "estimator.type": Setting("sdre", _registry("estimator"), "", "estimator name of the registry tendoscope.estimation.registry: sdre, ekf, ukf (its factory gets Q, R, alpha, substeps; the SDRE weights do not apply to ekf/ukf)"),
     "estimator.basis": Setting("ky=2,kz=2,ex=0", _basis, "", "strain basis of the observer's model"),
     "estimator.Q": Setting(10.0, _pos("-"), "-", "process weight Q = value * I (paper 10)"),
     "estimator.R": Setting(0.1, _pos("-"), "-", "measurement weight R = value * I (paper 0.1)"),
-    "estimator.alpha": Setting(1.0, _nonneg("1/s"), "1/s", "decay-rate shift alpha (paper 1)"),
+    "estimator.alpha": Setting(1.0, _below(1e6, "1/s", "decay-rate shift"), "1/s", "decay-rate shift alpha (paper 1)"),
     "estimator.x0": Setting("straight", _choice("straight", "statics"), "", "initial estimate: straight rod at rest, or the observer model's equilibrium under the first forces"),
-    "estimator.substeps": Setting(1, lambda f, v: _int(f, v, 1), "", "frozen-coefficient parts per sample interval"),
-    "mismatch.E": Setting(1.0, _pos("-"), "-", "observer Young's modulus / plant's"),
-    "mismatch.rho": Setting(1.0, _pos("-"), "-", "observer density / plant's"),
-    "mismatch.mu": Setting(1.0, _nonneg("-"), "-", "observer disk friction coefficient / plant's (disk-guided tendons)"),
-    "mismatch.eta": Setting(1.0, _nonneg("-"), "-", "observer damping coefficient / plant's"),
-    "load.tip_mass": Setting(0.0, _nonneg("kg"), "kg", "mass hung at the plant's tip (weight along gravity), unknown to the observer"),
+    "estimator.substeps": Setting(1, _substeps, "", "frozen-coefficient parts per sample interval"),
+    "mismatch.E": Setting(1.0, _ratio, "-", "observer Young's modulus / plant's"),
+    "mismatch.rho": Setting(1.0, _ratio, "-", "observer density / plant's"),
+    "mismatch.mu": Setting(1.0, lambda f, v: _ratio(f, v, True), "-", "observer disk friction coefficient / plant's (disk-guided tendons)"),
+    "mismatch.eta": Setting(1.0, lambda f, v: _ratio(f, v, True), "-", "observer damping coefficient / plant's"),
+    "load.tip_mass": Setting(0.0, _below(100.0, "kg", "tip mass"), "kg", "mass hung at the plant's tip (weight along gravity), unknown to the observer"),
 }
 """Every key of a specification (``section.key``), with its default."""
 
@@ -233,6 +284,33 @@ def resolve_task(settings: dict, directory: str = ".", cache: dict | None = None
     return s
 
 
+def _check_against_robot(s: dict, robot) -> None:
+    """The settings that are plausible only for a given rod and run: output rows of the
+    run, the observer's mismatched parameters, steps and noises relative to ``L``, the tip
+    weight (:mod:`tendoscope.limits`)."""
+    from tendoscope import limits
+
+    rows = s["scenario.duration"] * max(s["sensors.rate"], s["sensors.mocap_rate"]) + 1
+    if rows > limits.MAX_OUTPUT_ROWS:
+        raise InputError("scenario.duration", s["scenario.duration"], f"a duration of at most "
+                         f"{limits.MAX_OUTPUT_ROWS} samples at the sensor rates ({rows:.3g}; tendoscope.limits)")
+    L = robot.rod.L
+    for key, name in (("mismatch.E", "E"), ("mismatch.rho", "rho"), ("mismatch.eta", "eta")):
+        v = s[key] * getattr(robot.rod, name)
+        lim = limits.LIMITS[name]
+        if not lim.lo <= v <= lim.hi and not (name == "eta" and v == 0):
+            raise InputError(key, s[key], f"a ratio giving an observer {name} in [{lim.lo:g}, {lim.hi:g}] "
+                             f"[{lim.unit}] (plant {getattr(robot.rod, name):g}; tendoscope.limits)")
+    mus = [t.mu * s["mismatch.mu"] for t in robot.tendons if hasattr(t, "mu")]
+    if mus and max(mus) > limits.LIMITS["mu"].hi:
+        raise InputError("mismatch.mu", s["mismatch.mu"], f"a ratio giving an observer mu <= "
+                         f"{limits.LIMITS['mu'].hi:g} (tendoscope.limits)")
+    limits.check("sensors.encoder_step", s["sensors.encoder_step"], "length_change", scale=L)
+    limits.check("sensors.mocap_sigma", s["sensors.mocap_sigma"], "position", scale=L)
+    g = math.sqrt(sum(x * x for x in s["plant.gravity"]))
+    limits.check("load.tip_mass (weight)", s["load.tip_mass"] * g, "force")
+
+
 def task_key(settings: dict) -> str:
     """Hash (16 hex digits of SHA-256) of a task's full settings and :data:`SCHEMA`."""
     text = json.dumps({"schema": SCHEMA, **settings}, sort_keys=True, separators=(",", ":"))
@@ -250,11 +328,50 @@ def _flatten(d: dict, prefix: str = "") -> dict:
     return out
 
 
-def parse_spec(data: dict, source: str = "<string>", directory: str = ".") -> SweepSpec:
+def _depth(data) -> int:
+    """Deepest nesting of dicts/lists in ``data``, counted without recursion and only up to
+    one level past :data:`tendoscope.limits.MAX_SPEC_DEPTH`."""
+    from tendoscope.limits import MAX_SPEC_DEPTH
+
+    deepest, stack = 0, [(data, 0)]
+    while stack:
+        v, d = stack.pop()
+        if isinstance(v, dict | list):
+            deepest = max(deepest, d)
+            if d <= MAX_SPEC_DEPTH:
+                stack.extend((x, d + 1) for x in (v.values() if isinstance(v, dict) else v))
+    return deepest
+
+
+RESOLVED_KEYS = ("plant.robot", "plant.tendons", "plant.kind", "load.tip_mass", "scenario.input",
+                 "scenario.seed")
+"""The settings :func:`resolve_task` checks together (robot, tendons, input): at parse time
+every combination of the grid axes among these is checked, not every grid point."""
+
+CROSS_KEYS = ("plant.robot", "plant.gravity", "load.tip_mass", "scenario.duration", "sensors.rate",
+              "sensors.mocap_rate", "sensors.encoder_step", "sensors.mocap_sigma", "mismatch.E",
+              "mismatch.rho", "mismatch.mu", "mismatch.eta")
+"""The settings checked together against the robot (:func:`_check_against_robot`), for
+every combination of the grid axes among these."""
+
+
+def parse_spec(data: dict, source: str = "<string>", directory: str = ".",
+               max_tasks: int | None = None) -> SweepSpec:
     """A :class:`SweepSpec` from the parsed TOML ``data``; every key checked
-    (:class:`InputError` naming ``source`` and the key path)."""
+    (:class:`InputError` naming ``source`` and the key path), every setting of every task
+    too, before anything runs. ``max_tasks`` (default
+    :data:`tendoscope.limits.MAX_SWEEP_TASKS`) bounds the grid size, the product of the
+    axis lengths, computed before the grid is expanded."""
+    from tendoscope.limits import MAX_SPEC_DEPTH, MAX_SWEEP_TASKS
+
     def err(e: InputError):
         return InputError(f"{source}: {e.field}", e.value, e.expected)
+
+    if not isinstance(data, dict):
+        raise InputError(source, type(data).__name__, "a table of settings")
+    if _depth(data) > MAX_SPEC_DEPTH:
+        raise InputError(source, f"tables and arrays nested more than {MAX_SPEC_DEPTH} deep",
+                         f"at most {MAX_SPEC_DEPTH} levels (tendoscope.limits)")
 
     grid = data.get("grid", {})
     if not isinstance(grid, dict):
@@ -276,7 +393,13 @@ def parse_spec(data: dict, source: str = "<string>", directory: str = ".") -> Sw
                     s for s in SETTINGS if s.split(".")[0] == k.split(".")[0]) + ")")
             base[k] = SETTINGS[k].check(k, v)
         axes = {}
-        for k, vals in _flatten(grid).items():
+        flat_grid = _flatten(grid)
+        cap = MAX_SWEEP_TASKS if max_tasks is None else int(max_tasks)
+        n = math.prod(len(v) if isinstance(v, list) else 1 for v in flat_grid.values())
+        if n > cap:
+            raise InputError("grid", f"{n:.4g} tasks", f"at most {cap} tasks (the product of the axis lengths; "
+                             "tendoscope.limits MAX_SWEEP_TASKS, --max-tasks raises it)")
+        for k, vals in flat_grid.items():
             f = f"grid.{k}"
             if k not in SETTINGS:
                 raise InputError(f, vals, "an axis named like a setting, e.g. estimator.basis, mismatch.E")
@@ -290,24 +413,46 @@ def parse_spec(data: dict, source: str = "<string>", directory: str = ".") -> Sw
     except InputError as e:
         raise err(e) from None
     spec = SweepSpec(base, axes, directory, source)
-    # resolve the robots (and tendon subsets) now, before anything runs
+    # resolve the robots and check every task's settings now, before anything runs: every
+    # combination of the axes resolve_task looks at (the others are checked one by one above)
+    def sub(keys):
+        return SweepSpec(base, {k: v for k, v in axes.items() if k in keys}).points()
+
     try:
-        for p in spec.points():
+        for p in sub(RESOLVED_KEYS):
             resolve_task({**base, **p}, directory, spec._robots)
+        for p in sub(CROSS_KEYS):
+            _check_against_robot({**base, **p}, spec._robots[p.get("plant.robot", base["plant.robot"])][0])
     except InputError as e:
         raise err(e) from None
     return spec
 
 
-def load_spec(path) -> SweepSpec:
-    """Read a specification file (TOML)."""
+MAX_SPEC_BYTES = 10_000_000
+"""Largest sweep specification file [bytes]."""
+
+
+def load_spec(path, max_tasks: int | None = None) -> SweepSpec:
+    """Read a specification file (TOML, UTF-8, at most :data:`MAX_SPEC_BYTES`; see
+    :func:`parse_spec` for ``max_tasks``)."""
     p = os.fspath(path)
     try:
         with open(p, "rb") as fh:
-            data = tomllib.load(fh)
+            raw = fh.read(MAX_SPEC_BYTES + 1)
+    except OSError as e:
+        raise InputError("SPEC", p, f"a readable sweep specification ({e.strerror or e})", full=True) from None
+    if len(raw) > MAX_SPEC_BYTES:
+        raise InputError("SPEC", p, f"a specification of at most {MAX_SPEC_BYTES} bytes", full=True)
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as e:
+        raise InputError(p, f"byte {e.start}", "a UTF-8 TOML sweep specification") from None
     except tomllib.TOMLDecodeError as e:
         raise InputError(p, "invalid TOML", f"a TOML sweep specification ({e})") from None
-    return parse_spec(data, os.path.basename(p), os.path.dirname(os.path.abspath(p)))
+    except (RecursionError, MemoryError) as e:
+        raise InputError(p, type(e).__name__, "a TOML sweep specification of reasonable nesting "
+                         "(tendoscope.limits MAX_SPEC_DEPTH)") from None
+    return parse_spec(data, os.path.basename(p), os.path.dirname(os.path.abspath(p)), max_tasks)
 
 
 def example_spec_path() -> str:

@@ -8,7 +8,9 @@ Safety: the whole table is rewritten after every finished batch through
 :func:`tendoscope.fileio.atomic_write` (temporary file + ``os.replace``), so a reader -- or a
 rerun after the sweep was killed -- only ever sees a complete table of finished tasks.
 Rewriting is cheap next to the tasks (a few ms for a thousand rows). Rows whose key is not
-part of the current specification are kept (the table accumulates).
+part of the current specification are kept (the table accumulates). A CSV row cut short
+(a table truncated by a full disk or a copy: fewer cells than the header, or a last line
+without its line end) counts as missing, so its task runs again.
 """
 
 from __future__ import annotations
@@ -72,12 +74,23 @@ def read_table(path) -> list[dict]:
             return pq.read_table(p).to_pylist()
         except Exception as e:  # noqa: BLE001
             raise InputError("out", p, f"a Parquet result table of tendoscope sweep ({e})") from None
-    with open(p, newline="", encoding="utf-8") as fh:
-        reader = csv.DictReader(fh)
+    try:
+        with open(p, "rb") as fh:
+            text = fh.read().decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise InputError("out", p, f"a UTF-8 CSV result table of tendoscope sweep (byte {e.start} is not "
+                         "UTF-8)", full=True) from None
+    if text and not text.endswith("\n"):   # cut mid-row (the writer ends every row): a missing row
+        text = text[: text.rfind("\n") + 1]
+    reader = csv.DictReader(io.StringIO(text, newline=""))
+    try:
         raw = list(reader)
-        cols = reader.fieldnames or []
+    except csv.Error as e:
+        raise InputError("out", p, f"a CSV result table of tendoscope sweep ({e})", full=True) from None
+    cols = reader.fieldnames or []
     if "key" not in cols or any(None in r for r in raw):
-        raise InputError("out", p, "a CSV result table of tendoscope sweep (with a key column)")
+        raise InputError("out", p, "a CSV result table of tendoscope sweep (with a key column)", full=True)
+    raw = [r for r in raw if all(r[c] is not None for c in cols)]   # short rows: missing, rerun
     typed = {c: [r[c] for r in raw] if c in TEXT_COLUMNS else _column([r[c] or "" for r in raw]) for c in cols}
     return [{c: typed[c][i] for c in cols} for i in range(len(raw))]
 
