@@ -104,6 +104,9 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
                         "comment, else 0,0,-9.81)")
     p.add_argument("--n-gauss", metavar="N", help="Gauss points of the observer model")
     add_observer_arguments(p)
+    p.add_argument("--max-gap", default="0.1", metavar="S",
+                   help="a longer time between actuator samples restarts the observer from its "
+                        "estimate, with a warning, as `tendoscope live` (default 0.1 s)")
     p.add_argument("--out", metavar="FILE", help="write per-sample estimates (CSV) to FILE")
     p.add_argument("--plot", metavar="FILE",
                    help="write a PNG: actuator readings, tip x/z vs measured, tip error, shapes")
@@ -240,18 +243,39 @@ def _estimate_robot(args):
 
 
 def run_estimate(args) -> int:
-    import warnings
-
-    from tendoscope.cli.common import check_outputs, print_json
-    from tendoscope.experiment.evaluation import estimate_recording, format_report, write_estimates
-    from tendoscope.experiment.recording import RecordingWarning, load_recording
+    from tendoscope.cli.common import check_outputs
     from tendoscope.experiment.synthetic import example_path
-    from tendoscope.model.robotfile import resolve_robot
 
     robot_src, note = _estimate_robot(args)
     path = example_path("recording") if args.run == EXAMPLE else args.run
     # before the long run, not after it; never over an input file
     check_outputs(args, ("out", "plot"), {"RUN": path, "robot": robot_src})
+    from tendoscope.cli.common import parse_floats
+    from tendoscope.cli.live import _stop_on_signals  # the one deferral of signals
+
+    (max_gap,) = parse_floats("max_gap", args.max_gap, n=1, unit="s")
+    if not max_gap > 0:
+        raise InputError("max_gap", max_gap, "a time > 0 [s]")
+    restore, stop = _stop_on_signals()   # Ctrl-C / SIGTERM: never inside compiled code
+    try:
+        return _run_estimate(args, path, robot_src, note, max_gap, stop)
+    finally:
+        restore()
+
+
+def _run_estimate(args, path, robot_src, note, max_gap, stop) -> int:
+    import warnings
+
+    from tendoscope.cli.common import print_json
+    from tendoscope.experiment.evaluation import estimate_recording, format_report, write_estimates
+    from tendoscope.experiment.recording import RecordingWarning, load_recording
+    from tendoscope.model.robotfile import resolve_robot
+
+    def checkpoint():   # between steps: honour a deferred stop
+        if stop.requested:
+            raise KeyboardInterrupt
+
+    stop.waiting = True   # reading files (no compiled code): a signal stops at once
     robot = resolve_robot(robot_src)
     if args.basis is None:
         from tendoscope.setups.bases import default_observer_basis
@@ -266,14 +290,19 @@ def run_estimate(args) -> int:
             rec = read_any(path, n_tendons=robot.n_tendons, robot_length=robot.rod.L)
         else:
             rec = load_recording(path, robot.n_tendons, robot_length=robot.rod.L)
+    stop.waiting = False   # from here on compiled code runs: signals are deferred
+    checkpoint()
     model = estimation_model(args, robot, basis, rec.gravity)
+    checkpoint()
     opts = observer_options(args, model.L)
     bar = _progress(args, f"estimate {os.path.basename(path)}")
     try:
-        report = estimate_recording(rec, model, progress=bar, **opts)
+        report = estimate_recording(rec, model, progress=bar, max_gap=max_gap,
+                                    should_stop=lambda: stop.requested, **opts)
     finally:
         if bar:
             bar.close()
+    checkpoint()
     # the results first, then the files (a failed write does not lose them)
     if args.json:
         s = report.summary()
@@ -286,12 +315,14 @@ def run_estimate(args) -> int:
             print(note)
         print(format_report(report))
     if args.out:
+        checkpoint()
         write_estimates(args.out, report)
         if not args.json:
             print(f"estimates written to {args.out}")
     if args.plot:
         from tendoscope.plots.experiment import plot_report
 
+        checkpoint()
         plot_report(report, args.plot)
         if not args.json:
             print(f"plot written to {args.plot}")

@@ -89,12 +89,11 @@ def plot_axes(spec, text):
 
 
 def run(args) -> int:
+    from tendoscope.fileio import check_distinct_outputs
     from tendoscope.sweep.engine import run_sweep
     from tendoscope.sweep.spec import example_spec_path, load_spec
     from tendoscope.sweep.store import table_format
     from tendoscope.sweep.task import format_coord
-
-    from tendoscope.fileio import check_distinct_outputs
 
     max_tasks = None if args.max_tasks is None else parse_int("max_tasks", args.max_tasks, minimum=1)
     spec_path = example_spec_path() if args.spec == "example" else args.spec

@@ -58,7 +58,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tendoscope.errors import InputError
-from tendoscope.experiment.recording import Recording, atomic_write_text
+from tendoscope.experiment.recording import Recording
+from tendoscope.fileio import atomic_write
 from tendoscope.model.gvs import GVSModel
 
 CONVERGENCE_HOLD = 0.5
@@ -312,9 +313,112 @@ def make_observer(model: GVSModel, u_a0, Q=None, R=None, alpha=None, x0=None, su
     return obs, opts
 
 
+DEFAULT_MAX_GAP = 0.1
+"""[s] a longer time between actuator samples restarts the observer from its current
+estimate (with a warning), as ``tendoscope live`` does (its ``--max-gap`` default; the
+first-order hold across a longer gap would invent readings)."""
+
+STATUS_RESET = "reset"
+"""Status of the first sample after a gap longer than ``max_gap`` (as in ``live``)."""
+
+MAX_KEPT_WARNINGS = 20
+"""Distinct run-time warnings kept for the report (a warning repeated at every sample must
+not grow a list with the recording)."""
+
+
+def check_length_sign(recording: Recording, min_corr: float = 0.3) -> list[str]:
+    """Warnings for tendons whose length change ``y_k`` *rises* with their tension
+    ``T_k = -u_k``: the correlation of the sample-to-sample changes ``dy_k`` and ``dT_k``
+    is above ``min_corr``. A pulled tendon is reeled in, so ``y_k`` falls as ``T_k`` rises
+    (negative correlation); a positive one means the sign of ``y`` is flipped (an encoder
+    counting the other way). Tendons with no variation are not judged."""
+    out = []
+    y, T = recording.y_a, -recording.u_a
+    if len(y) < 10:
+        return out
+    for k in range(recording.n_tendons):
+        dy, dT = np.diff(y[:, k]), np.diff(T[:, k])
+        if not (np.std(dy) > 0 and np.std(dT) > 0):
+            continue
+        c = float(np.corrcoef(dy, dT)[0, 1])
+        if c > min_corr:
+            out.append(f"tendon {k + 1}: its length change y{k + 1} rises with its tension (correlation of "
+                       f"dy and dT {c:+.2f}); a pulled tendon is reeled in (y falls): is the sign of "
+                       f"y{k + 1} flipped?")
+    return out
+
+
+def run_observer(obs, t, y_a, u_a, progress=None, max_gap: float | None = DEFAULT_MAX_GAP,
+                 should_stop=None, keep_rates: bool = True):
+    """Feed the samples to ``obs`` one by one (the batch path of ``estimate``) and return
+    ``(EstimationRun, warnings, resets)``.
+
+    A gap longer than ``max_gap`` [s] (``None``: never) restarts the observer from its last
+    estimate, the sample's status is :data:`STATUS_RESET` and a warning says where, as in
+    ``tendoscope live``. ``should_stop()`` is polled after every sample: a signal handler
+    sets it instead of interrupting compiled code, and the loop then raises
+    :class:`KeyboardInterrupt` between samples. Memory: the estimates in compact arrays
+    (statuses as shared strings); ``keep_rates=False`` drops ``qdot``."""
+    import time
+
+    from tendoscope.estimation.base import STATUS_OK, EstimationRun
+
+    t = np.asarray(t, dtype=float)
+    K, n = len(t), obs.model.n
+    Q = np.empty((K, n))
+    Qd = np.empty((K, n)) if keep_rates else None
+    st = np.empty(K, dtype=object)
+    names: dict = {}
+    msgs, loads, last_load = [], [], None
+    warned: dict[str, None] = {}
+    resets = 0
+    every = max(1, K // 100)
+    obs.jit_time = obs.warmup()
+    wall = 0.0
+    x_last = None
+    with warnings.catch_warnings(record=True) as wl:
+        warnings.simplefilter("always", RuntimeWarning)
+        for k in range(K):
+            reset = max_gap is not None and k > 0 and t[k] - t[k - 1] > max_gap
+            if reset:
+                obs.reset(x_last)
+                resets += 1
+                if len(warned) < MAX_KEPT_WARNINGS:
+                    warned[f"gap of {t[k] - t[k - 1]:.4g} s > max-gap {max_gap:g} s after t = {t[k - 1]:.6g} s: "
+                           "observer restarted from its current estimate"] = None
+            t0 = time.perf_counter()
+            e = obs.update(t[k], y_a[k], u_a[k])
+            wall += time.perf_counter() - t0
+            x_last = e.x
+            Q[k] = e.q
+            if Qd is not None:
+                Qd[k] = e.qdot
+            name = STATUS_RESET if reset and e.status == STATUS_OK else str(e.status)
+            st[k] = names.setdefault(name, name)
+            if e.load is not None:
+                loads.append(e.load.values)
+                last_load = e.load
+            if e.status != STATUS_OK and (not msgs or msgs[-1][1] != e.message) and len(msgs) < 1000:
+                msgs.append((e.t, e.message))
+            if wl:
+                for w in wl:
+                    if len(warned) < MAX_KEPT_WARNINGS:
+                        warned[str(w.message)] = None
+                wl.clear()
+            if progress is not None and (k % every == 0 or k == K - 1):
+                progress((k + 1) / K)
+            if should_stop is not None and should_stop():
+                raise KeyboardInterrupt
+    run = EstimationRun(t, Q, Qd if Qd is not None else np.zeros((0, n)), st, msgs, wall, obs.model)
+    if last_load is not None:
+        run.load, run.load_labels, run.load_status = np.array(loads), last_load.labels, last_load.status
+    return run, list(warned), resets
+
+
 def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, alpha=None,
                        x0=None, substeps: int = 1, progress=None, estimator: str = "sdre",
-                       load_points=None, load_noise=None, filter_options=None) -> EstimationReport:
+                       load_points=None, load_noise=None, filter_options=None,
+                       max_gap: float | None = DEFAULT_MAX_GAP, should_stop=None) -> EstimationReport:
     """Run an estimator (default the SDRE observer, paper eqs. 16-18) over ``recording``
     with ``model``.
 
@@ -327,7 +431,10 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
     ``process_noise``, ``measurement_noise``); ``load_points``: arc lengths [m] of unknown
     point forces to estimate too (e.g. ``[model.L]``), ``load_noise`` their random-walk
     intensity [N/sqrt(s)] (see :func:`make_observer`).
-    ``progress(fraction)`` is called about 100 times.
+    ``progress(fraction)`` is called about 100 times. ``max_gap`` [s]: a longer gap between
+    samples restarts the observer from its estimate (``None``: never; default
+    :data:`DEFAULT_MAX_GAP`, as ``live``); ``should_stop``: see :func:`run_observer`.
+    A tendon whose length rises with its tension gets a warning (:func:`check_length_sign`).
     """
     if recording.n_tendons != model.n_a:
         raise InputError("recording", f"{recording.n_tendons} tendon(s)",
@@ -335,11 +442,10 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
     obs, opts = make_observer(model, recording.u_a[0], Q=Q, R=R, alpha=alpha, x0=x0, substeps=substeps,
                               estimator=estimator, load_points=load_points, load_noise=load_noise,
                               filter_options=filter_options)
-    caught = []
-    with warnings.catch_warnings(record=True) as wlist:
-        warnings.simplefilter("always", RuntimeWarning)
-        run = obs.run(recording.t, recording.y_a, recording.u_a, progress=progress)
-        caught = [str(w.message) for w in wlist]
+    if max_gap is not None and not (isinstance(max_gap, int | float) and max_gap > 0 and np.isfinite(max_gap)):
+        raise InputError("max_gap", max_gap, "a time > 0 [s]")
+    run, caught, _ = run_observer(obs, recording.t, recording.y_a, recording.u_a, progress, max_gap,
+                                  should_stop)
     n = model.n
     tip = run.tip()
     # ---- ground truth
@@ -360,15 +466,20 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
         qi = np.stack([np.interp(mt[ok_t], t, run.q[:, j]) for j in range(n)], axis=1)
         nst = 201
         Xs = np.linspace(0.0, model.L, nst)
-        shapes = np.array([model.shape(q, nst)[1] for q in qi])  # (M, nst, 3)
+        nm = len(recording.marker_X)
+        pos = np.full((len(qi), nm, 3), np.nan)   # estimated marker points, one shape at a time
+        for j, q in enumerate(qi):
+            r = model.shape(q, nst)[1] if np.all(np.isfinite(q)) and np.max(np.abs(q)) <= 1e6 else None
+            if r is not None:
+                for i, X in enumerate(recording.marker_X):
+                    pos[j, i] = [np.interp(X, Xs, r[:, k]) for k in range(3)]
         for i, X in enumerate(recording.marker_X):
             meas_i = recording.markers[ok_t, i]
             good = np.all(np.isfinite(meas_i), axis=1)
             if not np.any(good) or X > model.L * (1 + 1e-9):
                 merr.append({"X_m": X, "mean_error_m": None, "samples": 0})
                 continue
-            p = np.stack([np.array([np.interp(X, Xs, s[:, k]) for k in range(3)]) for s in shapes[good]])
-            d = np.linalg.norm(p - meas_i[good], axis=1)
+            d = np.linalg.norm(pos[good, i] - meas_i[good], axis=1)
             merr.append({"X_m": X, "mean_error_m": float(np.mean(d)), "rms_error_m":
                          float(np.sqrt(np.mean(d**2))), "samples": int(good.sum())})
     lerr = lt = None
@@ -378,7 +489,7 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
         lt = lt[inside_l]
         F = np.stack([np.interp(lt, t, run.load[:, k]) for k in range(3)], axis=1)
         lerr = np.linalg.norm(F - recording.load_truth[inside_l], axis=1)
-    warn = list(recording.warnings) + caught
+    warn = list(recording.warnings) + check_length_sign(recording) + caught
     if not len(tt):
         warn.append("no motion-capture ground truth in the recording: no errors computed")
     return EstimationReport(t, run.q, run.qdot, tip, run.status, run.messages, run.wall_time, model,
@@ -394,8 +505,10 @@ def _jsonable_weight(W):
 # --------------------------------------------------------------------------- output
 
 
-def write_estimates(path, report: EstimationReport, decimals: int = 7) -> None:
-    """Write the per-sample estimates as CSV, atomically (temp file + ``os.replace``).
+def write_estimates(path, report: EstimationReport, decimals: int | None = None) -> None:
+    """Write the per-sample estimates as CSV, atomically (temp file + ``os.replace``),
+    every number as ``repr`` (it reads back as the same float64), a chunk of rows at a
+    time (``decimals`` is accepted for compatibility and ignored).
 
     Columns: ``t`` [s], ``status``, ``q1..qn``, ``qd1..qdn`` (units of
     :mod:`tendoscope.model.basis`: rad or -, per second for ``qd``), ``tip_x, tip_y, tip_z`` [m]
@@ -427,14 +540,27 @@ def write_estimates(path, report: EstimationReport, decimals: int = 7) -> None:
     head = ["t", "status"] + [f"q{j + 1}" for j in range(n)] + [f"qd{j + 1}" for j in range(n)] + \
         ["tip_x", "tip_y", "tip_z"] + load_cols
     lines.append(",".join(head))
-    f = f"{{:.{decimals}g}}"
-    for k in range(report.samples):
-        vals = [f.format(v) for v in report.q[k]] + [f.format(v) for v in report.qdot[k]] + \
-               [f.format(v) for v in report.tip[k]]
-        if load_cols:
-            vals += [f.format(v) for v in report.load[k]]
-        lines.append(f"{report.t[k]:.6f},{report.status[k]}," + ",".join(vals))
-    atomic_write_text(path, "\n".join(lines) + "\n")
+    has_qd = report.qdot.shape[0] == report.samples
+    nan = np.full((report.samples, n), np.nan)
+
+    def write(tmp):
+        with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write("\n".join(lines) + "\n")
+            for a in range(0, report.samples, WRITE_CHUNK_ROWS):   # a chunk of rows at a time
+                b = min(a + WRITE_CHUNK_ROWS, report.samples)
+                cols = [report.q[a:b], report.qdot[a:b] if has_qd else nan[a:b], report.tip[a:b]]
+                if load_cols:
+                    cols.append(report.load[a:b])
+                block = np.hstack(cols).tolist()
+                ts = np.asarray(report.t[a:b], dtype=float).tolist()
+                fh.write("".join(f"{ts[i]!r},{report.status[a + i]},"
+                                 + ",".join(map(repr, block[i])) + "\n" for i in range(b - a)))
+
+    atomic_write(path, write)
+
+
+WRITE_CHUNK_ROWS = 10_000
+"""Rows formatted at a time by :func:`write_estimates` (bounded memory for long runs)."""
 
 
 def load_columns(labels) -> list[str]:
