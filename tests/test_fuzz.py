@@ -179,9 +179,136 @@ def test_robot_file_arbitrary_text(text):
         pass
 
 
+# ------------------------------------------------------------------ bags (MCAP, HDF5)
+
+SOME = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                         HealthCheck.function_scoped_fixture])
+_BAG: dict = {}
+
+
+def _small_rec():
+    from tendoscope.experiment.recording import Recording
+
+    t = 0.01 * np.arange(12)
+    return Recording(t, -1e-4 * np.ones((12, 1)), -np.ones((12, 1)), t[::2] + 0.001, 0.2 * np.ones((6, 3)))
+
+
+def _check_bag_result(rec):
+    assert np.isfinite(rec.t).all() and np.all(np.diff(rec.t) > 0)
+    assert np.isfinite(rec.y_a).all() and np.isfinite(rec.u_a).all() and np.all(rec.u_a <= 0)
+
+
+@SOME
+@given(st.integers(0, 2**32 - 1), st.integers(1, 6))
+def test_mcap_reader_mutants(tmp_path_factory, seed, n_ops):
+    """Byte-level mutants of a valid bag: a checked recording or an InputError, nothing else."""
+    bags = __import__("pytest").importorskip("tendoscope.experiment.bags")
+    __import__("pytest").importorskip("mcap_ros2")
+    if "mcap" not in _BAG:
+        p = tmp_path_factory.mktemp("bag") / "base.mcap"
+        bags.write_mcap(p, _small_rec())
+        _BAG["mcap"] = p.read_bytes()
+    data = bytearray(_BAG["mcap"])
+    rnd = random.Random(seed)
+    for _ in range(n_ops):
+        op, i = rnd.randrange(4), rnd.randrange(len(data))
+        if op == 0:
+            data[i] = rnd.randrange(256)
+        elif op == 1:
+            del data[i:i + rnd.randrange(1, 64)]
+        elif op == 2:
+            data[i:i] = bytes(rnd.randrange(256) for _ in range(rnd.randrange(1, 16)))
+        else:
+            data = data[:i]
+    p = tmp_path_factory.mktemp("bagm") / "m.mcap"
+    p.write_bytes(bytes(data))
+    try:
+        rec = bags.read_any(p)
+    except InputError as e:
+        assert "\n" not in str(e) and len(str(e)) < 5000
+        return
+    _check_bag_result(rec)
+
+
+H5_VALUES = st.sampled_from(["float", "int", "str", "compound", "group", "empty", "3d", "nan", "bool", "huge",
+                             "link"])
+
+
+@SOME
+@given(st.lists(H5_VALUES, min_size=3, max_size=3), st.integers(1, 20))
+def test_hdf5_reader_layouts(tmp_path_factory, kinds, K):
+    """Datasets of every kind at the default paths: a checked recording or an InputError."""
+    h5py = __import__("pytest").importorskip("h5py")
+    from tendoscope.experiment import bags
+
+    p = tmp_path_factory.mktemp("h5") / "r.h5"
+    with h5py.File(p, "w") as fh:
+        for name, kind in zip(("/actuator/t", "/actuator/y", "/actuator/u"), kinds, strict=True):
+            base = {"/actuator/t": 0.01 * np.arange(K), "/actuator/y": -1e-4 * np.ones((K, 1)),
+                    "/actuator/u": -np.ones((K, 1))}[name]
+            if kind == "float":
+                fh[name] = base
+            elif kind == "int":
+                fh[name] = np.round(base).astype(int)
+            elif kind == "str":
+                fh[name] = np.array([b"x"] * K)
+            elif kind == "compound":
+                fh[name] = np.zeros(K, dtype=[("a", "f8"), ("b", "i2")])
+            elif kind == "group":
+                fh.create_group(name)
+            elif kind == "empty":
+                fh[name] = np.zeros((0,))
+            elif kind == "3d":
+                fh[name] = np.zeros((K, 2, 2))
+            elif kind == "nan":
+                fh[name] = np.full(base.shape, np.nan)
+            elif kind == "bool":
+                fh[name] = np.ones(base.shape, dtype=bool)
+            elif kind == "huge":
+                fh.create_dataset(name, shape=(10**9,), dtype="f8", chunks=(4096,))
+            else:
+                fh[name] = h5py.SoftLink("/nowhere")
+    try:
+        rec = bags.read_any(p)
+    except InputError as e:
+        assert "\n" not in str(e) and len(str(e)) < 5000
+        return
+    _check_bag_result(rec)
+
+
+# ------------------------------------------------------------------ sweep specs
+
+SPEC_KEYS = ["sweep", "plant", "scenario", "sensors", "estimator", "mismatch", "load", "grid", "name", "rate",
+             "duration", "E", "Q", "basis", "robot", "tendons", "kind", "gravity", "substeps", "x0", "tip_mass",
+             "mocap_sigma", "input", "seed", "rtol", "plant.basis", "a"]
+SPEC_LEAVES = st.one_of(st.sampled_from([0, 1, -1, 2**70, 1e300, -1e300, math.inf, math.nan, 1e-300, 0.5, 1e9,
+                                         "", "ky=1", "ky=2,,", "paper-1tendon", "nope", "gvs", "elastica",
+                                         "statics", "sine:amp=1e9", True, [], [1, 1], [0, 0, -9.81]]),
+                        st.floats(), st.integers(), st.text(max_size=10))
+SPEC_VALUES = st.recursive(SPEC_LEAVES, lambda c: st.lists(c, max_size=4)
+                           | st.dictionaries(st.sampled_from(SPEC_KEYS), c, max_size=4), max_leaves=12)
+
+
+@SOME
+@given(st.dictionaries(st.sampled_from(SPEC_KEYS), SPEC_VALUES, max_size=5))
+def test_sweep_spec_arbitrary(data):
+    """Any parsed TOML: a spec whose every task is plausible, or an InputError."""
+    from tendoscope.limits import MAX_SWEEP_TASKS
+    from tendoscope.sweep.spec import parse_spec
+
+    try:
+        spec = parse_spec(data)
+    except InputError as e:
+        assert "\n" not in str(e).strip()
+        return
+    assert spec.n_tasks <= MAX_SWEEP_TASKS
+    assert 0 < spec.base["scenario.duration"] * spec.base["sensors.rate"] <= 1e6
+
+
 # ------------------------------------------------------------------ CLI corpus
 
-CLI_NASTY = NASTY + ["1,2", "0,0,-9.81", "0,0,-9810", "ky=1", "ky=99", "tx=0,ky=1", "paper-1tendon",
+CLI_NASTY = NASTY + ["rec.mcap", "rec.h5", "out.h5", "out.csv", "y=/tendons:effort", "t=/actuator/y",
+                     "T=/x", "log", "1e300", "1,2", "0,0,-9.81", "0,0,-9810", "ky=1", "ky=99", "tx=0,ky=1", "paper-1tendon",
                      "--json", "--force", "sine:omega=1e9", "constant:amp=1e9", "-1", "100000", "2.5",
                      "/dev/null", "/dev/stdout", "DIR", "OUT.png", "robot.toml", "rec.csv"]
 
@@ -196,6 +323,9 @@ BASES = [
      "0.01", "--input", "constant:amp=1", "--json", "--plot", "OUT.png"],
     ["estimate", "rec.csv", "--robot", "paper-1tendon", "--basis", "ky=1", "--json", "--out", "est.csv"],
     ["observability", "--robot", "paper-1tendon", "--basis", "ky=1", "--json"],
+    ["convert", "rec.csv", "-o", "out.h5"],
+    ["convert", "rec.mcap", "-o", "out.csv", "--overwrite"],
+    ["convert", "rec.h5", "-o", "out.mcap", "--map", "t=/actuator/t"],
 ]
 
 
@@ -205,6 +335,7 @@ OPTIONS = {"statics": ["--tension", "--gravity", "--point-force", "--n-gauss", "
            "estimate": ["--robot", "--basis", "--gravity", "--Q", "--R", "--alpha", "--substeps", "--out",
                         "--plot", "--n-gauss"],
            "observability": ["--alpha", "--max-tension", "--levels", "--basis", "--robot"],
+           "convert": ["--map", "--time", "--sync", "--robot", "-o"],
            "robot": []}
 
 
@@ -239,9 +370,10 @@ def _snapshot(d):
             for f in os.listdir(d) if os.path.isfile(os.path.join(d, f))}
 
 
-def run_cli_corpus(n: int, seed: int, workdir: str) -> collections.Counter:
+def run_cli_corpus(n: int, seed: int, workdir: str, strict: bool = True, timeout: int = 60) -> collections.Counter:
     """Run ``n`` seeded CLI mutants in ``workdir``; returns outcome counts; raises
-    AssertionError on any violation of the invariant."""
+    AssertionError on any violation of the invariant (``strict=False``: counts it as
+    ``BAD: ...`` and goes on, for the outcome table of ``python tests/test_fuzz.py``)."""
     from tendoscope.cli import main
 
     os.makedirs(os.path.join(workdir, "DIR"), exist_ok=True)
@@ -250,6 +382,12 @@ def run_cli_corpus(n: int, seed: int, workdir: str) -> collections.Counter:
     with open(os.path.join(workdir, "rec.csv"), "w") as fh:
         fh.write("t,y1,u1,tip_x,tip_y,tip_z\n" + "".join(
             f"{0.01 * k:.2f},-0.0001,-1.0,0.25,0,0.001\n" for k in range(30)))
+    with contextlib.suppress(ImportError):
+        from tendoscope.experiment import bags
+
+        rec = load_recording(os.path.join(workdir, "rec.csv"), warn=False)
+        bags.write_mcap(os.path.join(workdir, "rec.mcap"), rec)
+        bags.write_hdf5(os.path.join(workdir, "rec.h5"), rec)
     counts: collections.Counter = collections.Counter()
     rnd = random.Random(seed)
     old = os.getcwd()
@@ -264,40 +402,64 @@ def run_cli_corpus(n: int, seed: int, workdir: str) -> collections.Counter:
             argv = _cli_mutant(rnd)
             before = _snapshot(workdir)
             out, err = io.StringIO(), io.StringIO()
-            signal.alarm(60)
+            signal.alarm(timeout)
             try:
                 with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
                     rc = main(argv)
+            except Exception as e:   # noqa: BLE001  (an escaped exception is a bad outcome)
+                if strict:
+                    raise
+                counts[f"BAD: {type(e).__name__} escaped"] += 1
+                continue
             finally:
                 signal.alarm(0)
-            after = _snapshot(workdir)
-            changed = {f for f in after if before.get(f) != after[f]}
-            named = {argv[i + 1] for i, a in enumerate(argv[:-1]) if a in ("--out", "--plot")}
-            assert changed <= named, (argv, changed)
-            errs = [ln for ln in err.getvalue().splitlines() if ln.startswith("tendoscope: error:")]
-            assert "Traceback" not in err.getvalue(), (argv, err.getvalue())
-            if rc == 0:
-                text = out.getvalue()
-                if "--json" in argv and argv[0] != "robot" and text.strip().startswith("{"):
-                    assert _finite_json(json.loads(text)), argv
-                assert not errs, (argv, errs)
-                counts["ok (exit 0)"] += 1
-            elif rc == 2:
-                lines = err.getvalue().strip().splitlines()
-                usage = len(lines) == 1 and lines[0].startswith("tendoscope ") and ": error: " in lines[0]
-                assert usage or len(errs) == 1, (argv, err.getvalue())
-                counts["usage error (argparse, exit 2)" if usage else "documented error (exit 2)"] += 1
-            elif rc == 3:
-                assert len(errs) == 1, (argv, err.getvalue())
-                counts["non-finite result (exit 3)"] += 1
-            elif rc == 1 and argv[0] == "observability":
-                counts["not detectable (observability exit 1)"] += 1
-            else:
-                raise AssertionError((argv, rc, err.getvalue()))
+            try:
+                _judge(argv, rc, out, err, before, _snapshot(workdir), counts)
+            except AssertionError as e:
+                if strict:
+                    raise
+                counts["BAD: " + _bad_kind(e)] += 1
     finally:
         signal.signal(signal.SIGALRM, prev)
         os.chdir(old)
     return counts
+
+
+def _bad_kind(e: AssertionError) -> str:
+    a = e.args[0] if e.args else None
+    if isinstance(a, tuple) and len(a) >= 2:
+        txt = str(a[-1])
+        if "Traceback" in txt:
+            return "traceback " + (txt.strip().splitlines() or ["?"])[-1].split(":")[0]
+        return f"{a[0][0] if isinstance(a[0], list) else '?'} invariant"
+    return "invariant"
+
+
+def _judge(argv, rc, out, err, before, after, counts) -> None:
+    """Assert the invariant for one mutant's outcome and count it."""
+    changed = {f for f in after if before.get(f) != after[f]}
+    named = {argv[i + 1] for i, a in enumerate(argv[:-1]) if a in ("--out", "--plot", "-o")}
+    assert changed <= named, (argv, changed)
+    errs = [ln for ln in err.getvalue().splitlines() if ln.startswith("tendoscope: error:")]
+    assert "Traceback" not in err.getvalue(), (argv, err.getvalue())
+    if rc == 0:
+        text = out.getvalue()
+        if "--json" in argv and argv[0] != "robot" and text.strip().startswith("{"):
+            assert _finite_json(json.loads(text)), argv
+        assert not errs, (argv, errs)
+        counts["ok (exit 0)"] += 1
+    elif rc == 2:
+        lines = err.getvalue().strip().splitlines()
+        usage = len(lines) == 1 and lines[0].startswith("tendoscope ") and ": error: " in lines[0]
+        assert usage or len(errs) == 1, (argv, err.getvalue())
+        counts["usage error (argparse, exit 2)" if usage else "documented error (exit 2)"] += 1
+    elif rc == 3:
+        assert len(errs) == 1, (argv, err.getvalue())
+        counts["non-finite result (exit 3)"] += 1
+    elif rc == 1 and argv[0] == "observability":
+        counts["not detectable (observability exit 1)"] += 1
+    else:
+        raise AssertionError((argv, rc, err.getvalue()))
 
 
 def test_cli_corpus(tmp_path):
@@ -310,5 +472,6 @@ if __name__ == "__main__":
 
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 300
     with tempfile.TemporaryDirectory() as d:
-        c = run_cli_corpus(n, seed=int(sys.argv[2]) if len(sys.argv) > 2 else 9, workdir=d)
+        c = run_cli_corpus(n, seed=int(sys.argv[2]) if len(sys.argv) > 2 else 9, workdir=d, strict=False,
+                           timeout=600)
     print(json.dumps(dict(c), indent=1))

@@ -497,7 +497,11 @@ def read_hdf5(path, mapping=None) -> Recording:
             return a
 
         t = ds("t", ndim=1)
+        if len(t) < 2:
+            raise InputError("map t", f"{m['t']} with {len(t)} value(s)", "at least two actuator sample times")
         y = ds("y", ndim=2)
+        if y.shape[1] < 1:
+            raise InputError("map y", f"{m['y']} of shape {y.shape}", "one column per tendon (at least one)")
         f = ds(fam, ndim=2, width=y.shape[1])
         for role, a in (("y", y), (fam, f)):
             if len(a) != len(t):
