@@ -251,12 +251,12 @@ def run_estimate(args) -> int:
     # before the long run, not after it; never over an input file
     check_outputs(args, ("out", "plot"), {"RUN": path, "robot": robot_src})
     from tendoscope.cli.common import parse_floats
-    from tendoscope.cli.live import _stop_on_signals  # the one deferral of signals
+    from tendoscope.cli.signals import stop_on_signals   # the one deferral of signals (live's too)
 
     (max_gap,) = parse_floats("max_gap", args.max_gap, n=1, unit="s")
     if not max_gap > 0:
         raise InputError("max_gap", max_gap, "a time > 0 [s]")
-    restore, stop = _stop_on_signals()   # Ctrl-C / SIGTERM: never inside compiled code
+    restore, stop = stop_on_signals()   # Ctrl-C / SIGTERM: never inside compiled code
     try:
         return _run_estimate(args, path, robot_src, note, max_gap, stop)
     finally:

@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from tendoscope.cli.signals import stop_on_signals as _stop_on_signals  # shared with estimate
+
 _LIVE_DESC = """\
 Run the observer sample by sample as readings arrive, and write one estimate per actuator
 sample as soon as it is computed. The observer is the one of `tendoscope estimate` (same
@@ -145,36 +147,6 @@ def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop=None
         source.close()
     print(json.dumps(stats.summary()) if args.json else stats.summary_line(), file=sys.stderr)
     return 1 if stats.non_finite else 0   # non-finite or diverged estimates never exit 0
-
-
-def _stop_on_signals():
-    """Ctrl-C (SIGINT) and SIGTERM end the run with the summary line, even when the process
-    was started with SIGINT ignored (a background job). Returns ``(restore, stop)``:
-    ``restore()`` puts the previous handlers back; ``stop`` is the
-    :class:`~tendoscope.live.engine.StopRequest` the loop polls. The handler interrupts only
-    a wait for input; during an update (compiled code) it just sets the request, which the
-    loop honours after that sample."""
-    import signal
-    import threading
-
-    from tendoscope.live.engine import StopRequest
-
-    stop = StopRequest()
-    if threading.current_thread() is not threading.main_thread():
-        return (lambda: None), stop
-
-    def handler(signum, frame):
-        stop.requested = True
-        if stop.waiting:
-            raise KeyboardInterrupt
-
-    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-
-    def restore():
-        for s, h in old.items():
-            signal.signal(s, h)
-
-    return restore, stop
 
 
 _REPLAY_DESC = """\
