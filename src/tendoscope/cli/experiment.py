@@ -251,7 +251,7 @@ def run_estimate(args) -> int:
     # before the long run, not after it; never over an input file
     check_outputs(args, ("out", "plot"), {"RUN": path, "robot": robot_src})
     from tendoscope.cli.common import parse_floats
-    from tendoscope.cli.signals import stop_on_signals   # the one deferral of signals (live's too)
+    from tendoscope.cli.signals import stop_on_signals  # the one deferral of signals (live's too)
 
     (max_gap,) = parse_floats("max_gap", args.max_gap, n=1, unit="s")
     if not max_gap > 0:
