@@ -96,7 +96,10 @@ class EstimationRun:
     def tip(self) -> np.ndarray:
         """Estimated tip positions (K, 3) [m] (``NaN`` where ``q`` is not finite or beyond
         :data:`tendoscope.limits.MAX_STATE`)."""
-        return np.array([_tip_or_nan(self.model, q) for q in self.q]).reshape(-1, 3)
+        out = np.empty((len(self.q), 3))   # filled in place: no per-sample objects kept
+        for k, q in enumerate(self.q):
+            out[k] = _tip_or_nan(self.model, q)
+        return out
 
 
 def _tip_or_nan(model: GVSModel, q) -> np.ndarray:

@@ -559,7 +559,7 @@ def write_estimates(path, report: EstimationReport, decimals: int | None = None)
     atomic_write(path, write)
 
 
-WRITE_CHUNK_ROWS = 10_000
+WRITE_CHUNK_ROWS = 1000
 """Rows formatted at a time by :func:`write_estimates` (bounded memory for long runs)."""
 
 
