@@ -53,8 +53,30 @@ Other dataset names are given with ``--map ROLE=/path`` for the roles ``t``, ``y
 ``u`` (or ``T``), ``mocap_t``, ``tip``.
 
 Round trips CSV -> MCAP -> CSV and CSV -> HDF5 -> CSV keep every value: times travel as
-integer nanoseconds (MCAP) or float64 (HDF5) and are written back with
-:data:`CSV_DECIMALS`, which holds every value of a recording at those resolutions exactly.
+integer nanoseconds (MCAP) or float64 (HDF5), and converted CSVs are written with ``repr``
+(:data:`CSV_DECIMALS`), which reads back as the same float64.
+
+Time precision: bag stamps are integer nanoseconds. Stamps up to
+:data:`ABSOLUTE_TIME_MAX_NS` (11.6 days: a robot clock since boot, tendoscope's own bags)
+are kept as seconds ``t = ns / 1e9``, exact to well below 1 ns. Later stamps (Unix-epoch
+times such as ``1780000000010000000`` ns, which a float64 second count would round to
+``1780000000.009999990``) make ``t`` relative to the first stamp, and the origin is kept,
+exactly, as the integer metadata ``time_origin_ns``; :func:`write_mcap` adds it back, so
+MCAP -> CSV -> MCAP gives the same stamps.
+
+Untrusted files
+---------------
+Bags and HDF5 files may come from elsewhere. Before any message is decoded, every MCAP chunk
+is measured with a bounded decompression (never more than
+:data:`tendoscope.limits.MAX_BAG_CHUNK_BYTES` + 1 bytes produced) and the bag's total
+decompressed size is capped (:data:`~tendoscope.limits.MAX_BAG_BYTES`), whatever the chunk
+headers claim. An HDF5 dataset is checked before its data are read: it must be a dataset
+(not a group) of integers or floats (no strings, compounds, references), stored in the file
+(external storage, virtual datasets and external links, which would read other files, are
+refused) with at most :data:`~tendoscope.limits.MAX_DATASET_VALUES` values by its declared
+shape; root attributes are one-line metadata of at most
+:data:`~tendoscope.limits.MAX_LINE_CHARS` bytes. Every problem is one
+:class:`~tendoscope.errors.InputError`.
 """
 
 from __future__ import annotations
