@@ -58,7 +58,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tendoscope.errors import InputError
-from tendoscope.experiment.recording import Recording
+from tendoscope.experiment.recording import Recording, measurement_readings
 from tendoscope.fileio import atomic_write
 from tendoscope.model.gvs import GVSModel
 
@@ -444,8 +444,9 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
                               filter_options=filter_options)
     if max_gap is not None and not (isinstance(max_gap, int | float) and max_gap > 0 and np.isfinite(max_gap)):
         raise InputError("max_gap", max_gap, "a time > 0 [s]")
-    run, caught, _ = run_observer(obs, recording.t, recording.y_a, recording.u_a, progress, max_gap,
-                                  should_stop)
+    meas = getattr(obs, "measurement", None)   # the readings it takes (default the y columns)
+    y = recording.y_a if meas is None else measurement_readings(recording, meas)
+    run, caught, _ = run_observer(obs, recording.t, y, recording.u_a, progress, max_gap, should_stop)
     n = model.n
     tip = run.tip()
     # ---- ground truth
