@@ -67,14 +67,16 @@ def test_mcap_compression_bomb_refused_before_allocating(tmp_path, capsys, compr
     p = tmp_path / "bomb.mcap"
     _bomb(p, 160 * 2**20, compression)
     assert os.path.getsize(p) < 1_000_000
-    code = ("import resource, sys; from tendoscope.cli import main; rc = main(['convert', sys.argv[1], '-o', "
-            "sys.argv[2]]); print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss); sys.exit(rc)")
+    code = ("import resource, sys; from tendoscope.cli import main; import tendoscope.experiment.bags, mcap.reader, "
+            "mcap_ros2.decoder, zstandard, lz4.frame; r0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss; "
+            "rc = main(['convert', sys.argv[1], '-o', sys.argv[2]]); "
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - r0); sys.exit(rc)")
     r = subprocess.run([sys.executable, "-c", code, str(p), str(tmp_path / "o.csv")], capture_output=True,
                        text=True, env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
     assert r.returncode == 2, r.stderr
     err = r.stderr.strip().splitlines()
     assert len(err) == 1 and "decompress to at most" in err[0], err
-    assert int(r.stdout.strip()) < 200_000   # kB: the 160 MiB were never allocated
+    assert int(r.stdout.strip()) < 60_000   # kB above the imports: the 160 MiB were never allocated
 
 
 def test_mcap_total_size_limit(tmp_path, monkeypatch):
