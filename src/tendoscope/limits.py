@@ -97,6 +97,8 @@ MAX_SWEEP_TASKS = 100_000
 size is the product of the axis lengths, computed before the grid is expanded)."""
 MAX_SPEC_DEPTH = 16
 """Deepest nesting of tables/arrays in a sweep spec."""
+MAX_MESSAGE_DEPTH = 4
+"""Deepest nesting of arrays/objects in a live JSON message (a sample message needs 2)."""
 
 RESOURCES: dict[str, tuple[int, str]] = {
     "n_gauss": (MAX_N_GAUSS, "Gauss points on the rod (--n-gauss)"),
@@ -115,6 +117,7 @@ RESOURCES: dict[str, tuple[int, str]] = {
     "dataset size": (MAX_DATASET_VALUES, "values of one HDF5 dataset"),
     "sweep tasks": (MAX_SWEEP_TASKS, "tasks of a sweep grid (--max-tasks raises it)"),
     "sweep spec depth": (MAX_SPEC_DEPTH, "nesting levels of a sweep spec"),
+    "message depth": (MAX_MESSAGE_DEPTH, "nesting levels of a live JSON message (longer messages: line length)"),
 }
 """Resource limits, by name: ``(largest value, meaning)``."""
 

@@ -29,6 +29,7 @@ def stop_on_signals():
 
     def handler(signum, frame):
         stop.requested = True
+        stop.signal = int(signum)
         if stop.waiting:
             raise KeyboardInterrupt
 
