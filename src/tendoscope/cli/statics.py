@@ -177,7 +177,9 @@ def describe_robot(robot) -> str:
         if isinstance(t, DiskTendon):
             holes = ", ".join(f"X = {mm(x)}: ({mm(o[0])}, {mm(o[1])})" for x, o in zip(t.X, t.offsets, strict=True))
             lines.append(f"{label} disks, base hole ({mm(t.base_offset[0])}, {mm(t.base_offset[1])}), "
-                         f"{holes}; mu = {t.mu:g}")
+                         f"{holes}; mu = {t.mu:g}"
+                         + (f", {t.friction} friction, pre-sliding {mm(t.presliding)}"
+                            if t.friction != "capstan" else ""))
             continue
         a, b = t.span(rod.L)
         rt = t.routing

@@ -70,7 +70,9 @@ actuator at every intermediate disk (``w_i >= 0``: reeling in / loading), which 
 regime in which the one-directional capstan law of eq. 23 is physical. When the tendon
 slides the other way (unloading) the friction would reverse; this model, like the
 paper's, does not switch direction, and the identity then shows a negative
-"dissipation". ``tests/test_disks.py`` checks the identity and its sign.
+"dissipation". ``tests/test_disks.py`` checks the identity and its sign; the hysteretic
+law (:mod:`tendoscope.model.friction`) reverses the friction with the sliding, and its
+dissipation is non-negative in both directions.
 """
 
 from __future__ import annotations
@@ -148,6 +150,9 @@ class DiskRouting:
         self.tendon = tendon
         self.mu = float(tendon.mu)
         self.nd = len(X)
+        # friction states of the intermediate disks (tendoscope.model.friction): 1 is the
+        # capstan law; a hysteretic tendon's states are set by FrictionStates
+        self.s = np.ones(max(self.nd - 1, 0))
         self.X = X
         self.idx = idx.astype(np.int64)
         d = np.zeros((self.nd, 3))
@@ -189,7 +194,7 @@ class DiskRouting:
         tens = np.empty(self.nd)
         tens[0] = 1.0
         if self.nd > 1:
-            tens[1:] = np.exp(-self.mu * np.cumsum(phi))
+            tens[1:] = np.exp(-self.mu * np.cumsum(self.s * phi))
         # unit-tension forces on the rod: T_{i-1} v_L + T_i v_R, v_L = -e_{i-1}, v_R = e_i
         f = -tens[:, None] * e
         f[:-1] += tens[1:, None] * e[1:]
@@ -210,13 +215,14 @@ class DiskRouting:
 
         Same numbers as :meth:`evaluate_full` (compiled kernel, a few microseconds)."""
         Ba = np.zeros(J.shape[2])
-        length = _disk_kernel(R, r, J, self.idx, self.d, self.d0, self.mu, Ba)
+        length = _disk_kernel(R, r, J, self.idx, self.d, self.d0, self.mu, self.s, Ba)
         return Ba, length - self.rest_length
 
 
 @njit(cache=True)
-def _disk_kernel(R, r, J, idx, d, d0, mu, Ba):
-    """Compiled :meth:`DiskRouting.evaluate`: writes ``Ba`` (n,), returns the length [m]."""
+def _disk_kernel(R, r, J, idx, d, d0, mu, s, Ba):
+    """Compiled :meth:`DiskRouting.evaluate`: writes ``Ba`` (n,), returns the length [m].
+    ``s`` (nd-1,): friction states of the intermediate disks (1: capstan)."""
     nd = idx.shape[0]
     n = J.shape[2]
     P = np.empty((nd + 1, 3))
@@ -244,7 +250,7 @@ def _disk_kernel(R, r, J, idx, d, d0, mu, Ba):
         x0 = a1 * b2 - a2 * b1
         x1 = a2 * b0 - a0 * b2
         x2 = a0 * b1 - a1 * b0
-        acc += math.atan2(math.sqrt(x0 * x0 + x1 * x1 + x2 * x2), a0 * b0 + a1 * b1 + a2 * b2)
+        acc += s[k] * math.atan2(math.sqrt(x0 * x0 + x1 * x1 + x2 * x2), a0 * b0 + a1 * b1 + a2 * b2)
         tens[k + 1] = math.exp(-mu * acc)
     f = np.empty(3)
     w = np.empty(6)

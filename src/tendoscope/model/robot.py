@@ -290,6 +290,11 @@ class DiskTendon:
     runs in straight chords between the disk holes at ``X[i]`` with hole offsets
     ``offsets[i] = (y_i, z_i)`` (local frame, metres); it is anchored at the last disk.
     At each intermediate disk the tension falls by the capstan law ``exp(-mu phi)``.
+
+    ``friction`` (one of :data:`tendoscope.model.friction.FRICTION_LAWS`): ``"capstan"``
+    (default, the paper's one-directional law) or ``"hysteretic"``, where each intermediate
+    disk carries a friction state ``s`` in [-1, 1] that follows the sliding direction, with
+    the pre-sliding length ``presliding`` [m] (> 0; see :mod:`tendoscope.model.friction`).
     """
 
     X: tuple[float, ...]
@@ -297,6 +302,8 @@ class DiskTendon:
     mu: float = 0.0
     base_offset: tuple[float, float] | None = None
     name: str = ""
+    friction: str = "capstan"
+    presliding: float = 0.0
 
     def __post_init__(self):
         X = tuple(float(v) for v in self.X)
@@ -310,6 +317,9 @@ class DiskTendon:
         if any(b <= a for a, b in zip(X, X[1:], strict=False)):
             raise InputError("disk_tendon.X", X, "strictly increasing disk arc lengths [m]")
         check_finite("disk_tendon.mu", self.mu, nonneg=True, unit="-")
+        from tendoscope.model.friction import check_friction
+
+        object.__setattr__(self, "presliding", check_friction(self.friction, self.presliding))
         if self.base_offset is None:
             object.__setattr__(self, "base_offset", offs[0])
         else:

@@ -55,7 +55,10 @@ Keys
     ``offsets = [[y, z], ...]`` [m] hole positions per disk, local frame, one per disk
     (required); ``mu`` [-] >= 0 capstan friction coefficient (optional, default 0);
     ``base_offset = [y, z]`` [m] hole in the base plate at X = 0 (optional, default the
-    first disk's offset).
+    first disk's offset); ``friction`` (optional, default ``"capstan"``, the one-directional
+    law of eq. 23) or ``"hysteretic"`` (friction that follows the sliding direction,
+    :mod:`tendoscope.model.friction`) with ``presliding`` [m] > 0, its pre-sliding length
+    (required with ``"hysteretic"``, 0 otherwise).
 
 Continuous tendons must lie inside the cross-section (``|d(X)| <= r(X)``) over their span.
 
@@ -109,7 +112,7 @@ _SPAN_KEYS = ("X_start", "X_end")
 _TENDON_KEYS = {
     "radial": ("kind", "name", "angle_deg", "fraction") + _SPAN_KEYS,
     "linear": ("kind", "name", "y0", "z0", "y1", "z1") + _SPAN_KEYS,
-    "disks": ("kind", "name", "X", "offsets", "mu", "base_offset"),
+    "disks": ("kind", "name", "X", "offsets", "mu", "base_offset", "friction", "presliding"),
 }
 
 
@@ -236,7 +239,9 @@ def _read_tendon(rd: _Reader, t, k: int):
         mu = rd.number(t, "mu", path, "-", required=False, default=0.0)
         base = t.get("base_offset")
         base = None if base is None else rd.pair(base, f"{path}.base_offset", "m")
-        return rd.construct(lambda: DiskTendon(X, offsets, mu, base, name),
+        friction = rd.string(t, "friction", path, default="capstan")
+        pre = rd.number(t, "presliding", path, "m", required=False, default=0.0)
+        return rd.construct(lambda: DiskTendon(X, offsets, mu, base, name, friction, pre),
                             (("disk_tendon", path),))
     if kind == "radial":
         a = rd.number(t, "angle_deg", path, "deg")
@@ -445,6 +450,9 @@ def dump_robot(robot: Robot) -> str:
                       "offsets = [" + ", ".join(_pair(o) for o in t.offsets) + "]  # [y, z] per disk [m]",
                       f"mu = {_num(t.mu)}  # capstan friction [-]",
                       f"base_offset = {_pair(t.base_offset)}  # base-plate hole [y, z] [m]"]
+            if t.friction != "capstan":
+                lines += [f"friction = {_str(t.friction)}  # follows the sliding direction",
+                          f"presliding = {_num(t.presliding)}  # pre-sliding length [m]"]
             continue
         rt = t.routing
         if isinstance(rt, RadialRouting):

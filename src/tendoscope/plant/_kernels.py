@@ -26,6 +26,8 @@ from elastica.rod.cosserat_rod import (
 )
 from numba import njit
 
+from tendoscope.plant.friction import update_states
+
 LAW_NATIVE = 0
 LAW_LINEAR = 1
 
@@ -98,12 +100,14 @@ def tendon_geometry(x, Q, nodes, d, p0, frames, P):
 
 
 @njit(cache=True)
-def apply_tendon(x, Q, nodes, d, p0, mu, T, frames, P, F, C):
+def apply_tendon(x, Q, nodes, d, p0, mu, T, frames, P, F, C, s=None):
     """Add the forces ``F`` (3, n+1) [N, spatial] and couples ``C`` (3, n) [N*m, material
     frames] of one tendon at tension ``T`` [N]: straight chords between the holes, force
     ``T_{i-1} v_L + T_i v_R`` at each hole (paper eq. 24, ``v`` pointing away from the
     hole), chord tensions ``T_j = T exp(-mu sum_{m<=j} phi_m)`` with ``phi`` the angle
-    between consecutive chords (eq. 23; the same law as :mod:`tendoscope.model.disks`).
+    between consecutive chords (eq. 23; the same law as :mod:`tendoscope.model.disks`);
+    with friction states ``s`` (nd,) per hole row (:mod:`tendoscope.plant.friction`) the
+    exponent is ``-mu sum s_m phi_m``.
     The moment of a hole force about its node goes to the adjacent element(s).
     Returns the tendon length [m]."""
     nd = nodes.shape[0]
@@ -127,7 +131,8 @@ def apply_tendon(x, Q, nodes, d, p0, mu, T, frames, P, F, C):
         x0 = a1 * b2 - a2 * b1
         x1 = a2 * b0 - a0 * b2
         x2 = a0 * b1 - a1 * b0
-        acc += math.atan2(math.sqrt(x0 * x0 + x1 * x1 + x2 * x2), a0 * b0 + a1 * b1 + a2 * b2)
+        ph = math.atan2(math.sqrt(x0 * x0 + x1 * x1 + x2 * x2), a0 * b0 + a1 * b1 + a2 * b2)
+        acc += ph if s is None else s[j] * ph
         tens[j + 1] = T * math.exp(-mu * acc)
     f = np.empty(3)
     m = np.empty(3)
@@ -242,14 +247,17 @@ def kinematic_half(h, x, Q, v, omega, Q0, xfix):
 def advance(nsteps, dt, T0, T1, law, vdamp, x, Q, v, omega, Q0, xfix, mass, J, Jinv, volume, lengths,
             tangents, radius, rest_lengths, rest_vor, dil, vdil, dil_rate, sigma, rest_sigma, S,
             kappa, rest_kappa, B, Dsig, Dkap, sig_prev, kap_prev, started, Fext, Mnode,
-            t_start, t_nodes, t_d, t_p0, t_mu, frames, P, Fint, Tint, F, C, lengths_out):
+            t_start, t_nodes, t_d, t_p0, t_mu, frames, P, Fint, Tint, F, C, lengths_out,
+            t_delta, t_s, t_L):
     """``nsteps`` position-Verlet steps of size ``dt`` [s]. Tendon ``i`` has tension
     ``T0[i] + (T1[i] - T0[i]) s`` [N] with ``s`` going linearly from 0 to 1 over the steps;
     ``Fext`` (3, n+1) constant nodal forces [N, spatial], ``Mnode`` (3, n+1) constant nodal
     moments [N*m, spatial]; ``vdamp`` [1/s] an optional velocity damping (0 for the
     physical dynamics; used only to relax to equilibrium). Tendon ``i`` uses the rows
-    ``t_start[i]:t_start[i+1]`` of ``t_nodes``/``t_d``. Writes the tendon lengths [m] at
-    the end of the steps into ``lengths_out``."""
+    ``t_start[i]:t_start[i+1]`` of ``t_nodes``/``t_d`` (and of its friction states ``t_s``
+    and distal lengths ``t_L``, updated after every step from the new hole positions when
+    its pre-sliding length ``t_delta[i] > 0``, :mod:`tendoscope.plant.friction`). Writes the
+    tendon lengths [m] at the end of the steps into ``lengths_out``."""
     n = Q.shape[2]
     nt = t_mu.shape[0]
     fac = math.exp(-vdamp * dt)
@@ -278,7 +286,8 @@ def advance(nsteps, dt, T0, T1, law, vdamp, x, Q, v, omega, Q0, xfix, mass, J, J
             a, b = t_start[i], t_start[i + 1]
             T = T0[i] + (T1[i] - T0[i]) * s
             lengths_out[i] = apply_tendon(x, Q, t_nodes[a:b], t_d[a:b], t_p0[i], t_mu[i], T,
-                                          frames[:, :, a:b], P[a + i:b + i + 1], F, C)
+                                          frames[:, :, a:b], P[a + i:b + i + 1], F, C, t_s[a:b])
+            update_states(P[a + i:b + i + 1], b - a, t_delta[i], t_s[a:b], t_L[a:b])
         for i in range(3):
             for k in range(n + 1):
                 v[i, k] = fac * (v[i, k] + dt * (Fint[i, k] + F[i, k]) / mass[k])

@@ -21,7 +21,9 @@ tendoscope's GVS model. What this module adds is the set-up and two documented e
   tendoscope's linear law (fixed section stiffness), for checking the numerics against GVS.
 - **Tendons**: continuous tendons (``Tendon``: radial or linear routing) are guided through
   a hole at every node in their span (frictionless, ``mu = 0``); disk-guided tendons
-  (``DiskTendon``) through their disks (nodes are placed at the disks) with capstan friction.
+  (``DiskTendon``) through their disks (nodes are placed at the disks) with capstan friction,
+  or, for ``friction = "hysteretic"``, friction that follows the sliding direction, with a
+  state per hole moved by the plant's own measured sliding (:mod:`tendoscope.plant.friction`).
   Both are straight chords between holes with forces at the holes (paper eqs. 23-26, the
   law of :mod:`tendoscope.model.disks`). The tendon length change ``y_a`` is measured
   geometrically from the deformed hole positions.
@@ -90,6 +92,7 @@ class PlantState:
     Q: np.ndarray
     omega: np.ndarray
     t: float
+    friction: tuple | None = None
 
 
 class ElasticaPlant:
@@ -208,13 +211,14 @@ class ElasticaPlant:
             self.Fext[:, k] += f
             self.Mnode[:, k] += m
         # tendons: guide nodes, hole offsets (y, z), base hole, friction
-        nodes, offs, start, p0s, mus = [], [], [0], [], []
+        nodes, offs, start, p0s, mus, deltas = [], [], [0], [], [], []
         for t in robot.tendons:
             if isinstance(t, DiskTendon):
                 idx = [self.node_index(X) for X in t.X]
                 d = list(t.offsets)
                 p0 = (0.0, *t.base_offset)
                 mu = t.mu
+                deltas.append(t.presliding if t.friction == "hysteretic" else 0.0)
             else:
                 a, b = t.span(L)
                 idx = [k for k in range(2, n + 1) if Xn[k] <= b * (1 + 1e-12)]
@@ -223,6 +227,7 @@ class ElasticaPlant:
                 y0, z0, _, _ = t.offset(np.array([0.0]), rod)
                 p0 = (0.0, float(np.atleast_1d(y0)[0]), float(np.atleast_1d(z0)[0]))
                 mu = 0.0
+                deltas.append(0.0)
             nodes.extend(idx)
             offs.extend(d)
             start.append(len(nodes))
@@ -234,6 +239,7 @@ class ElasticaPlant:
         self.t_start = np.array(start, dtype=np.int64)
         self.t_p0 = np.array(p0s, dtype=float).reshape(nt, 3)
         self.t_mu = np.array(mus, dtype=float)
+        self.t_delta = np.array(deltas, dtype=float)   # pre-sliding lengths [m], 0: capstan
         # smallest (hole-node mass) x (adjacent chord length) [kg m], for the string limit
         self._string_mc = math.inf
         for i in range(nt):
@@ -275,6 +281,10 @@ class ElasticaPlant:
         self._sig_prev = np.zeros((3, n))
         self._kap_prev = np.zeros((3, n - 1))
         self._started = np.zeros(1, dtype=np.bool_)
+        from tendoscope.model.friction import INITIAL_STATE
+        from tendoscope.plant.friction import initial_states
+
+        self.t_s, self.t_L = initial_states(len(self.t_nodes), INITIAL_STATE)
         self._work = {k: np.array(getattr(pe, k), dtype=float) for k in
                       ("volume", "lengths", "tangents", "radius", "rest_lengths",
                        "rest_voronoi_lengths", "dilatation", "voronoi_dilatation",
@@ -283,7 +293,7 @@ class ElasticaPlant:
     def state(self) -> PlantState:
         """A copy of the current state (SI, spatial frame)."""
         return PlantState(self.x.T.copy(), self.v.T.copy(), np.moveaxis(self.Q, 2, 0).copy(),
-                          self.omega.T.copy(), self.t)
+                          self.omega.T.copy(), self.t, (self.t_s.copy(), self.t_L.copy()))
 
     def set_state(self, s: PlantState):
         self.x = np.ascontiguousarray(s.x.T, dtype=float)
@@ -292,6 +302,24 @@ class ElasticaPlant:
         self.omega = np.ascontiguousarray(s.omega.T, dtype=float)
         self.t = float(s.t)
         self._started[0] = False
+        if s.friction is not None:
+            self.t_s, self.t_L = s.friction[0].copy(), s.friction[1].copy()
+        else:  # states kept, sliding measured afresh from the new configuration
+            self.t_L[:] = np.nan
+
+    def friction_states(self, i: int) -> np.ndarray:
+        """Friction states (nd-1,) [-] of the intermediate holes of tendon ``i`` (1 for a
+        capstan tendon)."""
+        a, b = self.t_start[i], self.t_start[i + 1]
+        return self.t_s[a:b - 1].copy()
+
+    def set_friction_states(self, i: int, s) -> None:
+        """Set the friction states (nd-1,) [-] of tendon ``i``'s intermediate holes."""
+        a, b = self.t_start[i], self.t_start[i + 1]
+        s = np.asarray(s, dtype=float).reshape(-1)
+        if s.shape != (b - a - 1,) or not np.all(np.abs(s) <= 1.0):
+            raise InputError("friction_states", s.tolist()[:6], f"{b - a - 1} states in [-1, 1]")
+        self.t_s[a:b - 1] = s
 
     # ------------------------------------------------------------------ outputs
 
@@ -341,7 +369,8 @@ class ElasticaPlant:
         C = np.zeros((3, self.n))
         a, b = self.t_start[i], self.t_start[i + 1]
         K.apply_tendon(self.x, self.Q, self.t_nodes[a:b], self.t_d[a:b], self.t_p0[i],
-                       self.t_mu[i], T, self._frames[:, :, a:b], self._P[a + i:b + i + 1], F, C)
+                       self.t_mu[i], T, self._frames[:, :, a:b], self._P[a + i:b + i + 1], F, C,
+                       self.t_s[a:b])
         return F[:, self.t_nodes[a:b]].T.copy()
 
     def energy(self) -> dict:
@@ -407,7 +436,8 @@ class ElasticaPlant:
                   self.S, w["kappa"], w["rest_kappa"], self.B, Dsig, Dkap,
                   self._sig_prev, self._kap_prev, self._started, self.Fext, self.Mnode,
                   self.t_start, self.t_nodes, self.t_d, self.t_p0, self.t_mu, self._frames,
-                  self._P, self._Fint, self._Tint, self._F, self._C, self._len)
+                  self._P, self._Fint, self._Tint, self._F, self._C, self._len,
+                  self.t_delta, self.t_s, self.t_L)
         self.t += nsteps * dt
         if not (np.all(np.isfinite(self.x)) and np.all(np.isfinite(self.v))):
             raise TendoscopeError(f"plant: the state became non-finite at t = {self.t:.6g} s "

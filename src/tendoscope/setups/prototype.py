@@ -15,9 +15,14 @@ rho = 1121 kg/m^3, eta = 3.3 kPa*s; geometry as in Section IV."""
 PROTOTYPE_MU = 0.1
 """Identified tendon-disk friction coefficient of the prototype (paper Section V.B) [-]."""
 
+PROTOTYPE_PRESLIDING = 0.5e-3
+"""Pre-sliding length [m] of the hysteretic disk friction of the prototype bench of issue 18
+(our choice, the issue's figure; the paper has no sliding-direction friction)."""
+
 
 def prototype_robot(n_disks: int = 10, hole_clearance: float = 0.002, mu: float = PROTOTYPE_MU,
-                    rod: Rod = PROTOTYPE_ROD) -> Robot:
+                    rod: Rod = PROTOTYPE_ROD, friction: str = "capstan",
+                    presliding: float = 0.0) -> Robot:
     """The paper's experimental prototype (Section V): one externally disk-guided tendon on
     the +z side (actuator 1 of Table I, 90 deg), with capstan friction ``mu`` at the disks.
 
@@ -26,6 +31,9 @@ def prototype_robot(n_disks: int = 10, hole_clearance: float = 0.002, mu: float 
     one at the tip is the tendon anchor), each with its hole ``hole_clearance`` [m] outside the
     body surface, ``d_i = (0, r(X_i) + hole_clearance)``; the base-plate hole is at
     ``(0, r(0) + hole_clearance)``. Defaults: 10 disks (25 mm apart), 2 mm clearance.
+    ``friction``, ``presliding`` [m]: the tendon's friction law
+    (:class:`~tendoscope.model.robot.DiskTendon`; e.g. ``"hysteretic"`` with
+    :data:`PROTOTYPE_PRESLIDING`).
     """
     if int(n_disks) < 1:
         raise InputError("n_disks", n_disks, "an integer >= 1")
@@ -34,7 +42,8 @@ def prototype_robot(n_disks: int = 10, hole_clearance: float = 0.002, mu: float 
     X = tuple(L * (i + 1) / int(n_disks) for i in range(int(n_disks)))
     offs = tuple((0.0, float(rod.r(x)) + hole_clearance) for x in X)
     base = (0.0, float(rod.r(0.0)) + hole_clearance)
-    tendon = DiskTendon(X, offs, mu=mu, base_offset=base, name="tendon1")
+    tendon = DiskTendon(X, offs, mu=mu, base_offset=base, name="tendon1", friction=friction,
+                        presliding=presliding)
     return Robot(rod, (tendon,), name="prototype")
 
 
