@@ -50,24 +50,34 @@ def initial_states(n_rows: int, value: float) -> tuple[np.ndarray, np.ndarray]:
     return np.full(n_rows, float(value)), np.full(n_rows, np.nan)
 
 
-def quasi_static_sweep(plant, tensions, ramp_time: float = 0.5, vdamp: float | None = None):
+QUASI_STATIC_DAMPING = 4.0
+"""Velocity damping of :func:`quasi_static_sweep` in units of the relaxation damping
+(:meth:`~tendoscope.plant.rod.ElasticaPlant.relaxation_damping`, about critical for the first
+bending mode) [-]. Our choice: 4, well overdamped, so that the rod creeps after the ramping
+tension without overshoot and the tendon slides one way between samples (an overshoot of
+0.1 mm, a fifth of the pre-sliding length, already moves the states by 0.4)."""
+
+
+def quasi_static_sweep(plant, tensions, ramp_time: float = 1.0, hold_time: float = 1.0,
+                       vdamp: float | None = None):
     """Drive ``plant`` (an :class:`~tendoscope.plant.rod.ElasticaPlant`) through the tension
     samples ``tensions`` (K, n_tendons) [N] quasi-statically, carrying its friction states:
-    from each sample to the next the tensions ramp linearly over ``ramp_time`` [s] with the
-    relaxation velocity damping ``vdamp`` [1/s] (default
-    :meth:`~tendoscope.plant.rod.ElasticaPlant.relaxation_damping`: about critical for the
-    first mode, so the rod follows the ramp without overshoot and the tendon slides one way),
-    then the rod relaxes to rest at the sample. Returns ``(tips (K, 3) [m], y_a (K, n) [m])``
-    at the samples."""
+    from each sample to the next the tensions ramp linearly over ``ramp_time`` [s] and then
+    hold for ``hold_time`` [s], with the physical Kelvin-Voigt damping plus the velocity
+    damping ``vdamp`` [1/s] (default :data:`QUASI_STATIC_DAMPING` times the relaxation
+    damping). The first sample is reached from the plant's current state (for a sweep from
+    rest: ``plant.relax(zeros)`` first). Returns ``(tips (K, 3) [m], y_a (K, n) [m], speed
+    (K,) [m/s])``, ``speed`` the largest nodal speed left at the end of each hold."""
     T = np.asarray(tensions, dtype=float)
     T = T.reshape(len(T), -1)
-    vd = plant.relaxation_damping() if vdamp is None else float(vdamp)
-    tips, ys = [], []
+    vd = QUASI_STATIC_DAMPING * plant.relaxation_damping() if vdamp is None else float(vdamp)
+    tips, ys, speed = [], [], []
     prev = np.zeros(T.shape[1])
     for k in range(len(T)):
         plant.advance(ramp_time, prev, T[k], vdamp=vd)
-        plant.relax(T[k], vdamp=vd)
+        plant.advance(hold_time, T[k], vdamp=vd)
         prev = T[k]
         tips.append(plant.tip())
         ys.append(plant.y_a())
-    return np.array(tips), np.array(ys)
+        speed.append(float(np.max(np.abs(plant.v))))
+    return np.array(tips), np.array(ys), np.array(speed)
