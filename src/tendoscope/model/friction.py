@@ -185,6 +185,11 @@ class FrictionStates:
     def distal(self, q) -> np.ndarray:
         """Distal lengths ``L_i`` (n,) [m] at ``q`` of every state's disk."""
         R, r, _ = self.model._pose_at(np.asarray(q, dtype=float))
+        return self.distal_at(R, r)
+
+    def distal_at(self, R, r) -> np.ndarray:
+        """Distal lengths (n,) [m] from node rotations ``R`` (N,3,3) and positions ``r`` (N,3)
+        already computed (an observer that has the kinematics of its step)."""
         out = [distal_lengths(dm.contacts(R, r)) for dm in self.routings]
         return np.concatenate(out) if out else np.zeros(0)
 
