@@ -84,7 +84,8 @@ def test_dahl_update_is_the_exact_integral_of_its_rate():
         # RK4 on ds/dsigma = (sgn - s)/delta (the rate with w = d sigma/dt = const)
         s, n = s0, 2000
         h = dsig / n
-        f = lambda s, w=np.sign(dsig): dahl_rate(s, w, delta)  # noqa: E731  (w = sgn for |dsig| s)
+        w = float(np.sign(dsig))     # speed w = sgn over |dsig| seconds
+        f = lambda s, w=w: dahl_rate(s, w, delta)  # noqa: E731
         for _ in range(n):
             k1 = f(s)
             k2 = f(s + 0.5 * abs(h) * k1)
