@@ -185,3 +185,66 @@ def test_path_statics_hysteresis_and_capstan_loading_branch():
     # back at zero tension the states do not matter: the gravity equilibrium again
     q0 = solve_statics(mc, [0.0]).q
     assert np.allclose(res.q[3], q0, atol=1e-8)
+
+
+# --------------------------------------------------------------------------- dynamics
+
+
+def test_hysteretic_dynamics_wrapper():
+    """[q; qdot] part = the model's dynamics at the states; s' = Dahl rate of the sliding
+    speed, here checked against finite differences of the distal lengths along qdot."""
+    from tendoscope.simulation.friction_dynamics import HystereticSystem
+
+    m = model()
+    hs = HystereticSystem(m.system)
+    q, qd = rand_q(m.n), rand_q(m.n)
+    s = RNG.uniform(-1, 1, hs.n_s)
+    x = hs.initial(q, qd, s)
+    xd = hs.dynamics(0.0, x, [-1.0])
+    assert np.allclose(xd[:2 * m.n], m.system.dynamics(0.0, x[:2 * m.n], [-1.0]), rtol=1e-12)
+    h = 1e-6
+    w = -(hs.states.distal(q + h * qd) - hs.states.distal(q - h * qd)) / (2 * h)
+    assert np.allclose(xd[2 * m.n:], (w - np.abs(w) * s) / 1e-3, rtol=1e-6, atol=1e-6)
+
+
+# --------------------------------------------------------------------------- plant
+
+
+def test_plant_state_update_matches_the_model_law():
+    """The plant's compiled update (its own code) on two sets of contact points gives the
+    model's distal lengths + exact Dahl update."""
+    from tendoscope.plant.friction import update_states
+
+    nd, delta = 6, 5e-4
+    P0 = np.cumsum(RNG.normal(size=(nd + 1, 3)) * 0.02, axis=0)
+    P1 = P0 + RNG.normal(size=P0.shape) * 1e-3
+    s0 = RNG.uniform(-1, 1, nd)
+    s, Lp = s0.copy(), np.full(nd, np.nan)
+    update_states(P0, nd, delta, s, Lp)
+    assert np.array_equal(s, s0)                     # first call only measures
+    update_states(P1, nd, delta, s, Lp)
+    want = dahl_update(s0[:-1], distal_lengths(P0) - distal_lengths(P1), delta)
+    assert np.allclose(s[:-1], want, rtol=0, atol=1e-14)
+    assert np.allclose(Lp[:-1], distal_lengths(P1), rtol=1e-14)
+
+
+def test_plant_unloading_reverses_friction():
+    """Independent plant (10 elements): pulled to 2 N then let back to 1 N, its own friction
+    states turn negative and the tendon stays reeled in further than the same protocol with
+    the capstan law (which cancels the lag of the finite-speed protocol)."""
+    from tendoscope.plant.friction import quasi_static_sweep
+    from tendoscope.plant.rod import ElasticaPlant
+
+    ys = {}
+    for fr, pre in (("hysteretic", PROTOTYPE_PRESLIDING), ("capstan", 0.0)):
+        rob = prototype_robot(friction=fr, presliding=pre)
+        p = ElasticaPlant(rob, element_length=rob.rod.L / 10, gravity=PROTOTYPE_GRAVITY)
+        p.relax([0.0])
+        _, y, _ = quasi_static_sweep(p, [[2.0], [1.0]], ramp_time=0.3, hold_time=0.3,
+                                     vdamp=p.relaxation_damping())
+        ys[fr] = y[-1, 0]
+        if fr == "hysteretic":
+            assert np.all(p.friction_states(0)[:5] < -0.5)
+        else:
+            assert np.all(p.friction_states(0) == 1.0)
+    assert ys["hysteretic"] < ys["capstan"] - 2.5e-4   # measured: 0.45 mm
