@@ -16,6 +16,7 @@ nav:
   - Independent plant (PyElastica): plant.md
   - Strain bases: bases.md
   - Constitutive law: constitutive-law.md
+  - Hysteretic disk friction: friction.md
   - A real robot (CRL dataset): real-robot.md
   - Design notes:
       - GVS implementation notes: design/gvs-implementation-notes.md
