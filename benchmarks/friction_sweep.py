@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from tendoscope.model.friction import FrictionStates, dahl_update
+from tendoscope.model.friction import FrictionStates
 from tendoscope.model.gvs import GVSModel, Loads
 from tendoscope.setups.prototype import (
     IDENTIFY_BASIS,
@@ -63,11 +63,11 @@ def state_update_cost(m, reps=2000):
     q[0] = 5.0
     R, r, _ = m._pose_at(q)
     L0 = fs.distal_at(R, r)
-    s = fs.get()
+    fs.step(L0, L0)
     t0 = time.perf_counter()
     for _ in range(reps):
         L = fs.distal_at(R, r)
-        s = dahl_update(s, L0 - L, fs.delta)
+        fs.step(L0, L)
     t1 = time.perf_counter()
     for _ in range(reps // 10):
         fs.distal_jacobian(q)

@@ -111,6 +111,12 @@ def test_distal_lengths_and_their_jacobian():
     h = 1e-6
     fd = (fs.distal(q + h * dq) - fs.distal(q - h * dq)) / (2 * h)
     assert np.allclose(fs.distal_jacobian(q) @ dq, fd, rtol=1e-6, atol=1e-9)
+    R, r, _ = m._pose_at(q)
+    assert np.allclose(fs.distal_at(R, r), Lh, rtol=1e-14)       # compiled = numpy
+    s0 = RNG.uniform(-1, 1, fs.n)
+    fs.set(s0)
+    L1 = fs.distal(q + 0.01 * dq)
+    assert np.allclose(fs.step(Lh, L1), dahl_update(s0, Lh - L1, fs.delta), atol=1e-15)
 
 
 def test_power_identity_with_states_and_dissipation_in_both_directions():

@@ -65,7 +65,10 @@ model's disk routings (which states, getting and setting them) is :class:`Fricti
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 from tendoscope.errors import InputError, check_finite
 
@@ -189,9 +192,21 @@ class FrictionStates:
 
     def distal_at(self, R, r) -> np.ndarray:
         """Distal lengths (n,) [m] from node rotations ``R`` (N,3,3) and positions ``r`` (N,3)
-        already computed (an observer that has the kinematics of its step)."""
-        out = [distal_lengths(dm.contacts(R, r)) for dm in self.routings]
-        return np.concatenate(out) if out else np.zeros(0)
+        already computed (an observer that has the kinematics of its step); compiled."""
+        out = np.empty(self.n)
+        for dm, sl in zip(self.routings, self.slices, strict=True):
+            _distal_kernel(R, r, dm.idx, dm.d, dm.d0, out[sl])
+        return out
+
+    def step(self, L_before, L_after) -> np.ndarray:
+        """Advance the states by the sliding between two configurations with distal lengths
+        ``L_before`` and ``L_after`` (n,) [m] (exact Dahl update, compiled), set and return
+        them: the per-step update an observer carrying the states would make."""
+        s = self.get()
+        _dahl_step(s, np.asarray(L_before, dtype=float) - np.asarray(L_after, dtype=float), self.delta)
+        for dm, sl in zip(self.routings, self.slices, strict=True):
+            dm.s = s[sl].copy()
+        return s
 
     def distal_jacobian(self, q) -> np.ndarray:
         """``dL/dq`` (n, model.n) [m per unit q] at ``q``: ``dL_i/dq = sum_{j>=i} e_j^T
@@ -213,6 +228,36 @@ class FrictionStates:
             dc = np.einsum("ka,kaj->kj", e, dp[1:] - dp[:-1])          # d chord_j / dq
             rows.append(np.cumsum(dc[::-1], axis=0)[::-1][1:])
         return np.vstack(rows) if rows else np.zeros((0, self.model.n))
+
+
+@njit(cache=True)
+def _distal_kernel(R, r, idx, d, d0, out):
+    """Distal lengths (nd-1,) into ``out`` from the node poses (as ``DiskRouting.contacts``)."""
+    nd = idx.shape[0]
+    P = np.empty((nd + 1, 3))
+    for a in range(3):
+        P[0, a] = r[0, a] + R[0, a, 0] * d0[0] + R[0, a, 1] * d0[1] + R[0, a, 2] * d0[2]
+    for k in range(nd):
+        i = idx[k]
+        for a in range(3):
+            P[k + 1, a] = r[i, a] + R[i, a, 0] * d[k, 0] + R[i, a, 1] * d[k, 1] + R[i, a, 2] * d[k, 2]
+    acc = 0.0
+    for j in range(nd - 1, 0, -1):
+        c = 0.0
+        for a in range(3):
+            c += (P[j + 1, a] - P[j, a]) ** 2
+        acc += math.sqrt(c)
+        out[j - 1] = acc
+
+
+@njit(cache=True)
+def _dahl_step(s, dsig, delta):
+    """In-place exact Dahl update of ``s`` by the slidings ``dsig`` [m]."""
+    for i in range(s.shape[0]):
+        if dsig[i] > 0.0:
+            s[i] = 1.0 + (s[i] - 1.0) * math.exp(-dsig[i] / delta[i])
+        elif dsig[i] < 0.0:
+            s[i] = -1.0 + (s[i] + 1.0) * math.exp(dsig[i] / delta[i])
 
 
 def _routings(model):
