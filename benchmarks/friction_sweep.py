@@ -88,7 +88,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--elements", type=int, default=20)
     ap.add_argument("--ramp", type=float, default=1.0)
-    ap.add_argument("--hold", type=float, default=0.5)
+    ap.add_argument("--hold", type=float, default=1.0)
     ap.add_argument("--no-plant", action="store_true")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()

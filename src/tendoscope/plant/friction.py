@@ -50,12 +50,13 @@ def initial_states(n_rows: int, value: float) -> tuple[np.ndarray, np.ndarray]:
     return np.full(n_rows, float(value)), np.full(n_rows, np.nan)
 
 
-QUASI_STATIC_DAMPING = 4.0
+QUASI_STATIC_DAMPING = 1.0
 """Velocity damping of :func:`quasi_static_sweep` in units of the relaxation damping
 (:meth:`~tendoscope.plant.rod.ElasticaPlant.relaxation_damping`, about critical for the first
-bending mode) [-]. Our choice: 4, well overdamped, so that the rod creeps after the ramping
-tension without overshoot and the tendon slides one way between samples (an overshoot of
-0.1 mm, a fifth of the pre-sliding length, already moves the states by 0.4)."""
+bending mode) [-]. Our choice: 1, with 1 s ramps and 1 s holds the prototype follows without
+overshoot and settles to 1e-6 m/s (docs/friction.md). An overshoot of 0.1 mm, a fifth of the
+pre-sliding length, already moves the states by 0.4: a too fast or underdamped ramp is not
+quasi-static; a heavily overdamped one lags (4x with 0.5 s holds widened the loop)."""
 
 
 def quasi_static_sweep(plant, tensions, ramp_time: float = 1.0, hold_time: float = 1.0,
