@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from tendoscope.cli.signals import stop_on_signals as _stop_on_signals  # shared with estimate
+
 _LIVE_DESC = """\
 Run the observer sample by sample as readings arrive, and write one estimate per actuator
 sample as soon as it is computed. The observer is the one of `tendoscope estimate` (same
@@ -90,7 +92,7 @@ def run_live(args) -> int:
     from tendoscope.cli.common import parse_floats, parse_int
     from tendoscope.cli.experiment import _basis, observer_options
     from tendoscope.errors import InputError
-    from tendoscope.fileio import check_output_file
+    from tendoscope.fileio import check_not_input, check_output_file
     from tendoscope.live.transport import parse_address
     from tendoscope.model.robotfile import resolve_robot
 
@@ -102,6 +104,7 @@ def run_live(args) -> int:
         if os.path.exists(dst.path) and not args.overwrite:
             raise InputError("output", dst.path, "a new file (it exists; --overwrite to replace it)")
         check_output_file(dst.path, "output")
+        check_not_input("output", dst.path, {"input": "-" if src.kind == "stdio" else src.path})
     robot = resolve_robot(args.robot)
     from tendoscope.setups.bases import default_observer_basis
 
@@ -164,37 +167,6 @@ def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop=None
     if stats.interrupted:   # after the summary: the command line's own exit 130 (tendoscope.cli)
         raise KeyboardInterrupt
     return 1 if stats.non_finite else 0   # non-finite or diverged estimates never exit 0
-
-
-def _stop_on_signals():
-    """Ctrl-C (SIGINT) and SIGTERM end the run with the summary line, even when the process
-    was started with SIGINT ignored (a background job). Returns ``(restore, stop)``:
-    ``restore()`` puts the previous handlers back; ``stop`` is the
-    :class:`~tendoscope.live.engine.StopRequest` the loop polls. The handler interrupts only
-    a wait for input; during an update (compiled code) it just sets the request, which the
-    loop honours after that sample."""
-    import signal
-    import threading
-
-    from tendoscope.live.engine import StopRequest
-
-    stop = StopRequest()
-    if threading.current_thread() is not threading.main_thread():
-        return (lambda: None), stop
-
-    def handler(signum, frame):
-        stop.requested = True
-        stop.signal = int(signum)
-        if stop.waiting:
-            raise KeyboardInterrupt
-
-    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-
-    def restore():
-        for s, h in old.items():
-            signal.signal(s, h)
-
-    return restore, stop
 
 
 _REPLAY_DESC = """\
