@@ -88,7 +88,7 @@ def main():
     quick = "--quick" in sys.argv
     from tendoscope.experiment.synthetic import example_path
     from tendoscope.model.gvs import GVSModel, Loads
-    from tendoscope.model.robotfile import resolve_robot
+    from tendoscope.setups import resolve_robot
     from tendoscope.setups import preset
 
     os.makedirs(os.path.join(HERE, "out"), exist_ok=True)

@@ -25,7 +25,7 @@ from tendoscope.live.replay import replay
 from tendoscope.live.rows import Layout
 from tendoscope.live.transport import LineSink, LineSource, UdpSource, ZmqSource, parse_address
 from tendoscope.model.gvs import GVSModel, Loads
-from tendoscope.model.robotfile import resolve_robot
+from tendoscope.setups import resolve_robot
 
 ROBOT = example_path("identified")
 BASIS = "ky=3,ex=0"

@@ -24,10 +24,9 @@ from tendoscope.model.robotfile import (
     dump_robot,
     load_robot,
     loads_robot,
-    resolve_robot,
     save_robot,
 )
-from tendoscope.setups import PRESETS, preset
+from tendoscope.setups import PRESETS, preset, resolve_robot
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "robots" / "paper-3tendon.toml"
 

@@ -105,7 +105,7 @@ def test_view_in_a_real_browser(tmp_path):
     from tendoscope.experiment.evaluation import estimate_recording
     from tendoscope.experiment.recording import load_recording
     from tendoscope.experiment.synthetic import example_path
-    from tendoscope.model.robotfile import resolve_robot
+    from tendoscope.setups import resolve_robot
     from tendoscope.view.scene import RunView
 
     robot = resolve_robot(example_path("identified"))

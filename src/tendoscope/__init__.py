@@ -21,7 +21,7 @@ _PUBLIC = {
     "Taper": "tendoscope.model.robot", "Tendon": "tendoscope.model.robot",
     "DiskTendon": "tendoscope.model.robot", "RadialRouting": "tendoscope.model.robot",
     "preset": "tendoscope.setups", "load_robot": "tendoscope.model.robotfile",
-    "resolve_robot": "tendoscope.model.robotfile",
+    "resolve_robot": "tendoscope.setups",
     # model
     "StrainBasis": "tendoscope.model.basis", "GVSModel": "tendoscope.model.gvs",
     "Loads": "tendoscope.model.gvs", "PointLoad": "tendoscope.model.gvs",

@@ -48,7 +48,7 @@ def register(subparsers) -> argparse.ArgumentParser:
 def run(args) -> int:
     from tendoscope.cli.common import check_output_path, parse_floats, parse_int, print_json
     from tendoscope.errors import InputError
-    from tendoscope.model.robotfile import resolve_robot
+    from tendoscope.setups import resolve_robot
     from tendoscope.progress import ProgressBar
     from tendoscope.simulation.basis_fit import fit_pod_basis
 

@@ -1,5 +1,8 @@
 """Shared pieces of the command line: the :class:`Command` record, the parser class, option
-parsers (numbers, tensions, the model options) and JSON output. No physics here."""
+parsers (numbers, tensions, the model options, the observer options of ``estimate``,
+``live`` and ``view``), the progress bar, the units epilog and JSON output. No physics
+here; every cli module takes its shared helpers from here (none imports a private name of
+another)."""
 
 from __future__ import annotations
 
@@ -199,21 +202,17 @@ def loads_from_args(args):
 def basis_from_text(field: str, text: str):
     """The strain basis named by ``text`` (a spec, a fitted basis file, or a run-time POD spec
     ``pod:dof=N[,T=TMAX]``, returned unfitted as a
-    :class:`~tendoscope.simulation.basis_fit.PodSpec`); errors name ``field`` (the option)."""
-    from tendoscope.model.basis import StrainBasis
-    from tendoscope.simulation.basis_fit import is_pod_spec, parse_pod_spec
+    :class:`~tendoscope.simulation.basis_fit.PodSpec`); errors name ``field`` (the option).
+    (:func:`tendoscope.estimation.setup.parse_basis`.)"""
+    from tendoscope.estimation.setup import parse_basis
 
-    try:
-        return parse_pod_spec(text) if is_pod_spec(text) else StrainBasis.parse(text)
-    except InputError as e:
-        sub = e.field[len("basis"):] if e.field.startswith("basis") else f".{e.field}"
-        raise InputError(field + sub, e.value, e.expected) from None
+    return parse_basis(text, field)
 
 
 def model_from_args(args):
     """The :class:`~tendoscope.model.gvs.GVSModel` described by :func:`add_model_arguments`."""
     from tendoscope.model.gvs import GVSModel
-    from tendoscope.model.robotfile import resolve_robot
+    from tendoscope.setups import resolve_robot
     from tendoscope.simulation.basis_fit import resolve_basis
 
     robot = resolve_robot(args.robot)
@@ -261,3 +260,157 @@ def print_json(obj) -> None:
     print(json.dumps(_jsonable(obj), allow_nan=False))
 
 
+
+
+# --------------------------------------------------------------------------- progress
+
+
+def progress_bar(args, label):
+    """The shared :class:`~tendoscope.progress.ProgressBar` (stderr; drawn when stderr is a
+    terminal, or always with ``--progress``; never with ``--no-progress``), or ``None``."""
+    from tendoscope.progress import ProgressBar
+
+    want = getattr(args, "progress", None)
+    bar = ProgressBar(label, enabled=want is not False, force=bool(want))
+    return bar if bar.enabled else None
+
+
+def add_progress_arguments(p) -> None:
+    """``--progress`` / ``--no-progress`` (read by :func:`progress_bar`)."""
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--progress", dest="progress", action="store_true", default=None,
+                   help="show a progress bar on stderr (default: only when stderr is a terminal)")
+    g.add_argument("--no-progress", dest="progress", action="store_false",
+                   help="never show a progress bar")
+
+
+# --------------------------------------------------------------------------- observers
+
+EXAMPLE = "example"
+"""The RUN name of the shipped example recording."""
+
+EXPERIMENT_UNITS = """\
+units and frames:
+  SI units: m, N, s. Base clamped at the origin, rest axis +x; positions in the base frame.
+  Actuator forces u = -T (negative = pulling); tendon length change y [m], negative when
+  reeled in. Tip errors are Euclidean distances [m] (shown in mm).
+  Prototype set-up: gravity (0, 0, -9.81) m/s^2 (rod horizontal, tendon 1 on top at +z).
+"""
+"""The units epilog of ``estimate``, ``identify``, ``live`` and ``view``."""
+
+
+def estimate_robot_source(args):
+    """``(robot source, note)``: ``--robot`` if given, else the identified example robot for
+    RUN ``example`` and the prototype preset otherwise."""
+    from tendoscope.experiment.synthetic import example_path
+
+    if args.robot is not None:
+        return args.robot, None
+    if getattr(args, "run", None) == EXAMPLE:
+        p = example_path("identified")
+        return p, (f"robot: identified from the shipped identification data ({p}; "
+                   "--robot prototype for the true parameters)")
+    return "prototype", None
+
+
+def add_observer_arguments(p, basis_help: str | None = None) -> None:
+    """The observer options shared by ``estimate``, ``live`` and ``view``: ``--basis``,
+    ``--gravity``, ``--n-gauss`` and the estimator's (see :func:`observer_settings`)."""
+    from tendoscope.setups import observers as d
+
+    p.add_argument("--basis", default=None, metavar="SPEC|FILE", help=basis_help or (
+        f"observer strain basis or fitted basis file (default: {d.DEFAULT_OBSERVER_BASIS_ONE} for one "
+        f"tendon, {d.DEFAULT_OBSERVER_BASIS_MULTI} for more, chosen in docs/bases.md)"))
+    p.add_argument("--gravity", metavar="GX,GY,GZ",
+                   help="gravity [m/s^2], base frame (default: the recording's or stream's '# gravity:' "
+                        "comment, else {})".format(",".join(f"{g:g}" for g in d.DEFAULT_GRAVITY)))
+    p.add_argument("--n-gauss", metavar="N", help="Gauss points of the observer model")
+    p.add_argument("--estimator", default=d.DEFAULT_ESTIMATOR, metavar="NAME",
+                   help=f"estimator of tendoscope.estimation.registry: sdre (default {d.DEFAULT_ESTIMATOR}, the "
+                        "paper's SDRE observer), ekf or ukf (extended / unscented Kalman filter with physical "
+                        "noises, see docs/estimators.md)")
+    p.add_argument("--load", metavar="tip|X=ARC",
+                   help="also estimate an unknown point force [N, spatial frame] at the tip or at arc "
+                        "length X [m]; components that the tendons cannot see are held at zero "
+                        "(status 'unobservable'); output columns load_x, load_y, load_z")
+    p.add_argument("--load-noise", metavar="N",
+                   help="random-walk intensity of the load [N/sqrt(s)] (default: 10 for sdre, whose "
+                        "weights are not covariances; 0.1 for ekf/ukf)")
+    p.add_argument("--Q", default=None, metavar="Q",
+                   help="sdre state weight: a scalar (Q I) or a comma-separated diagonal of 2n values "
+                        f"(default {d.SDRE_Q:g}, the paper's)")
+    p.add_argument("--R", default=None, metavar="R",
+                   help=f"sdre output weight: scalar or diagonal of n_tendons values (default {d.SDRE_R:g})")
+    p.add_argument("--alpha", default=None, metavar="A",
+                   help=f"sdre decay-rate shift [1/s] (default {d.SDRE_ALPHA:g})")
+    p.add_argument("--substeps", default=None, metavar="N",
+                   help=f"sdre frozen-coefficient parts per sample interval (default {d.SDRE_SUBSTEPS})")
+    p.add_argument("--measurement-noise", metavar="M",
+                   help="ekf/ukf: standard deviation of each tendon length reading [m], scalar or one "
+                        "per tendon (default 3e-4: sensor plus model error)")
+    p.add_argument("--process-noise", metavar="S",
+                   help="ekf/ukf: process-noise intensities of [q, qdot(, load)] [unit/sqrt(s)], a "
+                        "scalar or one per state (default 1e-3 on q, 3 on qdot (0.3 with --load))")
+    p.add_argument("--x0", default=d.DEFAULT_X0, choices=("straight", "statics"),
+                   help="initial estimate: straight at rest (default, as the paper) or the model's "
+                        "equilibrium under the first force sample")
+
+
+def observer_settings(args, robot, basis=None):
+    """The :class:`~tendoscope.estimation.setup.ObserverSettings` of
+    :func:`add_observer_arguments`' options for ``robot`` (``--load tip`` is its length);
+    ``basis``: a basis spec to use when ``--basis`` is not given (default by tendon count).
+    The SDRE's weights with ``--estimator ekf|ukf``, or the filters' noises with another
+    estimator, are errors (not silently ignored)."""
+    from tendoscope.estimation.registry import FILTERS
+    from tendoscope.estimation.setup import ObserverSettings
+    from tendoscope.setups.observers import default_observer_basis
+
+    sdre_only = {"Q": args.Q, "R": args.R, "alpha": args.alpha, "substeps": args.substeps}
+    filter_only = {"measurement-noise": args.measurement_noise, "process-noise": args.process_noise}
+    for k, v in (sdre_only if args.estimator in FILTERS else filter_only).items():
+        if v is not None:
+            raise InputError(k, v, f"no --{k} with --estimator {args.estimator} (see --help)")
+    kw = {"estimator": args.estimator, "x0": args.x0,
+          "basis": basis_from_text("basis", args.basis or basis or default_observer_basis(robot))}
+    if args.n_gauss is not None:
+        kw["n_gauss"] = parse_int("n_gauss", args.n_gauss, 1, limits.MAX_N_GAUSS)
+    if args.Q is not None:
+        kw["Q"] = _weights("Q", args.Q)
+    if args.R is not None:
+        kw["R"] = _weights("R", args.R, "m")
+    if args.alpha is not None:
+        (kw["alpha"],) = parse_floats("alpha", args.alpha, n=1, unit="1/s", nonneg=True)
+    if args.substeps is not None:
+        kw["substeps"] = parse_int("substeps", args.substeps, 1, limits.MAX_SUBSTEPS)
+    if args.measurement_noise is not None:
+        kw["measurement_noise"] = _weights("measurement-noise", args.measurement_noise, "m")
+    if args.process_noise is not None:
+        kw["process_noise"] = _weights("process-noise", args.process_noise)
+    if args.load is not None:
+        from tendoscope.estimation.load import parse_load_spec
+
+        kw["load_points"] = (parse_load_spec(args.load, robot.rod.L),)
+    if args.load_noise is not None:
+        if args.load is None:
+            raise InputError("load-noise", args.load_noise, "--load-noise only with --load")
+        (load_noise,) = parse_floats("load-noise", args.load_noise, n=1, unit="N/sqrt(s)")
+        if not load_noise > 0:
+            raise InputError("load-noise", load_noise, "a random-walk intensity > 0 [N/sqrt(s)]")
+        kw["load_noise"] = load_noise
+    return ObserverSettings(**kw)
+
+
+def observer_gravity(args, recorded=None):
+    """``--gravity`` [m/s^2], else the recording's ``recorded`` gravity, else ``None`` (the
+    default of :data:`tendoscope.setups.observers.DEFAULT_GRAVITY`)."""
+    if args.gravity is not None:
+        return tuple(parse_floats("gravity", args.gravity, n=3, unit="m/s^2"))
+    return recorded or None
+
+
+def _weights(field, text, unit=""):
+    vals = parse_floats(field, text, unit=unit)
+    if any(v <= 0 for v in vals):
+        raise InputError(field, text, "weights > 0")
+    return vals[0] if len(vals) == 1 else vals

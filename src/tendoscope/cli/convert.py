@@ -61,7 +61,7 @@ def run(args) -> int:
     (sync,) = parse_floats("sync", args.sync, n=1, unit="s", nonneg=True)
     n, L = None, None
     if args.robot is not None:
-        from tendoscope.model.robotfile import resolve_robot
+        from tendoscope.setups import resolve_robot
 
         robot = resolve_robot(args.robot)
         n, L = robot.n_tendons, robot.rod.L

@@ -28,39 +28,19 @@ from __future__ import annotations
 import argparse
 import os
 
-from tendoscope.cli.common import add_force_argument
+from tendoscope.cli.common import (
+    EXAMPLE,
+    EXPERIMENT_UNITS,
+    add_force_argument,
+    add_observer_arguments,
+    add_progress_arguments,
+    basis_from_text,
+    estimate_robot_source,
+    progress_bar,
+)
 from tendoscope.errors import InputError
 
-EXAMPLE = "example"
-
-_UNITS = """\
-units and frames:
-  SI units: m, N, s. Base clamped at the origin, rest axis +x; positions in the base frame.
-  Actuator forces u = -T (negative = pulling); tendon length change y [m], negative when
-  reeled in. Tip errors are Euclidean distances [m] (shown in mm).
-  Prototype set-up: gravity (0, 0, -9.81) m/s^2 (rod horizontal, tendon 1 on top at +z).
-"""
-
-
-# --------------------------------------------------------------------------- progress
-
-
-def _progress(args, label):
-    """The shared :class:`~tendoscope.progress.ProgressBar` (stderr; drawn when stderr is a
-    terminal, or always with ``--progress``; never with ``--no-progress``)."""
-    from tendoscope.progress import ProgressBar
-
-    want = getattr(args, "progress", None)
-    bar = ProgressBar(label, enabled=want is not False, force=bool(want))
-    return bar if bar.enabled else None
-
-
-def _add_progress(p):
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--progress", dest="progress", action="store_true", default=None,
-                   help="show a progress bar on stderr (default: only when stderr is a terminal)")
-    g.add_argument("--no-progress", dest="progress", action="store_false",
-                   help="never show a progress bar")
+__all__ = ["EXAMPLE", "COMMANDS", "register"]
 
 
 # --------------------------------------------------------------------------- estimate
@@ -84,10 +64,10 @@ prototype would be.
 
 
 def register_estimate(subparsers) -> argparse.ArgumentParser:
-    from tendoscope.setups.bases import DEFAULT_OBSERVER_BASIS_MULTI, DEFAULT_OBSERVER_BASIS_ONE
+    from tendoscope.setups.observers import DEFAULT_OBSERVER_BASIS_MULTI, DEFAULT_OBSERVER_BASIS_ONE
 
     p = subparsers.add_parser("estimate", help="estimate shape and velocity from a recording",
-                              description=_EST_DESC, epilog=_UNITS,
+                              description=_EST_DESC, epilog=EXPERIMENT_UNITS,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run", metavar="RUN", help="recording .csv file (or .mcap / .h5 in tendoscope's layout, "
                    "see `tendoscope convert`), or 'example'")
@@ -95,15 +75,10 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
                    help="robot preset or .toml file (default: for RUN 'example' the identified "
                         "robot shipped with it, data/prototype-identified.toml; otherwise the "
                         "prototype preset; '--robot prototype' gives the true example parameters)")
-    p.add_argument("--basis", default=None, metavar="SPEC|FILE",
-                   help=f"observer strain basis or fitted basis file (default: {DEFAULT_OBSERVER_BASIS_ONE} "
-                        f"for one tendon, {DEFAULT_OBSERVER_BASIS_MULTI} for more, chosen in docs/bases.md; "
-                        "the paper's experiment used ky=1,ex=0)")
-    p.add_argument("--gravity", metavar="GX,GY,GZ",
-                   help="gravity [m/s^2], base frame (default: the recording's '# gravity:' "
-                        "comment, else 0,0,-9.81)")
-    p.add_argument("--n-gauss", metavar="N", help="Gauss points of the observer model")
-    add_observer_arguments(p)
+    add_observer_arguments(p, basis_help=(
+        f"observer strain basis or fitted basis file (default: {DEFAULT_OBSERVER_BASIS_ONE} for one tendon, "
+        f"{DEFAULT_OBSERVER_BASIS_MULTI} for more, chosen in docs/bases.md; the paper's experiment used "
+        "ky=1,ex=0)"))
     p.add_argument("--out", metavar="FILE", help="write per-sample estimates (CSV) to FILE")
     p.add_argument("--plot", metavar="FILE",
                    help="write a PNG: actuator readings, tip x/z vs measured, tip error, shapes")
@@ -112,152 +87,25 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
                    help="print one JSON object (samples, skipped_samples, mean_tip_error_m, "
                         "rms_tip_error_m, max_tip_error_m, convergence_time_s, real_time_ratio, "
                         "estimator, load_labels, load_status, final_load, mean_load_error_N, ...)")
-    _add_progress(p)
+    add_progress_arguments(p)
     return p
-
-
-def add_observer_arguments(p) -> None:
-    """The estimator options shared by ``estimate``, ``live`` and ``view`` (see
-    :func:`observer_options`)."""
-    p.add_argument("--estimator", default="sdre", metavar="NAME",
-                   help="estimator of tendoscope.estimation.registry: sdre (default, the paper's SDRE "
-                        "observer), ekf or ukf (extended / unscented Kalman filter with physical noises, "
-                        "see docs/estimators.md)")
-    p.add_argument("--load", metavar="tip|X=ARC",
-                   help="also estimate an unknown point force [N, spatial frame] at the tip or at arc "
-                        "length X [m]; components that the tendons cannot see are held at zero "
-                        "(status 'unobservable'); output columns load_x, load_y, load_z")
-    p.add_argument("--load-noise", metavar="N",
-                   help="random-walk intensity of the load [N/sqrt(s)] (default: 10 for sdre, whose "
-                        "weights are not covariances; 0.1 for ekf/ukf)")
-    p.add_argument("--Q", default=None, metavar="Q",
-                   help="sdre state weight: a scalar (Q I) or a comma-separated diagonal of 2n values "
-                        "(default 10, the paper's)")
-    p.add_argument("--R", default=None, metavar="R",
-                   help="sdre output weight: scalar or diagonal of n_tendons values (default 0.1)")
-    p.add_argument("--alpha", default=None, metavar="A", help="sdre decay-rate shift [1/s] (default 1)")
-    p.add_argument("--substeps", default=None, metavar="N",
-                   help="sdre frozen-coefficient parts per sample interval (default 1)")
-    p.add_argument("--measurement-noise", metavar="M",
-                   help="ekf/ukf: standard deviation of each tendon length reading [m], scalar or one "
-                        "per tendon (default 3e-4: sensor plus model error)")
-    p.add_argument("--process-noise", metavar="S",
-                   help="ekf/ukf: process-noise intensities of [q, qdot(, load)] [unit/sqrt(s)], a "
-                        "scalar or one per state (default 1e-3 on q, 3 on qdot (0.3 with --load))")
-    p.add_argument("--x0", default="straight", choices=("straight", "statics"),
-                   help="initial estimate: straight at rest (default, as the paper) or the model's "
-                        "equilibrium under the first force sample")
-
-
-def observer_options(args, robot_length: float) -> dict:
-    """The keyword arguments of :func:`tendoscope.experiment.evaluation.make_observer` from
-    :func:`add_observer_arguments`' options; ``robot_length`` [m] resolves ``--load``. The
-    SDRE's weights with ``--estimator ekf|ukf``, or the filters' noises with another
-    estimator, are errors (not silently ignored)."""
-    from tendoscope.cli.common import parse_floats, parse_int
-    from tendoscope.estimation.registry import FILTERS
-    from tendoscope.limits import MAX_SUBSTEPS
-
-    sdre_only = {"Q": args.Q, "R": args.R, "alpha": args.alpha, "substeps": args.substeps}
-    filter_only = {"measurement-noise": args.measurement_noise, "process-noise": args.process_noise}
-    for k, v in (sdre_only if args.estimator in FILTERS else filter_only).items():
-        if v is not None:
-            raise InputError(k, v, f"no --{k} with --estimator {args.estimator} (see --help)")
-
-    def given(v, default):
-        return default if v is None else v
-
-    (alpha,) = parse_floats("alpha", given(args.alpha, "1"), n=1, unit="1/s", nonneg=True)
-    fopts = {}
-    if args.measurement_noise is not None:
-        fopts["measurement_noise"] = _weights("measurement-noise", args.measurement_noise, "m")
-    if args.process_noise is not None:
-        fopts["process_noise"] = _weights("process-noise", args.process_noise)
-    load_points = load_noise = None
-    if args.load is not None:
-        from tendoscope.estimation.load import parse_load_spec
-
-        load_points = [parse_load_spec(args.load, robot_length)]
-    if args.load_noise is not None:
-        if args.load is None:
-            raise InputError("load-noise", args.load_noise, "--load-noise only with --load")
-        (load_noise,) = parse_floats("load-noise", args.load_noise, n=1, unit="N/sqrt(s)")
-        if not load_noise > 0:
-            raise InputError("load-noise", load_noise, "a random-walk intensity > 0 [N/sqrt(s)]")
-    return {"Q": _weights("Q", given(args.Q, "10")), "R": _weights("R", given(args.R, "0.1"), "m"),
-            "alpha": alpha, "x0": args.x0,
-            "substeps": parse_int("substeps", given(args.substeps, "1"), 1, MAX_SUBSTEPS),
-            "estimator": args.estimator, "load_points": load_points, "load_noise": load_noise,
-            "filter_options": fopts}
-
-
-def estimation_model(args, robot, basis, recorded_gravity=None):
-    """The observer's model: ``--gravity``, else the recording's ``# gravity:``, else the
-    prototype set-up's gravity; ``--n-gauss``."""
-    from tendoscope.cli.common import parse_floats, parse_int
-    from tendoscope.limits import MAX_N_GAUSS
-    from tendoscope.model.gvs import GVSModel, Loads
-    from tendoscope.setups.prototype import PROTOTYPE_GRAVITY
-
-    if args.gravity is not None:
-        g = tuple(parse_floats("gravity", args.gravity, n=3, unit="m/s^2"))
-    else:
-        g = recorded_gravity or PROTOTYPE_GRAVITY
-    n_gauss = None if args.n_gauss is None else parse_int("n_gauss", args.n_gauss, 1, MAX_N_GAUSS)
-    from tendoscope.simulation.basis_fit import resolve_basis
-
-    return GVSModel(robot, resolve_basis(basis, robot, g), Loads(gravity=g), n_gauss=n_gauss)
-
-
-def _weights(field, text, unit=""):
-    from tendoscope.cli.common import parse_floats
-
-    vals = parse_floats(field, text, unit=unit)
-    if any(v <= 0 for v in vals):
-        raise InputError(field, text, "weights > 0")
-    return vals[0] if len(vals) == 1 else vals
-
-
-def _basis(field, text):
-    """A strain basis spec; errors name ``field`` (the option)."""
-    from tendoscope.cli.common import basis_from_text
-
-    return basis_from_text(field, text)
-
-
-def _estimate_robot(args):
-    """``(robot source, note)``: the ``--robot`` given, else the identified example robot for
-    ``example`` and the prototype preset otherwise."""
-    from tendoscope.experiment.synthetic import example_path
-
-    if args.robot is not None:
-        return args.robot, None
-    if args.run == EXAMPLE:
-        p = example_path("identified")
-        return p, (f"robot: identified from the shipped identification data ({p}; "
-                   "--robot prototype for the true parameters)")
-    return "prototype", None
 
 
 def run_estimate(args) -> int:
     import warnings
 
-    from tendoscope.cli.common import check_outputs, print_json
+    from tendoscope.cli.common import check_outputs, observer_gravity, observer_settings, print_json
     from tendoscope.experiment.evaluation import estimate_recording, format_report, write_estimates
     from tendoscope.experiment.recording import RecordingWarning, load_recording
     from tendoscope.experiment.synthetic import example_path
-    from tendoscope.model.robotfile import resolve_robot
+    from tendoscope.setups import resolve_robot
 
-    robot_src, note = _estimate_robot(args)
+    robot_src, note = estimate_robot_source(args)
     path = example_path("recording") if args.run == EXAMPLE else args.run
     # before the long run, not after it; never over an input file
     check_outputs(args, ("out", "plot"), {"RUN": path, "robot": robot_src})
     robot = resolve_robot(robot_src)
-    if args.basis is None:
-        from tendoscope.setups.bases import default_observer_basis
-
-        args.basis = default_observer_basis(robot)
-    basis = _basis("basis", args.basis)
+    settings = observer_settings(args, robot)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RecordingWarning)  # reported in the output instead
         if os.path.splitext(path)[1].lower() in (".mcap", ".h5", ".hdf5"):
@@ -266,11 +114,10 @@ def run_estimate(args) -> int:
             rec = read_any(path, n_tendons=robot.n_tendons, robot_length=robot.rod.L)
         else:
             rec = load_recording(path, robot.n_tendons, robot_length=robot.rod.L)
-    model = estimation_model(args, robot, basis, rec.gravity)
-    opts = observer_options(args, model.L)
-    bar = _progress(args, f"estimate {os.path.basename(path)}")
+    gravity = observer_gravity(args, rec.gravity)
+    bar = progress_bar(args, f"estimate {os.path.basename(path)}")
     try:
-        report = estimate_recording(rec, model, progress=bar, **opts)
+        report = estimate_recording(rec, robot, settings, gravity=gravity, progress=bar)
     finally:
         if bar:
             bar.close()
@@ -333,7 +180,7 @@ def register_identify(subparsers) -> argparse.ArgumentParser:
     from tendoscope.setups.prototype import IDENTIFY_BASIS, IDENTIFY_DYNAMIC_BASIS
 
     p = subparsers.add_parser("identify", help="identify E, rho, mu, eta from static and free-response tests",
-                              description=_ID_DESC, epilog=_UNITS,
+                              description=_ID_DESC, epilog=EXPERIMENT_UNITS,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run", metavar="RUN", nargs="?", help="'example' for the shipped data (optional)")
     p.add_argument("--weights", metavar="FILE", help="static tip-weight tests (.csv) -> E, rho")
@@ -350,7 +197,7 @@ def register_identify(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="FILE", help="write the fitted robot as a .toml robot file")
     add_force_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object with every fit")
-    _add_progress(p)
+    add_progress_arguments(p)
     return p
 
 
@@ -376,14 +223,15 @@ def run_identify(args) -> int:
     from tendoscope.cli.common import check_outputs, print_json
     from tendoscope.experiment.identify import identify, load_identification
     from tendoscope.experiment.synthetic import example_path
-    from tendoscope.model.robotfile import resolve_robot, save_robot
+    from tendoscope.model.robotfile import save_robot
+    from tendoscope.setups import resolve_robot
 
     # before the fits, not after them; never over an input file
     check_outputs(args, ("out",), {"robot": args.robot, "weights": args.weights,
                                    "tensions": args.tensions, "free": args.free})
     robot = resolve_robot(args.robot)
-    basis = _basis("basis", args.basis)
-    dynamic_basis = _basis("dynamic-basis", args.dynamic_basis)
+    basis = basis_from_text("basis", args.basis)
+    dynamic_basis = basis_from_text("dynamic-basis", args.dynamic_basis)
     from tendoscope.simulation.basis_fit import PodSpec
 
     for name, b in (("basis", basis), ("dynamic-basis", dynamic_basis)):
@@ -402,7 +250,7 @@ def run_identify(args) -> int:
     if not any(files.values()):
         raise InputError("identify", "no data", "--weights, --tensions and/or --free files, or 'example'")
     w, t, f = load_identification(robot, files["weights"], files["tensions"], files["free"])
-    bar = _progress(args, "identify")
+    bar = progress_bar(args, "identify")
     try:
         rep = identify(robot, w, t, f, basis=basis, dynamic_basis=dynamic_basis,
                        initial=initial, progress=bar)
@@ -463,7 +311,7 @@ def register_example(subparsers) -> argparse.ArgumentParser:
     g.add_argument("--plant", default="elastica", choices=("elastica", "gvs"),
                    help="plant that generates the data (default elastica: the independent "
                         "PyElastica rod; gvs: tendoscope's own model)")
-    _add_progress(g)
+    add_progress_arguments(g)
     sub.add_parser("list", help="print the shipped example files")
     return p
 
@@ -483,7 +331,7 @@ def run_example(args) -> int:
     (duration,) = parse_floats("duration", args.duration, n=1, unit="s")
     if duration <= 0:
         raise InputError("duration", duration, "a recording length > 0 [s]")
-    bar = _progress(args, "generate")
+    bar = progress_bar(args, "generate")
     try:
         paths = generate_example(args.out_dir, seed=seed, duration=duration, progress=bar,
                                  plant=args.plant)

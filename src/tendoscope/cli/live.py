@@ -78,7 +78,7 @@ def run_live(args) -> int:
     from tendoscope.errors import InputError
     from tendoscope.fileio import check_output_file
     from tendoscope.live.transport import parse_address
-    from tendoscope.model.robotfile import resolve_robot
+    from tendoscope.setups import resolve_robot
 
     src = parse_address("input", args.input)
     dst = parse_address("output", args.output, files=True)

@@ -43,7 +43,7 @@ def register(subparsers) -> argparse.ArgumentParser:
 def run(args) -> int:
     from tendoscope.cli.common import check_output_path, parse_floats, parse_int
     from tendoscope.experiment.recording import save_recording
-    from tendoscope.model.robotfile import resolve_robot
+    from tendoscope.setups import resolve_robot
     from tendoscope.progress import ProgressBar
     from tendoscope.simulation.inputs import parse_input
 

@@ -144,7 +144,8 @@ def register_robot(subparsers) -> argparse.ArgumentParser:
 
 
 def run_robot(args) -> int:
-    from tendoscope.model.robotfile import dump_robot, resolve_robot
+    from tendoscope.model.robotfile import dump_robot
+    from tendoscope.setups import resolve_robot
 
     robot = resolve_robot(args.robot)
     if args.robot_action == "export":

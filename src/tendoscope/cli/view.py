@@ -54,7 +54,7 @@ def run(args) -> int:
     from tendoscope.experiment.evaluation import estimate_recording, read_estimates
     from tendoscope.experiment.recording import RecordingWarning, load_recording, read_table
     from tendoscope.experiment.synthetic import example_path
-    from tendoscope.model.robotfile import resolve_robot
+    from tendoscope.setups import resolve_robot
     from tendoscope.setups.bases import default_observer_basis
     from tendoscope.view.scene import RunView
 

@@ -4,8 +4,9 @@ sweeps (``estimator.type``).
 Each entry of :data:`ESTIMATORS` maps a name to a factory
 ``factory(model, x0, **options) -> Estimator`` (see :mod:`tendoscope.estimation.base`),
 where ``x0`` is the initial estimate ``[q, qdot]`` and ``options`` the estimator's settings.
-:func:`tendoscope.experiment.evaluation.make_observer` always passes the SDRE observer's
-settings ``Q``, ``R``, ``alpha``, ``substeps``; with unknown-load estimation also
+:func:`tendoscope.estimation.setup.build_observer` (the one road to an observer, which
+the CLI, the live engine, sweeps and the studies take) always passes the SDRE observer's
+settings ``Q``, ``R``, ``alpha``, ``substeps`` (defaults: :mod:`tendoscope.setups.observers`); with unknown-load estimation also
 ``load_points`` (arc lengths [m]) and ``load_noise`` [N/sqrt(s)], and the Kalman filters'
 ``process_noise``, ``measurement_noise`` [m] and ``P0`` when they are given.
 
@@ -17,8 +18,9 @@ Built in:
   :class:`~tendoscope.estimation.ukf.UKF` (physical noises, see
   :mod:`tendoscope.estimation.filtering`). The SDRE's weights ``Q``, ``R``, ``alpha`` and
   ``substeps`` are not covariances and do not apply to them: the filters accept and ignore
-  them (so that a sweep or ``make_observer`` can pass the same settings to every estimator;
-  the CLI refuses ``--Q`` etc. with ``--estimator ekf|ukf``).
+  them (so that ``build_observer`` can pass the same settings to every estimator;
+  :class:`~tendoscope.estimation.setup.ObserverSettings` refuses ``Q`` etc. with
+  ``ekf``/``ukf``).
 
 Another estimator plugs in with one :func:`register` call; ``options`` there names the
 settings it takes, and any other option passed to :func:`make_estimator` is an
@@ -33,14 +35,13 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from tendoscope.errors import InputError
+from tendoscope.setups.observers import DEFAULT_ESTIMATOR  # noqa: F401  (re-exported)
 
 ESTIMATORS: dict[str, Callable] = {}
 """Name -> factory ``(model, x0, **options) -> Estimator``."""
 
 OPTIONS: dict[str, frozenset | None] = {}
 """Name -> the option names its factory takes (``None``: any)."""
-
-DEFAULT_ESTIMATOR = "sdre"
 
 SDRE_SETTINGS = ("Q", "R", "alpha", "substeps")
 """The SDRE observer's settings, which every estimator is given."""
@@ -50,6 +51,9 @@ LOAD_OPTIONS = ("load_points", "load_noise")
 
 FILTERS = ("ekf", "ukf")
 """The Kalman filters, whose noises are physical: the SDRE settings do not apply to them."""
+
+BUILTIN = ("sdre",) + FILTERS
+"""The estimators built in (:func:`names` also lists those registered later)."""
 
 FILTER_OPTIONS = ("process_noise", "measurement_noise", "P0")
 """The Kalman filters' noises (:class:`~tendoscope.estimation.filtering.KalmanFilterBase`)."""
@@ -73,13 +77,12 @@ def _load(model, load_points, load_noise):
     return LoadAugmentation(model, load_points, load_noise=load_noise)
 
 
-def _sdre(model, x0, Q=None, R=None, alpha=None, substeps: int = 1, load_points=None, load_noise=None):
+def _sdre(model, x0, Q=None, R=None, alpha=None, substeps=None, load_points=None, load_noise=None):
     from tendoscope.estimation.sdre import SDREObserver
-    from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R
 
-    return SDREObserver(model, Q=PAPER_Q if Q is None else Q, R=PAPER_R if R is None else R,
-                        alpha=PAPER_ALPHA if alpha is None else alpha, x0=x0, substeps=substeps,
-                        load=_load(model, load_points, load_noise))
+    # None: the observer's defaults (tendoscope.setups.observers, via SDREObserver's signature)
+    given = {k: v for k, v in (("Q", Q), ("R", R), ("alpha", alpha), ("substeps", substeps)) if v is not None}
+    return SDREObserver(model, x0=x0, load=_load(model, load_points, load_noise), **given)
 
 
 def _filter(kind: str) -> Callable:

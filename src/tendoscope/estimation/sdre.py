@@ -57,7 +57,7 @@ from tendoscope.estimation.load import SDRE_LOAD_NOISE
 from tendoscope.estimation.riccati import RiccatiSolver
 from tendoscope.estimation.sdc import sdc_form, sdc_unchecked
 from tendoscope.model.gvs import GVSModel
-from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R  # noqa: F401,E402
+from tendoscope.setups.observers import SDRE_ALPHA, SDRE_Q, SDRE_R, SDRE_SUBSTEPS  # noqa: E402
 
 
 def _weight(W, size, name):
@@ -100,8 +100,8 @@ class SDREObserver(Estimator):
 
     name = "sdre"
 
-    def __init__(self, model: GVSModel, Q=PAPER_Q, R=PAPER_R, alpha=PAPER_ALPHA, x0=None,
-                 substeps: int = 1, riccati: str = "algebraic", load=None):
+    def __init__(self, model: GVSModel, Q=SDRE_Q, R=SDRE_R, alpha=SDRE_ALPHA, x0=None,
+                 substeps: int = SDRE_SUBSTEPS, riccati: str = "algebraic", load=None):
         super().__init__(model)
         if load is not None and load.model is not model:
             raise InputError("load", "another model", "a LoadAugmentation of the observer's model")

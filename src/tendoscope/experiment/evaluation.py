@@ -258,83 +258,66 @@ def convergence_time(t, e, t0: float = 0.0, hold: float = CONVERGENCE_HOLD,
     return None, thr
 
 
-def _initial_state(model: GVSModel, x0, u_a0):
-    n = model.n
-    if x0 is None or (isinstance(x0, str) and x0 == "straight"):
-        return np.zeros(2 * n)
-    if isinstance(x0, str):
-        if x0 != "statics":
-            raise InputError("x0", x0, "'straight', 'statics' or an initial state [q, qdot]")
-        from tendoscope.simulation.statics import solve_statics
+def make_observer(model: GVSModel, u_a0=None, settings=None, **options):
+    """``(estimator, record)``: the observer of ``model`` that ``settings`` (an
+    :class:`~tendoscope.estimation.setup.ObserverSettings`, or the same as keyword
+    ``options``) describe, built by :func:`tendoscope.estimation.setup.build_observer`;
+    ``u_a0`` is the first sample's forces [N] (for ``x0 = "statics"``); ``record`` is the
+    JSON record of the settings."""
+    from tendoscope.estimation.setup import build_observer
 
-        st = solve_statics(model, u_a0)
-        return np.concatenate([st.q, np.zeros(n)])
-    return np.asarray(x0, dtype=float)
+    obs = build_observer(model.robot, _settings(settings, options).estimator_only(), u_a0=u_a0, model=model)
+    return obs.estimator, obs.record
 
 
-def make_observer(model: GVSModel, u_a0, Q=None, R=None, alpha=None, x0=None, substeps: int = 1,
-                  estimator: str = "sdre", load_points=None, load_noise=None, filter_options=None):
-    """``(estimator, options)``: the observer :func:`estimate_recording` runs (and
-    ``tendoscope live`` runs sample by sample), built from the registry
-    (:mod:`tendoscope.estimation.registry`) with the defaults documented there; ``u_a0`` is
-    the first sample's forces [N] (for ``x0 = "statics"``); ``options`` is the JSON record
-    of the settings.
+def _settings(settings, options):
+    from tendoscope.estimation.setup import ObserverSettings
 
-    ``load_points``: arc lengths [m] of unknown point forces to estimate too (e.g.
-    ``[model.L]``), ``load_noise`` their random-walk intensity [N/sqrt(s)] (default the
-    estimator's); ``filter_options``: the Kalman filters' ``process_noise``,
-    ``measurement_noise`` [m], ``P0`` (``None`` values: defaults)."""
-    from tendoscope.estimation.registry import FILTERS, make_estimator
-    from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R
-
-    Q = PAPER_Q if Q is None else Q
-    R = PAPER_R if R is None else R
-    alpha = PAPER_ALPHA if alpha is None else alpha
-    x_init = _initial_state(model, x0, u_a0)
-    extra = {k: v for k, v in (filter_options or {}).items() if v is not None}
-    if load_points is not None:
-        extra["load_points"] = [float(X) for X in load_points]
-    if load_noise is not None:
-        if load_points is None:
-            raise InputError("load_noise", load_noise, "a load noise only with load_points (unknown loads)")
-        extra["load_noise"] = load_noise
-    obs = make_estimator(estimator, model, x_init, Q=Q, R=R, alpha=alpha, substeps=substeps, **extra)
-    opts = {"Q": _jsonable_weight(Q), "R": _jsonable_weight(R), "alpha": float(alpha),
-            "substeps": int(substeps), "x0": x0 if isinstance(x0, str) or x0 is None else "given"}
-    if estimator in FILTERS:   # the SDRE weights do not apply (tendoscope.estimation.registry)
-        opts = {"x0": opts["x0"]}
-    if estimator != "sdre":
-        opts["estimator"] = estimator
-    opts.update({k: _jsonable_weight(v) for k, v in (filter_options or {}).items() if v is not None})
-    if load_points is not None:
-        opts["load_points_m"] = extra["load_points"]
-        opts["load_noise_N_sqrt_s"] = None if load_noise is None else float(load_noise)
-    return obs, opts
+    if settings is None:
+        return ObserverSettings.from_options(**options)
+    if options:
+        k = next(iter(options))
+        raise InputError(k, options[k], "no observer option besides settings (ObserverSettings)")
+    if not isinstance(settings, ObserverSettings):
+        raise InputError("settings", type(settings).__name__, "an ObserverSettings")
+    return settings
 
 
-def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, alpha=None,
-                       x0=None, substeps: int = 1, progress=None, estimator: str = "sdre",
-                       load_points=None, load_noise=None, filter_options=None) -> EstimationReport:
-    """Run an estimator (default the SDRE observer, paper eqs. 16-18) over ``recording``
-    with ``model``.
+def estimate_recording(recording: Recording, model, settings=None, *, gravity=None, progress=None,
+                       **options) -> EstimationReport:
+    """Run an estimator (default the SDRE observer, paper eqs. 16-18) over ``recording``.
 
-    ``Q``, ``R``, ``alpha``: SDRE weights and decay shift (default the paper's 10, 0.1,
-    1); ``x0``: initial estimate ``[q, qdot]``, ``"straight"`` (default: straight at rest,
-    as in the paper) or ``"statics"`` (the model's equilibrium under the first sample's
-    forces); ``substeps``: frozen-coefficient parts per sample interval; ``estimator``: a
-    name of :mod:`tendoscope.estimation.registry` (default the SDRE observer; ``"ekf"``,
-    ``"ukf"``: the Kalman filters, which take ``filter_options`` such as
-    ``process_noise``, ``measurement_noise``); ``load_points``: arc lengths [m] of unknown
-    point forces to estimate too (e.g. ``[model.L]``), ``load_noise`` their random-walk
-    intensity [N/sqrt(s)] (see :func:`make_observer`).
+    ``model``: the observer's :class:`~tendoscope.model.gvs.GVSModel`, or a
+    :class:`~tendoscope.model.robot.Robot`, whose model is then built from the settings'
+    ``basis`` (any spec, ``pod:dof=N`` included; default by tendon count) under ``gravity``
+    [m/s^2] (default: the recording's, else
+    :data:`~tendoscope.setups.observers.DEFAULT_GRAVITY`).
+    ``settings``: an :class:`~tendoscope.estimation.setup.ObserverSettings`, or its fields as
+    keyword ``options`` (``Q``, ``R``, ``alpha``, ``x0``, ``substeps``, ``estimator``,
+    ``load_points``, ``load_noise``, ``process_noise``, ``measurement_noise``, ``P0``, or
+    these three in a ``filter_options`` dict); defaults: :mod:`tendoscope.setups.observers`
+    (the paper's weights 10, 0.1, 1; the straight rod at rest).
     ``progress(fraction)`` is called about 100 times.
     """
-    if recording.n_tendons != model.n_a:
-        raise InputError("recording", f"{recording.n_tendons} tendon(s)",
-                         f"one y/u column pair per tendon of robot {model.robot.name!r} ({model.n_a})")
-    obs, opts = make_observer(model, recording.u_a[0], Q=Q, R=R, alpha=alpha, x0=x0, substeps=substeps,
-                              estimator=estimator, load_points=load_points, load_noise=load_noise,
-                              filter_options=filter_options)
+    from tendoscope.estimation.setup import build_observer
+    from tendoscope.model.robot import Robot
+
+    settings = _settings(settings, options)
+    if isinstance(model, Robot):
+        g = gravity if gravity is not None else (recording.gravity or None)
+        if recording.n_tendons != model.n_tendons:
+            raise InputError("recording", f"{recording.n_tendons} tendon(s)",
+                             f"one y/u column pair per tendon of robot {model.name!r} ({model.n_tendons})")
+        obs = build_observer(model, settings, g, u_a0=recording.u_a[0])
+        model = obs.model
+    else:
+        if gravity is not None:
+            raise InputError("gravity", gravity, "no gravity with a given model (its loads hold it)")
+        if recording.n_tendons != model.n_a:
+            raise InputError("recording", f"{recording.n_tendons} tendon(s)",
+                             f"one y/u column pair per tendon of robot {model.robot.name!r} ({model.n_a})")
+        obs = build_observer(model.robot, settings, u_a0=recording.u_a[0], model=model)
+    obs, opts = obs.estimator, obs.record
     caught = []
     with warnings.catch_warnings(record=True) as wlist:
         warnings.simplefilter("always", RuntimeWarning)
@@ -384,11 +367,6 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
     return EstimationReport(t, run.q, run.qdot, tip, run.status, run.messages, run.wall_time, model,
                             recording, opts, tt, meas, est, err, thr, tc, merr, warn, e0, e_late,
                             run.load, run.load_labels, run.load_status, lerr, lt)
-
-
-def _jsonable_weight(W):
-    a = np.asarray(W, dtype=float)
-    return float(a) if a.ndim == 0 else a.tolist()
 
 
 # --------------------------------------------------------------------------- output

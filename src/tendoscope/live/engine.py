@@ -3,7 +3,7 @@
 :class:`LiveEstimator` takes messages (CSV lines of the recording format, header first, or
 JSON objects ``{"t": s, "y": [m, ...], "u": [N, ...]}`` -- ``"T"`` for tensions instead of
 ``"u"``, optional ``"tip": [x, y, z]`` m) and runs the same observer as ``tendoscope
-estimate`` (:func:`tendoscope.experiment.evaluation.make_observer`: same initial state,
+estimate`` (:func:`tendoscope.estimation.setup.build_observer`: same initial state,
 weights and discretisation), so that on the same samples the estimates are the same to
 floating-point round-off.
 
@@ -105,9 +105,10 @@ class LiveStats:
 class LiveEstimator:
     """Estimate from a stream of messages for ``model``.
 
-    ``observer_options``: the keyword arguments of
-    :func:`~tendoscope.experiment.evaluation.make_observer` (``Q``, ``R``, ``alpha``,
-    ``x0``, ``substeps``, ``estimator``). ``layout``: the CSV column layout if known in
+    ``observer_options``: an :class:`~tendoscope.estimation.setup.ObserverSettings` without
+    model settings (:meth:`~tendoscope.estimation.setup.ObserverSettings.estimator_only`), or
+    its fields as a dict (``Q``, ``R``, ``alpha``, ``x0``, ``substeps``, ``estimator``, ...);
+    the observer is built by :func:`~tendoscope.estimation.setup.build_observer`. ``layout``: the CSV column layout if known in
     advance (stdin reads it from the header line; sockets use :meth:`Layout.default`
     until a header message arrives). ``on_estimate(record, estimate)`` and
     ``on_mocap(t, tip)`` are called for each output (the viewer uses them).
@@ -117,8 +118,11 @@ class LiveEstimator:
                  layout: Layout | None = None, warn=None):
         if not (isinstance(max_gap, int | float) and max_gap > 0 and math.isfinite(max_gap)):
             raise InputError("max_gap", max_gap, "a time > 0 [s]")
+        from tendoscope.estimation.setup import ObserverSettings
+
         self.model = model
-        self.options = dict(observer_options or {})
+        self.settings = observer_options if isinstance(observer_options, ObserverSettings) \
+            else ObserverSettings.from_options(**(observer_options or {}))
         self.max_gap = float(max_gap)
         self.layout = layout
         self.default_layout = Layout.default(model.n_a)
@@ -136,16 +140,17 @@ class LiveEstimator:
     # ------------------------------------------------------------------ observer
 
     def _start(self, u0):
-        from tendoscope.experiment.evaluation import make_observer
+        from tendoscope.estimation.setup import build_observer
 
-        self.observer, self.observer_record = make_observer(self.model, u0, **self.options)
+        obs = build_observer(self.model.robot, self.settings, u_a0=u0, model=self.model)
+        self.observer, self.observer_record = obs.estimator, obs.record
         self.observer.warmup()
         self.model.tip(np.zeros(self.model.n))   # compile the output path too
 
     def warmup(self, u0=None) -> None:
         """Build the observer and compile its kernels before the first sample arrives
         (only possible when the initial state does not need the first sample)."""
-        if self.observer is None and self.options.get("x0") in (None, "straight"):
+        if self.observer is None and self.settings.x0 == "straight":
             self._start(np.zeros(self.model.n_a) if u0 is None else u0)
 
     # ------------------------------------------------------------------ messages

@@ -97,9 +97,8 @@ from tendoscope.model.robot import (
     Tendon,
     check_plausible,
 )
-from tendoscope.setups import PRESETS, preset
 
-__all__ = ["load_robot", "loads_robot", "dump_robot", "save_robot", "resolve_robot"]
+__all__ = ["load_robot", "loads_robot", "dump_robot", "save_robot"]
 
 _TOP_KEYS = ("robot", "rod", "tendon")
 _ROBOT_KEYS = ("name",)
@@ -349,19 +348,6 @@ def load_robot(path: str | os.PathLike) -> Robot:
     except (OSError, UnicodeDecodeError) as e:
         raise InputError("robot", str(path), f"a readable UTF-8 robot .toml file ({e})", full=True) from None
     return loads_robot(text, source=str(path), default_name=p.stem)
-
-
-def resolve_robot(name_or_path: str | os.PathLike) -> Robot:
-    """A preset by name (see :data:`~tendoscope.setups.PRESETS`) or a robot ``.toml`` file."""
-    s = os.fspath(name_or_path)
-    if s in PRESETS:
-        return preset(s)
-    if s.endswith(".toml") or os.sep in s or os.path.exists(s):
-        if not os.path.exists(s):
-            raise InputError("robot", s, "one of " + ", ".join(sorted(PRESETS))
-                             + " or an existing robot .toml file", full=True)
-        return load_robot(s)
-    return preset(s)  # raises InputError listing the presets
 
 
 # --------------------------------------------------------------------------- writing

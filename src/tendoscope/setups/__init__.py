@@ -1,12 +1,16 @@
 """Set-ups: the built-in robots and every constant of the paper's and the prototype's
 set-ups (:mod:`~tendoscope.setups.paper`, :mod:`~tendoscope.setups.prototype`).
 
-This layer sits just above the robot description (:mod:`tendoscope.model.robot`) and imports
-nothing else of tendoscope, so every other layer may use it.
+This layer sits just above the robot description (:mod:`tendoscope.model.robot`, the robot
+files of :mod:`tendoscope.model.robotfile`, the strain bases) and imports nothing above the
+model, so every other layer may use it. :func:`resolve_robot` (a preset name or a robot file)
+lives here rather than in the robot-file reader, so that the model layer never imports the
+set-ups: names of robots are a set-up's business, robot files the model's.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 
 from tendoscope.errors import InputError
@@ -28,3 +32,19 @@ PRESETS: dict[str, Callable[[], Robot]] = {
     "paper-3tendon": lambda: paper_robot(3),
     "prototype": prototype_robot,
 }
+
+
+def resolve_robot(name_or_path: str | os.PathLike) -> Robot:
+    """A preset by name (see :data:`PRESETS`) or a robot ``.toml`` file
+    (:func:`tendoscope.model.robotfile.load_robot`)."""
+    from tendoscope.model.robotfile import load_robot
+
+    s = os.fspath(name_or_path)
+    if s in PRESETS:
+        return preset(s)
+    if s.endswith(".toml") or os.sep in s or os.path.exists(s):
+        if not os.path.exists(s):
+            raise InputError("robot", s, "one of " + ", ".join(sorted(PRESETS))
+                             + " or an existing robot .toml file", full=True)
+        return load_robot(s)
+    return preset(s)  # raises InputError listing the presets

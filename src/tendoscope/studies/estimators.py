@@ -91,7 +91,7 @@ def run_example(estimator: str, load: bool) -> dict:
     from tendoscope.experiment.recording import load_recording
     from tendoscope.experiment.synthetic import example_path
     from tendoscope.model.gvs import GVSModel, Loads
-    from tendoscope.model.robotfile import resolve_robot
+    from tendoscope.setups import resolve_robot
     from tendoscope.setups.prototype import OBSERVER_BASIS, PROTOTYPE_GRAVITY
 
     robot = resolve_robot(example_path("identified"))

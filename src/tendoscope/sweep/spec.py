@@ -200,7 +200,8 @@ class SweepSpec:
 def resolve_task(settings: dict, directory: str = ".", cache: dict | None = None) -> dict:
     """Settings with the robot's robot-file text added (``plant.robot_toml``; the name or
     path stays in ``plant.robot``), the tendon subset and the input checked against it."""
-    from tendoscope.model.robotfile import dump_robot, resolve_robot
+    from tendoscope.model.robotfile import dump_robot
+    from tendoscope.setups import resolve_robot
 
     s = dict(settings)
     ref = s["plant.robot"]

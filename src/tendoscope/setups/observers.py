@@ -1,0 +1,63 @@
+"""The observer's defaults, set here once and referenced everywhere else: the CLI
+(``tendoscope estimate``, ``live``, ``view``), sweeps (:mod:`tendoscope.sweep.spec`),
+:class:`tendoscope.estimation.setup.ObserverSettings` and the SDRE observer's own signature.
+
+- the estimator (``--estimator``): :data:`DEFAULT_ESTIMATOR`;
+- the SDRE observer's weights and decay shift: the paper's (:mod:`tendoscope.setups.paper`,
+  Section IV), :data:`SDRE_Q`, :data:`SDRE_R`, :data:`SDRE_ALPHA`, and
+  :data:`SDRE_SUBSTEPS`;
+- the initial estimate :data:`DEFAULT_X0` (the straight rod at rest, as in the paper);
+- the sensors the observer reads (:data:`SENSORS`, :data:`DEFAULT_SENSORS`): today only the
+  tendon length readings;
+- the observer's strain basis by tendon count: :func:`default_observer_basis`
+  (:mod:`tendoscope.setups.bases`, chosen in ``docs/bases.md``);
+- the gravity an observer assumes when neither the user nor the recording says
+  (:data:`DEFAULT_GRAVITY`, the prototype set-up's).
+
+The Kalman filters' noise defaults are physical and belong to the filters
+(:mod:`tendoscope.estimation.filtering`); the load noise defaults to
+:mod:`tendoscope.estimation.load`.
+"""
+
+from __future__ import annotations
+
+from tendoscope.setups.bases import (
+    DEFAULT_OBSERVER_BASIS_MULTI,
+    DEFAULT_OBSERVER_BASIS_ONE,
+    default_observer_basis,
+)
+from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R
+from tendoscope.setups.prototype import PROTOTYPE_GRAVITY
+
+__all__ = ["DEFAULT_ESTIMATOR", "SDRE_Q", "SDRE_R", "SDRE_ALPHA", "SDRE_SUBSTEPS", "DEFAULT_X0",
+           "SENSORS", "DEFAULT_SENSORS", "DEFAULT_GRAVITY", "DEFAULT_OBSERVER_BASIS_ONE",
+           "DEFAULT_OBSERVER_BASIS_MULTI", "default_observer_basis"]
+
+DEFAULT_ESTIMATOR = "sdre"
+"""The estimator of :mod:`tendoscope.estimation.registry` used unless one is named: the
+paper's SDRE observer."""
+
+SDRE_Q = PAPER_Q
+"""SDRE process weight (``Q = 10 I``, the paper's)."""
+
+SDRE_R = PAPER_R
+"""SDRE measurement weight (``R = 0.1 I``, the paper's) [m^2 per tendon reading]."""
+
+SDRE_ALPHA = PAPER_ALPHA
+"""SDRE decay-rate shift ``alpha`` [1/s] (the paper's 1)."""
+
+SDRE_SUBSTEPS = 1
+"""Frozen-coefficient parts per sample interval of the SDRE observer."""
+
+DEFAULT_X0 = "straight"
+"""Initial estimate: the straight rod at rest (as in the paper); ``"statics"`` is the
+model's equilibrium under the first force sample."""
+
+SENSORS = ("tendons",)
+"""The sensors an observer can read: ``"tendons"``, the tendon length changes ``y_a`` [m]."""
+
+DEFAULT_SENSORS = ("tendons",)
+"""The sensors an observer reads unless told otherwise."""
+
+DEFAULT_GRAVITY = PROTOTYPE_GRAVITY
+"""[m/s^2] gravity in the base frame when neither the user nor the recording gives it."""
