@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from tendoscope.cli.common import FRAMES_HELP
-from tendoscope.cli.experiment import _add_progress
+from tendoscope.cli.common import FRAMES_HELP, add_progress_arguments
 
 _FIT_DESC = """\
 Fit a strain basis of N modes to a robot: statics of a converged reference model (one
@@ -41,15 +40,15 @@ def register(subparsers) -> argparse.ArgumentParser:
     f.add_argument("--out", required=True, metavar="FILE.json", help="basis file to write")
     f.add_argument("--json", action="store_true",
                    help="print one JSON object: out, dof, energy_fraction, reference_basis, snapshots")
-    _add_progress(f)
+    add_progress_arguments(f)
     return p
 
 
 def run(args) -> int:
     from tendoscope.cli.common import check_output_path, parse_floats, parse_int, print_json
     from tendoscope.errors import InputError
-    from tendoscope.setups import resolve_robot
     from tendoscope.progress import ProgressBar
+    from tendoscope.setups import resolve_robot
     from tendoscope.simulation.basis_fit import fit_pod_basis
 
     robot = resolve_robot(args.robot)

@@ -38,21 +38,13 @@ Exit code 0, or 1 when any estimate was non-finite or diverged, 2 for bad option
 
 
 def register_live(subparsers) -> argparse.ArgumentParser:
-    from tendoscope.cli.experiment import _UNITS, add_observer_arguments
+    from tendoscope.cli.common import EXPERIMENT_UNITS, add_observer_arguments
     from tendoscope.live import DEFAULT_MAX_GAP
-    from tendoscope.setups.bases import DEFAULT_OBSERVER_BASIS_MULTI, DEFAULT_OBSERVER_BASIS_ONE
 
     p = subparsers.add_parser("live", help="estimate shape and velocity from streamed readings",
-                              description=_LIVE_DESC, epilog=_UNITS,
+                              description=_LIVE_DESC, epilog=EXPERIMENT_UNITS,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--robot", required=True, metavar="NAME|FILE", help="robot preset or .toml file")
-    p.add_argument("--basis", default=None, metavar="SPEC|FILE",
-                   help=f"observer strain basis (default, as for estimate: {DEFAULT_OBSERVER_BASIS_ONE} "
-                        f"for one tendon, {DEFAULT_OBSERVER_BASIS_MULTI} for more)")
-    p.add_argument("--gravity", metavar="GX,GY,GZ",
-                   help="gravity [m/s^2], base frame (default: the stdin stream's '# gravity:' "
-                        "comment, else 0,0,-9.81)")
-    p.add_argument("--n-gauss", metavar="N", help="Gauss points of the observer model")
     p.add_argument("--input", default="-", metavar="SRC", help="'-', udp://HOST:PORT or zmq+tcp://HOST:PORT")
     p.add_argument("--output", default="-", metavar="DST", help="'-', zmq+tcp://HOST:PORT or a .csv file")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output CSV file")
@@ -73,8 +65,7 @@ def register_live(subparsers) -> argparse.ArgumentParser:
 def run_live(args) -> int:
     import os
 
-    from tendoscope.cli.common import parse_floats, parse_int
-    from tendoscope.cli.experiment import _basis, observer_options
+    from tendoscope.cli.common import observer_settings, parse_floats, parse_int
     from tendoscope.errors import InputError
     from tendoscope.fileio import check_output_file
     from tendoscope.live.transport import parse_address
@@ -89,26 +80,23 @@ def run_live(args) -> int:
             raise InputError("output", dst.path, "a new file (it exists; --overwrite to replace it)")
         check_output_file(dst.path, "output")
     robot = resolve_robot(args.robot)
-    from tendoscope.setups.bases import default_observer_basis
-
-    basis = _basis("basis", args.basis or default_observer_basis(robot))
-    opts = observer_options(args, robot.rod.L)
+    settings = observer_settings(args, robot)
     (max_gap,) = parse_floats("max_gap", args.max_gap, n=1, unit="s")
     idle = None if args.idle_timeout is None else parse_floats("idle_timeout", args.idle_timeout, n=1,
                                                                unit="s", nonneg=True)[0]
     nmax = None if args.max_samples is None else parse_int("max_samples", args.max_samples, minimum=1)
     restore, stop = _stop_on_signals()
     try:
-        return _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop)
+        return _run_live(args, src, dst, robot, settings, max_gap, idle, nmax, stop)
     finally:
         restore()
 
 
-def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop=None) -> int:
+def _run_live(args, src, dst, robot, settings, max_gap, idle, nmax, stop=None) -> int:
     import json
 
-    from tendoscope.cli.common import parse_int
-    from tendoscope.cli.experiment import estimation_model
+    from tendoscope.cli.common import observer_gravity, parse_int
+    from tendoscope.estimation.setup import observer_model
     from tendoscope.live.engine import LiveEstimator, read_preamble, run_stream
     from tendoscope.live.rows import Layout
     from tendoscope.live.transport import open_sink, open_source
@@ -123,8 +111,8 @@ def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop=None
 
                 gravity = parse_vector("gravity", meta["gravity"], 3, "m/s^2", "stdin")
             layout = Layout.from_header(header, robot.n_tendons, "stdin header")
-        model = estimation_model(args, robot, basis, gravity)
-        live = LiveEstimator(model, opts, max_gap=max_gap, layout=layout)
+        model = observer_model(robot, settings, observer_gravity(args, gravity))
+        live = LiveEstimator(model, settings.estimator_only(), max_gap=max_gap, layout=layout)
         viewer = None
         if args.view is not None:
             from tendoscope.view.scene import LiveView
@@ -195,17 +183,16 @@ def register_replay(subparsers) -> argparse.ArgumentParser:
                    help="time scale: 1 real time (default), 2 twice as fast, 0 as fast as possible")
     p.add_argument("--wait", default="10", metavar="S",
                    help="ZeroMQ: longest wait for a subscriber before sending [s] (default 10)")
-    from tendoscope.cli.experiment import _add_progress
+    from tendoscope.cli.common import add_progress_arguments
 
-    _add_progress(p)
+    add_progress_arguments(p)
     return p
 
 
 def run_replay(args) -> int:
     import os
 
-    from tendoscope.cli.common import parse_floats
-    from tendoscope.cli.experiment import _progress
+    from tendoscope.cli.common import parse_floats, progress_bar
     from tendoscope.experiment.synthetic import example_path
     from tendoscope.live.replay import replay
     from tendoscope.live.transport import parse_address
@@ -214,7 +201,7 @@ def run_replay(args) -> int:
     (speed,) = parse_floats("speed", args.speed, n=1, nonneg=True)
     (wait,) = parse_floats("wait", args.wait, n=1, unit="s", nonneg=True)
     path = example_path("recording") if args.run == "example" else args.run
-    bar = _progress(args, f"replay {os.path.basename(path)}")
+    bar = progress_bar(args, f"replay {os.path.basename(path)}")
     try:
         r = replay(path, addr, speed=speed, wait_s=wait, progress=bar)
     finally:

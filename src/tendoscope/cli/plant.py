@@ -43,8 +43,8 @@ def register(subparsers) -> argparse.ArgumentParser:
 def run(args) -> int:
     from tendoscope.cli.common import check_output_path, parse_floats, parse_int
     from tendoscope.experiment.recording import save_recording
-    from tendoscope.setups import resolve_robot
     from tendoscope.progress import ProgressBar
+    from tendoscope.setups import resolve_robot
     from tendoscope.simulation.inputs import parse_input
 
     robot = resolve_robot(args.robot)

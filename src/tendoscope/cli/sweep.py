@@ -5,8 +5,13 @@ from __future__ import annotations
 import argparse
 import os
 
-from tendoscope.cli.common import check_output_path, parse_int, print_json
-from tendoscope.cli.experiment import _add_progress, _progress
+from tendoscope.cli.common import (
+    add_progress_arguments,
+    check_output_path,
+    parse_int,
+    print_json,
+    progress_bar,
+)
 from tendoscope.errors import InputError
 
 _DESC = """\
@@ -57,7 +62,7 @@ def register(sub) -> argparse.ArgumentParser:
                         "(default: observer_ndof,n_tendons if the grid varies the basis and the "
                         "tendons, else the first two grid axes)")
     p.add_argument("--json", action="store_true", help="print one JSON object: summary and rows")
-    _add_progress(p)
+    add_progress_arguments(p)
     return p
 
 
@@ -108,7 +113,7 @@ def run(args) -> int:
                 raise InputError(field, col, "a result column: " + ", ".join(sorted(known)))
     workers = default_workers() if args.workers is None else parse_int("workers", args.workers, minimum=1)
     batch = None if args.batch_size is None else parse_int("batch_size", args.batch_size, minimum=1)
-    bar = _progress(args, f"sweep {spec.name}")
+    bar = progress_bar(args, f"sweep {spec.name}")
     try:
         res = run_sweep(spec, args.out, workers=workers, scheduler=args.scheduler, progress=bar,
                         retry_failed=args.retry_failed, batch_size=batch)

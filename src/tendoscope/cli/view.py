@@ -17,17 +17,13 @@ Scene frame: the spatial frame, metres, base at the origin, rest axis +x, +z up.
 
 
 def register(subparsers) -> argparse.ArgumentParser:
-    from tendoscope.cli.experiment import add_observer_arguments
+    from tendoscope.cli.common import add_observer_arguments
 
     p = subparsers.add_parser("view", help="3D view of a run in the browser", description=_DESC,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run", metavar="RUN", help="estimates .csv, recording .csv, or 'example'")
     p.add_argument("--robot", default=None, metavar="NAME|FILE",
                    help="robot preset or .toml file (default: as `tendoscope estimate`)")
-    p.add_argument("--basis", default=None, metavar="SPEC",
-                   help="strain basis (default: the estimates file's, else the observer default)")
-    p.add_argument("--gravity", metavar="GX,GY,GZ", help="gravity [m/s^2] for estimating a recording")
-    p.add_argument("--n-gauss", metavar="N", help="Gauss points of the observer model")
     p.add_argument("--recording", metavar="FILE",
                    help="recording whose motion-capture tip is shown with an estimates file "
                         "('example': the shipped one, and its identified robot by default)")
@@ -35,7 +31,8 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--host", default="127.0.0.1", metavar="HOST",
                    help="address to serve on (default loopback; 0.0.0.0 for the network)")
     p.add_argument("--duration", metavar="S", help="stop serving after S seconds (default: Ctrl-C)")
-    add_observer_arguments(p)
+    add_observer_arguments(p, basis_help="strain basis (default: the estimates file's, else the observer "
+                                         "default of `tendoscope estimate`)")
     return p
 
 
@@ -43,19 +40,19 @@ def run(args) -> int:
     import time
     import warnings
 
-    from tendoscope.cli.common import parse_floats, parse_int
-    from tendoscope.cli.experiment import (
+    from tendoscope.cli.common import (
         EXAMPLE,
-        _basis,
-        _estimate_robot,
-        estimation_model,
-        observer_options,
+        estimate_robot_source,
+        observer_gravity,
+        observer_settings,
+        parse_floats,
+        parse_int,
     )
+    from tendoscope.estimation.setup import observer_model
     from tendoscope.experiment.evaluation import estimate_recording, read_estimates
     from tendoscope.experiment.recording import RecordingWarning, load_recording, read_table
     from tendoscope.experiment.synthetic import example_path
     from tendoscope.setups import resolve_robot
-    from tendoscope.setups.bases import default_observer_basis
     from tendoscope.view.scene import RunView
 
     port = parse_int("port", args.port, minimum=0)
@@ -66,7 +63,7 @@ def run(args) -> int:
         args.recording = example_path("recording")
         if args.robot is None:
             args.robot = example_path("identified")
-    robot_src, _ = _estimate_robot(args)
+    robot_src, _ = estimate_robot_source(args)
     robot = resolve_robot(robot_src)
     meta, header, _, _ = read_table(path, "run")
     is_estimates = header is not None and header[:2] == ["t", "status"]
@@ -78,18 +75,19 @@ def run(args) -> int:
 
     if is_estimates:
         meta, t, q, _, status = read_estimates(path)
-        basis = _basis("basis", args.basis or meta.get("basis") or default_observer_basis(robot))
+        settings = observer_settings(args, robot, basis=meta.get("basis"))
         rec = truth(args.recording) if args.recording else None
-        model = estimation_model(args, robot, basis, rec.gravity if rec else None)
+        model = observer_model(robot, settings, observer_gravity(args, rec.gravity if rec else None))
         if q.shape[1] != model.n:
             from tendoscope.errors import InputError
 
-            raise InputError("basis", basis.spec, f"a basis of {q.shape[1]} DoF (the estimates' q1..q{q.shape[1]})")
+            raise InputError("basis", settings.basis.spec,
+                             f"a basis of {q.shape[1]} DoF (the estimates' q1..q{q.shape[1]})")
     else:
         rec = truth(path)
-        basis = _basis("basis", args.basis or default_observer_basis(robot))
-        model = estimation_model(args, robot, basis, rec.gravity)
-        report = estimate_recording(rec, model, **observer_options(args, robot.rod.L))
+        report = estimate_recording(rec, robot, observer_settings(args, robot),
+                                    gravity=observer_gravity(args, rec.gravity))
+        model = report.model
         t, q, status = report.t, report.q, report.status
     tt, tip = (rec.truth_t, rec.truth_tip) if rec is not None else (None, None)
     mt, mk = (rec.mocap_t, rec.markers) if rec is not None else (None, None)

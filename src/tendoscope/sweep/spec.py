@@ -36,6 +36,7 @@ import tomllib
 from dataclasses import dataclass, field
 
 from tendoscope.errors import InputError
+from tendoscope.setups import observers as obs
 
 SCHEMA = "tendoscope-sweep-1"
 """Version tag mixed into every task key: bump it when the meaning of a task changes."""
@@ -72,6 +73,18 @@ def _basis(field_, v):
         return StrainBasis.parse(s).spec
     except InputError as e:
         raise InputError(field_, v, f"a basis spec such as 'ky=2,ex=0' ({e.expected})") from None
+
+
+def _observer_basis(field_, v):
+    """An observer basis: a spec or a run-time POD spec ``pod:dof=N[,T=TMAX]``
+    (:func:`tendoscope.estimation.setup.parse_basis`)."""
+    from tendoscope.estimation.setup import parse_basis
+
+    s = _str(field_, v)
+    try:
+        return parse_basis(s).spec
+    except InputError as e:
+        raise InputError(field_, v, f"a basis spec such as 'ky=2,ex=0' or 'pod:dof=4' ({e.expected})") from None
 
 
 def _tendons(field_, v):
@@ -141,13 +154,13 @@ SETTINGS: dict[str, Setting] = {
     "sensors.encoder_step": Setting(0.0, _nonneg("m"), "m", "tendon-length quantisation step (0: exact; prototype encoder 9.2e-6)"),
     "sensors.load_cell_sigma": Setting(0.0, _nonneg("N"), "N", "Gaussian load-cell noise std (prototype 0.01)"),
     "sensors.mocap_sigma": Setting(0.0, _nonneg("m"), "m", "Gaussian noise std per coordinate of the ground-truth tip (0: the errors are against the true tip)"),
-    "estimator.type": Setting("sdre", _registry("estimator"), "", "estimator name of the registry tendoscope.estimation.registry: sdre, ekf, ukf (its factory gets Q, R, alpha, substeps; the SDRE weights do not apply to ekf/ukf)"),
-    "estimator.basis": Setting("ky=2,kz=2,ex=0", _basis, "", "strain basis of the observer's model"),
-    "estimator.Q": Setting(10.0, _pos("-"), "-", "process weight Q = value * I (paper 10)"),
-    "estimator.R": Setting(0.1, _pos("-"), "-", "measurement weight R = value * I (paper 0.1)"),
-    "estimator.alpha": Setting(1.0, _nonneg("1/s"), "1/s", "decay-rate shift alpha (paper 1)"),
-    "estimator.x0": Setting("straight", _choice("straight", "statics"), "", "initial estimate: straight rod at rest, or the observer model's equilibrium under the first forces"),
-    "estimator.substeps": Setting(1, lambda f, v: _int(f, v, 1), "", "frozen-coefficient parts per sample interval"),
+    "estimator.type": Setting(obs.DEFAULT_ESTIMATOR, _registry("estimator"), "", "estimator name of the registry tendoscope.estimation.registry: sdre, ekf, ukf (the SDRE weights Q, R, alpha, substeps do not apply to ekf/ukf)"),
+    "estimator.basis": Setting(None, _observer_basis, "", f"strain basis of the observer's model, any spec of tendoscope estimate --basis (pod: included); default as tendoscope estimate: {obs.DEFAULT_OBSERVER_BASIS_ONE} for one tendon, {obs.DEFAULT_OBSERVER_BASIS_MULTI} for more"),
+    "estimator.Q": Setting(obs.SDRE_Q, _pos("-"), "-", f"process weight Q = value * I (paper {obs.SDRE_Q:g})"),
+    "estimator.R": Setting(obs.SDRE_R, _pos("-"), "-", f"measurement weight R = value * I (paper {obs.SDRE_R:g})"),
+    "estimator.alpha": Setting(obs.SDRE_ALPHA, _nonneg("1/s"), "1/s", f"decay-rate shift alpha (paper {obs.SDRE_ALPHA:g})"),
+    "estimator.x0": Setting(obs.DEFAULT_X0, _choice("straight", "statics"), "", "initial estimate: straight rod at rest, or the observer model's equilibrium under the first forces"),
+    "estimator.substeps": Setting(obs.SDRE_SUBSTEPS, lambda f, v: _int(f, v, 1), "", "frozen-coefficient parts per sample interval"),
     "mismatch.E": Setting(1.0, _pos("-"), "-", "observer Young's modulus / plant's"),
     "mismatch.rho": Setting(1.0, _pos("-"), "-", "observer density / plant's"),
     "mismatch.mu": Setting(1.0, _nonneg("-"), "-", "observer disk friction coefficient / plant's (disk-guided tendons)"),
@@ -199,7 +212,9 @@ class SweepSpec:
 
 def resolve_task(settings: dict, directory: str = ".", cache: dict | None = None) -> dict:
     """Settings with the robot's robot-file text added (``plant.robot_toml``; the name or
-    path stays in ``plant.robot``), the tendon subset and the input checked against it."""
+    path stays in ``plant.robot``), the tendon subset and the input checked against it, and
+    the default observer basis (``estimator.basis`` not given) resolved for the tendons in
+    use, so that the task key holds the basis it runs."""
     from tendoscope.model.robotfile import dump_robot
     from tendoscope.setups import resolve_robot
 
@@ -230,6 +245,12 @@ def resolve_task(settings: dict, directory: str = ".", cache: dict | None = None
     except InputError as e:
         raise InputError("scenario.input", s["scenario.input"], f"an input for {n} tendon(s): "
                          f"{e.field}: {e.expected}") from None
+    if s["estimator.basis"] is None:   # the observer default of the tendons in use
+        from tendoscope.setups.observers import default_observer_basis
+
+        sub = robot.replace(tendons=tuple(robot.tendons[k - 1] for k in s["plant.tendons"])) \
+            if s["plant.tendons"] else robot
+        s["estimator.basis"] = _observer_basis("estimator.basis", default_observer_basis(sub))
     s["plant.robot_toml"] = text
     return s
 

@@ -119,6 +119,19 @@ def task_sensors(settings: dict):
                               mocap_rate=settings["sensors.mocap_rate"], force_step=0.0, mocap_step=0.0)
 
 
+def task_observer(settings: dict):
+    """The task's :class:`~tendoscope.estimation.setup.ObserverSettings` (the SDRE weights
+    only for an estimator that takes them: not for the Kalman filters)."""
+    from tendoscope.estimation.registry import FILTERS
+    from tendoscope.estimation.setup import ObserverSettings
+
+    kw = {"estimator": settings["estimator.type"], "basis": settings["estimator.basis"],
+          "x0": settings["estimator.x0"]}
+    if kw["estimator"] not in FILTERS:
+        kw.update({k: settings[f"estimator.{k}"] for k in ("Q", "R", "alpha", "substeps")})
+    return ObserverSettings(**kw)
+
+
 def _finite_or_none(v):
     return None if v is None else float(v)
 
@@ -150,14 +163,14 @@ def _run(s: dict, row: dict, plants: dict) -> None:
     from tendoscope.estimation.observability import observability_at
     from tendoscope.experiment.evaluation import estimate_recording
     from tendoscope.experiment.synthetic import sense
+    from tendoscope.estimation.setup import observer_model, parse_basis
     from tendoscope.model.basis import StrainBasis
-    from tendoscope.model.gvs import GVSModel, Loads
 
     plant_robot, obs_robot = task_robots(s)
     row["n_tendons"] = plant_robot.n_tendons
-    ob = StrainBasis.parse(s["estimator.basis"])
-    row["observer_ndof"] = ob.ndof
-    row["observer_family"] = ob.family
+    settings = task_observer(s)
+    ob = parse_basis(s["estimator.basis"], "estimator.basis")
+    row["observer_family"] = getattr(ob, "family", "pod")
     row["plant_ndof"] = StrainBasis.parse(s["plant.basis"]).ndof
     sensors = task_sensors(s)
     g = tuple(s["plant.gravity"])
@@ -168,12 +181,11 @@ def _run(s: dict, row: dict, plants: dict) -> None:
     rec = sense(truth, sensors, np.random.default_rng(s["scenario.seed"]))
     mkey = json.dumps([s["plant.robot_toml"], s["plant.tendons"], s["estimator.basis"], g,
                        [s[f"mismatch.{p}"] for p in ("E", "rho", "mu", "eta")]])
-    model, _ = _models.get_or(mkey, lambda: GVSModel(obs_robot, s["estimator.basis"], Loads(gravity=g)))
+    model, _ = _models.get_or(mkey, lambda: observer_model(obs_robot, settings, g))
+    row["observer_ndof"] = model.n
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)   # counted in the status columns
-        rep = estimate_recording(rec, model, s["estimator.Q"], s["estimator.R"], s["estimator.alpha"],
-                                 x0=s["estimator.x0"], substeps=s["estimator.substeps"],
-                                 estimator=s["estimator.type"])
+        rep = estimate_recording(rec, model, settings.estimator_only())
     row["estimate_time_s"] = rep.wall_time
     row["real_time_ratio"] = rep.real_time_ratio
     for k, v in (("mean_tip_error_m", rep.mean_tip_error), ("rms_tip_error_m", rep.rms_tip_error),
