@@ -1,6 +1,7 @@
 """The package's structure, read from the source with ``ast``: no import cycles, nothing
-outside the CLI imports it, the layers run one way (robot description / model / set-ups ->
-simulation / estimation -> experiment / studies -> plots / CLI), and the compiled kernels
+outside the CLI imports it, the layers of every package run one way (:data:`LAYERS`, the
+table of docs/design/layout.md: model -> set-ups -> simulation -> estimation -> experiment ->
+plant -> live / sweep / studies / view -> plots -> CLI), and the compiled kernels
 are reached only through the model layer (the system contract). Module-level *and*
 function-level imports are edges; imports under ``if TYPE_CHECKING:`` are not. The checker
 is itself tested on a small fake package."""
@@ -128,27 +129,58 @@ def _in(module: str, *packages: str) -> bool:
     return any(module == p or module.startswith(p + ".") for p in packages)
 
 
-def layer_violations(graph: dict[str, set[str]], package: str = PACKAGE) -> list[str]:
+BASE = "base"
+"""The top-level modules (``errors``, ``status``, ``fileio``, ``progress``, ``limits``, ...)."""
+
+_BELOW = ["model", "setups", "simulation", "estimation", "experiment", "plant"]
+
+LAYERS: dict[str, frozenset] = {
+    # package -> the packages it may import (besides itself); docs/design/layout.md's table
+    BASE: frozenset(),
+    "model": frozenset({BASE}),
+    "setups": frozenset({BASE, "model"}),
+    "simulation": frozenset({BASE, "model", "setups"}),
+    "estimation": frozenset({BASE, "model", "setups", "simulation"}),
+    "experiment": frozenset({BASE, *_BELOW[:4]}),
+    "plant": frozenset({BASE, *_BELOW[:5]}),
+    "live": frozenset({BASE, *_BELOW}),
+    "sweep": frozenset({BASE, *_BELOW}),
+    "studies": frozenset({BASE, *_BELOW}),
+    "view": frozenset({BASE, "model", "setups"}),
+    "plots": frozenset({BASE, *_BELOW, "sweep", "studies"}),
+    "cli": frozenset({BASE, *_BELOW, "live", "sweep", "studies", "view", "plots"}),
+}
+"""The layer order of every package: robot description / model -> set-ups -> simulation ->
+estimation -> experiment -> plant -> live, sweep, studies (view: the model only) -> plots ->
+CLI. A package not listed here is a test failure (give it a row here and in the layout doc)."""
+
+
+def package_of(module: str, package: str = PACKAGE) -> str:
+    """``model`` for ``tendoscope.model.gvs``; :data:`BASE` for a top-level module."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 2 or (len(parts) == 2 and parts[1] in LAYERS) else BASE
+
+
+def layer_violations(graph: dict[str, set[str]], package: str = PACKAGE, packages=None) -> list[str]:
+    """Every import against :data:`LAYERS` (``packages``: the subpackages that exist, so a
+    new one without a row is reported too), plus the special rules: only the CLI and
+    ``__main__`` import the CLI; the compiled kernels only through the model layer."""
     P = package
-    sub = {k: f"{P}.{k}" for k in ("model", "setups", "simulation", "estimation", "experiment",
-                                    "studies", "plots", "cli")}
-    rules = [  # (importers, forbidden targets)
-        ((sub["model"], sub["setups"]),
-         tuple(sub[k] for k in ("simulation", "estimation", "experiment", "studies", "plots", "cli"))),
-        ((sub["simulation"], sub["estimation"]),
-         tuple(sub[k] for k in ("experiment", "studies", "plots", "cli"))),
-    ]
     bad = []
+    for name in sorted(packages or ()):
+        if name not in LAYERS:
+            bad.append(f"{P}.{name}: a package without a row in LAYERS (tests/test_architecture.py)")
     for m, deps in sorted(graph.items()):
+        a = package_of(m, P)
         for d in sorted(deps):
-            for importers, forbidden in rules:
-                if _in(m, *importers) and _in(d, *forbidden):
-                    bad.append(f"{m} -> {d}")
-            if _in(d, sub["cli"]) and not _in(m, sub["cli"]) and m != f"{P}.__main__":
+            b = package_of(d, P)
+            if m == f"{P}.__main__" and b == "cli":
+                continue
+            if b == "cli" and a != "cli":
                 bad.append(f"{m} -> {d} (only the CLI and __main__ may import the CLI)")
-            if _in(d, sub["plots"]) and not _in(m, sub["cli"], sub["studies"], sub["experiment"], sub["plots"]):
-                bad.append(f"{m} -> {d} (only cli, studies and experiment may import plots)")
-            if d == f"{P}.model._kernels" and not _in(m, sub["model"]):
+            elif a != b and a in LAYERS and b not in LAYERS.get(a, ()):
+                bad.append(f"{m} -> {d} ({a} may import {', '.join(sorted(LAYERS[a])) or 'nothing'})")
+            if d == f"{P}.model._kernels" and a != "model":
                 bad.append(f"{m} -> {d} (kernels only through the model's system contract)")
     return bad
 
@@ -170,8 +202,16 @@ def test_no_import_cycles():
     assert cycles(GRAPH) == []
 
 
+PACKAGES = sorted(p.name for p in (SRC / PACKAGE).iterdir() if (p / "__init__.py").is_file())
+
+
+def test_every_package_has_a_layer():
+    assert set(PACKAGES) - set(LAYERS) == set()
+    assert set(LAYERS) - {BASE} == set(PACKAGES) - {"data"}
+
+
 def test_layers_run_one_way():
-    assert layer_violations(GRAPH) == []
+    assert layer_violations(GRAPH, packages=set(PACKAGES) - {"data"}) == []
 
 
 # --------------------------------------------------------------------------- the checker can fail
@@ -211,14 +251,38 @@ def test_checker_ignores_type_checking_and_sees_relative_imports(tmp_path):
 
 @pytest.mark.parametrize("importer, target", [
     ("model.gvs", "simulation.statics"),
+    ("model.robotfile", "setups"),                 # the arrow issue 16 removed
+    ("experiment.synthetic", "plant.recordings"),  # the other one
     ("estimation.sdre", "experiment.recording"),
     ("simulation.simulate", "plots.figures"),
     ("errors", "cli.common"),
     ("experiment.identify", "model._kernels"),
+    ("setups.paper", "simulation.statics"),
+    ("plant.rod", "live.engine"),
+    ("sweep.task", "plots.sweep"),
+    ("live.engine", "view.scene"),
+    ("view.geometry", "experiment.recording"),
+    ("studies.bench", "cli.bench"),
+    ("plots.sweep", "live.rows"),
 ])
 def test_checker_finds_layer_violations(importer, target):
     g = {f"{PACKAGE}.{importer}": {f"{PACKAGE}.{target}"}}
     assert layer_violations(g)
+
+
+@pytest.mark.parametrize("importer, target", [
+    ("estimation.setup", "simulation.basis_fit"), ("plant.recordings", "experiment.recording"),
+    ("cli.view", "view.scene"), ("__main__", "cli"), ("sweep.plants", "plant.recordings"),
+    ("plots.sweep", "setups.paper"), ("model.gvs", "errors"),
+])
+def test_checker_allows_downward_imports(importer, target):
+    g = {f"{PACKAGE}.{importer}": {f"{PACKAGE}.{target}"}}
+    assert layer_violations(g) == []
+
+
+def test_checker_finds_a_package_without_a_layer():
+    assert layer_violations({}, packages={"model", "gadgets"}) == [
+        "tendoscope.gadgets: a package without a row in LAYERS (tests/test_architecture.py)"]
 
 
 PRIVATE_MODEL_ATTRS = {"_args", "_buf", "_cont", "_disk", "_disk_models", "_R", "_r", "_J", "_Jd",

@@ -331,10 +331,17 @@ def run_example(args) -> int:
     (duration,) = parse_floats("duration", args.duration, n=1, unit="s")
     if duration <= 0:
         raise InputError("duration", duration, "a recording length > 0 [s]")
+    if args.plant == "elastica":
+        from tendoscope.plant.recordings import example_plant
+
+        plant = example_plant()
+    else:
+        from tendoscope.experiment.synthetic import gvs_example_plant
+
+        plant = gvs_example_plant()
     bar = progress_bar(args, "generate")
     try:
-        paths = generate_example(args.out_dir, seed=seed, duration=duration, progress=bar,
-                                 plant=args.plant)
+        paths = generate_example(args.out_dir, seed=seed, duration=duration, progress=bar, plant=plant)
     finally:
         if bar:
             bar.close()

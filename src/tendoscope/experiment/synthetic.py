@@ -18,10 +18,11 @@ Set-up (our choices where the paper is silent)
 
 The shipped example (``tendoscope/data``, :func:`generate_example`)
 -------------------------------------------------------------------
-An *independent plant* -- by default (``plant="elastica"``) the PyElastica discrete Cosserat
-rod of :mod:`tendoscope.plant` (native law, :data:`EXAMPLE_PLANT_ELEMENTS` = 40 elements,
-Kelvin-Voigt damping, capstan
-friction at the disks; docs/plant.md), or with ``plant="gvs"`` tendoscope's own model at
+An *independent plant* -- for the shipped files the PyElastica discrete Cosserat
+rod of :mod:`tendoscope.plant` (``tendoscope example generate``'s default; handed in as an
+:class:`ExamplePlant`, :func:`tendoscope.plant.recordings.example_plant`; native law,
+:data:`EXAMPLE_PLANT_ELEMENTS` = 40 elements, Kelvin-Voigt damping, capstan friction at the
+disks; docs/plant.md), or (``--plant gvs``, :func:`gvs_example_plant`) tendoscope's own model at
 :data:`PLANT_BASIS` (``ky=5,ex=2``, 9 DoF, the stiff integrator at rtol 1e-6) -- produces
 
 ``example_recording.csv``
@@ -335,14 +336,51 @@ def identify_example(paths, robot: Robot | None = None, progress=None):
     return identify(robot, w, t, f, progress=progress)
 
 
+@dataclass(frozen=True)
+class ExamplePlant:
+    """The plant that generates the example data set (:func:`generate_example`): its
+    ``name`` (a key of :data:`EXAMPLE_PULL_RANGE_N`, written to the truth file), the GVS
+    plant's ``basis`` (``None`` for another plant) and three callables (SI units, base frame):
+
+    - ``record(robot, u_fun, duration, sensors, rng, gravity, progress) -> Recording``;
+    - ``static_tests(robot, masses, tensions, sensors, rng, gravity) -> (noisy, clean)``;
+    - ``free_response(robot, mass, duration, sensors, rng, gravity) -> (t, noisy, clean)``.
+
+    :func:`gvs_example_plant` is tendoscope's own model; the independent PyElastica plant is
+    :func:`tendoscope.plant.recordings.example_plant` (the plant package sits above this
+    layer and hands itself in, so this module never imports it)."""
+
+    name: str
+    record: object
+    static_tests: object
+    free_response: object
+    basis: str | None = None
+
+
+def gvs_example_plant(basis: str = PLANT_BASIS) -> ExamplePlant:
+    """The GVS model at ``basis`` as the example's plant (``--plant gvs``)."""
+    def rec(robot, u_fun, duration, sensors, rng, gravity, progress=None):
+        return simulate_experiment(robot, u_fun, duration, sensors, rng, basis, gravity, progress=progress)[0]
+
+    def tests(robot, masses, tensions, sensors, rng, gravity):
+        return static_tests(robot, masses, tensions, sensors, rng, basis, gravity)
+
+    def free(robot, mass, duration, sensors, rng, gravity):
+        return free_response(robot, mass, duration, sensors, rng, basis, gravity)
+
+    return ExamplePlant("gvs", rec, tests, free, basis)
+
+
 def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=None,
                      robot: Robot | None = None, sensors: Sensors | None = None,
-                     basis: str = PLANT_BASIS, plant: str = "elastica") -> dict[str, str]:
+                     plant: ExamplePlant | None = None) -> dict[str, str]:
     """Generate the example data set (see the module docstring) into ``out_dir``, including
     the identified robot file (:func:`identify_example` on the generated files).
 
-    ``plant``: ``"elastica"`` (default) the independent PyElastica plant
-    (:mod:`tendoscope.plant`, native law), ``"gvs"`` tendoscope's GVS model at ``basis``.
+    ``plant``: the :class:`ExamplePlant` that simulates the data; the shipped example uses
+    the independent PyElastica plant, :func:`tendoscope.plant.recordings.example_plant`
+    (``tendoscope example generate``'s default); ``None``: tendoscope's GVS model at
+    :data:`PLANT_BASIS` (:func:`gvs_example_plant`).
 
     ``progress(fraction)`` is called during the (long) recording simulation. Returns the
     written paths by role (:data:`EXAMPLE_FILES`). Deterministic for a given ``seed``.
@@ -352,14 +390,16 @@ def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=No
 
     robot = prototype_robot() if robot is None else robot
     sensors = Sensors() if sensors is None else sensors
+    plant = gvs_example_plant() if plant is None else plant
     if not (np.isfinite(duration) and duration > 0):
         raise InputError("duration", duration, "a recording length > 0 [s]")
-    if plant not in EXAMPLE_PLANTS:
-        raise InputError("plant", plant, "one of " + ", ".join(EXAMPLE_PLANTS))
+    if not isinstance(plant, ExamplePlant) or plant.name not in EXAMPLE_PLANTS:
+        raise InputError("plant", getattr(plant, "name", plant),
+                         "an ExamplePlant named one of " + ", ".join(EXAMPLE_PLANTS))
     os.makedirs(out_dir, exist_ok=True)
     rng = np.random.default_rng(seed)
     rng_rec, rng_w, rng_t, rng_f = (np.random.default_rng(s) for s in rng.integers(0, 2**32, 4))
-    lo, hi = EXAMPLE_PULL_RANGE_N[plant]
+    lo, hi = EXAMPLE_PULL_RANGE_N[plant.name]
     pull = RandomPull(seed=seed, duration=duration, T_min=lo, T_max=hi)
     paths = {k: os.path.join(out_dir, v) for k, v in EXAMPLE_FILES.items()}
     mX = marker_arc_lengths(robot.rod.L)
@@ -370,28 +410,8 @@ def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=No
             return None
         return lambda f: progress(a + (b - a) * f)
 
-    if plant == "elastica":
-        from tendoscope.plant import recordings as pr
-
-        h = robot.rod.L / EXAMPLE_PLANT_ELEMENTS
-        rec, _ = pr.record(robot, pull, duration, sensors, gravity=g, rng=rng_rec,
-                           marker_fractions=MARKER_FRACTIONS, progress=sub(0.0, 0.85),
-                           element_length=h)
-
-        def tests(robot, masses, tensions, sensors, rng, gravity):
-            return pr.static_tests(robot, masses, tensions, sensors, rng, gravity, element_length=h)
-
-        def free(robot, mass, duration, sensors, rng, gravity):
-            return pr.free_response(robot, mass, duration, sensors, rng, gravity, element_length=h)
-    else:
-        rec, _ = simulate_experiment(robot, pull, duration, sensors, rng_rec, basis, g,
-                                     progress=sub(0.0, 0.85))
-
-        def tests(robot, masses, tensions, sensors, rng, gravity):
-            return static_tests(robot, masses, tensions, sensors, rng, basis, gravity)
-
-        def free(robot, mass, duration, sensors, rng, gravity):
-            return free_response(robot, mass, duration, sensors, rng, basis, gravity)
+    rec = plant.record(robot, pull, duration, sensors, rng_rec, g, progress=sub(0.0, 0.85))
+    tests, free = plant.static_tests, plant.free_response
     save_recording(paths["recording"], rec, t_decimals=5, y_decimals=7, force_decimals=3,
                    position_decimals=5)
     masses = WEIGHT_MASSES_KG
@@ -415,8 +435,8 @@ def generate_example(out_dir, seed: int = 0, duration: float = 35.0, progress=No
         "disks": [{"X_m": list(t.X), "offsets_m": [list(o) for o in t.offsets],
                    "base_offset_m": list(t.base_offset)} for t in robot.tendons if hasattr(t, "offsets")],
         "gravity_m_s2": list(g),
-        "plant": plant,
-        "plant_basis": basis if plant == "gvs" else None,
+        "plant": plant.name,
+        "plant_basis": plant.basis,
         "seed": seed,
         "duration_s": duration,
         "input": asdict(pull),

@@ -168,3 +168,28 @@ def free_response(robot: Robot, release_mass: float, duration: float, sensors, r
             plant.advance(1.0 / fm, zero)
     t, tip = np.array(t), np.array(tip)
     return t, sensors.position(tip, rng), tip
+
+
+def example_plant(element_length: float | None = None):
+    """This plant as the example generator's
+    :class:`~tendoscope.experiment.synthetic.ExamplePlant` (``tendoscope example generate
+    --plant elastica``): native law, elements of ``element_length`` [m] (default the robot's
+    length over :data:`~tendoscope.setups.prototype.EXAMPLE_PLANT_ELEMENTS`), markers at
+    :data:`~tendoscope.setups.prototype.MARKER_FRACTIONS` of L."""
+    from tendoscope.experiment.synthetic import ExamplePlant
+    from tendoscope.setups.prototype import EXAMPLE_PLANT_ELEMENTS, MARKER_FRACTIONS
+
+    def h(robot):
+        return robot.rod.L / EXAMPLE_PLANT_ELEMENTS if element_length is None else element_length
+
+    def rec(robot, u_fun, duration, sensors, rng, gravity, progress=None):
+        return record(robot, u_fun, duration, sensors, gravity=gravity, rng=rng,
+                      marker_fractions=MARKER_FRACTIONS, progress=progress, element_length=h(robot))[0]
+
+    def tests(robot, masses, tensions, sensors, rng, gravity):
+        return static_tests(robot, masses, tensions, sensors, rng, gravity, element_length=h(robot))
+
+    def free(robot, mass, duration, sensors, rng, gravity):
+        return free_response(robot, mass, duration, sensors, rng, gravity, element_length=h(robot))
+
+    return ExamplePlant("elastica", rec, tests, free)

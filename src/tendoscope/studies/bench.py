@@ -472,15 +472,16 @@ def bench_observer(data: dict, repeats: int = 3) -> dict:
     """``{case: {...}}`` SDRE update times over the recordings ``data[case] = (model, sim)``."""
     import numpy as np
 
-    from tendoscope.estimation.sdre import SDREObserver
+    from tendoscope.estimation.setup import ObserverSettings, build_observer
 
     out = {}
+    sdre = ObserverSettings(estimator="sdre")
     for name, (m, sim) in data.items():
         K = len(sim.t)
         times = np.empty((repeats, K))
         statuses = set()
         for r in range(repeats):
-            obs = SDREObserver(m)
+            obs = build_observer(m.robot, sdre, model=m).estimator
             for k in range(K):
                 t0 = time.perf_counter()
                 e = obs.update(sim.t[k], sim.y_a[k], sim.u_a[k])

@@ -27,9 +27,10 @@ import warnings
 
 import numpy as np
 
-from tendoscope.estimation.registry import FILTERS, make_estimator
+from tendoscope.estimation.registry import BUILTIN
+from tendoscope.estimation.setup import ObserverSettings, build_observer
 
-ESTIMATORS = ("sdre",) + FILTERS
+ESTIMATORS = BUILTIN
 """The estimators compared (names of :mod:`tendoscope.estimation.registry`)."""
 
 
@@ -69,7 +70,9 @@ def run_case(case: dict, estimator: str, load: bool) -> dict:
     from tendoscope.experiment.evaluation import convergence_time
 
     m = case["model"]
-    est = make_estimator(estimator, m, x0=case["x0"], load_points=[m.L] if load else None)
+    settings = ObserverSettings(estimator=estimator, x0="straight" if case["x0"] is None else case["x0"],
+                                load_points=(m.L,) if load else None)
+    est = build_observer(m.robot, settings, model=m).estimator
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         run = est.run(case["t"], case["y_a"], case["u_a"])
@@ -90,16 +93,17 @@ def run_example(estimator: str, load: bool) -> dict:
     from tendoscope.experiment.evaluation import estimate_recording
     from tendoscope.experiment.recording import load_recording
     from tendoscope.experiment.synthetic import example_path
-    from tendoscope.model.gvs import GVSModel, Loads
     from tendoscope.setups import resolve_robot
-    from tendoscope.setups.prototype import OBSERVER_BASIS, PROTOTYPE_GRAVITY
+    from tendoscope.setups.prototype import OBSERVER_BASIS
 
     robot = resolve_robot(example_path("identified"))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         rec = load_recording(example_path("recording"), robot.n_tendons, robot_length=robot.rod.L)
-        m = GVSModel(robot, OBSERVER_BASIS, Loads(rec.gravity or PROTOTYPE_GRAVITY))
-        rep = estimate_recording(rec, m, estimator=estimator, load_points=[m.L] if load else None)
+        settings = ObserverSettings(estimator=estimator, basis=OBSERVER_BASIS,
+                                    load_points=(robot.rod.L,) if load else None)
+        rep = estimate_recording(rec, robot, settings)
+        m = rep.model
     s = rep.summary()
     return {"scenario": "example", "estimator": estimator, "load": load, "ndof": m.n,
             "mean_tip_error_m": s["mean_tip_error_m"], "rms_tip_error_m": s["rms_tip_error_m"],
@@ -149,7 +153,8 @@ def update_times(model, sim, repeats: int = 3, skip: int = 10) -> dict:
     for name in ESTIMATORS:
         times = np.empty((repeats, K))
         for r in range(repeats):
-            est = make_estimator(name, model, load_points=[model.L])
+            est = build_observer(model.robot, ObserverSettings(estimator=name, load_points=(model.L,)),
+                                 model=model).estimator
             est.warmup()
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tendoscope.estimation.sdre import SDREObserver
+from tendoscope.estimation.setup import ObserverSettings, build_observer
 from tendoscope.model.gvs import GVSModel, Loads, PointLoad
 from tendoscope.setups import preset
 from tendoscope.setups.paper import (  # noqa: F401  (re-exported for the studies)
@@ -114,8 +114,10 @@ def _plant_run(plant: GVSModel, waveform, duration, u_e=None, progress=None):
     return sim
 
 
-def _observe(name, sim, plant, obs_model, x0_hat, disturbance=None, observer_kw=None):
-    obs = SDREObserver(obs_model, Q=PAPER_Q, R=PAPER_R, alpha=PAPER_ALPHA, x0=x0_hat, **(observer_kw or {}))
+def _observe(name, sim, plant, obs_model, x0_hat, disturbance=None):
+    # the paper's SDRE observer and weights (Section IV), by the one road to an observer
+    settings = ObserverSettings(estimator="sdre", Q=PAPER_Q, R=PAPER_R, alpha=PAPER_ALPHA, x0=x0_hat)
+    obs = build_observer(obs_model.robot, settings, model=obs_model).estimator
     run = obs.run(sim.t, sim.y_a, sim.u_a)
     x_true = np.concatenate([sim.q, sim.qdot], axis=1)
     x_est = np.concatenate([run.q, run.qdot], axis=1)
