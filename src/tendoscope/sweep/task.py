@@ -161,9 +161,9 @@ def run_task(task: dict) -> dict:
 
 def _run(s: dict, row: dict, plants: dict) -> None:
     from tendoscope.estimation.observability import observability_at
+    from tendoscope.estimation.setup import observer_model, parse_basis
     from tendoscope.experiment.evaluation import estimate_recording
     from tendoscope.experiment.synthetic import sense
-    from tendoscope.estimation.setup import observer_model, parse_basis
     from tendoscope.model.basis import StrainBasis
 
     plant_robot, obs_robot = task_robots(s)
