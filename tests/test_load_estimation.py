@@ -274,7 +274,7 @@ def test_registry_builds_the_filters_and_refuses_unknown_options():
 
 def test_live_ekf_with_load_equals_batch(load_run, load_csv, monkeypatch, capsys):
     """`tendoscope live --estimator ekf --load tip` on the load-step recording gives the batch
-    estimates of `tendoscope estimate` (same make_observer) with the load in each record."""
+    estimates of `tendoscope estimate` (same build_observer) with the load in each record."""
     import io
     import sys
 

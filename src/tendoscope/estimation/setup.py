@@ -191,10 +191,12 @@ class ObserverSettings:
                 raise InputError(k, v, f"no {k} with estimator {self.estimator!r} (see docs/estimators.md)")
 
     def _takes(self, option: str) -> bool:
+        """Whether the estimator takes ``option`` (the Kalman filters accept the SDRE's
+        weights only to ignore them: given here, they are an error)."""
         from tendoscope.estimation import registry
 
-        if self.estimator in registry.FILTERS or self.estimator == "sdre":
-            return False
+        if self.estimator in registry.FILTERS:
+            return option not in SDRE_FIELDS
         takes = registry.OPTIONS.get(self.estimator)
         return takes is None or option in takes
 

@@ -1,8 +1,9 @@
 """Run the SDRE observer over a recording and compare it with the ground truth.
 
 :func:`estimate_recording` feeds every actuator sample of a
-:class:`~tendoscope.experiment.recording.Recording` (``t``, ``y_a``, ``u_a``) to a
-:class:`~tendoscope.estimation.sdre.SDREObserver` at the recording's own sample times, and
+:class:`~tendoscope.experiment.recording.Recording` (``t``, ``y_a``, ``u_a``) to the
+observer that :func:`tendoscope.estimation.setup.build_observer` builds (default the
+:class:`~tendoscope.estimation.sdre.SDREObserver`) at the recording's own sample times, and
 returns an :class:`EstimationReport`: per-sample estimates (``t``, ``q``, ``qdot``, tip
 position, status) and, where the recording has motion-capture ground truth, the errors.
 
@@ -60,6 +61,7 @@ import numpy as np
 from tendoscope.errors import InputError
 from tendoscope.experiment.recording import Recording, atomic_write_text
 from tendoscope.model.gvs import GVSModel
+from tendoscope.setups.observers import DEFAULT_ESTIMATOR
 
 CONVERGENCE_HOLD = 0.5
 """[s] how long the tip error must stay below the threshold to count as converged."""
@@ -199,7 +201,7 @@ class EstimationReport:
             "recording": rec.path,
             "final_tip_m": self.tip[-1].tolist(),
             "warnings": list(self.warnings),
-            "estimator": self.options.get("estimator", "sdre"),
+            "estimator": self.options.get("estimator", DEFAULT_ESTIMATOR),
             "load_labels": self.load_labels,
             "load_status": self.load_status,
             "final_load": None if self.load is None else self.load[-1].tolist(),
@@ -256,18 +258,6 @@ def convergence_time(t, e, t0: float = 0.0, hold: float = CONVERGENCE_HOLD,
             return float(t[k] - t0), thr
         k = j
     return None, thr
-
-
-def make_observer(model: GVSModel, u_a0=None, settings=None, **options):
-    """``(estimator, record)``: the observer of ``model`` that ``settings`` (an
-    :class:`~tendoscope.estimation.setup.ObserverSettings`, or the same as keyword
-    ``options``) describe, built by :func:`tendoscope.estimation.setup.build_observer`;
-    ``u_a0`` is the first sample's forces [N] (for ``x0 = "statics"``); ``record`` is the
-    JSON record of the settings."""
-    from tendoscope.estimation.setup import build_observer
-
-    obs = build_observer(model.robot, _settings(settings, options).estimator_only(), u_a0=u_a0, model=model)
-    return obs.estimator, obs.record
 
 
 def _settings(settings, options):
