@@ -99,21 +99,21 @@ def test_estimate_writes_into_an_existing_directory(work, capsys):
 def test_estimate_example_defaults_to_the_identified_robot(monkeypatch, capsys):
     seen = {}
 
-    def capture(rec, model, **kw):
-        seen["model"] = model
+    def capture(rec, robot, *a, **kw):   # the CLI hands the robot on (estimation.setup builds the model)
+        seen["robot"] = robot
         raise SystemExit(0)
 
     monkeypatch.setattr(estimation, "estimate_recording", capture)
     with pytest.raises(SystemExit):
         main(["estimate", "example", "--no-progress"])
-    robot = seen["model"].robot
+    robot = seen["robot"]
     assert robot.name == "prototype-identified"
     from tendoscope.model.robotfile import load_robot
 
     assert robot == load_robot(example_path("identified"))
     with pytest.raises(SystemExit):
         main(["estimate", "example", "--robot", "prototype", "--no-progress"])
-    assert seen["model"].robot.name == "prototype"
+    assert seen["robot"].name == "prototype"
     # --help says so
     assert main(["estimate", "--help"]) == 0
     assert "prototype-identified.toml" in " ".join(capsys.readouterr().out.split())

@@ -140,3 +140,22 @@ def test_pod_spec_from_python_through_estimate_recording(static_recording):
     with pytest.raises(InputError) as e:
         estimate_recording(rec, ROBOT, ObserverSettings(), Q=3.0)
     assert e.value.field == "Q"
+
+
+def test_the_sweep_default_basis_is_the_clis():
+    from tendoscope.setups.observers import default_observer_basis
+    from tendoscope.simulation.basis_fit import parse_pod_spec
+    from tendoscope.sweep.spec import parse_spec
+
+    spec = parse_spec({"plant": {"robot": "paper-3tendon"}, "grid": {"plant": {"tendons": [[1], [1, 2, 3]]}}})
+    got = {tuple(t["settings"]["plant.tendons"]): t["settings"]["estimator.basis"] for t in spec.tasks()}
+    three = preset("paper-3tendon")
+    one = three.replace(tendons=three.tendons[:1])
+    assert got == {(1,): parse_pod_spec(default_observer_basis(one)).spec,
+                   (1, 2, 3): parse_pod_spec(default_observer_basis(three)).spec}
+    assert got[(1,)] != got[(1, 2, 3)]
+    # a pod: spec is a valid sweep basis; a bad one names the key
+    assert parse_spec({"estimator": {"basis": "pod:dof=2"}}).base["estimator.basis"].startswith("pod:dof=2")
+    with pytest.raises(InputError) as e:
+        parse_spec({"estimator": {"basis": "pod:dof=0"}})
+    assert "estimator.basis" in e.value.field
