@@ -108,9 +108,9 @@ class LiveEstimator:
     ``observer_options``: an :class:`~tendoscope.estimation.setup.ObserverSettings` without
     model settings (:meth:`~tendoscope.estimation.setup.ObserverSettings.estimator_only`), or
     its fields as a dict (``Q``, ``R``, ``alpha``, ``x0``, ``substeps``, ``estimator``, ...);
-    the observer is built by :func:`~tendoscope.estimation.setup.build_observer`. ``layout``: the CSV column layout if known in
-    advance (stdin reads it from the header line; sockets use :meth:`Layout.default`
-    until a header message arrives). ``on_estimate(record, estimate)`` and
+    the observer is built by :func:`~tendoscope.estimation.setup.build_observer`.
+    ``layout``: the CSV column layout if known in advance (stdin reads it from the header
+    line; sockets use :meth:`Layout.default` until a header message arrives). ``on_estimate(record, estimate)`` and
     ``on_mocap(t, tip)`` are called for each output (the viewer uses them).
     """
 

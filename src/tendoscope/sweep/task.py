@@ -170,6 +170,7 @@ def _run(s: dict, row: dict, plants: dict) -> None:
     row["n_tendons"] = plant_robot.n_tendons
     settings = task_observer(s)
     ob = parse_basis(s["estimator.basis"], "estimator.basis")
+    row["observer_ndof"] = ob.ndof if hasattr(ob, "ndof") else ob.dof     # a PodSpec has dof modes
     row["observer_family"] = getattr(ob, "family", "pod")
     row["plant_ndof"] = StrainBasis.parse(s["plant.basis"]).ndof
     sensors = task_sensors(s)
@@ -182,7 +183,6 @@ def _run(s: dict, row: dict, plants: dict) -> None:
     mkey = json.dumps([s["plant.robot_toml"], s["plant.tendons"], s["estimator.basis"], g,
                        [s[f"mismatch.{p}"] for p in ("E", "rho", "mu", "eta")]])
     model, _ = _models.get_or(mkey, lambda: observer_model(obs_robot, settings, g))
-    row["observer_ndof"] = model.n
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)   # counted in the status columns
         rep = estimate_recording(rec, model, settings.estimator_only())
