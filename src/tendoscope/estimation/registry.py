@@ -6,7 +6,9 @@ Each entry of :data:`ESTIMATORS` maps a name to a factory
 where ``x0`` is the initial estimate ``[q, qdot]`` and ``options`` the estimator's settings.
 :func:`tendoscope.estimation.setup.build_observer` (the one road to an observer, which
 the CLI, the live engine, sweeps and the studies take) always passes the SDRE observer's
-settings ``Q``, ``R``, ``alpha``, ``substeps`` (defaults: :mod:`tendoscope.setups.observers`); with unknown-load estimation also
+settings ``Q``, ``alpha``, ``substeps`` (defaults: :mod:`tendoscope.setups.observers`) and
+``R`` (``None``: the estimator's default, by the measurement's noise); with unknown-load
+estimation also
 ``load_points`` (arc lengths [m]) and ``load_noise`` [N/sqrt(s)], and the Kalman filters'
 ``process_noise``, ``measurement_noise`` [m] and ``P0`` when they are given.
 
@@ -46,6 +48,10 @@ OPTIONS: dict[str, frozenset | None] = {}
 SDRE_SETTINGS = ("Q", "R", "alpha", "substeps")
 """The SDRE observer's settings, which every estimator is given."""
 
+MEASUREMENT_OPTIONS = ("measurement",)
+"""What the readings are (a :class:`~tendoscope.model.measurement.Measurement` of the model;
+default the tendon lengths): every built-in estimator takes it."""
+
 LOAD_OPTIONS = ("load_points", "load_noise")
 """Unknown-load estimation: arc lengths [m] of point forces, random-walk intensity [N/sqrt(s)]."""
 
@@ -77,17 +83,20 @@ def _load(model, load_points, load_noise):
     return LoadAugmentation(model, load_points, load_noise=load_noise)
 
 
-def _sdre(model, x0, Q=None, R=None, alpha=None, substeps=None, load_points=None, load_noise=None):
+def _sdre(model, x0, Q=None, R=None, alpha=None, substeps=None, load_points=None, load_noise=None,
+          measurement=None):
     from tendoscope.estimation.sdre import SDREObserver
 
-    # None: the observer's defaults (tendoscope.setups.observers, via SDREObserver's signature)
+    # None: the observer's defaults (tendoscope.setups.observers via SDREObserver's signature;
+    # R by the measurement's noise, the paper's 0.1 per tendon reading)
     given = {k: v for k, v in (("Q", Q), ("R", R), ("alpha", alpha), ("substeps", substeps)) if v is not None}
-    return SDREObserver(model, x0=x0, load=_load(model, load_points, load_noise), **given)
+    return SDREObserver(model, x0=x0, load=_load(model, load_points, load_noise), measurement=measurement,
+                        **given)
 
 
 def _filter(kind: str) -> Callable:
     def factory(model, x0, Q=None, R=None, alpha=None, substeps=None, load_points=None, load_noise=None,
-                process_noise=None, measurement_noise=None, P0=None):
+                process_noise=None, measurement_noise=None, P0=None, measurement=None):
         # Q, R, alpha, substeps: the SDRE's settings, not used (module docstring)
         if kind == "ekf":
             from tendoscope.estimation.ekf import EKF as cls
@@ -95,7 +104,7 @@ def _filter(kind: str) -> Callable:
             from tendoscope.estimation.ukf import UKF as cls
         kw = {} if measurement_noise is None else {"measurement_noise": measurement_noise}
         return cls(model, process_noise=process_noise, P0=P0, x0=x0,
-                   load=_load(model, load_points, load_noise), **kw)
+                   load=_load(model, load_points, load_noise), measurement=measurement, **kw)
 
     factory.__name__ = f"_{kind}"
     return factory
@@ -103,10 +112,10 @@ def _filter(kind: str) -> Callable:
 
 def _builtin() -> None:
     if "sdre" not in ESTIMATORS:
-        register("sdre", _sdre, SDRE_SETTINGS + LOAD_OPTIONS)
+        register("sdre", _sdre, SDRE_SETTINGS + LOAD_OPTIONS + MEASUREMENT_OPTIONS)
     for kind in FILTERS:
         if kind not in ESTIMATORS:
-            register(kind, _filter(kind), SDRE_SETTINGS + LOAD_OPTIONS + FILTER_OPTIONS)
+            register(kind, _filter(kind), SDRE_SETTINGS + LOAD_OPTIONS + FILTER_OPTIONS + MEASUREMENT_OPTIONS)
 
 
 def names() -> list[str]:

@@ -330,8 +330,9 @@ def build_observer(robot, settings: ObserverSettings | None = None, gravity=None
         if gravity is not None and tuple(map(float, gravity)) != tuple(map(float, model.loads.gravity)):
             raise InputError("gravity", gravity, f"the given model's gravity {tuple(model.loads.gravity)}")
     x = initial_state(model, settings.x0, u_a0)
-    opts = {"Q": SDRE_Q if settings.Q is None else settings.Q,
-            "R": SDRE_R if settings.R is None else settings.R,
+    # R None: the estimator's default by the measurement's noise (the SDRE's: SDRE_R per
+    # tendon reading, tendoscope.estimation.sdre.default_R)
+    opts = {"Q": SDRE_Q if settings.Q is None else settings.Q, "R": settings.R,
             "alpha": SDRE_ALPHA if settings.alpha is None else settings.alpha,
             "substeps": SDRE_SUBSTEPS if settings.substeps is None else settings.substeps}
     for k in FILTER_FIELDS:
@@ -341,7 +342,9 @@ def build_observer(robot, settings: ObserverSettings | None = None, gravity=None
         opts["load_points"] = list(settings.load_points)
         if settings.load_noise is not None:
             opts["load_noise"] = settings.load_noise
-    opts["Q"], opts["R"] = _array(opts["Q"]), _array(opts["R"])
+    opts["Q"] = _array(opts["Q"])
+    if opts["R"] is not None:
+        opts["R"] = _array(opts["R"])
     est = make_estimator(settings.estimator, model, x, **opts)
     return Observer(model, est, settings, settings.record())
 
