@@ -89,7 +89,7 @@ def run(args) -> int:
     (sync,) = parse_floats("sync", args.sync, n=1, unit="s", nonneg=True)
     n, L = None, None
     if args.robot is not None:
-        from tendoscope.model.robotfile import resolve_robot
+        from tendoscope.setups import resolve_robot
 
         robot = resolve_robot(args.robot)
         n, L = robot.n_tendons, robot.rod.L
@@ -124,7 +124,7 @@ def _run_crl(args) -> int:
         raise InputError("out", args.out, "a new file (it exists; --overwrite to replace it)")
     angles, name, L = C.CRL_HOLE_ANGLES_DEG, None, C.CRL_LENGTH
     if args.robot is not None:
-        from tendoscope.model.robotfile import resolve_robot
+        from tendoscope.setups import resolve_robot
 
         robot = resolve_robot(args.robot)
         if robot.n_tendons != C.CRL_N_TENDONS:

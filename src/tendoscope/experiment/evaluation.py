@@ -1,8 +1,9 @@
 """Run the SDRE observer over a recording and compare it with the ground truth.
 
 :func:`estimate_recording` feeds every actuator sample of a
-:class:`~tendoscope.experiment.recording.Recording` (``t``, ``y_a``, ``u_a``) to a
-:class:`~tendoscope.estimation.sdre.SDREObserver` at the recording's own sample times, and
+:class:`~tendoscope.experiment.recording.Recording` (``t``, ``y_a``, ``u_a``) to the
+observer that :func:`tendoscope.estimation.setup.build_observer` builds (default the
+:class:`~tendoscope.estimation.sdre.SDREObserver`) at the recording's own sample times, and
 returns an :class:`EstimationReport`: per-sample estimates (``t``, ``q``, ``qdot``, tip
 position, status) and, where the recording has motion-capture ground truth, the errors.
 
@@ -61,6 +62,7 @@ from tendoscope.errors import InputError
 from tendoscope.experiment.recording import Recording, measurement_readings
 from tendoscope.fileio import atomic_write
 from tendoscope.model.gvs import GVSModel
+from tendoscope.setups.observers import DEFAULT_ESTIMATOR
 
 CONVERGENCE_HOLD = 0.5
 """[s] how long the tip error must stay below the threshold to count as converged."""
@@ -200,7 +202,7 @@ class EstimationReport:
             "recording": rec.path,
             "final_tip_m": self.tip[-1].tolist(),
             "warnings": list(self.warnings),
-            "estimator": self.options.get("estimator", "sdre"),
+            "estimator": self.options.get("estimator", DEFAULT_ESTIMATOR),
             "load_labels": self.load_labels,
             "load_status": self.load_status,
             "final_load": None if self.load is None else self.load[-1].tolist(),
@@ -257,60 +259,6 @@ def convergence_time(t, e, t0: float = 0.0, hold: float = CONVERGENCE_HOLD,
             return float(t[k] - t0), thr
         k = j
     return None, thr
-
-
-def _initial_state(model: GVSModel, x0, u_a0):
-    n = model.n
-    if x0 is None or (isinstance(x0, str) and x0 == "straight"):
-        return np.zeros(2 * n)
-    if isinstance(x0, str):
-        if x0 != "statics":
-            raise InputError("x0", x0, "'straight', 'statics' or an initial state [q, qdot]")
-        from tendoscope.simulation.statics import solve_statics
-
-        st = solve_statics(model, u_a0)
-        return np.concatenate([st.q, np.zeros(n)])
-    return np.asarray(x0, dtype=float)
-
-
-def make_observer(model: GVSModel, u_a0, Q=None, R=None, alpha=None, x0=None, substeps: int = 1,
-                  estimator: str = "sdre", load_points=None, load_noise=None, filter_options=None):
-    """``(estimator, options)``: the observer :func:`estimate_recording` runs (and
-    ``tendoscope live`` runs sample by sample), built from the registry
-    (:mod:`tendoscope.estimation.registry`) with the defaults documented there; ``u_a0`` is
-    the first sample's forces [N] (for ``x0 = "statics"``); ``options`` is the JSON record
-    of the settings.
-
-    ``load_points``: arc lengths [m] of unknown point forces to estimate too (e.g.
-    ``[model.L]``), ``load_noise`` their random-walk intensity [N/sqrt(s)] (default the
-    estimator's); ``filter_options``: the Kalman filters' ``process_noise``,
-    ``measurement_noise`` [m], ``P0`` (``None`` values: defaults)."""
-    from tendoscope.estimation.registry import FILTERS, make_estimator
-    from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R
-
-    Q = PAPER_Q if Q is None else Q
-    R = PAPER_R if R is None else R
-    alpha = PAPER_ALPHA if alpha is None else alpha
-    x_init = _initial_state(model, x0, u_a0)
-    extra = {k: v for k, v in (filter_options or {}).items() if v is not None}
-    if load_points is not None:
-        extra["load_points"] = [float(X) for X in load_points]
-    if load_noise is not None:
-        if load_points is None:
-            raise InputError("load_noise", load_noise, "a load noise only with load_points (unknown loads)")
-        extra["load_noise"] = load_noise
-    obs = make_estimator(estimator, model, x_init, Q=Q, R=R, alpha=alpha, substeps=substeps, **extra)
-    opts = {"Q": _jsonable_weight(Q), "R": _jsonable_weight(R), "alpha": float(alpha),
-            "substeps": int(substeps), "x0": x0 if isinstance(x0, str) or x0 is None else "given"}
-    if estimator in FILTERS:   # the SDRE weights do not apply (tendoscope.estimation.registry)
-        opts = {"x0": opts["x0"]}
-    if estimator != "sdre":
-        opts["estimator"] = estimator
-    opts.update({k: _jsonable_weight(v) for k, v in (filter_options or {}).items() if v is not None})
-    if load_points is not None:
-        opts["load_points_m"] = extra["load_points"]
-        opts["load_noise_N_sqrt_s"] = None if load_noise is None else float(load_noise)
-    return obs, opts
 
 
 DEFAULT_MAX_GAP = 0.1
@@ -415,33 +363,58 @@ def run_observer(obs, t, y_a, u_a, progress=None, max_gap: float | None = DEFAUL
     return run, list(warned), resets
 
 
-def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, alpha=None,
-                       x0=None, substeps: int = 1, progress=None, estimator: str = "sdre",
-                       load_points=None, load_noise=None, filter_options=None,
-                       max_gap: float | None = DEFAULT_MAX_GAP, should_stop=None) -> EstimationReport:
-    """Run an estimator (default the SDRE observer, paper eqs. 16-18) over ``recording``
-    with ``model``.
+def _settings(settings, options):
+    from tendoscope.estimation.setup import ObserverSettings
 
-    ``Q``, ``R``, ``alpha``: SDRE weights and decay shift (default the paper's 10, 0.1,
-    1); ``x0``: initial estimate ``[q, qdot]``, ``"straight"`` (default: straight at rest,
-    as in the paper) or ``"statics"`` (the model's equilibrium under the first sample's
-    forces); ``substeps``: frozen-coefficient parts per sample interval; ``estimator``: a
-    name of :mod:`tendoscope.estimation.registry` (default the SDRE observer; ``"ekf"``,
-    ``"ukf"``: the Kalman filters, which take ``filter_options`` such as
-    ``process_noise``, ``measurement_noise``); ``load_points``: arc lengths [m] of unknown
-    point forces to estimate too (e.g. ``[model.L]``), ``load_noise`` their random-walk
-    intensity [N/sqrt(s)] (see :func:`make_observer`).
+    if settings is None:
+        return ObserverSettings.from_options(**options)
+    if options:
+        k = next(iter(options))
+        raise InputError(k, options[k], "no observer option besides settings (ObserverSettings)")
+    if not isinstance(settings, ObserverSettings):
+        raise InputError("settings", type(settings).__name__, "an ObserverSettings")
+    return settings
+
+
+def estimate_recording(recording: Recording, model, settings=None, *, gravity=None, progress=None,
+                       max_gap: float | None = DEFAULT_MAX_GAP, should_stop=None,
+                       **options) -> EstimationReport:
+    """Run an estimator (default the SDRE observer, paper eqs. 16-18) over ``recording``.
+
+    ``model``: the observer's :class:`~tendoscope.model.gvs.GVSModel`, or a
+    :class:`~tendoscope.model.robot.Robot`, whose model is then built from the settings'
+    ``basis`` (any spec, ``pod:dof=N`` included; default by tendon count) under ``gravity``
+    [m/s^2] (default: the recording's, else
+    :data:`~tendoscope.setups.observers.DEFAULT_GRAVITY`).
+    ``settings``: an :class:`~tendoscope.estimation.setup.ObserverSettings`, or its fields as
+    keyword ``options`` (``Q``, ``R``, ``alpha``, ``x0``, ``substeps``, ``estimator``,
+    ``load_points``, ``load_noise``, ``process_noise``, ``measurement_noise``, ``P0``, or
+    these three in a ``filter_options`` dict); defaults: :mod:`tendoscope.setups.observers`
+    (the paper's weights 10, 0.1, 1; the straight rod at rest).
     ``progress(fraction)`` is called about 100 times. ``max_gap`` [s]: a longer gap between
     samples restarts the observer from its estimate (``None``: never; default
     :data:`DEFAULT_MAX_GAP`, as ``live``); ``should_stop``: see :func:`run_observer`.
     A tendon whose length rises with its tension gets a warning (:func:`check_length_sign`).
     """
-    if recording.n_tendons != model.n_a:
-        raise InputError("recording", f"{recording.n_tendons} tendon(s)",
-                         f"one y/u column pair per tendon of robot {model.robot.name!r} ({model.n_a})")
-    obs, opts = make_observer(model, recording.u_a[0], Q=Q, R=R, alpha=alpha, x0=x0, substeps=substeps,
-                              estimator=estimator, load_points=load_points, load_noise=load_noise,
-                              filter_options=filter_options)
+    from tendoscope.estimation.setup import build_observer
+    from tendoscope.model.robot import Robot
+
+    settings = _settings(settings, options)
+    if isinstance(model, Robot):
+        g = gravity if gravity is not None else (recording.gravity or None)
+        if recording.n_tendons != model.n_tendons:
+            raise InputError("recording", f"{recording.n_tendons} tendon(s)",
+                             f"one y/u column pair per tendon of robot {model.name!r} ({model.n_tendons})")
+        obs = build_observer(model, settings, g, u_a0=recording.u_a[0])
+        model = obs.model
+    else:
+        if gravity is not None:
+            raise InputError("gravity", gravity, "no gravity with a given model (its loads hold it)")
+        if recording.n_tendons != model.n_a:
+            raise InputError("recording", f"{recording.n_tendons} tendon(s)",
+                             f"one y/u column pair per tendon of robot {model.robot.name!r} ({model.n_a})")
+        obs = build_observer(model.robot, settings, u_a0=recording.u_a[0], model=model)
+    obs, opts = obs.estimator, obs.record
     if max_gap is not None and not (isinstance(max_gap, int | float) and max_gap > 0 and np.isfinite(max_gap)):
         raise InputError("max_gap", max_gap, "a time > 0 [s]")
     meas = getattr(obs, "measurement", None)   # the readings it takes (default the y columns)
@@ -496,168 +469,4 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
     return EstimationReport(t, run.q, run.qdot, tip, run.status, run.messages, run.wall_time, model,
                             recording, opts, tt, meas, est, err, thr, tc, merr, warn, e0, e_late,
                             run.load, run.load_labels, run.load_status, lerr, lt)
-
-
-def _jsonable_weight(W):
-    a = np.asarray(W, dtype=float)
-    return float(a) if a.ndim == 0 else a.tolist()
-
-
-# --------------------------------------------------------------------------- output
-
-
-def write_estimates(path, report: EstimationReport, decimals: int | None = None) -> None:
-    """Write the per-sample estimates as CSV, atomically (temp file + ``os.replace``),
-    every number as ``repr`` (it reads back as the same float64), a chunk of rows at a
-    time (``decimals`` is accepted for compatibility and ignored).
-
-    Columns: ``t`` [s], ``status``, ``q1..qn``, ``qd1..qdn`` (units of
-    :mod:`tendoscope.model.basis`: rad or -, per second for ``qd``), ``tip_x, tip_y, tip_z`` [m]
-    (base frame); with load estimation ``load_x, load_y, load_z`` [N] (spatial frame; the
-    force at the first load point; further points ``load2_x``, ...; moments ``moment_x``,
-    ... [N*m]). ``#`` comment lines before the header give the robot, the basis, the
-    estimator and its options, the load components' status and the summary metrics.
-    """
-    n = report.model.n
-    s = report.summary()
-    lines = ["# tendoscope estimates v1",
-             f"# robot: {s['robot']}",
-             f"# basis: {s['basis']} ({n} DoF)",
-             f"# estimator: {s['estimator']}"]
-    o = s["observer"]
-    if "Q" in o:
-        lines.append(f"# observer: Q={o['Q']}, R={o['R']}, alpha={o['alpha']}, substeps={o['substeps']}")
-    else:
-        given = ", ".join(f"{k}={o[k]}" for k in ("process_noise", "measurement_noise") if k in o)
-        lines.append("# filter: " + (given or "default noises"))
-    load_cols = load_columns(report.load_labels) if report.load is not None else []
-    if load_cols:
-        lines.append("# load status: " + ", ".join(f"{c}={st}" for c, st in zip(load_cols, report.load_status,
-                                                                                 strict=True)))
-    for k in ("samples", "skipped_samples", "mean_tip_error_m", "rms_tip_error_m", "max_tip_error_m",
-              "convergence_time_s", "real_time_ratio"):
-        v = s[k]
-        lines.append(f"# {k}: {'' if v is None else (f'{v:.6g}' if isinstance(v, float) else v)}")
-    head = ["t", "status"] + [f"q{j + 1}" for j in range(n)] + [f"qd{j + 1}" for j in range(n)] + \
-        ["tip_x", "tip_y", "tip_z"] + load_cols
-    lines.append(",".join(head))
-    has_qd = report.qdot.shape[0] == report.samples
-    nan = np.full((report.samples, n), np.nan)
-
-    def write(tmp):
-        with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write("\n".join(lines) + "\n")
-            for a in range(0, report.samples, WRITE_CHUNK_ROWS):   # a chunk of rows at a time
-                b = min(a + WRITE_CHUNK_ROWS, report.samples)
-                cols = [report.q[a:b], report.qdot[a:b] if has_qd else nan[a:b], report.tip[a:b]]
-                if load_cols:
-                    cols.append(report.load[a:b])
-                block = np.hstack(cols).tolist()
-                ts = np.asarray(report.t[a:b], dtype=float).tolist()
-                fh.write("".join(f"{ts[i]!r},{report.status[a + i]},"
-                                 + ",".join(map(repr, block[i])) + "\n" for i in range(b - a)))
-
-    atomic_write(path, write)
-
-
-WRITE_CHUNK_ROWS = 1000
-"""Rows formatted at a time by :func:`write_estimates` (bounded memory for long runs)."""
-
-
-def load_columns(labels) -> list[str]:
-    """Estimates-file column names of the load components ``labels`` (``"Fx@0.25m"``, ...)."""
-    points: list[str] = []
-    out = []
-    for lab in labels:
-        kind, axis, at = lab[0], lab[1], lab.split("@", 1)[1]
-        if at not in points:
-            points.append(at)
-        p = points.index(at)
-        out.append(f"{'load' if kind == 'F' else 'moment'}{'' if p == 0 else p + 1}_{axis}")
-    return out
-
-
-def read_estimates(path):
-    """Read an estimates CSV (:func:`write_estimates`, or ``tendoscope live --output
-    FILE.csv``): ``(metadata, t (K,) [s], q (K, n), qdot (K, n), status (K,))``, with
-    ``metadata`` the ``# key: value`` comments (``basis`` is the spec, without the DoF
-    note). :class:`InputError` naming the line and column for a bad file."""
-    from tendoscope.experiment.recording import header_columns, number_cell, read_table
-
-    meta, header, hline, rows = read_table(path, "estimates")
-    if header is None:
-        raise InputError(str(path), "no header line", "an estimates file (t, status, q1.., qd1..)")
-    cols = header_columns(path, header, hline)
-    n = sum(1 for c in cols if c[:1] == "q" and c[1:].isdigit())
-    need = ["t", "status"] + [f"q{j}" for j in range(1, n + 1)] + [f"qd{j}" for j in range(1, n + 1)]
-    miss = [c for c in need if c not in cols]
-    if n == 0 or miss:
-        raise InputError(f"{path} line {hline}, column {miss[0] if miss else 'q1'}", "missing",
-                         "the columns t, status, q1..qn, qd1..qdn of an estimates file")
-    if "basis" in meta:
-        meta["basis"] = meta["basis"].split(" (")[0].strip()
-    t, q, qd, st = [], [], [], []
-    for line, cells in rows:
-        cells = cells + [""] * (len(header) - len(cells))
-
-        def num(c, line=line, cells=cells):
-            return number_cell(path, line, c, cells[cols[c]], "s" if c == "t" else "-")
-
-        t.append(num("t"))
-        q.append([num(f"q{j}") for j in range(1, n + 1)])
-        qd.append([num(f"qd{j}") for j in range(1, n + 1)])
-        st.append(cells[cols["status"]])
-    if not t:
-        raise InputError(str(path), "no rows", "at least one estimate")
-    return meta, np.array(t), np.array(q).reshape(-1, n), np.array(qd).reshape(-1, n), st
-
-
-def format_report(report: EstimationReport) -> str:
-    """Human-readable summary with units."""
-    s = report.summary()
-    out = [f"robot {s['robot']}, basis {s['basis']} ({s['n_dof']} DoF), gravity "
-           f"{', '.join(f'{g:g}' for g in s['gravity_m_s2'])} m/s^2",
-           f"samples: {s['samples']} at {s['sample_rate_hz']:.4g} Hz over {s['duration_s']:.3f} s "
-           f"({s['skipped_samples']} skipped, {s['skipped_mocap_samples']} mocap samples dropped)"]
-
-    def mm(v):
-        return "n/a" if v is None else f"{v * 1e3:.2f} mm"
-
-    if report.has_truth:
-        out.append(f"tip error vs ground truth ({s['truth_samples']} samples): mean {mm(s['mean_tip_error_m'])}, "
-                   f"rms {mm(s['rms_tip_error_m'])}, max {mm(s['max_tip_error_m'])}")
-        ct = s["convergence_time_s"]
-        e0, el = s["initial_tip_error_m"], s["late_tip_error_m"]
-        if ct is not None:
-            out.append(f"convergence time: {ct:.3f} s (error stays below {mm(s['convergence_threshold_m'])} "
-                       f"for {CONVERGENCE_HOLD:g} s; initial {mm(e0)}, late {mm(el)}); mean error after it "
-                       f"{mm(s['mean_tip_error_after_convergence_m'])}")
-        elif el is not None and not el < CONVERGENCE_DROP * e0:
-            out.append(f"convergence time: not converged (late error {mm(el)} is not below "
-                       f"{CONVERGENCE_DROP:g} x the initial {mm(e0)})")
-        else:
-            out.append(f"convergence time: not converged (the error never stays below "
-                       f"{mm(s['convergence_threshold_m'])} for {CONVERGENCE_HOLD:g} s)")
-        for me in s["marker_errors"]:
-            out.append(f"marker at X = {me['X_m'] * 1e3:.1f} mm: mean error {mm(me['mean_error_m'])}")
-    else:
-        out.append("no ground truth in the recording: errors not computed")
-    if report.load is not None:
-        F = s["final_load"]
-        parts = [f"{c} {v:+.4f} ({st})" for c, v, st in zip(load_columns(report.load_labels), F, report.load_status,
-                                                             strict=True)]
-        out.append("final estimated load [N, N*m]: " + ", ".join(parts))
-        if s["mean_load_error_N"] is not None:
-            out.append(f"load error vs ground truth ({s['load_truth_samples']} samples): mean "
-                       f"{s['mean_load_error_N']:.4f} N after convergence")
-    out.append(f"{s['estimator']} wall time {s['wall_time_s']:.3f} s, real-time ratio {s['real_time_ratio']:.4f} "
-               f"({'faster' if s['real_time_ratio'] < 1 else 'slower'} than real time)")
-    sc = s["status_counts"]
-    if set(sc) - {"ok"}:
-        out.append("observer status: " + ", ".join(f"{k} {v}" for k, v in sc.items()))
-    tip = s["final_tip_m"]
-    out.append(f"final estimated tip: ({tip[0]:.4f}, {tip[1]:.4f}, {tip[2]:.4f}) m")
-    for w in s["warnings"]:
-        out.append(f"warning: {w}")
-    return "\n".join(out)
 
