@@ -60,7 +60,6 @@ import numpy as np
 
 from tendoscope.errors import InputError
 from tendoscope.experiment.recording import Recording, measurement_readings
-from tendoscope.fileio import atomic_write
 from tendoscope.model.gvs import GVSModel
 from tendoscope.setups.observers import DEFAULT_ESTIMATOR
 
