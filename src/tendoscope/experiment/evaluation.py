@@ -59,6 +59,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tendoscope.errors import InputError
+from tendoscope.experiment.estimates_file import (  # noqa: F401  (re-exported)
+    WRITE_CHUNK_ROWS,
+    load_columns,
+    read_estimates,
+    write_estimates,
+)
 from tendoscope.experiment.recording import Recording, measurement_readings
 from tendoscope.model.gvs import GVSModel
 from tendoscope.setups.observers import DEFAULT_ESTIMATOR
@@ -468,4 +474,54 @@ def estimate_recording(recording: Recording, model, settings=None, *, gravity=No
     return EstimationReport(t, run.q, run.qdot, tip, run.status, run.messages, run.wall_time, model,
                             recording, opts, tt, meas, est, err, thr, tc, merr, warn, e0, e_late,
                             run.load, run.load_labels, run.load_status, lerr, lt)
+
+
+def format_report(report: EstimationReport) -> str:
+    """Human-readable summary with units."""
+    s = report.summary()
+    out = [f"robot {s['robot']}, basis {s['basis']} ({s['n_dof']} DoF), gravity "
+           f"{', '.join(f'{g:g}' for g in s['gravity_m_s2'])} m/s^2",
+           f"samples: {s['samples']} at {s['sample_rate_hz']:.4g} Hz over {s['duration_s']:.3f} s "
+           f"({s['skipped_samples']} skipped, {s['skipped_mocap_samples']} mocap samples dropped)"]
+
+    def mm(v):
+        return "n/a" if v is None else f"{v * 1e3:.2f} mm"
+
+    if report.has_truth:
+        out.append(f"tip error vs ground truth ({s['truth_samples']} samples): mean {mm(s['mean_tip_error_m'])}, "
+                   f"rms {mm(s['rms_tip_error_m'])}, max {mm(s['max_tip_error_m'])}")
+        ct = s["convergence_time_s"]
+        e0, el = s["initial_tip_error_m"], s["late_tip_error_m"]
+        if ct is not None:
+            out.append(f"convergence time: {ct:.3f} s (error stays below {mm(s['convergence_threshold_m'])} "
+                       f"for {CONVERGENCE_HOLD:g} s; initial {mm(e0)}, late {mm(el)}); mean error after it "
+                       f"{mm(s['mean_tip_error_after_convergence_m'])}")
+        elif el is not None and not el < CONVERGENCE_DROP * e0:
+            out.append(f"convergence time: not converged (late error {mm(el)} is not below "
+                       f"{CONVERGENCE_DROP:g} x the initial {mm(e0)})")
+        else:
+            out.append(f"convergence time: not converged (the error never stays below "
+                       f"{mm(s['convergence_threshold_m'])} for {CONVERGENCE_HOLD:g} s)")
+        for me in s["marker_errors"]:
+            out.append(f"marker at X = {me['X_m'] * 1e3:.1f} mm: mean error {mm(me['mean_error_m'])}")
+    else:
+        out.append("no ground truth in the recording: errors not computed")
+    if report.load is not None:
+        F = s["final_load"]
+        parts = [f"{c} {v:+.4f} ({st})" for c, v, st in zip(load_columns(report.load_labels), F, report.load_status,
+                                                             strict=True)]
+        out.append("final estimated load [N, N*m]: " + ", ".join(parts))
+        if s["mean_load_error_N"] is not None:
+            out.append(f"load error vs ground truth ({s['load_truth_samples']} samples): mean "
+                       f"{s['mean_load_error_N']:.4f} N after convergence")
+    out.append(f"{s['estimator']} wall time {s['wall_time_s']:.3f} s, real-time ratio {s['real_time_ratio']:.4f} "
+               f"({'faster' if s['real_time_ratio'] < 1 else 'slower'} than real time)")
+    sc = s["status_counts"]
+    if set(sc) - {"ok"}:
+        out.append("observer status: " + ", ".join(f"{k} {v}" for k, v in sc.items()))
+    tip = s["final_tip_m"]
+    out.append(f"final estimated tip: ({tip[0]:.4f}, {tip[1]:.4f}, {tip[2]:.4f}) m")
+    for w in s["warnings"]:
+        out.append(f"warning: {w}")
+    return "\n".join(out)
 

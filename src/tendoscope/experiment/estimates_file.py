@@ -1,0 +1,126 @@
+"""The estimates file of ``tendoscope estimate --out`` / ``live --output``.
+
+:func:`write_estimates` writes the per-sample estimates of an
+:class:`~tendoscope.experiment.evaluation.EstimationReport` as CSV (atomically, every
+number as ``repr``, a chunk of rows at a time), :func:`read_estimates` reads such a file
+back. Re-exported by
+:mod:`tendoscope.experiment.evaluation`.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from tendoscope.errors import InputError
+from tendoscope.fileio import atomic_write
+
+if TYPE_CHECKING:
+    from tendoscope.experiment.evaluation import EstimationReport
+
+
+def write_estimates(path, report: EstimationReport, decimals: int | None = None) -> None:
+    """Write the per-sample estimates as CSV, atomically (temp file + ``os.replace``),
+    every number as ``repr`` (it reads back as the same float64), a chunk of rows at a
+    time (``decimals`` is accepted for compatibility and ignored).
+
+    Columns: ``t`` [s], ``status``, ``q1..qn``, ``qd1..qdn`` (units of
+    :mod:`tendoscope.model.basis`: rad or -, per second for ``qd``), ``tip_x, tip_y, tip_z`` [m]
+    (base frame); with load estimation ``load_x, load_y, load_z`` [N] (spatial frame; the
+    force at the first load point; further points ``load2_x``, ...; moments ``moment_x``,
+    ... [N*m]). ``#`` comment lines before the header give the robot, the basis, the
+    estimator and its options, the load components' status and the summary metrics.
+    """
+    n = report.model.n
+    s = report.summary()
+    lines = ["# tendoscope estimates v1",
+             f"# robot: {s['robot']}",
+             f"# basis: {s['basis']} ({n} DoF)",
+             f"# estimator: {s['estimator']}"]
+    o = s["observer"]
+    if "Q" in o:
+        lines.append(f"# observer: Q={o['Q']}, R={o['R']}, alpha={o['alpha']}, substeps={o['substeps']}")
+    else:
+        given = ", ".join(f"{k}={o[k]}" for k in ("process_noise", "measurement_noise") if k in o)
+        lines.append("# filter: " + (given or "default noises"))
+    load_cols = load_columns(report.load_labels) if report.load is not None else []
+    if load_cols:
+        lines.append("# load status: " + ", ".join(f"{c}={st}" for c, st in zip(load_cols, report.load_status,
+                                                                                 strict=True)))
+    for k in ("samples", "skipped_samples", "mean_tip_error_m", "rms_tip_error_m", "max_tip_error_m",
+              "convergence_time_s", "real_time_ratio"):
+        v = s[k]
+        lines.append(f"# {k}: {'' if v is None else (f'{v:.6g}' if isinstance(v, float) else v)}")
+    head = ["t", "status"] + [f"q{j + 1}" for j in range(n)] + [f"qd{j + 1}" for j in range(n)] + \
+        ["tip_x", "tip_y", "tip_z"] + load_cols
+    lines.append(",".join(head))
+    has_qd = report.qdot.shape[0] == report.samples
+    nan = np.full((report.samples, n), np.nan)
+
+    def write(tmp):
+        with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write("\n".join(lines) + "\n")
+            for a in range(0, report.samples, WRITE_CHUNK_ROWS):   # a chunk of rows at a time
+                b = min(a + WRITE_CHUNK_ROWS, report.samples)
+                cols = [report.q[a:b], report.qdot[a:b] if has_qd else nan[a:b], report.tip[a:b]]
+                if load_cols:
+                    cols.append(report.load[a:b])
+                block = np.hstack(cols).tolist()
+                ts = np.asarray(report.t[a:b], dtype=float).tolist()
+                fh.write("".join(f"{ts[i]!r},{report.status[a + i]},"
+                                 + ",".join(map(repr, block[i])) + "\n" for i in range(b - a)))
+
+    atomic_write(path, write)
+
+
+WRITE_CHUNK_ROWS = 1000
+"""Rows formatted at a time by :func:`write_estimates` (bounded memory for long runs)."""
+
+
+def load_columns(labels) -> list[str]:
+    """Estimates-file column names of the load components ``labels`` (``"Fx@0.25m"``, ...)."""
+    points: list[str] = []
+    out = []
+    for lab in labels:
+        kind, axis, at = lab[0], lab[1], lab.split("@", 1)[1]
+        if at not in points:
+            points.append(at)
+        p = points.index(at)
+        out.append(f"{'load' if kind == 'F' else 'moment'}{'' if p == 0 else p + 1}_{axis}")
+    return out
+
+
+def read_estimates(path):
+    """Read an estimates CSV (:func:`write_estimates`, or ``tendoscope live --output
+    FILE.csv``): ``(metadata, t (K,) [s], q (K, n), qdot (K, n), status (K,))``, with
+    ``metadata`` the ``# key: value`` comments (``basis`` is the spec, without the DoF
+    note). :class:`InputError` naming the line and column for a bad file."""
+    from tendoscope.experiment.recording import header_columns, number_cell, read_table
+
+    meta, header, hline, rows = read_table(path, "estimates")
+    if header is None:
+        raise InputError(str(path), "no header line", "an estimates file (t, status, q1.., qd1..)")
+    cols = header_columns(path, header, hline)
+    n = sum(1 for c in cols if c[:1] == "q" and c[1:].isdigit())
+    need = ["t", "status"] + [f"q{j}" for j in range(1, n + 1)] + [f"qd{j}" for j in range(1, n + 1)]
+    miss = [c for c in need if c not in cols]
+    if n == 0 or miss:
+        raise InputError(f"{path} line {hline}, column {miss[0] if miss else 'q1'}", "missing",
+                         "the columns t, status, q1..qn, qd1..qdn of an estimates file")
+    if "basis" in meta:
+        meta["basis"] = meta["basis"].split(" (")[0].strip()
+    t, q, qd, st = [], [], [], []
+    for line, cells in rows:
+        cells = cells + [""] * (len(header) - len(cells))
+
+        def num(c, line=line, cells=cells):
+            return number_cell(path, line, c, cells[cols[c]], "s" if c == "t" else "-")
+
+        t.append(num("t"))
+        q.append([num(f"q{j}") for j in range(1, n + 1)])
+        qd.append([num(f"qd{j}") for j in range(1, n + 1)])
+        st.append(cells[cols["status"]])
+    if not t:
+        raise InputError(str(path), "no rows", "at least one estimate")
+    return meta, np.array(t), np.array(q).reshape(-1, n), np.array(qd).reshape(-1, n), st
