@@ -1,8 +1,9 @@
 """Run the SDRE observer over a recording and compare it with the ground truth.
 
 :func:`estimate_recording` feeds every actuator sample of a
-:class:`~tendoscope.experiment.recording.Recording` (``t``, ``y_a``, ``u_a``) to a
-:class:`~tendoscope.estimation.sdre.SDREObserver` at the recording's own sample times, and
+:class:`~tendoscope.experiment.recording.Recording` (``t``, ``y_a``, ``u_a``) to the
+observer that :func:`tendoscope.estimation.setup.build_observer` builds (default the
+:class:`~tendoscope.estimation.sdre.SDREObserver`) at the recording's own sample times, and
 returns an :class:`EstimationReport`: per-sample estimates (``t``, ``q``, ``qdot``, tip
 position, status) and, where the recording has motion-capture ground truth, the errors.
 
@@ -58,8 +59,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tendoscope.errors import InputError
-from tendoscope.experiment.recording import Recording, atomic_write_text, measurement_readings
+from tendoscope.experiment.estimates_file import (  # noqa: F401  (re-exported)
+    WRITE_CHUNK_ROWS,
+    load_columns,
+    read_estimates,
+    write_estimates,
+)
+from tendoscope.experiment.recording import Recording, measurement_readings
 from tendoscope.model.gvs import GVSModel
+from tendoscope.setups.observers import DEFAULT_ESTIMATOR
 
 CONVERGENCE_HOLD = 0.5
 """[s] how long the tip error must stay below the threshold to count as converged."""
@@ -199,7 +207,7 @@ class EstimationReport:
             "recording": rec.path,
             "final_tip_m": self.tip[-1].tolist(),
             "warnings": list(self.warnings),
-            "estimator": self.options.get("estimator", "sdre"),
+            "estimator": self.options.get("estimator", DEFAULT_ESTIMATOR),
             "load_labels": self.load_labels,
             "load_status": self.load_status,
             "final_load": None if self.load is None else self.load[-1].tolist(),
@@ -258,90 +266,165 @@ def convergence_time(t, e, t0: float = 0.0, hold: float = CONVERGENCE_HOLD,
     return None, thr
 
 
-def _initial_state(model: GVSModel, x0, u_a0):
-    n = model.n
-    if x0 is None or (isinstance(x0, str) and x0 == "straight"):
-        return np.zeros(2 * n)
-    if isinstance(x0, str):
-        if x0 != "statics":
-            raise InputError("x0", x0, "'straight', 'statics' or an initial state [q, qdot]")
-        from tendoscope.simulation.statics import solve_statics
+DEFAULT_MAX_GAP = 0.1
+"""[s] a longer time between actuator samples restarts the observer from its current
+estimate (with a warning), as ``tendoscope live`` does (its ``--max-gap`` default; the
+first-order hold across a longer gap would invent readings)."""
 
-        st = solve_statics(model, u_a0)
-        return np.concatenate([st.q, np.zeros(n)])
-    return np.asarray(x0, dtype=float)
+STATUS_RESET = "reset"
+"""Status of the first sample after a gap longer than ``max_gap`` (as in ``live``)."""
 
-
-def make_observer(model: GVSModel, u_a0, Q=None, R=None, alpha=None, x0=None, substeps: int = 1,
-                  estimator: str = "sdre", load_points=None, load_noise=None, filter_options=None):
-    """``(estimator, options)``: the observer :func:`estimate_recording` runs (and
-    ``tendoscope live`` runs sample by sample), built from the registry
-    (:mod:`tendoscope.estimation.registry`) with the defaults documented there; ``u_a0`` is
-    the first sample's forces [N] (for ``x0 = "statics"``); ``options`` is the JSON record
-    of the settings.
-
-    ``load_points``: arc lengths [m] of unknown point forces to estimate too (e.g.
-    ``[model.L]``), ``load_noise`` their random-walk intensity [N/sqrt(s)] (default the
-    estimator's); ``filter_options``: the Kalman filters' ``process_noise``,
-    ``measurement_noise`` [m], ``P0`` (``None`` values: defaults)."""
-    from tendoscope.estimation.registry import FILTERS, make_estimator
-    from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R
-
-    Q = PAPER_Q if Q is None else Q
-    R = PAPER_R if R is None else R
-    alpha = PAPER_ALPHA if alpha is None else alpha
-    x_init = _initial_state(model, x0, u_a0)
-    extra = {k: v for k, v in (filter_options or {}).items() if v is not None}
-    if load_points is not None:
-        extra["load_points"] = [float(X) for X in load_points]
-    if load_noise is not None:
-        if load_points is None:
-            raise InputError("load_noise", load_noise, "a load noise only with load_points (unknown loads)")
-        extra["load_noise"] = load_noise
-    obs = make_estimator(estimator, model, x_init, Q=Q, R=R, alpha=alpha, substeps=substeps, **extra)
-    opts = {"Q": _jsonable_weight(Q), "R": _jsonable_weight(R), "alpha": float(alpha),
-            "substeps": int(substeps), "x0": x0 if isinstance(x0, str) or x0 is None else "given"}
-    if estimator in FILTERS:   # the SDRE weights do not apply (tendoscope.estimation.registry)
-        opts = {"x0": opts["x0"]}
-    if estimator != "sdre":
-        opts["estimator"] = estimator
-    opts.update({k: _jsonable_weight(v) for k, v in (filter_options or {}).items() if v is not None})
-    if load_points is not None:
-        opts["load_points_m"] = extra["load_points"]
-        opts["load_noise_N_sqrt_s"] = None if load_noise is None else float(load_noise)
-    return obs, opts
+MAX_KEPT_WARNINGS = 20
+"""Distinct run-time warnings kept for the report (a warning repeated at every sample must
+not grow a list with the recording)."""
 
 
-def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, alpha=None,
-                       x0=None, substeps: int = 1, progress=None, estimator: str = "sdre",
-                       load_points=None, load_noise=None, filter_options=None) -> EstimationReport:
-    """Run an estimator (default the SDRE observer, paper eqs. 16-18) over ``recording``
-    with ``model``.
+def check_length_sign(recording: Recording, min_corr: float = 0.3) -> list[str]:
+    """Warnings for tendons whose length change ``y_k`` *rises* with their tension
+    ``T_k = -u_k``: the correlation of the sample-to-sample changes ``dy_k`` and ``dT_k``
+    is above ``min_corr``. A pulled tendon is reeled in, so ``y_k`` falls as ``T_k`` rises
+    (negative correlation); a positive one means the sign of ``y`` is flipped (an encoder
+    counting the other way). Tendons with no variation are not judged."""
+    out = []
+    y, T = recording.y_a, -recording.u_a
+    if len(y) < 10:
+        return out
+    for k in range(recording.n_tendons):
+        dy, dT = np.diff(y[:, k]), np.diff(T[:, k])
+        if not (np.std(dy) > 0 and np.std(dT) > 0):
+            continue
+        c = float(np.corrcoef(dy, dT)[0, 1])
+        if c > min_corr:
+            out.append(f"tendon {k + 1}: its length change y{k + 1} rises with its tension (correlation of "
+                       f"dy and dT {c:+.2f}); a pulled tendon is reeled in (y falls): is the sign of "
+                       f"y{k + 1} flipped?")
+    return out
 
-    ``Q``, ``R``, ``alpha``: SDRE weights and decay shift (default the paper's 10, 0.1,
-    1); ``x0``: initial estimate ``[q, qdot]``, ``"straight"`` (default: straight at rest,
-    as in the paper) or ``"statics"`` (the model's equilibrium under the first sample's
-    forces); ``substeps``: frozen-coefficient parts per sample interval; ``estimator``: a
-    name of :mod:`tendoscope.estimation.registry` (default the SDRE observer; ``"ekf"``,
-    ``"ukf"``: the Kalman filters, which take ``filter_options`` such as
-    ``process_noise``, ``measurement_noise``); ``load_points``: arc lengths [m] of unknown
-    point forces to estimate too (e.g. ``[model.L]``), ``load_noise`` their random-walk
-    intensity [N/sqrt(s)] (see :func:`make_observer`).
-    ``progress(fraction)`` is called about 100 times.
-    """
-    if recording.n_tendons != model.n_a:
-        raise InputError("recording", f"{recording.n_tendons} tendon(s)",
-                         f"one y/u column pair per tendon of robot {model.robot.name!r} ({model.n_a})")
-    obs, opts = make_observer(model, recording.u_a[0], Q=Q, R=R, alpha=alpha, x0=x0, substeps=substeps,
-                              estimator=estimator, load_points=load_points, load_noise=load_noise,
-                              filter_options=filter_options)
-    caught = []
-    with warnings.catch_warnings(record=True) as wlist:
+
+def run_observer(obs, t, y_a, u_a, progress=None, max_gap: float | None = DEFAULT_MAX_GAP,
+                 should_stop=None, keep_rates: bool = True):
+    """Feed the samples to ``obs`` one by one (the batch path of ``estimate``) and return
+    ``(EstimationRun, warnings, resets)``.
+
+    A gap longer than ``max_gap`` [s] (``None``: never) restarts the observer from its last
+    estimate, the sample's status is :data:`STATUS_RESET` and a warning says where, as in
+    ``tendoscope live``. ``should_stop()`` is polled after every sample: a signal handler
+    sets it instead of interrupting compiled code, and the loop then raises
+    :class:`KeyboardInterrupt` between samples. Memory: the estimates in compact arrays
+    (statuses as shared strings); ``keep_rates=False`` drops ``qdot``."""
+    import time
+
+    from tendoscope.estimation.base import STATUS_OK, EstimationRun
+
+    t = np.asarray(t, dtype=float)
+    K, n = len(t), obs.model.n
+    Q = np.empty((K, n))
+    Qd = np.empty((K, n)) if keep_rates else None
+    st = np.empty(K, dtype=object)
+    names: dict = {}
+    msgs, loads, last_load = [], [], None
+    warned: dict[str, None] = {}
+    resets = 0
+    every = max(1, K // 100)
+    obs.jit_time = obs.warmup()
+    wall = 0.0
+    x_last = None
+    with warnings.catch_warnings(record=True) as wl:
         warnings.simplefilter("always", RuntimeWarning)
-        meas = getattr(obs, "measurement", None)   # the readings it takes (default the y columns)
-        y = recording.y_a if meas is None else measurement_readings(recording, meas)
-        run = obs.run(recording.t, y, recording.u_a, progress=progress)
-        caught = [str(w.message) for w in wlist]
+        for k in range(K):
+            reset = max_gap is not None and k > 0 and t[k] - t[k - 1] > max_gap
+            if reset:
+                obs.reset(x_last)
+                resets += 1
+                if len(warned) < MAX_KEPT_WARNINGS:
+                    warned[f"gap of {t[k] - t[k - 1]:.4g} s > max-gap {max_gap:g} s after t = {t[k - 1]:.6g} s: "
+                           "observer restarted from its current estimate"] = None
+            t0 = time.perf_counter()
+            e = obs.update(t[k], y_a[k], u_a[k])
+            wall += time.perf_counter() - t0
+            x_last = e.x
+            Q[k] = e.q
+            if Qd is not None:
+                Qd[k] = e.qdot
+            name = STATUS_RESET if reset and e.status == STATUS_OK else str(e.status)
+            st[k] = names.setdefault(name, name)
+            if e.load is not None:
+                loads.append(e.load.values)
+                last_load = e.load
+            if e.status != STATUS_OK and (not msgs or msgs[-1][1] != e.message) and len(msgs) < 1000:
+                msgs.append((e.t, e.message))
+            if wl:
+                for w in wl:
+                    if len(warned) < MAX_KEPT_WARNINGS:
+                        warned[str(w.message)] = None
+                wl.clear()
+            if progress is not None and (k % every == 0 or k == K - 1):
+                progress((k + 1) / K)
+            if should_stop is not None and should_stop():
+                raise KeyboardInterrupt
+    run = EstimationRun(t, Q, Qd if Qd is not None else np.zeros((0, n)), st, msgs, wall, obs.model)
+    if last_load is not None:
+        run.load, run.load_labels, run.load_status = np.array(loads), last_load.labels, last_load.status
+    return run, list(warned), resets
+
+
+def _settings(settings, options):
+    from tendoscope.estimation.setup import ObserverSettings
+
+    if settings is None:
+        return ObserverSettings.from_options(**options)
+    if options:
+        k = next(iter(options))
+        raise InputError(k, options[k], "no observer option besides settings (ObserverSettings)")
+    if not isinstance(settings, ObserverSettings):
+        raise InputError("settings", type(settings).__name__, "an ObserverSettings")
+    return settings
+
+
+def estimate_recording(recording: Recording, model, settings=None, *, gravity=None, progress=None,
+                       max_gap: float | None = DEFAULT_MAX_GAP, should_stop=None,
+                       **options) -> EstimationReport:
+    """Run an estimator (default the SDRE observer, paper eqs. 16-18) over ``recording``.
+
+    ``model``: the observer's :class:`~tendoscope.model.gvs.GVSModel`, or a
+    :class:`~tendoscope.model.robot.Robot`, whose model is then built from the settings'
+    ``basis`` (any spec, ``pod:dof=N`` included; default by tendon count) under ``gravity``
+    [m/s^2] (default: the recording's, else
+    :data:`~tendoscope.setups.observers.DEFAULT_GRAVITY`).
+    ``settings``: an :class:`~tendoscope.estimation.setup.ObserverSettings`, or its fields as
+    keyword ``options`` (``Q``, ``R``, ``alpha``, ``x0``, ``substeps``, ``estimator``,
+    ``load_points``, ``load_noise``, ``process_noise``, ``measurement_noise``, ``P0``, or
+    these three in a ``filter_options`` dict); defaults: :mod:`tendoscope.setups.observers`
+    (the paper's weights 10, 0.1, 1; the straight rod at rest).
+    ``progress(fraction)`` is called about 100 times. ``max_gap`` [s]: a longer gap between
+    samples restarts the observer from its estimate (``None``: never; default
+    :data:`DEFAULT_MAX_GAP`, as ``live``); ``should_stop``: see :func:`run_observer`.
+    A tendon whose length rises with its tension gets a warning (:func:`check_length_sign`).
+    """
+    from tendoscope.estimation.setup import build_observer
+    from tendoscope.model.robot import Robot
+
+    settings = _settings(settings, options)
+    if isinstance(model, Robot):
+        g = gravity if gravity is not None else (recording.gravity or None)
+        if recording.n_tendons != model.n_tendons:
+            raise InputError("recording", f"{recording.n_tendons} tendon(s)",
+                             f"one y/u column pair per tendon of robot {model.name!r} ({model.n_tendons})")
+        obs = build_observer(model, settings, g, u_a0=recording.u_a[0])
+        model = obs.model
+    else:
+        if gravity is not None:
+            raise InputError("gravity", gravity, "no gravity with a given model (its loads hold it)")
+        if recording.n_tendons != model.n_a:
+            raise InputError("recording", f"{recording.n_tendons} tendon(s)",
+                             f"one y/u column pair per tendon of robot {model.robot.name!r} ({model.n_a})")
+        obs = build_observer(model.robot, settings, u_a0=recording.u_a[0], model=model)
+    obs, opts = obs.estimator, obs.record
+    if max_gap is not None and not (isinstance(max_gap, int | float) and max_gap > 0 and np.isfinite(max_gap)):
+        raise InputError("max_gap", max_gap, "a time > 0 [s]")
+    meas = getattr(obs, "measurement", None)   # the readings it takes (default the y columns)
+    y = recording.y_a if meas is None else measurement_readings(recording, meas)
+    run, caught, _ = run_observer(obs, recording.t, y, recording.u_a, progress, max_gap, should_stop)
     n = model.n
     tip = run.tip()
     # ---- ground truth
@@ -362,15 +445,20 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
         qi = np.stack([np.interp(mt[ok_t], t, run.q[:, j]) for j in range(n)], axis=1)
         nst = 201
         Xs = np.linspace(0.0, model.L, nst)
-        shapes = np.array([model.shape(q, nst)[1] for q in qi])  # (M, nst, 3)
+        nm = len(recording.marker_X)
+        pos = np.full((len(qi), nm, 3), np.nan)   # estimated marker points, one shape at a time
+        for j, q in enumerate(qi):
+            r = model.shape(q, nst)[1] if np.all(np.isfinite(q)) and np.max(np.abs(q)) <= 1e6 else None
+            if r is not None:
+                for i, X in enumerate(recording.marker_X):
+                    pos[j, i] = [np.interp(X, Xs, r[:, k]) for k in range(3)]
         for i, X in enumerate(recording.marker_X):
             meas_i = recording.markers[ok_t, i]
             good = np.all(np.isfinite(meas_i), axis=1)
             if not np.any(good) or X > model.L * (1 + 1e-9):
                 merr.append({"X_m": X, "mean_error_m": None, "samples": 0})
                 continue
-            p = np.stack([np.array([np.interp(X, Xs, s[:, k]) for k in range(3)]) for s in shapes[good]])
-            d = np.linalg.norm(p - meas_i[good], axis=1)
+            d = np.linalg.norm(pos[good, i] - meas_i[good], axis=1)
             merr.append({"X_m": X, "mean_error_m": float(np.mean(d)), "rms_error_m":
                          float(np.sqrt(np.mean(d**2))), "samples": int(good.sum())})
     lerr = lt = None
@@ -380,111 +468,12 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
         lt = lt[inside_l]
         F = np.stack([np.interp(lt, t, run.load[:, k]) for k in range(3)], axis=1)
         lerr = np.linalg.norm(F - recording.load_truth[inside_l], axis=1)
-    warn = list(recording.warnings) + caught
+    warn = list(recording.warnings) + check_length_sign(recording) + caught
     if not len(tt):
         warn.append("no motion-capture ground truth in the recording: no errors computed")
     return EstimationReport(t, run.q, run.qdot, tip, run.status, run.messages, run.wall_time, model,
                             recording, opts, tt, meas, est, err, thr, tc, merr, warn, e0, e_late,
                             run.load, run.load_labels, run.load_status, lerr, lt)
-
-
-def _jsonable_weight(W):
-    a = np.asarray(W, dtype=float)
-    return float(a) if a.ndim == 0 else a.tolist()
-
-
-# --------------------------------------------------------------------------- output
-
-
-def write_estimates(path, report: EstimationReport, decimals: int = 7) -> None:
-    """Write the per-sample estimates as CSV, atomically (temp file + ``os.replace``).
-
-    Columns: ``t`` [s], ``status``, ``q1..qn``, ``qd1..qdn`` (units of
-    :mod:`tendoscope.model.basis`: rad or -, per second for ``qd``), ``tip_x, tip_y, tip_z`` [m]
-    (base frame); with load estimation ``load_x, load_y, load_z`` [N] (spatial frame; the
-    force at the first load point; further points ``load2_x``, ...; moments ``moment_x``,
-    ... [N*m]). ``#`` comment lines before the header give the robot, the basis, the
-    estimator and its options, the load components' status and the summary metrics.
-    """
-    n = report.model.n
-    s = report.summary()
-    lines = ["# tendoscope estimates v1",
-             f"# robot: {s['robot']}",
-             f"# basis: {s['basis']} ({n} DoF)",
-             f"# estimator: {s['estimator']}"]
-    o = s["observer"]
-    if "Q" in o:
-        lines.append(f"# observer: Q={o['Q']}, R={o['R']}, alpha={o['alpha']}, substeps={o['substeps']}")
-    else:
-        given = ", ".join(f"{k}={o[k]}" for k in ("process_noise", "measurement_noise") if k in o)
-        lines.append("# filter: " + (given or "default noises"))
-    load_cols = load_columns(report.load_labels) if report.load is not None else []
-    if load_cols:
-        lines.append("# load status: " + ", ".join(f"{c}={st}" for c, st in zip(load_cols, report.load_status,
-                                                                                 strict=True)))
-    for k in ("samples", "skipped_samples", "mean_tip_error_m", "rms_tip_error_m", "max_tip_error_m",
-              "convergence_time_s", "real_time_ratio"):
-        v = s[k]
-        lines.append(f"# {k}: {'' if v is None else (f'{v:.6g}' if isinstance(v, float) else v)}")
-    head = ["t", "status"] + [f"q{j + 1}" for j in range(n)] + [f"qd{j + 1}" for j in range(n)] + \
-        ["tip_x", "tip_y", "tip_z"] + load_cols
-    lines.append(",".join(head))
-    f = f"{{:.{decimals}g}}"
-    for k in range(report.samples):
-        vals = [f.format(v) for v in report.q[k]] + [f.format(v) for v in report.qdot[k]] + \
-               [f.format(v) for v in report.tip[k]]
-        if load_cols:
-            vals += [f.format(v) for v in report.load[k]]
-        lines.append(f"{report.t[k]:.6f},{report.status[k]}," + ",".join(vals))
-    atomic_write_text(path, "\n".join(lines) + "\n")
-
-
-def load_columns(labels) -> list[str]:
-    """Estimates-file column names of the load components ``labels`` (``"Fx@0.25m"``, ...)."""
-    points: list[str] = []
-    out = []
-    for lab in labels:
-        kind, axis, at = lab[0], lab[1], lab.split("@", 1)[1]
-        if at not in points:
-            points.append(at)
-        p = points.index(at)
-        out.append(f"{'load' if kind == 'F' else 'moment'}{'' if p == 0 else p + 1}_{axis}")
-    return out
-
-
-def read_estimates(path):
-    """Read an estimates CSV (:func:`write_estimates`, or ``tendoscope live --output
-    FILE.csv``): ``(metadata, t (K,) [s], q (K, n), qdot (K, n), status (K,))``, with
-    ``metadata`` the ``# key: value`` comments (``basis`` is the spec, without the DoF
-    note). :class:`InputError` naming the line and column for a bad file."""
-    from tendoscope.experiment.recording import header_columns, number_cell, read_table
-
-    meta, header, hline, rows = read_table(path, "estimates")
-    if header is None:
-        raise InputError(str(path), "no header line", "an estimates file (t, status, q1.., qd1..)")
-    cols = header_columns(path, header, hline)
-    n = sum(1 for c in cols if c[:1] == "q" and c[1:].isdigit())
-    need = ["t", "status"] + [f"q{j}" for j in range(1, n + 1)] + [f"qd{j}" for j in range(1, n + 1)]
-    miss = [c for c in need if c not in cols]
-    if n == 0 or miss:
-        raise InputError(f"{path} line {hline}, column {miss[0] if miss else 'q1'}", "missing",
-                         "the columns t, status, q1..qn, qd1..qdn of an estimates file")
-    if "basis" in meta:
-        meta["basis"] = meta["basis"].split(" (")[0].strip()
-    t, q, qd, st = [], [], [], []
-    for line, cells in rows:
-        cells = cells + [""] * (len(header) - len(cells))
-
-        def num(c, line=line, cells=cells):
-            return number_cell(path, line, c, cells[cols[c]], "s" if c == "t" else "-")
-
-        t.append(num("t"))
-        q.append([num(f"q{j}") for j in range(1, n + 1)])
-        qd.append([num(f"qd{j}") for j in range(1, n + 1)])
-        st.append(cells[cols["status"]])
-    if not t:
-        raise InputError(str(path), "no rows", "at least one estimate")
-    return meta, np.array(t), np.array(q).reshape(-1, n), np.array(qd).reshape(-1, n), st
 
 
 def format_report(report: EstimationReport) -> str:
