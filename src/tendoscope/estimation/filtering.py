@@ -327,6 +327,8 @@ class KalmanFilterBase(Estimator):
         x_old = self.x.copy()
         why = "non-finite values or a covariance that lost positive definiteness"
         try:
+            if not self._sane():   # the model's own checks would refuse it as an input error
+                raise _Diverged
             if self._prev is not None:
                 self.predict(t - self.t, *self._prev, u, ue)
                 if not self._sane():
