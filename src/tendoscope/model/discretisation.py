@@ -131,7 +131,8 @@ class KernelArgs(NamedTuple):
     """The model arrays every fused kernel takes, in kernel order (names as in
     :func:`tendoscope.model._kernels.evaluate_all`): the Magnus grid (``H``, ``Phi1``,
     ``Phi2``, ``xs1``, ``xs2``), the kinematics buffers (``R``, ``r``, ``J``, ``Jd``), the
-    quadrature weights and section inertia (``W``, ``Ms``), gravity ``grav``, the nodal basis
+    quadrature weights and section inertia (``W``, ``Ms``: with spacer disks the lumped
+    per-node inertia, ``GVSModel._set_material``), gravity ``grav``, the nodal basis
     and reference strain (``Phi_n``, ``xsn``), the continuous tendons (``W_t``, ``td``,
     ``tdd``, ``l0``) and the point loads (``pl_idx``, ``pl_wrench``, ``pl_spatial``)."""
 

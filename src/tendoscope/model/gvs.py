@@ -124,7 +124,9 @@ class GVSModel:
         for p in self.loads.points:
             if p.X > L * (1 + 1e-12):
                 raise InputError("point_load.X", p.X, f"an arc length in [0, L = {L} m]")
-        nodes = build_nodes(robot, basis, self.loads, ng, extra_points)
+        disks = robot.disks
+        disk_X = () if disks is None else disks.X
+        nodes = build_nodes(robot, basis, self.loads, ng, tuple(extra_points) + tuple(disk_X))
         Xn = nodes.X
         self.X = Xn
         N = len(Xn)
@@ -149,6 +151,11 @@ class GVSModel:
         self._K_G = self._project(self._ks_G)
         self._D1 = self._project(self._ds1)
         self._mass1 = float(np.sum(self.W * A))
+        # --- spacer disks: rigid bodies at their nodes, diag(J_ax, J_d, J_d, m, m, m) in the
+        # cross-section frame (robot.SpacerDisks); lumped into the kernels' inertia below
+        self.disk_idx = np.array([self.node_index(x) for x in disk_X], dtype=np.int64)
+        self._disk_inertia = np.zeros((0, 6)) if disks is None else disks.inertia()
+        self.disk_mass = 0.0 if disks is None else disks.total_mass
         self._set_material(rod)
 
         # --- tendons: one transmission part per tendon kind; the continuous part is fused
@@ -193,7 +200,7 @@ class GVSModel:
         self._kernel_work = Work.empty(self.n, len(self.pl_idx), nc)
         g = self._grid
         self._kernel_args = KernelArgs(g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, self._R, self._r, self._J,
-                                 self._Jd, self.W, self.Ms, self.grav, self.Phi, self.xi_star,
+                                 self._Jd, self._Wm, self._Msm, self.grav, self.Phi, self.xi_star,
                                  self.W_t, self.td, self.tdd, self.l0, self.pl_idx,
                                  self.pl_wrench, self.pl_spatial)
 
@@ -209,7 +216,18 @@ class GVSModel:
         #: incompressible law's at ``q = 0`` (see :meth:`stiffness`)
         self.K = rod.E * self._K_E + rod.G * self._K_G
         self.D = rod.eta * self._D1
-        self.mass = rod.rho * self._mass1
+        #: total moving mass [kg]: the rod and the spacer disks
+        self.mass = rod.rho * self._mass1 + self.disk_mass
+        # inertia as the kernels take it, "sum_k W_k J_k^T Ms_k J_k": without disks the rod's
+        # weights and section inertia; with disks the lumped per-node inertia W_k Ms_k plus
+        # each disk's at its node (weights 1 where any inertia is, 0 elsewhere)
+        if len(self.disk_idx):
+            lumped = self.W[:, None] * self.Ms
+            np.add.at(lumped, self.disk_idx, self._disk_inertia)
+            self._Wm = (np.abs(lumped).sum(axis=1) > 0).astype(float)
+            self._Msm = np.ascontiguousarray(lumped)
+        else:
+            self._Wm, self._Msm = self.W, self.Ms
         self.law = rod.law
         self._linear = rod.law == "linear"
         # section diagonals at the nodes (incompressible law, kernels.stretch_stiffness)
@@ -448,7 +466,7 @@ class GVSModel:
         c = 0
         if self.loads.has_gravity:
             M = np.zeros((self.n, self.n))
-            kern.assemble_dynamics(np.zeros(self.n), self.W, self.Ms, self._R, self._J, self._Jd,
+            kern.assemble_dynamics(np.zeros(self.n), self._Wm, self._Msm, self._R, self._J, self._Jd,
                                    self.grav, M, np.zeros((0, 0)), Be[:, 0])
             c = 1
         if len(self.pl_idx):
@@ -523,7 +541,7 @@ class GVSModel:
         pot = 0.0
         c = 0
         if self.loads.has_gravity:
-            pot -= ue[0] * float(np.sum(self.W * self.rod_rhoA() * (r @ self.grav)))
+            pot -= ue[0] * float(np.sum(self.node_mass() * (r @ self.grav)))
             c = 1
         for j, p in enumerate(self.loads.points):
             if p.frame == "spatial":
@@ -531,5 +549,13 @@ class GVSModel:
         return 0.5 * qd @ s.M @ qd, 0.5 * q @ self.K @ q, pot
 
     def rod_rhoA(self):
-        """Mass per unit length ``rho A`` [kg/m] at the nodes."""
+        """Mass per unit length ``rho A`` [kg/m] at the nodes (the rod only)."""
         return self.robot.rod.rho * self.area
+
+    def node_mass(self):
+        """Mass [kg] lumped at the nodes: the rod's quadrature share ``W rho A`` plus the
+        spacer disks' masses at their nodes (what gravity pulls on; sums to :attr:`mass`)."""
+        m = self.W * self.rod_rhoA()
+        if len(self.disk_idx):
+            np.add.at(m, self.disk_idx, self._disk_inertia[:, 3])
+        return m

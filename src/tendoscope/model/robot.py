@@ -197,7 +197,90 @@ class Rod:
         return self.radius.dradius(X, self.L)
 
 
-# --------------------------------------------------------------------------- tendons
+# --------------------------------------------------------------------------- spacer disks
+
+
+def _per_disk(field: str, v, n: int) -> tuple[float, ...]:
+    """``v`` as ``n`` floats: a number is repeated, a sequence must have ``n`` items."""
+    if isinstance(v, int | float | np.floating | np.integer):
+        return (float(v),) * n
+    try:
+        out = tuple(float(x) for x in v)
+    except (TypeError, ValueError):
+        raise InputError(field, v, f"a number or a list of {n} numbers (one per disk)") from None
+    if len(out) != n:
+        raise InputError(field, v, f"a number or a list of {n} numbers (one per disk)")
+    return out
+
+
+@dataclass(frozen=True)
+class SpacerDisks:
+    """Rigid spacer disks fixed to the rod: rigid bodies whose centre of mass is on the centre
+    line at arc length ``X_i`` [m], with mass ``mass_i`` [kg], rotary inertia about the rod
+    tangent ``inertia_axial_i`` and about a diameter ``inertia_diametral_i`` [kg m^2] (in the
+    cross-section frame at ``X_i``) and outer radius ``radius_i`` [m]. A number for ``mass``,
+    the inertias or ``radius`` applies to every disk.
+
+    The GVS model adds each disk's inertia ``diag(J_ax, J_d, J_d, m, m, m)`` at its
+    cross-section frame to the mass matrix, the Coriolis terms and the gravity load
+    (:mod:`tendoscope.model.gvs`); the plant lumps it on its nearest node and elements. Tendon
+    holes at a disk's arc length must lie within its radius (instead of the 5 local rod radii
+    of a bare rod, :data:`tendoscope.limits.LIMITS` ``hole_offset``). A disk at ``X = 0`` (the
+    base plate) only sets the base holes' radius: the clamped base does not move."""
+
+    X: tuple[float, ...]
+    mass: tuple[float, ...] | float = 0.0
+    inertia_axial: tuple[float, ...] | float = 0.0
+    inertia_diametral: tuple[float, ...] | float = 0.0
+    radius: tuple[float, ...] | float = 0.0
+
+    def __post_init__(self):
+        try:
+            X = tuple(float(v) for v in self.X)
+        except (TypeError, ValueError):
+            raise InputError("disks.X", self.X, "a list of disk arc lengths [m]") from None
+        n = len(X)
+        if n == 0:
+            raise InputError("disks.X", self.X, "at least one disk arc length [m]")
+        if n > limits.MAX_LIST_ITEMS:
+            raise InputError("disks.X", f"{n} disks", f"at most {limits.MAX_LIST_ITEMS} disks (tendoscope.limits)")
+        for i, v in enumerate(X):
+            check_finite(f"disks.X[{i}]", v, nonneg=True, unit="m")
+        if any(b <= a for a, b in zip(X, X[1:], strict=False)):
+            raise InputError("disks.X", X, "strictly increasing disk arc lengths [m]")
+        object.__setattr__(self, "X", X)
+        for name, unit, positive in (("mass", "kg", False), ("inertia_axial", "kg m^2", False),
+                                     ("inertia_diametral", "kg m^2", False), ("radius", "m", True)):
+            vals = _per_disk(f"disks.{name}", getattr(self, name), n)
+            for i, v in enumerate(vals):
+                check_finite(f"disks.{name}[{i}]", v, positive=positive, nonneg=not positive, unit=unit)
+            object.__setattr__(self, name, vals)
+        for i, (ja, jd) in enumerate(zip(self.inertia_axial, self.inertia_diametral, strict=True)):
+            if ja > 2.0 * jd * (1 + 1e-9):
+                raise InputError(f"disks.inertia_axial[{i}]", ja, f"at most 2 x inertia_diametral = "
+                                 f"{2 * jd:.4g} kg m^2 (a rigid body's inertias obey J_ax <= 2 J_d)")
+
+    @property
+    def n(self) -> int:
+        return len(self.X)
+
+    @property
+    def total_mass(self) -> float:
+        """Sum of the disk masses [kg]."""
+        return float(sum(self.mass))
+
+    def index_at(self, X: float, L: float) -> int | None:
+        """Index of the disk at arc length ``X`` [m] (within ``1e-9 L``), ``None`` if none."""
+        for i, x in enumerate(self.X):
+            if abs(x - X) <= 1e-9 * L:
+                return i
+        return None
+
+    def inertia(self) -> np.ndarray:
+        """``(n, 6)`` diagonals ``[J_ax, J_d, J_d, m, m, m]`` of the disks' spatial inertia in
+        their cross-section frames (angular part first, as the GVS twist) [kg m^2, kg]."""
+        return np.array([[a, d, d, m, m, m] for a, d, m in
+                         zip(self.inertia_axial, self.inertia_diametral, self.mass, strict=True)], dtype=float)
 
 
 # --------------------------------------------------------------------------- robot
@@ -221,18 +304,31 @@ def check_plausible(robot: Robot) -> Robot:
 
 @dataclass(frozen=True)
 class Robot:
-    """A tendon-driven soft manipulator: one rod, clamped at the origin along +x, and its
-    tendons (continuous :class:`Tendon` or disk-guided :class:`DiskTendon`)."""
+    """A tendon-driven soft manipulator: one rod, clamped at the origin along +x, its
+    tendons (continuous :class:`Tendon` or disk-guided :class:`DiskTendon`) and, optionally,
+    rigid spacer disks (:class:`SpacerDisks`, ``None``: a bare rod)."""
 
     rod: Rod
     tendons: tuple = field(default_factory=tuple)
     name: str = "robot"
+    disks: SpacerDisks | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "tendons", tuple(self.tendons))
+        if self.disks is not None:
+            if not isinstance(self.disks, SpacerDisks):
+                raise InputError("disks", type(self.disks).__name__, "a SpacerDisks or None")
+            L = self.rod.L
+            if self.disks.X[-1] > L * (1 + 1e-12):
+                raise InputError("disks.X", self.disks.X, f"disk arc lengths in [0, L = {L} m]")
+            r = np.asarray(self.rod.r(np.asarray(self.disks.X)), dtype=float)
+            for i, (R, rr) in enumerate(zip(self.disks.radius, r, strict=True)):
+                if R < rr:
+                    raise InputError(f"disks.radius[{i}]", R, f"a disk radius >= the rod radius "
+                                     f"{rr:.4g} m at X = {self.disks.X[i]:g} m")
         for k, t in enumerate(self.tendons):
             f = f"tendons[{k}]"
-            kind_of(t, f).check(t, self.rod, f)
+            kind_of(t, f).check(t, self.rod, f, self.disks)
 
     @property
     def n_tendons(self) -> int:

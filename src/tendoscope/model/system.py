@@ -210,7 +210,7 @@ class System:
         Floc_fixed = np.zeros((N, 6))
         c = 0
         if m.loads.has_gravity:
-            Fsp[:, 3:] += ue[0] * (m.W * m.rod_rhoA())[:, None] * m.grav[None, :]
+            Fsp[:, 3:] += ue[0] * m.node_mass()[:, None] * m.grav[None, :]
             c = 1
         for j, p in enumerate(m.loads.points):
             k = m.pl_idx[j]

@@ -90,8 +90,10 @@ class TendonKind:
     file_keys: dict[str, tuple[str, ...]] = {}
 
     # --- robot
-    def check(self, tendon, rod, field: str) -> None:
-        """Validate ``tendon`` on ``rod`` (:class:`InputError` naming ``field``)."""
+    def check(self, tendon, rod, field: str, disks=None) -> None:
+        """Validate ``tendon`` on ``rod`` with the robot's spacer ``disks``
+        (:class:`~tendoscope.model.robot.SpacerDisks` or ``None``; :class:`InputError`
+        naming ``field``)."""
 
     def friction(self, tendon) -> float | None:
         """The friction coefficient [-] of ``tendon`` (``None``: the kind has none)."""
@@ -209,7 +211,7 @@ class ContinuousKind(TendonKind):
 
     tendon_type = Tendon
 
-    def check(self, t, rod, f):
+    def check(self, t, rod, f, disks=None):
         L = rod.L
         a, b = t.span(L)
         check_finite(f + ".X_start", a, nonneg=True, unit="m")
@@ -331,7 +333,7 @@ class DiskKind(TendonKind):
 
     tendon_type = DiskTendon
 
-    def check(self, t, rod, f):
+    def check(self, t, rod, f, disks=None):
         L = rod.L
         if t.X[-1] > L * (1 + 1e-12):
             raise InputError(f + ".X", t.X, f"disk positions in (0, L = {L} m]")
@@ -342,6 +344,13 @@ class DiskKind(TendonKind):
             d = math.hypot(y, z)
             if d <= 0:
                 raise InputError(name, (y, z), "a hole away from the centre line")
+            i = None if disks is None else disks.index_at(X, L)
+            if i is not None:   # a described spacer disk: the hole must be on it
+                R = disks.radius[i]
+                if d > R * (1 + 1e-9):
+                    raise InputError(name, (y, z), f"a hole within the disk radius (|d| = {d:.4g} m "
+                                     f"<= disks.radius[{i}] = {R:.4g} m at X = {X:g} m)")
+                continue
             r = float(rod.r(X))
             lim = limits.LIMITS["hole_offset"].hi
             if d > lim * r:
