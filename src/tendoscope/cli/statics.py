@@ -173,6 +173,12 @@ def describe_robot(robot) -> str:
              f"eta = {rod.eta:g} Pa*s, law = {rod.law}",
              f"radius  {rtxt}",
              f"tendons {robot.n_tendons}"]
+    dk = robot.disks
+    if dk is not None:
+        lines.insert(3, f"disks   {dk.n}, total mass {dk.total_mass * 1e3:.4g} g: " + "; ".join(
+            f"X = {mm(x)}: m = {m * 1e3:.4g} g, J = {ja:.3g} / {jd:.3g} kg m^2, R = {mm(R)}"
+            for x, m, ja, jd, R in zip(dk.X, dk.mass, dk.inertia_axial, dk.inertia_diametral, dk.radius,
+                                       strict=True)))
     for k, t in enumerate(robot.tendons):
         label = f"  [{k}] {tendon_label(robot, k)}:"
         lines.append(f"{label} {kind_of(t).describe(t, rod, mm)}")

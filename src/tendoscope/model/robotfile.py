@@ -57,6 +57,15 @@ Keys
     ``base_offset = [y, z]`` [m] hole in the base plate at X = 0 (optional, default the
     first disk's offset).
 
+``[disks]`` (optional table): rigid spacer disks fixed to the rod
+    (:class:`~tendoscope.model.robot.SpacerDisks`): ``X = [...]`` [m] arc lengths, strictly
+    increasing in [0, L] (required); ``mass`` [kg] >= 0, ``inertia_axial`` and
+    ``inertia_diametral`` [kg m^2] >= 0 (about the rod tangent and about a diameter, through
+    the disk's centre on the centre line; ``inertia_axial <= 2 inertia_diametral``), each a
+    number for every disk or a list with one per disk (optional, default 0); ``radius`` [m]
+    (required, a number or a list, at least the rod radius). A disk-guided tendon's holes at a
+    disk's arc length must lie within that disk's radius; elsewhere within 5 local rod radii.
+
 Continuous tendons must lie inside the cross-section (``|d(X)| <= r(X)``) over their span.
 
 Errors
@@ -90,16 +99,18 @@ from tendoscope.model.robot import (
     RadiusTable,
     Robot,
     Rod,
+    SpacerDisks,
     Taper,
     check_plausible,
 )
 from tendoscope.model.tendon_kinds import file_kind, file_kind_names, kind_of
 from tendoscope.model.toml_text import toml_list, toml_num, toml_pair, toml_str
-from tendoscope.setups import PRESETS, preset
+from tendoscope.setups import DATA_ROBOTS, PRESETS, preset
 
 __all__ = ["load_robot", "loads_robot", "dump_robot", "save_robot", "resolve_robot"]
 
-_TOP_KEYS = ("robot", "rod", "tendon")
+_TOP_KEYS = ("robot", "rod", "tendon", "disks")
+_DISK_KEYS = ("X", "mass", "inertia_axial", "inertia_diametral", "radius")
 _ROBOT_KEYS = ("name",)
 _ROD_KEYS = ("L", "E", "nu", "rho", "eta", "law", "radius")
 _RADIUS_KEYS = {"taper": ("kind", "r_base", "r_tip"), "table": ("kind", "X", "r")}
@@ -220,6 +231,24 @@ def _read_tendon(rd: _Reader, t, k: int):
     return tk.read(rd, t, path, kind, name)
 
 
+def _read_disks(rd: _Reader, data: dict) -> SpacerDisks | None:
+    t = rd.table(data, "disks", "disks", required=False)
+    if t is None:
+        return None
+    rd.check_keys(t, _DISK_KEYS, "disks")
+    X = rd.numbers(t, "X", "disks", "m")
+    vals = {}
+    for key, unit in (("mass", "kg"), ("inertia_axial", "kg m^2"), ("inertia_diametral", "kg m^2"),
+                      ("radius", "m")):
+        if key not in t:
+            if key == "radius":
+                raise rd.error("disks.radius", "nothing", "a number or a list of numbers [m] (required key)")
+            continue
+        v = t[key]
+        vals[key] = rd.numbers(t, key, "disks", unit) if isinstance(v, list) else rd.as_number(v, f"disks.{key}", unit)
+    return rd.construct(lambda: SpacerDisks(X, **vals), ())
+
+
 def _robot_from_dict(data: dict, source: str, default_name: str) -> Robot:
     rd = _Reader(source)
     rd.check_keys(data, _TOP_KEYS, "")
@@ -239,10 +268,11 @@ def _robot_from_dict(data: dict, source: str, default_name: str) -> Robot:
         raise rd.error("tendon", tl, "an array of tables [[tendon]]")
     _check_list(rd, tl, "tendon")
     tendons = tuple(_read_tendon(rd, t, k) for k, t in enumerate(tl))
+    disks = _read_disks(rd, data)
     # Robot-level checks (span, tendon inside the cross-section) name ``tendons[k].<...>``.
     renames = tuple((f"tendons[{k}].routing", f"tendon[{k}]") for k in range(len(tendons)))
     renames += (("tendons[", "tendon["),)
-    return rd.construct(lambda: check_plausible(Robot(rod, tendons, name)), renames)
+    return rd.construct(lambda: check_plausible(Robot(rod, tendons, name, disks)), renames)
 
 
 _MAX_INT = 10**308
@@ -322,13 +352,18 @@ def load_robot(path: str | os.PathLike) -> Robot:
 
 
 def resolve_robot(name_or_path: str | os.PathLike) -> Robot:
-    """A preset by name (see :data:`~tendoscope.setups.PRESETS`) or a robot ``.toml`` file."""
+    """A preset by name (see :data:`~tendoscope.setups.PRESETS`), a shipped robot file by
+    name (:data:`~tendoscope.setups.DATA_ROBOTS`, e.g. ``crl-tdcr``) or a robot ``.toml`` file."""
     s = os.fspath(name_or_path)
     if s in PRESETS:
         return preset(s)
+    if s in DATA_ROBOTS:
+        from importlib import resources
+
+        return load_robot(os.fspath(resources.files("tendoscope") / "data" / DATA_ROBOTS[s]))
     if s.endswith(".toml") or os.sep in s or os.path.exists(s):
         if not os.path.exists(s):
-            raise InputError("robot", s, "one of " + ", ".join(sorted(PRESETS))
+            raise InputError("robot", s, "one of " + ", ".join(sorted(PRESETS) + sorted(DATA_ROBOTS))
                              + " or an existing robot .toml file", full=True)
         return load_robot(s)
     return preset(s)  # raises InputError listing the presets
@@ -374,6 +409,16 @@ def dump_robot(robot: Robot) -> str:
     else:
         raise InputError("rod.radius", type(rad).__name__,
                          "a taper or a radius table (a Python radius function cannot be written to a robot file)")
+    dk = robot.disks
+    if dk is not None:
+        def one(v):
+            return _num(v[0]) if len(set(v)) == 1 else _list(v)
+        lines += ["", "[disks]  # rigid spacer disks",
+                  f"X = {_list(dk.X)}  # arc lengths [m]",
+                  f"mass = {one(dk.mass)}  # [kg]",
+                  f"inertia_axial = {one(dk.inertia_axial)}  # about the rod tangent [kg m^2]",
+                  f"inertia_diametral = {one(dk.inertia_diametral)}  # about a diameter [kg m^2]",
+                  f"radius = {one(dk.radius)}  # outer radius [m]"]
     for k, t in enumerate(robot.tendons):
         lines += ["", "[[tendon]]", *kind_of(t, f"tendons[{k}]").write(t, k)]
     return "\n".join(lines) + "\n"

@@ -144,6 +144,8 @@ class ElasticaPlant:
             loads.append((min(X, L), f, m))
         extra = [check_finite(f"extra_points[{i}]", X, nonneg=True, unit="m") for i, X in enumerate(extra_points)]
         breaks = list(extra) + [X for X, _, _ in loads]
+        if robot.disks is not None:
+            breaks.extend(X for X in robot.disks.X if X > 0.0)
         for k, t in enumerate(robot.tendons):
             breaks.extend(kind_of(t, f"tendons[{k}]").breaks(t, L, f"tendons[{k}]"))
         Xn = _interval_grid(L, breaks, h)
@@ -191,6 +193,7 @@ class ElasticaPlant:
         self.mass = np.array(prod.mass, dtype=float)
         self.J = np.array(prod.mass_second_moment_of_inertia, dtype=float)
         self.Jinv = np.array(prod.inv_mass_second_moment_of_inertia, dtype=float)
+        self._add_disks(robot.disks)
         self.Q0 = np.array(prod.director_collection[:, :, 0], dtype=float)
         self.xfix = np.zeros((3, 2))
         self.xfix[0, 0] = -h0
@@ -355,6 +358,27 @@ class ElasticaPlant:
         kin += 0.5 * np.sum(np.einsum("ik,ijk,jk->k", self.omega, self.J, self.omega))
         grav = -float(np.sum(self.mass * (self.gravity @ self.x)))
         return {"kinetic": float(kin), "elastic": float(Ee + Eb), "gravity": grav}
+
+    def _add_disks(self, disks) -> None:
+        """Lump the spacer disks (:class:`~tendoscope.model.robot.SpacerDisks`) on the plant:
+        each disk's mass on the node at its arc length, its rotary inertia (``J_d, J_d, J_ax``
+        in the director frame, ``d3`` the tangent) split equally between the two elements
+        that meet there (all of it on the last element for a disk at the tip). Disks at
+        ``X = 0`` sit on the clamped base and are left out."""
+        if disks is None:
+            return
+        n = self.n
+        for X, m, ja, jd in zip(disks.X, disks.mass, disks.inertia_axial, disks.inertia_diametral, strict=True):
+            if X <= 0.0:
+                continue
+            k = self.node_index(X)
+            self.mass[k] += m
+            els = [e for e in (k - 1, k) if 1 <= e < n]
+            for e in els:
+                self.J[0, 0, e] += jd / len(els)
+                self.J[1, 1, e] += jd / len(els)
+                self.J[2, 2, e] += ja / len(els)
+        self.Jinv = np.ascontiguousarray(np.linalg.inv(self.J.transpose(2, 0, 1)).transpose(1, 2, 0))
 
     # ------------------------------------------------------------------ dynamics
 

@@ -28,3 +28,10 @@ PRESETS: dict[str, Callable[[], Robot]] = {
     "paper-3tendon": lambda: paper_robot(3),
     "prototype": prototype_robot,
 }
+
+DATA_ROBOTS: dict[str, str] = {
+    "crl-tdcr": "crl-tdcr.toml",
+}
+"""Shipped robot files in ``tendoscope/data`` resolvable by name (``--robot crl-tdcr``;
+:func:`tendoscope.model.robotfile.resolve_robot`): robots identified from measurements,
+each file stating its provenance."""
