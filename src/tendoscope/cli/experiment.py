@@ -144,6 +144,10 @@ def add_observer_arguments(p) -> None:
     p.add_argument("--process-noise", metavar="S",
                    help="ekf/ukf: process-noise intensities of [q, qdot(, load)] [unit/sqrt(s)], a "
                         "scalar or one per state (default 1e-3 on q, 3 on qdot (0.3 with --load))")
+    p.add_argument("--slack-tension", metavar="T", default=None,
+                   help="slack threshold [N]: a tendon at or below this tension drops its length "
+                        "reading from that sample's correction (sdre, ekf, ukf); 'auto' = 0.05 N "
+                        "(tendoscope.setups.SLACK_TENSION); default off")
     p.add_argument("--x0", default="straight", choices=("straight", "statics"),
                    help="initial estimate: straight at rest (default, as the paper) or the model's "
                         "equilibrium under the first force sample")
@@ -173,6 +177,12 @@ def observer_options(args, robot_length: float) -> dict:
         fopts["measurement_noise"] = _weights("measurement-noise", args.measurement_noise, "m")
     if args.process_noise is not None:
         fopts["process_noise"] = _weights("process-noise", args.process_noise)
+    slack = getattr(args, "slack_tension", None)
+    if slack is not None:
+        from tendoscope.setups import SLACK_TENSION
+
+        fopts["slack_tension"] = SLACK_TENSION if slack == "auto" else parse_floats(
+            "slack-tension", slack, n=1, unit="N", nonneg=True)[0]
     load_points = load_noise = None
     if args.load is not None:
         from tendoscope.estimation.load import parse_load_spec

@@ -118,6 +118,29 @@ class Estimator(abc.ABC):
     def update(self, t: float, y_a, u_a, u_e=None) -> Estimate:
         """Take one sample and return the estimate at ``t``."""
 
+    #: slack threshold [N]: a tendon whose tension ``T = -u_a`` is at or below it in a sample
+    #: is slack, and its length reading leaves that sample's correction (``None``: off;
+    #: :data:`tendoscope.setups.SLACK_TENSION` is the usual value; docs/estimators.md)
+    slack_tension: float | None = None
+
+    def _slack_mask(self, u) -> np.ndarray | None:
+        """Boolean ``(ny,)`` mask of the outputs to drop in this sample (the length channels
+        of slack tendons), ``None`` when nothing is dropped."""
+        thr = self.slack_tension
+        if thr is None:
+            return None
+        slack = -np.asarray(u, dtype=float) <= thr
+        if not slack.any():
+            return None
+        from tendoscope.model.measurement import tendon_channels
+
+        ch = tendon_channels(self.measurement)
+        if ch is None:
+            return None
+        mask = np.zeros(self.output_system.ny, dtype=bool)
+        mask[ch[slack]] = True
+        return mask
+
     def warmup(self) -> float:
         """Compile / load the numeric kernels without changing the estimate; returns the
         time it took [s]. :meth:`run` calls it before timing, so that ``wall_time`` and

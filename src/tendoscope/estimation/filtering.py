@@ -314,7 +314,11 @@ class KalmanFilterBase(Estimator):
                 if not t > self.t:
                     raise InputError("t", t, f"a time later than the previous sample ({self.t} s)")
                 self.predict(t - self.t, *self._prev)
-            self.correct(y)
+            drop = self._slack_mask(u)
+            if drop is None:
+                self.correct(y)
+            else:
+                self._correct_kept(y, ~drop)
             ok = np.all(np.isfinite(self.x)) and np.all(np.isfinite(self.P))
         except (np.linalg.LinAlgError, FloatingPointError):
             ok = False
@@ -340,8 +344,40 @@ class KalmanFilterBase(Estimator):
         return Estimate(t, x[:n].copy(), x[n:2 * n].copy(), status, msg, self.model, load,
                         self.P.copy(), self.innovation.copy())
 
+    def _correct_kept(self, y, keep):
+        """:meth:`correct` with only the outputs ``keep`` (a boolean mask): the others (slack
+        tendons) are left out of this sample, as with an infinite ``R`` for them."""
+        innov = np.zeros(len(y))
+        if keep.any():
+            full = (self.system, self.R)
+            self.system, self.R = _KeptOutputs(self.system, keep), self.R[np.ix_(keep, keep)]
+            try:
+                self.correct(y[keep])
+            finally:
+                self.system, self.R = full
+            innov[keep] = self.innovation
+        self.innovation = innov
+
     def predict(self, h, u_a, u_e):  # pragma: no cover - abstract
         raise NotImplementedError
 
     def correct(self, y):  # pragma: no cover - abstract
         raise NotImplementedError
+
+
+class _KeptOutputs:
+    """A view of a system whose output ``h``, ``H`` keep only the rows ``keep`` (the rest of
+    the system is the wrapped one's): the filters' correction over the non-slack channels."""
+
+    def __init__(self, system, keep):
+        self._s, self._keep = system, keep
+        self.ny = int(np.count_nonzero(keep))
+
+    def h(self, x):
+        return self._s.h(x)[self._keep]
+
+    def H(self, x):
+        return self._s.H(x)[self._keep]
+
+    def __getattr__(self, name):
+        return getattr(self._s, name)

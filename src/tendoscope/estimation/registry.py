@@ -120,8 +120,11 @@ def names() -> list[str]:
 
 def make_estimator(name: str, model, x0=None, **options):
     """The estimator ``name`` for ``model`` starting at ``x0`` (:class:`InputError` for an
-    unknown name or an option it does not take)."""
+    unknown name or an option it does not take). Every estimator takes ``slack_tension``
+    [N] (``None``: off): the length reading of a tendon at or below that tension is dropped
+    from that sample (:attr:`Estimator.slack_tension <tendoscope.estimation.base.Estimator.slack_tension>`)."""
     _builtin()
+    slack = options.pop("slack_tension", None)
     if name not in ESTIMATORS:
         raise InputError("estimator", name, "one of " + ", ".join(names()))
     takes = OPTIONS.get(name)
@@ -130,4 +133,9 @@ def make_estimator(name: str, model, x0=None, **options):
         if bad:
             raise InputError(bad[0], options[bad[0]],
                              f"an option of the {name} estimator ({', '.join(sorted(takes))})")
-    return ESTIMATORS[name](model, x0, **options)
+    est = ESTIMATORS[name](model, x0, **options)
+    if slack is not None:
+        from tendoscope.errors import check_finite
+
+        est.slack_tension = check_finite("slack_tension", slack, nonneg=True, unit="N")
+    return est

@@ -217,6 +217,7 @@ class SDREObserver(Estimator):
         status, msg = STATUS_OK, ""
         x = self.x
         na = self.model.n_a
+        drop = self._slack_mask(u)
         for j in range(m):
             # first-order hold of inputs and outputs over this part of the interval
             if m == 1:
@@ -245,6 +246,9 @@ class SDREObserver(Estimator):
             else:
                 self.K = K
                 self._episode = False
+            if drop is not None:   # slack tendons: their channels get no gain (R -> infinity)
+                K = K.copy()
+                K[:, drop] = 0.0
             xn = observer_flow(s.A, s.B, s.C, s.z, K, wa, wb, ya, yb, h, x)
             if self.P is not None and self.riccati_mode == "differential":
                 self._advance_P(s, h)

@@ -177,3 +177,19 @@ def is_tendon_lengths(m: Measurement) -> bool:
     """Whether ``m`` is exactly the paper's output (a plain :class:`TendonLengths`): the
     fused kernels then give its SDC rows directly."""
     return type(m) is TendonLengths
+
+
+def tendon_channels(m: Measurement) -> np.ndarray | None:
+    """Output indices ``(n_a,)`` of the tendon-length readings ``y1 .. yn`` in ``m`` (a
+    :class:`TendonLengths`, or the first one inside a :class:`Stack`); ``None`` if ``m`` has
+    none. The estimators drop a slack tendon's channel for that sample through it."""
+    if isinstance(m, TendonLengths):
+        return np.arange(m.ny)
+    if isinstance(m, Stack):
+        off = 0
+        for p in m.parts:
+            sub = tendon_channels(p)
+            if sub is not None:
+                return off + sub
+            off += p.ny
+    return None

@@ -35,3 +35,9 @@ DATA_ROBOTS: dict[str, str] = {
 """Shipped robot files in ``tendoscope/data`` resolvable by name (``--robot crl-tdcr``;
 :func:`tendoscope.model.robotfile.resolve_robot`): robots identified from measurements,
 each file stating its provenance."""
+
+SLACK_TENSION = 0.05
+"""[N] the usual slack threshold of the estimators (``--slack-tension``): a tendon at or
+below it carries no force and its length reading leaves the sample's correction. Above the
+0.02 N resolution of the CRL gauges and their filter ringing near slack (at most 0.05 N on
+the development runs, setups.crl.CRL_TENSION_RINGING), well below any working tension."""

@@ -70,3 +70,15 @@ CRL_MAX_LAG = 0.3
 
 CRL_MIN_PULL = 0.005
 """[m] a tendon reeled in by less than this in a run does not set an azimuth."""
+
+CRL_ROD_DENSITY = 6450.0
+"""[kg/m^3] density of the nitinol backbone (literature value; the dataset gives none): with
+:data:`CRL_ROD_RADIUS` the rod weighs 38.9 g of the robot's :data:`CRL_MASS`."""
+
+CRL_ROD_NU = 0.33
+"""[-] Poisson ratio of nitinol (literature; bending and hanging data cannot give it)."""
+
+CRL_DISK_RADIUS = 0.045
+"""[m] outer radius of the spacer disks (assumed: the dataset gives none; the holes at
+:data:`CRL_HOLE_RADIUS` need a rim). It sets the disks' rotary inertia as thin disks, less
+than 1 % of the first mode's inertia, and the hole check."""
