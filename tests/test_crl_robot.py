@@ -1,0 +1,76 @@
+"""The shipped crl-tdcr robot (issue 17): resolvable by name, its disks and holes as described,
+and, on the CRL development subset (skipped where absent: the dataset has no licence and is
+not shipped), its free-vibration frequency (the identification target) and a quantity it was
+NOT fitted to: the tension-driven statics at the sweep extremes of a dynamic run."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tendoscope.model.gvs import GVSModel, Loads
+from tendoscope.model.robotfile import dump_robot, loads_robot, resolve_robot
+from tendoscope.setups import crl as C
+from tendoscope.simulation.statics import load_jacobian, solve_statics
+
+_REPO = Path(__file__).resolve().parents[1]
+_CANDIDATES = [_REPO.parent / "shared" / "data" / "crl-tdcr", _REPO.parent.parent / "shared" / "data" / "crl-tdcr"]
+DATA = Path(os.environ.get("TENDOSCOPE_CRL_DATA") or next((c for c in _CANDIDATES if c.is_dir()), _CANDIDATES[0]))
+needs_data = pytest.mark.skipif(not (DATA / "20260127").is_dir(), reason=f"CRL dataset subset not found at {DATA} "
+                                "(no licence, not shipped; set TENDOSCOPE_CRL_DATA)")
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return resolve_robot("crl-tdcr")
+
+
+def test_crl_robot_as_described(robot):
+    assert robot.name == "crl-tdcr" and robot.n_tendons == 4
+    assert robot.rod.L == C.CRL_LENGTH and float(robot.rod.r(0.2)) == C.CRL_ROD_RADIUS
+    assert robot.disks.X[1:] == pytest.approx(C.CRL_DISK_X)
+    m_rod = robot.rod.rho * math.pi * C.CRL_ROD_RADIUS**2 * C.CRL_LENGTH
+    assert m_rod + robot.disks.total_mass == pytest.approx(C.CRL_MASS, rel=1e-3)
+    assert loads_robot(dump_robot(robot), default_name="x") == robot
+
+
+def test_free_vibration_frequency(robot):
+    """The hanging robot's first bending frequency, from the GVS mass matrix (with the disks)
+    and the stiffness linearised about the hanging equilibrium (elastic minus load Jacobian),
+    is the measured 1.421 Hz (the identification used an independent Rayleigh-Ritz model)."""
+    m = GVSModel(robot, "ky=4", Loads(gravity=C.CRL_GRAVITY))
+    q = solve_statics(m, np.zeros(4), raise_on_fail=True).q
+    M = m.evaluate(q, 0 * q).M
+    Keff = m.elastic_force_jacobian(q) - load_jacobian(m, q)
+    f = math.sqrt(min(np.linalg.eigvals(np.linalg.solve(M, Keff)).real)) / (2 * math.pi)
+    assert f == pytest.approx(1.421, rel=0.01)
+    # without the disks' inertia (weight kept as a load) the frequency would be far off
+    assert m.disk_mass > 0.5 * m.mass
+
+
+@needs_data
+def test_statics_at_sweep_extremes_not_fitted(robot, tmp_path):
+    """Tension-driven statics (measured tensions in, no length readings) at the 12 slowest
+    tip samples of plane_x_angle_150_speed_1 with the tip > 5 cm out: mean error below 30 mm
+    (the dataset authors' forward model: 16.5 mm mean over the whole run; measured here
+    20.8 mm; the extremes carry the largest friction hysteresis)."""
+    from tendoscope.experiment import crl
+
+    rec = crl.to_recording(crl.read_run(DATA / "20260127" / "plane_x_angle_150_speed_1"),
+                           mocap_delay=0.05).recording
+    g = np.all(np.isfinite(rec.tip), axis=1)
+    t, tip = rec.mocap_t[g], rec.tip[g]
+    v = np.linalg.norm(np.gradient(tip, t, axis=0), axis=1)
+    ok = np.where(np.linalg.norm(tip[:, 1:], axis=1) > 0.05)[0]
+    idx = ok[np.argsort(v[ok])[:12]]
+    m = GVSModel(robot, "ky=4,kz=4", Loads(gravity=C.CRL_GRAVITY))
+    err = []
+    for i in idx:
+        k = int(np.argmin(abs(rec.t - t[i])))
+        st = solve_statics(m, rec.u_a[k], raise_on_fail=True)
+        err.append(np.linalg.norm(m.tip(st.q)[0] - tip[i]))
+    assert np.mean(err) < 0.030 and np.max(err) < 0.060
