@@ -132,7 +132,7 @@ def main() -> int:
         per.append(F.fit_ei(sub, w, with_mu=True)[0][0])
     sd_plane = float(np.std(per, ddof=1))
     sd_EI = math.hypot(sd_fit, sd_plane)
-    EI2, sd_EI2, rms2 = EI_0, 0.0, rms0
+    EI2, rms2 = EI_0, rms0
     # sensitivity of m_c to EI and to f (one-sided finite differences at the solution)
     dEI = sd_EI
     m_hi, _ = solve_mc(hs, f_m, EI_shift=dEI, iters=1)
