@@ -53,9 +53,10 @@ def plot(work: Path, runs, estimators, out: Path) -> None:
     colours = {"sdre": "tab:orange", "ekf": "tab:blue", "ukf": "tab:green"}
     for r, run in enumerate(runs):
         rec = load_recording(work / f"{run}.csv")
+        g = np.all(np.isfinite(rec.tip), axis=1)     # mocap rows (the others are actuator-only)
         for c, (axis, label) in enumerate(((1, "tip y [mm]"), (2, "tip z [mm]"))):
             ax = axes[r, c]
-            ax.plot(rec.mocap_t, rec.tip[:, axis] * 1e3, color="k", lw=1.6, label="motion capture")
+            ax.plot(rec.mocap_t[g], rec.tip[g, axis] * 1e3, color="k", lw=1.8, label="motion capture")
             for est in estimators:
                 f = work / f"est_{est}_{run}.csv"
                 if f.exists():
@@ -85,7 +86,11 @@ def main() -> int:
     ap.add_argument("--work", default=None, help="folder for the converted runs and estimates (not committed)")
     ap.add_argument("--plot", default=None, help="PNG of estimate vs motion capture")
     ap.add_argument("--timeout", type=float, default=1800.0)
+    ap.add_argument("--plot-only", action="store_true", help="only redraw the plot from --work")
     a = ap.parse_args()
+    if a.plot_only:
+        plot(Path(a.work), a.runs.split(","), a.estimators.split(","), Path(a.plot))
+        return 0
     work = Path(a.work or tempfile.mkdtemp(prefix="crl-after-"))
     work.mkdir(parents=True, exist_ok=True)
     D = data_dir() / "20260127"

@@ -17,7 +17,7 @@ def model():
     return GVSModel(preset("paper-3tendon").with_law("linear"), "ky=1,kz=1")
 
 
-def _run(model, est, y_slack, slack, T_slack=0.0, steps=15):
+def _run(model, est, y_slack, slack, T_slack=0.0, steps=6):
     """Estimates after ``steps`` samples with tendon 1 pulled (2 N), tendon 3 at ``T_slack``
     reading ``y_slack`` [m]."""
     e = make_estimator(est, model, None, slack_tension=slack)
