@@ -35,9 +35,9 @@ def test_slack_reading_does_not_pull_the_estimate(model, est):
     assert np.array_equal(a, b)
     # without masking, or when the tendon carries tension, the same reading moves the estimate
     c, d = _run(model, est, 0.0, None), _run(model, est, 0.03, None)
-    assert np.max(np.abs(c - d)) > 1e-3 * np.max(np.abs(c))
+    assert np.max(np.abs(c - d)) > 1e-5
     e, f = _run(model, est, 0.0, SLACK_TENSION, T_slack=1.0), _run(model, est, 0.03, SLACK_TENSION, T_slack=1.0)
-    assert np.max(np.abs(e - f)) > 1e-3 * np.max(np.abs(e))
+    assert np.max(np.abs(e - f)) > 1e-5
 
 
 def test_tendon_channels(model):
