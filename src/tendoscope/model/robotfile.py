@@ -55,7 +55,10 @@ Keys
     ``offsets = [[y, z], ...]`` [m] hole positions per disk, local frame, one per disk
     (required); ``mu`` [-] >= 0 capstan friction coefficient (optional, default 0);
     ``base_offset = [y, z]`` [m] hole in the base plate at X = 0 (optional, default the
-    first disk's offset).
+    first disk's offset); ``friction`` (optional, default ``"capstan"``, the one-directional
+    law of eq. 23) or ``"hysteretic"`` (friction that follows the sliding direction,
+    :mod:`tendoscope.model.friction`) with ``presliding`` [m] > 0, its pre-sliding length
+    (required with ``"hysteretic"``, 0 otherwise).
 
 ``[disks]`` (optional table): rigid spacer disks fixed to the rod
     (:class:`~tendoscope.model.robot.SpacerDisks`): ``X = [...]`` [m] arc lengths, strictly

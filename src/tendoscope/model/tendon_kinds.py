@@ -57,13 +57,16 @@ class Guides:
     local offsets ``offsets`` (m, 2) ``(y, z)`` [m], the base-plate hole ``base`` ``(y, z)``
     [m] at ``X = 0`` (``None`` if the tendon does not start at the base), the capstan
     friction ``mu`` [-] at each intermediate hole, and whether the tendon runs in straight
-    ``chords`` between the holes (guide disks) or lies along the rod between them."""
+    ``chords`` between the holes (guide disks) or lies along the rod between them;
+    ``presliding`` [m] > 0 for friction that follows the sliding direction (0: capstan,
+    :mod:`tendoscope.model.friction`)."""
 
     X: np.ndarray
     offsets: np.ndarray
     base: tuple[float, float] | None
     mu: float
     chords: bool
+    presliding: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -329,7 +332,7 @@ class DiskKind(TendonKind):
     capstan friction (:mod:`tendoscope.model.disks`)."""
 
     name = "disks"
-    file_keys = {"disks": ("kind", "name", "X", "offsets", "mu", "base_offset")}
+    file_keys = {"disks": ("kind", "name", "X", "offsets", "mu", "base_offset", "friction", "presliding")}
 
     tendon_type = DiskTendon
 
@@ -368,7 +371,8 @@ class DiskKind(TendonKind):
 
     def describe(self, t, rod, mm):
         holes = ", ".join(f"X = {mm(x)}: ({mm(o[0])}, {mm(o[1])})" for x, o in zip(t.X, t.offsets, strict=True))
-        return f"disks, base hole ({mm(t.base_offset[0])}, {mm(t.base_offset[1])}), {holes}; mu = {t.mu:g}"
+        fr = f", {t.friction} friction, pre-sliding {mm(t.presliding)}" if t.friction != "capstan" else ""
+        return f"disks, base hole ({mm(t.base_offset[0])}, {mm(t.base_offset[1])}), {holes}; mu = {t.mu:g}{fr}"
 
     def model_nodes(self, t, L, quad):
         return [(X, None) for X in t.X]
@@ -381,7 +385,8 @@ class DiskKind(TendonKind):
 
     def guides(self, t, X, rod):
         return Guides(np.asarray(t.X, dtype=float), np.asarray(t.offsets, dtype=float).reshape(-1, 2),
-                      t.base_offset, float(t.mu), True)
+                      t.base_offset, float(t.mu), True,
+                      float(t.presliding) if t.friction == "hysteretic" else 0.0)
 
     def breaks(self, t, L, field):
         return list(t.X)
@@ -405,7 +410,10 @@ class DiskKind(TendonKind):
         mu = rd.number(t, "mu", path, "-", required=False, default=0.0)
         base = t.get("base_offset")
         base = None if base is None else rd.pair(base, f"{path}.base_offset", "m")
-        return rd.construct(lambda: DiskTendon(X, offsets, mu, base, name), (("disk_tendon", path),))
+        friction = rd.string(t, "friction", path, default="capstan")
+        pre = rd.number(t, "presliding", path, "m", required=False, default=0.0)
+        return rd.construct(lambda: DiskTendon(X, offsets, mu, base, name, friction, pre),
+                            (("disk_tendon", path),))
 
     def write(self, t, k):
         _list, _num, _pair, _str = toml_list, toml_num, toml_pair, toml_str
@@ -413,7 +421,10 @@ class DiskKind(TendonKind):
                 f"X = {_list(t.X)}  # disk arc lengths [m]",
                 "offsets = [" + ", ".join(_pair(o) for o in t.offsets) + "]  # [y, z] per disk [m]",
                 f"mu = {_num(t.mu)}  # capstan friction [-]",
-                f"base_offset = {_pair(t.base_offset)}  # base-plate hole [y, z] [m]"]
+                f"base_offset = {_pair(t.base_offset)}  # base-plate hole [y, z] [m]",
+                *([f"friction = {_str(t.friction)}  # follows the sliding direction",
+                   f"presliding = {_num(t.presliding)}  # pre-sliding length [m]"]
+                  if t.friction != "capstan" else [])]
 
 
 CONTINUOUS = register_tendon_kind(ContinuousKind())
