@@ -156,10 +156,11 @@ def parse_tensions(text: str | None, robot):
 
 def add_model_arguments(p: argparse.ArgumentParser, loads: bool = True) -> None:
     """``--robot --basis [--gravity --point-force] --n-gauss`` (see :func:`model_from_args`)."""
-    from tendoscope.setups import PRESETS
+    from tendoscope.setups import DATA_ROBOTS, PRESETS
 
     p.add_argument("--robot", required=True, metavar="NAME|FILE",
-                   help="a preset (" + ", ".join(sorted(PRESETS)) + ") or a robot .toml file")
+                   help="a preset (" + ", ".join(sorted(PRESETS)) + "), a shipped robot ("
+                        + ", ".join(sorted(DATA_ROBOTS)) + ") or a robot .toml file")
     p.add_argument("--basis", required=True, metavar="SPEC",
                    help="strain basis, e.g. 'ky=2' or 'ky=4,ex=4': mode=degree for modes tx "
                         "(torsion), ky, kz (bending), ex (elongation), sy, sz (shear); "
