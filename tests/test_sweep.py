@@ -63,7 +63,9 @@ def assert_same_rows(a, b):
         for c, v in a[key].items():
             w = b[key][c]
             if isinstance(v, float) and isinstance(w, float):
-                assert math.isclose(v, w, rel_tol=1e-9, abs_tol=1e-15), (key, c, v, w)
+                # 1e-7: a worker process may run LAPACK with another thread count, whose
+                # different summation order shows in the last digits of a whole run's figures
+                assert math.isclose(v, w, rel_tol=1e-7, abs_tol=1e-15), (key, c, v, w)
             else:
                 assert v == w, (key, c, v, w)
 

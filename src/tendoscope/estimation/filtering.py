@@ -323,13 +323,17 @@ class KalmanFilterBase(Estimator):
         x_old = self.x.copy()
         why = "non-finite values or a covariance that lost positive definiteness"
         try:
+            if not self._sane():   # e.g. a state set from outside: never into the model's calls
+                raise _Diverged
             if self._prev is not None:
                 self.predict(t - self.t, *self._prev, u, ue)
                 if not self._sane():
                     raise _Diverged
             self.correct(y)
             ok = self._sane() and bool(np.all(np.isfinite(self.P)))
-        except (np.linalg.LinAlgError, FloatingPointError, _Diverged):
+        except (np.linalg.LinAlgError, FloatingPointError, _Diverged, InputError):
+            # InputError here: the model refused an intermediate state (a sigma point or a
+            # predicted state beyond limits.MAX_STATE), i.e. the filter blew up
             ok = False
         if ok is False and np.all(np.isfinite(self.x)) and not self._sane():
             why = f"a state beyond |x_i| = {limits.MAX_STATE:g} (limits.MAX_STATE)"

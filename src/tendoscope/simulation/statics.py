@@ -68,7 +68,8 @@ def _newton(model, q0, u_a, u_e, tol, max_iter):
         nr = np.linalg.norm(r)
         for _ in range(30):
             qn = q + lam * dq
-            if np.all(np.isfinite(qn)):
+            # a trial step beyond limits.MAX_STATE (which the model refuses) is halved too
+            if np.all(np.isfinite(qn)) and float(np.max(np.abs(qn), initial=0.0)) <= limits.MAX_STATE:
                 rn, scale = residual(model, qn, u_a, u_e)
                 if np.all(np.isfinite(rn)) and np.linalg.norm(rn) < (1 - 1e-4 * lam) * nr:
                     break
