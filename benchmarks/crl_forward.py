@@ -21,8 +21,8 @@ from crl_before import RUNS, data_dir  # noqa: E402
 
 from tendoscope.experiment import crl  # noqa: E402
 from tendoscope.model.gvs import GVSModel, Loads  # noqa: E402
-from tendoscope.model.robotfile import resolve_robot  # noqa: E402
 from tendoscope.setups import crl as C  # noqa: E402
+from tendoscope.setups import resolve_robot  # noqa: E402
 from tendoscope.simulation.statics import solve_statics  # noqa: E402
 
 

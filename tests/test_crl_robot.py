@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 from tendoscope.model.gvs import GVSModel, Loads
-from tendoscope.model.robotfile import dump_robot, loads_robot, resolve_robot
+from tendoscope.model.robotfile import dump_robot, loads_robot
 from tendoscope.setups import crl as C
+from tendoscope.setups import resolve_robot
 from tendoscope.simulation.statics import load_jacobian, solve_statics
 
 _REPO = Path(__file__).resolve().parents[1]
