@@ -144,6 +144,11 @@ def add_observer_arguments(p) -> None:
     p.add_argument("--process-noise", metavar="S",
                    help="ekf/ukf: process-noise intensities of [q, qdot(, load)] [unit/sqrt(s)], a "
                         "scalar or one per state (default 1e-3 on q, 3 on qdot (0.3 with --load))")
+    p.add_argument("--sensors", default="tendons", metavar="LIST",
+                   help="readings the observer fuses, comma-separated: tendons (default), base-wrench "
+                        "(a base force/torque sensor, columns Fb_x..Mb_z; offset estimated from the "
+                        "first 20 samples at rest), imu (a tip IMU, columns imu_gx..imu_wz); see "
+                        "docs/fusion.md")
     p.add_argument("--x0", default="straight", choices=("straight", "statics"),
                    help="initial estimate: straight at rest (default, as the paper) or the model's "
                         "equilibrium under the first force sample")
@@ -188,7 +193,16 @@ def observer_options(args, robot_length: float) -> dict:
             "alpha": alpha, "x0": args.x0,
             "substeps": parse_int("substeps", given(args.substeps, "1"), 1, MAX_SUBSTEPS),
             "estimator": args.estimator, "load_points": load_points, "load_noise": load_noise,
-            "filter_options": fopts}
+            "filter_options": fopts, **_sensor_option(args)}
+
+
+def _sensor_option(args) -> dict:
+    """``{"sensors": names}`` for anything beyond the tendon readings (so the tendons-only
+    observer's options, and its JSON record, stay as before)."""
+    from tendoscope.estimation.sensors import is_tendons_only, parse_sensors
+
+    names = parse_sensors(getattr(args, "sensors", None) or "tendons")
+    return {} if is_tendons_only(names) else {"sensors": names}
 
 
 def estimation_model(args, robot, basis, recorded_gravity=None):

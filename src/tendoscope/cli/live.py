@@ -113,6 +113,9 @@ def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop=None
     from tendoscope.live.rows import Layout
     from tendoscope.live.transport import open_sink, open_source
 
+    from tendoscope.estimation.sensors import sensor_columns
+
+    cols = sensor_columns(opts.get("sensors"))
     source = open_source(src)
     try:
         layout, gravity = None, None
@@ -122,9 +125,9 @@ def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop=None
                 from tendoscope.experiment.recording import parse_vector
 
                 gravity = parse_vector("gravity", meta["gravity"], 3, "m/s^2", "stdin")
-            layout = Layout.from_header(header, robot.n_tendons, "stdin header")
+            layout = Layout.from_header(header, robot.n_tendons, "stdin header", cols)
         model = estimation_model(args, robot, basis, gravity)
-        live = LiveEstimator(model, opts, max_gap=max_gap, layout=layout)
+        live = LiveEstimator(model, opts, max_gap=max_gap, layout=layout, sensors=cols)
         viewer = None
         if args.view is not None:
             from tendoscope.view.scene import LiveView

@@ -129,7 +129,11 @@ class Estimator(abc.ABC):
         y = self.output_system.check_output(y_a)
         u = m.check_u_a(u_a)
         t = check_finite("t", t, unit="s")
-        return t, y, u, m.check_u_e(u_e)
+        ue = m.check_u_e(u_e)
+        hook = getattr(getattr(self, "measurement", None), "set_input", None)
+        if hook is not None:   # sensors whose reading depends on the input (base wrench)
+            hook(u, ue)
+        return t, y, u, ue
 
     def run(self, t, y_a, u_a, u_e=None, progress=None) -> EstimationRun:
         """Estimate over a whole recording (arrays over samples: ``t`` (K,), ``y_a`` and

@@ -273,12 +273,15 @@ def _initial_state(model: GVSModel, x0, u_a0):
 
 
 def make_observer(model: GVSModel, u_a0, Q=None, R=None, alpha=None, x0=None, substeps: int = 1,
-                  estimator: str = "sdre", load_points=None, load_noise=None, filter_options=None):
+                  estimator: str = "sdre", load_points=None, load_noise=None, filter_options=None,
+                  sensors=None, recording=None):
     """``(estimator, options)``: the observer :func:`estimate_recording` runs (and
     ``tendoscope live`` runs sample by sample), built from the registry
     (:mod:`tendoscope.estimation.registry`) with the defaults documented there; ``u_a0`` is
     the first sample's forces [N] (for ``x0 = "statics"``); ``options`` is the JSON record
-    of the settings.
+    of the settings. ``sensors``: the readings (names of
+    :func:`tendoscope.estimation.sensors.parse_sensors`, default tendons only; a
+    ``recording`` gives the base sensor's conventions and offset).
 
     ``load_points``: arc lengths [m] of unknown point forces to estimate too (e.g.
     ``[model.L]``), ``load_noise`` their random-walk intensity [N/sqrt(s)] (default the
@@ -298,6 +301,12 @@ def make_observer(model: GVSModel, u_a0, Q=None, R=None, alpha=None, x0=None, su
         if load_points is None:
             raise InputError("load_noise", load_noise, "a load noise only with load_points (unknown loads)")
         extra["load_noise"] = load_noise
+    if sensors is not None:
+        from tendoscope.estimation.sensors import parse_sensors, sensor_measurement
+
+        meas = sensor_measurement(model, sensors, recording, x_init)
+        if meas is not None:
+            extra["measurement"] = meas
     obs = make_estimator(estimator, model, x_init, Q=Q, R=R, alpha=alpha, substeps=substeps, **extra)
     opts = {"Q": _jsonable_weight(Q), "R": _jsonable_weight(R), "alpha": float(alpha),
             "substeps": int(substeps), "x0": x0 if isinstance(x0, str) or x0 is None else "given"}
@@ -306,6 +315,8 @@ def make_observer(model: GVSModel, u_a0, Q=None, R=None, alpha=None, x0=None, su
     if estimator != "sdre":
         opts["estimator"] = estimator
     opts.update({k: _jsonable_weight(v) for k, v in (filter_options or {}).items() if v is not None})
+    if sensors is not None:
+        opts["sensors"] = list(parse_sensors(sensors))
     if load_points is not None:
         opts["load_points_m"] = extra["load_points"]
         opts["load_noise_N_sqrt_s"] = None if load_noise is None else float(load_noise)
@@ -314,7 +325,8 @@ def make_observer(model: GVSModel, u_a0, Q=None, R=None, alpha=None, x0=None, su
 
 def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, alpha=None,
                        x0=None, substeps: int = 1, progress=None, estimator: str = "sdre",
-                       load_points=None, load_noise=None, filter_options=None) -> EstimationReport:
+                       load_points=None, load_noise=None, filter_options=None,
+                       sensors=None) -> EstimationReport:
     """Run an estimator (default the SDRE observer, paper eqs. 16-18) over ``recording``
     with ``model``.
 
@@ -326,7 +338,8 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
     ``"ukf"``: the Kalman filters, which take ``filter_options`` such as
     ``process_noise``, ``measurement_noise``); ``load_points``: arc lengths [m] of unknown
     point forces to estimate too (e.g. ``[model.L]``), ``load_noise`` their random-walk
-    intensity [N/sqrt(s)] (see :func:`make_observer`).
+    intensity [N/sqrt(s)]; ``sensors``: the readings, e.g. ``"tendons,base-wrench"``
+    (see :func:`make_observer`).
     ``progress(fraction)`` is called about 100 times.
     """
     if recording.n_tendons != model.n_a:
@@ -334,7 +347,7 @@ def estimate_recording(recording: Recording, model: GVSModel, Q=None, R=None, al
                          f"one y/u column pair per tendon of robot {model.robot.name!r} ({model.n_a})")
     obs, opts = make_observer(model, recording.u_a[0], Q=Q, R=R, alpha=alpha, x0=x0, substeps=substeps,
                               estimator=estimator, load_points=load_points, load_noise=load_noise,
-                              filter_options=filter_options)
+                              filter_options=filter_options, sensors=sensors, recording=recording)
     caught = []
     with warnings.catch_warnings(record=True) as wlist:
         warnings.simplefilter("always", RuntimeWarning)

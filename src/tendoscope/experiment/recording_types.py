@@ -77,6 +77,7 @@ class Recording:
     warnings: list[str] = field(default_factory=list)
     fext: np.ndarray | None = None
     base_wrench: np.ndarray | None = None
+    sensors: dict | None = None
 
     def __post_init__(self):
         self.t = np.asarray(self.t, dtype=float).reshape(-1)
@@ -95,6 +96,21 @@ class Recording:
             self.fext = np.asarray(self.fext, dtype=float).reshape(M, 3)
         if self.base_wrench is not None:
             self.base_wrench = np.asarray(self.base_wrench, dtype=float).reshape(M, 6)
+        if self.sensors is None:
+            self.sensors = self._sensor_columns()
+
+    def _sensor_columns(self) -> dict:
+        """Sensor readings at the actuator times ``t`` (column -> (K,)): the base wrench
+        ``Fb_*``/``Mb_*``, linearly interpolated from the rows that carry it (the CRL import
+        puts it on the actuator rows, so there it is exact); ``NaN`` outside their span."""
+        out = {}
+        if self.base_wrench is not None and len(self.t):
+            for j, c in enumerate(("Fb_x", "Fb_y", "Fb_z", "Mb_x", "Mb_y", "Mb_z")):
+                v = self.base_wrench[:, j]
+                ok = np.isfinite(v)
+                if ok.sum() >= 2:
+                    out[c] = np.interp(self.t, self.mocap_t[ok], v[ok], left=np.nan, right=np.nan)
+        return out
 
     # ------------------------------------------------------------------ summaries
 

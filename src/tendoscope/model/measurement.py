@@ -109,6 +109,11 @@ class MeasurementBase:
         C = self.H(x)
         return C, self.h(x) - C @ x
 
+    def set_input(self, u_a, u_e=None):
+        """The current input (actuator forces ``u_a`` [N], load scales ``u_e``), given by the
+        observers before each sample; a sensor whose reading depends on it (the base
+        wrench: tendon feed-through, inertia) keeps it. Default: ignored."""
+
     def describe(self) -> str:
         return ", ".join(f"{a} [{u}]" for a, u in zip(self.labels, self.units, strict=True))
 
@@ -161,6 +166,12 @@ class Stack(MeasurementBase):
                          [u for p in parts for u in p.units],
                          np.concatenate([p.std for p in parts]),
                          [c for p in parts for c in p.columns])
+
+    def set_input(self, u_a, u_e=None):
+        for p in self.parts:
+            f = getattr(p, "set_input", None)
+            if f is not None:
+                f(u_a, u_e)
 
     def h(self, x):
         return np.concatenate([p.h(x) for p in self.parts])

@@ -70,3 +70,15 @@ CRL_MAX_LAG = 0.3
 
 CRL_MIN_PULL = 0.005
 """[m] a tendon reeled in by less than this in a run does not set an azimuth."""
+
+CRL_BASE_WRENCH_SIGN = -1
+"""The CRL base sensor reports the wrench the mount exerts on the rod: at rest its axial
+force reads -1.46 N along +x (gravity +x) in the derived base frame, the opposite of the
+weight the rod puts on the base (:mod:`tendoscope.model.measurement_wrench`)."""
+
+CRL_TENSION_FEEDTHROUGH = 0.49
+"""Fraction of each tendon's pull that reaches the CRL base sensor: least squares of its
+axial force on the four tensions (with an intercept), 0.476-0.505 per tendon on
+``plane_x_angle_150_speed_1`` and ``circle_angle_150_speed_1`` (the rod's own static axial
+reaction is its weight whatever the shape, so the slope is the feed-through alone); the
+actuators sit partly beyond the sensor."""

@@ -1,0 +1,97 @@
+"""The sensor set of an observer by name (``--sensors tendons,base-wrench,imu``).
+
+:func:`parse_sensors` checks a comma-separated list against
+:data:`~tendoscope.setups.sensors.SENSOR_NAMES`; :func:`sensor_measurement` builds the
+:class:`~tendoscope.model.measurement.Measurement` of a model for it (a
+:class:`~tendoscope.model.measurement.Stack` in the order given), with the default noises
+of :mod:`tendoscope.setups.sensors` and the bench facts a recording declares in its
+metadata (``# base_wrench_sign:``, ``# tension_feedthrough:``). The base sensor's offset is
+estimated at rest from the recording's first readings
+(:func:`~tendoscope.model.measurement_wrench.estimate_bias`) when a recording is given.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tendoscope.errors import InputError
+from tendoscope.model.measurement import Stack, TendonLengths
+from tendoscope.model.measurement_imu import TipIMU
+from tendoscope.model.measurement_wrench import BaseWrench, estimate_bias
+from tendoscope.setups import sensors as S
+
+__all__ = ["parse_sensors", "sensor_measurement", "sensor_columns", "is_tendons_only"]
+
+
+def parse_sensors(text) -> tuple[str, ...]:
+    """``"tendons,base-wrench"`` (or a sequence of names) -> the tuple of names, checked:
+    known (:data:`~tendoscope.setups.sensors.SENSOR_NAMES`), distinct, at least one."""
+    names = [s.strip() for s in text.split(",")] if isinstance(text, str) else [str(s) for s in text]
+    names = [s for s in names if s]
+    bad = [s for s in names if s not in S.SENSOR_NAMES]
+    if not names or bad or len(set(names)) != len(names):
+        raise InputError("sensors", text, "distinct names from: " + ", ".join(S.SENSOR_NAMES))
+    return tuple(names)
+
+
+def is_tendons_only(names) -> bool:
+    """Whether the sensor set is the paper's: the tendon readings alone."""
+    return tuple(names) == ("tendons",)
+
+
+def sensor_columns(names) -> tuple[str, ...]:
+    """The recording / stream columns the sensors beyond the tendons read (``Fb_x..Mb_z``,
+    ``imu_gx..imu_wz``), in order (empty for ``None`` or tendons only)."""
+    if names is None:
+        return ()
+    from tendoscope.model.measurement_imu import IMU_COLUMNS
+    from tendoscope.model.measurement_wrench import WRENCH_COLUMNS
+
+    cols = {"base-wrench": WRENCH_COLUMNS, "imu": IMU_COLUMNS}
+    return tuple(c for s in parse_sensors(names) for c in cols.get(s, ()))
+
+
+def _meta_number(meta, key, default, ok, what):
+    v = meta.get(key)
+    if v is None:
+        return default
+    try:
+        f = float(v)
+    except ValueError:
+        raise InputError(f"metadata {key}", v, what) from None
+    if not ok(f):
+        raise InputError(f"metadata {key}", v, what)
+    return f
+
+
+def sensor_measurement(model, names, recording=None, x0=None, *, base_inertia: bool = True,
+                       bias_samples: int = S.BIAS_SAMPLES):
+    """The measurement of ``model`` for the sensor ``names`` (``None`` for tendons only, so
+    the observers keep their fused paths). ``recording`` (optional): its metadata set the
+    base sensor's sign and tension feed-through, and its first ``bias_samples`` base
+    readings (at rest, near ``x0``, default straight) set the sensor offset."""
+    names = parse_sensors(names)
+    if is_tendons_only(names):
+        return None
+    meta = getattr(recording, "metadata", None) or {}
+    parts = []
+    for s in names:
+        if s == "tendons":
+            parts.append(TendonLengths(model))
+        elif s == "base-wrench":
+            sign = _meta_number(meta, "base_wrench_sign", S.BASE_WRENCH_SIGN, lambda f: f in (1, -1), "+1 or -1")
+            phi = _meta_number(meta, "tension_feedthrough", S.TENSION_FEEDTHROUGH, lambda f: 0 <= f <= 1,
+                               "a fraction in [0, 1]")
+            bw = BaseWrench(model, (S.BASE_FORCE_STD_N, S.BASE_MOMENT_STD_NM), sign=int(sign),
+                            feedthrough=phi, inertia=base_inertia)
+            if recording is not None:
+                cols = [recording.sensors.get(c) for c in bw.columns] if recording.sensors else [None]
+                if any(c is None for c in cols):
+                    raise InputError(f"{recording.path}: columns Fb_x..Mb_z", "missing",
+                                     "the base-wrench columns for --sensors base-wrench")
+                xs = np.zeros(2 * model.n) if x0 is None else np.asarray(x0, dtype=float)
+                estimate_bias(bw, np.stack(cols, axis=1), xs, recording.u_a[0], n=bias_samples)
+            parts.append(bw)
+        elif s == "imu":
+            parts.append(TipIMU(model, (S.IMU_GRAVITY_STD, S.IMU_RATE_STD_RAD_S)))
+    return Stack(parts) if len(parts) > 1 else parts[0]
