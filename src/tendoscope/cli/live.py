@@ -109,11 +109,10 @@ def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop=None
 
     from tendoscope.cli.common import parse_int
     from tendoscope.cli.experiment import estimation_model
+    from tendoscope.estimation.sensors import sensor_columns
     from tendoscope.live.engine import LiveEstimator, read_preamble, run_stream
     from tendoscope.live.rows import Layout
     from tendoscope.live.transport import open_sink, open_source
-
-    from tendoscope.estimation.sensors import sensor_columns
 
     cols = sensor_columns(opts.get("sensors"))
     source = open_source(src)

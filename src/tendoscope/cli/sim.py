@@ -141,8 +141,27 @@ def register_observability(sub):
                         "X [m] as part of the state (random walk): which of its components the tendons "
                         "see (static load-to-tendon map Ba^T K^-1 Bw, tendoscope.estimation.load) and "
                         "whether the augmented pair with the observable ones is detectable")
+    p.add_argument("--sensors", default="tendons", metavar="LIST",
+                   help="readings, comma-separated: tendons (default), base-wrench, imu (docs/fusion.md); "
+                        "with more than one, a table of the modes and static shape coordinates each "
+                        "sensor alone and all together make observable")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     return p
+
+
+def _sensor_parts(model, names):
+    """``(stack or None, {label: measurement})`` for ``observability --sensors``."""
+    from tendoscope.estimation.sensors import parse_sensors, sensor_measurement
+
+    names = parse_sensors(names)
+    meas = sensor_measurement(model, names)
+    parts = {}
+    if len(names) > 1 or names != ("tendons",):
+        for s in names:
+            parts[s] = model.system.measurement if s == "tendons" else sensor_measurement(model, [s])
+        if len(names) > 1:
+            parts["+".join(names)] = meas
+    return meas, parts
 
 
 def run_observability(args) -> int:
@@ -173,13 +192,25 @@ def run_observability(args) -> int:
             u[k] = -T
             states.append((f"T{k + 1} = {T:.3g} N", u))
     rows = []
+    meas, parts = _sensor_parts(model, getattr(args, "sensors", "tendons"))
     for label, u in states:
         res = solve_statics(model, u)
         x = np.r_[res.q, np.zeros(n)]
-        r = observability_at(model, x, alpha)
-        s = sdc_form(model, x, u)
-        ric = solve_filter_are(s.A, s.C, 10 * np.eye(2 * n), 0.1 * np.eye(model.n_a), alpha)
+        r = observability_at(model, x, alpha, measurement=meas)
+        if meas is None:
+            s = sdc_form(model, x, u)
+            Rw = 0.1 * np.eye(model.n_a)
+        else:
+            from tendoscope.estimation.sdre import default_R
+
+            s = model.system_with(meas).sdc(x, u)
+            Rw = np.diag(default_R(meas))
+        ric = solve_filter_are(s.A, s.C, 10 * np.eye(2 * n), Rw, alpha)
         row = {"state": label, "statics_converged": res.converged, **r.as_dict(), "riccati": ric.status}
+        if parts:
+            from tendoscope.estimation.observability import sensor_observability
+
+            row["sensors"] = sensor_observability(model, x, parts, alpha)
         if load_X is not None:
             row["load"] = _load_row(model, x, u, load_X, alpha)
         rows.append(row)
@@ -197,10 +228,17 @@ def run_observability(args) -> int:
     if args.json:
         print_json(summary)
     else:
-        print(f"robot {model.robot.name}, basis {model.basis.spec}: state size 2n = {2 * n}, {model.n_a} tendon output(s), alpha = {alpha:g} 1/s")
+        print(f"robot {model.robot.name}, basis {model.basis.spec}: state size 2n = {2 * n}, "
+              f"{model.n_a if meas is None else meas.ny} output(s), alpha = {alpha:g} 1/s")
         print(f"{'state':24s} {'rank':>7s} {'margin':>10s}  observable detectable riccati")
         for r in rows:
             print(f"{r['state']:24s} {r['rank']:>3d}/{2 * n:<3d} {r['margin']:10.2e}  {str(r['observable']):10s} {str(r['detectable']):10s} {r['riccati']}")
+        if parts:
+            print(f"per sensor: modes seen (of {2 * n}) / static shape coordinates fixed (of {n})")
+            print(f"{'state':24s} " + " ".join(f"{k:>24s}" for k in parts))
+            for r in rows:
+                print(f"{r['state']:24s} " + " ".join(
+                    f"{str(v['modes_seen']) + ' / ' + str(v['static_rank']):>24s}" for v in r["sensors"].values()))
         bad = [r for r in rows if not r["observable"]]
         if bad:
             lam = bad[0]["unobservable_eigenvalues"][0]

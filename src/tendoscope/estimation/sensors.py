@@ -64,7 +64,7 @@ def _meta_number(meta, key, default, ok, what):
     return f
 
 
-def sensor_measurement(model, names, recording=None, x0=None, *, base_inertia: bool = True,
+def sensor_measurement(model, names, recording=None, x0=None, *, base_inertia: bool = S.BASE_WRENCH_INERTIA,
                        bias_samples: int = S.BIAS_SAMPLES):
     """The measurement of ``model`` for the sensor ``names`` (``None`` for tendons only, so
     the observers keep their fused paths). ``recording`` (optional): its metadata set the

@@ -20,6 +20,13 @@ BASE_MOMENT_STD_NM = 0.003
 """[N m] noise of a base moment reading: the force figure times a tenth of a 0.5 m rod
 (the moment arm of a lateral force error at mid-length)."""
 
+BASE_WRENCH_INERTIA = False
+"""Whether the observers' base-wrench prediction includes the inertial terms (the forward
+dynamics at the estimate). Off by default: on the CRL runs, with the model's mismatch, the
+forward dynamics at the estimate carry the model's force imbalance (residual of the axial
+force 16 N RMS with, 0.25 N without, on ``plane_x_angle_150_speed_1``), while the motions
+are slow enough that the true inertial terms are small (docs/fusion.md)."""
+
 BIAS_SAMPLES = 20
 """Readings averaged for the base sensor's offset at rest (0.2 s at 100 Hz; the robot is
 assumed at rest, near the initial estimate, over them)."""
