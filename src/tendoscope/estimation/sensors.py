@@ -64,6 +64,24 @@ def _meta_number(meta, key, default, ok, what):
     return f
 
 
+def _feedthrough(meta, na):
+    """``# tension_feedthrough:`` one fraction in [0, 1], or 6 x n_a numbers (row-major: the
+    base wrench per unit tension, :class:`~tendoscope.model.measurement_wrench.BaseWrench`)."""
+    v = meta.get("tension_feedthrough")
+    if v is None:
+        return S.TENSION_FEEDTHROUGH
+    what = f"a fraction in [0, 1] or {6 * na} numbers (6 rows of {na}, N/N and N m/N)"
+    try:
+        f = np.array([float(c) for c in v.split(",")])
+    except ValueError:
+        raise InputError("metadata tension_feedthrough", v, what) from None
+    if f.size == 1 and np.isfinite(f[0]) and 0 <= f[0] <= 1:
+        return float(f[0])
+    if f.size != 6 * na or not np.all(np.isfinite(f)):
+        raise InputError("metadata tension_feedthrough", v, what)
+    return f.reshape(6, na)
+
+
 def sensor_measurement(model, names, recording=None, x0=None, *, base_inertia: bool = S.BASE_WRENCH_INERTIA,
                        bias_samples: int = S.BIAS_SAMPLES):
     """The measurement of ``model`` for the sensor ``names`` (``None`` for tendons only, so
@@ -80,8 +98,7 @@ def sensor_measurement(model, names, recording=None, x0=None, *, base_inertia: b
             parts.append(TendonLengths(model))
         elif s == "base-wrench":
             sign = _meta_number(meta, "base_wrench_sign", S.BASE_WRENCH_SIGN, lambda f: f in (1, -1), "+1 or -1")
-            phi = _meta_number(meta, "tension_feedthrough", S.TENSION_FEEDTHROUGH, lambda f: 0 <= f <= 1,
-                               "a fraction in [0, 1]")
+            phi = _feedthrough(meta, model.n_a)
             bw = BaseWrench(model, (S.BASE_FORCE_STD_N, S.BASE_MOMENT_STD_NM), sign=int(sign),
                             feedthrough=phi, inertia=base_inertia)
             if recording is not None:

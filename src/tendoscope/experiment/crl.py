@@ -332,7 +332,7 @@ def to_recording(run: CrlRun, *, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, mocap_de
             "mocap_lead_s": f"{lead:.4f}", "mocap_delay_applied_s": f"{mocap_delay:g}"}
     if run.wrench is not None:   # the bench's base-sensor conventions (measurement_wrench)
         meta["base_wrench_sign"] = f"{C.CRL_BASE_WRENCH_SIGN:d}"
-        meta["tension_feedthrough"] = f"{C.CRL_TENSION_FEEDTHROUGH:g}"
+        meta["tension_feedthrough"] = ", ".join(f"{v:g}" for r in C.CRL_TENSION_FEEDTHROUGH for v in r)
     if robot_name:
         meta["robot"] = robot_name
     base = None

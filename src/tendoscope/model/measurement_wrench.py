@@ -32,7 +32,8 @@ the plate), the sensor also carries each tendon's pull ``T_i e`` at its base hol
 (``feedthrough = 1``). A bench in between (pulleys or guides on the sensed part) has a
 fraction ``0 < phi < 1``, identified from the axial force against the tension (the rod's
 static axial reaction is its weight whatever its shape, so the fraction is the only
-tension-dependent term there).
+tension-dependent term there). A bench whose tendons reach the sensor unequally takes a
+calibration matrix ``G`` (6, n_a) instead: ``[F; M] += G T``.
 
 The sensor's offset is a constant ``bias`` (6,) added to the prediction, estimated at rest by
 :func:`estimate_bias` (mean of the first readings minus the prediction at the initial
@@ -75,7 +76,8 @@ class BaseWrench(MeasurementBase):
     balance). ``std``: noise (6,) or a pair ``(force [N], moment [N m])``; ``sign`` +1 (the
     rod on the base) or -1 (the mount on the rod); ``feedthrough`` the fraction ``phi`` in
     [0, 1] of each tendon's pull that reaches the sensor, along ``exit_direction`` (3,)
-    (unit vector, base frame); ``inertia``: include the inertial terms; ``bias`` (6,) [N, N m]
+    (unit vector, base frame), or a bench calibration: the wrench (6, n_a) [N/N, N m/N] on
+    the base per unit tension of each tendon (rod-on-base sign); ``inertia``: include the inertial terms; ``bias`` (6,) [N, N m]
     the sensor offset added to every prediction."""
 
     def __init__(self, model: GVSModel, std=(0.05, 0.005), *, sign: int = 1, feedthrough: float = 0.0,
@@ -86,20 +88,30 @@ class BaseWrench(MeasurementBase):
         super().__init__(model, WRENCH_COLUMNS, ("N",) * 3 + ("N m",) * 3, s)
         if sign not in (1, -1):
             raise InputError("base_wrench.sign", sign, "+1 (rod on base) or -1 (mount on rod)")
-        if not (np.isfinite(feedthrough) and 0.0 <= feedthrough <= 1.0):
-            raise InputError("base_wrench.feedthrough", feedthrough, "a fraction in [0, 1]")
+        G = np.asarray(feedthrough, dtype=float)
+        if G.ndim == 0:
+            if not (np.isfinite(G) and 0.0 <= G <= 1.0):
+                raise InputError("base_wrench.feedthrough", feedthrough, "a fraction in [0, 1] or a (6, n_a) matrix")
+        elif G.shape != (6, model.n_a) or not np.all(np.isfinite(G)):
+            raise InputError("base_wrench.feedthrough", G.shape,
+                             f"a fraction in [0, 1] or a finite (6, {model.n_a}) matrix [N/N, N m/N]")
         e = np.asarray(exit_direction, dtype=float).reshape(-1)
         if e.shape != (3,) or not np.all(np.isfinite(e)) or abs(np.linalg.norm(e) - 1) > 1e-6:
             raise InputError("base_wrench.exit_direction", exit_direction, "a unit vector (3,) in the base frame")
         self.sign = int(sign)
-        self.feedthrough = float(feedthrough)
         self.exit_direction = e
+        self.feedthrough = G.copy() if G.ndim else float(G)
         self.inertia = bool(inertia)
         self.bias = np.zeros(6) if bias is None else self._check_bias(bias)
         self._ua = np.zeros(model.n_a)
         self._ue = model.check_u_e(None).copy()
         self.mass, self.rot_inertia = self.node_inertia(model)
-        self._holes = self._base_holes(model) if self.feedthrough else np.zeros((model.n_a, 3))
+        if G.ndim:            # a bench calibration: the wrench per unit tension
+            self._G = G.copy()
+        else:                 # geometry: phi T e at each base hole p
+            holes = self._base_holes(model) if G > 0 else np.zeros((model.n_a, 3))
+            self._G = float(G) * np.vstack([np.repeat(e[:, None], model.n_a, axis=1),
+                                            np.cross(holes, e[None, :]).T])
 
     # ------------------------------------------------------------------ set-up
 
@@ -185,18 +197,15 @@ class BaseWrench(MeasurementBase):
                 fo, mo = R[k] @ fo, R[k] @ mo
             F += fo
             Mo += np.cross(r[k], fo) + mo
-        if self.feedthrough:
-            T = -ua * self.feedthrough
-            e = self.exit_direction
-            F += T.sum() * e
-            Mo += _cross(self._holes, e[None, :]).T @ T
-        return np.concatenate([F, Mo])
+        return np.concatenate([F, Mo]) + self._G @ (-ua)
 
     def h(self, x):
         return self.sign * self.wrench(x) + self.bias
 
     def H(self, x):
         x = np.asarray(x, dtype=float)
+        if not self.inertia and all(p.frame == "spatial" for p in self.model.loads.points):
+            return self._H_static(x)
         out = np.empty((6, len(x)))
         for i in range(len(x)):
             d = _FD_STEP * max(1.0, abs(x[i]))
@@ -204,6 +213,28 @@ class BaseWrench(MeasurementBase):
             xp[i] += d
             xm[i] -= d
             out[:, i] = (self.wrench(xp) - self.wrench(xm)) / (2 * d)
+        return self.sign * out
+
+
+    def _H_static(self, x):
+        """Exact ``dh/dx`` of the quasi-static balance (spatial point loads): the force is
+        constant; the moment's derivative is ``-[g]x d(sum m_k r_k)/dq u_g - sum [F_j]x
+        dr_j/dq`` with ``dr_k/dq = R_k J_v,k`` (the spatial velocity of the node per unit
+        ``qdot``)."""
+        m = self.model
+        n = m.n
+        m._kin(np.ascontiguousarray(x[:n], dtype=float), want_J=True)
+        R, J = m._R, m._J
+        dr = np.matmul(R, J[:, 3:, :])            # (N, 3, n) dr_k/dq
+        out = np.zeros((6, 2 * n))
+        ue = self._ue
+        if m.loads.has_gravity:
+            dc = np.tensordot(self.mass, dr, axes=(0, 0))     # (3, n) d(sum m r)/dq
+            out[3:, :n] -= ue[0] * np.cross(m.grav[:, None], dc, axis=0)
+        c = 1 if m.loads.has_gravity else 0
+        for j, p in enumerate(m.loads.points):
+            F = np.asarray(p.force, float) * ue[c + j]
+            out[3:, :n] -= np.cross(F[:, None], dr[m.pl_idx[j]], axis=0)
         return self.sign * out
 
 

@@ -76,9 +76,18 @@ CRL_BASE_WRENCH_SIGN = -1
 force reads -1.46 N along +x (gravity +x) in the derived base frame, the opposite of the
 weight the rod puts on the base (:mod:`tendoscope.model.measurement_wrench`)."""
 
-CRL_TENSION_FEEDTHROUGH = 0.49
-"""Fraction of each tendon's pull that reaches the CRL base sensor: least squares of its
-axial force on the four tensions (with an intercept), 0.476-0.505 per tendon on
-``plane_x_angle_150_speed_1`` and ``circle_angle_150_speed_1`` (the rod's own static axial
-reaction is its weight whatever the shape, so the slope is the feed-through alone); the
-actuators sit partly beyond the sensor."""
+CRL_TENSION_FEEDTHROUGH = (
+    (-0.4917, -0.4758, -0.4858, -0.478),
+    (-0.009, 0.0053, -0.0006, 0.0074),
+    (0.0167, 0.0229, 0.013, 0.0197),
+    (0.0003, 0.0001, -0.0003, -0.0002),
+    (-0.0002, -0.0009, 0.0005, 0.0022),
+    (0.0223, 0.0003, -0.0218, -0.0001))
+"""[N/N, N m/N] the base wrench (rod-on-base sign, base frame; rows F_x, F_y, F_z, M_x,
+M_y, M_z) per newton of tension of each tendon (columns 1-4) that reaches the CRL base
+sensor besides the rod's own reaction: ``benchmarks/crl_wrench_calibration.py`` (least
+squares on the development plane runs against the rod's quasi-static base wrench at the
+tendons-only EKF shape). About half of each pull reaches the axial force (0.48-0.49; the
+rod's own axial reaction is its weight whatever the shape), and the x pair's pull also
+gives 0.022 N m/N about z while the y pair gives almost none: the actuators sit partly
+beyond the sensor, and not symmetrically."""

@@ -1,0 +1,232 @@
+"""Sensors beyond the tendon readings (issue 21): the base force/torque sensor and the tip IMU.
+
+Checked against what the measurement code does not compute itself: closed forms (a hanging
+rod's weight, the moment arm of a horizontal rod's weight, a tendon's pull at its base hole),
+the time derivative of the rod's momentum along a simulated motion (finite differences of
+``p(t)`` and ``h(t)`` against the inertial terms from the forward dynamics), central
+differences of ``h`` for ``H``, the PBH rank, and a short fused estimate."""
+
+import numpy as np
+import pytest
+
+from tendoscope.estimation.observability import observability_at, sensor_observability
+from tendoscope.estimation.registry import make_estimator
+from tendoscope.estimation.sensors import parse_sensors, sensor_columns, sensor_measurement
+from tendoscope.errors import InputError
+from tendoscope.experiment.recording import load_recording, measurement_readings
+from tendoscope.model.gvs import GVSModel, Loads, PointLoad
+from tendoscope.model.measurement import Stack, TendonLengths
+from tendoscope.model.measurement_imu import TipIMU
+from tendoscope.model.measurement_wrench import BaseWrench, estimate_bias
+from tendoscope.setups import preset
+from tendoscope.simulation.simulate import simulate
+from tendoscope.simulation.statics import solve_statics
+
+ROBOT = preset("paper-3tendon")
+L = ROBOT.rod.L
+
+
+def _fd(f, x, h=1e-6):
+    return np.array([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(len(x))]).T
+
+
+def _state(m, seed=0, scale=1.0):
+    rng = np.random.default_rng(seed)
+    q = rng.normal(size=m.n) * 2.0 * scale
+    q[np.array([lab.startswith("e") for lab in m.basis.labels()])] *= 0.01
+    return np.r_[q, rng.normal(size=m.n) * scale]
+
+
+# --------------------------------------------------------------------------- closed forms
+
+
+def test_hanging_rod_base_force_is_its_weight():
+    m = GVSModel(ROBOT, "ky=2,kz=2,ex=1", Loads(gravity=(9.81, 0.0, 0.0)))
+    q = solve_statics(m, np.zeros(3)).q
+    w = BaseWrench(m).wrench(np.r_[q, np.zeros(m.n)], np.zeros(3))
+    weight = ROBOT.rod.rho * np.pi * 9.81 * _taper_r2_integral()
+    np.testing.assert_allclose(w[:3], [weight, 0, 0], rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(w[3:], 0.0, atol=1e-9)
+
+
+def _taper_r2_integral():
+    """int_0^L r(X)^2 dX of the linear taper, in closed form."""
+    r0, r1 = ROBOT.rod.radius.r_base, ROBOT.rod.radius.r_tip
+    return L * (r0 * r0 + r0 * r1 + r1 * r1) / 3
+
+
+def test_horizontal_rod_weight_moment_arm():
+    """Weak gravity (the rod stays straight): M_y = int rho A g X dX (closed form of the
+    taper's first moment), F = -W e_z."""
+    g = 1e-3
+    m = GVSModel(ROBOT, "ky=2,kz=2,ex=1", Loads(gravity=(0.0, 0.0, -g)))
+    q = solve_statics(m, np.zeros(3)).q
+    w = BaseWrench(m).wrench(np.r_[q, np.zeros(m.n)], np.zeros(3))
+    r0, r1 = ROBOT.rod.radius.r_base, ROBOT.rod.radius.r_tip
+    d = r1 - r0
+    first = L**2 * (r0**2 / 2 + 2 * r0 * d / 3 + d**2 / 4)       # int_0^L r(X)^2 X dX
+    rho = ROBOT.rod.rho
+    np.testing.assert_allclose(w[2], -rho * np.pi * g * _taper_r2_integral(), rtol=1e-6)
+    np.testing.assert_allclose(w[4], rho * np.pi * g * first, rtol=2e-3)   # straight to 0.1 %
+
+
+def test_tendon_pull_and_tip_force_reach_the_base():
+    """Tendon-bent rod under a tip force, no gravity: F = F_tip, M = r_tip x F_tip with the
+    tendon internal; with the actuators beyond the sensor (feed-through 1) each tendon's
+    pull T (-e_x) at its base hole p adds T (-e_x) and p x T (-e_x)."""
+    F = np.array([0.0, 0.05, 0.02])
+    m = GVSModel(ROBOT, "ky=3,kz=3,ex=1", Loads(points=(PointLoad(L, tuple(F)),)))
+    u = np.array([-0.3, 0.0, -0.1])
+    q = solve_statics(m, u).q
+    x = np.r_[q, np.zeros(m.n)]
+    tip = m.tip(q)[0]
+    assert abs(tip[1]) + abs(tip[2]) > 0.02 * L                       # really bent
+    w = BaseWrench(m).wrench(x, u)
+    np.testing.assert_allclose(w, np.r_[F, np.cross(tip, F)], rtol=1e-9, atol=1e-12)
+    w1 = BaseWrench(m, feedthrough=1.0).wrench(x, u)
+    T = -u
+    holes = []
+    for t in ROBOT.tendons:                                           # radial holes at X = 0
+        y, z, _, _ = t.offset(np.array([0.0]), ROBOT.rod)
+        holes.append([0.0, float(np.ravel(y)[0]), float(np.ravel(z)[0])])
+    e = np.array([-1.0, 0, 0])
+    extra = np.r_[T.sum() * e, sum(Ti * np.cross(p, e) for Ti, p in zip(T, holes, strict=True))]
+    np.testing.assert_allclose(w1 - w, extra, rtol=1e-12, atol=1e-14)
+    with pytest.raises(InputError, match="feedthrough"):
+        BaseWrench(m, feedthrough=1.5)
+
+
+# --------------------------------------------------------------------------- dynamics
+
+
+def test_inertial_terms_equal_the_momentum_rate_along_a_motion():
+    """Along a simulated pull (gravity, no loads), the base wrench with inertia minus the
+    quasi-static one is ``-(dp/dt, dh/dt)``, with ``p = sum m_k rdot_k`` and ``h = sum
+    (r_k x m_k rdot_k + R_k I_k w_k)`` differentiated by central differences of the
+    trajectory (a fine output grid of a tight integration)."""
+    m = GVSModel(ROBOT, "ky=2,kz=1,ex=0", Loads(gravity=(0.0, 0.0, -9.81)))
+    dt = 2e-4
+    sim = simulate(m, 0.06, lambda t: np.array([-2.0 - np.sin(30 * t), 0.0, 0.0]),
+                   dt_out=dt, rtol=1e-10, atol=1e-12)
+    assert sim.success
+    bw = BaseWrench(m)
+    mass, Irot = bw.node_inertia(m)
+
+    def momentum(k):
+        q, qd = sim.q[k], sim.qdot[k]
+        R, r = m.pose(q)
+        J = m.jacobian(q)
+        eta = J @ qd
+        rdot = np.einsum("kij,kj->ki", R, eta[:, 3:])
+        p = (mass[:, None] * rdot).sum(0)
+        h = (np.cross(r, mass[:, None] * rdot) + np.einsum("kij,kj->ki", R, Irot * eta[:, :3])).sum(0)
+        return np.r_[p, h]
+
+    qs = BaseWrench(m, inertia=False)
+    checked = 0
+    for k in range(50, len(sim.t) - 1, 60):
+        rate = (momentum(k + 1) - momentum(k - 1)) / (2 * dt)
+        x = np.r_[sim.q[k], sim.qdot[k]]
+        d = bw.wrench(x, sim.u_a[k]) - qs.wrench(x, sim.u_a[k])
+        assert np.abs(rate).max() > 1e-4                               # a real motion
+        np.testing.assert_allclose(d, -rate, rtol=2e-3, atol=2e-3 * np.abs(rate).max())
+        checked += 1
+    assert checked >= 3
+
+
+# --------------------------------------------------------------------------- Jacobians
+
+
+@pytest.mark.parametrize("inertia", [False, True])
+def test_base_wrench_jacobian_against_central_differences(inertia):
+    m = GVSModel(ROBOT, "ky=2,kz=2,ex=1", Loads(gravity=(0.0, 0.0, -9.81),
+                                               points=(PointLoad(0.2, (0.1, 0.2, -0.1)),)))
+    bw = BaseWrench(m, sign=-1, feedthrough=0.5, inertia=inertia)
+    bw.set_input([-0.4, -0.1, 0.0])
+    x = _state(m, 1, 0.5)
+    H = bw.H(x)
+    fd = _fd(bw.h, x, 1e-5)
+    assert np.abs(H - fd).max() < 1e-5 * max(1.0, np.abs(fd).max())
+    assert np.abs(H[3:, :m.n]).max() > 1e-3                            # the moments see the shape
+
+
+def test_imu_jacobian_is_exact():
+    m = GVSModel(ROBOT, "ky=2,kz=2,ex=1", Loads(gravity=(0.0, 0.0, -9.81)))
+    imu = TipIMU(m)
+    x = _state(m, 2, 0.5)
+    np.testing.assert_allclose(np.linalg.norm(imu.h(x)[:3]), 1.0, rtol=1e-12)
+    fd = _fd(imu.h, x)
+    np.testing.assert_allclose(imu.H(x), fd, rtol=0, atol=1e-7 * np.abs(fd).max())
+    with pytest.raises(InputError, match="gravity"):
+        TipIMU(GVSModel(ROBOT, "ky=1"))
+
+
+# --------------------------------------------------------------------------- observability
+
+
+def test_base_wrench_adds_observable_modes_to_one_tendon():
+    m = GVSModel(preset("paper-1tendon"), "ky=2,kz=2,ex=0", Loads(gravity=(0.0, 0.0, -9.81)))
+    x = np.r_[solve_statics(m, [-2.0]).q, np.zeros(m.n)]
+    tl = TendonLengths(m)
+    both = sensor_measurement(m, "tendons,base-wrench")
+    r_t = observability_at(m, x, measurement=tl)
+    r_b = observability_at(m, x, measurement=both)
+    assert r_b.rank >= r_t.rank
+    assert not r_t.observable and r_b.observable     # one tendon misses the out-of-plane modes
+    maps = sensor_observability(m, x, {"tendons": tl, "both": both})
+    assert maps["both"]["modes_seen"] == 2 * m.n > maps["tendons"]["modes_seen"]
+    assert maps["both"]["static_rank"] == maps["tendons"]["static_rank"] + 2   # the two lateral moments
+
+
+# --------------------------------------------------------------------------- names, columns, estimates
+
+
+def test_sensor_names_and_columns():
+    assert parse_sensors("tendons, base-wrench") == ("tendons", "base-wrench")
+    assert sensor_columns("tendons,imu") == ("imu_gx", "imu_gy", "imu_gz", "imu_wx", "imu_wy", "imu_wz")
+    for bad in ("", "tendons,tendons", "sonar"):
+        with pytest.raises(InputError, match="sensors"):
+            parse_sensors(bad)
+
+
+def test_base_wrench_columns_round_trip_and_bias(tmp_path):
+    """A recording with Fb/Mb columns (on actuator rows and on mocap rows) loads into the
+    sensor columns at the actuator times; the offset at rest is the readings' mean minus
+    the prediction."""
+    m = GVSModel(preset("paper-1tendon"), "ky=1,ex=0", Loads(gravity=(9.81, 0.0, 0.0)))
+    W = BaseWrench(m, inertia=False).wrench(np.zeros(2 * m.n), [-0.5])
+    off = np.array([0.1, -0.2, 0.3, 0.01, -0.02, 0.03])
+    lines = ["# gravity: 9.81, 0, 0", "t,y1,u1,tip_x,tip_y,tip_z,Fb_x,Fb_y,Fb_z,Mb_x,Mb_y,Mb_z"]
+    for k in range(30):
+        vals = ",".join(f"{v:.9g}" for v in W + off + 1e-4 * k)
+        lines.append(f"{0.01 * k:.2f},0.0,-0.5,,,,{vals}")
+    lines.append("0.295,,,0.25,0.0,0.0," + ",".join(f"{v:.9g}" for v in W + off))
+    p = tmp_path / "r.csv"
+    p.write_text("\n".join(lines) + "\n")
+    rec = load_recording(str(p), 1, robot_length=m.L)
+    bw = sensor_measurement(m, "base-wrench", rec)
+    Y = measurement_readings(rec, bw)
+    np.testing.assert_allclose(Y[:, 0], W[0] + off[0] + 1e-4 * np.arange(30), rtol=1e-8)
+    np.testing.assert_allclose(bw.bias, off + 1e-4 * 9.5, rtol=1e-6, atol=1e-9)
+    with pytest.raises(InputError, match="readings"):
+        estimate_bias(bw, np.zeros((3, 5)), np.zeros(2 * m.n))
+
+
+def test_fused_estimate_converges_on_a_simulated_pull():
+    """One tendon plus the base wrench (both from the model, noise-free, an out-of-plane
+    start error): the fused EKF converges to the true tip, no worse than the tendon alone."""
+    m = GVSModel(preset("paper-1tendon"), "ky=1,kz=1,ex=0", Loads(gravity=(0.0, 0.0, -9.81)))
+    sim = simulate(m, 1.0, lambda t: np.array([-1.0 - 0.5 * np.sin(6 * t)]), dt_out=0.01, rtol=1e-8, atol=1e-10)
+    bw = BaseWrench(m, inertia=False)
+    meas = Stack([TendonLengths(m), bw])
+    Y = np.array([np.r_[y, (bw.set_input(u), bw.h(np.r_[q, qd]))[1]]
+                  for y, u, q, qd in zip(sim.y_a, sim.u_a, sim.q, sim.qdot, strict=True)])
+    x0 = np.zeros(2 * m.n)
+    x0[1] = 0.8                                                       # wrong out-of-plane bend
+    errs = {}
+    for name, mm, y in (("tendons", None, sim.y_a), ("fused", meas, Y)):
+        est = make_estimator("ekf", m, x0, measurement=mm)
+        r = est.run(sim.t, y, sim.u_a)
+        errs[name] = np.linalg.norm(r.tip()[-20:] - sim.tip[-20:], axis=1).mean()
+    assert errs["fused"] <= 1.05 * errs["tendons"]
+    assert errs["fused"] < 2e-3 * L
