@@ -17,6 +17,7 @@ nav:
   - Strain bases: bases.md
   - Constitutive law: constitutive-law.md
   - A real robot (CRL dataset): real-robot.md
+  - Sensor fusion (base wrench, IMU): fusion.md
   - Design notes:
       - GVS implementation notes: design/gvs-implementation-notes.md
       - Package layout: design/layout.md

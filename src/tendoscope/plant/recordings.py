@@ -41,7 +41,8 @@ def disk_guided(robot: Robot, n_disks: int = 20, mu: float = 0.1) -> Robot:
 
 def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
            law: str = "native", gravity=(0.0, 0.0, -9.81), marker_fractions=(0.5, 0.75, 1.0),
-           element_length: float = DYNAMIC_ELEMENT_LENGTH, progress=None, rng=None):
+           element_length: float = DYNAMIC_ELEMENT_LENGTH, progress=None, rng=None,
+           imu: bool = False):
     """Simulate the plant of ``robot`` under ``u_fun`` (``t [s] -> u_a [N]``, ``u = -T``)
     for ``duration`` [s], from rest at its static equilibrium under ``u_fun(0)``, and sample
     it with ``sensors`` (default :class:`~tendoscope.experiment.synthetic.Sensors`: actuators
@@ -51,7 +52,10 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
 
     Returns ``(Recording, truth)``; ``truth`` holds the noise-free arrays ``t_act``, ``y``
     (K, n) [m], ``u`` (K, n) [N], ``t_mocap``, ``tip`` (M, 3) [m], ``markers`` (M, m, 3) [m]
-    (spatial frame) and ``wall_time_s``.
+    (spatial frame) and ``wall_time_s``. ``imu``: also a tip IMU at the actuator times,
+    from the plant's own tip element (:func:`plant_imu`): ``truth["imu"]`` (K, 6) and the
+    recording's sensor columns ``imu_gx..imu_wz`` with the noise of
+    :mod:`tendoscope.setups.sensors`.
     """
     import time
 
@@ -78,13 +82,15 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
     w0 = time.perf_counter()
     plant.relax(tension(0.0))
     plant.t = 0.0
-    t_act, y, u, t_moc, pos = [], [], [], [], []
+    t_act, y, u, t_moc, pos, imu_rows = [], [], [], [], [], []
     for i in range(nb + 1):
         t = i / base
         if i % ka == 0:
             t_act.append(t)
             y.append(plant.y_a())
             u.append(np.asarray(u_fun(t), dtype=float).reshape(robot.n_tendons))
+            if imu:
+                imu_rows.append(plant_imu(plant, gravity))
         if i % km == 0:
             t_moc.append(t)
             pos.append([plant.point(X) for X in mX])
@@ -110,9 +116,30 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
                               f"{sensors.pulley_radius * 1e3:g} mm; load cell noise "
                               f"{sensors.force_noise:g} N; mocap {fm:g} Hz, noise "
                               f"{sensors.mocap_noise * 1e3:g} mm")})
+    if imu:
+        from tendoscope.setups.sensors import IMU_COLUMNS, IMU_GRAVITY_STD, IMU_RATE_STD_RAD_S
+
+        A = np.array(imu_rows)
+        std = np.repeat([IMU_GRAVITY_STD, IMU_RATE_STD_RAD_S], 3)
+        noisy = A + rng.normal(size=A.shape) * std
+        rec.sensors = {c: noisy[:, j] for j, c in enumerate(IMU_COLUMNS)}
     truth = {"t_act": t_act, "y": y, "u": u, "t_mocap": t_moc, "tip": pos[:, -1],
              "markers": pos, "wall_time_s": wall, "n_elements": plant.n, "dt": plant.dt}
+    if imu:
+        truth["imu"] = A
     return rec, truth
+
+
+def plant_imu(plant, gravity) -> np.ndarray:
+    """A tip IMU from the plant's own state (6,): the gravity direction and the angular
+    velocity [rad/s] in the frame of the last element, expressed on the model's
+    cross-section axes (``Q0^T Q_tip``: the plant's directors ``Q`` map spatial vectors to
+    material components; ``Q0`` is the straight rod's, the model's local frame at rest is
+    the spatial frame). The rate is the last element's, half an element from the tip."""
+    g = np.asarray(gravity, dtype=float)
+    gh = g / np.linalg.norm(g)
+    Qt = plant.Q[:, :, -1]
+    return np.concatenate([plant.Q0.T @ (Qt @ gh), plant.Q0.T @ plant.omega[:, -1]])
 
 
 def static_tests(robot: Robot, masses, tensions, sensors, rng, gravity, marker_fractions=(0.5, 0.75, 1.0),

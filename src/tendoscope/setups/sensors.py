@@ -48,3 +48,7 @@ vector): 0.6 deg, a MEMS attitude filter at rest."""
 IMU_RATE_STD_RAD_S = 0.02
 """[rad/s] noise of each gyroscope axis (MEMS gyro noise density ~0.01 deg/s/sqrt(Hz) at
 100 Hz bandwidth is ~0.002 rad/s; ten times that for bias drift and mounting)."""
+
+IMU_COLUMNS = ("imu_gx", "imu_gy", "imu_gz", "imu_wx", "imu_wy", "imu_wz")
+"""The recording columns of a tip IMU (the same names as
+:data:`tendoscope.model.measurement_imu.IMU_COLUMNS`, checked by the tests)."""
