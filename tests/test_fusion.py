@@ -9,10 +9,10 @@ differences of ``h`` for ``H``, the PBH rank, and a short fused estimate."""
 import numpy as np
 import pytest
 
+from tendoscope.errors import InputError
 from tendoscope.estimation.observability import observability_at, sensor_observability
 from tendoscope.estimation.registry import make_estimator
 from tendoscope.estimation.sensors import parse_sensors, sensor_columns, sensor_measurement
-from tendoscope.errors import InputError
 from tendoscope.experiment.recording import load_recording, measurement_readings
 from tendoscope.model.gvs import GVSModel, Loads, PointLoad
 from tendoscope.model.measurement import Stack, TendonLengths
