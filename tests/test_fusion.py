@@ -230,3 +230,37 @@ def test_fused_estimate_converges_on_a_simulated_pull():
         errs[name] = np.linalg.norm(r.tip()[-20:] - sim.tip[-20:], axis=1).mean()
     assert errs["fused"] <= 1.05 * errs["tendons"]
     assert errs["fused"] < 2e-3 * L
+
+
+def test_cli_observability_and_estimate_with_sensors(tmp_path, capsys):
+    """``observability --sensors``: one in-plane tendon misses the out-of-plane modes, the
+    base wrench sees them (exit 0 instead of 1 at alpha 5); ``estimate --sensors`` runs
+    on a recording with base-wrench columns and records the sensor set."""
+    import json
+
+    from tendoscope.cli import main
+
+    base = ["observability", "--robot", "paper-1tendon", "--basis", "ky=0,kz=0", "--alpha", "5",
+            "--gravity", "0,0,-9.81", "--levels", "1", "--json"]
+    assert main(base) == 1
+    capsys.readouterr()
+    assert main(base + ["--sensors", "tendons,base-wrench"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    s = d["states"][1]["sensors"]
+    assert s["tendons"]["modes_seen"] < s["tendons+base-wrench"]["modes_seen"] == 4
+    m = GVSModel(preset("paper-1tendon"), "ky=1,ex=0", Loads(gravity=(9.81, 0.0, 0.0)))
+    bw = BaseWrench(m, inertia=False)
+    lines = ["# gravity: 9.81, 0, 0", "t,y1,u1,tip_x,tip_y,tip_z,Fb_x,Fb_y,Fb_z,Mb_x,Mb_y,Mb_z"]
+    sim = simulate(m, 0.3, lambda t: np.array([-0.5]), dt_out=0.01)
+    for t, y, u, q, qd, tip in zip(sim.t, sim.y_a, sim.u_a, sim.q, sim.qdot, sim.tip, strict=True):
+        w = bw.wrench(np.r_[q, qd], u)
+        lines.append(f"{t:.3f},{y[0]:.9g},{u[0]:.6g},{tip[0]:.9g},{tip[1]:.9g},{tip[2]:.9g},"
+                     + ",".join(f"{v:.9g}" for v in w))
+    p = tmp_path / "r.csv"
+    p.write_text("\n".join(lines) + "\n")
+    assert main(["estimate", str(p), "--robot", "paper-1tendon", "--basis", "ky=1,ex=0",
+                 "--estimator", "ekf", "--sensors", "tendons,base-wrench", "--json", "--no-progress"]) == 0
+    d = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert d["mean_tip_error_m"] < 0.01 * m.L
+    assert main(["estimate", str(p), "--robot", "paper-1tendon", "--sensors", "sonar"]) == 2
+    assert "sensors: got 'sonar'" in capsys.readouterr().err
