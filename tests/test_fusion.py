@@ -264,3 +264,42 @@ def test_cli_observability_and_estimate_with_sensors(tmp_path, capsys):
     assert d["mean_tip_error_m"] < 0.01 * m.L
     assert main(["estimate", str(p), "--robot", "paper-1tendon", "--sensors", "sonar"]) == 2
     assert "sensors: got 'sonar'" in capsys.readouterr().err
+
+
+def test_plant_imu_from_its_own_geometry_and_rotation():
+    """The PyElastica plant's own tip IMU (its directors and angular velocity, mapped to the
+    model's axes): the gravity direction against the plant's last chord (positions, not
+    directors) and its frame at rest, and the gyro against the rotation rate of its own
+    tip directors (central differences over steps of a released pull). The GVS model's
+    TipIMU at the same pull is compared in docs/fusion.md (the two rods' tip angles differ)."""
+    pytest.importorskip("elastica")
+    from tendoscope.model.measurement_imu import IMU_COLUMNS
+    from tendoscope.plant.recordings import plant_imu
+    from tendoscope.plant.rod import ElasticaPlant
+    from tendoscope.setups.sensors import IMU_COLUMNS as SETUP_COLUMNS
+
+    assert SETUP_COLUMNS == IMU_COLUMNS
+    robot = preset("paper-1tendon").with_law("linear")
+    g = (0.0, 0.0, -9.81)
+    p = ElasticaPlant(robot, element_length=robot.rod.L / 20, law="linear", gravity=g)
+    np.testing.assert_allclose(plant_imu(p, g), [0, 0, -1, 0, 0, 0], atol=1e-12)   # straight
+    p.relax([2.0])
+    a = plant_imu(p, g)
+    x = p.positions()
+    chord = (x[-1] - x[-2]) / np.linalg.norm(x[-1] - x[-2])
+    assert a[0] < -0.5                                               # the tip turned up
+    assert a[0] == pytest.approx(chord @ np.array(g) / 9.81, abs=0.01)
+    np.testing.assert_allclose(a[3:], 0.0, atol=1e-3)                 # at rest
+    h = p.dt
+    p.advance(20 * h, [0.5])
+    Qm = p.Q[:, :, -1].copy()
+    p.advance(h, [0.5])
+    w = plant_imu(p, g)[3:]
+    Q1 = p.Q[:, :, -1].copy()
+    p.advance(h, [0.5])
+    Qp = p.Q[:, :, -1].copy()
+    # material-frame rate: d(Q^T)/dt = Q^T [w]x  ->  [w]x = Q (dQ^T/dt)
+    S = Q1 @ ((Qp - Qm).T / (2 * h))
+    w_fd = p.Q0.T @ np.array([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]]) / 2
+    assert np.linalg.norm(w) > 0.1                                    # moving
+    np.testing.assert_allclose(w, w_fd, rtol=0.02, atol=1e-3 * np.linalg.norm(w))
