@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from tendoscope.cli.signals import stop_on_signals as _stop_on_signals  # shared with estimate
+
 _LIVE_DESC = """\
 Run the observer sample by sample as readings arrive, and write one estimate per actuator
 sample as soon as it is computed. The observer is the one of `tendoscope estimate` (same
@@ -51,21 +53,13 @@ Ctrl-C or SIGTERM (after the summary line).
 
 
 def register_live(subparsers) -> argparse.ArgumentParser:
-    from tendoscope.cli.experiment import _UNITS, add_observer_arguments
+    from tendoscope.cli.common import EXPERIMENT_UNITS, add_observer_arguments
     from tendoscope.live import DEFAULT_MAX_GAP
-    from tendoscope.setups.bases import DEFAULT_OBSERVER_BASIS_MULTI, DEFAULT_OBSERVER_BASIS_ONE
 
     p = subparsers.add_parser("live", help="estimate shape and velocity from streamed readings",
-                              description=_LIVE_DESC, epilog=_UNITS,
+                              description=_LIVE_DESC, epilog=EXPERIMENT_UNITS,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--robot", required=True, metavar="NAME|FILE", help="robot preset or .toml file")
-    p.add_argument("--basis", default=None, metavar="SPEC|FILE",
-                   help=f"observer strain basis (default, as for estimate: {DEFAULT_OBSERVER_BASIS_ONE} "
-                        f"for one tendon, {DEFAULT_OBSERVER_BASIS_MULTI} for more)")
-    p.add_argument("--gravity", metavar="GX,GY,GZ",
-                   help="gravity [m/s^2], base frame (default: the stdin stream's '# gravity:' "
-                        "comment, else 0,0,-9.81)")
-    p.add_argument("--n-gauss", metavar="N", help="Gauss points of the observer model")
     p.add_argument("--input", default="-", metavar="SRC", help="'-', udp://HOST:PORT or zmq+tcp://HOST:PORT")
     p.add_argument("--output", default="-", metavar="DST", help="'-', zmq+tcp://HOST:PORT or a .csv file")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output CSV file")
@@ -87,12 +81,11 @@ def register_live(subparsers) -> argparse.ArgumentParser:
 def run_live(args) -> int:
     import os
 
-    from tendoscope.cli.common import parse_floats, parse_int
-    from tendoscope.cli.experiment import _basis, observer_options
+    from tendoscope.cli.common import observer_settings, parse_floats, parse_int
     from tendoscope.errors import InputError
-    from tendoscope.fileio import check_output_file
+    from tendoscope.fileio import check_not_input, check_output_file
     from tendoscope.live.transport import parse_address
-    from tendoscope.model.robotfile import resolve_robot
+    from tendoscope.setups import resolve_robot
 
     src = parse_address("input", args.input)
     dst = parse_address("output", args.output, files=True)
@@ -102,33 +95,31 @@ def run_live(args) -> int:
         if os.path.exists(dst.path) and not args.overwrite:
             raise InputError("output", dst.path, "a new file (it exists; --overwrite to replace it)")
         check_output_file(dst.path, "output")
+        check_not_input("output", dst.path, {"input": "-" if src.kind == "stdio" else src.path})
     robot = resolve_robot(args.robot)
-    from tendoscope.setups.bases import default_observer_basis
-
-    basis = _basis("basis", args.basis or default_observer_basis(robot))
-    opts = observer_options(args, robot.rod.L)
+    settings = observer_settings(args, robot)
     (max_gap,) = parse_floats("max_gap", args.max_gap, n=1, unit="s")
     idle = None if args.idle_timeout is None else parse_floats("idle_timeout", args.idle_timeout, n=1,
                                                                unit="s", nonneg=True)[0]
     nmax = None if args.max_samples is None else parse_int("max_samples", args.max_samples, minimum=1)
     restore, stop = _stop_on_signals()
     try:
-        return _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop)
+        return _run_live(args, src, dst, robot, settings, max_gap, idle, nmax, stop)
     finally:
         restore()
 
 
-def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop=None) -> int:
+def _run_live(args, src, dst, robot, settings, max_gap, idle, nmax, stop=None) -> int:
     import json
 
-    from tendoscope.cli.common import parse_int
-    from tendoscope.cli.experiment import estimation_model
+    from tendoscope.cli.common import observer_gravity, parse_int
     from tendoscope.estimation.sensors import sensor_columns
+    from tendoscope.estimation.setup import observer_model
     from tendoscope.live.engine import LiveEstimator, read_preamble, run_stream
     from tendoscope.live.rows import Layout
     from tendoscope.live.transport import open_sink, open_source
 
-    cols = sensor_columns(opts.get("sensors"))
+    cols = sensor_columns(settings.sensors)
     source = open_source(src)
     try:
         layout, gravity = None, None
@@ -139,8 +130,8 @@ def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop=None
 
                 gravity = parse_vector("gravity", meta["gravity"], 3, "m/s^2", "stdin")
             layout = Layout.from_header(header, robot.n_tendons, "stdin header", cols, metadata=meta)
-        model = estimation_model(args, robot, basis, gravity)
-        live = LiveEstimator(model, opts, max_gap=max_gap, layout=layout, sensors=cols)
+        model = observer_model(robot, settings, observer_gravity(args, gravity))
+        live = LiveEstimator(model, settings.estimator_only(), max_gap=max_gap, layout=layout, sensors=cols)
         viewer = None
         if args.view is not None:
             from tendoscope.view.scene import LiveView
@@ -168,37 +159,6 @@ def _run_live(args, src, dst, robot, basis, opts, max_gap, idle, nmax, stop=None
     return 1 if stats.non_finite else 0   # non-finite or diverged estimates never exit 0
 
 
-def _stop_on_signals():
-    """Ctrl-C (SIGINT) and SIGTERM end the run with the summary line, even when the process
-    was started with SIGINT ignored (a background job). Returns ``(restore, stop)``:
-    ``restore()`` puts the previous handlers back; ``stop`` is the
-    :class:`~tendoscope.live.engine.StopRequest` the loop polls. The handler interrupts only
-    a wait for input; during an update (compiled code) it just sets the request, which the
-    loop honours after that sample."""
-    import signal
-    import threading
-
-    from tendoscope.live.engine import StopRequest
-
-    stop = StopRequest()
-    if threading.current_thread() is not threading.main_thread():
-        return (lambda: None), stop
-
-    def handler(signum, frame):
-        stop.requested = True
-        stop.signal = int(signum)
-        if stop.waiting:
-            raise KeyboardInterrupt
-
-    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-
-    def restore():
-        for s, h in old.items():
-            signal.signal(s, h)
-
-    return restore, stop
-
-
 _REPLAY_DESC = """\
 Send a recording as a live stream, each row at its own time stamp: to '-' as CSV lines on
 stdout (comments and header first), to udp://HOST:PORT or zmq+tcp://HOST:PORT as one JSON
@@ -218,17 +178,16 @@ def register_replay(subparsers) -> argparse.ArgumentParser:
                    help="time scale: 1 real time (default), 2 twice as fast, 0 as fast as possible")
     p.add_argument("--wait", default="10", metavar="S",
                    help="ZeroMQ: longest wait for a subscriber before sending [s] (default 10)")
-    from tendoscope.cli.experiment import _add_progress
+    from tendoscope.cli.common import add_progress_arguments
 
-    _add_progress(p)
+    add_progress_arguments(p)
     return p
 
 
 def run_replay(args) -> int:
     import os
 
-    from tendoscope.cli.common import parse_floats
-    from tendoscope.cli.experiment import _progress
+    from tendoscope.cli.common import parse_floats, progress_bar
     from tendoscope.experiment.synthetic import example_path
     from tendoscope.live.replay import replay
     from tendoscope.live.transport import parse_address
@@ -237,7 +196,7 @@ def run_replay(args) -> int:
     (speed,) = parse_floats("speed", args.speed, n=1, nonneg=True)
     (wait,) = parse_floats("wait", args.wait, n=1, unit="s", nonneg=True)
     path = example_path("recording") if args.run == "example" else args.run
-    bar = _progress(args, f"replay {os.path.basename(path)}")
+    bar = progress_bar(args, f"replay {os.path.basename(path)}")
     try:
         r = replay(path, addr, speed=speed, wait_s=wait, progress=bar)
     finally:

@@ -5,8 +5,13 @@ from __future__ import annotations
 import argparse
 import os
 
-from tendoscope.cli.common import check_output_path, parse_int, print_json
-from tendoscope.cli.experiment import _add_progress, _progress
+from tendoscope.cli.common import (
+    add_progress_arguments,
+    check_output_path,
+    parse_int,
+    print_json,
+    progress_bar,
+)
 from tendoscope.errors import InputError
 
 _DESC = """\
@@ -59,8 +64,10 @@ def register(sub) -> argparse.ArgumentParser:
                         "sensors.load_cell_sigma) or observer_ndof, observer_family, n_tendons, plant_ndof "
                         "(default: observer_ndof,n_tendons if the grid varies the basis and the "
                         "tendons, else the first two grid axes)")
+    p.add_argument("--max-tasks", metavar="N", help="largest grid accepted (default "
+                   "100000, tendoscope.limits MAX_SWEEP_TASKS; checked before the grid is expanded)")
     p.add_argument("--json", action="store_true", help="print one JSON object: summary and rows")
-    _add_progress(p)
+    add_progress_arguments(p)
     return p
 
 
@@ -90,16 +97,20 @@ def plot_axes(spec, text):
 
 
 def run(args) -> int:
+    from tendoscope.fileio import check_distinct_outputs
     from tendoscope.sweep.engine import run_sweep
     from tendoscope.sweep.spec import example_spec_path, load_spec
     from tendoscope.sweep.store import table_format
     from tendoscope.sweep.task import format_coord
 
-    spec = load_spec(example_spec_path() if args.spec == "example" else args.spec)
+    max_tasks = None if args.max_tasks is None else parse_int("max_tasks", args.max_tasks, minimum=1)
+    spec_path = example_spec_path() if args.spec == "example" else args.spec
     if args.out:
         check_output_path("out", args.out)
         table_format(args.out)
     check_output_path("plot", args.plot)
+    check_distinct_outputs({"out": args.out, "plot": args.plot}, {"SPEC": spec_path})
+    spec = load_spec(spec_path, max_tasks)
     axes = plot_axes(spec, args.axes) if args.plot else None
     if args.plot:   # check the columns now, not after the run
         from tendoscope.sweep.spec import DERIVED
@@ -111,7 +122,7 @@ def run(args) -> int:
                 raise InputError(field, col, "a result column: " + ", ".join(sorted(known)))
     workers = default_workers() if args.workers is None else parse_int("workers", args.workers, minimum=1)
     batch = None if args.batch_size is None else parse_int("batch_size", args.batch_size, minimum=1)
-    bar = _progress(args, f"sweep {spec.name}")
+    bar = progress_bar(args, f"sweep {spec.name}")
     try:
         res = run_sweep(spec, args.out, workers=workers, scheduler=args.scheduler, progress=bar,
                         retry_failed=args.retry_failed, batch_size=batch, dashboard=args.dashboard)

@@ -57,7 +57,7 @@ from tendoscope.estimation.load import SDRE_LOAD_NOISE
 from tendoscope.estimation.riccati import RiccatiSolver
 from tendoscope.model.gvs import GVSModel, check_model
 from tendoscope.model.measurement import TENDON_LENGTH_STD_M
-from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R  # noqa: F401,E402
+from tendoscope.setups.observers import SDRE_ALPHA, SDRE_Q, SDRE_R, SDRE_SUBSTEPS  # noqa: E402
 
 
 def default_R(measurement) -> np.ndarray:
@@ -65,7 +65,7 @@ def default_R(measurement) -> np.ndarray:
     of the default noise :data:`~tendoscope.model.measurement.TENDON_LENGTH_STD_M`, and for
     every output ``0.1 (std_i / TENDON_LENGTH_STD_M)^2``: each sensor weighted by its noise
     variance relative to the tendon readings (the paper's weights for tendons alone)."""
-    return PAPER_R * (np.asarray(measurement.std, dtype=float) / TENDON_LENGTH_STD_M) ** 2
+    return SDRE_R * (np.asarray(measurement.std, dtype=float) / TENDON_LENGTH_STD_M) ** 2
 
 
 def _weight(W, size, name):
@@ -112,8 +112,8 @@ class SDREObserver(Estimator):
 
     name = "sdre"
 
-    def __init__(self, model: GVSModel, Q=PAPER_Q, R=None, alpha=PAPER_ALPHA, x0=None,
-                 substeps: int = 1, riccati: str = "algebraic", load=None, measurement=None):
+    def __init__(self, model: GVSModel, Q=SDRE_Q, R=None, alpha=SDRE_ALPHA, x0=None,
+                 substeps: int = SDRE_SUBSTEPS, riccati: str = "algebraic", load=None, measurement=None):
         super().__init__(model, measurement)
         if load is not None and load.model is not model:
             raise InputError("load", "another model", "a LoadAugmentation of the observer's model")
