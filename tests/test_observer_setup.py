@@ -37,7 +37,7 @@ G = (0.0, 0.0, -9.81)
     ({"x0": [0.0, float("nan")]}, "x0"),
     ({"load_noise": 1.0}, "load_noise"),
     ({"load_points": [-0.1]}, "load_points"),
-    ({"sensors": ("imu",)}, "sensors"),
+    ({"sensors": ("sonar",)}, "sensors"),   # imu and base-wrench are sensors since issue 21
     ({"sensors": ()}, "sensors"),
     ({"estimator": "ekf", "Q": 10.0}, "Q"),
     ({"estimator": "ukf", "substeps": 2}, "substeps"),
