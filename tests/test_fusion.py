@@ -303,3 +303,29 @@ def test_plant_imu_from_its_own_geometry_and_rotation():
     w_fd = p.Q0.T @ np.array([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]]) / 2
     assert np.linalg.norm(w) > 0.1                                    # moving
     np.testing.assert_allclose(w, w_fd, rtol=0.02, atol=1e-3 * np.linalg.norm(w))
+
+
+def test_static_base_wrench_against_the_plant():
+    """A tendon-bent rod under gravity (the tendon internal): the model's base wrench at its
+    converged statics against the PyElastica plant's own balance (the sum of its external
+    loads: node masses times g at the plant's node positions), as the weight's direction
+    and its moment arm (within 1 % of L)."""
+    pytest.importorskip("elastica")
+    from tendoscope.plant.rod import ElasticaPlant
+
+    robot = preset("paper-1tendon").with_law("linear")
+    g = np.array([0.0, 0.0, -9.81])
+    m = GVSModel(robot, "ky=6,ex=4", Loads(gravity=tuple(g)))
+    q = solve_statics(m, [-2.0], raise_on_fail=True).q
+    w = BaseWrench(m).wrench(np.r_[q, np.zeros(m.n)], [-2.0])
+    p = ElasticaPlant(robot, element_length=robot.rod.L / 40, law="linear", gravity=tuple(g))
+    p.relax([2.0])
+    f = p.mass[1:, None] * g[None, :]            # node weights, without the clamp's ghost node
+    x = p.positions()
+    F_p, M_p = f.sum(0), np.cross(x, f).sum(0)
+    # the plant lumps 2.8 % more mass on this taper (its element volumes); compare the
+    # weight's line of action: moment per unit weight [m], the centre of mass's arm
+    np.testing.assert_allclose(w[:3] / np.linalg.norm(w[:3]), F_p / np.linalg.norm(F_p), atol=1e-9)
+    arm_m, arm_p = w[3:] / np.linalg.norm(w[:3]), M_p / np.linalg.norm(F_p)
+    assert abs(arm_p[1]) > 0.05 * robot.rod.L                         # a real moment arm
+    np.testing.assert_allclose(arm_m, arm_p, atol=0.01 * robot.rod.L)
