@@ -243,6 +243,8 @@ class ObserverSettings:
         for k in FILTER_FIELDS:
             if getattr(self, k) is not None:
                 opts[k] = _jsonable(getattr(self, k))
+        if tuple(self.sensors) != ("tendons",):
+            opts["sensors"] = list(self.sensors)
         if self.load_points is not None:
             opts["load_points_m"] = list(self.load_points)
             opts["load_noise_N_sqrt_s"] = self.load_noise
@@ -306,7 +308,7 @@ def initial_state(model, x0, u_a0=None) -> np.ndarray:
 
 
 def build_observer(robot, settings: ObserverSettings | None = None, gravity=None, *, u_a0=None,
-                   model=None, progress=None) -> Observer:
+                   model=None, progress=None, recording=None) -> Observer:
     """The observer of ``robot`` that ``settings`` describe (default
     :class:`ObserverSettings()`: the SDRE observer with the paper's weights on the default
     basis), under ``gravity`` [m/s^2, base frame].
@@ -314,7 +316,10 @@ def build_observer(robot, settings: ObserverSettings | None = None, gravity=None
     ``model``: an observer model built already (e.g. cached; :func:`observer_model`), whose
     robot and gravity are used (``robot`` may then be ``None``); the settings then must not name a basis or ``n_gauss``
     (:meth:`ObserverSettings.estimator_only`). ``u_a0``: the first force sample [N] (needed
-    for ``x0 = "statics"``). ``progress(fraction)``: the run-time POD fit, if any."""
+    for ``x0 = "statics"``). ``progress(fraction)``: the run-time POD fit, if any.
+    ``recording``: where the readings come from, for sensors beyond the tendons (its
+    metadata set the base sensor's conventions, its first readings the sensor offset;
+    :func:`tendoscope.estimation.sensors.sensor_measurement`)."""
     from tendoscope.estimation.registry import make_estimator
 
     settings = ObserverSettings() if settings is None else settings
@@ -345,6 +350,10 @@ def build_observer(robot, settings: ObserverSettings | None = None, gravity=None
     opts["Q"] = _array(opts["Q"])
     if opts["R"] is not None:
         opts["R"] = _array(opts["R"])
+    if tuple(settings.sensors) != ("tendons",):
+        from tendoscope.estimation.sensors import sensor_measurement
+
+        opts["measurement"] = sensor_measurement(model, settings.sensors, recording, x)
     est = make_estimator(settings.estimator, model, x, **opts)
     return Observer(model, est, settings, settings.record())
 

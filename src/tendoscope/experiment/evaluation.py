@@ -410,7 +410,7 @@ def estimate_recording(recording: Recording, model, settings=None, *, gravity=No
         if recording.n_tendons != model.n_tendons:
             raise InputError("recording", f"{recording.n_tendons} tendon(s)",
                              f"one y/u column pair per tendon of robot {model.name!r} ({model.n_tendons})")
-        obs = build_observer(model, settings, g, u_a0=recording.u_a[0])
+        obs = build_observer(model, settings, g, u_a0=recording.u_a[0], recording=recording)
         model = obs.model
     else:
         if gravity is not None:
@@ -418,7 +418,7 @@ def estimate_recording(recording: Recording, model, settings=None, *, gravity=No
         if recording.n_tendons != model.n_a:
             raise InputError("recording", f"{recording.n_tendons} tendon(s)",
                              f"one y/u column pair per tendon of robot {model.robot.name!r} ({model.n_a})")
-        obs = build_observer(model.robot, settings, u_a0=recording.u_a[0], model=model)
+        obs = build_observer(model.robot, settings, u_a0=recording.u_a[0], model=model, recording=recording)
     obs, opts = obs.estimator, obs.record
     if max_gap is not None and not (isinstance(max_gap, int | float) and max_gap > 0 and np.isfinite(max_gap)):
         raise InputError("max_gap", max_gap, "a time > 0 [s]")
