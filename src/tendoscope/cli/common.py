@@ -356,6 +356,10 @@ def add_observer_arguments(p, basis_help: str | None = None) -> None:
                    help="slack threshold [N]: a tendon at or below this tension drops its length "
                         "reading from that sample's correction (sdre, ekf, ukf); 'auto' = 0.05 N "
                         "(tendoscope.setups.SLACK_TENSION); default off")
+    p.add_argument("--sensors", default=",".join(d.DEFAULT_SENSORS), metavar="LIST",
+                   help="readings the observer fuses, comma-separated: tendons (default), base-wrench "
+                        "(a base force/torque sensor, columns Fb_x..Mb_z; offset from the first "
+                        "samples at rest), imu (a tip IMU, columns imu_gx..imu_wz); docs/fusion.md")
     p.add_argument("--x0", default=d.DEFAULT_X0, choices=("straight", "statics"),
                    help="initial estimate: straight at rest (default, as the paper) or the model's "
                         "equilibrium under the first force sample")
@@ -376,7 +380,11 @@ def observer_settings(args, robot, basis=None):
     for k, v in (sdre_only if args.estimator in FILTERS else filter_only).items():
         if v is not None:
             raise InputError(k, v, f"no --{k} with --estimator {args.estimator} (see --help)")
+    from tendoscope.estimation.sensors import parse_sensors
+    from tendoscope.setups.observers import DEFAULT_SENSORS
+
     kw = {"estimator": args.estimator, "x0": args.x0,
+          "sensors": parse_sensors(getattr(args, "sensors", None) or ",".join(DEFAULT_SENSORS)),
           "basis": basis_from_text("basis", args.basis or basis or default_observer_basis(robot))}
     if args.n_gauss is not None:
         kw["n_gauss"] = parse_int("n_gauss", args.n_gauss, 1, limits.MAX_N_GAUSS)
