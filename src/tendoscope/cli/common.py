@@ -159,10 +159,11 @@ def parse_tensions(text: str | None, robot):
 
 def add_model_arguments(p: argparse.ArgumentParser, loads: bool = True) -> None:
     """``--robot --basis [--gravity --point-force] --n-gauss`` (see :func:`model_from_args`)."""
-    from tendoscope.setups import PRESETS
+    from tendoscope.setups import DATA_ROBOTS, PRESETS
 
     p.add_argument("--robot", required=True, metavar="NAME|FILE",
-                   help="a preset (" + ", ".join(sorted(PRESETS)) + ") or a robot .toml file")
+                   help="a preset (" + ", ".join(sorted(PRESETS)) + "), a shipped robot ("
+                        + ", ".join(sorted(DATA_ROBOTS)) + ") or a robot .toml file")
     p.add_argument("--basis", required=True, metavar="SPEC",
                    help="strain basis, e.g. 'ky=2' or 'ky=4,ex=4': mode=degree for modes tx "
                         "(torsion), ky, kz (bending), ex (elongation), sy, sz (shear); "
@@ -351,6 +352,10 @@ def add_observer_arguments(p, basis_help: str | None = None) -> None:
     p.add_argument("--process-noise", metavar="S",
                    help="ekf/ukf: process-noise intensities of [q, qdot(, load)] [unit/sqrt(s)], a "
                         "scalar or one per state (default 1e-3 on q, 3 on qdot (0.3 with --load))")
+    p.add_argument("--slack-tension", metavar="T", default=None,
+                   help="slack threshold [N]: a tendon at or below this tension drops its length "
+                        "reading from that sample's correction (sdre, ekf, ukf); 'auto' = 0.05 N "
+                        "(tendoscope.setups.SLACK_TENSION); default off")
     p.add_argument("--sensors", default=",".join(d.DEFAULT_SENSORS), metavar="LIST",
                    help="readings the observer fuses, comma-separated: tendons (default), base-wrench "
                         "(a base force/torque sensor, columns Fb_x..Mb_z; offset from the first "
@@ -395,6 +400,12 @@ def observer_settings(args, robot, basis=None):
         kw["measurement_noise"] = _weights("measurement-noise", args.measurement_noise, "m")
     if args.process_noise is not None:
         kw["process_noise"] = _weights("process-noise", args.process_noise)
+    slack = getattr(args, "slack_tension", None)
+    if slack is not None:
+        from tendoscope.setups import SLACK_TENSION
+
+        kw["slack_tension"] = SLACK_TENSION if slack == "auto" else parse_floats(
+            "slack-tension", slack, n=1, unit="N", nonneg=True)[0]
     if args.load is not None:
         from tendoscope.estimation.load import parse_load_spec
 

@@ -329,7 +329,11 @@ class KalmanFilterBase(Estimator):
                 self.predict(t - self.t, *self._prev, u, ue)
                 if not self._sane():
                     raise _Diverged
-            self.correct(y)
+            drop = self._slack_mask(u)
+            if drop is None:
+                self.correct(y)
+            else:
+                self._correct_kept(y, ~drop)
             ok = self._sane() and bool(np.all(np.isfinite(self.P)))
         except (np.linalg.LinAlgError, FloatingPointError, _Diverged, InputError):
             # InputError here: the model refused an intermediate state (a sigma point or a
@@ -365,6 +369,20 @@ class KalmanFilterBase(Estimator):
         return Estimate(t, x[:n].copy(), x[n:2 * n].copy(), status, msg, self.model, load,
                         self.P.copy(), self.innovation.copy())
 
+    def _correct_kept(self, y, keep):
+        """:meth:`correct` with only the outputs ``keep`` (a boolean mask): the others (slack
+        tendons) are left out of this sample, as with an infinite ``R`` for them."""
+        innov = np.zeros(len(y))
+        if keep.any():
+            full = (self.system, self.R)
+            self.system, self.R = _KeptOutputs(self.system, keep), self.R[np.ix_(keep, keep)]
+            try:
+                self.correct(y[keep])
+            finally:
+                self.system, self.R = full
+            innov[keep] = self.innovation
+        self.innovation = innov
+
     def predict(self, h, u_a, u_e, u_a1, u_e1):  # pragma: no cover - abstract
         """Advance ``x``, ``P`` over ``h`` with the inputs linear from ``(u_a, u_e)`` (the
         previous sample) to ``(u_a1, u_e1)`` (this one)."""
@@ -372,3 +390,21 @@ class KalmanFilterBase(Estimator):
 
     def correct(self, y):  # pragma: no cover - abstract
         raise NotImplementedError
+
+
+class _KeptOutputs:
+    """A view of a system whose output ``h``, ``H`` keep only the rows ``keep`` (the rest of
+    the system is the wrapped one's): the filters' correction over the non-slack channels."""
+
+    def __init__(self, system, keep):
+        self._s, self._keep = system, keep
+        self.ny = int(np.count_nonzero(keep))
+
+    def h(self, x):
+        return self._s.h(x)[self._keep]
+
+    def H(self, x):
+        return self._s.H(x)[self._keep]
+
+    def __getattr__(self, name):
+        return getattr(self._s, name)

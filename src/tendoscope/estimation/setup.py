@@ -107,6 +107,8 @@ class ObserverSettings:
       ``load_noise`` their random-walk intensity [N/sqrt(s)];
     - ``sensors``: the readings the observer uses, names of
       :data:`~tendoscope.setups.observers.SENSORS` (today only ``"tendons"``);
+    - ``slack_tension`` [N]: drop a tendon's length reading from a sample where its tension is
+      at or below it (``None``: off; docs/estimators.md);
     - ``x0``: ``"straight"``, ``"statics"`` (the equilibrium under the first force sample) or
       an initial state ``[q, qdot]``.
     """
@@ -125,6 +127,7 @@ class ObserverSettings:
     P0: object = None
     sensors: tuple = DEFAULT_SENSORS
     n_gauss: int | None = None
+    slack_tension: float | None = None
 
     def __post_init__(self):
         from tendoscope.estimation import registry
@@ -157,6 +160,11 @@ class ObserverSettings:
             if x is None or x.ndim != 1 or not np.all(np.isfinite(x)):
                 raise InputError("x0", self.x0, "'straight', 'statics' or a finite initial state [q, qdot]")
             put("x0", tuple(map(float, x)))
+        if self.slack_tension is not None:
+            v = self.slack_tension
+            if isinstance(v, bool) or not isinstance(v, int | float) or not (math.isfinite(v) and v >= 0):
+                raise InputError("slack_tension", v, "a slack threshold >= 0 [N] (or None: off)")
+            put("slack_tension", float(v))
         if self.load_points is not None:
             lp = self.load_points
             if isinstance(lp, int | float):
@@ -248,6 +256,8 @@ class ObserverSettings:
         if self.load_points is not None:
             opts["load_points_m"] = list(self.load_points)
             opts["load_noise_N_sqrt_s"] = self.load_noise
+        if self.slack_tension is not None:
+            opts["slack_tension_N"] = self.slack_tension
         return opts
 
 
@@ -350,6 +360,8 @@ def build_observer(robot, settings: ObserverSettings | None = None, gravity=None
     opts["Q"] = _array(opts["Q"])
     if opts["R"] is not None:
         opts["R"] = _array(opts["R"])
+    if settings.slack_tension is not None:
+        opts["slack_tension"] = settings.slack_tension
     if tuple(settings.sensors) != ("tendons",):
         from tendoscope.estimation.sensors import sensor_measurement
 
