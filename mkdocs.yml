@@ -18,6 +18,7 @@ nav:
   - Constitutive law: constitutive-law.md
   - Hysteretic disk friction: friction.md
   - A real robot (CRL dataset): real-robot.md
+  - Sensor fusion (base wrench, IMU): fusion.md
   - Design notes:
       - GVS implementation notes: design/gvs-implementation-notes.md
       - Package layout: design/layout.md

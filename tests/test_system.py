@@ -155,10 +155,15 @@ def test_load_jacobian_matches_central_differences_of_the_external_forces():
     """The compiled load stiffness d(Be(q) u_e)/dq (gravity, spatial force and moment at
     the tip, a local-frame force mid-rod, unequal scales) against central differences of
     ``Be(q) u_e`` at a bent, twisted and stretched state; zero without loads."""
+    import dataclasses
+
     from tendoscope.model.gvs import Loads, PointLoad
+    from tendoscope.model.robot import SpacerDisks
 
     robot = _robots()["continuous"]
     L = robot.rod.L
+    # spacer disks with mass: gravity pulls on them too (their share of the stiffness)
+    robot = dataclasses.replace(robot, disks=SpacerDisks((0.4 * L, 0.8 * L), (0.02, 0.03), 1e-6, 1e-6, 0.02))
     loads = Loads((0.0, 0.0, -9.81), (PointLoad(L, (0.3, -0.7, 0.5), (0.01, 0.02, -0.015)),
                                       PointLoad(0.5 * L, (0.2, 0.4, -0.1), frame="local")))
     m = GVSModel(robot, "ky=2,kz=2,tx=0,ex=0", loads)

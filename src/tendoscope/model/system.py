@@ -218,6 +218,6 @@ class System:
             self._load_work = (np.empty((m.N, 6)), np.empty((m.N, 6)))
         g = m._grid
         load_stiffness(q, ue, m.loads.has_gravity, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, m._R, m._r,
-                       m._J, m._Jd, m.W, m.Ms, m.grav, m.pl_idx, m.pl_wrench, m.pl_spatial,
+                       m._J, m._Jd, m._Wm, m._Msm, m.grav, m.pl_idx, m.pl_wrench, m.pl_spatial,
                        *self._load_work, out)
         return out

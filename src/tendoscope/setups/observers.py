@@ -7,7 +7,7 @@
   Section IV), :data:`SDRE_Q`, :data:`SDRE_R`, :data:`SDRE_ALPHA`, and
   :data:`SDRE_SUBSTEPS`;
 - the initial estimate :data:`DEFAULT_X0` (the straight rod at rest, as in the paper);
-- the sensors the observer reads (:data:`SENSORS`, :data:`DEFAULT_SENSORS`): today only the
+- the sensors the observer reads (:data:`SENSORS`, :data:`DEFAULT_SENSORS`): today the
   tendon length readings;
 - the observer's strain basis by tendon count: :func:`default_observer_basis`
   (:mod:`tendoscope.setups.bases`, chosen in ``docs/bases.md``);
@@ -28,6 +28,7 @@ from tendoscope.setups.bases import (
 )
 from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R
 from tendoscope.setups.prototype import PROTOTYPE_GRAVITY
+from tendoscope.setups.sensors import SENSOR_NAMES
 
 __all__ = ["DEFAULT_ESTIMATOR", "SDRE_Q", "SDRE_R", "SDRE_ALPHA", "SDRE_SUBSTEPS", "DEFAULT_X0",
            "SENSORS", "DEFAULT_SENSORS", "DEFAULT_GRAVITY", "DEFAULT_OBSERVER_BASIS_ONE",
@@ -53,8 +54,10 @@ DEFAULT_X0 = "straight"
 """Initial estimate: the straight rod at rest (as in the paper); ``"statics"`` is the
 model's equilibrium under the first force sample."""
 
-SENSORS = ("tendons",)
-"""The sensors an observer can read: ``"tendons"``, the tendon length changes ``y_a`` [m]."""
+SENSORS = SENSOR_NAMES
+"""The sensors an observer can read (:data:`tendoscope.setups.sensors.SENSOR_NAMES`):
+``"tendons"`` (the tendon length changes ``y_a`` [m]), ``"base-wrench"`` and ``"imu"``
+(docs/fusion.md)."""
 
 DEFAULT_SENSORS = ("tendons",)
 """The sensors an observer reads unless told otherwise."""
