@@ -70,6 +70,36 @@ class Estimate:
         return self.model.shape(self.q, n_stations)
 
 
+def _with_friction(fn, is_update: bool):
+    """``fn`` (an estimator's ``update`` or ``reset``) followed by the friction-state step
+    (or reset) of the estimator's :class:`~tendoscope.estimation.tendon_effects.FrictionTracking`;
+    only at the outermost call when a subclass's method calls its parent's."""
+    import functools
+
+    @functools.wraps(fn)
+    def wrapped(self, *args, **kwargs):
+        tr = getattr(self, "friction", None)
+        if tr is None or getattr(self, "_friction_depth", 0):
+            return fn(self, *args, **kwargs)
+        self._friction_depth = 1
+        try:
+            out = fn(self, *args, **kwargs)
+        finally:
+            self._friction_depth = 0
+        if is_update:
+            y = args[1] if len(args) > 1 else kwargs.get("y_a")
+            u = args[2] if len(args) > 2 else kwargs.get("u_a")
+            y = np.asarray(y, dtype=float).reshape(-1)
+            if self.compliance is not None:
+                y = self.compliance(y, np.asarray(u, dtype=float).reshape(-1))
+            tr.advance(out.q, y)
+        else:
+            tr.reset()
+        return out
+
+    return wrapped
+
+
 @dataclass
 class EstimationRun:
     """Estimates over a recording: ``t`` (K,), ``q``/``qdot`` (K, n), ``status`` (K,) and
@@ -99,9 +129,21 @@ class EstimationRun:
 
 
 class Estimator(abc.ABC):
-    """Abstract online state estimator for a :class:`~tendoscope.model.gvs.GVSModel`."""
+    """Abstract online state estimator for a :class:`~tendoscope.model.gvs.GVSModel`.
+
+    Every subclass's :meth:`update` and :meth:`reset` are wrapped (``__init_subclass__``) so
+    that the tendon effects of :mod:`tendoscope.estimation.tendon_effects` apply to every
+    estimator from this one place: with hysteretic disk friction the friction states are
+    advanced after each update from the sliding of the estimate and reset with it; readings
+    of elastic tendons are corrected in :meth:`_check_sample`."""
 
     name = "estimator"
+
+    def __init_subclass__(cls, **kw):
+        super().__init_subclass__(**kw)
+        for name in ("update", "reset"):
+            if name in cls.__dict__:
+                setattr(cls, name, _with_friction(cls.__dict__[name], name == "update"))
 
     def __init__(self, model: GVSModel, measurement=None):
         self.model = check_model(model)
@@ -109,6 +151,12 @@ class Estimator(abc.ABC):
         self.output_system = model.system_with(measurement)
         #: the composed :class:`~tendoscope.model.measurement.Measurement` (default tendon lengths)
         self.measurement = self.output_system.measurement
+        from tendoscope.estimation.tendon_effects import ComplianceCorrection, FrictionTracking
+
+        #: hysteretic disk friction: the friction states carried (``None`` without)
+        self.friction = FrictionTracking.of(model, self.measurement)
+        #: elastic tendons: motor-side readings to path readings (``None`` without)
+        self.compliance = ComplianceCorrection.of(model, self.measurement)
 
     @abc.abstractmethod
     def reset(self, x0=None, t0: float | None = None) -> None:
@@ -128,6 +176,8 @@ class Estimator(abc.ABC):
         m = self.model
         y = self.output_system.check_output(y_a)
         u = m.check_u_a(u_a)
+        if getattr(self, "compliance", None) is not None:
+            y = self.compliance(y, u)   # elastic tendons: y_path = y_motor + c T
         t = check_finite("t", t, unit="s")
         return t, y, u, m.check_u_e(u_e)
 

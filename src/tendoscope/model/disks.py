@@ -227,7 +227,7 @@ class DiskRouting:
         which is the frictionless ``Ba`` (all chord tensions equal: the virtual work of the
         module docstring). With ``mu > 0`` it differs from ``Ba^T``."""
         g = np.zeros(J.shape[2])
-        _disk_kernel(R, r, J, self.idx, self.d, self.d0, 0.0, g)
+        _disk_kernel(R, r, J, self.idx, self.d, self.d0, 0.0, self.s, g)
         return g
 
 

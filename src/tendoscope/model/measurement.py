@@ -177,3 +177,15 @@ def is_tendon_lengths(m: Measurement) -> bool:
     """Whether ``m`` is exactly the paper's output (a plain :class:`TendonLengths`): the
     fused kernels then give its SDC rows directly."""
     return type(m) is TendonLengths
+
+
+def tendon_length_rows(m: Measurement) -> tuple[np.ndarray, np.ndarray]:
+    """``(rows, tendon)``: the outputs of ``m`` that are tendon length changes (a
+    :class:`TendonLengths`, also inside a :class:`Stack`) and the tendon index of each."""
+    rows, tendon, k = [], [], 0
+    for p in (m.parts if isinstance(m, Stack) else (m,)):
+        if isinstance(p, TendonLengths):
+            rows.extend(range(k, k + p.ny))
+            tendon.extend(range(p.ny))
+        k += p.ny
+    return np.array(rows, dtype=int), np.array(tendon, dtype=int)

@@ -207,8 +207,8 @@ class ContinuousKind(TendonKind):
 
     name = "continuous"
     _SPAN = ("X_start", "X_end")
-    file_keys = {"radial": ("kind", "name", "angle_deg", "fraction") + _SPAN,
-                 "linear": ("kind", "name", "y0", "z0", "y1", "z1") + _SPAN}
+    file_keys = {"radial": ("kind", "name", "angle_deg", "fraction") + _SPAN + ("compliance",),
+                 "linear": ("kind", "name", "y0", "z0", "y1", "z1") + _SPAN + ("compliance",)}
 
     tendon_type = Tendon
 
@@ -240,7 +240,7 @@ class ContinuousKind(TendonKind):
             how = f"linear, (y, z) = ({mm(rt.y0)}, {mm(rt.z0)}) -> ({mm(rt.y1)}, {mm(rt.z1)})"
         else:
             how = "Python function"
-        return f"{how}, X = {mm(a)} .. {mm(b)}"
+        return f"{how}, X = {mm(a)} .. {mm(b)}{_compliance_text(t)}"
 
     def model_nodes(self, t, L, quad):
         Xg, Wg, xg, wg = quad
@@ -300,7 +300,8 @@ class ContinuousKind(TendonKind):
             routing = rd.construct(lambda: LinearRouting(y0, z0, y1, z1), (("routing", path),))
         xs = rd.number(t, "X_start", path, "m", required=False, default=0.0)
         xe = rd.number(t, "X_end", path, "m", required=False, default=None)
-        return Tendon(routing, xs, xe, name)
+        c = rd.number(t, "compliance", path, "m/N", required=False, default=0.0)
+        return rd.construct(lambda: Tendon(routing, xs, xe, name, c), (("tendon", path),))
 
     def write(self, t, k):
         _num, _str = toml_num, toml_str
@@ -322,7 +323,7 @@ class ContinuousKind(TendonKind):
             lines.append("# X_end omitted: anchored at the tip (X = L)")
         else:
             lines.append(f"X_end = {_num(t.X_end)}  # anchor [m]")
-        return lines
+        return lines + _compliance_lines(t)
 
 
 class DiskKind(TendonKind):
@@ -330,7 +331,8 @@ class DiskKind(TendonKind):
     capstan friction (:mod:`tendoscope.model.disks`)."""
 
     name = "disks"
-    file_keys = {"disks": ("kind", "name", "X", "offsets", "mu", "base_offset", "friction", "presliding")}
+    file_keys = {"disks": ("kind", "name", "X", "offsets", "mu", "base_offset", "friction", "presliding",
+                           "compliance")}
 
     tendon_type = DiskTendon
 
@@ -363,7 +365,7 @@ class DiskKind(TendonKind):
     def describe(self, t, rod, mm):
         holes = ", ".join(f"X = {mm(x)}: ({mm(o[0])}, {mm(o[1])})" for x, o in zip(t.X, t.offsets, strict=True))
         fr = f", {t.friction} friction, pre-sliding {mm(t.presliding)}" if t.friction != "capstan" else ""
-        return f"disks, base hole ({mm(t.base_offset[0])}, {mm(t.base_offset[1])}), {holes}; mu = {t.mu:g}{fr}"
+        return f"disks, base hole ({mm(t.base_offset[0])}, {mm(t.base_offset[1])}), {holes}; mu = {t.mu:g}{fr}{_compliance_text(t)}"
 
     def model_nodes(self, t, L, quad):
         return [(X, None) for X in t.X]
@@ -403,8 +405,9 @@ class DiskKind(TendonKind):
         base = None if base is None else rd.pair(base, f"{path}.base_offset", "m")
         friction = rd.string(t, "friction", path, default="capstan")
         pre = rd.number(t, "presliding", path, "m", required=False, default=0.0)
-        return rd.construct(lambda: DiskTendon(X, offsets, mu, base, name, friction, pre),
-                            (("disk_tendon", path),))
+        c = rd.number(t, "compliance", path, "m/N", required=False, default=0.0)
+        return rd.construct(lambda: DiskTendon(X, offsets, mu, base, name, friction, pre, c),
+                            (("disk_tendon", path), ("tendon", path)))
 
     def write(self, t, k):
         _list, _num, _pair, _str = toml_list, toml_num, toml_pair, toml_str
@@ -415,7 +418,20 @@ class DiskKind(TendonKind):
                 f"base_offset = {_pair(t.base_offset)}  # base-plate hole [y, z] [m]",
                 *([f"friction = {_str(t.friction)}  # follows the sliding direction",
                    f"presliding = {_num(t.presliding)}  # pre-sliding length [m]"]
-                  if t.friction != "capstan" else [])]
+                  if t.friction != "capstan" else []), *_compliance_lines(t)]
+
+
+def _compliance_text(t) -> str:
+    """``robot show`` text of an elastic tendon's compliance (empty when inextensible)."""
+    c = float(getattr(t, "compliance", 0.0))
+    return f", compliance {c * 1e3:g} mm/N" if c else ""
+
+
+def _compliance_lines(t) -> list[str]:
+    """Robot-file line of an elastic tendon's compliance (none when 0, so files of
+    inextensible tendons are unchanged)."""
+    c = float(getattr(t, "compliance", 0.0))
+    return [f"compliance = {toml_num(c)}  # tendon stretch per tension [m/N]"] if c else []
 
 
 CONTINUOUS = register_tendon_kind(ContinuousKind())

@@ -101,13 +101,19 @@ class Tendon:
     """A tendon embedded along the rod (continuous routing, frictionless), paper eqs. 11-13.
 
     It runs from ``X_start`` to ``X_end`` (metres; ``X_end=None`` means the tip) and is
-    anchored at ``X_end``; it is pulled from the base side.
+    anchored at ``X_end``; it is pulled from the base side. ``compliance`` [m/N] >= 0: the
+    tendon's own stretch per newton of tension (an elastic tendon, :func:`tendon_compliance`;
+    default 0, inextensible).
     """
 
     routing: Routing
     X_start: float = 0.0
     X_end: float | None = None
     name: str = ""
+    compliance: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "compliance", check_compliance(self.compliance))
 
     def span(self, L: float) -> tuple[float, float]:
         return float(self.X_start), float(L if self.X_end is None else self.X_end)
@@ -133,6 +139,7 @@ class DiskTendon:
     (default, the paper's one-directional law) or ``"hysteretic"``, where each intermediate
     disk carries a friction state ``s`` in [-1, 1] that follows the sliding direction, with
     the pre-sliding length ``presliding`` [m] (> 0; see :mod:`tendoscope.model.friction`).
+    ``compliance`` [m/N] >= 0: the tendon's stretch per newton (:func:`tendon_compliance`).
     """
 
     X: tuple[float, ...]
@@ -142,8 +149,10 @@ class DiskTendon:
     name: str = ""
     friction: str = "capstan"
     presliding: float = 0.0
+    compliance: float = 0.0
 
     def __post_init__(self):
+        object.__setattr__(self, "compliance", check_compliance(self.compliance))
         X = tuple(float(v) for v in self.X)
         offs = tuple((float(a), float(b)) for a, b in self.offsets)
         object.__setattr__(self, "X", X)
@@ -162,6 +171,22 @@ class DiskTendon:
             object.__setattr__(self, "base_offset", offs[0])
         else:
             object.__setattr__(self, "base_offset", (float(self.base_offset[0]), float(self.base_offset[1])))
+
+
+def check_compliance(c) -> float:
+    """A tendon compliance [m/N] as a float (finite, >= 0), :class:`InputError` otherwise."""
+    return check_finite("tendon.compliance", c, nonneg=True, unit="m/N")
+
+
+def tendon_compliance(tendons) -> np.ndarray:
+    """Compliance [m/N] (n_a,) of each tendon (0 for a kind without the field).
+
+    An elastic tendon stretches by ``c T`` under tension ``T >= 0``; the encoder sits on the
+    motor side, so for the same path through the robot the motor has reeled in ``c T`` more:
+    the reading is ``y_motor = y_path(q) - c T`` (``y`` negative when reeled in). Under force
+    control the stretch does not change the rod's equilibrium (the rod feels ``T`` either way);
+    it only changes what the encoder reads."""
+    return np.array([float(getattr(t, "compliance", 0.0)) for t in tendons])
 
 
 AnyTendon = Tendon | DiskTendon

@@ -49,8 +49,12 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
     on the markers at ``marker_fractions`` of L, the last one the tip). Noise seeded by
     ``seed`` (or drawn from the generator ``rng`` if given). The tension is linear between the samples of the 900 Hz base clock.
 
+    Elastic tendons (``compliance`` c [m/N] of a tendon): the encoder reads the motor side,
+    ``y_motor = y_path - c T`` (the stretch under the tension ``T`` reeled in on top of the
+    plant's path change).
+
     Returns ``(Recording, truth)``; ``truth`` holds the noise-free arrays ``t_act``, ``y``
-    (K, n) [m], ``u`` (K, n) [N], ``t_mocap``, ``tip`` (M, 3) [m], ``markers`` (M, m, 3) [m]
+    (K, n) [m] (path changes through the plant), ``y_motor`` (what the encoder reads), ``u`` (K, n) [N], ``t_mocap``, ``tip`` (M, 3) [m], ``markers`` (M, m, 3) [m]
     (spatial frame) and ``wall_time_s``.
     """
     import time
@@ -98,9 +102,13 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
     if not (np.all(np.isfinite(y)) and np.all(np.isfinite(pos))):
         from tendoscope.errors import TendoscopeError
         raise TendoscopeError("plant recording: non-finite results")
+    # elastic tendons (the plant's own bookkeeping): the encoder is on the motor side, which
+    # has reeled in the tendon's stretch c T on top of the path change through the rod
+    c = np.array([float(getattr(td, "compliance", 0.0)) for td in robot.tendons])
+    y_motor = y - c[None, :] * np.maximum(-u, 0.0)
     rng = np.random.default_rng(seed) if rng is None else rng
     rec = Recording(
-        t=t_act, y_a=sensors.length(y), u_a=sensors.force(u, rng), mocap_t=t_moc,
+        t=t_act, y_a=sensors.length(y_motor), u_a=sensors.force(u, rng), mocap_t=t_moc,
         tip=sensors.position(pos[:, -1], rng), marker_X=mX[:-1],
         markers=sensors.position(pos[:, :-1], rng),
         metadata={"robot": robot.name, "gravity": ", ".join(f"{g:g}" for g in gravity),
@@ -110,7 +118,7 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
                               f"{sensors.pulley_radius * 1e3:g} mm; load cell noise "
                               f"{sensors.force_noise:g} N; mocap {fm:g} Hz, noise "
                               f"{sensors.mocap_noise * 1e3:g} mm")})
-    truth = {"t_act": t_act, "y": y, "u": u, "t_mocap": t_moc, "tip": pos[:, -1],
+    truth = {"t_act": t_act, "y": y, "y_motor": y_motor, "u": u, "t_mocap": t_moc, "tip": pos[:, -1],
              "markers": pos, "wall_time_s": wall, "n_elements": plant.n, "dt": plant.dt}
     return rec, truth
 

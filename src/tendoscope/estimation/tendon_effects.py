@@ -1,0 +1,150 @@
+"""Tendon hardware effects every estimator handles the same way (issue 18; docs/friction.md).
+
+:class:`~tendoscope.estimation.base.Estimator` attaches these to every observer of a model
+whose robot needs them, so that the SDRE, the EKF, the UKF and any registered estimator get
+them from one place:
+
+:class:`FrictionTracking`
+    for hysteretic disk friction (:mod:`tendoscope.model.friction`): the observer carries the
+    friction states ``s``; they are in the model (``DiskRouting.s``) during every evaluation of
+    an update, and after the update they are advanced by the exact Dahl update of the sliding
+    *estimated* between the previous and the new estimate, ``L_i(q_hat_{k-1}) - L_i(q_hat_k)``
+    (distal lengths from the estimate's node poses).
+:class:`ComplianceCorrection`
+    for elastic tendons (``compliance`` [m/N] of a tendon, :func:`~tendoscope.model.tendons.tendon_compliance`):
+    the encoder reads the motor side, ``y_motor = y_path(q) - c T``; the reading is turned
+    back into the path reading ``y_path = y_motor + c T`` (``T = max(-u_a, 0)``) where the
+    sample enters the observer.
+
+Why the estimated sliding and not the measured ``dy/dt``: the states live at every
+intermediate disk, and the sliding at disk ``i`` is the change of the tendon length *distal*
+to it. The encoder gives only the total, the sliding through the base hole; splitting it over
+the disks needs the shape, i.e. the estimate. The estimate's distal lengths give every disk's
+sliding consistently with the shape the observer believes, are smooth (no differentiation of
+quantised readings), and cost one pose evaluation per sample. The states are propagated
+outside the observer's own state (not filtered): the Dahl update is not smooth at zero
+sliding (no SDC factorisation, no useful Jacobian there), it is exact and bounded in [-1, 1],
+and it is driven by quantities the observer already corrects through the readings.
+
+Why the compliance is a correction of the readings and not an input feedthrough of the
+measurement: ``c T`` is a known function of the input alone, so ``y - h(x) - c T`` equals
+``(y + c T) - h(x)`` for every observer (SDRE, EKF, UKF, the sample checks and PBH test
+alike); ``H``, the SDC rows and the measurement seam stay as they are. The load-cell noise
+enters the corrected reading scaled by ``c`` (0.5 mm/N x 0.02 N = 10 um, far below the
+encoder's 0.3 mm).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from tendoscope.model.friction import FrictionStates
+
+FRICTION_DRIVER = os.environ.get("TDS_FD", "estimated")
+"""What drives the friction states of an observer by default (docs/friction.md, "Friction
+states in the estimators")."""
+
+RATIO_MIN_CONTRACTION = 1e-4
+"""[m] below this estimated tendon length change the measured sliding is split over the
+disks by the straight rod's distal lengths instead of the estimate's contractions."""
+
+
+FRICTION_DRIVERS = ("measured", "estimated")
+
+
+class FrictionTracking:
+    """The friction states an observer of ``model`` carries (``None`` from :meth:`of` when
+    the model has no hysteretic tendon). ``states``: the :class:`FrictionStates`; ``driver``
+    (one of :data:`FRICTION_DRIVERS`): what drives the sliding (module docstring)."""
+
+    def __init__(self, model, measurement=None, driver="estimated"):
+        from tendoscope.errors import InputError
+        from tendoscope.model.measurement import tendon_length_rows
+
+        if driver not in FRICTION_DRIVERS:
+            raise InputError("friction_driver", driver, "one of " + ", ".join(FRICTION_DRIVERS))
+        self.model = model
+        self.states = FrictionStates(model)
+        rows, tendon = tendon_length_rows(measurement) if measurement is not None else ((), ())
+        # the reading row of each hysteretic tendon (measured driver), if it is read
+        col_row = {int(c): int(r) for r, c in zip(rows, tendon, strict=True)}
+        self.rows = [col_row.get(c) for c in self.states.columns]
+        self.driver = driver if all(r is not None for r in self.rows) else "estimated"
+        self.L0 = self.distal(np.zeros(model.n))   # distal lengths of the straight rod [m]
+        self.reset()
+
+    @classmethod
+    def of(cls, model, measurement=None, driver=None):
+        tr = cls(model, measurement, FRICTION_DRIVER if driver is None else driver)
+        return tr if tr.states.n else None
+
+    def reset(self) -> None:
+        """States back to :data:`~tendoscope.model.friction.INITIAL_STATE`, no last sample."""
+        self.states.reset()
+        self.L = None
+        self.y = None
+
+    def distal(self, q) -> np.ndarray:
+        """Distal lengths (n,) [m] at ``q`` (one pose evaluation, no Jacobian)."""
+        m = self.model
+        m._kin(np.ascontiguousarray(q, dtype=float), want_J=False)
+        return self.states.distal_at(m._R, m._r)
+
+    def advance(self, q, y_path=None) -> None:
+        """After an update to the estimate ``q`` with the (path) reading ``y_path`` of that
+        sample: advance the states by the sliding since the last sample (nothing on the
+        first, or when ``q`` is not finite)."""
+        q = np.asarray(q, dtype=float)
+        if not np.all(np.isfinite(q)):
+            return
+        if self.driver == "estimated":
+            L = self.distal(q)
+            if self.L is not None:
+                self.states.step(self.L, L)
+            self.L = L
+            return
+        y = np.array([float(y_path[r]) for r in self.rows])
+        if self.y is not None:
+            # the measured change of the tendon length, split over the disks in the ratio of
+            # the estimate's distal contractions (that of a straight rod near rest)
+            L = self.distal(q)
+            ya = self.model.tendons(q)[1][list(self.states.columns)]
+            dL = np.empty(self.states.n)
+            for k, sl in enumerate(self.states.slices):
+                c = L[sl] - self.L0[sl]
+                tot = ya[k]
+                if abs(tot) > RATIO_MIN_CONTRACTION and np.all(c / tot >= 0):
+                    ratio = np.clip(c / tot, 0.0, 1.0)
+                else:
+                    ratio = self.L0[sl] / float(self.states.routings[k].rest_length)
+                dL[sl] = ratio * (y[k] - self.y[k])
+            self.states.step(np.zeros(self.states.n), dL)
+        self.y = y
+
+
+class ComplianceCorrection:
+    """Path readings from motor-side readings of elastic tendons: ``y[rows] += c T``.
+    ``None`` from :meth:`of` when no tendon is elastic or no output is a tendon length."""
+
+    def __init__(self, c, rows, tendon):
+        self.c, self.rows, self.tendon = c, rows, tendon
+
+    @classmethod
+    def of(cls, model, measurement):
+        from tendoscope.model.measurement import tendon_length_rows
+        from tendoscope.model.tendons import tendon_compliance
+
+        c = tendon_compliance(model.robot.tendons)
+        rows, tendon = tendon_length_rows(measurement)
+        if not np.any(c > 0) or len(rows) == 0:
+            return None
+        return cls(c, rows, tendon)
+
+    def __call__(self, y, u_a) -> np.ndarray:
+        """The path reading (a copy) of the motor-side reading ``y`` under ``u_a`` [N]."""
+        y = np.array(y, dtype=float)
+        T = np.maximum(-np.asarray(u_a, dtype=float), 0.0)
+        y[self.rows] += self.c[self.tendon] * T[self.tendon]
+        return y
