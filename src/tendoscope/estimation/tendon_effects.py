@@ -7,24 +7,26 @@ them from one place:
 :class:`FrictionTracking`
     for hysteretic disk friction (:mod:`tendoscope.model.friction`): the observer carries the
     friction states ``s``; they are in the model (``DiskRouting.s``) during every evaluation of
-    an update, and after the update they are advanced by the exact Dahl update of the sliding
-    *estimated* between the previous and the new estimate, ``L_i(q_hat_{k-1}) - L_i(q_hat_k)``
-    (distal lengths from the estimate's node poses).
+    an update, and after the update they take the exact Dahl update of that interval's
+    sliding: by default (:data:`FRICTION_DRIVER` ``"measured"``) the measured change of the
+    tendon length (the sliding through the base hole) split over the disks in the ratio of the
+    estimate's distal contractions; ``"estimated"``: the sliding of the estimate itself,
+    ``L_i(q_hat_{k-1}) - L_i(q_hat_k)``.
 :class:`ComplianceCorrection`
     for elastic tendons (``compliance`` [m/N] of a tendon, :func:`~tendoscope.model.tendons.tendon_compliance`):
     the encoder reads the motor side, ``y_motor = y_path(q) - c T``; the reading is turned
     back into the path reading ``y_path = y_motor + c T`` (``T = max(-u_a, 0)``) where the
     sample enters the observer.
 
-Why the estimated sliding and not the measured ``dy/dt``: the states live at every
-intermediate disk, and the sliding at disk ``i`` is the change of the tendon length *distal*
-to it. The encoder gives only the total, the sliding through the base hole; splitting it over
-the disks needs the shape, i.e. the estimate. The estimate's distal lengths give every disk's
-sliding consistently with the shape the observer believes, are smooth (no differentiation of
-quantised readings), and cost one pose evaluation per sample. The states are propagated
+Why the measured sliding drives the states (docs/friction.md, "Friction states in the
+estimators"): driven by the estimate's own sliding the states feed back on themselves (a flip
+changes ``Ba``, which moves the estimate, whose sliding flips them again one sample later: a
+relay with a delay; per-sample sliding at 100 Hz exceeds the pre-sliding length). On plant data
+with 7 reversals in 3 s they changed sign 196 times that way and 8 times driven by the
+measurement. The encoder gives only the base hole's sliding, so the split over the disks uses
+the estimate; the sign, which turns the states, is the bench's. The states are propagated
 outside the observer's own state (not filtered): the Dahl update is not smooth at zero
-sliding (no SDC factorisation, no useful Jacobian there), it is exact and bounded in [-1, 1],
-and it is driven by quantities the observer already corrects through the readings.
+sliding (no SDC factorisation, no useful Jacobian there), it is exact and bounded in [-1, 1].
 
 Why the compliance is a correction of the readings and not an input feedthrough of the
 measurement: ``c T`` is a known function of the input alone, so ``y - h(x) - c T`` equals
@@ -36,13 +38,11 @@ encoder's 0.3 mm).
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
 from tendoscope.model.friction import FrictionStates
 
-FRICTION_DRIVER = os.environ.get("TDS_FD", "estimated")
+FRICTION_DRIVER = "measured"
 """What drives the friction states of an observer by default (docs/friction.md, "Friction
 states in the estimators")."""
 
@@ -110,11 +110,13 @@ class FrictionTracking:
             # the measured change of the tendon length, split over the disks in the ratio of
             # the estimate's distal contractions (that of a straight rod near rest)
             L = self.distal(q)
-            ya = self.model.tendons(q)[1][list(self.states.columns)]
             dL = np.empty(self.states.n)
+            R, r = self.model._R, self.model._r
             for k, sl in enumerate(self.states.slices):
+                dm = self.states.routings[k]
+                P = dm.contacts(R, r)[:2]                 # base hole, first disk
+                tot = float(np.linalg.norm(P[1] - P[0])) + L[sl][0] - float(dm.rest_length)
                 c = L[sl] - self.L0[sl]
-                tot = ya[k]
                 if abs(tot) > RATIO_MIN_CONTRACTION and np.all(c / tot >= 0):
                     ratio = np.clip(c / tot, 0.0, 1.0)
                 else:

@@ -1,0 +1,118 @@
+"""Tendon effects in every estimator (issue 18): friction states carried by the observers,
+elastic-tendon readings, the robot-file keys (estimation/tendon_effects.py)."""
+
+import os
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from tendoscope.errors import InputError
+from tendoscope.estimation.registry import make_estimator
+from tendoscope.model.gvs import GVSModel, Loads
+from tendoscope.model.robotfile import dump_robot, loads_robot
+from tendoscope.setups.prototype import PROTOTYPE_GRAVITY, PROTOTYPE_PRESLIDING, prototype_robot
+
+FIXTURE = os.path.join(os.path.dirname(__file__), "data", "plant", "prototype_hysteretic_3s.npz")
+"""3 s of the independent PyElastica plant (12 elements, hysteretic friction mu 0.1, pre-sliding
+0.5 mm, random pulls 0-6.6 N, seed 2): noise-free path changes ``y``, forces ``u``, plant tip
+(``benchmarks/friction_estimation.py --record 2 3 10 OUT``)."""
+
+BASIS = "ky=3,ex=1"   # small and fast; the study uses the default observer basis
+
+
+def _robot(friction=True, c=0.0):
+    rob = prototype_robot(friction="hysteretic" if friction else "capstan",
+                          presliding=PROTOTYPE_PRESLIDING if friction else 0.0)
+    return rob.replace(tendons=(replace(rob.tendons[0], compliance=c),))
+
+
+def _model(rob):
+    return GVSModel(rob, BASIS, Loads(gravity=PROTOTYPE_GRAVITY))
+
+
+def test_robot_file_round_trip_of_compliance_and_friction():
+    rob = _robot(True, 5e-4)
+    txt = dump_robot(rob)
+    assert "compliance = 0.0005" in txt and 'friction = "hysteretic"' in txt
+    back = loads_robot(txt)
+    assert back == rob and back.tendons[0].compliance == 5e-4
+    assert "compliance" not in dump_robot(_robot(False, 0.0))      # old files unchanged
+    with pytest.raises(InputError, match=r"tendon\[0\]\.compliance"):
+        loads_robot(txt.replace("compliance = 0.0005", "compliance = -0.001"))
+    from tendoscope.model.robot import RadialRouting, Tendon
+    with pytest.raises(InputError, match="compliance"):
+        Tendon(RadialRouting(90.0), compliance=float("nan"))
+
+
+def test_compliance_reading_sign_and_output_matrix():
+    """A pulled tendon (u = -T) stretches by c T: the motor has reeled in c T more than the
+    path, y_motor = y_path - c T. Fed motor-side readings, the observer of the elastic robot
+    must see exactly the path reading; its H is that of the path (c T does not depend on x),
+    checked against finite differences of the motor reading at fixed input."""
+    c, T = 5e-4, 3.0
+    m = _model(_robot(False, c))
+    obs = make_estimator("sdre", m)
+    q = 0.3 * np.ones(m.n)
+    y_path = m.tendons(q)[1]
+    y_motor = y_path - c * T
+    _, y_seen, _, _ = obs._check_sample(0.0, y_motor, np.array([-T]), None)
+    assert np.allclose(y_seen, y_path, atol=1e-15)
+    _, y_slack, _, _ = obs._check_sample(0.0, y_path, np.array([0.5]), None)   # no tension: no stretch
+    assert np.allclose(y_slack, y_path, atol=1e-15)
+    x = np.concatenate([q, np.zeros(m.n)])
+    H = obs.measurement.H(x)
+    eps = 1e-6
+    fd = np.array([((m.tendons(q + eps * e)[1] - c * T) - (m.tendons(q - eps * e)[1] - c * T)) / (2 * eps)
+                   for e in np.eye(m.n)]).T
+    assert np.allclose(H[:, :m.n], fd, atol=1e-7) and not np.any(H[:, m.n:])
+    # an observer of the rigid-tendon robot takes the readings as they are
+    assert make_estimator("sdre", _model(_robot(False, 0.0))).compliance is None
+
+
+@pytest.fixture(scope="module")
+def plant():
+    if not os.path.exists(FIXTURE):
+        pytest.skip("plant fixture missing")
+    return dict(np.load(FIXTURE))
+
+
+def _run(name, rob, d, c_bench, samples=120):
+    """Run ``name`` on the first ``samples`` of the plant fixture with the motor-side readings
+    of a bench tendon of compliance ``c_bench``; returns (estimator, states over time, tips)."""
+    m = _model(rob)
+    obs = make_estimator(name, m)
+    y = d["y"] - c_bench * np.maximum(-d["u"], 0.0)
+    S, tips = [], []
+    for k in range(samples):
+        e = obs.update(d["t_act"][k], y[k], d["u"][k])
+        S.append(obs.friction.states.get() if obs.friction is not None else np.ones(9))
+        tips.append(m.tip(e.q)[0])
+    return obs, np.array(S), np.array(tips)
+
+
+@pytest.mark.parametrize("name", ["sdre", "ekf"])
+def test_estimators_carry_friction_states_on_plant_data(plant, name):
+    """On data from the independent plant (not the model): the observer of the hysteretic
+    robot carries states in [-1, 1] that turn negative while the plant's tendon is let out and
+    positive while it is pulled in, resets them with the estimate, and its estimate differs
+    from the capstan observer's (the states reach the model); the capstan observer has none."""
+    d = plant
+    obs, S, tips = _run(name, _robot(True, 5e-4), d, 5e-4)
+    _, _, tips0 = _run(name, _robot(False, 5e-4), d, 5e-4)
+    assert obs.friction is not None and obs.friction.states.n == 9
+    assert np.all(np.abs(S) <= 1.0) and np.all(np.isfinite(tips))
+    dy = np.diff(d["y"][:120, 0])                       # plant's path change: > 0 let out
+    out, inn = np.flatnonzero(dy > 2e-4) + 1, np.flatnonzero(dy < -2e-4) + 1
+    assert len(out) > 3 and len(inn) > 3
+    assert np.mean(S[out, 0]) < 0 < np.mean(S[inn, 0])  # proximal disk follows the sliding
+    # no chatter: the states turn about as often as the plant's tendon reverses (driven by the
+    # estimate's own sliding they flipped 196 times in 3 s against the plant's 7)
+    sg = np.sign(dy[np.abs(dy) > 1e-6])
+    flips_plant = int(np.sum(sg[1:] != sg[:-1]))
+    flips = int(np.sum(np.sign(S[1:, 0]) != np.sign(S[:-1, 0])))
+    assert flips <= 2 * flips_plant + 2, (flips, flips_plant)
+    assert np.max(np.linalg.norm(tips - tips0, axis=1)) > 1e-3
+    obs.reset()
+    assert np.all(obs.friction.states.get() == 1.0) and obs.friction.L is None
+    assert make_estimator(name, _model(_robot(False))).friction is None
