@@ -98,9 +98,8 @@ from tendoscope.model.robot import (
 )
 from tendoscope.model.tendon_kinds import file_kind, file_kind_names, kind_of
 from tendoscope.model.toml_text import toml_list, toml_num, toml_pair, toml_str
-from tendoscope.setups import PRESETS, preset
 
-__all__ = ["load_robot", "loads_robot", "dump_robot", "save_robot", "resolve_robot"]
+__all__ = ["load_robot", "loads_robot", "dump_robot", "save_robot"]
 
 _TOP_KEYS = ("robot", "rod", "tendon")
 _ROBOT_KEYS = ("name",)
@@ -304,7 +303,23 @@ def loads_robot(text: str, source: str = "<string>", default_name: str = "robot"
         raise InputError(source, str(e), "a valid TOML robot file") from None
     except (RecursionError, MemoryError, OverflowError, ValueError) as e:
         raise InputError(source, type(e).__name__, "a valid TOML robot file of reasonable size") from None
+    d = _data_depth(data)
+    if d > MAX_ROBOT_FILE_DEPTH:   # dotted headers ([a.a.a...]) nest without brackets
+        raise InputError(source, f"tables and arrays nested more than {MAX_ROBOT_FILE_DEPTH} deep", f"at most {MAX_ROBOT_FILE_DEPTH} "
+                         "levels of nested tables/arrays, dotted keys included (tendoscope.limits)")
     return _robot_from_dict(data, source, default_name)
+
+
+def _data_depth(data) -> int:
+    """Deepest nesting of dicts and lists in parsed TOML ``data`` (iterative: no recursion)."""
+    deepest, stack = 0, [(data, 0)]
+    while stack:
+        v, d = stack.pop()
+        if isinstance(v, dict | list):
+            deepest = max(deepest, d)
+            if d <= MAX_ROBOT_FILE_DEPTH:   # deeper than the limit: no need to look further
+                stack.extend((x, d + 1) for x in (v.values() if isinstance(v, dict) else v))
+    return deepest
 
 
 def load_robot(path: str | os.PathLike) -> Robot:
@@ -322,19 +337,6 @@ def load_robot(path: str | os.PathLike) -> Robot:
     except (OSError, UnicodeDecodeError) as e:
         raise InputError("robot", str(path), f"a readable UTF-8 robot .toml file ({e})", full=True) from None
     return loads_robot(text, source=str(path), default_name=p.stem)
-
-
-def resolve_robot(name_or_path: str | os.PathLike) -> Robot:
-    """A preset by name (see :data:`~tendoscope.setups.PRESETS`) or a robot ``.toml`` file."""
-    s = os.fspath(name_or_path)
-    if s in PRESETS:
-        return preset(s)
-    if s.endswith(".toml") or os.sep in s or os.path.exists(s):
-        if not os.path.exists(s):
-            raise InputError("robot", s, "one of " + ", ".join(sorted(PRESETS))
-                             + " or an existing robot .toml file", full=True)
-        return load_robot(s)
-    return preset(s)  # raises InputError listing the presets
 
 
 # --------------------------------------------------------------------------- writing
