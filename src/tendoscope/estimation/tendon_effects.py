@@ -88,9 +88,8 @@ class FrictionTracking:
 
     def distal(self, q) -> np.ndarray:
         """Distal lengths (n,) [m] at ``q`` (one pose evaluation, no Jacobian)."""
-        m = self.model
-        m._kin(np.ascontiguousarray(q, dtype=float), want_J=False)
-        return self.states.distal_at(m._R, m._r)
+        self.pose = self.model.pose(q)
+        return self.states.distal_at(*self.pose)
 
     def advance(self, q, y_path=None) -> None:
         """After an update to the estimate ``q`` with the (path) reading ``y_path`` of that
@@ -111,7 +110,7 @@ class FrictionTracking:
             # the estimate's distal contractions (that of a straight rod near rest)
             L = self.distal(q)
             dL = np.empty(self.states.n)
-            R, r = self.model._R, self.model._r
+            R, r = self.pose
             for k, sl in enumerate(self.states.slices):
                 dm = self.states.routings[k]
                 P = dm.contacts(R, r)[:2]                 # base hole, first disk
