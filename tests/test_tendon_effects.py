@@ -91,7 +91,7 @@ def _run(name, rob, d, c_bench, samples=120):
     return obs, np.array(S), np.array(tips)
 
 
-@pytest.mark.parametrize("name", ["sdre", "ekf"])
+@pytest.mark.parametrize("name", ["sdre", "ekf", "ukf"])
 def test_estimators_carry_friction_states_on_plant_data(plant, name):
     """On data from the independent plant (not the model): the observer of the hysteretic
     robot carries states in [-1, 1] that turn negative while the plant's tendon is let out and
