@@ -116,3 +116,22 @@ def test_estimators_carry_friction_states_on_plant_data(plant, name):
     obs.reset()
     assert np.all(obs.friction.states.get() == 1.0) and obs.friction.L is None
     assert make_estimator(name, _model(_robot(False))).friction is None
+
+
+def test_load_cell_gain_offset_round_trip_and_correction():
+    """A cell reading T_read = g T + o (g = 1.03, o = 0.06 N): the observer takes T back as
+    (T_read - o) / g, before the compliance correction (which must use the true T)."""
+    rob = _robot(False, 5e-4)
+    rob = rob.replace(tendons=(replace(rob.tendons[0], load_gain=1.03, load_offset=0.06),))
+    txt = dump_robot(rob)
+    assert "load_gain = 1.03" in txt and loads_robot(txt) == rob
+    with pytest.raises(InputError, match="load_gain"):
+        loads_robot(txt.replace("load_gain = 1.03", "load_gain = 0"))
+    m = _model(rob)
+    obs = make_estimator("sdre", m)
+    T = 3.0
+    q = 0.3 * np.ones(m.n)
+    y_path = m.tendons(q)[1]
+    _, y, u, _ = obs._check_sample(0.0, y_path - 5e-4 * T, np.array([-(1.03 * T + 0.06)]), None)
+    assert np.allclose(u, [-T], atol=1e-12) and np.allclose(y, y_path, atol=1e-15)
+    assert make_estimator("sdre", _model(_robot(False))).load_cell is None

@@ -87,12 +87,7 @@ def _with_friction(fn, is_update: bool):
         finally:
             self._friction_depth = 0
         if is_update:
-            y = args[1] if len(args) > 1 else kwargs.get("y_a")
-            u = args[2] if len(args) > 2 else kwargs.get("u_a")
-            y = np.asarray(y, dtype=float).reshape(-1)
-            if self.compliance is not None:
-                y = self.compliance(y, np.asarray(u, dtype=float).reshape(-1))
-            tr.advance(out.q, y)
+            tr.advance(out.q, self._path_y)   # the sample's corrected reading (_check_sample)
         else:
             tr.reset()
         return out
@@ -163,12 +158,18 @@ class Estimator(abc.ABC):
         self.output_system = model.system_with(measurement)
         #: the composed :class:`~tendoscope.model.measurement.Measurement` (default tendon lengths)
         self.measurement = self.output_system.measurement
-        from tendoscope.estimation.tendon_effects import ComplianceCorrection, FrictionTracking
+        from tendoscope.estimation.tendon_effects import (
+            ComplianceCorrection,
+            FrictionTracking,
+            LoadCellCorrection,
+        )
 
         #: hysteretic disk friction: the friction states carried (``None`` without)
         self.friction = FrictionTracking.of(model, self.measurement)
         #: elastic tendons: motor-side readings to path readings (``None`` without)
         self.compliance = ComplianceCorrection.of(model, self.measurement)
+        #: load cells with a gain/offset: readings to tensions (``None`` for ideal cells)
+        self.load_cell = LoadCellCorrection.of(model)
 
     @abc.abstractmethod
     def reset(self, x0=None, t0: float | None = None) -> None:
@@ -188,8 +189,11 @@ class Estimator(abc.ABC):
         m = self.model
         y = self.output_system.check_output(y_a)
         u = m.check_u_a(u_a)
+        if getattr(self, "load_cell", None) is not None:
+            u = self.load_cell(u)       # calibrated load cells: u = (u_read + offset) / gain
         if getattr(self, "compliance", None) is not None:
             y = self.compliance(y, u)   # elastic tendons: y_path = y_motor + c T
+        self._path_y = y
         t = check_finite("t", t, unit="s")
         return t, y, u, m.check_u_e(u_e)
 

@@ -17,6 +17,10 @@ them from one place:
     the encoder reads the motor side, ``y_motor = y_path(q) - c T``; the reading is turned
     back into the path reading ``y_path = y_motor + c T`` (``T = max(-u_a, 0)``) where the
     sample enters the observer.
+:class:`LoadCellCorrection`
+    for a load cell with a gain and an offset (``load_gain``, ``load_offset`` of a tendon):
+    the readings are turned into tensions, ``T = (T_read - offset) / gain``, before anything
+    else (the compliance correction uses the corrected tension).
 
 Why the measured sliding drives the states (docs/friction.md, "Friction states in the
 estimators"): driven by the estimate's own sliding the states feed back on themselves (a flip
@@ -149,3 +153,23 @@ class ComplianceCorrection:
         T = np.maximum(-np.asarray(u_a, dtype=float), 0.0)
         y[self.rows] += self.c[self.tendon] * T[self.tendon]
         return y
+
+
+class LoadCellCorrection:
+    """Tensions from load-cell readings with a gain and an offset per tendon
+    (:func:`~tendoscope.model.tendons.load_cell`): the cell reads ``T_read = g T + o``, so the
+    actuator force is ``u = (u_read + o) / g``. ``None`` from :meth:`of` for ideal cells."""
+
+    def __init__(self, gain, offset):
+        self.gain, self.offset = gain, offset
+
+    @classmethod
+    def of(cls, model):
+        from tendoscope.model.tendons import load_cell
+
+        g, o = load_cell(model.robot.tendons)
+        return None if np.all(g == 1.0) and np.all(o == 0.0) else cls(g, o)
+
+    def __call__(self, u_read) -> np.ndarray:
+        """The actuator forces [N] of the readings ``u_read`` [N] (a new array)."""
+        return (np.asarray(u_read, dtype=float) + self.offset) / self.gain

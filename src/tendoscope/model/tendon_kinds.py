@@ -207,8 +207,9 @@ class ContinuousKind(TendonKind):
 
     name = "continuous"
     _SPAN = ("X_start", "X_end")
-    file_keys = {"radial": ("kind", "name", "angle_deg", "fraction") + _SPAN + ("compliance",),
-                 "linear": ("kind", "name", "y0", "z0", "y1", "z1") + _SPAN + ("compliance",)}
+    _CELL = ("compliance", "load_gain", "load_offset")
+    file_keys = {"radial": ("kind", "name", "angle_deg", "fraction") + _SPAN + _CELL,
+                 "linear": ("kind", "name", "y0", "z0", "y1", "z1") + _SPAN + _CELL}
 
     tendon_type = Tendon
 
@@ -300,8 +301,8 @@ class ContinuousKind(TendonKind):
             routing = rd.construct(lambda: LinearRouting(y0, z0, y1, z1), (("routing", path),))
         xs = rd.number(t, "X_start", path, "m", required=False, default=0.0)
         xe = rd.number(t, "X_end", path, "m", required=False, default=None)
-        c = rd.number(t, "compliance", path, "m/N", required=False, default=0.0)
-        return rd.construct(lambda: Tendon(routing, xs, xe, name, c), (("tendon", path),))
+        c, g, o = _read_cell(rd, t, path)
+        return rd.construct(lambda: Tendon(routing, xs, xe, name, c, g, o), (("tendon", path),))
 
     def write(self, t, k):
         _num, _str = toml_num, toml_str
@@ -332,7 +333,7 @@ class DiskKind(TendonKind):
 
     name = "disks"
     file_keys = {"disks": ("kind", "name", "X", "offsets", "mu", "base_offset", "friction", "presliding",
-                           "compliance")}
+                           "compliance", "load_gain", "load_offset")}
 
     tendon_type = DiskTendon
 
@@ -405,8 +406,8 @@ class DiskKind(TendonKind):
         base = None if base is None else rd.pair(base, f"{path}.base_offset", "m")
         friction = rd.string(t, "friction", path, default="capstan")
         pre = rd.number(t, "presliding", path, "m", required=False, default=0.0)
-        c = rd.number(t, "compliance", path, "m/N", required=False, default=0.0)
-        return rd.construct(lambda: DiskTendon(X, offsets, mu, base, name, friction, pre, c),
+        c, g, o = _read_cell(rd, t, path)
+        return rd.construct(lambda: DiskTendon(X, offsets, mu, base, name, friction, pre, c, g, o),
                             (("disk_tendon", path), ("tendon", path)))
 
     def write(self, t, k):
@@ -421,17 +422,32 @@ class DiskKind(TendonKind):
                   if t.friction != "capstan" else []), *_compliance_lines(t)]
 
 
+def _read_cell(rd, t, path):
+    """``(compliance [m/N], load_gain [-], load_offset [N])`` of a ``[[tendon]]`` table."""
+    return (rd.number(t, "compliance", path, "m/N", required=False, default=0.0),
+            rd.number(t, "load_gain", path, "-", required=False, default=1.0),
+            rd.number(t, "load_offset", path, "N", required=False, default=0.0))
+
+
 def _compliance_text(t) -> str:
-    """``robot show`` text of an elastic tendon's compliance (empty when inextensible)."""
+    """``robot show`` text of an elastic tendon's compliance and its load cell's calibration
+    (empty when ideal)."""
     c = float(getattr(t, "compliance", 0.0))
-    return f", compliance {c * 1e3:g} mm/N" if c else ""
+    g, o = float(getattr(t, "load_gain", 1.0)), float(getattr(t, "load_offset", 0.0))
+    return ((f", compliance {c * 1e3:g} mm/N" if c else "")
+            + (f", load cell gain {g:g}, offset {o:g} N" if (g != 1.0 or o != 0.0) else ""))
 
 
 def _compliance_lines(t) -> list[str]:
-    """Robot-file line of an elastic tendon's compliance (none when 0, so files of
-    inextensible tendons are unchanged)."""
+    """Robot-file lines of an elastic tendon's compliance and its load cell's calibration
+    (none when ideal, so files of ideal tendons are unchanged)."""
     c = float(getattr(t, "compliance", 0.0))
-    return [f"compliance = {toml_num(c)}  # tendon stretch per tension [m/N]"] if c else []
+    g, o = float(getattr(t, "load_gain", 1.0)), float(getattr(t, "load_offset", 0.0))
+    out = [f"compliance = {toml_num(c)}  # tendon stretch per tension [m/N]"] if c else []
+    if g != 1.0 or o != 0.0:
+        out += [f"load_gain = {toml_num(g)}  # load cell: T_read = load_gain T + load_offset [-]",
+                f"load_offset = {toml_num(o)}  # [N]"]
+    return out
 
 
 CONTINUOUS = register_tendon_kind(ContinuousKind())

@@ -103,7 +103,8 @@ class Tendon:
     It runs from ``X_start`` to ``X_end`` (metres; ``X_end=None`` means the tip) and is
     anchored at ``X_end``; it is pulled from the base side. ``compliance`` [m/N] >= 0: the
     tendon's own stretch per newton of tension (an elastic tendon, :func:`tendon_compliance`;
-    default 0, inextensible).
+    default 0, inextensible); ``load_gain`` [-] > 0 and ``load_offset`` [N]: the calibration of
+    its load cell (:func:`load_cell`; default 1 and 0, ideal).
     """
 
     routing: Routing
@@ -111,9 +112,11 @@ class Tendon:
     X_end: float | None = None
     name: str = ""
     compliance: float = 0.0
+    load_gain: float = 1.0
+    load_offset: float = 0.0
 
     def __post_init__(self):
-        object.__setattr__(self, "compliance", check_compliance(self.compliance))
+        _check_elastic_and_cell(self)
 
     def span(self, L: float) -> tuple[float, float]:
         return float(self.X_start), float(L if self.X_end is None else self.X_end)
@@ -139,7 +142,8 @@ class DiskTendon:
     (default, the paper's one-directional law) or ``"hysteretic"``, where each intermediate
     disk carries a friction state ``s`` in [-1, 1] that follows the sliding direction, with
     the pre-sliding length ``presliding`` [m] (> 0; see :mod:`tendoscope.model.friction`).
-    ``compliance`` [m/N] >= 0: the tendon's stretch per newton (:func:`tendon_compliance`).
+    ``compliance`` [m/N] >= 0: the tendon's stretch per newton (:func:`tendon_compliance`);
+    ``load_gain`` [-] > 0, ``load_offset`` [N]: the load cell's calibration (:func:`load_cell`).
     """
 
     X: tuple[float, ...]
@@ -150,9 +154,11 @@ class DiskTendon:
     friction: str = "capstan"
     presliding: float = 0.0
     compliance: float = 0.0
+    load_gain: float = 1.0
+    load_offset: float = 0.0
 
     def __post_init__(self):
-        object.__setattr__(self, "compliance", check_compliance(self.compliance))
+        _check_elastic_and_cell(self)
         X = tuple(float(v) for v in self.X)
         offs = tuple((float(a), float(b)) for a, b in self.offsets)
         object.__setattr__(self, "X", X)
@@ -176,6 +182,21 @@ class DiskTendon:
 def check_compliance(c) -> float:
     """A tendon compliance [m/N] as a float (finite, >= 0), :class:`InputError` otherwise."""
     return check_finite("tendon.compliance", c, nonneg=True, unit="m/N")
+
+
+def _check_elastic_and_cell(t) -> None:
+    object.__setattr__(t, "compliance", check_compliance(t.compliance))
+    object.__setattr__(t, "load_gain", check_finite("tendon.load_gain", t.load_gain, positive=True, unit="-"))
+    object.__setattr__(t, "load_offset", check_finite("tendon.load_offset", t.load_offset, unit="N"))
+
+
+def load_cell(tendons) -> tuple[np.ndarray, np.ndarray]:
+    """``(gain [-], offset [N])`` (n_a,) of each tendon's load cell (1, 0 for a kind without
+    the fields). The cell reads ``T_read = gain T + offset`` for the tension ``T`` [N]; in
+    actuator forces (``u = -T``) ``u_read = gain u - offset``, so ``u = (u_read + offset) / gain``."""
+    g = np.array([float(getattr(t, "load_gain", 1.0)) for t in tendons])
+    o = np.array([float(getattr(t, "load_offset", 0.0)) for t in tendons])
+    return g, o
 
 
 def tendon_compliance(tendons) -> np.ndarray:

@@ -51,7 +51,8 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
 
     Elastic tendons (``compliance`` c [m/N] of a tendon): the encoder reads the motor side,
     ``y_motor = y_path - c T`` (the stretch under the tension ``T`` reeled in on top of the
-    plant's path change).
+    plant's path change). Load cells with ``load_gain`` g and ``load_offset`` o read
+    ``g T + o``.
 
     Returns ``(Recording, truth)``; ``truth`` holds the noise-free arrays ``t_act``, ``y``
     (K, n) [m] (path changes through the plant), ``y_motor`` (what the encoder reads), ``u`` (K, n) [N], ``t_mocap``, ``tip`` (M, 3) [m], ``markers`` (M, m, 3) [m]
@@ -106,9 +107,13 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
     # has reeled in the tendon's stretch c T on top of the path change through the rod
     c = np.array([float(getattr(td, "compliance", 0.0)) for td in robot.tendons])
     y_motor = y - c[None, :] * np.maximum(-u, 0.0)
+    # load cells with a gain and an offset: T_read = g T + o, i.e. u_read = g u - o
+    g = np.array([float(getattr(td, "load_gain", 1.0)) for td in robot.tendons])
+    o = np.array([float(getattr(td, "load_offset", 0.0)) for td in robot.tendons])
+    u_read = g[None, :] * u - o[None, :]
     rng = np.random.default_rng(seed) if rng is None else rng
     rec = Recording(
-        t=t_act, y_a=sensors.length(y_motor), u_a=sensors.force(u, rng), mocap_t=t_moc,
+        t=t_act, y_a=sensors.length(y_motor), u_a=sensors.force(u_read, rng), mocap_t=t_moc,
         tip=sensors.position(pos[:, -1], rng), marker_X=mX[:-1],
         markers=sensors.position(pos[:, :-1], rng),
         metadata={"robot": robot.name, "gravity": ", ".join(f"{g:g}" for g in gravity),
