@@ -113,11 +113,13 @@ def _run_live(args, src, dst, robot, settings, max_gap, idle, nmax, stop=None) -
     import json
 
     from tendoscope.cli.common import observer_gravity, parse_int
+    from tendoscope.estimation.sensors import sensor_columns
     from tendoscope.estimation.setup import observer_model
     from tendoscope.live.engine import LiveEstimator, read_preamble, run_stream
     from tendoscope.live.rows import Layout
     from tendoscope.live.transport import open_sink, open_source
 
+    cols = sensor_columns(settings.sensors)
     source = open_source(src)
     try:
         layout, gravity = None, None
@@ -127,9 +129,9 @@ def _run_live(args, src, dst, robot, settings, max_gap, idle, nmax, stop=None) -
                 from tendoscope.experiment.recording import parse_vector
 
                 gravity = parse_vector("gravity", meta["gravity"], 3, "m/s^2", "stdin")
-            layout = Layout.from_header(header, robot.n_tendons, "stdin header", metadata=meta)
+            layout = Layout.from_header(header, robot.n_tendons, "stdin header", cols, metadata=meta)
         model = observer_model(robot, settings, observer_gravity(args, gravity))
-        live = LiveEstimator(model, settings.estimator_only(), max_gap=max_gap, layout=layout)
+        live = LiveEstimator(model, settings.estimator_only(), max_gap=max_gap, layout=layout, sensors=cols)
         viewer = None
         if args.view is not None:
             from tendoscope.view.scene import LiveView

@@ -107,6 +107,8 @@ class ObserverSettings:
       ``load_noise`` their random-walk intensity [N/sqrt(s)];
     - ``sensors``: the readings the observer uses, names of
       :data:`~tendoscope.setups.observers.SENSORS` (today only ``"tendons"``);
+    - ``slack_tension`` [N]: drop a tendon's length reading from a sample where its tension is
+      at or below it (``None``: off; docs/estimators.md);
     - ``x0``: ``"straight"``, ``"statics"`` (the equilibrium under the first force sample) or
       an initial state ``[q, qdot]``.
     """
@@ -125,6 +127,7 @@ class ObserverSettings:
     P0: object = None
     sensors: tuple = DEFAULT_SENSORS
     n_gauss: int | None = None
+    slack_tension: float | None = None
 
     def __post_init__(self):
         from tendoscope.estimation import registry
@@ -157,6 +160,11 @@ class ObserverSettings:
             if x is None or x.ndim != 1 or not np.all(np.isfinite(x)):
                 raise InputError("x0", self.x0, "'straight', 'statics' or a finite initial state [q, qdot]")
             put("x0", tuple(map(float, x)))
+        if self.slack_tension is not None:
+            v = self.slack_tension
+            if isinstance(v, bool) or not isinstance(v, int | float) or not (math.isfinite(v) and v >= 0):
+                raise InputError("slack_tension", v, "a slack threshold >= 0 [N] (or None: off)")
+            put("slack_tension", float(v))
         if self.load_points is not None:
             lp = self.load_points
             if isinstance(lp, int | float):
@@ -243,9 +251,13 @@ class ObserverSettings:
         for k in FILTER_FIELDS:
             if getattr(self, k) is not None:
                 opts[k] = _jsonable(getattr(self, k))
+        if tuple(self.sensors) != ("tendons",):
+            opts["sensors"] = list(self.sensors)
         if self.load_points is not None:
             opts["load_points_m"] = list(self.load_points)
             opts["load_noise_N_sqrt_s"] = self.load_noise
+        if self.slack_tension is not None:
+            opts["slack_tension_N"] = self.slack_tension
         return opts
 
 
@@ -306,7 +318,7 @@ def initial_state(model, x0, u_a0=None) -> np.ndarray:
 
 
 def build_observer(robot, settings: ObserverSettings | None = None, gravity=None, *, u_a0=None,
-                   model=None, progress=None) -> Observer:
+                   model=None, progress=None, recording=None) -> Observer:
     """The observer of ``robot`` that ``settings`` describe (default
     :class:`ObserverSettings()`: the SDRE observer with the paper's weights on the default
     basis), under ``gravity`` [m/s^2, base frame].
@@ -314,7 +326,10 @@ def build_observer(robot, settings: ObserverSettings | None = None, gravity=None
     ``model``: an observer model built already (e.g. cached; :func:`observer_model`), whose
     robot and gravity are used (``robot`` may then be ``None``); the settings then must not name a basis or ``n_gauss``
     (:meth:`ObserverSettings.estimator_only`). ``u_a0``: the first force sample [N] (needed
-    for ``x0 = "statics"``). ``progress(fraction)``: the run-time POD fit, if any."""
+    for ``x0 = "statics"``). ``progress(fraction)``: the run-time POD fit, if any.
+    ``recording``: where the readings come from, for sensors beyond the tendons (its
+    metadata set the base sensor's conventions, its first readings the sensor offset;
+    :func:`tendoscope.estimation.sensors.sensor_measurement`)."""
     from tendoscope.estimation.registry import make_estimator
 
     settings = ObserverSettings() if settings is None else settings
@@ -345,6 +360,12 @@ def build_observer(robot, settings: ObserverSettings | None = None, gravity=None
     opts["Q"] = _array(opts["Q"])
     if opts["R"] is not None:
         opts["R"] = _array(opts["R"])
+    if settings.slack_tension is not None:
+        opts["slack_tension"] = settings.slack_tension
+    if tuple(settings.sensors) != ("tendons",):
+        from tendoscope.estimation.sensors import sensor_measurement
+
+        opts["measurement"] = sensor_measurement(model, settings.sensors, recording, x)
     est = make_estimator(settings.estimator, model, x, **opts)
     return Observer(model, est, settings, settings.record())
 

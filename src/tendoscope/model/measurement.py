@@ -109,6 +109,11 @@ class MeasurementBase:
         C = self.H(x)
         return C, self.h(x) - C @ x
 
+    def set_input(self, u_a, u_e=None):
+        """The current input (actuator forces ``u_a`` [N], load scales ``u_e``), given by the
+        observers before each sample; a sensor whose reading depends on it (the base
+        wrench: tendon feed-through, inertia) keeps it. Default: ignored."""
+
     def describe(self) -> str:
         return ", ".join(f"{a} [{u}]" for a, u in zip(self.labels, self.units, strict=True))
 
@@ -162,6 +167,12 @@ class Stack(MeasurementBase):
                          np.concatenate([p.std for p in parts]),
                          [c for p in parts for c in p.columns])
 
+    def set_input(self, u_a, u_e=None):
+        for p in self.parts:
+            f = getattr(p, "set_input", None)
+            if f is not None:
+                f(u_a, u_e)
+
     def h(self, x):
         return np.concatenate([p.h(x) for p in self.parts])
 
@@ -189,3 +200,19 @@ def tendon_length_rows(m: Measurement) -> tuple[np.ndarray, np.ndarray]:
             tendon.extend(range(p.ny))
         k += p.ny
     return np.array(rows, dtype=int), np.array(tendon, dtype=int)
+
+
+def tendon_channels(m: Measurement) -> np.ndarray | None:
+    """Output indices ``(n_a,)`` of the tendon-length readings ``y1 .. yn`` in ``m`` (a
+    :class:`TendonLengths`, or the first one inside a :class:`Stack`); ``None`` if ``m`` has
+    none. The estimators drop a slack tendon's channel for that sample through it."""
+    if isinstance(m, TendonLengths):
+        return np.arange(m.ny)
+    if isinstance(m, Stack):
+        off = 0
+        for p in m.parts:
+            sub = tendon_channels(p)
+            if sub is not None:
+                return off + sub
+            off += p.ny
+    return None

@@ -33,18 +33,35 @@ PRESETS: dict[str, Callable[[], Robot]] = {
     "prototype": prototype_robot,
 }
 
+DATA_ROBOTS: dict[str, str] = {
+    "crl-tdcr": "crl-tdcr.toml",
+}
+"""Shipped robot files in ``tendoscope/data`` resolvable by name (``--robot crl-tdcr``;
+:func:`resolve_robot`): robots identified from measurements,
+each file stating its provenance."""
+
+SLACK_TENSION = 0.05
+"""[N] the usual slack threshold of the estimators (``--slack-tension``): a tendon at or
+below it carries no force and its length reading leaves the sample's correction. Above the
+0.02 N resolution of the CRL gauges and their filter ringing near slack (at most 0.05 N on
+the development runs, setups.crl.CRL_TENSION_RINGING), well below any working tension."""
 
 def resolve_robot(name_or_path: str | os.PathLike) -> Robot:
-    """A preset by name (see :data:`PRESETS`) or a robot ``.toml`` file
+    """A preset by name (see :data:`PRESETS`), a shipped robot file by name
+    (:data:`DATA_ROBOTS`, e.g. ``crl-tdcr``) or a robot ``.toml`` file
     (:func:`tendoscope.model.robotfile.load_robot`)."""
     from tendoscope.model.robotfile import load_robot
 
     s = os.fspath(name_or_path)
     if s in PRESETS:
         return preset(s)
+    if s in DATA_ROBOTS:
+        from importlib import resources
+
+        return load_robot(os.fspath(resources.files("tendoscope") / "data" / DATA_ROBOTS[s]))
     if s.endswith(".toml") or os.sep in s or os.path.exists(s):
         if not os.path.exists(s):
-            raise InputError("robot", s, "one of " + ", ".join(sorted(PRESETS))
+            raise InputError("robot", s, "one of " + ", ".join(sorted(PRESETS) + sorted(DATA_ROBOTS))
                              + " or an existing robot .toml file", full=True)
         return load_robot(s)
     return preset(s)  # raises InputError listing the presets
