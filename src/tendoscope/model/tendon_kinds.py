@@ -209,8 +209,9 @@ class ContinuousKind(TendonKind):
 
     name = "continuous"
     _SPAN = ("X_start", "X_end")
-    file_keys = {"radial": ("kind", "name", "angle_deg", "fraction") + _SPAN,
-                 "linear": ("kind", "name", "y0", "z0", "y1", "z1") + _SPAN}
+    _CELL = ("compliance", "load_gain", "load_offset")
+    file_keys = {"radial": ("kind", "name", "angle_deg", "fraction") + _SPAN + _CELL,
+                 "linear": ("kind", "name", "y0", "z0", "y1", "z1") + _SPAN + _CELL}
 
     tendon_type = Tendon
 
@@ -242,7 +243,7 @@ class ContinuousKind(TendonKind):
             how = f"linear, (y, z) = ({mm(rt.y0)}, {mm(rt.z0)}) -> ({mm(rt.y1)}, {mm(rt.z1)})"
         else:
             how = "Python function"
-        return f"{how}, X = {mm(a)} .. {mm(b)}"
+        return f"{how}, X = {mm(a)} .. {mm(b)}{_compliance_text(t)}"
 
     def model_nodes(self, t, L, quad):
         Xg, Wg, xg, wg = quad
@@ -302,7 +303,8 @@ class ContinuousKind(TendonKind):
             routing = rd.construct(lambda: LinearRouting(y0, z0, y1, z1), (("routing", path),))
         xs = rd.number(t, "X_start", path, "m", required=False, default=0.0)
         xe = rd.number(t, "X_end", path, "m", required=False, default=None)
-        return Tendon(routing, xs, xe, name)
+        c, g, o = _read_cell(rd, t, path)
+        return rd.construct(lambda: Tendon(routing, xs, xe, name, c, g, o), (("tendon", path),))
 
     def write(self, t, k):
         _num, _str = toml_num, toml_str
@@ -324,7 +326,7 @@ class ContinuousKind(TendonKind):
             lines.append("# X_end omitted: anchored at the tip (X = L)")
         else:
             lines.append(f"X_end = {_num(t.X_end)}  # anchor [m]")
-        return lines
+        return lines + _compliance_lines(t)
 
 
 class DiskKind(TendonKind):
@@ -332,7 +334,8 @@ class DiskKind(TendonKind):
     capstan friction (:mod:`tendoscope.model.disks`)."""
 
     name = "disks"
-    file_keys = {"disks": ("kind", "name", "X", "offsets", "mu", "base_offset", "friction", "presliding")}
+    file_keys = {"disks": ("kind", "name", "X", "offsets", "mu", "base_offset", "friction", "presliding",
+                           "compliance", "load_gain", "load_offset")}
 
     tendon_type = DiskTendon
 
@@ -372,7 +375,7 @@ class DiskKind(TendonKind):
     def describe(self, t, rod, mm):
         holes = ", ".join(f"X = {mm(x)}: ({mm(o[0])}, {mm(o[1])})" for x, o in zip(t.X, t.offsets, strict=True))
         fr = f", {t.friction} friction, pre-sliding {mm(t.presliding)}" if t.friction != "capstan" else ""
-        return f"disks, base hole ({mm(t.base_offset[0])}, {mm(t.base_offset[1])}), {holes}; mu = {t.mu:g}{fr}"
+        return f"disks, base hole ({mm(t.base_offset[0])}, {mm(t.base_offset[1])}), {holes}; mu = {t.mu:g}{fr}{_compliance_text(t)}"
 
     def model_nodes(self, t, L, quad):
         return [(X, None) for X in t.X]
@@ -412,8 +415,9 @@ class DiskKind(TendonKind):
         base = None if base is None else rd.pair(base, f"{path}.base_offset", "m")
         friction = rd.string(t, "friction", path, default="capstan")
         pre = rd.number(t, "presliding", path, "m", required=False, default=0.0)
-        return rd.construct(lambda: DiskTendon(X, offsets, mu, base, name, friction, pre),
-                            (("disk_tendon", path),))
+        c, g, o = _read_cell(rd, t, path)
+        return rd.construct(lambda: DiskTendon(X, offsets, mu, base, name, friction, pre, c, g, o),
+                            (("disk_tendon", path), ("tendon", path)))
 
     def write(self, t, k):
         _list, _num, _pair, _str = toml_list, toml_num, toml_pair, toml_str
@@ -424,7 +428,35 @@ class DiskKind(TendonKind):
                 f"base_offset = {_pair(t.base_offset)}  # base-plate hole [y, z] [m]",
                 *([f"friction = {_str(t.friction)}  # follows the sliding direction",
                    f"presliding = {_num(t.presliding)}  # pre-sliding length [m]"]
-                  if t.friction != "capstan" else [])]
+                  if t.friction != "capstan" else []), *_compliance_lines(t)]
+
+
+def _read_cell(rd, t, path):
+    """``(compliance [m/N], load_gain [-], load_offset [N])`` of a ``[[tendon]]`` table."""
+    return (rd.number(t, "compliance", path, "m/N", required=False, default=0.0),
+            rd.number(t, "load_gain", path, "-", required=False, default=1.0),
+            rd.number(t, "load_offset", path, "N", required=False, default=0.0))
+
+
+def _compliance_text(t) -> str:
+    """``robot show`` text of an elastic tendon's compliance and its load cell's calibration
+    (empty when ideal)."""
+    c = float(getattr(t, "compliance", 0.0))
+    g, o = float(getattr(t, "load_gain", 1.0)), float(getattr(t, "load_offset", 0.0))
+    return ((f", compliance {c * 1e3:g} mm/N" if c else "")
+            + (f", load cell gain {g:g}, offset {o:g} N" if (g != 1.0 or o != 0.0) else ""))
+
+
+def _compliance_lines(t) -> list[str]:
+    """Robot-file lines of an elastic tendon's compliance and its load cell's calibration
+    (none when ideal, so files of ideal tendons are unchanged)."""
+    c = float(getattr(t, "compliance", 0.0))
+    g, o = float(getattr(t, "load_gain", 1.0)), float(getattr(t, "load_offset", 0.0))
+    out = [f"compliance = {toml_num(c)}  # tendon stretch per tension [m/N]"] if c else []
+    if g != 1.0 or o != 0.0:
+        out += [f"load_gain = {toml_num(g)}  # load cell: T_read = load_gain T + load_offset [-]",
+                f"load_offset = {toml_num(o)}  # [N]"]
+    return out
 
 
 CONTINUOUS = register_tendon_kind(ContinuousKind())

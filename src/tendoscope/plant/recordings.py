@@ -50,8 +50,14 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
     on the markers at ``marker_fractions`` of L, the last one the tip). Noise seeded by
     ``seed`` (or drawn from the generator ``rng`` if given). The tension is linear between the samples of the 900 Hz base clock.
 
+    Elastic tendons (``compliance`` c [m/N] of a tendon): the encoder reads the motor side,
+    ``y_motor = y_path - c T`` (the stretch under the tension ``T`` reeled in on top of the
+    plant's path change). Load cells with ``load_gain`` g and ``load_offset`` o read
+    ``g T + o``.
+
     Returns ``(Recording, truth)``; ``truth`` holds the noise-free arrays ``t_act``, ``y``
-    (K, n) [m], ``u`` (K, n) [N], ``t_mocap``, ``tip`` (M, 3) [m], ``markers`` (M, m, 3) [m]
+    (K, n) [m] (path changes through the plant), ``y_motor`` (what the encoder reads), ``u``
+    (K, n) [N], ``t_mocap``, ``tip`` (M, 3) [m], ``markers`` (M, m, 3) [m]
     (spatial frame) and ``wall_time_s``. ``imu``: also a tip IMU at the actuator times,
     from the plant's own tip element (:func:`plant_imu`): ``truth["imu"]`` (K, 6) and the
     recording's sensor columns ``imu_gx..imu_wz`` with the noise of
@@ -104,9 +110,17 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
     if not (np.all(np.isfinite(y)) and np.all(np.isfinite(pos))):
         from tendoscope.errors import TendoscopeError
         raise TendoscopeError("plant recording: non-finite results")
+    # elastic tendons (the plant's own bookkeeping): the encoder is on the motor side, which
+    # has reeled in the tendon's stretch c T on top of the path change through the rod
+    c = np.array([float(getattr(td, "compliance", 0.0)) for td in robot.tendons])
+    y_motor = y - c[None, :] * np.maximum(-u, 0.0)
+    # load cells with a gain and an offset: T_read = g T + o, i.e. u_read = g u - o
+    g = np.array([float(getattr(td, "load_gain", 1.0)) for td in robot.tendons])
+    o = np.array([float(getattr(td, "load_offset", 0.0)) for td in robot.tendons])
+    u_read = g[None, :] * u - o[None, :]
     rng = np.random.default_rng(seed) if rng is None else rng
     rec = Recording(
-        t=t_act, y_a=sensors.length(y), u_a=sensors.force(u, rng), mocap_t=t_moc,
+        t=t_act, y_a=sensors.length(y_motor), u_a=sensors.force(u_read, rng), mocap_t=t_moc,
         tip=sensors.position(pos[:, -1], rng), marker_X=mX[:-1],
         markers=sensors.position(pos[:, :-1], rng),
         metadata={"robot": robot.name, "gravity": ", ".join(f"{g:g}" for g in gravity),
@@ -123,7 +137,7 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
         std = np.repeat([IMU_GRAVITY_STD, IMU_RATE_STD_RAD_S], 3)
         noisy = A + rng.normal(size=A.shape) * std
         rec.sensors = {c: noisy[:, j] for j, c in enumerate(IMU_COLUMNS)}
-    truth = {"t_act": t_act, "y": y, "u": u, "t_mocap": t_moc, "tip": pos[:, -1],
+    truth = {"t_act": t_act, "y": y, "y_motor": y_motor, "u": u, "t_mocap": t_moc, "tip": pos[:, -1],
              "markers": pos, "wall_time_s": wall, "n_elements": plant.n, "dt": plant.dt}
     if imu:
         truth["imu"] = A
