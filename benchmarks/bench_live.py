@@ -88,8 +88,7 @@ def main():
     quick = "--quick" in sys.argv
     from tendoscope.experiment.synthetic import example_path
     from tendoscope.model.gvs import GVSModel, Loads
-    from tendoscope.setups import resolve_robot
-    from tendoscope.setups import preset
+    from tendoscope.setups import preset, resolve_robot
 
     os.makedirs(os.path.join(HERE, "out"), exist_ok=True)
     rec3 = os.path.join(HERE, "out", "paper-3tendon-35s.csv")
