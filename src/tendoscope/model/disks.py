@@ -85,6 +85,7 @@ import numpy as np
 from numba import njit
 
 from tendoscope.errors import InputError
+from tendoscope.model.friction import contact_points
 from tendoscope.model.tendons import DiskTendon
 
 if TYPE_CHECKING:
@@ -238,12 +239,7 @@ def _disk_kernel(R, r, J, idx, d, d0, mu, s, Ba):
     nd = idx.shape[0]
     n = J.shape[2]
     P = np.empty((nd + 1, 3))
-    for a in range(3):
-        P[0, a] = r[0, a] + R[0, a, 0] * d0[0] + R[0, a, 1] * d0[1] + R[0, a, 2] * d0[2]
-    for k in range(nd):
-        i = idx[k]
-        for a in range(3):
-            P[k + 1, a] = r[i, a] + R[i, a, 0] * d[k, 0] + R[i, a, 1] * d[k, 1] + R[i, a, 2] * d[k, 2]
+    contact_points(R, r, idx, d, d0, P)
     e = np.empty((nd, 3))
     length = 0.0
     for k in range(nd):

@@ -231,16 +231,26 @@ class FrictionStates:
 
 
 @njit(cache=True)
-def _distal_kernel(R, r, idx, d, d0, out):
-    """Distal lengths (nd-1,) into ``out`` from the node poses (as ``DiskRouting.contacts``)."""
+def contact_points(R, r, idx, d, d0, P):
+    """Contact points ``p_0 = r(0) + R(0) d_0`` (base hole) and ``p_k = r(X_k) + R(X_k) d_k``
+    (spatial frame, m) into ``P`` (nd+1, 3) from the node poses ``R``, ``r`` and the disk
+    node indices ``idx`` (the geometry of :mod:`tendoscope.model.disks`, whose kernels
+    share it)."""
     nd = idx.shape[0]
-    P = np.empty((nd + 1, 3))
     for a in range(3):
         P[0, a] = r[0, a] + R[0, a, 0] * d0[0] + R[0, a, 1] * d0[1] + R[0, a, 2] * d0[2]
     for k in range(nd):
         i = idx[k]
         for a in range(3):
             P[k + 1, a] = r[i, a] + R[i, a, 0] * d[k, 0] + R[i, a, 1] * d[k, 1] + R[i, a, 2] * d[k, 2]
+
+
+@njit(cache=True)
+def _distal_kernel(R, r, idx, d, d0, out):
+    """Distal lengths (nd-1,) into ``out`` from the node poses (as ``DiskRouting.contacts``)."""
+    nd = idx.shape[0]
+    P = np.empty((nd + 1, 3))
+    contact_points(R, r, idx, d, d0, P)
     acc = 0.0
     for j in range(nd - 1, 0, -1):
         c = 0.0
