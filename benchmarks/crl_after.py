@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from crl_before import RUNS, data_dir  # noqa: E402
+from crl_before import RUNS, data_dir, estimate_json  # noqa: E402
 
 
 def read_estimates(path: Path):
@@ -108,12 +108,7 @@ def main() -> int:
                    "--force"]
             if a.slack_tension:
                 cmd += ["--slack-tension", a.slack_tension]
-            try:
-                p = subprocess.run(cmd, capture_output=True, text=True, timeout=a.timeout)
-                out = p.stdout.strip().splitlines()
-                res = json.loads(out[-1]) if p.returncode == 0 and out else {"error": (p.stderr or p.stdout)[-300:]}
-            except subprocess.TimeoutExpired:
-                res = {"error": f"timeout {a.timeout:g} s"}
+            res = estimate_json(cmd, a.timeout)
             rows.append({"run": run, "estimator": est, "robot": robot, **res})
             if "error" in res:
                 print(f"| {run} | {est} | FAILED {res['error']!r} |", flush=True)

@@ -33,6 +33,16 @@ R_EQ = 0.0075 * 1.001
 """[m] the thinnest rod whose 5-local-radii hole limit admits a 37.5 mm hole."""
 
 
+def estimate_json(cmd, timeout: float) -> dict:
+    """The last JSON line of a ``tendoscope estimate --json`` subprocess, or ``{"error": ...}``."""
+    try:
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return {"error": f"timeout {timeout:g} s"}
+    out = p.stdout.strip().splitlines()
+    return json.loads(out[-1]) if p.returncode == 0 and out else {"error": (p.stderr or p.stdout)[-300:]}
+
+
 def data_dir() -> Path:
     env = os.environ.get("TENDOSCOPE_CRL_DATA")
     if env:
@@ -89,12 +99,7 @@ def main() -> int:
         for est in a.estimators.split(","):
             cmd = [sys.executable, "-m", "tendoscope", "estimate", str(rec), "--robot", str(robot),
                    "--estimator", est, "--json", "--no-progress"]
-            try:
-                p = subprocess.run(cmd, capture_output=True, text=True, timeout=a.timeout)
-                out = p.stdout.strip().splitlines()
-                res = json.loads(out[-1]) if p.returncode == 0 and out else {"error": (p.stderr or p.stdout)[-300:]}
-            except subprocess.TimeoutExpired:
-                res = {"error": f"timeout {a.timeout:g} s"}
+            res = estimate_json(cmd, a.timeout)
             rows.append((run, est, res))
             if "error" in res:
                 print(f"{run} {est}: FAILED {res['error']!r}", flush=True)

@@ -39,6 +39,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from crl_before import data_dir  # noqa: F401  (one lookup of the dataset; crl_identify uses it too)
 from scipy.optimize import least_squares
 
 from tendoscope.experiment import crl
@@ -51,17 +52,6 @@ XT = np.array(C.CRL_TRACKED_X)
 NODES = np.linspace(0.0, L, 241)
 ROD_DENSITY_NITINOL = 6450.0
 """[kg/m^3] nitinol (for the 'disks' mass model: backbone of radius 2 mm, the rest in 8 disks)."""
-
-
-def data_dir() -> Path:
-    env = os.environ.get("TENDOSCOPE_CRL_DATA")
-    if env:
-        return Path(env)
-    repo = Path(__file__).resolve().parents[1]
-    for c in (repo.parent / "shared" / "data" / "crl-tdcr", repo.parent.parent / "shared" / "data" / "crl-tdcr"):
-        if c.is_dir():
-            return c
-    sys.exit("CRL dataset not found: set TENDOSCOPE_CRL_DATA")
 
 
 def read_csv(path):
