@@ -287,10 +287,13 @@ class GVSModel:
 
     def with_robot(self, robot: Robot) -> GVSModel:
         """A new model of ``robot``, which must differ from this model's robot only in
-        material (``E``, ``rho``, ``eta``, disk ``mu``), sharing this model's discretisation."""
+        material (``E``, ``rho``, ``eta``, disk ``mu``), pre-sliding lengths or reading
+        calibration (:meth:`Robot.geometry_key <tendoscope.model.robot.Robot.geometry_key>`),
+        sharing this model's discretisation."""
         if not isinstance(robot, Robot) or robot.geometry_key() != self.robot.geometry_key():
             raise InputError("robot", getattr(robot, "name", robot),
-                             f"robot '{self.robot.name}' with other E, rho, eta or disk mu only")
+                             f"robot '{self.robot.name}' with other E, rho, eta, disk mu, "
+                             "pre-sliding or reading calibration only")
         new = copy.copy(self)
         new.robot = robot
         new._set_material(robot.rod)

@@ -361,6 +361,20 @@ class Robot:
         return dataclasses.replace(self, rod=dataclasses.replace(self.rod, law=law))
 
     def geometry_key(self) -> Robot:
-        """This robot with unit ``E``, ``rho``, ``eta`` and zero disk friction: two robots with
-        the same key differ only in material (see :meth:`with_material`)."""
-        return self.with_material(E=1.0, rho=1.0, eta=1.0, mu=0.0)
+        """This robot with unit ``E``, ``rho``, ``eta``, zero disk friction, a unit pre-sliding
+        length (hysteretic tendons) and ideal readings (no compliance, unit load-cell gain, no
+        offset): two robots with the same key differ only in material, friction parameters
+        and reading calibration, none of which changes a model's discretisation (see
+        :meth:`with_material`, :meth:`GVSModel.with_robot
+        <tendoscope.model.gvs.GVSModel.with_robot>`)."""
+        import dataclasses
+
+        r = self.with_material(E=1.0, rho=1.0, eta=1.0, mu=0.0)
+        tendons = []
+        for t in r.tendons:
+            ch = {k: v for k, v in (("compliance", 0.0), ("load_gain", 1.0), ("load_offset", 0.0))
+                  if hasattr(t, k)}
+            if getattr(t, "friction", "capstan") == "hysteretic":
+                ch["presliding"] = 1.0
+            tendons.append(dataclasses.replace(t, **ch) if ch else t)
+        return dataclasses.replace(r, tendons=tuple(tendons))
