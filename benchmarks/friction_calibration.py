@@ -67,7 +67,7 @@ def cmd_run(a):
     from tendoscope.plant import recordings as pr
 
     rob = bench_robot(a.disks)
-    pull = RandomPull(seed=a.seed, duration=a.duration, T_min=0.0, T_max=7.0)
+    pull = RandomPull(seed=a.seed, duration=a.duration, T_min=0.0, T_max=a.tmax)
     t0 = time.perf_counter()
     rec, tr = pr.record(rob, pull, a.duration, gravity=PROTOTYPE_GRAVITY, seed=a.seed,
                         marker_fractions=MARKER_FRACTIONS, element_length=rob.rod.L / a.elements)
@@ -127,6 +127,7 @@ def main():
     r.add_argument("duration", type=float)
     r.add_argument("--elements", type=int, default=20)
     r.add_argument("--disks", type=int, default=10)
+    r.add_argument("--tmax", type=float, default=7.0)
     st = sub.add_parser("study")
     st.add_argument("prefix")
     st.add_argument("runs", nargs="*")

@@ -201,7 +201,10 @@ Identify the model parameters from simple experiments (paper Section V.B), with
 scipy.optimize.least_squares on marker positions: (a) E and rho from static tests with
 weights hung at the tip (--weights), (b) the disk friction mu from static tests at several
 tensions (--tensions; uses the E, rho of (a)), (c) the damping eta from the free response
-after a tip load is released (--free; simulated with the model). Reports the fitted values
+after a tip load is released (--free; simulated with the model); or, on its own, (d) the
+hysteretic friction (mu, pre-sliding length), tendon compliance and load-cell gain and offset
+from one slow loading-unloading sweep with holds (--sweep REC, an ordinary recording with
+markers and/or tip; tendoscope.experiment.identify_sweep). Reports the fitted values
 with 1-sigma uncertainties (cov = s^2 (J^T J)^-1) and the residuals. File formats:
 tendoscope.experiment.identify. RUN = 'example' uses the shipped example files (and shows the true
 values they were generated with).
@@ -211,13 +214,23 @@ values they were generated with).
 def register_identify(subparsers) -> argparse.ArgumentParser:
     from tendoscope.setups.prototype import IDENTIFY_BASIS, IDENTIFY_DYNAMIC_BASIS
 
-    p = subparsers.add_parser("identify", help="identify E, rho, mu, eta from static and free-response tests",
+    p = subparsers.add_parser("identify", help="identify E, rho, mu, eta from static and free-response tests, "
+                              "or friction, tendon compliance and load cell from a sweep (--sweep)",
                               description=_ID_DESC, epilog=EXPERIMENT_UNITS,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run", metavar="RUN", nargs="?", help="'example' for the shipped data (optional)")
     p.add_argument("--weights", metavar="FILE", help="static tip-weight tests (.csv) -> E, rho")
     p.add_argument("--tensions", metavar="FILE", help="static tension tests (.csv) -> mu")
     p.add_argument("--free", metavar="FILE", help="free response (.csv) -> eta")
+    p.add_argument("--sweep", metavar="REC", help="recording of a slow loading-unloading sweep with holds "
+                   "-> mu, pre-sliding, tendon compliance, load-cell gain and offset "
+                   "(tendoscope.experiment.identify_sweep; not with --weights/--tensions/--free)")
+    p.add_argument("--fit", metavar="NAMES",
+                   help="with --sweep: what to fit, from mu,presliding,compliance,load_gain,load_offset,E "
+                        "(default: all but E)")
+    p.add_argument("--gravity", metavar="GX,GY,GZ",
+                   help="with --sweep: gravity [m/s^2] in the base frame (default: the recording's "
+                        "'# gravity:', else 0,0,-9.81)")
     p.add_argument("--robot", default="prototype", metavar="NAME|FILE",
                    help="robot geometry (preset or .toml; default: prototype)")
     p.add_argument("--basis", default=IDENTIFY_BASIS, metavar="SPEC",
@@ -258,6 +271,11 @@ def run_identify(args) -> int:
     from tendoscope.model.robotfile import save_robot
     from tendoscope.setups import resolve_robot
 
+    if args.sweep is not None:
+        return run_identify_sweep(args)
+    for k in ("fit", "gravity"):
+        if getattr(args, k) is not None:
+            raise InputError(k, getattr(args, k), "--" + k + " only with --sweep")
     # before the fits, not after them; never over an input file
     check_outputs(args, ("out",), {"robot": args.robot, "weights": args.weights,
                                    "tensions": args.tensions, "free": args.free})
@@ -312,6 +330,62 @@ def run_identify(args) -> int:
         save_robot(rep.robot, args.out)
         if not args.json:
             print(f"fitted robot written to {args.out}")
+    return 0
+
+
+def run_identify_sweep(args) -> int:
+    """``tendoscope identify --sweep REC``: the fit of :mod:`tendoscope.experiment.identify_sweep`."""
+    import warnings
+
+    from tendoscope.cli.common import check_outputs, observer_gravity, print_json
+    from tendoscope.experiment.identify_sweep import PARAMETERS, identify_sweep
+    from tendoscope.experiment.recording import RecordingWarning, load_recording
+    from tendoscope.model.robotfile import save_robot
+    from tendoscope.setups import resolve_robot
+
+    for k in ("run", "weights", "tensions", "free"):
+        if getattr(args, k) is not None:
+            raise InputError(k, getattr(args, k), "no other identification data with --sweep (one fit at a time)")
+    check_outputs(args, ("out",), {"robot": args.robot, "sweep": args.sweep})
+    robot = resolve_robot(args.robot)
+    basis = basis_from_text("basis", args.basis)
+    fit = None if args.fit is None else tuple(x.strip() for x in args.fit.split(","))
+    initial = {}
+    for item in (args.initial.split(",") if args.initial else []):
+        k, sep, v = item.partition("=")
+        from tendoscope.parsing import parse_float
+
+        try:
+            initial[k.strip()] = parse_float(v.strip()) if sep else None
+        except ValueError:
+            initial[k.strip()] = None
+        if not sep or k.strip() not in PARAMETERS or initial[k.strip()] is None:
+            raise InputError("initial", item, "K=V with K one of " + ", ".join(PARAMETERS))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RecordingWarning)
+        # a tendon cannot shorten by more than the robot's length (the unit check's limit)
+        rec = load_recording(args.sweep, robot.n_tendons, robot_length=robot.rod.L,
+                             max_length_change=robot.rod.L)
+    gravity = observer_gravity(args, rec.gravity)
+    kw = {} if fit is None else {"fit": fit}
+    rep = identify_sweep(robot, rec, basis=basis, gravity=gravity, initial=initial, **kw)
+    import math
+
+    if not all(math.isfinite(float(v)) for v in rep.values):
+        from tendoscope.errors import TendoscopeError
+
+        raise TendoscopeError("identify --sweep: non-finite fitted values")
+    if args.json:
+        d = rep.as_dict()
+        d["sweep"] = args.sweep
+        d["out"] = args.out
+        print_json(d)
+    else:
+        print(rep.describe())
+    if args.out:
+        save_robot(rep.robot, args.out)
+        if not args.json:
+            print(f"calibrated robot written to {args.out}")
     return 0
 
 

@@ -85,11 +85,12 @@ MIN_TENSION = 0.5
 CORRELATION_LIMIT = 0.95
 """|correlation| above which two fitted parameters are reported as not separable."""
 
-MAX_SLIDE_FRACTION = 20.0
-"""Largest sliding per path-statics sub-step, in pre-sliding lengths (the statics' default is
-1). Between two holds the tension ramps one way and every disk slides one way, where the Dahl
-update is exact whatever the length: on the prototype sweep of docs/friction.md (4 disks) 1, 4,
-20 and unlimited agree to 0.4 um in tip and tendon reading, at 19, 4.9, 2.1 and 1.7 s."""
+MAX_SLIDE_FRACTION = 1e3
+"""Largest sliding per path-statics sub-step, in pre-sliding lengths: in effect unlimited, one
+sub-step from hold to hold (the statics' default is 1). Between two holds the tension ramps one
+way and every disk slides one way, where the Dahl update is exact whatever the length: on the
+calibration sweep of docs/friction.md (4-disk prototype, 26 holds) 1, 4, 20 and unlimited agree
+to 0.4 um in tip and tendon reading, at 19, 4.9, 2.1 and 1.7 s."""
 
 MAX_NFEV = 30
 """Most least-squares iterations' function evaluations (each one path of statics)."""

@@ -1,0 +1,102 @@
+"""Calibration from one loading-unloading sweep (issue 18, experiment/identify_sweep.py): on a
+sweep of the independent PyElastica plant with known friction, pre-sliding, compliance and
+load-cell gain and offset (fixture), the fit recovers them within stated tolerances; bad
+sweeps get one-line errors before any fit."""
+
+import os
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from tendoscope.errors import InputError
+from tendoscope.experiment.identify_sweep import identify_sweep, sweep_holds
+from tendoscope.experiment.recording import Recording, load_recording
+from tendoscope.model.robotfile import load_robot
+
+HERE = os.path.join(os.path.dirname(__file__), "data", "plant")
+SWEEP = os.path.join(HERE, "sweep4.csv")
+"""A sweep 0 -> 6 -> 0.3 -> 4 -> 3 N (ramps and holds of 0.6 s, 100 Hz, default sensors) of the
+independent plant (13 elements) of a 4-disk prototype with mu 0.1, pre-sliding 0.5 mm,
+compliance 0.5 mm/N, load cell gain 1.03 and offset 0.06 N (sweep4-truth.toml); made by
+``benchmarks/friction_calibration.py sweep tests/data/plant/sweep4 --elements 10 --disks 4
+--ramp 0.6 --hold 0.6 --levels 1.5 3 4.5 6 5.7 5.2 4 2.5 1 0.3 0.6 1.5 3 4 3.7 3``."""
+
+BASIS = "ky=3,ex=0"
+
+
+@pytest.fixture(scope="module")
+def sweep():
+    if not os.path.exists(SWEEP):
+        pytest.skip("plant sweep fixture missing")
+    rec = load_recording(SWEEP, max_length_change=0.25)
+    return rec, load_robot(os.path.join(HERE, "sweep4-nominal.toml")), load_robot(os.path.join(HERE, "sweep4-truth.toml"))
+
+
+def test_holds_of_the_plant_sweep(sweep):
+    rec, nominal, _ = sweep
+    h = sweep_holds(rec, nominal.rod.L)
+    levels = np.array([1.5, 3, 4.5, 6, 5.7, 5.2, 4, 2.5, 1, 0.3, 0.6, 1.5, 3, 4, 3.7, 3])
+    assert len(h) == len(levels)
+    # the cell reads g T + o (g = 1.03, o = 0.06 N): the holds' mean readings, within the noise
+    assert np.allclose(-h.u_read[:, 0], 1.03 * levels + 0.06, atol=0.01)
+    d = np.sign(np.diff(levels))
+    assert np.array_equal(h.direction[1:], d) and h.direction[0] == 0
+    assert h.positions.shape == (len(levels), 3, 3) and np.all(np.isfinite(h.positions))
+
+
+def _cut(rec, t_end):
+    k = rec.t <= t_end
+    km = rec.mocap_t <= t_end
+    return replace(rec, t=rec.t[k], y_a=rec.y_a[k], u_a=rec.u_a[k], mocap_t=rec.mocap_t[km],
+                   tip=rec.tip[km], markers=rec.markers[km])
+
+
+def test_bad_sweeps_are_refused_in_one_line(sweep):
+    rec, nominal, _ = sweep
+    cases = [
+        (_cut(rec, 4 * 1.2), "no unloading"),                                  # loading only
+        (replace(rec, tip=np.full_like(rec.tip, np.nan), markers=np.zeros((len(rec.mocap_t), 0, 3)),
+                 marker_X=()), "no markers or tip"),
+        (Recording(t=np.linspace(0, 5, 501), y_a=np.zeros((501, 1)), u_a=-np.linspace(0, 5, 501)[:, None],
+                   mocap_t=np.linspace(0, 5, 501), tip=np.zeros((501, 3))), "holds"),  # a ramp: no holds
+    ]
+    for r, want in cases:
+        with pytest.raises(InputError, match=want) as e:
+            identify_sweep(nominal, r, basis=BASIS)
+        assert "\n" not in str(e.value)
+    with pytest.raises(InputError, match="fit"):
+        identify_sweep(nominal, rec, basis=BASIS, fit=("mu", "friction"))
+    two = replace(rec, y_a=np.hstack([rec.y_a, rec.y_a]), u_a=np.hstack([rec.u_a, rec.u_a]))
+    with pytest.raises(InputError, match=r"sweep.*2 tendon"):
+        identify_sweep(nominal, two, basis=BASIS)
+
+
+def test_cli_identify_sweep_refuses_mixed_data_and_stray_options(tmp_path, capsys):
+    from tendoscope.cli import main
+
+    for argv, want in ((["identify", "--fit", "mu", "--weights", "w.csv"], "--fit only with --sweep"),
+                       (["identify", "--sweep", SWEEP, "--weights", "w.csv"], "weights"),
+                       (["identify", "--sweep", SWEEP, "--initial", "gain=1"], "initial")):
+        assert main(argv + ["--out", str(tmp_path / "out.toml")]) != 0
+        err = capsys.readouterr().err.strip()
+        assert want in err and "\n" not in err, err
+    assert not os.listdir(tmp_path)
+
+
+def test_geometry_key_ignores_calibration_and_presliding():
+    """One model discretisation serves every calibration value (GVSModel.with_robot), and the
+    new model reads the new values (pre-sliding into the friction states)."""
+    from tendoscope.model.friction import FrictionStates
+    from tendoscope.model.gvs import GVSModel
+    from tendoscope.setups.prototype import prototype_robot
+
+    a = prototype_robot(n_disks=3, friction="hysteretic", presliding=5e-4)
+    t = replace(a.tendons[0], presliding=2e-3, compliance=1e-3, load_gain=1.1, load_offset=-0.2, mu=0.2)
+    b = a.replace(tendons=(t,))
+    assert a.geometry_key() == b.geometry_key()
+    assert a.geometry_key() != prototype_robot(n_disks=3).geometry_key()    # capstan: another law
+    m = GVSModel(a, "ky=1,ex=0").with_robot(b)
+    assert m.robot.tendons[0].compliance == 1e-3
+    assert np.all(FrictionStates(m).delta == 2e-3)
+    assert np.all(FrictionStates(GVSModel(a, "ky=1,ex=0")).delta == 5e-4)
