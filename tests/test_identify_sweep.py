@@ -24,6 +24,18 @@ compliance 0.5 mm/N, load cell gain 1.03 and offset 0.06 N (sweep4-truth.toml); 
 
 BASIS = "ky=3,ex=0"
 
+SWEEP10 = os.path.join(HERE, "sweep10.csv")
+"""A sweep 0 -> 2.2 -> 0.3 -> 1.6 -> 1.4 N (ramps and holds of 0.5 s) of the independent plant
+(20 elements requested) of the prototype (10 disks) with the bench's mu 0.1, pre-sliding
+0.5 mm, compliance 0.5 mm/N, load cell gain 1.03 and offset 0.06 N (sweep10-truth.toml); made
+by ``benchmarks/friction_calibration.py sweep tests/data/plant/sweep10 --elements 20 --disks 10
+--ramp 0.5 --hold 0.5 --levels 0.5 1 1.5 2.2 2.1 1.9 1.4 0.8 0.3 0.5 1 1.6 1.4``. Up to 2.2 N,
+where the 20-element plant and the model agree to about 2 mm (docs/friction.md)."""
+
+TOLERANCE = {"mu": 0.02, "presliding": 0.3e-3, "compliance": 0.3e-3, "load_gain": 0.05, "load_offset": 0.05}
+"""Largest error of each identified value against the plant's truth in the recovery test (our
+tolerances, set from the model-plant difference, not from the fit's own sigma)."""
+
 
 @pytest.fixture(scope="module")
 def sweep():
@@ -100,3 +112,32 @@ def test_geometry_key_ignores_calibration_and_presliding():
     assert m.robot.tendons[0].compliance == 1e-3
     assert np.all(FrictionStates(m).delta == 2e-3)
     assert np.all(FrictionStates(GVSModel(a, "ky=1,ex=0")).delta == 5e-4)
+
+
+def test_sweep_calibration_recovers_the_plant_bench(tmp_path, capsys):
+    """The whole command on a sweep of the independent plant: every identified value within
+    TOLERANCE of the plant's truth, uncertainties reported, the unloading residual of the
+    calibrated robot well below the input (capstan, ideal cell) file's, and the written robot
+    file is what the estimators read."""
+    import json
+
+    from tendoscope.cli import main
+
+    if not os.path.exists(SWEEP10):
+        pytest.skip("plant sweep fixture missing")
+    truth = load_robot(os.path.join(HERE, "sweep10-truth.toml"))
+    out = tmp_path / "calibrated.toml"
+    assert main(["identify", "--robot", os.path.join(HERE, "sweep10-nominal.toml"), "--sweep", SWEEP10,
+                 "--basis", BASIS, "--out", str(out), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    cal = load_robot(str(out))
+    t, c = truth.tendons[0], cal.tendons[0]
+    assert c.friction == "hysteretic"
+    for k, tol in TOLERANCE.items():
+        p = d["parameters"][k]
+        assert abs(p["value"] - getattr(t, k)) < tol, (k, p, getattr(t, k))
+        assert getattr(c, k) == pytest.approx(p["value"], rel=1e-12)
+        assert np.isfinite(p["sigma"]) and p["sigma"] > 0
+    r = d["residuals"]
+    assert r["identified"]["unloading"]["y_rms_m"] < 0.5 * r["input"]["unloading"]["y_rms_m"]
+    assert r["identified"]["unloading"]["position_rms_m"] < r["input"]["unloading"]["position_rms_m"]
