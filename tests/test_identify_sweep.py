@@ -141,3 +141,20 @@ def test_sweep_calibration_recovers_the_plant_bench(tmp_path, capsys):
     r = d["residuals"]
     assert r["identified"]["unloading"]["y_rms_m"] < 0.5 * r["input"]["unloading"]["y_rms_m"]
     assert r["identified"]["unloading"]["position_rms_m"] < r["input"]["unloading"]["position_rms_m"]
+
+
+def test_statics_start_uses_the_calibrated_first_reading():
+    """x0 = "statics" solves at the first reading corrected like every reading: a cell with gain
+    1.03 and offset 0.06 N reading 1.09 N starts the observer at the equilibrium under 1 N."""
+    from tendoscope.estimation.setup import ObserverSettings, build_observer
+    from tendoscope.simulation.statics import solve_statics
+    from tendoscope.setups.prototype import prototype_robot
+
+    rob = prototype_robot(n_disks=3)
+    rob = rob.replace(tendons=(replace(rob.tendons[0], load_gain=1.03, load_offset=0.06),))
+    obs = build_observer(rob, ObserverSettings(basis="ky=1,ex=0", x0="statics"), (0.0, 0.0, -9.81),
+                         u_a0=np.array([-1.09]))
+    q1 = solve_statics(obs.model, [-1.0]).q
+    q_raw = solve_statics(obs.model, [-1.09]).q
+    assert np.allclose(obs.estimator.x[:obs.model.n], q1, atol=1e-9)
+    assert not np.allclose(q1, q_raw, atol=1e-6)

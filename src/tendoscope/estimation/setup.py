@@ -325,8 +325,9 @@ def build_observer(robot, settings: ObserverSettings | None = None, gravity=None
 
     ``model``: an observer model built already (e.g. cached; :func:`observer_model`), whose
     robot and gravity are used (``robot`` may then be ``None``); the settings then must not name a basis or ``n_gauss``
-    (:meth:`ObserverSettings.estimator_only`). ``u_a0``: the first force sample [N] (needed
-    for ``x0 = "statics"``). ``progress(fraction)``: the run-time POD fit, if any.
+    (:meth:`ObserverSettings.estimator_only`). ``u_a0``: the first force sample [N] as read (needed
+    for ``x0 = "statics"``; corrected by the robot's load-cell gain and offset like every
+    reading). ``progress(fraction)``: the run-time POD fit, if any.
     ``recording``: where the readings come from, for sensors beyond the tendons (its
     metadata set the base sensor's conventions, its first readings the sensor offset;
     :func:`tendoscope.estimation.sensors.sensor_measurement`)."""
@@ -344,6 +345,11 @@ def build_observer(robot, settings: ObserverSettings | None = None, gravity=None
                                  "(ObserverSettings.estimator_only())")
         if gravity is not None and tuple(map(float, gravity)) != tuple(map(float, model.loads.gravity)):
             raise InputError("gravity", gravity, f"the given model's gravity {tuple(model.loads.gravity)}")
+    if u_a0 is not None:   # the first reading of a calibrated load cell, as the estimators take it
+        from tendoscope.estimation.tendon_effects import LoadCellCorrection
+
+        cell = LoadCellCorrection.of(model)
+        u_a0 = cell(u_a0) if cell is not None else u_a0
     x = initial_state(model, settings.x0, u_a0)
     # R None: the estimator's default by the measurement's noise (the SDRE's: SDRE_R per
     # tendon reading, tendoscope.estimation.sdre.default_R)
