@@ -147,8 +147,8 @@ def test_statics_start_uses_the_calibrated_first_reading():
     """x0 = "statics" solves at the first reading corrected like every reading: a cell with gain
     1.03 and offset 0.06 N reading 1.09 N starts the observer at the equilibrium under 1 N."""
     from tendoscope.estimation.setup import ObserverSettings, build_observer
-    from tendoscope.simulation.statics import solve_statics
     from tendoscope.setups.prototype import prototype_robot
+    from tendoscope.simulation.statics import solve_statics
 
     rob = prototype_robot(n_disks=3)
     rob = rob.replace(tendons=(replace(rob.tendons[0], load_gain=1.03, load_offset=0.06),))
