@@ -87,20 +87,33 @@ def cmd_study(a):
     nominal = load_robot(a.prefix + "-nominal.toml")
     truth = load_robot(a.prefix + "-truth.toml")
     sweep = load_recording(a.prefix + ".csv")
-    t0 = time.perf_counter()
-    rep = identify_sweep(nominal, sweep, basis=a.basis, fit=tuple(a.fit.split(",")))
-    print(rep.describe())
-    tt = truth.tendons[0]
-    for n, v, s in zip(rep.names, rep.values, rep.sigma, strict=True):
-        key = n.split("[")[0]
-        tv = truth.rod.E if key == "E" else getattr(tt, key)
-        print(f"  {n}: identified {v:.5g} +- {s:.2g}, true {tv:.5g}, error {v - tv:+.3g} ({(v - tv) / s:+.1f} sigma)")
-    print(f"identification {time.perf_counter() - t0:.0f} s")
-    out = {"identified": rep.as_dict()}
+    if a.calibrated:   # a calibration made already (tendoscope identify --sweep ... --out FILE)
+        cal = load_robot(a.calibrated)
+        out = {}
+    else:
+        t0 = time.perf_counter()
+        rep = identify_sweep(nominal, sweep, basis=a.basis, fit=tuple(a.fit.split(",")))
+        print(rep.describe())
+        tt = truth.tendons[0]
+        for n, v, s in zip(rep.names, rep.values, rep.sigma, strict=True):
+            key = n.split("[")[0]
+            tv = truth.rod.E if key == "E" else getattr(tt, key)
+            print(f"  {n}: identified {v:.5g} +- {s:.2g}, true {tv:.5g}, error {v - tv:+.3g} "
+                  f"({(v - tv) / s:+.1f} sigma)")
+        print(f"identification {time.perf_counter() - t0:.0f} s")
+        out = {"identified": rep.as_dict()}
+        cal = rep.robot
+    files = [("uncalibrated (nominal file)", nominal), ("calibrated", cal), ("true bench file", truth)]
+    if a.cases:
+        from dataclasses import replace as _r
+        tt = truth.tendons[0]
+        fr = nominal.replace(tendons=(_r(nominal.tendons[0], friction="hysteretic", presliding=tt.presliding),))
+        cells = nominal.replace(tendons=(_r(nominal.tendons[0], compliance=tt.compliance, load_gain=tt.load_gain,
+                                            load_offset=tt.load_offset),))
+        files += [("true friction only", fr), ("true compliance + cell only", cells)]
     for path in a.runs:
         rec = load_recording(path.replace(".npz", ".csv"))
-        for label, rob in (("uncalibrated (nominal file)", nominal), ("calibrated", rep.robot),
-                           ("true bench file", truth)):
+        for label, rob in files:
             r = estimate_recording(rec, rob, ObserverSettings(x0="statics"), gravity=PROTOTYPE_GRAVITY)
             e = r.tip_error
             print(f"{path} {label:28s}: mean tip error {1e3 * e.mean():6.2f} mm (max {1e3 * e.max():6.2f}); "
@@ -134,6 +147,8 @@ def main():
     st.add_argument("--basis", default=None)
     st.add_argument("--fit", default="mu,presliding,compliance,load_gain,load_offset")
     st.add_argument("--json", action="store_true")
+    st.add_argument("--calibrated", help="a calibrated robot file (skip the fit)")
+    st.add_argument("--cases", action="store_true", help="also each effect alone (true values)")
     a = ap.parse_args()
     {"sweep": cmd_sweep, "run": cmd_run, "study": cmd_study}[a.cmd](a)
 
