@@ -15,18 +15,11 @@ from tendoscope.experiment.recording import Recording, load_recording
 from tendoscope.model.robotfile import load_robot
 
 HERE = os.path.join(os.path.dirname(__file__), "data", "plant")
-SWEEP = os.path.join(HERE, "sweep4.csv")
-"""A sweep 0 -> 6 -> 0.3 -> 4 -> 3 N (ramps and holds of 0.6 s, 100 Hz, default sensors) of the
-independent plant (13 elements) of a 4-disk prototype with mu 0.1, pre-sliding 0.5 mm,
-compliance 0.5 mm/N, load cell gain 1.03 and offset 0.06 N (sweep4-truth.toml); made by
-``benchmarks/friction_calibration.py sweep tests/data/plant/sweep4 --elements 10 --disks 4
---ramp 0.6 --hold 0.6 --levels 1.5 3 4.5 6 5.7 5.2 4 2.5 1 0.3 0.6 1.5 3 4 3.7 3``."""
-
 BASIS = "ky=3,ex=0"
 
-SWEEP10 = os.path.join(HERE, "sweep10.csv")
+SWEEP = os.path.join(HERE, "sweep10.csv")
 """A sweep 0 -> 2.2 -> 0.3 -> 1.6 -> 1.4 N (ramps and holds of 0.5 s) of the independent plant
-(20 elements requested) of the prototype (10 disks) with the bench's mu 0.1, pre-sliding
+(20 elements requested, 21 with the disk breaks) of the prototype (10 disks) with the bench's mu 0.1, pre-sliding
 0.5 mm, compliance 0.5 mm/N, load cell gain 1.03 and offset 0.06 N (sweep10-truth.toml); made
 by ``benchmarks/friction_calibration.py sweep tests/data/plant/sweep10 --elements 20 --disks 10
 --ramp 0.5 --hold 0.5 --levels 0.5 1 1.5 2.2 2.1 1.9 1.4 0.8 0.3 0.5 1 1.6 1.4``. Up to 2.2 N,
@@ -47,14 +40,14 @@ fit can only read as stretch (docs/friction.md); a fit that ignores the stretch 
 def sweep():
     if not os.path.exists(SWEEP):
         pytest.skip("plant sweep fixture missing")
-    rec = load_recording(SWEEP, max_length_change=0.25)
-    return rec, load_robot(os.path.join(HERE, "sweep4-nominal.toml")), load_robot(os.path.join(HERE, "sweep4-truth.toml"))
+    rec = load_recording(SWEEP)
+    return rec, load_robot(os.path.join(HERE, "sweep10-nominal.toml")), load_robot(os.path.join(HERE, "sweep10-truth.toml"))
 
 
 def test_holds_of_the_plant_sweep(sweep):
     rec, nominal, _ = sweep
     h = sweep_holds(rec, nominal.rod.L)
-    levels = np.array([1.5, 3, 4.5, 6, 5.7, 5.2, 4, 2.5, 1, 0.3, 0.6, 1.5, 3, 4, 3.7, 3])
+    levels = np.array([0.5, 1, 1.5, 2.2, 2.1, 1.9, 1.4, 0.8, 0.3, 0.5, 1, 1.6, 1.4])
     assert len(h) == len(levels)
     # the cell reads g T + o (g = 1.03, o = 0.06 N): the holds' mean readings, within the noise
     assert np.allclose(-h.u_read[:, 0], 1.03 * levels + 0.06, atol=0.01)
@@ -73,7 +66,7 @@ def _cut(rec, t_end):
 def test_bad_sweeps_are_refused_in_one_line(sweep):
     rec, nominal, _ = sweep
     cases = [
-        (_cut(rec, 4 * 1.2), "no unloading"),                                  # loading only
+        (_cut(rec, 4 * 1.0), "no unloading"),                                  # loading only
         (replace(rec, tip=np.full_like(rec.tip, np.nan), markers=np.zeros((len(rec.mocap_t), 0, 3)),
                  marker_X=()), "no markers or tip"),
         (Recording(t=np.linspace(0, 5, 501), y_a=np.zeros((501, 1)), u_a=-np.linspace(0, 5, 501)[:, None],
@@ -129,11 +122,11 @@ def test_sweep_calibration_recovers_the_plant_bench(tmp_path, capsys):
 
     from tendoscope.cli import main
 
-    if not os.path.exists(SWEEP10):
+    if not os.path.exists(SWEEP):
         pytest.skip("plant sweep fixture missing")
     truth = load_robot(os.path.join(HERE, "sweep10-truth.toml"))
     out = tmp_path / "calibrated.toml"
-    assert main(["identify", "--robot", os.path.join(HERE, "sweep10-nominal.toml"), "--sweep", SWEEP10,
+    assert main(["identify", "--robot", os.path.join(HERE, "sweep10-nominal.toml"), "--sweep", SWEEP,
                  "--out", str(out), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     cal = load_robot(str(out))
