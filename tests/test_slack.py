@@ -1,5 +1,6 @@
-"""Slack tendons (issue 17): a tendon at or below the slack threshold drops its length reading
-from that sample's correction in the SDRE, EKF and UKF (and only then)."""
+"""Slack tendons (issue 17): a tendon at or below the slack threshold bounds its path from one
+side only. Its length reading leaves the sample's correction in the SDRE, EKF and UKF where it
+agrees with slack (the motor let out at least the estimate's path), and only then."""
 
 from __future__ import annotations
 
@@ -30,9 +31,13 @@ def _run(model, est, y_slack, slack, T_slack=0.0, steps=6):
 
 @pytest.mark.parametrize("est", ["sdre", "ekf", "ukf"])
 def test_slack_reading_does_not_pull_the_estimate(model, est):
-    a = _run(model, est, 0.0, SLACK_TENSION)
-    b = _run(model, est, 0.03, SLACK_TENSION)       # a wild reading on the slack tendon
+    a = _run(model, est, 0.03, SLACK_TENSION)       # a wild let-out reading on the slack tendon
+    b = _run(model, est, 0.05, SLACK_TENSION)       # (above the estimate's path: slack)
     assert np.array_equal(a, b)
+    # one-sided: a reading below the estimate's path (the motor let out less than the
+    # estimate needs) is not slack-consistent and pulls the estimate back
+    g = _run(model, est, -0.03, SLACK_TENSION)
+    assert np.max(np.abs(g - a)) > 1e-5
     # without masking, or when the tendon carries tension, the same reading moves the estimate
     c, d = _run(model, est, 0.0, None), _run(model, est, 0.03, None)
     assert np.max(np.abs(c - d)) > 1e-5

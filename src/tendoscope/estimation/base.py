@@ -180,13 +180,19 @@ class Estimator(abc.ABC):
         """Take one sample and return the estimate at ``t``."""
 
     #: slack threshold [N]: a tendon whose tension ``T = -u_a`` is at or below it in a sample
-    #: is slack, and its length reading leaves that sample's correction (``None``: off;
-    #: :data:`tendoscope.setups.SLACK_TENSION` is the usual value; docs/estimators.md)
+    #: is slack (``None``: off; :data:`tendoscope.setups.SLACK_TENSION` is the usual value;
+    #: docs/estimators.md). A slack tendon's length reading bounds its path from one side only:
+    #: the motor may have let out more than the path needs (``y >= h(x)``), never less. Its
+    #: channel leaves the sample's correction where the reading agrees with slack
+    #: (``y_k >= h_k(x)`` at the estimate before the correction), and stays where the estimate
+    #: would need a longer path than the motor let out (``y_k < h_k(x)``: it pulls back).
     slack_tension: float | None = None
 
-    def _slack_mask(self, u) -> np.ndarray | None:
+    def _slack_mask(self, u, y=None) -> np.ndarray | None:
         """Boolean ``(ny,)`` mask of the outputs to drop in this sample (the length channels
-        of slack tendons), ``None`` when nothing is dropped."""
+        of slack tendons whose reading ``y`` (the path reading of the sample) is at or above
+        the estimate's path, :attr:`slack_tension`; every slack channel when ``y`` is not
+        given), ``None`` when nothing is dropped."""
         thr = self.slack_tension
         if thr is None:
             return None
@@ -198,6 +204,12 @@ class Estimator(abc.ABC):
         ch = tendon_channels(self.measurement)
         if ch is None:
             return None
+        if y is not None:
+            nx = self.output_system.n_x
+            yhat = self.output_system.output(np.asarray(self.x, dtype=float)[:nx])
+            slack = slack & (np.asarray(y, dtype=float)[ch] >= yhat[ch])
+            if not slack.any():
+                return None
         mask = np.zeros(self.output_system.ny, dtype=bool)
         mask[ch[slack]] = True
         return mask

@@ -333,7 +333,7 @@ class KalmanFilterBase(Estimator):
                 self.predict(t - self.t, *self._prev, u, ue)
                 if not self._sane():
                     raise _Diverged
-            drop = self._slack_mask(u)
+            drop = self._slack_mask(u, y)
             if drop is None:
                 self.correct(y)
             else:

@@ -233,7 +233,7 @@ class SDREObserver(Estimator):
         status, msg = STATUS_OK, ""
         x = self.x
         na = self.model.n_a
-        drop = self._slack_mask(u)
+        drop = self._slack_mask(u, y)
         for j in range(m):
             # first-order hold of inputs and outputs over this part of the interval
             if m == 1:
