@@ -31,7 +31,6 @@ Models (independent of tendoscope's GVS code, so they check it):
 
 from __future__ import annotations
 
-import csv
 import glob
 import math
 import os
@@ -40,39 +39,28 @@ from pathlib import Path
 
 import numpy as np
 from crl_before import data_dir  # noqa: F401  (one lookup of the dataset; crl_identify uses it too)
-from scipy.optimize import least_squares
 
 from tendoscope.experiment import crl
+from tendoscope.experiment.crl_identify import (  # noqa: F401  (one source: the identification module)
+    NODES,
+    disks_of,
+    elastica,
+    fit_ei,
+    holds,
+    read_csv,
+    read_gauge,
+    read_vicon,
+    release,
+    ritz_frequency,
+)
 from tendoscope.setups import crl as C
 
 G = 9.81
 L = C.CRL_LENGTH
 R_HOLE = C.CRL_HOLE_RADIUS
 XT = np.array(C.CRL_TRACKED_X)
-NODES = np.linspace(0.0, L, 241)
 ROD_DENSITY_NITINOL = 6450.0
 """[kg/m^3] nitinol (for the 'disks' mass model: backbone of radius 2 mm, the rest in 8 disks)."""
-
-
-def read_csv(path):
-    with open(path) as f:
-        r = csv.reader(f)
-        head = next(r)
-        rows = [[float(x) if x.strip() else np.nan for x in row] for row in r if row]
-    return head, np.asarray(rows)
-
-
-def read_vicon(folder):
-    head, d = read_csv(glob.glob(os.path.join(folder, "dataVicon*.csv"))[0])
-    cols = [head.index(f"disk_{i} x (m)") for i in range(5)]
-    return d[:, 0], np.stack([d[:, c:c + 3] for c in cols], axis=1)
-
-
-def read_gauge(folder, side, t0, t1):
-    f = glob.glob(os.path.join(folder, f"dataMark10_*_{side}*.csv"))[0]
-    _, d = read_csv(f)
-    sel = (d[:, 0] >= t0) & (d[:, 0] <= t1)
-    return -d[sel, 1]          # tension >= 0 [N]
 
 
 def mass_nodes(model: str) -> np.ndarray:
@@ -93,146 +81,6 @@ def mass_nodes(model: str) -> np.ndarray:
     for X in C.CRL_DISK_X:
         w[int(np.argmin(np.abs(NODES - X)))] += md
     return w
-
-
-def elastica(EI, T0, mu, w, iters=4000, tol=1e-11):
-    """Planar hanging elastica: (x, z) at NODES [m] (see the module docstring)."""
-    th = np.zeros_like(NODES)
-    h = np.diff(NODES)
-    for _ in range(iters):
-        c, s = np.cos(th), np.sin(th)
-        x = np.concatenate([[0], np.cumsum(0.5 * h * (c[1:] + c[:-1]))])
-        z = np.concatenate([[0], np.cumsum(0.5 * h * (s[1:] + s[:-1]))])
-        S0 = np.cumsum(w[::-1])[::-1]
-        S1 = np.cumsum((w * z)[::-1])[::-1]
-        Mg = G * (S1 - z * S0)
-        k = (R_HOLE * T0 * np.exp(-mu * th) - Mg) / EI
-        new = np.concatenate([[0], np.cumsum(0.5 * h * (k[1:] + k[:-1]))])
-        if np.max(np.abs(new - th)) < tol:
-            th = new
-            break
-        th = 0.7 * th + 0.3 * new
-    c, s = np.cos(th), np.sin(th)
-    x = np.concatenate([[0], np.cumsum(0.5 * h * (c[1:] + c[:-1]))])
-    z = np.concatenate([[0], np.cumsum(0.5 * h * (s[1:] + s[:-1]))])
-    return x, z
-
-
-def disks_of(x, z):
-    return np.column_stack([np.interp(XT[1:], NODES, x), np.interp(XT[1:], NODES, z)])
-
-
-# --------------------------------------------------------------------------- holds
-
-
-def holds(A: Path):
-    t0, P0 = read_vicon(A / "statics_0")
-    origin = P0[:, 0].mean(axis=0)
-    ax = (P0[:, -1] - P0[:, 0]).mean(axis=0)
-    ex = ax / np.linalg.norm(ax)
-    out = []
-    for folder in sorted(glob.glob(str(A / "statics_*_plane_*"))):
-        tv, P = read_vicon(folder)
-        Tx = read_gauge(folder, "-x", tv[0], tv[-1])
-        Ty = read_gauge(folder, "-y", tv[0], tv[-1])
-        p = P.mean(axis=0) - origin                      # (5, 3)
-        tip_lat = p[-1] - (p[-1] @ ex) * ex
-        el = tip_lat / np.linalg.norm(tip_lat)
-        plane = np.column_stack([p[1:] @ ex, p[1:] @ el])   # (4, 2) axial, lateral
-        oop = np.linalg.norm(p[1:] - np.outer(p[1:] @ ex, ex) - np.outer(p[1:] @ el, el), axis=1).max()
-        T = math.hypot(Tx.mean(), Ty.mean())
-        out.append(dict(name=os.path.basename(folder), T=T, Tx=Tx.mean(), Ty=Ty.mean(),
-                        sdT=math.hypot(Tx.std(), Ty.std()), plane=plane, oop=oop,
-                        noise=P.std(axis=0)[1:].max()))
-    return out
-
-
-def fit_ei(hs, w, with_mu=False):
-    def res(p):
-        EI, mu = p[0], (p[1] if with_mu else 0.0)
-        r = []
-        for hd in hs:
-            x, z = elastica(EI, hd["T"], mu, w)
-            r.append((disks_of(x, z) - hd["plane"]).ravel())
-        return np.concatenate(r)
-    p0 = [0.09, 0.05] if with_mu else [0.09]
-    lb = [0.01, 0.0] if with_mu else [0.01]
-    sol = least_squares(res, p0, bounds=(lb, [1.0, 1.0] if with_mu else [1.0]), x_scale="jac")
-    J = sol.jac
-    dof = max(len(sol.fun) - len(p0), 1)
-    s2 = float(sol.fun @ sol.fun) / dof
-    cov = np.linalg.inv(J.T @ J) * s2
-    return sol.x, np.sqrt(np.diag(cov)), math.sqrt(s2)
-
-
-# --------------------------------------------------------------------------- releases
-
-
-def release(folder):
-    tv, P = read_vicon(folder)
-    t = tv - tv[0]
-    tip = P[:, -1] - P[:, 0]
-    ax = tip[-200:].mean(axis=0)
-    ex = ax / np.linalg.norm(ax)
-    lat = tip - np.outer(tip @ ex, ex)
-    # principal lateral direction of the motion
-    u, s, vt = np.linalg.svd(lat - lat.mean(axis=0), full_matrices=False)
-    q = (lat - lat[-200:].mean(axis=0)) @ vt[0]
-    # release: the first sample after which |velocity| exceeds 10 x its final noise
-    v = np.gradient(q, t)
-    thr = 10 * np.std(v[-200:]) + 1e-3
-    i0 = int(np.argmax(np.abs(v) > thr))
-    # start the fit two samples after the largest speed of the first swing (hand away)
-    i1 = i0 + int(np.argmax(np.abs(v[i0:i0 + 100]))) + 2
-    tt, qq = t[i1:] - t[i1], q[i1:]
-
-    def model(p):
-        A, zeta, f, ph, c = p
-        wn = 2 * math.pi * f
-        wd = wn * math.sqrt(1 - zeta ** 2)
-        return A * np.exp(-zeta * wn * tt) * np.cos(wd * tt + ph) + c
-    # frequency guess from the zero crossings
-    zc = np.where(np.diff(np.sign(qq - qq[-300:].mean())) != 0)[0]
-    f0 = (len(zc) - 1) / (2 * (tt[zc[-1]] - tt[zc[0]])) if len(zc) > 3 else 1.4
-    sol = least_squares(lambda p: model(p) - qq, [np.abs(qq[:50]).max(), 0.01, f0, 0.0, 0.0],
-                        bounds=([0, 0, 0.1, -4 * math.pi, -1], [1, 0.5, 20, 4 * math.pi, 1]))
-    J = sol.jac
-    s2 = float(sol.fun @ sol.fun) / (len(qq) - 5)
-    sd = np.sqrt(np.diag(np.linalg.inv(J.T @ J) * s2))
-    # the same fit on the first and the second half: the spread says how linear the decay is
-    halves = []
-    n = len(tt)
-    for sl in (slice(0, n // 2), slice(n // 2, n)):
-        t_h, q_h = tt[sl], qq[sl]
-
-        def mh(p, t_h=t_h):
-            A, zeta, f, ph, c = p
-            wn = 2 * math.pi * f
-            return A * np.exp(-zeta * wn * t_h) * np.cos(wn * math.sqrt(1 - zeta ** 2) * t_h + ph) + c
-        s_h = least_squares(lambda p, q_h=q_h, mh=mh: mh(p) - q_h, sol.x, bounds=([0, 0, 0.1, -1e3, -1], [1, 0.5, 20, 1e3, 1]))
-        halves.append(s_h.x)
-    return dict(name=os.path.basename(folder), A=sol.x[0], zeta=sol.x[1], f=sol.x[2], sd_zeta=sd[1], sd_f=sd[2],
-                rms=math.sqrt(s2), halves=halves, duration=tt[-1])
-
-
-def ritz_frequency(EI, inertia_scale, w_grav, w_inert, J_disk=0.0, n=8):
-    """First bending frequency [Hz] of the hanging cantilever: stiffness EI phi''^2 + N phi'^2
-    (N = g x mass below s, from w_grav); inertia inertia_scale x (w_inert phi^2 + J phi'^2 at disks)."""
-    s = NODES
-    P = np.array([(s / L) ** (j + 2) for j in range(n)])
-    dP = np.array([(j + 2) * s ** (j + 1) / L ** (j + 2) for j in range(n)])
-    ddP = np.array([(j + 2) * (j + 1) * s ** j / L ** (j + 2) for j in range(n)])
-    h = np.gradient(s)
-    N = G * (np.cumsum(w_grav[::-1])[::-1] - w_grav)      # weight strictly below s
-    K = (ddP * h) @ ddP.T * EI + (dP * h * N) @ dP.T
-    M = (P * w_inert) @ P.T
-    if J_disk:
-        for X in C.CRL_DISK_X:
-            i = int(np.argmin(np.abs(s - X)))
-            M += J_disk * np.outer(dP[:, i], dP[:, i])
-    M *= inertia_scale
-    ev = np.linalg.eigvals(np.linalg.solve(M, K))
-    return math.sqrt(float(np.min(ev.real))) / (2 * math.pi)
 
 
 def inertia_ratio(EI, f_meas, w_grav, w_inert):

@@ -68,8 +68,23 @@ def parse_variant(text: str):
     return name, kv
 
 
+def backlash(y, h, delta):
+    """``y - h s`` with ``s`` the Dahl state of the motor-side sliding ``dy`` (pre-sliding
+    ``delta`` [m]): a transmission play of half-width ``h`` [m] between motor and robot."""
+    out = np.array(y, dtype=float)
+    s = np.zeros(y.shape[1])
+    for k in range(1, len(y)):
+        d = y[k] - y[k - 1]
+        sg = np.sign(d)
+        s = np.where(d != 0, sg + (s - sg) * np.exp(-np.abs(d) / delta), s)
+        out[k] = y[k] - h * s
+    return out
+
+
 def run_one(robot, run, est, kv):
     rec = recording(run, kv.get("delay"))
+    if "back" in kv:
+        rec = replace(rec, y_a=backlash(rec.y_a, float(kv["back"]), float(kv.get("bdelta", 1e-3))))
     opts = dict(estimator=est, basis=kv.get("basis", "pod:dof=4"))
     num = {"Q": "Q", "R": "R", "alpha": "alpha", "mn": "measurement_noise", "pn": "process_noise",
            "slack": "slack_tension"}

@@ -205,6 +205,12 @@ after a tip load is released (--free; simulated with the model). Reports the fit
 with 1-sigma uncertainties (cov = s^2 (J^T J)^-1) and the residuals. File formats:
 tendoscope.experiment.identify. RUN = 'example' uses the shipped example files (and shows the true
 values they were generated with).
+
+--crl DIR identifies the CRL tendon-driven continuum robot from its dataset folder instead
+(tendoscope.experiment.crl_identify; docs/real-robot.md): EI and the capstan mu from the
+static holds, the disk masses and the damping from the tip releases (ACQUISITION_*), and the
+tendon compliance from the processed dynamic runs under DIR (<date>/<run>/processed; takes a
+few minutes; --no-compliance skips it). --out writes the robot file with its provenance.
 """
 
 
@@ -227,10 +233,51 @@ def register_identify(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--initial", metavar="K=V,...",
                    help="starting values, e.g. E=1e6,rho=1000,mu=0.05,eta=1000 (these are the defaults)")
     p.add_argument("--out", metavar="FILE", help="write the fitted robot as a .toml robot file")
+    p.add_argument("--crl", metavar="DIR", help="identify the CRL robot from its dataset folder (see above)")
+    p.add_argument("--no-compliance", action="store_true",
+                   help="--crl: skip the tendon-compliance fit on the dynamic runs")
     add_force_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object with every fit")
     add_progress_arguments(p)
     return p
+
+
+def run_identify_crl(args) -> int:
+    """``tendoscope identify --crl DIR``: a thin layer over :mod:`tendoscope.experiment.crl_identify`."""
+    import dataclasses
+
+    from tendoscope.cli.common import check_outputs, print_json
+    from tendoscope.experiment.crl_identify import identify_crl, robot_text
+    from tendoscope.fileio import atomic_write_text
+
+    check_outputs(args, ("out",), {"crl": args.crl})
+    if not os.path.isdir(args.crl):
+        raise InputError("crl", args.crl, "a CRL dataset folder (with ACQUISITION_* and dated run folders)")
+    for k in ("weights", "tensions", "free", "run"):
+        if getattr(args, k, None) is not None:
+            raise InputError(k, getattr(args, k), "nothing with --crl (it reads its own files)")
+    bar = progress_bar(args, "identify crl")
+    try:
+        ident = identify_crl(args.crl, compliance=not args.no_compliance, progress=bar)
+    finally:
+        if bar:
+            bar.close()
+    if args.json:
+        d = {f.name: getattr(ident, f.name) for f in dataclasses.fields(ident) if f.name not in ("robot", "compliance")}
+        c = ident.compliance
+        d["compliance_m_N"] = None if c is None else {"c": c.c, "sd": c.sd, "rms_m": c.rms, "samples": c.samples,
+                                                      "shape_rms_m": c.shape_rms, "mocap_lead_s": c.leads,
+                                                      "per_run_tendon": {f"{r}:{k}": v for (r, k), v in c.per.items()}}
+        d["E_Pa"] = ident.E
+        d["out"] = args.out
+        print_json(d)
+    else:
+        print("\n".join(ident.lines()))
+    if args.out:
+        atomic_write_text(args.out, robot_text(ident))
+        if not args.json:
+            print(f"robot written to {args.out}")
+    return 0
 
 
 def _parse_initial(text):
@@ -251,6 +298,9 @@ def _parse_initial(text):
 
 def run_identify(args) -> int:
     import json
+
+    if getattr(args, "crl", None):
+        return run_identify_crl(args)
 
     from tendoscope.cli.common import check_outputs, print_json
     from tendoscope.experiment.identify import identify, load_identification
