@@ -317,6 +317,21 @@ def initial_state(model, x0, u_a0=None) -> np.ndarray:
     return x
 
 
+def with_robot_defaults(settings: ObserverSettings, robot) -> ObserverSettings:
+    """``settings`` with the SDRE weights it leaves unset (``None``) taken from the robot's
+    :func:`~tendoscope.setups.observers.robot_observer_defaults` (unchanged for the filters
+    and for robots without any)."""
+    from dataclasses import replace
+
+    from tendoscope.estimation.registry import FILTERS
+    from tendoscope.setups.observers import robot_observer_defaults
+
+    if settings.estimator in FILTERS:
+        return settings
+    extra = {k: v for k, v in robot_observer_defaults(robot).items() if getattr(settings, k) is None}
+    return replace(settings, **extra) if extra else settings
+
+
 def build_observer(robot, settings: ObserverSettings | None = None, gravity=None, *, u_a0=None,
                    model=None, progress=None, recording=None) -> Observer:
     """The observer of ``robot`` that ``settings`` describe (default
@@ -344,6 +359,7 @@ def build_observer(robot, settings: ObserverSettings | None = None, gravity=None
                                  "(ObserverSettings.estimator_only())")
         if gravity is not None and tuple(map(float, gravity)) != tuple(map(float, model.loads.gravity)):
             raise InputError("gravity", gravity, f"the given model's gravity {tuple(model.loads.gravity)}")
+    settings = with_robot_defaults(settings, model.robot)
     x = initial_state(model, settings.x0, u_a0)
     # R None: the estimator's default by the measurement's noise (the SDRE's: SDRE_R per
     # tendon reading, tendoscope.estimation.sdre.default_R)

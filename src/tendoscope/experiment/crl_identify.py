@@ -237,7 +237,9 @@ def ritz_frequency(EI, inertia_scale, w_grav, w_inert, J_disk=0.0, n=8):
     P = np.array([(s / L) ** (j + 2) for j in range(n)])
     dP = np.array([(j + 2) * s ** (j + 1) / L ** (j + 2) for j in range(n)])
     ddP = np.array([(j + 2) * (j + 1) * s ** j / L ** (j + 2) for j in range(n)])
-    h = np.gradient(s)
+    h = np.zeros_like(s)                                  # trapezoid weights
+    h[:-1] += 0.5 * np.diff(s)
+    h[1:] += 0.5 * np.diff(s)
     N = G * (np.cumsum(w_grav[::-1])[::-1] - w_grav)
     K = (ddP * h) @ ddP.T * EI + (dP * h * N) @ dP.T
     M = (P * w_inert) @ P.T
@@ -560,8 +562,8 @@ def provenance(ident: CrlIdentification) -> list[str]:
                 f"  over the samples with T >= {COMPLIANCE_MIN_TENSION:g} N ({c.samples} samples, residual {c.rms * 1e3:.2f} mm);"
                 " the +- is the spread",
                 "  of the per-tendon-and-run fits (" + ", ".join(f"{v * 1e3:.2f}" for v in c.per.values()) + " mm/N).",
-                "load cells: gain 1, offset 0 (the slack pair reads 0 N; gain 0.97-1.00 from the quasi-static balance",
-                "  at the motion-capture shapes, docs/real-robot.md)."]
+                "load cells: offset 0 (the unused pair of a plane run reads 0.000 N), gain 1 (a quasi-static",
+                "  balance at the motion-capture shapes of plane_x gives 0.97-0.99: not kept; docs/real-robot.md)."]
     else:
         out.append("Not identified: tendon compliance (no dynamic runs given).")
     out.append("Not modelled: slack as a state, pretension (per-run states: the tensions are inputs).")

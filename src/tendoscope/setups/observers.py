@@ -12,7 +12,9 @@
 - the observer's strain basis by tendon count: :func:`default_observer_basis`
   (:mod:`tendoscope.setups.bases`, chosen in ``docs/bases.md``);
 - the gravity an observer assumes when neither the user nor the recording says
-  (:data:`DEFAULT_GRAVITY`, the prototype set-up's).
+  (:data:`DEFAULT_GRAVITY`, the prototype set-up's);
+- per-robot settings of shipped robots identified on real data, where the paper's differ
+  from what that robot's data support (:data:`ROBOT_OBSERVER_DEFAULTS`).
 
 The Kalman filters' noise defaults are physical and belong to the filters
 (:mod:`tendoscope.estimation.filtering`); the load noise defaults to
@@ -32,7 +34,8 @@ from tendoscope.setups.sensors import SENSOR_NAMES
 
 __all__ = ["DEFAULT_ESTIMATOR", "SDRE_Q", "SDRE_R", "SDRE_ALPHA", "SDRE_SUBSTEPS", "DEFAULT_X0",
            "SENSORS", "DEFAULT_SENSORS", "DEFAULT_GRAVITY", "DEFAULT_OBSERVER_BASIS_ONE",
-           "DEFAULT_OBSERVER_BASIS_MULTI", "default_observer_basis"]
+           "DEFAULT_OBSERVER_BASIS_MULTI", "default_observer_basis", "ROBOT_OBSERVER_DEFAULTS",
+           "robot_observer_defaults"]
 
 DEFAULT_ESTIMATOR = "sdre"
 """The estimator of :mod:`tendoscope.estimation.registry` used unless one is named: the
@@ -64,3 +67,19 @@ DEFAULT_SENSORS = ("tendons",)
 
 DEFAULT_GRAVITY = PROTOTYPE_GRAVITY
 """[m/s^2] gravity in the base frame when neither the user nor the recording gives it."""
+
+ROBOT_OBSERVER_DEFAULTS: dict[str, dict[str, float]] = {
+    "crl-tdcr": {"alpha": 10.0},
+}
+"""SDRE settings a robot (by its ``[robot] name``) uses where the user gives none, instead of
+:data:`SDRE_Q`, :data:`SDRE_R`, :data:`SDRE_ALPHA`. ``crl-tdcr``: the decay shift
+``alpha = 10`` 1/s (the paper's 1 lets the estimate follow the tension-driven model, which
+lags behind nothing but leads the real robot through its friction hysteresis; on the CRL
+development runs the mean tip error is 11.5 / 11.3 / 11.8 mm over the three runs for
+alpha = 7 / 10 / 15 against 20.8 mm for alpha = 1, and R between 1e-3 and 0.1 changes it by
+under 0.1 mm at alpha = 10: docs/real-robot.md)."""
+
+
+def robot_observer_defaults(robot) -> dict[str, float]:
+    """The :data:`ROBOT_OBSERVER_DEFAULTS` of ``robot`` (a copy; empty for other robots)."""
+    return dict(ROBOT_OBSERVER_DEFAULTS.get(getattr(robot, "name", None), {}))

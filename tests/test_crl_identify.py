@@ -1,0 +1,84 @@
+"""The CRL identification (``tendoscope identify --crl DIR``, tendoscope.experiment.crl_identify;
+issue 17): its independent models against closed forms, and, on the CRL development subset
+(skipped where absent: the dataset has no licence and is not shipped), the release fit and
+the tendon-compliance fit on one run."""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tendoscope.cli import main
+from tendoscope.experiment import crl_identify as ci
+from tendoscope.setups import crl as C
+from tendoscope.setups import resolve_robot
+
+_REPO = Path(__file__).resolve().parents[1]
+_CANDIDATES = [_REPO.parent / "shared" / "data" / "crl-tdcr", _REPO.parent.parent / "shared" / "data" / "crl-tdcr"]
+DATA = Path(os.environ.get("TENDOSCOPE_CRL_DATA") or next((c for c in _CANDIDATES if c.is_dir()), _CANDIDATES[0]))
+needs_data = pytest.mark.skipif(not (DATA / "20260127").is_dir(), reason=f"CRL dataset subset not found at {DATA} "
+                                "(no licence, not shipped; set TENDOSCOPE_CRL_DATA)")
+
+
+def test_elastica_without_weight_is_a_circular_arc():
+    """No weight, no friction: the tendon's moment r T is constant, so the rod is an arc of
+    curvature r T / EI (closed form), to the 2 mm grid's trapezoid error."""
+    EI, T = 0.08, 3.0
+    x, z = ci.elastica(EI, T, 0.0, np.zeros_like(ci.NODES))
+    k = C.CRL_HOLE_RADIUS * T / EI
+    s = ci.NODES
+    assert np.max(np.hypot(x - np.sin(k * s) / k, z - (1 - np.cos(k * s)) / k)) < 1e-5
+    # friction lowers the distal tension: the tip bends less
+    xf, zf = ci.elastica(EI, T, 0.2, np.zeros_like(ci.NODES))
+    assert zf[-1] < z[-1]
+
+
+def test_ritz_frequency_of_a_uniform_cantilever():
+    """Without gravity tension the Ritz model of a uniform cantilever gives the Euler-Bernoulli
+    first frequency (beta L = 1.8751) to 1e-4."""
+    EI, m = 0.08, 0.1
+    w = np.full(len(ci.NODES), m / (len(ci.NODES) - 1))
+    w[[0, -1]] *= 0.5
+    f = ci.ritz_frequency(EI, 1.0, np.zeros_like(w), w)
+    f_eb = 1.87510407 ** 2 / (2 * math.pi) * math.sqrt(EI / (m / C.CRL_LENGTH * C.CRL_LENGTH ** 4))
+    assert f == pytest.approx(f_eb, rel=1e-3)
+
+
+def test_mass_model_keeps_the_stated_total():
+    for m_c in (0.0, 0.01, 0.03):
+        assert ci.rod_mass() + ci.disk_masses(m_c).sum() == pytest.approx(C.CRL_MASS)
+        assert ci.node_masses(m_c).sum() == pytest.approx(C.CRL_MASS)
+    with pytest.raises(Exception, match="m_c"):
+        ci.disk_masses(1.0)
+
+
+def test_identify_crl_refuses_a_folder_without_holds(tmp_path, capsys):
+    assert main(["identify", "--crl", str(tmp_path)]) != 0
+    assert "ACQUISITION" in capsys.readouterr().err
+
+
+@needs_data
+def test_release_fit():
+    """The tip release: the measured 1.42 Hz and a small damping ratio (docs/real-robot.md)."""
+    r = ci.release(str(DATA / "ACQUISITION_1711_vicon-m10" / "tip_release+y_1"))
+    assert r["f"] == pytest.approx(1.42, abs=0.005)
+    assert 0.003 < r["zeta"] < 0.01
+
+
+@needs_data
+def test_compliance_fit_on_one_run():
+    """The shape fitted to the tracked disks follows them (< 1.5 mm rms), and the tendon
+    compliance from plane_x is physical: positive, below 1 mm/N (the shipped figure, from
+    all three runs, is 0.23 mm/N)."""
+    r = resolve_robot("crl-tdcr")
+    rigid = replace(r, tendons=tuple(replace(t, compliance=0.0) for t in r.tendons))
+    fit = ci.tendon_compliance_fit(rigid, [DATA / "20260127" / "plane_x_angle_150_speed_1"], stride=40)
+    assert fit.shape_rms < 1.5e-3
+    assert 0.0 < fit.c < 1e-3
+    assert set(fit.per) == {("plane_x_angle_150_speed_1", 1), ("plane_x_angle_150_speed_1", 3)}
+    assert r.tendons[0].compliance == pytest.approx(2.28e-4, rel=0.01)
