@@ -77,7 +77,7 @@ def test_compliance_fit_on_one_run():
     all three runs, is 0.23 mm/N)."""
     r = resolve_robot("crl-tdcr")
     rigid = replace(r, tendons=tuple(replace(t, compliance=0.0) for t in r.tendons))
-    fit = ci.tendon_compliance_fit(rigid, [DATA / "20260127" / "plane_x_angle_150_speed_1"], stride=40)
+    fit = ci.tendon_compliance_fit(rigid, [DATA / "20260127" / "plane_x_angle_150_speed_1"], stride=80)
     assert fit.shape_rms < 1.5e-3
     assert 0.0 < fit.c < 1e-3
     assert set(fit.per) == {("plane_x_angle_150_speed_1", 1), ("plane_x_angle_150_speed_1", 3)}

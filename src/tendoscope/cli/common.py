@@ -354,7 +354,8 @@ def add_observer_arguments(p, basis_help: str | None = None) -> None:
                         "scalar or one per state (default 1e-3 on q, 3 on qdot (0.3 with --load))")
     p.add_argument("--slack-tension", metavar="T", default=None,
                    help="slack threshold [N]: a tendon at or below this tension drops its length "
-                        "reading from that sample's correction (sdre, ekf, ukf); 'auto' = 0.05 N "
+                        "reading from that sample's correction where the reading agrees with slack "
+                        "(let out at least the estimate's path; one-sided) (sdre, ekf, ukf); 'auto' = 0.05 N "
                         "(tendoscope.setups.SLACK_TENSION); default off")
     p.add_argument("--sensors", default=",".join(d.DEFAULT_SENSORS), metavar="LIST",
                    help="readings the observer fuses, comma-separated: tendons (default), base-wrench "

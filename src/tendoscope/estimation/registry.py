@@ -128,7 +128,7 @@ def make_estimator(name: str, model, x0=None, **options):
     """The estimator ``name`` for ``model`` starting at ``x0`` (:class:`InputError` for an
     unknown name or an option it does not take). Every estimator takes ``slack_tension``
     [N] (``None``: off): the length reading of a tendon at or below that tension is dropped
-    from that sample (:attr:`Estimator.slack_tension <tendoscope.estimation.base.Estimator.slack_tension>`)."""
+    from that sample where it agrees with slack (one-sided) (:attr:`Estimator.slack_tension <tendoscope.estimation.base.Estimator.slack_tension>`)."""
     _builtin()
     slack = options.pop("slack_tension", None)
     if name not in ESTIMATORS:
