@@ -75,3 +75,18 @@ def test_statics_at_sweep_extremes_not_fitted(robot, tmp_path):
         st = solve_statics(m, rec.u_a[k], raise_on_fail=True)
         err.append(np.linalg.norm(m.tip(st.q)[0] - tip[i]))
     assert np.mean(err) < 0.030 and np.max(err) < 0.060
+
+
+def test_crl_observer_defaults(robot):
+    """crl-tdcr's own SDRE decay shift (setups.observers.ROBOT_OBSERVER_DEFAULTS) fills only
+    what the user left unset, and never reaches the Kalman filters or other robots."""
+    from tendoscope.estimation.setup import ObserverSettings, with_robot_defaults
+    from tendoscope.setups import preset
+    from tendoscope.setups.observers import SDRE_ALPHA
+
+    s = with_robot_defaults(ObserverSettings(), robot)
+    assert s.alpha == 10.0 and s.record()["alpha"] == 10.0
+    assert with_robot_defaults(ObserverSettings(alpha=1.0), robot).alpha == 1.0
+    assert with_robot_defaults(ObserverSettings(estimator="ekf"), robot).alpha is None
+    assert with_robot_defaults(ObserverSettings(), preset("prototype")).alpha is None
+    assert ObserverSettings().record()["alpha"] == SDRE_ALPHA
