@@ -90,3 +90,13 @@ def test_crl_observer_defaults(robot):
     assert with_robot_defaults(ObserverSettings(estimator="ekf"), robot).alpha is None
     assert with_robot_defaults(ObserverSettings(), preset("prototype")).alpha is None
     assert ObserverSettings().record()["alpha"] == SDRE_ALPHA
+
+
+def test_crl_default_basis(robot):
+    """crl-tdcr's own observer basis (pod:dof=5, chosen by measured accuracy,
+    docs/real-robot.md); other robots keep the one by tendon count."""
+    from tendoscope.setups import preset
+    from tendoscope.setups.bases import DEFAULT_OBSERVER_BASIS_MULTI, default_observer_basis
+
+    assert default_observer_basis(robot) == "pod:dof=5"
+    assert default_observer_basis(preset("paper-3tendon")) == DEFAULT_OBSERVER_BASIS_MULTI

@@ -320,7 +320,8 @@ def initial_state(model, x0, u_a0=None) -> np.ndarray:
 def with_robot_defaults(settings: ObserverSettings, robot) -> ObserverSettings:
     """``settings`` with the SDRE weights it leaves unset (``None``) taken from the robot's
     :func:`~tendoscope.setups.observers.robot_observer_defaults` (unchanged for the filters
-    and for robots without any)."""
+    and for robots without any; the robot's basis enters through
+    :func:`~tendoscope.setups.bases.default_observer_basis`)."""
     from dataclasses import replace
 
     from tendoscope.estimation.registry import FILTERS
@@ -328,7 +329,8 @@ def with_robot_defaults(settings: ObserverSettings, robot) -> ObserverSettings:
 
     if settings.estimator in FILTERS:
         return settings
-    extra = {k: v for k, v in robot_observer_defaults(robot).items() if getattr(settings, k) is None}
+    extra = {k: v for k, v in robot_observer_defaults(robot).items()
+             if k in ("Q", "R", "alpha") and getattr(settings, k) is None}
     return replace(settings, **extra) if extra else settings
 
 

@@ -40,7 +40,14 @@ against 5.6 mm for ``compliance:ky=2,kz=2,ex=0`` (7 DoF)."""
 
 
 def default_observer_basis(robot: Robot) -> str:
-    """The default observer basis spec for ``robot`` (by its number of tendons)."""
+    """The default observer basis spec for ``robot``: its own
+    (:data:`tendoscope.setups.observers.ROBOT_OBSERVER_DEFAULTS` ``"basis"``), else by its
+    number of tendons."""
+    from tendoscope.setups.observers import robot_observer_defaults
+
+    own = robot_observer_defaults(robot).get("basis")
+    if own is not None:
+        return str(own)
     return DEFAULT_OBSERVER_BASIS_ONE if robot.n_tendons <= 1 else DEFAULT_OBSERVER_BASIS_MULTI
 
 

@@ -68,11 +68,15 @@ DEFAULT_SENSORS = ("tendons",)
 DEFAULT_GRAVITY = PROTOTYPE_GRAVITY
 """[m/s^2] gravity in the base frame when neither the user nor the recording gives it."""
 
-ROBOT_OBSERVER_DEFAULTS: dict[str, dict[str, float]] = {
-    "crl-tdcr": {"alpha": 10.0},
+ROBOT_OBSERVER_DEFAULTS: dict[str, dict[str, object]] = {
+    "crl-tdcr": {"alpha": 10.0, "basis": "pod:dof=5"},
 }
-"""SDRE settings a robot (by its ``[robot] name``) uses where the user gives none, instead of
-:data:`SDRE_Q`, :data:`SDRE_R`, :data:`SDRE_ALPHA`. ``crl-tdcr``: the decay shift
+"""Observer settings a robot (by its ``[robot] name``) uses where the user gives none: the
+SDRE's ``Q``, ``R``, ``alpha`` instead of :data:`SDRE_Q`, :data:`SDRE_R`, :data:`SDRE_ALPHA`,
+and the observer ``basis`` (every estimator) instead of the one by tendon count
+(:func:`default_observer_basis`). ``crl-tdcr``: ``pod:dof=5`` (9.5 mm average over the
+development runs with the SDRE against 10.1 mm for ``pod:dof=4``, ``pod:dof=6`` the same as 5;
+CPU-time real-time ratio 0.032 against 0.022-0.027); the decay shift
 ``alpha = 10`` 1/s (the paper's 1 lets the estimate follow the tension-driven model, which
 lags behind nothing but leads the real robot through its friction hysteresis; on the CRL
 development runs the mean tip error is 11.5 / 11.3 / 11.8 mm over the three runs for
@@ -80,6 +84,6 @@ alpha = 7 / 10 / 15 against 20.8 mm for alpha = 1, and R between 1e-3 and 0.1 ch
 under 0.1 mm at alpha = 10: docs/real-robot.md)."""
 
 
-def robot_observer_defaults(robot) -> dict[str, float]:
+def robot_observer_defaults(robot) -> dict[str, object]:
     """The :data:`ROBOT_OBSERVER_DEFAULTS` of ``robot`` (a copy; empty for other robots)."""
     return dict(ROBOT_OBSERVER_DEFAULTS.get(getattr(robot, "name", None), {}))
