@@ -289,7 +289,7 @@ def observer_model(robot, settings: ObserverSettings | None = None, gravity=None
 
     settings = ObserverSettings() if settings is None else settings
     g = DEFAULT_GRAVITY if gravity is None else tuple(float(v) for v in gravity)
-    basis = default_observer_basis(robot) if settings.basis is None else settings.basis
+    basis = default_observer_basis(robot, settings.estimator) if settings.basis is None else settings.basis
     if isinstance(basis, str):
         basis = parse_basis(basis)
     return GVSModel(robot, resolve_basis(basis, robot, g, progress=progress), Loads(gravity=g),

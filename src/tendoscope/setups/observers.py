@@ -69,14 +69,15 @@ DEFAULT_GRAVITY = PROTOTYPE_GRAVITY
 """[m/s^2] gravity in the base frame when neither the user nor the recording gives it."""
 
 ROBOT_OBSERVER_DEFAULTS: dict[str, dict[str, object]] = {
-    "crl-tdcr": {"alpha": 10.0, "basis": "pod:dof=5"},
+    "crl-tdcr": {"alpha": 10.0, "basis": {"sdre": "pod:dof=5"}},
 }
 """Observer settings a robot (by its ``[robot] name``) uses where the user gives none: the
 SDRE's ``Q``, ``R``, ``alpha`` instead of :data:`SDRE_Q`, :data:`SDRE_R`, :data:`SDRE_ALPHA`,
-and the observer ``basis`` (every estimator) instead of the one by tendon count
-(:func:`default_observer_basis`). ``crl-tdcr``: ``pod:dof=5`` (9.5 mm average over the
-development runs with the SDRE against 10.1 mm for ``pod:dof=4``, ``pod:dof=6`` the same as 5;
-CPU-time real-time ratio 0.032 against 0.022-0.027); the decay shift
+and the observer ``basis`` per estimator name instead of the one by tendon count
+(:func:`default_observer_basis`). ``crl-tdcr``: ``pod:dof=5`` for the SDRE (9.5 mm average
+over the development runs against 10.1 mm for ``pod:dof=4``, ``pod:dof=6`` the same as 5;
+CPU-time real-time ratio 0.025-0.040 against 0.022-0.039; the EKF and UKF keep ``pod:dof=4``,
+13.0 mm with ``pod:dof=5`` against 11.6 mm); the decay shift
 ``alpha = 10`` 1/s (the paper's 1 lets the estimate follow the tension-driven model, which
 lags behind nothing but leads the real robot through its friction hysteresis; on the CRL
 development runs the mean tip error is 11.5 / 11.3 / 11.8 mm over the three runs for
