@@ -96,8 +96,8 @@ def test_crl_default_basis(robot):
     """crl-tdcr's own SDRE basis (pod:dof=5, chosen by measured accuracy, docs/real-robot.md);
     the filters and other robots keep the one by tendon count."""
     from tendoscope.setups import preset
-    from tendoscope.setups.bases import DEFAULT_OBSERVER_BASIS_MULTI, default_observer_basis
+    from tendoscope.setups.observers import DEFAULT_OBSERVER_BASIS_MULTI, observer_basis
 
-    assert default_observer_basis(robot) == default_observer_basis(robot, "sdre") == "pod:dof=5"
-    assert default_observer_basis(robot, "ekf") == DEFAULT_OBSERVER_BASIS_MULTI
-    assert default_observer_basis(preset("paper-3tendon")) == DEFAULT_OBSERVER_BASIS_MULTI
+    assert observer_basis(robot) == observer_basis(robot, "sdre") == "pod:dof=5"
+    assert observer_basis(robot, "ekf") == DEFAULT_OBSERVER_BASIS_MULTI
+    assert observer_basis(preset("paper-3tendon")) == DEFAULT_OBSERVER_BASIS_MULTI

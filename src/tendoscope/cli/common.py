@@ -374,7 +374,7 @@ def observer_settings(args, robot, basis=None):
     estimator, are errors (not silently ignored)."""
     from tendoscope.estimation.registry import FILTERS
     from tendoscope.estimation.setup import ObserverSettings
-    from tendoscope.setups.observers import default_observer_basis
+    from tendoscope.setups.observers import observer_basis
 
     sdre_only = {"Q": args.Q, "R": args.R, "alpha": args.alpha, "substeps": args.substeps}
     filter_only = {"measurement-noise": args.measurement_noise, "process-noise": args.process_noise}
@@ -386,7 +386,7 @@ def observer_settings(args, robot, basis=None):
 
     kw = {"estimator": args.estimator, "x0": args.x0,
           "sensors": parse_sensors(getattr(args, "sensors", None) or ",".join(DEFAULT_SENSORS)),
-          "basis": basis_from_text("basis", args.basis or basis or default_observer_basis(robot, args.estimator))}
+          "basis": basis_from_text("basis", args.basis or basis or observer_basis(robot, args.estimator))}
     if args.n_gauss is not None:
         kw["n_gauss"] = parse_int("n_gauss", args.n_gauss, 1, limits.MAX_N_GAUSS)
     if args.Q is not None:

@@ -39,7 +39,7 @@ from tendoscope.setups.observers import (
     SDRE_R,
     SDRE_SUBSTEPS,
     SENSORS,
-    default_observer_basis,
+    observer_basis,
 )
 
 __all__ = ["ObserverSettings", "Observer", "build_observer", "observer_model", "parse_basis",
@@ -289,7 +289,7 @@ def observer_model(robot, settings: ObserverSettings | None = None, gravity=None
 
     settings = ObserverSettings() if settings is None else settings
     g = DEFAULT_GRAVITY if gravity is None else tuple(float(v) for v in gravity)
-    basis = default_observer_basis(robot, settings.estimator) if settings.basis is None else settings.basis
+    basis = observer_basis(robot, settings.estimator) if settings.basis is None else settings.basis
     if isinstance(basis, str):
         basis = parse_basis(basis)
     return GVSModel(robot, resolve_basis(basis, robot, g, progress=progress), Loads(gravity=g),
@@ -321,7 +321,7 @@ def with_robot_defaults(settings: ObserverSettings, robot) -> ObserverSettings:
     """``settings`` with the SDRE weights it leaves unset (``None``) taken from the robot's
     :func:`~tendoscope.setups.observers.robot_observer_defaults` (unchanged for the filters
     and for robots without any; the robot's basis enters through
-    :func:`~tendoscope.setups.bases.default_observer_basis`)."""
+    :func:`~tendoscope.setups.observers.observer_basis`)."""
     from dataclasses import replace
 
     from tendoscope.estimation.registry import FILTERS

@@ -39,16 +39,8 @@ within 3 mm on paper-3tendon (docs/bases.md); 4.4 mm on the three-tendon plant r
 against 5.6 mm for ``compliance:ky=2,kz=2,ex=0`` (7 DoF)."""
 
 
-def default_observer_basis(robot: Robot, estimator: str | None = None) -> str:
-    """The default observer basis spec for ``robot`` and ``estimator`` (default the default
-    estimator): the robot's own for that estimator
-    (:data:`tendoscope.setups.observers.ROBOT_OBSERVER_DEFAULTS` ``"basis"``), else by its
-    number of tendons."""
-    from tendoscope.setups.observers import DEFAULT_ESTIMATOR, robot_observer_defaults
-
-    own = robot_observer_defaults(robot).get("basis", {}).get(estimator or DEFAULT_ESTIMATOR)
-    if own is not None:
-        return str(own)
+def default_observer_basis(robot: Robot) -> str:
+    """The default observer basis spec for ``robot`` (by its number of tendons)."""
     return DEFAULT_OBSERVER_BASIS_ONE if robot.n_tendons <= 1 else DEFAULT_OBSERVER_BASIS_MULTI
 
 

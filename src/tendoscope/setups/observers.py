@@ -35,7 +35,7 @@ from tendoscope.setups.sensors import SENSOR_NAMES
 __all__ = ["DEFAULT_ESTIMATOR", "SDRE_Q", "SDRE_R", "SDRE_ALPHA", "SDRE_SUBSTEPS", "DEFAULT_X0",
            "SENSORS", "DEFAULT_SENSORS", "DEFAULT_GRAVITY", "DEFAULT_OBSERVER_BASIS_ONE",
            "DEFAULT_OBSERVER_BASIS_MULTI", "default_observer_basis", "ROBOT_OBSERVER_DEFAULTS",
-           "robot_observer_defaults"]
+           "robot_observer_defaults", "observer_basis"]
 
 DEFAULT_ESTIMATOR = "sdre"
 """The estimator of :mod:`tendoscope.estimation.registry` used unless one is named: the
@@ -74,7 +74,7 @@ ROBOT_OBSERVER_DEFAULTS: dict[str, dict[str, object]] = {
 """Observer settings a robot (by its ``[robot] name``) uses where the user gives none: the
 SDRE's ``Q``, ``R``, ``alpha`` instead of :data:`SDRE_Q`, :data:`SDRE_R`, :data:`SDRE_ALPHA`,
 and the observer ``basis`` per estimator name instead of the one by tendon count
-(:func:`default_observer_basis`). ``crl-tdcr``: ``pod:dof=5`` for the SDRE (9.5 mm average
+(:func:`observer_basis`). ``crl-tdcr``: ``pod:dof=5`` for the SDRE (9.5 mm average
 over the development runs against 10.1 mm for ``pod:dof=4``, ``pod:dof=6`` the same as 5;
 CPU-time real-time ratio 0.025-0.040 against 0.022-0.039; the EKF and UKF keep ``pod:dof=4``,
 13.0 mm with ``pod:dof=5`` against 11.6 mm); the decay shift
@@ -88,3 +88,12 @@ under 0.1 mm at alpha = 10: docs/real-robot.md)."""
 def robot_observer_defaults(robot) -> dict[str, object]:
     """The :data:`ROBOT_OBSERVER_DEFAULTS` of ``robot`` (a copy; empty for other robots)."""
     return dict(ROBOT_OBSERVER_DEFAULTS.get(getattr(robot, "name", None), {}))
+
+
+def observer_basis(robot, estimator: str | None = None) -> str:
+    """The observer basis spec for ``robot`` and ``estimator`` (default
+    :data:`DEFAULT_ESTIMATOR`) when none is given: the robot's own for that estimator
+    (:data:`ROBOT_OBSERVER_DEFAULTS` ``"basis"``), else :func:`default_observer_basis` (by
+    tendon count)."""
+    own = robot_observer_defaults(robot).get("basis", {}).get(estimator or DEFAULT_ESTIMATOR)
+    return str(own) if own is not None else default_observer_basis(robot)
