@@ -39,7 +39,7 @@ from tendoscope.setups.observers import (
     SDRE_R,
     SDRE_SUBSTEPS,
     SENSORS,
-    default_observer_basis,
+    observer_basis,
 )
 
 __all__ = ["ObserverSettings", "Observer", "build_observer", "observer_model", "parse_basis",
@@ -289,7 +289,7 @@ def observer_model(robot, settings: ObserverSettings | None = None, gravity=None
 
     settings = ObserverSettings() if settings is None else settings
     g = DEFAULT_GRAVITY if gravity is None else tuple(float(v) for v in gravity)
-    basis = default_observer_basis(robot) if settings.basis is None else settings.basis
+    basis = observer_basis(robot, settings.estimator) if settings.basis is None else settings.basis
     if isinstance(basis, str):
         basis = parse_basis(basis)
     return GVSModel(robot, resolve_basis(basis, robot, g, progress=progress), Loads(gravity=g),
@@ -315,6 +315,23 @@ def initial_state(model, x0, u_a0=None) -> np.ndarray:
     if x.shape != (2 * n,):
         raise InputError("x0", f"{x.size} values", f"an initial state [q, qdot] of 2n = {2 * n} values")
     return x
+
+
+def with_robot_defaults(settings: ObserverSettings, robot) -> ObserverSettings:
+    """``settings`` with the SDRE weights it leaves unset (``None``) taken from the robot's
+    :func:`~tendoscope.setups.observers.robot_observer_defaults` (unchanged for the filters
+    and for robots without any; the robot's basis enters through
+    :func:`~tendoscope.setups.observers.observer_basis`)."""
+    from dataclasses import replace
+
+    from tendoscope.estimation.registry import FILTERS
+    from tendoscope.setups.observers import robot_observer_defaults
+
+    if settings.estimator in FILTERS:
+        return settings
+    extra = {k: v for k, v in robot_observer_defaults(robot).items()
+             if k in ("Q", "R", "alpha") and getattr(settings, k) is None}
+    return replace(settings, **extra) if extra else settings
 
 
 def build_observer(robot, settings: ObserverSettings | None = None, gravity=None, *, u_a0=None,
@@ -345,6 +362,7 @@ def build_observer(robot, settings: ObserverSettings | None = None, gravity=None
                                  "(ObserverSettings.estimator_only())")
         if gravity is not None and tuple(map(float, gravity)) != tuple(map(float, model.loads.gravity)):
             raise InputError("gravity", gravity, f"the given model's gravity {tuple(model.loads.gravity)}")
+    settings = with_robot_defaults(settings, model.robot)
     if u_a0 is not None:   # the first reading of a calibrated load cell, as the estimators take it
         from tendoscope.estimation.tendon_effects import LoadCellCorrection
 
