@@ -88,7 +88,8 @@ def test_cli_identify_sweep_refuses_mixed_data_and_stray_options(tmp_path, capsy
 
     for argv, want in ((["identify", "--fit", "mu", "--weights", "w.csv"], "--fit only with --sweep"),
                        (["identify", "--sweep", SWEEP, "--weights", "w.csv"], "weights"),
-                       (["identify", "--sweep", SWEEP, "--initial", "gain=1"], "initial")):
+                       (["identify", "--sweep", SWEEP, "--initial", "gain=1"], "initial"),
+                       (["identify", "--sweep", SWEEP, "--basis", "pod:dof=3"], "pod")):
         assert main(argv + ["--out", str(tmp_path / "out.toml")]) != 0
         err = capsys.readouterr().err.strip()
         assert want in err and "\n" not in err, err

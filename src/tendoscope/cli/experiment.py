@@ -399,6 +399,10 @@ def run_identify_sweep(args) -> int:
     check_outputs(args, ("out",), {"robot": args.robot, "sweep": args.sweep})
     robot = resolve_robot(args.robot)
     basis = basis_from_text("basis", args.basis)
+    from tendoscope.simulation.basis_fit import PodSpec
+
+    if isinstance(basis, PodSpec):   # its modes would follow the parameters being fitted
+        raise InputError("basis", basis.spec, "a basis spec or basis file (not a run-time 'pod:' basis)")
     fit = None if args.fit is None else tuple(x.strip() for x in args.fit.split(","))
     initial = {}
     for item in (args.initial.split(",") if args.initial else []):

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -158,12 +159,9 @@ def sweep_holds(rec, robot_length: float) -> SweepHolds:
         u.append(np.mean(rec.u_a[a:b + 1], axis=0))
         y.append(np.mean(rec.y_a[a:b + 1], axis=0))
         sel = (mt >= t[a] - 1e-9) & (mt <= t[b] + 1e-9)
-        with np.errstate(all="ignore"):
-            import warnings
-
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                pos.append(np.nanmean(P[sel], axis=0) if np.any(sel) else np.full((len(X), 3), np.nan))
+        with warnings.catch_warnings():   # a marker missing over a whole hold: NaN, masked later
+            warnings.simplefilter("ignore", RuntimeWarning)
+            pos.append(np.nanmean(P[sel], axis=0) if np.any(sel) else np.full((len(X), 3), np.nan))
     u, pos = np.array(u), np.array(pos)
     T = -u
     d = np.zeros(len(T), dtype=int)
