@@ -9,7 +9,9 @@ _DESC = """\
 Show a finished run in 3D in the browser: the estimated centre line and tube, the tendon
 paths and the motion-capture tip and markers, with a time slider and a play checkbox. RUN is either an
 estimates file (`tendoscope estimate --out FILE.csv` or `tendoscope live --output
-FILE.csv`: the basis is read from its '# basis:' comment unless --basis is given), or a
+FILE.csv`: the basis is read from its '# basis:' comment unless --basis is given, the
+gravity from its '# gravity:' comment unless --gravity is given; a robot, gravity or basis fit
+other than the run's is refused), or a
 recording (estimated on the fly with the observer of `tendoscope estimate`, whose options
 apply), or 'example'. The server runs until Ctrl-C (exit 130) or --duration seconds (exit 0).
 The viewer has no authentication: it serves loopback unless --host says otherwise.
@@ -52,6 +54,7 @@ def run(args) -> int:
         parse_int,
     )
     from tendoscope.estimation.setup import observer_model
+    from tendoscope.experiment.estimates_file import check_redraw, recorded_gravity
     from tendoscope.experiment.evaluation import estimate_recording, read_estimates
     from tendoscope.experiment.recording import RecordingWarning, load_recording, read_table
     from tendoscope.experiment.synthetic import example_path
@@ -80,7 +83,9 @@ def run(args) -> int:
         meta, t, q, _, status = read_estimates(path)
         settings = observer_settings(args, robot, basis=meta.get("basis"))
         rec = truth(args.recording) if args.recording else None
-        model = observer_model(robot, settings, observer_gravity(args, rec.gravity if rec else None))
+        g = observer_gravity(args, None) or recorded_gravity(meta) or (rec.gravity if rec else None)
+        model = observer_model(robot, settings, g)
+        check_redraw(meta, model, path)     # the run's gravity, robot and basis fit, or one line
         if q.shape[1] != model.n:
             from tendoscope.errors import InputError
 

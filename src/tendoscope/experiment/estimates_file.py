@@ -5,6 +5,14 @@
 number as ``repr``, a chunk of rows at a time), :func:`read_estimates` reads such a file
 back. Re-exported by
 :mod:`tendoscope.experiment.evaluation`.
+
+What a redraw needs (issue 19): the header records the model's ``gravity`` [m/s^2], the
+``robot_sha256`` (SHA-256 of :func:`tendoscope.model.robotfile.dump_robot` of the resolved
+robot, so a preset and its dumped file agree) and the ``basis_fit`` settings of a fitted
+basis (``none`` for a spec basis); :func:`redraw_lines` writes them and
+:func:`check_redraw` (``tendoscope view``) refuses a model that differs from them with one
+line naming the field, the recorded value and the given one. A file written before these
+lines existed still loads, with one :class:`EstimatesWarning`.
 """
 
 from __future__ import annotations
@@ -18,6 +26,108 @@ from tendoscope.fileio import atomic_write
 
 if TYPE_CHECKING:
     from tendoscope.experiment.evaluation import EstimationReport
+
+REDRAW_KEYS = ("gravity", "robot_sha256", "basis_fit")
+"""The header keys :func:`check_redraw` compares (``# key: value`` lines)."""
+
+
+class EstimatesWarning(UserWarning):
+    """An estimates file lacks what a redraw needs (written by an older tendoscope)."""
+
+
+def robot_digest(robot) -> str:
+    """SHA-256 (hex) of the robot file text of ``robot``
+    (:func:`tendoscope.model.robotfile.dump_robot`), or ``"unrecorded"`` for a robot a file
+    cannot hold (Python radius or routing functions)."""
+    import hashlib
+
+    from tendoscope.model.robotfile import dump_robot
+
+    try:
+        text = dump_robot(robot)
+    except InputError:
+        return "unrecorded"
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def basis_fit_text(basis) -> str:
+    """The fit settings of a fitted basis as one line (``key=value`` pairs of its
+    ``source`` without the snapshot energies), ``none`` for a spec basis."""
+    src = getattr(basis, "source", None)
+    if not src:
+        return "none" if src is None else "unrecorded"
+    parts = []
+    for k in sorted(src):
+        if k in ("energy_fraction_all", "inner_product", "spec"):
+            continue
+        v = src[k]
+        if isinstance(v, list | tuple):
+            v = "[" + " ".join(f"{x:g}" if isinstance(x, float) else str(x) for x in v) + "]"
+        elif isinstance(v, float):
+            v = f"{v:g}"
+        parts.append(f"{k}={v}")
+    gps = getattr(basis, "gauss_per_section", None)
+    if gps is not None:
+        parts.append(f"gauss_per_section={gps}")
+    return "; ".join(parts)
+
+
+def gravity_text(g) -> str:
+    """``gx, gy, gz`` [m/s^2] at full precision."""
+    return ", ".join(repr(float(x)) for x in g)
+
+
+def redraw_lines(model) -> list[str]:
+    """The ``# gravity``, ``# robot_sha256`` and ``# basis_fit`` header lines of ``model``."""
+    return [f"# gravity: {gravity_text(model.loads.gravity)}",
+            f"# robot_sha256: {robot_digest(model.robot)}",
+            f"# basis_fit: {basis_fit_text(model.basis)}"]
+
+
+def recorded_gravity(meta) -> tuple[float, float, float] | None:
+    """The ``# gravity`` of an estimates file's metadata [m/s^2], ``None`` if absent."""
+    from tendoscope.parsing import parse_float
+
+    if "gravity" not in meta:
+        return None
+    try:
+        g = tuple(parse_float(x.strip()) for x in meta["gravity"].split(","))
+    except ValueError:
+        g = ()
+    if len(g) != 3:
+        raise InputError("gravity", meta["gravity"], "gx, gy, gz [m/s^2] in the estimates file's header")
+    return g
+
+
+def check_redraw(meta, model, path="") -> None:
+    """Refuse (:class:`InputError`, one line: field, given value, recorded value) a
+    ``model`` that differs from what the estimates file ``meta`` records (gravity, robot
+    digest, basis spec and fit settings); warn once (:class:`EstimatesWarning`) for a file that
+    records none or only some of them."""
+    import warnings
+
+    missing = [k for k in REDRAW_KEYS if k not in meta]
+    if missing:
+        warnings.warn(f"{path or 'the estimates file'} does not record {', '.join(missing)} (written by an "
+                      "older tendoscope): the view cannot check that it redraws the model of the run",
+                      EstimatesWarning, stacklevel=2)
+    g = recorded_gravity(meta)
+    if g is not None and not np.allclose(g, model.loads.gravity, rtol=1e-12, atol=1e-12):
+        raise InputError("gravity", gravity_text(model.loads.gravity),
+                         f"the estimates file's {gravity_text(g)} [m/s^2] (leave out --gravity to use it)")
+    was = meta.get("basis", "").split(" (")[0].strip()
+    if was and was != model.basis.spec:
+        raise InputError("basis", model.basis.spec, f"the estimates file's {was} (leave out --basis to use it)")
+    given = redraw_lines(model)
+    for key, line in zip(REDRAW_KEYS[1:], given[1:], strict=True):
+        if key not in meta:
+            continue
+        now = line.split(": ", 1)[1].strip()
+        was = meta[key].strip()
+        if was != now:
+            what = "robot" if key == "robot_sha256" else "basis fit"
+            raise InputError(key, now, f"the estimates file's {was} (the {what} of the run; "
+                             f"give the run's {'robot' if key == 'robot_sha256' else 'basis'})")
 
 
 def write_estimates(path, report: EstimationReport, decimals: int | None = None) -> None:
@@ -37,7 +147,7 @@ def write_estimates(path, report: EstimationReport, decimals: int | None = None)
     lines = ["# tendoscope estimates v1",
              f"# robot: {s['robot']}",
              f"# basis: {s['basis']} ({n} DoF)",
-             f"# estimator: {s['estimator']}"]
+             f"# estimator: {s['estimator']}"] + redraw_lines(report.model)
     o = s["observer"]
     if "Q" in o:
         lines.append(f"# observer: Q={o['Q']}, R={o['R']}, alpha={o['alpha']}, substeps={o['substeps']}")

@@ -396,9 +396,11 @@ def csv_header(model) -> list[str]:
     """Header lines of a live estimates CSV: the columns of
     :func:`tendoscope.experiment.evaluation.write_estimates` (``t, status, q1..qn,
     qd1..qdn, tip_x, tip_y, tip_z``) plus ``latency_us``; numbers at full precision."""
+    from tendoscope.experiment.estimates_file import redraw_lines
+
     n = model.n
     return ["# tendoscope estimates v1 (live)", f"# robot: {model.robot.name}",
-            f"# basis: {model.basis.spec} ({n} DoF)",
+            f"# basis: {model.basis.spec} ({n} DoF)", *redraw_lines(model),
             ",".join(["t", "status"] + [f"q{j + 1}" for j in range(n)] + [f"qd{j + 1}" for j in range(n)]
                      + ["tip_x", "tip_y", "tip_z", "latency_us"])]
 

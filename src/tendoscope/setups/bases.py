@@ -78,8 +78,17 @@ POD_GRID_SINGLE = 401
 POD_LEVELS = 15
 """Tension levels per loading ray in the POD snapshot envelope (from 0 to the maximum)."""
 POD_RANDOM_RAYS = 6
-"""Random loading directions added to the single-tendon and pairwise rays for robots with
-more than one tendon (seeded, reproducible)."""
+"""Random loading directions added to the subset and pair rays for robots with more than one
+tendon (seeded, reproducible)."""
+POD_SAMPLINGS = ("envelope", "rays")
+"""Loading-direction sets of a POD fit (:func:`tendoscope.simulation.basis_fit.loading_rays`):
+``envelope`` every tendon subset and pair ratio (issue 19), ``rays`` each tendon and pair
+(before)."""
+POD_SAMPLING = "envelope"
+"""The loading directions of every POD fit (stored and run-time)."""
+POD_ALL_SUBSETS_MAX = 4
+"""Most tendons for which a POD fit pulls every subset (2^n - 1 directions: 15 for four
+tendons); more tendons get the subsets of 1, 2, n-1 and n tendons."""
 
 
 # --------------------------------------------------------------------------- run-time POD

@@ -2,8 +2,9 @@
 
 :func:`fit_pod_basis` solves the statics of a converged reference model
 (:func:`tendoscope.setups.bases.reference_basis`) over the actuation envelope -- loading
-rays from zero to ``max_tension`` along each tendon, each pair of tendons and a few seeded
-random directions, with load continuation along every ray, under the given gravity -- and
+rays from zero to ``max_tension`` over the whole envelope (every tendon subset pulled
+equally, every pair at 1 : 1/2 and a few seeded random directions, :func:`loading_rays`),
+with load continuation along every ray from the gravity-only equilibrium -- and
 collects the strain deviations ``xi(X) - xi_star`` on a fine grid per section.
 
 POD with the strain-energy inner product ``<a, b> = int a(X)^T K_s(X) b(X) dX``,
@@ -26,6 +27,7 @@ from tendoscope.model.basis import POD_SPEC_PREFIX, XI_STAR, is_pod_spec
 from tendoscope.model.fitted_basis import FittedBasis
 from tendoscope.model.gvs import GVSModel, Loads
 from tendoscope.setups.bases import (
+    POD_ALL_SUBSETS_MAX,
     POD_GRID_PER_SECTION,
     POD_GRID_SINGLE,
     POD_LEVELS,
@@ -33,30 +35,52 @@ from tendoscope.setups.bases import (
     POD_RUNTIME_GAUSS_PER_SECTION,
     POD_RUNTIME_LEVELS,
     POD_RUNTIME_MAX_TENSION,
+    POD_SAMPLING,
+    POD_SAMPLINGS,
     pod_runtime_reference,
     reference_basis,
 )
 from tendoscope.simulation.statics import solve_statics
 
 
-def loading_rays(n_tendons: int, seed: int = 0) -> np.ndarray:
-    """Unit-max tension directions (n_rays, n_tendons): each tendon alone, each pair, and
-    :data:`~tendoscope.setups.bases.POD_RANDOM_RAYS` random ones for several tendons."""
-    eye = np.eye(n_tendons)
-    rays = list(eye)
-    for i in range(n_tendons):
-        for j in range(i + 1, n_tendons):
-            rays.append(eye[i] + eye[j])
-    if n_tendons > 1:
+def loading_rays(n_tendons: int, seed: int = 0, sampling: str = POD_SAMPLING) -> np.ndarray:
+    """Unit-max tension directions (n_rays, n_tendons) of the POD snapshot envelope.
+
+    ``sampling`` (:data:`~tendoscope.setups.bases.POD_SAMPLINGS`): ``"envelope"`` (the
+    default) -- every non-empty subset of tendons pulled equally (for more than
+    :data:`~tendoscope.setups.bases.POD_ALL_SUBSETS_MAX` tendons the subsets of one, two,
+    all but one and all tendons), every ordered pair at the ratio 1 : 1/2, and
+    :data:`~tendoscope.setups.bases.POD_RANDOM_RAYS` seeded random directions;
+    ``"rays"`` (the sampling before issue 19) -- each tendon alone, each pair equally and
+    the random directions."""
+    import itertools
+
+    if sampling not in POD_SAMPLINGS:
+        raise InputError("sampling", sampling, "one of " + ", ".join(POD_SAMPLINGS))
+    n = int(n_tendons)
+    eye = np.eye(n)
+    rays = []
+    if sampling == "rays":
+        rays = list(eye) + [eye[i] + eye[j] for i in range(n) for j in range(i + 1, n)]
+    else:
+        sizes = range(1, n + 1) if n <= POD_ALL_SUBSETS_MAX else sorted({1, 2, n - 1, n})
+        for k in sizes:
+            for sub in itertools.combinations(range(n), k):
+                rays.append(eye[list(sub)].sum(axis=0))
+        for i in range(n):
+            for j in range(n):
+                if i != j:
+                    rays.append(eye[i] + 0.5 * eye[j])
+    if n > 1:
         rng = np.random.default_rng(seed)
         for _ in range(POD_RANDOM_RAYS):
-            v = rng.uniform(0.0, 1.0, n_tendons)
+            v = rng.uniform(0.0, 1.0, n)
             rays.append(v / v.max())
     return np.array(rays)
 
 
 def strain_snapshots(robot, max_tension: float, gravity=(0.0, 0.0, 0.0), reference: str | None = None,
-                     levels: int = POD_LEVELS, progress=None):
+                     levels: int = POD_LEVELS, progress=None, sampling: str = POD_SAMPLING):
     """``(X, segments, breaks, S, model)``: grid [m], section index ranges, joints [m] and the
     snapshot matrix ``S`` (6 * len(X), n_snapshots) of strain deviations from the reference
     model's equilibria over the envelope (see the module notes)."""
@@ -78,19 +102,23 @@ def strain_snapshots(robot, max_tension: float, gravity=(0.0, 0.0, 0.0), referen
         Xeval.append(xe)
     X = np.concatenate(Xs)
     Xe = np.concatenate(Xeval)
-    rays = loading_rays(robot.n_tendons)
-    snaps = []
-    total = len(rays) * levels
-    done = 0
+    rays = loading_rays(robot.n_tendons, sampling=sampling)
+    total = len(rays) * (levels - 1) + 1
+    res = solve_statics(model, np.zeros(robot.n_tendons))      # the gravity-only equilibrium, once
+    if not res.converged:
+        raise InputError("gravity", tuple(gravity), "a gravity whose statics converge")
+    q_g = res.q
+    snaps = [(model.strain(q_g, Xe) - XI_STAR).T.ravel()]        # rows: 6 strains x grid
+    done = 1
     for ray in rays:
-        q = np.zeros(model.n)
-        for lev in np.linspace(0.0, 1.0, levels):
+        q = q_g
+        for lev in np.linspace(0.0, 1.0, levels)[1:]:
             res = solve_statics(model, -max_tension * lev * ray, q0=q)
             if not res.converged:
                 raise InputError("max_tension", max_tension, "a tension range whose statics converge "
                                  f"(failed at {max_tension * lev * ray} N)")
             q = res.q
-            snaps.append((model.strain(q, Xe) - XI_STAR).T.ravel())   # rows: 6 strains x grid
+            snaps.append((model.strain(q, Xe) - XI_STAR).T.ravel())
             done += 1
             if progress is not None:
                 progress(done / total)
@@ -98,14 +126,17 @@ def strain_snapshots(robot, max_tension: float, gravity=(0.0, 0.0, 0.0), referen
 
 
 def fit_pod_basis(robot, ndof: int, max_tension: float, gravity=(0.0, 0.0, 0.0),
-                  reference: str | None = None, progress=None, levels: int = POD_LEVELS) -> FittedBasis:
+                  reference: str | None = None, progress=None, levels: int = POD_LEVELS,
+                  sampling: str = POD_SAMPLING) -> FittedBasis:
     """Energy-weighted POD basis of ``ndof`` modes for ``robot`` (see the module notes), from
     ``levels`` tension levels per loading ray up to ``max_tension`` [N] under ``gravity``
     [m/s^2] (spatial frame)."""
     if isinstance(ndof, bool) or not isinstance(ndof, int | np.integer) or not 1 <= ndof <= 60:
         raise InputError("dof", ndof, "an integer number of modes in 1..60")
+    if isinstance(levels, bool) or not isinstance(levels, int | np.integer) or not 2 <= levels <= 100:
+        raise InputError("levels", levels, "an integer number of tension levels in 2..100")
     X, segs, br, S, model = strain_snapshots(robot, max_tension, gravity, reference, levels=levels,
-                                             progress=progress)
+                                             progress=progress, sampling=sampling)
     rod = robot.rod
     r = np.asarray(rod.r(X), dtype=float)
     A, I = np.pi * r**2, np.pi * r**4 / 4
@@ -129,6 +160,7 @@ def fit_pod_basis(robot, ndof: int, max_tension: float, gravity=(0.0, 0.0, 0.0),
     modes = modes.T.reshape(ndof, 6, X.size)
     source = {"reference_basis": model.basis.spec, "max_tension_N": float(max_tension),
               "gravity_m_s2": [float(g) for g in gravity], "snapshots": int(S.shape[1]),
+              "levels": int(levels), "sampling": sampling,
               "energy_fraction_all": [float(e) for e in energy[:max(ndof, 12)]],
               "inner_product": "int xi^T K_s xi dX, K_s = diag(GJ, EI, EI, EA, GA, GA)"}
     return FittedBasis._checked(X, segs, modes, np.asarray(br, float), float(rod.L), energy[:ndof],
@@ -188,19 +220,20 @@ _POD_CACHE: dict = {}
 _POD_CACHE_SIZE = 8
 
 
-def resolve_basis(basis, robot, gravity=(0.0, 0.0, 0.0), progress=None):
+def resolve_basis(basis, robot, gravity=(0.0, 0.0, 0.0), progress=None, sampling: str = POD_SAMPLING):
     """The strain basis to build a model of ``robot`` with: a run-time POD spec (``pod:...``
     string or :class:`PodSpec`) is fitted here (:func:`fit_pod_basis` with the run-time
     reference, levels and envelope of :mod:`tendoscope.setups.bases`, under ``gravity``
     [m/s^2]) and kept for the process, so the same robot, spec and gravity are fitted
-    once; anything else is returned unchanged."""
+    once; anything else is returned unchanged. ``sampling``: the loading directions
+    (:func:`loading_rays`; studies only)."""
     if is_pod_spec(basis):
         basis = parse_pod_spec(basis)
     if not isinstance(basis, PodSpec):
         return basis
     g = tuple(float(x) for x in gravity)
     try:
-        key = (robot, basis, g)
+        key = (robot, basis, g, sampling)
         hash(key)
     except TypeError:      # a robot with an unhashable radius function: no caching
         key = None
@@ -208,7 +241,7 @@ def resolve_basis(basis, robot, gravity=(0.0, 0.0, 0.0), progress=None):
         return _POD_CACHE[key]
     try:
         fb = fit_pod_basis(robot, basis.dof, basis.max_tension, g, reference=pod_runtime_reference(robot, g),
-                           levels=POD_RUNTIME_LEVELS, progress=progress)
+                           levels=POD_RUNTIME_LEVELS, progress=progress, sampling=sampling)
     except InputError as e:
         raise InputError("basis", basis.spec, f"a POD basis whose fit works ({e})") from None
     extra = {}

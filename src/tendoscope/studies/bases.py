@@ -128,3 +128,64 @@ def fewest_dof_within(study: dict, limit_m: float, families=None) -> dict | None
                 if best is None or key < best[0]:
                     best = (key, dict(r, family=fam))
     return None if best is None else best[1]
+
+
+# --------------------------------------------------------------------------- loading envelope
+
+ENVELOPE_LEVELS = (0.25, 0.5, 0.75, 1.0)
+"""Fractions of the envelope's top tension at which the envelope study compares tips (each
+ray followed by continuation through these levels from the gravity-only equilibrium)."""
+ENVELOPE_RANDOM_RAYS = 12
+"""Seeded random directions added to the envelope study's grid (seed
+:data:`ENVELOPE_SEED`: different from the fit's directions)."""
+ENVELOPE_SEED = 12345
+
+
+def envelope_test_rays(n_tendons: int, grid: int = 4, random_rays: int = ENVELOPE_RANDOM_RAYS,
+                       seed: int = ENVELOPE_SEED) -> np.ndarray:
+    """Test directions of the envelope study (n_rays, n_tendons), each with largest
+    component 1: every point of the grid ``{0, 1/(grid-1), ..., 1}^n`` with largest
+    component 1 (all tendon subsets, equal and unequal ratios), plus ``random_rays`` seeded
+    random ones."""
+    import itertools
+
+    vals = np.linspace(0.0, 1.0, grid)
+    rays = [np.array(v) for v in itertools.product(vals, repeat=n_tendons) if max(v) == 1.0]
+    rng = np.random.default_rng(seed)
+    for _ in range(random_rays):
+        v = rng.uniform(0.0, 1.0, n_tendons)
+        rays.append(v / v.max())
+    return np.array(rays)
+
+
+def envelope_tips(robot, basis, rays, max_tension: float, gravity, levels=ENVELOPE_LEVELS,
+                  log=None) -> np.ndarray:
+    """Tip positions [m] (n_rays, n_levels, 3) of ``robot`` with ``basis`` under
+    ``gravity`` [m/s^2] at tensions ``max_tension * level * ray`` [N], each ray followed by
+    continuation through ``levels`` from the gravity-only equilibrium; NaN where a solve
+    fails (a result, not a crash)."""
+    m = GVSModel(robot, basis, Loads(gravity=tuple(gravity)))
+    q_g = solve_statics(m, np.zeros(m.n_a), raise_on_fail=True).q
+    out = np.full((len(rays), len(levels), 3), np.nan)
+    for i, ray in enumerate(rays):
+        q = q_g
+        for j, lev in enumerate(levels):
+            res = solve_statics(m, -max_tension * lev * np.asarray(ray, float), q0=q)
+            if not res.converged:
+                break
+            q = res.q
+            out[i, j] = m.tip(q)[0]
+        if log:
+            log(i + 1, len(rays))
+    return out
+
+
+def envelope_errors(tips, ref_tips) -> dict:
+    """Worst-case and mean tip error [m] of ``tips`` against ``ref_tips`` (both from
+    :func:`envelope_tips`), and the ray/level index of the worst case (a failed solve
+    counts as an infinite error)."""
+    e = np.linalg.norm(np.asarray(tips) - np.asarray(ref_tips), axis=2)
+    e = np.where(np.isfinite(e), e, np.inf)
+    k = np.unravel_index(int(np.argmax(e)), e.shape)
+    return {"max_tip_error_m": float(e[k]), "mean_tip_error_m": float(np.mean(e[np.isfinite(e)])),
+            "worst_ray": int(k[0]), "worst_level": int(k[1]), "per_ray_max_m": e.max(axis=1).tolist()}
