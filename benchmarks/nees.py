@@ -111,10 +111,13 @@ def stochastic_run(robot_name, basis, T, seed=1, load=1.0, with_load=True, subst
     if with_load:
         x[2 * n] = load
     xs = [x.copy()]
+    us = [np.atleast_1d(wave(k * H)) for k in range(K)]
     for k in range(1, K):
         for j in range(substeps):
-            t0 = (k - 1) * H + j * d
-            u0, u1 = np.atleast_1d(wave(t0)), np.atleast_1d(wave(t0 + d))
+            # the actuator follows the sampled command linearly between samples (first-order
+            # hold), as the filter assumes: see the module notes on inputs between samples
+            a0, a1 = j / substeps, (j + 1) / substeps
+            u0, u1 = (1 - a0) * us[k - 1] + a0 * us[k], (1 - a1) * us[k - 1] + a1 * us[k]
             J = sysm.jacobian(x, u0)
             f0 = sysm.f(x, u0)
             Phi, Qd, G0, G1 = discretise(J, Qc, np.ascontiguousarray(np.stack([f0, sysm.f(x, u1) - f0], 1)), d)
@@ -123,7 +126,7 @@ def stochastic_run(robot_name, basis, T, seed=1, load=1.0, with_load=True, subst
         xs.append(x.copy())
     X = np.array(xs)
     t = np.arange(K) * H
-    u_a = np.array([np.atleast_1d(wave(tk)) for tk in t])
+    u_a = np.array(us)
     y = np.array([model.tendons(xk[:n])[1] for xk in X]) + rng.normal(size=(K, model.n_a)) * SIG_Y
     P0 = np.r_[np.full(n, 1e-3), np.full(n, 1e-2), [1.0] if with_load else []]
     x0 = X[0, :2 * n] + P0[:2 * n] * rng.normal(size=2 * n)

@@ -39,3 +39,26 @@ def test_bench_quick_json(capsys):
     assert isinstance(d["jit_first_call_s"], float)
     assert d["table2_t_r"] is None  # skipped in --quick
     assert {"cpu_count", "python", "numpy", "numba", "openblas_coretype_set"} <= set(d["machine"])
+
+
+def test_every_case_of_the_estimator_comparison():
+    """Every case of the full (non-quick) estimator comparison of ``tendoscope bench``
+    (studies.estimators.compare: load-step, fig. 3, fig. 2a and the shipped example, each
+    estimator with and without load estimation; issue 19: ``--load tip`` on the example once
+    ended in a LinAlgError) runs to the end with finite figures. Shortened runs
+    (``SHORT_DURATIONS_S``: each still holds its event -- load step, disturbance, the
+    example's first pulls) keep it quick; the cases are all there."""
+    import math
+
+    from tendoscope.estimation.registry import BUILTIN
+    from tendoscope.studies.estimators import SHORT_DURATIONS_S, compare
+
+    rows = compare(durations=SHORT_DURATIONS_S)
+    cases = {(r["scenario"], r["estimator"], r["load"]) for r in rows}
+    assert cases == {(s, e, ld) for s in SHORT_DURATIONS_S for e in BUILTIN for ld in (False, True)}
+    for r in rows:
+        for k in ("mean_tip_error_m", "rms_tip_error_m", "update_us"):
+            assert math.isfinite(r[k]), (r["scenario"], r["estimator"], r["load"], k, r[k])
+        assert r["mean_tip_error_m"] < 0.1, r            # no blow-up: below 100 mm on 0.25-0.3 m rods
+        if r["load"] and r["scenario"] in ("load-step", "fig3"):
+            assert math.isfinite(r["mean_load_error_N"]), r

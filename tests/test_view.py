@@ -237,3 +237,49 @@ def test_view_ctrl_c_exits_130(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(time, "sleep", sleep)
     assert main(["view", str(rec), "--robot", example_path("identified"), "--port", "0"]) == 130
     assert capsys.readouterr().err.strip().splitlines()[-1] == "tendoscope: interrupted"
+
+
+def test_view_refuses_an_estimates_file_of_another_model(tmp_path, capsys):
+    """Issue 19: the estimates file records gravity, the robot's digest and the basis fit
+    settings; `view` without --recording redraws with them and refuses a mismatch with one
+    line naming the field, the given and the recorded value; an old file without them still
+    loads, with one warning."""
+    pytest.importorskip("viser")
+    from tendoscope.cli import main
+    from tendoscope.experiment.estimates_file import read_estimates, robot_digest
+    from tendoscope.experiment.synthetic import example_path
+    from tendoscope.model.robotfile import dump_robot, loads_robot
+    from tendoscope.setups import preset, resolve_robot
+
+    proto = preset("prototype")
+    assert robot_digest(proto) == robot_digest(loads_robot(dump_robot(proto)))   # preset == its file
+    lines = open(example_path("recording")).read().splitlines()
+    head = [i for i, s in enumerate(lines) if not s.startswith("#")][0]
+    rec = tmp_path / "rec.csv"
+    rec.write_text("\n".join(lines[:head + 1 + 40]) + "\n")
+    robot = example_path("identified")
+    est = tmp_path / "est.csv"
+    assert main(["estimate", str(rec), "--robot", robot, "--basis", "ky=1", "--gravity", "0,0.5,-9.81",
+                 "--out", str(est)]) == 0
+    meta = read_estimates(est)[0]
+    assert meta["gravity"] == "0.0, 0.5, -9.81"
+    assert meta["robot_sha256"] == robot_digest(resolve_robot(robot)) and meta["basis_fit"] == "none"
+    capsys.readouterr()
+    view = ["view", str(est), "--port", "0", "--duration", "0"]
+    assert main(view + ["--robot", robot]) == 0                       # the recorded gravity, no --gravity
+    for extra, field in ((["--robot", robot, "--gravity", "0,0,-9.81"], "gravity: got '0.0, 0.0, -9.81'"),
+                         (["--robot", "prototype"], "robot_sha256: got "),
+                         (["--robot", robot, "--basis", "ky=2"], "basis: got 'ky=2'")):
+        assert main(view + extra) == 2
+        last = capsys.readouterr().err.strip().splitlines()[-1]
+        assert field in last and "expected the estimates file's" in last, last
+    text = est.read_text()
+    est.write_text(text.replace("# basis_fit: none", "# basis_fit: levels=6; reference_basis=ky=3"))
+    assert main(view + ["--robot", robot]) == 2
+    assert "basis_fit: got 'none', expected the estimates file's levels=6" in capsys.readouterr().err
+    old = tmp_path / "old.csv"                                        # before issue 19: no such lines
+    old.write_text("\n".join(s for s in text.splitlines()
+                             if not s.startswith(("# gravity", "# robot_sha256", "# basis_fit"))) + "\n")
+    assert main(["view", str(old), "--robot", robot, "--port", "0", "--duration", "0"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("does not record gravity, robot_sha256, basis_fit") == 1, err

@@ -39,16 +39,30 @@ def _case(name, t, y_a, u_a, tip, model, x0=None, force=None, settled=None):
             "force": force, "settled": settled}
 
 
-def scenarios(quick: bool = False) -> list[dict]:
-    """The comparison's data (module docstring) as dicts of arrays."""
-    from tendoscope.studies import paper
-    from tendoscope.studies.loads import load_step_run, observer_model, settled_mask
+SHORT_DURATIONS_S = {"load-step": 3.0, "fig3": 2.5, "fig2a (3 DoF)": 1.0, "example": 8.0}
+"""[s] run lengths of the short comparison (``compare(durations=SHORT_DURATIONS_S)``, the
+test of every case, ``tests/test_bench.py``): each long enough to hold its event -- the
+load step switches on at 2 s, the fig. 3 disturbance acts over 2-2.25 s, fig. 2a converges
+within 1 s; the example's first 8 s hold its first pulls (the full runs: 8, 5, 4 and 35 s)."""
 
+
+def scenarios(quick: bool = False, durations: dict | None = None) -> list[dict]:
+    """The comparison's data (module docstring) as dicts of arrays; ``durations`` [s] per
+    scenario name shortens runs (default: the full ones)."""
+    from tendoscope.studies import paper
+    from tendoscope.studies.loads import (
+        LOAD_STEP_DURATION,
+        load_step_run,
+        observer_model,
+        settled_mask,
+    )
+
+    d = durations or {}
     out = []
-    r = load_step_run()
+    r = load_step_run(duration=d.get("load-step", LOAD_STEP_DURATION))
     out.append(_case("load-step", r.t, r.y_a, r.u_a, r.tip, observer_model(), force=r.force,
                      settled=settled_mask(r.t)))
-    c = paper.fig3()[0]
+    c = paper.fig3(duration=d.get("fig3", 5.0))[0]
     n = c.plant_model.n
     y = np.array([c.plant_model.tendons(q)[1] for q in c.x_true[:, :n]])
     w = paper.Waveform("circle", 3, paper.AMPLITUDE_N, paper.OMEGA)
@@ -57,7 +71,7 @@ def scenarios(quick: bool = False) -> list[dict]:
     t0, t1 = c.disturbance
     F[(c.t >= t0) & (c.t < t1)] = paper.FIG3_DISTURBANCE
     out.append(_case("fig3", c.t, y, u, c.tip_true, c.observer_model, x0=c.x_est[0], force=F))
-    c = [k for k in paper.fig2a() if k.name == "ky=1,ex=0"][0]
+    c = [k for k in paper.fig2a(duration=d.get("fig2a (3 DoF)", 4.0)) if k.name == "ky=1,ex=0"][0]
     n = c.plant_model.n
     y = np.array([c.plant_model.tendons(q)[1] for q in c.x_true[:, :n]])
     w = paper.Waveform("sine", 1, paper.AMPLITUDE_N, paper.OMEGA)
@@ -88,8 +102,9 @@ def run_case(case: dict, estimator: str, load: bool) -> dict:
     return row
 
 
-def run_example(estimator: str, load: bool) -> dict:
-    """The shipped example recording through :func:`estimate_recording` (identified robot)."""
+def run_example(estimator: str, load: bool, duration: float | None = None) -> dict:
+    """The shipped example recording through :func:`estimate_recording` (identified robot);
+    ``duration`` [s]: only its first samples."""
     from tendoscope.experiment.evaluation import estimate_recording
     from tendoscope.experiment.recording import load_recording
     from tendoscope.experiment.synthetic import example_path
@@ -100,6 +115,8 @@ def run_example(estimator: str, load: bool) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         rec = load_recording(example_path("recording"), robot.n_tendons, robot_length=robot.rod.L)
+        if duration is not None:
+            rec = _head(rec, duration)
         settings = ObserverSettings(estimator=estimator, basis=OBSERVER_BASIS,
                                     load_points=(robot.rod.L,) if load else None)
         rep = estimate_recording(rec, robot, settings)
@@ -111,11 +128,27 @@ def run_example(estimator: str, load: bool) -> dict:
             "statuses": sorted(s["status_counts"]), "mean_load_error_N": None, "load_status": rep.load_status}
 
 
-def compare(quick: bool = False, log=None) -> list[dict]:
-    """Every estimator with and without load estimation on every scenario."""
+def _head(rec, duration: float):
+    """The first ``duration`` seconds of a recording (actuator samples and motion capture)."""
+    import dataclasses
+
+    t_end = rec.t[0] + duration
+    k, m = rec.t <= t_end, rec.mocap_t <= t_end
+    out = dataclasses.replace(rec, t=rec.t[k], y_a=rec.y_a[k], u_a=rec.u_a[k], mocap_t=rec.mocap_t[m],
+                              tip=rec.tip[m], markers=rec.markers[m],
+                              fext=None if rec.fext is None else rec.fext[m],
+                              base_wrench=None if rec.base_wrench is None else rec.base_wrench[m],
+                              lines=None if rec.lines is None else rec.lines[k],
+                              sensors={c: v[k] for c, v in (rec.sensors or {}).items()})
+    return out
+
+
+def compare(quick: bool = False, log=None, durations: dict | None = None) -> list[dict]:
+    """Every estimator with and without load estimation on every scenario (``durations``:
+    see :func:`scenarios`; ``"example"`` shortens the example too)."""
     rows = []
     t0 = time.perf_counter()
-    for case in scenarios(quick):
+    for case in scenarios(quick, durations):
         for name in ESTIMATORS:
             for load in (False, True):
                 rows.append(run_case(case, name, load))
@@ -124,7 +157,7 @@ def compare(quick: bool = False, log=None) -> list[dict]:
     if not quick:
         for name in ESTIMATORS:
             for load in (False, True):
-                rows.append(run_example(name, load))
+                rows.append(run_example(name, load, (durations or {}).get("example")))
     return rows
 
 
