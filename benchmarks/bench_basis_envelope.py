@@ -76,10 +76,16 @@ def main(argv=None) -> int:
     ap.add_argument("--robots", default="paper-3tendon,crl-tdcr")
     ap.add_argument("--bases", default=";".join(BASES), help="';'-separated basis specs")
     ap.add_argument("--sampling", default="envelope", help="POD loading directions: envelope | rays")
+    ap.add_argument("--levels", type=int, default=None, help="tension levels of the run-time fit (default "
+                    "tendoscope.setups.bases.pod_runtime_levels)")
     ap.add_argument("--cache", default=None, help="reference tips cache (JSON)")
     ap.add_argument("--json", default=None)
     a = ap.parse_args(argv)
     bases = [b for b in a.bases.split(";") if b]
+    if a.levels is not None:
+        from tendoscope.simulation import basis_fit
+
+        basis_fit.pod_runtime_levels = lambda robot: a.levels
     cache = {}
     if a.cache and os.path.exists(a.cache):
         with open(a.cache) as f:

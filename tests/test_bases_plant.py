@@ -77,7 +77,8 @@ def test_default_observer_on_plant_recordings(name, max_dof, limit_mm):
     """The default observer (``tendoscope estimate`` without ``--basis``: run-time POD modes of
     the recording's robot file, the default incompressible law) on the plant recordings:
     (a) one tendon, random pulls 0-7 N, at most 3 DoF; (b) three tendons on a circle, 0-7 N
-    per tendon, at most 7 DoF (issue 8). Measured 1.5 mm (3 DoF) and 4.4 mm (4 DoF)."""
+    per tendon, at most 7 DoF (issue 8). Measured 1.5 mm (3 DoF) and 4.5 mm (6 DoF, the default
+    since issue 19; 4.4 mm with the earlier 4)."""
     from tendoscope.experiment.evaluation import estimate_recording
     from tendoscope.model.robotfile import load_robot
     from tendoscope.setups.bases import default_observer_basis

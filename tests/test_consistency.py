@@ -81,7 +81,9 @@ def test_process_noise_of_stiff_bases_matches_lyapunov(basis, hl):
 
 @pytest.fixture(scope="module")
 def stiff_run():
-    return _bench("nees").truth_run("paper-1tendon", "ky=4,ex=4", 2.5)
+    # the filter's own stochastic system (benchmarks/nees.py: since issue 19 the truth carries the
+    # process noise the filter assumes and follows the sampled input between samples)
+    return _bench("nees").stochastic_run("paper-1tendon", "ky=4,ex=4", 2.5, substeps=10)
 
 
 @pytest.mark.parametrize("cls", [EKF, pytest.param(UKF, marks=pytest.mark.xfail(
@@ -90,7 +92,8 @@ def stiff_run():
 def test_nees_and_nis_on_a_stiff_basis_under_an_unknown_tip_load(stiff_run, cls):
     """ky=4,ex=4 (h |lambda| = 828), unknown 1 N tip load estimated, 3 N 3 rad/s sine:
     mean NEES within +-30 % of nx and NIS of 1 (before issue 19: NaN covariance)."""
-    nees, nis, nx = _bench("nees").nees_nis(cls, *stiff_run)
+    model, t, y, u_a, truth, x0 = stiff_run
+    nees, nis, nx = _bench("nees").nees_nis(cls, model, t, y, u_a, truth, x0=x0)
     assert 0.7 * nx < nees < 1.3 * nx, (cls.name, nees, nx)
     assert 0.7 < nis < 1.3, (cls.name, nis)
 

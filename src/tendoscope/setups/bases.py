@@ -33,10 +33,14 @@ energy-weighted POD modes fitted at start-up to the given robot's own statics ov
 ``compliance:ky=5,ex=1`` (8 DoF), is 3.7 mm off statically and gives 2.2 mm on the recording
 under the same law. The strict rule would give 2 modes (2.2 mm); docs/bases.md says why 3."""
 
-DEFAULT_OBSERVER_BASIS_MULTI = "pod:dof=4"
-"""Default observer basis for two or more tendons: 4 run-time POD modes, the fewest DoF
-within 3 mm on paper-3tendon (docs/bases.md); 4.4 mm on the three-tendon plant recording
-against 5.6 mm for ``compliance:ky=2,kz=2,ex=0`` (7 DoF)."""
+DEFAULT_OBSERVER_BASIS_MULTI = "pod:dof=6"
+"""Default observer basis for two or more tendons: 6 run-time POD modes, chosen by the worst
+static tip error over the whole loading envelope (issue 19; every tendon subset and ratio,
+0-7 N, gravity; ``benchmarks/bench_basis_envelope.py``, docs/bases.md): 0.51 mm on
+paper-3tendon and 0.27 mm on crl-tdcr (four tendons), the fewest DoF within 3 mm on both
+(``pod:dof=5``: 3.85 mm, ``pod:dof=4``: 7.2 mm on paper-3tendon; the previous default
+``pod:dof=4`` had been chosen on one loading direction). ``compliance:ky=2,kz=2,ex=0``
+(7 DoF, 1.48 / 0.37 mm) costs more per update."""
 
 
 def default_observer_basis(robot: Robot) -> str:
@@ -103,8 +107,21 @@ pulling range of the prototype and of the paper's experiments (0-7 N). Statics b
 extrapolated by the modes; give ``T=`` for robots pulled harder."""
 
 POD_RUNTIME_LEVELS = 6
-"""Tension levels per loading ray of a run-time POD fit (15 for ``tendoscope basis fit``):
-the modes of 6 and 15 levels give the same observer error on the plant recording to 0.1 mm."""
+"""Tension levels per loading ray of a run-time POD fit of a one-tendon robot (15 for
+``tendoscope basis fit``): the modes of 6 and 15 levels give the same observer error on the
+plant recording to 0.1 mm."""
+
+POD_RUNTIME_LEVELS_MULTI = 4
+"""Tension levels per loading ray (0, 1/3, 2/3 and 1 of the top) of a run-time POD fit of a
+robot with several tendons, whose envelope has many rays (19 for three tendons, 33 for four):
+on paper-3tendon the 6-mode worst case over the envelope is 0.50 mm with 4 levels and 0.51 mm
+with 6, and 4 levels keep the statics solves of the fit at about the count of the earlier
+fewer-ray sampling (58 instead of 72 for three tendons, 100 instead of 96 for four)."""
+
+
+def pod_runtime_levels(robot: Robot) -> int:
+    """Tension levels per ray of a run-time POD fit for ``robot`` (by its tendon count)."""
+    return POD_RUNTIME_LEVELS if robot.n_tendons <= 1 else POD_RUNTIME_LEVELS_MULTI
 
 POD_RUNTIME_REFERENCE_PLANAR_DISKS = "sections=disks:ky=3,ex=1"
 POD_RUNTIME_REFERENCE_DISKS = "sections=disks:ky=3,kz=3,ex=1"

@@ -33,10 +33,10 @@ from tendoscope.setups.bases import (
     POD_LEVELS,
     POD_RANDOM_RAYS,
     POD_RUNTIME_GAUSS_PER_SECTION,
-    POD_RUNTIME_LEVELS,
     POD_RUNTIME_MAX_TENSION,
     POD_SAMPLING,
     POD_SAMPLINGS,
+    pod_runtime_levels,
     pod_runtime_reference,
     reference_basis,
 )
@@ -241,7 +241,7 @@ def resolve_basis(basis, robot, gravity=(0.0, 0.0, 0.0), progress=None, sampling
         return _POD_CACHE[key]
     try:
         fb = fit_pod_basis(robot, basis.dof, basis.max_tension, g, reference=pod_runtime_reference(robot, g),
-                           levels=POD_RUNTIME_LEVELS, progress=progress, sampling=sampling)
+                           levels=pod_runtime_levels(robot), progress=progress, sampling=sampling)
     except InputError as e:
         raise InputError("basis", basis.spec, f"a POD basis whose fit works ({e})") from None
     extra = {}

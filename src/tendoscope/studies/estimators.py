@@ -39,11 +39,12 @@ def _case(name, t, y_a, u_a, tip, model, x0=None, force=None, settled=None):
             "force": force, "settled": settled}
 
 
-SHORT_DURATIONS_S = {"load-step": 3.0, "fig3": 2.5, "fig2a (3 DoF)": 1.0, "example": 8.0}
+SHORT_DURATIONS_S = {"load-step": 2.5, "fig3": 2.3, "fig2a (3 DoF)": 0.5, "example": 3.0}
 """[s] run lengths of the short comparison (``compare(durations=SHORT_DURATIONS_S)``, the
-test of every case, ``tests/test_bench.py``): each long enough to hold its event -- the
-load step switches on at 2 s, the fig. 3 disturbance acts over 2-2.25 s, fig. 2a converges
-within 1 s; the example's first 8 s hold its first pulls (the full runs: 8, 5, 4 and 35 s)."""
+test of every case, ``tests/test_bench.py``): each just long enough to hold its event -- the
+load step switches on at 2 s, the fig. 3 disturbance acts over 2-2.25 s, fig. 2a's first
+half period of the sine; the example's first 3 s hold its first pull (the full runs: 8, 5,
+4 and 35 s). Most of the time goes into simulating the three scenarios' plants."""
 
 
 def scenarios(quick: bool = False, durations: dict | None = None) -> list[dict]:
