@@ -354,7 +354,8 @@ def add_observer_arguments(p, basis_help: str | None = None) -> None:
                         "scalar or one per state (default 1e-3 on q, 3 on qdot (0.3 with --load))")
     p.add_argument("--slack-tension", metavar="T", default=None,
                    help="slack threshold [N]: a tendon at or below this tension drops its length "
-                        "reading from that sample's correction (sdre, ekf, ukf); 'auto' = 0.05 N "
+                        "reading from that sample's correction where the reading agrees with slack "
+                        "(let out at least the estimate's path; one-sided) (sdre, ekf, ukf); 'auto' = 0.05 N "
                         "(tendoscope.setups.SLACK_TENSION); default off")
     p.add_argument("--sensors", default=",".join(d.DEFAULT_SENSORS), metavar="LIST",
                    help="readings the observer fuses, comma-separated: tendons (default), base-wrench "
@@ -373,7 +374,7 @@ def observer_settings(args, robot, basis=None):
     estimator, are errors (not silently ignored)."""
     from tendoscope.estimation.registry import FILTERS
     from tendoscope.estimation.setup import ObserverSettings
-    from tendoscope.setups.observers import default_observer_basis
+    from tendoscope.setups.observers import observer_basis
 
     sdre_only = {"Q": args.Q, "R": args.R, "alpha": args.alpha, "substeps": args.substeps}
     filter_only = {"measurement-noise": args.measurement_noise, "process-noise": args.process_noise}
@@ -385,7 +386,7 @@ def observer_settings(args, robot, basis=None):
 
     kw = {"estimator": args.estimator, "x0": args.x0,
           "sensors": parse_sensors(getattr(args, "sensors", None) or ",".join(DEFAULT_SENSORS)),
-          "basis": basis_from_text("basis", args.basis or basis or default_observer_basis(robot))}
+          "basis": basis_from_text("basis", args.basis or basis or observer_basis(robot, args.estimator))}
     if args.n_gauss is not None:
         kw["n_gauss"] = parse_int("n_gauss", args.n_gauss, 1, limits.MAX_N_GAUSS)
     if args.Q is not None:
