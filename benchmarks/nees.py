@@ -141,14 +141,15 @@ def check_truth(robot_name, basis, T=0.5, substeps=SUBSTEPS):
     keep = SIG_X, SIG_W
     SIG_X, SIG_W = 1e-300, 1e-300
     try:
-        model, t, _, _, X, _ = stochastic_run(robot_name, basis, T, substeps=substeps)
+        model, t, _, u_s, X, _ = stochastic_run(robot_name, basis, T, substeps=substeps)
     finally:
         SIG_X, SIG_W = keep
     robot = preset(robot_name)
     b = model.basis
     plant = GVSModel(robot, b, Loads(G, (PointLoad(robot.rod.L, (0.0, 0.0, 1.0)),)))
     # the truth's load decays at the filter's rate along Fz (LoadAugmentation.leak_matrix)
-    sim = simulate(plant, T, Waveform("sine", 1, 3.0, 3.0), lambda tt: np.array([1.0, np.interp(tt, t, X[:, -1])]),
+    sim = simulate(plant, T, lambda tt: np.array([np.interp(tt, t, u_s[:, 0])]),
+                   lambda tt: np.array([1.0, np.interp(tt, t, X[:, -1])]),
                    dt_out=H, rtol=1e-8, atol=1e-10)
     y_sub = np.array([model.tendons(xk[:model.n])[1] for xk in X])
     return float(np.max(np.abs(y_sub - sim.y_a)))

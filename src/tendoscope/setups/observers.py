@@ -76,8 +76,10 @@ SDRE's ``Q``, ``R``, ``alpha`` instead of :data:`SDRE_Q`, :data:`SDRE_R`, :data:
 and the observer ``basis`` per estimator name instead of the one by tendon count
 (:func:`observer_basis`). ``crl-tdcr``: ``pod:dof=5`` for the SDRE (9.5 mm average
 over the development runs against 10.1 mm for ``pod:dof=4``, ``pod:dof=6`` the same as 5;
-CPU-time real-time ratio 0.025-0.040 against 0.022-0.039; the EKF and UKF keep ``pod:dof=4``,
-13.0 mm with ``pod:dof=5`` against 11.6 mm); the decay shift
+CPU-time real-time ratio 0.025-0.040 against 0.022-0.039; the EKF and UKF keep the basis
+by tendon count -- ``pod:dof=4`` when measured, 11.6 mm against 13.0 mm with ``pod:dof=5``;
+``pod:dof=6`` since issue 19, chosen by the worst static error over the loading envelope);
+the decay shift
 ``alpha = 10`` 1/s (the paper's 1 lets the estimate follow the tension-driven model, which
 lags behind nothing but leads the real robot through its friction hysteresis; on the CRL
 development runs the mean tip error is 11.5 / 11.3 / 11.8 mm over the three runs for
