@@ -93,11 +93,12 @@ def test_crl_observer_defaults(robot):
 
 
 def test_crl_default_basis(robot):
-    """crl-tdcr's own SDRE basis (pod:dof=5, chosen by measured accuracy, docs/real-robot.md);
-    the filters and other robots keep the one by tendon count."""
+    """crl-tdcr's own bases, chosen by measured accuracy on the development runs
+    (docs/real-robot.md): pod:dof=5 for the SDRE, pod:dof=4 for the filters; other robots keep
+    the one by tendon count."""
     from tendoscope.setups import preset
     from tendoscope.setups.observers import DEFAULT_OBSERVER_BASIS_MULTI, observer_basis
 
     assert observer_basis(robot) == observer_basis(robot, "sdre") == "pod:dof=5"
-    assert observer_basis(robot, "ekf") == DEFAULT_OBSERVER_BASIS_MULTI
+    assert observer_basis(robot, "ekf") == observer_basis(robot, "ukf") == "pod:dof=4"
     assert observer_basis(preset("paper-3tendon")) == DEFAULT_OBSERVER_BASIS_MULTI

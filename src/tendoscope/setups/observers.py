@@ -69,16 +69,19 @@ DEFAULT_GRAVITY = PROTOTYPE_GRAVITY
 """[m/s^2] gravity in the base frame when neither the user nor the recording gives it."""
 
 ROBOT_OBSERVER_DEFAULTS: dict[str, dict[str, object]] = {
-    "crl-tdcr": {"alpha": 10.0, "basis": {"sdre": "pod:dof=5"}},
+    "crl-tdcr": {"alpha": 10.0,
+                 "basis": {"sdre": "pod:dof=5", "ekf": "pod:dof=4", "ukf": "pod:dof=4"}},
 }
 """Observer settings a robot (by its ``[robot] name``) uses where the user gives none: the
 SDRE's ``Q``, ``R``, ``alpha`` instead of :data:`SDRE_Q`, :data:`SDRE_R`, :data:`SDRE_ALPHA`,
 and the observer ``basis`` per estimator name instead of the one by tendon count
 (:func:`observer_basis`). ``crl-tdcr``: ``pod:dof=5`` for the SDRE (9.5 mm average
 over the development runs against 10.1 mm for ``pod:dof=4``, ``pod:dof=6`` the same as 5;
-CPU-time real-time ratio 0.025-0.040 against 0.022-0.039; the EKF and UKF keep the basis
-by tendon count -- ``pod:dof=4`` when measured, 11.6 mm against 13.0 mm with ``pod:dof=5``;
-``pod:dof=6`` since issue 19, chosen by the worst static error over the loading envelope);
+CPU-time real-time ratio 0.025-0.040 against 0.022-0.039); ``pod:dof=4`` for the EKF and
+UKF (11.6 mm against 13.0 mm with ``pod:dof=5`` on the same runs, and cheaper per update
+than the ``pod:dof=6`` chosen for other multi-tendon robots by the worst static error over
+the loading envelope, whose 0.27 mm against 7.7 mm static gain does not show on the real
+runs);
 the decay shift
 ``alpha = 10`` 1/s (the paper's 1 lets the estimate follow the tension-driven model, which
 lags behind nothing but leads the real robot through its friction hysteresis; on the CRL
