@@ -204,9 +204,10 @@ class System:
 
     def load_jacobian(self, q, u_e=None):
         """``d(Be(q) u_e)/dq`` (n, n), exact for the discrete model, in one compiled call
-        (:func:`tendoscope.model._load_kernels.load_stiffness`: ``dJ/dq_i`` from the
-        ``Jdot`` recursion with ``qdot = e_i`` and ``d(R^T x)/dq_i = -[omega_i]x R^T x``
-        for spatial-frame loads). Zero without external loads."""
+        (:func:`tendoscope.model._load_kernels.load_stiffness`: ``(dJ/dq_i)^T F`` for all
+        ``i`` in one reverse-mode sweep of the ``Jdot`` recursion, and
+        ``d(R^T x)/dq_i = -[omega_i]x R^T x`` for spatial-frame loads). Zero without
+        external loads."""
         m = self.model
         n = m.n
         ue = self._ue(u_e)
