@@ -137,3 +137,52 @@ def discretise(J, Qc, B, h):
         tau *= 2.0
     Qd = 0.5 * (Qd + Qd.T)
     return Phi, Qd, G0, R / h
+
+
+@njit(cache=True)
+def discretise_flow(J, Qc, d, h):
+    """:func:`discretise` with ``B = I`` for the first-order-hold part only along one
+    direction ``d`` (N,): ``(Phi, Qd, G0, g1)`` with ``G0 = h phi1(h J)`` (N, N) and
+    ``g1 = h phi2(h J) d`` (N,) (the UKF's shared step). The same scaling and squaring on
+    a block of size ``3 N + 1``
+    (``[[tau J, tau Qc, tau I, 0], [0, -tau J^T, 0, 0], [0, 0, 0, d / |d|], [0, 0, 0, 0]]``)
+    instead of ``4 N`` for ``B = I``: about half the work."""
+    N = J.shape[0]
+    nrm = 0.0
+    for j in range(N):
+        acc = 0.0
+        for i in range(N):
+            acc += abs(J[i, j])
+        nrm = max(nrm, acc)
+    nrm *= h
+    s = 0
+    if nrm > 0.5:
+        s = int(np.ceil(np.log2(nrm / 0.5)))
+    tau = h / (2.0**s)
+    dn = 0.0
+    for i in range(N):
+        dn = max(dn, abs(d[i]))
+    ds = 1.0 if dn == 0.0 else 1.0 / dn
+    dh = ds * d
+    M = 3 * N + 1
+    Z = np.zeros((M, M))
+    for i in range(N):
+        for j in range(N):
+            Z[i, j] = tau * J[i, j]
+            Z[i, N + j] = tau * Qc[i, j]
+            Z[N + i, N + j] = -tau * J[j, i]
+        Z[i, 2 * N + i] = tau
+        Z[2 * N + i, 3 * N] = dh[i]
+    E = expm(Z)
+    Phi = np.ascontiguousarray(E[:N, :N])
+    Qd = np.ascontiguousarray(E[:N, N:2 * N]) @ Phi.T
+    G0 = np.ascontiguousarray(E[:N, 2 * N:3 * N])
+    r = tau * np.ascontiguousarray(E[:N, 3 * N])
+    for _ in range(s):
+        Qd = Qd + Phi @ Qd @ Phi.T
+        r = r + Phi @ r + tau * (G0 @ dh)
+        G0 = G0 + Phi @ G0
+        Phi = Phi @ Phi
+        tau *= 2.0
+    Qd = 0.5 * (Qd + Qd.T)
+    return Phi, Qd, G0, r / (h * ds)

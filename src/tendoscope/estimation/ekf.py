@@ -32,9 +32,13 @@ class EKF(KalmanFilterBase):
 
     def predict(self, h, u_a, u_e, u_a1, u_e1):
         sysm = self.system
-        J = sysm.jacobian(self.x, u_a, u_e)
-        f0 = sysm.f(self.x, u_a, u_e)
-        dx, Phi, Qd = ekf_step(J, self.Qc, f0, sysm.f(self.x, u_a1, u_e1) - f0, h)
+        if hasattr(sysm, "linearise"):   # one model evaluation for J, f and the input change
+            J, f0, df = sysm.linearise(self.x, u_a, u_e, u_a1, u_e1)
+        else:
+            J = sysm.jacobian(self.x, u_a, u_e)
+            f0 = sysm.f(self.x, u_a, u_e)
+            df = sysm.f(self.x, u_a1, u_e1) - f0
+        dx, Phi, Qd = ekf_step(J, self.Qc, f0, df, h)
         self.x = self.x + dx
         P = Phi @ self.P @ Phi.T + Qd
         self.P = 0.5 * (P + P.T)

@@ -44,7 +44,7 @@ import numpy as np
 
 from tendoscope import limits
 from tendoscope.errors import InputError
-from tendoscope.estimation._linalg import discretise
+from tendoscope.estimation._linalg import discretise, discretise_flow
 from tendoscope.estimation.base import STATUS_DIVERGED, STATUS_OK, Estimate, Estimator
 from tendoscope.estimation.load import FILTER_LOAD_NOISE, LoadAugmentation
 from tendoscope.model.gvs import GVSModel
@@ -151,6 +151,40 @@ class GVSSystem:
             self._leak = -J[n2:, n2:]
         return J
 
+    def linearise(self, x, u_a, u_e, u_a1, u_e1):
+        """``(J, f0, df)`` of one prediction from a single model evaluation at ``x``:
+        ``J`` = :meth:`jacobian` at ``(u_a, u_e)``, ``f0`` = :meth:`f` there and
+        ``df = f(x, u_a1, u_e1) - f0``. ``f`` is affine in the inputs, ``qdd = M^-1 (Ba u_a +
+        Be u_e - (C + D) qdot - K q)`` (the model's general path), so both come from the same
+        ``M^-1``, ``Ba``, ``Be`` as ``J``; the load columns ``M^-1 Bw`` and the load model's
+        decay matrix too (as :meth:`LoadAugmentation.sdc`, from the SDC matrix
+        ``[[0, I], [-M^-1 K, -M^-1 (C + D)]]`` and ``[Ba^T, 0]``). Equal to the separate
+        calls to round-off; one evaluation (and kinematics) instead of four."""
+        ua, ue_known, ue = self._inputs(x, u_a, u_e)
+        ua1, _, ue1 = self._inputs(x, u_a1, u_e1)
+        n, n2 = self.n, 2 * self.n
+        Jm, s, Minv = self._sys._linearise(x[:n2], ua, ue)
+        J = np.zeros((self.nx, self.nx))
+        J[:n2, :n2] = Jm
+        qd = x[n:n2]
+        f0 = np.zeros(self.nx)
+        f0[:n] = qd
+        f0[n:n2] = Minv @ (s.Ba @ ua + s.F - (s.C + s.D) @ qd - s.K @ x[:n])
+        df = np.zeros(self.nx)
+        df[n:n2] = Minv @ (s.Ba @ (ua1 - ua) + s.Be @ (ue1 - ue))
+        if self.load is not None:
+            ld = self.load
+            G = J[:n2, n2:]
+            G[n:] = Minv @ s.Be[:, ld.n_e + ld.keep]
+            A = Jm.copy()
+            A[n:, :n] = -Minv @ s.K
+            C = np.zeros((self.model.n_a, n2))
+            C[:, :n] = s.Ba.T
+            self._leak = ld._leak_from(A, G, C)
+            J[n2:, n2:] = -self._leak
+            f0[n2:] = -self._leak @ x[n2:]
+        return J, f0, df
+
     def h(self, x) -> np.ndarray:
         """The measurement's ``h`` at ``[q, qdot]`` (default ``y_a(q)`` [m])."""
         return self.measurement.h(x[:2 * self.n])
@@ -197,9 +231,14 @@ def ekf_step(J, Qc, f0, df, h):
     return G0[:, 0] + G1[:, 1], Phi, Qd
 
 
-def flow_matrices(J, Qc, h):
-    """``(Phi, Qd, h phi1(h J), h phi2(h J))`` over ``h`` (the UKF's shared step)."""
-    return discretise(J, Qc, np.eye(J.shape[0]), h)
+def flow_matrices(J, Qc, h, d=None):
+    """``(Phi, Qd, h phi1(h J), h phi2(h J))`` over ``h``; with ``d`` (N,) the last one
+    applied to it, ``h phi2(h J) d`` (N,) (the UKF's shared step, from the smaller block of
+    :func:`~tendoscope.estimation._linalg.discretise_flow`)."""
+    if d is None:
+        return discretise(J, Qc, np.eye(J.shape[0]), h)
+    return discretise_flow(np.ascontiguousarray(J), np.ascontiguousarray(Qc),
+                           np.ascontiguousarray(d, dtype=float), h)
 
 
 def van_loan(J, Qc, h):

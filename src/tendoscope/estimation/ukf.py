@@ -91,12 +91,15 @@ class UKF(KalmanFilterBase):
 
     def predict(self, h, u_a, u_e, u_a1, u_e1):
         sysm = self.system
-        A = sysm.jacobian(self.x, u_a, u_e)
+        if hasattr(sysm, "linearise"):   # one model evaluation for A and the input change
+            A, _, dF = sysm.linearise(self.x, u_a, u_e, u_a1, u_e1)
+        else:
+            A = sysm.jacobian(self.x, u_a, u_e)
+            dF = sysm.f(self.x, u_a1, u_e1) - sysm.f(self.x, u_a, u_e)
         X = self.sigma_points(self.x, self.P)
         F = np.array([sysm.f(Xi, u_a, u_e) for Xi in X])
-        dF = sysm.f(self.x, u_a1, u_e1) - sysm.f(self.x, u_a, u_e)
-        _, Qd, G0, G1 = flow_matrices(A, self.Qc, h)
-        Xf = X + F @ G0.T + G1 @ dF
+        _, Qd, G0, g1 = flow_matrices(A, self.Qc, h, dF)
+        Xf = X + F @ G0.T + g1
         x = self.Wm @ Xf
         D = Xf - x
         P = (D.T * self.Wc) @ D + Qd

@@ -117,7 +117,12 @@ class System:
         so their exact term :meth:`load_jacobian` is included. The derivatives of ``M``, ``C``
         and of a stretch-dependent ``D`` are left out (they multiply accelerations and rates,
         not the static balance)."""
-        x, ua, ue = self._x(x), self._ua(u_a), self._ue(u_e)
+        return self._linearise(self._x(x), self._ua(u_a), self._ue(u_e))[0]
+
+    def _linearise(self, x, ua, ue):
+        """:meth:`jacobian` without checks, with the model evaluation it was built from:
+        ``(Jm, s, Minv)``, ``s`` the :meth:`GVSModel.evaluate` result at ``x`` under ``ue``
+        and ``Minv = s.M^-1`` (the filters reuse them for ``f`` and the load columns)."""
         n = self.n
         q = np.ascontiguousarray(x[:n])
         s = self.model.evaluate(q, x[n:], ue)
@@ -129,7 +134,7 @@ class System:
         Jm[:n, n:] = np.eye(n)
         Jm[n:, :n] = -Minv @ Kt
         Jm[n:, n:] = -Minv @ (s.C + s.D)
-        return Jm
+        return Jm, s, Minv
 
     def output(self, x) -> np.ndarray:
         """``y = h(x)`` (ny,) of the :attr:`measurement` (default ``y_a(q)`` [m])."""
