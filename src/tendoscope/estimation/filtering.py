@@ -126,6 +126,26 @@ class GVSSystem:
             out[2 * self.n:] = -self._leak @ x[2 * self.n:]
         return out
 
+    def f_many(self, X, u_a, u_e=None) -> np.ndarray:
+        """:meth:`f` at every row of ``X`` (P, nx) (the UKF's sigma points), in one compiled
+        call where the model allows (:meth:`~tendoscope.model.system.System._accel_many`)."""
+        n, n2 = self.n, 2 * self.n
+        ua, ue_known, _ = self._inputs(X[0], u_a, u_e)
+        P = X.shape[0]
+        if self.load is None:
+            UE = np.broadcast_to(ue_known, (P, ue_known.size))
+        else:
+            ue_known = self.model.check_u_e(ue_known)
+            UE = np.zeros((P, ue_known.size + self.load.n_all))
+            UE[:, :ue_known.size] = ue_known
+            UE[:, ue_known.size + self.load.keep] = X[:, n2:]
+        out = np.zeros((P, self.nx))
+        out[:, :n] = X[:, n:n2]
+        out[:, n:n2] = self._sys._accel_many(X[:, :n], X[:, n:n2], ua, UE)
+        if self.load is not None:
+            out[:, n2:] = -X[:, n2:] @ self._leak.T
+        return out
+
     def linear_part(self, x, u_a, u_e=None) -> np.ndarray:
         """SDC matrix ``A(x)`` (with the load columns) plus the stiffness of the external
         loads, ``M^-1 d(Be u_e)/dq`` (the unknown load at its estimate): a cheap stiff linear

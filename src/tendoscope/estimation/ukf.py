@@ -97,7 +97,7 @@ class UKF(KalmanFilterBase):
             A = sysm.jacobian(self.x, u_a, u_e)
             dF = sysm.f(self.x, u_a1, u_e1) - sysm.f(self.x, u_a, u_e)
         X = self.sigma_points(self.x, self.P)
-        F = np.array([sysm.f(Xi, u_a, u_e) for Xi in X])
+        F = sysm.f_many(X, u_a, u_e) if hasattr(sysm, "f_many") else np.array([sysm.f(Xi, u_a, u_e) for Xi in X])
         _, Qd, G0, g1 = flow_matrices(A, self.Qc, h, dF)
         Xf = X + F @ G0.T + g1
         x = self.Wm @ Xf

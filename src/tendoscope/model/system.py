@@ -26,6 +26,7 @@ import numpy as np
 
 from tendoscope.errors import InputError
 from tendoscope.model import _kernels as kern
+from tendoscope.model._batch_kernels import accelerations_many
 from tendoscope.model._load_kernels import load_stiffness
 from tendoscope.model.checks import check_vector
 from tendoscope.model.measurement import Measurement, TendonLengths, is_tendon_lengths
@@ -109,6 +110,21 @@ class System:
                                       *m._kernel_work)
         s = m.evaluate(q, qd, u_e)
         return np.linalg.solve(s.M, s.Ba @ u_a + s.F - (s.C + s.D) @ qd - s.K @ q)
+
+    def _accel_many(self, Q, QD, u_a, UE):
+        """``qdd`` (P, n) of :meth:`_accel` for the rows of ``Q``, ``QD`` (P, n) under the
+        same ``u_a`` and per-row external scales ``UE`` (P, n_e), unchecked: one compiled call
+        for the fused linear-law models (:mod:`tendoscope.model._batch_kernels`), else row by
+        row."""
+        m = self.model
+        if self._fused and m._linear:
+            out = np.empty(Q.shape)
+            accelerations_many(np.ascontiguousarray(Q), np.ascontiguousarray(QD), u_a,
+                               np.ascontiguousarray(UE), m.loads.has_gravity, tuple(m._kernel_args),
+                               m.K, m.D, tuple(m._kernel_work), out)
+            return out
+        return np.array([self._accel(np.ascontiguousarray(Q[p]), np.ascontiguousarray(QD[p]), u_a, UE[p])
+                         for p in range(Q.shape[0])]).reshape(Q.shape)
 
     def jacobian(self, t, x, u_a=None, u_e=None) -> np.ndarray:
         """Linearisation ``[[0, I], [-M^-1 (d(K q)/dq - d(Ba u_a)/dq - d(Be u_e)/dq),
