@@ -106,7 +106,8 @@ class GVSSystem:
         self.n = model.n
         self.nx = 2 * model.n if load is None else load.nx
         #: the readings (:mod:`tendoscope.model.measurement`; default the tendon lengths)
-        self.measurement = model.system_with(measurement).measurement
+        self._msys = model.system_with(measurement)   # the model's system with these readings
+        self.measurement = self._msys.measurement
         self.ny = self.measurement.ny
         self._sys = (model if load is None else load.load_model).system
         #: the load model's decay matrix (LoadAugmentation.leak_matrix), taken at the mean by
@@ -208,6 +209,11 @@ class GVSSystem:
     def h(self, x) -> np.ndarray:
         """The measurement's ``h`` at ``[q, qdot]`` (default ``y_a(q)`` [m])."""
         return self.measurement.h(x[:2 * self.n])
+
+    def h_many(self, X) -> np.ndarray:
+        """:meth:`h` at every row of ``X`` (P, nx), in one compiled call where the model allows
+        (:meth:`~tendoscope.model.system.System._output_many`)."""
+        return self._msys._output_many(X[:, :2 * self.n])
 
     def H(self, x) -> np.ndarray:
         """The measurement's exact Jacobian ``dh/dx`` (load columns zero): for tendon
@@ -468,6 +474,11 @@ class _KeptOutputs:
 
     def H(self, x):
         return self._s.H(x)[self._keep]
+
+    def h_many(self, X):
+        if not hasattr(self._s, "h_many"):
+            return np.array([self.h(x) for x in X])
+        return self._s.h_many(X)[:, self._keep]
 
     def __getattr__(self, name):
         return getattr(self._s, name)

@@ -109,7 +109,7 @@ class UKF(KalmanFilterBase):
     def correct(self, y):
         sysm = self.system
         X = self.sigma_points(self.x, self.P)  # redrawn: they carry Qd too
-        Y = np.array([sysm.h(Xi) for Xi in X])
+        Y = sysm.h_many(X) if hasattr(sysm, "h_many") else np.array([sysm.h(Xi) for Xi in X])
         yp = self.Wm @ Y
         Dy = Y - yp
         Dx = X - self.Wm @ X

@@ -26,7 +26,7 @@ import numpy as np
 
 from tendoscope.errors import InputError
 from tendoscope.model import _kernels as kern
-from tendoscope.model._batch_kernels import accelerations_many
+from tendoscope.model._batch_kernels import accelerations_many, tendon_lengths_many
 from tendoscope.model._load_kernels import load_stiffness
 from tendoscope.model.checks import check_vector
 from tendoscope.model.measurement import Measurement, TendonLengths, is_tendon_lengths
@@ -125,6 +125,18 @@ class System:
             return out
         return np.array([self._accel(np.ascontiguousarray(Q[p]), np.ascontiguousarray(QD[p]), u_a, UE[p])
                          for p in range(Q.shape[0])]).reshape(Q.shape)
+
+    def _output_many(self, X):
+        """``h`` (P, ny) of the :attr:`measurement` at the rows of ``X`` (P, 2n), unchecked: one
+        compiled call for the tendon lengths of continuous-only models, else row by row."""
+        tr = self.model.transmission
+        if self._tendons_only and tr._identity:
+            c = tr.continuous
+            out = np.empty((X.shape[0], self.ny))
+            tendon_lengths_many(np.ascontiguousarray(X[:, :self.n]), c.W_t, c.Phi, c.xi_star, c.td, c.tdd,
+                                c.l0, np.zeros((self.n, self.ny)), np.zeros(self.ny), out)
+            return out
+        return np.array([self.measurement.h(x) for x in X]).reshape(X.shape[0], self.ny)
 
     def jacobian(self, t, x, u_a=None, u_e=None) -> np.ndarray:
         """Linearisation ``[[0, I], [-M^-1 (d(K q)/dq - d(Ba u_a)/dq - d(Be u_e)/dq),
