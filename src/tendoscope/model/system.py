@@ -26,6 +26,7 @@ import numpy as np
 
 from tendoscope.errors import InputError
 from tendoscope.model import _kernels as kern
+from tendoscope.model._batch_kernels import accelerations_many, tendon_lengths_many
 from tendoscope.model._load_kernels import load_stiffness
 from tendoscope.model.checks import check_vector
 from tendoscope.model.measurement import Measurement, TendonLengths, is_tendon_lengths
@@ -110,6 +111,33 @@ class System:
         s = m.evaluate(q, qd, u_e)
         return np.linalg.solve(s.M, s.Ba @ u_a + s.F - (s.C + s.D) @ qd - s.K @ q)
 
+    def _accel_many(self, Q, QD, u_a, UE):
+        """``qdd`` (P, n) of :meth:`_accel` for the rows of ``Q``, ``QD`` (P, n) under the
+        same ``u_a`` and per-row external scales ``UE`` (P, n_e), unchecked: one compiled call
+        for the fused linear-law models (:mod:`tendoscope.model._batch_kernels`), else row by
+        row."""
+        m = self.model
+        if self._fused and m._linear:
+            out = np.empty(Q.shape)
+            accelerations_many(np.ascontiguousarray(Q), np.ascontiguousarray(QD), u_a,
+                               np.ascontiguousarray(UE), m.loads.has_gravity, tuple(m._kernel_args),
+                               m.K, m.D, tuple(m._kernel_work), out)
+            return out
+        return np.array([self._accel(np.ascontiguousarray(Q[p]), np.ascontiguousarray(QD[p]), u_a, UE[p])
+                         for p in range(Q.shape[0])]).reshape(Q.shape)
+
+    def _output_many(self, X):
+        """``h`` (P, ny) of the :attr:`measurement` at the rows of ``X`` (P, 2n), unchecked: one
+        compiled call for the tendon lengths of continuous-only models, else row by row."""
+        tr = self.model.transmission
+        if self._tendons_only and tr._identity:
+            c = tr.continuous
+            out = np.empty((X.shape[0], self.ny))
+            tendon_lengths_many(np.ascontiguousarray(X[:, :self.n]), c.W_t, c.Phi, c.xi_star, c.td, c.tdd,
+                                c.l0, np.zeros((self.n, self.ny)), np.zeros(self.ny), out)
+            return out
+        return np.array([self.measurement.h(x) for x in X]).reshape(X.shape[0], self.ny)
+
     def jacobian(self, t, x, u_a=None, u_e=None) -> np.ndarray:
         """Linearisation ``[[0, I], [-M^-1 (d(K q)/dq - d(Ba u_a)/dq - d(Be u_e)/dq),
         -M^-1 (C + D)]]`` (2n, 2n) of :meth:`dynamics`. The external loads (gravity, point
@@ -117,7 +145,12 @@ class System:
         so their exact term :meth:`load_jacobian` is included. The derivatives of ``M``, ``C``
         and of a stretch-dependent ``D`` are left out (they multiply accelerations and rates,
         not the static balance)."""
-        x, ua, ue = self._x(x), self._ua(u_a), self._ue(u_e)
+        return self._linearise(self._x(x), self._ua(u_a), self._ue(u_e))[0]
+
+    def _linearise(self, x, ua, ue):
+        """:meth:`jacobian` without checks, with the model evaluation it was built from:
+        ``(Jm, s, Minv)``, ``s`` the :meth:`GVSModel.evaluate` result at ``x`` under ``ue``
+        and ``Minv = s.M^-1`` (the filters reuse them for ``f`` and the load columns)."""
         n = self.n
         q = np.ascontiguousarray(x[:n])
         s = self.model.evaluate(q, x[n:], ue)
@@ -129,7 +162,7 @@ class System:
         Jm[:n, n:] = np.eye(n)
         Jm[n:, :n] = -Minv @ Kt
         Jm[n:, n:] = -Minv @ (s.C + s.D)
-        return Jm
+        return Jm, s, Minv
 
     def output(self, x) -> np.ndarray:
         """``y = h(x)`` (ny,) of the :attr:`measurement` (default ``y_a(q)`` [m])."""
@@ -204,9 +237,10 @@ class System:
 
     def load_jacobian(self, q, u_e=None):
         """``d(Be(q) u_e)/dq`` (n, n), exact for the discrete model, in one compiled call
-        (:func:`tendoscope.model._load_kernels.load_stiffness`: ``dJ/dq_i`` from the
-        ``Jdot`` recursion with ``qdot = e_i`` and ``d(R^T x)/dq_i = -[omega_i]x R^T x``
-        for spatial-frame loads). Zero without external loads."""
+        (:func:`tendoscope.model._load_kernels.load_stiffness`: ``(dJ/dq_i)^T F`` for all
+        ``i`` in one reverse-mode sweep of the ``Jdot`` recursion, and
+        ``d(R^T x)/dq_i = -[omega_i]x R^T x`` for spatial-frame loads). Zero without
+        external loads."""
         m = self.model
         n = m.n
         ue = self._ue(u_e)
