@@ -223,6 +223,11 @@ class DiskRouting:
         length = _disk_kernel(R, r, J, self.idx, self.d, self.d0, self.mu, self.s, Ba)
         return Ba, length - self.rest_length
 
+    def add_wrenches(self, R, r, J, u: float, F, dF):
+        """Add this tendon's body wrenches at actuator force ``u`` [N] to ``F`` (N, 6) and their
+        exact derivatives ``d/dq`` to ``dF`` (N, 6, n) (:func:`disk_wrench_jacobian`)."""
+        disk_wrench_jacobian(R, r, J, self.idx, self.d, self.d0, self.mu, self.s, float(u), F, dF)
+
     def length_gradient(self, R, r, J):
         """Exact ``d y_a/dq`` (n,) at the node poses: ``sum_j e_j . d(p_{j+1} - p_j)/dq``,
         which is the frictionless ``Ba`` (all chord tensions equal: the virtual work of the
@@ -279,3 +284,113 @@ def _disk_kernel(R, r, J, idx, d, d0, mu, s, Ba):
                 s += J[i, a, j] * w[a]
             Ba[j] -= s  # u_a = +1  <=>  T = -1
     return length
+
+
+@njit(cache=True)
+def disk_wrench_jacobian(R, r, J, idx, d, d0, mu, s, u, F, dF):
+    """Add the body wrenches of one disk-guided tendon at actuator force ``u`` [N] (tension
+    ``-u``) to ``F`` (N, 6) and their exact derivatives ``d/dq`` to ``dF`` (N, 6, n), from the
+    node poses ``R``, ``r`` and body Jacobians ``J``: the wrench at disk ``k`` is ``-u [d_k x
+    fl_k; fl_k]``, ``fl_k = R_k^T f_k`` (the forces of :func:`_disk_kernel`), and its
+    derivative follows the contact points ``dp_k/dq = R_k (J_v + J_w x d_k)`` through the
+    chord directions, the wrap angles (``phi = atan2(|a x b|, a . b)``; at a straight disk,
+    ``|a x b| = 0``, the derivative of ``|a x b|`` is taken as 0, the mean of its one-sided
+    ones), the capstan tensions ``T_k = exp(-mu sum s_m phi_m)`` (friction states ``s``
+    held) and the rotation ``d(R^T)/dq_j = -[omega_j]x R^T``. Used with
+    :func:`tendoscope.model._wrench_kernels.wrench_stiffness`."""
+    nd = idx.shape[0]
+    n = J.shape[2]
+    P = np.empty((nd + 1, 3))
+    contact_points(R, r, idx, d, d0, P)
+    dP = np.zeros((nd + 1, 3, n))
+    for k in range(nd):
+        i = idx[k]
+        for j in range(n):
+            w0, w1, w2 = J[i, 0, j], J[i, 1, j], J[i, 2, j]
+            v0 = J[i, 3, j] + w1 * d[k, 2] - w2 * d[k, 1]
+            v1 = J[i, 4, j] + w2 * d[k, 0] - w0 * d[k, 2]
+            v2 = J[i, 5, j] + w0 * d[k, 1] - w1 * d[k, 0]
+            for a in range(3):
+                dP[k + 1, a, j] = R[i, a, 0] * v0 + R[i, a, 1] * v1 + R[i, a, 2] * v2
+    # base hole: node 0 is clamped (J = 0), dP[0] = 0
+    e = np.empty((nd, 3))
+    de = np.empty((nd, 3, n))
+    for k in range(nd):
+        s0 = P[k + 1, 0] - P[k, 0]
+        s1 = P[k + 1, 1] - P[k, 1]
+        s2 = P[k + 1, 2] - P[k, 2]
+        c = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+        e0, e1, e2 = s0 / c, s1 / c, s2 / c
+        e[k, 0], e[k, 1], e[k, 2] = e0, e1, e2
+        for j in range(n):
+            g0 = (dP[k + 1, 0, j] - dP[k, 0, j]) / c
+            g1 = (dP[k + 1, 1, j] - dP[k, 1, j]) / c
+            g2 = (dP[k + 1, 2, j] - dP[k, 2, j]) / c
+            eg = e0 * g0 + e1 * g1 + e2 * g2
+            de[k, 0, j] = g0 - e0 * eg
+            de[k, 1, j] = g1 - e1 * eg
+            de[k, 2, j] = g2 - e2 * eg
+    tens = np.empty(nd)
+    dtens = np.zeros((nd, n))
+    dacc = np.zeros(n)
+    tens[0] = 1.0
+    acc = 0.0
+    for k in range(nd - 1):
+        a0, a1, a2 = e[k, 0], e[k, 1], e[k, 2]
+        b0, b1, b2 = e[k + 1, 0], e[k + 1, 1], e[k + 1, 2]
+        x0 = a1 * b2 - a2 * b1
+        x1 = a2 * b0 - a0 * b2
+        x2 = a0 * b1 - a1 * b0
+        sn = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+        co = a0 * b0 + a1 * b1 + a2 * b2
+        acc += s[k] * math.atan2(sn, co)
+        tens[k + 1] = math.exp(-mu * acc)
+        rr = sn * sn + co * co
+        # d|x| = ((b x x) . da + (x x a) . db) / |x|
+        if sn > 0.0:
+            p0, p1, p2 = (b1 * x2 - b2 * x1) / sn, (b2 * x0 - b0 * x2) / sn, (b0 * x1 - b1 * x0) / sn
+            m0, m1, m2 = (x1 * a2 - x2 * a1) / sn, (x2 * a0 - x0 * a2) / sn, (x0 * a1 - x1 * a0) / sn
+        else:
+            p0 = p1 = p2 = m0 = m1 = m2 = 0.0
+        for j in range(n):
+            da0, da1, da2 = de[k, 0, j], de[k, 1, j], de[k, 2, j]
+            db0, db1, db2 = de[k + 1, 0, j], de[k + 1, 1, j], de[k + 1, 2, j]
+            ds = p0 * da0 + p1 * da1 + p2 * da2 + m0 * db0 + m1 * db1 + m2 * db2
+            dco = b0 * da0 + b1 * da1 + b2 * da2 + a0 * db0 + a1 * db1 + a2 * db2
+            dacc[j] += s[k] * (co * ds - sn * dco) / rr
+            dtens[k + 1, j] = -mu * tens[k + 1] * dacc[j]
+    f = np.empty(3)
+    fl = np.empty(3)
+    df = np.empty((3, n))
+    dfl = np.empty(3)
+    for k in range(nd):
+        i = idx[k]
+        for a in range(3):
+            f[a] = -tens[k] * e[k, a]
+            if k + 1 < nd:
+                f[a] += tens[k + 1] * e[k + 1, a]
+            for j in range(n):
+                v = -dtens[k, j] * e[k, a] - tens[k] * de[k, a, j]
+                if k + 1 < nd:
+                    v += dtens[k + 1, j] * e[k + 1, a] + tens[k + 1] * de[k + 1, a, j]
+                df[a, j] = v
+        for a in range(3):  # R^T f
+            fl[a] = R[i, 0, a] * f[0] + R[i, 1, a] * f[1] + R[i, 2, a] * f[2]
+        F[i, 0] -= u * (d[k, 1] * fl[2] - d[k, 2] * fl[1])
+        F[i, 1] -= u * (d[k, 2] * fl[0] - d[k, 0] * fl[2])
+        F[i, 2] -= u * (d[k, 0] * fl[1] - d[k, 1] * fl[0])
+        for a in range(3):
+            F[i, 3 + a] -= u * fl[a]
+        for j in range(n):
+            w0, w1, w2 = J[i, 0, j], J[i, 1, j], J[i, 2, j]
+            # d(R^T f) = R^T df - omega x (R^T f)
+            for a in range(3):
+                dfl[a] = R[i, 0, a] * df[0, j] + R[i, 1, a] * df[1, j] + R[i, 2, a] * df[2, j]
+            dfl[0] -= w1 * fl[2] - w2 * fl[1]
+            dfl[1] -= w2 * fl[0] - w0 * fl[2]
+            dfl[2] -= w0 * fl[1] - w1 * fl[0]
+            dF[i, 0, j] -= u * (d[k, 1] * dfl[2] - d[k, 2] * dfl[1])
+            dF[i, 1, j] -= u * (d[k, 2] * dfl[0] - d[k, 0] * dfl[2])
+            dF[i, 2, j] -= u * (d[k, 0] * dfl[1] - d[k, 1] * dfl[0])
+            for a in range(3):
+                dF[i, 3 + a, j] -= u * dfl[a]

@@ -418,12 +418,37 @@ class GVSModel:
         return tr.evaluate(q, (self._R, self._r, self._J) if tr.uses_pose else None)
 
     def tendon_force_jacobian(self, q, u_a):
-        """``d(Ba(q) u_a)/dq`` (n, n) for actuator forces ``u_a`` (n_a,) [N]: exact for
-        continuous tendons, central differences for disk-guided ones
-        (:meth:`TendonTransmission.force_jacobian`)."""
+        """``d(Ba(q) u_a)/dq`` (n, n) for actuator forces ``u_a`` (n_a,) [N], exact: compiled
+        for continuous tendons (:meth:`TendonTransmission.force_jacobian`), one backward pass
+        over the node wrenches for disk-guided ones (:meth:`_wrench_jacobian`)."""
         q = self._check_q(q)
         u_a = np.asarray(u_a, dtype=float).reshape(self.n_a)
-        return self.transmission.force_jacobian(q, u_a, self._pose_at)
+        out = self.transmission.force_jacobian(q, u_a, self._pose_at, skip_wrench_parts=True)
+        if self.transmission.wrench_parts and np.any(u_a != 0.0):
+            out += self._wrench_jacobian(q, u_a, None)
+        return out
+
+    def _wrench_jacobian(self, q, u_a, u_e):
+        """Unchecked ``d(Ba_w(q) u_a + Be(q) u_e)/dq`` (n, n): the generalised force of the node
+        wrenches of the transmission's wrench parts (disk-guided tendons) at actuator forces
+        ``u_a`` (n_a,) [N] and, unless ``u_e`` is ``None``, of the external loads scaled by
+        ``u_e`` (n_e,), differentiated exactly in one compiled backward pass
+        (:func:`tendoscope.model._wrench_kernels.wrench_stiffness`)."""
+        from tendoscope.model._wrench_kernels import load_wrenches, wrench_stiffness
+
+        n, N = self.n, self.N
+        self._kin(q, want_J=True)
+        F = np.zeros((N, 6))
+        dF = np.zeros((N, 6, n))
+        if u_a is not None:
+            self.transmission.add_node_wrenches(u_a, (self._R, self._r, self._J), F, dF)
+        if u_e is not None and self.n_e:
+            load_wrenches(u_e, self.loads.has_gravity, self._R, self._J, self._Wm, self._Msm, self.grav,
+                          self.pl_idx, self.pl_wrench, self.pl_spatial, F, dF)
+        out = np.zeros((n, n))
+        g = self._grid
+        wrench_stiffness(q, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, F, dF, out)
+        return out
 
     def tendon_length_jacobian(self, q):
         """Exact ``d y_a/dq`` (n_a, n) at ``q`` [m per unit q]: ``Ba^T`` for continuous and

@@ -127,9 +127,20 @@ class DiskTendons:
         R, r, J = pose
         return np.array([dm.length_gradient(R, r, J) for dm in self.routings]).reshape(-1, J.shape[2])
 
+    def add_node_wrenches(self, u, pose, F, dF):
+        """Add the body wrenches of these tendons at actuator forces ``u`` (k,) [N] to ``F``
+        (N, 6) and their exact ``d/dq`` to ``dF`` (N, 6, n), at the node ``pose`` (the model
+        turns them into the exact ``d(Ba u)/dq`` in one backward pass,
+        :func:`tendoscope.model._wrench_kernels.wrench_stiffness`)."""
+        R, r, J = pose
+        for dm, uk in zip(self.routings, np.asarray(u, dtype=float), strict=True):
+            if uk != 0.0:
+                dm.add_wrenches(R, r, J, uk, F, dF)
+
     def force_jacobian(self, q, u, pose_at):
         """Central-difference ``d(Ba u)/dq`` (step :data:`DISK_FD_STEP`); ``pose_at(q)`` gives
-        the node poses at ``q``."""
+        the node poses at ``q``. The model does not use it (it takes the exact derivative of
+        :meth:`add_node_wrenches`); it is the independent check of that path in the tests."""
         q = np.asarray(q, dtype=float)
         u = np.asarray(u, dtype=float)
         n = q.shape[0]
@@ -173,6 +184,9 @@ class TendonTransmission:
         cols = sorted(c for p in self.parts for c in p.columns)
         if cols != list(range(n_a)):
             raise ValueError(f"transmission columns {cols} do not cover the {n_a} tendons once")
+        #: parts whose ``d(Ba u)/dq`` the model computes from their node wrenches
+        #: (an ``add_node_wrenches(u, pose, F, dF)`` method, e.g. :class:`DiskTendons`)
+        self.wrench_parts = tuple(p for p in self.pose_parts if hasattr(p, "add_node_wrenches"))
         # continuous-only robots with columns in order need no scatter (the fast path)
         self._identity = not self.uses_pose and continuous.columns == tuple(range(n_a))
 
@@ -206,14 +220,23 @@ class TendonTransmission:
                 out[list(p.columns)] = p.length_jacobian(q, pose)
         return out
 
-    def force_jacobian(self, q, u_a, pose_at: Callable | None = None):
-        """``d(Ba(q) u_a)/dq`` (n, n) for actuator forces ``u_a`` (n_a,) [N]: the sum over parts."""
+    def force_jacobian(self, q, u_a, pose_at: Callable | None = None, skip_wrench_parts: bool = False):
+        """``d(Ba(q) u_a)/dq`` (n, n) for actuator forces ``u_a`` (n_a,) [N]: the sum over parts
+        (without the :attr:`wrench_parts` if ``skip_wrench_parts``: the model adds theirs
+        from :meth:`add_node_wrenches`)."""
         u_a = np.asarray(u_a, dtype=float)
         out = np.zeros((self.n, self.n))
         for p in self.parts:
-            if p.columns:
+            if p.columns and not (skip_wrench_parts and p in self.wrench_parts):
                 out += p.force_jacobian(q, u_a[list(p.columns)], pose_at)
         return out
+
+    def add_node_wrenches(self, u_a, pose, F, dF):
+        """Add the node wrenches of the :attr:`wrench_parts` at actuator forces ``u_a`` (n_a,)
+        [N] and their ``d/dq`` to ``F`` (N, 6), ``dF`` (N, 6, n)."""
+        u_a = np.asarray(u_a, dtype=float)
+        for p in self.wrench_parts:
+            p.add_node_wrenches(u_a[list(p.columns)], pose, F, dF)
 
     def with_friction(self, tendons, mu) -> TendonTransmission:
         """A copy whose parts with friction (a ``with_friction(mu, tendons)`` method, e.g.
