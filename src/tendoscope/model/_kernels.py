@@ -469,12 +469,20 @@ def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
     c = np.empty(6)
     ca = np.empty(n)
     de = np.empty(n)
+    act = np.empty(n, dtype=np.int64)   # the coordinates whose basis is non-zero at the node
     emin = math.inf
     for k in range(N):
         w = W[k]
         if w == 0.0:
             continue
         P = Phi_n[k]
+        na = 0
+        for a in range(n):
+            for i in range(6):
+                if P[i, a] != 0.0:
+                    act[na] = a
+                    na += 1
+                    break
         node_strain(P, xsn[k], q, xi)
         e = math.sqrt(xi[3] * xi[3] + xi[4] * xi[4] + xi[5] * xi[5])
         if not (e > 0.0 and e < math.inf):
@@ -486,8 +494,10 @@ def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
             s = ie3 if i < 3 else ie
             kd[i] = w * ks[k, i] * s
             dd[i] = w * ds[k, i] * s
-        for a in range(n):
-            for b in range(a, n):
+        for ia in range(na):
+            a = act[ia]
+            for ib in range(ia, na):
+                b = act[ib]
                 acck = 0.0
                 accd = 0.0
                 for i in range(6):
@@ -502,7 +512,8 @@ def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
         for i in range(6):
             ds_de = -3.0 * ie3 * ie if i < 3 else -ie * ie
             c[i] = w * ks[k, i] * ds_de * (xi[i] - xsn[k, i])
-        for a in range(n):
+        for ia in range(na):
+            a = act[ia]
             acc = 0.0
             acd = 0.0
             for i in range(6):
@@ -511,11 +522,52 @@ def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
             for i in range(3, 6):
                 acd += xi[i] * P[i, a]
             de[a] = acd * ie
-        for a in range(n):
-            for b in range(n):
+        for ia in range(na):
+            a = act[ia]
+            for ib in range(na):
+                b = act[ib]
                 dKq[a, b] += ca[a] * de[b]
     for a in range(n):
         for b in range(a):
             K[a, b] = K[b, a]
             D[a, b] = D[b, a]
+    return emin
+
+
+@njit(cache=True, fastmath=FM)
+def stretch_force(q, W, Phi_n, xsn, ks, out):
+    """``out = K(q) q`` (n,) of the incompressible law (:func:`stretch_stiffness`) without
+    forming ``K``: ``sum W Phi^T diag(ks s) (Phi q)`` in ``O(N n)``. Returns the smallest stretch
+    ``e`` [-], or ``-1.0`` (``out`` unfinished) as :func:`stretch_stiffness` does."""
+    N = W.shape[0]
+    n = q.shape[0]
+    out[:] = 0.0
+    xi = np.empty(6)
+    pq = np.empty(6)
+    emin = math.inf
+    for k in range(N):
+        w = W[k]
+        if w == 0.0:
+            continue
+        P = Phi_n[k]
+        for i in range(6):   # Phi q, then xi = Phi q + xi* (Phi q kept exact for the force)
+            a = 0.0
+            for j in range(n):
+                a += P[i, j] * q[j]
+            pq[i] = a
+            xi[i] = a + xsn[k, i]
+        e = math.sqrt(xi[3] * xi[3] + xi[4] * xi[4] + xi[5] * xi[5])
+        if not (e > 0.0 and e < math.inf):
+            return -1.0
+        emin = min(emin, e)
+        ie = 1.0 / e
+        ie3 = ie * ie * ie
+        for i in range(6):
+            s = ie3 if i < 3 else ie
+            pq[i] *= w * ks[k, i] * s
+        for a in range(n):
+            acc = 0.0
+            for i in range(6):
+                acc += P[i, a] * pq[i]
+            out[a] += acc
     return emin

@@ -266,7 +266,11 @@ class GVSModel:
         q = self._check_q(q)
         if self._linear:
             return self.K @ q
-        return self._stiffness(q, False)[0] @ q
+        out = np.empty(self.n)
+        if not kern.stretch_force(q, self.W, self.Phi, self.xi_star, self._ks, out) > 0.0:
+            raise InputError("q", "a state with zero or non-finite stretch |v|",
+                             "a configuration with stretch e = |v| > 0 at every Gauss point")
+        return out
 
     def elastic_force_jacobian(self, q):
         """``d(K(q) q)/dq`` (n, n), exact: ``K`` for the linear law, ``K(q) + (dK/dq) q``

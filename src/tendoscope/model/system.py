@@ -195,12 +195,17 @@ class System:
         return Kq - act - F, scale
 
     def static_jacobian(self, q, u_a, u_e=None):
-        """Exact ``dr/dq = d(K q)/dq - d(Ba u_a)/dq - d(Be u_e)/dq`` (disk tendons: central
-        differences; ``d(K q)/dq = K`` for the linear law)."""
-        q = self.model.check_q(q)
-        Jt = self.model.tendon_force_jacobian(q, self._ua(u_a))
-        Jl = self.load_jacobian(q, u_e) if self.n_e else 0.0
-        return self.model.elastic_force_jacobian(q) - Jt - Jl
+        """Exact ``dr/dq = d(K q)/dq - d(Ba u_a)/dq - d(Be u_e)/dq`` (``d(K q)/dq = K`` for the
+        linear law): the continuous tendons' compiled term, and the disk tendons' and the
+        external loads' together in one backward pass over their node wrenches
+        (:meth:`GVSModel._wrench_jacobian <tendoscope.model.gvs.GVSModel._wrench_jacobian>`)."""
+        m = self.model
+        q = m.check_q(q)
+        ua, ue = self._ua(u_a), self._ue(u_e)
+        Jt = m.transmission.force_jacobian(q, ua, m._pose_at, skip_wrench_parts=True)
+        if (m.transmission.wrench_parts and np.any(ua != 0.0)) or (self.n_e and np.any(ue != 0.0)):
+            Jt = Jt + m._wrench_jacobian(q, ua, ue if self.n_e else None)
+        return m.elastic_force_jacobian(q) - Jt
 
     def load_jacobian(self, q, u_e=None):
         """``d(Be(q) u_e)/dq`` (n, n), exact for the discrete model, in one compiled call
