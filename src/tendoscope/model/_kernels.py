@@ -375,6 +375,34 @@ def evaluate_all(q, qd, want_C, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, gra
 
 
 @njit(cache=True, fastmath=FM)
+def evaluate_state(q, qd, want_C, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav,
+                   Phi_n, xsn, W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Ba,
+                   ya, Be, F, z):
+    """:func:`evaluate_all` plus what ``GVSModel.evaluate`` returns from it: ``Be`` (n, n_e)
+    (gravity's column, then the point loads'), ``F = Be u_e`` (n,) and, for ``z`` of shape
+    (n_c,), ``z = ya - Ba^T q`` (pass ``z`` of shape (0,) when other tendons complete ``Ba``).
+    ``Fg``, ``Bpl`` are work arrays here."""
+    evaluate_all(q, qd, want_C, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn,
+                 W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Ba, ya)
+    n = q.shape[0]
+    c0 = 1 if has_grav else 0
+    for i in range(n):
+        acc = 0.0
+        if has_grav:
+            Be[i, 0] = Fg[i]
+            acc += Fg[i] * u_e[0]
+        for j in range(Bpl.shape[1]):
+            Be[i, c0 + j] = Bpl[i, j]
+            acc += Bpl[i, j] * u_e[c0 + j]
+        F[i] = acc
+    for k in range(z.shape[0]):
+        acc = ya[k]
+        for i in range(n):
+            acc -= Ba[i, k] * q[i]
+        z[k] = acc
+
+
+@njit(cache=True, fastmath=FM)
 def accelerations(q, qd, u_a, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav,
                   Phi_n, xsn, W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, K, D, M, C, Fg,
                   Bpl, Ba, ya):

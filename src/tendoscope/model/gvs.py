@@ -197,6 +197,7 @@ class GVSModel:
         self._ones_e = np.ones(self.n_e)
         self._KD = (np.empty((self.n, self.n)), np.empty((self.n, self.n)))
         self._no_jac = np.empty((0, 0))
+        self._no_z = np.empty(0)
         self._kernel_work = Work.empty(self.n, len(self.pl_idx), nc)
         g = self._grid
         self._kernel_args = KernelArgs(g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, self._R, self._r, self._J,
@@ -326,6 +327,22 @@ class GVSModel:
         return a
 
     _check_q = check_q
+
+    def _check_q_qdot(self, q, qdot):
+        """``(q, qdot)`` checked as :meth:`check_q` does, in one fused test for the common case
+        (two contiguous float64 vectors of length n, all finite and within
+        :data:`~tendoscope.limits.MAX_STATE`: ``max |x| <= MAX_STATE`` fails for inf and for a
+        NaN that ``max`` meets first, ``sum(x) == sum(x)`` for any NaN); anything else goes
+        through :meth:`check_q` for its one-line error."""
+        n = self.n
+        if (type(q) is np.ndarray and type(qdot) is np.ndarray and q.dtype == np.float64
+                and qdot.dtype == np.float64 and q.shape == (n,) and qdot.shape == (n,)
+                and q.flags.c_contiguous and qdot.flags.c_contiguous and n):
+            v = q.tolist() + qdot.tolist()
+            s = sum(v)
+            if max(map(abs, v)) <= limits.MAX_STATE and s == s:
+                return q, qdot
+        return self._check_q(q), self._check_q(qdot, "qdot")
 
     def check_state(self, x, name: str = "x") -> np.ndarray:
         """A state ``x = [q, qdot]`` (2n,) (:func:`check_vector`)."""
@@ -518,29 +535,33 @@ class GVSModel:
         """All model terms at ``(q, qdot)``; ``u_e`` (n_e,) scales the external loads
         (default ones). ``C`` is the Coriolis matrix with ``dM/dt - 2C`` skew-symmetric
         (``None`` when ``want_C`` is false)."""
-        q = self._check_q(q)
-        qd = self._check_q(qdot, "qdot")
+        q, qd = self._check_q_qdot(q, qdot)
         ue = self._u_e(u_e)
         n = self.n
-        M = np.empty((n, n))
-        C = np.empty((n, n)) if want_C else np.empty((0, 0))
-        Fg = np.empty(n)
-        Bpl = np.empty((n, len(self.pl_idx)))
         nc = len(self._cont)
+        M = np.empty((n, n))
+        C = np.empty((n, n)) if want_C else self._no_jac
+        Be = np.empty((n, self.n_e))
+        F = np.empty(n)
         Bc = np.empty((n, nc))
         yc = np.empty(nc)
-        kern.evaluate_all(q, qd, want_C, *self._kernel_args, M, C, Fg, Bpl, Bc, yc)
-        Be = np.concatenate([Fg[:, None], Bpl], axis=1) if self.loads.has_gravity else Bpl
-        Ba, ya = self.transmission.complete(Bc, yc, (self._R, self._r, self._J))
+        fused_z = self.transmission._identity
+        z = np.empty(nc) if fused_z else self._no_z
+        w = self._kernel_work
+        kern.evaluate_state(q, qd, want_C, ue, self.loads.has_gravity, *self._kernel_args, M, C,
+                            w.Fg, w.Bpl, Bc, yc, Be, F, z)
+        if fused_z:
+            Ba, ya = Bc, yc
+        else:
+            Ba, ya = self.transmission.complete(Bc, yc, (self._R, self._r, self._J))
+            z = ya - Ba.T @ q
         K, D = (self.K, self.D) if self._linear else self._stiffness(q, False)[:2]
-        return ModelState(q, qd, M, C if want_C else None, D, K, Ba, Be, Be @ ue, ya,
-                          ya - Ba.T @ q)
+        return ModelState(q, qd, M, C if want_C else None, D, K, Ba, Be, F, ya, z)
 
     def forward_dynamics(self, q, qdot, u_a, u_e=None):
         """Generalised accelerations ``qdd`` (eq. 14) for actuator forces ``u_a`` [N]
         (negative = pulling) and external-load scales ``u_e`` (default ones)."""
-        q = self._check_q(q)
-        qd = self._check_q(qdot, "qdot")
+        q, qd = self._check_q_qdot(q, qdot)
         u_a = self.check_u_a(u_a)
         ue = self._u_e(u_e)
         return self.system._accel(q, qd, u_a, ue)
