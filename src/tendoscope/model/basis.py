@@ -37,6 +37,7 @@ Bases that depend on the robot (``compliance``, ``sections=disks``) are bound to
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -95,13 +96,23 @@ _MEAN_POINTS = 96
 """Gauss points used to normalise a compliance weight to unit mean over [0, L]."""
 
 
+@functools.lru_cache(maxsize=1)
+def _mean_rule() -> tuple[np.ndarray, np.ndarray]:
+    """The :data:`_MEAN_POINTS`-point Gauss-Legendre rule on [-1, 1], computed once (numpy's
+    ``leggauss`` solves an eigenproblem, and a model build evaluates the profiles often)."""
+    xg, wg = np.polynomial.legendre.leggauss(_MEAN_POINTS)
+    xg.flags.writeable = False
+    wg.flags.writeable = False
+    return xg, wg
+
+
 def compliance_profiles(rod, X) -> np.ndarray:
     """Section compliance of each strain mode relative to its mean over ``[0, L]``:
     array ``(len(X), 6)``, ``[1/J, 1/I, 1/I, 1/A, 1/A, 1/A]`` (polar and bending second
     moments, area of the circular section of radius ``rod.r(X)``) each divided by its
     mean along the rod. The material moduli are constant along the rod and cancel."""
     X = np.atleast_1d(np.asarray(X, dtype=float))
-    xg, wg = np.polynomial.legendre.leggauss(_MEAN_POINTS)
+    xg, wg = _mean_rule()
     Xg = 0.5 * rod.L * (xg + 1.0)
 
     def raw(x):

@@ -8,7 +8,10 @@ into ``robot.tendons``) at a configuration ``q``:
     ``Ba u_a`` for actuator forces ``u_a`` [N] (negative = pulling) -- and the tendon length
     change ``y_a`` (k,) [m] (deformed minus rest, negative when reeled in);
 ``force_jacobian(q, u, pose_at) -> (n, n)``
-    ``d(Ba(q) u)/dq`` for the forces ``u`` (k,) [N] of these tendons;
+    ``d(Ba(q) u)/dq`` for the forces ``u`` (k,) [N] of these tendons (a part that has
+    ``add_node_wrenches(u, pose, F, dF)`` -- its body wrenches at the nodes and their exact
+    ``d/dq`` -- gets the exact derivative from the model instead, in one backward pass,
+    :mod:`tendoscope.model._wrench_kernels`);
 ``length_jacobian(q, pose) -> (k, n)``
     the exact ``d y_a / dq`` of these tendons (the measurement Jacobian: ``Ba^T`` when the
     tension is uniform along the tendon, not with capstan friction);
@@ -35,9 +38,10 @@ import numpy as np
 
 from tendoscope.model import _kernels as kern
 
-#: Central-difference step on ``q`` for the force Jacobian of disk-guided tendons (their ``Ba``
-#: has no closed-form derivative here). 1e-7 balances truncation (h^2 ~ 1e-14) and round-off
-#: (eps / h ~ 1e-9) for the O(1) generalised coordinates of the paper's models.
+#: Central-difference step on ``q`` of :meth:`DiskTendons.force_jacobian` (the independent check
+#: of the exact derivative the model takes from :meth:`DiskTendons.add_node_wrenches`). 1e-7
+#: balances truncation (h^2 ~ 1e-14) and round-off (eps / h ~ 1e-9) for the O(1) generalised
+#: coordinates of the paper's models.
 DISK_FD_STEP = 1e-7
 
 Pose = tuple  # (R (N,3,3), r (N,3), J (N,6,n)) of the model's nodes
