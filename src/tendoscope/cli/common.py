@@ -172,7 +172,7 @@ def add_model_arguments(p: argparse.ArgumentParser, loads: bool = True) -> None:
                         "'sections=N:' or 'sections=disks:' (one polynomial per section), e.g. "
                         "'compliance:ky=1,ex=0'; or a basis .json file from 'tendoscope basis fit'; "
                         "or 'pod:dof=N[,T=TMAX]', N modes fitted at start-up to the robot's statics "
-                        "over 0..TMAX N of tension (default 7), about 5 s")
+                        "over 0..TMAX N of tension (default 7), about 1 s")
     if loads:
         p.add_argument("--gravity", metavar="GX,GY,GZ",
                        help="gravity vector [m/s^2] in the spatial frame, e.g. 0,0,-9.81 "

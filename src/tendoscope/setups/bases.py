@@ -27,7 +27,7 @@ REFERENCE_BASIS_PLANAR_CONTINUOUS = "compliance:ky=6,ex=3,sz=2"
 DEFAULT_OBSERVER_BASIS_ONE = "pod:dof=3"
 """Default observer basis for one tendon (``tendoscope estimate`` without ``--basis``): 3
 energy-weighted POD modes fitted at start-up to the given robot's own statics over 0-7 N
-(:func:`tendoscope.simulation.basis_fit.resolve_basis`, about 5 s), the fewest DoF within
+(:func:`tendoscope.simulation.basis_fit.resolve_basis`, about 0.5 s), the fewest DoF within
 3 mm of the converged reference at 0-7 N with gravity on the prototype (docs/bases.md);
 1.5 mm mean tip error on the plant recording. The previous default, the spec basis
 ``compliance:ky=5,ex=1`` (8 DoF), is 3.7 mm off statically and gives 2.2 mm on the recording
@@ -102,12 +102,13 @@ POD_RUNTIME_REFERENCE_DISKS = "sections=disks:ky=3,kz=3,ex=1"
 POD_RUNTIME_REFERENCE_PLANAR_CONTINUOUS = "compliance:ky=5,ex=2"
 POD_RUNTIME_REFERENCE_CONTINUOUS = "compliance:ky=5,kz=5,ex=2"
 """Snapshot models of a run-time POD fit: shear-rigid and of lower degree than
-:func:`reference_basis` (the statics Jacobians are by differences, their cost grows with the
-square of the DoF). Disk-guided robots get one polynomial per disk interval while that has at
+:func:`reference_basis` (a smaller Newton system per step). Disk-guided robots get one polynomial per disk interval while that has at
 most :data:`POD_RUNTIME_MAX_REFERENCE_DOF` DoF, else the compliance-weighted polynomials.
 Measured on the plant recordings (docs/bases.md): prototype, 3 modes, 1.5 mm mean tip error
-from the per-disk reference (5 s fit) and 2.2 mm from ``compliance:ky=5,ex=2`` (2.6 s);
-paper-3tendon with 20 disks, 4 modes from ``compliance:ky=5,kz=5,ex=2``: 4.4 mm (10 s)."""
+from the per-disk reference and 2.2 mm from ``compliance:ky=5,ex=2``; paper-3tendon with 20
+disks, 4 modes from ``compliance:ky=5,kz=5,ex=2``: 4.4 mm. Fit times (numba warm, exact
+statics Jacobians, issue 19; ``benchmarks/bench_model_speed.py``): about 0.5 s for the
+prototype, 1-2 s for paper-3tendon (5 s and 10 s with the earlier difference Jacobians)."""
 
 POD_RUNTIME_GAUSS_PER_SECTION = 4
 """Gauss points per disk interval of a run-time POD basis fitted from a per-disk snapshot
