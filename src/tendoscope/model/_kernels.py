@@ -224,49 +224,71 @@ def tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya):
 
 @njit(cache=True, fastmath=FM)
 def tendon_force_jacobian(q, u, W_t, Phi_n, xsn, td, tdd, out):
-    """``out = d(Ba(q) u)/dq`` (n, n) for the continuous tendons (exact)."""
+    """``out = d(Ba(q) u)/dq`` (n, n) for the continuous tendons (exact): per node
+    ``Phi^T G6 Phi`` with ``G6 = sum_k w_k u_k [d^ dt; dt]``, ``dt = (I - t t^T)/|p| [-d^, I]``
+    the derivative of the unit tangent ``t = p/|p|``, ``p = v + w x d + d'`` (no allocation
+    in the node loop)."""
     N = Phi_n.shape[0]
+    n = q.shape[0]
     nt = W_t.shape[1]
     xi = np.empty(6)
-    G6 = np.zeros((6, 6))
-    Dx = np.zeros((3, 3))
+    G6 = np.empty((6, 6))
+    dt = np.empty((3, 6))
+    GP = np.empty((6, n))
     out[:, :] = 0.0
     for node in range(N):
         P = Phi_n[node]
-        node_strain(P, xsn[node], q, xi)
-        G6[:, :] = 0.0
         have = False
         for k in range(nt):
+            if W_t[node, k] != 0.0 and u[k] != 0.0:
+                have = True
+        if not have:
+            continue
+        node_strain(P, xsn[node], q, xi)
+        G6[:, :] = 0.0
+        for k in range(nt):
             w = W_t[node, k]
-            if w == 0.0:
+            if w == 0.0 or u[k] == 0.0:
                 continue
-            have = True
-            d = td[node, k]
-            p = np.empty(3)
-            p[0] = xi[3] + xi[1] * d[2] - xi[2] * d[1] + tdd[node, k, 0]
-            p[1] = xi[4] + xi[2] * d[0] - xi[0] * d[2] + tdd[node, k, 1]
-            p[2] = xi[5] + xi[0] * d[1] - xi[1] * d[0] + tdd[node, k, 2]
-            nrm = math.sqrt(p[0] ** 2 + p[1] ** 2 + p[2] ** 2)
-            t = p / nrm
-            # dt/dp = (I - t t^T)/|p| ; dp/dxi = [-d^, I] ; Phi_a = [d^ t; t]
-            Dx[0, 0] = 0.0
-            Dx[0, 1] = -d[2]
-            Dx[0, 2] = d[1]
-            Dx[1, 0] = d[2]
-            Dx[1, 1] = 0.0
-            Dx[1, 2] = -d[0]
-            Dx[2, 0] = -d[1]
-            Dx[2, 1] = d[0]
-            Dx[2, 2] = 0.0
-            Pm = (np.eye(3) - np.outer(t, t)) / nrm
-            dp = np.zeros((3, 6))
-            dp[:, 0:3] = -Dx
-            dp[:, 3:6] = np.eye(3)
-            dt = Pm @ dp  # (3, 6)
-            G6[0:3, :] += w * u[k] * (Dx @ dt)
-            G6[3:6, :] += w * u[k] * dt
-        if have:
-            out += P.T @ G6 @ P
+            d0, d1, d2 = td[node, k, 0], td[node, k, 1], td[node, k, 2]
+            p0 = xi[3] + xi[1] * d2 - xi[2] * d1 + tdd[node, k, 0]
+            p1 = xi[4] + xi[2] * d0 - xi[0] * d2 + tdd[node, k, 1]
+            p2 = xi[5] + xi[0] * d1 - xi[1] * d0 + tdd[node, k, 2]
+            nrm = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+            t0, t1, t2 = p0 / nrm, p1 / nrm, p2 / nrm
+            # dt = Pm [-d^, I], Pm = (I - t t^T)/|p|; -d^ = [[0, d2, -d1], [-d2, 0, d0], [d1, -d0, 0]]
+            tv = (t0, t1, t2)
+            for a in range(3):
+                m0 = ((1.0 if a == 0 else 0.0) - tv[a] * t0) / nrm
+                m1 = ((1.0 if a == 1 else 0.0) - tv[a] * t1) / nrm
+                m2 = ((1.0 if a == 2 else 0.0) - tv[a] * t2) / nrm
+                dt[a, 0] = m1 * (-d2) + m2 * d1
+                dt[a, 1] = m0 * d2 + m2 * (-d0)
+                dt[a, 2] = m0 * (-d1) + m1 * d0
+                dt[a, 3] = m0
+                dt[a, 4] = m1
+                dt[a, 5] = m2
+            c = w * u[k]
+            for j in range(6):   # G6 += c [d^ dt; dt], d^ x = d x x
+                x0, x1, x2 = dt[0, j], dt[1, j], dt[2, j]
+                G6[0, j] += c * (d1 * x2 - d2 * x1)
+                G6[1, j] += c * (d2 * x0 - d0 * x2)
+                G6[2, j] += c * (d0 * x1 - d1 * x0)
+                G6[3, j] += c * x0
+                G6[4, j] += c * x1
+                G6[5, j] += c * x2
+        for i in range(6):
+            for b in range(n):
+                acc = 0.0
+                for m in range(6):
+                    acc += G6[i, m] * P[m, b]
+                GP[i, b] = acc
+        for a in range(n):
+            for b in range(n):
+                acc = 0.0
+                for i in range(6):
+                    acc += P[i, a] * GP[i, b]
+                out[a, b] += acc
 
 
 @njit(cache=True, fastmath=FM)
