@@ -27,7 +27,7 @@ REFERENCE_BASIS_PLANAR_CONTINUOUS = "compliance:ky=6,ex=3,sz=2"
 DEFAULT_OBSERVER_BASIS_ONE = "pod:dof=3"
 """Default observer basis for one tendon (``tendoscope estimate`` without ``--basis``): 3
 energy-weighted POD modes fitted at start-up to the given robot's own statics over 0-7 N
-(:func:`tendoscope.simulation.basis_fit.resolve_basis`, about 0.5 s), the fewest DoF within
+(:func:`tendoscope.simulation.basis_fit.resolve_basis`, under 1 s), the fewest DoF within
 3 mm of the converged reference at 0-7 N with gravity on the prototype (docs/bases.md);
 1.5 mm mean tip error on the plant recording. The previous default, the spec basis
 ``compliance:ky=5,ex=1`` (8 DoF), is 3.7 mm off statically and gives 2.2 mm on the recording
@@ -107,8 +107,8 @@ most :data:`POD_RUNTIME_MAX_REFERENCE_DOF` DoF, else the compliance-weighted pol
 Measured on the plant recordings (docs/bases.md): prototype, 3 modes, 1.5 mm mean tip error
 from the per-disk reference and 2.2 mm from ``compliance:ky=5,ex=2``; paper-3tendon with 20
 disks, 4 modes from ``compliance:ky=5,kz=5,ex=2``: 4.4 mm. Fit times (numba warm, exact
-statics Jacobians, issue 19; ``benchmarks/bench_model_speed.py``): about 0.5 s for the
-prototype, 1-2 s for paper-3tendon (5 s and 10 s with the earlier difference Jacobians)."""
+statics Jacobians, issue 19; ``benchmarks/bench_model_speed.py``): about 0.1 s for the
+prototype, 0.2 s for paper-3tendon (5 s and 10 s with the earlier difference Jacobians)."""
 
 POD_RUNTIME_GAUSS_PER_SECTION = 4
 """Gauss points per disk interval of a run-time POD basis fitted from a per-disk snapshot
