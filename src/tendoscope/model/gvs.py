@@ -197,6 +197,7 @@ class GVSModel:
         self._ones_e = np.ones(self.n_e)
         self._KD = (np.empty((self.n, self.n)), np.empty((self.n, self.n)))
         self._no_jac = np.empty((0, 0))
+        self._no_z = np.empty(0)
         self._kernel_work = Work.empty(self.n, len(self.pl_idx), nc)
         g = self._grid
         self._kernel_args = KernelArgs(g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, self._R, self._r, self._J,
@@ -266,7 +267,11 @@ class GVSModel:
         q = self._check_q(q)
         if self._linear:
             return self.K @ q
-        return self._stiffness(q, False)[0] @ q
+        out = np.empty(self.n)
+        if not kern.stretch_force(q, self.W, self.Phi, self.xi_star, self._ks, out) > 0.0:
+            raise InputError("q", "a state with zero or non-finite stretch |v|",
+                             "a configuration with stretch e = |v| > 0 at every Gauss point")
+        return out
 
     def elastic_force_jacobian(self, q):
         """``d(K(q) q)/dq`` (n, n), exact: ``K`` for the linear law, ``K(q) + (dK/dq) q``
@@ -325,6 +330,22 @@ class GVSModel:
         return a
 
     _check_q = check_q
+
+    def _check_q_qdot(self, q, qdot):
+        """``(q, qdot)`` checked as :meth:`check_q` does, in one fused test for the common case
+        (two contiguous float64 vectors of length n, all finite and within
+        :data:`~tendoscope.limits.MAX_STATE`: ``max |x| <= MAX_STATE`` fails for inf and for a
+        NaN that ``max`` meets first, ``sum(x) == sum(x)`` for any NaN); anything else goes
+        through :meth:`check_q` for its one-line error."""
+        n = self.n
+        if (type(q) is np.ndarray and type(qdot) is np.ndarray and q.dtype == np.float64
+                and qdot.dtype == np.float64 and q.shape == (n,) and qdot.shape == (n,)
+                and q.flags.c_contiguous and qdot.flags.c_contiguous and n):
+            v = q.tolist() + qdot.tolist()
+            s = sum(v)
+            if max(map(abs, v)) <= limits.MAX_STATE and s == s:
+                return q, qdot
+        return self._check_q(q), self._check_q(qdot, "qdot")
 
     def check_state(self, x, name: str = "x") -> np.ndarray:
         """A state ``x = [q, qdot]`` (2n,) (:func:`check_vector`)."""
@@ -421,12 +442,37 @@ class GVSModel:
         return tr.evaluate(q, (self._R, self._r, self._J) if tr.uses_pose else None)
 
     def tendon_force_jacobian(self, q, u_a):
-        """``d(Ba(q) u_a)/dq`` (n, n) for actuator forces ``u_a`` (n_a,) [N]: exact for
-        continuous tendons, central differences for disk-guided ones
-        (:meth:`TendonTransmission.force_jacobian`)."""
+        """``d(Ba(q) u_a)/dq`` (n, n) for actuator forces ``u_a`` (n_a,) [N], exact: compiled
+        for continuous tendons (:meth:`TendonTransmission.force_jacobian`), one backward pass
+        over the node wrenches for disk-guided ones (:meth:`_wrench_jacobian`)."""
         q = self._check_q(q)
         u_a = np.asarray(u_a, dtype=float).reshape(self.n_a)
-        return self.transmission.force_jacobian(q, u_a, self._pose_at)
+        out = self.transmission.force_jacobian(q, u_a, self._pose_at, skip_wrench_parts=True)
+        if self.transmission.wrench_parts and np.any(u_a != 0.0):
+            out += self._wrench_jacobian(q, u_a, None)
+        return out
+
+    def _wrench_jacobian(self, q, u_a, u_e):
+        """Unchecked ``d(Ba_w(q) u_a + Be(q) u_e)/dq`` (n, n): the generalised force of the node
+        wrenches of the transmission's wrench parts (disk-guided tendons) at actuator forces
+        ``u_a`` (n_a,) [N] and, unless ``u_e`` is ``None``, of the external loads scaled by
+        ``u_e`` (n_e,), differentiated exactly in one compiled backward pass
+        (:func:`tendoscope.model._wrench_kernels.wrench_stiffness`)."""
+        from tendoscope.model._wrench_kernels import load_wrenches, wrench_stiffness
+
+        n, N = self.n, self.N
+        self._kin(q, want_J=True)
+        F = np.zeros((N, 6))
+        dF = np.zeros((N, 6, n))
+        if u_a is not None:
+            self.transmission.add_node_wrenches(u_a, (self._R, self._r, self._J), F, dF)
+        if u_e is not None and self.n_e:
+            load_wrenches(u_e, self.loads.has_gravity, self._R, self._J, self._Wm, self._Msm, self.grav,
+                          self.pl_idx, self.pl_wrench, self.pl_spatial, F, dF)
+        out = np.zeros((n, n))
+        g = self._grid
+        wrench_stiffness(q, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, F, dF, out)
+        return out
 
     def tendon_length_jacobian(self, q):
         """Exact ``d y_a/dq`` (n_a, n) at ``q`` [m per unit q]: ``Ba^T`` for continuous and
@@ -492,29 +538,33 @@ class GVSModel:
         """All model terms at ``(q, qdot)``; ``u_e`` (n_e,) scales the external loads
         (default ones). ``C`` is the Coriolis matrix with ``dM/dt - 2C`` skew-symmetric
         (``None`` when ``want_C`` is false)."""
-        q = self._check_q(q)
-        qd = self._check_q(qdot, "qdot")
+        q, qd = self._check_q_qdot(q, qdot)
         ue = self._u_e(u_e)
         n = self.n
-        M = np.empty((n, n))
-        C = np.empty((n, n)) if want_C else np.empty((0, 0))
-        Fg = np.empty(n)
-        Bpl = np.empty((n, len(self.pl_idx)))
         nc = len(self._cont)
+        M = np.empty((n, n))
+        C = np.empty((n, n)) if want_C else self._no_jac
+        Be = np.empty((n, self.n_e))
+        F = np.empty(n)
         Bc = np.empty((n, nc))
         yc = np.empty(nc)
-        kern.evaluate_all(q, qd, want_C, *self._kernel_args, M, C, Fg, Bpl, Bc, yc)
-        Be = np.concatenate([Fg[:, None], Bpl], axis=1) if self.loads.has_gravity else Bpl
-        Ba, ya = self.transmission.complete(Bc, yc, (self._R, self._r, self._J))
+        fused_z = self.transmission._identity
+        z = np.empty(nc) if fused_z else self._no_z
+        w = self._kernel_work
+        kern.evaluate_state(q, qd, want_C, ue, self.loads.has_gravity, *self._kernel_args, M, C,
+                            w.Fg, w.Bpl, Bc, yc, Be, F, z)
+        if fused_z:
+            Ba, ya = Bc, yc
+        else:
+            Ba, ya = self.transmission.complete(Bc, yc, (self._R, self._r, self._J))
+            z = ya - Ba.T @ q
         K, D = (self.K, self.D) if self._linear else self._stiffness(q, False)[:2]
-        return ModelState(q, qd, M, C if want_C else None, D, K, Ba, Be, Be @ ue, ya,
-                          ya - Ba.T @ q)
+        return ModelState(q, qd, M, C if want_C else None, D, K, Ba, Be, F, ya, z)
 
     def forward_dynamics(self, q, qdot, u_a, u_e=None):
         """Generalised accelerations ``qdd`` (eq. 14) for actuator forces ``u_a`` [N]
         (negative = pulling) and external-load scales ``u_e`` (default ones)."""
-        q = self._check_q(q)
-        qd = self._check_q(qdot, "qdot")
+        q, qd = self._check_q_qdot(q, qdot)
         u_a = self.check_u_a(u_a)
         ue = self._u_e(u_e)
         return self.system._accel(q, qd, u_a, ue)
