@@ -55,6 +55,10 @@ default the tendon lengths): every built-in estimator takes it."""
 LOAD_OPTIONS = ("load_points", "load_noise")
 """Unknown-load estimation: arc lengths [m] of point forces, random-walk intensity [N/sqrt(s)]."""
 
+OFFSET_OPTIONS = ("offset_drift",)
+"""Load-cell offset drift estimation (:mod:`tendoscope.estimation.offset`): random-walk
+intensity [N/sqrt(s)]; the SDRE observer only."""
+
 FILTERS = ("ekf", "ukf")
 """The Kalman filters, whose noises are physical: the SDRE settings do not apply to them."""
 
@@ -84,14 +88,21 @@ def _load(model, load_points, load_noise):
 
 
 def _sdre(model, x0, Q=None, R=None, alpha=None, substeps=None, load_points=None, load_noise=None,
-          measurement=None):
+          measurement=None, offset_drift=None):
     from tendoscope.estimation.sdre import SDREObserver
 
     # None: the observer's defaults (tendoscope.setups.observers via SDREObserver's signature;
     # R by the measurement's noise, the paper's 0.1 per tendon reading)
     given = {k: v for k, v in (("Q", Q), ("R", R), ("alpha", alpha), ("substeps", substeps)) if v is not None}
-    return SDREObserver(model, x0=x0, load=_load(model, load_points, load_noise), measurement=measurement,
-                        **given)
+    load = _load(model, load_points, load_noise)
+    if offset_drift is not None:
+        if load is not None:
+            raise InputError("offset_drift", offset_drift, "an offset drift without load_points (unknown loads)")
+        from tendoscope.estimation.offset import OffsetAugmentation
+        from tendoscope.setups.observers import SDRE_ALPHA
+
+        load = OffsetAugmentation(model, offset_drift, x_ref=x0, alpha=SDRE_ALPHA if alpha is None else alpha)
+    return SDREObserver(model, x0=x0, load=load, measurement=measurement, **given)
 
 
 def _filter(kind: str) -> Callable:
@@ -112,7 +123,7 @@ def _filter(kind: str) -> Callable:
 
 def _builtin() -> None:
     if "sdre" not in ESTIMATORS:
-        register("sdre", _sdre, SDRE_SETTINGS + LOAD_OPTIONS + MEASUREMENT_OPTIONS)
+        register("sdre", _sdre, SDRE_SETTINGS + LOAD_OPTIONS + OFFSET_OPTIONS + MEASUREMENT_OPTIONS)
     for kind in FILTERS:
         if kind not in ESTIMATORS:
             register(kind, _filter(kind), SDRE_SETTINGS + LOAD_OPTIONS + FILTER_OPTIONS + MEASUREMENT_OPTIONS)

@@ -109,6 +109,8 @@ class ObserverSettings:
       :data:`~tendoscope.setups.observers.SENSORS` (today only ``"tendons"``);
     - ``slack_tension`` [N]: drop a tendon's length reading from a sample where its tension is
       at or below it (``None``: off; docs/estimators.md);
+    - ``offset_drift`` [N/sqrt(s)]: estimate a random-walk drift of each load cell's offset
+      (:mod:`tendoscope.estimation.offset`; the SDRE only, not with ``load_points``; ``None``: off);
     - ``x0``: ``"straight"``, ``"statics"`` (the equilibrium under the first force sample) or
       an initial state ``[q, qdot]``.
     """
@@ -128,6 +130,7 @@ class ObserverSettings:
     sensors: tuple = DEFAULT_SENSORS
     n_gauss: int | None = None
     slack_tension: float | None = None
+    offset_drift: float | None = None
 
     def __post_init__(self):
         from tendoscope.estimation import registry
@@ -183,6 +186,15 @@ class ObserverSettings:
             if isinstance(v, bool) or not isinstance(v, int | float) or not (math.isfinite(v) and v > 0):
                 raise InputError("load_noise", v, "a random-walk intensity > 0 [N/sqrt(s)]")
             put("load_noise", float(v))
+        if self.offset_drift is not None:
+            v = self.offset_drift
+            if isinstance(v, bool) or not isinstance(v, int | float) or not (math.isfinite(v) and v > 0):
+                raise InputError("offset_drift", v, "a load-cell offset random-walk intensity > 0 [N/sqrt(s)] (or None: off)")
+            if self.estimator != "sdre":
+                raise InputError("offset_drift", v, f"an offset drift only with the sdre estimator, not {self.estimator!r}")
+            if self.load_points is not None:
+                raise InputError("offset_drift", v, "an offset drift without load_points (unknown loads)")
+            put("offset_drift", float(v))
         put("process_noise", _weights("process_noise", self.process_noise, nonneg=True, unit="unit/sqrt(s)"))
         put("measurement_noise", _weights("measurement_noise", self.measurement_noise, unit="m"))
         put("P0", _weights("P0", self.P0, nonneg=True))
@@ -258,6 +270,8 @@ class ObserverSettings:
             opts["load_noise_N_sqrt_s"] = self.load_noise
         if self.slack_tension is not None:
             opts["slack_tension_N"] = self.slack_tension
+        if self.offset_drift is not None:
+            opts["offset_drift_N_sqrt_s"] = self.offset_drift
         return opts
 
 
@@ -386,6 +400,8 @@ def build_observer(robot, settings: ObserverSettings | None = None, gravity=None
         opts["R"] = _array(opts["R"])
     if settings.slack_tension is not None:
         opts["slack_tension"] = settings.slack_tension
+    if settings.offset_drift is not None:
+        opts["offset_drift"] = settings.offset_drift
     if tuple(settings.sensors) != ("tendons",):
         from tendoscope.estimation.sensors import sensor_measurement
 
