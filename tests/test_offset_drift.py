@@ -18,7 +18,8 @@ DRIFT = 0.04   # [N] linear drift of the load cell's offset over the run
 
 
 def _tension(t):
-    return np.array([-(2.0 + 1.5 * np.sin(2 * np.pi * 0.4 * t) + 0.8 * np.sin(2 * np.pi * 1.1 * t))])
+    """Actuator force [N]: a tension between 0.7 and 4.3 N."""
+    return np.array([-(2.5 + 1.2 * np.sin(2 * np.pi * 0.4 * t) + 0.6 * np.sin(2 * np.pi * 1.1 * t))])
 
 
 @pytest.fixture(scope="module")
@@ -46,9 +47,11 @@ def test_offset_state_tracks_a_linear_drift_and_lowers_the_tip_error(case):
     d = case[5]
     run0, e0 = _run(case, None)
     run1, e1 = _run(case, 1.0)
-    assert run0.load is None and run1.load_labels == ["offset0"]
+    print(f"tip error, second half: {e0 * 1e3:.3f} mm without, {e1 * 1e3:.3f} mm with the offset state; "
+          f"final offset {run1.load[-1, 0]:.4f} N (true {d[-1]:.4f} N)")
+    assert run0.load is None and run1.load_labels == ["offset1"]
     assert abs(run1.load[-1, 0] - d[-1]) < 0.3 * DRIFT          # measured: 8 %
-    assert e1 < 0.5 * e0                                          # measured: 0.14 mm against 1.16 mm
+    assert e1 < 0.5 * e0                                          # measured: 0.13 mm against 1.04 mm
     assert run1.status[-1] == "ok"
 
 
@@ -77,3 +80,30 @@ def test_offset_augmentation_pbh_and_static_map(case):
     y1 = m.tendons(solve_statics(m, np.array([dT])).q)[1]
     y0 = m.tendons(solve_statics(m, np.array([0.0])).q)[1]
     assert O[0, 0] == pytest.approx((y1[0] - y0[0]) / dT, rel=0.05)
+
+
+def test_cli_estimate_offset_drift_columns_and_errors(case, tmp_path, capsys):
+    import json
+
+    from tendoscope.cli import main
+    from tendoscope.model.robotfile import dump_robot
+
+    rob, _m, t, y, u_read, d, _tip = case
+    robot = tmp_path / "proto.toml"
+    robot.write_text(dump_robot(rob))
+    rec = tmp_path / "rec.csv"
+    rec.write_text("t,y1,u1\n" + "".join(f"{a:.17g},{b:.17g},{c:.17g}\n" for a, b, c in zip(t, y[:, 0], u_read[:, 0],
+                                                                                  strict=True)))
+    base = ["estimate", str(rec), "--robot", str(robot), "--basis", "ky=3,ex=1", "--no-progress",
+            "--gravity", ",".join(map(str, PROTOTYPE_GRAVITY)), "--x0", "statics"]
+    out = tmp_path / "est.csv"
+    assert main(base + ["--offset-drift", "1", "--out", str(out), "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["load_labels"] == ["offset1"] and abs(rep["final_load"][0] - d[-1]) < 0.3 * DRIFT
+    head = next(line for line in out.read_text().splitlines() if not line.startswith("#")).split(",")
+    assert head[-1] == "offset1"
+    for argv, field in ((["--offset-drift", "0"], "offset-drift"), (["--offset-drift", "x"], "offset-drift"),
+                        (["--offset-drift", "1", "--estimator", "ukf"], "offset_drift")):
+        assert main(base + argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"tendoscope: error: {field}"), err

@@ -337,6 +337,10 @@ def add_observer_arguments(p, basis_help: str | None = None) -> None:
     p.add_argument("--load-noise", metavar="N",
                    help="random-walk intensity of the load [N/sqrt(s)] (default: 10 for sdre, whose "
                         "weights are not covariances; 0.1 for ekf/ukf)")
+    p.add_argument("--offset-drift", metavar="N",
+                   help="also estimate a drift of each load cell's offset, a random walk of this "
+                        "intensity [N/sqrt(s)] (sdre only, not with --load; default off); output "
+                        "columns offset1.. [N] (robot file's load_offset plus the drift)")
     p.add_argument("--Q", default=None, metavar="Q",
                    help="sdre state weight: a scalar (Q I) or a comma-separated diagonal of 2n values "
                         f"(default {d.SDRE_Q:g}, the paper's)")
@@ -418,6 +422,11 @@ def observer_settings(args, robot, basis=None):
         if not load_noise > 0:
             raise InputError("load-noise", load_noise, "a random-walk intensity > 0 [N/sqrt(s)]")
         kw["load_noise"] = load_noise
+    if getattr(args, "offset_drift", None) is not None:
+        (drift,) = parse_floats("offset-drift", args.offset_drift, n=1, unit="N/sqrt(s)")
+        if not drift > 0:
+            raise InputError("offset-drift", drift, "a random-walk intensity > 0 [N/sqrt(s)]")
+        kw["offset_drift"] = drift
     return ObserverSettings(**kw)
 
 

@@ -71,7 +71,7 @@ class OffsetAugmentation:
         self.n, self.n_a, self.n_e = model.n, model.n_a, model.n_e
         self.n_w = self.n_a
         self.gain, self.base_offset = load_cell(model.robot.tendons)
-        self.labels = [f"offset{i}" for i in range(self.n_a)]
+        self.labels = [f"offset{i + 1}" for i in range(self.n_a)]   # tendon 1..n_a
         self.status = [LOAD_STATUS_ESTIMATED] * self.n_a
         x_ref = np.zeros(2 * self.n) if x_ref is None else np.asarray(x_ref, dtype=float)
         self.pbh = self.check_detectable(x_ref, alpha)
@@ -87,7 +87,7 @@ class OffsetAugmentation:
         return np.full(self.n_w, self.offset_drift)
 
     def estimate(self, d) -> LoadEstimate:
-        """The estimated offsets [N] (calibrated offset plus drift), labelled ``offset<i>``."""
+        """The estimated offsets [N] (calibrated offset plus drift), labelled ``offset<i>`` (tendon ``i`` = 1..n_a)."""
         return LoadEstimate(self.base_offset + np.asarray(d, dtype=float), list(self.status), list(self.labels))
 
     def weak_projector(self) -> np.ndarray:

@@ -189,10 +189,14 @@ WRITE_CHUNK_ROWS = 1000
 
 
 def load_columns(labels) -> list[str]:
-    """Estimates-file column names of the load components ``labels`` (``"Fx@0.25m"``, ...)."""
+    """Estimates-file column names of the load components ``labels`` (``"Fx@0.25m"``, ...;
+    load-cell offsets ``"offset<i>"`` [N] keep their label)."""
     points: list[str] = []
     out = []
     for lab in labels:
+        if "@" not in lab:   # a load-cell offset, "offset<i>" [N] (tendoscope.estimation.offset)
+            out.append(lab)
+            continue
         kind, axis, at = lab[0], lab[1], lab.split("@", 1)[1]
         if at not in points:
             points.append(at)

@@ -462,7 +462,7 @@ def estimate_recording(recording: Recording, model, settings=None, *, gravity=No
             merr.append({"X_m": X, "mean_error_m": float(np.mean(d)), "rms_error_m":
                          float(np.sqrt(np.mean(d**2))), "samples": int(good.sum())})
     lerr = lt = None
-    if run.load is not None and recording.has_load_truth:
+    if run.load is not None and recording.has_load_truth and all(lab[0] == "F" for lab in run.load_labels[:3]):
         lt = recording.load_truth_t
         inside_l = (lt >= t[0] - 1e-12) & (lt <= t[-1] + 1e-12)
         lt = lt[inside_l]
