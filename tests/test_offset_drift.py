@@ -107,3 +107,15 @@ def test_cli_estimate_offset_drift_columns_and_errors(case, tmp_path, capsys):
         assert main(base + argv) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith(f"tendoscope: error: {field}"), err
+
+
+def test_offset_drift_refused_where_not_detectable(case):
+    """Two tendons on the same path: only the sum of their offsets changes the readings, so
+    the augmented pair is not detectable (PBH) and the observer is refused with one line."""
+    rob = case[0]
+    twin = rob.replace(tendons=(rob.tendons[0], rob.tendons[0]))
+    m = GVSModel(twin, "ky=3,ex=1", Loads(gravity=PROTOTYPE_GRAVITY))
+    with pytest.raises(InputError, match="offset_drift.*detectable") as e:
+        build_observer(twin, ObserverSettings(offset_drift=1.0), model=m)
+    assert "\n" not in str(e.value)
+    build_observer(twin, ObserverSettings(), model=m)    # without the offset state: fine

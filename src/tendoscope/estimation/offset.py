@@ -43,7 +43,9 @@ from tendoscope.model.gvs import GVSModel, check_vector
 OFFSET_PBH_RTOL = 1e-8
 """Relative PBH margin below which the augmented pair counts as not detectable
 (:func:`~tendoscope.estimation.pbh.pbh_test`): above round-off of the balanced pair, far
-below the margins of a well-posed robot (order 1e-3 on the shipped example)."""
+below the margin of a well-posed robot (2.3e-5 on the one-tendon prototype,
+``ky=3,ex=1``); two tendons with the same path give about 1e-16 (only the sum of their
+offsets is seen)."""
 
 
 class OffsetAugmentation:
