@@ -22,7 +22,9 @@ _SIM_DESC = """\
 Forward-dynamics simulation of the GVS model from its static equilibrium at zero tension
 (at rest), under a named tendon input waveform. Prints the tip at the end (and, with
 --json, the sampled trajectory); --plot writes a PNG of tip, tensions, tendon length
-changes and shape snapshots.
+changes and shape snapshots. Robots whose tendons have friction = "hysteretic" are simulated
+with their disks' friction states (fixed-step RK4 at --dt or the stable step, whichever is
+smaller; --integrator does not apply); --json then gives friction_states too.
 
 input waveforms (--input KIND[:key=value,...]), tensions T >= 0 in N, u_a = -T:
   sine      T = amp (1 - cos(omega t)) / 2 on one tendon (the paper's pulling-only sine)
@@ -83,12 +85,19 @@ def run_simulate(args) -> int:
     model = model_from_args(args)
     wave = parse_input(args.input, model.n_a)
     q0 = solve_statics(model, np.zeros(model.n_a), raise_on_fail=True).q
-    bar = ProgressBar("simulate", force=args.progress)
-    try:
-        sim = simulate(model, duration, wave, x0=np.r_[q0, 0 * q0], integrator=integrator,
-                       dt_out=dt_out, progress=bar)
-    finally:
-        bar.close()
+    from tendoscope.model.friction import FrictionStates
+
+    if FrictionStates(model).n:   # hysteretic tendons: the friction states are simulated too
+        from tendoscope.simulation.friction_dynamics import simulate_hysteretic
+
+        sim = simulate_hysteretic(model, duration, wave, x0=np.r_[q0, 0 * q0], dt=opts.get("dt"), dt_out=dt_out)
+    else:
+        bar = ProgressBar("simulate", force=args.progress)
+        try:
+            sim = simulate(model, duration, wave, x0=np.r_[q0, 0 * q0], integrator=integrator,
+                           dt_out=dt_out, progress=bar)
+        finally:
+            bar.close()
     if args.plot:
         from tendoscope.plots.figures import plot_simulation
 
@@ -98,9 +107,13 @@ def run_simulate(args) -> int:
            "message": sim.message, "steps": sim.n_steps, "f_evals": sim.n_f_evals,
            "wall_time_s": sim.wall_time, "real_time_ratio": sim.real_time_ratio,
            "final_tip_position": sim.tip[-1]}
+    if sim.friction_states is not None:
+        out["final_friction_states"] = sim.friction_states[-1]
     if args.json:
         out.update({"t": sim.t, "tip_position": sim.tip, "q": sim.q,
                     "tension": -sim.u_a, "tendon_length_change": sim.y_a})
+        if sim.friction_states is not None:
+            out["friction_states"] = sim.friction_states
         print_json(out)
     else:
         print(f"robot {model.robot.name}, basis {model.basis.spec} ({model.n} DoF), input {args.input}")

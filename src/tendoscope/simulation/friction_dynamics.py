@@ -83,3 +83,66 @@ def integrate(hsys: HystereticSystem, x0, u_of_t, t_end: float, dt: float, u_e=N
         ts.append(t + h)
         xs.append(x.copy())
     return np.array(ts), np.array(xs)
+
+
+HYSTERETIC_METHOD = "rk4+friction-states"
+"""``SimulationResult.method`` of :func:`simulate_hysteretic`."""
+
+
+def simulate_hysteretic(model, duration: float, u_a=None, x0=None, dt: float | None = None,
+                        dt_out: float = 0.01, s0=None):
+    """Simulate a model with hysteretic tendons over ``duration`` [s] carrying the friction
+    states (:class:`HystereticSystem`, :func:`integrate`): the
+    :func:`~tendoscope.simulation.simulate.simulate` of such robots (``tendoscope simulate``).
+
+    ``u_a``: callable ``t -> (n_a,)`` [N] or constant; ``x0 = [q0, qdot0]`` (default rest);
+    ``s0`` the initial friction states (default :data:`~tendoscope.model.friction.INITIAL_STATE`).
+    The step [s] is ``dt`` (default: half the classical RK4 stability limit of the
+    linearisation at ``x0``), lowered to that limit where larger and to a divisor of ``dt_out``;
+    outputs every ``dt_out`` [s], linearly interpolated between steps (``h <= dt_out``). The
+    Dahl rate is not smooth at zero sliding: keep the per-step sliding below the pre-sliding
+    length (module docstring). Returns a
+    :class:`~tendoscope.simulation.simulate.SimulationResult` with ``friction_states`` (K, ns)."""
+    import time
+
+    from tendoscope import limits
+    from tendoscope.errors import InputError, check_finite
+    from tendoscope.simulation.simulate import (
+        STABILITY,
+        SimulationResult,
+        _as_fun,
+        check_output_rows,
+        dynamics_function,
+        stiffest_rate,
+    )
+
+    duration = check_finite("duration", duration, positive=True, unit="s")
+    dt_out = check_finite("dt_out", dt_out, positive=True, unit="s")
+    check_output_rows(duration, dt_out)
+    n = model.n
+    x0 = np.zeros(2 * n) if x0 is None else model.check_state(x0, "x0")
+    hs = HystereticSystem(model.system)
+    if s0 is not None:
+        hs.states.set(np.clip(np.asarray(s0, dtype=float), -1.0, 1.0))
+    ua_f = _as_fun(u_a, model.n_a, "u_a")
+    _, jac = dynamics_function(model, ua_f)
+    rate = stiffest_rate(jac, x0)
+    h_max = 0.5 * STABILITY["rk4"] / rate if np.isfinite(rate) and rate > 0 else dt_out
+    h = h_max if dt is None else min(check_finite("dt", dt, positive=True, unit="s"), h_max)
+    h = dt_out / int(np.ceil(dt_out / h))
+    if duration / h > limits.MAX_FIXED_STEPS:
+        raise InputError("duration", duration, f"at most {limits.MAX_FIXED_STEPS} steps of {h:.3g} s "
+                         "(the hysteretic dynamics' stable RK4 step; tendoscope.limits)")
+    t0 = time.perf_counter()
+    ts, xs = integrate(hs, hs.initial(x0[:n], x0[n:]), ua_f, duration, h)
+    wall = time.perf_counter() - t0
+    t_eval = np.arange(0.0, duration + 0.5 * dt_out, dt_out)
+    t_eval = t_eval[t_eval <= duration + 1e-12]
+    X = np.stack([np.interp(t_eval, ts, xs[:, j]) for j in range(xs.shape[1])], axis=1)
+    q, qd, S = X[:, :n], X[:, n:2 * n], X[:, 2 * n:]
+    ua = np.array([np.asarray(ua_f(t), dtype=float) for t in t_eval]).reshape(len(t_eval), model.n_a)
+    ya = np.array([model.tendons(qi)[1] for qi in q]).reshape(len(t_eval), model.n_a)
+    tip = np.array([model.tip(qi)[0] for qi in q])
+    k = len(ts) - 1
+    return SimulationResult(t_eval, q, qd, ua, ya, tip, HYSTERETIC_METHOD, k, 4 * k, 0, wall, True,
+                            f"fixed step {h:.3g} s", friction_states=S)

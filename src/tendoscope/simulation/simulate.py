@@ -27,7 +27,9 @@ from tendoscope.status import Status
 class SimulationResult:
     """Trajectory at the output times ``t`` [s]: ``q``/``qdot`` (K, n), ``u_a`` (K, n_a)
     [N], ``y_a`` (K, n_a) [m], ``tip`` (K, 3) [m, spatial frame]; solver statistics and
-    ``wall_time`` [s] (``real_time_ratio = wall_time / duration``)."""
+    ``wall_time`` [s] (``real_time_ratio = wall_time / duration``); ``friction_states`` (K, ns)
+    [-] of the disks of hysteretic tendons where they were simulated
+    (:func:`~tendoscope.simulation.friction_dynamics.simulate_hysteretic`), else ``None``."""
 
     t: np.ndarray
     q: np.ndarray
@@ -42,6 +44,7 @@ class SimulationResult:
     wall_time: float
     success: bool
     message: str
+    friction_states: np.ndarray | None = None   # (K, ns) with hysteretic tendons (friction_dynamics)
 
     @property
     def status(self) -> Status:
