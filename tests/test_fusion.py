@@ -266,12 +266,52 @@ def test_cli_observability_and_estimate_with_sensors(tmp_path, capsys):
     assert "sensors: got 'sonar'" in capsys.readouterr().err
 
 
+def _plane_angle_deg(tangent):
+    return float(np.degrees(np.arctan2(tangent[2], tangent[0])))
+
+
+def test_plant_tip_frame_is_the_tip_not_the_last_element():
+    """The plant's tip orientation (the IMU's frame) against the closed form of a uniform rod
+    bent by a tendon at a constant offset d: a circular arc of curvature ``T d / EI``, tip
+    angle ``L kappa`` (no gravity), and against the GVS tip frame. The last element's
+    directors are the frame half an element before the tip (they read ``(L - h/2) kappa``):
+    the plant IMU read them before, 8 degrees off the GVS tip at 40 elements on a tapered rod."""
+    pytest.importorskip("elastica")
+    import dataclasses
+
+    from tendoscope.model.robot import Taper
+    from tendoscope.plant.recordings import plant_imu
+    from tendoscope.plant.rod import ElasticaPlant
+
+    base = preset("paper-1tendon").with_law("linear")
+    r, T = 0.005, 0.5
+    robot = dataclasses.replace(base, rod=dataclasses.replace(base.rod, radius=Taper(r, r)))
+    Lr, E = robot.rod.L, robot.rod.E
+    kappa = T * r / (E * np.pi * r**4 / 4)                          # fraction-1 radial hole: d = r
+    p = ElasticaPlant(robot, element_length=Lr / 20, law="linear")
+    p.relax([T])
+    h = Lr / 20
+    assert _plane_angle_deg(p.tip_frame()[2]) == pytest.approx(np.degrees(Lr * kappa), abs=0.05)
+    assert _plane_angle_deg(p.Q[2, :, -1]) == pytest.approx(np.degrees((Lr - h / 2) * kappa), abs=0.05)
+    m = GVSModel(robot, "ky=4,ex=2", Loads())
+    R = m.tip(solve_statics(m, [-T], raise_on_fail=True).q)[1]
+    assert _plane_angle_deg(R[:, 0]) == pytest.approx(np.degrees(Lr * kappa), abs=0.05)
+    # a tapered rod under gravity (the curvature grows as 1/r^3 to the tip): plant against GVS
+    g = (0.0, 0.0, -9.81)
+    m = GVSModel(base, "ky=6,kz=1,ex=4", Loads(gravity=g))
+    R = m.tip(solve_statics(m, [-2.0], raise_on_fail=True).q)[1]
+    p = ElasticaPlant(base, element_length=base.rod.L / 40, law="linear", gravity=g)
+    p.relax([2.0])
+    a_gvs = _plane_angle_deg(R[:, 0])
+    assert _plane_angle_deg(p.tip_frame()[2]) == pytest.approx(a_gvs, abs=2.0)
+    assert abs(_plane_angle_deg(p.Q[2, :, -1]) - a_gvs) > 6.0         # the old reading
+    np.testing.assert_allclose(plant_imu(p, g)[:3], R.T @ np.array([0.0, 0.0, -1.0]), atol=0.03)
+
+
 def test_plant_imu_from_its_own_geometry_and_rotation():
-    """The PyElastica plant's own tip IMU (its directors and angular velocity, mapped to the
-    model's axes): the gravity direction against the plant's last chord (positions, not
-    directors) and its frame at rest, and the gyro against the rotation rate of its own
-    tip directors (central differences over steps of a released pull). The GVS model's
-    TipIMU at the same pull is compared in docs/fusion.md (the two rods' tip angles differ)."""
+    """The PyElastica plant's own tip IMU (its tip frame and angular velocity, mapped to the
+    model's axes): the straight rod, a pull at rest, and the gyro against the rotation rate
+    of its own tip frame (central differences over steps of a released pull)."""
     pytest.importorskip("elastica")
     from tendoscope.model.measurement_imu import IMU_COLUMNS
     from tendoscope.plant.recordings import plant_imu
@@ -285,19 +325,17 @@ def test_plant_imu_from_its_own_geometry_and_rotation():
     np.testing.assert_allclose(plant_imu(p, g), [0, 0, -1, 0, 0, 0], atol=1e-12)   # straight
     p.relax([2.0])
     a = plant_imu(p, g)
-    x = p.positions()
-    chord = (x[-1] - x[-2]) / np.linalg.norm(x[-1] - x[-2])
     assert a[0] < -0.5                                               # the tip turned up
-    assert a[0] == pytest.approx(chord @ np.array(g) / 9.81, abs=0.01)
+    assert a[0] == pytest.approx(p.tip_frame()[2] @ np.array(g) / 9.81, abs=1e-12)
     np.testing.assert_allclose(a[3:], 0.0, atol=1e-3)                 # at rest
     h = p.dt
     p.advance(20 * h, [0.5])
-    Qm = p.Q[:, :, -1].copy()
+    Qm = p.tip_frame()
     p.advance(h, [0.5])
     w = plant_imu(p, g)[3:]
-    Q1 = p.Q[:, :, -1].copy()
+    Q1 = p.tip_frame()
     p.advance(h, [0.5])
-    Qp = p.Q[:, :, -1].copy()
+    Qp = p.tip_frame()
     # material-frame rate: d(Q^T)/dt = Q^T [w]x  ->  [w]x = Q (dQ^T/dt)
     S = Q1 @ ((Qp - Qm).T / (2 * h))
     w_fd = p.Q0.T @ np.array([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]]) / 2

@@ -146,14 +146,16 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
 
 def plant_imu(plant, gravity) -> np.ndarray:
     """A tip IMU from the plant's own state (6,): the gravity direction and the angular
-    velocity [rad/s] in the frame of the last element, expressed on the model's
-    cross-section axes (``Q0^T Q_tip``: the plant's directors ``Q`` map spatial vectors to
-    material components; ``Q0`` is the straight rod's, the model's local frame at rest is
-    the spatial frame). The rate is the last element's, half an element from the tip."""
+    velocity [rad/s] in the tip cross-section's frame (X = L,
+    :meth:`~tendoscope.plant.rod.ElasticaPlant.tip_frame`, not the last element's, which is
+    the frame half an element before the tip), expressed on the model's cross-section axes
+    (``Q0^T Q_tip``: the plant's directors ``Q`` map spatial vectors to material
+    components; ``Q0`` is the straight rod's, the model's local frame at rest is the
+    spatial frame)."""
     g = np.asarray(gravity, dtype=float)
     gh = g / np.linalg.norm(g)
-    Qt = plant.Q[:, :, -1]
-    return np.concatenate([plant.Q0.T @ (Qt @ gh), plant.Q0.T @ plant.omega[:, -1]])
+    Qt = plant.tip_frame()
+    return np.concatenate([plant.Q0.T @ (Qt @ gh), plant.Q0.T @ plant.tip_angular_velocity()])
 
 
 def static_tests(robot: Robot, masses, tensions, sensors, rng, gravity, marker_fractions=(0.5, 0.75, 1.0),

@@ -328,6 +328,36 @@ class ElasticaPlant:
         """Centre-line position [m] of the node at arc length ``X`` [m]."""
         return self.x[:, self.node_index(X)].copy()
 
+    def tip_frame(self) -> np.ndarray:
+        """Directors (3, 3) of the tip cross-section (X = L; rows d1, d2, d3 in the spatial
+        frame: lab -> material). An element's directors are the frame at its midpoint, so the
+        last element's frame lags the tip by half an element of bending (``kappa h / 2``: 8
+        degrees at 40 elements for a tendon-bent tapered rod). The tip frame is the last
+        frame advanced by the last relative rotation times ``h_last / (h_prev + h_last)``
+        (half of it on a uniform grid, as the frame of the tendon's tip hole,
+        :func:`tendoscope.plant._kernels.node_frames`): exact for constant curvature."""
+        from tendoscope.plant import _kernels as K
+
+        n = self.n
+        Qa = np.ascontiguousarray(self.Q[:, :, n - 2])
+        Qb = np.ascontiguousarray(self.Q[:, :, n - 1])
+        ha = self.X[n - 1] - self.X[n - 2]
+        hb = self.X[n] - self.X[n - 1]
+        return K._exp_so3(K._log_so3(Qb @ Qa.T) * (hb / (ha + hb))) @ Qb
+
+    def tip_angular_velocity(self) -> np.ndarray:
+        """Angular velocity [rad/s] of the tip frame (:meth:`tip_frame`) in its own axes
+        (d1, d2, d3): the spatial rates of the last two elements extrapolated linearly from
+        their midpoints to X = L, the rate of the frame :meth:`tip_frame` builds to first
+        order."""
+        n = self.n
+        wa = self.Q[:, :, n - 2].T @ self.omega[:, n - 2]
+        wb = self.Q[:, :, n - 1].T @ self.omega[:, n - 1]
+        ha = self.X[n - 1] - self.X[n - 2]
+        hb = self.X[n] - self.X[n - 1]
+        w = wb + (wb - wa) * (0.5 * hb) / (0.5 * (ha + hb))
+        return self.tip_frame() @ w
+
     def tendon_lengths(self) -> np.ndarray:
         """Tendon lengths [m] from the base hole to the anchor (straight chords between the
         deformed hole positions)."""
