@@ -403,3 +403,37 @@ def test_filter_estimator_from_the_registry(tmp_path):
     assert res.ran == 2 and res.failed == 0, [r.get("error") for r in res.rows]
     err = {r["estimator.type"]: r["mean_tip_error_m"] for r in res.rows}
     assert 0 < err["ekf"] < 0.05 and err["ekf"] != err["sdre"]
+
+
+def test_sensor_set_axis_and_cli_option(tmp_path, capsys):
+    """``estimator.sensors`` as a grid axis (the gvs plant records its own base wrench and
+    tip IMU once for both fused tasks) and ``sweep --sensors``, both checked at parse time."""
+    from tendoscope.cli import main
+
+    data = {"plant": {"basis": "ky=2", "robot": "paper-1tendon"}, "scenario": {"duration": 0.3},
+            "estimator": {"basis": "ky=1", "type": "ekf", "x0": "statics"},
+            "grid": {"estimator": {"sensors": ["tendons", "tendons,imu", "base-wrench,tendons"]}}}
+    spec = parse_spec(data)
+    assert spec.axes["estimator.sensors"] == ["tendons", "tendons,imu", "base-wrench,tendons"]
+    res = run_sweep(spec, tmp_path / "s.csv", workers=1)
+    assert res.ran == 3 and res.failed == 0, [r.get("error") for r in res.rows]
+    rows = {r["estimator.sensors"]: r for r in res.rows}
+    assert not rows["tendons,imu"]["plant_cached"] and rows["base-wrench,tendons"]["plant_cached"]
+    err = [rows[k]["mean_tip_error_m"] for k in spec.axes["estimator.sensors"]]
+    assert all(0 < e < 0.05 for e in err) and len(set(err)) == 3
+    # the default sensor set keeps the task keys of sweeps from before the setting existed
+    plain = parse_spec({k: v for k, v in data.items() if k != "grid"}).tasks()[0]
+    assert "estimator.sensors" in plain["settings"]
+    from tendoscope.sweep.spec import task_key
+
+    assert plain["key"] == task_key({k: v for k, v in plain["settings"].items() if k != "estimator.sensors"})
+    for bad, field in (({"estimator": {"sensors": "tendons,gps"}}, "estimator.sensors"),
+                       ({"plant": {"kind": "elastica"}, "estimator": {"sensors": "tendons,base-wrench"}},
+                        "estimator.sensors")):
+        with pytest.raises(InputError) as e:
+            parse_spec(bad, "s.toml")
+        assert e.value.field == f"s.toml: {field}"
+    spec_file = tmp_path / "tiny.toml"
+    spec_file.write_text(TINY.format(duration=0.2, seeds="[0]"))
+    assert main(["sweep", str(spec_file), "--sensors", "tendons,gps"]) == 2
+    assert "sensors" in capsys.readouterr().err

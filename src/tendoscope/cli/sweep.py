@@ -66,6 +66,10 @@ def register(sub) -> argparse.ArgumentParser:
                         "tendons, else the first two grid axes)")
     p.add_argument("--max-tasks", metavar="N", help="largest grid accepted (default "
                    "100000, tendoscope.limits MAX_SWEEP_TASKS; checked before the grid is expanded)")
+    p.add_argument("--sensors", metavar="LIST",
+                   help="readings every task's observer fuses, as tendoscope estimate --sensors "
+                        "(tendons, base-wrench, imu; overrides the spec's estimator.sensors, "
+                        "which may also be a grid axis; default the spec's, else tendons)")
     p.add_argument("--json", action="store_true", help="print one JSON object: summary and rows")
     add_progress_arguments(p)
     return p
@@ -110,7 +114,12 @@ def run(args) -> int:
         table_format(args.out)
     check_output_path("plot", args.plot)
     check_distinct_outputs({"out": args.out, "plot": args.plot}, {"SPEC": spec_path})
-    spec = load_spec(spec_path, max_tasks)
+    overrides = {}
+    if args.sensors is not None:
+        from tendoscope.estimation.sensors import parse_sensors
+
+        overrides["estimator.sensors"] = ",".join(parse_sensors(args.sensors))
+    spec = load_spec(spec_path, max_tasks, overrides)
     axes = plot_axes(spec, args.axes) if args.plot else None
     if args.plot:   # check the columns now, not after the run
         from tendoscope.sweep.spec import DERIVED

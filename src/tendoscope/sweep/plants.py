@@ -39,13 +39,39 @@ def scenario_input(settings: dict, n_tendons: int):
 
 
 def gvs_plant(robot: Robot, settings: dict, sensors) -> dict:
-    """The GVS plant (see the module docstring)."""
-    from tendoscope.experiment.synthetic import plant_truth
+    """The GVS plant (see the module docstring). With ``estimator.sensors`` beyond the
+    tendons, also (both, whichever is asked) the plant's own noise-free base wrench (the rod on the base, its momentum
+    balance with the inertial terms, tendons internal: ``truth["base_wrench"]``) and tip
+    IMU (``truth["imu"]``), (K, 6) at the actuator times."""
+    import numpy as np
+
+    from tendoscope.experiment.synthetic import plant_model, plant_truth
 
     u = scenario_input(settings, robot.n_tendons)
-    return plant_truth(robot, u, settings["scenario.duration"], sensors, settings["plant.basis"],
-                       tuple(settings["plant.gravity"]), rtol=settings["plant.rtol"],
-                       tip_mass=settings["load.tip_mass"])
+    g = tuple(settings["plant.gravity"])
+    tip_mass = settings["load.tip_mass"]
+    truth = plant_truth(robot, u, settings["scenario.duration"], sensors, settings["plant.basis"],
+                        g, rtol=settings["plant.rtol"], tip_mass=tip_mass)
+    if settings.get("estimator.sensors", "tendons") == "tendons":
+        return truth
+    from tendoscope.model.measurement_imu import TipIMU
+    from tendoscope.model.measurement_wrench import BaseWrench
+
+    sim = truth["sim"]
+    m = plant_model(robot, settings["plant.basis"], tip_load=tip_mass > 0, gravity=g)
+    ue = np.array([1.0, float(tip_mass)]) if tip_mass > 0 else None
+    idx = np.searchsorted(sim.t, truth["t_act"] - 1e-9)
+    bw = BaseWrench(m, inertia=True)
+    imu = TipIMU(m, gravity=g) if any(v != 0 for v in g) else None
+    W, A = [], []
+    for i, ua in zip(idx, truth["u"], strict=True):
+        x = np.concatenate([sim.q[i], sim.qdot[i]])
+        W.append(bw.wrench(x, ua, ue))
+        if imu is not None:
+            A.append(imu.h(x))
+    truth["base_wrench"] = np.array(W)
+    truth["imu"] = np.array(A) if imu is not None else None
+    return truth
 
 
 def elastica_plant(robot: Robot, settings: dict, sensors) -> dict:
@@ -55,8 +81,9 @@ def elastica_plant(robot: Robot, settings: dict, sensors) -> dict:
 
     g = tuple(settings["plant.gravity"])
     u = scenario_input(settings, robot.n_tendons)
+    imu = settings.get("estimator.sensors", "tendons") != "tendons"
     _, truth = record(robot, u, settings["scenario.duration"], sensors, gravity=g,
-                      marker_fractions=MARKER_FRACTIONS)
+                      marker_fractions=MARKER_FRACTIONS, imu=imu)
     truth.update(robot=robot.name, basis="elastica", gravity=g,
                  marker_X=tuple(f * robot.rod.L for f in MARKER_FRACTIONS))
     return truth

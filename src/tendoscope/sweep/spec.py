@@ -15,7 +15,7 @@ brackets)::
     [sensors]    rate [Hz], mocap_rate [Hz], encoder_step [m], load_cell_sigma [N],
                  mocap_sigma [m]
     [estimator]  type (registry tendoscope.estimation.registry), basis, Q, R, alpha [1/s],
-                 x0 ("straight" | "statics"), substeps
+                 x0 ("straight" | "statics"), substeps, sensors ("tendons,base-wrench,imu")
     [mismatch]   E, rho, mu, eta: observer value / plant value
     [load]       tip_mass [kg]: weight at the plant's tip, unknown to the observer
     [grid]       e.g. estimator.basis = ["ky=1", "ky=2"], mismatch.E = [0.9, 1.0, 1.1]
@@ -102,6 +102,15 @@ def _gravity(field_, v):
     g = [_num(f"{field_}[{i}]", x, unit="m/s^2") for i, x in enumerate(v)]
     limits.check(f"{field_} (norm)", math.sqrt(sum(x * x for x in g)), "gravity")
     return g
+
+
+def _sensors(field_, v):
+    from tendoscope.estimation.sensors import parse_sensors
+
+    try:
+        return ",".join(parse_sensors(v))
+    except InputError as e:
+        raise InputError(field_, v, e.expected) from None
 
 
 def _choice(*names):
@@ -212,6 +221,7 @@ SETTINGS: dict[str, Setting] = {
     "estimator.alpha": Setting(obs.SDRE_ALPHA, _below(1e6, "1/s", "decay-rate shift"), "1/s", f"decay-rate shift alpha (paper {obs.SDRE_ALPHA:g})"),
     "estimator.x0": Setting(obs.DEFAULT_X0, _choice("straight", "statics"), "", "initial estimate: straight rod at rest, or the observer model's equilibrium under the first forces"),
     "estimator.substeps": Setting(obs.SDRE_SUBSTEPS, _substeps, "", "frozen-coefficient parts per sample interval"),
+    "estimator.sensors": Setting("tendons", _sensors, "", "the readings the observer fuses, as tendoscope estimate --sensors: tendons, base-wrench (the plant's base reaction; gvs plant only), imu (the plant's tip IMU); noises of tendoscope.setups.sensors"),
     "mismatch.E": Setting(1.0, _ratio, "-", "observer Young's modulus / plant's"),
     "mismatch.rho": Setting(1.0, _ratio, "-", "observer density / plant's"),
     "mismatch.mu": Setting(1.0, lambda f, v: _ratio(f, v, True), "-", "observer disk friction coefficient / plant's (disk-guided tendons)"),
@@ -290,6 +300,9 @@ def resolve_task(settings: dict, directory: str = ".", cache: dict | None = None
         raise InputError("load.tip_mass", s["load.tip_mass"], "0 with plant.kind 'elastica' (its "
                          "recordings take no tip load)")
 
+    if s["plant.kind"] == "elastica" and "base-wrench" in s["estimator.sensors"].split(","):
+        raise InputError("estimator.sensors", s["estimator.sensors"], "no base-wrench with plant.kind "
+                         "'elastica' (it gives no base reaction; the gvs plant does)")
     n = len(s["plant.tendons"]) or robot.n_tendons
     try:
         scenario_input(s, n)
@@ -335,7 +348,10 @@ def _check_against_robot(s: dict, robot) -> None:
 
 def task_key(settings: dict) -> str:
     """Hash (16 hex digits of SHA-256) of a task's full settings and :data:`SCHEMA`."""
-    text = json.dumps({"schema": SCHEMA, **settings}, sort_keys=True, separators=(",", ":"))
+    # the sensor set at its default (the tendons) is left out, so the keys of sweeps run
+    # before it was a setting stay the same
+    kept = {k: v for k, v in settings.items() if not (k == "estimator.sensors" and v == "tendons")}
+    text = json.dumps({"schema": SCHEMA, **kept}, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -366,7 +382,7 @@ def _depth(data) -> int:
 
 
 RESOLVED_KEYS = ("plant.robot", "plant.tendons", "plant.kind", "load.tip_mass", "scenario.input",
-                 "scenario.seed")
+                 "scenario.seed", "estimator.sensors")
 """The settings :func:`resolve_task` checks together (robot, tendons, input): at parse time
 every combination of the grid axes among these is checked, not every grid point."""
 
@@ -454,9 +470,12 @@ MAX_SPEC_BYTES = 10_000_000
 """Largest sweep specification file [bytes]."""
 
 
-def load_spec(path, max_tasks: int | None = None) -> SweepSpec:
+def load_spec(path, max_tasks: int | None = None, overrides: dict | None = None) -> SweepSpec:
     """Read a specification file (TOML, UTF-8, at most :data:`MAX_SPEC_BYTES`; see
-    :func:`parse_spec` for ``max_tasks``)."""
+    :func:`parse_spec` for ``max_tasks``). ``overrides``: settings (``"section.key" ->
+    value``, e.g. ``{"estimator.sensors": "tendons,imu"}`` from ``sweep --sensors``) that
+    replace the file's base values before the checks; a grid axis of the same name is
+    refused."""
     p = os.fspath(path)
     try:
         with open(p, "rb") as fh:
@@ -474,6 +493,14 @@ def load_spec(path, max_tasks: int | None = None) -> SweepSpec:
     except (RecursionError, MemoryError) as e:
         raise InputError(p, type(e).__name__, "a TOML sweep specification of reasonable nesting "
                          "(tendoscope.limits MAX_SPEC_DEPTH)") from None
+    for k, v in (overrides or {}).items():
+        sec, key = k.split(".", 1)
+        grid = data.get("grid", {})
+        if isinstance(grid, dict) and (k in _flatten(grid)):
+            raise InputError(k, v, f"no override: {k} is a grid axis of {p}")
+        body = data.setdefault(sec, {})
+        if isinstance(body, dict):
+            body[key] = v
     return parse_spec(data, os.path.basename(p), os.path.dirname(os.path.abspath(p)), max_tasks)
 
 

@@ -77,8 +77,18 @@ _models = _LRU()
 
 
 def plant_key(settings: dict) -> str:
-    """The settings that determine the plant run (JSON text): tasks with equal keys share it."""
-    return json.dumps({k: v for k, v in settings.items() if k.startswith(_PLANT_KEYS)}, sort_keys=True)
+    """The settings that determine the plant run (JSON text): tasks with equal keys share it
+    (a run for sensors beyond the tendons carries their readings too, :func:`wants_sensors`)."""
+    d = {k: v for k, v in settings.items() if k.startswith(_PLANT_KEYS)}
+    if wants_sensors(settings):
+        d["sensor_readings"] = True
+    return json.dumps(d, sort_keys=True)
+
+
+def wants_sensors(settings: dict) -> bool:
+    """Whether the task's observer reads sensors beyond the tendons (the plant run then
+    records the base wrench and the tip IMU)."""
+    return settings.get("estimator.sensors", "tendons") != "tendons"
 
 
 def format_coord(name: str, value) -> object:
@@ -126,10 +136,37 @@ def task_observer(settings: dict):
     from tendoscope.estimation.setup import ObserverSettings
 
     kw = {"estimator": settings["estimator.type"], "basis": settings["estimator.basis"],
-          "x0": settings["estimator.x0"]}
+          "x0": settings["estimator.x0"],
+          "sensors": tuple(settings.get("estimator.sensors", "tendons").split(","))}
     if kw["estimator"] not in FILTERS:
         kw.update({k: settings[f"estimator.{k}"] for k in ("Q", "R", "alpha", "substeps")})
     return ObserverSettings(**kw)
+
+
+def sensor_readings(truth: dict, names: str, rng) -> dict | None:
+    """The recording columns of the sensors beyond the tendons (``names`` as
+    ``estimator.sensors``): the plant's noise-free readings (``truth["base_wrench"]``,
+    ``truth["imu"]``, (K, 6) at the actuator times) plus Gaussian noise of the default
+    standard deviations (:mod:`tendoscope.setups.sensors`), drawn from ``rng`` after the
+    tendon readings' noise. ``None`` for the tendons alone."""
+    from tendoscope.model.measurement_imu import IMU_COLUMNS
+    from tendoscope.model.measurement_wrench import WRENCH_COLUMNS
+    from tendoscope.setups import sensors as S
+
+    extra = [n for n in names.split(",") if n != "tendons"]
+    if not extra:
+        return None
+    out = {}
+    for n in extra:
+        key, cols, std = {"base-wrench": ("base_wrench", WRENCH_COLUMNS,
+                                          (S.BASE_FORCE_STD_N,) * 3 + (S.BASE_MOMENT_STD_NM,) * 3),
+                          "imu": ("imu", IMU_COLUMNS, (S.IMU_GRAVITY_STD,) * 3 + (S.IMU_RATE_STD_RAD_S,) * 3)}[n]
+        if truth.get(key) is None:
+            raise ValueError(f"the plant gives no {n} readings")
+        A = np.asarray(truth[key], dtype=float)
+        noisy = A + rng.normal(size=A.shape) * np.asarray(std)[None, :]
+        out.update({c: noisy[:, j] for j, c in enumerate(cols)})
+    return out
 
 
 def _finite_or_none(v):
@@ -179,7 +216,9 @@ def _run(s: dict, row: dict, plants: dict) -> None:
     truth, cached = _plants.get_or(plant_key(s), lambda: plants[s["plant.kind"]](plant_robot, s, sensors))
     row["plant_cached"] = cached
     row["plant_time_s"] = 0.0 if cached else time.perf_counter() - tp
-    rec = sense(truth, sensors, np.random.default_rng(s["scenario.seed"]))
+    rng = np.random.default_rng(s["scenario.seed"])
+    rec = sense(truth, sensors, rng)
+    rec.sensors = sensor_readings(truth, s.get("estimator.sensors", "tendons"), rng)
     mkey = json.dumps([s["plant.robot_toml"], s["plant.tendons"], s["estimator.basis"], g,
                        [s[f"mismatch.{p}"] for p in ("E", "rho", "mu", "eta")]])
     model, _ = _models.get_or(mkey, lambda: observer_model(obs_robot, settings, g))
