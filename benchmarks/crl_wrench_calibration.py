@@ -29,8 +29,8 @@ import crl_before as cb  # noqa: E402
 from tendoscope.experiment.evaluation import estimate_recording  # noqa: E402
 from tendoscope.experiment.recording import load_recording, measurement_readings  # noqa: E402
 from tendoscope.model.measurement_wrench import BaseWrench  # noqa: E402
-from tendoscope.model.robotfile import resolve_robot  # noqa: E402
 from tendoscope.setups import crl as C  # noqa: E402
+from tendoscope.setups import resolve_robot  # noqa: E402
 
 RUNS = {"plane_x_angle_150_speed_1": [0, 2], "plane_y_angle_150_speed_1": [1, 3], "circle_angle_150_speed_1": None}
 

@@ -367,3 +367,37 @@ def test_static_base_wrench_against_the_plant():
     arm_m, arm_p = w[3:] / np.linalg.norm(w[:3]), M_p / np.linalg.norm(F_p)
     assert abs(arm_p[1]) > 0.05 * robot.rod.L                         # a real moment arm
     np.testing.assert_allclose(arm_m, arm_p, atol=0.01 * robot.rod.L)
+
+
+@pytest.mark.parametrize("moment", [False, True])
+def test_estimated_tip_load_enters_the_base_wrench(moment):
+    """With ``--load tip``, the estimated load is part of the predicted base wrench: ``h`` of
+    the augmented system equals the wrench of the model with that load as a known load (the
+    independent known-load path), and ``H`` (its q, qdot and load columns) matches central
+    differences of ``h`` over the augmented state."""
+    from tendoscope.estimation.filtering import GVSSystem
+    from tendoscope.estimation.load import LoadAugmentation
+
+    g = (0.0, 0.0, -9.81)
+    m = GVSModel(ROBOT, "ky=2,kz=2,ex=1", Loads(gravity=g))
+    load = LoadAugmentation(m, moment=moment, components=(["Fx@0.25m", "Fy@0.25m", "Fz@0.25m"]
+                                                          + (["My@0.25m"] if moment else [])))
+    bw = BaseWrench(m, sign=-1, feedthrough=0.3, inertia=False, bias=np.arange(6) * 0.01)
+    ua = np.array([-1.0, -0.5, 0.0])
+    bw.set_input(ua)
+    sysm = GVSSystem(m, load, Stack([TendonLengths(m), bw]))
+    rng = np.random.default_rng(3)
+    x = np.r_[_state(m, 1, 0.3), rng.normal(size=load.n_w) * ([0.3, -0.2, 0.5] + ([0.05] if moment else []))]
+    w_full = load.full_load(x[2 * m.n:])
+    known = BaseWrench(load.load_model, sign=-1, feedthrough=0.3, inertia=False, bias=bw.bias)
+    known.set_input(ua, load.u_e(None, x[2 * m.n:]))
+    assert np.abs(w_full).max() > 0.1
+    np.testing.assert_allclose(sysm.h(x)[m.n_a:], known.h(x[:2 * m.n]), rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(sysm.h(x)[:m.n_a], m.tendons(x[:m.n])[1], atol=1e-15)
+    H = sysm.H(x)
+    H_fd = _fd(sysm.h, x)
+    assert np.abs(H[m.n_a:, 2 * m.n:]).max() > 0.1                   # the load columns are there
+    np.testing.assert_allclose(H, H_fd, atol=1e-7 * np.abs(H_fd).max())
+    # the SDRE's output rows carry the same load columns
+    C = load.sdc(x, ua, None, measurement=sysm.measurement).C
+    np.testing.assert_allclose(C[:, 2 * m.n:], H[:, 2 * m.n:], rtol=1e-12, atol=1e-15)

@@ -152,15 +152,30 @@ class GVSSystem:
         return J
 
     def h(self, x) -> np.ndarray:
-        """The measurement's ``h`` at ``[q, qdot]`` (default ``y_a(q)`` [m])."""
-        return self.measurement.h(x[:2 * self.n])
+        """The measurement's ``h`` at ``[q, qdot]`` (default ``y_a(q)`` [m]), plus the
+        estimated load's share for a sensor that reads it (the base wrench,
+        :meth:`~tendoscope.model.measurement.MeasurementBase.load_terms`)."""
+        y = self.measurement.h(x[:2 * self.n])
+        t = self._load_terms(x)
+        return y if t is None else y + t[0]
 
     def H(self, x) -> np.ndarray:
-        """The measurement's exact Jacobian ``dh/dx`` (load columns zero): for tendon
-        lengths ``[dy_a/dq, 0]``, which is ``Ba^T`` except for disk tendons with friction."""
+        """The measurement's exact Jacobian ``dh/dx``: for tendon lengths ``[dy_a/dq, 0]``,
+        which is ``Ba^T`` except for disk tendons with friction; the load columns are zero
+        unless the sensor reads the load (its ``load_terms``)."""
+        n2 = 2 * self.n
         out = np.zeros((self.ny, self.nx))
-        out[:, :2 * self.n] = self.measurement.H(x[:2 * self.n])
+        out[:, :n2] = self.measurement.H(x[:n2])
+        t = self._load_terms(x)
+        if t is not None:
+            out[:, :self.n] += t[1]
+            out[:, n2:] = t[2][:, self.load.keep]
         return out
+
+    def _load_terms(self, x):
+        if self.load is None or not getattr(self.measurement, "has_load_terms", False):
+            return None
+        return self.load.measurement_load_terms(self.measurement, x)
 
 
 class LinearSystem:

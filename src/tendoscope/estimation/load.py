@@ -275,7 +275,18 @@ class LoadAugmentation:
         B[:n2] = s.B[:, :nu]
         C = np.zeros((Cx.shape[0], N))
         C[:, :n2] = Cx
+        if measurement is not None and getattr(measurement, "has_load_terms", False):
+            C[:, n2:] = self.measurement_load_terms(measurement, x)[2][:, self.keep]   # h += dH_w w
         return SDC(A, B, C, z, np.concatenate([ua, ue]))
+
+    def measurement_load_terms(self, measurement, x):
+        """``(dh, dH_q, dH_w)`` of ``measurement`` (of :attr:`model`) for the load at the
+        augmented state ``x`` (:meth:`~tendoscope.model.measurement.MeasurementBase.load_terms`;
+        ``dH_w`` over all :attr:`n_all` components, ``None`` for a sensor that does not
+        read the load)."""
+        n2 = 2 * self.n
+        return measurement.load_terms(x[:n2], self.load_model, len(self.model.loads.points),
+                                      self.full_load(x[n2:]))
 
     def leak_matrix(self, x, u_e=None) -> np.ndarray:
         """Decay matrix ``Lambda(x)`` (n_w, n_w) [1/s] of the load model ``w' = -Lambda w +

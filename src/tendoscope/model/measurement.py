@@ -114,6 +114,18 @@ class MeasurementBase:
         observers before each sample; a sensor whose reading depends on it (the base
         wrench: tendon feed-through, inertia) keeps it. Default: ignored."""
 
+    #: whether the readings depend on unknown point loads (:meth:`load_terms`)
+    has_load_terms = False
+
+    def load_terms(self, x, load_model, first: int, scales):
+        """The readings' dependence on estimated point loads, or ``None`` when they have
+        none (the default). ``load_model``: the model with the unit load points appended to
+        this model's known ones (from index ``first`` of ``load_model.loads.points``),
+        ``scales`` their current values (one per appended point load). Returns ``(dh (ny,),
+        dH_q (ny, n), dH_w (ny, n_w))``: the term added to :meth:`h` at ``x`` (linear in the
+        scales), its derivative in ``q`` and its derivative in each scale."""
+        return None
+
     def describe(self) -> str:
         return ", ".join(f"{a} [{u}]" for a, u in zip(self.labels, self.units, strict=True))
 
@@ -172,6 +184,20 @@ class Stack(MeasurementBase):
             f = getattr(p, "set_input", None)
             if f is not None:
                 f(u_a, u_e)
+
+    @property
+    def has_load_terms(self):
+        return any(getattr(p, "has_load_terms", False) for p in self.parts)
+
+    def load_terms(self, x, load_model, first, scales):
+        if not self.has_load_terms:
+            return None
+        n, k = self.model.n, len(scales)
+        rows = []
+        for p in self.parts:
+            t = p.load_terms(x, load_model, first, scales) if getattr(p, "has_load_terms", False) else None
+            rows.append((np.zeros(p.ny), np.zeros((p.ny, n)), np.zeros((p.ny, k))) if t is None else t)
+        return tuple(np.concatenate([r[i] for r in rows], axis=0) for i in range(3))
 
     def h(self, x):
         return np.concatenate([p.h(x) for p in self.parts])

@@ -202,6 +202,41 @@ class BaseWrench(MeasurementBase):
     def h(self, x):
         return self.sign * self.wrench(x) + self.bias
 
+    has_load_terms = True
+
+    def load_terms(self, x, load_model, first, scales):
+        """The estimated point loads' share of the reading (see
+        :meth:`~tendoscope.model.measurement.MeasurementBase.load_terms`): each load ``j``
+        (force ``f_j``, moment ``m_j`` per unit scale, at node ``k_j`` of ``load_model``, the
+        same basis as this model) adds ``s_j [f_j; r_j x f_j + m_j]`` (in the
+        spatial frame) to the balance, exactly as a known load; ``d/dq`` of the moment
+        is ``-[F_j]x dr_j/dq``. With the
+        inertial terms, the loads' effect on the forward dynamics is not included (the
+        quasi-static balance is the default)."""
+        m = load_model
+        n = m.n
+        pts = m.loads.points[first:]
+        s = np.asarray(scales, dtype=float).reshape(-1)
+        if len(pts) != len(s):
+            raise InputError("base_wrench.load_scales", s.shape, f"{len(pts)} scales, one per load point")
+        m._kin(np.ascontiguousarray(x[:n], dtype=float), want_J=True)
+        R, r, J = m._R, m._r, m._J
+        dh = np.zeros(6)
+        Hq = np.zeros((6, n))
+        Hw = np.zeros((6, len(s)))
+        for j, p in enumerate(pts):
+            k = m.pl_idx[first + j]
+            f, mo = np.asarray(p.force, float), np.asarray(p.moment, float)
+            dr = R[k] @ J[k, 3:]                     # (3, n) spatial dr/dq of the point
+            if p.frame != "spatial":
+                raise InputError("load frame", p.frame, "spatial-frame estimated loads (as LoadAugmentation's)")
+            fs, ms = f, mo
+            Hq[3:, :] -= s[j] * np.cross(fs[:, None], dr, axis=0)
+            col = np.concatenate([fs, np.cross(r[k], fs) + ms])
+            Hw[:, j] = col
+            dh += s[j] * col
+        return self.sign * dh, self.sign * Hq, self.sign * Hw
+
     def H(self, x):
         x = np.asarray(x, dtype=float)
         if not self.inertia and all(p.frame == "spatial" for p in self.model.loads.points):
