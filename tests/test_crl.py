@@ -77,7 +77,8 @@ def _write_run(root: Path, lead=0.037, ringing=0.03, wrench=True) -> Path:
     if wrench:
         Fb_base = np.tile([1.5, 0.1, -0.2], (len(t), 1))
         Mb_base = np.tile([0.001, 0.02, -0.03], (len(t), 1))
-        np.savetxt(proc / "base_wrench.csv", np.column_stack([t, Fb_base @ R_LAB.T, Mb_base @ R_LAB.T]),
+        Rs = np.asarray(C.CRL_SENSOR_ROTATION)    # the sensor's own axes (fixed on the base plate)
+        np.savetxt(proc / "base_wrench.csv", np.column_stack([t, Fb_base @ Rs, Mb_base @ Rs]),
                    delimiter=",", fmt="%.12g")
     return root
 
@@ -204,6 +205,18 @@ def test_real_runs_convert_in_the_base_frame(run, pair):
         assert np.all(np.abs(lat[big, 1]) < 0.35 * np.abs(lat[big, 0]))   # along the x pair's azimuth
     assert 0.0 < imp.lead < 0.1
     assert np.all(rec.u_a <= 0)
+    # the base sensor's axes are the bench's, whatever the processed mocap frame: the axial
+    # force rises by about half of every tendon's pull (feed-through, mount-on-rod sign: the
+    # reading grows toward +x) in every run, the circle's turned frame included; before,
+    # the circle's wrench was turned with its motion capture and fell by 0.49 N/N
+    Fx = rec.base_wrench[:, 0]
+    ok = np.isfinite(Fx)
+    T = -rec.u_a[ok]
+    slope = np.linalg.lstsq(np.c_[np.ones(len(T)), T.sum(axis=1)], Fx[ok], rcond=None)[0][1]
+    assert 0.4 < slope < 0.6, slope
+    if run.startswith("plane"):   # an unturned run: its derived frame is the sensor's axes
+        Rd = imp.frame.R @ np.asarray(C.CRL_SENSOR_ROTATION).T
+        assert math.degrees(math.acos(min(1.0, (np.trace(Rd) - 1) / 2))) < 3.0
 
 
 def test_hole_angles_of_a_robot_description():

@@ -30,7 +30,8 @@ Conventions of the recording written (see :func:`to_recording`):
   pulled tendons; each must agree within ``CRL_AZIMUTH_TOLERANCE_DEG``). Gravity
   ``+9.81`` m/s^2 along +x (``# gravity:``).
 - Disks 1..3 are markers ``m1..m3`` (``# markers:`` with their arc lengths), disk 4 the tip.
-- The base wrench is rotated into the base frame (``Fb_*`` [N], ``Mb_*`` [N m], about the
+- The base wrench is rotated into the base frame by the bench's fixed sensor axes
+  (``setups.crl.CRL_SENSOR_ROTATION``; ``Fb_*`` [N], ``Mb_*`` [N m], about the
   sensor origin); the Euler angles are not used (filtered across the +-pi wrap).
 - The motion-capture lead ``d`` [s] over the actuator stream is estimated by a lagged least
   squares fit of the lateral tip displacement on the tendon displacements (the lag that
@@ -337,7 +338,8 @@ def to_recording(run: CrlRun, *, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, mocap_de
         meta["robot"] = robot_name
     base = None
     if run.wrench is not None:
-        base = np.hstack([run.wrench[:, :3] @ fr.R.T, run.wrench[:, 3:] @ fr.R.T])
+        Rs = np.asarray(C.CRL_SENSOR_ROTATION)     # a bench constant, not the mocap's frame
+        base = np.hstack([run.wrench[:, :3] @ Rs.T, run.wrench[:, 3:] @ Rs.T])
     if mocap_delay == 0.0:
         mt, tip, mk, bw = run.t, pos[:, -1], pos[:, 1:-1], base
     else:   # mocap rows at their own (shifted) times, the wrench on the actuator rows

@@ -88,6 +88,16 @@ CRL_BASE_WRENCH_SIGN = -1
 force reads -1.46 N along +x (gravity +x) in the derived base frame, the opposite of the
 weight the rod puts on the base (:mod:`tendoscope.model.measurement_wrench`)."""
 
+CRL_SENSOR_ROTATION = ((0.0, 0.0, -1.0), (1.0, 0.0, 0.0), (0.0, -1.0, 0.0))
+"""The CRL base sensor's axes in the base frame, ``w_base = R w_sensor`` (rows: base x, y, z):
+the sensor's z along the rest axis pointing to the base (base -x), its x toward tendon 2 (+y),
+its y toward -z. The sensor is fixed to the base plate, so this is one bench constant, not
+the per-run frame derived from the motion capture: that one carries the processing's 180 deg
+turn of ``circle_angle_150_speed_1`` (the motion capture's, not the sensor's). Checked on the
+data: the raw axial force falls by 0.49 N per newton of tension along the sensor's z in all
+three development runs, and the derived frames of the two plane runs are this permutation
+within 2 deg (``tests/test_crl.py``)."""
+
 CRL_TENSION_FEEDTHROUGH = (
     (-0.4917, -0.4758, -0.4858, -0.478),
     (-0.009, 0.0053, -0.0006, 0.0074),
