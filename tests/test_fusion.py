@@ -210,6 +210,14 @@ def test_base_wrench_columns_round_trip_and_bias(tmp_path):
     np.testing.assert_allclose(bw.bias, off + 1e-4 * 9.5, rtol=1e-6, atol=1e-9)
     with pytest.raises(InputError, match="readings"):
         estimate_bias(bw, np.zeros((3, 5)), np.zeros(2 * m.n))
+    # the bench's noise against the model, declared by the recording
+    assert np.allclose(bw.std, [0.05] * 3 + [0.003] * 3)
+    p.write_text("# base_wrench_std: 0.35, 0.004\n" + p.read_text())
+    assert np.allclose(sensor_measurement(m, "base-wrench", load_recording(str(p), 1, robot_length=m.L)).std,
+                       [0.35] * 3 + [0.004] * 3)
+    p.write_text(p.read_text().replace("0.35, 0.004", "0.35, 0, 1"))
+    with pytest.raises(InputError, match="base_wrench_std"):
+        sensor_measurement(m, "base-wrench", load_recording(str(p), 1, robot_length=m.L))
 
 
 def test_fused_estimate_converges_on_a_simulated_pull():

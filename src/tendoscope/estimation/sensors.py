@@ -5,7 +5,7 @@
 :class:`~tendoscope.model.measurement.Measurement` of a model for it (a
 :class:`~tendoscope.model.measurement.Stack` in the order given), with the default noises
 of :mod:`tendoscope.setups.sensors` and the bench facts a recording declares in its
-metadata (``# base_wrench_sign:``, ``# tension_feedthrough:``). The base sensor's offset is
+metadata (``# base_wrench_sign:``, ``# tension_feedthrough:``, ``# base_wrench_std:``). The base sensor's offset is
 estimated at rest from the recording's first readings
 (:func:`~tendoscope.model.measurement_wrench.estimate_bias`) when a recording is given.
 """
@@ -82,6 +82,23 @@ def _feedthrough(meta, na):
     return f.reshape(6, na)
 
 
+def _wrench_std(meta):
+    """``# base_wrench_std:`` two numbers (force [N], moment [N m]) or six, > 0: the bench's
+    noise of the base readings against the model (default
+    :data:`~tendoscope.setups.sensors.BASE_FORCE_STD_N`, ``BASE_MOMENT_STD_NM``)."""
+    v = meta.get("base_wrench_std")
+    if v is None:
+        return (S.BASE_FORCE_STD_N, S.BASE_MOMENT_STD_NM)
+    what = "2 numbers (force [N], moment [N m]) or 6, all > 0"
+    try:
+        f = np.array([float(c) for c in v.split(",")])
+    except ValueError:
+        raise InputError("metadata base_wrench_std", v, what) from None
+    if f.size not in (2, 6) or not np.all(np.isfinite(f)) or np.any(f <= 0):
+        raise InputError("metadata base_wrench_std", v, what)
+    return tuple(f)
+
+
 def sensor_measurement(model, names, recording=None, x0=None, *, base_inertia: bool = S.BASE_WRENCH_INERTIA,
                        bias_samples: int = S.BIAS_SAMPLES):
     """The measurement of ``model`` for the sensor ``names`` (``None`` for tendons only, so
@@ -99,7 +116,7 @@ def sensor_measurement(model, names, recording=None, x0=None, *, base_inertia: b
         elif s == "base-wrench":
             sign = _meta_number(meta, "base_wrench_sign", S.BASE_WRENCH_SIGN, lambda f: f in (1, -1), "+1 or -1")
             phi = _feedthrough(meta, model.n_a)
-            bw = BaseWrench(model, (S.BASE_FORCE_STD_N, S.BASE_MOMENT_STD_NM), sign=int(sign),
+            bw = BaseWrench(model, _wrench_std(meta), sign=int(sign),
                             feedthrough=phi, inertia=base_inertia)
             if recording is not None:
                 cols = [recording.sensors.get(c) for c in bw.columns] if recording.sensors else [None]

@@ -334,6 +334,7 @@ def to_recording(run: CrlRun, *, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, mocap_de
     if run.wrench is not None:   # the bench's base-sensor conventions (measurement_wrench)
         meta["base_wrench_sign"] = f"{C.CRL_BASE_WRENCH_SIGN:d}"
         meta["tension_feedthrough"] = ", ".join(f"{v:g}" for r in C.CRL_TENSION_FEEDTHROUGH for v in r)
+        meta["base_wrench_std"] = ", ".join(f"{v:g}" for v in C.CRL_BASE_WRENCH_STD)
     if robot_name:
         meta["robot"] = robot_name
     base = None

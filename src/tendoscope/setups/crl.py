@@ -99,17 +99,27 @@ three development runs, and the derived frames of the two plane runs are this pe
 within 2 deg (``tests/test_crl.py``)."""
 
 CRL_TENSION_FEEDTHROUGH = (
-    (-0.4917, -0.4758, -0.4858, -0.478),
-    (-0.009, 0.0053, -0.0006, 0.0074),
-    (0.0167, 0.0229, 0.013, 0.0197),
-    (0.0003, 0.0001, -0.0003, -0.0002),
-    (-0.0002, -0.0009, 0.0005, 0.0022),
-    (0.0223, 0.0003, -0.0218, -0.0001))
+    (-0.492, -0.4762, -0.486, -0.4784),
+    (-0.0076, -0.0042, 0.0006, -0.0023),
+    (0.0087, 0.009, 0.0049, 0.0057),
+    (0.0002, -0.0001, -0.0001, 0.0),
+    (0.0001, 0.0061, 0.0001, -0.0056),
+    (0.0148, 0.0, -0.0145, 0.0001))
 """[N/N, N m/N] the base wrench (rod-on-base sign, base frame; rows F_x, F_y, F_z, M_x,
 M_y, M_z) per newton of tension of each tendon (columns 1-4) that reaches the CRL base
 sensor besides the rod's own reaction: ``benchmarks/crl_wrench_calibration.py`` (least
 squares on the development plane runs against the rod's quasi-static base wrench at the
-tendons-only EKF shape). About half of each pull reaches the axial force (0.48-0.49; the
-rod's own axial reaction is its weight whatever the shape), and the x pair's pull also
-gives 0.022 N m/N about z while the y pair gives almost none: the actuators sit partly
-beyond the sensor, and not symmetrically."""
+tendons-only EKF shape of the robot ``crl-tdcr`` with its default basis; runs converted
+without a mocap delay, the wrench on the sensor's fixed axes). About half of each pull
+reaches the axial force (0.48-0.49; the rod's own axial reaction is its weight whatever the
+shape), and each pair's pull also gives 0.006 N m/N (y pair, about y) to 0.015 N m/N (x pair,
+about z): the actuators sit partly beyond the sensor, and not symmetrically."""
+
+CRL_BASE_WRENCH_STD = (0.35, 0.05, 0.05, 0.006, 0.004, 0.004)
+"""[N, N, N, N m, N m, N m] the noise of the CRL base readings against the model, per
+component (F_x axial, F_y, F_z, M_x torsion, M_y, M_z; written by ``convert crl`` as
+``# base_wrench_std:``): the RMS residual of the calibrated wrench at the tendons-only EKF
+shape on the two plane runs (``benchmarks/crl_wrench_calibration.py``: axial 0.27-0.42 N,
+torsion 0.001-0.008 N m, bending 0.004 N m), not below the sensor defaults of
+:mod:`tendoscope.setups.sensors` (0.05 N). Model error, not sensor noise, sets it: with the
+defaults (0.05 N, 0.003 N m) the filters trust the axial force 50 times too much."""
