@@ -241,14 +241,51 @@ class BaseWrench(MeasurementBase):
         x = np.asarray(x, dtype=float)
         if not self.inertia and all(p.frame == "spatial" for p in self.model.loads.points):
             return self._H_static(x)
-        out = np.empty((6, len(x)))
-        for i in range(len(x)):
-            d = _FD_STEP * max(1.0, abs(x[i]))
-            xp, xm = x.copy(), x.copy()
-            xp[i] += d
-            xm[i] -= d
-            out[:, i] = (self.wrench(xp) - self.wrench(xm)) / (2 * d)
-        return self.sign * out
+        d = _FD_STEP * np.maximum(1.0, np.abs(x))
+        E = np.diag(d)
+        W = self._wrench_batch(np.concatenate([x[None, :] + E, x[None, :] - E]))
+        nx = len(x)
+        return self.sign * ((W[:nx] - W[nx:]) / (2 * d[:, None])).T
+
+    def _wrench_batch(self, X) -> np.ndarray:
+        """:meth:`wrench` (at the :meth:`set_input` input) of every row of ``X`` (B, 2n),
+        as (B, 6): the compiled kinematics and forward dynamics once per row, the balance's
+        array arithmetic once for all rows (the central differences of :meth:`H` with the
+        inertial terms, 2 x 2n states, cost the per-call overhead of :meth:`wrench` once)."""
+        m = self.model
+        n = m.n
+        B = len(X)
+        if not self.inertia or any(p.frame != "spatial" for p in m.loads.points):
+            return np.array([self.wrench(xb) for xb in X])
+        N = len(self.mass)
+        Rs, rs = np.empty((B, N, 3, 3)), np.empty((B, N, 3))
+        eta, etad = np.empty((B, N, 6)), np.empty((B, N, 6))
+        ua, ue = self._ua, self._ue
+        for b in range(B):
+            q = np.ascontiguousarray(X[b, :n])
+            qd = np.ascontiguousarray(X[b, n:])
+            qdd = m.system._accel(q, qd, ua, ue)
+            m._kin(q, qd, want_J=True, want_Jd=True)
+            Rs[b], rs[b] = m._R, m._r
+            eta[b] = m._J @ qd
+            etad[b] = m._J @ qdd + m._Jd @ qd
+        mass, Irot = self.mass, self.rot_inertia
+        w, v = eta[..., :3], eta[..., 3:]
+        acc = np.matmul(Rs, (etad[..., 3:] + _cross(w, v))[..., None])[..., 0]      # (B, N, 3)
+        f = -mass[None, :, None] * acc
+        if m.loads.has_gravity:
+            f += (ue[0] * mass)[None, :, None] * m.grav[None, None, :]
+        hdot = Irot[None] * etad[..., :3] + _cross(w, Irot[None] * w)
+        Mo = _cross(rs, f).sum(axis=1) - np.matmul(Rs, hdot[..., None])[..., 0].sum(axis=1)
+        F = f.sum(axis=1)
+        c = 1 if m.loads.has_gravity else 0
+        for j, p in enumerate(m.loads.points):
+            k = m.pl_idx[j]
+            sc = ue[c + j]
+            fo, mo = np.asarray(p.force, float) * sc, np.asarray(p.moment, float) * sc
+            F += fo[None, :]
+            Mo += _cross(rs[:, k], fo[None, :]) + mo[None, :]
+        return np.concatenate([F, Mo], axis=1) + (self._G @ (-ua))[None, :]
 
 
     def _H_static(self, x):
