@@ -15,20 +15,21 @@ import numpy as np
 from tendoscope.estimation.observability import sensor_observability
 from tendoscope.estimation.sensors import sensor_measurement
 from tendoscope.model.gvs import GVSModel, Loads
-from tendoscope.setups import preset
+from tendoscope.setups import resolve_robot
 from tendoscope.simulation.statics import solve_statics
 
 SETS = ("tendons", "base-wrench", "imu", "tendons,base-wrench", "tendons,imu", "tendons,base-wrench,imu")
 CASES = (("paper-1tendon", "ky=2,kz=2,ex=0", (0.0, 0.0, -9.81), [-2.0]),
          ("paper-3tendon", "ky=2,kz=2,ex=1", (0.0, 0.0, -9.81), [-2.0, 0.0, 0.0]),
-         ("prototype", "ky=2,kz=2,ex=0", (0.0, 0.0, -9.81), [-1.0]))
+         ("prototype", "ky=2,kz=2,ex=0", (0.0, 0.0, -9.81), [-1.0]),
+         ("crl-tdcr", "ky=2,kz=2,ex=0", (9.81, 0.0, 0.0), [-2.0, 0.0, 0.0, 0.0]))
 
 
 def main() -> int:
     out = sys.argv[1] if len(sys.argv) > 1 else "docs/fusion/observability.png"
     rows = []
     for name, basis, g, u in CASES:
-        m = GVSModel(preset(name), basis, Loads(gravity=g))
+        m = GVSModel(resolve_robot(name), basis, Loads(gravity=g))
         x = np.r_[solve_statics(m, u).q, np.zeros(m.n)]
         parts = {}
         for s in SETS:
