@@ -224,49 +224,71 @@ def tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya):
 
 @njit(cache=True, fastmath=FM)
 def tendon_force_jacobian(q, u, W_t, Phi_n, xsn, td, tdd, out):
-    """``out = d(Ba(q) u)/dq`` (n, n) for the continuous tendons (exact)."""
+    """``out = d(Ba(q) u)/dq`` (n, n) for the continuous tendons (exact): per node
+    ``Phi^T G6 Phi`` with ``G6 = sum_k w_k u_k [d^ dt; dt]``, ``dt = (I - t t^T)/|p| [-d^, I]``
+    the derivative of the unit tangent ``t = p/|p|``, ``p = v + w x d + d'`` (no allocation
+    in the node loop)."""
     N = Phi_n.shape[0]
+    n = q.shape[0]
     nt = W_t.shape[1]
     xi = np.empty(6)
-    G6 = np.zeros((6, 6))
-    Dx = np.zeros((3, 3))
+    G6 = np.empty((6, 6))
+    dt = np.empty((3, 6))
+    GP = np.empty((6, n))
     out[:, :] = 0.0
     for node in range(N):
         P = Phi_n[node]
-        node_strain(P, xsn[node], q, xi)
-        G6[:, :] = 0.0
         have = False
         for k in range(nt):
+            if W_t[node, k] != 0.0 and u[k] != 0.0:
+                have = True
+        if not have:
+            continue
+        node_strain(P, xsn[node], q, xi)
+        G6[:, :] = 0.0
+        for k in range(nt):
             w = W_t[node, k]
-            if w == 0.0:
+            if w == 0.0 or u[k] == 0.0:
                 continue
-            have = True
-            d = td[node, k]
-            p = np.empty(3)
-            p[0] = xi[3] + xi[1] * d[2] - xi[2] * d[1] + tdd[node, k, 0]
-            p[1] = xi[4] + xi[2] * d[0] - xi[0] * d[2] + tdd[node, k, 1]
-            p[2] = xi[5] + xi[0] * d[1] - xi[1] * d[0] + tdd[node, k, 2]
-            nrm = math.sqrt(p[0] ** 2 + p[1] ** 2 + p[2] ** 2)
-            t = p / nrm
-            # dt/dp = (I - t t^T)/|p| ; dp/dxi = [-d^, I] ; Phi_a = [d^ t; t]
-            Dx[0, 0] = 0.0
-            Dx[0, 1] = -d[2]
-            Dx[0, 2] = d[1]
-            Dx[1, 0] = d[2]
-            Dx[1, 1] = 0.0
-            Dx[1, 2] = -d[0]
-            Dx[2, 0] = -d[1]
-            Dx[2, 1] = d[0]
-            Dx[2, 2] = 0.0
-            Pm = (np.eye(3) - np.outer(t, t)) / nrm
-            dp = np.zeros((3, 6))
-            dp[:, 0:3] = -Dx
-            dp[:, 3:6] = np.eye(3)
-            dt = Pm @ dp  # (3, 6)
-            G6[0:3, :] += w * u[k] * (Dx @ dt)
-            G6[3:6, :] += w * u[k] * dt
-        if have:
-            out += P.T @ G6 @ P
+            d0, d1, d2 = td[node, k, 0], td[node, k, 1], td[node, k, 2]
+            p0 = xi[3] + xi[1] * d2 - xi[2] * d1 + tdd[node, k, 0]
+            p1 = xi[4] + xi[2] * d0 - xi[0] * d2 + tdd[node, k, 1]
+            p2 = xi[5] + xi[0] * d1 - xi[1] * d0 + tdd[node, k, 2]
+            nrm = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+            t0, t1, t2 = p0 / nrm, p1 / nrm, p2 / nrm
+            # dt = Pm [-d^, I], Pm = (I - t t^T)/|p|; -d^ = [[0, d2, -d1], [-d2, 0, d0], [d1, -d0, 0]]
+            tv = (t0, t1, t2)
+            for a in range(3):
+                m0 = ((1.0 if a == 0 else 0.0) - tv[a] * t0) / nrm
+                m1 = ((1.0 if a == 1 else 0.0) - tv[a] * t1) / nrm
+                m2 = ((1.0 if a == 2 else 0.0) - tv[a] * t2) / nrm
+                dt[a, 0] = m1 * (-d2) + m2 * d1
+                dt[a, 1] = m0 * d2 + m2 * (-d0)
+                dt[a, 2] = m0 * (-d1) + m1 * d0
+                dt[a, 3] = m0
+                dt[a, 4] = m1
+                dt[a, 5] = m2
+            c = w * u[k]
+            for j in range(6):   # G6 += c [d^ dt; dt], d^ x = d x x
+                x0, x1, x2 = dt[0, j], dt[1, j], dt[2, j]
+                G6[0, j] += c * (d1 * x2 - d2 * x1)
+                G6[1, j] += c * (d2 * x0 - d0 * x2)
+                G6[2, j] += c * (d0 * x1 - d1 * x0)
+                G6[3, j] += c * x0
+                G6[4, j] += c * x1
+                G6[5, j] += c * x2
+        for i in range(6):
+            for b in range(n):
+                acc = 0.0
+                for m in range(6):
+                    acc += G6[i, m] * P[m, b]
+                GP[i, b] = acc
+        for a in range(n):
+            for b in range(n):
+                acc = 0.0
+                for i in range(6):
+                    acc += P[i, a] * GP[i, b]
+                out[a, b] += acc
 
 
 @njit(cache=True, fastmath=FM)
@@ -375,6 +397,34 @@ def evaluate_all(q, qd, want_C, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, gra
 
 
 @njit(cache=True, fastmath=FM)
+def evaluate_state(q, qd, want_C, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav,
+                   Phi_n, xsn, W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Ba,
+                   ya, Be, F, z):
+    """:func:`evaluate_all` plus what ``GVSModel.evaluate`` returns from it: ``Be`` (n, n_e)
+    (gravity's column, then the point loads'), ``F = Be u_e`` (n,) and, for ``z`` of shape
+    (n_c,), ``z = ya - Ba^T q`` (pass ``z`` of shape (0,) when other tendons complete ``Ba``).
+    ``Fg``, ``Bpl`` are work arrays here."""
+    evaluate_all(q, qd, want_C, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn,
+                 W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Ba, ya)
+    n = q.shape[0]
+    c0 = 1 if has_grav else 0
+    for i in range(n):
+        acc = 0.0
+        if has_grav:
+            Be[i, 0] = Fg[i]
+            acc += Fg[i] * u_e[0]
+        for j in range(Bpl.shape[1]):
+            Be[i, c0 + j] = Bpl[i, j]
+            acc += Bpl[i, j] * u_e[c0 + j]
+        F[i] = acc
+    for k in range(z.shape[0]):
+        acc = ya[k]
+        for i in range(n):
+            acc -= Ba[i, k] * q[i]
+        z[k] = acc
+
+
+@njit(cache=True, fastmath=FM)
 def accelerations(q, qd, u_a, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav,
                   Phi_n, xsn, W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, K, D, M, C, Fg,
                   Bpl, Ba, ya):
@@ -469,12 +519,20 @@ def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
     c = np.empty(6)
     ca = np.empty(n)
     de = np.empty(n)
+    act = np.empty(n, dtype=np.int64)   # the coordinates whose basis is non-zero at the node
     emin = math.inf
     for k in range(N):
         w = W[k]
         if w == 0.0:
             continue
         P = Phi_n[k]
+        na = 0
+        for a in range(n):
+            for i in range(6):
+                if P[i, a] != 0.0:
+                    act[na] = a
+                    na += 1
+                    break
         node_strain(P, xsn[k], q, xi)
         e = math.sqrt(xi[3] * xi[3] + xi[4] * xi[4] + xi[5] * xi[5])
         if not (e > 0.0 and e < math.inf):
@@ -486,8 +544,10 @@ def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
             s = ie3 if i < 3 else ie
             kd[i] = w * ks[k, i] * s
             dd[i] = w * ds[k, i] * s
-        for a in range(n):
-            for b in range(a, n):
+        for ia in range(na):
+            a = act[ia]
+            for ib in range(ia, na):
+                b = act[ib]
                 acck = 0.0
                 accd = 0.0
                 for i in range(6):
@@ -502,7 +562,8 @@ def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
         for i in range(6):
             ds_de = -3.0 * ie3 * ie if i < 3 else -ie * ie
             c[i] = w * ks[k, i] * ds_de * (xi[i] - xsn[k, i])
-        for a in range(n):
+        for ia in range(na):
+            a = act[ia]
             acc = 0.0
             acd = 0.0
             for i in range(6):
@@ -511,11 +572,52 @@ def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
             for i in range(3, 6):
                 acd += xi[i] * P[i, a]
             de[a] = acd * ie
-        for a in range(n):
-            for b in range(n):
+        for ia in range(na):
+            a = act[ia]
+            for ib in range(na):
+                b = act[ib]
                 dKq[a, b] += ca[a] * de[b]
     for a in range(n):
         for b in range(a):
             K[a, b] = K[b, a]
             D[a, b] = D[b, a]
+    return emin
+
+
+@njit(cache=True, fastmath=FM)
+def stretch_force(q, W, Phi_n, xsn, ks, out):
+    """``out = K(q) q`` (n,) of the incompressible law (:func:`stretch_stiffness`) without
+    forming ``K``: ``sum W Phi^T diag(ks s) (Phi q)`` in ``O(N n)``. Returns the smallest stretch
+    ``e`` [-], or ``-1.0`` (``out`` unfinished) as :func:`stretch_stiffness` does."""
+    N = W.shape[0]
+    n = q.shape[0]
+    out[:] = 0.0
+    xi = np.empty(6)
+    pq = np.empty(6)
+    emin = math.inf
+    for k in range(N):
+        w = W[k]
+        if w == 0.0:
+            continue
+        P = Phi_n[k]
+        for i in range(6):   # Phi q, then xi = Phi q + xi* (Phi q kept exact for the force)
+            a = 0.0
+            for j in range(n):
+                a += P[i, j] * q[j]
+            pq[i] = a
+            xi[i] = a + xsn[k, i]
+        e = math.sqrt(xi[3] * xi[3] + xi[4] * xi[4] + xi[5] * xi[5])
+        if not (e > 0.0 and e < math.inf):
+            return -1.0
+        emin = min(emin, e)
+        ie = 1.0 / e
+        ie3 = ie * ie * ie
+        for i in range(6):
+            s = ie3 if i < 3 else ie
+            pq[i] *= w * ks[k, i] * s
+        for a in range(n):
+            acc = 0.0
+            for i in range(6):
+                acc += P[i, a] * pq[i]
+            out[a] += acc
     return emin
