@@ -84,7 +84,9 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
                         "estimate, with a warning, as `tendoscope live` (default 0.1 s)")
     p.add_argument("--out", metavar="FILE", help="write per-sample estimates (CSV) to FILE")
     p.add_argument("--plot", metavar="FILE",
-                   help="write a PNG: actuator readings, tip x/z vs measured, tip error, shapes")
+                   help="write a PNG: actuator readings, tip x/z vs measured, tip error, shapes "
+                        "(keeps every estimate in memory, about 8 (2n + 4) bytes per sample; "
+                        "without --plot memory does not grow with the run)")
     add_force_argument(p)
     p.add_argument("--json", action="store_true",
                    help="print one JSON object (samples, skipped_samples, mean_tip_error_m, "
@@ -143,8 +145,12 @@ def _run_estimate(args, path, robot_src, note, max_gap, stop) -> int:
     gravity = observer_gravity(args, rec.gravity)
     bar = progress_bar(args, f"estimate {os.path.basename(path)}")
     try:
+        # per-sample estimates streamed to a spool beside --out, never all in memory (the
+        # plot needs them: kept only with --plot)
         report = estimate_recording(rec, robot, settings, gravity=gravity, progress=bar, max_gap=max_gap,
-                                    should_stop=lambda: stop.requested)
+                                    should_stop=lambda: stop.requested, keep=bool(args.plot),
+                                    spool=bool(args.out),
+                                    spool_dir=os.path.dirname(os.path.abspath(args.out)) if args.out else None)
     finally:
         if bar:
             bar.close()
@@ -178,20 +184,15 @@ def _run_estimate(args, path, robot_src, note, max_gap, stop) -> int:
 def _estimate_exit(report) -> int:
     """0, or :data:`~tendoscope.cli.common.EXIT_NONFINITE` with a message when the
     observer diverged (non-finite propagation) at any sample."""
-    import numpy as np
-
     from tendoscope.cli.common import nonfinite_exit
-    from tendoscope.estimation.base import STATUS_DIVERGED
 
-    bad = (report.status == STATUS_DIVERGED) | ~np.all(np.isfinite(report.tip), axis=1)
-    if not np.any(bad):
+    if not report.bad_samples:
         return 0
-    k = int(np.argmax(bad))
     name = report.summary()["estimator"]
     first = next((m for _, m in report.messages if "diverged" in m), None)
     why = f": {first}" if first else ""
-    return nonfinite_exit("estimate", f"{name} diverged at {int(bad.sum())} of {len(bad)} samples "
-                          f"(first at t = {report.t[k]:.6g} s){why}")
+    return nonfinite_exit("estimate", f"{name} diverged at {report.bad_samples} of {report.samples} samples "
+                          f"(first at t = {report.first_bad_t:.6g} s){why}")
 
 
 # --------------------------------------------------------------------------- identify

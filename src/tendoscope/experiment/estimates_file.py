@@ -20,18 +20,8 @@ if TYPE_CHECKING:
     from tendoscope.experiment.evaluation import EstimationReport
 
 
-def write_estimates(path, report: EstimationReport, decimals: int | None = None) -> None:
-    """Write the per-sample estimates as CSV, atomically (temp file + ``os.replace``),
-    every number as ``repr`` (it reads back as the same float64), a chunk of rows at a
-    time (``decimals`` is accepted for compatibility and ignored).
-
-    Columns: ``t`` [s], ``status``, ``q1..qn``, ``qd1..qdn`` (units of
-    :mod:`tendoscope.model.basis`: rad or -, per second for ``qd``), ``tip_x, tip_y, tip_z`` [m]
-    (base frame); with load estimation ``load_x, load_y, load_z`` [N] (spatial frame; the
-    force at the first load point; further points ``load2_x``, ...; moments ``moment_x``,
-    ... [N*m]). ``#`` comment lines before the header give the robot, the basis, the
-    estimator and its options, the load components' status and the summary metrics.
-    """
+def estimates_header(report: EstimationReport) -> list[str]:
+    """The ``#`` comment lines and the header line of the estimates file of ``report``."""
     n = report.model.n
     s = report.summary()
     lines = ["# tendoscope estimates v1",
@@ -44,7 +34,7 @@ def write_estimates(path, report: EstimationReport, decimals: int | None = None)
     else:
         given = ", ".join(f"{k}={o[k]}" for k in ("process_noise", "measurement_noise") if k in o)
         lines.append("# filter: " + (given or "default noises"))
-    load_cols = load_columns(report.load_labels) if report.load is not None else []
+    load_cols = load_columns(report.load_labels) if report.load_labels is not None else []
     if load_cols:
         lines.append("# load status: " + ", ".join(f"{c}={st}" for c, st in zip(load_cols, report.load_status,
                                                                                  strict=True)))
@@ -55,21 +45,81 @@ def write_estimates(path, report: EstimationReport, decimals: int | None = None)
     head = ["t", "status"] + [f"q{j + 1}" for j in range(n)] + [f"qd{j + 1}" for j in range(n)] + \
         ["tip_x", "tip_y", "tip_z"] + load_cols
     lines.append(",".join(head))
-    has_qd = report.qdot.shape[0] == report.samples
-    nan = np.full((report.samples, n), np.nan)
+    return lines
+
+
+def format_rows(t, status, q, qdot, tip, load=None) -> str:
+    """CSV rows ``t, status, q.., qd.., tip.., load..`` (every number as ``repr``) of a block
+    of estimates (``t`` (B,), ``status`` B names, the others (B, m))."""
+    cols = [q, qdot, tip] + ([load] if load is not None else [])
+    block = np.hstack(cols).tolist()
+    ts = np.asarray(t, dtype=float).tolist()
+    return "".join(f"{ts[i]!r},{status[i]}," + ",".join(map(repr, block[i])) + "\n" for i in range(len(ts)))
+
+
+class EstimatesSpool:
+    """The rows of an estimates file written while the run goes (the header, which holds the
+    summary figures, is known only at its end): an anonymous temporary file in ``directory``
+    (default the system's temporary directory; give the output's own, so no other file
+    system fills up), gone when closed. :func:`write_estimates` copies it after the header."""
+
+    def __init__(self, directory=None):
+        import tempfile
+
+        self._fh = tempfile.TemporaryFile("w+", encoding="utf-8", newline="\n", dir=directory)
+        self.rows = 0
+
+    def write(self, t, status, q, qdot, tip, load=None) -> None:
+        """Append a block of rows (:func:`format_rows`)."""
+        self._fh.write(format_rows(t, status, q, qdot, tip, load))
+        self.rows += len(t)
+
+    def copy_to(self, out) -> None:
+        """Copy every row written so far to the open text file ``out``."""
+        import shutil
+
+        self._fh.flush()
+        self._fh.seek(0)
+        shutil.copyfileobj(self._fh, out, 1 << 20)
+        self._fh.seek(0, 2)
+
+    def close(self) -> None:
+        self._fh.close()
+
+
+def write_estimates(path, report: EstimationReport, decimals: int | None = None) -> None:
+    """Write the per-sample estimates as CSV, atomically (temp file + ``os.replace``),
+    every number as ``repr`` (it reads back as the same float64), a chunk of rows at a
+    time (``decimals`` is accepted for compatibility and ignored). The rows come from the
+    report's kept arrays, or from its :class:`EstimatesSpool` (``estimate_recording(...,
+    keep=False, spool=True)``).
+
+    Columns: ``t`` [s], ``status``, ``q1..qn``, ``qd1..qdn`` (units of
+    :mod:`tendoscope.model.basis`: rad or -, per second for ``qd``), ``tip_x, tip_y, tip_z`` [m]
+    (base frame); with load estimation ``load_x, load_y, load_z`` [N] (spatial frame; the
+    force at the first load point; further points ``load2_x``, ...; moments ``moment_x``,
+    ... [N*m]). ``#`` comment lines before the header give the robot, the basis, the
+    estimator and its options, the load components' status and the summary metrics.
+    """
+    lines = estimates_header(report)
+    spool = getattr(report, "spool", None)
+    if report.q is None and spool is None:
+        raise InputError("report", "no per-sample estimates",
+                         "a report with its estimates kept (keep=True) or spooled (spool=True)")
 
     def write(tmp):
         with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
             fh.write("\n".join(lines) + "\n")
-            for a in range(0, report.samples, WRITE_CHUNK_ROWS):   # a chunk of rows at a time
-                b = min(a + WRITE_CHUNK_ROWS, report.samples)
-                cols = [report.q[a:b], report.qdot[a:b] if has_qd else nan[a:b], report.tip[a:b]]
-                if load_cols:
-                    cols.append(report.load[a:b])
-                block = np.hstack(cols).tolist()
-                ts = np.asarray(report.t[a:b], dtype=float).tolist()
-                fh.write("".join(f"{ts[i]!r},{report.status[a + i]},"
-                                 + ",".join(map(repr, block[i])) + "\n" for i in range(b - a)))
+            if report.q is None:
+                spool.copy_to(fh)
+                return
+            n, K = report.model.n, report.samples
+            has_qd = report.qdot.shape[0] == K
+            for a in range(0, K, WRITE_CHUNK_ROWS):   # a chunk of rows at a time
+                b = min(a + WRITE_CHUNK_ROWS, K)
+                fh.write(format_rows(report.t[a:b], report.status[a:b], report.q[a:b],
+                                     report.qdot[a:b] if has_qd else np.full((b - a, n), np.nan),
+                                     report.tip[a:b], report.load[a:b] if report.load is not None else None))
 
     atomic_write(path, write)
 

@@ -90,17 +90,21 @@ the first sample."""
 class EstimationReport:
     """Result of :func:`estimate_recording` (see the module docstring for the metrics).
 
-    Per actuator sample: ``t`` (K,) [s], ``q``/``qdot`` (K, n), ``tip`` (K, 3) [m],
-    ``status`` (K,) observer statuses. Ground truth (may be empty): ``truth_t`` (M,),
-    ``truth_tip`` (M, 3), ``tip_at_truth`` (M, 3) the interpolated estimate,
-    ``tip_error`` (M,) [m].
+    Per actuator sample: ``t`` (K,) [s] (the recording's), and, kept only with
+    ``estimate_recording(..., keep=True)`` (else ``None``): ``q``/``qdot`` (K, n), ``tip``
+    (K, 3) [m], ``status`` (K,) observer statuses, ``load``, ``tip_at_truth`` (M, 3) the
+    interpolated estimate. Ground truth (may be empty), always: ``truth_t`` (M,),
+    ``truth_tip`` (M, 3), ``tip_error`` (M,) [m]. Always: ``n_samples``, ``counts`` (status
+    name -> samples), ``final_tip`` (3,) [m], ``final_load``, ``bad_samples`` (diverged or
+    with a non-finite tip) and ``first_bad_t`` [s]; ``spool``: the rows of the estimates
+    file when spooled (:class:`~tendoscope.experiment.estimates_file.EstimatesSpool`).
     """
 
     t: np.ndarray
-    q: np.ndarray
-    qdot: np.ndarray
-    tip: np.ndarray
-    status: np.ndarray
+    q: np.ndarray | None
+    qdot: np.ndarray | None
+    tip: np.ndarray | None
+    status: np.ndarray | None
     messages: list
     wall_time: float
     model: GVSModel
@@ -121,12 +125,19 @@ class EstimationReport:
     load_status: list | None = None
     load_error: np.ndarray | None = None    # (M,) [N] at load_truth_t
     load_truth_t: np.ndarray | None = None
+    n_samples: int = 0
+    counts: dict = field(default_factory=dict)
+    final_tip: np.ndarray | None = None
+    final_load: np.ndarray | None = None
+    bad_samples: int = 0
+    first_bad_t: float | None = None
+    spool: object = None
 
     # ------------------------------------------------------------------ metrics
 
     @property
     def samples(self) -> int:
-        return len(self.t)
+        return self.n_samples
 
     @property
     def duration(self) -> float:
@@ -172,8 +183,7 @@ class EstimationReport:
         return float(np.mean(e)) if len(e) else None
 
     def status_counts(self) -> dict[str, int]:
-        vals, counts = np.unique(self.status, return_counts=True)
-        return {str(v): int(c) for v, c in zip(vals, counts, strict=True)}
+        return {k: int(self.counts[k]) for k in sorted(self.counts)}
 
     def summary(self) -> dict:
         """The JSON summary of ``tendoscope estimate --json`` (``None`` where undefined)."""
@@ -205,12 +215,12 @@ class EstimationReport:
             "status_counts": self.status_counts(),
             "observer_messages": [f"{m}" for _, m in self.messages][:20],
             "recording": rec.path,
-            "final_tip_m": self.tip[-1].tolist(),
+            "final_tip_m": self.final_tip.tolist(),
             "warnings": list(self.warnings),
             "estimator": self.options.get("estimator", DEFAULT_ESTIMATOR),
             "load_labels": self.load_labels,
             "load_status": self.load_status,
-            "final_load": None if self.load is None else self.load[-1].tolist(),
+            "final_load": None if self.final_load is None else self.final_load.tolist(),
             "mean_load_error_N": self.mean_load_error,
             "load_truth_samples": None if self.load_error is None else int(len(self.load_error)),
         }
@@ -302,7 +312,7 @@ def check_length_sign(recording: Recording, min_corr: float = 0.3) -> list[str]:
 
 
 def run_observer(obs, t, y_a, u_a, progress=None, max_gap: float | None = DEFAULT_MAX_GAP,
-                 should_stop=None, keep_rates: bool = True):
+                 should_stop=None, keep_rates: bool = True, sink=None):
     """Feed the samples to ``obs`` one by one (the batch path of ``estimate``) and return
     ``(EstimationRun, warnings, resets)``.
 
@@ -311,16 +321,20 @@ def run_observer(obs, t, y_a, u_a, progress=None, max_gap: float | None = DEFAUL
     ``tendoscope live``. ``should_stop()`` is polled after every sample: a signal handler
     sets it instead of interrupting compiled code, and the loop then raises
     :class:`KeyboardInterrupt` between samples. Memory: the estimates in compact arrays
-    (statuses as shared strings); ``keep_rates=False`` drops ``qdot``."""
+    (statuses as shared strings); ``keep_rates=False`` drops ``qdot``. With ``sink`` (an
+    :class:`~tendoscope.experiment.streaming.EstimateStream`) every estimate goes to
+    ``sink.add(t, q, qdot, status, load)`` instead and the run's ``q``, ``qdot``,
+    ``status`` are ``None``."""
     import time
 
     from tendoscope.estimation.base import STATUS_OK, EstimationRun
 
     t = np.asarray(t, dtype=float)
     K, n = len(t), obs.model.n
-    Q = np.empty((K, n))
-    Qd = np.empty((K, n)) if keep_rates else None
-    st = np.empty(K, dtype=object)
+    own = sink is None
+    Q = np.empty((K, n)) if own else None
+    Qd = np.empty((K, n)) if own and keep_rates else None
+    st = np.empty(K, dtype=object) if own else None
     names: dict = {}
     msgs, loads, last_load = [], [], None
     warned: dict[str, None] = {}
@@ -343,14 +357,19 @@ def run_observer(obs, t, y_a, u_a, progress=None, max_gap: float | None = DEFAUL
             e = obs.update(t[k], y_a[k], u_a[k])
             wall += time.perf_counter() - t0
             x_last = e.x
-            Q[k] = e.q
-            if Qd is not None:
-                Qd[k] = e.qdot
             name = STATUS_RESET if reset and e.status == STATUS_OK else str(e.status)
-            st[k] = names.setdefault(name, name)
+            name = names.setdefault(name, name)
             if e.load is not None:
-                loads.append(e.load.values)
                 last_load = e.load
+            if own:
+                Q[k] = e.q
+                if Qd is not None:
+                    Qd[k] = e.qdot
+                st[k] = name
+                if e.load is not None:
+                    loads.append(e.load.values)
+            else:
+                sink.add(t[k], e.q, e.qdot, name, None if e.load is None else e.load.values)
             if e.status != STATUS_OK and (not msgs or msgs[-1][1] != e.message) and len(msgs) < 1000:
                 msgs.append((e.t, e.message))
             if wl:
@@ -362,9 +381,14 @@ def run_observer(obs, t, y_a, u_a, progress=None, max_gap: float | None = DEFAUL
                 progress((k + 1) / K)
             if should_stop is not None and should_stop():
                 raise KeyboardInterrupt
-    run = EstimationRun(t, Q, Qd if Qd is not None else np.zeros((0, n)), st, msgs, wall, obs.model)
+    if own:
+        run = EstimationRun(t, Q, Qd if Qd is not None else np.zeros((0, n)), st, msgs, wall, obs.model)
+    else:
+        run = EstimationRun(t, None, None, None, msgs, wall, obs.model)
     if last_load is not None:
-        run.load, run.load_labels, run.load_status = np.array(loads), last_load.labels, last_load.status
+        run.load_labels, run.load_status = last_load.labels, last_load.status
+        if own:
+            run.load = np.array(loads)
     return run, list(warned), resets
 
 
@@ -382,8 +406,8 @@ def _settings(settings, options):
 
 
 def estimate_recording(recording: Recording, model, settings=None, *, gravity=None, progress=None,
-                       max_gap: float | None = DEFAULT_MAX_GAP, should_stop=None,
-                       **options) -> EstimationReport:
+                       max_gap: float | None = DEFAULT_MAX_GAP, should_stop=None, keep: bool = True,
+                       spool: bool = False, spool_dir=None, **options) -> EstimationReport:
     """Run an estimator (default the SDRE observer, paper eqs. 16-18) over ``recording``.
 
     ``model``: the observer's :class:`~tendoscope.model.gvs.GVSModel`, or a
@@ -400,6 +424,15 @@ def estimate_recording(recording: Recording, model, settings=None, *, gravity=No
     samples restarts the observer from its estimate (``None``: never; default
     :data:`DEFAULT_MAX_GAP`, as ``live``); ``should_stop``: see :func:`run_observer`.
     A tendon whose length rises with its tension gets a warning (:func:`check_length_sign`).
+
+    Memory: the estimates stream through an
+    :class:`~tendoscope.experiment.streaming.EstimateStream` (errors and counts as they
+    come). ``keep`` (default) also keeps the per-sample arrays in the report (``q``,
+    ``qdot``, ``tip``, ``status``, ``load``: about ``8 (2n + 4)`` bytes per sample), for
+    short runs from Python; ``keep=False`` does not, so memory does not grow with the run
+    beyond the recording and 8 bytes per ground-truth sample. ``spool=True`` writes the
+    estimates-file rows to an anonymous temporary file in ``spool_dir`` (default the system
+    temporary directory) as they come, for :func:`write_estimates` to copy.
     """
     from tendoscope.estimation.setup import build_observer
     from tendoscope.model.robot import Robot
@@ -424,56 +457,37 @@ def estimate_recording(recording: Recording, model, settings=None, *, gravity=No
         raise InputError("max_gap", max_gap, "a time > 0 [s]")
     meas = getattr(obs, "measurement", None)   # the readings it takes (default the y columns)
     y = recording.y_a if meas is None else measurement_readings(recording, meas)
-    run, caught, _ = run_observer(obs, recording.t, y, recording.u_a, progress, max_gap, should_stop)
-    n = model.n
-    tip = run.tip()
-    # ---- ground truth
-    t = run.t
-    tt = recording.truth_t
-    inside = (tt >= t[0] - 1e-12) & (tt <= t[-1] + 1e-12)
-    tt = tt[inside]
-    meas = recording.truth_tip[inside]
-    est = np.stack([np.interp(tt, t, tip[:, k]) for k in range(3)], axis=1) if len(tt) else np.zeros((0, 3))
-    err = np.linalg.norm(est - meas, axis=1) if len(tt) else np.zeros(0)
+    from tendoscope.experiment.estimates_file import EstimatesSpool
+    from tendoscope.experiment.streaming import EstimateStream
+
+    t = np.asarray(recording.t, dtype=float)
+    sp = EstimatesSpool(spool_dir) if spool else None
+    try:
+        stream = EstimateStream(model, recording, t, keep=keep, spool=sp)
+        run, caught, _ = run_observer(obs, t, y, recording.u_a, progress, max_gap, should_stop, sink=stream)
+        stream.finish()
+    except BaseException:
+        if sp is not None:
+            sp.close()
+        raise
+    tt, err = stream.truth_t, stream.tip_error
     tc, thr = convergence_time(tt, err, t0=float(t[0]))
     e0, e_late = error_levels(tt, err)
-    # ---- markers
-    merr = []
-    if len(recording.marker_X) and len(recording.mocap_t):
-        mt = recording.mocap_t
-        ok_t = (mt >= t[0]) & (mt <= t[-1])
-        qi = np.stack([np.interp(mt[ok_t], t, run.q[:, j]) for j in range(n)], axis=1)
-        nst = 201
-        Xs = np.linspace(0.0, model.L, nst)
-        nm = len(recording.marker_X)
-        pos = np.full((len(qi), nm, 3), np.nan)   # estimated marker points, one shape at a time
-        for j, q in enumerate(qi):
-            r = model.shape(q, nst)[1] if np.all(np.isfinite(q)) and np.max(np.abs(q)) <= 1e6 else None
-            if r is not None:
-                for i, X in enumerate(recording.marker_X):
-                    pos[j, i] = [np.interp(X, Xs, r[:, k]) for k in range(3)]
-        for i, X in enumerate(recording.marker_X):
-            meas_i = recording.markers[ok_t, i]
-            good = np.all(np.isfinite(meas_i), axis=1)
-            if not np.any(good) or X > model.L * (1 + 1e-9):
-                merr.append({"X_m": X, "mean_error_m": None, "samples": 0})
-                continue
-            d = np.linalg.norm(pos[good, i] - meas_i[good], axis=1)
-            merr.append({"X_m": X, "mean_error_m": float(np.mean(d)), "rms_error_m":
-                         float(np.sqrt(np.mean(d**2))), "samples": int(good.sum())})
-    lerr = lt = None
-    if run.load is not None and recording.has_load_truth:
-        lt = recording.load_truth_t
-        inside_l = (lt >= t[0] - 1e-12) & (lt <= t[-1] + 1e-12)
-        lt = lt[inside_l]
-        F = np.stack([np.interp(lt, t, run.load[:, k]) for k in range(3)], axis=1)
-        lerr = np.linalg.norm(F - recording.load_truth[inside_l], axis=1)
     warn = list(recording.warnings) + check_length_sign(recording) + caught
     if not len(tt):
         warn.append("no motion-capture ground truth in the recording: no errors computed")
-    return EstimationReport(t, run.q, run.qdot, tip, run.status, run.messages, run.wall_time, model,
-                            recording, opts, tt, meas, est, err, thr, tc, merr, warn, e0, e_late,
-                            run.load, run.load_labels, run.load_status, lerr, lt)
+    has_load = stream.load_error is not None and run.load_labels is not None
+    return EstimationReport(
+        t=t, q=stream.q, qdot=stream.qdot, tip=stream.tip, status=stream.status, messages=run.messages,
+        wall_time=run.wall_time, model=model, recording=recording, options=opts, truth_t=tt,
+        truth_tip=stream.truth_tip, tip_at_truth=stream.tip_at_truth, tip_error=err,
+        convergence_threshold=thr, convergence_time=tc, marker_errors=stream.marker_errors(),
+        warnings=warn, initial_tip_error=e0, late_tip_error=e_late, load=stream.load,
+        load_labels=run.load_labels, load_status=run.load_status,
+        load_error=stream.load_error if has_load else None,
+        load_truth_t=stream.load_truth_t if has_load else None,
+        n_samples=stream.k, counts=stream.status_counts, final_tip=stream.final_tip,
+        final_load=stream.final_load, bad_samples=stream.bad, first_bad_t=stream.first_bad_t, spool=sp)
 
 
 def format_report(report: EstimationReport) -> str:
@@ -506,7 +520,7 @@ def format_report(report: EstimationReport) -> str:
             out.append(f"marker at X = {me['X_m'] * 1e3:.1f} mm: mean error {mm(me['mean_error_m'])}")
     else:
         out.append("no ground truth in the recording: errors not computed")
-    if report.load is not None:
+    if report.final_load is not None:
         F = s["final_load"]
         parts = [f"{c} {v:+.4f} ({st})" for c, v, st in zip(load_columns(report.load_labels), F, report.load_status,
                                                              strict=True)]

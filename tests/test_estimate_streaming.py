@@ -1,0 +1,117 @@
+"""Issue 20: ``estimate`` streams its per-sample output (bounded memory).
+
+The streamed figures (tip errors interpolated block by block, marker errors as running sums,
+status counts, the spooled estimates file) must equal the in-memory computation over the
+whole-run arrays: here the reference is recomputed independently with ``np.interp`` over
+every sample at once and the shapes of every motion-capture sample, on the shipped example
+recording (mean tip error 2.3222 mm)."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from tendoscope.cli import main
+from tendoscope.experiment.evaluation import (
+    convergence_time,
+    error_levels,
+    estimate_recording,
+    read_estimates,
+    write_estimates,
+)
+from tendoscope.experiment.recording import load_recording
+from tendoscope.experiment.streaming import EstimateStream
+from tendoscope.experiment.synthetic import example_path
+from tendoscope.setups import resolve_robot
+
+
+@pytest.fixture(scope="module")
+def example():
+    robot = resolve_robot(example_path("identified"))
+    rec = load_recording(example_path("recording"), robot.n_tendons, robot_length=robot.rod.L, warn=False)
+    rep = estimate_recording(rec, robot, keep=True, spool=True)
+    return rec, rep
+
+
+def in_memory_figures(rec, model, t, q, tip):
+    """The figures from the whole-run arrays at once (the pre-streaming computation)."""
+    tt = rec.truth_t
+    inside = (tt >= t[0] - 1e-12) & (tt <= t[-1] + 1e-12)
+    tt, meas = tt[inside], rec.truth_tip[inside]
+    est = np.stack([np.interp(tt, t, tip[:, k]) for k in range(3)], axis=1)
+    err = np.linalg.norm(est - meas, axis=1)
+    tc, thr = convergence_time(tt, err, t0=float(t[0]))
+    mt = rec.mocap_t
+    ok = (mt >= t[0]) & (mt <= t[-1])
+    qi = np.stack([np.interp(mt[ok], t, q[:, j]) for j in range(model.n)], axis=1)
+    Xs = np.linspace(0.0, model.L, 201)
+    markers = []
+    for i, X in enumerate(rec.marker_X):
+        pos = np.array([[np.interp(X, Xs, model.shape(qq, 201)[1][:, c]) for c in range(3)] for qq in qi])
+        d = np.linalg.norm(pos - rec.markers[ok, i], axis=1)
+        markers.append((float(np.mean(d)), float(np.sqrt(np.mean(d**2))), len(d)))
+    return {"err": err, "est": est, "mean": float(np.mean(err)), "rms": float(np.sqrt(np.mean(err**2))),
+            "max": float(np.max(err)), "tc": tc, "thr": thr, "levels": error_levels(tt, err),
+            "markers": markers}
+
+
+def test_streamed_summary_equals_the_in_memory_figures(example):
+    rec, rep = example
+    ref = in_memory_figures(rec, rep.model, rep.t, rep.q, rep.tip)
+    s = rep.summary()
+    assert round(s["mean_tip_error_m"] * 1e3, 4) == 2.3222
+    # the tip is interpolated exactly as np.interp over the whole run: the same bits
+    assert np.array_equal(rep.tip_error, ref["err"]) and np.array_equal(rep.tip_at_truth, ref["est"])
+    for k, r in (("mean_tip_error_m", "mean"), ("rms_tip_error_m", "rms"), ("max_tip_error_m", "max"),
+                 ("convergence_time_s", "tc"), ("convergence_threshold_m", "thr")):
+        assert s[k] == pytest.approx(ref[r], rel=1e-12), k
+    assert (s["initial_tip_error_m"], s["late_tip_error_m"]) == pytest.approx(ref["levels"], rel=1e-12)
+    assert len(s["marker_errors"]) == 2
+    for me, (mean, rms, n) in zip(s["marker_errors"], ref["markers"], strict=True):
+        assert me["samples"] == n == 3151
+        assert me["mean_error_m"] == pytest.approx(mean, rel=1e-11)
+        assert me["rms_error_m"] == pytest.approx(rms, rel=1e-11)
+    assert s["final_tip_m"] == rep.tip[-1].tolist() and s["samples"] == len(rep.t) == 3501
+    vals, counts = np.unique(rep.status, return_counts=True)
+    assert s["status_counts"] == {str(v): int(c) for v, c in zip(vals, counts, strict=True)}
+
+
+@pytest.mark.parametrize("block", [1, 7, 5000])
+def test_any_block_size_gives_the_same_figures(example, block):
+    """The whole-run estimates fed through a stream with small blocks (no observer): the
+    block boundaries change nothing."""
+    rec, rep = example
+    st = EstimateStream(rep.model, rec, rep.t, keep=False, block=block)
+    for k in range(len(rep.t)):
+        st.add(rep.t[k], rep.q[k], rep.qdot[k], rep.status[k])
+    st.finish()
+    assert st.q is None and st.tip is None
+    assert np.array_equal(st.tip_error, rep.tip_error)
+    for a, b in zip(st.marker_errors(), rep.marker_errors, strict=True):
+        assert a["samples"] == b["samples"]
+        assert a["mean_error_m"] == pytest.approx(b["mean_error_m"], rel=1e-12)
+    assert st.status_counts == rep.counts and np.array_equal(st.final_tip, rep.tip[-1])
+
+
+def test_spooled_file_is_the_in_memory_file(example, tmp_path):
+    _, rep = example
+    write_estimates(tmp_path / "kept.csv", rep)
+    write_estimates(tmp_path / "spooled.csv", dataclasses.replace(rep, q=None, qdot=None, tip=None, status=None))
+    assert (tmp_path / "kept.csv").read_bytes() == (tmp_path / "spooled.csv").read_bytes()
+    _, t, q, qd, st = read_estimates(tmp_path / "spooled.csv")
+    assert np.array_equal(t, rep.t) and np.array_equal(q, rep.q) and np.array_equal(qd, rep.qdot)
+
+
+def test_cli_estimate_streams_and_reports_the_same(example, tmp_path, capsys):
+    _, rep = example
+    out = tmp_path / "est.csv"
+    assert main(["estimate", "example", "--json", "--no-progress", "--out", str(out)]) == 0
+    s = json.loads(capsys.readouterr().out)
+    ref = rep.summary()
+    for k in ("mean_tip_error_m", "rms_tip_error_m", "max_tip_error_m", "convergence_time_s"):
+        assert s[k] == pytest.approx(ref[k], rel=1e-9), k
+    assert s["samples"] == 3501 and round(s["mean_tip_error_m"] * 1e3, 4) == 2.3222
+    _, t, q, _, st = read_estimates(out)
+    assert np.array_equal(t, rep.t) and np.allclose(q, rep.q, rtol=1e-9, atol=1e-12)
+    assert [p.name for p in tmp_path.iterdir()] == ["est.csv"]   # the spool left nothing behind
