@@ -8,6 +8,7 @@ recording (mean tip error 2.3222 mm)."""
 
 import dataclasses
 import json
+import os
 
 import numpy as np
 import pytest
@@ -115,3 +116,36 @@ def test_cli_estimate_streams_and_reports_the_same(example, tmp_path, capsys):
     _, t, q, _, st = read_estimates(out)
     assert np.array_equal(t, rep.t) and np.allclose(q, rep.q, rtol=1e-9, atol=1e-12)
     assert [p.name for p in tmp_path.iterdir()] == ["est.csv"]   # the spool left nothing behind
+
+
+# ------------------------------------------------------------------ MCAP reader
+
+
+def test_mcap_reader_keeps_only_the_mapped_numbers(tmp_path):
+    """The reader streams: its buffers hold 8 bytes per mapped number and stamp, whatever
+    else the messages carry (an unmapped 300-number velocity array here), and the values
+    come out exactly."""
+    pytest.importorskip("mcap_ros2")
+    import runpy
+    from pathlib import Path
+
+    from tendoscope.experiment.bags import read_mcap
+
+    gen = runpy.run_path(str(Path(__file__).resolve().parents[1] / "benchmarks" / "bag_memory.py"))
+    sizes = {}
+    for vel in (0, 300):
+        p = tmp_path / f"v{vel}.mcap"
+        gen["write_bag"](str(p), 1000, vel)
+        stats = {}
+        rec = read_mcap(p, stats=stats)
+        sizes[vel] = (os.path.getsize(p), stats["buffered_bytes"])
+        K, M = 1000, 100
+        assert stats["messages"] == K + M and rec.n_samples == K and len(rec.mocap_t) == M
+        # y and u (3 numbers each) with their stamps; the tip (3) with its stamp
+        assert stats["buffered_bytes"] == 2 * K * 8 * (1 + 3) + M * 8 * (1 + 3)
+        k = np.arange(K)
+        np.testing.assert_array_equal(rec.t, (k * 1_000_000) / 1e9)   # integer ns, one rounding
+        np.testing.assert_array_equal(rec.y_a[:, 1], -1e-4 * (1 + (k % 97) / 97))
+        np.testing.assert_array_equal(rec.u_a[:, 2], -1.0 - (k % 89) / 89)
+        np.testing.assert_array_equal(rec.truth_tip[:, 0], np.full(M, 0.248))
+    assert sizes[300][1] == sizes[0][1]

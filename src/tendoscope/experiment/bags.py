@@ -85,6 +85,7 @@ import os
 import re
 import tempfile
 import warnings
+from array import array
 
 import numpy as np
 
@@ -195,17 +196,6 @@ def _checked(rec: Recording, out_csv: str | None, n_tendons, robot_length) -> Re
             os.remove(tmp)
 
 
-def _stack(where: str, rows: list, width: int | None):
-    try:
-        a = np.array(rows, dtype=float)
-    except (ValueError, TypeError):
-        raise InputError(where, "rows of different lengths", "the same number of values in every message") from None
-    if a.ndim != 2 or (width is not None and a.shape[1] != width):
-        raise InputError(where, f"{a.shape[1] if a.ndim == 2 else '?'} values",
-                         f"{width} values per message" if width else "a sequence of numbers")
-    return a
-
-
 # --------------------------------------------------------------------------- MCAP
 
 
@@ -303,9 +293,59 @@ def check_mcap_size(path) -> None:
                                  "(tendoscope.limits); split the bag", full=True)
 
 
-def read_mcap(path, mapping=None, time_source: str = "header", sync: float = 0.0) -> Recording:
+class _RoleBuffer:
+    """The stamps [ns] and values of one role's messages, in compact arrays (8 bytes per
+    number, as :class:`~tendoscope.experiment.recording.RecordingAccumulator`): decoded
+    messages are dropped as soon as their numbers are taken, so memory follows the numbers
+    kept, not the messages or the bag's decompressed size."""
+
+    __slots__ = ("ns", "vals", "width", "where")
+
+    def __init__(self, where: str):
+        self.ns, self.vals, self.width, self.where = array("q"), array("d"), None, where
+
+    def add(self, ns: int, values: list, where: str) -> None:
+        from tendoscope.limits import MAX_LIST_ITEMS
+
+        if self.width is None:
+            if not 0 < len(values) <= MAX_LIST_ITEMS:
+                raise InputError(where, f"{len(values)} values", f"1 to {MAX_LIST_ITEMS} numbers per message")
+            self.width = len(values)
+        elif len(values) != self.width:
+            raise InputError(self.where, "rows of different lengths", "the same number of values in every message")
+        self.ns.append(ns)
+        self.vals.extend(values)
+
+    @property
+    def nbytes(self) -> int:
+        return len(self.ns) * 8 + len(self.vals) * 8
+
+    def __len__(self) -> int:
+        return len(self.ns)
+
+    def arrays(self, width: int | None = None):
+        """``(ns, values)``: sorted unique stamps (int64) and their values (N, width); of
+        messages with the same stamp the last one counts."""
+        w = self.width or (width or 1)
+        if width is not None and self.width is not None and self.width != width:
+            raise InputError(self.where, f"{self.width} values", f"{width} values per message")
+        ns = np.frombuffer(self.ns, dtype=np.int64) if len(self.ns) else np.zeros(0, dtype=np.int64)
+        v = np.frombuffer(self.vals, dtype=float).reshape(-1, w) if len(self.vals) else np.zeros((0, w))
+        order = np.argsort(ns, kind="stable")
+        s = ns[order]
+        last = np.ones(len(s), dtype=bool)
+        last[:-1] = s[1:] != s[:-1]
+        return s[last], v[order[last]]
+
+
+def read_mcap(path, mapping=None, time_source: str = "header", sync: float = 0.0, stats: dict | None = None
+              ) -> Recording:
     """A :class:`Recording` from a ROS 2 MCAP bag (see the module docstring); not yet
-    checked with the CSV rules (:func:`convert` does that)."""
+    checked with the CSV rules (:func:`convert` does that).
+
+    Streaming: the bag is decoded chunk by chunk and each message's mapped numbers go into
+    compact arrays (8 bytes per number and stamp); ``stats``, if given, gets ``messages``
+    (decoded) and ``buffered_bytes`` (the arrays' size at the end, their peak)."""
     _need("mcap")
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
@@ -338,63 +378,73 @@ def read_mcap(path, mapping=None, time_source: str = "header", sync: float = 0.0
             by_topic: dict[str, list[tuple[str, str]]] = {}
             for role, (topic, fld) in mapping.items():
                 by_topic.setdefault(topic, []).append((role, fld))
-            data: dict[str, dict[int, list]] = {r: {} for r in mapping}
+            data = {r: _RoleBuffer(f"map {r} ({mapping[r][0]})") for r in mapping}
+            count = 0
             for _schema, channel, message, ros in reader.iter_decoded_messages(topics=list(by_topic)):
+                count += 1
                 for role, fld in by_topic[channel.topic]:
                     where = f"{channel.topic} (role {role}) at log time {message.log_time} ns"
                     ns = message.log_time if time_source == "log" else _stamp_ns(ros, where)
-                    data[role][ns] = _field(ros, fld, where)
+                    data[role].add(ns, _field(ros, fld, where), where)
         except InputError:
             raise
         except Exception as e:  # a damaged or foreign file
             raise InputError("input", p, f"a readable ROS 2 MCAP bag ({type(e).__name__}: {e})") from None
+    if stats is not None:
+        stats["messages"] = count
+        stats["buffered_bytes"] = sum(b.nbytes for b in data.values())
     fam = "T" if "T" in mapping else "u"
-    ys = data["y"]
-    fs = data[fam]
-    if not ys:
+    if not len(data["y"]):
         raise InputError(f"map y ({mapping['y'][0]})", "no messages", "tendon length samples")
-    y_ns = np.array(sorted(ys), dtype=np.int64)
-    f_ns = np.array(sorted(fs), dtype=np.int64)
-    keep, f_rows = [], []
+    y_ns, yv = data["y"].arrays()
+    f_ns, fv = data[fam].arrays(yv.shape[1] if len(data[fam]) else None)
+    # each length sample with the force of the same stamp, else the nearest within --sync
+    j = np.searchsorted(f_ns, y_ns)
+    jc = np.minimum(j, max(len(f_ns) - 1, 0))
+    exact = (j < len(f_ns)) & (f_ns[jc] == y_ns) if len(f_ns) else np.zeros(len(y_ns), dtype=bool)
+    pick = np.where(exact, jc, -1)
     tol = int(round(sync * 1e9))
-    for k, ns in enumerate(y_ns):
-        if ns in fs:
-            keep.append(k)
-            f_rows.append(fs[ns])
-            continue
-        if not len(f_ns) or tol == 0:
-            continue
-        j = int(np.searchsorted(f_ns, ns))
-        cand = [c for c in (j - 1, j) if 0 <= c < len(f_ns)]
-        best = min(cand, key=lambda c: abs(int(f_ns[c]) - int(ns)))
-        if abs(int(f_ns[best]) - int(ns)) <= tol:
-            keep.append(k)
-            f_rows.append(fs[int(f_ns[best])])
+    if tol > 0 and len(f_ns):
+        left = np.maximum(j - 1, 0)
+        dl = np.where(j > 0, y_ns - f_ns[left], np.iinfo(np.int64).max)
+        dr = np.where(j < len(f_ns), f_ns[jc] - y_ns, np.iinfo(np.int64).max)
+        best = np.where(dl <= dr, left, jc)          # a tie goes to the earlier force
+        near = ~exact & (np.minimum(dl, dr) <= tol)
+        pick = np.where(near, best, pick)
+    keep = np.flatnonzero(pick >= 0)
     if len(keep) < len(y_ns):
         warnings.warn(f"{p}: {len(y_ns) - len(keep)} of {len(y_ns)} length samples without a force sample "
                       f"within {sync:g} s dropped", RecordingWarning, stacklevel=2)
-    y = _stack(f"map y ({mapping['y'][0]})", [ys[int(y_ns[k])] for k in keep], None)
-    f = _stack(f"map {fam} ({mapping[fam][0]})", f_rows, y.shape[1])
+    if not len(keep):
+        raise InputError(f"map {fam} ({mapping[fam][0]})", "no force sample at the length stamps",
+                         f"forces stamped like the lengths, or within --sync (now {sync:g} s)")
+    y = yv[keep]
+    f = fv[pick[keep]]
+    del yv, fv
     u = -f if fam == "T" else f
     # mocap: the union of the tip / marker times
     mroles = [r for r in mapping if r == "tip" or r.startswith("m")]
     marker_roles = sorted((r for r in mroles if r != "tip"), key=lambda r: int(r[1:]))
     if marker_roles and [int(r[1:]) for r in marker_roles] != list(range(1, len(marker_roles) + 1)):
         raise InputError("map", ",".join(marker_roles), "markers m1, m2, ... numbered consecutively")
-    m_ns = sorted(set().union(*[data[r].keys() for r in mroles])) if mroles else []
-    origin = _time_origin([int(y_ns[0])] + m_ns[:1], int(max(y_ns[-1], m_ns[-1] if m_ns else 0)))
+    mdata = {r: data[r].arrays(3) for r in mroles}
+    m_ns = np.unique(np.concatenate([mdata[r][0] for r in mroles])) if mroles else np.zeros(0, dtype=np.int64)
+    last = int(max(y_ns[-1], m_ns[-1] if len(m_ns) else 0))
+    origin = _time_origin([int(y_ns[0])] + [int(x) for x in m_ns[:1]], last)
     metadata.pop(TIME_ORIGIN_KEY, None)
     if origin:
         metadata[TIME_ORIGIN_KEY] = str(origin)
     t = (y_ns[keep] - origin) / 1e9   # exact integer difference, then one rounding
     tip = np.full((len(m_ns), 3), np.nan)
     mk = np.full((len(m_ns), len(marker_roles), 3), np.nan)
-    for j, ns in enumerate(m_ns):
-        if "tip" in data and ns in data["tip"]:
-            tip[j] = _stack(f"map tip ({mapping['tip'][0]})", [data["tip"][ns]], 3)[0]
-        for i, r in enumerate(marker_roles):
-            if ns in data[r]:
-                mk[j, i] = _stack(f"map {r} ({mapping[r][0]})", [data[r][ns]], 3)[0]
+    for r in mroles:
+        ns_r, v_r = mdata[r]
+        at = np.searchsorted(m_ns, ns_r)   # every stamp of the role is in the union
+        if r == "tip":
+            tip[at] = v_r
+        else:
+            mk[at, marker_roles.index(r)] = v_r
+    del mdata
     marker_X = ()
     if marker_roles:
         if "markers" not in metadata:
@@ -403,7 +453,7 @@ def read_mcap(path, mapping=None, time_source: str = "header", sync: float = 0.0
         from tendoscope.experiment.recording import parse_vector
 
         marker_X = parse_vector("markers", metadata["markers"], len(marker_roles), "m", p)
-    return Recording(t, y, u, (np.array(m_ns, dtype=np.int64) - origin) / 1e9, tip if "tip" in mapping else
+    return Recording(t, y, u, (m_ns.astype(np.int64) - origin) / 1e9, tip if "tip" in mapping else
                      np.full((len(m_ns), 3), np.nan), marker_X, mk, metadata=dict(metadata), path=p)
 
 
