@@ -200,6 +200,24 @@ def _check_bag_result(rec):
     assert np.isfinite(rec.y_a).all() and np.isfinite(rec.u_a).all() and np.all(rec.u_a <= 0)
 
 
+def _mutate_bytes(base: bytes, rnd: random.Random, n_ops: int) -> bytes:
+    """Byte-level edits: a changed byte, a deleted or inserted run, a truncation."""
+    data = bytearray(base)
+    for _ in range(n_ops):
+        if not data:
+            break
+        op, i = rnd.randrange(4), rnd.randrange(len(data))
+        if op == 0:
+            data[i] = rnd.randrange(256)
+        elif op == 1:
+            del data[i:i + rnd.randrange(1, 64)]
+        elif op == 2:
+            data[i:i] = bytes(rnd.randrange(256) for _ in range(rnd.randrange(1, 16)))
+        else:
+            data = data[:i]
+    return bytes(data)
+
+
 @SOME
 @given(st.integers(0, 2**32 - 1), st.integers(1, 6))
 def test_mcap_reader_mutants(tmp_path_factory, seed, n_ops):
@@ -210,20 +228,8 @@ def test_mcap_reader_mutants(tmp_path_factory, seed, n_ops):
         p = tmp_path_factory.mktemp("bag") / "base.mcap"
         bags.write_mcap(p, _small_rec())
         _BAG["mcap"] = p.read_bytes()
-    data = bytearray(_BAG["mcap"])
-    rnd = random.Random(seed)
-    for _ in range(n_ops):
-        op, i = rnd.randrange(4), rnd.randrange(len(data))
-        if op == 0:
-            data[i] = rnd.randrange(256)
-        elif op == 1:
-            del data[i:i + rnd.randrange(1, 64)]
-        elif op == 2:
-            data[i:i] = bytes(rnd.randrange(256) for _ in range(rnd.randrange(1, 16)))
-        else:
-            data = data[:i]
     p = tmp_path_factory.mktemp("bagm") / "m.mcap"
-    p.write_bytes(bytes(data))
+    p.write_bytes(_mutate_bytes(_BAG["mcap"], random.Random(seed), n_ops))
     try:
         rec = bags.read_any(p)
     except InputError as e:
@@ -240,10 +246,23 @@ H5_VALUES = st.sampled_from(["float", "int", "str", "compound", "group", "empty"
 @given(st.lists(H5_VALUES, min_size=3, max_size=3), st.integers(1, 20))
 def test_hdf5_reader_layouts(tmp_path_factory, kinds, K):
     """Datasets of every kind at the default paths: a checked recording or an InputError."""
-    h5py = __import__("pytest").importorskip("h5py")
+    __import__("pytest").importorskip("h5py")
     from tendoscope.experiment import bags
 
     p = tmp_path_factory.mktemp("h5") / "r.h5"
+    write_h5_layout(p, kinds, K)
+    try:
+        rec = bags.read_any(p)
+    except InputError as e:
+        assert "\n" not in str(e) and len(str(e)) < 5000
+        return
+    _check_bag_result(rec)
+
+
+def write_h5_layout(p, kinds, K) -> None:
+    """An HDF5 file with the datasets t, y, u at the default paths, each of the given kind."""
+    import h5py
+
     with h5py.File(p, "w") as fh:
         for name, kind in zip(("/actuator/t", "/actuator/y", "/actuator/u"), kinds, strict=True):
             base = {"/actuator/t": 0.01 * np.arange(K), "/actuator/y": -1e-4 * np.ones((K, 1)),
@@ -270,12 +289,6 @@ def test_hdf5_reader_layouts(tmp_path_factory, kinds, K):
                 fh.create_dataset(name, shape=(10**9,), dtype="f8", chunks=(4096,))
             else:
                 fh[name] = h5py.SoftLink("/nowhere")
-    try:
-        rec = bags.read_any(p)
-    except InputError as e:
-        assert "\n" not in str(e) and len(str(e)) < 5000
-        return
-    _check_bag_result(rec)
 
 
 # ------------------------------------------------------------------ sweep specs
@@ -295,7 +308,6 @@ SPEC_VALUES = st.recursive(SPEC_LEAVES, lambda c: st.lists(c, max_size=4)
 @given(st.dictionaries(st.sampled_from(SPEC_KEYS), SPEC_VALUES, max_size=5))
 def test_sweep_spec_arbitrary(data):
     """Any parsed TOML: a spec whose every task is plausible, or an InputError."""
-    from tendoscope.limits import MAX_SWEEP_TASKS
     from tendoscope.sweep.spec import parse_spec
 
     try:
@@ -303,6 +315,12 @@ def test_sweep_spec_arbitrary(data):
     except InputError as e:
         assert "\n" not in str(e).strip()
         return
+    _check_spec(spec)
+
+
+def _check_spec(spec):
+    from tendoscope.limits import MAX_SWEEP_TASKS
+
     assert spec.n_tasks <= MAX_SWEEP_TASKS
     assert 0 < spec.base["scenario.duration"] * spec.base["sensors.rate"] <= 1e6
 
@@ -595,6 +613,165 @@ def test_live_json_values_never_raise(obj):
         live = _LIVE["live"] = LiveEstimator(_live_model(), warn=lambda m: None)
     live.ended = False
     _live_outcome(live, json.dumps(obj, allow_nan=True))
+
+
+# ------------------------------------------------------------------ outcome counts by category
+#
+# Seeded corpora of every reader (benchmarks/fuzz_report.py prints their counts): each case
+# ends in one of CATEGORIES; the invariant is that no case is a traceback, a hang or an
+# invariant violation.
+
+DOCUMENTED, USAGE, FINITE = "documented error", "usage error", "finite result"
+TRACEBACK, HANG, INVARIANT = "traceback", "hang", "invariant violation"
+CATEGORIES = (DOCUMENTED, USAGE, FINITE, TRACEBACK, HANG, INVARIANT)
+
+
+def fuzz_outcome(fn, check, timeout: int = 60) -> tuple[str, str]:
+    """``(category, detail)`` of one case: ``fn()`` under a ``timeout`` [s] alarm, then
+    ``check(result)``. A one-line :class:`InputError` is a documented error."""
+    def alarm(signum, frame):
+        raise TimeoutError("hang")
+
+    prev = signal.signal(signal.SIGALRM, alarm)
+    signal.alarm(timeout)
+    try:
+        r = fn()
+    except InputError as e:
+        ok = "\n" not in str(e).strip() and len(str(e)) < 5000
+        return (DOCUMENTED, "InputError") if ok else (INVARIANT, "multi-line or huge error text")
+    except TimeoutError:
+        return HANG, f"over {timeout} s"
+    except Exception as e:   # noqa: BLE001  (any other exception is a bad outcome)
+        return TRACEBACK, type(e).__name__
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, prev)
+    try:
+        check(r)
+    except AssertionError as e:
+        return INVARIANT, str(e)[:80]
+    return FINITE, "checked"
+
+
+def _robot_mutant(rnd: random.Random, n_ops: int) -> str:
+    lines = BASE_ROBOT.split("\n")
+    for _ in range(n_ops):
+        i = rnd.randrange(len(lines))
+        if "=" in lines[i] and rnd.random() < 0.7:
+            lines[i] = f"{lines[i].split('=')[0]}= {rnd.choice(TOML_NASTY)}"
+        elif rnd.random() < 0.5:
+            del lines[i]
+        else:
+            lines.insert(i, rnd.choice(TOML_NASTY))
+    return "\n".join(lines)
+
+
+def _check_robot(robot):
+    assert 1e-3 <= robot.rod.L <= 100 and 1e3 <= robot.rod.E <= 1e12
+    assert all(c.isprintable() for c in robot.name)
+
+
+SPEC_NASTY = [0, 1, -1, 2**70, 1e300, -1e300, math.inf, math.nan, 1e-300, 0.5, 1e9, 1e6, "", "ky=1", "ky=2,,",
+              "paper-1tendon", "nope", "gvs", "elastica", "statics", "sine:amp=1e9", True, [], [1, 1],
+              [0, 0, -9.81], [[1], [1, 2, 3]], list(range(400)), {"a": 1}]
+
+
+def _spec_mutant(rnd: random.Random, n_ops: int) -> dict:
+    """The shipped example sweep spec with leaves replaced, keys deleted or added, axes grown
+    or a value nested deeply."""
+    import copy
+    import tomllib
+
+    from tendoscope.experiment.synthetic import data_path
+
+    if "spec" not in _BAG:
+        with open(data_path("sweep-example.toml"), "rb") as fh:
+            _BAG["spec"] = tomllib.load(fh)
+    spec = copy.deepcopy(_BAG["spec"])
+    for _ in range(n_ops):
+        table = spec[rnd.choice(list(spec))] if spec and rnd.random() < 0.9 else spec
+        if not isinstance(table, dict) or not table:
+            continue
+        key = rnd.choice(list(table))
+        op = rnd.randrange(5)
+        if op == 0:
+            table[key] = copy.deepcopy(rnd.choice(SPEC_NASTY))
+        elif op == 1:
+            del table[key]
+        elif op == 2:
+            table[rnd.choice(SPEC_KEYS)] = copy.deepcopy(rnd.choice(SPEC_NASTY))
+        elif op == 3:
+            v: object = 1.0
+            for _ in range(rnd.choice([2, 20, 3000])):
+                v = [v]
+            table[key] = v
+        else:   # grow a grid axis
+            g = spec.setdefault("grid", {})
+            if isinstance(g, dict):
+                g[rnd.choice(list(g) or ["estimator.Q"])] = [float(i) for i in range(rnd.choice([2, 50, 10**4]))]
+    return spec
+
+
+def run_reader_corpus(surface: str, n: int, seed: int, workdir: str, timeout: int = 60) -> collections.Counter:
+    """``n`` seeded cases of one reader, outcome counts by ``"category: detail"``. Surfaces:
+    ``recording`` (line mutants of a CSV), ``recording-bytes`` (random bytes), ``robot``
+    (robot-file mutants), ``mcap`` (byte mutants of a bag), ``hdf5`` (dataset kinds),
+    ``sweep`` (spec mutants)."""
+    from tendoscope.experiment import bags
+
+    rnd = random.Random(seed)
+    counts: collections.Counter = collections.Counter()
+    os.makedirs(workdir, exist_ok=True)
+    if surface == "mcap" and "mcap" not in _BAG:
+        base = os.path.join(workdir, "base.mcap")
+        bags.write_mcap(base, _small_rec())
+        with open(base, "rb") as fh:
+            _BAG["mcap"] = fh.read()
+    for i in range(n):
+        p = os.path.join(workdir, f"case{i % 2}")
+        if surface == "recording":
+            with open(p, "w", encoding="utf-8", newline="") as fh:
+                fh.write(_mutate_lines(BASE_REC, rnd, rnd.randint(1, 6)))
+            case = (lambda p=p: load_recording(p, 1, robot_length=0.25, warn=False)), _check_recording
+        elif surface == "recording-bytes":
+            with open(p, "wb") as fh:
+                fh.write(bytes(rnd.randrange(256) for _ in range(rnd.randrange(300))))
+            case = (lambda p=p: load_recording(p, 1, warn=False)), _check_recording
+        elif surface == "robot":
+            text = _robot_mutant(rnd, rnd.randint(1, 4))
+            case = (lambda text=text: loads_robot(text)), _check_robot
+        elif surface == "mcap":
+            p += ".mcap"
+            with open(p, "wb") as fh:
+                fh.write(_mutate_bytes(_BAG["mcap"], rnd, rnd.randint(1, 6)))
+            case = (lambda p=p: bags.read_any(p)), _check_bag_result
+        elif surface == "hdf5":
+            p += ".h5"
+            write_h5_layout(p, [rnd.choice(H5_VALUES_LIST) for _ in range(3)], rnd.randint(1, 20))
+            case = (lambda p=p: bags.read_any(p)), _check_bag_result
+        elif surface == "sweep":
+            from tendoscope.sweep.spec import parse_spec
+
+            data = _spec_mutant(rnd, rnd.randint(1, 4))
+            case = (lambda data=data: parse_spec(data)), _check_spec
+        else:
+            raise ValueError(surface)
+        cat, detail = fuzz_outcome(*case, timeout=timeout)
+        counts[f"{cat}: {detail}"] += 1
+    return counts
+
+
+H5_VALUES_LIST = ["float", "int", "str", "compound", "group", "empty", "3d", "nan", "bool", "huge", "link"]
+READER_SURFACES = ("recording", "recording-bytes", "robot", "mcap", "hdf5", "sweep")
+
+
+def test_reader_corpora_have_no_bad_outcome(tmp_path):
+    __import__("pytest").importorskip("h5py")
+    __import__("pytest").importorskip("mcap_ros2")
+    for surface in READER_SURFACES:
+        c = run_reader_corpus(surface, 12, seed=20, workdir=str(tmp_path / surface))
+        bad = {k: v for k, v in c.items() if k.split(":")[0] in (TRACEBACK, HANG, INVARIANT)}
+        assert sum(c.values()) == 12 and not bad, (surface, bad)
 
 
 if __name__ == "__main__":
