@@ -10,6 +10,10 @@ time (100 Hz), at 10x (1 kHz input) and at full speed. Figures: latency p50/p99/
 (arrival of a line -> estimate ready, us), and for the timed replays the lag behind the
 replay's schedule at the end and at worst (a growing lag means falling behind), and the
 throughput at full speed (samples/s). `--quick`: 5 s of each recording.
+
+`--view`: the timed replays also with `live --view`'s LiveView attached, without a browser
+and with a headless Chromium (playwright, in its own process) showing it; then also the
+frames drawn and dropped. `--cases 1`: only the one-tendon case.
 """
 
 import json
@@ -44,7 +48,38 @@ def shorten(src, dst, seconds):
     open(dst, "w").write("\n".join(out) + "\n")
 
 
-def run_case(model, path, speed):
+BROWSER = r"""
+import shutil, sys
+from playwright.sync_api import sync_playwright
+exe = shutil.which("chromium") or "/usr/bin/chromium"
+args = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        "--use-gl=swiftshader", "--enable-unsafe-swiftshader"]
+with sync_playwright() as pw:
+    b = pw.chromium.launch(executable_path=exe, args=args, timeout=60000)
+    page = b.new_page(viewport={"width": 900, "height": 600})
+    page.set_default_timeout(60000)
+    page.goto(sys.argv[1])
+    page.wait_for_selector("canvas")
+    page.wait_for_function("() => document.body.innerText.includes('time [s]')")
+    print("ready", flush=True)
+    sys.stdin.read()   # until the benchmark closes the pipe
+    b.close()
+"""
+
+
+def open_browser(url):
+    """A headless Chromium showing ``url``, in its own process (its client work is not ours)."""
+    proc = subprocess.Popen([sys.executable, "-c", BROWSER, url], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            text=True)
+    line = proc.stdout.readline()
+    if line.strip() != "ready":
+        proc.kill()
+        raise RuntimeError("the headless browser did not start")
+    time.sleep(1.0)   # the scene's first messages
+    return proc
+
+
+def run_case(model, path, speed, view=None):
     from tendoscope.experiment.recording import read_table
     from tendoscope.live.engine import LiveEstimator, read_preamble
     from tendoscope.live.rows import Layout
@@ -53,6 +88,14 @@ def run_case(model, path, speed):
     header = read_table(path)[1]
     live = LiveEstimator(model, layout=Layout.from_header(header, model.n_a), warn=lambda m: None)
     live.warmup()   # before the replay starts, as `tendoscope live` does before reading samples
+    scene = browser = None
+    if view:
+        from tendoscope.view.scene import LiveView
+
+        scene = LiveView(model, port=0)
+        scene.attach(live)
+        if view == "browser":
+            browser = open_browser(scene.url)
     env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "src"))
     proc = subprocess.Popen([sys.executable, "-m", "tendoscope", "replay", path, "--speed", str(speed),
                              "--no-progress"], stdout=subprocess.PIPE, text=True, env=env, bufsize=1)
@@ -76,6 +119,12 @@ def run_case(model, path, speed):
     proc.wait(timeout=60)
     s = live.stats.summary()
     out = {k: s[k] for k in ("samples", "skipped", "latency_p50_us", "latency_p99_us", "latency_max_us")}
+    if scene is not None:
+        out.update(view=view, frames_drawn=scene.frames_drawn, frames_dropped=scene.frames_dropped)
+        if browser is not None:
+            browser.stdin.close()
+            browser.wait(timeout=60)
+        scene.close()
     if speed > 0:
         out["lag_end_ms"] = 1e3 * lags[-1]
         out["lag_max_ms"] = 1e3 * max(lags)
@@ -100,20 +149,26 @@ def main():
     cases = [("prototype 1 tendon ky=3,ex=0 (5 DoF)", GVSModel(resolve_robot(example_path("identified")),
               "ky=3,ex=0", Loads(gravity=(0, 0, -9.81))), example_path("recording")),
              ("paper-3tendon ky=2,kz=2,ex=0 (7 DoF)", GVSModel(preset("paper-3tendon"), "ky=2,kz=2,ex=0"), rec3)]
+    if "--cases" in sys.argv:
+        cases = cases[:int(sys.argv[sys.argv.index("--cases") + 1])]
+    views = (None, "server", "browser") if "--view" in sys.argv else (None,)
     results = []
     for name, model, path in cases:
         if quick:
             short = os.path.join(HERE, "out", "quick-" + os.path.basename(path))
             shorten(path, short, 5.0)
             path = short
-        for speed in (1, 10, 0):
-            r = run_case(model, path, speed)
+        for speed, view in [(sp, v) for sp in (1, 10, 0) for v in views if not (sp == 0 and v)]:
+            r = run_case(model, path, speed, view)
             r.update(case=name, speed=speed)
             results.append(r)
-            print(f"{name:40s} speed {speed:>2}: {r['samples']} samples, p50 {r['latency_p50_us']:.0f} us, "
+            tag = f" view {view}" if view else ""
+            print(f"{name:40s} speed {speed:>2}{tag}: {r['samples']} samples, p50 {r['latency_p50_us']:.0f} us, "
                   f"p99 {r['latency_p99_us']:.0f} us, max {r['latency_max_us']:.0f} us"
                   + (f", lag end {r['lag_end_ms']:.2f} ms, max {r['lag_max_ms']:.2f} ms" if speed else
-                     f", throughput {r['throughput_hz']:.0f} samples/s"), file=sys.stderr)
+                     f", throughput {r['throughput_hz']:.0f} samples/s")
+                  + (f", frames drawn {r['frames_drawn']}, dropped {r['frames_dropped']}" if view else ""),
+                  file=sys.stderr)
     info = {"nproc": os.cpu_count(), "loadavg": os.getloadavg(), "results": results}
     if "--json" in sys.argv:
         print(json.dumps(info))

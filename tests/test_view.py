@@ -237,3 +237,38 @@ def test_view_ctrl_c_exits_130(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(time, "sleep", sleep)
     assert main(["view", str(rec), "--robot", example_path("identified"), "--port", "0"]) == 130
     assert capsys.readouterr().err.strip().splitlines()[-1] == "tendoscope: interrupted"
+
+
+def test_live_view_process_draws_the_latest_estimate():
+    """``live --view``'s view runs in its own process: the callback only writes shared
+    memory; the process draws the latest estimate (its tip is the model's tip of the last q)
+    and the frames it had no time for are counted as dropped."""
+    pytest.importorskip("viser")
+    from tendoscope.live.engine import LiveEstimator
+    from tendoscope.view.scene import LiveViewProcess
+
+    m = GVSModel(preset("prototype"), "ky=3,ex=0", Loads(gravity=(0, 0, -9.81)))
+    view = LiveViewProcess(m, port=0)
+    try:
+        assert view.url.startswith("http://127.0.0.1:")
+        live = LiveEstimator(m, warn=lambda s: None)
+        view.attach(live)
+        last = {}
+        prev = live.on_estimate
+
+        def keep(rec, est, sample):
+            last["q"] = np.array(est.q)
+            prev(rec, est, sample)
+
+        live.on_estimate = keep
+        for k in range(30):
+            live.handle(f'{{"t": {k * 0.01}, "y": [{-1e-3 * k}], "u": [{-0.1 * k}]}}')
+        live.handle('{"t": 0.3, "tip": [0.2, 0.0, 0.05]}')
+        assert live.stats.samples == 30 and view.flush()
+        assert view.frames_drawn >= 1 and view.frames_drawn + view.frames_dropped == 30
+        tip = m.tip(last["q"])[0]   # the drawing model has more Gauss points: within 0.1 mm
+        np.testing.assert_allclose(view.drawn_tip, tip, atol=1e-4)
+        assert np.linalg.norm(tip - [m.L, 0, 0]) > 1e-2   # bent: not the rod at rest
+    finally:
+        view.close()
+    assert not view._proc.is_alive()

@@ -134,9 +134,9 @@ def _run_live(args, src, dst, robot, settings, max_gap, idle, nmax, stop=None) -
         live = LiveEstimator(model, settings.estimator_only(), max_gap=max_gap, layout=layout, sensors=cols)
         viewer = None
         if args.view is not None:
-            from tendoscope.view.scene import LiveView
+            from tendoscope.view.scene import LiveViewProcess  # never in the estimator's process
 
-            viewer = LiveView(model, port=parse_int("view", args.view, minimum=0))
+            viewer = LiveViewProcess(model, port=parse_int("view", args.view, minimum=0))
             viewer.attach(live)
             print(f"tendoscope: live view at {viewer.url}", file=sys.stderr)
         sink = open_sink(dst, overwrite=args.overwrite)

@@ -300,3 +300,175 @@ class RunView(RodScene):
     def close(self) -> None:
         self._stop.set()
         super().close()
+
+
+# --------------------------------------------------------------------------- the view in its own process
+
+_SEQ, _T, _TIP_SEQ, _TIP_OK, _TIP = 0, 1, 2, 3, 4   # slots of the shared buffer; q from _Q on
+_Q = 7
+_STATUS_BYTES = 64
+_DRAWN, _DRAWN_SEQ, _STOP = 0, 1, 2                 # counters written by the view / the estimator
+
+
+class LiveViewProcess:
+    """The view of ``tendoscope live --view`` in a separate process, so the redraw, the
+    scene encoding and the browser's websocket never take the estimator's interpreter lock
+    (on the same thread or another). The estimator's callback writes the latest estimate
+    (``q``, time, status) and measured tip into shared memory, a few microseconds under a
+    sequence counter; the view process reads it at most :data:`LIVE_REDRAW_HZ` times a
+    second and draws it with :class:`RodScene`, dropping the frames it had no time for
+    (``frames_drawn``, ``frames_dropped``). Same interface as :class:`LiveView`
+    (:meth:`attach`, :attr:`url`, :meth:`flush`, :meth:`close`); ``timeout`` [s]: longest
+    wait for the view process to start (its imports and the server)."""
+
+    def __init__(self, model, port: int = 8080, host: str = "127.0.0.1", timeout: float = 120.0):
+        import multiprocessing as mp
+        import pickle
+
+        _viser()   # a missing extra is an InputError here, not in the child
+        ctx = mp.get_context("spawn")   # no fork of a process with threads and sockets
+        self.n = model.n
+        self._raw = ctx.RawArray("d", _Q + self.n)
+        self._status = ctx.RawArray("c", _STATUS_BYTES)
+        self._counters = ctx.RawArray("q", 3)
+        self._drawn_tip = ctx.RawArray("d", 3)
+        self._buf = np.frombuffer(self._raw, dtype=float)
+        self._count = np.frombuffer(self._counters, dtype=np.int64)
+        self.frames_sent = 0
+        recv, send = ctx.Pipe(duplex=False)
+        self._proc = ctx.Process(target=_live_view_main, name="tendoscope-live-view", daemon=True,
+                                 args=(pickle.dumps(model), port, host, self._raw, self._status,
+                                       self._counters, self._drawn_tip, send))
+        self._proc.start()
+        send.close()
+        msg = recv.recv() if recv.poll(timeout) else ("error", "view", "no answer", "a view process that starts")
+        recv.close()
+        if msg[0] != "ok":
+            self._proc.join(5.0)
+            if self._proc.is_alive():
+                self._proc.terminate()
+            raise InputError(*msg[1:4])
+        self._url = msg[1]
+
+    @property
+    def url(self) -> str:
+        return self._url
+
+    @property
+    def frames_drawn(self) -> int:
+        return int(self._count[_DRAWN])
+
+    @property
+    def frames_dropped(self) -> int:
+        return max(self.frames_sent - self.frames_drawn, 0)
+
+    @property
+    def drawn_tip(self) -> np.ndarray:
+        """The estimated tip [m] of the last frame the view process drew (for checks)."""
+        return np.array(self._drawn_tip[:])
+
+    def _write(self, t, q, status) -> None:
+        b = self._buf
+        seq = b[_SEQ] + 1.0        # odd while writing
+        b[_SEQ] = seq
+        b[_T] = t
+        b[_Q:] = q
+        s = str(status).encode("utf-8", "replace")[:_STATUS_BYTES - 1]
+        self._status.value = s
+        b[_SEQ] = seq + 1.0
+        self.frames_sent += 1
+
+    def _write_tip(self, tip) -> None:
+        b = self._buf
+        seq = b[_TIP_SEQ] + 1.0
+        b[_TIP_SEQ] = seq
+        ok = tip is not None and bool(np.all(np.isfinite(tip)))
+        b[_TIP_OK] = 1.0 if ok else 0.0
+        if ok:
+            b[_TIP:_TIP + 3] = tip
+        b[_TIP_SEQ] = seq + 1.0
+
+    def attach(self, live) -> None:
+        """Draw the estimates (and measured tips) of ``live``, a
+        :class:`~tendoscope.live.engine.LiveEstimator`."""
+        def on_estimate(rec, est, sample):
+            self._write(rec["t"], est.q, rec["status"])
+            if sample.tip is not None:
+                self._write_tip(sample.tip)
+
+        def on_mocap(t, tip):
+            self._write_tip(tip)
+
+        live.on_estimate = on_estimate
+        live.on_mocap = on_mocap
+
+    def flush(self, timeout: float = 5.0) -> bool:
+        """Wait until the latest estimate has been drawn (for checks); ``False`` on timeout."""
+        end = time.perf_counter() + timeout
+        while time.perf_counter() < end:
+            if self._count[_DRAWN_SEQ] >= int(self._buf[_SEQ]) and self._proc.is_alive():
+                return True
+            time.sleep(0.01)
+        return False
+
+    def close(self) -> None:
+        self._count[_STOP] = 1
+        self._proc.join(5.0)
+        if self._proc.is_alive():
+            self._proc.terminate()
+            self._proc.join(2.0)
+
+
+def _live_view_main(model_bytes, port, host, raw, status, counters, drawn_tip, conn):
+    """The view process of :class:`LiveViewProcess`."""
+    import os
+    import pickle
+    import signal
+    import sys
+
+    sys.stdout = sys.stderr                         # the parent's stdout may carry estimates
+    signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C is the parent's; it closes us
+    parent = os.getppid()
+    try:
+        model = pickle.loads(model_bytes)
+        scene = RodScene(model, port, host, title="tendoscope live")
+    except InputError as e:
+        conn.send(("error", e.field, e.value, e.expected))
+        return
+    except Exception as e:   # noqa: BLE001 -- e.g. the port is taken
+        conn.send(("error", "view", f"{type(e).__name__}: {e}", f"a free port on {host} for the view"))
+        return
+    conn.send(("ok", scene.url))
+    conn.close()
+    b = np.frombuffer(raw, dtype=float)
+    count = np.frombuffer(counters, dtype=np.int64)
+    period = 1.0 / LIVE_REDRAW_HZ
+    drawn_seq = tip_seq = 0
+    try:
+        while not count[_STOP] and os.getppid() == parent:
+            start = time.perf_counter()
+            seq = int(b[_SEQ])
+            if seq != drawn_seq and seq % 2 == 0:
+                t, q, st = float(b[_T]), b[_Q:].copy(), status.value.decode("utf-8", "replace")
+                if int(b[_SEQ]) == seq:     # not overwritten while copied
+                    try:
+                        scene.show(q, t, st)
+                    except Exception:   # noqa: BLE001 -- a failed redraw (browser gone) never stops the view
+                        pass
+                    drawn_seq = seq
+                    drawn_tip[:] = [float(v) for v in scene.tip.position]
+                    count[_DRAWN] += 1
+                    count[_DRAWN_SEQ] = seq
+            ts = int(b[_TIP_SEQ])
+            if ts != tip_seq and ts % 2 == 0:
+                ok, tip = b[_TIP_OK] > 0, b[_TIP:_TIP + 3].copy()
+                if int(b[_TIP_SEQ]) == ts:
+                    try:
+                        scene.show_mocap(tip if ok else None)
+                    except Exception:   # noqa: BLE001
+                        pass
+                    tip_seq = ts
+            rest = period - (time.perf_counter() - start)
+            time.sleep(rest if rest > 0 else 0.0)
+    finally:
+        scene.close()
