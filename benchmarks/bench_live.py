@@ -11,9 +11,11 @@ time (100 Hz), at 10x (1 kHz input) and at full speed. Figures: latency p50/p99/
 replay's schedule at the end and at worst (a growing lag means falling behind), and the
 throughput at full speed (samples/s). `--quick`: 5 s of each recording.
 
-`--view`: the timed replays also with `live --view`'s LiveView attached, without a browser
-and with a headless Chromium (playwright, in its own process) showing it; then also the
-frames drawn and dropped. `--cases 1`: only the one-tendon case.
+`--view`: the timed replays also with a view attached and a headless Chromium (playwright,
+in its own process) showing it: `thread+browser` the in-process LiveView (redraw on a
+thread of the estimator's process), `process+browser` LiveViewProcess (`live --view`: the
+view in its own process); then also the frames drawn and dropped. `--cases 1`: only the
+one-tendon case.
 """
 
 import json
@@ -79,6 +81,16 @@ def open_browser(url):
     return proc
 
 
+def _proc_cpu(scene) -> float:
+    """CPU time [s] of a view's own process (0 for none)."""
+    proc = getattr(scene, "_proc", None)
+    if proc is None or not proc.is_alive():
+        return 0.0
+    with open(f"/proc/{proc.pid}/stat") as fh:
+        f = fh.read().rsplit(")", 1)[1].split()
+    return (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def run_case(model, path, speed, view=None):
     from tendoscope.experiment.recording import read_table
     from tendoscope.live.engine import LiveEstimator, read_preamble
@@ -90,17 +102,18 @@ def run_case(model, path, speed, view=None):
     live.warmup()   # before the replay starts, as `tendoscope live` does before reading samples
     scene = browser = None
     if view:
-        from tendoscope.view.scene import LiveView
+        from tendoscope.view.scene import LiveView, LiveViewProcess
 
-        scene = LiveView(model, port=0)
+        scene = (LiveView if view.startswith("thread") else LiveViewProcess)(model, port=0)
         scene.attach(live)
-        if view == "browser":
+        if view.endswith("browser"):
             browser = open_browser(scene.url)
     env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "src"))
     proc = subprocess.Popen([sys.executable, "-m", "tendoscope", "replay", path, "--speed", str(speed),
                              "--no-progress"], stdout=subprocess.PIPE, text=True, env=env, bufsize=1)
     src = LineSource(proc.stdout)
     read_preamble(src)
+    cpu0, view_cpu0 = time.process_time(), _proc_cpu(scene)
     t_first = a_first = None
     lags = []
     while True:
@@ -117,8 +130,13 @@ def run_case(model, path, speed, view=None):
         if speed > 0:
             lags.append(now - (a_first + (rec["t"] - t_first) / speed))
     proc.wait(timeout=60)
+    cpu, view_cpu = time.process_time() - cpu0, _proc_cpu(scene) - view_cpu0
     s = live.stats.summary()
     out = {k: s[k] for k in ("samples", "skipped", "latency_p50_us", "latency_p99_us", "latency_max_us")}
+    # CPU time of this process (estimator, and the redraw thread of an in-process view) and of
+    # a view process, per sample: figures the machine's load does not change much
+    out.update(cpu_us_per_sample=1e6 * cpu / max(s["samples"], 1),
+               view_process_cpu_us_per_sample=1e6 * view_cpu / max(s["samples"], 1))
     if scene is not None:
         out.update(view=view, frames_drawn=scene.frames_drawn, frames_dropped=scene.frames_dropped)
         if browser is not None:
@@ -151,7 +169,7 @@ def main():
              ("paper-3tendon ky=2,kz=2,ex=0 (7 DoF)", GVSModel(preset("paper-3tendon"), "ky=2,kz=2,ex=0"), rec3)]
     if "--cases" in sys.argv:
         cases = cases[:int(sys.argv[sys.argv.index("--cases") + 1])]
-    views = (None, "server", "browser") if "--view" in sys.argv else (None,)
+    views = (None, "thread+browser", "process+browser") if "--view" in sys.argv else (None,)
     results = []
     for name, model, path in cases:
         if quick:
@@ -167,6 +185,8 @@ def main():
                   f"p99 {r['latency_p99_us']:.0f} us, max {r['latency_max_us']:.0f} us"
                   + (f", lag end {r['lag_end_ms']:.2f} ms, max {r['lag_max_ms']:.2f} ms" if speed else
                      f", throughput {r['throughput_hz']:.0f} samples/s")
+                  + f", CPU {r['cpu_us_per_sample']:.0f} us/sample (view process "
+                  f"{r['view_process_cpu_us_per_sample']:.0f})"
                   + (f", frames drawn {r['frames_drawn']}, dropped {r['frames_dropped']}" if view else ""),
                   file=sys.stderr)
     info = {"nproc": os.cpu_count(), "loadavg": os.getloadavg(), "results": results}
