@@ -292,10 +292,11 @@ class RecordingAccumulator:
         ntr = len(P.triples)
         pos = np.frombuffer(self.mpos, dtype=float).reshape(M, ntr, 3) if M else np.zeros((0, ntr, 3))
         nm = len(P.ms)
-        tip = pos[:, 0, :].copy() if P.tip_present else np.full((M, 3), np.nan)
+        # views of the one buffer (no copy: loading never holds the motion capture twice)
+        tip = pos[:, 0, :] if P.tip_present else np.full((M, 3), np.nan)
         m0 = 1 if P.tip_present else 0
-        mk = pos[:, m0:m0 + nm, :].copy().reshape(M, nm, 3)
-        fext = pos[:, -1, :].copy() if P.fext_present else None
+        mk = pos[:, m0:m0 + nm, :]
+        fext = pos[:, -1, :] if P.fext_present else None
         base = None
         if any(P.base_present.values()):
             base = np.full((M, 6), np.nan)
