@@ -272,3 +272,17 @@ def test_live_view_process_draws_the_latest_estimate():
     finally:
         view.close()
     assert not view._proc.is_alive()
+
+
+def test_live_cli_view_runs_the_view_in_its_own_process(monkeypatch, capsys):
+    pytest.importorskip("viser")
+    import io
+    import sys
+
+    from tendoscope.cli import main
+
+    lines = "t,y1,u1\n" + "".join(f"{0.01 * k:.2f},{-1e-4 * k},-{0.1 * k}\n" for k in range(20))
+    monkeypatch.setattr(sys, "stdin", io.StringIO(lines))
+    assert main(["live", "--robot", "prototype", "--basis", "ky=3,ex=0", "--view", "0", "--json"]) == 0
+    err = capsys.readouterr().err
+    assert "tendoscope: live view at http://127.0.0.1:" in err and '"samples": 20' in err
