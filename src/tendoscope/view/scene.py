@@ -332,7 +332,7 @@ class LiveViewProcess:
         self._status = ctx.RawArray("c", _STATUS_BYTES)
         self._counters = ctx.RawArray("q", 3)
         self._drawn_tip = ctx.RawArray("d", 3)
-        self._buf = np.frombuffer(self._raw, dtype=float)
+        self._slots = np.frombuffer(self._raw, dtype=float)
         self._count = np.frombuffer(self._counters, dtype=np.int64)
         self.frames_sent = 0
         recv, send = ctx.Pipe(duplex=False)
@@ -368,7 +368,7 @@ class LiveViewProcess:
         return np.array(self._drawn_tip[:])
 
     def _write(self, t, q, status) -> None:
-        b = self._buf
+        b = self._slots
         seq = b[_SEQ] + 1.0        # odd while writing
         b[_SEQ] = seq
         b[_T] = t
@@ -379,7 +379,7 @@ class LiveViewProcess:
         self.frames_sent += 1
 
     def _write_tip(self, tip) -> None:
-        b = self._buf
+        b = self._slots
         seq = b[_TIP_SEQ] + 1.0
         b[_TIP_SEQ] = seq
         ok = tip is not None and bool(np.all(np.isfinite(tip)))
@@ -406,7 +406,7 @@ class LiveViewProcess:
         """Wait until the latest estimate has been drawn (for checks); ``False`` on timeout."""
         end = time.perf_counter() + timeout
         while time.perf_counter() < end:
-            if self._count[_DRAWN_SEQ] >= int(self._buf[_SEQ]) and self._proc.is_alive():
+            if self._count[_DRAWN_SEQ] >= int(self._slots[_SEQ]) and self._proc.is_alive():
                 return True
             time.sleep(0.01)
         return False
