@@ -63,14 +63,17 @@ print(rec.n_samples)
 """
 
 
-def measure(cmd: list[str]) -> tuple[float, float, str]:
-    """``(peak RSS [MB], wall time [s], stdout)`` of one child process (its own ``ru_maxrss``)."""
+def measure(cmd: list[str], cpu: list | None = None) -> tuple[float, float, str]:
+    """``(peak RSS [MB], wall time [s], stdout)`` of one child process (its own
+    ``ru_maxrss``); its CPU time [s] (user + system) appended to ``cpu`` if given."""
     t0 = time.perf_counter()
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
     out = p.stdout.read()
     _, status, ru = os.wait4(p.pid, 0)
     p.returncode = os.waitstatus_to_exitcode(status)
     wall = time.perf_counter() - t0
+    if cpu is not None:
+        cpu.append(ru.ru_utime + ru.ru_stime)
     if p.returncode != 0:
         raise SystemExit(f"{' '.join(cmd[:5])} failed with exit {p.returncode}")
     return ru.ru_maxrss / 1024, wall, out.decode()
@@ -95,10 +98,11 @@ def main(argv=None) -> int:
         r: dict = {"samples": n, "file_mb": os.path.getsize(rec) / 1e6}
         if not a.no_load_only:
             r["load_only_peak_rss_mb"], r["load_only_s"], _ = measure([sys.executable, "-c", _LOAD_ONLY, rec])
+        cpu: list = []
         rss, wall, out = measure([sys.executable, "-m", "tendoscope", "estimate", rec, "--robot", robot,
-                                  "--json", "--no-progress", "--out", est])
+                                  "--json", "--no-progress", "--out", est], cpu)
         s = json.loads(out)
-        r.update(peak_rss_mb=rss, wall_s=wall, observer_wall_s=s["wall_time_s"],
+        r.update(peak_rss_mb=rss, wall_s=wall, cpu_s=cpu[0], observer_wall_s=s["wall_time_s"],
                  real_time_ratio=s["real_time_ratio"], mean_tip_error_m=s["mean_tip_error_m"],
                  truth_samples=s["truth_samples"], estimates_mb=os.path.getsize(est) / 1e6,
                  load_average=os.getloadavg()[0], nproc=os.cpu_count())
