@@ -83,8 +83,12 @@ class EstimateStream:
         self.load = None
         # ---- ground truth inside the span of the samples (views, not copies)
         t0, t1 = (float(t[0]), float(t[-1])) if K else (0.0, -1.0)
-        s = _span(recording.truth_t, t0, t1, 1e-12) if K else slice(0, 0)
-        self.truth_t, self.truth_tip = recording.truth_t[s], recording.truth_tip[s]
+        if len(recording.tip) and bool(np.all(np.isfinite(recording.tip[:, 0]))):
+            tt, ttip = recording.mocap_t, recording.tip   # every mocap row has a tip: no copy
+        else:
+            tt, ttip = recording.truth_t, recording.truth_tip
+        s = _span(tt, t0, t1, 1e-12) if K else slice(0, 0)
+        self.truth_t, self.truth_tip = tt[s], ttip[s]
         self.tip_error = np.empty(len(self.truth_t))
         self.tip_at_truth = np.empty((len(self.truth_t), 3)) if keep else None
         self._jt = 0
