@@ -265,7 +265,7 @@ class RecordingAccumulator:
             raise InputError(_where(p), f"{K} usable actuator rows",
                              "at least two actuator rows (t, y1.., u1.. or T1..)")
         t = np.frombuffer(self.t, dtype=float).copy()
-        lines = np.frombuffer(self.lines, dtype=np.int64).astype(int)
+        lines = np.frombuffer(self.lines, dtype=np.int64).astype(int, copy=False)
         msgs += check_time_scale(p, t, lines)
         u = np.frombuffer(self.u, dtype=float).reshape(K, n)
         i, k = np.unravel_index(int(np.argmax(np.abs(u))), u.shape)
@@ -320,6 +320,8 @@ def measurement_readings(rec: Recording, measurement) -> np.ndarray:
     its ``columns``: ``y<k>`` from :attr:`Recording.y_a`, any other column from
     ``rec.sensors`` (a dict column -> (K,) array; :class:`InputError` naming the column
     when the recording has none)."""
+    if list(measurement.columns) == [f"y{k + 1}" for k in range(rec.n_tendons)]:
+        return rec.y_a   # the tendon lengths in order: the recording's own array, no copy
     cols = []
     extra = getattr(rec, "sensors", None) or {}
     for c in measurement.columns:
