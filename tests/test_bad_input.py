@@ -235,10 +235,11 @@ def test_nonfinite_estimate_exits_3(capsys):
     from types import SimpleNamespace
 
     from tendoscope.cli.experiment import _estimate_exit
-    ok = SimpleNamespace(status=np.array(["ok"] * 3), tip=np.zeros((3, 3)), t=np.arange(3.0),
+    # the counts come from the report's EstimateStream (tests/test_estimate_streaming.py counts them)
+    ok = SimpleNamespace(bad_samples=0, first_bad_t=None, samples=3,
                          summary=lambda: {"estimator": "sdre"}, messages=[])
     assert _estimate_exit(ok) == 0
-    bad = SimpleNamespace(status=np.array(["ok", "diverged", "diverged"]), tip=np.zeros((3, 3)), t=np.arange(3.0),
+    bad = SimpleNamespace(bad_samples=2, first_bad_t=1.0, samples=3,
                           summary=lambda: {"estimator": "sdre"}, messages=[])
     assert _estimate_exit(bad) == 3
     _err(capsys, "estimate", "2 of 3 samples", "t = 1 s")

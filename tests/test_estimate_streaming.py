@@ -95,6 +95,19 @@ def test_any_block_size_gives_the_same_figures(example, block):
     assert st.status_counts == rep.counts and np.array_equal(st.final_tip, rep.tip[-1])
 
 
+def test_stream_counts_diverged_and_non_finite_samples(example):
+    """What ``estimate``'s exit code reads: samples diverged or with a non-finite tip, and
+    the time of the first."""
+    rec, rep = example
+    st = EstimateStream(rep.model, rec, rep.t[:50], keep=False, block=7)
+    for k in range(50):
+        q = np.full(rep.model.n, np.nan) if k == 30 else rep.q[k]
+        st.add(rep.t[k], q, rep.qdot[k], "diverged" if k in (12, 40) else "ok")
+    st.finish()
+    assert st.bad == 3 and st.first_bad_t == rep.t[12]
+    assert st.status_counts == {"ok": 48, "diverged": 2} and np.all(np.isfinite(st.final_tip))
+
+
 def test_spooled_file_is_the_in_memory_file(example, tmp_path):
     _, rep = example
     write_estimates(tmp_path / "kept.csv", rep)
