@@ -15,7 +15,6 @@ from numba import njit
 
 from tendoscope.model.lie import (
     FM,
-    Adinv_apply,
     ad_apply,
     ad_vec,
     adT_apply,
@@ -26,6 +25,49 @@ from tendoscope.model.lie import (
 _ZC = math.sqrt(3.0) / 12.0
 
 
+@njit(cache=True, inline="always", fastmath=FM)
+def _ad_col(x, Y, j, out):
+    """``out = ad_x @ Y[:, j]``."""
+    w0, w1, w2, v0, v1, v2 = x[0], x[1], x[2], x[3], x[4], x[5]
+    a0, a1, a2, b0, b1, b2 = Y[0, j], Y[1, j], Y[2, j], Y[3, j], Y[4, j], Y[5, j]
+    out[0] = w1 * a2 - w2 * a1
+    out[1] = w2 * a0 - w0 * a2
+    out[2] = w0 * a1 - w1 * a0
+    out[3] = v1 * a2 - v2 * a1 + w1 * b2 - w2 * b1
+    out[4] = v2 * a0 - v0 * a2 + w2 * b0 - w0 * b2
+    out[5] = v0 * a1 - v1 * a0 + w0 * b1 - w1 * b0
+
+
+@njit(cache=True, inline="always", fastmath=FM)
+def _adinv_col(R, r, y, out, k, j):
+    """``out[k, :, j] = Ad_g^-1 @ y`` with ``g = (R, r)``."""
+    a0, a1, a2 = y[0], y[1], y[2]
+    b0 = y[3] - (r[1] * a2 - r[2] * a1)
+    b1 = y[4] - (r[2] * a0 - r[0] * a2)
+    b2 = y[5] - (r[0] * a1 - r[1] * a0)
+    for i in range(3):
+        out[k, i, j] = R[0, i] * a0 + R[1, i] * a1 + R[2, i] * a2
+        out[k, 3 + i, j] = R[0, i] * b0 + R[1, i] * b1 + R[2, i] * b2
+
+
+@njit(cache=True, inline="always", fastmath=FM)
+def _cross_cols(w0, w1, w2, Y, out, add):
+    """``out (+)= w^ Y`` for a 3x3 ``Y`` (column-wise cross products)."""
+    for c in range(3):
+        a0, a1, a2 = Y[0, c], Y[1, c], Y[2, c]
+        x0 = w1 * a2 - w2 * a1
+        x1 = w2 * a0 - w0 * a2
+        x2 = w0 * a1 - w1 * a0
+        if add:
+            out[0, c] += x0
+            out[1, c] += x1
+            out[2, c] += x2
+        else:
+            out[0, c] = x0
+            out[1, c] = x1
+            out[2, c] = x2
+
+
 @njit(cache=True, fastmath=FM)
 def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
     """Recursive kinematics.
@@ -34,6 +76,10 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
     cross-section frame in the spatial frame [m]; if ``want_J`` the body Jacobian
     ``J`` (N,6,n) (``eta = J qdot``, body-frame twist [rad/s, m/s]); if ``want_Jd`` its time
     derivative ``Jd = dJ/dt`` along ``qdot`` (full matrix, exact for the discrete model).
+
+    The tangent operator ``T(Omega) = I + sum f_i ad^i`` and its time derivative are built
+    once per interval as 3x3 blocks (``ad_Omega^i = [[W_i, 0], [B_i, W_i]]``) and applied
+    column by column, so each column of ``J``, ``Jd`` costs one fused pass.
     """
     n = q.shape[0]
     N = H.shape[0] + 1
@@ -53,18 +99,22 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
     rs = np.empty(3)
     f = np.empty(4)
     g = np.empty(4)
-    Z = np.empty((6, n))
-    T1 = np.empty((6, n))
-    T2 = np.empty((6, n))
-    A = np.empty((5, 6, n))
-    E = np.empty((6, n))
-    S = np.empty((6, n))
-    Sd = np.empty((6, n))
-    Jt = np.empty((6, n))
-    Omd = np.empty(6)
     p1 = np.empty(6)
     p2 = np.empty(6)
-    Sq = np.empty(6)
+    Omd = np.empty(6)
+    t1 = np.empty(6)
+    t2 = np.empty(6)
+    t3 = np.empty(6)
+    s0 = s1 = s2 = s3 = s4 = s5 = 0.0
+    # blocks of ad_Om^m (Wp: diagonal, Bp: lower left) and of d/dt ad_Om^m (Dw, Dv), m = 0..4
+    Wp = np.empty((5, 3, 3))
+    Bp = np.empty((5, 3, 3))
+    Dw = np.empty((5, 3, 3))
+    Dv = np.empty((5, 3, 3))
+    Tw = np.empty((3, 3))
+    Tv = np.empty((3, 3))
+    Uw = np.empty((3, 3))
+    Uv = np.empty((3, 3))
     for k in range(1, N):
         h = H[k - 1]
         P1 = Phi1[k - 1]
@@ -79,8 +129,9 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
             xi2[i] = b
         ad_vec(xi1, xi2, tmp)
         ch2 = _ZC * h * h
+        hh = 0.5 * h
         for i in range(6):
-            Om[i] = 0.5 * h * (xi1[i] + xi2[i]) + ch2 * tmp[i]
+            Om[i] = hh * (xi1[i] + xi2[i]) + ch2 * tmp[i]
         theta = expmap(Om, Rs, rs)
         for i in range(3):
             acc = r[k - 1, i]
@@ -94,71 +145,106 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
                 R[k, i, j] = acc
         if not want_J:
             continue
-        # Z = dOmega/dq
-        ad_apply(xi1, P2, T1)
-        ad_apply(xi2, P1, T2)
-        for i in range(6):
-            for j in range(n):
-                Z[i, j] = 0.5 * h * (P1[i, j] + P2[i, j]) + ch2 * (T1[i, j] - T2[i, j])
         tangent_coeffs(theta, f, g)
-        A[0] = Z
+        w0, w1, w2, v0, v1, v2 = Om[0], Om[1], Om[2], Om[3], Om[4], Om[5]
+        for i in range(3):
+            for j in range(3):
+                Wp[0, i, j] = 1.0 if i == j else 0.0
+                Bp[0, i, j] = 0.0
         for m in range(1, 5):
-            ad_apply(Om, A[m - 1], A[m])
-        for i in range(6):
-            for j in range(n):
-                S[i, j] = A[0, i, j] + f[0] * A[1, i, j] + f[1] * A[2, i, j] \
-                    + f[2] * A[3, i, j] + f[3] * A[4, i, j]
-                Jt[i, j] = J[k - 1, i, j] + S[i, j]
-        Adinv_apply(Rs, rs, Jt, J[k])
-        if not want_Jd:
-            continue
-        # Omd = Z qd; p1 = Phi1 qd; p2 = Phi2 qd
-        for i in range(6):
-            a = 0.0
-            b = 0.0
-            c = 0.0
-            s = 0.0
-            for j in range(n):
-                a += Z[i, j] * qd[j]
-                b += P1[i, j] * qd[j]
-                c += P2[i, j] * qd[j]
-                s += S[i, j] * qd[j]
-            Omd[i] = a
-            p1[i] = b
-            p2[i] = c
-            Sq[i] = s
-        wdot = Om[0] * Omd[0] + Om[1] * Omd[1] + Om[2] * Omd[2]
-        # Tdot Z = sum_i g_i wdot ad^i Z + f_i E_i, E_1 = B A0, E_i = B A_{i-1} + ad E_{i-1}
-        ad_apply(Omd, A[0], E)
-        for i in range(6):
-            for j in range(n):
-                Sd[i, j] = g[0] * wdot * A[1, i, j] + f[0] * E[i, j]
-        for m in range(2, 5):
-            ad_apply(Om, E, T1)
-            ad_apply(Omd, A[m - 1], T2)
+            _cross_cols(w0, w1, w2, Wp[m - 1], Wp[m], False)
+            _cross_cols(v0, v1, v2, Wp[m - 1], Bp[m], False)
+            _cross_cols(w0, w1, w2, Bp[m - 1], Bp[m], True)
+        for i in range(3):
+            for j in range(3):
+                Tw[i, j] = Wp[0, i, j] + f[0] * Wp[1, i, j] + f[1] * Wp[2, i, j] \
+                    + f[2] * Wp[3, i, j] + f[3] * Wp[4, i, j]
+                Tv[i, j] = f[0] * Bp[1, i, j] + f[1] * Bp[2, i, j] + f[2] * Bp[3, i, j] \
+                    + f[3] * Bp[4, i, j]
+        if want_Jd:
+            # p1 = Phi1 qd, p2 = Phi2 qd, Omd = Z qd = dOmega/dt
             for i in range(6):
+                b = 0.0
+                c = 0.0
                 for j in range(n):
-                    E[i, j] = T1[i, j] + T2[i, j]
-                    Sd[i, j] += g[m - 1] * wdot * A[m, i, j] + f[m - 1] * E[i, j]
-        # Zd = c h^2 (ad(P1 qd) P2 - ad(P2 qd) P1); Sd += T Zd
-        ad_apply(p1, P2, T1)
-        ad_apply(p2, P1, T2)
-        for i in range(6):
-            for j in range(n):
-                E[i, j] = ch2 * (T1[i, j] - T2[i, j])
-                Sd[i, j] += E[i, j]
-        for m in range(4):
-            ad_apply(Om, E, T1)
+                    b += P1[i, j] * qd[j]
+                    c += P2[i, j] * qd[j]
+                p1[i] = b
+                p2[i] = c
+            ad_vec(xi1, p2, t1)
+            ad_vec(xi2, p1, t2)
             for i in range(6):
-                for j in range(n):
-                    E[i, j] = T1[i, j]
-                    Sd[i, j] += f[m] * T1[i, j]
-        # Jd_k = Ad^-1 (Jd_{k-1} + Sd - ad(S qd) (J_{k-1} + S))
-        ad_apply(Sq, Jt, T1)
-        for i in range(6):
-            for j in range(n):
-                T2[i, j] = Jd[k - 1, i, j] + Sd[i, j] - T1[i, j]
-        Adinv_apply(Rs, rs, T2, Jd[k])
+                Omd[i] = hh * (p1[i] + p2[i]) + ch2 * (t1[i] - t2[i])
+            wdot = w0 * Omd[0] + w1 * Omd[1] + w2 * Omd[2]
+            e0, e1, e2, u0, u1, u2 = Omd[0], Omd[1], Omd[2], Omd[3], Omd[4], Omd[5]
+            # D_m = ad_Omd ad^(m-1) + ad_Om D_(m-1), D_0 = 0;  Tdot = sum g_m wdot ad^m + f_m D_m
+            for i in range(3):
+                for j in range(3):
+                    Uw[i, j] = 0.0
+                    Uv[i, j] = 0.0
+            for m in range(1, 5):
+                _cross_cols(e0, e1, e2, Wp[m - 1], Dw[m], False)
+                _cross_cols(u0, u1, u2, Wp[m - 1], Dv[m], False)
+                _cross_cols(e0, e1, e2, Bp[m - 1], Dv[m], True)
+                if m > 1:
+                    _cross_cols(w0, w1, w2, Dw[m - 1], Dw[m], True)
+                    _cross_cols(v0, v1, v2, Dw[m - 1], Dv[m], True)
+                    _cross_cols(w0, w1, w2, Dv[m - 1], Dv[m], True)
+                gm = g[m - 1] * wdot
+                fm = f[m - 1]
+                for i in range(3):
+                    for j in range(3):
+                        Uw[i, j] += gm * Wp[m, i, j] + fm * Dw[m, i, j]
+                        Uv[i, j] += gm * Bp[m, i, j] + fm * Dv[m, i, j]
+            # Sq = S qd = T Omd
+            s0 = Tw[0, 0] * e0 + Tw[0, 1] * e1 + Tw[0, 2] * e2
+            s1 = Tw[1, 0] * e0 + Tw[1, 1] * e1 + Tw[1, 2] * e2
+            s2 = Tw[2, 0] * e0 + Tw[2, 1] * e1 + Tw[2, 2] * e2
+            s3 = Tv[0, 0] * e0 + Tv[0, 1] * e1 + Tv[0, 2] * e2 \
+                + Tw[0, 0] * u0 + Tw[0, 1] * u1 + Tw[0, 2] * u2
+            s4 = Tv[1, 0] * e0 + Tv[1, 1] * e1 + Tv[1, 2] * e2 \
+                + Tw[1, 0] * u0 + Tw[1, 1] * u1 + Tw[1, 2] * u2
+            s5 = Tv[2, 0] * e0 + Tv[2, 1] * e1 + Tv[2, 2] * e2 \
+                + Tw[2, 0] * u0 + Tw[2, 1] * u1 + Tw[2, 2] * u2
+        for j in range(n):
+            # Z = dOmega/dq column: hh (P1 + P2) + ch2 (ad(xi1) P2 - ad(xi2) P1)
+            _ad_col(xi1, P2, j, t1)
+            _ad_col(xi2, P1, j, t2)
+            for i in range(6):
+                tmp[i] = hh * (P1[i, j] + P2[i, j]) + ch2 * (t1[i] - t2[i])
+            # S = T Z; Jt = J_{k-1} + S; J_k = Ad^-1 Jt
+            for i in range(3):
+                sa = Tw[i, 0] * tmp[0] + Tw[i, 1] * tmp[1] + Tw[i, 2] * tmp[2]
+                sb = Tv[i, 0] * tmp[0] + Tv[i, 1] * tmp[1] + Tv[i, 2] * tmp[2] \
+                    + Tw[i, 0] * tmp[3] + Tw[i, 1] * tmp[4] + Tw[i, 2] * tmp[5]
+                t1[i] = J[k - 1, i, j] + sa
+                t1[3 + i] = J[k - 1, 3 + i, j] + sb
+            _adinv_col(Rs, rs, t1, J, k, j)
+            if not want_Jd:
+                continue
+            # Zd = ch2 (ad(p1) P2 - ad(p2) P1);  Sd = Tdot Z + T Zd
+            _ad_col(p1, P2, j, t2)
+            _ad_col(p2, P1, j, t3)
+            for i in range(6):
+                t2[i] = ch2 * (t2[i] - t3[i])
+            # Jd_k = Ad^-1 (Jd_{k-1} + Sd - ad(Sq) Jt)
+            a0, a1, a2, b0, b1, b2 = t1[0], t1[1], t1[2], t1[3], t1[4], t1[5]
+            t3[0] = s1 * a2 - s2 * a1
+            t3[1] = s2 * a0 - s0 * a2
+            t3[2] = s0 * a1 - s1 * a0
+            t3[3] = s4 * a2 - s5 * a1 + s1 * b2 - s2 * b1
+            t3[4] = s5 * a0 - s3 * a2 + s2 * b0 - s0 * b2
+            t3[5] = s3 * a1 - s4 * a0 + s0 * b1 - s1 * b0
+            for i in range(3):
+                da = Uw[i, 0] * tmp[0] + Uw[i, 1] * tmp[1] + Uw[i, 2] * tmp[2] \
+                    + Tw[i, 0] * t2[0] + Tw[i, 1] * t2[1] + Tw[i, 2] * t2[2]
+                db = Uv[i, 0] * tmp[0] + Uv[i, 1] * tmp[1] + Uv[i, 2] * tmp[2] \
+                    + Uw[i, 0] * tmp[3] + Uw[i, 1] * tmp[4] + Uw[i, 2] * tmp[5] \
+                    + Tv[i, 0] * t2[0] + Tv[i, 1] * t2[1] + Tv[i, 2] * t2[2] \
+                    + Tw[i, 0] * t2[3] + Tw[i, 1] * t2[4] + Tw[i, 2] * t2[5]
+                t1[i] = Jd[k - 1, i, j] + da - t3[i]
+                t1[3 + i] = Jd[k - 1, 3 + i, j] + db - t3[3 + i]
+            _adinv_col(Rs, rs, t1, Jd, k, j)
 
 
 @njit(cache=True, fastmath=FM)
