@@ -51,6 +51,17 @@ def _adinv_col(R, r, y, out, k, j):
 
 
 @njit(cache=True, inline="always", fastmath=FM)
+def _skew_add(X, w0, w1, w2, c):
+    """``X += c w^`` for a 3x3 ``X``."""
+    X[0, 1] -= c * w2
+    X[0, 2] += c * w1
+    X[1, 0] += c * w2
+    X[1, 2] -= c * w0
+    X[2, 0] -= c * w1
+    X[2, 1] += c * w0
+
+
+@njit(cache=True, inline="always", fastmath=FM)
 def _cross_cols(w0, w1, w2, Y, out, add):
     """``out (+)= w^ Y`` for a 3x3 ``Y`` (column-wise cross products)."""
     for c in range(3):
@@ -78,7 +89,7 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
     derivative ``Jd = dJ/dt`` along ``qdot`` (full matrix, exact for the discrete model).
 
     The tangent operator ``T(Omega) = I + sum f_i ad^i`` and its time derivative are built
-    once per interval as 3x3 blocks (``ad_Omega^i = [[W_i, 0], [B_i, W_i]]``) and applied
+    once per interval as 3x3 blocks (``[[a, 0], [b, a]]``, by Horner's rule) and applied
     column by column, so each column of ``J``, ``Jd`` costs one fused pass.
     """
     n = q.shape[0]
@@ -106,11 +117,8 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
     t2 = np.empty(6)
     t3 = np.empty(6)
     s0 = s1 = s2 = s3 = s4 = s5 = 0.0
-    # blocks of ad_Om^m (Wp: diagonal, Bp: lower left) and of d/dt ad_Om^m (Dw, Dv), m = 0..4
-    Wp = np.empty((5, 3, 3))
-    Bp = np.empty((5, 3, 3))
-    Dw = np.empty((5, 3, 3))
-    Dv = np.empty((5, 3, 3))
+    Na = np.empty((3, 3))
+    Nb = np.empty((3, 3))
     Tw = np.empty((3, 3))
     Tv = np.empty((3, 3))
     Uw = np.empty((3, 3))
@@ -145,22 +153,9 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
                 R[k, i, j] = acc
         if not want_J:
             continue
-        tangent_coeffs(theta, f, g)
         w0, w1, w2, v0, v1, v2 = Om[0], Om[1], Om[2], Om[3], Om[4], Om[5]
-        for i in range(3):
-            for j in range(3):
-                Wp[0, i, j] = 1.0 if i == j else 0.0
-                Bp[0, i, j] = 0.0
-        for m in range(1, 5):
-            _cross_cols(w0, w1, w2, Wp[m - 1], Wp[m], False)
-            _cross_cols(v0, v1, v2, Wp[m - 1], Bp[m], False)
-            _cross_cols(w0, w1, w2, Bp[m - 1], Bp[m], True)
-        for i in range(3):
-            for j in range(3):
-                Tw[i, j] = Wp[0, i, j] + f[0] * Wp[1, i, j] + f[1] * Wp[2, i, j] \
-                    + f[2] * Wp[3, i, j] + f[3] * Wp[4, i, j]
-                Tv[i, j] = f[0] * Bp[1, i, j] + f[1] * Bp[2, i, j] + f[2] * Bp[3, i, j] \
-                    + f[3] * Bp[4, i, j]
+        wdot = 0.0
+        e0 = e1 = e2 = u0 = u1 = u2 = 0.0
         if want_Jd:
             # p1 = Phi1 qd, p2 = Phi2 qd, Omd = Z qd = dOmega/dt
             for i in range(6):
@@ -177,25 +172,47 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
                 Omd[i] = hh * (p1[i] + p2[i]) + ch2 * (t1[i] - t2[i])
             wdot = w0 * Omd[0] + w1 * Omd[1] + w2 * Omd[2]
             e0, e1, e2, u0, u1, u2 = Omd[0], Omd[1], Omd[2], Omd[3], Omd[4], Omd[5]
-            # D_m = ad_Omd ad^(m-1) + ad_Om D_(m-1), D_0 = 0;  Tdot = sum g_m wdot ad^m + f_m D_m
-            for i in range(3):
-                for j in range(3):
-                    Uw[i, j] = 0.0
-                    Uv[i, j] = 0.0
-            for m in range(1, 5):
-                _cross_cols(e0, e1, e2, Wp[m - 1], Dw[m], False)
-                _cross_cols(u0, u1, u2, Wp[m - 1], Dv[m], False)
-                _cross_cols(e0, e1, e2, Bp[m - 1], Dv[m], True)
-                if m > 1:
-                    _cross_cols(w0, w1, w2, Dw[m - 1], Dw[m], True)
-                    _cross_cols(v0, v1, v2, Dw[m - 1], Dv[m], True)
-                    _cross_cols(w0, w1, w2, Dv[m - 1], Dv[m], True)
-                gm = g[m - 1] * wdot
-                fm = f[m - 1]
+        tangent_coeffs(theta, f, g)
+        # Horner form T = I + ad H_1, H_m = f_m I + ad H_(m+1) (m = 3, 2, 1), H_4 = f_4 I, all of
+        # block form [[a, 0], [b, a]] (3x3 a: Tw, b: Tv); Tdot (Uw, Uv) by the product rule with
+        # d(ad_Om)/dt = ad_Omd and d f_m/dt = g_m wdot.
+        f4 = f[3]
+        fd4 = g[3] * wdot
+        for i in range(3):
+            for j in range(3):
+                Tw[i, j] = f[2] if i == j else 0.0
+                Tv[i, j] = 0.0
+                Uw[i, j] = g[2] * wdot if i == j else 0.0
+                Uv[i, j] = 0.0
+        _skew_add(Tw, w0, w1, w2, f4)
+        _skew_add(Tv, v0, v1, v2, f4)
+        if want_Jd:
+            _skew_add(Uw, e0, e1, e2, f4)
+            _skew_add(Uw, w0, w1, w2, fd4)
+            _skew_add(Uv, u0, u1, u2, f4)
+            _skew_add(Uv, v0, v1, v2, fd4)
+        for m in range(2, -1, -1):
+            cm = 1.0 if m == 0 else f[m - 1]
+            cdm = 0.0 if m == 0 else g[m - 1] * wdot
+            if want_Jd:
+                _cross_cols(e0, e1, e2, Tw, Na, False)
+                _cross_cols(w0, w1, w2, Uw, Na, True)
+                _cross_cols(u0, u1, u2, Tw, Nb, False)
+                _cross_cols(e0, e1, e2, Tv, Nb, True)
+                _cross_cols(v0, v1, v2, Uw, Nb, True)
+                _cross_cols(w0, w1, w2, Uv, Nb, True)
                 for i in range(3):
                     for j in range(3):
-                        Uw[i, j] += gm * Wp[m, i, j] + fm * Dw[m, i, j]
-                        Uv[i, j] += gm * Bp[m, i, j] + fm * Dv[m, i, j]
+                        Uw[i, j] = Na[i, j] + (cdm if i == j else 0.0)
+                        Uv[i, j] = Nb[i, j]
+            _cross_cols(w0, w1, w2, Tw, Na, False)
+            _cross_cols(v0, v1, v2, Tw, Nb, False)
+            _cross_cols(w0, w1, w2, Tv, Nb, True)
+            for i in range(3):
+                for j in range(3):
+                    Tw[i, j] = Na[i, j] + (cm if i == j else 0.0)
+                    Tv[i, j] = Nb[i, j]
+        if want_Jd:
             # Sq = S qd = T Omd
             s0 = Tw[0, 0] * e0 + Tw[0, 1] * e1 + Tw[0, 2] * e2
             s1 = Tw[1, 0] * e0 + Tw[1, 1] * e1 + Tw[1, 2] * e2
