@@ -210,6 +210,14 @@ def test_base_wrench_columns_round_trip_and_bias(tmp_path):
     np.testing.assert_allclose(bw.bias, off + 1e-4 * 9.5, rtol=1e-6, atol=1e-9)
     with pytest.raises(InputError, match="readings"):
         estimate_bias(bw, np.zeros((3, 5)), np.zeros(2 * m.n))
+    # the bench's noise against the model, declared by the recording
+    assert np.allclose(bw.std, [0.05] * 3 + [0.003] * 3)
+    p.write_text("# base_wrench_std: 0.35, 0.004\n" + p.read_text())
+    assert np.allclose(sensor_measurement(m, "base-wrench", load_recording(str(p), 1, robot_length=m.L)).std,
+                       [0.35] * 3 + [0.004] * 3)
+    p.write_text(p.read_text().replace("0.35, 0.004", "0.35, 0, 1"))
+    with pytest.raises(InputError, match="base_wrench_std"):
+        sensor_measurement(m, "base-wrench", load_recording(str(p), 1, robot_length=m.L))
 
 
 def test_fused_estimate_converges_on_a_simulated_pull():
@@ -266,12 +274,52 @@ def test_cli_observability_and_estimate_with_sensors(tmp_path, capsys):
     assert "sensors: got 'sonar'" in capsys.readouterr().err
 
 
+def _plane_angle_deg(tangent):
+    return float(np.degrees(np.arctan2(tangent[2], tangent[0])))
+
+
+def test_plant_tip_frame_is_the_tip_not_the_last_element():
+    """The plant's tip orientation (the IMU's frame) against the closed form of a uniform rod
+    bent by a tendon at a constant offset d: a circular arc of curvature ``T d / EI``, tip
+    angle ``L kappa`` (no gravity), and against the GVS tip frame. The last element's
+    directors are the frame half an element before the tip (they read ``(L - h/2) kappa``):
+    the plant IMU read them before, 8 degrees off the GVS tip at 40 elements on a tapered rod."""
+    pytest.importorskip("elastica")
+    import dataclasses
+
+    from tendoscope.model.robot import Taper
+    from tendoscope.plant.recordings import plant_imu
+    from tendoscope.plant.rod import ElasticaPlant
+
+    base = preset("paper-1tendon").with_law("linear")
+    r, T = 0.005, 0.5
+    robot = dataclasses.replace(base, rod=dataclasses.replace(base.rod, radius=Taper(r, r)))
+    Lr, E = robot.rod.L, robot.rod.E
+    kappa = T * r / (E * np.pi * r**4 / 4)                          # fraction-1 radial hole: d = r
+    p = ElasticaPlant(robot, element_length=Lr / 20, law="linear")
+    p.relax([T])
+    h = Lr / 20
+    assert _plane_angle_deg(p.tip_frame()[2]) == pytest.approx(np.degrees(Lr * kappa), abs=0.05)
+    assert _plane_angle_deg(p.Q[2, :, -1]) == pytest.approx(np.degrees((Lr - h / 2) * kappa), abs=0.05)
+    m = GVSModel(robot, "ky=4,ex=2", Loads())
+    R = m.tip(solve_statics(m, [-T], raise_on_fail=True).q)[1]
+    assert _plane_angle_deg(R[:, 0]) == pytest.approx(np.degrees(Lr * kappa), abs=0.05)
+    # a tapered rod under gravity (the curvature grows as 1/r^3 to the tip): plant against GVS
+    g = (0.0, 0.0, -9.81)
+    m = GVSModel(base, "ky=6,kz=1,ex=4", Loads(gravity=g))
+    R = m.tip(solve_statics(m, [-2.0], raise_on_fail=True).q)[1]
+    p = ElasticaPlant(base, element_length=base.rod.L / 40, law="linear", gravity=g)
+    p.relax([2.0])
+    a_gvs = _plane_angle_deg(R[:, 0])
+    assert _plane_angle_deg(p.tip_frame()[2]) == pytest.approx(a_gvs, abs=2.0)
+    assert abs(_plane_angle_deg(p.Q[2, :, -1]) - a_gvs) > 6.0         # the old reading
+    np.testing.assert_allclose(plant_imu(p, g)[:3], R.T @ np.array([0.0, 0.0, -1.0]), atol=0.03)
+
+
 def test_plant_imu_from_its_own_geometry_and_rotation():
-    """The PyElastica plant's own tip IMU (its directors and angular velocity, mapped to the
-    model's axes): the gravity direction against the plant's last chord (positions, not
-    directors) and its frame at rest, and the gyro against the rotation rate of its own
-    tip directors (central differences over steps of a released pull). The GVS model's
-    TipIMU at the same pull is compared in docs/fusion.md (the two rods' tip angles differ)."""
+    """The PyElastica plant's own tip IMU (its tip frame and angular velocity, mapped to the
+    model's axes): the straight rod, a pull at rest, and the gyro against the rotation rate
+    of its own tip frame (central differences over steps of a released pull)."""
     pytest.importorskip("elastica")
     from tendoscope.model.measurement_imu import IMU_COLUMNS
     from tendoscope.plant.recordings import plant_imu
@@ -285,19 +333,17 @@ def test_plant_imu_from_its_own_geometry_and_rotation():
     np.testing.assert_allclose(plant_imu(p, g), [0, 0, -1, 0, 0, 0], atol=1e-12)   # straight
     p.relax([2.0])
     a = plant_imu(p, g)
-    x = p.positions()
-    chord = (x[-1] - x[-2]) / np.linalg.norm(x[-1] - x[-2])
     assert a[0] < -0.5                                               # the tip turned up
-    assert a[0] == pytest.approx(chord @ np.array(g) / 9.81, abs=0.01)
+    assert a[0] == pytest.approx(p.tip_frame()[2] @ np.array(g) / 9.81, abs=1e-12)
     np.testing.assert_allclose(a[3:], 0.0, atol=1e-3)                 # at rest
     h = p.dt
     p.advance(20 * h, [0.5])
-    Qm = p.Q[:, :, -1].copy()
+    Qm = p.tip_frame()
     p.advance(h, [0.5])
     w = plant_imu(p, g)[3:]
-    Q1 = p.Q[:, :, -1].copy()
+    Q1 = p.tip_frame()
     p.advance(h, [0.5])
-    Qp = p.Q[:, :, -1].copy()
+    Qp = p.tip_frame()
     # material-frame rate: d(Q^T)/dt = Q^T [w]x  ->  [w]x = Q (dQ^T/dt)
     S = Q1 @ ((Qp - Qm).T / (2 * h))
     w_fd = p.Q0.T @ np.array([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]]) / 2
@@ -329,3 +375,37 @@ def test_static_base_wrench_against_the_plant():
     arm_m, arm_p = w[3:] / np.linalg.norm(w[:3]), M_p / np.linalg.norm(F_p)
     assert abs(arm_p[1]) > 0.05 * robot.rod.L                         # a real moment arm
     np.testing.assert_allclose(arm_m, arm_p, atol=0.01 * robot.rod.L)
+
+
+@pytest.mark.parametrize("moment", [False, True])
+def test_estimated_tip_load_enters_the_base_wrench(moment):
+    """With ``--load tip``, the estimated load is part of the predicted base wrench: ``h`` of
+    the augmented system equals the wrench of the model with that load as a known load (the
+    independent known-load path), and ``H`` (its q, qdot and load columns) matches central
+    differences of ``h`` over the augmented state."""
+    from tendoscope.estimation.filtering import GVSSystem
+    from tendoscope.estimation.load import LoadAugmentation
+
+    g = (0.0, 0.0, -9.81)
+    m = GVSModel(ROBOT, "ky=2,kz=2,ex=1", Loads(gravity=g))
+    load = LoadAugmentation(m, moment=moment, components=(["Fx@0.25m", "Fy@0.25m", "Fz@0.25m"]
+                                                          + (["My@0.25m"] if moment else [])))
+    bw = BaseWrench(m, sign=-1, feedthrough=0.3, inertia=False, bias=np.arange(6) * 0.01)
+    ua = np.array([-1.0, -0.5, 0.0])
+    bw.set_input(ua)
+    sysm = GVSSystem(m, load, Stack([TendonLengths(m), bw]))
+    rng = np.random.default_rng(3)
+    x = np.r_[_state(m, 1, 0.3), rng.normal(size=load.n_w) * ([0.3, -0.2, 0.5] + ([0.05] if moment else []))]
+    w_full = load.full_load(x[2 * m.n:])
+    known = BaseWrench(load.load_model, sign=-1, feedthrough=0.3, inertia=False, bias=bw.bias)
+    known.set_input(ua, load.u_e(None, x[2 * m.n:]))
+    assert np.abs(w_full).max() > 0.1
+    np.testing.assert_allclose(sysm.h(x)[m.n_a:], known.h(x[:2 * m.n]), rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(sysm.h(x)[:m.n_a], m.tendons(x[:m.n])[1], atol=1e-15)
+    H = sysm.H(x)
+    H_fd = _fd(sysm.h, x)
+    assert np.abs(H[m.n_a:, 2 * m.n:]).max() > 0.1                   # the load columns are there
+    np.testing.assert_allclose(H, H_fd, atol=1e-7 * np.abs(H_fd).max())
+    # the SDRE's output rows carry the same load columns
+    C = load.sdc(x, ua, None, measurement=sysm.measurement).C
+    np.testing.assert_allclose(C[:, 2 * m.n:], H[:, 2 * m.n:], rtol=1e-12, atol=1e-15)

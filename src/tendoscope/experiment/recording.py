@@ -265,7 +265,7 @@ class RecordingAccumulator:
             raise InputError(_where(p), f"{K} usable actuator rows",
                              "at least two actuator rows (t, y1.., u1.. or T1..)")
         t = np.frombuffer(self.t, dtype=float).copy()
-        lines = np.frombuffer(self.lines, dtype=np.int64).astype(int)
+        lines = np.frombuffer(self.lines, dtype=np.int64).astype(int, copy=False)
         msgs += check_time_scale(p, t, lines)
         u = np.frombuffer(self.u, dtype=float).reshape(K, n)
         i, k = np.unravel_index(int(np.argmax(np.abs(u))), u.shape)
@@ -292,10 +292,11 @@ class RecordingAccumulator:
         ntr = len(P.triples)
         pos = np.frombuffer(self.mpos, dtype=float).reshape(M, ntr, 3) if M else np.zeros((0, ntr, 3))
         nm = len(P.ms)
-        tip = pos[:, 0, :].copy() if P.tip_present else np.full((M, 3), np.nan)
+        # views of the one buffer (no copy: loading never holds the motion capture twice)
+        tip = pos[:, 0, :] if P.tip_present else np.full((M, 3), np.nan)
         m0 = 1 if P.tip_present else 0
-        mk = pos[:, m0:m0 + nm, :].copy().reshape(M, nm, 3)
-        fext = pos[:, -1, :].copy() if P.fext_present else None
+        mk = pos[:, m0:m0 + nm, :]
+        fext = pos[:, -1, :] if P.fext_present else None
         base = None
         if any(P.base_present.values()):
             base = np.full((M, 6), np.nan)
@@ -319,6 +320,8 @@ def measurement_readings(rec: Recording, measurement) -> np.ndarray:
     its ``columns``: ``y<k>`` from :attr:`Recording.y_a`, any other column from
     ``rec.sensors`` (a dict column -> (K,) array; :class:`InputError` naming the column
     when the recording has none)."""
+    if list(measurement.columns) == [f"y{k + 1}" for k in range(rec.n_tendons)]:
+        return rec.y_a   # the tendon lengths in order: the recording's own array, no copy
     cols = []
     extra = getattr(rec, "sensors", None) or {}
     for c in measurement.columns:
