@@ -84,6 +84,24 @@ def observer_flow(A, B, Cy, z, K, u0, u1, y0, y1, h, x0):
 
 
 @njit(cache=True)
+def _squarings(J, h):
+    """``(s, tau)`` of the scaling and squaring in :func:`discretise`: the fewest halvings
+    ``s`` with ``||tau J||_1 <= 1/2`` at ``tau = h / 2^s``."""
+    N = J.shape[0]
+    nrm = 0.0
+    for j in range(N):
+        acc = 0.0
+        for i in range(N):
+            acc += abs(J[i, j])
+        nrm = max(nrm, acc)
+    nrm *= h
+    s = 0
+    if nrm > 0.5:
+        s = int(np.ceil(np.log2(nrm / 0.5)))
+    return s, h / (2.0**s)
+
+
+@njit(cache=True)
 def discretise(J, Qc, B, h):
     """Zero- and first-order-hold discretisation of ``x' = J x + b(s) + noise`` (spectral
     density ``Qc``) over ``[0, h]``, stable for stiff damped ``J`` at any ``h``:
@@ -102,17 +120,7 @@ def discretise(J, Qc, B, h):
     ``e^{h |lambda|}`` and loses all precision beyond ``h |lambda|`` of about 35."""
     N = J.shape[0]
     m = B.shape[1]
-    nrm = 0.0
-    for j in range(N):
-        acc = 0.0
-        for i in range(N):
-            acc += abs(J[i, j])
-        nrm = max(nrm, acc)
-    nrm *= h
-    s = 0
-    if nrm > 0.5:
-        s = int(np.ceil(np.log2(nrm / 0.5)))
-    tau = h / (2.0**s)
+    s, tau = _squarings(J, h)
     M = 2 * N + 2 * m
     Z = np.zeros((M, M))
     for i in range(N):
@@ -148,17 +156,7 @@ def discretise_flow(J, Qc, d, h):
     (``[[tau J, tau Qc, tau I, 0], [0, -tau J^T, 0, 0], [0, 0, 0, d / |d|], [0, 0, 0, 0]]``)
     instead of ``4 N`` for ``B = I``: about half the work."""
     N = J.shape[0]
-    nrm = 0.0
-    for j in range(N):
-        acc = 0.0
-        for i in range(N):
-            acc += abs(J[i, j])
-        nrm = max(nrm, acc)
-    nrm *= h
-    s = 0
-    if nrm > 0.5:
-        s = int(np.ceil(np.log2(nrm / 0.5)))
-    tau = h / (2.0**s)
+    s, tau = _squarings(J, h)
     dn = 0.0
     for i in range(N):
         dn = max(dn, abs(d[i]))
