@@ -49,6 +49,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from tendoscope.errors import InputError
+from tendoscope.model._inertial_wrench_kernels import damping_rate_jacobian, inertial_wrench_terms
+from tendoscope.model._wrench_kernels import wrench_stiffness
 from tendoscope.model.measurement import MeasurementBase
 
 if TYPE_CHECKING:
@@ -57,8 +59,8 @@ if TYPE_CHECKING:
 WRENCH_COLUMNS = ("Fb_x", "Fb_y", "Fb_z", "Mb_x", "Mb_y", "Mb_z")
 """Recording columns of a base wrench (:mod:`tendoscope.experiment.recording`)."""
 
-_FD_STEP = 1e-6
-"""Relative central-difference step of :meth:`BaseWrench.H` (times ``max(1, |x_i|)``)."""
+_FORCE_FIRST = np.array([3, 4, 5, 0, 1, 2])
+"""Rows of a ``[moment; force]`` wrench (the kernels' order) in the reading's ``[F; M]``."""
 
 
 def _cross(a, b):
@@ -106,6 +108,7 @@ class BaseWrench(MeasurementBase):
         self._ua = np.zeros(model.n_a)
         self._ue = model.check_u_e(None).copy()
         self.mass, self.rot_inertia = self.node_inertia(model)
+        self._work = None     # the compiled H's work arrays, made on first use
         if G.ndim:            # a bench calibration: the wrench per unit tension
             self._G = G.copy()
         else:                 # geometry: phi T e at each base hole p
@@ -118,18 +121,11 @@ class BaseWrench(MeasurementBase):
     @staticmethod
     def node_inertia(model: GVSModel) -> tuple[np.ndarray, np.ndarray]:
         """``(m (N,) [kg], I (N, 3) [kg m^2])``: mass and rotary inertia (local axes, diagonal)
-        lumped at the model's nodes: the rod's quadrature ``W rho A``, ``W rho (2I, I, I)``,
-        plus any lumped bodies the model carries (``model.lumped_inertia()`` -> the same
-        pair, e.g. rigid spacer disks at their nodes), so the balance stays one sum."""
-        Ms = model.Ms
-        m = model.W * Ms[:, 3]
-        Irot = model.W[:, None] * Ms[:, :3]
-        extra = getattr(model, "lumped_inertia", None)
-        if callable(extra):
-            dm, dI = extra()
-            m = m + np.asarray(dm, dtype=float)
-            Irot = Irot + np.asarray(dI, dtype=float)
-        return m, Irot
+        lumped at the model's nodes, as the model's mass matrix and gravity take them: the
+        rod's quadrature ``W rho A``, ``W rho (2I, I, I)`` plus the rigid spacer disks at their
+        nodes (``GVSModel._Wm``, ``_Msm``), so the balance stays one sum."""
+        lumped = model._Wm[:, None] * model._Msm
+        return lumped[:, 3].copy(), lumped[:, :3].copy()
 
     @staticmethod
     def _base_holes(model):
@@ -241,52 +237,60 @@ class BaseWrench(MeasurementBase):
         x = np.asarray(x, dtype=float)
         if not self.inertia and all(p.frame == "spatial" for p in self.model.loads.points):
             return self._H_static(x)
-        d = _FD_STEP * np.maximum(1.0, np.abs(x))
-        E = np.diag(d)
-        W = self._wrench_batch(np.concatenate([x[None, :] + E, x[None, :] - E]))
-        nx = len(x)
-        return self.sign * ((W[:nx] - W[nx:]) / (2 * d[:, None])).T
+        return self._H_exact(x)
 
-    def _wrench_batch(self, X) -> np.ndarray:
-        """:meth:`wrench` (at the :meth:`set_input` input) of every row of ``X`` (B, 2n),
-        as (B, 6): the compiled kinematics and forward dynamics once per row, the balance's
-        array arithmetic once for all rows (the central differences of :meth:`H` with the
-        inertial terms, 2 x 2n states, cost the per-call overhead of :meth:`wrench` once)."""
+    def _H_exact(self, x):
+        """Exact ``dh/dx`` (6, 2n) in compiled code
+        (:mod:`tendoscope.model._inertial_wrench_kernels`): the balance's partial derivatives
+        at fixed ``qdd`` plus ``dW/dqdd dqdd/dx``, with the forward dynamics' exact derivative
+        ``dqdd/dx = -M^-1 [d rho/dq, d rho/dqdot]`` of the residual ``rho = M qdd + C qdot +
+        D(q) qdot + K(q) q - Ba(q) u_a - Be(q) u_e``: ``d(K q)/dq``, ``(dD/dq) qdot`` (the
+        incompressible law), the continuous tendons' compiled ``d(Ba u_a)/dq``, and one
+        backward pass (:func:`~tendoscope.model._wrench_kernels.wrench_stiffness`) over the
+        node wrenches (loads, inertia, disk tendons). Quasi-static (``inertia = False``):
+        ``qdot = qdd = 0`` and only the loads' part."""
         m = self.model
         n = m.n
-        B = len(X)
-        if not self.inertia or any(p.frame != "spatial" for p in m.loads.points):
-            return np.array([self.wrench(xb) for xb in X])
-        N = len(self.mass)
-        Rs, rs = np.empty((B, N, 3, 3)), np.empty((B, N, 3))
-        eta, etad = np.empty((B, N, 6)), np.empty((B, N, 6))
+        q = np.ascontiguousarray(x[:n], dtype=float)
         ua, ue = self._ua, self._ue
-        for b in range(B):
-            q = np.ascontiguousarray(X[b, :n])
-            qd = np.ascontiguousarray(X[b, n:])
+        if self._work is None:
+            N = m.N
+            self._work = (np.zeros((N, 3, 3)), np.zeros((N, 3)), np.zeros((N, 6, n)), np.zeros((N, 6, n)),
+                          np.zeros((N, 6, n)), np.zeros((N, 6)), np.zeros((N, 6, n)), np.zeros((6, 2 * n)),
+                          np.zeros((6, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros(6))
+        R, r, J, Jd, Jdd, F, dF, Hx, Wa, M, Cv, Wb = self._work
+        if self.inertia:
+            qd = np.ascontiguousarray(x[n:], dtype=float)
             qdd = m.system._accel(q, qd, ua, ue)
-            m._kin(q, qd, want_J=True, want_Jd=True)
-            Rs[b], rs[b] = m._R, m._r
-            eta[b] = m._J @ qd
-            etad[b] = m._J @ qdd + m._Jd @ qd
-        mass, Irot = self.mass, self.rot_inertia
-        w, v = eta[..., :3], eta[..., 3:]
-        acc = np.matmul(Rs, (etad[..., 3:] + _cross(w, v))[..., None])[..., 0]      # (B, N, 3)
-        f = -mass[None, :, None] * acc
-        if m.loads.has_gravity:
-            f += (ue[0] * mass)[None, :, None] * m.grav[None, None, :]
-        hdot = Irot[None] * etad[..., :3] + _cross(w, Irot[None] * w)
-        Mo = _cross(rs, f).sum(axis=1) - np.matmul(Rs, hdot[..., None])[..., 0].sum(axis=1)
-        F = f.sum(axis=1)
-        c = 1 if m.loads.has_gravity else 0
-        for j, p in enumerate(m.loads.points):
-            k = m.pl_idx[j]
-            sc = ue[c + j]
-            fo, mo = np.asarray(p.force, float) * sc, np.asarray(p.moment, float) * sc
-            F += fo[None, :]
-            Mo += _cross(rs[:, k], fo[None, :]) + mo[None, :]
-        return np.concatenate([F, Mo], axis=1) + (self._G @ (-ua))[None, :]
-
+        else:
+            qd = qdd = np.zeros(n)
+        g = m._grid
+        inertial_wrench_terms(q, qd, qdd, ue, m.loads.has_gravity, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2,
+                              R, r, J, Jd, Jdd, m._Wm, m._Msm, m.grav, m.pl_idx, m.pl_wrench, m.pl_spatial,
+                              F, dF, Hx, Wa, M, Cv, Wb)
+        if not self.inertia:
+            return self.sign * Hx[_FORCE_FIRST]
+        # d rho/dq and d rho/dqdot of the forward dynamics' residual
+        if m._linear:
+            rq = m.K.copy()
+            rv = m.D + Cv
+        else:
+            K, D, dKq = m._stiffness(q, True)
+            rq = K + dKq
+            dDq = np.empty((n, n))
+            damping_rate_jacobian(q, qd, m.W, m.Phi, m.xi_star, m._ds, dDq)
+            rq += dDq
+            rv = D + Cv
+        tr = m.transmission
+        if np.any(ua != 0.0):
+            rq -= tr.force_jacobian(q, ua, m._pose_at, skip_wrench_parts=True)
+            if tr.wrench_parts:
+                tr.add_node_wrenches(ua, (R, r, J), F, dF)
+        ws = np.zeros((n, n))
+        wrench_stiffness(q, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, F, dF, ws)   # d(sum J^T w)/dq
+        rq -= ws
+        dqdd = np.linalg.solve(M, np.concatenate([rq, rv], axis=1))
+        return self.sign * (Hx - Wa @ dqdd)[_FORCE_FIRST]
 
     def _H_static(self, x):
         """Exact ``dh/dx`` of the quasi-static balance (spatial point loads): the force is
