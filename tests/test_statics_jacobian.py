@@ -72,7 +72,8 @@ def test_disk_tendon_force_jacobian_hysteretic_states():
 def test_static_jacobian_spacer_disks_gravity_and_loads():
     """The shipped CRL robot (four disk tendons, spacer disks with mass) under gravity, a spatial
     tip force and moment and a local-frame load: the whole residual Jacobian, and the loads'
-    part against the Jdot-recursion kernel (System.load_jacobian)."""
+    part (System.load_jacobian, the filters' call of the same backward pass) against
+    differences of ``Be(q) u_e``."""
     rob = resolve_robot("crl-tdcr")
     assert rob.disks is not None and rob.disks.total_mass > 0
     L = rob.rod.L
@@ -87,8 +88,7 @@ def test_static_jacobian_spacer_disks_gravity_and_loads():
     Js = sys_.static_jacobian(q, u, ue)
     Jf = fd(lambda x: sys_.static_residual(x, u, ue)[0], q)
     assert rel(Js, Jf) < RTOL
-    Jw = m._wrench_jacobian(q, None, ue)
-    np.testing.assert_allclose(Jw, sys_.load_jacobian(q, ue), rtol=0, atol=1e-12 * np.abs(Jw).max())
+    assert rel(sys_.load_jacobian(q, ue), fd(lambda x: m.external(x) @ ue, q)) < RTOL
     # the tendon part alone (its scale is far below K's)
     assert rel(m.tendon_force_jacobian(q, u), fd(tendon_force(m, u), q)) < RTOL
 

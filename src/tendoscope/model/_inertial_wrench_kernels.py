@@ -37,7 +37,7 @@ ad(x)^T y``. The forward dynamics' derivative ``dqdd/dx = -M^-1 d rho/dx`` of th
 + C qdot - Be u_e = -sum J_k^T w_k``, whose ``d/dq`` is the backward pass of
 :func:`tendoscope.model._wrench_kernels.wrench_stiffness` over ``(w_k, dw_k/dq)``; this
 module returns ``M``, ``d(M qdd + C qdot)/dqdot = sum J_k^T dB_k/dqdot`` and the wrench's
-partial derivatives, and the caller assembles (``BaseWrench._H_inertial``).
+partial derivatives, and the caller assembles (``BaseWrench.H``).
 """
 
 from __future__ import annotations

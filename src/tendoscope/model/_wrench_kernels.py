@@ -23,6 +23,10 @@ the two Magnus points and ``c = sqrt(3)/12`` (``dZ/dq_i = c h^2 (ad(P1 e_i) P2 -
 P1)``). ``dF_k = dF_k/dq`` (6, n) comes with the wrenches (gravity and spatial loads:
 ``-omega x F``; disk tendons: :func:`tendoscope.model.disks.disk_wrench_jacobian`).
 
+:func:`load_stiffness` is the external loads' ``d(Be(q) u_e)/dq`` by the same pass (the
+filters' linearisation, ``System.load_jacobian``, and the statics' ``System.static_jacobian``
+share it).
+
 Cost: ``O(N n n_s)`` with ``n_s`` the coordinates active in an interval (a per-section basis
 touches a few), against ``O(N n^2)`` per coordinate for the ``Jdot`` recursion along every
 ``e_i`` or for central differences.
@@ -33,7 +37,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from tendoscope.model._kernels import _ZC
+from tendoscope.model._kernels import _ZC, kinematics
 from tendoscope.model.lie import FM, ad_vec, expmap, tangent_coeffs
 
 
@@ -326,3 +330,19 @@ def load_wrenches(u_e, has_grav, R, J, W, Ms, grav, pl_idx, pl_wrench, pl_spatia
             dF[k, 3, j] -= w1 * b2 - w2 * b1
             dF[k, 4, j] -= w2 * b0 - w0 * b2
             dF[k, 5, j] -= w0 * b1 - w1 * b0
+
+
+@njit(cache=True, fastmath=FM)
+def load_stiffness(q, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav,
+                   pl_idx, pl_wrench, pl_spatial, F, dF, out):
+    """``out = d(Be(q) u_e)/dq`` (n, n) [generalised force per unit of q], exact for the
+    discrete model: the kinematics at ``q``, the loads' node wrenches (:func:`load_wrenches`)
+    and one backward pass (:func:`wrench_stiffness`). ``u_e`` (n_e,): gravity's scale first
+    (if ``has_grav``), then one per point load; ``F`` (N, 6), ``dF`` (N, 6, n) work arrays;
+    ``R, r, J, Jd`` the kinematics work arrays (overwritten; ``Jd`` is not written)."""
+    kinematics(q, np.zeros(q.shape[0]), H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, True, False)
+    F[:, :] = 0.0
+    dF[:, :, :] = 0.0
+    out[:, :] = 0.0
+    load_wrenches(u_e, has_grav, R, J, W, Ms, grav, pl_idx, pl_wrench, pl_spatial, F, dF)
+    wrench_stiffness(q, H, Phi1, Phi2, xs1, xs2, F, dF, out)

@@ -37,9 +37,10 @@ calibration matrix ``G`` (6, n_a) instead: ``[F; M] += G T``.
 
 The sensor's offset is a constant ``bias`` (6,) added to the prediction, estimated at rest by
 :func:`estimate_bias` (mean of the first readings minus the prediction at the initial
-state). The Jacobian ``H = dh/dx`` is by central differences of the exact ``h`` (the
-inertial term goes through the forward dynamics, whose derivative the model does not give
-in closed form), with steps scaled to ``x``; checked against finer differences in the tests.
+state). The Jacobian ``H = dh/dx`` is exact for the discrete model, in compiled code
+(:mod:`tendoscope.model._inertial_wrench_kernels`; :meth:`BaseWrench.H`): with the inertial
+terms it includes the accelerations' dependence on the state through the forward dynamics,
+``dqdd/dx``.
 """
 
 from __future__ import annotations
@@ -234,12 +235,6 @@ class BaseWrench(MeasurementBase):
         return self.sign * dh, self.sign * Hq, self.sign * Hw
 
     def H(self, x):
-        x = np.asarray(x, dtype=float)
-        if not self.inertia and all(p.frame == "spatial" for p in self.model.loads.points):
-            return self._H_static(x)
-        return self._H_exact(x)
-
-    def _H_exact(self, x):
         """Exact ``dh/dx`` (6, 2n) in compiled code
         (:mod:`tendoscope.model._inertial_wrench_kernels`): the balance's partial derivatives
         at fixed ``qdd`` plus ``dW/dqdd dqdd/dx``, with the forward dynamics' exact derivative
@@ -249,6 +244,7 @@ class BaseWrench(MeasurementBase):
         backward pass (:func:`~tendoscope.model._wrench_kernels.wrench_stiffness`) over the
         node wrenches (loads, inertia, disk tendons). Quasi-static (``inertia = False``):
         ``qdot = qdd = 0`` and only the loads' part."""
+        x = np.asarray(x, dtype=float)
         m = self.model
         n = m.n
         q = np.ascontiguousarray(x[:n], dtype=float)
@@ -291,27 +287,6 @@ class BaseWrench(MeasurementBase):
         rq -= ws
         dqdd = np.linalg.solve(M, np.concatenate([rq, rv], axis=1))
         return self.sign * (Hx - Wa @ dqdd)[_FORCE_FIRST]
-
-    def _H_static(self, x):
-        """Exact ``dh/dx`` of the quasi-static balance (spatial point loads): the force is
-        constant; the moment's derivative is ``-[g]x d(sum m_k r_k)/dq u_g - sum [F_j]x
-        dr_j/dq`` with ``dr_k/dq = R_k J_v,k`` (the spatial velocity of the node per unit
-        ``qdot``)."""
-        m = self.model
-        n = m.n
-        m._kin(np.ascontiguousarray(x[:n], dtype=float), want_J=True)
-        R, J = m._R, m._J
-        dr = np.matmul(R, J[:, 3:, :])            # (N, 3, n) dr_k/dq
-        out = np.zeros((6, 2 * n))
-        ue = self._ue
-        if m.loads.has_gravity:
-            dc = np.tensordot(self.mass, dr, axes=(0, 0))     # (3, n) d(sum m r)/dq
-            out[3:, :n] -= ue[0] * np.cross(m.grav[:, None], dc, axis=0)
-        c = 1 if m.loads.has_gravity else 0
-        for j, p in enumerate(m.loads.points):
-            F = np.asarray(p.force, float) * ue[c + j]
-            out[3:, :n] -= np.cross(F[:, None], dr[m.pl_idx[j]], axis=0)
-        return self.sign * out
 
 
 def estimate_bias(measurement: BaseWrench, readings, x0, u_a0=None, u_e=None, n: int = 20) -> np.ndarray:

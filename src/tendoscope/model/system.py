@@ -27,7 +27,7 @@ import numpy as np
 from tendoscope.errors import InputError
 from tendoscope.model import _kernels as kern
 from tendoscope.model._batch_kernels import accelerations_many, tendon_lengths_many
-from tendoscope.model._load_kernels import load_stiffness
+from tendoscope.model._wrench_kernels import load_stiffness
 from tendoscope.model.checks import check_vector
 from tendoscope.model.measurement import Measurement, TendonLengths, is_tendon_lengths
 
@@ -75,7 +75,7 @@ class System:
         #: so the compiled kernels see one array type and compile once)
         self.default_u_e = model._ones_e
         self._fused = not model.transmission.uses_pose
-        self._load_work = None   # (N, 6) work arrays of load_jacobian, made on first use
+        self._load_work = None   # (N, 6), (N, 6, n) work arrays of load_jacobian, made on first use
 
     # ------------------------------------------------------------------ validation
 
@@ -242,10 +242,9 @@ class System:
 
     def load_jacobian(self, q, u_e=None):
         """``d(Be(q) u_e)/dq`` (n, n), exact for the discrete model, in one compiled call
-        (:func:`tendoscope.model._load_kernels.load_stiffness`: ``(dJ/dq_i)^T F`` for all
-        ``i`` in one reverse-mode sweep of the ``Jdot`` recursion, and
-        ``d(R^T x)/dq_i = -[omega_i]x R^T x`` for spatial-frame loads). Zero without
-        external loads."""
+        (:func:`tendoscope.model._wrench_kernels.load_stiffness`: the loads' node wrenches,
+        with ``d(R^T x)/dq_i = -[omega_i]x R^T x`` for spatial-frame loads, through one
+        backward pass, the one :meth:`static_jacobian` takes). Zero without external loads."""
         m = self.model
         n = m.n
         ue = self._ue(u_e)
@@ -254,7 +253,7 @@ class System:
         if not self.n_e or not np.any(ue != 0.0):
             return out
         if self._load_work is None:
-            self._load_work = (np.empty((m.N, 6)), np.empty((m.N, 6)))
+            self._load_work = (np.empty((m.N, 6)), np.empty((m.N, 6, n)))
         g = m._grid
         load_stiffness(q, ue, m.loads.has_gravity, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, m._R, m._r,
                        m._J, m._Jd, m._Wm, m._Msm, m.grav, m.pl_idx, m.pl_wrench, m.pl_spatial,
