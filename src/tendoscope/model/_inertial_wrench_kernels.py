@@ -47,7 +47,7 @@ import math
 import numpy as np
 from numba import njit
 
-from tendoscope.model._kernels import _ZC
+from tendoscope.model._kernels import _ZC, kinematics
 from tendoscope.model._wrench_kernels import _coad, load_wrenches
 from tendoscope.model.lie import (
     _SF,
@@ -317,7 +317,7 @@ def _adinvT_add(R, r, Y, out, c0, c):
 
 
 @njit(cache=True, fastmath=FM)
-def inertial_wrench_terms(q, qd, qdd, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, Jdd,
+def inertial_wrench_terms(rates, q, qd, qdd, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, Jdd,
                           Wm, Msm, grav, pl_idx, pl_wrench, pl_spatial, F, dF, Hx, Wa, M, Cv, Wb):
     """The node wrenches and the partial derivatives of the base wrench at ``(q, qd)`` and the
     accelerations ``qdd`` (module docstring). Writes ``F`` (N, 6) the body wrenches ``w_k =
@@ -327,10 +327,14 @@ def inertial_wrench_terms(q, qd, qdd, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R,
     wrench ``sum Ad^-T w_k`` (rod on base, spatial frame, about the origin; no tendon terms).
     ``mu_k = Wm_k Msm_k`` (the kernels' inertia); the loads as
     :func:`tendoscope.model._wrench_kernels.load_wrenches`. ``R, r, J, Jd, Jdd`` are written
-    (:func:`kinematics2`)."""
+    (:func:`kinematics2`). ``rates`` false: the quasi-static balance (``qd``, ``qdd`` not read;
+    only ``R, r, J``, the loads' ``F``, ``dF``, ``Hx`` and ``Wb`` are written)."""
     n = q.shape[0]
     N = Wm.shape[0]
-    kinematics2(q, qd, qdd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, Jdd)
+    if rates:
+        kinematics2(q, qd, qdd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, Jdd)
+    else:
+        kinematics(q, np.zeros(n), H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, True, False)
     F[:, :] = 0.0
     dF[:, :, :] = 0.0
     Hx[:, :] = 0.0
@@ -361,7 +365,7 @@ def inertial_wrench_terms(q, qd, qdd, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R,
             mu[i] = Wm[k] * Msm[k, i]
             if mu[i] != 0.0:
                 nz = True
-        if nz and k > 0:
+        if rates and nz and k > 0:
             _mv(Jk, qd, eta)
             _mv(Jk, qdd, al)
             _mv(Jdk, qd, tmp)

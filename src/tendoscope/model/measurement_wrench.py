@@ -261,7 +261,7 @@ class BaseWrench(MeasurementBase):
         else:
             qd = qdd = np.zeros(n)
         g = m._grid
-        inertial_wrench_terms(q, qd, qdd, ue, m.loads.has_gravity, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2,
+        inertial_wrench_terms(self.inertia, q, qd, qdd, ue, m.loads.has_gravity, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2,
                               R, r, J, Jd, Jdd, m._Wm, m._Msm, m.grav, m.pl_idx, m.pl_wrench, m.pl_spatial,
                               F, dF, Hx, Wa, M, Cv, Wb)
         if not self.inertia:
