@@ -27,7 +27,9 @@ forward dynamics at the estimate carry the model's force imbalance (residual of 
 force 16 N RMS with, 0.25 N without, on ``plane_x_angle_150_speed_1``), while the motions
 are slow enough that the true inertial terms are small. With the exact compiled ``H``
 (0.2 ms) the inertial variant runs at 100 Hz but is still worse on a GVS plant recording
-(EKF 0.21 -> 1.50 mm mean tip error, docs/fusion.md, ``benchmarks/fusion_inertia.py``)."""
+(EKF 0.21 -> 1.50 mm mean tip error) and better only on fast motions whose inertial wrench
+stands above the noise (SDRE 6.1 -> 4.8 mm at 6 Hz; docs/fusion.md,
+``benchmarks/fusion_inertia.py``)."""
 
 BIAS_SAMPLES = 20
 """Readings averaged for the base sensor's offset at rest (0.2 s at 100 Hz; the robot is
