@@ -61,11 +61,18 @@ from tendoscope.setups.observers import SDRE_ALPHA, SDRE_Q, SDRE_R, SDRE_SUBSTEP
 
 
 def default_R(measurement) -> np.ndarray:
-    """The default output weight (diagonal, ny): the paper's ``R = 0.1`` for a tendon reading
-    of the default noise :data:`~tendoscope.model.measurement.TENDON_LENGTH_STD_M`, and for
-    every output ``0.1 (std_i / TENDON_LENGTH_STD_M)^2``: each sensor weighted by its noise
-    variance relative to the tendon readings (the paper's weights for tendons alone)."""
-    return SDRE_R * (np.asarray(measurement.std, dtype=float) / TENDON_LENGTH_STD_M) ** 2
+    """The default output weight (diagonal, ny): the paper's ``R = 0.1`` for a tendon reading,
+    and for every output ``0.1 (std_i / std_t)^2``: each sensor weighted by its noise variance
+    relative to the tendon readings' (the paper's weights for tendons alone). ``std_t`` is the
+    RMS noise of the measurement's tendon readings (:data:`~tendoscope.model.measurement.TENDON_LENGTH_STD_M`
+    by default, or without any), so a bench that declares its tendons' error against the
+    model (``# tendon_std:``) weights the other sensors against that error."""
+    from tendoscope.model.measurement import tendon_length_rows
+
+    std = np.asarray(measurement.std, dtype=float)
+    rows, _ = tendon_length_rows(measurement)
+    ref = float(np.sqrt(np.mean(std[rows] ** 2))) if len(rows) else TENDON_LENGTH_STD_M
+    return SDRE_R * (std / ref) ** 2
 
 
 def _weight(W, size, name):

@@ -5,7 +5,8 @@
 :class:`~tendoscope.model.measurement.Measurement` of a model for it (a
 :class:`~tendoscope.model.measurement.Stack` in the order given), with the default noises
 of :mod:`tendoscope.setups.sensors` and the bench facts a recording declares in its
-metadata (``# base_wrench_sign:``, ``# tension_feedthrough:``, ``# base_wrench_std:``). The base sensor's offset is
+metadata (``# base_wrench_sign:``, ``# tension_feedthrough:``, ``# base_wrench_std:``,
+``# tendon_std:``). The base sensor's offset is
 estimated at rest from the recording's first readings
 (:func:`~tendoscope.model.measurement_wrench.estimate_bias`) when a recording is given.
 """
@@ -99,6 +100,28 @@ def _wrench_std(meta):
     return tuple(f)
 
 
+def _tendon_std(meta, na):
+    """``# tendon_std:`` one number or one per tendon, > 0 [m]: the bench's noise of the tendon
+    readings against the model (default
+    :data:`~tendoscope.model.measurement.TENDON_LENGTH_STD_M`). It sets the tendons' noise in a
+    fused measurement, the reference the SDRE weights the other sensors against
+    (:func:`~tendoscope.estimation.sdre.default_R`) and the Kalman filters' covariance of those
+    readings; the tendons-only observers keep their own settings."""
+    from tendoscope.model.measurement import TENDON_LENGTH_STD_M
+
+    v = meta.get("tendon_std")
+    if v is None:
+        return TENDON_LENGTH_STD_M
+    what = f"1 or {na} numbers > 0 [m]"
+    try:
+        f = np.array([float(c) for c in v.split(",")])
+    except ValueError:
+        raise InputError("metadata tendon_std", v, what) from None
+    if f.size not in (1, na) or not np.all(np.isfinite(f)) or np.any(f <= 0):
+        raise InputError("metadata tendon_std", v, what)
+    return float(f[0]) if f.size == 1 else f
+
+
 def sensor_measurement(model, names, recording=None, x0=None, *, base_inertia: bool = S.BASE_WRENCH_INERTIA,
                        bias_samples: int = S.BIAS_SAMPLES):
     """The measurement of ``model`` for the sensor ``names`` (``None`` for tendons only, so
@@ -112,7 +135,7 @@ def sensor_measurement(model, names, recording=None, x0=None, *, base_inertia: b
     parts = []
     for s in names:
         if s == "tendons":
-            parts.append(TendonLengths(model))
+            parts.append(TendonLengths(model, _tendon_std(meta, model.n_a)))
         elif s == "base-wrench":
             sign = _meta_number(meta, "base_wrench_sign", S.BASE_WRENCH_SIGN, lambda f: f in (1, -1), "+1 or -1")
             phi = _feedthrough(meta, model.n_a)

@@ -330,7 +330,8 @@ def to_recording(run: CrlRun, *, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, mocap_de
                       "(github aGotelli/dataset_CR_dynamics, no licence: evaluation only)",
             "gravity": ", ".join(f"{g:g}" for g in C.CRL_GRAVITY),
             "frame": "base at disk 0, +x rest axis (derived from the data)",
-            "mocap_lead_s": f"{lead:.4f}", "mocap_delay_applied_s": f"{mocap_delay:g}"}
+            "mocap_lead_s": f"{lead:.4f}", "mocap_delay_applied_s": f"{mocap_delay:g}",
+            "tendon_std": f"{C.CRL_TENDON_STD:g}"}
     if run.wrench is not None:   # the bench's base-sensor conventions (measurement_wrench)
         meta["base_wrench_sign"] = f"{C.CRL_BASE_WRENCH_SIGN:d}"
         meta["tension_feedthrough"] = ", ".join(f"{v:g}" for r in C.CRL_TENSION_FEEDTHROUGH for v in r)

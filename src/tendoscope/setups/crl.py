@@ -123,3 +123,17 @@ shape on the two plane runs (``benchmarks/crl_wrench_calibration.py``: axial 0.2
 torsion 0.001-0.008 N m, bending 0.004 N m), not below the sensor defaults of
 :mod:`tendoscope.setups.sensors` (0.05 N). Model error, not sensor noise, sets it: with the
 defaults (0.05 N, 0.003 N m) the filters trust the axial force 50 times too much."""
+
+CRL_TENDON_STD = 2.5e-3
+"""[m] the noise of the CRL tendon readings against the model (written by ``convert crl`` as
+``# tendon_std:``): the RMS residual of the compliance-corrected motor readings against the
+tendon paths of the motion-capture shape (the ``crl-tdcr`` observer basis ``pod:dof=5``
+fitted by least squares to the three tracked disks and the tip, every 10th motion-capture
+sample) over the four tendons and the three development runs (per run 2.4 / 1.7 / 3.0 mm;
+``benchmarks/crl_fusion_study.py --truth``). The encoders resolve far finer (14 bits on a
+20 mm spool); model error sets it: friction hysteresis, the per-run offsets of the start-up
+pose and the play between motor and path (docs/real-robot.md). It is the reference against
+which the observers weight the other sensors: :data:`CRL_BASE_WRENCH_STD` is the same kind
+of residual (the moment rows at the motion-capture shape pool to 0.0042 / 0.0035 N m,
+against 0.004), so both sensors are trusted by their error against the same model
+(docs/fusion.md)."""
