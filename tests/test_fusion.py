@@ -12,7 +12,12 @@ import pytest
 from tendoscope.errors import InputError
 from tendoscope.estimation.observability import observability_at, sensor_observability
 from tendoscope.estimation.registry import make_estimator
-from tendoscope.estimation.sensors import parse_sensors, sensor_columns, sensor_measurement
+from tendoscope.estimation.sensors import (
+    parse_sensors,
+    rest_state,
+    sensor_columns,
+    sensor_measurement,
+)
 from tendoscope.experiment.recording import load_recording, measurement_readings
 from tendoscope.model.gvs import GVSModel, Loads, PointLoad
 from tendoscope.model.measurement import Stack, TendonLengths
@@ -192,9 +197,14 @@ def test_sensor_names_and_columns():
 def test_base_wrench_columns_round_trip_and_bias(tmp_path):
     """A recording with Fb/Mb columns (on actuator rows and on mocap rows) loads into the
     sensor columns at the actuator times; the offset at rest is the readings' mean minus
-    the prediction."""
+    the prediction at the rest shape (the statics under the first tension, not the straight
+    rod)."""
     m = GVSModel(preset("paper-1tendon"), "ky=1,ex=0", Loads(gravity=(9.81, 0.0, 0.0)))
-    W = BaseWrench(m, inertia=False).wrench(np.zeros(2 * m.n), [-0.5])
+    xr = rest_state(m, [-0.5])
+    assert np.abs(xr[:m.n]).max() > 0.1 and np.all(xr[m.n:] == 0)     # bent by the 0.5 N pull
+    W = BaseWrench(m, inertia=False).wrench(xr, [-0.5])
+    W_straight = BaseWrench(m, inertia=False).wrench(np.zeros(2 * m.n), [-0.5])
+    assert np.abs(W[3:] - W_straight[3:]).max() > 5e-4       # the weight's moment arm of the bend
     off = np.array([0.1, -0.2, 0.3, 0.01, -0.02, 0.03])
     lines = ["# gravity: 9.81, 0, 0", "t,y1,u1,tip_x,tip_y,tip_z,Fb_x,Fb_y,Fb_z,Mb_x,Mb_y,Mb_z"]
     for k in range(30):
@@ -218,6 +228,35 @@ def test_base_wrench_columns_round_trip_and_bias(tmp_path):
     p.write_text(p.read_text().replace("0.35, 0.004", "0.35, 0, 1"))
     with pytest.raises(InputError, match="base_wrench_std"):
         sensor_measurement(m, "base-wrench", load_recording(str(p), 1, robot_length=m.L))
+
+
+def test_tendon_std_sets_the_reference_of_the_sdre_weights(tmp_path):
+    """``# tendon_std:`` is the tendons' noise in a fused measurement; the SDRE keeps the
+    paper's R = 0.1 per tendon reading and weights the wrench by its variance relative to
+    that noise (not to the encoder default), so declaring the tendons' error against the
+    model raises the wrench's weight by (std_t / 3e-4)^2."""
+    from tendoscope.estimation.sdre import default_R
+
+    m = GVSModel(preset("paper-1tendon"), "ky=1,ex=0", Loads(gravity=(9.81, 0.0, 0.0)))
+    lines = ["# gravity: 9.81, 0, 0", "# base_wrench_std: 0.3, 0.004",
+             "t,y1,u1,Fb_x,Fb_y,Fb_z,Mb_x,Mb_y,Mb_z"]
+    lines += [f"{0.01 * k:.2f},0.0,-0.5," + ",".join(["0"] * 6) for k in range(25)]
+    p = tmp_path / "r.csv"
+    p.write_text("\n".join(lines) + "\n")
+    rec = load_recording(str(p), 1, robot_length=m.L)
+    R0 = default_R(sensor_measurement(m, "tendons,base-wrench", rec))
+    np.testing.assert_allclose(R0, 0.1 * (np.r_[3e-4, [0.3] * 3, [0.004] * 3] / 3e-4) ** 2)
+    p.write_text("# tendon_std: 0.0025\n" + p.read_text())
+    fused = sensor_measurement(m, "tendons,base-wrench", load_recording(str(p), 1, robot_length=m.L))
+    assert np.allclose(fused.std[:1], 2.5e-3) and np.allclose(fused.std[1:], [0.3] * 3 + [0.004] * 3)
+    R1 = default_R(fused)
+    assert R1[0] == pytest.approx(0.1)
+    np.testing.assert_allclose(R1[1:], R0[1:] * (3e-4 / 2.5e-3) ** 2)
+    assert default_R(sensor_measurement(m, "base-wrench", rec)) == pytest.approx(R0[1:])   # no tendons: as before
+    for bad in ("0", "1e-3, 2e-3", "x"):
+        p.write_text(p.read_text().replace(p.read_text().splitlines()[0], f"# tendon_std: {bad}"))
+        with pytest.raises(InputError, match="tendon_std"):
+            sensor_measurement(m, "tendons,base-wrench", load_recording(str(p), 1, robot_length=m.L))
 
 
 def test_fused_estimate_converges_on_a_simulated_pull():

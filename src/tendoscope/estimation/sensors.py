@@ -21,7 +21,8 @@ from tendoscope.model.measurement_imu import TipIMU
 from tendoscope.model.measurement_wrench import BaseWrench, estimate_bias
 from tendoscope.setups import sensors as S
 
-__all__ = ["parse_sensors", "sensor_measurement", "sensor_columns", "is_tendons_only"]
+__all__ = ["parse_sensors", "sensor_measurement", "sensor_columns", "is_tendons_only", "rest_state",
+           "tendon_std"]
 
 
 def parse_sensors(text) -> tuple[str, ...]:
@@ -100,13 +101,14 @@ def _wrench_std(meta):
     return tuple(f)
 
 
-def _tendon_std(meta, na):
+def tendon_std(meta, na):
     """``# tendon_std:`` one number or one per tendon, > 0 [m]: the bench's noise of the tendon
     readings against the model (default
     :data:`~tendoscope.model.measurement.TENDON_LENGTH_STD_M`). It sets the tendons' noise in a
     fused measurement, the reference the SDRE weights the other sensors against
     (:func:`~tendoscope.estimation.sdre.default_R`) and the Kalman filters' covariance of those
-    readings; the tendons-only observers keep their own settings."""
+    readings (also with the tendons alone, where no ``measurement_noise`` is given); the
+    SDRE's tendons-only weights stay the paper's."""
     from tendoscope.model.measurement import TENDON_LENGTH_STD_M
 
     v = meta.get("tendon_std")
@@ -122,6 +124,29 @@ def _tendon_std(meta, na):
     return float(f[0]) if f.size == 1 else f
 
 
+def rest_state(model, u_a0, x0=None) -> np.ndarray:
+    """The state ``[q, 0]`` the base sensor's offset is estimated at: the model's statics under
+    the first force sample ``u_a0`` [N] as read (load-cell corrected like every reading), the
+    shape the rod rests in under the tensions it holds at start-up; ``x0`` (default straight)
+    where the statics do not converge. The straight rod is the rest shape only without
+    tension: on the CRL runs the start-up tensions (0.1-2.6 N) bend it by several mm at the
+    tip, which moves the predicted bending moment by a few 1e-3 N m, the size of the
+    wrench's noise against the model (docs/fusion.md)."""
+    from tendoscope.estimation.tendon_effects import LoadCellCorrection
+    from tendoscope.simulation.statics import solve_statics
+
+    n = model.n
+    xs = np.zeros(2 * n) if x0 is None else np.asarray(x0, dtype=float)
+    u = np.asarray(u_a0, dtype=float)
+    if not np.any(u):
+        return xs
+    cell = LoadCellCorrection.of(model)
+    st = solve_statics(model, cell(u) if cell is not None else u)
+    if not st.converged or not np.all(np.isfinite(st.q)):
+        return xs
+    return np.concatenate([st.q, np.zeros(n)])
+
+
 def sensor_measurement(model, names, recording=None, x0=None, *, base_inertia: bool = S.BASE_WRENCH_INERTIA,
                        bias_samples: int = S.BIAS_SAMPLES):
     """The measurement of ``model`` for the sensor ``names`` (``None`` for tendons only, so
@@ -135,7 +160,7 @@ def sensor_measurement(model, names, recording=None, x0=None, *, base_inertia: b
     parts = []
     for s in names:
         if s == "tendons":
-            parts.append(TendonLengths(model, _tendon_std(meta, model.n_a)))
+            parts.append(TendonLengths(model, tendon_std(meta, model.n_a)))
         elif s == "base-wrench":
             sign = _meta_number(meta, "base_wrench_sign", S.BASE_WRENCH_SIGN, lambda f: f in (1, -1), "+1 or -1")
             phi = _feedthrough(meta, model.n_a)
@@ -146,8 +171,8 @@ def sensor_measurement(model, names, recording=None, x0=None, *, base_inertia: b
                 if any(c is None for c in cols):
                     raise InputError(f"{recording.path}: columns Fb_x..Mb_z", "missing",
                                      "the base-wrench columns for --sensors base-wrench")
-                xs = np.zeros(2 * model.n) if x0 is None else np.asarray(x0, dtype=float)
-                estimate_bias(bw, np.stack(cols, axis=1), xs, recording.u_a[0], n=bias_samples)
+                estimate_bias(bw, np.stack(cols, axis=1), rest_state(model, recording.u_a[0], x0),
+                              recording.u_a[0], n=bias_samples)
             parts.append(bw)
         elif s == "imu":
             parts.append(TipIMU(model, (S.IMU_GRAVITY_STD, S.IMU_RATE_STD_RAD_S)))

@@ -391,6 +391,15 @@ def build_observer(robot, settings: ObserverSettings | None = None, gravity=None
     for k in FILTER_FIELDS:
         if getattr(settings, k) is not None:
             opts[k] = _array(getattr(settings, k))
+    from tendoscope.estimation.registry import FILTERS
+
+    if (settings.estimator in FILTERS and settings.measurement_noise is None and recording is not None
+            and tuple(settings.sensors) == ("tendons",) and "tendon_std" in (recording.metadata or {})):
+        # the bench's tendon noise against the model, as when fused
+        from tendoscope.estimation.sensors import tendon_std
+
+        v = tendon_std(recording.metadata, model.n_a)
+        opts["measurement_noise"] = v if isinstance(v, float) else list(map(float, v))
     if settings.load_points is not None:
         opts["load_points"] = list(settings.load_points)
         if settings.load_noise is not None:
