@@ -163,6 +163,38 @@ def analyse(rec, rep, est, kv, robot):
     return "\n".join(out)
 
 
+def plot(folder, out, est="sdre", a="t", b="fused", runs=RUNS):
+    """Tip error over time (tendons ``a`` against fused ``b``, saved by ``--save``) per run,
+    and the circle run's tip path seen along the rest axis."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, len(runs) + 1, figsize=(4.2 * (len(runs) + 1), 3.4))
+    for i, run in enumerate(runs):
+        for name, col in ((a, "tab:blue"), (b, "tab:red")):
+            d = np.load(Path(folder) / f"{name}_{est}_{run}.npz")
+            e = np.linalg.norm(d["est"] - d["truth"], axis=1) * 1e3
+            ax[i].plot(d["t"], e, col, lw=0.7, label=f"{'tendons' if name == a else 'tendons + base wrench'} "
+                       f"(mean {e.mean():.1f} mm)")
+        ax[i].set_title(run.replace("_angle_150_speed_1", ""))
+        ax[i].set_xlabel("t [s]")
+        ax[i].set_ylabel("tip error [mm]")
+        ax[i].legend(fontsize=7)
+    run = runs[-1]
+    for name, col in ((a, "tab:blue"), (b, "tab:red")):
+        d = np.load(Path(folder) / f"{name}_{est}_{run}.npz")
+        ax[-1].plot(d["est"][:, 1] * 1e3, d["est"][:, 2] * 1e3, col, lw=0.5,
+                    label="tendons" if name == a else "tendons + base wrench")
+    ax[-1].plot(d["truth"][:, 1] * 1e3, d["truth"][:, 2] * 1e3, "k", lw=0.5, label="motion capture")
+    ax[-1].set_aspect("equal")
+    ax[-1].set_title(run.replace("_angle_150_speed_1", "") + ": tip y-z [mm]")
+    ax[-1].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+
+
 def print_truth(robot, runs) -> int:
     """The residual table of :func:`truth_residuals` per run, and pooled."""
     rts, rws = [], []
@@ -190,6 +222,7 @@ def main() -> int:
     ap.add_argument("--analyse", action="store_true")
     ap.add_argument("--truth", action="store_true",
                     help="print each sensor's residual against the model at the motion-capture shape and stop")
+    ap.add_argument("--plot", default=None, help="with --save: write the figure of the first two variants")
     ap.add_argument("--save", default=None, help="folder: save t, tip estimate, truth per run (npz; /tmp only)")
     a = ap.parse_args()
     robot = resolve_robot(a.robot)
@@ -219,6 +252,9 @@ def main() -> int:
                   + " | ".join(line), flush=True)
             for nt in notes:
                 print(nt, flush=True)
+    if a.plot and a.save and len(a.variants) >= 2:
+        est = a.estimators.split(",")[0]
+        plot(a.save, a.plot, est, parse_variant(a.variants[0])[0], parse_variant(a.variants[1])[0], a.runs.split(","))
     return 0
 
 

@@ -33,6 +33,9 @@ Conventions of the recording written (see :func:`to_recording`):
 - The base wrench is rotated into the base frame by the bench's fixed sensor axes
   (``setups.crl.CRL_SENSOR_ROTATION``; ``Fb_*`` [N], ``Mb_*`` [N m], about the
   sensor origin); the Euler angles are not used (filtered across the +-pi wrap).
+- ``# tendon_std:`` declares the tendon readings' noise against the model
+  (:data:`~tendoscope.setups.crl.CRL_TENDON_STD`), the reference of the observers' sensor
+  weights (docs/fusion.md).
 - The motion-capture lead ``d`` [s] over the actuator stream is estimated by a lagged least
   squares fit of the lateral tip displacement on the tendon displacements (the lag that
   explains most variance, refined to a fraction of a sample): the tip at stamp ``t``
