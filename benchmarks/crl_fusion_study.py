@@ -165,7 +165,7 @@ def analyse(rec, rep, est, kv, robot):
 
 def plot(folder, out, est="sdre", a="t", b="fused", runs=RUNS):
     """Tip error over time (tendons ``a`` against fused ``b``, saved by ``--save``) per run,
-    and the circle run's tip path seen along the rest axis."""
+    and the last run's lateral tip error (y, z) with its mean."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -182,15 +182,19 @@ def plot(folder, out, est="sdre", a="t", b="fused", runs=RUNS):
         ax[i].set_xlabel("t [s]")
         ax[i].set_ylabel("tip error [mm]")
         ax[i].legend(fontsize=7)
-    run = runs[-1]
+    run = runs[-1]   # errors only: the motion capture itself is not plotted (no licence)
     for name, col in ((a, "tab:blue"), (b, "tab:red")):
         d = np.load(Path(folder) / f"{name}_{est}_{run}.npz")
-        ax[-1].plot(d["est"][:, 1] * 1e3, d["est"][:, 2] * 1e3, col, lw=0.5,
-                    label="tendons" if name == a else "tendons + base wrench")
-    ax[-1].plot(d["truth"][:, 1] * 1e3, d["truth"][:, 2] * 1e3, "k", lw=0.5, label="motion capture")
+        e = (d["est"] - d["truth"]) * 1e3
+        ax[-1].plot(e[:, 1], e[:, 2], ".", color=col, ms=1, alpha=0.3,
+                    label=f"{'tendons' if name == a else 'tendons + base wrench'} "
+                    f"(mean {e[:, 1].mean():+.1f}, {e[:, 2].mean():+.1f})")
+        ax[-1].plot(e[:, 1].mean(), e[:, 2].mean(), "o", color=col, mec="k")
     ax[-1].set_aspect("equal")
-    ax[-1].set_title(run.replace("_angle_150_speed_1", "") + ": tip y-z [mm]")
-    ax[-1].legend(fontsize=7)
+    ax[-1].set_xlabel("tip error y [mm]")
+    ax[-1].set_ylabel("tip error z [mm]")
+    ax[-1].set_title(run.replace("_angle_150_speed_1", "") + ": lateral tip error")
+    ax[-1].legend(fontsize=7, markerscale=6)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
 
