@@ -11,7 +11,8 @@ A VARIANT is ``name`` or ``name:key=value;key=value`` with keys ``sensors`` (``t
 ``tendons+base-wrench``, ``base-wrench``), ``wstd`` (the base wrench noise: 6 comma values
 [N, N m], or ``xK`` to scale the bench's), ``tstd`` (the tendon readings' noise
 against the model [m], ``# tendon_std:``; default the bench's ``CRL_TENDON_STD``; ``0.0003``
-gives the weighting before it), ``inertia`` (0/1: the inertial wrench terms),
+gives the weighting before it), ``wlp`` (a causal first-order low-pass of the wrench
+readings at this frequency [Hz]), ``inertia`` (0/1: the inertial wrench terms),
 ``basis``, ``alpha``, ``R``, ``Q``, ``mn``, ``pn`` (EKF/UKF noises), ``load`` (arc lengths
 of unknown point forces, comma list), ``x0``, ``bias`` (``start``: the shipped offset at rest
 from the first readings; ``rest``: the offset from every rest sample of the run, at the
@@ -46,8 +47,8 @@ from tendoscope.setups import resolve_robot  # noqa: E402
 _REC: dict = {}
 
 
-def recording(run: str, wstd=None, tstd=None):
-    key = (run, wstd, tstd)
+def recording(run: str, wstd=None, tstd=None, wlp=None):
+    key = (run, wstd, tstd, wlp)
     if key not in _REC:
         raw = crl.read_run(data_dir() / "20260127" / run)
         lead = crl.to_recording(raw).lead
@@ -60,6 +61,16 @@ def recording(run: str, wstd=None, tstd=None):
             rec.metadata["base_wrench_std"] = ",".join(f"{v:.6g}" for v in s)
         if tstd is not None:
             rec.metadata["tendon_std"] = tstd
+        if wlp is not None:   # causal first-order low-pass of the wrench readings at wlp [Hz]
+            a = float(np.exp(-2 * np.pi * float(wlp) * np.median(np.diff(rec.t))))
+            for c in ("Fb_x", "Fb_y", "Fb_z", "Mb_x", "Mb_y", "Mb_z"):
+                v = np.asarray(rec.sensors[c], dtype=float)
+                out = np.empty_like(v)
+                acc = v[0]
+                for i, x in enumerate(v):
+                    acc = a * acc + (1 - a) * x
+                    out[i] = acc
+                rec.sensors[c] = out
         _REC[key] = rec
     return _REC[key]
 
@@ -90,7 +101,7 @@ def settings_of(est, kv):
 def run_one(robot, run, est, kv):
     import tendoscope.setups.sensors as S
 
-    rec = recording(run, kv.get("wstd"), kv.get("tstd"))
+    rec = recording(run, kv.get("wstd"), kv.get("tstd"), kv.get("wlp"))
     old = S.BASE_WRENCH_INERTIA
     S.BASE_WRENCH_INERTIA = bool(int(kv.get("inertia", "0")))
     try:
