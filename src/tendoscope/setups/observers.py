@@ -81,7 +81,8 @@ CPU-time real-time ratio 0.025-0.040 against 0.022-0.039); ``pod:dof=4`` for the
 UKF (11.6 mm against 13.0 mm with ``pod:dof=5`` on the same runs, and cheaper per update
 than the ``pod:dof=6`` chosen for other multi-tendon robots by the worst static error over
 the loading envelope, whose 0.27 mm against 7.7 mm static gain does not show on the real
-runs);
+runs; still so with the tendons' noise against the model that ``convert crl`` declares,
+``# tendon_std:`` 2.5 mm: EKF 10.29 mm with ``pod:dof=4`` against 10.86 mm, docs/fusion.md);
 the decay shift
 ``alpha = 10`` 1/s (the paper's 1 lets the estimate follow the tension-driven model, which
 lags behind nothing but leads the real robot through its friction hysteresis; on the CRL
