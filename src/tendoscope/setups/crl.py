@@ -122,7 +122,11 @@ component (F_x axial, F_y, F_z, M_x torsion, M_y, M_z; written by ``convert crl`
 shape on the two plane runs (``benchmarks/crl_wrench_calibration.py``: axial 0.27-0.42 N,
 torsion 0.001-0.008 N m, bending 0.004 N m), not below the sensor defaults of
 :mod:`tendoscope.setups.sensors` (0.05 N). Model error, not sensor noise, sets it: with the
-defaults (0.05 N, 0.003 N m) the filters trust the axial force 50 times too much."""
+defaults (0.05 N, 0.003 N m) the filters trust the axial force 50 times too much. At the
+motion-capture shape (``benchmarks/crl_fusion_study.py --truth``) the bending rows pool to
+0.0042 / 0.0035 N m over the three development runs: the same figure. Only those two rows
+see the shape in the quasi-static balance; the observers weight them against
+:data:`CRL_TENDON_STD`."""
 
 CRL_TENDON_STD = 2.5e-3
 """[m] the noise of the CRL tendon readings against the model (written by ``convert crl`` as
