@@ -339,8 +339,9 @@ def add_observer_arguments(p, basis_help: str | None = None) -> None:
                         "weights are not covariances; 0.1 for ekf/ukf)")
     p.add_argument("--offset-drift", metavar="N",
                    help="also estimate a drift of each load cell's offset, a random walk of this "
-                        "intensity [N/sqrt(s)] (sdre only, not with --load; default off); estimate "
-                        "writes columns offset1.. [N] (robot file's load_offset plus the drift)")
+                        "intensity [N/sqrt(s)] (for sdre a weight, e.g. 1; for ekf/ukf a physical "
+                        "intensity, e.g. 0.02; not with --load; default off); estimate writes columns "
+                        "offset1.. [N] (robot file's load_offset plus the drift)")
     p.add_argument("--Q", default=None, metavar="Q",
                    help="sdre state weight: a scalar (Q I) or a comma-separated diagonal of 2n values "
                         f"(default {d.SDRE_Q:g}, the paper's)")

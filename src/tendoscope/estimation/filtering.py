@@ -311,11 +311,14 @@ def default_noises(system, process_noise=None, P0=None):
     from ``load.noise`` [N/sqrt(s)] (default :data:`~tendoscope.estimation.load.FILTER_LOAD_NOISE`) and :data:`DEFAULT_P0_LOAD`)."""
     n = system.n
     load = system.load
+    offset = getattr(system, "offset", None)   # load-cell offset drifts (estimation/offset.py)
     if process_noise is None:
         sd = np.r_[np.full(n, DEFAULT_Q_NOISE),
                    np.full(n, DEFAULT_QDOT_NOISE if load is None else DEFAULT_QDOT_NOISE_WITH_LOAD)]
         if load is not None:
             sd = np.r_[sd, load.noise(FILTER_LOAD_NOISE)]
+        if offset is not None:
+            sd = np.r_[sd, offset.noise()]
         Qc = np.diag(sd**2)
     else:
         Qc = covariance(process_noise, system.nx, "process_noise", "x-unit/sqrt(s)")
@@ -323,6 +326,8 @@ def default_noises(system, process_noise=None, P0=None):
         sd = np.r_[np.full(n, DEFAULT_P0_Q), np.full(n, DEFAULT_P0_QDOT)]
         if load is not None:
             sd = np.r_[sd, DEFAULT_P0_LOAD * load.scale]
+        if offset is not None:
+            sd = np.r_[sd, offset.p0()]
         P = np.diag(sd**2)
     else:
         P = covariance(P0, system.nx, "P0", "x-unit")
@@ -355,7 +360,10 @@ class KalmanFilterBase(Estimator):
             self.P0 = covariance(1.0 if P0 is None else P0, model.nx, "P0", "x-unit")
         else:
             super().__init__(model, measurement)
-            self.system = GVSSystem(model, load, self.measurement)
+            if load is not None and load.model is not model:
+                raise InputError("load", "another model", "an augmentation of the estimator's model")
+            make = getattr(load, "filter_system", None)   # the offset drifts (estimation/offset.py)
+            self.system = GVSSystem(model, load, self.measurement) if make is None else make(self.measurement)
             self.Qc, self.P0 = default_noises(self.system, process_noise, P0)
         self.load = load
         self.nx = self.system.nx

@@ -24,11 +24,25 @@ independently. :class:`OffsetAugmentation` runs the PBH test
 (default the rest state), with and without the SDRE's ``alpha`` shift, and refuses
 (:class:`~tendoscope.errors.InputError`) a robot where it is not detectable.
 
-Only the SDRE observer takes it today (the Kalman filters' load columns enter through the
-external-load inputs of :attr:`LoadAugmentation.load_model`; the offset enters through the
-actuator inputs, which they do not augment yet); it does not combine with unknown loads
-(a tip load and a tension offset act on the tendon readings through nearly the same static
-map, so together they are not separable from the tendon lengths alone).
+How the offset enters is written once, here (:meth:`OffsetAugmentation.true_u_a`,
+:meth:`OffsetAugmentation.input_columns`), for every estimator:
+
+- the SDRE observer takes the columns ``M^-1 Ba / g`` into its SDC matrix ``A``
+  (:meth:`OffsetAugmentation.sdc`);
+- the Kalman filters (:class:`OffsetSystem`, the filter system of
+  :meth:`OffsetAugmentation.filter_system`) evaluate the model at the true force
+  ``u_a + d / g`` (prediction of every sigma point, the tendon-force stiffness of the
+  Jacobian at that force) and take ``M^-1 Ba / g`` as the Jacobian's offset columns; ``d`` is
+  a random walk of spectral density ``offset_drift^2`` [N^2/s], initial standard deviation
+  :data:`FILTER_P0_OFFSET`. The readings do not depend on ``d`` (zero columns of ``H``).
+
+It does not combine with unknown loads (``--load``): at steady state the readings see the
+offsets through ``O_d = Ba^T K^-1 Ba / g`` and a load through ``O_w = Ba^T K^-1 Bw``, both
+with one row per tendon reading, so the ``n_a`` readings would have to separate ``n_a``
+offsets and at least one load component: the joint static map ``[O_d, O_w]`` always has a
+null space (a tip force and a tension offset that bend the rod the same way read the same),
+the augmented pair is not detectable at the random walks' eigenvalue 0, and the estimators
+refuse the combination.
 """
 
 from __future__ import annotations
@@ -46,6 +60,12 @@ OFFSET_PBH_RTOL = 1e-8
 below the margin of a well-posed robot (2.3e-5 on the one-tendon prototype,
 ``ky=3,ex=1``); two tendons with the same path give about 1e-16 (only the sum of their
 offsets is seen)."""
+
+
+FILTER_P0_OFFSET = 0.05
+"""[N] initial standard deviation of each offset drift in the Kalman filters: the drift
+starts at zero (the robot file's ``load_offset`` is the calibration), and a cell tared on
+the bench is off by a few hundredths of a newton (the issue-18 bench: 0.06 N uncalibrated)."""
 
 
 class OffsetAugmentation:
@@ -88,6 +108,25 @@ class OffsetAugmentation:
         intensity is always given)."""
         return np.full(self.n_w, self.offset_drift)
 
+    def p0(self) -> np.ndarray:
+        """Initial standard deviations [N] of the drifts in the Kalman filters
+        (:data:`FILTER_P0_OFFSET`)."""
+        return np.full(self.n_w, FILTER_P0_OFFSET)
+
+    def true_u_a(self, u_a, d) -> np.ndarray:
+        """The true actuator forces [N] under the calibrated forces ``u_a`` (n_a,) [N] and the
+        drifts ``d`` [N] (n_a,) or (P, n_a): ``u_a + d / g`` (module docstring)."""
+        return u_a + np.asarray(d) / self.gain
+
+    def input_columns(self, Bu) -> np.ndarray:
+        """The offsets' columns of a state matrix whose actuator columns are ``Bu`` (rows, n_a):
+        ``Bu / g`` (the derivative of the dynamics with respect to ``d`` [per N])."""
+        return Bu / self.gain[None, :]
+
+    def filter_system(self, measurement=None):
+        """The Kalman filters' system of the augmented state (:class:`OffsetSystem`)."""
+        return OffsetSystem(self, measurement)
+
     def estimate(self, d) -> LoadEstimate:
         """The estimated offsets [N] (calibrated offset plus drift), labelled ``offset<i>`` (tendon ``i`` = 1..n_a)."""
         return LoadEstimate(self.base_offset + np.asarray(d, dtype=float), list(self.status), list(self.labels))
@@ -113,7 +152,7 @@ class OffsetAugmentation:
         N = self.nx
         A = np.zeros((N, N))
         A[:n2, :n2] = s.A
-        A[:n2, n2:] = s.B[:, :self.n_a] / self.gain[None, :]
+        A[:n2, n2:] = self.input_columns(s.B[:, :self.n_a])
         Cx, z = (s.C, s.z) if measurement is None else measurement.sdc(x[:n2])
         B = np.zeros((N, s.B.shape[1]))
         B[:n2] = s.B
@@ -143,3 +182,99 @@ class OffsetAugmentation:
                                  f"a robot whose load-cell offsets are detectable from its readings "
                                  f"(PBH at the reference state, alpha = {a:g}/s: undetectable modes at {bad})")
         return res
+
+
+class OffsetSystem:
+    """The GVS model with the offset drifts ``d`` [N] as a Kalman-filter system
+    (:mod:`tendoscope.estimation.filtering`), state ``x = [q, qdot, d]``: ``f = [f_model(q,
+    qdot, u_a + d / g); 0]`` and the readings of ``[q, qdot]`` (module docstring). Built by
+    :meth:`OffsetAugmentation.filter_system`; ``offset`` is the augmentation, ``load`` is
+    ``None`` (no unknown loads)."""
+
+    load = None
+
+    def __init__(self, offset: OffsetAugmentation, measurement=None):
+        model = offset.model
+        self.offset, self.model = offset, model
+        self.n = model.n
+        self.nx = offset.nx
+        self._msys = model.system_with(measurement)
+        self.measurement = self._msys.measurement
+        self.ny = self.measurement.ny
+        self._sys = model.system
+
+    def _ue(self, u_e):
+        return self.model.system.default_u_e if u_e is None else np.asarray(u_e, dtype=float)
+
+    def _u(self, x, u_a):
+        return self.offset.true_u_a(np.asarray(u_a, dtype=float), x[2 * self.n:])
+
+    def f(self, x, u_a, u_e=None) -> np.ndarray:
+        out = np.zeros(self.nx)
+        out[:2 * self.n] = self._sys._rhs(x[:2 * self.n], self._u(x, u_a), self._ue(u_e))
+        return out
+
+    def f_many(self, X, u_a, u_e=None) -> np.ndarray:
+        """:meth:`f` at every row of ``X`` (P, nx) (the UKF's sigma points). Each row has its
+        own true force ``u_a + d_p / g``; the accelerations are affine in ``u_a`` at a fixed
+        state (``M^-1 (Ba(q) u_a + ...)``), so they come from ``n_a + 1`` batched model calls
+        (at ``u_a`` and at ``u_a + e_j``) combined exactly."""
+        n, n2 = self.n, 2 * self.n
+        ue = self._ue(u_e)
+        ua = np.asarray(u_a, dtype=float)
+        P = X.shape[0]
+        Q, QD = np.ascontiguousarray(X[:, :n]), np.ascontiguousarray(X[:, n:n2])
+        UE = np.ascontiguousarray(np.broadcast_to(ue, (P, ue.size)))
+        base = self._sys._accel_many(Q, QD, ua, UE)
+        dU = X[:, n2:] / self.offset.gain          # (P, n_a): the rows' force corrections [N]
+        acc = base.copy()
+        for j in range(self.offset.n_a):
+            e = ua.copy()
+            e[j] += 1.0
+            acc += dU[:, j:j + 1] * (self._sys._accel_many(Q, QD, e, UE) - base)
+        out = np.zeros((P, self.nx))
+        out[:, :n] = X[:, n:n2]
+        out[:, n:n2] = acc
+        return out
+
+    def _lin(self, x, ua, ue):
+        """``(J, s, Minv)``: the model's linearisation at the true force plus the offset columns."""
+        n2 = 2 * self.n
+        Jm, s, Minv = self._sys._linearise(x[:n2], ua, ue)
+        J = np.zeros((self.nx, self.nx))
+        J[:n2, :n2] = Jm
+        J[self.n:n2, n2:] = self.offset.input_columns(Minv @ s.Ba)
+        return J, s, Minv
+
+    def jacobian(self, x, u_a, u_e=None) -> np.ndarray:
+        """``df/dx``: the model's linearisation (``System.jacobian``) at the true force and the
+        offset columns ``M^-1 Ba / g``."""
+        return self._lin(x, self._u(x, u_a), self._ue(u_e))[0]
+
+    linear_part = jacobian
+
+    def linearise(self, x, u_a, u_e, u_a1, u_e1):
+        """``(J, f0, df)`` of one prediction from one model evaluation (as
+        :meth:`GVSSystem.linearise <tendoscope.estimation.filtering.GVSSystem.linearise>`)."""
+        n, n2 = self.n, 2 * self.n
+        ua, ue = self._u(x, u_a), self._ue(u_e)
+        ua1, ue1 = self._u(x, u_a1), self._ue(u_e1)
+        J, s, Minv = self._lin(x, ua, ue)
+        qd = x[n:n2]
+        f0 = np.zeros(self.nx)
+        f0[:n] = qd
+        f0[n:n2] = Minv @ (s.Ba @ ua + s.F - (s.C + s.D) @ qd - s.K @ x[:n])
+        df = np.zeros(self.nx)
+        df[n:n2] = Minv @ (s.Ba @ (ua1 - ua) + s.Be @ (ue1 - ue))
+        return J, f0, df
+
+    def h(self, x) -> np.ndarray:
+        return self.measurement.h(x[:2 * self.n])
+
+    def h_many(self, X) -> np.ndarray:
+        return self._msys._output_many(X[:, :2 * self.n])
+
+    def H(self, x) -> np.ndarray:
+        out = np.zeros((self.ny, self.nx))
+        out[:, :2 * self.n] = self.measurement.H(x[:2 * self.n])
+        return out

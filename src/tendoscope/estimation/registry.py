@@ -57,7 +57,11 @@ LOAD_OPTIONS = ("load_points", "load_noise")
 
 OFFSET_OPTIONS = ("offset_drift",)
 """Load-cell offset drift estimation (:mod:`tendoscope.estimation.offset`): random-walk
-intensity [N/sqrt(s)]; the SDRE observer only."""
+intensity [N/sqrt(s)] (a weight for the SDRE, a physical intensity for the filters)."""
+
+OFFSET_WITHOUT_LOAD = ("an offset drift without load_points: a load and the tension offsets act on the "
+                       "tendon readings through the same static map and are not separable (docs/friction.md)")
+"""Why an offset drift is refused together with unknown loads (:mod:`tendoscope.estimation.offset`)."""
 
 FILTERS = ("ekf", "ukf")
 """The Kalman filters, whose noises are physical: the SDRE settings do not apply to them."""
@@ -87,6 +91,19 @@ def _load(model, load_points, load_noise):
     return LoadAugmentation(model, load_points, load_noise=load_noise)
 
 
+def _augmentation(model, x0, load_points, load_noise, offset_drift, alpha):
+    """The state augmentation of the options: unknown loads, offset drifts (PBH-checked at
+    ``x0`` with the decay shift ``alpha`` [1/s]) or ``None``; not both."""
+    load = _load(model, load_points, load_noise)
+    if offset_drift is None:
+        return load
+    if load is not None:
+        raise InputError("offset_drift", offset_drift, OFFSET_WITHOUT_LOAD)
+    from tendoscope.estimation.offset import OffsetAugmentation
+
+    return OffsetAugmentation(model, offset_drift, x_ref=x0, alpha=alpha)
+
+
 def _sdre(model, x0, Q=None, R=None, alpha=None, substeps=None, load_points=None, load_noise=None,
           measurement=None, offset_drift=None):
     from tendoscope.estimation.sdre import SDREObserver
@@ -94,20 +111,15 @@ def _sdre(model, x0, Q=None, R=None, alpha=None, substeps=None, load_points=None
     # None: the observer's defaults (tendoscope.setups.observers via SDREObserver's signature;
     # R by the measurement's noise, the paper's 0.1 per tendon reading)
     given = {k: v for k, v in (("Q", Q), ("R", R), ("alpha", alpha), ("substeps", substeps)) if v is not None}
-    load = _load(model, load_points, load_noise)
-    if offset_drift is not None:
-        if load is not None:
-            raise InputError("offset_drift", offset_drift, "an offset drift without load_points (unknown loads)")
-        from tendoscope.estimation.offset import OffsetAugmentation
-        from tendoscope.setups.observers import SDRE_ALPHA
+    from tendoscope.setups.observers import SDRE_ALPHA
 
-        load = OffsetAugmentation(model, offset_drift, x_ref=x0, alpha=SDRE_ALPHA if alpha is None else alpha)
+    load = _augmentation(model, x0, load_points, load_noise, offset_drift, SDRE_ALPHA if alpha is None else alpha)
     return SDREObserver(model, x0=x0, load=load, measurement=measurement, **given)
 
 
 def _filter(kind: str) -> Callable:
     def factory(model, x0, Q=None, R=None, alpha=None, substeps=None, load_points=None, load_noise=None,
-                process_noise=None, measurement_noise=None, P0=None, measurement=None):
+                process_noise=None, measurement_noise=None, P0=None, measurement=None, offset_drift=None):
         # Q, R, alpha, substeps: the SDRE's settings, not used (module docstring)
         if kind == "ekf":
             from tendoscope.estimation.ekf import EKF as cls
@@ -115,7 +127,8 @@ def _filter(kind: str) -> Callable:
             from tendoscope.estimation.ukf import UKF as cls
         kw = {} if measurement_noise is None else {"measurement_noise": measurement_noise}
         return cls(model, process_noise=process_noise, P0=P0, x0=x0,
-                   load=_load(model, load_points, load_noise), measurement=measurement, **kw)
+                   load=_augmentation(model, x0, load_points, load_noise, offset_drift, 0.0),
+                   measurement=measurement, **kw)
 
     factory.__name__ = f"_{kind}"
     return factory
@@ -126,7 +139,8 @@ def _builtin() -> None:
         register("sdre", _sdre, SDRE_SETTINGS + LOAD_OPTIONS + OFFSET_OPTIONS + MEASUREMENT_OPTIONS)
     for kind in FILTERS:
         if kind not in ESTIMATORS:
-            register(kind, _filter(kind), SDRE_SETTINGS + LOAD_OPTIONS + FILTER_OPTIONS + MEASUREMENT_OPTIONS)
+            register(kind, _filter(kind), SDRE_SETTINGS + LOAD_OPTIONS + OFFSET_OPTIONS + FILTER_OPTIONS
+                     + MEASUREMENT_OPTIONS)
 
 
 def names() -> list[str]:

@@ -110,7 +110,7 @@ class ObserverSettings:
     - ``slack_tension`` [N]: drop a tendon's length reading from a sample where its tension is
       at or below it (``None``: off; docs/estimators.md);
     - ``offset_drift`` [N/sqrt(s)]: estimate a random-walk drift of each load cell's offset
-      (:mod:`tendoscope.estimation.offset`; the SDRE only, not with ``load_points``; ``None``: off);
+      (:mod:`tendoscope.estimation.offset`; sdre, ekf, ukf; not with ``load_points``; ``None``: off);
     - ``x0``: ``"straight"``, ``"statics"`` (the equilibrium under the first force sample) or
       an initial state ``[q, qdot]``.
     """
@@ -190,10 +190,10 @@ class ObserverSettings:
             v = self.offset_drift
             if isinstance(v, bool) or not isinstance(v, int | float) or not (math.isfinite(v) and v > 0):
                 raise InputError("offset_drift", v, "a load-cell offset random-walk intensity > 0 [N/sqrt(s)] (or None: off)")
-            if self.estimator != "sdre":
-                raise InputError("offset_drift", v, f"an offset drift only with the sdre estimator, not {self.estimator!r}")
+            if not self._takes("offset_drift"):
+                raise InputError("offset_drift", v, f"an estimator that takes an offset drift, not {self.estimator!r}")
             if self.load_points is not None:
-                raise InputError("offset_drift", v, "an offset drift without load_points (unknown loads)")
+                raise InputError("offset_drift", v, registry.OFFSET_WITHOUT_LOAD)
             put("offset_drift", float(v))
         put("process_noise", _weights("process_noise", self.process_noise, nonneg=True, unit="unit/sqrt(s)"))
         put("measurement_noise", _weights("measurement_noise", self.measurement_noise, unit="m"))
