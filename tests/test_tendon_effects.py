@@ -135,3 +135,37 @@ def test_load_cell_gain_offset_round_trip_and_correction():
     _, y, u, _ = obs._check_sample(0.0, y_path - 5e-4 * T, np.array([-(1.03 * T + 0.06)]), None)
     assert np.allclose(u, [-T], atol=1e-12) and np.allclose(y, y_path, atol=1e-15)
     assert make_estimator("sdre", _model(_robot(False))).load_cell is None
+
+
+@pytest.mark.parametrize("driver", ["measured", "estimated"])
+def test_compiled_friction_step_equals_the_reference(driver):
+    """FrictionTracking.advance (one compiled step) gives the states of the NumPy reference
+    step (advance_reference) on two hysteretic tendons of different disk counts (packing of
+    several routings), over a path that goes near rest (the straight-rod split), bends both
+    ways and reverses the readings (both signs of sliding)."""
+    from tendoscope.estimation.tendon_effects import FrictionTracking
+    from tendoscope.model.robot import DiskTendon
+
+    base = _robot(True).tendons[0]
+    X = tuple(base.X[1::2])                       # 5 disks on the other side: 4 states
+    other = DiskTendon(X, tuple((0.0, -z) for _, z in base.offsets[1::2]), mu=0.15,
+                       base_offset=(0.0, -base.base_offset[1]), friction="hysteretic", presliding=3e-4)
+    rob = _robot(True).replace(tendons=(base, other))
+    ma, mb = _model(rob), _model(rob)             # the states live on each model's routings
+    a = FrictionTracking(ma, ma.system.measurement, driver)
+    b = FrictionTracking(mb, mb.system.measurement, driver)
+    assert a.states.n == 13 and a.driver == driver
+    rng = np.random.default_rng(3)
+    q = np.zeros(ma.n)
+    lo, hi = 1.0, -1.0
+    for k in range(300):
+        q = q + 0.02 * rng.standard_normal(ma.n) if k % 100 > 20 else 0.95 * q    # near rest at times
+        y = ma.tendons(q)[1] + 1e-4 * rng.standard_normal(2)
+        a.advance(q, y)
+        b.advance_reference(q, y)
+        s = a.states.get()
+        assert np.allclose(s, b.states.get(), rtol=0, atol=1e-12), k
+        lo, hi = min(lo, s.min()), max(hi, s.max())
+    assert lo < -0.5 and hi > 0.5                 # both sliding directions were exercised
+    a.advance(np.full(ma.n, np.nan), y)           # a non-finite estimate: no step
+    assert np.array_equal(a.states.get(), s)

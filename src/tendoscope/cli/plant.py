@@ -36,6 +36,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     r.add_argument("--gravity", default="0,0,-9.81", metavar="GX,GY,GZ",
                    help="gravity [m/s^2], spatial frame (default 0,0,-9.81)")
     r.add_argument("--seed", default="0", metavar="N", help="sensor-noise seed (default 0)")
+    r.add_argument("--load-drift", default="0", metavar="R[,R...]",
+                   help="load-cell offset drift [N/s], one or one per tendon: the cells read "
+                        "g T + o + R t (g, o: the robot file's load_gain, load_offset; default 0)")
     r.add_argument("--progress", action="store_true", help="progress bar even if stderr is not a terminal")
     return p
 
@@ -53,6 +56,9 @@ def run(args) -> int:
         raise InputError("duration", duration, "a simulated time > 0 [s]")
     gravity = parse_floats("gravity", args.gravity, n=3, unit="m/s^2")
     seed = parse_int("seed", args.seed, minimum=0)
+    drift = parse_floats("load-drift", args.load_drift, unit="N/s")
+    if len(drift) not in (1, robot.n_tendons):
+        raise InputError("load-drift", args.load_drift, f"1 or {robot.n_tendons} drift rates [N/s]")
     if not args.out.endswith(".csv"):
         raise InputError("out", args.out, "a .csv file path")
     check_output_path("out", args.out)
@@ -61,7 +67,7 @@ def run(args) -> int:
     bar = ProgressBar("plant", force=args.progress)
     try:
         rec, truth = record(robot, wave, duration, seed=seed, law=args.law, gravity=gravity,
-                            progress=bar)
+                            progress=bar, load_drift=drift)
     finally:
         bar.close()
     save_recording(args.out, rec, t_decimals=5, y_decimals=7, force_decimals=3, position_decimals=5)

@@ -42,6 +42,8 @@ encoder's 0.3 mm).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from tendoscope.model.friction import FrictionStates
@@ -77,6 +79,14 @@ class FrictionTracking:
         self.rows = [col_row.get(c) for c in self.states.columns]
         self.driver = driver if all(r is not None for r in self.rows) else "estimated"
         self.L0 = self.distal(np.zeros(model.n))   # distal lengths of the straight rod [m]
+        # the routings packed for the compiled step (tendoscope.model.friction.track_measured)
+        rt = self.states.routings
+        self._idx = np.concatenate([dm.idx for dm in rt]).astype(np.int64) if rt else np.zeros(0, np.int64)
+        self._d = np.vstack([dm.d for dm in rt]) if rt else np.zeros((0, 3))
+        self._d0 = np.array([dm.d0 for dm in rt]).reshape(-1, 3)
+        self._start = np.cumsum([0] + [dm.nd for dm in rt]).astype(np.int64)
+        self._rest = np.array([float(dm.rest_length) for dm in rt])
+        self._rows = np.array([-1 if r is None else r for r in self.rows], dtype=np.int64)
         self.reset()
 
     @classmethod
@@ -98,7 +108,42 @@ class FrictionTracking:
     def advance(self, q, y_path=None) -> None:
         """After an update to the estimate ``q`` with the (path) reading ``y_path`` of that
         sample: advance the states by the sliding since the last sample (nothing on the
-        first, or when ``q`` is not finite)."""
+        first, or when ``q`` is not finite). One kinematics evaluation and one compiled step
+        (:func:`~tendoscope.model.friction.track_measured`, ``track_estimated``); the numbers
+        of :meth:`advance_reference`."""
+        from tendoscope.model.friction import track_estimated, track_measured
+
+        q = np.ascontiguousarray(q, dtype=float)
+        if not math.isfinite(float(np.sum(q))):
+            return
+        measured = self.driver != "estimated"
+        if measured:
+            y = np.asarray(y_path, dtype=float)[self._rows]
+            if self.y is None:
+                self.y = y
+                return
+        elif self.L is None:
+            self.L = self.distal(q)
+            return
+        m = self.model
+        m._kin(q, want_J=False)              # node poses into m._R, m._r (as model.pose)
+        st = self.states
+        rt = st.routings
+        s = rt[0].s.copy() if len(rt) == 1 else st.get()
+        L = np.empty(st.n)
+        if measured:
+            track_measured(m._R, m._r, self._idx, self._d, self._d0, self._start, self._rest, self.L0,
+                           y - self.y, RATIO_MIN_CONTRACTION, s, st.delta, L)
+            self.y = y
+        else:
+            track_estimated(m._R, m._r, self._idx, self._d, self._d0, self._start, self.L, s, st.delta, L)
+            self.L = L
+        for dm, sl in zip(rt, st.slices, strict=True):
+            dm.s = s[sl]                      # views of this step's new array
+
+    def advance_reference(self, q, y_path=None) -> None:
+        """:meth:`advance` in NumPy, step by step (the reference the compiled step is tested
+        against, ``tests/test_tendon_effects.py``; about 100 us per update against a few)."""
         q = np.asarray(q, dtype=float)
         if not np.all(np.isfinite(q)):
             return

@@ -270,6 +270,65 @@ def _dahl_step(s, dsig, delta):
             s[i] = -1.0 + (s[i] + 1.0) * math.exp(dsig[i] / delta[i])
 
 
+@njit(cache=True)
+def track_estimated(R, r, idx, d, d0, start, L_prev, s, delta, L):
+    """One observer step of the states ``s`` (in place) driven by the estimate's own sliding:
+    the distal lengths ``L`` (n,) [m] at the node poses ``R``, ``r`` (written), then the exact
+    Dahl update by ``L_prev - L``. The routings are packed: routing ``k``'s disks are rows
+    ``start[k]:start[k+1]`` of ``idx`` (node indices) and ``d`` (hole offsets (., 3) [m]),
+    ``d0[k]`` its base hole, and its states ``start[k] - k`` onwards (``nd - 1`` each)."""
+    for k in range(d0.shape[0]):
+        a, b = start[k], start[k + 1]
+        _distal_kernel(R, r, idx[a:b], d[a:b], d0[k], L[a - k:b - k - 1])
+    for i in range(s.shape[0]):
+        L_prev[i] = L_prev[i] - L[i]
+    _dahl_step(s, L_prev, delta)
+
+
+@njit(cache=True)
+def track_measured(R, r, idx, d, d0, start, rest, L0, dy, rmin, s, delta, L):
+    """One observer step of the states ``s`` (in place) driven by the measured sliding: the
+    change ``dy[k]`` [m] of tendon ``k``'s length reading, split over its disks in the ratio
+    of the estimate's distal contractions ``(L_i - L0_i) / (L_full - rest)`` (``L`` (n,) [m]:
+    the distal lengths at the node poses ``R``, ``r``, written; ``L0`` the straight rod's,
+    ``rest[k]`` the tendon's rest length), or, below ``rmin`` [m] of estimated contraction or
+    where a share is negative, in the ratio of the straight rod's ``L0_i / rest``; then the
+    exact Dahl update by the sliding ``-ratio dy``. Packing as :func:`track_estimated`. The
+    numbers of :meth:`tendoscope.estimation.tendon_effects.FrictionTracking.advance`."""
+    for k in range(d0.shape[0]):
+        a, b = start[k], start[k + 1]
+        nd = b - a
+        o = a - k
+        P = np.empty((nd + 1, 3))
+        contact_points(R, r, idx[a:b], d[a:b], d0[k], P)
+        acc = 0.0
+        for j in range(nd - 1, 0, -1):
+            c = 0.0
+            for m in range(3):
+                c += (P[j + 1, m] - P[j, m]) ** 2
+            acc += math.sqrt(c)
+            L[o + j - 1] = acc
+        c0 = 0.0
+        for m in range(3):
+            c0 += (P[1, m] - P[0, m]) ** 2
+        tot = math.sqrt(c0) + L[o] - rest[k]
+        own = abs(tot) > rmin
+        if own:
+            for i in range(nd - 1):
+                if not (L[o + i] - L0[o + i]) / tot >= 0.0:
+                    own = False
+        for i in range(nd - 1):
+            if own:
+                ratio = min(max((L[o + i] - L0[o + i]) / tot, 0.0), 1.0)
+            else:
+                ratio = L0[o + i] / rest[k]
+            ds = 0.0 - ratio * dy[k]
+            if ds > 0.0:
+                s[o + i] = 1.0 + (s[o + i] - 1.0) * math.exp(-ds / delta[o + i])
+            elif ds < 0.0:
+                s[o + i] = -1.0 + (s[o + i] + 1.0) * math.exp(ds / delta[o + i])
+
+
 def _routings(model):
     """``(tendon index, DiskRouting)`` pairs of ``model``'s disk-guided tendons."""
     return [(c, dm) for p in model.transmission.pose_parts

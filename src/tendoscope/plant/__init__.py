@@ -9,7 +9,7 @@ physics layers imports this package.
   continuous tendons into disk-guided ones.
 """
 
-from tendoscope.plant.recordings import DYNAMIC_ELEMENT_LENGTH, disk_guided, record
+from tendoscope.plant.recordings import DYNAMIC_ELEMENT_LENGTH, disk_guided, load_cell_error, record
 from tendoscope.plant.rod import LAWS, ElasticaPlant
 
-__all__ = ["DYNAMIC_ELEMENT_LENGTH", "LAWS", "ElasticaPlant", "disk_guided", "record"]
+__all__ = ["DYNAMIC_ELEMENT_LENGTH", "LAWS", "ElasticaPlant", "disk_guided", "load_cell_error", "record"]

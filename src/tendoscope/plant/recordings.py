@@ -39,10 +39,33 @@ def disk_guided(robot: Robot, n_disks: int = 20, mu: float = 0.1) -> Robot:
     return robot.replace(tendons=tuple(tendons), name=f"{robot.name}-disks{n_disks}")
 
 
+def load_cell_error(robot: Robot, t, u, drift=0.0) -> np.ndarray:
+    """What the plant's load cells read, ``u_read`` (K, n) [N], for the true actuator forces
+    ``u`` (K, n) [N] (``u = -T``) at the times ``t`` (K,) [s]: a cell with the ``load_gain`` g
+    and ``load_offset`` o of its tendon in ``robot`` and an offset that drifts linearly at
+    ``drift`` [N/s] (scalar or one per tendon, default 0) from ``t = 0`` reads
+    ``T_read = g T + o + drift t``, i.e. ``u_read = g u - o - drift t`` (before the cell's
+    noise). The plant's own bookkeeping of the sensor error (the estimators' correction is
+    :class:`~tendoscope.estimation.tendon_effects.LoadCellCorrection`).
+
+    The error is in the sensor only (under force control the rod feels ``T`` whatever the cell
+    reads), so applying it to the force column of a recording made with ideal cells gives the
+    recording of the same run with this cell, except that the noise already in the column is
+    scaled by ``g`` too."""
+    n = robot.n_tendons
+    g = np.array([float(getattr(td, "load_gain", 1.0)) for td in robot.tendons])
+    o = np.array([float(getattr(td, "load_offset", 0.0)) for td in robot.tendons])
+    r = np.broadcast_to(np.asarray(drift, dtype=float), (n,))
+    if not np.all(np.isfinite(r)):
+        raise InputError("load_drift", np.asarray(drift).tolist(), "a finite offset drift rate [N/s] (one, or one per tendon)")
+    t = np.asarray(t, dtype=float).reshape(-1, 1)
+    return g[None, :] * np.asarray(u, dtype=float).reshape(-1, n) - o[None, :] - r[None, :] * t
+
+
 def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
            law: str = "native", gravity=(0.0, 0.0, -9.81), marker_fractions=(0.5, 0.75, 1.0),
            element_length: float = DYNAMIC_ELEMENT_LENGTH, progress=None, rng=None,
-           imu: bool = False):
+           imu: bool = False, load_drift=0.0):
     """Simulate the plant of ``robot`` under ``u_fun`` (``t [s] -> u_a [N]``, ``u = -T``)
     for ``duration`` [s], from rest at its static equilibrium under ``u_fun(0)``, and sample
     it with ``sensors`` (default :class:`~tendoscope.experiment.synthetic.Sensors`: actuators
@@ -53,7 +76,8 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
     Elastic tendons (``compliance`` c [m/N] of a tendon): the encoder reads the motor side,
     ``y_motor = y_path - c T`` (the stretch under the tension ``T`` reeled in on top of the
     plant's path change). Load cells with ``load_gain`` g and ``load_offset`` o read
-    ``g T + o``.
+    ``g T + o``, plus ``load_drift * t`` (``load_drift`` [N/s], scalar or per tendon: an
+    offset drifting linearly from t = 0; :func:`load_cell_error`).
 
     Returns ``(Recording, truth)``; ``truth`` holds the noise-free arrays ``t_act``, ``y``
     (K, n) [m] (path changes through the plant), ``y_motor`` (what the encoder reads), ``u``
@@ -70,6 +94,7 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
 
     sensors = Sensors() if sensors is None else sensors
     check_finite("duration", duration, positive=True, unit="s")
+    load_cell_error(robot, [0.0], np.zeros(robot.n_tendons), load_drift)   # checked before the run
     L = robot.rod.L
     mX = tuple(float(f) * L for f in marker_fractions)
     plant = ElasticaPlant(robot, element_length=element_length, law=law, gravity=gravity,
@@ -114,10 +139,8 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
     # has reeled in the tendon's stretch c T on top of the path change through the rod
     c = np.array([float(getattr(td, "compliance", 0.0)) for td in robot.tendons])
     y_motor = y - c[None, :] * np.maximum(-u, 0.0)
-    # load cells with a gain and an offset: T_read = g T + o, i.e. u_read = g u - o
-    g = np.array([float(getattr(td, "load_gain", 1.0)) for td in robot.tendons])
-    o = np.array([float(getattr(td, "load_offset", 0.0)) for td in robot.tendons])
-    u_read = g[None, :] * u - o[None, :]
+    # load cells with a gain, an offset and its drift: T_read = g T + o + drift t
+    u_read = load_cell_error(robot, t_act, u, load_drift)
     rng = np.random.default_rng(seed) if rng is None else rng
     rec = Recording(
         t=t_act, y_a=sensors.length(y_motor), u_a=sensors.force(u_read, rng), mocap_t=t_moc,
@@ -128,7 +151,7 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
                              f"law {law}, dt {plant.dt:.3g} s), synthetic"),
                   "sensors": (f"encoder {sensors.encoder_counts} counts/rev on r = "
                               f"{sensors.pulley_radius * 1e3:g} mm; load cell noise "
-                              f"{sensors.force_noise:g} N; mocap {fm:g} Hz, noise "
+                              f"{sensors.force_noise:g} N{_drift_note(load_drift)}; mocap {fm:g} Hz, noise "
                               f"{sensors.mocap_noise * 1e3:g} mm")})
     if imu:
         from tendoscope.setups.sensors import IMU_COLUMNS, IMU_GRAVITY_STD, IMU_RATE_STD_RAD_S
@@ -142,6 +165,12 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
     if imu:
         truth["imu"] = A
     return rec, truth
+
+
+def _drift_note(drift) -> str:
+    """The recording header's note of a load-cell offset drift ("" without)."""
+    r = np.atleast_1d(np.asarray(drift, dtype=float))
+    return "" if not np.any(r) else ", offset drift " + ", ".join(f"{v:g}" for v in r) + " N/s"
 
 
 def plant_imu(plant, gravity) -> np.ndarray:

@@ -57,6 +57,7 @@ def record_sweep(robot: Robot, levels, ramp_time: float = 1.0, hold_time: float 
     ``tip``, ``markers`` [m] and ``wall_time_s``."""
     from tendoscope.experiment.sensors import Sensors
     from tendoscope.plant.friction import QUASI_STATIC_DAMPING
+    from tendoscope.plant.recordings import load_cell_error
     from tendoscope.plant.rod import ElasticaPlant
 
     sensors = Sensors() if sensors is None else sensors
@@ -82,12 +83,10 @@ def record_sweep(robot: Robot, levels, ramp_time: float = 1.0, hold_time: float 
         raise TendoscopeError("plant sweep: non-finite results")
     u = -T
     c = np.array([float(getattr(td, "compliance", 0.0)) for td in robot.tendons])
-    g = np.array([float(getattr(td, "load_gain", 1.0)) for td in robot.tendons])
-    o = np.array([float(getattr(td, "load_offset", 0.0)) for td in robot.tendons])
     y_motor = y - c[None, :] * T
     rng = np.random.default_rng(seed)
     rec = Recording(
-        t=t, y_a=sensors.length(y_motor), u_a=sensors.force(g[None, :] * u - o[None, :], rng),
+        t=t, y_a=sensors.length(y_motor), u_a=sensors.force(load_cell_error(robot, t, u), rng),
         mocap_t=t.copy(), tip=sensors.position(pos[:, -1], rng), marker_X=mX[:-1],
         markers=sensors.position(pos[:, :-1], rng),
         metadata={"robot": robot.name, "gravity": ", ".join(f"{v:g}" for v in gravity),
