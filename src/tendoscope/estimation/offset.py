@@ -133,7 +133,8 @@ class OffsetAugmentation:
 
     def weak_projector(self) -> np.ndarray:
         """No weak directions (every offset is detectable, checked at construction): the
-        SDRE's ``alpha`` shift applies to all of them."""
+        SDRE's ``alpha`` shift applies to all of them (without it, on the plant recording of
+        docs/friction.md, the offset hardly moved in 10 s even with ``offset_drift = 1``)."""
         return np.zeros((self.n_w, self.n_w))
 
     def sdc(self, x, u_a=None, u_e=None, *, checked: bool = True, measurement=None) -> SDC:
