@@ -102,6 +102,11 @@ def format_report(r: dict) -> str:
         else:
             tgt = ""
         L.append(f"  {name:<14} {v['basis']:<16} {us:11.1f} {v['t_r']:8.4f}  {tgt}")
+    fr = r.get("friction_step_us")
+    if fr:
+        L.append(f"  friction states ({fr['states']}, hysteretic disks, {fr['basis']}): "
+                 f"{fr['advance_us']:.1f} us per update (compiled step), {fr['reference_us']:.1f} us "
+                 "(NumPy reference)")
     L.append("")
     eu = r.get("estimator_update_us")
     if eu:

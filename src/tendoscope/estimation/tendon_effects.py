@@ -42,11 +42,9 @@ encoder's 0.3 mm).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from tendoscope.model.friction import FrictionStates
+from tendoscope.model.friction import FrictionStates, observer_step
 
 FRICTION_DRIVER = "measured"
 """What drives the friction states of an observer by default (docs/friction.md, "Friction
@@ -87,6 +85,11 @@ class FrictionTracking:
         self._start = np.cumsum([0] + [dm.nd for dm in rt]).astype(np.int64)
         self._rest = np.array([float(dm.rest_length) for dm in rt])
         self._rows = np.array([-1 if r is None else r for r in self.rows], dtype=np.int64)
+        g = model._grid
+        self._pack = (g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, model._R, model._r, model._J, model._Jd,
+                      self._idx, self._d, self._d0, self._start, self._rest, self.L0, self._rows,
+                      RATIO_MIN_CONTRACTION, self.states.delta, self.driver != "estimated")
+        self._Lbuf = np.empty(self.states.n)
         self.reset()
 
     @classmethod
@@ -108,38 +111,34 @@ class FrictionTracking:
     def advance(self, q, y_path=None) -> None:
         """After an update to the estimate ``q`` with the (path) reading ``y_path`` of that
         sample: advance the states by the sliding since the last sample (nothing on the
-        first, or when ``q`` is not finite). One kinematics evaluation and one compiled step
-        (:func:`~tendoscope.model.friction.track_measured`, ``track_estimated``); the numbers
-        of :meth:`advance_reference`."""
-        from tendoscope.model.friction import track_estimated, track_measured
-
-        q = np.ascontiguousarray(q, dtype=float)
-        if not math.isfinite(float(np.sum(q))):
-            return
-        measured = self.driver != "estimated"
-        if measured:
-            y = np.asarray(y_path, dtype=float)[self._rows]
-            if self.y is None:
-                self.y = y
+        first, or when ``q`` is not finite). One compiled call
+        (:func:`~tendoscope.model.friction.observer_step`: the node poses at ``q`` and the
+        step); the numbers of :meth:`advance_reference`. The model's pose buffers hold the
+        poses at ``q`` afterwards (as after ``model.pose(q)``)."""
+        if self.y is None and self.L is None:      # the first sample: nothing to slide from
+            q = np.asarray(q, dtype=float)
+            if not np.all(np.isfinite(q)):
                 return
-        elif self.L is None:
-            self.L = self.distal(q)
+            if self.driver == "estimated":
+                self.L = self.distal(q)
+            else:
+                self.y = np.asarray(y_path, dtype=float)[self._rows]
             return
-        m = self.model
-        m._kin(q, want_J=False)              # node poses into m._R, m._r (as model.pose)
         st = self.states
         rt = st.routings
-        s = rt[0].s.copy() if len(rt) == 1 else st.get()
-        L = np.empty(st.n)
-        if measured:
-            track_measured(m._R, m._r, self._idx, self._d, self._d0, self._start, self._rest, self.L0,
-                           y - self.y, RATIO_MIN_CONTRACTION, s, st.delta, L)
-            self.y = y
+        buf = self._Lbuf                           # the distal lengths; stands in for the unused arrays
+        if self.driver == "estimated":
+            y, y_prev, L_prev = buf, buf, self.L
         else:
-            track_estimated(m._R, m._r, self._idx, self._d, self._d0, self._start, self.L, s, st.delta, L)
-            self.L = L
-        for dm, sl in zip(rt, st.slices, strict=True):
-            dm.s = s[sl]                      # views of this step's new array
+            y, y_prev, L_prev = np.asarray(y_path, dtype=float), self.y, buf
+        stepped, s = observer_step(np.ascontiguousarray(q, dtype=float), *self._pack, y, y_prev, L_prev, buf,
+                                   rt[0].s if len(rt) == 1 else st.get())
+        if stepped:
+            if len(rt) == 1:
+                rt[0].s = s
+            else:
+                for dm, sl in zip(rt, st.slices, strict=True):
+                    dm.s = s[sl]                   # views of this step's new array
 
     def advance_reference(self, q, y_path=None) -> None:
         """:meth:`advance` in NumPy, step by step (the reference the compiled step is tested

@@ -71,6 +71,7 @@ import numpy as np
 from numba import njit
 
 from tendoscope.errors import InputError, check_finite
+from tendoscope.model._kernels import kinematics as _kinematics
 
 FRICTION_LAWS = ("capstan", "hysteretic")
 """Friction laws of a :class:`~tendoscope.model.robot.DiskTendon`: ``"capstan"`` (eq. 23, the
@@ -327,6 +328,33 @@ def track_measured(R, r, idx, d, d0, start, rest, L0, dy, rmin, s, delta, L):
                 s[o + i] = 1.0 + (s[o + i] - 1.0) * math.exp(-ds / delta[o + i])
             elif ds < 0.0:
                 s[o + i] = -1.0 + (s[o + i] + 1.0) * math.exp(ds / delta[o + i])
+
+
+@njit(cache=True)
+def observer_step(q, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, idx, d, d0, start, rest, L0, rows, rmin,
+                  delta, measured, y, y_prev, L_prev, L, s_in):
+    """The whole per-update step of an observer's friction states in one compiled call.
+    Returns ``(stepped, s)``: ``False`` and ``s_in`` when ``q`` is not finite; otherwise the
+    node poses at ``q`` go into ``R``, ``r`` (the model's kinematics kernel and grid ``H`` ..
+    ``xs2``; work ``J``, ``Jd`` unused) and ``s`` is a new array of the states after
+    :func:`track_measured` (``measured``: the change of the readings ``y[rows]`` since
+    ``y_prev``, which takes them) or :func:`track_estimated` (the sliding since the distal
+    lengths ``L_prev``, which take the new ones, ``L``)."""
+    for i in range(q.shape[0]):
+        if not math.isfinite(q[i]):
+            return False, s_in
+    _kinematics(q, np.zeros(q.shape[0]), H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, False, False)
+    s = s_in.copy()
+    if measured:
+        dy = np.empty(rows.shape[0])
+        for k in range(rows.shape[0]):
+            dy[k] = y[rows[k]] - y_prev[k]
+            y_prev[k] = y[rows[k]]
+        track_measured(R, r, idx, d, d0, start, rest, L0, dy, rmin, s, delta, L)
+    else:
+        track_estimated(R, r, idx, d, d0, start, L_prev, s, delta, L)
+        L_prev[:] = L
+    return True, s
 
 
 def _routings(model):

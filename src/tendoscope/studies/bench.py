@@ -76,6 +76,13 @@ Figures (JSON keys)
     repeats. ``estimator_comparison`` (not with ``--quick``): every estimator with and
     without load estimation on the load-step run, fig. 3, fig. 2a and the shipped example
     (:func:`tendoscope.studies.estimators.compare`).
+``friction_step_us``
+    The per-update step of an observer's hysteretic friction states
+    (:meth:`~tendoscope.estimation.tendon_effects.FrictionTracking.advance`, measured
+    driver: one kinematics pass and the compiled Dahl step) on the prototype with hysteretic
+    friction (9 states, basis ``ky=3,ex=1``), ``advance_us``, against the NumPy step it
+    replaced, ``reference_us`` (``advance_reference``), both as model evaluation (block
+    median, min over blocks; the two interleaved block by block).
 ``machine``
     CPU count, load average, python/numpy/scipy/numba versions, BLAS, OpenBLAS core and
     threads, whether ``OPENBLAS_CORETYPE`` is set.
@@ -448,6 +455,33 @@ def bench_riccati(m, sim, samples: int = 100, repeats: int = 3) -> dict:
 # ----------------------------------------------------------------------- all
 
 
+def bench_friction_states(calls: int = 200, repeats: int = 5) -> dict:
+    """``friction_step_us`` (module docstring): compiled against reference step [us]."""
+    import numpy as np
+
+    from tendoscope.estimation.tendon_effects import FrictionTracking
+    from tendoscope.model.gvs import GVSModel, Loads
+    from tendoscope.setups.prototype import PROTOTYPE_GRAVITY, PROTOTYPE_PRESLIDING, prototype_robot
+
+    rob = prototype_robot(friction="hysteretic", presliding=PROTOTYPE_PRESLIDING)
+    m = GVSModel(rob, "ky=3,ex=1", Loads(gravity=PROTOTYPE_GRAVITY))
+    tr = FrictionTracking(m, m.system.measurement, "measured")
+    q, _ = _state(m)
+    ys = [m.tendons(q)[1] + a for a in (1e-4, -1e-4)]   # alternating sliding: both branches
+    k = [0]
+
+    def step(fn):
+        k[0] ^= 1
+        fn(q, ys[k[0]])
+
+    out = {"states": tr.states.n, "basis": "ky=3,ex=1", "driver": tr.driver,
+           "advance_us": np.inf, "reference_us": np.inf}
+    for _ in range(repeats):
+        for key, fn in (("advance_us", tr.advance), ("reference_us", tr.advance_reference)):
+            out[key] = min(out[key], _block_time(lambda fn=fn: step(fn), calls, 1)[0])
+    return out
+
+
 def run_benchmarks(quick: bool = False, log: Log = None, bars: bool = False) -> dict:
     """All figures as one dict (see the module docstring for the keys)."""
     t_start = time.perf_counter()
@@ -479,6 +513,8 @@ def run_benchmarks(quick: bool = False, log: Log = None, bars: bool = False) -> 
     obs = bench_observer(data, repeats=2 if quick else 3)
     out["observer_update_us"] = {k: v["update_us"] for k, v in obs.items()}
     out["observer"] = obs
+    _say(log, "observer: friction-state step (hysteretic disks)")
+    out["friction_step_us"] = bench_friction_states(*((100, 3) if quick else (200, 5)))
 
     from tendoscope.studies.estimators import compare, update_times
 
