@@ -107,6 +107,9 @@ def test_cli_estimate_offset_drift_columns_and_errors(case, tmp_path, capsys):
     assert rep["load_labels"] == ["offset1"] and abs(rep["final_load"][0] - d[-1]) < 0.3 * DRIFT
     head = next(line for line in out.read_text().splitlines() if not line.startswith("#")).split(",")
     assert head[-1] == "offset1"
+    assert main(base + ["--offset-drift", "0.02", "--estimator", "ekf", "--out", str(out), "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["load_labels"] == ["offset1"] and abs(rep["final_load"][0] - d[-1]) < 0.3 * DRIFT
     for argv, field in ((["--offset-drift", "0"], "offset-drift"), (["--offset-drift", "x"], "offset-drift"),
                         (["--offset-drift", "1", "--estimator", "ukf", "--load", "tip"], "offset_drift")):
         assert main(base + argv) == 2
@@ -240,3 +243,26 @@ def test_offset_state_on_independent_plant_data(plant_case, estimator, intensity
     true = PLANT_DRIFT * run_b.t[-1]
     assert abs((d_b - d_i) - true) < 0.15 * true
     assert np.all(run_b.status == "ok") and np.all(np.isfinite(run_b.load))
+
+
+def test_plant_load_cell_error_and_its_correction():
+    """The plant's cell reads T_read = g T + o + r t (u_read = g u - o - r t); the estimators'
+    correction with the robot file's g, o gives back u - r t / g: the drift alone is left,
+    with the sign the offset state estimates (the cell reads more tension, d > 0)."""
+    from dataclasses import replace
+
+    from tendoscope.estimation.tendon_effects import LoadCellCorrection
+    from tendoscope.plant.recordings import load_cell_error
+
+    rob = prototype_robot()
+    bench = rob.replace(tendons=(replace(rob.tendons[0], load_gain=1.03, load_offset=0.06),))
+    t = np.array([0.0, 5.0, 10.0])
+    u = np.array([[-1.0], [-3.0], [-7.0]])
+    u_read = load_cell_error(bench, t, u, 0.004)
+    assert np.allclose(-u_read[:, 0], 1.03 * np.array([1.0, 3.0, 7.0]) + 0.06 + 0.004 * t)
+    corr = LoadCellCorrection(np.array([1.03]), np.array([0.06]))
+    back = np.array([corr(v) for v in u_read])
+    assert np.allclose(back[:, 0], u[:, 0] - 0.004 * t / 1.03)
+    assert np.array_equal(load_cell_error(rob, t, u), u)        # ideal cell, no drift
+    with pytest.raises(InputError, match="load_drift"):
+        load_cell_error(bench, t, u, float("nan"))

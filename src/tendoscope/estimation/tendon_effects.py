@@ -77,18 +77,10 @@ class FrictionTracking:
         self.rows = [col_row.get(c) for c in self.states.columns]
         self.driver = driver if all(r is not None for r in self.rows) else "estimated"
         self.L0 = self.distal(np.zeros(model.n))   # distal lengths of the straight rod [m]
-        # the routings packed for the compiled step (tendoscope.model.friction.track_measured)
-        rt = self.states.routings
-        self._idx = np.concatenate([dm.idx for dm in rt]).astype(np.int64) if rt else np.zeros(0, np.int64)
-        self._d = np.vstack([dm.d for dm in rt]) if rt else np.zeros((0, 3))
-        self._d0 = np.array([dm.d0 for dm in rt]).reshape(-1, 3)
-        self._start = np.cumsum([0] + [dm.nd for dm in rt]).astype(np.int64)
-        self._rest = np.array([float(dm.rest_length) for dm in rt])
+        # the arguments of the compiled step (tendoscope.model.friction.observer_step)
         self._rows = np.array([-1 if r is None else r for r in self.rows], dtype=np.int64)
-        g = model._grid
-        self._pack = (g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, model._R, model._r, model._J, model._Jd,
-                      self._idx, self._d, self._d0, self._start, self._rest, self.L0, self._rows,
-                      RATIO_MIN_CONTRACTION, self.states.delta, self.driver != "estimated")
+        self._pack = self.states.step_arguments() + (self.L0, self._rows, RATIO_MIN_CONTRACTION,
+                                                      self.states.delta, self.driver != "estimated")
         self._Lbuf = np.empty(self.states.n)
         self.reset()
 

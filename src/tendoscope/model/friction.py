@@ -209,6 +209,20 @@ class FrictionStates:
             dm.s = s[sl].copy()
         return s
 
+    def step_arguments(self) -> tuple:
+        """The model's kinematics grid and pose buffers and these routings packed, in the
+        order :func:`observer_step` takes them (``H`` .. ``Jd``, ``idx``, ``d``, ``d0``,
+        ``start``, ``rest``): the buffers are the model's own, so after a step they hold the
+        poses at its ``q`` (as after ``model.pose(q)``)."""
+        m, rt = self.model, self.routings
+        g = m._grid
+        idx = np.concatenate([dm.idx for dm in rt]).astype(np.int64) if rt else np.zeros(0, np.int64)
+        d = np.vstack([dm.d for dm in rt]) if rt else np.zeros((0, 3))
+        d0 = np.array([dm.d0 for dm in rt]).reshape(-1, 3)
+        start = np.cumsum([0] + [dm.nd for dm in rt]).astype(np.int64)
+        rest = np.array([float(dm.rest_length) for dm in rt])
+        return (g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, m._R, m._r, m._J, m._Jd, idx, d, d0, start, rest)
+
     def distal_jacobian(self, q) -> np.ndarray:
         """``dL/dq`` (n, model.n) [m per unit q] at ``q``: ``dL_i/dq = sum_{j>=i} e_j^T
         (dp_{j+1}/dq - dp_j/dq)`` with contact velocities ``dp/dq = R (J_v - [d]x J_w)`` from
