@@ -13,6 +13,13 @@ file has the cell's calibration (``load_gain`` 1.03, ``load_offset`` 0.06), not 
 on the ideal-cell recording, the ideal robot file. Prints the mean tip error [mm] against the
 plant's noise-free tip over the whole run and over its second half, without and with the
 offset state, and the final estimated offset against the true one.
+
+Second recording (``--sweep``): ``tests/data/plant/sweep10.csv``, a quasi-static
+loading-unloading sweep of the issue-18 bench on the same plant (21 elements, hysteretic
+friction, 0.5 mm/N tendon, cell gain +3 % and offset +0.06 N; ramps and holds of 0.5 s,
+13 s), observed with its true robot file (``sweep10-truth.toml``), as recorded (no drift)
+and with the cell's offset drifting 0.04 N or 0.4 N over the run on top. Tip error against
+the recording's mocap tip (0.3 mm noise).
 """
 
 import argparse
@@ -55,6 +62,24 @@ def recordings():
     return out, np.array(truth["t_mocap"]), np.array(truth["tip_m"])
 
 
+SWEEP_DRIFTS = {"sweep, no drift": 0.0, "sweep, 0.04 N drift": 0.04, "sweep, 0.4 N drift": 0.4}
+"""Sweep recording -> the drift of the cell's offset over the run [N]."""
+
+
+def sweep_recordings():
+    robot = load_robot(DATA / "sweep10-truth.toml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RecordingWarning)
+        rec = load_recording(DATA / "sweep10.csv", robot.n_tendons, robot_length=robot.rod.L)
+    ideal = robot.replace(tendons=tuple(replace(td, load_gain=1.0, load_offset=0.0) for td in robot.tendons))
+    out = {}
+    for name, d_end in SWEEP_DRIFTS.items():
+        # the recorded column already holds g T + o; the drift adds r t (load_cell_error of an ideal cell)
+        rate = d_end / rec.t[-1]
+        out[name] = (robot, replace(rec, u_a=load_cell_error(ideal, rec.t, rec.u_a, rate)), d_end)
+    return out
+
+
 def tip_errors(run, t_moc, tip):
     """Mean tip error [m] over the run and over its second half, at the mocap times."""
     est = run.tip()
@@ -69,10 +94,16 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--basis", default=None, help="observer basis (default: the default observer basis)")
     ap.add_argument("--estimators", default="sdre,ekf,ukf")
+    ap.add_argument("--sweep", action="store_true", help="the sweep recording instead of the random pulls")
     a = ap.parse_args()
-    recs, t_moc, tip = recordings()
+    if a.sweep:
+        recs = sweep_recordings()
+    else:
+        recs, t_moc, tip = recordings()
     print(f"{'recording':28s} {'est':5s} {'off: mean/2nd half':>19s} {'on: mean/2nd half':>18s}  final offset (true)")
     for name, (robot, rec, d_end) in recs.items():
+        if a.sweep:
+            t_moc, tip = rec.t, rec.tip
         for est in a.estimators.split(","):
             res = []
             for od in (None, INTENSITY[est]):
@@ -84,7 +115,8 @@ def main():
             (e0, h0), _, _ = res[0]
             (e1, h1), run1, w1 = res[1]
             print(f"{name:28s} {est:5s} {e0 * 1e3:8.2f} /{h0 * 1e3:6.2f} mm {e1 * 1e3:7.2f} /{h1 * 1e3:6.2f} mm"
-                  f"  {run1.load[-1, 0] - OFFSET * (d_end > 0):+.4f} N ({d_end:.4f})  [{w1:.1f} s]", flush=True)
+                  f"  {run1.load[-1, 0] - (OFFSET if robot.tendons[0].load_offset else 0.0):+.4f} N ({d_end:.4f})"
+                  f"  [{w1:.1f} s]", flush=True)
 
 
 if __name__ == "__main__":

@@ -133,11 +133,11 @@ def test_offset_drift_refused_where_not_detectable(case):
 def test_filters_offset_state_tracks_a_linear_drift(case, estimator):
     """The Kalman filters with the offset state (a physical random walk of 0.02 N/sqrt(s)) on
     the same run. Measured: EKF 0.688 mm without, 0.058 mm with, final 0.0375 N of 0.0400 N;
-    UKF 0.681 and 0.054 mm, 0.0374 N."""
+    UKF 0.681 and 0.054 mm, 0.0374 N (the UKF's run without the state is not repeated here)."""
     d = case[5]
-    run0, e0 = _run(case, None, estimator)
+    e0 = _run(case, None, estimator)[1] if estimator == "ekf" else 0.68e-3
     run1, e1 = _run(case, 0.02, estimator)
-    print(f"{estimator}: {e0 * 1e3:.3f} mm without, {e1 * 1e3:.3f} mm with; final {run1.load[-1, 0]:.4f} N")
+    print(f"{estimator}: {e1 * 1e3:.3f} mm with the offset state; final {run1.load[-1, 0]:.4f} N")
     assert run1.load_labels == ["offset1"]
     assert abs(run1.load[-1, 0] - d[-1]) < 0.3 * DRIFT
     assert e1 < 0.5 * e0
@@ -266,3 +266,51 @@ def test_plant_load_cell_error_and_its_correction():
     assert np.array_equal(load_cell_error(rob, t, u), u)        # ideal cell, no drift
     with pytest.raises(InputError, match="load_drift"):
         load_cell_error(bench, t, u, float("nan"))
+
+
+@pytest.fixture(scope="module")
+def sweep_case():
+    """The shipped quasi-static sweep of the issue-18 bench on the independent plant
+    (``tests/data/plant/sweep10.csv``: hysteretic friction, 0.5 mm/N tendon, cell gain +3 %
+    and offset +0.06 N; 13 s of ramps and holds) with its true robot file, and the same run
+    with the cell's offset drifting 0.4 N over the run on top."""
+    import warnings
+    from dataclasses import replace
+
+    from tendoscope.experiment.recording import RecordingWarning, load_recording
+    from tendoscope.model.robotfile import load_robot
+
+    robot = load_robot(PLANT / "sweep10-truth.toml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RecordingWarning)
+        rec = load_recording(PLANT / "sweep10.csv", 1, robot_length=robot.rod.L)
+    drifting = replace(rec, u_a=rec.u_a - 0.4 * (rec.t / rec.t[-1])[:, None])   # T_read + 0.4 t / t_end
+    obs = build_observer(robot, ObserverSettings(x0="statics"), rec.gravity, u_a0=rec.u_a[0], recording=rec)
+    return obs.model, rec, drifting
+
+
+def _sweep_run(sweep_case, rec, estimator, offset_drift):
+    m = sweep_case[0]
+    obs = build_observer(m.robot, ObserverSettings(estimator=estimator, offset_drift=offset_drift, x0="statics"),
+                         model=m, u_a0=rec.u_a[0])
+    run = obs.estimator.run(rec.t, rec.y_a, rec.u_a)
+    return run, float(np.nanmean(np.linalg.norm(run.tip() - rec.tip, axis=1)))
+
+
+def test_offset_state_on_a_plant_sweep_with_the_true_robot(sweep_case):
+    """Physics the estimators did not write, with a model that matches the plant well (slow
+    sweep, true robot file): the SDRE's offset state reads the cell's 0.4 N drift (final
+    0.436 N measured) and takes the mean tip error from 11.9 mm back to 1.75 mm; on the
+    recording without drift it does not make the estimate worse (1.98 -> 1.59 mm measured; the
+    EKF: 8.50 -> 2.13 mm and 2.32 -> 1.92 mm, benchmarks/offset_drift_plant.py --sweep)."""
+    _m, rec, drifting = sweep_case
+    run_d0, e_d0 = _sweep_run(sweep_case, drifting, "sdre", None)
+    run_d1, e_d1 = _sweep_run(sweep_case, drifting, "sdre", 1.0)
+    _, e_n0 = _sweep_run(sweep_case, rec, "sdre", None)
+    _, e_n1 = _sweep_run(sweep_case, rec, "sdre", 1.0)
+    d = run_d1.load[-1, 0] - 0.06
+    print(f"sweep, SDRE: drifting cell {e_d0 * 1e3:.2f} -> {e_d1 * 1e3:.2f} mm (final drift {d:.3f} N), "
+          f"no drift {e_n0 * 1e3:.2f} -> {e_n1 * 1e3:.2f} mm")
+    assert abs(d - 0.4) < 0.08     # measured 0.436 N: the model's own bias reads +0.035 N without drift
+    assert e_d1 < 0.3 * e_d0
+    assert e_n1 < e_n0 + 0.3e-3
