@@ -40,9 +40,15 @@ It does not combine with unknown loads (``--load``): at steady state the reading
 offsets through ``O_d = Ba^T K^-1 Ba / g`` and a load through ``O_w = Ba^T K^-1 Bw``, both
 with one row per tendon reading, so the ``n_a`` readings would have to separate ``n_a``
 offsets and at least one load component: the joint static map ``[O_d, O_w]`` always has a
-null space (a tip force and a tension offset that bend the rod the same way read the same),
-the augmented pair is not detectable at the random walks' eigenvalue 0, and the estimators
-refuse the combination.
+null space (at steady state a tip force and a tension offset that bend the rod the same way
+read the same; the load model's own decay, not the data, would decide the split), so the
+estimators refuse the combination.
+
+What the state cannot do (measured in docs/friction.md, "A drifting offset"): tell a cell
+offset from the model's own static error of the tendon readings against the force, which
+acts through the same map. With a model that matches the plant (a slow sweep, the true robot
+file) it reads a 0.4 N drift to 0.04 N and does not hurt without drift; on a dynamic run
+whose model error reads as -0.2 N it makes the SDRE's estimate worse.
 """
 
 from __future__ import annotations
