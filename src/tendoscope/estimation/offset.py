@@ -58,6 +58,7 @@ import numpy as np
 from tendoscope.errors import InputError, check_finite
 from tendoscope.estimation.load import LOAD_STATUS_ESTIMATED, LoadEstimate
 from tendoscope.estimation.sdc import SDC, sdc_form, sdc_unchecked
+from tendoscope.estimation.tendon_effects import offset_force
 from tendoscope.model.gvs import GVSModel, check_vector
 
 OFFSET_PBH_RTOL = 1e-8
@@ -121,13 +122,15 @@ class OffsetAugmentation:
 
     def true_u_a(self, u_a, d) -> np.ndarray:
         """The true actuator forces [N] under the calibrated forces ``u_a`` (n_a,) [N] and the
-        drifts ``d`` [N] (n_a,) or (P, n_a): ``u_a + d / g`` (module docstring)."""
-        return u_a + np.asarray(d) / self.gain
+        drifts ``d`` [N] (n_a,) or (P, n_a): ``u_a + d / g``
+        (:func:`~tendoscope.estimation.tendon_effects.offset_force`)."""
+        return u_a + offset_force(d, self.gain)
 
     def input_columns(self, Bu) -> np.ndarray:
         """The offsets' columns of a state matrix whose actuator columns are ``Bu`` (rows, n_a):
-        ``Bu / g`` (the derivative of the dynamics with respect to ``d`` [per N])."""
-        return Bu / self.gain[None, :]
+        ``Bu / g`` (the derivative of the dynamics with respect to ``d`` [per N]; ``Bu`` times
+        :func:`~tendoscope.estimation.tendon_effects.offset_force` of unit drifts)."""
+        return Bu * offset_force(np.ones(self.n_a), self.gain)[None, :]
 
     def filter_system(self, measurement=None):
         """The Kalman filters' system of the augmented state (:class:`OffsetSystem`)."""

@@ -191,6 +191,14 @@ class ComplianceCorrection:
         return y
 
 
+def offset_force(d, gain):
+    """The actuator-force change [N] that a change ``d`` [N] of a load cell's offset hides:
+    the cell reads ``T_read = g T + o``, so ``u = (u_read + o) / g`` and an offset ``o + d``
+    gives ``u + d / g`` (``d`` (n_a,) or (P, n_a), ``gain`` (n_a,)). The one place the drift
+    state of :mod:`tendoscope.estimation.offset` takes its effect from."""
+    return np.asarray(d) / gain
+
+
 class LoadCellCorrection:
     """Tensions from load-cell readings with a gain and an offset per tendon
     (:func:`~tendoscope.model.tendons.load_cell`): the cell reads ``T_read = g T + o``, so the
