@@ -314,3 +314,14 @@ def test_offset_state_on_a_plant_sweep_with_the_true_robot(sweep_case):
     assert abs(d - 0.4) < 0.08     # measured 0.436 N: the model's own bias reads +0.035 N without drift
     assert e_d1 < 0.3 * e_d0
     assert e_n1 < e_n0 + 0.3e-3
+
+
+def test_plant_record_cli_refuses_a_bad_load_drift(tmp_path, capsys):
+    from tendoscope.cli import main
+
+    base = ["plant", "record", "--robot", "paper-1tendon", "--duration", "1", "--out", str(tmp_path / "r.csv")]
+    for bad in ("x", "0.1,0.2", "nan"):
+        assert main(base + ["--load-drift", bad]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("tendoscope: error: load-drift"), err
+    assert not (tmp_path / "r.csv").exists()
