@@ -44,7 +44,7 @@ def sweep_tensions(levels, ramp_time: float, hold_time: float, rate: float):
 def record_sweep(robot: Robot, levels, ramp_time: float = 1.0, hold_time: float = 1.0,
                  element_length: float | None = None, gravity=(0.0, 0.0, -9.81), sensors=None,
                  seed: int = 0, marker_fractions=(0.5, 0.75, 1.0), vdamp: float | None = None,
-                 progress=None):
+                 progress=None, load_drift=0.0):
     """Simulate the plant of ``robot`` from rest (unloaded) through the tension ``levels``
     (J, n_tendons) [N], each reached by a ``ramp_time`` [s] ramp and held ``hold_time`` [s],
     and sample it with ``sensors`` (default :class:`~tendoscope.experiment.sensors.Sensors`).
@@ -52,7 +52,8 @@ def record_sweep(robot: Robot, levels, ramp_time: float = 1.0, hold_time: float 
     :data:`~tendoscope.plant.friction.QUASI_STATIC_DAMPING` times the relaxation damping).
 
     Returns ``(Recording, truth)``: the recording has the motor-side encoder readings, the
-    load-cell readings (``u_read = g u - o``), markers at ``marker_fractions`` of L (the last
+    load-cell readings (``u_read = g u - o - load_drift t``, ``load_drift`` [N/s] an offset
+    drifting from t = 0: :func:`~tendoscope.plant.recordings.load_cell_error`), markers at ``marker_fractions`` of L (the last
     the tip); ``truth`` the noise-free ``t``, ``y`` (path changes), ``y_motor``, ``u`` [N],
     ``tip``, ``markers`` [m] and ``wall_time_s``."""
     from tendoscope.experiment.sensors import Sensors
@@ -60,6 +61,7 @@ def record_sweep(robot: Robot, levels, ramp_time: float = 1.0, hold_time: float 
     from tendoscope.plant.recordings import load_cell_error
     from tendoscope.plant.rod import ElasticaPlant
 
+    load_cell_error(robot, [0.0], np.zeros(robot.n_tendons), load_drift)   # checked before the run
     sensors = Sensors() if sensors is None else sensors
     t, T = sweep_tensions(levels, ramp_time, hold_time, sensors.actuator_rate)
     if T.shape[1] != robot.n_tendons:
@@ -86,7 +88,7 @@ def record_sweep(robot: Robot, levels, ramp_time: float = 1.0, hold_time: float 
     y_motor = y - c[None, :] * T
     rng = np.random.default_rng(seed)
     rec = Recording(
-        t=t, y_a=sensors.length(y_motor), u_a=sensors.force(load_cell_error(robot, t, u), rng),
+        t=t, y_a=sensors.length(y_motor), u_a=sensors.force(load_cell_error(robot, t, u, load_drift), rng),
         mocap_t=t.copy(), tip=sensors.position(pos[:, -1], rng), marker_X=mX[:-1],
         markers=sensors.position(pos[:, :-1], rng),
         metadata={"robot": robot.name, "gravity": ", ".join(f"{v:g}" for v in gravity),
