@@ -71,6 +71,7 @@ import numpy as np
 from numba import njit
 
 from tendoscope.errors import InputError, check_finite
+from tendoscope.model._kernels import kinematics as _kinematics
 
 FRICTION_LAWS = ("capstan", "hysteretic")
 """Friction laws of a :class:`~tendoscope.model.robot.DiskTendon`: ``"capstan"`` (eq. 23, the
@@ -208,6 +209,20 @@ class FrictionStates:
             dm.s = s[sl].copy()
         return s
 
+    def step_arguments(self) -> tuple:
+        """The model's kinematics grid and pose buffers and these routings packed, in the
+        order :func:`observer_step` takes them (``H`` .. ``Jd``, ``idx``, ``d``, ``d0``,
+        ``start``, ``rest``): the buffers are the model's own, so after a step they hold the
+        poses at its ``q`` (as after ``model.pose(q)``)."""
+        m, rt = self.model, self.routings
+        g = m._grid
+        idx = np.concatenate([dm.idx for dm in rt]).astype(np.int64) if rt else np.zeros(0, np.int64)
+        d = np.vstack([dm.d for dm in rt]) if rt else np.zeros((0, 3))
+        d0 = np.array([dm.d0 for dm in rt]).reshape(-1, 3)
+        start = np.cumsum([0] + [dm.nd for dm in rt]).astype(np.int64)
+        rest = np.array([float(dm.rest_length) for dm in rt])
+        return (g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, m._R, m._r, m._J, m._Jd, idx, d, d0, start, rest)
+
     def distal_jacobian(self, q) -> np.ndarray:
         """``dL/dq`` (n, model.n) [m per unit q] at ``q``: ``dL_i/dq = sum_{j>=i} e_j^T
         (dp_{j+1}/dq - dp_j/dq)`` with contact velocities ``dp/dq = R (J_v - [d]x J_w)`` from
@@ -268,6 +283,92 @@ def _dahl_step(s, dsig, delta):
             s[i] = 1.0 + (s[i] - 1.0) * math.exp(-dsig[i] / delta[i])
         elif dsig[i] < 0.0:
             s[i] = -1.0 + (s[i] + 1.0) * math.exp(dsig[i] / delta[i])
+
+
+@njit(cache=True)
+def track_estimated(R, r, idx, d, d0, start, L_prev, s, delta, L):
+    """One observer step of the states ``s`` (in place) driven by the estimate's own sliding:
+    the distal lengths ``L`` (n,) [m] at the node poses ``R``, ``r`` (written), then the exact
+    Dahl update by ``L_prev - L``. The routings are packed: routing ``k``'s disks are rows
+    ``start[k]:start[k+1]`` of ``idx`` (node indices) and ``d`` (hole offsets (., 3) [m]),
+    ``d0[k]`` its base hole, and its states ``start[k] - k`` onwards (``nd - 1`` each)."""
+    for k in range(d0.shape[0]):
+        a, b = start[k], start[k + 1]
+        _distal_kernel(R, r, idx[a:b], d[a:b], d0[k], L[a - k:b - k - 1])
+    for i in range(s.shape[0]):
+        L_prev[i] = L_prev[i] - L[i]
+    _dahl_step(s, L_prev, delta)
+
+
+@njit(cache=True)
+def track_measured(R, r, idx, d, d0, start, rest, L0, dy, rmin, s, delta, L):
+    """One observer step of the states ``s`` (in place) driven by the measured sliding: the
+    change ``dy[k]`` [m] of tendon ``k``'s length reading, split over its disks in the ratio
+    of the estimate's distal contractions ``(L_i - L0_i) / (L_full - rest)`` (``L`` (n,) [m]:
+    the distal lengths at the node poses ``R``, ``r``, written; ``L0`` the straight rod's,
+    ``rest[k]`` the tendon's rest length), or, below ``rmin`` [m] of estimated contraction or
+    where a share is negative, in the ratio of the straight rod's ``L0_i / rest``; then the
+    exact Dahl update by the sliding ``-ratio dy``. Packing as :func:`track_estimated`. The
+    numbers of :meth:`tendoscope.estimation.tendon_effects.FrictionTracking.advance`."""
+    for k in range(d0.shape[0]):
+        a, b = start[k], start[k + 1]
+        nd = b - a
+        o = a - k
+        P = np.empty((nd + 1, 3))
+        contact_points(R, r, idx[a:b], d[a:b], d0[k], P)
+        acc = 0.0
+        for j in range(nd - 1, 0, -1):
+            c = 0.0
+            for m in range(3):
+                c += (P[j + 1, m] - P[j, m]) ** 2
+            acc += math.sqrt(c)
+            L[o + j - 1] = acc
+        c0 = 0.0
+        for m in range(3):
+            c0 += (P[1, m] - P[0, m]) ** 2
+        tot = math.sqrt(c0) + L[o] - rest[k]
+        own = abs(tot) > rmin
+        if own:
+            for i in range(nd - 1):
+                if not (L[o + i] - L0[o + i]) / tot >= 0.0:
+                    own = False
+        for i in range(nd - 1):
+            if own:
+                ratio = min(max((L[o + i] - L0[o + i]) / tot, 0.0), 1.0)
+            else:
+                ratio = L0[o + i] / rest[k]
+            ds = 0.0 - ratio * dy[k]
+            if ds > 0.0:
+                s[o + i] = 1.0 + (s[o + i] - 1.0) * math.exp(-ds / delta[o + i])
+            elif ds < 0.0:
+                s[o + i] = -1.0 + (s[o + i] + 1.0) * math.exp(ds / delta[o + i])
+
+
+@njit(cache=True)
+def observer_step(q, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, idx, d, d0, start, rest, L0, rows, rmin,
+                  delta, measured, y, y_prev, L_prev, L, s_in):
+    """The whole per-update step of an observer's friction states in one compiled call.
+    Returns ``(stepped, s)``: ``False`` and ``s_in`` when ``q`` is not finite; otherwise the
+    node poses at ``q`` go into ``R``, ``r`` (the model's kinematics kernel and grid ``H`` ..
+    ``xs2``; work ``J``, ``Jd`` unused) and ``s`` is a new array of the states after
+    :func:`track_measured` (``measured``: the change of the readings ``y[rows]`` since
+    ``y_prev``, which takes them) or :func:`track_estimated` (the sliding since the distal
+    lengths ``L_prev``, which take the new ones, ``L``)."""
+    for i in range(q.shape[0]):
+        if not math.isfinite(q[i]):
+            return False, s_in
+    _kinematics(q, np.zeros(q.shape[0]), H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, False, False)
+    s = s_in.copy()
+    if measured:
+        dy = np.empty(rows.shape[0])
+        for k in range(rows.shape[0]):
+            dy[k] = y[rows[k]] - y_prev[k]
+            y_prev[k] = y[rows[k]]
+        track_measured(R, r, idx, d, d0, start, rest, L0, dy, rmin, s, delta, L)
+    else:
+        track_estimated(R, r, idx, d, d0, start, L_prev, s, delta, L)
+        L_prev[:] = L
+    return True, s
 
 
 def _routings(model):
