@@ -1,5 +1,5 @@
-"""The compiled load stiffness d(Be(q) u_e)/dq (reverse-mode sweep of
-``tendoscope.model._load_kernels``) against Richardson-extrapolated central differences of the
+"""The compiled load stiffness d(Be(q) u_e)/dq (``System.load_jacobian``: the backward pass
+of ``tendoscope.model._wrench_kernels`` over the loads' node wrenches) against Richardson-extrapolated central differences of the
 external generalised force, on bases with every kind of mode (bending, torsion, elongation,
 shear), at bent, twisted and stretched states. The tolerance is tight (1e-8 of the largest
 entry): a dropped second-order term of the Magnus step (size c h^2) would be about 1e-6."""
