@@ -118,15 +118,21 @@ def test_base_wrench_jacobian_is_exact(setup, tip_load, inertia):
         np.testing.assert_allclose(H[:, blk], ref[:, blk], rtol=0, atol=1e-7 * scale)
 
 
-def test_node_inertia_carries_the_spacer_disks():
-    """The balance's masses are the model's (rod plus disks): the base force of the resting
-    robot under gravity is its whole weight, the rod's (fine quadrature of rho pi r^2) plus
-    the disks' given masses."""
+def test_balance_masses_and_dynamics_masses_are_kept_apart():
+    """The balance sums the rod's masses only (``BaseWrench.node_inertia``), while the forward
+    dynamics carry the spacer disks: the resting robot's base force under gravity is the
+    rod's weight (fine quadrature of rho pi r^2), and the Jacobian's mass matrix (crl-tdcr,
+    inertial; the H test above checks the rest) is the model's, disks included."""
     rob = resolve_robot("crl-tdcr")
     m = GVSModel(rob, "ky=1,kz=1", Loads(gravity=(9.81, 0.0, 0.0)))
     X = np.linspace(0.0, rob.rod.L, 20001)
     r2 = np.asarray(rob.rod.r(X), dtype=float) ** 2
-    weight = 9.81 * (rob.rod.rho * np.pi * np.sum(0.5 * (r2[1:] + r2[:-1]) * np.diff(X)) + sum(rob.disks.mass))
+    weight = 9.81 * rob.rod.rho * np.pi * np.sum(0.5 * (r2[1:] + r2[:-1]) * np.diff(X))
     assert sum(rob.disks.mass) > 0.01 * m.mass
     w = BaseWrench(m, inertia=False).wrench(np.zeros(2 * m.n), np.zeros(m.n_a))
     np.testing.assert_allclose(w[:3], [weight, 0.0, 0.0], rtol=1e-8, atol=1e-12)
+    bw = BaseWrench(m)
+    x = _state(m, 2, 0.3)
+    bw.H(x)
+    M = bw._work[11]
+    np.testing.assert_allclose(M, m.evaluate(x[:m.n], x[m.n:]).M, rtol=1e-12, atol=1e-14 * np.abs(M).max())

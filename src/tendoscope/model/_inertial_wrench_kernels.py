@@ -317,18 +317,54 @@ def _adinvT_add(R, r, Y, out, c0, c):
 
 
 @njit(cache=True, fastmath=FM)
-def inertial_wrench_terms(rates, q, qd, qdd, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, Jdd,
-                          Wm, Msm, grav, pl_idx, pl_wrench, pl_spatial, F, dF, Hx, Wa, M, Cv, Wb):
+def _node_inertial(mu, eta, al, Jk, Jdk, Peta, Pal, B, dB, dBv, Y1, Y2, Ap, tmp):
+    """The inertial body wrench ``B = mu al - ad(eta)^T mu eta`` (6,) of one node of diagonal
+    inertia ``mu`` (6,), its ``dB/dq`` at fixed ``qdd`` (``mu Pal - A(p) Peta - ad(eta)^T (mu
+    Peta)``, ``p = mu eta``) and ``dB/dqd`` (``mu (Jd + Peta) - A(p) J - ad(eta)^T (mu J)``),
+    from ``Peta = d eta/dq`` and ``Pal = d al/dq`` (module docstring)."""
+    n = Jk.shape[1]
+    pm = np.empty(6)
+    for i in range(6):
+        pm[i] = mu[i] * eta[i]
+    adT_apply(eta, pm.reshape(6, 1), tmp.reshape(6, 1))
+    for i in range(6):
+        B[i] = mu[i] * al[i] - tmp[i]
+    _coad(pm, Ap)
+    for i in range(6):
+        for j in range(n):
+            Y1[i, j] = mu[i] * Peta[i, j]
+    adT_apply(eta, Y1, Y2)
+    _mm(Ap, Peta, Y1, 1.0, False)
+    for i in range(6):
+        for j in range(n):
+            dB[i, j] = mu[i] * Pal[i, j] - Y1[i, j] - Y2[i, j]
+    for i in range(6):
+        for j in range(n):
+            Y1[i, j] = mu[i] * Jk[i, j]
+    adT_apply(eta, Y1, Y2)
+    _mm(Ap, Jk, Y1, 1.0, False)
+    for i in range(6):
+        for j in range(n):
+            dBv[i, j] = mu[i] * (Jdk[i, j] + Peta[i, j]) - Y1[i, j] - Y2[i, j]
+
+
+@njit(cache=True, fastmath=FM)
+def inertial_wrench_terms(rates, same, q, qd, qdd, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd,
+                          Jdd, Wm, Msm, Ww, Msw, grav, pl_idx, pl_wrench, pl_spatial, F, dF, Fw, dFw, Hx,
+                          Wa, M, Cv, Wb):
     """The node wrenches and the partial derivatives of the base wrench at ``(q, qd)`` and the
-    accelerations ``qdd`` (module docstring). Writes ``F`` (N, 6) the body wrenches ``w_k =
-    E_k - B_k``, ``dF`` (N, 6, n) their ``d/dq`` at fixed ``qdd``; ``Hx`` (6, 2n) the base
-    wrench's partial ``d/d[q, qd]`` at fixed ``qdd``; ``Wa`` (6, n) its ``d/dqdd``; ``M`` (n, n)
-    the mass matrix ``sum J^T mu J``; ``Cv`` (n, n) ``d(M qdd + C qd)/dqd``; ``Wb`` (6,) the base
-    wrench ``sum Ad^-T w_k`` (rod on base, spatial frame, about the origin; no tendon terms).
-    ``mu_k = Wm_k Msm_k`` (the kernels' inertia); the loads as
+    accelerations ``qdd`` (module docstring). Two node inertias: the dynamics' ``mu_k = Wm_k
+    Msm_k`` (the kernels' mass matrix and gravity) and the balance's ``Ww_k Msw_k`` (the
+    masses the sensor's prediction sums; ``same``: they are equal, ``Fw``, ``dFw`` are not
+    used). Writes ``F`` (N, 6) the body wrenches ``w_k = E_k - B_k`` of the dynamics, ``dF``
+    (N, 6, n) their ``d/dq`` at fixed ``qdd`` (``Fw``, ``dFw``: the balance's); ``Hx`` (6, 2n)
+    the base wrench's partial ``d/d[q, qd]`` at fixed ``qdd``; ``Wa`` (6, n) its ``d/dqdd``;
+    ``M`` (n, n) the mass matrix ``sum J^T mu J``; ``Cv`` (n, n) ``d(M qdd + C qd)/dqd``; ``Wb``
+    (6,) the base wrench ``sum Ad^-T w_k`` (rod on base, spatial frame, about the origin, rows
+    ``[moment; force]``; no tendon terms). The loads as
     :func:`tendoscope.model._wrench_kernels.load_wrenches`. ``R, r, J, Jd, Jdd`` are written
     (:func:`kinematics2`). ``rates`` false: the quasi-static balance (``qd``, ``qdd`` not read;
-    only ``R, r, J``, the loads' ``F``, ``dF``, ``Hx`` and ``Wb`` are written)."""
+    only ``R, r, J``, the loads' wrenches, ``Hx`` and ``Wb`` are written)."""
     n = q.shape[0]
     N = Wm.shape[0]
     if rates:
@@ -343,10 +379,17 @@ def inertial_wrench_terms(rates, q, qd, qdd, u_e, has_grav, H, Phi1, Phi2, xs1, 
     Cv[:, :] = 0.0
     Wb[:] = 0.0
     load_wrenches(u_e, has_grav, R, J, Wm, Msm, grav, pl_idx, pl_wrench, pl_spatial, F, dF)
+    if same:
+        Fb, dFb = F, dF
+    else:
+        Fw[:, :] = 0.0
+        dFw[:, :, :] = 0.0
+        load_wrenches(u_e, has_grav, R, J, Ww, Msw, grav, pl_idx, pl_wrench, pl_spatial, Fw, dFw)
+        Fb, dFb = Fw, dFw
     mu = np.empty(6)
+    muw = np.empty(6)
     eta = np.empty(6)
     al = np.empty(6)
-    pm = np.empty(6)
     B = np.empty(6)
     tmp = np.empty(6)
     Ap = np.empty((6, 6))
@@ -361,17 +404,20 @@ def inertial_wrench_terms(rates, q, qd, qdd, u_e, has_grav, H, Phi1, Phi2, xs1, 
         Jk = J[k]
         Jdk = Jd[k]
         nz = False
+        nzw = False
         for i in range(6):
             mu[i] = Wm[k] * Msm[k, i]
+            muw[i] = Ww[k] * Msw[k, i]
             if mu[i] != 0.0:
                 nz = True
-        if rates and nz and k > 0:
+            if muw[i] != 0.0:
+                nzw = True
+        if rates and (nz or nzw) and k > 0:
             _mv(Jk, qd, eta)
             _mv(Jk, qdd, al)
             _mv(Jdk, qd, tmp)
             for i in range(6):
                 al[i] += tmp[i]
-                pm[i] = mu[i] * eta[i]
             # Peta = Jd + ad(eta) J;  Pal = Jdd + ad(al) J + ad(eta) Jd
             ad_apply(eta, Jk, Y1)
             ad_apply(al, Jk, Y2)
@@ -379,54 +425,46 @@ def inertial_wrench_terms(rates, q, qd, qdd, u_e, has_grav, H, Phi1, Phi2, xs1, 
                 for j in range(n):
                     Peta[i, j] = Jdk[i, j] + Y1[i, j]
                     Pal[i, j] = Jdd[k, i, j] + Y2[i, j]
-                    muJ[i, j] = mu[i] * Jk[i, j]
             ad_apply(eta, Jdk, Y2)
             for i in range(6):
                 for j in range(n):
                     Pal[i, j] += Y2[i, j]
-            # B = mu al - ad(eta)^T mu eta
-            adT_apply(eta, pm.reshape(6, 1), tmp.reshape(6, 1))
-            for i in range(6):
-                B[i] = mu[i] * al[i] - tmp[i]
-            _coad(pm, Ap)
-            # dB/dq = mu Pal - A(p) Peta - ad(eta)^T (mu Peta)
-            for i in range(6):
-                for j in range(n):
-                    Y1[i, j] = mu[i] * Peta[i, j]
-            adT_apply(eta, Y1, Y2)
-            _mm(Ap, Peta, Y1, 1.0, False)
-            for i in range(6):
-                for j in range(n):
-                    dB[i, j] = mu[i] * Pal[i, j] - Y1[i, j] - Y2[i, j]
-            # dB/dqd = mu (Jd + Peta) - A(p) J - ad(eta)^T (mu J)
-            adT_apply(eta, muJ, Y2)
-            _mm(Ap, Jk, Y1, 1.0, False)
-            for i in range(6):
-                for j in range(n):
-                    dBv[i, j] = mu[i] * (Jdk[i, j] + Peta[i, j]) - Y1[i, j] - Y2[i, j]
-            for i in range(6):
-                F[k, i] -= B[i]
-                for j in range(n):
-                    dF[k, i, j] -= dB[i, j]
-            for a in range(n):
-                for b in range(n):
-                    am = 0.0
-                    ac = 0.0
+            if nz:
+                _node_inertial(mu, eta, al, Jk, Jdk, Peta, Pal, B, dB, dBv, Y1, Y2, Ap, tmp)
+                for i in range(6):
+                    F[k, i] -= B[i]
+                    for j in range(n):
+                        dF[k, i, j] -= dB[i, j]
+                        muJ[i, j] = mu[i] * Jk[i, j]
+                for a in range(n):
+                    for b in range(n):
+                        am = 0.0
+                        ac = 0.0
+                        for i in range(6):
+                            am += Jk[i, a] * muJ[i, b]
+                            ac += Jk[i, a] * dBv[i, b]
+                        M[a, b] += am
+                        Cv[a, b] += ac
+            if nzw:
+                if not same:
+                    _node_inertial(muw, eta, al, Jk, Jdk, Peta, Pal, B, dB, dBv, Y1, Y2, Ap, tmp)
                     for i in range(6):
-                        am += Jk[i, a] * muJ[i, b]
-                        ac += Jk[i, a] * dBv[i, b]
-                    M[a, b] += am
-                    Cv[a, b] += ac
-            _adinvT_add(R[k], r[k], muJ, Wa, 0, -1.0)
-            _adinvT_add(R[k], r[k], dBv, Hx, n, -1.0)
+                        Fw[k, i] -= B[i]
+                        for j in range(n):
+                            dFw[k, i, j] -= dB[i, j]
+                for i in range(6):
+                    for j in range(n):
+                        muJ[i, j] = muw[i] * Jk[i, j]
+                _adinvT_add(R[k], r[k], muJ, Wa, 0, -1.0)
+                _adinvT_add(R[k], r[k], dBv, Hx, n, -1.0)
         # d(Ad^-T w)/dq = Ad^-T (dw/dq - A(w) J)
-        _coad(F[k], Ap)
+        _coad(Fb[k], Ap)
         _mm(Ap, Jk, Y1, 1.0, False)
         for i in range(6):
             for j in range(n):
-                Y1[i, j] = dF[k, i, j] - Y1[i, j]
+                Y1[i, j] = dFb[k, i, j] - Y1[i, j]
         _adinvT_add(R[k], r[k], Y1, Hx, 0, 1.0)
-        _adinvT_add(R[k], r[k], F[k].reshape(6, 1), Wb.reshape(6, 1), 0, 1.0)
+        _adinvT_add(R[k], r[k], Fb[k].reshape(6, 1), Wb.reshape(6, 1), 0, 1.0)
 
 
 @njit(cache=True, fastmath=FM)

@@ -122,11 +122,13 @@ class BaseWrench(MeasurementBase):
     @staticmethod
     def node_inertia(model: GVSModel) -> tuple[np.ndarray, np.ndarray]:
         """``(m (N,) [kg], I (N, 3) [kg m^2])``: mass and rotary inertia (local axes, diagonal)
-        lumped at the model's nodes, as the model's mass matrix and gravity take them: the
-        rod's quadrature ``W rho A``, ``W rho (2I, I, I)`` plus the rigid spacer disks at their
-        nodes (``GVSModel._Wm``, ``_Msm``), so the balance stays one sum."""
-        lumped = model._Wm[:, None] * model._Msm
-        return lumped[:, 3].copy(), lumped[:, :3].copy()
+        of the rod lumped at the model's nodes, its quadrature ``W rho A``, ``W rho (2I, I,
+        I)``. The spacer disks' masses are **not** in the balance, although the model's mass
+        matrix and gravity carry them (``GVSModel._Wm``, ``_Msm``): the CRL bench's tension
+        feed-through matrix (``setups.crl``) was fitted against this prediction and absorbs
+        part of the disks' weight moment; adding them needs that matrix refitted
+        (docs/fusion.md)."""
+        return model.W * model.Ms[:, 3], model.W[:, None] * model.Ms[:, :3]
 
     @staticmethod
     def _base_holes(model):
@@ -252,18 +254,19 @@ class BaseWrench(MeasurementBase):
         if self._work is None:
             N = m.N
             self._work = (np.zeros((N, 3, 3)), np.zeros((N, 3)), np.zeros((N, 6, n)), np.zeros((N, 6, n)),
-                          np.zeros((N, 6, n)), np.zeros((N, 6)), np.zeros((N, 6, n)), np.zeros((6, 2 * n)),
-                          np.zeros((6, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros(6))
-        R, r, J, Jd, Jdd, F, dF, Hx, Wa, M, Cv, Wb = self._work
+                          np.zeros((N, 6, n)), np.zeros((N, 6)), np.zeros((N, 6, n)), np.zeros((N, 6)),
+                          np.zeros((N, 6, n)), np.zeros((6, 2 * n)), np.zeros((6, n)), np.zeros((n, n)),
+                          np.zeros((n, n)), np.zeros(6))
+        R, r, J, Jd, Jdd, F, dF, Fw, dFw, Hx, Wa, M, Cv, Wb = self._work
         if self.inertia:
             qd = np.ascontiguousarray(x[n:], dtype=float)
             qdd = m.system._accel(q, qd, ua, ue)
         else:
             qd = qdd = np.zeros(n)
         g = m._grid
-        inertial_wrench_terms(self.inertia, q, qd, qdd, ue, m.loads.has_gravity, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2,
-                              R, r, J, Jd, Jdd, m._Wm, m._Msm, m.grav, m.pl_idx, m.pl_wrench, m.pl_spatial,
-                              F, dF, Hx, Wa, M, Cv, Wb)
+        inertial_wrench_terms(self.inertia, not len(m.disk_idx), q, qd, qdd, ue, m.loads.has_gravity,
+                              g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, R, r, J, Jd, Jdd, m._Wm, m._Msm, m.W, m.Ms,
+                              m.grav, m.pl_idx, m.pl_wrench, m.pl_spatial, F, dF, Fw, dFw, Hx, Wa, M, Cv, Wb)
         if not self.inertia:
             return self.sign * Hx[_FORCE_FIRST]
         # d rho/dq and d rho/dqdot of the forward dynamics' residual
