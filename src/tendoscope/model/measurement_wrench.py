@@ -16,8 +16,7 @@ basis does not keep in balance)::
 
 with ``m_k`` and ``I_k`` (the cross-section's rotary inertia, local axes) the node's mass
 [kg] and rotary inertia [kg m^2] (quadrature weight times ``rho A``, ``rho diag(2I, I, I)``;
-lumped masses such as rigid spacer disks add to the same per-node arrays,
-:meth:`BaseWrench.node_inertia`), ``a_k = R_k (v'_k + w_k x v_k)`` the spatial
+the rod only: the spacer disks are not in the balance, :meth:`BaseWrench.node_inertia`), ``a_k = R_k (v'_k + w_k x v_k)`` the spatial
 acceleration of the centre line, ``[w; v] = J qdot`` and ``[w'; v'] = J qdd + Jdot qdot``
 the body twist and its rate, ``qdd`` the model's forward dynamics at the state and the
 current input (:meth:`BaseWrench.set_input`; ``inertia = False``: the quasi-static
