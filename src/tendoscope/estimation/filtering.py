@@ -184,13 +184,12 @@ class GVSSystem:
         ua, ue_known, ue = self._inputs(x, u_a, u_e)
         ua1, _, ue1 = self._inputs(x, u_a1, u_e1)
         n, n2 = self.n, 2 * self.n
-        Jm, s, Minv = self._sys._linearise(x[:n2], ua, ue)
+        Jm, s, Minv, qdd = self._sys._linearise(x[:n2], ua, ue)
         J = np.zeros((self.nx, self.nx))
         J[:n2, :n2] = Jm
-        qd = x[n:n2]
         f0 = np.zeros(self.nx)
-        f0[:n] = qd
-        f0[n:n2] = Minv @ (s.Ba @ ua + s.F - (s.C + s.D) @ qd - s.K @ x[:n])
+        f0[:n] = x[n:n2]
+        f0[n:n2] = qdd
         df = np.zeros(self.nx)
         df[n:n2] = Minv @ (s.Ba @ (ua1 - ua) + s.Be @ (ue1 - ue))
         if self.load is not None:

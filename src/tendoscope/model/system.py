@@ -27,6 +27,7 @@ import numpy as np
 from tendoscope.errors import InputError
 from tendoscope.model import _kernels as kern
 from tendoscope.model._batch_kernels import accelerations_many, tendon_lengths_many
+from tendoscope.model._dynamics_jacobian_kernels import inertial_jacobians, stretch_damping_jacobian
 from tendoscope.model._load_kernels import load_stiffness
 from tendoscope.model.checks import check_vector
 from tendoscope.model.measurement import Measurement, TendonLengths, is_tendon_lengths
@@ -139,30 +140,45 @@ class System:
         return np.array([self.measurement.h(x) for x in X]).reshape(X.shape[0], self.ny)
 
     def jacobian(self, t, x, u_a=None, u_e=None) -> np.ndarray:
-        """Linearisation ``[[0, I], [-M^-1 (d(K q)/dq - d(Ba u_a)/dq - d(Be u_e)/dq),
-        -M^-1 (C + D)]]`` (2n, 2n) of :meth:`dynamics`. The external loads (gravity, point
-        loads) carry stiffness: a 1 N tip load moves the softest eigenvalue by about half,
-        so their exact term :meth:`load_jacobian` is included. The derivatives of ``M``, ``C``
-        and of a stretch-dependent ``D`` are left out (they multiply accelerations and rates,
-        not the static balance)."""
+        """The exact linearisation ``df/dx`` (2n, 2n) of :meth:`dynamics`,
+        ``[[0, I], [-M^-1 (d(K q)/dq + d(D qdot)/dq - d(Ba u_a)/dq - d(Be u_e)/dq + dT/dq),
+        -M^-1 (D + dT/dqdot)]]`` with the inertial force ``T(q, qdot, a) = M(q) a +
+        C(q, qdot) qdot`` at ``a = qdd``: its derivatives (``dM/dq qdd``, ``d(C qdot)/dq``,
+        ``d(C qdot)/dqdot``) by the complex step in one compiled call
+        (:mod:`tendoscope.model._dynamics_jacobian_kernels`). The external loads (gravity,
+        point loads) carry stiffness (a 1 N tip load moves the softest eigenvalue by about
+        half): their exact term is :meth:`load_jacobian`; the incompressible law's
+        stretch-dependent damping adds ``d(D(q) qdot)/dq`` (also compiled)."""
         return self._linearise(self._x(x), self._ua(u_a), self._ue(u_e))[0]
 
     def _linearise(self, x, ua, ue):
         """:meth:`jacobian` without checks, with the model evaluation it was built from:
-        ``(Jm, s, Minv)``, ``s`` the :meth:`GVSModel.evaluate` result at ``x`` under ``ue``
-        and ``Minv = s.M^-1`` (the filters reuse them for ``f`` and the load columns)."""
+        ``(Jm, s, Minv, qdd)``, ``s`` the :meth:`GVSModel.evaluate` result at ``x`` under
+        ``ue``, ``Minv = s.M^-1`` and ``qdd`` the accelerations under ``ua`` (the filters
+        reuse them for ``f`` and the load columns)."""
         n = self.n
+        m = self.model
         q = np.ascontiguousarray(x[:n])
-        s = self.model.evaluate(q, x[n:], ue)
-        Kt = self.model.elastic_force_jacobian(q) - self.model.tendon_force_jacobian(q, ua)
+        qd = np.ascontiguousarray(x[n:])
+        s = m.evaluate(q, qd, ue)
+        Kt = m.elastic_force_jacobian(q) - m.tendon_force_jacobian(q, ua)
         if self.n_e and np.any(ue != 0.0):
             Kt = Kt - self.load_jacobian(q, ue)
         Minv = np.linalg.inv(s.M)
+        qdd = Minv @ (s.Ba @ ua + s.F - (s.C + s.D) @ qd - s.K @ q)
+        dTq = np.empty((n, n))
+        dTqd = np.empty((n, n))
+        g = m._grid
+        inertial_jacobians(q, qd, qdd, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, m._Wm, m._Msm, dTq, dTqd)
+        if not m._linear:   # the stretch-dependent damping: d(D(q) qdot)/dq
+            dDq = np.empty((n, n))
+            stretch_damping_jacobian(q, qd, m.W, m.Phi, m.xi_star, m._ds, dDq)
+            dTq += dDq
         Jm = np.zeros((2 * n, 2 * n))
         Jm[:n, n:] = np.eye(n)
-        Jm[n:, :n] = -Minv @ Kt
-        Jm[n:, n:] = -Minv @ (s.C + s.D)
-        return Jm, s, Minv
+        Jm[n:, :n] = -Minv @ (Kt + dTq)
+        Jm[n:, n:] = -Minv @ (s.D + dTqd)
+        return Jm, s, Minv, qdd
 
     def output(self, x) -> np.ndarray:
         """``y = h(x)`` (ny,) of the :attr:`measurement` (default ``y_a(q)`` [m])."""

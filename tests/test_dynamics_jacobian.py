@@ -1,0 +1,95 @@
+"""The exact state Jacobian of the forward dynamics (issue 19): ``System.jacobian`` with the
+inertial terms ``dM/dq qdd``, ``d(C qdot)/dq`` and ``d(C qdot)/dqdot`` (complex step through
+``model/_dynamics_jacobian_kernels.py``), checked away from equilibrium (bent, moving, under
+tendon force) against Richardson-extrapolated central differences of ``System.dynamics``
+(the model's own kernels, which the complex-step recursion does not use): continuous
+tendons on a stiff basis with gravity, disk tendons with friction, and the spacer-disk CRL
+robot under a tip load."""
+
+import numpy as np
+import pytest
+
+from tendoscope.model._dynamics_jacobian_kernels import inertial_force
+from tendoscope.model.gvs import GVSModel, Loads, PointLoad
+from tendoscope.setups import preset, resolve_robot
+from tendoscope.setups.prototype import PROTOTYPE_GRAVITY, prototype_robot
+
+G = (0.0, 0.0, -9.81)
+
+
+def _scale(m):
+    return np.array([0.3 if u == "rad" else 3e-3 for u in m.basis.units()])
+
+
+def _state(m, seed=0):
+    rng = np.random.default_rng(seed)
+    s = _scale(m)
+    return np.r_[s * rng.standard_normal(m.n), 20.0 * s * rng.standard_normal(m.n)]
+
+
+def _fd(fun, x, steps):
+    """Richardson-extrapolated central differences ``(4 D(h/2) - D(h)) / 3`` (error h^4),
+    one step per state component."""
+
+    def d(c):
+        cols = []
+        for i in range(len(x)):
+            e = np.zeros(len(x))
+            e[i] = c * steps[i]
+            cols.append((fun(x + e) - fun(x - e)) / (2 * c * steps[i]))
+        return np.array(cols).T
+
+    return (4 * d(0.5) - d(1.0)) / 3
+
+
+def _cases():
+    L1 = preset("paper-1tendon").rod.L
+    crl = resolve_robot("crl-tdcr")
+    return {
+        "stiff-continuous": (GVSModel(preset("paper-1tendon"), "ky=3,ex=1",
+                                      Loads(G, (PointLoad(L1, (0.0, 0.0, 1.0)),))), [-3.0]),
+        "three-tendon": (GVSModel(preset("paper-3tendon"), "ky=2,kz=2,ex=1", Loads(G)), [-2.0, -0.5, -1.0]),
+        "disk-friction": (GVSModel(prototype_robot(mu=0.3), "sections=disks:ky=3,ex=1",
+                                   Loads(gravity=PROTOTYPE_GRAVITY)), [-4.0]),
+        "crl-spacer-disks-tip-load": (GVSModel(crl, "ky=2,kz=2,ex=1", Loads(G, (PointLoad(
+            crl.rod.L, (0.3, -0.2, 0.5)),))), [-3.0, -1.0, -0.5, -2.0]),
+    }
+
+
+@pytest.mark.parametrize("case", list(_cases()))
+def test_jacobian_is_exact_away_from_equilibrium(case):
+    m, u = _cases()[case]
+    u = np.array(u)
+    sys_ = m.system
+    n = m.n
+    x = _state(m)
+    J = sys_.jacobian(0.0, x, u)
+    s = _scale(m)
+    # f is quadratic in qdot: central differences in qdot are exact at any step (the large
+    # one keeps rounding out); in q the step balances truncation and rounding
+    ref = _fd(lambda xx: sys_.dynamics(0.0, xx, u), x, np.r_[1e-2 * s, 20.0 * s])
+    # per block: the rate block is much smaller than the stiffness block
+    for blk in (np.s_[n:, :n], np.s_[n:, n:]):
+        err = np.abs(J[blk] - ref[blk]).max() / np.abs(ref[blk]).max()
+        assert err < 1e-6, (case, blk, err)
+    # the inertial terms matter here: the Jacobian without them is far off
+    st = m.evaluate(x[:n], x[n:])
+    old = -np.linalg.solve(st.M, st.C + st.D)
+    assert np.abs(old - ref[n:, n:]).max() > 1e-3 * np.abs(ref[n:, n:]).max()
+
+
+def test_inertial_force_equals_the_model_mass_and_coriolis_terms():
+    """The complex-step recursion's value ``T = M a + C qdot`` against the model kernels'
+    ``M`` and ``C`` (assembled from the body Jacobians, another code path), with spacer
+    disks (lumped inertia)."""
+    m = GVSModel(resolve_robot("crl-tdcr"), "ky=2,kz=2,ex=1", Loads(G))
+    x = _state(m, 1)
+    n = m.n
+    a = np.random.default_rng(2).standard_normal(n)
+    st = m.evaluate(x[:n], x[n:])
+    g = m._grid
+    out = np.empty(n, dtype=complex)
+    inertial_force(x[:n] + 0j, x[n:] + 0j, a + 0j, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, m._Wm, m._Msm, out)
+    ref = st.M @ a + st.C @ x[n:]
+    assert np.abs(out.imag).max() == 0.0
+    assert np.abs(out.real - ref).max() < 1e-12 * np.abs(ref).max()
