@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tendoscope.estimation.filtering import KalmanFilterBase, ekf_step
+from tendoscope.estimation.filtering import KalmanFilterBase, ekf_step, exprb_correction
 
 
 class EKF(KalmanFilterBase):
@@ -39,7 +39,7 @@ class EKF(KalmanFilterBase):
             f0 = sysm.f(self.x, u_a, u_e)
             df = sysm.f(self.x, u_a1, u_e1) - f0
         dx, Phi, Qd = ekf_step(J, self.Qc, f0, df, h)
-        self.x = self.x + dx
+        self.x = self.x + dx + exprb_correction(sysm, J, self.x, dx, f0, df, u_a1, u_e1, h)
         P = Phi @ self.P @ Phi.T + Qd
         self.P = 0.5 * (P + P.T)
 
