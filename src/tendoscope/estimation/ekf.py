@@ -3,12 +3,15 @@
 Prediction over a sample interval ``h`` (inputs interpolated linearly between the two
 samples): one exponential-Euler step of the nonlinear model with its Jacobian ``J = df/dx``
 at the estimate, ``x <- x + h phi1(h J) f(x, u_{k-1}) + h phi2(h J) (f(x, u_k) -
-f(x, u_{k-1}))``, and the covariance ``P <- Phi P Phi^T + Qd`` with ``Phi = e^{h J}`` and
+f(x, u_{k-1}))``, made third order by the exprb32 correction
+(:func:`~tendoscope.estimation.filtering.exprb_correction`), and the covariance
+``P <- Phi P Phi^T + Qd`` with ``Phi = e^{h J}`` and
 ``Qd = int_0^h e^{J s} Qc e^{J^T s} ds``, all from one stable discretisation
-(:func:`~tendoscope.estimation.filtering.ekf_step`). ``J`` is the model's linearisation
-(:meth:`~tendoscope.model.system.System.jacobian`: mass, stiffness, tendon-force, damping
-and external-load stiffness terms, the unknown load included at its estimate; the
-derivatives of ``M`` and ``C`` are left out there) plus the exact load columns ``M^-1 Bw``.
+(:func:`~tendoscope.estimation.filtering.ekf_step`). ``J`` is the model's exact
+linearisation (:meth:`~tendoscope.model.system.System.jacobian`: stiffness, tendon-force,
+damping, external-load stiffness and the inertial terms ``dM/dq qdd``, ``d(C qdot)/dq``,
+``d(C qdot)/dqdot``, the unknown load included at its estimate) plus the exact load
+columns ``M^-1 Bw``.
 
 Correction with the tendon lengths ``y_a`` and their exact Jacobian ``H = [Ba^T, 0]``
 (``d y_a / d q = Ba^T``): gain ``K = P H^T S^-1``, ``S = H P H^T + R``, state

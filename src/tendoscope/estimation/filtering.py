@@ -21,7 +21,8 @@ exponential-Euler step with the linearisation ``J``::
     phi1(z) = (e^z - 1) / z,   phi2(z) = (e^z - 1 - z) / z^2
 
 exact for linear systems (``f`` is affine in the inputs) and stable for the stiff modes of
-the rod at any ``h``; the discrete covariance of the process noise is
+the rod at any ``h``, plus the exprb32 correction ``2 h phi3(h J) D`` with the nonlinear
+remainder ``D`` of ``f`` along the step (:func:`exprb_correction`: third order); the discrete covariance of the process noise is
 ``Qd = int_0^h e^{J s} Qc e^{J^T s} ds``. All of them come from
 :func:`~tendoscope.estimation._linalg.discretise`: scaling and squaring of the Van Loan
 block, stable at any ``h |lambda|`` (a single exponential of the whole interval contains

@@ -20,7 +20,9 @@ the load columns; the SDC matrix alone, without the tendon-force and load deriva
 the stiff modes of ``ky=4,ex=4`` explicit and the NEES at 56 for 21 states) and input change
 ``df = f(x, u_k) - f(x, u_{k-1})`` at the mean are shared by all points: ``A`` only makes
 the step stable for the stiff rod modes (exact for linear systems); the nonlinearity is in
-``f(X_i)``. Mean and covariance from the weighted points plus ``Qd`` (stable
+``f(X_i)``; the exprb32 correction of that step
+(:func:`~tendoscope.estimation.filtering.exprb_correction`), taken at the mean, moves all
+points alike. Mean and covariance from the weighted points plus ``Qd`` (stable
 discretisation, :func:`~tendoscope.estimation.filtering.flow_matrices`).
 Correction: sigma points redrawn from the predicted mean and covariance (so they carry
 ``Qd``, as filterpy 2.0 does) through ``h = y_a(q)``, ``S = Pyy + R``,
