@@ -94,8 +94,8 @@ def test_nees_and_nis_on_a_stiff_basis_under_an_unknown_tip_load(stiff_run, cls)
     """ky=3,ex=1 (h |lambda| = 65), unknown 1 N tip load estimated, 3 N 3 rad/s sine, 4 s:
     mean NEES within +-30 % of nx and NIS of 1 (measured 15.2 / 15.0 for 13 states, NIS
     1.08; before issue 19: NaN covariance, then 9.8 / 8.4 against the noise-free truth).
-    Not yet within on ky=4,ex=4 for the EKF (29 for 21, with the exact Jacobian too; the
-    frozen-Jacobian covariance step, docs/estimators.md)."""
+    On ky=4,ex=4 the EKF is at the edge (27 for 21 with the exact Jacobian, 30 before) and
+    both filters are far off on compliance:ky=5,ex=1 (docs/estimators.md)."""
     model, t, y, u_a, truth, x0 = stiff_run
     nees, nis, nx = _bench("nees").nees_nis(cls, model, t, y, u_a, truth, x0=x0)
     assert 0.7 * nx < nees < 1.3 * nx, (cls.name, nees, nx)
@@ -114,37 +114,3 @@ def test_a_diverging_filter_reports_its_own_status(cls):
         e = f.update(0.01, [0.0], [0.0])
     assert e.status == "diverged" and "MAX_STATE" in e.message
 
-
-def test_prediction_mean_is_third_order_on_a_stiff_nonlinear_basis():
-    """compliance:ky=5,ex=1 (h |lambda| = 557) on its stochastic run, moving under the sine
-    and the tip load: one filter prediction over 10 ms from the true state against 64
-    re-linearised exponential-Euler substeps. Its error, whitened by the step's own ``Qd``,
-    is far below one standard deviation with the exprb32 correction (measured 0.01-0.08;
-    plain exponential Euler, the prediction before: 0.2-1.6, and up to 2.6 elsewhere on
-    the run)."""
-    from tendoscope.estimation.filtering import ekf_step, exprb_correction
-    from tendoscope.estimation.load import LoadAugmentation
-
-    nb = _bench("nees")
-    model, t, _, u, X, _ = nb.stochastic_run("paper-1tendon", "compliance:ky=5,ex=1", 1.6, substeps=5)
-    n = model.n
-    s = GVSSystem(model, LoadAugmentation(model, load_noise=nb.SIG_W, components=[f"Fz@{model.L:g}m"]))
-    Qc = np.diag(np.r_[np.full(2 * n, nb.SIG_X), nb.SIG_W] ** 2)
-
-    def substeps(x, u0, u1, m):
-        for j in range(m):
-            ua, ub = u0 + (u1 - u0) * j / m, u0 + (u1 - u0) * (j + 1) / m
-            J, f0, df = s.linearise(x, ua, None, ub, None)
-            x = x + ekf_step(J, Qc, f0, df, H / m)[0]
-        return x
-
-    plain, third = [], []
-    for k in (120, 140, 150):
-        x, u0, u1 = X[k], u[k], u[k + 1]
-        ref = substeps(x, u0, u1, 64)
-        J, f0, df = s.linearise(x, u0, None, u1, None)
-        dx, _, Qd = ekf_step(J, Qc, f0, df, H)
-        for out, e in ((plain, x + dx - ref), (third, x + dx + exprb_correction(s, J, x, dx, f0, df, u1, None, H) - ref)):
-            out.append(float(np.sqrt(e @ np.linalg.solve(Qd, e))))
-    assert max(third) < 0.3, third
-    assert max(plain) > 3 * max(third), (plain, third)   # the correction is what does it

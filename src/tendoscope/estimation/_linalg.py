@@ -184,27 +184,3 @@ def discretise_flow(J, Qc, d, h):
         tau *= 2.0
     Qd = 0.5 * (Qd + Qd.T)
     return Phi, Qd, G0, r / (h * ds)
-
-
-@njit(cache=True)
-def phi3_apply(J, v, h):
-    """``h phi3(h J) v`` (N,), ``phi3(z) = (e^z - 1 - z - z^2 / 2) / z^3``: the last column of
-    the exponential of ``[[h J, v, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [0, 0, 0, 0]]`` (size
-    ``N + 3``; the nilpotent chain gives ``phi1, phi2, phi3 (h J) v`` in the last three
-    columns), times ``h``. Stable for stiff damped ``J``: every block of the scaled and
-    squared exponential is bounded (``e^{h J}`` decays, ``|phi_k| <= 1/k!``). The
-    third-order correction of the filters' exponential-Euler step
-    (:func:`tendoscope.estimation.filtering.exprb_correction`)."""
-    N = J.shape[0]
-    Z = np.zeros((N + 3, N + 3))
-    for i in range(N):
-        for j in range(N):
-            Z[i, j] = h * J[i, j]
-        Z[i, N] = v[i]
-    Z[N, N + 1] = 1.0
-    Z[N + 1, N + 2] = 1.0
-    E = expm(Z)
-    out = np.empty(N)
-    for i in range(N):
-        out[i] = h * E[i, N + 2]
-    return out

@@ -3,8 +3,7 @@
 Prediction over a sample interval ``h`` (inputs interpolated linearly between the two
 samples): one exponential-Euler step of the nonlinear model with its Jacobian ``J = df/dx``
 at the estimate, ``x <- x + h phi1(h J) f(x, u_{k-1}) + h phi2(h J) (f(x, u_k) -
-f(x, u_{k-1}))``, made third order by the exprb32 correction
-(:func:`~tendoscope.estimation.filtering.exprb_correction`), and the covariance
+f(x, u_{k-1}))``, and the covariance
 ``P <- Phi P Phi^T + Qd`` with ``Phi = e^{h J}`` and
 ``Qd = int_0^h e^{J s} Qc e^{J^T s} ds``, all from one stable discretisation
 (:func:`~tendoscope.estimation.filtering.ekf_step`). ``J`` is the model's exact
@@ -25,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tendoscope.estimation.filtering import KalmanFilterBase, ekf_step, exprb_correction
+from tendoscope.estimation.filtering import KalmanFilterBase, ekf_step
 
 
 class EKF(KalmanFilterBase):
@@ -42,7 +41,7 @@ class EKF(KalmanFilterBase):
             f0 = sysm.f(self.x, u_a, u_e)
             df = sysm.f(self.x, u_a1, u_e1) - f0
         dx, Phi, Qd = ekf_step(J, self.Qc, f0, df, h)
-        self.x = self.x + dx + exprb_correction(sysm, J, self.x, dx, f0, df, u_a1, u_e1, h)
+        self.x = self.x + dx
         P = Phi @ self.P @ Phi.T + Qd
         self.P = 0.5 * (P + P.T)
 

@@ -21,8 +21,7 @@ exponential-Euler step with the linearisation ``J``::
     phi1(z) = (e^z - 1) / z,   phi2(z) = (e^z - 1 - z) / z^2
 
 exact for linear systems (``f`` is affine in the inputs) and stable for the stiff modes of
-the rod at any ``h``, plus the exprb32 correction ``2 h phi3(h J) D`` with the nonlinear
-remainder ``D`` of ``f`` along the step (:func:`exprb_correction`: third order); the discrete covariance of the process noise is
+the rod at any ``h``; the discrete covariance of the process noise is
 ``Qd = int_0^h e^{J s} Qc e^{J^T s} ds``. All of them come from
 :func:`~tendoscope.estimation._linalg.discretise`: scaling and squaring of the Van Loan
 block, stable at any ``h |lambda|`` (a single exponential of the whole interval contains
@@ -45,7 +44,7 @@ import numpy as np
 
 from tendoscope import limits
 from tendoscope.errors import InputError
-from tendoscope.estimation._linalg import discretise, discretise_flow, phi3_apply
+from tendoscope.estimation._linalg import discretise, discretise_flow
 from tendoscope.estimation.base import STATUS_DIVERGED, STATUS_OK, Estimate, Estimator
 from tendoscope.estimation.load import FILTER_LOAD_NOISE, LoadAugmentation
 from tendoscope.model.gvs import GVSModel
@@ -270,22 +269,6 @@ def ekf_step(J, Qc, f0, df, h):
     (stable for stiff ``J`` at any ``h``)."""
     Phi, Qd, G0, G1 = discretise(J, Qc, np.ascontiguousarray(np.stack([f0, df], axis=1)), h)
     return G0[:, 0] + G1[:, 1], Phi, Qd
-
-
-def exprb_correction(sysm, J, x, dx, f0, df, u_a1, u_e1, h):
-    """The third-order correction ``2 h phi3(h J) D`` of the exponential-Euler step
-    ``x + dx`` (:func:`ekf_step`): the two-stage exponential Rosenbrock method ``exprb32``
-    (Hochbruck, Ostermann and Schweitzer 2009) on the system with the inputs' first-order
-    hold, ``D = f(x + dx, u_k) - f(x, u_k) - J dx`` the nonlinear remainder of ``f`` along
-    the step (zero for a linear system; ``f(x, u_k) = f0 + df``). One more evaluation of
-    ``f`` and one exponential of size ``nx + 3``. Why: exponential Euler is second order;
-    along the stiff modes its local error (the quasi-static balance taken with the Jacobian
-    at the start of the interval) is far above their process noise ``SIG^2 / 2 lambda``: on
-    ``compliance:ky=5,ex=1`` at 100 Hz its whitened size is up to 2.6 standard deviations
-    of ``Qd`` per step, which took the mean NEES to 121 for 17 states
-    (``benchmarks/nees.py``, docs/estimators.md)."""
-    D = sysm.f(x + dx, u_a1, u_e1) - f0 - df - J @ dx
-    return 2.0 * phi3_apply(np.ascontiguousarray(J), np.ascontiguousarray(D), h)
 
 
 def flow_matrices(J, Qc, h, d=None):

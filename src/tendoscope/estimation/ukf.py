@@ -20,9 +20,7 @@ the load columns; the SDC matrix alone, without the tendon-force and load deriva
 the stiff modes of ``ky=4,ex=4`` explicit and the NEES at 56 for 21 states) and input change
 ``df = f(x, u_k) - f(x, u_{k-1})`` at the mean are shared by all points: ``A`` only makes
 the step stable for the stiff rod modes (exact for linear systems); the nonlinearity is in
-``f(X_i)``; the exprb32 correction of that step
-(:func:`~tendoscope.estimation.filtering.exprb_correction`), taken at the mean, moves all
-points alike. Mean and covariance from the weighted points plus ``Qd`` (stable
+``f(X_i)``. Mean and covariance from the weighted points plus ``Qd`` (stable
 discretisation, :func:`~tendoscope.estimation.filtering.flow_matrices`).
 Correction: sigma points redrawn from the predicted mean and covariance (so they carry
 ``Qd``, as filterpy 2.0 does) through ``h = y_a(q)``, ``S = Pyy + R``,
@@ -36,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from tendoscope.errors import InputError
-from tendoscope.estimation.filtering import KalmanFilterBase, exprb_correction, flow_matrices
+from tendoscope.estimation.filtering import KalmanFilterBase, flow_matrices
 
 UKF_POINTS = "simplex"
 """Default sigma-point set (see the module docstring)."""
@@ -94,18 +92,14 @@ class UKF(KalmanFilterBase):
     def predict(self, h, u_a, u_e, u_a1, u_e1):
         sysm = self.system
         if hasattr(sysm, "linearise"):   # one model evaluation for A and the input change
-            A, F0, dF = sysm.linearise(self.x, u_a, u_e, u_a1, u_e1)
+            A, _, dF = sysm.linearise(self.x, u_a, u_e, u_a1, u_e1)
         else:
             A = sysm.jacobian(self.x, u_a, u_e)
-            F0 = sysm.f(self.x, u_a, u_e)
-            dF = sysm.f(self.x, u_a1, u_e1) - F0
+            dF = sysm.f(self.x, u_a1, u_e1) - sysm.f(self.x, u_a, u_e)
         X = self.sigma_points(self.x, self.P)
         F = sysm.f_many(X, u_a, u_e) if hasattr(sysm, "f_many") else np.array([sysm.f(Xi, u_a, u_e) for Xi in X])
         _, Qd, G0, g1 = flow_matrices(A, self.Qc, h, dF)
         Xf = X + F @ G0.T + g1
-        # the third-order (exprb32) correction of the exponential-Euler step, taken at the mean
-        # and shared by the points (it moves the mean along the stiff modes; filtering.py)
-        Xf += exprb_correction(sysm, A, self.x, G0 @ F0 + g1, F0, dF, u_a1, u_e1, h)
         x = self.Wm @ Xf
         D = Xf - x
         P = (D.T * self.Wc) @ D + Qd
