@@ -110,7 +110,7 @@ class ObserverSettings:
     - ``slack_tension`` [N]: drop a tendon's length reading from a sample where its tension is
       at or below it (``None``: off; docs/estimators.md);
     - ``offset_drift`` [N/sqrt(s)]: estimate a random-walk drift of each load cell's offset
-      (:mod:`tendoscope.estimation.offset`; the SDRE only, not with ``load_points``; ``None``: off);
+      (:mod:`tendoscope.estimation.offset`; sdre, ekf, ukf; not with ``load_points``; ``None``: off);
     - ``x0``: ``"straight"``, ``"statics"`` (the equilibrium under the first force sample) or
       an initial state ``[q, qdot]``.
     """
@@ -190,10 +190,10 @@ class ObserverSettings:
             v = self.offset_drift
             if isinstance(v, bool) or not isinstance(v, int | float) or not (math.isfinite(v) and v > 0):
                 raise InputError("offset_drift", v, "a load-cell offset random-walk intensity > 0 [N/sqrt(s)] (or None: off)")
-            if self.estimator != "sdre":
-                raise InputError("offset_drift", v, f"an offset drift only with the sdre estimator, not {self.estimator!r}")
+            if not self._takes("offset_drift"):
+                raise InputError("offset_drift", v, f"an estimator that takes an offset drift, not {self.estimator!r}")
             if self.load_points is not None:
-                raise InputError("offset_drift", v, "an offset drift without load_points (unknown loads)")
+                raise InputError("offset_drift", v, registry.OFFSET_WITHOUT_LOAD)
             put("offset_drift", float(v))
         put("process_noise", _weights("process_noise", self.process_noise, nonneg=True, unit="unit/sqrt(s)"))
         put("measurement_noise", _weights("measurement_noise", self.measurement_noise, unit="m"))
@@ -391,6 +391,15 @@ def build_observer(robot, settings: ObserverSettings | None = None, gravity=None
     for k in FILTER_FIELDS:
         if getattr(settings, k) is not None:
             opts[k] = _array(getattr(settings, k))
+    from tendoscope.estimation.registry import FILTERS
+
+    if (settings.estimator in FILTERS and settings.measurement_noise is None and recording is not None
+            and tuple(settings.sensors) == ("tendons",) and "tendon_std" in (recording.metadata or {})):
+        # the bench's tendon noise against the model, as when fused
+        from tendoscope.estimation.sensors import tendon_std
+
+        v = tendon_std(recording.metadata, model.n_a)
+        opts["measurement_noise"] = v if isinstance(v, float) else list(map(float, v))
     if settings.load_points is not None:
         opts["load_points"] = list(settings.load_points)
         if settings.load_noise is not None:
