@@ -250,7 +250,7 @@ class OffsetSystem:
     def _lin(self, x, ua, ue):
         """``(J, s, Minv)``: the model's linearisation at the true force plus the offset columns."""
         n2 = 2 * self.n
-        Jm, s, Minv = self._sys._linearise(x[:n2], ua, ue)
+        Jm, s, Minv, _ = self._sys._linearise(x[:n2], ua, ue)
         J = np.zeros((self.nx, self.nx))
         J[:n2, :n2] = Jm
         J[self.n:n2, n2:] = self.offset.input_columns(Minv @ s.Ba)
