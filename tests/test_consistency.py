@@ -86,14 +86,17 @@ def stiff_run():
     # process noise the filter assumes, follows the sampled input linearly between samples and
     # the filter starts from a draw of N(x_0, P0); the noise-free truth made every filter look
     # conservative: zero error along the stiff modes, where P = SIG_X^2 / 2 lambda)
-    return _bench("nees").stochastic_run("paper-1tendon", "ky=3,ex=1", 4.0, substeps=10)
+    # (the benchmark's 20 truth substeps: with 10 the truth's own local-linearisation error
+    # along the stiff modes took the EKF's NEES to 16.8 of a bound of 16.9)
+    return _bench("nees").stochastic_run("paper-1tendon", "ky=3,ex=1", 4.0)
 
 
 @pytest.mark.parametrize("cls", [EKF, UKF])
 def test_nees_and_nis_on_a_stiff_basis_under_an_unknown_tip_load(stiff_run, cls):
     """ky=3,ex=1 (h |lambda| = 65), unknown 1 N tip load estimated, 3 N 3 rad/s sine, 4 s:
-    mean NEES within +-30 % of nx and NIS of 1 (measured 15.2 / 15.0 for 13 states, NIS
-    1.08; before issue 19: NaN covariance, then 9.8 / 8.4 against the noise-free truth).
+    mean NEES within +-30 % of nx and NIS of 1 (measured 14.5 / 14.7 for 13 states with
+    the exact Jacobian, NIS 0.95; before issue 19: NaN covariance, then 9.8 / 8.4 against
+    the noise-free truth).
     On ky=4,ex=4 the EKF is at the edge (27 for 21 with the exact Jacobian, 30 before) and
     both filters are far off on compliance:ky=5,ex=1 (docs/estimators.md)."""
     model, t, y, u_a, truth, x0 = stiff_run
