@@ -49,7 +49,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from tendoscope.errors import InputError
-from tendoscope.model._inertial_wrench_kernels import damping_rate_jacobian, inertial_wrench_terms
+from tendoscope.model._dynamics_jacobian_kernels import stretch_damping_jacobian
+from tendoscope.model._inertial_wrench_kernels import inertial_wrench_terms
 from tendoscope.model._wrench_kernels import wrench_stiffness
 from tendoscope.model.measurement import MeasurementBase
 
@@ -276,7 +277,7 @@ class BaseWrench(MeasurementBase):
             K, D, dKq = m._stiffness(q, True)
             rq = K + dKq
             dDq = np.empty((n, n))
-            damping_rate_jacobian(q, qd, m.W, m.Phi, m.xi_star, m._ds, dDq)
+            stretch_damping_jacobian(q, qd, m.W, m.Phi, m.xi_star, m._ds, dDq)
             rq += dDq
             rv = D + Cv
         tr = m.transmission
