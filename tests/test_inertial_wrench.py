@@ -118,19 +118,45 @@ def test_base_wrench_jacobian_is_exact(setup, tip_load, inertia):
         np.testing.assert_allclose(H[:, blk], ref[:, blk], rtol=0, atol=1e-7 * scale)
 
 
-def test_balance_masses_and_dynamics_masses_are_kept_apart():
-    """The balance sums the rod's masses only (``BaseWrench.node_inertia``), while the forward
-    dynamics carry the spacer disks: the resting robot's base force under gravity is the
-    rod's weight (fine quadrature of rho pi r^2), and the Jacobian's mass matrix (crl-tdcr,
-    inertial; the H test above checks the rest) is the model's, disks included."""
+@pytest.mark.parametrize("kappa", [0.0, 2.5], ids=["straight", "bent"])
+def test_static_base_wrench_of_a_disk_laden_rod_is_its_weight(kappa):
+    """The quasi-static base wrench of crl-tdcr (8 spacer disks, 62 % of its mass) under a
+    gravity across the rest axis, straight and bent to a constant curvature ``kappa``
+    [1/m] about +y: the force is the whole weight (rod, fine quadrature of rho pi r^2, plus
+    the disks' masses) and the moment about the base the weight at the closed-form centre
+    of mass of the circular arc ``r(X) = [sin(kX)/k, 0, -(1 - cos(kX))/k]`` (a positive
+    bending strain about +y turns the tangent toward -z), rod and disks. The balance's mass
+    matrix is the model's (the dynamics'), disks included."""
     rob = resolve_robot("crl-tdcr")
-    m = GVSModel(rob, "ky=1,kz=1", Loads(gravity=(9.81, 0.0, 0.0)))
-    X = np.linspace(0.0, rob.rod.L, 20001)
-    r2 = np.asarray(rob.rod.r(X), dtype=float) ** 2
-    weight = 9.81 * rob.rod.rho * np.pi * np.sum(0.5 * (r2[1:] + r2[:-1]) * np.diff(X))
-    assert sum(rob.disks.mass) > 0.01 * m.mass
-    w = BaseWrench(m, inertia=False).wrench(np.zeros(2 * m.n), np.zeros(m.n_a))
-    np.testing.assert_allclose(w[:3], [weight, 0.0, 0.0], rtol=1e-8, atol=1e-12)
+    g = np.array([0.0, 3.0, -9.0])
+    m = GVSModel(rob, "ky=1,kz=1", Loads(gravity=tuple(g)))
+    L = rob.rod.L
+    X = np.linspace(0.0, L, 40001)
+    mu = rob.rod.rho * np.pi * np.asarray(rob.rod.r(X), dtype=float) ** 2      # [kg/m]
+
+    def arc(s):
+        s = np.asarray(s, dtype=float)
+        if kappa == 0.0:
+            return np.stack([s, 0 * s, 0 * s], axis=-1)
+        return np.stack([np.sin(kappa * s) / kappa, 0 * s, -(1 - np.cos(kappa * s)) / kappa], axis=-1)
+
+    def trap(y):
+        return np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(X)[:, None], axis=0)
+
+    md = np.asarray(rob.disks.mass, dtype=float)
+    Xd = np.asarray(rob.disks.X, dtype=float)
+    md = md[Xd > 0]                               # a disk at X = 0 would be the clamped base
+    Xd = Xd[Xd > 0]
+    assert md.sum() > 0.5 * (md.sum() + trap(mu[:, None])[0])
+    mass = trap(mu[:, None])[0] + md.sum()
+    first = trap(mu[:, None] * arc(X)) + md @ arc(Xd)                          # [kg m]
+    # the model's bending mode is constant along the rod (ky=1); set it to kappa
+    q = np.zeros(m.n)
+    q[0] = kappa / float(m.Phi[len(m.Phi) // 2, 1, 0]) if kappa else 0.0
+    np.testing.assert_allclose(m.tip(q)[0], arc(L), atol=1e-9)     # the model's shape is the arc
+    w = BaseWrench(m, inertia=False).wrench(np.r_[q, np.zeros(m.n)], np.zeros(m.n_a))
+    np.testing.assert_allclose(w[:3], mass * g, rtol=1e-8)
+    np.testing.assert_allclose(w[3:], np.cross(first, g), rtol=1e-6, atol=1e-9)
     bw = BaseWrench(m)
     x = _state(m, 2, 0.3)
     bw.H(x)

@@ -15,8 +15,9 @@ basis does not keep in balance)::
        - sum_k R_k (I_k w'_k + w_k x I_k w_k) + sum_j (r_j x F_j + M_j) + phi sum_i T_i p_i x e
 
 with ``m_k`` and ``I_k`` (the cross-section's rotary inertia, local axes) the node's mass
-[kg] and rotary inertia [kg m^2] (quadrature weight times ``rho A``, ``rho diag(2I, I, I)``;
-the rod only: the spacer disks are not in the balance, :meth:`BaseWrench.node_inertia`), ``a_k = R_k (v'_k + w_k x v_k)`` the spatial
+[kg] and rotary inertia [kg m^2] (quadrature weight times ``rho A``, ``rho diag(2I, I, I)``,
+plus the spacer disks' mass and inertia at their nodes: the model's lumped inertia, the one
+the forward dynamics take, :meth:`BaseWrench.node_inertia`), ``a_k = R_k (v'_k + w_k x v_k)`` the spatial
 acceleration of the centre line, ``[w; v] = J qdot`` and ``[w'; v'] = J qdd + Jdot qdot``
 the body twist and its rate, ``qdd`` the model's forward dynamics at the state and the
 current input (:meth:`BaseWrench.set_input`; ``inertia = False``: the quasi-static
@@ -122,13 +123,15 @@ class BaseWrench(MeasurementBase):
     @staticmethod
     def node_inertia(model: GVSModel) -> tuple[np.ndarray, np.ndarray]:
         """``(m (N,) [kg], I (N, 3) [kg m^2])``: mass and rotary inertia (local axes, diagonal)
-        of the rod lumped at the model's nodes, its quadrature ``W rho A``, ``W rho (2I, I,
-        I)``. The spacer disks' masses are **not** in the balance, although the model's mass
-        matrix and gravity carry them (``GVSModel._Wm``, ``_Msm``): the CRL bench's tension
-        feed-through matrix (``setups.crl``) was fitted against this prediction and absorbs
-        part of the disks' weight moment; adding them needs that matrix refitted
-        (docs/fusion.md)."""
-        return model.W * model.Ms[:, 3], model.W[:, None] * model.Ms[:, :3]
+        lumped at the model's nodes: the rod's quadrature ``W rho A``, ``W rho (2I, I, I)``
+        plus the spacer disks' ``m``, ``(J_ax, J_d, J_d)`` at their nodes -- the same lumped
+        inertia the model's mass matrix and gravity take (``GVSModel._Wm``, ``_Msm``), so the
+        balance and the forward dynamics share one source. Node 0 is the clamped base: a disk
+        there is the base plate, part of the mount (its weight is in the sensor's offset)."""
+        m = model._Wm * model._Msm[:, 3]
+        Irot = model._Wm[:, None] * model._Msm[:, :3]
+        m[0], Irot[0] = 0.0, 0.0
+        return m, Irot
 
     @staticmethod
     def _base_holes(model):
@@ -264,8 +267,8 @@ class BaseWrench(MeasurementBase):
         else:
             qd = qdd = np.zeros(n)
         g = m._grid
-        inertial_wrench_terms(self.inertia, not len(m.disk_idx), q, qd, qdd, ue, m.loads.has_gravity,
-                              g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, R, r, J, Jd, Jdd, m._Wm, m._Msm, m.W, m.Ms,
+        inertial_wrench_terms(self.inertia, True, q, qd, qdd, ue, m.loads.has_gravity,
+                              g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, R, r, J, Jd, Jdd, m._Wm, m._Msm, m._Wm, m._Msm,
                               m.grav, m.pl_idx, m.pl_wrench, m.pl_spatial, F, dF, Fw, dFw, Hx, Wa, M, Cv, Wb)
         if not self.inertia:
             return self.sign * Hx[_FORCE_FIRST]
