@@ -103,30 +103,35 @@ CRL_TENSION_FEEDTHROUGH = (
     (-0.0076, -0.0042, 0.0006, -0.0023),
     (0.0087, 0.009, 0.0049, 0.0057),
     (0.0002, -0.0001, -0.0001, 0.0),
-    (0.0001, 0.0061, 0.0001, -0.0056),
-    (0.0148, 0.0, -0.0145, 0.0001))
+    (0.0003, -0.0052, 0.0, 0.0063),
+    (0.0262, -0.0002, -0.026, 0.0002))
 """[N/N, N m/N] the base wrench (rod-on-base sign, base frame; rows F_x, F_y, F_z, M_x,
 M_y, M_z) per newton of tension of each tendon (columns 1-4) that reaches the CRL base
-sensor besides the rod's own reaction: ``benchmarks/crl_wrench_calibration.py`` (least
-squares on the development plane runs against the rod's quasi-static base wrench at the
-tendons-only EKF shape of the robot ``crl-tdcr`` with its default basis; runs converted
-without a mocap delay, the wrench on the sensor's fixed axes). About half of each pull
-reaches the axial force (0.48-0.49; the rod's own axial reaction is its weight whatever the
-shape), and each pair's pull also gives 0.006 N m/N (y pair, about y) to 0.015 N m/N (x pair,
-about z): the actuators sit partly beyond the sensor, and not symmetrically."""
+sensor besides the robot's own reaction: ``benchmarks/crl_wrench_calibration.py`` (least
+squares on the development plane runs against the quasi-static base wrench of the rod and
+its spacer disks at the tendons-only EKF shape of the robot ``crl-tdcr`` with its default
+basis; runs converted without a mocap delay, the wrench on the sensor's fixed axes). About
+half of each pull reaches the axial force (0.48-0.49; the robot's own axial reaction is its
+weight whatever the shape), and each pair's pull also gives 0.005-0.006 N m/N (y pair,
+about y) and 0.026 N m/N (x pair, about z): the actuators sit partly beyond the sensor, and
+not symmetrically. Refitted when the disks joined the balance (issue 21): the fit without
+them had 0.0061 / -0.0056 (about y) and 0.0148 / -0.0145 (about z), which absorbed part of
+the disks' weight moment; the bending residual rose (plane runs 0.0045 / 0.0037 ->
+0.0080 / 0.0091 N m, docs/fusion.md)."""
 
-CRL_BASE_WRENCH_STD = (0.35, 0.05, 0.05, 0.006, 0.004, 0.004)
+CRL_BASE_WRENCH_STD = (0.35, 0.05, 0.05, 0.006, 0.010, 0.010)
 """[N, N, N, N m, N m, N m] the noise of the CRL base readings against the model, per
 component (F_x axial, F_y, F_z, M_x torsion, M_y, M_z; written by ``convert crl`` as
 ``# base_wrench_std:``): the RMS residual of the calibrated wrench at the tendons-only EKF
-shape on the two plane runs (``benchmarks/crl_wrench_calibration.py``: axial 0.27-0.42 N,
-torsion 0.001-0.008 N m, bending 0.004 N m), not below the sensor defaults of
-:mod:`tendoscope.setups.sensors` (0.05 N). Model error, not sensor noise, sets it: with the
-defaults (0.05 N, 0.003 N m) the filters trust the axial force 50 times too much. At the
-motion-capture shape (``benchmarks/crl_fusion_study.py --truth``) the bending rows pool to
-0.0042 / 0.0035 N m over the three development runs: the same figure. Only those two rows
-see the shape in the quasi-static balance; the observers weight them against
-:data:`CRL_TENDON_STD`."""
+shape (``benchmarks/crl_wrench_calibration.py``: axial 0.27-0.42 N and torsion 0.001-0.008
+N m on the plane runs; bending pooled over the three development runs, M_y 0.0098, M_z
+0.0102 N m), not below the sensor defaults of :mod:`tendoscope.setups.sensors` (0.05 N).
+Model error, not sensor noise, sets it: with the defaults (0.05 N, 0.003 N m) the filters
+trust the axial force 50 times too much. The bending rows were 0.004 N m (plane runs only)
+while the balance left out the spacer disks; with them (issue 21) the residual rose to
+0.008-0.009 N m on the plane runs and 0.014-0.016 N m on the circle, and 0.010 is their
+pooled RMS (docs/fusion.md). Only those two rows see the shape in the quasi-static balance;
+the observers weight them against :data:`CRL_TENDON_STD`."""
 
 CRL_TENDON_STD = 2.5e-3
 """[m] the noise of the CRL tendon readings against the model (written by ``convert crl`` as
@@ -138,6 +143,5 @@ sample) over the four tendons and the three development runs (per run 2.4 / 1.7 
 20 mm spool); model error sets it: friction hysteresis, the per-run offsets of the start-up
 pose and the play between motor and path (docs/real-robot.md). It is the reference against
 which the observers weight the other sensors: :data:`CRL_BASE_WRENCH_STD` is the same kind
-of residual (the moment rows at the motion-capture shape pool to 0.0042 / 0.0035 N m,
-against 0.004), so both sensors are trusted by their error against the same model
+of residual, so both sensors are trusted by their error against the same model
 (docs/fusion.md)."""
