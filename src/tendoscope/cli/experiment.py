@@ -219,6 +219,7 @@ few minutes; --no-compliance skips it). --out writes the robot file with its pro
 
 
 def register_identify(subparsers) -> argparse.ArgumentParser:
+    from tendoscope.experiment.identify_sweep import SWEEP_BASIS
     from tendoscope.setups.prototype import IDENTIFY_BASIS, IDENTIFY_DYNAMIC_BASIS
 
     p = subparsers.add_parser("identify", help="identify E, rho, mu, eta from static and free-response tests, "
@@ -240,8 +241,9 @@ def register_identify(subparsers) -> argparse.ArgumentParser:
                         "'# gravity:', else 0,0,-9.81)")
     p.add_argument("--robot", default="prototype", metavar="NAME|FILE",
                    help="robot geometry (preset or .toml; default: prototype)")
-    p.add_argument("--basis", default=IDENTIFY_BASIS, metavar="SPEC",
-                   help=f"model basis of the static fits (default: {IDENTIFY_BASIS})")
+    p.add_argument("--basis", default=None, metavar="SPEC",
+                   help=f"model basis of the static fits (default: {IDENTIFY_BASIS}; with --sweep "
+                        f"{SWEEP_BASIS} for disk-guided tendons)")
     p.add_argument("--dynamic-basis", default=IDENTIFY_DYNAMIC_BASIS, metavar="SPEC",
                    help=f"model basis of the free-response fit (default: {IDENTIFY_DYNAMIC_BASIS})")
     p.add_argument("--initial", metavar="K=V,...",
@@ -331,7 +333,9 @@ def run_identify(args) -> int:
     check_outputs(args, ("out",), {"robot": args.robot, "weights": args.weights,
                                    "tensions": args.tensions, "free": args.free})
     robot = resolve_robot(args.robot)
-    basis = basis_from_text("basis", args.basis)
+    from tendoscope.setups.prototype import IDENTIFY_BASIS
+
+    basis = basis_from_text("basis", IDENTIFY_BASIS if args.basis is None else args.basis)
     dynamic_basis = basis_from_text("dynamic-basis", args.dynamic_basis)
     from tendoscope.simulation.basis_fit import PodSpec
 
@@ -399,7 +403,7 @@ def run_identify_sweep(args) -> int:
             raise InputError(k, getattr(args, k), "no other identification data with --sweep (one fit at a time)")
     check_outputs(args, ("out",), {"robot": args.robot, "sweep": args.sweep})
     robot = resolve_robot(args.robot)
-    basis = basis_from_text("basis", args.basis)
+    basis = None if args.basis is None else basis_from_text("basis", args.basis)
     from tendoscope.simulation.basis_fit import PodSpec
 
     if isinstance(basis, PodSpec):   # its modes would follow the parameters being fitted

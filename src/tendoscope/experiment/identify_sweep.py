@@ -93,6 +93,20 @@ way and every disk slides one way, where the Dahl update is exact whatever the l
 calibration sweep of docs/friction.md (4-disk prototype, 26 holds) 1, 4, 20 and unlimited agree
 to 0.4 um in tip and tendon reading, at 19, 4.9, 2.1 and 1.7 s."""
 
+SWEEP_BASIS = "sections=disks:ky=2,ex=1,sz=1"
+"""Default model basis of the sweep fit for a robot with disk-guided tendons (70 DoF on the
+10-disk prototype). The rod's internal force is constant in space between two disks and jumps
+at each by the tendon's hole force; on a soft rod (nu = 0.5: ``G A = E A / 3``, 19 N at the
+prototype's 3 mm tip) that makes shear and axial strains that jump at every disk and vary
+along each interval as the section turns. A basis without shear and with one global
+elongation polynomial cannot follow them: with the static identification basis
+(:data:`~tendoscope.setups.prototype.IDENTIFY_BASIS`, ``ky=5,ex=1``) the tendon is 1.3 mm
+short at 2.2 N against the converged plant, which a sweep fit reads as tendon stretch (a
+compliance 2.3x the truth, docs/friction.md); ``ky=12,ex=10,sz=8`` is still 0.6 mm short.
+Per disk interval, bending degree 2, elongation and shear degree 1 agree with the plant at
+80 elements within 0.15 mm at the tip and 0.1 mm in the tendon length up to 2.2 N
+(``benchmarks/plant_tendon_convergence.py``), at about 60 ms per static solve."""
+
 MAX_NFEV = 30
 """Most least-squares iterations' function evaluations (each one path of statics)."""
 
@@ -448,7 +462,8 @@ def _branch_rms(rp, ry, direction) -> dict:
 def identify_sweep(robot: Robot, rec, basis=None, gravity=None, fit=DEFAULT_FIT,
                    initial: dict | None = None, max_nfev: int = MAX_NFEV) -> SweepFit:
     """Calibrate ``robot`` from the sweep recording ``rec`` (module docstring). ``basis``:
-    the model's strain basis (default :data:`~tendoscope.setups.prototype.IDENTIFY_BASIS`);
+    the model's strain basis (default :data:`SWEEP_BASIS` for a robot with disk-guided
+    tendons, else :data:`~tendoscope.setups.prototype.IDENTIFY_BASIS`);
     ``gravity`` [m/s^2] base frame (default: the recording's, else
     :data:`~tendoscope.setups.observers.DEFAULT_GRAVITY`); ``fit``: names of
     :data:`PARAMETERS`; ``initial``: start values by parameter key (all tendons), else the
@@ -456,11 +471,13 @@ def identify_sweep(robot: Robot, rec, basis=None, gravity=None, fit=DEFAULT_FIT,
     from scipy.optimize import least_squares
 
     from tendoscope.model.basis import StrainBasis
+    from tendoscope.model.tendon_kinds import has_friction
     from tendoscope.setups.observers import DEFAULT_GRAVITY
     from tendoscope.setups.prototype import IDENTIFY_BASIS
 
     t0 = time.perf_counter()
-    basis = IDENTIFY_BASIS if basis is None else basis
+    if basis is None:
+        basis = SWEEP_BASIS if any(has_friction((t,)) for t in robot.tendons) else IDENTIFY_BASIS
     basis = StrainBasis.parse(basis) if isinstance(basis, str) else basis
     if gravity is None:
         gravity = rec.gravity or DEFAULT_GRAVITY

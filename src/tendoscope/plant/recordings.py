@@ -86,7 +86,7 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
         return np.maximum(-u, 0.0)
 
     w0 = time.perf_counter()
-    plant.relax(tension(0.0))
+    start_up(plant, tension(0.0))
     plant.t = 0.0
     t_act, y, u, t_moc, pos, imu_rows = [], [], [], [], [], []
     for i in range(nb + 1):
@@ -142,6 +142,35 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
     if imu:
         truth["imu"] = A
     return rec, truth
+
+
+START_RAMP_TIME = 1.0
+"""[s] quasi-static loading ramp from rest to the first sample's tension of a recording of a
+plant with hysteretic friction (:func:`start_up`). Our choice: 1 s, as the sweeps' ramps
+(:data:`~tendoscope.plant.friction.QUASI_STATIC_DAMPING`)."""
+
+
+def start_up(plant, T0) -> float:
+    """Bring ``plant`` to rest under the tensions ``T0`` [N] before a recording; returns the
+    simulated time used [s]. Capstan tendons: one :meth:`~ElasticaPlant.relax` from the
+    straight rod. Hysteretic tendons (a pre-sliding length > 0): the friction state depends
+    on the path, and a relaxation that jumps to ``T0`` swings the rod through it, sliding the
+    tendon both ways at every disk; without the Kelvin-Voigt damping (the first attempt of
+    :meth:`~ElasticaPlant.relax`) the tensioned rod flutters, the friction states flipping
+    at every disk (the 20-element prototype at 2 N did not settle, docs/friction.md). The
+    bench is loaded from rest instead: relax at zero tension, a :data:`START_RAMP_TIME` ramp
+    to ``T0`` with the physical (Kelvin-Voigt) and the quasi-static velocity damping, then
+    the damped relaxation only. The friction states are then the loading states (+1 wherever
+    the tendon slid in)."""
+    from tendoscope.plant.friction import QUASI_STATIC_DAMPING
+
+    T0 = np.asarray(T0, dtype=float)
+    if not np.any(plant.t_delta > 0) or not np.any(T0 > 0):
+        return plant.relax(T0)
+    zero = np.zeros_like(T0)
+    used = plant.relax(zero)
+    plant.advance(START_RAMP_TIME, zero, T0, vdamp=QUASI_STATIC_DAMPING * plant.relaxation_damping())
+    return used + START_RAMP_TIME + plant.relax(T0, undamped_first=False)
 
 
 def plant_imu(plant, gravity) -> np.ndarray:

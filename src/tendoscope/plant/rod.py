@@ -488,23 +488,27 @@ class ElasticaPlant:
         return nsteps
 
     def relax(self, T, max_time: float = 20.0, check: float = 0.02, tol: float = STATIC_TOL,
-              vdamp: float | None = None) -> float:
+              vdamp: float | None = None, undamped_first: bool = True) -> float:
         """Bring the rod to static equilibrium under tensions ``T`` [N] by dynamic relaxation
         with an added velocity damping ``vdamp`` [1/s] (default about twice the first bending
         frequency; the equilibrium does not depend on it): first without the Kelvin-Voigt
         damping (larger time step); if that does not settle (the capstan forces are not
         conservative and can keep the undamped high-frequency modes ringing at large
-        tension), again from there with it. Settled: the largest nodal speed below ``tol``
+        tension), again from the start with it (``undamped_first=False``: only the damped
+        attempt; with hysteretic friction the undamped rod under tension can flutter, the
+        friction states flipping at every disk). Settled: the largest nodal speed below ``tol``
         [m/s]. Returns the relaxation time used [s]; raises :class:`TendoscopeError` if not
         settled within ``max_time`` per attempt."""
         vd = self.relaxation_damping() if vdamp is None else vdamp
         used = 0.0
         start = self.state()
-        for kv in (False, True):
+        for kv in ((False, True) if undamped_first else (True,)):
             t = 0.0
             dt = self.dt
             if not kv:
                 self.dt = stable_dt(self, damped=False)
+            else:   # the damped attempt starts from where the relaxation started, not from
+                self.set_state(start)   # whatever the undamped one left (it may have fluttered)
             try:
                 while t < max_time:
                     self.advance(check, T, vdamp=vd, kv=kv)
