@@ -254,3 +254,25 @@ def test_plant_unloading_reverses_friction():
         else:
             assert np.all(p.friction_states(0) == 1.0)
     assert ys["hysteretic"] < ys["capstan"] - 2.5e-4   # measured: 0.45 mm
+
+
+def test_plant_start_up_loads_a_hysteretic_bench_from_rest():
+    """Recording start-up of a hysteretic plant at 2 N (10 elements): loaded from rest (ramp,
+    then the damped relaxation only), it settles, every disk's state ends on the loading side,
+    and the equilibrium is the capstan plant's (the hysteretic law with s = +1 is the capstan
+    law), which a plain relax reaches. The relaxation's damped attempt restarts from its own
+    start, so a fluttering undamped attempt cannot leave it a wild state."""
+    from tendoscope.plant.recordings import start_up
+    from tendoscope.plant.rod import ElasticaPlant
+
+    tips = {}
+    for fr, pre in (("hysteretic", PROTOTYPE_PRESLIDING), ("capstan", 0.0)):
+        rob = prototype_robot(friction=fr, presliding=pre)
+        p = ElasticaPlant(rob, element_length=rob.rod.L / 10, gravity=PROTOTYPE_GRAVITY)
+        start_up(p, np.array([2.0]))
+        assert float(np.max(np.abs(p.v))) < 1e-6
+        tips[fr] = p.tip()
+        if fr == "hysteretic":
+            s = p.friction_states(0)
+            assert np.all(s > 0.0), s
+    assert np.linalg.norm(tips["hysteretic"] - tips["capstan"]) < 1e-3, tips

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from tendoscope.errors import InputError
-from tendoscope.experiment.identify_sweep import identify_sweep, sweep_holds
+from tendoscope.experiment.identify_sweep import SWEEP_BASIS, identify_sweep, sweep_holds
 from tendoscope.experiment.recording import Recording, load_recording
 from tendoscope.model.robotfile import load_robot
 
@@ -25,15 +25,18 @@ by ``benchmarks/friction_calibration.py sweep tests/data/plant/sweep10 --element
 --ramp 0.5 --hold 0.5 --levels 0.5 1 1.5 2.2 2.1 1.9 1.4 0.8 0.3 0.5 1 1.6 1.4``. Up to 2.2 N,
 where the 20-element plant and the model agree to about 2 mm (docs/friction.md)."""
 
-TOLERANCE = {"mu": 0.02, "presliding": 0.3e-3, "load_gain": 0.04, "load_offset": 0.03}
+TOLERANCE = {"mu": 0.005, "presliding": 0.15e-3, "load_gain": 0.025, "load_offset": 0.01}
 """Largest error of each identified value against the plant's truth in the recovery test (our
-tolerances, from the model-plant difference, not from the fit's own sigma). Measured: mu
-0.0885, pre-sliding 0.35 mm, gain 1.050, offset 0.065 N (docs/friction.md)."""
+tolerances, from the plant's own discretisation error, not from the fit's sigma). Measured
+with the default sweep basis (sections=disks:ky=2,ex=1,sz=1): mu 0.1004, pre-sliding
+0.554 mm, gain 1.045, offset 0.0616 N (docs/friction.md)."""
 
-COMPLIANCE_RANGE = (0.3e-3, 1.5e-3)
-"""[m/N] the compliance found must lie here (true 0.5 mm/N; measured 1.15 mm/N): the
-20-element plant's tendon readings differ from the model's by up to 1.5 mm at 2.2 N, which the
-fit can only read as stretch (docs/friction.md); a fit that ignores the stretch (0) fails."""
+COMPLIANCE_RANGE = (0.4e-3, 0.9e-3)
+"""[m/N] the compliance found must lie here (true 0.5 mm/N; measured 0.71 mm/N): the
+21-element plant's tendon readings are 0.34 mm short at 1 N and 0.21 mm long at 2.2 N against
+the converged plant (benchmarks/plant_tendon_convergence.py), which the fit reads as about
+0.2 mm/N of stretch. The static identification basis ky=5,ex=1 (no shear, one elongation
+polynomial) gave 1.15 mm/N: a fit that falls back to it, or ignores the stretch (0), fails."""
 
 
 @pytest.fixture(scope="module")
@@ -115,7 +118,7 @@ def test_geometry_key_ignores_calibration_and_presliding():
 
 
 def test_sweep_calibration_recovers_the_plant_bench(tmp_path, capsys):
-    """The whole command (default basis ky=5,ex=1) on a sweep of the independent plant: every identified value within
+    """The whole command (default sweep basis) on a sweep of the independent plant: every identified value within
     TOLERANCE of the plant's truth, uncertainties reported, the unloading residual of the
     calibrated robot well below the input (capstan, ideal cell) file's, and the written robot
     file is what the estimators read."""
@@ -139,6 +142,7 @@ def test_sweep_calibration_recovers_the_plant_bench(tmp_path, capsys):
         assert getattr(c, k) == pytest.approx(p["value"], rel=1e-12)
         assert np.isfinite(p["sigma"]) and p["sigma"] > 0
     assert COMPLIANCE_RANGE[0] < c.compliance < COMPLIANCE_RANGE[1]
+    assert d["basis"] == SWEEP_BASIS
     r = d["residuals"]
     assert r["identified"]["unloading"]["y_rms_m"] < 0.5 * r["input"]["unloading"]["y_rms_m"]
     assert r["identified"]["unloading"]["position_rms_m"] < r["input"]["unloading"]["position_rms_m"]
