@@ -87,8 +87,8 @@ def cmd_study(a):
     nominal = load_robot(a.prefix + "-nominal.toml")
     truth = load_robot(a.prefix + "-truth.toml")
     sweep = load_recording(a.prefix + ".csv")
-    if a.calibrated:   # a calibration made already (tendoscope identify --sweep ... --out FILE)
-        cal = load_robot(a.calibrated)
+    if a.calibrated:   # calibrations made already (tendoscope identify --sweep ... --out FILE)
+        cals = [(f"calibrated ({p})", load_robot(p)) for p in a.calibrated]
         out = {}
     else:
         t0 = time.perf_counter()
@@ -102,8 +102,8 @@ def cmd_study(a):
                   f"({(v - tv) / s:+.1f} sigma)")
         print(f"identification {time.perf_counter() - t0:.0f} s")
         out = {"identified": rep.as_dict()}
-        cal = rep.robot
-    files = [("uncalibrated (nominal file)", nominal), ("calibrated", cal), ("true bench file", truth)]
+        cals = [("calibrated", rep.robot)]
+    files = [("uncalibrated (nominal file)", nominal), *cals, ("true bench file", truth)]
     if a.cases:
         from dataclasses import replace as _r
         tt = truth.tendons[0]
@@ -147,7 +147,7 @@ def main():
     st.add_argument("--basis", default=None)
     st.add_argument("--fit", default="mu,presliding,compliance,load_gain,load_offset")
     st.add_argument("--json", action="store_true")
-    st.add_argument("--calibrated", help="a calibrated robot file (skip the fit)")
+    st.add_argument("--calibrated", nargs="*", help="calibrated robot file(s) (skip the fit)")
     st.add_argument("--cases", action="store_true", help="also each effect alone (true values)")
     a = ap.parse_args()
     {"sweep": cmd_sweep, "run": cmd_run, "study": cmd_study}[a.cmd](a)

@@ -103,9 +103,11 @@ elongation polynomial cannot follow them: with the static identification basis
 (:data:`~tendoscope.setups.prototype.IDENTIFY_BASIS`, ``ky=5,ex=1``) the tendon is 1.3 mm
 short at 2.2 N against the converged plant, which a sweep fit reads as tendon stretch (a
 compliance 2.3x the truth, docs/friction.md); ``ky=12,ex=10,sz=8`` is still 0.6 mm short.
-Per disk interval, bending degree 2, elongation and shear degree 1 agree with the plant at
-80 elements within 0.15 mm at the tip and 0.1 mm in the tendon length up to 2.2 N
-(``benchmarks/plant_tendon_convergence.py``), at about 60 ms per static solve."""
+Per disk interval, bending degree 2, elongation and shear degree 1 (a truncation of the
+converged reference :data:`~tendoscope.setups.bases.REFERENCE_BASIS_PLANAR_DISKS`, which the
+plant converges to at second order) agree with the plant at 80 elements within 0.15 mm at the
+tip and 0.1 mm in the tendon length up to 2.2 N (``benchmarks/plant_tendon_convergence.py``),
+at about 60 ms per static solve."""
 
 MAX_NFEV = 30
 """Most least-squares iterations' function evaluations (each one path of statics)."""
