@@ -44,7 +44,8 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
            element_length: float = DYNAMIC_ELEMENT_LENGTH, progress=None, rng=None,
            imu: bool = False):
     """Simulate the plant of ``robot`` under ``u_fun`` (``t [s] -> u_a [N]``, ``u = -T``)
-    for ``duration`` [s], from rest at its static equilibrium under ``u_fun(0)``, and sample
+    for ``duration`` [s], from rest at its static equilibrium under ``u_fun(0)`` (reached by
+    :func:`start_up`: hysteretic benches are loaded from rest), and sample
     it with ``sensors`` (default :class:`~tendoscope.experiment.synthetic.Sensors`: actuators
     at 100 Hz, encoder-quantised ``y_a``, load-cell noise; mocap at 90 Hz with 0.3 mm noise
     on the markers at ``marker_fractions`` of L, the last one the tip). Noise seeded by
