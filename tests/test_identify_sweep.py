@@ -163,3 +163,27 @@ def test_statics_start_uses_the_calibrated_first_reading():
     q_raw = solve_statics(obs.model, [-1.09]).q
     assert np.allclose(obs.estimator.x[:obs.model.n], q1, atol=1e-9)
     assert not np.allclose(q1, q_raw, atol=1e-6)
+
+
+def test_sweep_basis_follows_the_disk_kinks_and_shear():
+    """The sweep fit's default basis gives the prototype's tendon length at 2.2 N within 0.2 mm
+    of the converged disk reference (sections=disks:ky=4,ex=2,sz=2, which the independent plant
+    converges to: benchmarks/plant_tendon_convergence.py); the static identification basis
+    ky=5,ex=1 (no shear, one elongation polynomial) is over 1 mm short, the misfit an earlier
+    sweep fit read as tendon stretch."""
+    from tendoscope.model.gvs import GVSModel, Loads
+    from tendoscope.setups.bases import REFERENCE_BASIS_PLANAR_DISKS
+    from tendoscope.setups.prototype import IDENTIFY_BASIS, PROTOTYPE_GRAVITY, prototype_robot
+    from tendoscope.simulation.statics import solve_statics
+
+    rob = prototype_robot(n_disks=10)
+    y = {}
+    for b in (REFERENCE_BASIS_PLANAR_DISKS, SWEEP_BASIS, IDENTIFY_BASIS):
+        m = GVSModel(rob, b, Loads(gravity=tuple(PROTOTYPE_GRAVITY)))
+        q = solve_statics(m, [-1.0], raise_on_fail=True).q
+        q = solve_statics(m, [-2.2], q0=q, raise_on_fail=True).q
+        y[b] = float(m.tendons(q)[1][0])
+    ref = y[REFERENCE_BASIS_PLANAR_DISKS]
+    assert ref < -0.02                                         # reeled in by 21 mm
+    assert abs(y[SWEEP_BASIS] - ref) < 2e-4                   # measured 0.09 mm
+    assert y[IDENTIFY_BASIS] - ref > 1e-3                     # measured 1.26 mm short
