@@ -33,8 +33,8 @@ with the default sweep basis (sections=disks:ky=2,ex=1,sz=1): mu 0.1004, pre-sli
 
 COMPLIANCE_RANGE = (0.4e-3, 0.9e-3)
 """[m/N] the compliance found must lie here (true 0.5 mm/N; measured 0.71 mm/N): the
-21-element plant's tendon readings are 0.34 mm short at 1 N and 0.21 mm long at 2.2 N against
-the converged plant (benchmarks/plant_tendon_convergence.py), which the fit reads as about
+21-element plant's tendon reels in 0.34 mm less at 1 N and 0.21 mm more at 2.2 N than the
+converged plant (benchmarks/plant_tendon_convergence.py), which the fit reads as about
 0.2 mm/N of stretch. The static identification basis ky=5,ex=1 (no shear, one elongation
 polynomial) gave 1.15 mm/N: a fit that falls back to it, or ignores the stretch (0), fails."""
 
@@ -169,8 +169,8 @@ def test_sweep_basis_follows_the_disk_kinks_and_shear():
     """The sweep fit's default basis gives the prototype's tendon length at 2.2 N within 0.2 mm
     of the converged disk reference (sections=disks:ky=4,ex=2,sz=2, which the independent plant
     converges to: benchmarks/plant_tendon_convergence.py); the static identification basis
-    ky=5,ex=1 (no shear, one elongation polynomial) is over 1 mm short, the misfit an earlier
-    sweep fit read as tendon stretch."""
+    ky=5,ex=1 (no shear, one elongation polynomial) reels in over 1 mm less, the misfit an
+    earlier sweep fit read as tendon stretch."""
     from tendoscope.model.gvs import GVSModel, Loads
     from tendoscope.setups.bases import REFERENCE_BASIS_PLANAR_DISKS
     from tendoscope.setups.prototype import IDENTIFY_BASIS, PROTOTYPE_GRAVITY, prototype_robot
@@ -186,4 +186,4 @@ def test_sweep_basis_follows_the_disk_kinks_and_shear():
     ref = y[REFERENCE_BASIS_PLANAR_DISKS]
     assert ref < -0.02                                         # reeled in by 21 mm
     assert abs(y[SWEEP_BASIS] - ref) < 2e-4                   # measured 0.09 mm
-    assert y[IDENTIFY_BASIS] - ref > 1e-3                     # measured 1.26 mm short
+    assert y[IDENTIFY_BASIS] - ref > 1e-3                     # measured 1.26 mm less

@@ -100,9 +100,9 @@ at each by the tendon's hole force; on a soft rod (nu = 0.5: ``G A = E A / 3``, 
 prototype's 3 mm tip) that makes shear and axial strains that jump at every disk and vary
 along each interval as the section turns. A basis without shear and with one global
 elongation polynomial cannot follow them: with the static identification basis
-(:data:`~tendoscope.setups.prototype.IDENTIFY_BASIS`, ``ky=5,ex=1``) the tendon is 1.3 mm
-short at 2.2 N against the converged plant, which a sweep fit reads as tendon stretch (a
-compliance 2.3x the truth, docs/friction.md); ``ky=12,ex=10,sz=8`` is still 0.6 mm short.
+(:data:`~tendoscope.setups.prototype.IDENTIFY_BASIS`, ``ky=5,ex=1``) the tendon reels in
+1.3 mm less at 2.2 N than on the converged plant, which a sweep fit reads as tendon stretch
+(a compliance 2.3x the truth, docs/friction.md); ``ky=12,ex=10,sz=8`` still 0.6 mm less.
 Per disk interval, bending degree 2, elongation and shear degree 1 (a truncation of the
 converged reference :data:`~tendoscope.setups.bases.REFERENCE_BASIS_PLANAR_DISKS`, which the
 plant converges to at second order) agree with the plant at 80 elements within 0.15 mm at the
