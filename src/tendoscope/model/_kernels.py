@@ -423,14 +423,16 @@ def assemble_dynamics(qd, W, Ms, R, J, Jd, grav, M, C, Fg):
             continue
         Jk = J[k]
         for i in range(6):
+            c = w * Ms[k, i]
             for j in range(n):
-                MsJ[i, j] = Ms[k, i] * Jk[i, j]
+                MsJ[i, j] = c * Jk[i, j]
+        # M += Jk^T MsJ, row by row: the six-term sum runs along the rows of MsJ, contiguous
+        # in b (vectorised); the upper triangle only, mirrored at the end
         for a in range(n):
+            j0, j1, j2, j3, j4, j5 = Jk[0, a], Jk[1, a], Jk[2, a], Jk[3, a], Jk[4, a], Jk[5, a]
             for b in range(a, n):
-                acc = 0.0
-                for i in range(6):
-                    acc += Jk[i, a] * MsJ[i, b]
-                M[a, b] += w * acc
+                M[a, b] += (j0 * MsJ[0, b] + j1 * MsJ[1, b] + j2 * MsJ[2, b]
+                            + j3 * MsJ[3, b] + j4 * MsJ[4, b] + j5 * MsJ[5, b])
         if gnz:
             for i in range(3):
                 loc[i] = Ms[k, 3] * (R[k, 0, i] * grav[0] + R[k, 1, i] * grav[1] + R[k, 2, i] * grav[2])
@@ -443,18 +445,18 @@ def assemble_dynamics(qd, W, Ms, R, J, Jd, grav, M, C, Fg):
                 for j in range(n):
                     acc += Jk[i, j] * qd[j]
                 eta[i] = acc
-            # Y = Ms Jd + Ms ad_eta J - ad_eta^T (Ms J)
+            # Y = w (Ms Jd + Ms ad_eta J - ad_eta^T (Ms J)) (MsJ carries w)
             ad_apply(eta, Jk, Y)
             adT_apply(eta, MsJ, T1)
             for i in range(6):
+                c = w * Ms[k, i]
                 for j in range(n):
-                    Y[i, j] = Ms[k, i] * (Jdk[i, j] + Y[i, j]) - T1[i, j]
+                    Y[i, j] = c * (Jdk[i, j] + Y[i, j]) - T1[i, j]
             for a in range(n):
+                j0, j1, j2, j3, j4, j5 = Jk[0, a], Jk[1, a], Jk[2, a], Jk[3, a], Jk[4, a], Jk[5, a]
                 for b in range(n):
-                    acc = 0.0
-                    for i in range(6):
-                        acc += Jk[i, a] * Y[i, b]
-                    C[a, b] += w * acc
+                    C[a, b] += (j0 * Y[0, b] + j1 * Y[1, b] + j2 * Y[2, b]
+                                + j3 * Y[3, b] + j4 * Y[4, b] + j5 * Y[5, b])
     for a in range(n):
         for b in range(a):
             M[a, b] = M[b, a]
@@ -724,3 +726,73 @@ def stretch_force(q, W, Phi_n, xsn, ks, out):
                 acc += P[i, a] * pq[i]
             out[a] += acc
     return emin
+
+
+# --------------------------------------------------------------------------- packed arrays
+
+
+@njit(cache=True, inline="always")
+def _seg(P, I, f, size):
+    o = I[8 + f]
+    return P[o:o + size]
+
+
+@njit(cache=True, inline="always")
+def unpack(P, I):
+    """The :class:`~tendoscope.model.discretisation.KernelArgs` and the ``Fg``, ``Bpl`` work
+    arrays as views of the packed buffers ``P`` (float64), ``I`` (int64) of
+    :func:`~tendoscope.model.discretisation.pack_kernel_arrays` (no copy):
+    ``(H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn, W_t, td, tdd, l0, pl_idx,
+    pl_wrench, pl_spatial, Fg, Bpl, has_grav)``."""
+    N, n, nc, npl = I[0], I[1], I[2], I[3]
+    m = N - 1
+    H = _seg(P, I, 1, m)
+    Phi1 = _seg(P, I, 2, m * 6 * n).reshape((m, 6, n))
+    Phi2 = _seg(P, I, 3, m * 6 * n).reshape((m, 6, n))
+    xs1 = _seg(P, I, 4, m * 6).reshape((m, 6))
+    xs2 = _seg(P, I, 5, m * 6).reshape((m, 6))
+    R = _seg(P, I, 6, N * 9).reshape((N, 3, 3))
+    r = _seg(P, I, 7, N * 3).reshape((N, 3))
+    J = _seg(P, I, 8, N * 6 * n).reshape((N, 6, n))
+    Jd = _seg(P, I, 9, N * 6 * n).reshape((N, 6, n))
+    W = _seg(P, I, 10, N)
+    Ms = _seg(P, I, 11, N * 6).reshape((N, 6))
+    grav = _seg(P, I, 12, 3)
+    Phi_n = _seg(P, I, 13, N * 6 * n).reshape((N, 6, n))
+    xsn = _seg(P, I, 14, N * 6).reshape((N, 6))
+    W_t = _seg(P, I, 15, N * nc).reshape((N, nc))
+    td = _seg(P, I, 16, N * nc * 3).reshape((N, nc, 3))
+    tdd = _seg(P, I, 17, N * nc * 3).reshape((N, nc, 3))
+    l0 = _seg(P, I, 18, nc)
+    pl_wrench = _seg(P, I, 19, npl * 6).reshape((npl, 6))
+    Fg = _seg(P, I, 20, n)
+    Bpl = _seg(P, I, 21, n * npl).reshape((n, npl))
+    o = 8 + 22
+    pl_idx = I[o:o + npl]
+    pl_spatial = I[o + npl:o + 2 * npl]
+    return (H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn, W_t, td, tdd, l0,
+            pl_idx, pl_wrench, pl_spatial, Fg, Bpl, I[4] != 0)
+
+
+@njit(cache=True, inline="always")
+def state_in_range(q, qd, lim):
+    """Whether every ``|q_i|``, ``|qd_i|`` is ``<= lim`` (false for NaN: the comparison)."""
+    for i in range(q.shape[0]):
+        if not (abs(q[i]) <= lim and abs(qd[i]) <= lim):
+            return False
+    return True
+
+
+@njit(cache=True, fastmath=FM)
+def evaluate_packed(q, qd, want_C, u_e, P, I, M, C, Be, F, Ba, ya, z):
+    """:func:`evaluate_state` on the packed model arrays (:func:`unpack`), after checking
+    that ``q``, ``qd`` are finite and within ``P[0]`` (the state bound): returns ``False``
+    (outputs not written) if not, else ``True``."""
+    if not state_in_range(q, qd, P[0]):
+        return False
+    (H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn, W_t, td, tdd, l0,
+     pl_idx, pl_wrench, pl_spatial, Fg, Bpl, has_grav) = unpack(P, I)
+    evaluate_state(q, qd, want_C, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav,
+                   Phi_n, xsn, W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Ba,
+                   ya, Be, F, z)
+    return True

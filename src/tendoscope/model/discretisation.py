@@ -13,6 +13,10 @@ per object, and the kernels of :mod:`tendoscope.model._kernels` take their field
 order under the same names (``tests/test_model.py`` checks the names against the kernel
 signatures, so a misordering cannot pass silently). Unpacking a NamedTuple with ``*`` costs
 the same as a plain tuple.
+
+:func:`pack_kernel_arrays` lays the same arrays out in one float64 and one int64 buffer for
+:func:`tendoscope.model._kernels.evaluate_packed` (two arguments instead of 27: the call
+overhead of a compiled function grows with its number of array arguments, about 0.1 us each).
 """
 
 from __future__ import annotations
@@ -175,3 +179,41 @@ class Work(NamedTuple):
     def empty(cls, n: int, n_pl: int, n_c: int) -> Work:
         return cls(np.empty((n, n)), np.empty((n, n)), np.empty(n), np.empty((n, n_pl)),
                    np.empty((n, n_c)), np.empty(n_c))
+
+
+PACKED_FLOATS = ("max_state", "H", "Phi1", "Phi2", "xs1", "xs2", "R", "r", "J", "Jd", "W", "Ms",
+                 "grav", "Phi_n", "xsn", "W_t", "td", "tdd", "l0", "pl_wrench", "Fg", "Bpl")
+"""The float64 fields of the packed buffer, in buffer order (``max_state`` is
+:data:`tendoscope.limits.MAX_STATE`, the bound the packed kernel checks ``q``, ``qdot``
+against; the others as in :class:`KernelArgs` and :class:`Work`)."""
+
+PACKED_HEADER = 8
+"""``I[:8] = (N, n, n_c, n_pl, has_grav, 0, 0, 0)``; ``I[8 + f]`` the offset in ``P`` of
+float field ``f`` of :data:`PACKED_FLOATS`; then ``pl_idx`` (n_pl,) and ``pl_spatial``
+(n_pl, 0/1)."""
+
+
+def pack_kernel_arrays(fields: dict, N: int, n: int, n_c: int, n_pl: int, has_grav: bool,
+                       max_state: float):
+    """``(P, I, views)``: the :data:`PACKED_FLOATS` arrays of ``fields`` (name -> array of
+    the kernel shape; ``pl_idx``, ``pl_spatial`` too) copied into one float64 buffer ``P``
+    with the int64 layout ``I`` (:data:`PACKED_HEADER`), and ``views`` (name -> C-contiguous
+    view of ``P`` in its kernel shape): what a kernel writes there (``R``, ``J``, ...) is
+    seen through the views."""
+    fields = dict(fields, max_state=np.array([float(max_state)]))
+    offs, o = [], 0
+    for name in PACKED_FLOATS:
+        offs.append(o)
+        o += int(np.asarray(fields[name]).size)
+    P = np.zeros(o)
+    views = {}
+    for name, start in zip(PACKED_FLOATS, offs, strict=True):
+        a = np.asarray(fields[name], dtype=float)
+        v = P[start:start + a.size].reshape(a.shape)
+        v[...] = a
+        views[name] = v
+    pl_idx = np.asarray(fields["pl_idx"], dtype=np.int64).reshape(n_pl)
+    pl_sp = np.asarray(fields["pl_spatial"], dtype=bool).reshape(n_pl).astype(np.int64)
+    head = [N, n, n_c, n_pl, int(bool(has_grav)), 0, 0, 0]
+    I = np.array(head + offs + pl_idx.tolist() + pl_sp.tolist(), dtype=np.int64)
+    return P, I, views

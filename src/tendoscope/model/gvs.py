@@ -36,12 +36,15 @@ from tendoscope.model.discretisation import (
     build_nodes,
     default_n_gauss,
     make_grid,
+    pack_kernel_arrays,
 )
 from tendoscope.model.loads import Loads, PointLoad
 from tendoscope.model.robot import Robot
 from tendoscope.model.system import System
 from tendoscope.model.tendon_kinds import ModelGrid, group_by_kind, kind_of
 from tendoscope.model.transmission import ContinuousTendons, TendonTransmission
+
+_F8 = np.dtype(np.float64)
 
 __all__ = ["GVSModel", "Loads", "ModelState", "PointLoad", "check_model", "check_vector",
            "default_n_gauss"]
@@ -188,18 +191,28 @@ class GVSModel:
         """Work buffers of the kernels (one set per model object: never shared)."""
         N = self.N
         nc = len(self._cont)
+        n, npl = self.n, len(self.pl_idx)
         self._system = None
-        self._R = np.zeros((N, 3, 3))
-        self._r = np.zeros((N, 3))
-        self._J = np.zeros((N, 6, self.n))
-        self._Jd = np.zeros((N, 6, self.n))
         self._shape_grids: dict[int, tuple] = {}
         self._ones_e = np.ones(self.n_e)
-        self._KD = (np.empty((self.n, self.n)), np.empty((self.n, self.n)))
+        self._KD = (np.empty((n, n)), np.empty((n, n)))
         self._no_jac = np.empty((0, 0))
         self._no_z = np.empty(0)
-        self._kernel_work = Work.empty(self.n, len(self.pl_idx), nc)
         g = self._grid
+        # one float and one int buffer for the packed evaluation kernel; the kinematics and
+        # work arrays are views of it, so every kernel writes where the others read
+        z6 = np.zeros((N, 6, n))
+        self._P, self._I, v = pack_kernel_arrays(
+            {"H": g.H, "Phi1": g.Phi1, "Phi2": g.Phi2, "xs1": g.xs1, "xs2": g.xs2,
+             "R": np.zeros((N, 3, 3)), "r": np.zeros((N, 3)), "J": z6, "Jd": z6, "W": self._Wm,
+             "Ms": self._Msm, "grav": self.grav, "Phi_n": self.Phi, "xsn": self.xi_star,
+             "W_t": self.W_t, "td": self.td, "tdd": self.tdd, "l0": self.l0,
+             "pl_idx": self.pl_idx, "pl_wrench": self.pl_wrench, "pl_spatial": self.pl_spatial,
+             "Fg": np.zeros(n), "Bpl": np.zeros((n, npl))},
+            N, n, nc, npl, self.loads.has_gravity, limits.MAX_STATE)
+        self._R, self._r, self._J, self._Jd = v["R"], v["r"], v["J"], v["Jd"]
+        self._kernel_work = Work(np.empty((n, n)), np.empty((n, n)), v["Fg"], v["Bpl"],
+                                 np.empty((n, nc)), np.empty(nc))
         self._kernel_args = KernelArgs(g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, self._R, self._r, self._J,
                                  self._Jd, self._Wm, self._Msm, self.grav, self.Phi, self.xi_star,
                                  self.W_t, self.td, self.tdd, self.l0, self.pl_idx,
@@ -538,9 +551,14 @@ class GVSModel:
         """All model terms at ``(q, qdot)``; ``u_e`` (n_e,) scales the external loads
         (default ones). ``C`` is the Coriolis matrix with ``dM/dt - 2C`` skew-symmetric
         (``None`` when ``want_C`` is false)."""
-        q, qd = self._check_q_qdot(q, qdot)
-        ue = self._u_e(u_e)
         n = self.n
+        qd = qdot
+        if not (type(q) is np.ndarray and type(qd) is np.ndarray and q.dtype == _F8
+                and qd.dtype == _F8 and q.shape == qd.shape == (n,) and q.flags.c_contiguous
+                and qd.flags.c_contiguous):
+            q, qd = self._check_q(q), self._check_q(qdot, "qdot")
+        # (the values of q, qdot are checked by the kernel: finite, |x| <= MAX_STATE)
+        ue = self._ones_e if u_e is None else self._u_e(u_e)
         nc = len(self._cont)
         M = np.empty((n, n))
         C = np.empty((n, n)) if want_C else self._no_jac
@@ -550,9 +568,10 @@ class GVSModel:
         yc = np.empty(nc)
         fused_z = self.transmission._identity
         z = np.empty(nc) if fused_z else self._no_z
-        w = self._kernel_work
-        kern.evaluate_state(q, qd, want_C, ue, self.loads.has_gravity, *self._kernel_args, M, C,
-                            w.Fg, w.Bpl, Bc, yc, Be, F, z)
+        if not kern.evaluate_packed(q, qd, want_C, ue, self._P, self._I, M, C, Be, F, Bc, yc, z):
+            self._check_q(q)
+            self._check_q(qd, "qdot")   # one of them raises
+            raise AssertionError("evaluate_packed refused a state check_q accepts")
         if fused_z:
             Ba, ya = Bc, yc
         else:
