@@ -26,7 +26,12 @@ import numpy as np
 
 from tendoscope.errors import InputError
 from tendoscope.model import _kernels as kern
-from tendoscope.model._batch_kernels import accelerations_many, tendon_lengths_many
+from tendoscope.model._batch_kernels import (
+    accelerations_disks,
+    accelerations_many,
+    tendon_lengths_disks,
+    tendon_lengths_many,
+)
 from tendoscope.model._load_kernels import load_stiffness
 from tendoscope.model.checks import check_vector
 from tendoscope.model.measurement import Measurement, TendonLengths, is_tendon_lengths
@@ -123,6 +128,8 @@ class System:
                                np.ascontiguousarray(UE), m.loads.has_gravity, tuple(m._kernel_args),
                                m.K, m.D, tuple(m._kernel_work), out)
             return out
+        if m._linear and (db := m.transmission.disk_batch()) is not None:   # disk tendons
+            return accelerations_disks(m, Q, QD, u_a, UE, db)
         return np.array([self._accel(np.ascontiguousarray(Q[p]), np.ascontiguousarray(QD[p]), u_a, UE[p])
                          for p in range(Q.shape[0])]).reshape(Q.shape)
 
@@ -136,6 +143,8 @@ class System:
             tendon_lengths_many(np.ascontiguousarray(X[:, :self.n]), c.W_t, c.Phi, c.xi_star, c.td, c.tdd,
                                 c.l0, np.zeros((self.n, self.ny)), np.zeros(self.ny), out)
             return out
+        if self._tendons_only and (db := tr.disk_batch()) is not None:   # disk tendons
+            return tendon_lengths_disks(self.model, X[:, :self.n], db)
         return np.array([self.measurement.h(x) for x in X]).reshape(X.shape[0], self.ny)
 
     def jacobian(self, t, x, u_a=None, u_e=None) -> np.ndarray:

@@ -193,6 +193,33 @@ class TendonTransmission:
         self.wrench_parts = tuple(p for p in self.pose_parts if hasattr(p, "add_node_wrenches"))
         # continuous-only robots with columns in order need no scatter (the fast path)
         self._identity = not self.uses_pose and continuous.columns == tuple(range(n_a))
+        self._disk_static = None
+
+    def disk_batch(self):
+        """The arrays of the compiled batch kernels for robots whose pose parts are all
+        :class:`DiskTendons` (:mod:`tendoscope.model._batch_kernels`), ``None`` otherwise (or
+        when there is no pose part): ``(cc, idx, d, d0, start, cols, rest, mu, s)`` with the
+        continuous columns ``cc`` (int64), every disk routing's node indices ``idx`` and hole
+        offsets ``d`` (rows ``start[t]:start[t+1]`` for routing ``t``, column ``cols[t]``),
+        base offsets ``d0`` (k, 3), rest lengths ``rest`` (k,) [m], friction ``mu`` (k,) [-] and
+        the current friction states ``s`` (rows ``start[t]-t:start[t+1]-t-1``, read at each
+        call: :class:`~tendoscope.model.friction.FrictionStates` replaces them)."""
+        if not self.pose_parts or any(type(p) is not DiskTendons for p in self.pose_parts):
+            return None
+        routings = [(c, dm) for p in self.pose_parts for c, dm in zip(p.columns, p.routings, strict=True)]
+        if self._disk_static is None:
+            nd = [dm.nd for _, dm in routings]
+            self._disk_static = (
+                np.array(self.continuous.columns, dtype=np.int64),
+                np.concatenate([dm.idx for _, dm in routings]).astype(np.int64),
+                np.ascontiguousarray(np.concatenate([dm.d for _, dm in routings]), dtype=float),
+                np.ascontiguousarray([dm.d0 for _, dm in routings], dtype=float).reshape(-1, 3),
+                np.concatenate([[0], np.cumsum(nd)]).astype(np.int64),
+                np.array([c for c, _ in routings], dtype=np.int64),
+                np.array([dm.rest_length for _, dm in routings], dtype=float),
+                np.array([dm.mu for _, dm in routings], dtype=float))
+        s = np.concatenate([np.asarray(dm.s, dtype=float).reshape(-1) for _, dm in routings])
+        return (*self._disk_static, s)
 
     def evaluate(self, q, pose=None):
         """``(Ba (n, n_a), y_a (n_a,))`` at ``q`` (``pose`` needed when :attr:`uses_pose`)."""
