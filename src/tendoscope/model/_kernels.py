@@ -102,27 +102,15 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
         J[0, :, :] = 0.0
     if want_Jd:
         Jd[0, :, :] = 0.0
-    xi1 = np.empty(6)
-    xi2 = np.empty(6)
-    tmp = np.empty(6)
-    Om = np.empty(6)
-    Rs = np.empty((3, 3))
-    rs = np.empty(3)
-    f = np.empty(4)
-    g = np.empty(4)
-    p1 = np.empty(6)
-    p2 = np.empty(6)
-    Omd = np.empty(6)
-    t1 = np.empty(6)
-    t2 = np.empty(6)
-    t3 = np.empty(6)
+    # work vectors and 3x3 blocks: rows of three buffers (3 allocations instead of 20)
+    w6 = np.empty((10, 6))
+    xi1, xi2, tmp, Om, p1, p2, Omd, t1, t2, t3 = (w6[0], w6[1], w6[2], w6[3], w6[4], w6[5],
+                                                  w6[6], w6[7], w6[8], w6[9])
+    w33 = np.empty((7, 3, 3))
+    Rs, Na, Nb, Tw, Tv, Uw, Uv = w33[0], w33[1], w33[2], w33[3], w33[4], w33[5], w33[6]
+    w4 = np.empty((3, 4))
+    f, g, rs = w4[0], w4[1], w4[2, :3]
     s0 = s1 = s2 = s3 = s4 = s5 = 0.0
-    Na = np.empty((3, 3))
-    Nb = np.empty((3, 3))
-    Tw = np.empty((3, 3))
-    Tv = np.empty((3, 3))
-    Uw = np.empty((3, 3))
-    Uv = np.empty((3, 3))
     for k in range(1, N):
         h = H[k - 1]
         P1 = Phi1[k - 1]
@@ -287,7 +275,6 @@ def tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya):
     n = q.shape[0]
     nt = W_t.shape[1]
     xi = np.empty(6)
-    pa = np.empty(6)
     Ba[:, :] = 0.0
     for k in range(nt):
         ya[k] = -l0[k]
@@ -311,17 +298,13 @@ def tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya):
             p2 = xi[5] + xi[0] * d1 - xi[1] * d0 + tdd[node, k, 2]
             nrm = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
             t0, t1, t2 = p0 / nrm, p1 / nrm, p2 / nrm
-            pa[0] = d1 * t2 - d2 * t1
-            pa[1] = d2 * t0 - d0 * t2
-            pa[2] = d0 * t1 - d1 * t0
-            pa[3] = t0
-            pa[4] = t1
-            pa[5] = t2
+            a0 = d1 * t2 - d2 * t1
+            a1 = d2 * t0 - d0 * t2
+            a2 = d0 * t1 - d1 * t0
             ya[k] += w * nrm
-            for j in range(n):
-                acc = 0.0
-                for i in range(6):
-                    acc += P[i, j] * pa[i]
+            for j in range(n):   # along the rows of P (contiguous in j)
+                acc = (P[0, j] * a0 + P[1, j] * a1 + P[2, j] * a2 + P[3, j] * t0
+                       + P[4, j] * t1 + P[5, j] * t2)
                 Ba[j, k] += w * acc
 
 
