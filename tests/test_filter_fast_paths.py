@@ -62,3 +62,40 @@ def test_linearise_and_batches_equal_the_separate_calls(kind, with_load):
     np.testing.assert_allclose(S.f_many(X, ua), F, rtol=0, atol=1e-13 * np.abs(F).max())
     Y = np.array([S.h(xi) for xi in X])
     np.testing.assert_allclose(S.h_many(X), Y, rtol=0, atol=1e-14 * np.abs(Y).max())
+
+
+def test_disk_batches_equal_the_row_by_row_model():
+    """The compiled sigma-point batches of a disk-tendon model (two routings with different
+    disk counts and friction, a continuous tendon between them, gravity and a point load,
+    friction states away from 1) give what ``System._accel`` and the tendon-length
+    measurement give row by row; a changed friction state reaches them."""
+    from tendoscope.model.loads import PointLoad
+
+    r = PAPER_ROD.r
+    X5 = tuple(L * (i + 1) / 5 for i in range(5))
+    X3 = tuple(L * (i + 1) / 3 for i in range(3))
+    d5 = DiskTendon(X5, tuple((0.0, 0.8 * float(r(x))) for x in X5), mu=0.2,
+                    base_offset=(0.0, 0.8 * float(r(0.0))))
+    d3 = DiskTendon(X3, tuple((-0.7 * float(r(x)), 0.0) for x in X3), mu=0.05,
+                    base_offset=(-0.7 * float(r(0.0)), 0.0))
+    loads = Loads((0.0, 0.0, -9.81), (PointLoad(L, (0.1, -0.2, 0.05)),))
+    m = GVSModel(Robot(PAPER_ROD, (d5, Tendon(RadialRouting(210.0)), d3)), "ky=2,kz=1,ex=1", loads)
+    assert m.transmission.disk_batch() is not None     # the compiled path, not the fallback
+    sysm = m.system
+    rng = np.random.default_rng(7)
+    Q = 0.3 * rng.standard_normal((6, m.n))
+    QD = rng.standard_normal((6, m.n))
+    UE = 1.0 + 0.3 * rng.standard_normal((6, m.n_e))
+    ua = np.array([-2.0, -0.5, -1.2])
+    out = []
+    for s5 in (np.ones(4), rng.uniform(-1.0, 1.0, 4)):
+        m._disk_models[0].s = s5
+        A = sysm._accel_many(Q, QD, ua, UE)
+        B = np.array([sysm._accel(Q[p].copy(), QD[p].copy(), ua, UE[p]) for p in range(6)])
+        assert np.abs(A - B).max() <= 1e-12 * np.abs(B).max()
+        out.append(A)
+    assert np.abs(out[1] - out[0]).max() > 1e-9 * np.abs(B).max()           # the states count
+    assert np.abs(A - sysm._accel_many(Q, QD, ua, np.ones_like(UE))).max() > 1e-9 * np.abs(B).max()
+    Xs = np.concatenate([Q, QD], axis=1)
+    Y = np.array([sysm.measurement.h(x) for x in Xs])
+    assert np.array_equal(sysm._output_many(Xs), Y)
