@@ -283,3 +283,34 @@ def test_basis_polynomials_against_numpy():
     P = StrainBasis.parse("chebyshev:ex=4").evaluate(s * 0.25, 0.25)[:, 3, :]
     for n in range(5):
         assert np.allclose(P[:, n], chebyshev.chebval(2 * s - 1, np.eye(5)[n]), atol=1e-14)
+
+
+def test_evaluate_checks_the_state_values_on_its_fast_path():
+    """``evaluate`` leaves the value checks of ``q``, ``qdot`` to its compiled kernel (finite,
+    ``|x| <= MAX_STATE``): a NaN, an inf or a value past the bound in either is still the
+    one-line error naming the entry, and the packed kernel gives what the separate kernels
+    give (kinematics, assembly, tendons), to round-off (the compiler fuses differently)."""
+    from tendoscope import limits
+    from tendoscope.errors import InputError
+    from tendoscope.model import _kernels as kern
+
+    m = GVSModel(preset("paper-3tendon"), "ky=2,kz=1,ex=1", Loads(gravity=(0.0, 0.0, -9.81)))
+    rng = np.random.default_rng(3)
+    q, qd = 0.2 * rng.standard_normal(m.n), rng.standard_normal(m.n)
+    for which, i, bad, msg in ((0, 2, np.nan, r"^q: .*finite"), (1, 1, np.inf, r"^qdot: .*finite"),
+                               (1, 4, 2 * limits.MAX_STATE, r"^qdot\[4\]: .*MAX|^qdot\[4\]"),
+                               (0, 0, -2 * limits.MAX_STATE, r"^q\[0\]")):
+        x = [q.copy(), qd.copy()]
+        x[which][i] = bad
+        with pytest.raises(InputError, match=msg):
+            m.evaluate(*x)
+    s = m.evaluate(q, qd)
+    ka = m._kernel_args
+    R, r, J, Jd = (np.empty_like(x) for x in (ka.R, ka.r, ka.J, ka.Jd))
+    kern.kinematics(q, qd, ka.H, ka.Phi1, ka.Phi2, ka.xs1, ka.xs2, R, r, J, Jd, True, True)
+    M, C, Fg = np.empty((m.n, m.n)), np.empty((m.n, m.n)), np.empty(m.n)
+    kern.assemble_dynamics(qd, ka.W, ka.Ms, R, J, Jd, ka.grav, M, C, Fg)
+    Ba, ya = np.empty((m.n, m.n_a)), np.empty(m.n_a)
+    kern.tendon_terms(q, ka.W_t, ka.Phi_n, ka.xsn, ka.td, ka.tdd, ka.l0, Ba, ya)
+    for a, b in ((s.M, M), (s.C, C), (s.Be[:, 0], Fg), (s.Ba, Ba), (s.y_a, ya), (m._J, J), (m._r, r)):
+        assert np.abs(a - b).max() <= 1e-14 * np.abs(b).max()   # (m._J, m._r: views of the packed buffer)
