@@ -192,6 +192,8 @@ class GVSModel:
         N = self.N
         nc = len(self._cont)
         n, npl = self.n, len(self.pl_idx)
+        self._shapes = ((n,), (n, n), (n, self.n_e), (n, nc), (nc,))   # evaluate's outputs
+        self._fused_z = self.transmission._identity
         self._system = None
         self._shape_grids: dict[int, tuple] = {}
         self._ones_e = np.ones(self.n_e)
@@ -551,23 +553,22 @@ class GVSModel:
         """All model terms at ``(q, qdot)``; ``u_e`` (n_e,) scales the external loads
         (default ones). ``C`` is the Coriolis matrix with ``dM/dt - 2C`` skew-symmetric
         (``None`` when ``want_C`` is false)."""
-        n = self.n
+        sn, snn, sne, snc, sc = self._shapes
         qd = qdot
         if not (type(q) is np.ndarray and type(qd) is np.ndarray and q.dtype == _F8
-                and qd.dtype == _F8 and q.shape == qd.shape == (n,) and q.flags.c_contiguous
+                and qd.dtype == _F8 and q.shape == sn and qd.shape == sn and q.flags.c_contiguous
                 and qd.flags.c_contiguous):
             q, qd = self._check_q(q), self._check_q(qdot, "qdot")
         # (the values of q, qdot are checked by the kernel: finite, |x| <= MAX_STATE)
         ue = self._ones_e if u_e is None else self._u_e(u_e)
-        nc = len(self._cont)
-        M = np.empty((n, n))
-        C = np.empty((n, n)) if want_C else self._no_jac
-        Be = np.empty((n, self.n_e))
-        F = np.empty(n)
-        Bc = np.empty((n, nc))
-        yc = np.empty(nc)
-        fused_z = self.transmission._identity
-        z = np.empty(nc) if fused_z else self._no_z
+        M = np.empty(snn)
+        C = np.empty(snn) if want_C else self._no_jac
+        Be = np.empty(sne)
+        F = np.empty(sn)
+        Bc = np.empty(snc)
+        yc = np.empty(sc)
+        fused_z = self._fused_z
+        z = np.empty(sc) if fused_z else self._no_z
         if not kern.evaluate_packed(q, qd, want_C, ue, self._P, self._I, M, C, Be, F, Bc, yc, z):
             self._check_q(q)
             self._check_q(qd, "qdot")   # one of them raises
