@@ -102,15 +102,27 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
         J[0, :, :] = 0.0
     if want_Jd:
         Jd[0, :, :] = 0.0
-    # work vectors and 3x3 blocks: rows of three buffers (3 allocations instead of 20)
-    w6 = np.empty((10, 6))
-    xi1, xi2, tmp, Om, p1, p2, Omd, t1, t2, t3 = (w6[0], w6[1], w6[2], w6[3], w6[4], w6[5],
-                                                  w6[6], w6[7], w6[8], w6[9])
-    w33 = np.empty((7, 3, 3))
-    Rs, Na, Nb, Tw, Tv, Uw, Uv = w33[0], w33[1], w33[2], w33[3], w33[4], w33[5], w33[6]
-    w4 = np.empty((3, 4))
-    f, g, rs = w4[0], w4[1], w4[2, :3]
+    xi1 = np.empty(6)
+    xi2 = np.empty(6)
+    tmp = np.empty(6)
+    Om = np.empty(6)
+    Rs = np.empty((3, 3))
+    rs = np.empty(3)
+    f = np.empty(4)
+    g = np.empty(4)
+    p1 = np.empty(6)
+    p2 = np.empty(6)
+    Omd = np.empty(6)
+    t1 = np.empty(6)
+    t2 = np.empty(6)
+    t3 = np.empty(6)
     s0 = s1 = s2 = s3 = s4 = s5 = 0.0
+    Na = np.empty((3, 3))
+    Nb = np.empty((3, 3))
+    Tw = np.empty((3, 3))
+    Tv = np.empty((3, 3))
+    Uw = np.empty((3, 3))
+    Uv = np.empty((3, 3))
     for k in range(1, N):
         h = H[k - 1]
         P1 = Phi1[k - 1]
@@ -779,3 +791,14 @@ def evaluate_packed(q, qd, want_C, u_e, P, I, M, C, Be, F, Ba, ya, z):
                    Phi_n, xsn, W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Ba,
                    ya, Be, F, z)
     return True
+
+
+@njit(cache=True, fastmath=FM)
+def accelerations_packed(q, qd, u_a, u_e, P, I, K, D, M, C, Ba, ya):
+    """:func:`accelerations` on the packed model arrays (:func:`unpack`; ``M``, ``C``,
+    ``Ba``, ``ya`` work), unchecked."""
+    (H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn, W_t, td, tdd, l0,
+     pl_idx, pl_wrench, pl_spatial, Fg, Bpl, has_grav) = unpack(P, I)
+    return accelerations(q, qd, u_a, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms,
+                         grav, Phi_n, xsn, W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, K, D,
+                         M, C, Fg, Bpl, Ba, ya)

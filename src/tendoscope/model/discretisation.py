@@ -197,15 +197,17 @@ def pack_kernel_arrays(fields: dict, N: int, n: int, n_c: int, n_pl: int, has_gr
                        max_state: float):
     """``(P, I, views)``: the :data:`PACKED_FLOATS` arrays of ``fields`` (name -> array of
     the kernel shape; ``pl_idx``, ``pl_spatial`` too) copied into one float64 buffer ``P``
-    with the int64 layout ``I`` (:data:`PACKED_HEADER`), and ``views`` (name -> C-contiguous
+    (each field 64-byte aligned) with the int64 layout ``I`` (:data:`PACKED_HEADER`), and ``views`` (name -> C-contiguous
     view of ``P`` in its kernel shape): what a kernel writes there (``R``, ``J``, ...) is
     seen through the views."""
     fields = dict(fields, max_state=np.array([float(max_state)]))
     offs, o = [], 0
-    for name in PACKED_FLOATS:
-        offs.append(o)
-        o += int(np.asarray(fields[name]).size)
-    P = np.zeros(o)
+    for name in PACKED_FLOATS:   # every field on a 64-byte boundary: the compiled loops then
+        offs.append(o)           # see the same alignment in every model and process
+        o += -(-int(np.asarray(fields[name]).size) // 8) * 8
+    raw = np.zeros(o + 8)
+    s = (-(raw.ctypes.data // 8)) % 8
+    P = raw[s:s + o]
     views = {}
     for name, start in zip(PACKED_FLOATS, offs, strict=True):
         a = np.asarray(fields[name], dtype=float)

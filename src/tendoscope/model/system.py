@@ -111,8 +111,8 @@ class System:
         m = self.model
         if self._fused:
             K, D = (m.K, m.D) if m._linear else m._stiffness(q, False, m._KD)[:2]
-            return kern.accelerations(q, qd, u_a, u_e, m.loads.has_gravity, *m._kernel_args, K, D,
-                                      *m._kernel_work)
+            w = m._kernel_work
+            return kern.accelerations_packed(q, qd, u_a, u_e, m._P, m._I, K, D, w.M, w.C, w.Ba, w.ya)
         s = m.evaluate(q, qd, u_e)
         return np.linalg.solve(s.M, s.Ba @ u_a + s.F - (s.C + s.D) @ qd - s.K @ q)
 
