@@ -314,3 +314,21 @@ def test_evaluate_checks_the_state_values_on_its_fast_path():
     kern.tendon_terms(q, ka.W_t, ka.Phi_n, ka.xsn, ka.td, ka.tdd, ka.l0, Ba, ya)
     for a, b in ((s.M, M), (s.C, C), (s.Be[:, 0], Fg), (s.Ba, Ba), (s.y_a, ya), (m._J, J), (m._r, r)):
         assert np.abs(a - b).max() <= 1e-14 * np.abs(b).max()   # (m._J, m._r: views of the packed buffer)
+
+
+def test_a_pickled_model_evaluates_as_the_original():
+    """A model through pickle (the live viewer's child process gets one) has its own packed
+    buffers and views: disk-tendon columns, which read the node poses the packed kernel
+    wrote, come out as in the original."""
+    import pickle
+
+    from tendoscope.setups import resolve_robot
+
+    m = GVSModel(resolve_robot("crl-tdcr"), "ky=1,kz=1,ex=0", Loads(gravity=(9.81, 0.0, 0.0)))
+    m2 = pickle.loads(pickle.dumps(m))
+    q = np.r_[0.3 * np.arange(1.0, m.n), 1e-4]
+    qd = np.linspace(-0.2, 0.2, m.n)
+    a, b = m.evaluate(q, qd), m2.evaluate(q, qd)
+    for x, y in ((a.M, b.M), (a.Ba, b.Ba), (a.y_a, b.y_a), (a.C, b.C)):
+        assert np.array_equal(x, y)
+    assert np.array_equal(m2._R, m._R) and np.abs(a.Ba).max() > 0

@@ -187,6 +187,16 @@ class GVSModel:
 
         self._new_buffers()
 
+    def __getstate__(self):
+        """Pickled without the work buffers (the packed arrays and their views, which a copy
+        would no longer share): :meth:`__setstate__` builds new ones."""
+        skip = {"_P", "_I", "_R", "_r", "_J", "_Jd", "_kernel_args", "_kernel_work", "_system"}
+        return {k: v for k, v in self.__dict__.items() if k not in skip}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._new_buffers()
+
     def _new_buffers(self):
         """Work buffers of the kernels (one set per model object: never shared)."""
         N = self.N
