@@ -245,11 +245,10 @@ class RecordingAccumulator:
         self.lines.append(row.line)
         self.clipped += row.clipped
 
-    def finish(self, max_skip_fraction: float = DEFAULT_MAX_SKIP_FRACTION, warn: bool = True,
-               stacklevel: int = 3) -> Recording:
-        P = self.parser
-        p, n = P.path, P.n
-        msgs = list(P.messages)
+    def check_rows(self, max_skip_fraction: float, K: int) -> None:
+        """The whole-file policy on the actuator rows (``K`` kept): isolated bad rows within
+        ``max_skip_fraction``, no two consecutive, at least two kept (:class:`InputError`)."""
+        p = self.parser.path
         bad_rows = self.bad_rows
         if bad_rows:
             allowed = max(1, int(math.floor(max_skip_fraction * self.n_act)))
@@ -260,19 +259,22 @@ class RecordingAccumulator:
                        f"({max_skip_fraction:.0%}) that may be skipped")
                 raise InputError(_where(p, b.line, b.column), b.value,
                                  f"valid actuator data ({b.reason}; {why})")
-        K = len(self.t)
         if K < 2:
             raise InputError(_where(p), f"{K} usable actuator rows",
                              "at least two actuator rows (t, y1.., u1.. or T1..)")
-        t = np.frombuffer(self.t, dtype=float).copy()
-        lines = np.frombuffer(self.lines, dtype=np.int64).astype(int, copy=False)
-        msgs += check_time_scale(p, t, lines)
-        u = np.frombuffer(self.u, dtype=float).reshape(K, n)
-        i, k = np.unravel_index(int(np.argmax(np.abs(u))), u.shape)
-        if abs(u[i, k]) > FORCE_WARN_FRACTION * P.fmax:
-            msgs.append(f"{_where(p, int(lines[i]), f'{P.fam}{k + 1}')}: a force of {abs(u[i, k]):g} N is large "
+
+    def messages(self, time_msgs: list[str], peak) -> list[str]:
+        """Every warning of the load, in order: the parser's, ``time_msgs``
+        (:func:`check_time_scale`), a large force (``peak``: ``(|u|, line, tendon index)``
+        of the first largest force), skipped rows, dropped mocap samples, clipped forces."""
+        P = self.parser
+        p = P.path
+        msgs = list(P.messages) + list(time_msgs)
+        f, line, k = peak
+        if f > FORCE_WARN_FRACTION * P.fmax:
+            msgs.append(f"{_where(p, line, f'{P.fam}{k + 1}')}: a force of {f:g} N is large "
                         "for a soft manipulator (are the forces in mN?)")
-        skipped = sorted(bad_rows + self.mocap_skips, key=lambda s: s.line)
+        bad_rows = self.bad_rows
         if bad_rows:
             first = "; ".join(s.describe() for s in bad_rows[:3])
             more = f" (and {len(bad_rows) - 3} more)" if len(bad_rows) > 3 else ""
@@ -285,30 +287,63 @@ class RecordingAccumulator:
         if self.clipped:
             msgs.append(f"{_where(p)}: {self.clipped} force reading(s) within {P.force_tolerance:g} N above zero "
                         "read as zero tension (load-cell noise)")
+        return msgs
+
+    def skipped(self) -> list[SkippedSample]:
+        """Every skipped sample, by line."""
+        return sorted(self.bad_rows + self.mocap_skips, key=lambda s: s.line)
+
+    def finish(self, max_skip_fraction: float = DEFAULT_MAX_SKIP_FRACTION, warn: bool = True,
+               stacklevel: int = 3) -> Recording:
+        P = self.parser
+        p, n = P.path, P.n
+        K = len(self.t)
+        self.check_rows(max_skip_fraction, K)
+        t = np.frombuffer(self.t, dtype=float).copy()
+        lines = np.frombuffer(self.lines, dtype=np.int64).astype(int, copy=False)
+        u = np.frombuffer(self.u, dtype=float).reshape(K, n)
+        msgs = self.messages(check_time_scale(p, t, lines), force_peak(u, lines))
         if warn:
             for m in msgs:
                 warnings.warn(m, RecordingWarning, stacklevel=stacklevel)
         M = len(self.mt)
-        ntr = len(P.triples)
-        pos = np.frombuffer(self.mpos, dtype=float).reshape(M, ntr, 3) if M else np.zeros((0, ntr, 3))
-        nm = len(P.ms)
         # views of the one buffer (no copy: loading never holds the motion capture twice)
-        tip = pos[:, 0, :] if P.tip_present else np.full((M, 3), np.nan)
-        m0 = 1 if P.tip_present else 0
-        mk = pos[:, m0:m0 + nm, :]
-        fext = pos[:, -1, :] if P.fext_present else None
-        base = None
-        if any(P.base_present.values()):
-            base = np.full((M, 6), np.nan)
-            j = m0 + nm
-            for i, key in enumerate(_BASE):
-                if P.base_present[key]:
-                    base[:, 3 * i:3 * i + 3] = pos[:, j, :]
-                    j += 1
+        tip, mk, fext, base = split_positions(P, np.frombuffer(self.mpos, dtype=float), M)
         return Recording(t, np.frombuffer(self.y, dtype=float).reshape(K, n).copy(),
                          u.copy(),
-                         np.frombuffer(self.mt, dtype=float).copy(), tip, P.marker_X, mk, skipped,
+                         np.frombuffer(self.mt, dtype=float).copy(), tip, P.marker_X, mk, self.skipped(),
                          self.clipped, P.metadata, P.fam, lines, p, msgs, fext, base)
+
+
+def force_peak(u: np.ndarray, lines) -> tuple[float, int, int]:
+    """``(|u|, file line, tendon index)`` of the first largest force of ``u`` (K, n) (row-major
+    order, as ``np.argmax``); ``(-1, 0, 0)`` without samples."""
+    if u.size == 0:
+        return -1.0, 0, 0
+    i, k = np.unravel_index(int(np.argmax(np.abs(u))), u.shape)
+    return float(abs(u[i, k])), int(lines[i]), int(k)
+
+
+def split_positions(P: RecordingParser, flat: np.ndarray, M: int):
+    """``(tip (M, 3), markers (M, nm, 3), fext (M, 3) or None, base wrench (M, 6) or None)``
+    of the mocap numbers ``flat`` (M x triples x 3, the parser's triple order): views of
+    ``flat`` where possible, ``NaN`` where a row had none."""
+    ntr = len(P.triples)
+    pos = flat.reshape(M, ntr, 3) if M else np.zeros((0, ntr, 3))
+    nm = len(P.ms)
+    tip = pos[:, 0, :] if P.tip_present else np.full((M, 3), np.nan)
+    m0 = 1 if P.tip_present else 0
+    mk = pos[:, m0:m0 + nm, :]
+    fext = pos[:, -1, :] if P.fext_present else None
+    base = None
+    if any(P.base_present.values()):
+        base = np.full((M, 6), np.nan)
+        j = m0 + nm
+        for i, key in enumerate(_BASE):
+            if P.base_present[key]:
+                base[:, 3 * i:3 * i + 3] = pos[:, j, :]
+                j += 1
+    return tip, mk, fext, base
 
 
 _NAN3 = (math.nan, math.nan, math.nan)

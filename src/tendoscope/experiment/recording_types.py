@@ -35,8 +35,47 @@ class SkippedSample:
         return f"line {self.line}{when}, column {self.column}: {shorten(self.value)} -- {self.reason}"
 
 
+class RecordingFacts:
+    """What a recording's summary reads, shared by :class:`Recording` and
+    :class:`~tendoscope.experiment.recording_blocks.StreamedRecording`: needs ``t`` (K,)
+    sample times [s], ``skipped``, ``metadata`` and ``path``."""
+
+    @property
+    def n_samples(self) -> int:
+        """Number of actuator samples used."""
+        return len(self.t)
+
+    @property
+    def skipped_samples(self) -> int:
+        """Number of actuator rows skipped."""
+        return sum(1 for s in self.skipped if s.kind == "actuator")
+
+    @property
+    def skipped_mocap(self) -> int:
+        """Number of mocap triples dropped."""
+        return sum(1 for s in self.skipped if s.kind == "mocap")
+
+    @property
+    def duration(self) -> float:
+        """Time span of the actuator samples [s]."""
+        return float(self.t[-1] - self.t[0]) if len(self.t) > 1 else 0.0
+
+    @property
+    def sample_rate(self) -> float:
+        """Median actuator sample rate [Hz]."""
+        return float(1.0 / np.median(np.diff(self.t))) if len(self.t) > 1 else float("nan")
+
+    @property
+    def gravity(self) -> tuple[float, float, float] | None:
+        """The ``# gravity:`` metadata [m/s^2], or ``None``."""
+        g = self.metadata.get("gravity")
+        if g is None:
+            return None
+        return _parse_vector("gravity", g, 3, "m/s^2", self.path)
+
+
 @dataclass
-class Recording:
+class Recording(RecordingFacts):
     """A loaded (or generated) experiment recording; see the module docstring.
 
     Attributes
@@ -119,31 +158,6 @@ class Recording:
         return self.y_a.shape[1]
 
     @property
-    def n_samples(self) -> int:
-        """Number of actuator samples used."""
-        return len(self.t)
-
-    @property
-    def skipped_samples(self) -> int:
-        """Number of actuator rows skipped."""
-        return sum(1 for s in self.skipped if s.kind == "actuator")
-
-    @property
-    def skipped_mocap(self) -> int:
-        """Number of mocap triples dropped."""
-        return sum(1 for s in self.skipped if s.kind == "mocap")
-
-    @property
-    def duration(self) -> float:
-        """Time span of the actuator samples [s]."""
-        return float(self.t[-1] - self.t[0]) if len(self.t) > 1 else 0.0
-
-    @property
-    def sample_rate(self) -> float:
-        """Median actuator sample rate [Hz]."""
-        return float(1.0 / np.median(np.diff(self.t))) if len(self.t) > 1 else float("nan")
-
-    @property
     def has_tip(self) -> bool:
         return bool(np.any(np.isfinite(self.tip[:, 0]))) if len(self.tip) else False
 
@@ -170,14 +184,6 @@ class Recording:
     def load_truth(self) -> np.ndarray:
         """Ground-truth external tip forces [N] (rows that have one), (M', 3)."""
         return self.fext[np.isfinite(self.fext[:, 0])] if self.has_load_truth else np.zeros((0, 3))
-
-    @property
-    def gravity(self) -> tuple[float, float, float] | None:
-        """The ``# gravity:`` metadata [m/s^2], or ``None``."""
-        g = self.metadata.get("gravity")
-        if g is None:
-            return None
-        return _parse_vector("gravity", g, 3, "m/s^2", self.path)
 
     def tension(self) -> np.ndarray:
         """Tendon tensions ``T = -u_a`` [N], (K, n)."""

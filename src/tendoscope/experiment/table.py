@@ -10,6 +10,7 @@ from __future__ import annotations
 import io
 import math
 import os
+import stat
 import sys
 
 from tendoscope import limits
@@ -100,6 +101,19 @@ class _TextSource:
             self.fh.close()
         return False
 
+    def fraction(self) -> float | None:
+        """The part of a regular file read so far (0..1, by bytes; ``None`` for a pipe,
+        a FIFO or stdin, or after closing)."""
+        if self._detach:
+            return None
+        try:
+            st = os.fstat(self.fh.fileno())
+            if not stat.S_ISREG(st.st_mode) or st.st_size <= 0:
+                return None
+            return min(1.0, self.fh.buffer.tell() / st.st_size)
+        except (OSError, ValueError, AttributeError):
+            return None
+
     def lines(self):
         """``(line number, stripped text)`` for every physical line (1-based)."""
         readline = self.fh.readline
@@ -123,10 +137,13 @@ class _TextSource:
             yield lineno, raw.strip()
 
 
-def stream_table(path, what: str = "file"):
+def stream_table(path, what: str = "file", sources: list | None = None):
     """Like :func:`read_table`, but ``rows`` is an iterator that reads the file as it goes
-    (bounded memory; the file stays open until the iterator is exhausted or closed)."""
+    (bounded memory; the file stays open until the iterator is exhausted or closed).
+    ``sources``: a list that gets the open source (for :meth:`_TextSource.fraction`)."""
     src = _TextSource(path, what).__enter__()
+    if sources is not None:
+        sources.append(src)
     it = src.lines()
     metadata: dict[str, str] = {}
     header = None
