@@ -120,8 +120,8 @@ def run_estimate(args) -> int:
 def _run_estimate(args, path, robot_src, note, max_gap, stop) -> int:
     import warnings
 
-    from tendoscope.cli.common import observer_gravity, observer_settings, print_json, progress_bar
-    from tendoscope.experiment.evaluation import estimate_recording, format_report, write_estimates
+    from tendoscope.cli.common import observer_gravity, observer_settings, progress_bar
+    from tendoscope.experiment.evaluation import estimate_recording
     from tendoscope.experiment.recording import RecordingWarning, load_recording
     from tendoscope.setups import resolve_robot
 
@@ -132,9 +132,12 @@ def _run_estimate(args, path, robot_src, note, max_gap, stop) -> int:
     stop.waiting = True   # reading files (no compiled code): a signal stops at once
     robot = resolve_robot(robot_src)
     settings = observer_settings(args, robot)
+    bag = os.path.splitext(path)[1].lower() in (".mcap", ".h5", ".hdf5")
+    if not args.plot and not bag and tuple(settings.sensors) == ("tendons",):
+        return _run_estimate_streamed(args, path, robot, robot_src, note, settings, max_gap, stop)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RecordingWarning)  # reported in the output instead
-        if os.path.splitext(path)[1].lower() in (".mcap", ".h5", ".hdf5"):
+        if bag:
             from tendoscope.experiment.bags import read_any  # tendoscope's own layout
 
             rec = read_any(path, n_tendons=robot.n_tendons, robot_length=robot.rod.L)
@@ -155,7 +158,39 @@ def _run_estimate(args, path, robot_src, note, max_gap, stop) -> int:
         if bar:
             bar.close()
     checkpoint()
-    # the results first, then the files (a failed write does not lose them)
+    return _estimate_outputs(args, report, robot_src, note, checkpoint)
+
+
+def _run_estimate_streamed(args, path, robot, robot_src, note, settings, max_gap, stop) -> int:
+    """``estimate`` without --plot on a recording CSV: read block by block, nothing per
+    sample kept (tendoscope.experiment.streaming.estimate_file)."""
+    from tendoscope.cli.common import observer_gravity
+    from tendoscope.experiment.streaming import estimate_file
+
+    def checkpoint():
+        if stop.requested:
+            raise KeyboardInterrupt
+
+    grav = observer_gravity(args, None)   # --gravity, else (None) the recording's '# gravity:'
+    stop.waiting = False   # estimate_file sets it while it reads, clears it while compiled code runs
+    bar = progress_bar(args, f"estimate {os.path.basename(path)}")
+    try:
+        report = estimate_file(path, robot, settings, gravity=grav, progress=bar, max_gap=max_gap,
+                               should_stop=lambda: stop.requested, spool=bool(args.out),
+                               spool_dir=os.path.dirname(os.path.abspath(args.out)) if args.out else None,
+                               recording_options={"robot_length": robot.rod.L}, waiting=stop)
+    finally:
+        if bar:
+            bar.close()
+    checkpoint()
+    return _estimate_outputs(args, report, robot_src, note, checkpoint)
+
+
+def _estimate_outputs(args, report, robot_src, note, checkpoint) -> int:
+    """Print the results, then write the files (a failed write does not lose them)."""
+    from tendoscope.cli.common import print_json
+    from tendoscope.experiment.evaluation import format_report, write_estimates
+
     if args.json:
         s = report.summary()
         s["robot_file"] = robot_src if os.path.isfile(robot_src) else None

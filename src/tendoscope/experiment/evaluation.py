@@ -305,10 +305,15 @@ def check_length_sign(recording: Recording, min_corr: float = 0.3) -> list[str]:
             continue
         c = float(np.corrcoef(dy, dT)[0, 1])
         if c > min_corr:
-            out.append(f"tendon {k + 1}: its length change y{k + 1} rises with its tension (correlation of "
-                       f"dy and dT {c:+.2f}); a pulled tendon is reeled in (y falls): is the sign of "
-                       f"y{k + 1} flipped?")
+            out.append(length_sign_warning(k, c))
     return out
+
+
+def length_sign_warning(k: int, c: float) -> str:
+    """The warning of :func:`check_length_sign` for tendon index ``k`` with correlation ``c``."""
+    return (f"tendon {k + 1}: its length change y{k + 1} rises with its tension (correlation of "
+            f"dy and dT {c:+.2f}); a pulled tendon is reeled in (y falls): is the sign of "
+            f"y{k + 1} flipped?")
 
 
 def run_observer(obs, t, y_a, u_a, progress=None, max_gap: float | None = DEFAULT_MAX_GAP,
@@ -324,72 +329,107 @@ def run_observer(obs, t, y_a, u_a, progress=None, max_gap: float | None = DEFAUL
     (statuses as shared strings); ``keep_rates=False`` drops ``qdot``. With ``sink`` (an
     :class:`~tendoscope.experiment.streaming.EstimateStream`) every estimate goes to
     ``sink.add(t, q, qdot, status, load)`` instead and the run's ``q``, ``qdot``,
-    ``status`` are ``None``."""
-    import time
-
-    from tendoscope.estimation.base import STATUS_OK, EstimationRun
-
+    ``status`` are ``None``. The same loop fed block by block: :class:`ObserverLoop`."""
     t = np.asarray(t, dtype=float)
-    K, n = len(t), obs.model.n
-    own = sink is None
-    Q = np.empty((K, n)) if own else None
-    Qd = np.empty((K, n)) if own and keep_rates else None
-    st = np.empty(K, dtype=object) if own else None
-    names: dict = {}
-    msgs, loads, last_load = [], [], None
-    warned: dict[str, None] = {}
-    resets = 0
-    every = max(1, K // 100)
-    obs.jit_time = obs.warmup()
-    wall = 0.0
-    x_last = None
-    with warnings.catch_warnings(record=True) as wl:
-        warnings.simplefilter("always", RuntimeWarning)
-        for k in range(K):
-            reset = max_gap is not None and k > 0 and t[k] - t[k - 1] > max_gap
-            if reset:
-                obs.reset(x_last)
-                resets += 1
-                if len(warned) < MAX_KEPT_WARNINGS:
-                    warned[f"gap of {t[k] - t[k - 1]:.4g} s > max-gap {max_gap:g} s after t = {t[k - 1]:.6g} s: "
-                           "observer restarted from its current estimate"] = None
-            t0 = time.perf_counter()
-            e = obs.update(t[k], y_a[k], u_a[k])
-            wall += time.perf_counter() - t0
-            x_last = e.x
-            name = STATUS_RESET if reset and e.status == STATUS_OK else str(e.status)
-            name = names.setdefault(name, name)
-            if e.load is not None:
-                last_load = e.load
-            if own:
-                Q[k] = e.q
-                if Qd is not None:
-                    Qd[k] = e.qdot
-                st[k] = name
-                if e.load is not None:
-                    loads.append(e.load.values)
-            else:
-                sink.add(t[k], e.q, e.qdot, name, None if e.load is None else e.load.values)
-            if e.status != STATUS_OK and (not msgs or msgs[-1][1] != e.message) and len(msgs) < 1000:
-                msgs.append((e.t, e.message))
-            if wl:
-                for w in wl:
+    loop = ObserverLoop(obs, max_gap, should_stop, sink=sink, K=len(t), keep_rates=keep_rates)
+    loop.feed(t, y_a, u_a, progress, len(t))
+    return loop.result(t)
+
+
+class ObserverLoop:
+    """The sample loop of :func:`run_observer`, fed in consecutive blocks with :meth:`feed`
+    (the gap rule and the counters run across blocks), then :meth:`result`. Without
+    ``sink`` the estimates are kept in arrays of ``K`` samples."""
+
+    def __init__(self, obs, max_gap: float | None = DEFAULT_MAX_GAP, should_stop=None, *, sink=None,
+                 K: int | None = None, keep_rates: bool = True):
+        self.obs, self.max_gap, self.should_stop, self.sink = obs, max_gap, should_stop, sink
+        n = obs.model.n
+        own = sink is None
+        if own and K is None:
+            raise ValueError("ObserverLoop without a sink needs K")
+        self.Q = np.empty((K, n)) if own else None
+        self.Qd = np.empty((K, n)) if own and keep_rates else None
+        self.st = np.empty(K, dtype=object) if own else None
+        self.names: dict = {}
+        self.msgs, self.loads, self.last_load = [], [], None
+        self.warned: dict[str, None] = {}
+        self.resets = 0
+        self.k = 0
+        self.t_prev = None
+        self.x_last = None
+        self.wall = 0.0
+        obs.jit_time = obs.warmup()
+
+    def feed(self, t, y_a, u_a, progress=None, total: int | None = None) -> None:
+        """The next samples: times ``t`` (B,) [s], readings ``y_a``, forces ``u_a`` (B, n).
+        ``progress(fraction)``: with ``total`` (the run's samples) about 100 times over the run."""
+        import time
+
+        from tendoscope.estimation.base import STATUS_OK
+
+        obs, max_gap, sink, names, msgs, warned = self.obs, self.max_gap, self.sink, self.names, self.msgs, self.warned
+        own = sink is None
+        Q, Qd, st = self.Q, self.Qd, self.st
+        should_stop = self.should_stop
+        every = max(1, total // 100) if total else 0
+        with warnings.catch_warnings(record=True) as wl:
+            warnings.simplefilter("always", RuntimeWarning)
+            for i in range(len(t)):
+                k = self.k
+                reset = max_gap is not None and k > 0 and t[i] - self.t_prev > max_gap
+                if reset:
+                    obs.reset(self.x_last)
+                    self.resets += 1
                     if len(warned) < MAX_KEPT_WARNINGS:
-                        warned[str(w.message)] = None
-                wl.clear()
-            if progress is not None and (k % every == 0 or k == K - 1):
-                progress((k + 1) / K)
-            if should_stop is not None and should_stop():
-                raise KeyboardInterrupt
-    if own:
-        run = EstimationRun(t, Q, Qd if Qd is not None else np.zeros((0, n)), st, msgs, wall, obs.model)
-    else:
-        run = EstimationRun(t, None, None, None, msgs, wall, obs.model)
-    if last_load is not None:
-        run.load_labels, run.load_status = last_load.labels, last_load.status
-        if own:
-            run.load = np.array(loads)
-    return run, list(warned), resets
+                        warned[f"gap of {t[i] - self.t_prev:.4g} s > max-gap {max_gap:g} s after t = "
+                               f"{self.t_prev:.6g} s: observer restarted from its current estimate"] = None
+                t0 = time.perf_counter()
+                e = obs.update(t[i], y_a[i], u_a[i])
+                self.wall += time.perf_counter() - t0
+                self.x_last = e.x
+                name = STATUS_RESET if reset and e.status == STATUS_OK else str(e.status)
+                name = names.setdefault(name, name)
+                if e.load is not None:
+                    self.last_load = e.load
+                if own:
+                    Q[k] = e.q
+                    if Qd is not None:
+                        Qd[k] = e.qdot
+                    st[k] = name
+                    if e.load is not None:
+                        self.loads.append(e.load.values)
+                else:
+                    sink.add(t[i], e.q, e.qdot, name, None if e.load is None else e.load.values)
+                if e.status != STATUS_OK and (not msgs or msgs[-1][1] != e.message) and len(msgs) < 1000:
+                    msgs.append((e.t, e.message))
+                if wl:
+                    for w in wl:
+                        if len(warned) < MAX_KEPT_WARNINGS:
+                            warned[str(w.message)] = None
+                    wl.clear()
+                self.t_prev = t[i]
+                self.k = k + 1
+                if progress is not None and every and (k % every == 0 or k == total - 1):
+                    progress((k + 1) / total)
+                if should_stop is not None and should_stop():
+                    raise KeyboardInterrupt
+
+    def result(self, t):
+        """``(EstimationRun, warnings, resets)`` as :func:`run_observer` (``t``: every sample time)."""
+        from tendoscope.estimation.base import EstimationRun
+
+        n = self.obs.model.n
+        if self.sink is None:
+            run = EstimationRun(t, self.Q, self.Qd if self.Qd is not None else np.zeros((0, n)), self.st,
+                                self.msgs, self.wall, self.obs.model)
+        else:
+            run = EstimationRun(t, None, None, None, self.msgs, self.wall, self.obs.model)
+        if self.last_load is not None:
+            run.load_labels, run.load_status = self.last_load.labels, self.last_load.status
+            if self.sink is None:
+                run.load = np.array(self.loads)
+        return run, list(self.warned), self.resets
 
 
 def _settings(settings, options):
@@ -434,27 +474,10 @@ def estimate_recording(recording: Recording, model, settings=None, *, gravity=No
     estimates-file rows to an anonymous temporary file in ``spool_dir`` (default the system
     temporary directory) as they come, for :func:`write_estimates` to copy.
     """
-    from tendoscope.estimation.setup import build_observer
-    from tendoscope.model.robot import Robot
-
     settings = _settings(settings, options)
-    if isinstance(model, Robot):
-        g = gravity if gravity is not None else (recording.gravity or None)
-        if recording.n_tendons != model.n_tendons:
-            raise InputError("recording", f"{recording.n_tendons} tendon(s)",
-                             f"one y/u column pair per tendon of robot {model.name!r} ({model.n_tendons})")
-        obs = build_observer(model, settings, g, u_a0=recording.u_a[0], recording=recording)
-        model = obs.model
-    else:
-        if gravity is not None:
-            raise InputError("gravity", gravity, "no gravity with a given model (its loads hold it)")
-        if recording.n_tendons != model.n_a:
-            raise InputError("recording", f"{recording.n_tendons} tendon(s)",
-                             f"one y/u column pair per tendon of robot {model.robot.name!r} ({model.n_a})")
-        obs = build_observer(model.robot, settings, u_a0=recording.u_a[0], model=model, recording=recording)
-    obs, opts = obs.estimator, obs.record
-    if max_gap is not None and not (isinstance(max_gap, int | float) and max_gap > 0 and np.isfinite(max_gap)):
-        raise InputError("max_gap", max_gap, "a time > 0 [s]")
+    obs, opts, model = observer_for(model, settings, recording.n_tendons, gravity, recording.gravity,
+                                    recording.u_a[0], recording)
+    check_max_gap(max_gap)
     meas = getattr(obs, "measurement", None)   # the readings it takes (default the y columns)
     y = recording.y_a if meas is None else measurement_readings(recording, meas)
     from tendoscope.experiment.estimates_file import EstimatesSpool
@@ -471,10 +494,47 @@ def estimate_recording(recording: Recording, model, settings=None, *, gravity=No
         if sp is not None:
             sp.close()
         raise
+    return make_report(recording, model, opts, run, stream, check_length_sign(recording) + caught, sp)
+
+
+def observer_for(model, settings, n_tendons: int, gravity, recording_gravity, u_a0, recording=None):
+    """``(estimator, options record, model)`` for a run over a recording of ``n_tendons``
+    tendons whose first force sample is ``u_a0`` [N] (:func:`estimate_recording`'s rules for
+    ``model`` and ``gravity``; ``recording_gravity``: its ``# gravity:`` or ``None``)."""
+    from tendoscope.estimation.setup import build_observer
+    from tendoscope.model.robot import Robot
+
+    if isinstance(model, Robot):
+        g = gravity if gravity is not None else (recording_gravity or None)
+        if n_tendons != model.n_tendons:
+            raise InputError("recording", f"{n_tendons} tendon(s)",
+                             f"one y/u column pair per tendon of robot {model.name!r} ({model.n_tendons})")
+        obs = build_observer(model, settings, g, u_a0=u_a0, recording=recording)
+        model = obs.model
+    else:
+        if gravity is not None:
+            raise InputError("gravity", gravity, "no gravity with a given model (its loads hold it)")
+        if n_tendons != model.n_a:
+            raise InputError("recording", f"{n_tendons} tendon(s)",
+                             f"one y/u column pair per tendon of robot {model.robot.name!r} ({model.n_a})")
+        obs = build_observer(model.robot, settings, u_a0=u_a0, model=model, recording=recording)
+    return obs.estimator, obs.record, model
+
+
+def check_max_gap(max_gap) -> None:
+    if max_gap is not None and not (isinstance(max_gap, int | float) and max_gap > 0 and np.isfinite(max_gap)):
+        raise InputError("max_gap", max_gap, "a time > 0 [s]")
+
+
+def make_report(recording, model, opts, run, stream, warn, spool) -> EstimationReport:
+    """The :class:`EstimationReport` of a finished run (``stream``: its
+    :class:`~tendoscope.experiment.streaming.EstimateStream`; ``warn``: run-time warnings,
+    after the recording's)."""
+    t = np.asarray(recording.t, dtype=float)
     tt, err = stream.truth_t, stream.tip_error
     tc, thr = convergence_time(tt, err, t0=float(t[0]))
     e0, e_late = error_levels(tt, err)
-    warn = list(recording.warnings) + check_length_sign(recording) + caught
+    warn = list(recording.warnings) + list(warn)
     if not len(tt):
         warn.append("no motion-capture ground truth in the recording: no errors computed")
     has_load = stream.load_error is not None and run.load_labels is not None
@@ -488,7 +548,7 @@ def estimate_recording(recording: Recording, model, settings=None, *, gravity=No
         load_error=stream.load_error if has_load else None,
         load_truth_t=stream.load_truth_t if has_load else None,
         n_samples=stream.k, counts=stream.status_counts, final_tip=stream.final_tip,
-        final_load=stream.final_load, bad_samples=stream.bad, first_bad_t=stream.first_bad_t, spool=sp)
+        final_load=stream.final_load, bad_samples=stream.bad, first_bad_t=stream.first_bad_t, spool=spool)
 
 
 def format_report(report: EstimationReport) -> str:

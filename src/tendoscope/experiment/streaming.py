@@ -22,6 +22,8 @@ ground-truth sample, whatever its length.
 
 from __future__ import annotations
 
+from array import array
+
 import numpy as np
 
 from tendoscope.estimation.base import STATUS_DIVERGED, _tip_or_nan
@@ -48,22 +50,83 @@ def _interp(x, xp, fp):
     return np.stack([np.interp(x, xp, fp[:, k]) for k in range(fp.shape[1])], axis=1)
 
 
-class EstimateStream:
-    """Sink of the per-sample estimates of one run over ``recording`` (module docstring).
+TRUTH_TOL = 1e-12
+"""[s] ground-truth times this close outside the span of the samples still count (tip, load)."""
 
-    ``model``: the observer's model; ``t``: every sample time of the run [s] (sorted,
-    the recording's); ``keep``: also keep whole-run arrays ``q``, ``qdot``, ``tip``,
-    ``status``, ``load``, ``tip_at_truth``; ``spool``: an
-    :class:`~tendoscope.experiment.estimates_file.EstimatesSpool` or ``None``;
+
+class _Queue:
+    """Ground-truth rows (sorted times with their values) waiting for the estimates around
+    them: appended in time order, taken from the front (views where one part suffices)."""
+
+    def __init__(self):
+        self.parts: list = []   # [times, values, start index]
+
+    def put(self, t, v) -> None:
+        if len(t):
+            self.parts.append([t, v, 0])
+
+    def take(self, hi, side: str) -> tuple:
+        """Rows with time ``< hi`` (``side="left"``) or ``<= hi`` (``"right"``)."""
+        ts, vs = [], []
+        while self.parts:
+            t, v, a = self.parts[0]
+            b = int(np.searchsorted(t, hi, side=side)) if a < len(t) else a
+            b = max(a, b)
+            if b > a:
+                ts.append(t[a:b])
+                vs.append(v[a:b])
+            if b < len(t):
+                self.parts[0][2] = b
+                break
+            self.parts.pop(0)
+        if len(ts) == 1:
+            return ts[0], vs[0]
+        if not ts:
+            return None, None
+        return np.concatenate(ts), np.concatenate(vs)
+
+    def clear(self) -> None:
+        self.parts = []
+
+
+class _Series:
+    """A float64 series grown block by block (8 bytes per value, no list of objects)."""
+
+    def __init__(self, width: int = 0):
+        self.buf, self.width = array("d"), width
+
+    def extend(self, x) -> None:
+        self.buf.frombytes(np.ascontiguousarray(x, dtype=float).tobytes())
+
+    def array(self) -> np.ndarray:
+        a = np.frombuffer(self.buf, dtype=float) if len(self.buf) else np.zeros(0)
+        return a.reshape(-1, self.width) if self.width else a
+
+
+class EstimateStream:
+    """Sink of the per-sample estimates of one run (module docstring).
+
+    ``model``: the observer's model. With ``recording`` (a loaded
+    :class:`~tendoscope.experiment.recording.Recording`) and ``t`` (every sample time of the
+    run [s], sorted, the recording's), the ground truth is the recording's; ``keep``: also
+    keep whole-run arrays ``q``, ``qdot``, ``tip``, ``status``, ``load``, ``tip_at_truth``.
+    Without them (a recording read block by block, :mod:`tendoscope.experiment.recording_blocks`),
+    the ground truth comes in with :meth:`truth` before the estimates it follows, the markers
+    are at ``marker_X`` [m], and ``keep`` must be ``False``.
+    ``spool``: an :class:`~tendoscope.experiment.estimates_file.EstimatesSpool` or ``None``;
     ``load_truth``: compare the estimated load with the recording's force truth (``False`` when
     the estimated components are not forces, e.g. load-cell offsets).
     Call :meth:`add` per sample, then :meth:`finish` once."""
 
-    def __init__(self, model, recording, t, keep: bool = True, spool=None, block: int = BLOCK_ROWS,
-                 load_truth: bool = True):
+    def __init__(self, model, recording=None, t=None, keep: bool = True, spool=None, block: int = BLOCK_ROWS,
+                 load_truth: bool = True, marker_X=()):
         self.model, self.keep, self.spool = model, keep, spool
+        if (recording is None) != (t is None):
+            raise ValueError("give both recording and t, or neither")
+        if keep and t is None:
+            raise ValueError("keep needs the recording and its sample times")
         self.t = t
-        K, n = len(t), model.n
+        K, n = (None if t is None else len(t)), model.n
         self.K, self.n, self.block = K, n, int(block)
         self._bt = np.empty(self.block)
         self._bq = np.empty((self.block, n))
@@ -72,7 +135,9 @@ class EstimateStream:
         self._bload = None
         self._i = 0
         self.k = 0                      # samples taken
+        self._t0 = None                 # the first sample's time
         self._prev = None               # (t, q, tip, load) of the previous block's last sample
+        self._last_done = False
         self.status_counts: dict[str, int] = {}
         self.bad = 0                    # samples diverged or with a non-finite tip
         self.first_bad_t = None
@@ -84,34 +149,48 @@ class EstimateStream:
         else:
             self.q = self.qdot = self.tip = self.status = None
         self.load = None
-        # ---- ground truth inside the span of the samples (views, not copies)
-        t0, t1 = (float(t[0]), float(t[-1])) if K else (0.0, -1.0)
-        if len(recording.tip) and bool(np.all(np.isfinite(recording.tip[:, 0]))):
-            tt, ttip = recording.mocap_t, recording.tip   # every mocap row has a tip: no copy
-        else:
-            tt, ttip = recording.truth_t, recording.truth_tip
-        s = _span(tt, t0, t1, 1e-12) if K else slice(0, 0)
-        self.truth_t, self.truth_tip = tt[s], ttip[s]
-        self.tip_error = np.empty(len(self.truth_t))
-        self.tip_at_truth = np.empty((len(self.truth_t), 3)) if keep else None
-        self._jt = 0
-        # markers: mocap times inside [t0, t1] (no tolerance, as before)
-        self.marker_X = list(recording.marker_X)
-        self._ms = _span(recording.mocap_t, t0, t1) if (K and self.marker_X and len(recording.mocap_t)) \
-            else slice(0, 0)
-        self._mt = recording.mocap_t[self._ms]
-        self._mk = recording.markers[self._ms] if self._mt.size else None
-        self._jm = 0
+        self._tq, self._mq, self._lq = _Queue(), _Queue(), _Queue()
+        self._tt, self._terr, self._ttip = _Series(), _Series(), _Series(3)
+        self._at = _Series(3) if keep else None
+        self._lt, self._lerr = _Series(), _Series()
+        self._load_seen = False         # a finite ground-truth force anywhere in the recording
+        self._load_on = load_truth      # still collecting load truth (until no load estimate)
+        self.marker_X = list(marker_X)
         nm = len(self.marker_X)
         self._msum, self._msq, self._mcount = np.zeros(nm), np.zeros(nm), np.zeros(nm, dtype=np.int64)
         self._Xs = np.linspace(0.0, model.L, MARKER_STATIONS)
-        # load truth
-        # load_truth False: the estimated 'load' is not a force (load-cell offsets, estimation/offset)
-        self._load_rec = recording if recording.has_load_truth and load_truth else None
+        self.truth_t = self.truth_tip = self.tip_error = self.tip_at_truth = None
         self.load_truth_t = self.load_error = None
-        self._jl = 0
+        if recording is not None:
+            self.marker_X = list(recording.marker_X)
+            nm = len(self.marker_X)
+            self._msum, self._msq, self._mcount = np.zeros(nm), np.zeros(nm), np.zeros(nm, dtype=np.int64)
+            if K:
+                self.truth(recording.mocap_t, recording.tip, recording.markers,
+                           recording.fext if recording.has_load_truth else None)
 
     # ------------------------------------------------------------------ input
+
+    def truth(self, mocap_t, tip, markers=None, fext=None) -> None:
+        """Ground-truth rows after the previous ones (as the arrays of
+        :class:`~tendoscope.experiment.recording.Recording`: times [s], tip (M, 3) [m],
+        markers (M, n_markers, 3) [m], ground-truth force (M, 3) [N] or ``None``, ``NaN``
+        where a row has none); every row before the last sample :meth:`add` will get."""
+        if not len(mocap_t):
+            return
+        ok = np.isfinite(tip[:, 0])
+        if ok.all():
+            self._tq.put(mocap_t, tip)
+        elif ok.any():
+            self._tq.put(mocap_t[ok], tip[ok])
+        if self.marker_X and markers is not None:
+            self._mq.put(mocap_t, markers)
+        if fext is not None:
+            ok = np.isfinite(fext[:, 0])
+            if ok.any():
+                self._load_seen = True
+                if self._load_on:
+                    self._lq.put(mocap_t[ok], fext[ok])
 
     def add(self, t: float, q, qdot, status: str, load=None) -> None:
         """One estimate: time [s], ``q``, ``qdot`` (n,), status name, load values or ``None``."""
@@ -126,7 +205,7 @@ class EstimateStream:
             self._bload[i] = load
         self._i = i + 1
         if self._i == self.block:
-            self._flush()
+            self._flush(self.K is not None and self.k + self._i == self.K)
 
     def _start_load(self, nw: int) -> None:
         if self.k or self._i:
@@ -134,38 +213,44 @@ class EstimateStream:
         self._bload = np.empty((self.block, nw))
         if self.keep:
             self.load = np.empty((self.K, nw))
-        if self._load_rec is not None and nw >= 3:
-            rec = self._load_rec
-            s = _span(rec.load_truth_t, float(self.t[0]), float(self.t[-1]), 1e-12)
-            self.load_truth_t, self._load_truth = rec.load_truth_t[s], rec.load_truth[s]
-            self.load_error = np.empty(len(self.load_truth_t))
+        if nw < 3:
+            self._load_on = False
 
     # ------------------------------------------------------------------ blocks
 
-    def _flush(self) -> None:
+    def _flush(self, last: bool) -> None:
         B = self._i
-        if B == 0:
+        if self._last_done or (B == 0 and not last):
+            return
+        if B == 0 and self._prev is None:   # no sample at all
+            self._last_done = True
             return
         k0 = self.k
         bt, bq, bqd, st = self._bt[:B], self._bq[:B], self._bqd[:B], self._bst
+        if self._t0 is None:
+            self._t0 = float(bt[0])
         tip = np.empty((B, 3))
         for i in range(B):
             tip[i] = _tip_or_nan(self.model, bq[i])
         load = self._bload[:B] if self._bload is not None else None
+        if self._bload is None or not self._load_on:   # no load estimate (or no force): no load truth
+            self._load_on = False
+            self._lq.clear()
         if self.keep:
             self.q[k0:k0 + B], self.qdot[k0:k0 + B], self.tip[k0:k0 + B] = bq, bqd, tip
             self.status[k0:k0 + B] = st
             if load is not None:
                 self.load[k0:k0 + B] = load
-        if self.spool is not None:
-            self.spool.write(bt, st, bq, bqd, tip, load)
-        for name in st:
-            self.status_counts[name] = self.status_counts.get(name, 0) + 1
-        bad = np.array([s == STATUS_DIVERGED for s in st]) | ~np.all(np.isfinite(tip), axis=1)
-        if np.any(bad):
-            if self.first_bad_t is None:
-                self.first_bad_t = float(bt[int(np.argmax(bad))])
-            self.bad += int(bad.sum())
+        if B:
+            if self.spool is not None:
+                self.spool.write(bt, st, bq, bqd, tip, load)
+            for name in st:
+                self.status_counts[name] = self.status_counts.get(name, 0) + 1
+            bad = np.array([s == STATUS_DIVERGED for s in st]) | ~np.all(np.isfinite(tip), axis=1)
+            if np.any(bad):
+                if self.first_bad_t is None:
+                    self.first_bad_t = float(bt[int(np.argmax(bad))])
+                self.bad += int(bad.sum())
         # neighbours for the interpolation: the previous block's last sample, then this block
         if self._prev is None:
             xt, xtip, xq, xl = bt, tip, bq, load
@@ -173,71 +258,81 @@ class EstimateStream:
             pt, pq, ptip, pl = self._prev
             xt, xtip, xq = np.r_[pt, bt], np.vstack([ptip, tip]), np.vstack([pq, bq])
             xl = None if load is None else np.vstack([pl, load])
-        last = self.k + B == self.K
         self._truth(xt, xtip, last)
         self._markers(xt, xq, last)
-        if xl is not None and self.load_error is not None:
+        if self._load_on and xl is not None:
             self._loads(xt, xl, last)
-        self._prev = (bt[-1], bq[-1].copy(), tip[-1].copy(), None if load is None else load[-1].copy())
-        self.final_tip = tip[-1].copy()
-        self.final_load = None if load is None else load[-1].copy()
+        if B:
+            self._prev = (bt[-1], bq[-1].copy(), tip[-1].copy(), None if load is None else load[-1].copy())
+            self.final_tip = tip[-1].copy()
+            self.final_load = None if load is None else load[-1].copy()
         self.k += B
         self._i = 0
         self._bst = []
+        self._last_done = last
 
-    @staticmethod
-    def _upto(times, j, xt, last):
-        """End index of the times from ``j`` this block interpolates: those before its last
-        sample (that one is the next block's left neighbour), all of them in the last block."""
-        return len(times) if last else max(j, int(np.searchsorted(times, xt[-1], side="left")))
+    def _take(self, q, xt, last, tol):
+        """The queued rows this block interpolates: from the first sample's time (less
+        ``tol``) to before its last sample (that one is the next block's left neighbour),
+        to its last sample (plus ``tol``) in the last block."""
+        t, v = q.take(self._t0 - tol, "left")   # before the first sample: not inside the run
+        t, v = q.take(xt[-1] + tol, "right") if last else q.take(xt[-1], "left")
+        return t, v
 
     def _truth(self, xt, xtip, last):
-        j = self._jt
-        h = self._upto(self.truth_t, j, xt, last)
-        if h > j:
-            est = _interp(self.truth_t[j:h], xt, xtip)
-            self.tip_error[j:h] = np.linalg.norm(est - self.truth_tip[j:h], axis=1)
-            if self.tip_at_truth is not None:
-                self.tip_at_truth[j:h] = est
-        self._jt = h
+        tt, meas = self._take(self._tq, xt, last, TRUTH_TOL)
+        if tt is None:
+            return
+        est = _interp(tt, xt, xtip)
+        self._tt.extend(tt)
+        self._ttip.extend(meas)
+        self._terr.extend(np.linalg.norm(est - meas, axis=1))
+        if self._at is not None:
+            self._at.extend(est)
 
     def _markers(self, xt, xq, last):
-        j = self._jm
-        h = self._upto(self._mt, j, xt, last)
-        if h <= j:
+        mt, meas = self._take(self._mq, xt, last, 0.0)
+        if mt is None:
             return
-        qi = _interp(self._mt[j:h], xt, xq)
+        qi = _interp(mt, xt, xq)
         nm = len(self.marker_X)
-        pos = np.full((h - j, nm, 3), np.nan)   # estimated marker points, one shape at a time
+        pos = np.full((len(mt), nm, 3), np.nan)   # estimated marker points, one shape at a time
         for r_, q in enumerate(qi):
             if np.all(np.isfinite(q)) and np.max(np.abs(q)) <= 1e6:
                 r = self.model.shape(q, MARKER_STATIONS)[1]
                 for i, X in enumerate(self.marker_X):
                     pos[r_, i] = [np.interp(X, self._Xs, r[:, c]) for c in range(3)]
-        meas = self._mk[j:h]
         for i in range(nm):
             good = np.all(np.isfinite(meas[:, i]), axis=1)
             d = np.linalg.norm(pos[good, i] - meas[good, i], axis=1)
             self._msum[i] += float(np.sum(d))
             self._msq[i] += float(np.sum(d**2))
             self._mcount[i] += int(good.sum())
-        self._jm = h
 
     def _loads(self, xt, xl, last):
-        j = self._jl
-        h = self._upto(self.load_truth_t, j, xt, last)
-        if h > j:
-            F = _interp(self.load_truth_t[j:h], xt, xl[:, :3])
-            self.load_error[j:h] = np.linalg.norm(F - self._load_truth[j:h], axis=1)
-        self._jl = h
+        lt, F0 = self._take(self._lq, xt, last, TRUTH_TOL)
+        if lt is None:
+            return
+        F = _interp(lt, xt, xl[:, :3])
+        self._lt.extend(lt)
+        self._lerr.extend(np.linalg.norm(F - F0, axis=1))
 
     # ------------------------------------------------------------------ output
 
     def finish(self) -> None:
-        """Process the last, partial block (call once, after the last :meth:`add`)."""
-        self._flush()
-        if self.k != self.K:
+        """Process the last, partial block (call once, after the last :meth:`add`); then
+        ``truth_t``, ``truth_tip``, ``tip_error`` (and ``tip_at_truth`` with ``keep``), and
+        with load estimates and ground-truth forces ``load_truth_t``, ``load_error``, are set."""
+        self._flush(True)
+        if self.K is not None and self.k != self.K:
             raise ValueError(f"{self.k} estimates for {self.K} samples")
+        self.truth_t, self.tip_error, self.truth_tip = self._tt.array(), self._terr.array(), self._ttip.array()
+        self.tip_at_truth = None if self._at is None else self._at.array()
+        self._tq.clear()
+        self._mq.clear()
+        if self._bload is not None and self._bload.shape[1] >= 3 and self._load_seen and self._load_on:
+            self.load_truth_t, self.load_error = self._lt.array(), self._lerr.array()
+        self._lq.clear()
 
     def marker_errors(self) -> list[dict]:
         """Per marker: ``X_m``, ``mean_error_m``, ``rms_error_m``, ``samples`` (``None``
@@ -251,3 +346,156 @@ class EstimateStream:
             out.append({"X_m": X, "mean_error_m": float(self._msum[i] / c),
                         "rms_error_m": float(np.sqrt(self._msq[i] / c)), "samples": c})
         return out
+
+
+class LengthSign:
+    """:func:`~tendoscope.experiment.evaluation.check_length_sign` over readings that come
+    block by block: the correlation of ``dy_k`` and ``dT_k`` merged from per-block means and
+    co-moments (Chan et al.'s pairwise update), so no reading is kept."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self.count = 0                  # differences so far
+        self.K = 0                      # samples so far
+        self.mean = np.zeros((2, n))
+        self.m2 = np.zeros((2, n))      # sums of squared deviations (dy, dT)
+        self.cxy = np.zeros(n)          # sum of co-deviations
+        self.lo = np.full((2, n), np.inf)
+        self.hi = np.full((2, n), -np.inf)
+        self._last = None
+
+    def add(self, y_a, u_a) -> None:
+        """The next samples: ``y_a``, ``u_a`` (B, n) [m], [N]."""
+        if not len(y_a):
+            return
+        self.K += len(y_a)
+        v = np.stack([y_a, -u_a])       # (2, B, n)
+        if self._last is not None:
+            v = np.concatenate([self._last[:, None, :], v], axis=1)
+        self._last = v[:, -1, :].copy()
+        d = np.diff(v, axis=1)          # (2, B', n)
+        m = d.shape[1]
+        if m == 0:
+            return
+        self.lo = np.minimum(self.lo, d.min(axis=1))
+        self.hi = np.maximum(self.hi, d.max(axis=1))
+        mb = d.mean(axis=1)
+        dev = d - mb[:, None, :]
+        m2b = np.sum(dev**2, axis=1)
+        cb = np.sum(dev[0] * dev[1], axis=0)
+        na, N = self.count, self.count + m
+        delta = mb - self.mean
+        self.m2 += m2b + delta**2 * na * m / N
+        self.cxy += cb + delta[0] * delta[1] * na * m / N
+        self.mean += delta * m / N
+        self.count = N
+
+    def warnings(self, min_corr: float = 0.3) -> list[str]:
+        from tendoscope.experiment.evaluation import length_sign_warning
+
+        out = []
+        if self.K < 10:
+            return out
+        for k in range(self.n):
+            if not (self.hi[0, k] > self.lo[0, k] and self.hi[1, k] > self.lo[1, k]):
+                continue   # no variation: not judged
+            c = float(self.cxy[k] / np.sqrt(self.m2[0, k] * self.m2[1, k]))
+            c = min(1.0, max(-1.0, c))
+            if c > min_corr:
+                out.append(length_sign_warning(k, c))
+        return out
+
+
+def estimate_file(path, robot, settings=None, *, gravity=None, progress=None, max_gap=None,
+                  should_stop=None, spool: bool = False, spool_dir=None, block: int | None = None,
+                  recording_options: dict | None = None, waiting=None, **options):
+    """:func:`~tendoscope.experiment.evaluation.estimate_recording` over a recording CSV read
+    block by block (:class:`~tendoscope.experiment.recording_blocks.RecordingReader`, ``block``
+    actuator rows at a time, default its :data:`~tendoscope.experiment.recording_blocks.BLOCK_ROWS`;
+    ``recording_options``: its keyword arguments, as those of
+    :func:`~tendoscope.experiment.recording.load_recording`): the same estimates, figures and
+    estimates file, with memory that does not grow with the recording beyond 8 bytes per
+    actuator sample and 16 per ground-truth sample (their times and the tip errors, which the
+    median and convergence rules need). The report keeps no per-sample arrays (``q`` ...
+    ``None``, ``truth_tip`` empty) and its ``recording`` is a
+    :class:`~tendoscope.experiment.recording_blocks.StreamedRecording`.
+
+    The observer reads the tendon lengths only (``settings.sensors`` ``("tendons",)``; other
+    sensors need the whole recording: :class:`~tendoscope.errors.InputError`). A bad line stops
+    the run where it is read, with the whole-file loader's message; the whole-file rules are
+    checked before the first sample when the file fits in one block, else after the last
+    one (module docstring of :mod:`tendoscope.experiment.recording_blocks`).
+    ``progress(fraction)``: by the part of the file read (not called for stdin or a pipe).
+    ``waiting``: an object (a :class:`~tendoscope.live.engine.StopRequest`) whose ``waiting``
+    attribute is ``True`` while the file is read and ``False`` while compiled code runs."""
+    from tendoscope.errors import InputError
+    from tendoscope.experiment.estimates_file import EstimatesSpool
+    from tendoscope.experiment.evaluation import (
+        DEFAULT_MAX_GAP,
+        ObserverLoop,
+        _settings,
+        check_max_gap,
+        make_report,
+        observer_for,
+    )
+    from tendoscope.experiment.recording_blocks import BLOCK_ROWS as READ_ROWS
+    from tendoscope.experiment.recording_blocks import RecordingReader
+
+    settings = _settings(settings, options)
+    if tuple(settings.sensors) != ("tendons",):
+        raise InputError("sensors", ",".join(settings.sensors),
+                         "tendon readings only when the recording is read block by block "
+                         "(estimate_recording reads it whole)")
+    max_gap = DEFAULT_MAX_GAP if max_gap is None else max_gap
+    check_max_gap(max_gap)
+    n_tendons = robot.n_tendons if hasattr(robot, "n_tendons") else robot.n_a
+    reader = RecordingReader(path, n_tendons, block=block or READ_ROWS,
+                             **(recording_options or {}))
+    sp = None
+    def read(it):
+        if waiting is None:
+            return next(it, None)
+        waiting.waiting = True   # no compiled code while reading: a signal may stop it at once
+        try:
+            return next(it, None)
+        finally:
+            waiting.waiting = False
+
+    with reader:
+        blocks = iter(reader)
+        first = read(blocks)
+        if first is None or reader.done:
+            reader.finish()   # the whole file in one block: its rules before any sample
+        if first is None:
+            raise AssertionError("finish raises for a recording without samples")
+        obs, opts, model = observer_for(robot, settings, reader.n_tendons, gravity, reader.gravity,
+                                        first.u_a[0], None)
+        meas = getattr(obs, "measurement", None)
+        if meas is not None and list(meas.columns) != [f"y{k + 1}" for k in range(reader.n_tendons)]:
+            raise InputError("measurement", ",".join(meas.columns),
+                             "the tendon lengths y1..yn when the recording is read block by block")
+        sp = EstimatesSpool(spool_dir) if spool else None
+        try:
+            forces = not hasattr(getattr(obs, "load", None), "offset_drift")   # offsets are not forces
+            stream = EstimateStream(model, keep=False, spool=sp, load_truth=forces, marker_X=reader.marker_X)
+            loop = ObserverLoop(obs, max_gap, should_stop, sink=stream)
+            sign = LengthSign(reader.n_tendons)
+            shown = -1
+            blk = first
+            while blk is not None:
+                stream.truth(blk.mocap_t, blk.tip, blk.markers, blk.fext)   # before the estimates it follows
+                sign.add(blk.y_a, blk.u_a)
+                loop.feed(blk.t, blk.y_a, blk.u_a)
+                f = reader.fraction()
+                if progress is not None and f is not None and int(100 * f) > shown:
+                    shown = int(100 * f)
+                    progress(f)
+                blk = read(blocks)
+            rec = reader.finish()
+            stream.finish()
+        except BaseException:
+            if sp is not None:
+                sp.close()
+            raise
+    run, caught, _ = loop.result(rec.t)
+    return make_report(rec, model, opts, run, stream, sign.warnings() + caught, sp)
