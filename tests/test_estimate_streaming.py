@@ -131,6 +131,162 @@ def test_cli_estimate_streams_and_reports_the_same(example, tmp_path, capsys):
     assert [p.name for p in tmp_path.iterdir()] == ["est.csv"]   # the spool left nothing behind
 
 
+# ------------------------------------------------------------------ the chunked reader
+
+
+def _example_lines():
+    with open(example_path("recording"), encoding="utf-8") as fh:
+        lines = fh.read().splitlines()
+    head = [ln for ln in lines if ln.startswith("#")]
+    body = [ln for ln in lines if ln and not ln.startswith("#")]
+    return head, body[0], body[1:]
+
+
+def _act_index(rows):
+    """Row index -> actuator-sample index (rows with an actuator cell)."""
+    return [i for i, r in enumerate(rows) if r.split(",")[1] != ""]
+
+
+@pytest.fixture(scope="module")
+def rough(tmp_path_factory):
+    """The example's first 700 rows with what the loader forgives: a 0.5 s gap (> --max-gap:
+    an observer reset) after actuator sample 200, an isolated bad actuator row, a mocap dropout
+    (incomplete triple), a force within the noise above zero, a mocap row before the first
+    actuator row. Returns the path and the index of the first kept sample after the gap (199:
+    the bad row before it is skipped)."""
+    head, header, rows = _example_lines()
+    rows = rows[:700]
+    act = _act_index(rows)
+    g = act[200]
+    moc = [i for i, r in enumerate(rows) if r.split(",")[1] == "" and len(r.split(",")) >= 6]
+    out = []
+    for i, r in enumerate(rows):
+        c = r.split(",")
+        t = float(c[0]) + (0.5 if i >= g else 0.0) + 0.02
+        c[0] = f"{t:.5f}"
+        if i == act[120]:
+            c[2] = "abc"            # bad actuator row (skipped)
+        if i == act[300]:
+            c[2] = "0.01"           # pushing force within the tolerance: clipped to zero
+        if i in (moc[50], moc[51]):
+            c[4] = ""               # incomplete tip triple: mocap dropout
+        out.append(",".join(c))
+    first = f"{0.00001:.5f},,,0.21080,0.00033,0.05826"   # ground truth before the first sample
+    p = tmp_path_factory.mktemp("rough") / "rough.csv"
+    p.write_text("\n".join(head + [header, first] + out) + "\n", encoding="utf-8")
+    return p, 199
+
+
+def _body(path):
+    """The estimates file without its timing line."""
+    return [ln for ln in path.read_text().splitlines() if not ln.startswith("# real_time_ratio")]
+
+
+@pytest.mark.parametrize("block", [1, 7, 198, 199, 200, 5000])
+def test_reader_blocks_equal_the_whole_file(rough, block):
+    from tendoscope.experiment.recording_blocks import RecordingReader
+
+    path, _ = rough
+    rec = load_recording(path, 1, robot_length=0.25, warn=False)
+    with RecordingReader(path, 1, robot_length=0.25, block=block) as rd:
+        blocks = list(rd)
+        s = rd.finish()
+    assert all(len(b.t) == block for b in blocks[:-1]) and rd.done
+    for name in ("t", "y_a", "u_a", "mocap_t", "tip", "markers"):
+        got = np.concatenate([getattr(b, name) for b in blocks])
+        assert np.array_equal(got, getattr(rec, name), equal_nan=True), name
+    assert np.array_equal(s.t, rec.t) and s.skipped == rec.skipped and s.warnings == rec.warnings
+    assert (s.skipped_samples, s.skipped_mocap, s.clipped_forces) == (1, 2, 1) == \
+        (rec.skipped_samples, rec.skipped_mocap, rec.clipped_forces)
+    assert s.sample_rate == rec.sample_rate and s.marker_X == rec.marker_X
+
+
+@pytest.mark.parametrize("block", [1, 198, 199, 200, 1000])
+def test_streamed_estimate_equals_the_in_memory_one(rough, block, tmp_path):
+    """Block boundaries before, at and after the gap that resets the observer: the same
+    summary (statuses and resets included) and the same estimates file."""
+    from tendoscope.experiment.streaming import estimate_file
+
+    path, g = rough
+    robot = resolve_robot(example_path("identified"))
+    rec = load_recording(path, 1, robot_length=robot.rod.L, warn=False)
+    ref = estimate_recording(rec, robot, keep=False, spool=True)
+    got = estimate_file(path, robot, spool=True, block=block, recording_options={"robot_length": robot.rod.L})
+    a, b = ref.summary(), got.summary()
+    for k in ("wall_time_s", "real_time_ratio"):
+        a.pop(k), b.pop(k)
+    assert a == b
+    assert a["status_counts"]["reset"] == 1 and a["skipped_samples"] == 1 and a["clipped_forces"] == 1
+    assert rec.t[g] - rec.t[g - 1] > 0.5   # the gap is where the blocks 199 and 200 put a boundary
+    assert any("max-gap" in w for w in a["warnings"])
+    assert np.array_equal(got.tip_error, ref.tip_error) and np.array_equal(got.truth_t, ref.truth_t)
+    write_estimates(tmp_path / "ref.csv", ref)
+    write_estimates(tmp_path / "got.csv", got)
+    assert _body(tmp_path / "ref.csv") == _body(tmp_path / "got.csv")
+    assert got.q is None and got.recording.n_samples == len(rec.t)
+
+
+def _error(fn):
+    from tendoscope.errors import InputError
+
+    with pytest.raises(InputError) as e:
+        fn()
+    return str(e.value)
+
+
+@pytest.mark.parametrize("what", ["time", "mm", "consecutive", "too_many"])
+def test_streamed_errors_are_the_whole_file_loaders(what, tmp_path):
+    """A bad line (per-row error) or a whole-file rule broken, with the block boundary
+    before, at and after the bad line: the loader's message, line and column."""
+    from tendoscope.experiment.streaming import estimate_file
+
+    head, header, rows = _example_lines()
+    rows = rows[:400]
+    act = _act_index(rows)
+    j = act[150]
+    c = rows[j].split(",")
+    if what == "time":
+        c[0] = rows[j - 2].split(",")[0]          # not increasing
+    elif what == "mm":
+        c[1] = "-19.18"                           # a length change in mm
+    elif what == "consecutive":
+        c[2] = ""
+        d = rows[act[151]].split(",")
+        d[2] = "x"
+        rows[act[151]] = ",".join(d)
+    rows[j] = ",".join(c)
+    if what == "too_many":                        # 5 isolated bad rows of 250: more than 1 %
+        for i in (10, 50, 90, 130, 170):
+            d = rows[act[i]].split(",")
+            d[2] = "nan"
+            rows[act[i]] = ",".join(d)
+    p = tmp_path / "bad.csv"
+    p.write_text("\n".join(head + [header] + rows) + "\n", encoding="utf-8")
+    robot = resolve_robot(example_path("identified"))
+    want = _error(lambda: load_recording(p, 1, robot_length=robot.rod.L, warn=False))
+    assert "line" in want
+    for block in (149, 150, 151, 1000):
+        got = _error(lambda: estimate_file(p, robot, block=block, recording_options={"robot_length": robot.rod.L}))
+        assert got == want, block
+
+
+def test_length_sign_streamed_equals_corrcoef():
+    from tendoscope.experiment.streaming import LengthSign
+
+    rng = np.random.default_rng(3)
+    y = np.cumsum(rng.normal(size=(500, 2)), axis=0) * 1e-4
+    u = -5.0 + 0.3 * (y / 1e-4) + rng.normal(size=(500, 2))   # tendon 1, 2: T falls as y rises... and rises
+    u[:, 1] = -5.0 - 0.3 * (y[:, 1] / 1e-4)
+    for block in (1, 3, 64, 500):
+        ls = LengthSign(2)
+        for a in range(0, 500, block):
+            ls.add(y[a:a + block], u[a:a + block])
+        for k in range(2):
+            c = np.corrcoef(np.diff(y[:, k]), np.diff(-u[:, k]))[0, 1]
+            assert ls.cxy[k] / np.sqrt(ls.m2[0, k] * ls.m2[1, k]) == pytest.approx(c, rel=1e-12, abs=1e-14)
+        assert len(ls.warnings()) == 1 and ls.warnings()[0].startswith("tendon 2:")
+
+
 # ------------------------------------------------------------------ MCAP reader
 
 

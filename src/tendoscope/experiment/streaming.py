@@ -150,7 +150,8 @@ class EstimateStream:
             self.q = self.qdot = self.tip = self.status = None
         self.load = None
         self._tq, self._mq, self._lq = _Queue(), _Queue(), _Queue()
-        self._tt, self._terr, self._ttip = _Series(), _Series(), _Series(3)
+        self._tt, self._terr = _Series(), _Series()
+        self._ttip = _Series(3) if recording is not None else None   # measured tips: not in a streamed run
         self._at = _Series(3) if keep else None
         self._lt, self._lerr = _Series(), _Series()
         self._load_seen = False         # a finite ground-truth force anywhere in the recording
@@ -285,7 +286,8 @@ class EstimateStream:
             return
         est = _interp(tt, xt, xtip)
         self._tt.extend(tt)
-        self._ttip.extend(meas)
+        if self._ttip is not None:
+            self._ttip.extend(meas)
         self._terr.extend(np.linalg.norm(est - meas, axis=1))
         if self._at is not None:
             self._at.extend(est)
@@ -326,7 +328,8 @@ class EstimateStream:
         self._flush(True)
         if self.K is not None and self.k != self.K:
             raise ValueError(f"{self.k} estimates for {self.K} samples")
-        self.truth_t, self.tip_error, self.truth_tip = self._tt.array(), self._terr.array(), self._ttip.array()
+        self.truth_t, self.tip_error = self._tt.array(), self._terr.array()
+        self.truth_tip = np.zeros((0, 3)) if self._ttip is None else self._ttip.array()
         self.tip_at_truth = None if self._at is None else self._at.array()
         self._tq.clear()
         self._mq.clear()
