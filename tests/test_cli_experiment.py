@@ -103,7 +103,10 @@ def test_estimate_example_defaults_to_the_identified_robot(monkeypatch, capsys):
         seen["robot"] = robot
         raise SystemExit(0)
 
+    from tendoscope.experiment import streamed
+
     monkeypatch.setattr(estimation, "estimate_recording", capture)
+    monkeypatch.setattr(streamed, "estimate_file", capture)   # the CSV read block by block (no --plot)
     with pytest.raises(SystemExit):
         main(["estimate", "example", "--no-progress"])
     robot = seen["robot"]

@@ -205,7 +205,7 @@ def test_reader_blocks_equal_the_whole_file(rough, block):
 def test_streamed_estimate_equals_the_in_memory_one(rough, block, tmp_path):
     """Block boundaries before, at and after the gap that resets the observer: the same
     summary (statuses and resets included) and the same estimates file."""
-    from tendoscope.experiment.streaming import estimate_file
+    from tendoscope.experiment.streamed import estimate_file
 
     path, g = rough
     robot = resolve_robot(example_path("identified"))
@@ -238,7 +238,7 @@ def _error(fn):
 def test_streamed_errors_are_the_whole_file_loaders(what, tmp_path):
     """A bad line (per-row error) or a whole-file rule broken, with the block boundary
     before, at and after the bad line: the loader's message, line and column."""
-    from tendoscope.experiment.streaming import estimate_file
+    from tendoscope.experiment.streamed import estimate_file
 
     head, header, rows = _example_lines()
     rows = rows[:400]
@@ -266,12 +266,12 @@ def test_streamed_errors_are_the_whole_file_loaders(what, tmp_path):
     want = _error(lambda: load_recording(p, 1, robot_length=robot.rod.L, warn=False))
     assert "line" in want
     for block in (149, 150, 151, 1000):
-        got = _error(lambda: estimate_file(p, robot, block=block, recording_options={"robot_length": robot.rod.L}))
+        got = _error(lambda b=block: estimate_file(p, robot, block=b, recording_options={"robot_length": robot.rod.L}))
         assert got == want, block
 
 
 def test_length_sign_streamed_equals_corrcoef():
-    from tendoscope.experiment.streaming import LengthSign
+    from tendoscope.experiment.streamed import LengthSign
 
     rng = np.random.default_rng(3)
     y = np.cumsum(rng.normal(size=(500, 2)), axis=0) * 1e-4

@@ -85,8 +85,10 @@ def register_estimate(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="FILE", help="write per-sample estimates (CSV) to FILE")
     p.add_argument("--plot", metavar="FILE",
                    help="write a PNG: actuator readings, tip x/z vs measured, tip error, shapes "
-                        "(keeps every estimate in memory, about 8 (2n + 4) bytes per sample; "
-                        "without --plot memory does not grow with the run)")
+                        "(loads the whole recording and keeps every estimate in memory, about "
+                        "8 (2n + 4) bytes per sample; without --plot a recording .csv is read "
+                        "block by block and memory barely grows with the run: 8 bytes per sample "
+                        "and 16 per ground-truth sample)")
     add_force_argument(p)
     p.add_argument("--json", action="store_true",
                    help="print one JSON object (samples, skipped_samples, mean_tip_error_m, "
@@ -163,9 +165,9 @@ def _run_estimate(args, path, robot_src, note, max_gap, stop) -> int:
 
 def _run_estimate_streamed(args, path, robot, robot_src, note, settings, max_gap, stop) -> int:
     """``estimate`` without --plot on a recording CSV: read block by block, nothing per
-    sample kept (tendoscope.experiment.streaming.estimate_file)."""
+    sample kept (tendoscope.experiment.streamed.estimate_file)."""
     from tendoscope.cli.common import observer_gravity
-    from tendoscope.experiment.streaming import estimate_file
+    from tendoscope.experiment.streamed import estimate_file
 
     def checkpoint():
         if stop.requested:

@@ -126,6 +126,8 @@ strict ASCII decimal (:func:`tendoscope.parsing.parse_float`: no ``1_0``, no non
 digits). The per-line rules are :class:`RecordingParser` (``feed(line) -> RecordingRow``),
 usable on a live source one line at a time; the whole-file policy (skip fraction,
 consecutive bad rows, time-scale checks) is :class:`RecordingAccumulator`'s.
+:class:`~tendoscope.experiment.recording_blocks.RecordingReader` applies the same rules to a
+file read block by block (``tendoscope estimate`` without ``--plot``), keeping only one block.
 
 Unit heuristics (errors name the column and the likely unit): forces beyond
 ``tendoscope.limits`` (1e4 N: mN?) are errors, beyond 1000 N a warning; a median

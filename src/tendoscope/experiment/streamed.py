@@ -1,0 +1,170 @@
+"""``estimate`` over a recording read block by block: memory that does not grow with it.
+
+:func:`estimate_file` reads a recording CSV with
+:class:`~tendoscope.experiment.recording_blocks.RecordingReader`, and for each block feeds its
+ground truth to an :class:`~tendoscope.experiment.streaming.EstimateStream`, then its samples
+to the observer (:class:`~tendoscope.experiment.evaluation.ObserverLoop`): the same estimates,
+figures and estimates file as :func:`~tendoscope.experiment.evaluation.estimate_recording` on
+the loaded recording, while nothing of the recording is kept but its sample times.
+:class:`LengthSign` is :func:`~tendoscope.experiment.evaluation.check_length_sign` over such
+blocks. Memory: the process, one block of rows and estimates, and 8 bytes per actuator sample
+plus 16 per ground-truth sample (their times and the tip errors), whatever the length.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tendoscope.errors import InputError
+from tendoscope.experiment.evaluation import (
+    DEFAULT_MAX_GAP,
+    ObserverLoop,
+    _settings,
+    check_max_gap,
+    length_sign_warning,
+    make_report,
+    observer_for,
+)
+from tendoscope.experiment.recording_blocks import BLOCK_ROWS as READ_ROWS
+from tendoscope.experiment.recording_blocks import RecordingReader
+from tendoscope.experiment.streaming import EstimateStream
+
+
+class LengthSign:
+    """:func:`~tendoscope.experiment.evaluation.check_length_sign` over readings that come
+    block by block: the correlation of ``dy_k`` and ``dT_k`` merged from per-block means and
+    co-moments (Chan et al.'s pairwise update), so no reading is kept."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self.count = 0                  # differences so far
+        self.K = 0                      # samples so far
+        self.mean = np.zeros((2, n))
+        self.m2 = np.zeros((2, n))      # sums of squared deviations (dy, dT)
+        self.cxy = np.zeros(n)          # sum of co-deviations
+        self.lo = np.full((2, n), np.inf)
+        self.hi = np.full((2, n), -np.inf)
+        self._last = None
+
+    def add(self, y_a, u_a) -> None:
+        """The next samples: ``y_a``, ``u_a`` (B, n) [m], [N]."""
+        if not len(y_a):
+            return
+        self.K += len(y_a)
+        v = np.stack([y_a, -u_a])       # (2, B, n)
+        if self._last is not None:
+            v = np.concatenate([self._last[:, None, :], v], axis=1)
+        self._last = v[:, -1, :].copy()
+        d = np.diff(v, axis=1)          # (2, B', n)
+        m = d.shape[1]
+        if m == 0:
+            return
+        self.lo = np.minimum(self.lo, d.min(axis=1))
+        self.hi = np.maximum(self.hi, d.max(axis=1))
+        mb = d.mean(axis=1)
+        dev = d - mb[:, None, :]
+        m2b = np.sum(dev**2, axis=1)
+        cb = np.sum(dev[0] * dev[1], axis=0)
+        na, N = self.count, self.count + m
+        delta = mb - self.mean
+        self.m2 += m2b + delta**2 * na * m / N
+        self.cxy += cb + delta[0] * delta[1] * na * m / N
+        self.mean += delta * m / N
+        self.count = N
+
+    def warnings(self, min_corr: float = 0.3) -> list[str]:
+        out = []
+        if self.K < 10:
+            return out
+        for k in range(self.n):
+            if not (self.hi[0, k] > self.lo[0, k] and self.hi[1, k] > self.lo[1, k]):
+                continue   # no variation: not judged
+            c = float(self.cxy[k] / np.sqrt(self.m2[0, k] * self.m2[1, k]))
+            c = min(1.0, max(-1.0, c))
+            if c > min_corr:
+                out.append(length_sign_warning(k, c))
+        return out
+
+
+def estimate_file(path, robot, settings=None, *, gravity=None, progress=None, max_gap=None,
+                  should_stop=None, spool: bool = False, spool_dir=None, block: int | None = None,
+                  recording_options: dict | None = None, waiting=None, **options):
+    """:func:`~tendoscope.experiment.evaluation.estimate_recording` over a recording CSV read
+    block by block (:class:`~tendoscope.experiment.recording_blocks.RecordingReader`, ``block``
+    actuator rows at a time, default its :data:`~tendoscope.experiment.recording_blocks.BLOCK_ROWS`;
+    ``recording_options``: its keyword arguments, as those of
+    :func:`~tendoscope.experiment.recording.load_recording`): the same estimates, figures and
+    estimates file, with memory that does not grow with the recording beyond 8 bytes per
+    actuator sample and 16 per ground-truth sample (their times and the tip errors, which the
+    median and convergence rules need). The report keeps no per-sample arrays (``q`` ...
+    ``None``, ``truth_tip`` empty) and its ``recording`` is a
+    :class:`~tendoscope.experiment.recording_blocks.StreamedRecording`.
+
+    The observer reads the tendon lengths only (``settings.sensors`` ``("tendons",)``; other
+    sensors need the whole recording: :class:`~tendoscope.errors.InputError`). A bad line stops
+    the run where it is read, with the whole-file loader's message; the whole-file rules are
+    checked before the first sample when the file fits in one block, else after the last
+    one (module docstring of :mod:`tendoscope.experiment.recording_blocks`).
+    ``progress(fraction)``: by the part of the file read (not called for stdin or a pipe).
+    ``waiting``: an object (a :class:`~tendoscope.live.engine.StopRequest`) whose ``waiting``
+    attribute is ``True`` while the file is read and ``False`` while compiled code runs."""
+    from tendoscope.experiment.estimates_file import EstimatesSpool
+
+    settings = _settings(settings, options)
+    if tuple(settings.sensors) != ("tendons",):
+        raise InputError("sensors", ",".join(settings.sensors),
+                         "tendon readings only when the recording is read block by block "
+                         "(estimate_recording reads it whole)")
+    max_gap = DEFAULT_MAX_GAP if max_gap is None else max_gap
+    check_max_gap(max_gap)
+    n_tendons = robot.n_tendons if hasattr(robot, "n_tendons") else robot.n_a
+    reader = RecordingReader(path, n_tendons, block=block or READ_ROWS,
+                             **(recording_options or {}))
+    sp = None
+    def read(it):
+        if waiting is None:
+            return next(it, None)
+        waiting.waiting = True   # no compiled code while reading: a signal may stop it at once
+        try:
+            return next(it, None)
+        finally:
+            waiting.waiting = False
+
+    with reader:
+        blocks = iter(reader)
+        first = read(blocks)
+        if first is None or reader.done:
+            reader.finish()   # the whole file in one block: its rules before any sample
+        if first is None:
+            raise AssertionError("finish raises for a recording without samples")
+        obs, opts, model = observer_for(robot, settings, reader.n_tendons, gravity, reader.gravity,
+                                        first.u_a[0], None)
+        meas = getattr(obs, "measurement", None)
+        if meas is not None and list(meas.columns) != [f"y{k + 1}" for k in range(reader.n_tendons)]:
+            raise InputError("measurement", ",".join(meas.columns),
+                             "the tendon lengths y1..yn when the recording is read block by block")
+        sp = EstimatesSpool(spool_dir) if spool else None
+        try:
+            forces = not hasattr(getattr(obs, "load", None), "offset_drift")   # offsets are not forces
+            stream = EstimateStream(model, keep=False, spool=sp, load_truth=forces, marker_X=reader.marker_X)
+            loop = ObserverLoop(obs, max_gap, should_stop, sink=stream)
+            sign = LengthSign(reader.n_tendons)
+            shown = -1
+            blk = first
+            while blk is not None:
+                stream.truth(blk.mocap_t, blk.tip, blk.markers, blk.fext)   # before the estimates it follows
+                sign.add(blk.y_a, blk.u_a)
+                loop.feed(blk.t, blk.y_a, blk.u_a)
+                f = reader.fraction()
+                if progress is not None and f is not None and int(100 * f) > shown:
+                    shown = int(100 * f)
+                    progress(f)
+                blk = read(blocks)
+            rec = reader.finish()
+            stream.finish()
+        except BaseException:
+            if sp is not None:
+                sp.close()
+            raise
+    run, caught, _ = loop.result(rec.t)
+    return make_report(rec, model, opts, run, stream, sign.warnings() + caught, sp)
