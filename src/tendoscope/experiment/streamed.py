@@ -86,7 +86,8 @@ class LengthSign:
         return out
 
 
-def estimate_file(path, robot, settings=None, *, gravity=None, progress=None, max_gap=None,
+def estimate_file(path, robot, settings=None, *, gravity=None, progress=None,
+                  max_gap: float | None = DEFAULT_MAX_GAP,
                   should_stop=None, spool: bool = False, spool_dir=None, block: int | None = None,
                   recording_options: dict | None = None, waiting=None, **options):
     """:func:`~tendoscope.experiment.evaluation.estimate_recording` over a recording CSV read
@@ -115,7 +116,6 @@ def estimate_file(path, robot, settings=None, *, gravity=None, progress=None, ma
         raise InputError("sensors", ",".join(settings.sensors),
                          "tendon readings only when the recording is read block by block "
                          "(estimate_recording reads it whole)")
-    max_gap = DEFAULT_MAX_GAP if max_gap is None else max_gap
     check_max_gap(max_gap)
     n_tendons = robot.n_tendons if hasattr(robot, "n_tendons") else robot.n_a
     reader = RecordingReader(path, n_tendons, block=block or READ_ROWS,
