@@ -239,7 +239,7 @@ def error_levels(t, e, window: float = CONVERGENCE_WINDOW):
         return None, None
     first = t <= t[0] + window + 1e-12
     half = t >= 0.5 * (t[0] + t[-1])
-    return float(np.max(e[first])), float(np.median(e[half]))
+    return float(np.max(e[first])), float(np.median(e[half], overwrite_input=True))   # e[half]: a copy
 
 
 def convergence_time(t, e, t0: float = 0.0, hold: float = CONVERGENCE_HOLD,

@@ -380,7 +380,9 @@ def check_time_scale(path, t: np.ndarray, lines: np.ndarray) -> list[str]:
     ``time_gap`` (error naming the line); warnings (returned) for intervals longer than
     :data:`GAP_WARN_FACTOR` median intervals."""
     dt = np.diff(t)
-    med = float(np.median(dt))
+    i = int(np.argmax(dt))
+    dmax = dt[i]
+    med = float(np.median(dt, overwrite_input=True))   # partitions dt in place: its order is not used below
     rate = 1.0 / med
     lo, hi = limits.LIMITS["sample_rate"].lo, limits.LIMITS["sample_rate"].hi
     if not lo <= rate <= hi:
@@ -391,17 +393,16 @@ def check_time_scale(path, t: np.ndarray, lines: np.ndarray) -> list[str]:
                 break
         raise InputError(_where(path, None, "t"), f"a median sample interval of {med:g} s ({rate:.3g} Hz)",
                          f"an actuator sample rate in [{lo:g}, {hi:g}] Hz [s]{hint}")
-    i = int(np.argmax(dt))
     gmax = limits.LIMITS["time_gap"].hi
-    if dt[i] > gmax:
+    if dmax > gmax:
         raise InputError(_where(path, int(lines[i + 1]), "t"), float(t[i + 1]),
                          f"at most {gmax:g} s after the previous actuator sample (line {int(lines[i])}, "
-                         f"t = {t[i]:.9g} s): a gap of {dt[i]:.4g} s; split the recording there")
+                         f"t = {t[i]:.9g} s): a gap of {dmax:.4g} s; split the recording there")
     msgs = []
-    if dt[i] > GAP_WARN_FACTOR * med:
+    if dmax > GAP_WARN_FACTOR * med:
         big = int(np.sum(dt > GAP_WARN_FACTOR * med))
-        msgs.append(f"{_where(path, int(lines[i + 1]), 't')}: a gap of {dt[i]:.4g} s between actuator samples "
-                    f"({dt[i] / med:.0f} x the median interval {med:.3g} s; {big} such gap(s))")
+        msgs.append(f"{_where(path, int(lines[i + 1]), 't')}: a gap of {dmax:.4g} s between actuator samples "
+                    f"({dmax / med:.0f} x the median interval {med:.3g} s; {big} such gap(s))")
     return msgs
 
 

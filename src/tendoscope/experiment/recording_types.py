@@ -63,7 +63,7 @@ class RecordingFacts:
     @property
     def sample_rate(self) -> float:
         """Median actuator sample rate [Hz]."""
-        return float(1.0 / np.median(np.diff(self.t))) if len(self.t) > 1 else float("nan")
+        return float(1.0 / np.median(np.diff(self.t), overwrite_input=True)) if len(self.t) > 1 else float("nan")
 
     @property
     def gravity(self) -> tuple[float, float, float] | None:
