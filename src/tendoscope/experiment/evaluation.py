@@ -47,6 +47,8 @@ Metrics (all in metres and seconds)
   tip-error convergence time ``t_c`` when there is one, else from
   :data:`LOAD_SETTLING_S` (1 s) after the first sample.
 
+The same run over a recording CSV read block by block (bounded memory, ``tendoscope estimate``
+without ``--plot``): :func:`tendoscope.experiment.streamed.estimate_file`.
 Plots are in :mod:`tendoscope.plots.experiment` (matplotlib is imported only there).
 :func:`write_estimates` writes the per-sample estimates as CSV, atomically.
 """
