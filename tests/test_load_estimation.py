@@ -169,6 +169,31 @@ def test_cli_estimate_with_load(load_csv, tmp_path, capsys, estimator):
     assert any(line.startswith("# load status: load_x=unobservable") for line in text)
 
 
+def test_streamed_load_errors_equal_the_in_memory_ones(load_csv, tmp_path):
+    """The recording read block by block (blocks of 97 rows) with the load estimated: the
+    same load errors at the Fext ground truth and the same estimates file (issue 20)."""
+    from tendoscope.experiment.evaluation import estimate_recording, write_estimates
+    from tendoscope.experiment.streamed import estimate_file
+
+    robot = preset("paper-3tendon")
+    opts = {"basis": "ky=1,kz=1,ex=0", "load_points": [robot.rod.L]}
+    rec = load_recording(load_csv, 3, robot_length=robot.rod.L, warn=False)
+    ref = estimate_recording(rec, robot, keep=False, spool=True, **opts)
+    got = estimate_file(load_csv, robot, spool=True, block=97, recording_options={"robot_length": robot.rod.L},
+                        **opts)
+    assert ref.load_error is not None and len(ref.load_error) > 100
+    assert np.array_equal(got.load_error, ref.load_error) and np.array_equal(got.load_truth_t, ref.load_truth_t)
+    a, b = ref.summary(), got.summary()
+    for k in ("wall_time_s", "real_time_ratio"):
+        a.pop(k), b.pop(k)
+    assert a == b
+    write_estimates(tmp_path / "ref.csv", ref)
+    write_estimates(tmp_path / "got.csv", got)
+    keep = [ln for ln in (tmp_path / "ref.csv").read_text().splitlines() if not ln.startswith("# real_time_ratio")]
+    assert keep == [ln for ln in (tmp_path / "got.csv").read_text().splitlines()
+                    if not ln.startswith("# real_time_ratio")]
+
+
 @pytest.mark.parametrize("argv, field", [
     (["--load", "middle"], "load"),
     (["--load", "X=0.9"], "load.X"),
