@@ -33,6 +33,9 @@ Conventions of the recording written (see :func:`to_recording`):
 - The base wrench is rotated into the base frame by the bench's fixed sensor axes
   (``setups.crl.CRL_SENSOR_ROTATION``; ``Fb_*`` [N], ``Mb_*`` [N m], about the
   sensor origin); the Euler angles are not used (filtered across the +-pi wrap).
+- ``# tendon_std:`` declares the tendon readings' noise against the model
+  (:data:`~tendoscope.setups.crl.CRL_TENDON_STD`), the reference of the observers' sensor
+  weights (docs/fusion.md).
 - The motion-capture lead ``d`` [s] over the actuator stream is estimated by a lagged least
   squares fit of the lateral tip displacement on the tendon displacements (the lag that
   explains most variance, refined to a fraction of a sample): the tip at stamp ``t``
@@ -330,7 +333,8 @@ def to_recording(run: CrlRun, *, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, mocap_de
                       "(github aGotelli/dataset_CR_dynamics, no licence: evaluation only)",
             "gravity": ", ".join(f"{g:g}" for g in C.CRL_GRAVITY),
             "frame": "base at disk 0, +x rest axis (derived from the data)",
-            "mocap_lead_s": f"{lead:.4f}", "mocap_delay_applied_s": f"{mocap_delay:g}"}
+            "mocap_lead_s": f"{lead:.4f}", "mocap_delay_applied_s": f"{mocap_delay:g}",
+            "tendon_std": f"{C.CRL_TENDON_STD:g}"}
     if run.wrench is not None:   # the bench's base-sensor conventions (measurement_wrench)
         meta["base_wrench_sign"] = f"{C.CRL_BASE_WRENCH_SIGN:d}"
         meta["tension_feedthrough"] = ", ".join(f"{v:g}" for r in C.CRL_TENSION_FEEDTHROUGH for v in r)
