@@ -126,6 +126,8 @@ strict ASCII decimal (:func:`tendoscope.parsing.parse_float`: no ``1_0``, no non
 digits). The per-line rules are :class:`RecordingParser` (``feed(line) -> RecordingRow``),
 usable on a live source one line at a time; the whole-file policy (skip fraction,
 consecutive bad rows, time-scale checks) is :class:`RecordingAccumulator`'s.
+:class:`~tendoscope.experiment.recording_blocks.RecordingReader` applies the same rules to a
+file read block by block (``tendoscope estimate`` without ``--plot``), keeping only one block.
 
 Unit heuristics (errors name the column and the likely unit): forces beyond
 ``tendoscope.limits`` (1e4 N: mN?) are errors, beyond 1000 N a warning; a median
@@ -245,11 +247,10 @@ class RecordingAccumulator:
         self.lines.append(row.line)
         self.clipped += row.clipped
 
-    def finish(self, max_skip_fraction: float = DEFAULT_MAX_SKIP_FRACTION, warn: bool = True,
-               stacklevel: int = 3) -> Recording:
-        P = self.parser
-        p, n = P.path, P.n
-        msgs = list(P.messages)
+    def check_rows(self, max_skip_fraction: float, K: int) -> None:
+        """The whole-file policy on the actuator rows (``K`` kept): isolated bad rows within
+        ``max_skip_fraction``, no two consecutive, at least two kept (:class:`InputError`)."""
+        p = self.parser.path
         bad_rows = self.bad_rows
         if bad_rows:
             allowed = max(1, int(math.floor(max_skip_fraction * self.n_act)))
@@ -260,19 +261,22 @@ class RecordingAccumulator:
                        f"({max_skip_fraction:.0%}) that may be skipped")
                 raise InputError(_where(p, b.line, b.column), b.value,
                                  f"valid actuator data ({b.reason}; {why})")
-        K = len(self.t)
         if K < 2:
             raise InputError(_where(p), f"{K} usable actuator rows",
                              "at least two actuator rows (t, y1.., u1.. or T1..)")
-        t = np.frombuffer(self.t, dtype=float).copy()
-        lines = np.frombuffer(self.lines, dtype=np.int64).astype(int, copy=False)
-        msgs += check_time_scale(p, t, lines)
-        u = np.frombuffer(self.u, dtype=float).reshape(K, n)
-        i, k = np.unravel_index(int(np.argmax(np.abs(u))), u.shape)
-        if abs(u[i, k]) > FORCE_WARN_FRACTION * P.fmax:
-            msgs.append(f"{_where(p, int(lines[i]), f'{P.fam}{k + 1}')}: a force of {abs(u[i, k]):g} N is large "
+
+    def messages(self, time_msgs: list[str], peak) -> list[str]:
+        """Every warning of the load, in order: the parser's, ``time_msgs``
+        (:func:`check_time_scale`), a large force (``peak``: ``(|u|, line, tendon index)``
+        of the first largest force), skipped rows, dropped mocap samples, clipped forces."""
+        P = self.parser
+        p = P.path
+        msgs = list(P.messages) + list(time_msgs)
+        f, line, k = peak
+        if f > FORCE_WARN_FRACTION * P.fmax:
+            msgs.append(f"{_where(p, line, f'{P.fam}{k + 1}')}: a force of {f:g} N is large "
                         "for a soft manipulator (are the forces in mN?)")
-        skipped = sorted(bad_rows + self.mocap_skips, key=lambda s: s.line)
+        bad_rows = self.bad_rows
         if bad_rows:
             first = "; ".join(s.describe() for s in bad_rows[:3])
             more = f" (and {len(bad_rows) - 3} more)" if len(bad_rows) > 3 else ""
@@ -285,30 +289,63 @@ class RecordingAccumulator:
         if self.clipped:
             msgs.append(f"{_where(p)}: {self.clipped} force reading(s) within {P.force_tolerance:g} N above zero "
                         "read as zero tension (load-cell noise)")
+        return msgs
+
+    def skipped(self) -> list[SkippedSample]:
+        """Every skipped sample, by line."""
+        return sorted(self.bad_rows + self.mocap_skips, key=lambda s: s.line)
+
+    def finish(self, max_skip_fraction: float = DEFAULT_MAX_SKIP_FRACTION, warn: bool = True,
+               stacklevel: int = 3) -> Recording:
+        P = self.parser
+        p, n = P.path, P.n
+        K = len(self.t)
+        self.check_rows(max_skip_fraction, K)
+        t = np.frombuffer(self.t, dtype=float).copy()
+        lines = np.frombuffer(self.lines, dtype=np.int64).astype(int, copy=False)
+        u = np.frombuffer(self.u, dtype=float).reshape(K, n)
+        msgs = self.messages(check_time_scale(p, t, lines), force_peak(u, lines))
         if warn:
             for m in msgs:
                 warnings.warn(m, RecordingWarning, stacklevel=stacklevel)
         M = len(self.mt)
-        ntr = len(P.triples)
-        pos = np.frombuffer(self.mpos, dtype=float).reshape(M, ntr, 3) if M else np.zeros((0, ntr, 3))
-        nm = len(P.ms)
         # views of the one buffer (no copy: loading never holds the motion capture twice)
-        tip = pos[:, 0, :] if P.tip_present else np.full((M, 3), np.nan)
-        m0 = 1 if P.tip_present else 0
-        mk = pos[:, m0:m0 + nm, :]
-        fext = pos[:, -1, :] if P.fext_present else None
-        base = None
-        if any(P.base_present.values()):
-            base = np.full((M, 6), np.nan)
-            j = m0 + nm
-            for i, key in enumerate(_BASE):
-                if P.base_present[key]:
-                    base[:, 3 * i:3 * i + 3] = pos[:, j, :]
-                    j += 1
+        tip, mk, fext, base = split_positions(P, np.frombuffer(self.mpos, dtype=float), M)
         return Recording(t, np.frombuffer(self.y, dtype=float).reshape(K, n).copy(),
                          u.copy(),
-                         np.frombuffer(self.mt, dtype=float).copy(), tip, P.marker_X, mk, skipped,
+                         np.frombuffer(self.mt, dtype=float).copy(), tip, P.marker_X, mk, self.skipped(),
                          self.clipped, P.metadata, P.fam, lines, p, msgs, fext, base)
+
+
+def force_peak(u: np.ndarray, lines) -> tuple[float, int, int]:
+    """``(|u|, file line, tendon index)`` of the first largest force of ``u`` (K, n) (row-major
+    order, as ``np.argmax``); ``(-1, 0, 0)`` without samples."""
+    if u.size == 0:
+        return -1.0, 0, 0
+    i, k = np.unravel_index(int(np.argmax(np.abs(u))), u.shape)
+    return float(abs(u[i, k])), int(lines[i]), int(k)
+
+
+def split_positions(P: RecordingParser, flat: np.ndarray, M: int):
+    """``(tip (M, 3), markers (M, nm, 3), fext (M, 3) or None, base wrench (M, 6) or None)``
+    of the mocap numbers ``flat`` (M x triples x 3, the parser's triple order): views of
+    ``flat`` where possible, ``NaN`` where a row had none."""
+    ntr = len(P.triples)
+    pos = flat.reshape(M, ntr, 3) if M else np.zeros((0, ntr, 3))
+    nm = len(P.ms)
+    tip = pos[:, 0, :] if P.tip_present else np.full((M, 3), np.nan)
+    m0 = 1 if P.tip_present else 0
+    mk = pos[:, m0:m0 + nm, :]
+    fext = pos[:, -1, :] if P.fext_present else None
+    base = None
+    if any(P.base_present.values()):
+        base = np.full((M, 6), np.nan)
+        j = m0 + nm
+        for i, key in enumerate(_BASE):
+            if P.base_present[key]:
+                base[:, 3 * i:3 * i + 3] = pos[:, j, :]
+                j += 1
+    return tip, mk, fext, base
 
 
 _NAN3 = (math.nan, math.nan, math.nan)
@@ -343,7 +380,9 @@ def check_time_scale(path, t: np.ndarray, lines: np.ndarray) -> list[str]:
     ``time_gap`` (error naming the line); warnings (returned) for intervals longer than
     :data:`GAP_WARN_FACTOR` median intervals."""
     dt = np.diff(t)
-    med = float(np.median(dt))
+    i = int(np.argmax(dt))
+    dmax = dt[i]
+    med = float(np.median(dt, overwrite_input=True))   # partitions dt in place: its order is not used below
     rate = 1.0 / med
     lo, hi = limits.LIMITS["sample_rate"].lo, limits.LIMITS["sample_rate"].hi
     if not lo <= rate <= hi:
@@ -354,17 +393,16 @@ def check_time_scale(path, t: np.ndarray, lines: np.ndarray) -> list[str]:
                 break
         raise InputError(_where(path, None, "t"), f"a median sample interval of {med:g} s ({rate:.3g} Hz)",
                          f"an actuator sample rate in [{lo:g}, {hi:g}] Hz [s]{hint}")
-    i = int(np.argmax(dt))
     gmax = limits.LIMITS["time_gap"].hi
-    if dt[i] > gmax:
+    if dmax > gmax:
         raise InputError(_where(path, int(lines[i + 1]), "t"), float(t[i + 1]),
                          f"at most {gmax:g} s after the previous actuator sample (line {int(lines[i])}, "
-                         f"t = {t[i]:.9g} s): a gap of {dt[i]:.4g} s; split the recording there")
+                         f"t = {t[i]:.9g} s): a gap of {dmax:.4g} s; split the recording there")
     msgs = []
-    if dt[i] > GAP_WARN_FACTOR * med:
+    if dmax > GAP_WARN_FACTOR * med:
         big = int(np.sum(dt > GAP_WARN_FACTOR * med))
-        msgs.append(f"{_where(path, int(lines[i + 1]), 't')}: a gap of {dt[i]:.4g} s between actuator samples "
-                    f"({dt[i] / med:.0f} x the median interval {med:.3g} s; {big} such gap(s))")
+        msgs.append(f"{_where(path, int(lines[i + 1]), 't')}: a gap of {dmax:.4g} s between actuator samples "
+                    f"({dmax / med:.0f} x the median interval {med:.3g} s; {big} such gap(s))")
     return msgs
 
 
