@@ -26,8 +26,14 @@ import numpy as np
 
 from tendoscope.errors import InputError
 from tendoscope.model import _kernels as kern
-from tendoscope.model._batch_kernels import accelerations_many, tendon_lengths_many
-from tendoscope.model._load_kernels import load_stiffness
+from tendoscope.model._batch_kernels import (
+    accelerations_disks,
+    accelerations_many,
+    tendon_lengths_disks,
+    tendon_lengths_many,
+)
+from tendoscope.model._dynamics_jacobian_kernels import inertial_jacobians, stretch_damping_jacobian
+from tendoscope.model._wrench_kernels import load_stiffness
 from tendoscope.model.checks import check_vector
 from tendoscope.model.measurement import Measurement, TendonLengths, is_tendon_lengths
 
@@ -75,7 +81,7 @@ class System:
         #: so the compiled kernels see one array type and compile once)
         self.default_u_e = model._ones_e
         self._fused = not model.transmission.uses_pose
-        self._load_work = None   # (N, 6) work arrays of load_jacobian, made on first use
+        self._load_work = None   # (N, 6), (N, 6, n) work arrays of load_jacobian, made on first use
 
     # ------------------------------------------------------------------ validation
 
@@ -106,8 +112,8 @@ class System:
         m = self.model
         if self._fused:
             K, D = (m.K, m.D) if m._linear else m._stiffness(q, False, m._KD)[:2]
-            return kern.accelerations(q, qd, u_a, u_e, m.loads.has_gravity, *m._kernel_args, K, D,
-                                      *m._kernel_work)
+            w = m._kernel_work
+            return kern.accelerations_packed(q, qd, u_a, u_e, m._P, m._I, K, D, w.M, w.C, w.Ba, w.ya)
         s = m.evaluate(q, qd, u_e)
         return np.linalg.solve(s.M, s.Ba @ u_a + s.F - (s.C + s.D) @ qd - s.K @ q)
 
@@ -123,6 +129,8 @@ class System:
                                np.ascontiguousarray(UE), m.loads.has_gravity, tuple(m._kernel_args),
                                m.K, m.D, tuple(m._kernel_work), out)
             return out
+        if m._linear and (db := m.transmission.disk_batch()) is not None:   # disk tendons
+            return accelerations_disks(m, Q, QD, u_a, UE, db)
         return np.array([self._accel(np.ascontiguousarray(Q[p]), np.ascontiguousarray(QD[p]), u_a, UE[p])
                          for p in range(Q.shape[0])]).reshape(Q.shape)
 
@@ -136,33 +144,50 @@ class System:
             tendon_lengths_many(np.ascontiguousarray(X[:, :self.n]), c.W_t, c.Phi, c.xi_star, c.td, c.tdd,
                                 c.l0, np.zeros((self.n, self.ny)), np.zeros(self.ny), out)
             return out
+        if self._tendons_only and (db := tr.disk_batch()) is not None:   # disk tendons
+            return tendon_lengths_disks(self.model, X[:, :self.n], db)
         return np.array([self.measurement.h(x) for x in X]).reshape(X.shape[0], self.ny)
 
     def jacobian(self, t, x, u_a=None, u_e=None) -> np.ndarray:
-        """Linearisation ``[[0, I], [-M^-1 (d(K q)/dq - d(Ba u_a)/dq - d(Be u_e)/dq),
-        -M^-1 (C + D)]]`` (2n, 2n) of :meth:`dynamics`. The external loads (gravity, point
-        loads) carry stiffness: a 1 N tip load moves the softest eigenvalue by about half,
-        so their exact term :meth:`load_jacobian` is included. The derivatives of ``M``, ``C``
-        and of a stretch-dependent ``D`` are left out (they multiply accelerations and rates,
-        not the static balance)."""
+        """The exact linearisation ``df/dx`` (2n, 2n) of :meth:`dynamics`,
+        ``[[0, I], [-M^-1 (d(K q)/dq + d(D qdot)/dq - d(Ba u_a)/dq - d(Be u_e)/dq + dT/dq),
+        -M^-1 (D + dT/dqdot)]]`` with the inertial force ``T(q, qdot, a) = M(q) a +
+        C(q, qdot) qdot`` at ``a = qdd``: its derivatives (``dM/dq qdd``, ``d(C qdot)/dq``,
+        ``d(C qdot)/dqdot``) by the complex step in one compiled call
+        (:mod:`tendoscope.model._dynamics_jacobian_kernels`). The external loads (gravity,
+        point loads) carry stiffness (a 1 N tip load moves the softest eigenvalue by about
+        half): their exact term is :meth:`load_jacobian`; the incompressible law's
+        stretch-dependent damping adds ``d(D(q) qdot)/dq`` (also compiled)."""
         return self._linearise(self._x(x), self._ua(u_a), self._ue(u_e))[0]
 
     def _linearise(self, x, ua, ue):
         """:meth:`jacobian` without checks, with the model evaluation it was built from:
-        ``(Jm, s, Minv)``, ``s`` the :meth:`GVSModel.evaluate` result at ``x`` under ``ue``
-        and ``Minv = s.M^-1`` (the filters reuse them for ``f`` and the load columns)."""
+        ``(Jm, s, Minv, qdd)``, ``s`` the :meth:`GVSModel.evaluate` result at ``x`` under
+        ``ue``, ``Minv = s.M^-1`` and ``qdd`` the accelerations under ``ua`` (the filters
+        reuse them for ``f`` and the load columns)."""
         n = self.n
+        m = self.model
         q = np.ascontiguousarray(x[:n])
-        s = self.model.evaluate(q, x[n:], ue)
-        Kt = self.model.elastic_force_jacobian(q) - self.model.tendon_force_jacobian(q, ua)
+        qd = np.ascontiguousarray(x[n:])
+        s = m.evaluate(q, qd, ue)
+        Kt = m.elastic_force_jacobian(q) - m.tendon_force_jacobian(q, ua)
         if self.n_e and np.any(ue != 0.0):
             Kt = Kt - self.load_jacobian(q, ue)
         Minv = np.linalg.inv(s.M)
+        qdd = Minv @ (s.Ba @ ua + s.F - (s.C + s.D) @ qd - s.K @ q)
+        dTq = np.empty((n, n))
+        dTqd = np.empty((n, n))
+        g = m._grid
+        inertial_jacobians(q, qd, qdd, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, m._Wm, m._Msm, dTq, dTqd)
+        if not m._linear:   # the stretch-dependent damping: d(D(q) qdot)/dq
+            dDq = np.empty((n, n))
+            stretch_damping_jacobian(q, qd, m.W, m.Phi, m.xi_star, m._ds, dDq)
+            dTq += dDq
         Jm = np.zeros((2 * n, 2 * n))
         Jm[:n, n:] = np.eye(n)
-        Jm[n:, :n] = -Minv @ Kt
-        Jm[n:, n:] = -Minv @ (s.C + s.D)
-        return Jm, s, Minv
+        Jm[n:, :n] = -Minv @ (Kt + dTq)
+        Jm[n:, n:] = -Minv @ (s.D + dTqd)
+        return Jm, s, Minv, qdd
 
     def output(self, x) -> np.ndarray:
         """``y = h(x)`` (ny,) of the :attr:`measurement` (default ``y_a(q)`` [m])."""
@@ -242,10 +267,9 @@ class System:
 
     def load_jacobian(self, q, u_e=None):
         """``d(Be(q) u_e)/dq`` (n, n), exact for the discrete model, in one compiled call
-        (:func:`tendoscope.model._load_kernels.load_stiffness`: ``(dJ/dq_i)^T F`` for all
-        ``i`` in one reverse-mode sweep of the ``Jdot`` recursion, and
-        ``d(R^T x)/dq_i = -[omega_i]x R^T x`` for spatial-frame loads). Zero without
-        external loads."""
+        (:func:`tendoscope.model._wrench_kernels.load_stiffness`: the loads' node wrenches,
+        with ``d(R^T x)/dq_i = -[omega_i]x R^T x`` for spatial-frame loads, through one
+        backward pass, the one :meth:`static_jacobian` takes). Zero without external loads."""
         m = self.model
         n = m.n
         ue = self._ue(u_e)
@@ -254,7 +278,7 @@ class System:
         if not self.n_e or not np.any(ue != 0.0):
             return out
         if self._load_work is None:
-            self._load_work = (np.empty((m.N, 6)), np.empty((m.N, 6)))
+            self._load_work = (np.empty((m.N, 6)), np.empty((m.N, 6, n)))
         g = m._grid
         load_stiffness(q, ue, m.loads.has_gravity, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, m._R, m._r,
                        m._J, m._Jd, m._Wm, m._Msm, m.grav, m.pl_idx, m.pl_wrench, m.pl_spatial,
