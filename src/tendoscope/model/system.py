@@ -26,7 +26,12 @@ import numpy as np
 
 from tendoscope.errors import InputError
 from tendoscope.model import _kernels as kern
-from tendoscope.model._batch_kernels import accelerations_many, tendon_lengths_many
+from tendoscope.model._batch_kernels import (
+    accelerations_disks,
+    accelerations_many,
+    tendon_lengths_disks,
+    tendon_lengths_many,
+)
 from tendoscope.model._dynamics_jacobian_kernels import inertial_jacobians, stretch_damping_jacobian
 from tendoscope.model._wrench_kernels import load_stiffness
 from tendoscope.model.checks import check_vector
@@ -107,8 +112,8 @@ class System:
         m = self.model
         if self._fused:
             K, D = (m.K, m.D) if m._linear else m._stiffness(q, False, m._KD)[:2]
-            return kern.accelerations(q, qd, u_a, u_e, m.loads.has_gravity, *m._kernel_args, K, D,
-                                      *m._kernel_work)
+            w = m._kernel_work
+            return kern.accelerations_packed(q, qd, u_a, u_e, m._P, m._I, K, D, w.M, w.C, w.Ba, w.ya)
         s = m.evaluate(q, qd, u_e)
         return np.linalg.solve(s.M, s.Ba @ u_a + s.F - (s.C + s.D) @ qd - s.K @ q)
 
@@ -124,6 +129,8 @@ class System:
                                np.ascontiguousarray(UE), m.loads.has_gravity, tuple(m._kernel_args),
                                m.K, m.D, tuple(m._kernel_work), out)
             return out
+        if m._linear and (db := m.transmission.disk_batch()) is not None:   # disk tendons
+            return accelerations_disks(m, Q, QD, u_a, UE, db)
         return np.array([self._accel(np.ascontiguousarray(Q[p]), np.ascontiguousarray(QD[p]), u_a, UE[p])
                          for p in range(Q.shape[0])]).reshape(Q.shape)
 
@@ -137,6 +144,8 @@ class System:
             tendon_lengths_many(np.ascontiguousarray(X[:, :self.n]), c.W_t, c.Phi, c.xi_star, c.td, c.tdd,
                                 c.l0, np.zeros((self.n, self.ny)), np.zeros(self.ny), out)
             return out
+        if self._tendons_only and (db := tr.disk_batch()) is not None:   # disk tendons
+            return tendon_lengths_disks(self.model, X[:, :self.n], db)
         return np.array([self.measurement.h(x) for x in X]).reshape(X.shape[0], self.ny)
 
     def jacobian(self, t, x, u_a=None, u_e=None) -> np.ndarray:
