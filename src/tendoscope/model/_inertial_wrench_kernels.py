@@ -349,15 +349,13 @@ def _node_inertial(mu, eta, al, Jk, Jdk, Peta, Pal, B, dB, dBv, Y1, Y2, Ap, tmp)
 
 
 @njit(cache=True, fastmath=FM)
-def inertial_wrench_terms(rates, same, q, qd, qdd, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd,
-                          Jdd, Wm, Msm, Ww, Msw, grav, pl_idx, pl_wrench, pl_spatial, F, dF, Fw, dFw, Hx,
-                          Wa, M, Cv, Wb):
+def inertial_wrench_terms(rates, q, qd, qdd, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd,
+                          Jdd, Wm, Msm, grav, pl_idx, pl_wrench, pl_spatial, F, dF, Hx, Wa, M, Cv, Wb):
     """The node wrenches and the partial derivatives of the base wrench at ``(q, qd)`` and the
-    accelerations ``qdd`` (module docstring). Two node inertias: the dynamics' ``mu_k = Wm_k
-    Msm_k`` (the kernels' mass matrix and gravity) and the balance's ``Ww_k Msw_k`` (the
-    masses the sensor's prediction sums; ``same``: they are equal, ``Fw``, ``dFw`` are not
-    used). Writes ``F`` (N, 6) the body wrenches ``w_k = E_k - B_k`` of the dynamics, ``dF``
-    (N, 6, n) their ``d/dq`` at fixed ``qdd`` (``Fw``, ``dFw``: the balance's); ``Hx`` (6, 2n)
+    accelerations ``qdd`` (module docstring). One node inertia ``mu_k = Wm_k Msm_k`` (the
+    model's lumped one: rod and spacer disks) for the dynamics and the balance alike.
+    Writes ``F`` (N, 6) the body wrenches ``w_k = E_k - B_k``, ``dF`` (N, 6, n) their
+    ``d/dq`` at fixed ``qdd``; ``Hx`` (6, 2n)
     the base wrench's partial ``d/d[q, qd]`` at fixed ``qdd``; ``Wa`` (6, n) its ``d/dqdd``;
     ``M`` (n, n) the mass matrix ``sum J^T mu J``; ``Cv`` (n, n) ``d(M qdd + C qd)/dqd``; ``Wb``
     (6,) the base wrench ``sum Ad^-T w_k`` (rod on base, spatial frame, about the origin, rows
@@ -379,15 +377,7 @@ def inertial_wrench_terms(rates, same, q, qd, qdd, u_e, has_grav, H, Phi1, Phi2,
     Cv[:, :] = 0.0
     Wb[:] = 0.0
     load_wrenches(u_e, has_grav, R, J, Wm, Msm, grav, pl_idx, pl_wrench, pl_spatial, F, dF)
-    if same:
-        Fb, dFb = F, dF
-    else:
-        Fw[:, :] = 0.0
-        dFw[:, :, :] = 0.0
-        load_wrenches(u_e, has_grav, R, J, Ww, Msw, grav, pl_idx, pl_wrench, pl_spatial, Fw, dFw)
-        Fb, dFb = Fw, dFw
     mu = np.empty(6)
-    muw = np.empty(6)
     eta = np.empty(6)
     al = np.empty(6)
     B = np.empty(6)
@@ -404,15 +394,11 @@ def inertial_wrench_terms(rates, same, q, qd, qdd, u_e, has_grav, H, Phi1, Phi2,
         Jk = J[k]
         Jdk = Jd[k]
         nz = False
-        nzw = False
         for i in range(6):
             mu[i] = Wm[k] * Msm[k, i]
-            muw[i] = Ww[k] * Msw[k, i]
             if mu[i] != 0.0:
                 nz = True
-            if muw[i] != 0.0:
-                nzw = True
-        if rates and (nz or nzw) and k > 0:
+        if rates and nz and k > 0:
             _mv(Jk, qd, eta)
             _mv(Jk, qdd, al)
             _mv(Jdk, qd, tmp)
@@ -445,23 +431,13 @@ def inertial_wrench_terms(rates, same, q, qd, qdd, u_e, has_grav, H, Phi1, Phi2,
                             ac += Jk[i, a] * dBv[i, b]
                         M[a, b] += am
                         Cv[a, b] += ac
-            if nzw:
-                if not same:
-                    _node_inertial(muw, eta, al, Jk, Jdk, Peta, Pal, B, dB, dBv, Y1, Y2, Ap, tmp)
-                    for i in range(6):
-                        Fw[k, i] -= B[i]
-                        for j in range(n):
-                            dFw[k, i, j] -= dB[i, j]
-                for i in range(6):
-                    for j in range(n):
-                        muJ[i, j] = muw[i] * Jk[i, j]
                 _adinvT_add(R[k], r[k], muJ, Wa, 0, -1.0)
                 _adinvT_add(R[k], r[k], dBv, Hx, n, -1.0)
         # d(Ad^-T w)/dq = Ad^-T (dw/dq - A(w) J)
-        _coad(Fb[k], Ap)
+        _coad(F[k], Ap)
         _mm(Ap, Jk, Y1, 1.0, False)
         for i in range(6):
             for j in range(n):
-                Y1[i, j] = dFb[k, i, j] - Y1[i, j]
+                Y1[i, j] = dF[k, i, j] - Y1[i, j]
         _adinvT_add(R[k], r[k], Y1, Hx, 0, 1.0)
-        _adinvT_add(R[k], r[k], Fb[k].reshape(6, 1), Wb.reshape(6, 1), 0, 1.0)
+        _adinvT_add(R[k], r[k], F[k].reshape(6, 1), Wb.reshape(6, 1), 0, 1.0)

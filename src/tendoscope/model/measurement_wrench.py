@@ -257,19 +257,18 @@ class BaseWrench(MeasurementBase):
         if self._work is None:
             N = m.N
             self._work = (np.zeros((N, 3, 3)), np.zeros((N, 3)), np.zeros((N, 6, n)), np.zeros((N, 6, n)),
-                          np.zeros((N, 6, n)), np.zeros((N, 6)), np.zeros((N, 6, n)), np.zeros((N, 6)),
-                          np.zeros((N, 6, n)), np.zeros((6, 2 * n)), np.zeros((6, n)), np.zeros((n, n)),
-                          np.zeros((n, n)), np.zeros(6))
-        R, r, J, Jd, Jdd, F, dF, Fw, dFw, Hx, Wa, M, Cv, Wb = self._work
+                          np.zeros((N, 6, n)), np.zeros((N, 6)), np.zeros((N, 6, n)), np.zeros((6, 2 * n)),
+                          np.zeros((6, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros(6))
+        R, r, J, Jd, Jdd, F, dF, Hx, Wa, M, Cv, Wb = self._work
         if self.inertia:
             qd = np.ascontiguousarray(x[n:], dtype=float)
             qdd = m.system._accel(q, qd, ua, ue)
         else:
             qd = qdd = np.zeros(n)
         g = m._grid
-        inertial_wrench_terms(self.inertia, True, q, qd, qdd, ue, m.loads.has_gravity,
-                              g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, R, r, J, Jd, Jdd, m._Wm, m._Msm, m._Wm, m._Msm,
-                              m.grav, m.pl_idx, m.pl_wrench, m.pl_spatial, F, dF, Fw, dFw, Hx, Wa, M, Cv, Wb)
+        inertial_wrench_terms(self.inertia, q, qd, qdd, ue, m.loads.has_gravity,
+                              g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, R, r, J, Jd, Jdd, m._Wm, m._Msm,
+                              m.grav, m.pl_idx, m.pl_wrench, m.pl_spatial, F, dF, Hx, Wa, M, Cv, Wb)
         if not self.inertia:
             return self.sign * Hx[_FORCE_FIRST]
         # d rho/dq and d rho/dqdot of the forward dynamics' residual
