@@ -56,7 +56,8 @@ level of its own evaluation: ``||Res||_F / || |Q| + |F||P| + |P||F|^T + S + S^T 
 1e-14`` with ``S = |Y|^T |K| |P|`` (``|.|`` elementwise).  The second test only matters for
 very ill-conditioned problems (e.g. ``R`` tiny relative to ``Q``) whose ``residual`` has a
 floor above ``tol`` in double precision; then ``residual`` may exceed ``tol`` with
-``ok=True``.  Well-conditioned problems reach 1e-16 .. 1e-12.  ``tol`` values below
+``ok=True``.  When neither Newton-Kleinman nor the direct solve reach ``tol``, the
+last-resort scipy solution is also accepted (verified stabilising) up to ``ACCEPT_TOL`` = 1e-8.  Well-conditioned problems reach 1e-16 .. 1e-12.  ``tol`` values below
 ``TOL_FLOOR`` are raised to it.  ``Q = 0`` (solution ``P = 0``) is not supported.
 
 All matrices are float64; inputs are converted to C-contiguous float64 arrays.  The first
@@ -99,10 +100,18 @@ __all__ = [
     "solve_filter_are",
     "KRON_MAX_N",
     "TOL_FLOOR",
+    "ACCEPT_TOL",
 ]
 
 #: Smallest accepted relative-residual tolerance.
 TOL_FLOOR = 1e-14
+#: Largest relative residual at which the last-resort scipy solution is still accepted
+#: (verified stabilising) when neither Newton-Kleinman nor the direct solve reach ``tol``:
+#: ill-conditioned load-augmented SDRE problems (issue 19) have residual floors of 1e-10 to
+#: 1e-9 there (330 of 601 samples of the disk-guided circle plant run with ``--load tip``
+#: were rejected at 1e-10 and fell back to a stale gain); a gain from a P of relative
+#: residual 1e-8 is as good as any for an observer.
+ACCEPT_TOL = 1e-8
 #: Tolerance of the PBH test used to classify a failed solve as "not_detectable".
 _PBH_CLASSIFY_TOL = 1e-7
 
@@ -226,8 +235,9 @@ def _solve_prepared(F, K, Q, R, A, C, alpha, P0, tol, max_newton, kind=0, notes=
             res_s, res_r, _, PGP, FP = _residual(F, K, Q, Ps)
             res_s = float(res_s)
             hurwitz = _certify_hurwitz(Ps, PGP, FP) or _closed_loop_hurwitz(F, K, Ps)
-            if hurwitz and (res_s <= tol or res_r <= _ROUND_TOL):
-                msg = "; ".join(notes) + "; solved by scipy"
+            if hurwitz and (res_s <= max(tol, ACCEPT_TOL) or res_r <= _ROUND_TOL):
+                msg = "; ".join(notes) + "; solved by scipy" + (
+                    f" (residual {res_s:.3g}, accepted below ACCEPT_TOL)" if res_s > tol else "")
                 return RiccatiResult(Ps, True, Status.OK, msg, 0, res_s, "scipy")
             notes.append(f"scipy result rejected (residual {res_s:.3g}, Hurwitz {hurwitz})")
         else:

@@ -57,7 +57,7 @@ from tendoscope.estimation.load import SDRE_LOAD_NOISE
 from tendoscope.estimation.riccati import RiccatiSolver
 from tendoscope.model.gvs import GVSModel, check_model
 from tendoscope.model.measurement import TENDON_LENGTH_STD_M
-from tendoscope.setups.observers import SDRE_ALPHA, SDRE_Q, SDRE_R, SDRE_SUBSTEPS  # noqa: E402
+from tendoscope.setups.observers import SDRE_ALPHA, SDRE_LOAD_ALPHA, SDRE_Q, SDRE_R, SDRE_SUBSTEPS  # noqa: E402
 
 
 def default_R(measurement) -> np.ndarray:
@@ -108,12 +108,17 @@ class SDREObserver(Estimator):
     measurement : Measurement, optional
         What the readings ``y`` are (:mod:`tendoscope.model.measurement`; default the tendon
         length changes): its SDC rows are the output matrix ``C``, its ``ny`` the size of ``y``.
+    load_alpha : float, optional
+        Decay shift [1/s] along the well-observed directions of ``load`` (default: see
+        :meth:`_load_shift`, :data:`~tendoscope.setups.observers.SDRE_LOAD_ALPHA` where the
+        readings outnumber the load components, else ``alpha``).
     """
 
     name = "sdre"
 
     def __init__(self, model: GVSModel, Q=SDRE_Q, R=None, alpha=SDRE_ALPHA, x0=None,
-                 substeps: int = SDRE_SUBSTEPS, riccati: str = "algebraic", load=None, measurement=None):
+                 substeps: int = SDRE_SUBSTEPS, riccati: str = "algebraic", load=None, measurement=None,
+                 load_alpha=None):
         super().__init__(model, measurement)
         if load is not None and load.model is not model:
             raise InputError("load", "another model", "a LoadAugmentation of the observer's model")
@@ -130,6 +135,7 @@ class SDREObserver(Estimator):
         self.ny = self.output_system.ny
         self.R = _weight(default_R(self.measurement) if R is None else R, self.ny, "R")
         self.alpha = float(alpha)  # validated (InputError) by the RiccatiSolver below
+        self.load_alpha = self._load_shift(load_alpha)
         self.substeps = limits.check_count("substeps", substeps, "substeps")
         self._Rinv = np.linalg.inv(self.R)
         self.riccati = RiccatiSolver(n2, self.ny, self.Q, self.R, self.alpha)
@@ -187,20 +193,41 @@ class SDREObserver(Estimator):
             self.P = res.P.copy()
         return K, s, res
 
+    def _load_shift(self, load_alpha):
+        """[1/s] the decay shift along the well-observed load directions: ``load_alpha`` if
+        given, else ``max(alpha, SDRE_LOAD_ALPHA)`` for a :class:`~tendoscope.estimation.load.LoadAugmentation`
+        whose components the readings outnumber (``ny > n_w``), else ``alpha`` (one reading per
+        load component: the load then explains every reading exactly, and a fast load only
+        follows the model's own error; :data:`~tendoscope.setups.observers.SDRE_LOAD_ALPHA`).
+        Other augmentations (the load-cell offset) keep ``alpha``."""
+        if load_alpha is not None:
+            if not (math.isfinite(float(load_alpha)) and float(load_alpha) >= 0.0):
+                raise InputError("load_alpha", load_alpha, "a finite decay shift >= 0 [1/s]")
+            return float(load_alpha)
+        from tendoscope.estimation.load import LoadAugmentation
+
+        if isinstance(self.load, LoadAugmentation) and self.ny > self.load.n_w:
+            return max(self.alpha, SDRE_LOAD_ALPHA)
+        return self.alpha
+
     def _design(self, A):
         """The matrix whose ``alpha``-shift the Riccati equation uses: ``A`` (the SDC matrix of
         the last ``load.sdc`` call) with the shift taken back out of the weakly observable
         load directions (:meth:`~tendoscope.estimation.load.LoadAugmentation.weak_projector`):
-        the prescribed decay applies to ``[q, qdot]`` and to the load directions the tendons
-        see well (so a constant load there converges at ``alpha`` or faster: its bias is
-        about ``1 / (1 + alpha tau_observed)``, 3 %); a direction they barely see keeps only its
-        own decay ``1 / tau`` and stays detectable
+        the prescribed decay ``alpha`` applies to ``[q, qdot]``, ``load_alpha``
+        (:meth:`_load_shift`) to the load directions the tendons see well (so a constant load
+        there converges at that rate or faster: its bias is about
+        ``1 / (1 + load_alpha tau_observed)``, 3 % or less); a direction they barely see keeps
+        only its own decay ``1 / tau`` and stays detectable
         (:data:`~tendoscope.estimation.load.LOAD_CORRELATION_TIME`)."""
         if self.load is None:
             return A
         n2 = 2 * self.model.n
         A = A.copy()
-        A[n2:, n2:] -= self.alpha * self.load.weak_projector()
+        W = self.load.weak_projector()
+        A[n2:, n2:] -= self.alpha * W   # the solver adds alpha I to all of A
+        if self.load_alpha != self.alpha:
+            A[n2:, n2:] += (self.load_alpha - self.alpha) * (np.eye(W.shape[0]) - W)
         return A
 
     def _advance_P(self, s, h):

@@ -32,7 +32,7 @@ from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R
 from tendoscope.setups.prototype import PROTOTYPE_GRAVITY
 from tendoscope.setups.sensors import SENSOR_NAMES
 
-__all__ = ["DEFAULT_ESTIMATOR", "SDRE_Q", "SDRE_R", "SDRE_ALPHA", "SDRE_SUBSTEPS", "DEFAULT_X0",
+__all__ = ["DEFAULT_ESTIMATOR", "SDRE_Q", "SDRE_R", "SDRE_ALPHA", "SDRE_LOAD_ALPHA", "SDRE_SUBSTEPS", "DEFAULT_X0",
            "SENSORS", "DEFAULT_SENSORS", "DEFAULT_GRAVITY", "DEFAULT_OBSERVER_BASIS_ONE",
            "DEFAULT_OBSERVER_BASIS_MULTI", "default_observer_basis", "ROBOT_OBSERVER_DEFAULTS",
            "robot_observer_defaults", "observer_basis"]
@@ -49,6 +49,21 @@ SDRE_R = PAPER_R
 
 SDRE_ALPHA = PAPER_ALPHA
 """SDRE decay-rate shift ``alpha`` [1/s] (the paper's 1)."""
+
+SDRE_LOAD_ALPHA = 10.0
+"""[1/s] the SDRE's decay shift along the well-observed directions of an estimated load
+(``--load``), in place of :data:`SDRE_ALPHA`, where the readings outnumber the estimated
+load components (so that a load is not the only explanation of every reading: three
+tendons, a tip force of two observable components; with one tendon and one component the
+paper's ``alpha`` stays). A load state has no dynamics of its own: the shift is the only thing
+that sets how fast the estimate takes up a load step, and at the paper's 1/s the load's
+closed-loop rate is about 3/s, so the shape lags a load step by about a second (the
+structure itself settles at its first mode's decay, 2.4/s on paper-3tendon, and oscillates
+at 25 rad/s). 10/s is four times that settling rate and below the first mode's frequency, so
+the load is not the bottleneck and does not chase the structure's own oscillation. Measured
+(docs/estimators.md): mean tip error on the PyElastica load-step run 9.9 -> 5.1 mm, on the
+unloaded disk-guided circle run with ``--load tip`` 6.6 -> 5.4 mm; with one tendon a faster
+shift makes it worse (shipped example 3.3 -> 5-7 mm), hence the rule."""
 
 SDRE_SUBSTEPS = 1
 """Frozen-coefficient parts per sample interval of the SDRE observer."""
