@@ -342,3 +342,61 @@ def test_load_decay_is_detectability_aware():
     np.testing.assert_allclose(-s.A[2 * m.n:, 2 * m.n:], Lam, atol=1e-15)
     W = full.weak_projector()
     assert np.linalg.eigvalsh(W)[-1] > 0.99 and abs(np.trace(W) - 1.0) < 0.01
+
+
+def test_sdre_load_shift_takes_up_a_load_step_where_readings_outnumber_the_load():
+    """Issue 19: a load state has no dynamics of its own, so the SDRE's decay shift on it sets
+    how fast a load step is taken up. With three tendon readings and two estimated components
+    the shift is SDRE_LOAD_ALPHA: in the frozen closed loop ``e' = (A - K C) e`` of the
+    augmented observer the two load poles (the real ones) are left of -SDRE_LOAD_ALPHA (about
+    -2 SDRE_LOAD_ALPHA; -2.9/s at the paper's alpha = 1), an initial load error of 0.1 N is
+    down to 13 % after 0.1 s (80 % at alpha = 1; the rest passes into the lightly damped
+    bending modes and decays with them), every pole is left of -alpha, and with one reading
+    per load component (one tendon, one component) or for the load-cell offset the shift
+    stays alpha."""
+    import scipy.linalg
+
+    from tendoscope.estimation import registry
+    from tendoscope.setups.observers import SDRE_ALPHA, SDRE_LOAD_ALPHA
+
+    m = observer_model()
+    n2 = 2 * m.n
+
+    def closed_loop(obs, t=0.1):
+        K, s, res = obs.gain(obs.x, np.full(m.n_a, 1.0))
+        assert res.ok
+        Acl = s.A - K @ s.C
+        ev = np.linalg.eigvals(Acl)
+        assert ev.real.max() < -obs.alpha
+        real = np.sort(ev.real[np.abs(ev.imag) <= 1e-9 * np.abs(ev)])[::-1]
+        e0 = np.zeros(obs.nx)
+        e0[n2:] = 0.1
+        return real[:2], float(np.linalg.norm((scipy.linalg.expm(Acl * t) @ e0)[n2:]) / np.linalg.norm(e0))
+
+    fast = SDREObserver(m, load=LoadAugmentation(m))
+    assert fast.load.n_w == 2 and fast.load_alpha == SDRE_LOAD_ALPHA
+    poles, left = closed_loop(fast)
+    assert np.all(poles < -SDRE_LOAD_ALPHA) and left < 0.2
+    poles, left = closed_loop(SDREObserver(m, load=LoadAugmentation(m), load_alpha=SDRE_ALPHA))
+    assert np.all(poles > -0.5 * SDRE_LOAD_ALPHA) and left > 0.7
+    one = GVSModel(preset("paper-1tendon"), "ky=2,ex=0", Loads(G))
+    assert SDREObserver(one, load=LoadAugmentation(one)).load_alpha == SDRE_ALPHA
+    assert registry.make_estimator("sdre", m, None, offset_drift=0.1).load_alpha == SDRE_ALPHA
+    with pytest.raises(InputError, match="load_alpha"):
+        SDREObserver(m, load=LoadAugmentation(m), load_alpha=-1.0)
+
+
+def test_default_sdre_with_load_meets_the_bar_on_the_pyelastica_load_step():
+    """Issue 19, item 6: `tendoscope estimate load_step.csv --robot paper-3tendon --load tip`
+    (the default SDRE on the default multi-tendon basis, fitted at run time) on the
+    independent PyElastica load-step recording: mean tip error below the 8 mm bar over the
+    whole run (5.1 mm; 9.9 mm with the paper's alpha on the load, the EKF 2.9 mm)."""
+    from tendoscope.estimation.setup import ObserverSettings
+    from tendoscope.experiment.evaluation import estimate_recording
+
+    robot = preset("paper-3tendon")
+    rec = load_recording(PLANT_LOAD_STEP, 3, warn=False)
+    rep = estimate_recording(rec, robot, ObserverSettings(load_points=[robot.rod.L]), gravity=rec.gravity)
+    s = rep.summary()
+    assert s["status_counts"] == {"ok": rec.n_samples}
+    assert s["mean_tip_error_m"] < 8e-3

@@ -331,3 +331,29 @@ def test_lyapunov_kernels_against_scipy(n):
     for f in solvers:
         _, code = f(A1, W, 100) if f is ric._lyap_sign else f(A1, W)
         assert code == 1
+
+
+def test_scipy_solution_accepted_up_to_accept_tol(monkeypatch):
+    """Issue 19: when Newton-Kleinman and the direct solve both miss ``tol`` (ill-conditioned
+    load-augmented SDRE problems, residual floors 1e-10 to 1e-9), scipy's verified stabilising
+    solution is accepted up to ACCEPT_TOL instead of falling back to a stale gain; above it
+    the solve still fails. The residual is set independently, by perturbing the exact P."""
+    from tendoscope.estimation import riccati
+    from tendoscope.estimation._riccati_kernels import _NOT_CONVERGED
+
+    rng = np.random.default_rng(11)
+    n, m, alpha = 6, 2, 0.5
+    A, C, Q, R = random_problem(rng, n, m, alpha, 1)
+    P = ref_P(A, C, Q, R, alpha)
+    E = rng.standard_normal((n, n))
+    E = (E + E.T) / np.linalg.norm(E + E.T) * np.linalg.norm(P)
+    monkeypatch.setattr(riccati, "_run_cold", lambda *a: (None, _NOT_CONVERGED, 0, np.inf))
+    for eps, ok in ((3e-10, True), (1e-6, False)):
+        monkeypatch.setattr(riccati.scipy.linalg, "solve_continuous_are", lambda *a, e=eps: P + e * E)
+        res = solve_filter_are(A, C, Q, R, alpha, tol=1e-12)
+        assert res.ok is ok, res.message
+        if ok:
+            assert 1e-12 < res.residual <= riccati.ACCEPT_TOL and "accepted below ACCEPT_TOL" in res.message
+            assert np.linalg.eigvals(A + alpha * np.eye(n) - res.P @ C.T @ np.linalg.solve(R, C)).real.max() < 0
+        else:
+            assert res.status == "not_converged"
