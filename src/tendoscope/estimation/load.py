@@ -80,14 +80,17 @@ LOAD_CORRELATION_TIME_OBSERVED = 30.0
 """[s] the load model's time constant along well-observed load directions (those whose static
 gain is far above :attr:`LoadAugmentation.weak_gain`; :meth:`LoadAugmentation.leak_matrix`).
 Steady-state bias of a constant load there: ``a / (a + k)`` with ``a = 1 / 30 s`` and ``k``
-the rate at which the readings correct the load (at least the SDRE's prescribed decay
-``alpha = 1/s`` there, far more for the filters): about 3 %. It is kept finite (not
+the rate at which the readings correct the load (at least the SDRE's decay shift on the load
+there, :data:`~tendoscope.setups.observers.SDRE_LOAD_ALPHA` = 10/s with more readings than
+load components, else ``alpha = 1/s``; far more for the filters): 0.3 % to 3 %. It is kept finite (not
 infinite) as a mild prior against phantom loads from the model's own tendon-length error
 (the shipped example, no load: 3.3 mm with it, 5.3 mm without any decay along
 observed directions)."""
 
 LOAD_SHIFT_GAIN = 4.0
-"""The SDRE applies its prescribed decay ``alpha`` to a load direction in proportion to
+"""The SDRE applies its decay shift on the load (``alpha``, or
+:data:`~tendoscope.setups.observers.SDRE_LOAD_ALPHA`: ``SDREObserver.load_alpha``) to a
+load direction in proportion to
 ``psi = s^4 / (1 + s^4)``, ``s = sigma / (LOAD_SHIFT_GAIN * weak_gain)`` (``sigma`` its static gain):
 fully where the tendons see it well (20 % of the rest gain and above), not at all where they
 barely do (there a shifted mode would be unstable and almost unobservable: 300 Riccati failures on

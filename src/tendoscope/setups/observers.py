@@ -63,7 +63,8 @@ at 25 rad/s). 10/s is four times that settling rate and below the first mode's f
 the load is not the bottleneck and does not chase the structure's own oscillation. Measured
 (docs/estimators.md): mean tip error on the PyElastica load-step run 9.9 -> 5.1 mm, on the
 unloaded disk-guided circle run with ``--load tip`` 6.6 -> 5.4 mm; with one tendon a faster
-shift makes it worse (shipped example 3.3 -> 5-7 mm), hence the rule."""
+shift makes it worse (shipped example 3.3 mm at 1/s, 4.4 mm at 5/s, 6.8 mm at 20/s), hence
+the rule (:meth:`tendoscope.estimation.sdre.SDREObserver._load_shift`)."""
 
 SDRE_SUBSTEPS = 1
 """Frozen-coefficient parts per sample interval of the SDRE observer."""
