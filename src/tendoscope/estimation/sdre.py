@@ -109,9 +109,10 @@ class SDREObserver(Estimator):
         What the readings ``y`` are (:mod:`tendoscope.model.measurement`; default the tendon
         length changes): its SDC rows are the output matrix ``C``, its ``ny`` the size of ``y``.
     load_alpha : float, optional
-        Decay shift [1/s] along the well-observed directions of ``load`` (default: see
-        :meth:`_load_shift`, :data:`~tendoscope.setups.observers.SDRE_LOAD_ALPHA` where the
-        readings outnumber the load components, else ``alpha``).
+        Decay shift [1/s] along the well-observed directions of ``load`` (attribute
+        ``load_alpha``; default
+        :data:`~tendoscope.setups.observers.SDRE_LOAD_ALPHA` where the readings outnumber the
+        load components, else ``alpha``).
     """
 
     name = "sdre"
@@ -214,8 +215,8 @@ class SDREObserver(Estimator):
         """The matrix whose ``alpha``-shift the Riccati equation uses: ``A`` (the SDC matrix of
         the last ``load.sdc`` call) with the shift taken back out of the weakly observable
         load directions (:meth:`~tendoscope.estimation.load.LoadAugmentation.weak_projector`):
-        the prescribed decay ``alpha`` applies to ``[q, qdot]``, ``load_alpha``
-        (:meth:`_load_shift`) to the load directions the tendons see well (so a constant load
+        the prescribed decay ``alpha`` applies to ``[q, qdot]``, ``load_alpha`` to the load
+        directions the tendons see well (so a constant load
         there converges at that rate or faster: its bias is about
         ``1 / (1 + load_alpha tau_observed)``, 3 % or less); a direction they barely see keeps
         only its own decay ``1 / tau`` and stays detectable

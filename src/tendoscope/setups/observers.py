@@ -64,7 +64,7 @@ the load is not the bottleneck and does not chase the structure's own oscillatio
 (docs/estimators.md): mean tip error on the PyElastica load-step run 9.9 -> 5.1 mm, on the
 unloaded disk-guided circle run with ``--load tip`` 6.6 -> 5.4 mm; with one tendon a faster
 shift makes it worse (shipped example 3.3 mm at 1/s, 4.4 mm at 5/s, 6.8 mm at 20/s), hence
-the rule (:meth:`tendoscope.estimation.sdre.SDREObserver._load_shift`)."""
+the rule (``SDREObserver.load_alpha``)."""
 
 SDRE_SUBSTEPS = 1
 """Frozen-coefficient parts per sample interval of the SDRE observer."""
