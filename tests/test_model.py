@@ -283,3 +283,52 @@ def test_basis_polynomials_against_numpy():
     P = StrainBasis.parse("chebyshev:ex=4").evaluate(s * 0.25, 0.25)[:, 3, :]
     for n in range(5):
         assert np.allclose(P[:, n], chebyshev.chebval(2 * s - 1, np.eye(5)[n]), atol=1e-14)
+
+
+def test_evaluate_checks_the_state_values_on_its_fast_path():
+    """``evaluate`` leaves the value checks of ``q``, ``qdot`` to its compiled kernel (finite,
+    ``|x| <= MAX_STATE``): a NaN, an inf or a value past the bound in either is still the
+    one-line error naming the entry, and the packed kernel gives what the separate kernels
+    give (kinematics, assembly, tendons), to round-off (the compiler fuses differently)."""
+    from tendoscope import limits
+    from tendoscope.errors import InputError
+    from tendoscope.model import _kernels as kern
+
+    m = GVSModel(preset("paper-3tendon"), "ky=2,kz=1,ex=1", Loads(gravity=(0.0, 0.0, -9.81)))
+    rng = np.random.default_rng(3)
+    q, qd = 0.2 * rng.standard_normal(m.n), rng.standard_normal(m.n)
+    for which, i, bad, msg in ((0, 2, np.nan, r"^q: .*finite"), (1, 1, np.inf, r"^qdot: .*finite"),
+                               (1, 4, 2 * limits.MAX_STATE, r"^qdot\[4\]: .*MAX|^qdot\[4\]"),
+                               (0, 0, -2 * limits.MAX_STATE, r"^q\[0\]")):
+        x = [q.copy(), qd.copy()]
+        x[which][i] = bad
+        with pytest.raises(InputError, match=msg):
+            m.evaluate(*x)
+    s = m.evaluate(q, qd)
+    ka = m._kernel_args
+    R, r, J, Jd = (np.empty_like(x) for x in (ka.R, ka.r, ka.J, ka.Jd))
+    kern.kinematics(q, qd, ka.H, ka.Phi1, ka.Phi2, ka.xs1, ka.xs2, R, r, J, Jd, True, True)
+    M, C, Fg = np.empty((m.n, m.n)), np.empty((m.n, m.n)), np.empty(m.n)
+    kern.assemble_dynamics(qd, ka.W, ka.Ms, R, J, Jd, ka.grav, M, C, Fg)
+    Ba, ya = np.empty((m.n, m.n_a)), np.empty(m.n_a)
+    kern.tendon_terms(q, ka.W_t, ka.Phi_n, ka.xsn, ka.td, ka.tdd, ka.l0, Ba, ya)
+    for a, b in ((s.M, M), (s.C, C), (s.Be[:, 0], Fg), (s.Ba, Ba), (s.y_a, ya), (m._J, J), (m._r, r)):
+        assert np.abs(a - b).max() <= 1e-14 * np.abs(b).max()   # (m._J, m._r: views of the packed buffer)
+
+
+def test_a_pickled_model_evaluates_as_the_original():
+    """A model through pickle (the live viewer's child process gets one) has its own packed
+    buffers and views: disk-tendon columns, which read the node poses the packed kernel
+    wrote, come out as in the original."""
+    import pickle
+
+    from tendoscope.setups import resolve_robot
+
+    m = GVSModel(resolve_robot("crl-tdcr"), "ky=1,kz=1,ex=0", Loads(gravity=(9.81, 0.0, 0.0)))
+    m2 = pickle.loads(pickle.dumps(m))
+    q = np.r_[0.3 * np.arange(1.0, m.n), 1e-4]
+    qd = np.linspace(-0.2, 0.2, m.n)
+    a, b = m.evaluate(q, qd), m2.evaluate(q, qd)
+    for x, y in ((a.M, b.M), (a.Ba, b.Ba), (a.y_a, b.y_a), (a.C, b.C)):
+        assert np.array_equal(x, y)
+    assert np.array_equal(m2._R, m._R) and np.abs(a.Ba).max() > 0

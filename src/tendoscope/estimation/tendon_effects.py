@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tendoscope.model.friction import FrictionStates
+from tendoscope.model.friction import FrictionStates, observer_step
 
 FRICTION_DRIVER = "measured"
 """What drives the friction states of an observer by default (docs/friction.md, "Friction
@@ -77,6 +77,11 @@ class FrictionTracking:
         self.rows = [col_row.get(c) for c in self.states.columns]
         self.driver = driver if all(r is not None for r in self.rows) else "estimated"
         self.L0 = self.distal(np.zeros(model.n))   # distal lengths of the straight rod [m]
+        # the arguments of the compiled step (tendoscope.model.friction.observer_step)
+        self._rows = np.array([-1 if r is None else r for r in self.rows], dtype=np.int64)
+        self._pack = self.states.step_arguments() + (self.L0, self._rows, RATIO_MIN_CONTRACTION,
+                                                      self.states.delta, self.driver != "estimated")
+        self._Lbuf = np.empty(self.states.n)
         self.reset()
 
     @classmethod
@@ -98,7 +103,38 @@ class FrictionTracking:
     def advance(self, q, y_path=None) -> None:
         """After an update to the estimate ``q`` with the (path) reading ``y_path`` of that
         sample: advance the states by the sliding since the last sample (nothing on the
-        first, or when ``q`` is not finite)."""
+        first, or when ``q`` is not finite). One compiled call
+        (:func:`~tendoscope.model.friction.observer_step`: the node poses at ``q`` and the
+        step); the numbers of :meth:`advance_reference`. The model's pose buffers hold the
+        poses at ``q`` afterwards (as after ``model.pose(q)``)."""
+        if self.y is None and self.L is None:      # the first sample: nothing to slide from
+            q = np.asarray(q, dtype=float)
+            if not np.all(np.isfinite(q)):
+                return
+            if self.driver == "estimated":
+                self.L = self.distal(q)
+            else:
+                self.y = np.asarray(y_path, dtype=float)[self._rows]
+            return
+        st = self.states
+        rt = st.routings
+        buf = self._Lbuf                           # the distal lengths; stands in for the unused arrays
+        if self.driver == "estimated":
+            y, y_prev, L_prev = buf, buf, self.L
+        else:
+            y, y_prev, L_prev = np.asarray(y_path, dtype=float), self.y, buf
+        stepped, s = observer_step(np.ascontiguousarray(q, dtype=float), *self._pack, y, y_prev, L_prev, buf,
+                                   rt[0].s if len(rt) == 1 else st.get())
+        if stepped:
+            if len(rt) == 1:
+                rt[0].s = s
+            else:
+                for dm, sl in zip(rt, st.slices, strict=True):
+                    dm.s = s[sl]                   # views of this step's new array
+
+    def advance_reference(self, q, y_path=None) -> None:
+        """:meth:`advance` in NumPy, step by step (the reference the compiled step is tested
+        against, ``tests/test_tendon_effects.py``; about 100 us per update against a few)."""
         q = np.asarray(q, dtype=float)
         if not np.all(np.isfinite(q)):
             return
@@ -153,6 +189,14 @@ class ComplianceCorrection:
         T = np.maximum(-np.asarray(u_a, dtype=float), 0.0)
         y[self.rows] += self.c[self.tendon] * T[self.tendon]
         return y
+
+
+def offset_force(d, gain):
+    """The actuator-force change [N] that a change ``d`` [N] of a load cell's offset hides:
+    the cell reads ``T_read = g T + o``, so ``u = (u_read + o) / g`` and an offset ``o + d``
+    gives ``u + d / g`` (``d`` (n_a,) or (P, n_a), ``gain`` (n_a,)). The one place the drift
+    state of :mod:`tendoscope.estimation.offset` takes its effect from."""
+    return np.asarray(d) / gain
 
 
 class LoadCellCorrection:
