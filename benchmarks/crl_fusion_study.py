@@ -273,10 +273,6 @@ def main() -> int:
     return 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())
-
-
 def truth_residuals(robot, run, est="sdre", basis=None, stride=10):
     """The residual of each sensor against the model at the motion-capture shape: ``q`` of
     the observer's basis fitted by least squares to the three tracked disks and the tip every
@@ -320,3 +316,7 @@ def truth_residuals(robot, run, est="sdre", basis=None, stride=10):
         rw.append(r[m.n_a:])
         fit.append(float(np.sqrt(np.mean(sol.fun ** 2))))
     return dict(t=np.array(ts), q=np.array(qs), rt=np.array(rt), rw=np.array(rw), fit=np.array(fit), model=m)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
