@@ -445,6 +445,9 @@ def test_estimated_tip_load_enters_the_base_wrench(moment):
     H_fd = _fd(sysm.h, x)
     assert np.abs(H[m.n_a:, 2 * m.n:]).max() > 0.1                   # the load columns are there
     np.testing.assert_allclose(H, H_fd, atol=1e-7 * np.abs(H_fd).max())
+    # the UKF's batched h over sigma points carries the load's share too
+    X = x + rng.normal(size=(5, x.size)) * 1e-2
+    np.testing.assert_allclose(sysm.h_many(X), [sysm.h(xp) for xp in X], rtol=1e-12, atol=1e-14)
     # the SDRE's output rows carry the same load columns
     C = load.sdc(x, ua, None, measurement=sysm.measurement).C
     np.testing.assert_allclose(C[:, 2 * m.n:], H[:, 2 * m.n:], rtol=1e-12, atol=1e-15)

@@ -41,8 +41,6 @@ polynomial) gave 1.15 mm/N: a fit that falls back to it, or ignores the stretch 
 
 @pytest.fixture(scope="module")
 def sweep():
-    if not os.path.exists(SWEEP):
-        pytest.skip("plant sweep fixture missing")
     rec = load_recording(SWEEP)
     return rec, load_robot(os.path.join(HERE, "sweep10-nominal.toml")), load_robot(os.path.join(HERE, "sweep10-truth.toml"))
 
@@ -126,8 +124,6 @@ def test_sweep_calibration_recovers_the_plant_bench(tmp_path, capsys):
 
     from tendoscope.cli import main
 
-    if not os.path.exists(SWEEP):
-        pytest.skip("plant sweep fixture missing")
     truth = load_robot(os.path.join(HERE, "sweep10-truth.toml"))
     out = tmp_path / "calibrated.toml"
     assert main(["identify", "--robot", os.path.join(HERE, "sweep10-nominal.toml"), "--sweep", SWEEP,

@@ -215,7 +215,10 @@ class GVSSystem:
 
     def h_many(self, X) -> np.ndarray:
         """:meth:`h` at every row of ``X`` (P, nx), in one compiled call where the model allows
-        (:meth:`~tendoscope.model.system.System._output_many`)."""
+        (:meth:`~tendoscope.model.system.System._output_many`); row by row where the sensor
+        reads the estimated load (its share is not in the batched call)."""
+        if self._load_terms_on:
+            return np.array([self.h(x) for x in X])
         return self._msys._output_many(X[:, :2 * self.n])
 
     def H(self, x) -> np.ndarray:
@@ -231,8 +234,13 @@ class GVSSystem:
             out[:, n2:] = t[2][:, self.load.keep]
         return out
 
+    @property
+    def _load_terms_on(self) -> bool:
+        """Whether the sensor reads the estimated load (its ``load_terms``)."""
+        return self.load is not None and getattr(self.measurement, "has_load_terms", False)
+
     def _load_terms(self, x):
-        if self.load is None or not getattr(self.measurement, "has_load_terms", False):
+        if not self._load_terms_on:
             return None
         return self.load.measurement_load_terms(self.measurement, x)
 

@@ -236,7 +236,7 @@ class OffsetSystem:
         Q, QD = np.ascontiguousarray(X[:, :n]), np.ascontiguousarray(X[:, n:n2])
         UE = np.ascontiguousarray(np.broadcast_to(ue, (P, ue.size)))
         base = self._sys._accel_many(Q, QD, ua, UE)
-        dU = X[:, n2:] / self.offset.gain          # (P, n_a): the rows' force corrections [N]
+        dU = offset_force(X[:, n2:], self.offset.gain)   # (P, n_a): the rows' force corrections [N]
         acc = base.copy()
         for j in range(self.offset.n_a):
             e = ua.copy()
@@ -248,13 +248,14 @@ class OffsetSystem:
         return out
 
     def _lin(self, x, ua, ue):
-        """``(J, s, Minv)``: the model's linearisation at the true force plus the offset columns."""
+        """``(J, s, Minv, qdd)``: the model's linearisation at the true force plus the offset
+        columns, and the accelerations at that force."""
         n2 = 2 * self.n
-        Jm, s, Minv, _ = self._sys._linearise(x[:n2], ua, ue)
+        Jm, s, Minv, qdd = self._sys._linearise(x[:n2], ua, ue)
         J = np.zeros((self.nx, self.nx))
         J[:n2, :n2] = Jm
         J[self.n:n2, n2:] = self.offset.input_columns(Minv @ s.Ba)
-        return J, s, Minv
+        return J, s, Minv, qdd
 
     def jacobian(self, x, u_a, u_e=None) -> np.ndarray:
         """``df/dx``: the model's linearisation (``System.jacobian``) at the true force and the
@@ -269,11 +270,10 @@ class OffsetSystem:
         n, n2 = self.n, 2 * self.n
         ua, ue = self._u(x, u_a), self._ue(u_e)
         ua1, ue1 = self._u(x, u_a1), self._ue(u_e1)
-        J, s, Minv = self._lin(x, ua, ue)
-        qd = x[n:n2]
+        J, s, Minv, qdd = self._lin(x, ua, ue)
         f0 = np.zeros(self.nx)
-        f0[:n] = qd
-        f0[n:n2] = Minv @ (s.Ba @ ua + s.F - (s.C + s.D) @ qd - s.K @ x[:n])
+        f0[:n] = x[n:n2]
+        f0[n:n2] = qdd
         df = np.zeros(self.nx)
         df[n:n2] = Minv @ (s.Ba @ (ua1 - ua) + s.Be @ (ue1 - ue))
         return J, f0, df

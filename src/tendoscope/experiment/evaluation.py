@@ -67,6 +67,7 @@ from tendoscope.experiment.estimates_file import (  # noqa: F401  (re-exported)
     read_estimates,
     write_estimates,
 )
+from tendoscope.experiment.length_sign import check_length_sign
 from tendoscope.experiment.recording import Recording, measurement_readings
 from tendoscope.model.gvs import GVSModel
 from tendoscope.setups.observers import DEFAULT_ESTIMATOR
@@ -289,33 +290,6 @@ STATUS_RESET = "reset"
 MAX_KEPT_WARNINGS = 20
 """Distinct run-time warnings kept for the report (a warning repeated at every sample must
 not grow a list with the recording)."""
-
-
-def check_length_sign(recording: Recording, min_corr: float = 0.3) -> list[str]:
-    """Warnings for tendons whose length change ``y_k`` *rises* with their tension
-    ``T_k = -u_k``: the correlation of the sample-to-sample changes ``dy_k`` and ``dT_k``
-    is above ``min_corr``. A pulled tendon is reeled in, so ``y_k`` falls as ``T_k`` rises
-    (negative correlation); a positive one means the sign of ``y`` is flipped (an encoder
-    counting the other way). Tendons with no variation are not judged."""
-    out = []
-    y, T = recording.y_a, -recording.u_a
-    if len(y) < 10:
-        return out
-    for k in range(recording.n_tendons):
-        dy, dT = np.diff(y[:, k]), np.diff(T[:, k])
-        if not (np.std(dy) > 0 and np.std(dT) > 0):
-            continue
-        c = float(np.corrcoef(dy, dT)[0, 1])
-        if c > min_corr:
-            out.append(length_sign_warning(k, c))
-    return out
-
-
-def length_sign_warning(k: int, c: float) -> str:
-    """The warning of :func:`check_length_sign` for tendon index ``k`` with correlation ``c``."""
-    return (f"tendon {k + 1}: its length change y{k + 1} rises with its tension (correlation of "
-            f"dy and dT {c:+.2f}); a pulled tendon is reeled in (y falls): is the sign of "
-            f"y{k + 1} flipped?")
 
 
 def run_observer(obs, t, y_a, u_a, progress=None, max_gap: float | None = DEFAULT_MAX_GAP,

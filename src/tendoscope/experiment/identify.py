@@ -189,16 +189,23 @@ def _least_squares(fun, names, x0, step, basis, lower=None, diff_step=1e-5, max_
                         x_scale="jac", max_nfev=max_nfev, method="trf")
     wall = time.perf_counter() - t0
     theta = x0 * res.x
-    J = res.jac
-    m, p = J.shape
     r = res.fun
-    s2 = float(r @ r) / max(m - p, 1)
-    cov = s2 * np.linalg.pinv(J.T @ J)
-    sig_z = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    d = np.where(sig_z > 0, sig_z, 1.0)
-    corr = cov / np.outer(d, d)
+    sig_z, corr = fit_covariance(res)
     return FitResult(step, tuple(names), theta, x0 * sig_z, x0, r, corr, count[0],
                      bool(res.success), str(res.message), wall, basis)
+
+
+def fit_covariance(res):
+    """The standard deviations (p,) and the correlation matrix (p, p) of the fitted variables
+    of a ``scipy.optimize.least_squares`` result: ``s^2 (J^T J)^+`` with the residual variance
+    ``s^2 = |r|^2 / (m - p)`` (Gauss-Newton at the optimum)."""
+    J, r = res.jac, res.fun
+    m, p = J.shape
+    s2 = float(r @ r) / max(m - p, 1)
+    cov = s2 * np.linalg.pinv(J.T @ J)
+    sig = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    d = np.where(sig > 0, sig, 1.0)
+    return sig, cov / np.outer(d, d)
 
 
 # --------------------------------------------------------------------------- model helpers

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tendoscope.errors import InputError
+from tendoscope.experiment.identify import fit_covariance
 from tendoscope.model.robot import Robot
 
 PARAMETERS = ("mu", "presliding", "compliance", "load_gain", "load_offset", "E")
@@ -522,13 +523,8 @@ def identify_sweep(robot: Robot, rec, basis=None, gravity=None, fit=DEFAULT_FIT,
     res = least_squares(f, np.zeros(len(x0)), bounds=(lo, hi), diff_step=1e-3, x_scale=1.0,
                         max_nfev=max_nfev, method="trf")
     theta = x0 + scale * res.x
-    J, r = res.jac, res.fun
-    m_, p_ = J.shape
-    s2 = float(r @ r) / max(m_ - p_, 1)
-    cov = s2 * np.linalg.pinv(J.T @ J)
-    sz = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    d = np.where(sz > 0, sz, 1.0)
-    corr = cov / np.outer(d, d)
+    sz, corr = fit_covariance(res)
+    p_ = len(sz)
     several = robot.n_tendons > 1
     names = tuple(p.name(several) for p in params)
     collinear = [(names[i], names[j], float(corr[i, j])) for i in range(p_) for j in range(i + 1, p_)

@@ -6,14 +6,12 @@ ground truth to an :class:`~tendoscope.experiment.streaming.EstimateStream`, the
 to the observer (:class:`~tendoscope.experiment.evaluation.ObserverLoop`): the same estimates,
 figures and estimates file as :func:`~tendoscope.experiment.evaluation.estimate_recording` on
 the loaded recording, while nothing of the recording is kept but its sample times.
-:class:`LengthSign` is :func:`~tendoscope.experiment.evaluation.check_length_sign` over such
-blocks. Memory: the process, one block of rows and estimates, and 8 bytes per actuator sample
+:class:`~tendoscope.experiment.length_sign.LengthSign` checks the tendon lengths' sign over
+such blocks. Memory: the process, one block of rows and estimates, and 8 bytes per actuator sample
 plus 16 per ground-truth sample (their times and the tip errors), whatever the length.
 """
 
 from __future__ import annotations
-
-import numpy as np
 
 from tendoscope.errors import InputError
 from tendoscope.experiment.evaluation import (
@@ -21,69 +19,13 @@ from tendoscope.experiment.evaluation import (
     ObserverLoop,
     _settings,
     check_max_gap,
-    length_sign_warning,
     make_report,
     observer_for,
 )
+from tendoscope.experiment.length_sign import LengthSign
 from tendoscope.experiment.recording_blocks import BLOCK_ROWS as READ_ROWS
 from tendoscope.experiment.recording_blocks import RecordingReader
 from tendoscope.experiment.streaming import EstimateStream
-
-
-class LengthSign:
-    """:func:`~tendoscope.experiment.evaluation.check_length_sign` over readings that come
-    block by block: the correlation of ``dy_k`` and ``dT_k`` merged from per-block means and
-    co-moments (Chan et al.'s pairwise update), so no reading is kept."""
-
-    def __init__(self, n: int):
-        self.n = n
-        self.count = 0                  # differences so far
-        self.K = 0                      # samples so far
-        self.mean = np.zeros((2, n))
-        self.m2 = np.zeros((2, n))      # sums of squared deviations (dy, dT)
-        self.cxy = np.zeros(n)          # sum of co-deviations
-        self.lo = np.full((2, n), np.inf)
-        self.hi = np.full((2, n), -np.inf)
-        self._last = None
-
-    def add(self, y_a, u_a) -> None:
-        """The next samples: ``y_a``, ``u_a`` (B, n) [m], [N]."""
-        if not len(y_a):
-            return
-        self.K += len(y_a)
-        v = np.stack([y_a, -u_a])       # (2, B, n)
-        if self._last is not None:
-            v = np.concatenate([self._last[:, None, :], v], axis=1)
-        self._last = v[:, -1, :].copy()
-        d = np.diff(v, axis=1)          # (2, B', n)
-        m = d.shape[1]
-        if m == 0:
-            return
-        self.lo = np.minimum(self.lo, d.min(axis=1))
-        self.hi = np.maximum(self.hi, d.max(axis=1))
-        mb = d.mean(axis=1)
-        dev = d - mb[:, None, :]
-        m2b = np.sum(dev**2, axis=1)
-        cb = np.sum(dev[0] * dev[1], axis=0)
-        na, N = self.count, self.count + m
-        delta = mb - self.mean
-        self.m2 += m2b + delta**2 * na * m / N
-        self.cxy += cb + delta[0] * delta[1] * na * m / N
-        self.mean += delta * m / N
-        self.count = N
-
-    def warnings(self, min_corr: float = 0.3) -> list[str]:
-        out = []
-        if self.K < 10:
-            return out
-        for k in range(self.n):
-            if not (self.hi[0, k] > self.lo[0, k] and self.hi[1, k] > self.lo[1, k]):
-                continue   # no variation: not judged
-            c = float(self.cxy[k] / np.sqrt(self.m2[0, k] * self.m2[1, k]))
-            c = min(1.0, max(-1.0, c))
-            if c > min_corr:
-                out.append(length_sign_warning(k, c))
-        return out
 
 
 def estimate_file(path, robot, settings=None, *, gravity=None, progress=None,

@@ -160,16 +160,13 @@ class EstimateStream:
         self._lt, self._lerr = _Series(), _Series()
         self._load_seen = False         # a finite ground-truth force anywhere in the recording
         self._load_on = load_truth      # still collecting load truth (until no load estimate)
-        self.marker_X = list(marker_X)
+        self.marker_X = list(recording.marker_X if recording is not None else marker_X)
         nm = len(self.marker_X)
         self._msum, self._msq, self._mcount = np.zeros(nm), np.zeros(nm), np.zeros(nm, dtype=np.int64)
         self._Xs = np.linspace(0.0, model.L, MARKER_STATIONS)
         self.truth_t = self.truth_tip = self.tip_error = self.tip_at_truth = None
         self.load_truth_t = self.load_error = None
         if recording is not None:
-            self.marker_X = list(recording.marker_X)
-            nm = len(self.marker_X)
-            self._msum, self._msq, self._mcount = np.zeros(nm), np.zeros(nm), np.zeros(nm, dtype=np.int64)
             if K:
                 self.truth(recording.mocap_t, recording.tip, recording.markers,
                            recording.fext if recording.has_load_truth else None)

@@ -38,9 +38,9 @@ import math
 import numpy as np
 from numba import njit
 
+from tendoscope.model._kernels import _ZC
 from tendoscope.model.lie import _SA, _SB, _SF, FM, SERIES_THRESHOLD
 
-_ZC = math.sqrt(3.0) / 12.0
 STEP = 1e-8
 """Complex-step size: the truncation error is ``STEP^2 |T'''| / 6`` relative, below rounding
 (no difference is formed, so no cancellation); not smaller, because powers of a purely

@@ -415,24 +415,23 @@ def inertial_wrench_terms(rates, q, qd, qdd, u_e, has_grav, H, Phi1, Phi2, xs1, 
             for i in range(6):
                 for j in range(n):
                     Pal[i, j] += Y2[i, j]
-            if nz:
-                _node_inertial(mu, eta, al, Jk, Jdk, Peta, Pal, B, dB, dBv, Y1, Y2, Ap, tmp)
-                for i in range(6):
-                    F[k, i] -= B[i]
-                    for j in range(n):
-                        dF[k, i, j] -= dB[i, j]
-                        muJ[i, j] = mu[i] * Jk[i, j]
-                for a in range(n):
-                    for b in range(n):
-                        am = 0.0
-                        ac = 0.0
-                        for i in range(6):
-                            am += Jk[i, a] * muJ[i, b]
-                            ac += Jk[i, a] * dBv[i, b]
-                        M[a, b] += am
-                        Cv[a, b] += ac
-                _adinvT_add(R[k], r[k], muJ, Wa, 0, -1.0)
-                _adinvT_add(R[k], r[k], dBv, Hx, n, -1.0)
+            _node_inertial(mu, eta, al, Jk, Jdk, Peta, Pal, B, dB, dBv, Y1, Y2, Ap, tmp)
+            for i in range(6):
+                F[k, i] -= B[i]
+                for j in range(n):
+                    dF[k, i, j] -= dB[i, j]
+                    muJ[i, j] = mu[i] * Jk[i, j]
+            for a in range(n):
+                for b in range(n):
+                    am = 0.0
+                    ac = 0.0
+                    for i in range(6):
+                        am += Jk[i, a] * muJ[i, b]
+                        ac += Jk[i, a] * dBv[i, b]
+                    M[a, b] += am
+                    Cv[a, b] += ac
+            _adinvT_add(R[k], r[k], muJ, Wa, 0, -1.0)
+            _adinvT_add(R[k], r[k], dBv, Hx, n, -1.0)
         # d(Ad^-T w)/dq = Ad^-T (dw/dq - A(w) J)
         _coad(F[k], Ap)
         _mm(Ap, Jk, Y1, 1.0, False)

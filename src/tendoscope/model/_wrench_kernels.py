@@ -37,8 +37,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from tendoscope.model._kernels import _ZC, kinematics
-from tendoscope.model.lie import FM, ad_vec, expmap, tangent_coeffs
+from tendoscope.model._kernels import _ZC, kinematics, node_strain
+from tendoscope.model.lie import FM, ad_vec, adT_apply, expmap, tangent_coeffs
 
 
 @njit(cache=True, fastmath=FM)
@@ -71,19 +71,6 @@ def _adT_vec(x, y, out):
     out[3] = -(w1 * b2 - w2 * b1)
     out[4] = -(w2 * b0 - w0 * b2)
     out[5] = -(w0 * b1 - w1 * b0)
-
-
-@njit(cache=True, fastmath=FM)
-def _adT_mat(x, Y, out):
-    """``out = ad_x^T Y`` for ``Y`` (6, 6) (``out`` must not alias ``Y``)."""
-    col = np.empty(6)
-    res = np.empty(6)
-    for j in range(6):
-        for i in range(6):
-            col[i] = Y[i, j]
-        _adT_vec(x, col, res)
-        for i in range(6):
-            out[i, j] = res[i]
 
 
 @njit(cache=True, fastmath=FM)
@@ -125,14 +112,8 @@ def wrench_stiffness(q, H, Phi1, Phi2, xs1, xs2, F, dF, out):
                 act[k, c] = j
                 c += 1
         nact[k] = c
-        for i in range(6):
-            a = xs1[k, i]
-            b = xs2[k, i]
-            for j in range(n):
-                a += P1[i, j] * q[j]
-                b += P2[i, j] * q[j]
-            xi1[i] = a
-            xi2[i] = b
+        node_strain(P1, xs1[k], q, xi1)
+        node_strain(P2, xs2[k], q, xi2)
         ad_vec(xi1, xi2, tmp)
         ch2 = _ZC * h * h
         for i in range(6):
@@ -246,7 +227,7 @@ def wrench_stiffness(q, H, Phi1, Phi2, xs1, xs2, F, dF, out):
                         for m in range(6):
                             Mm[i, m] = Bm[i, m]
                 else:
-                    _adT_mat(Om, Mm, T6)
+                    adT_apply(Om, Mm, T6)
                     for i in range(6):
                         for m in range(6):
                             Mm[i, m] = Bm[i, m] + T6[i, m]

@@ -170,9 +170,7 @@ class System:
         q = np.ascontiguousarray(x[:n])
         qd = np.ascontiguousarray(x[n:])
         s = m.evaluate(q, qd, ue)
-        Kt = m.elastic_force_jacobian(q) - m.tendon_force_jacobian(q, ua)
-        if self.n_e and np.any(ue != 0.0):
-            Kt = Kt - self.load_jacobian(q, ue)
+        Kt = m.elastic_force_jacobian(q) - self._force_jacobian(q, ua, ue)
         Minv = np.linalg.inv(s.M)
         qdd = Minv @ (s.Ba @ ua + s.F - (s.C + s.D) @ qd - s.K @ q)
         dTq = np.empty((n, n))
@@ -259,11 +257,20 @@ class System:
         (:meth:`GVSModel._wrench_jacobian <tendoscope.model.gvs.GVSModel._wrench_jacobian>`)."""
         m = self.model
         q = m.check_q(q)
-        ua, ue = self._ua(u_a), self._ue(u_e)
+        return m.elastic_force_jacobian(q) - self._force_jacobian(q, self._ua(u_a), self._ue(u_e))
+
+    def _force_jacobian(self, q, ua, ue):
+        """Unchecked ``d(Ba(q) u_a + Be(q) u_e)/dq`` (n, n): the continuous tendons' compiled
+        term plus one backward pass over the node wrenches of the disk tendons and the loads
+        (the loads alone take :meth:`load_jacobian`'s cached work arrays)."""
+        m = self.model
         Jt = m.transmission.force_jacobian(q, ua, m._pose_at, skip_wrench_parts=True)
-        if (m.transmission.wrench_parts and np.any(ua != 0.0)) or (self.n_e and np.any(ue != 0.0)):
-            Jt = Jt + m._wrench_jacobian(q, ua, ue if self.n_e else None)
-        return m.elastic_force_jacobian(q) - Jt
+        loads = bool(self.n_e) and np.any(ue != 0.0)
+        if m.transmission.wrench_parts and np.any(ua != 0.0):
+            Jt = Jt + m._wrench_jacobian(q, ua, ue if loads else None)
+        elif loads:
+            Jt = Jt + self.load_jacobian(q, ue)
+        return Jt
 
     def load_jacobian(self, q, u_e=None):
         """``d(Be(q) u_e)/dq`` (n, n), exact for the discrete model, in one compiled call
