@@ -62,7 +62,23 @@ SDRE_LOAD_NOISE = 10.0
 """Default load weight of the SDRE observer, as ``load_noise`` [N/sqrt(s)]: the SDRE's
 weights are not covariances (the paper's ``Q = 10 I`` on ``[q, qdot]``, ``R = 0.1 I`` on
 ``y_a`` [m]), so the load block ``load_noise^2`` of ``Q`` is a weight in those units, and
-with ``R`` that large it must be large too to track a load step within a second."""
+with ``R`` that large it must be large too to track a load step within a second. Used where
+the readings outnumber the estimated load components; else
+:data:`SDRE_LOAD_NOISE_FEW_READINGS`."""
+
+SDRE_LOAD_NOISE_FEW_READINGS = 3.0
+"""[N/sqrt(s)] the SDRE's default load weight (as ``load_noise``) where the readings do not
+outnumber the estimated load components (one tendon, one component: the shipped example).
+There the load explains every reading exactly at steady state, so the model's own
+tendon-length error reads as load (a phantom of +-0.03-0.09 N at 0.1-0.5 Hz on the shipped
+example, no load applied), and the load gets no decay shift (``SDREObserver.load_alpha`` =
+0): its rate is set by this weight alone, a prior that a load is believed only when the
+readings keep saying so for a few seconds (frozen closed-loop load pole -0.5/s at rest on the
+example, -0.2/s bent at 2 N, against -2.9/s and -2.1/s with the shift of 1/s and the weight of
+:data:`SDRE_LOAD_NOISE`). Measured (docs/estimators.md, "Load estimation on unloaded runs"):
+mean tip error with ``--load tip`` on the shipped example 3.30 -> 2.29 mm (2.32 mm without
+``--load``; 2.22 mm at weight 2, 2.86 mm at 5, 4.59 mm at 10), on the one-tendon PyElastica
+``prototype_random`` run 2.51 -> 1.59 mm."""
 
 LOAD_CORRELATION_TIME = 10.0
 """[s] time constant ``tau`` of the load model ``w' = -w / tau + noise`` (a bounded random walk,

@@ -53,7 +53,7 @@ from tendoscope.estimation.base import (
     Estimate,
     Estimator,
 )
-from tendoscope.estimation.load import SDRE_LOAD_NOISE
+from tendoscope.estimation.load import SDRE_LOAD_NOISE, SDRE_LOAD_NOISE_FEW_READINGS
 from tendoscope.estimation.riccati import RiccatiSolver
 from tendoscope.model.gvs import GVSModel, check_model
 from tendoscope.model.measurement import TENDON_LENGTH_STD_M
@@ -111,7 +111,8 @@ class SDREObserver(Estimator):
     load : LoadAugmentation, optional
         Estimate unknown loads too (:mod:`tendoscope.estimation.load`): the state becomes
         ``[q, qdot, w]`` and ``Q`` gets the block ``load_noise^2 I`` for ``w`` (default
-        :data:`~tendoscope.estimation.load.SDRE_LOAD_NOISE`).
+        :data:`~tendoscope.estimation.load.SDRE_LOAD_NOISE` where the readings outnumber the
+        load components, else :data:`~tendoscope.estimation.load.SDRE_LOAD_NOISE_FEW_READINGS`).
     measurement : Measurement, optional
         What the readings ``y`` are (:mod:`tendoscope.model.measurement`; default the tendon
         length changes): its SDC rows are the output matrix ``C``, its ``ny`` the size of ``y``.
@@ -119,7 +120,7 @@ class SDREObserver(Estimator):
         Decay shift [1/s] along the well-observed directions of ``load`` (attribute
         ``load_alpha``; default
         :data:`~tendoscope.setups.observers.SDRE_LOAD_ALPHA` where the readings outnumber the
-        load components, else ``alpha``).
+        load components, else 0: the load's rate is then set by its weight).
     """
 
     name = "sdre"
@@ -136,11 +137,11 @@ class SDREObserver(Estimator):
         self.riccati_mode = riccati
         n2 = 2 * model.n
         self.Q = _weight(Q, n2, "Q")
+        self.ny = self.output_system.ny
         if load is not None:
-            self.Q = scipy.linalg.block_diag(self.Q, np.diag(load.noise(SDRE_LOAD_NOISE) ** 2))
+            self.Q = scipy.linalg.block_diag(self.Q, np.diag(load.noise(self._load_weight()) ** 2))
             n2 = load.nx
         self.nx = n2
-        self.ny = self.output_system.ny
         self.R = _weight(default_R(self.measurement) if R is None else R, self.ny, "R")
         self.alpha = float(alpha)  # validated (InputError) by the RiccatiSolver below
         self.load_alpha = self._load_shift(load_alpha)
@@ -201,12 +202,34 @@ class SDREObserver(Estimator):
             self.P = res.P.copy()
         return K, s, res
 
+    def _spare_readings(self) -> bool:
+        """Whether ``load`` is a :class:`~tendoscope.estimation.load.LoadAugmentation` whose
+        components the readings outnumber (``ny > n_w``): then a load is not the only
+        explanation of every reading, and it gets the fast shift and weight."""
+        from tendoscope.estimation.load import LoadAugmentation
+
+        return isinstance(self.load, LoadAugmentation) and self.ny > self.load.n_w
+
+    def _load_weight(self) -> float:
+        """Default load weight (``load_noise`` [N/sqrt(s)]) when the augmentation gives none:
+        :data:`~tendoscope.estimation.load.SDRE_LOAD_NOISE` with spare readings, else
+        :data:`~tendoscope.estimation.load.SDRE_LOAD_NOISE_FEW_READINGS` (other augmentations,
+        the load-cell offset, set their own)."""
+        from tendoscope.estimation.load import LoadAugmentation
+
+        if isinstance(self.load, LoadAugmentation) and not self._spare_readings():
+            return SDRE_LOAD_NOISE_FEW_READINGS
+        return SDRE_LOAD_NOISE
+
     def _load_shift(self, load_alpha):
         """[1/s] the decay shift along the well-observed load directions: ``load_alpha`` if
         given, else ``max(alpha, SDRE_LOAD_ALPHA)`` for a :class:`~tendoscope.estimation.load.LoadAugmentation`
-        whose components the readings outnumber (``ny > n_w``), else ``alpha`` (one reading per
-        load component: the load then explains every reading exactly, and a fast load only
-        follows the model's own error; :data:`~tendoscope.setups.observers.SDRE_LOAD_ALPHA`).
+        whose components the readings outnumber (``ny > n_w``), else 0 for a load (one reading per
+        load component: the load then explains every reading exactly, and a shifted load
+        converges at ``2 alpha`` or faster whatever its weight, so it follows the model's own
+        error; unshifted, its rate is set by its weight,
+        :data:`~tendoscope.estimation.load.SDRE_LOAD_NOISE_FEW_READINGS`, and its own decay:
+        :data:`~tendoscope.setups.observers.SDRE_LOAD_ALPHA`).
         Other augmentations (the load-cell offset) keep ``alpha``."""
         if load_alpha is not None:
             if not (math.isfinite(float(load_alpha)) and float(load_alpha) >= 0.0):
@@ -214,8 +237,10 @@ class SDREObserver(Estimator):
             return float(load_alpha)
         from tendoscope.estimation.load import LoadAugmentation
 
-        if isinstance(self.load, LoadAugmentation) and self.ny > self.load.n_w:
+        if self._spare_readings():
             return max(self.alpha, SDRE_LOAD_ALPHA)
+        if isinstance(self.load, LoadAugmentation):
+            return 0.0
         return self.alpha
 
     def _design(self, A):
