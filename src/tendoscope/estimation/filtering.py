@@ -46,7 +46,7 @@ from tendoscope import limits
 from tendoscope.errors import InputError
 from tendoscope.estimation._linalg import discretise, discretise_flow
 from tendoscope.estimation.base import STATUS_DIVERGED, STATUS_OK, Estimate, Estimator
-from tendoscope.estimation.load import FILTER_LOAD_NOISE, LoadAugmentation
+from tendoscope.estimation.load import LoadAugmentation, filter_load_noise
 from tendoscope.model.gvs import GVSModel
 from tendoscope.model.measurement import TENDON_LENGTH_STD_M
 
@@ -315,7 +315,7 @@ def covariance(W, size, name, unit):
 
 def default_noises(system, process_noise=None, P0=None):
     """``(Qc, P0)`` for a :class:`GVSSystem` from the documented defaults (the load block
-    from ``load.noise`` [N/sqrt(s)] (default :data:`~tendoscope.estimation.load.FILTER_LOAD_NOISE`) and :data:`DEFAULT_P0_LOAD`)."""
+    from ``load.noise`` [N/sqrt(s)] (default :func:`~tendoscope.estimation.load.filter_load_noise`) and :data:`DEFAULT_P0_LOAD`)."""
     n = system.n
     load = system.load
     offset = getattr(system, "offset", None)   # load-cell offset drifts (estimation/offset.py)
@@ -323,7 +323,7 @@ def default_noises(system, process_noise=None, P0=None):
         sd = np.r_[np.full(n, DEFAULT_Q_NOISE),
                    np.full(n, DEFAULT_QDOT_NOISE if load is None else DEFAULT_QDOT_NOISE_WITH_LOAD)]
         if load is not None:
-            sd = np.r_[sd, load.noise(FILTER_LOAD_NOISE)]
+            sd = np.r_[sd, load.noise(filter_load_noise(load, system.ny))]
         if offset is not None:
             sd = np.r_[sd, offset.noise()]
         Qc = np.diag(sd**2)

@@ -58,6 +58,19 @@ FILTER_LOAD_NOISE = 0.1
 UKF, whose noises are physical (a 0.15 N step is then tracked within about a second at
 100 Hz with a steady error of a few per cent, see docs/estimators.md); moments use it times ``L`` [N*m/sqrt(s)]."""
 
+FILTER_LOAD_NOISE_FEW_READINGS = 0.003
+"""[N/sqrt(s)] the EKF's and UKF's default load intensity where the readings do not outnumber
+the estimated load components (:func:`filter_load_noise`; one tendon, one component): the
+same prior as :data:`SDRE_LOAD_NOISE_FEW_READINGS`, since there the load explains every
+reading and the model's own tendon-length error reads as load. The filters' tendon noise
+(3e-4 m) is far below the model's error on the plant runs, so at :data:`FILTER_LOAD_NOISE`
+the load follows that error (phantom loads of 0.15 N RMS on the shipped example and on
+``prototype_random``, no load applied). Measured on PyElastica runs (docs/estimators.md), EKF
+mean tip error with ``--load tip`` at 0.1 / 0.03 / 0.01 / 0.003: shipped example 13.7 / 12.1 /
+8.5 / 5.9 mm (10.2 mm without ``--load``), ``prototype_random`` 10.3 / 8.5 / 5.3 / 2.8 mm
+(7.3 mm without), and a one-tendon run with a real 0.1 N tip load step 11.8 / - / 9.7 /
+8.7 mm: the smallest of these is best on all three, so it is the default."""
+
 SDRE_LOAD_NOISE = 10.0
 """Default load weight of the SDRE observer, as ``load_noise`` [N/sqrt(s)]: the SDRE's
 weights are not covariances (the paper's ``Q = 10 I`` on ``[q, qdot]``, ``R = 0.1 I`` on
@@ -116,6 +129,13 @@ LOAD_STATUS_ESTIMATED = "estimated"
 LOAD_STATUS_UNOBSERVABLE = "unobservable"   # held at zero, see the module docstring
 
 _AXES = "xyz"
+
+
+def filter_load_noise(load: LoadAugmentation, ny: int) -> float:
+    """[N/sqrt(s)] the Kalman filters' default load intensity for ``load`` read through ``ny``
+    outputs: :data:`FILTER_LOAD_NOISE` where the readings outnumber the estimated components
+    (``ny > n_w``), else :data:`FILTER_LOAD_NOISE_FEW_READINGS`."""
+    return FILTER_LOAD_NOISE if int(ny) > load.n_w else FILTER_LOAD_NOISE_FEW_READINGS
 
 
 def parse_load_spec(text: str, L: float) -> float:

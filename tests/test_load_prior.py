@@ -1,0 +1,75 @@
+"""Load estimation that does no harm on a run with no load (issue 19, item 5).
+
+With one tendon and one estimated load component the load explains every reading exactly
+at steady state, so the model's own tendon-length error reads as load. The SDRE's decay
+shift on the load made it converge at ``2 alpha`` or faster whatever its weight, so it
+followed that error: on the one-tendon PyElastica recording ``prototype_random`` (no load;
+independent plant, not tendoscope's model) ``--load tip`` took the mean tip error from 1.56
+to 2.51 mm with a phantom load of 13 mN RMS. Without the shift, at the weight
+``SDRE_LOAD_NOISE_FEW_READINGS``, the load's rate is its prior's: 1.59 mm, 2 mN RMS.
+"""
+
+from __future__ import annotations
+
+import pathlib
+import warnings
+
+import numpy as np
+import pytest
+
+from tendoscope.estimation.load import (
+    SDRE_LOAD_NOISE,
+    SDRE_LOAD_NOISE_FEW_READINGS,
+    LoadAugmentation,
+)
+from tendoscope.estimation.sdre import SDREObserver
+from tendoscope.model.gvs import GVSModel, Loads
+from tendoscope.setups import preset
+from tendoscope.setups.observers import SDRE_LOAD_ALPHA
+
+DATA = pathlib.Path(__file__).parent / "data" / "plant"
+
+
+@pytest.fixture(scope="module")
+def unloaded_one_tendon():
+    """``prototype_random`` (10 s, one tendon, no load) and the observer model
+    of the CLI's default for it (``pod:dof=3`` fitted at run time to the recording's robot)."""
+    from tendoscope.estimation.setup import ObserverSettings, observer_model
+    from tendoscope.experiment.recording import RecordingWarning, load_recording
+    from tendoscope.model.robotfile import load_robot
+
+    robot = load_robot(DATA / "prototype_random_robot.toml")
+    with warnings.catch_warnings():      # load-cell noise near 0 N: readings read as slack
+        warnings.simplefilter("ignore", RecordingWarning)
+        rec = load_recording(DATA / "prototype_random.csv", 1, robot_length=robot.rod.L)
+    return rec, observer_model(robot, ObserverSettings(), rec.gravity)
+
+
+def test_load_estimate_does_no_harm_on_an_unloaded_one_tendon_plant_run(unloaded_one_tendon):
+    from tendoscope.experiment.evaluation import estimate_recording
+
+    rec, m = unloaded_one_tendon
+    plain = estimate_recording(rec, m)
+    rep = estimate_recording(rec, m, load_points=[m.L])
+    assert rep.counts == {"ok": len(rec.t)}
+    late = rep.truth_t >= 1.0
+    e0, e1 = float(np.mean(plain.tip_error[late])), float(np.mean(rep.tip_error[late]))
+    assert e1 <= 1.05 * e0, (e0, e1)
+    w = rep.load[rec.t >= 2.0][:, rep.load_status.index("estimated")]
+    assert float(np.sqrt(np.mean(w ** 2))) < 5e-3, w   # [N]
+
+
+def test_load_shift_and_weight_follow_the_spare_readings():
+    """The rule of SDREObserver._load_shift / _load_weight: with spare readings (three
+    tendons, two observable components) the fast shift and the large weight; with one
+    reading per component no shift and the smaller weight; a given load_noise or load_alpha
+    wins."""
+    one = GVSModel(preset("paper-1tendon"), "ky=2,ex=0", Loads((0.0, 0.0, -9.81)))
+    o = SDREObserver(one, load=LoadAugmentation(one))
+    assert o.load_alpha == 0.0 and o.Q[-1, -1] == pytest.approx(SDRE_LOAD_NOISE_FEW_READINGS ** 2)
+    o = SDREObserver(one, load=LoadAugmentation(one, load_noise=7.0), load_alpha=2.0)
+    assert o.load_alpha == 2.0 and o.Q[-1, -1] == pytest.approx(49.0)
+    three = GVSModel(preset("paper-3tendon"), "ky=1,kz=1,ex=0", Loads((0.0, 0.0, -9.81)))
+    o = SDREObserver(three, load=LoadAugmentation(three))
+    assert o.load.n_w == 2 and o.load_alpha == SDRE_LOAD_ALPHA
+    assert np.allclose(np.diag(o.Q)[-2:], SDRE_LOAD_NOISE ** 2)
