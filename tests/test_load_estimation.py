@@ -377,8 +377,8 @@ def test_sdre_load_shift_takes_up_a_load_step_where_readings_outnumber_the_load(
     -2 SDRE_LOAD_ALPHA; -2.9/s at the paper's alpha = 1), an initial load error of 0.1 N is
     down to 13 % after 0.1 s (80 % at alpha = 1; the rest passes into the lightly damped
     bending modes and decays with them), every pole is left of -alpha, and with one reading
-    per load component (one tendon, one component) or for the load-cell offset the shift
-    stays alpha."""
+    per load component (one tendon, one component) there is no shift on the load (issue 19,
+    item 5), and for the load-cell offset the shift stays alpha."""
     import scipy.linalg
 
     from tendoscope.estimation import registry
@@ -405,7 +405,8 @@ def test_sdre_load_shift_takes_up_a_load_step_where_readings_outnumber_the_load(
     poles, left = closed_loop(SDREObserver(m, load=LoadAugmentation(m), load_alpha=SDRE_ALPHA))
     assert np.all(poles > -0.5 * SDRE_LOAD_ALPHA) and left > 0.7
     one = GVSModel(preset("paper-1tendon"), "ky=2,ex=0", Loads(G))
-    assert SDREObserver(one, load=LoadAugmentation(one)).load_alpha == SDRE_ALPHA
+    # one reading per load component: no shift at all on the load (tests/test_load_prior.py)
+    assert SDREObserver(one, load=LoadAugmentation(one)).load_alpha == 0.0
     assert registry.make_estimator("sdre", m, None, offset_drift=0.1).load_alpha == SDRE_ALPHA
     with pytest.raises(InputError, match="load_alpha"):
         SDREObserver(m, load=LoadAugmentation(m), load_alpha=-1.0)

@@ -336,7 +336,9 @@ def add_observer_arguments(p, basis_help: str | None = None) -> None:
                         "(status 'unobservable'); output columns load_x, load_y, load_z")
     p.add_argument("--load-noise", metavar="N",
                    help="random-walk intensity of the load [N/sqrt(s)] (default: 10 for sdre, whose "
-                        "weights are not covariances; 0.1 for ekf/ukf)")
+                        "weights are not covariances; 0.1 for ekf/ukf; where the tendons do not "
+                        "outnumber the estimated components, e.g. one tendon, 3 and 0.003: a prior "
+                        "against reading the model's own error as load, docs/estimators.md)")
     p.add_argument("--offset-drift", metavar="N",
                    help="also estimate a drift of each load cell's offset, a random walk of this "
                         "intensity [N/sqrt(s)] (for sdre a weight, e.g. 1; for ekf/ukf a physical "

@@ -111,10 +111,12 @@ gain is far above :attr:`LoadAugmentation.weak_gain`; :meth:`LoadAugmentation.le
 Steady-state bias of a constant load there: ``a / (a + k)`` with ``a = 1 / 30 s`` and ``k``
 the rate at which the readings correct the load (at least the SDRE's decay shift on the load
 there, :data:`~tendoscope.setups.observers.SDRE_LOAD_ALPHA` = 10/s with more readings than
-load components, else ``alpha = 1/s``; far more for the filters): 0.3 % to 3 %. It is kept finite (not
+load components; else no shift, and ``k`` is set by the weight
+:data:`SDRE_LOAD_NOISE_FEW_READINGS`, 0.2-0.5/s on the shipped example: 6-14 %; far more for
+the filters): 0.3 % to 14 %. It is kept finite (not
 infinite) as a mild prior against phantom loads from the model's own tendon-length error
-(the shipped example, no load: 3.3 mm with it, 5.3 mm without any decay along
-observed directions)."""
+(the shipped example, no load, with the former shift ``alpha`` on a one-tendon load: 3.3 mm with
+it, 5.3 mm without any decay along observed directions)."""
 
 LOAD_SHIFT_GAIN = 4.0
 """The SDRE applies its decay shift on the load (``alpha``, or

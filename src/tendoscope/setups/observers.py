@@ -55,7 +55,8 @@ SDRE_LOAD_ALPHA = 10.0
 (``--load``), in place of :data:`SDRE_ALPHA`, where the readings outnumber the estimated
 load components (so that a load is not the only explanation of every reading: three
 tendons, a tip force of two observable components; with one tendon and one component the
-paper's ``alpha`` stays). A load state has no dynamics of its own: the shift is the only thing
+load gets no shift at all and a smaller weight,
+:data:`~tendoscope.estimation.load.SDRE_LOAD_NOISE_FEW_READINGS`). A load state has no dynamics of its own: the shift is the only thing
 that sets how fast the estimate takes up a load step, and at the paper's 1/s the load's
 closed-loop rate is about 3/s, so the shape lags a load step by about a second (the
 structure itself settles at its first mode's decay, 2.4/s on paper-3tendon, and oscillates
@@ -63,8 +64,9 @@ at 25 rad/s). 10/s is four times that settling rate and below the first mode's f
 the load is not the bottleneck and does not chase the structure's own oscillation. Measured
 (docs/estimators.md): mean tip error on the PyElastica load-step run 9.9 -> 5.1 mm, on the
 unloaded disk-guided circle run with ``--load tip`` 6.6 -> 5.4 mm; with one tendon a faster
-shift makes it worse (shipped example 3.3 mm at 1/s, 4.4 mm at 5/s, 6.8 mm at 20/s), hence
-the rule (``SDREObserver.load_alpha``)."""
+shift makes it worse (shipped example 3.3 mm at 1/s, 4.4 mm at 5/s, 6.8 mm at 20/s; 2.3 mm
+with no shift and that weight, as without ``--load``), hence the rule
+(``SDREObserver.load_alpha``)."""
 
 SDRE_SUBSTEPS = 1
 """Frozen-coefficient parts per sample interval of the SDRE observer."""
