@@ -6,7 +6,8 @@ shift on the load made it converge at ``2 alpha`` or faster whatever its weight,
 followed that error: on the one-tendon PyElastica recording ``prototype_random`` (no load;
 independent plant, not tendoscope's model) ``--load tip`` took the mean tip error from 1.56
 to 2.51 mm with a phantom load of 13 mN RMS. Without the shift, at the weight
-``SDRE_LOAD_NOISE_FEW_READINGS``, the load's rate is its prior's: 1.59 mm, 2 mN RMS.
+``SDRE_LOAD_NOISE_FEW_READINGS``, the load's rate is its prior's: 1.59 mm, 2 mN RMS
+(docs/estimators.md, "Load estimation that does no harm").
 """
 
 from __future__ import annotations

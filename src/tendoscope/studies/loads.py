@@ -97,21 +97,55 @@ def elastica_load_step(duration: float = LOAD_STEP_DURATION, force=LOAD_STEP_FOR
     at 100 Hz with the paper's sensors (:class:`~tendoscope.experiment.synthetic.Sensors`:
     quantised encoder, load-cell noise); ground truth (noise-free) tip and tip force at the
     same times. Returns a :class:`~tendoscope.experiment.recording.Recording`."""
+    from tendoscope.plant.recordings import DYNAMIC_ELEMENT_LENGTH
+
+    return _elastica_step(preset("paper-3tendon"), lambda t: np.asarray(LOAD_STEP_INPUT(t), dtype=float),
+                          force, window, duration, DYNAMIC_ELEMENT_LENGTH, seed, progress,
+                          "tendoscope.plant (PyElastica) load-step run")
+
+
+ONE_TENDON_STEP_FORCE = (0.0, 0.0, -0.1)
+"""[N] spatial frame, at the tip: the unknown load of :func:`elastica_one_tendon_load_step`
+(a 10 g weight)."""
+ONE_TENDON_STEP_ELEMENTS = 20
+"""Elements of the plant rod of :func:`elastica_one_tendon_load_step` (7 s of one core per
+simulated second; its tip is 0.1-1.9 mm off the 40-element rod's, docs/plant.md)."""
+
+
+def one_tendon_step_input(t: float) -> np.ndarray:
+    """``u_a`` [N] (``-T``) of :func:`elastica_one_tendon_load_step`: ``T = 2.5 + 1.5 sin(2 t)``
+    (1-4 N, slow against the first mode)."""
+    return np.array([-(2.5 + 1.5 * np.sin(2.0 * t))])
+
+
+def elastica_one_tendon_load_step(duration: float = LOAD_STEP_DURATION, force=ONE_TENDON_STEP_FORCE,
+                                  window=LOAD_STEP_WINDOW, seed: int = 0, progress=None):
+    """A one-tendon load-step run on the PyElastica plant: the ``prototype`` preset (disk
+    tendon with friction), :data:`ONE_TENDON_STEP_ELEMENTS` elements, gravity, the input
+    :func:`one_tendon_step_input`, ``force`` at the tip over ``window`` (issue 19, item 5: what the
+    few-readings load prior costs where a load is really applied; tests/data/plant/one_tendon_load_step.csv)."""
+    robot = preset("prototype")
+    return _elastica_step(robot, one_tendon_step_input, force, window, duration,
+                          robot.rod.L / ONE_TENDON_STEP_ELEMENTS, seed, progress,
+                          f"tendoscope.plant (PyElastica) one-tendon load-step run, {ONE_TENDON_STEP_ELEMENTS} elements",
+                          robot_name="prototype")
+
+
+def _elastica_step(robot, u_fun, force, window, duration, element_length, seed, progress, source, robot_name=None):
+    """The plant run of :func:`elastica_load_step` for ``robot`` under ``u_fun(t)`` = ``u_a`` [N]."""
     from tendoscope.experiment.recording import Recording
     from tendoscope.experiment.synthetic import Sensors
-    from tendoscope.plant.recordings import DYNAMIC_ELEMENT_LENGTH
     from tendoscope.plant.rod import ElasticaPlant
 
-    robot = preset("paper-3tendon")
     L = robot.rod.L
-    plant = ElasticaPlant(robot, element_length=DYNAMIC_ELEMENT_LENGTH, gravity=GRAVITY)
+    plant = ElasticaPlant(robot, element_length=element_length, gravity=GRAVITY)
     k_tip = plant.node_index(L)
     F = np.asarray(force, dtype=float)
     h = 1.0 / SAMPLE_RATE_HZ
     K = int(round(duration / h)) + 1
 
     def tension(t):
-        return -np.asarray(LOAD_STEP_INPUT(t), dtype=float)
+        return -np.asarray(u_fun(t), dtype=float)
 
     plant.relax(tension(0.0))
     plant.t = 0.0
@@ -126,7 +160,7 @@ def elastica_load_step(duration: float = LOAD_STEP_DURATION, force=LOAD_STEP_FOR
             on = want
         ts.append(t)
         ys.append(plant.y_a())
-        us.append(np.asarray(LOAD_STEP_INPUT(t), dtype=float))
+        us.append(np.asarray(u_fun(t), dtype=float))
         tips.append(plant.tip())
         Fs.append(F if on else np.zeros(3))
         if k < K - 1:
@@ -136,6 +170,8 @@ def elastica_load_step(duration: float = LOAD_STEP_DURATION, force=LOAD_STEP_FOR
     s = Sensors()
     rng = np.random.default_rng(seed)
     ts = np.array(ts)
+    meta = {"gravity": ", ".join(f"{g:g}" for g in GRAVITY), "source": source}
+    if robot_name is not None:
+        meta["robot"] = robot_name
     return Recording(ts, s.length(np.array(ys)), s.force(np.array(us), rng), mocap_t=ts, tip=np.array(tips),
-                     fext=np.array(Fs), metadata={"gravity": ", ".join(f"{g:g}" for g in GRAVITY),
-                                                  "source": "tendoscope.plant (PyElastica) load-step run"})
+                     fext=np.array(Fs), metadata=meta)
