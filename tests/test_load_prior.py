@@ -32,18 +32,26 @@ DATA = pathlib.Path(__file__).parent / "data" / "plant"
 
 
 @pytest.fixture(scope="module")
-def unloaded_one_tendon():
-    """``prototype_random`` (10 s, one tendon, no load) and the observer model
-    of the CLI's default for it (``pod:dof=3`` fitted at run time to the recording's robot)."""
+def one_tendon_model():
+    """The CLI's default observer model for the ``prototype`` recordings (``pod:dof=3``
+    fitted at run time to the robot file of the plant runs, under gravity -z)."""
     from tendoscope.estimation.setup import ObserverSettings, observer_model
-    from tendoscope.experiment.recording import RecordingWarning, load_recording
     from tendoscope.model.robotfile import load_robot
 
     robot = load_robot(DATA / "prototype_random_robot.toml")
+    return observer_model(robot, ObserverSettings(), (0.0, 0.0, -9.81))
+
+
+@pytest.fixture(scope="module")
+def unloaded_one_tendon(one_tendon_model):
+    """``prototype_random`` (10 s, one tendon, no load) and its observer model."""
+    from tendoscope.experiment.recording import RecordingWarning, load_recording
+
     with warnings.catch_warnings():      # load-cell noise near 0 N: readings read as slack
         warnings.simplefilter("ignore", RecordingWarning)
-        rec = load_recording(DATA / "prototype_random.csv", 1, robot_length=robot.rod.L)
-    return rec, observer_model(robot, ObserverSettings(), rec.gravity)
+        rec = load_recording(DATA / "prototype_random.csv", 1, robot_length=one_tendon_model.L)
+    assert rec.gravity == (0.0, 0.0, -9.81)
+    return rec, one_tendon_model
 
 
 def test_load_estimate_does_no_harm_on_an_unloaded_one_tendon_plant_run(unloaded_one_tendon):
@@ -74,3 +82,30 @@ def test_load_shift_and_weight_follow_the_spare_readings():
     o = SDREObserver(three, load=LoadAugmentation(three))
     assert o.load.n_w == 2 and o.load_alpha == SDRE_LOAD_ALPHA
     assert np.allclose(np.diag(o.Q)[-2:], SDRE_LOAD_NOISE ** 2)
+
+
+def test_a_real_one_tendon_load_is_still_taken_up(one_tendon_model):
+    """The cost of the prior where a load is really applied: the one-tendon PyElastica load
+    step (``studies.loads.elastica_one_tendon_load_step``, 0.1 N down on 2-5 s). The SDRE's
+    load has the right sign and at least a quarter of the step by the end of the load phase
+    (39 %), has decayed to under a third of it 3 s after the load is removed (the slow prior:
+    22 mN), and the tip error with ``--load`` stays below
+    that without (13.4 against 15.5 mm); the EKF's is well below (8.7 mm)."""
+    from tendoscope.experiment.evaluation import estimate_recording
+    from tendoscope.experiment.recording import load_recording
+    from tendoscope.studies.loads import ONE_TENDON_STEP_FORCE
+
+    m = one_tendon_model
+    rec = load_recording(DATA / "one_tendon_load_step.csv", 1, robot_length=m.L, warn=False)
+    assert rec.has_load_truth and "PyElastica" in rec.metadata["source"]
+    t = rec.t
+    for est in ("sdre", "ekf"):
+        plain = estimate_recording(rec, m, estimator=est)
+        rep = estimate_recording(rec, m, estimator=est, load_points=[m.L])
+        assert rep.counts == {"ok": len(t)}
+        e0, e1 = float(np.mean(plain.tip_error)), float(np.mean(rep.tip_error))
+        assert e1 < (0.95 if est == "sdre" else 0.7) * e0, (est, e0, e1)
+        Fz = rep.load[:, 2]
+        end_on = (t >= 4.5) & (t < 5.0)
+        assert np.all(Fz[end_on] < 0.25 * ONE_TENDON_STEP_FORCE[2]), (est, Fz[end_on].max())
+        assert np.max(np.abs(Fz[t >= 8.0 - 1e-9])) < abs(ONE_TENDON_STEP_FORCE[2]) / 3, est

@@ -120,7 +120,8 @@ class SDREObserver(Estimator):
         Decay shift [1/s] along the well-observed directions of ``load`` (attribute
         ``load_alpha``; default
         :data:`~tendoscope.setups.observers.SDRE_LOAD_ALPHA` where the readings outnumber the
-        load components, else 0: the load's rate is then set by its weight).
+        load components, else 0: the load's rate is then set by its weight; ``alpha`` for the
+        load-cell offset).
     """
 
     name = "sdre"
