@@ -109,3 +109,24 @@ def test_a_real_one_tendon_load_is_still_taken_up(one_tendon_model):
         end_on = (t >= 4.5) & (t < 5.0)
         assert np.all(Fz[end_on] < 0.25 * ONE_TENDON_STEP_FORCE[2]), (est, Fz[end_on].max())
         assert np.max(np.abs(Fz[t >= 8.0 - 1e-9])) < abs(ONE_TENDON_STEP_FORCE[2]) / 3, est
+
+
+def test_filters_with_load_on_a_stiff_basis_end_in_a_status_not_a_traceback():
+    """Issue 19: ``--estimator ukf --basis compliance:ky=5,ex=1 --load tip`` on the shipped
+    example raised numpy's LinAlgError from the filter's warm-up (a covariance that is not
+    positive definite on that stiff basis); the same failure in the run is the estimator's
+    status. Now the run ends with its statuses."""
+    from tendoscope.experiment.evaluation import estimate_recording
+    from tendoscope.experiment.recording import load_recording
+    from tendoscope.experiment.synthetic import example_path
+    from tendoscope.model.robotfile import load_robot
+
+    robot = load_robot(example_path("identified"))
+    rec = load_recording(example_path("recording"), 1, robot_length=robot.rod.L, warn=False)
+    rec.t, rec.y_a, rec.u_a = rec.t[:20], rec.y_a[:20], rec.u_a[:20]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        for est in ("ekf", "ukf"):
+            rep = estimate_recording(rec, robot, estimator=est, basis="compliance:ky=5,ex=1",
+                                     load_points=[robot.rod.L], gravity=rec.gravity)
+            assert sum(rep.counts.values()) == 20 and set(rep.counts) <= {"ok", "diverged"}, rep.counts

@@ -400,9 +400,13 @@ class KalmanFilterBase(Estimator):
         x, P = self.x.copy(), self.P.copy()
         ua = np.zeros(self.system.ny if self.model is None else self.model.n_a)
         ue = None if self.model is None else self.model.system.default_u_e
-        self.predict(1e-3, ua, ue, ua, ue)
-        self.correct(self.system.h(self.x))
-        self.x, self.P = x, P
+        try:
+            self.predict(1e-3, ua, ue, ua, ue)
+            self.correct(self.system.h(self.x))
+        except (np.linalg.LinAlgError, FloatingPointError, _Diverged, InputError):
+            pass   # the same failure in update() is the estimator's status (diverged), not a traceback
+        finally:
+            self.x, self.P = x, P
         return time.perf_counter() - t0
 
     def _check_sample(self, t, y_a, u_a, u_e):
