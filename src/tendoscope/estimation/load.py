@@ -90,8 +90,11 @@ readings keep saying so for a few seconds (frozen closed-loop load pole -0.5/s a
 example, -0.2/s bent at 2 N, against -2.9/s and -2.1/s with the shift of 1/s and the weight of
 :data:`SDRE_LOAD_NOISE`). Measured (docs/estimators.md, "Load estimation on unloaded runs"):
 mean tip error with ``--load tip`` on the shipped example 3.30 -> 2.29 mm (2.32 mm without
-``--load``; 2.22 mm at weight 2, 2.86 mm at 5, 4.59 mm at 10), on the one-tendon PyElastica
-``prototype_random`` run 2.51 -> 1.59 mm."""
+``--load``; 2.22 mm at weight 2, 2.53 mm at 4, 2.86 mm at 5, 4.59 mm at 10: 3 is the largest
+within 3 %), on the one-tendon PyElastica ``prototype_random`` run 2.51 -> 1.59 mm (1.56 mm
+without). The cost, where a load is really applied (``one_tendon_load_step.csv``, 0.1 N): the
+load is taken up more slowly, 13.4 mm mean tip error against 9.6 mm before and 15.5 mm
+without ``--load``."""
 
 LOAD_CORRELATION_TIME = 10.0
 """[s] time constant ``tau`` of the load model ``w' = -w / tau + noise`` (a bounded random walk,
