@@ -183,3 +183,21 @@ def test_sweep_basis_follows_the_disk_kinks_and_shear():
     assert ref < -0.02                                         # reeled in by 21 mm
     assert abs(y[SWEEP_BASIS] - ref) < 2e-4                   # measured 0.09 mm
     assert y[IDENTIFY_BASIS] - ref > 1e-3                     # measured 1.26 mm less
+
+
+def test_cli_identify_sweep_non_finite_fit_exits_3(tmp_path, capsys, monkeypatch):
+    """A fit that ends in NaN exits with the non-finite code (3, tendoscope.cli.common
+    EXIT_NONFINITE), one line, and writes no robot file (was a generic error, exit 2)."""
+    from types import SimpleNamespace
+
+    import tendoscope.experiment.identify_sweep as isw
+    from tendoscope.cli import main
+    from tendoscope.cli.common import EXIT_NONFINITE
+
+    monkeypatch.setattr(isw, "identify_sweep", lambda *a, **k: SimpleNamespace(values=[0.1, float("nan")]))
+    out = tmp_path / "out.toml"
+    assert main(["identify", "--robot", os.path.join(HERE, "sweep10-nominal.toml"), "--sweep", SWEEP,
+                 "--out", str(out)]) == EXIT_NONFINITE == 3
+    err = capsys.readouterr().err.strip()
+    assert "non-finite" in err and "identify --sweep" in err and "\n" not in err, err
+    assert not out.exists()

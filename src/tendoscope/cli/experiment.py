@@ -467,10 +467,11 @@ def run_identify_sweep(args) -> int:
     rep = identify_sweep(robot, rec, basis=basis, gravity=gravity, initial=initial, **kw)
     import math
 
-    if not all(math.isfinite(float(v)) for v in rep.values):
-        from tendoscope.errors import TendoscopeError
+    if not all(math.isfinite(float(v)) for v in rep.values):   # exit 3, nothing written
+        from tendoscope.cli.common import nonfinite_exit
 
-        raise TendoscopeError("identify --sweep: non-finite fitted values")
+        return nonfinite_exit("identify --sweep: fitted values",
+                              "the sweep may not excite the fitted parameters (try fewer with --fit)")
     if args.json:
         d = rep.as_dict()
         d["sweep"] = args.sweep
