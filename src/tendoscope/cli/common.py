@@ -366,6 +366,17 @@ def add_observer_arguments(p, basis_help: str | None = None) -> None:
                    help="readings the observer fuses, comma-separated: tendons (default), base-wrench "
                         "(a base force/torque sensor, columns Fb_x..Mb_z; offset from the first "
                         "samples at rest), imu (a tip IMU, columns imu_gx..imu_wz); docs/fusion.md")
+    p.add_argument("--tendon-std", metavar="M",
+                   help="noise of the tendon length readings against the model [m], one value or one per "
+                        "tendon, > 0: overrides the recording's '# tendon_std:' (convert crl writes 2.5e-3); "
+                        "sets the ekf/ukf covariance of those readings (unless --measurement-noise) and the "
+                        "reference the sdre weights other sensors against (default: the recording's, else "
+                        "3e-4, encoder quantisation)")
+    p.add_argument("--wrench-inertia", action="store_true", default=None,
+                   help="with --sensors ...base-wrench: predict the base wrench [N, N m, base frame] with "
+                        "the inertial terms (the rod's momentum rates from the forward dynamics at the "
+                        "estimate) instead of quasi-statically (default off: better on slow motions and "
+                        "the CRL runs, docs/fusion.md)")
     p.add_argument("--x0", default=d.DEFAULT_X0, choices=("straight", "statics"),
                    help="initial estimate: straight at rest (default, as the paper) or the model's "
                         "equilibrium under the first force sample")
@@ -394,6 +405,7 @@ def observer_settings(args, robot, basis=None):
           "basis": basis_from_text("basis", args.basis or basis or observer_basis(robot, args.estimator))}
     if args.n_gauss is not None:
         kw["n_gauss"] = parse_int("n_gauss", args.n_gauss, 1, limits.MAX_N_GAUSS)
+    kw.update(sensor_noise_settings(args, kw["sensors"], robot.n_tendons))
     if args.Q is not None:
         kw["Q"] = _weights("Q", args.Q)
     if args.R is not None:
@@ -429,6 +441,26 @@ def observer_settings(args, robot, basis=None):
             raise InputError("offset-drift", drift, "a random-walk intensity > 0 [N/sqrt(s)]")
         kw["offset_drift"] = drift
     return ObserverSettings(**kw)
+
+
+def sensor_noise_settings(args, sensors, n_tendons=None) -> dict:
+    """``tendon_std`` and ``wrench_inertia`` of ``--tendon-std`` and ``--wrench-inertia``
+    (absent where not given), checked against the sensor set ``sensors`` and the tendon
+    count ``n_tendons`` (if given): one-line InputErrors naming the option."""
+    kw = {}
+    if getattr(args, "tendon_std", None) is not None:
+        v = parse_floats("tendon-std", args.tendon_std, unit="m")
+        counts = (1,) if n_tendons is None else (1, n_tendons)
+        if any(not x > 0 for x in v) or len(v) not in counts:
+            raise InputError("tendon-std", args.tendon_std, "noises > 0 [m], one value"
+                             + ("" if n_tendons in (None, 1) else f" or {n_tendons} (one per tendon)"))
+        kw["tendon_std"] = v[0] if len(v) == 1 else tuple(v)
+    if getattr(args, "wrench_inertia", None):
+        if "base-wrench" not in sensors:
+            raise InputError("wrench-inertia", "on", "--sensors with base-wrench (the inertial terms of the "
+                             f"base-wrench prediction), not {','.join(sensors)}")
+        kw["wrench_inertia"] = True
+    return kw
 
 
 def observer_gravity(args, recorded=None):

@@ -67,9 +67,11 @@ def default_R(measurement) -> np.ndarray:
     RMS noise of the measurement's tendon readings (:data:`~tendoscope.model.measurement.TENDON_LENGTH_STD_M`
     by default, or without any), so a bench that declares its tendons' error against the
     model (``# tendon_std:``) weights the other sensors against that error."""
-    from tendoscope.model.measurement import tendon_length_rows
+    from tendoscope.model.measurement import is_tendon_lengths, tendon_length_rows
 
     std = np.asarray(measurement.std, dtype=float)
+    if is_tendon_lengths(measurement):   # the tendons alone, whatever their declared noise
+        return np.full(measurement.ny, SDRE_R)
     rows, _ = tendon_length_rows(measurement)
     ref = float(np.sqrt(np.mean(std[rows] ** 2))) if len(rows) else TENDON_LENGTH_STD_M
     return SDRE_R * (std / ref) ** 2

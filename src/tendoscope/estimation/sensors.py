@@ -22,7 +22,7 @@ from tendoscope.model.measurement_wrench import BaseWrench, estimate_bias
 from tendoscope.setups import sensors as S
 
 __all__ = ["parse_sensors", "sensor_measurement", "sensor_columns", "is_tendons_only", "rest_state",
-           "tendon_std"]
+           "tendon_std", "declares_tendon_std"]
 
 
 def parse_sensors(text) -> tuple[str, ...]:
@@ -53,15 +53,18 @@ def sensor_columns(names) -> tuple[str, ...]:
     return tuple(c for s in parse_sensors(names) for c in cols.get(s, ()))
 
 
-def _meta_number(meta, key, default, ok, what):
+def _meta_numbers(meta, key, sizes, what, ok=lambda f: True):
+    """``# key:`` of the recording metadata ``meta`` as an array of comma-separated numbers
+    (``None`` where absent), checked: a count in ``sizes``, all finite and ``ok``; otherwise a
+    one-line InputError naming ``metadata key``, the value and ``what`` was expected."""
     v = meta.get(key)
     if v is None:
-        return default
+        return None
     try:
-        f = float(v)
+        f = np.array([float(c) for c in str(v).split(",")])
     except ValueError:
         raise InputError(f"metadata {key}", v, what) from None
-    if not ok(f):
+    if f.size not in sizes or not np.all(np.isfinite(f)) or not np.all(ok(f)):
         raise InputError(f"metadata {key}", v, what)
     return f
 
@@ -69,59 +72,49 @@ def _meta_number(meta, key, default, ok, what):
 def _feedthrough(meta, na):
     """``# tension_feedthrough:`` one fraction in [0, 1], or 6 x n_a numbers (row-major: the
     base wrench per unit tension, :class:`~tendoscope.model.measurement_wrench.BaseWrench`)."""
-    v = meta.get("tension_feedthrough")
-    if v is None:
-        return S.TENSION_FEEDTHROUGH
     what = f"a fraction in [0, 1] or {6 * na} numbers (6 rows of {na}, N/N and N m/N)"
-    try:
-        f = np.array([float(c) for c in v.split(",")])
-    except ValueError:
-        raise InputError("metadata tension_feedthrough", v, what) from None
-    if f.size == 1 and np.isfinite(f[0]) and 0 <= f[0] <= 1:
-        return float(f[0])
-    if f.size != 6 * na or not np.all(np.isfinite(f)):
-        raise InputError("metadata tension_feedthrough", v, what)
-    return f.reshape(6, na)
+    f = _meta_numbers(meta, "tension_feedthrough", (1, 6 * na), what,
+                      lambda f: f.size != 1 or (0 <= f[0] <= 1))
+    if f is None:
+        return S.TENSION_FEEDTHROUGH
+    return float(f[0]) if f.size == 1 else f.reshape(6, na)
 
 
 def _wrench_std(meta):
     """``# base_wrench_std:`` two numbers (force [N], moment [N m]) or six, > 0: the bench's
     noise of the base readings against the model (default
     :data:`~tendoscope.setups.sensors.BASE_FORCE_STD_N`, ``BASE_MOMENT_STD_NM``)."""
-    v = meta.get("base_wrench_std")
-    if v is None:
-        return (S.BASE_FORCE_STD_N, S.BASE_MOMENT_STD_NM)
-    what = "2 numbers (force [N], moment [N m]) or 6, all > 0"
-    try:
-        f = np.array([float(c) for c in v.split(",")])
-    except ValueError:
-        raise InputError("metadata base_wrench_std", v, what) from None
-    if f.size not in (2, 6) or not np.all(np.isfinite(f)) or np.any(f <= 0):
-        raise InputError("metadata base_wrench_std", v, what)
-    return tuple(f)
+    f = _meta_numbers(meta, "base_wrench_std", (2, 6), "2 numbers (force [N], moment [N m]) or 6, all > 0",
+                      lambda f: f > 0)
+    return (S.BASE_FORCE_STD_N, S.BASE_MOMENT_STD_NM) if f is None else tuple(f)
 
 
-def tendon_std(meta, na):
+def tendon_std(meta, na, override=None):
     """``# tendon_std:`` one number or one per tendon, > 0 [m]: the bench's noise of the tendon
     readings against the model (default
-    :data:`~tendoscope.model.measurement.TENDON_LENGTH_STD_M`). It sets the tendons' noise in a
-    fused measurement, the reference the SDRE weights the other sensors against
-    (:func:`~tendoscope.estimation.sdre.default_R`) and the Kalman filters' covariance of those
-    readings (also with the tendons alone, where no ``measurement_noise`` is given); the
-    SDRE's tendons-only weights stay the paper's."""
+    :data:`~tendoscope.model.measurement.TENDON_LENGTH_STD_M`); ``override`` (the same form,
+    ``--tendon-std``, :attr:`~tendoscope.estimation.setup.ObserverSettings.tendon_std`) takes
+    its place. It sets the tendons' noise in a fused measurement, the reference the SDRE
+    weights the other sensors against (:func:`~tendoscope.estimation.sdre.default_R`) and the
+    Kalman filters' covariance of those readings (also with the tendons alone, where no
+    ``measurement_noise`` is given); the SDRE's tendons-only weights stay the paper's."""
     from tendoscope.model.measurement import TENDON_LENGTH_STD_M
 
-    v = meta.get("tendon_std")
-    if v is None:
-        return TENDON_LENGTH_STD_M
-    what = f"1 or {na} numbers > 0 [m]"
-    try:
-        f = np.array([float(c) for c in v.split(",")])
-    except ValueError:
-        raise InputError("metadata tendon_std", v, what) from None
-    if f.size not in (1, na) or not np.all(np.isfinite(f)) or np.any(f <= 0):
-        raise InputError("metadata tendon_std", v, what)
+    if override is not None:
+        f = np.atleast_1d(np.asarray(override, dtype=float))
+        if f.size not in (1, na):
+            raise InputError("tendon_std", override, f"1 or {na} numbers > 0 [m]")
+    else:
+        f = _meta_numbers(meta, "tendon_std", (1, na), f"1 or {na} numbers > 0 [m]", lambda f: f > 0)
+        if f is None:
+            return TENDON_LENGTH_STD_M
     return float(f[0]) if f.size == 1 else f
+
+
+def declares_tendon_std(meta, override=None) -> bool:
+    """Whether the tendons' noise is declared (``override`` or the metadata's ``# tendon_std:``)
+    rather than the default."""
+    return override is not None or "tendon_std" in (meta or {})
 
 
 def rest_state(model, u_a0, x0=None) -> np.ndarray:
@@ -148,21 +141,30 @@ def rest_state(model, u_a0, x0=None) -> np.ndarray:
 
 
 def sensor_measurement(model, names, recording=None, x0=None, *, base_inertia: bool = S.BASE_WRENCH_INERTIA,
-                       bias_samples: int = S.BIAS_SAMPLES):
-    """The measurement of ``model`` for the sensor ``names`` (``None`` for tendons only, so
-    the observers keep their fused paths). ``recording`` (optional): its metadata set the
-    base sensor's sign and tension feed-through, and its first ``bias_samples`` base
-    readings (at rest, near ``x0``, default straight) set the sensor offset."""
+                       bias_samples: int = S.BIAS_SAMPLES, tendon_noise=None):
+    """The measurement of ``model`` for the sensor ``names``; ``None`` for the tendons alone
+    with the default noise (the observers then keep their fused paths; with a declared noise,
+    ``# tendon_std:`` or ``tendon_noise``, a plain
+    :class:`~tendoscope.model.measurement.TendonLengths` of that noise, which keeps them too).
+    ``recording`` (optional): its metadata set the base sensor's sign and tension
+    feed-through and the sensors' noises, and its first ``bias_samples`` base readings (at
+    rest, near ``x0``, default straight) set the sensor offset. ``tendon_noise`` [m] (one or
+    one per tendon): the tendons' noise, in place of the recording's ``# tendon_std:``.
+    ``base_inertia``: the base wrench's prediction includes the inertial terms (else
+    quasi-static)."""
     names = parse_sensors(names)
-    if is_tendons_only(names):
-        return None
     meta = getattr(recording, "metadata", None) or {}
+    if is_tendons_only(names):
+        if not declares_tendon_std(meta, tendon_noise):
+            return None
+        return TendonLengths(model, tendon_std(meta, model.n_a, tendon_noise))
     parts = []
     for s in names:
         if s == "tendons":
-            parts.append(TendonLengths(model, tendon_std(meta, model.n_a)))
+            parts.append(TendonLengths(model, tendon_std(meta, model.n_a, tendon_noise)))
         elif s == "base-wrench":
-            sign = _meta_number(meta, "base_wrench_sign", S.BASE_WRENCH_SIGN, lambda f: f in (1, -1), "+1 or -1")
+            sign = _meta_numbers(meta, "base_wrench_sign", (1,), "+1 or -1", lambda f: np.isin(f, (1, -1)))
+            sign = S.BASE_WRENCH_SIGN if sign is None else sign[0]
             phi = _feedthrough(meta, model.n_a)
             bw = BaseWrench(model, _wrench_std(meta), sign=int(sign),
                             feedthrough=phi, inertia=base_inertia)

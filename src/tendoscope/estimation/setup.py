@@ -106,7 +106,14 @@ class ObserverSettings:
     - ``load_points``: arc lengths [m] of unknown point forces to estimate too,
       ``load_noise`` their random-walk intensity [N/sqrt(s)];
     - ``sensors``: the readings the observer uses, names of
-      :data:`~tendoscope.setups.observers.SENSORS` (today only ``"tendons"``);
+      :data:`~tendoscope.setups.observers.SENSORS` (``"tendons"``, ``"base-wrench"``, ``"imu"``);
+    - ``tendon_std`` [m]: the tendon readings' noise against the model, one value or one per
+      tendon, > 0, in place of a recording's ``# tendon_std:`` (``None``: the recording's, else
+      :data:`~tendoscope.model.measurement.TENDON_LENGTH_STD_M`;
+      :func:`tendoscope.estimation.sensors.tendon_std`);
+    - ``wrench_inertia``: the base wrench's prediction includes the inertial terms (only with
+      ``"base-wrench"`` in ``sensors``; ``None``: the default
+      :data:`~tendoscope.setups.sensors.BASE_WRENCH_INERTIA`, quasi-static);
     - ``slack_tension`` [N]: drop a tendon's length reading from a sample where its tension is
       at or below it (``None``: off; docs/estimators.md);
     - ``offset_drift`` [N/sqrt(s)]: estimate a random-walk drift of each load cell's offset
@@ -131,6 +138,8 @@ class ObserverSettings:
     n_gauss: int | None = None
     slack_tension: float | None = None
     offset_drift: float | None = None
+    tendon_std: object = None
+    wrench_inertia: bool | None = None
 
     def __post_init__(self):
         from tendoscope.estimation import registry
@@ -203,6 +212,24 @@ class ObserverSettings:
         if not isinstance(s, tuple | list) or not s or any(n not in SENSORS for n in s) or len(set(s)) != len(s):
             raise InputError("sensors", self.sensors, "a tuple of distinct sensor names from: " + ", ".join(SENSORS))
         put("sensors", tuple(s))
+        if self.tendon_std is not None:
+            v = self.tendon_std
+            f = np.asarray(v, dtype=object)
+            try:
+                ff = np.asarray(v, dtype=float)
+            except (TypeError, ValueError):
+                ff = None
+            if (ff is None or ff.ndim > 1 or ff.size == 0 or any(isinstance(x, bool) for x in np.ravel(f))
+                    or not np.all(np.isfinite(ff)) or not np.all(ff > 0)):
+                raise InputError("tendon_std", v, "a finite tendon-reading noise > 0 [m], one value or one per tendon")
+            put("tendon_std", float(ff) if ff.ndim == 0 else tuple(map(float, ff)))
+        if self.wrench_inertia is not None:
+            if not isinstance(self.wrench_inertia, bool | np.bool_):
+                raise InputError("wrench_inertia", self.wrench_inertia, "True or False (or None: the default)")
+            if self.wrench_inertia and "base-wrench" not in self.sensors:
+                raise InputError("wrench_inertia", True, "'base-wrench' among the sensors (the inertial base-wrench "
+                                 f"terms), not {','.join(self.sensors)}")
+            put("wrench_inertia", bool(self.wrench_inertia))
         # the SDRE's weights are not covariances, the filters' noises not weights
         wrong = FILTER_FIELDS if self.estimator not in registry.FILTERS else SDRE_FIELDS
         for k in wrong:
@@ -272,6 +299,10 @@ class ObserverSettings:
             opts["slack_tension_N"] = self.slack_tension
         if self.offset_drift is not None:
             opts["offset_drift_N_sqrt_s"] = self.offset_drift
+        if self.tendon_std is not None:
+            opts["tendon_std_m"] = _jsonable(self.tendon_std)
+        if self.wrench_inertia:
+            opts["wrench_inertia"] = True
         return opts
 
 
@@ -391,15 +422,6 @@ def build_observer(robot, settings: ObserverSettings | None = None, gravity=None
     for k in FILTER_FIELDS:
         if getattr(settings, k) is not None:
             opts[k] = _array(getattr(settings, k))
-    from tendoscope.estimation.registry import FILTERS
-
-    if (settings.estimator in FILTERS and settings.measurement_noise is None and recording is not None
-            and tuple(settings.sensors) == ("tendons",) and "tendon_std" in (recording.metadata or {})):
-        # the bench's tendon noise against the model, as when fused
-        from tendoscope.estimation.sensors import tendon_std
-
-        v = tendon_std(recording.metadata, model.n_a)
-        opts["measurement_noise"] = v if isinstance(v, float) else list(map(float, v))
     if settings.load_points is not None:
         opts["load_points"] = list(settings.load_points)
         if settings.load_noise is not None:
@@ -411,10 +433,14 @@ def build_observer(robot, settings: ObserverSettings | None = None, gravity=None
         opts["slack_tension"] = settings.slack_tension
     if settings.offset_drift is not None:
         opts["offset_drift"] = settings.offset_drift
-    if tuple(settings.sensors) != ("tendons",):
-        from tendoscope.estimation.sensors import sensor_measurement
+    from tendoscope.estimation.sensors import sensor_measurement
 
-        opts["measurement"] = sensor_measurement(model, settings.sensors, recording, x)
+    # the readings with their noises (a recording's, or settings.tendon_std); None: the
+    # tendons alone at the default noise (the estimators' own default measurement)
+    kw = {} if settings.wrench_inertia is None else {"base_inertia": settings.wrench_inertia}
+    meas = sensor_measurement(model, settings.sensors, recording, x, tendon_noise=settings.tendon_std, **kw)
+    if meas is not None:
+        opts["measurement"] = meas
     est = make_estimator(settings.estimator, model, x, **opts)
     return Observer(model, est, settings, settings.record())
 
