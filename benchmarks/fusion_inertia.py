@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 
-from tendoscope.estimation import sensors as es
 from tendoscope.sweep.spec import parse_spec
 from tendoscope.sweep.task import run_task
 
@@ -51,8 +50,8 @@ def main():
         c = task["coords"]
         modes = [False, True] if "base-wrench" in c["estimator.sensors"] else [None]
         for inertia in modes:
-            if inertia is not None:
-                es.sensor_measurement.__kwdefaults__["base_inertia"] = inertia
+            if inertia is not None:   # estimator.wrench_inertia (sweep --wrench-inertia)
+                task = {**task, "settings": {**task["settings"], "estimator.wrench_inertia": inertia}}
             row = run_task(task)
             label = "-" if inertia is None else ("inertial" if inertia else "quasi-static")
             if row["status"] != "ok":

@@ -70,6 +70,14 @@ def register(sub) -> argparse.ArgumentParser:
                    help="readings every task's observer fuses, as tendoscope estimate --sensors "
                         "(tendons, base-wrench, imu; overrides the spec's estimator.sensors, "
                         "which may also be a grid axis; default the spec's, else tendons)")
+    p.add_argument("--tendon-std", metavar="M",
+                   help="noise of the tendon readings against the model [m] every task's observer "
+                        "assumes, > 0, as tendoscope estimate --tendon-std (overrides the spec's "
+                        "estimator.tendon_std; default 3e-4)")
+    p.add_argument("--wrench-inertia", action="store_true", default=None,
+                   help="with base-wrench among the sensors: predict the base wrench [N, N m, base "
+                        "frame] with the inertial terms, as tendoscope estimate --wrench-inertia "
+                        "(overrides the spec's estimator.wrench_inertia; default quasi-static)")
     p.add_argument("--json", action="store_true", help="print one JSON object: summary and rows")
     add_progress_arguments(p)
     return p
@@ -119,6 +127,15 @@ def run(args) -> int:
         from tendoscope.estimation.sensors import parse_sensors
 
         overrides["estimator.sensors"] = ",".join(parse_sensors(args.sensors))
+    if args.tendon_std is not None:
+        from tendoscope.cli.common import parse_floats
+
+        (std,) = parse_floats("tendon-std", args.tendon_std, n=1, unit="m")
+        if not std > 0:
+            raise InputError("tendon-std", args.tendon_std, "a noise > 0 [m]")
+        overrides["estimator.tendon_std"] = std
+    if args.wrench_inertia:
+        overrides["estimator.wrench_inertia"] = True
     spec = load_spec(spec_path, max_tasks, overrides)
     axes = plot_axes(spec, args.axes) if args.plot else None
     if args.plot:   # check the columns now, not after the run

@@ -15,7 +15,8 @@ brackets)::
     [sensors]    rate [Hz], mocap_rate [Hz], encoder_step [m], load_cell_sigma [N],
                  mocap_sigma [m]
     [estimator]  type (registry tendoscope.estimation.registry), basis, Q, R, alpha [1/s],
-                 x0 ("straight" | "statics"), substeps, sensors ("tendons,base-wrench,imu")
+                 x0 ("straight" | "statics"), substeps, sensors ("tendons,base-wrench,imu"),
+                 tendon_std [m], wrench_inertia (true | false)
     [mismatch]   E, rho, mu, eta: observer value / plant value
     [load]       tip_mass [kg]: weight at the plant's tip, unknown to the observer
     [grid]       e.g. estimator.basis = ["ky=1", "ky=2"], mismatch.E = [0.9, 1.0, 1.1]
@@ -111,6 +112,12 @@ def _sensors(field_, v):
         return ",".join(parse_sensors(v))
     except InputError as e:
         raise InputError(field_, v, e.expected) from None
+
+
+def _bool(field_, v):
+    if not isinstance(v, bool):
+        raise InputError(field_, v, "true or false")
+    return v
 
 
 def _choice(*names):
@@ -222,6 +229,8 @@ SETTINGS: dict[str, Setting] = {
     "estimator.x0": Setting(obs.DEFAULT_X0, _choice("straight", "statics"), "", "initial estimate: straight rod at rest, or the observer model's equilibrium under the first forces"),
     "estimator.substeps": Setting(obs.SDRE_SUBSTEPS, _substeps, "", "frozen-coefficient parts per sample interval"),
     "estimator.sensors": Setting("tendons", _sensors, "", "the readings the observer fuses, as tendoscope estimate --sensors: tendons, base-wrench (the plant's base reaction; gvs plant only), imu (the plant's tip IMU); noises of tendoscope.setups.sensors"),
+    "estimator.tendon_std": Setting(None, _pos("m"), "m", "noise of the tendon readings against the model the observer assumes, as tendoscope estimate --tendon-std (default: 3e-4, tendoscope.model.measurement.TENDON_LENGTH_STD_M)"),
+    "estimator.wrench_inertia": Setting(False, _bool, "", "with base-wrench among estimator.sensors: predict the base wrench with the inertial terms, as tendoscope estimate --wrench-inertia (default quasi-static)"),
     "mismatch.E": Setting(1.0, _ratio, "-", "observer Young's modulus / plant's"),
     "mismatch.rho": Setting(1.0, _ratio, "-", "observer density / plant's"),
     "mismatch.mu": Setting(1.0, lambda f, v: _ratio(f, v, True), "-", "observer disk friction coefficient / plant's (disk-guided tendons)"),
@@ -300,6 +309,9 @@ def resolve_task(settings: dict, directory: str = ".", cache: dict | None = None
         raise InputError("load.tip_mass", s["load.tip_mass"], "0 with plant.kind 'elastica' (its "
                          "recordings take no tip load)")
 
+    if s["estimator.wrench_inertia"] and "base-wrench" not in s["estimator.sensors"].split(","):
+        raise InputError("estimator.wrench_inertia", True, "estimator.sensors with base-wrench (the inertial "
+                         f"terms of the base-wrench prediction), not {s['estimator.sensors']!r}")
     if s["plant.kind"] == "elastica" and "base-wrench" in s["estimator.sensors"].split(","):
         raise InputError("estimator.sensors", s["estimator.sensors"], "no base-wrench with plant.kind "
                          "'elastica' (it gives no base reaction; the gvs plant does)")
@@ -348,11 +360,15 @@ def _check_against_robot(s: dict, robot) -> None:
 
 def task_key(settings: dict) -> str:
     """Hash (16 hex digits of SHA-256) of a task's full settings and :data:`SCHEMA`."""
-    # the sensor set at its default (the tendons) is left out, so the keys of sweeps run
-    # before it was a setting stay the same
-    kept = {k: v for k, v in settings.items() if not (k == "estimator.sensors" and v == "tendons")}
+    # the sensor set and its noise and prediction at their defaults are left out, so the keys
+    # of sweeps run before they were settings stay the same
+    kept = {k: v for k, v in settings.items() if not (k in UNKEYED_DEFAULTS and v == UNKEYED_DEFAULTS[k])}
     text = json.dumps({"schema": SCHEMA, **kept}, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+UNKEYED_DEFAULTS = {"estimator.sensors": "tendons", "estimator.tendon_std": None, "estimator.wrench_inertia": False}
+"""Settings left out of :func:`task_key` at these values (added after sweeps had been run)."""
 
 
 def _flatten(d: dict, prefix: str = "") -> dict:
@@ -382,7 +398,7 @@ def _depth(data) -> int:
 
 
 RESOLVED_KEYS = ("plant.robot", "plant.tendons", "plant.kind", "load.tip_mass", "scenario.input",
-                 "scenario.seed", "estimator.sensors")
+                 "scenario.seed", "estimator.sensors", "estimator.wrench_inertia")
 """The settings :func:`resolve_task` checks together (robot, tendons, input): at parse time
 every combination of the grid axes among these is checked, not every grid point."""
 

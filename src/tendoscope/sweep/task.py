@@ -140,6 +140,10 @@ def task_observer(settings: dict):
           "sensors": tuple(settings.get("estimator.sensors", "tendons").split(","))}
     if kw["estimator"] not in FILTERS:
         kw.update({k: settings[f"estimator.{k}"] for k in ("Q", "R", "alpha", "substeps")})
+    if settings.get("estimator.tendon_std") is not None:
+        kw["tendon_std"] = settings["estimator.tendon_std"]
+    if settings.get("estimator.wrench_inertia"):
+        kw["wrench_inertia"] = True
     return ObserverSettings(**kw)
 
 
