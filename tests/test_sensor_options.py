@@ -134,3 +134,56 @@ def test_sweep_takes_the_sensor_options(tmp_path, capsys):
         assert main(["sweep", "example", "--out", out, *argv]) == 2
         err = capsys.readouterr().err.strip()
         assert field in err and "\n" not in err, err
+
+
+def test_one_noise_draw_for_synthetic_sensor_readings():
+    """The base-wrench and IMU readings of plant recordings and sweeps get their noise in one
+    place (experiment.sensors.noisy_sensor_columns): the default standard deviations of
+    tendoscope.setups.sensors, in the order of the sensor names, the same draws for the same
+    generator state."""
+    from tendoscope.experiment.sensors import noisy_sensor_columns
+    from tendoscope.setups import sensors as S
+    from tendoscope.sweep.task import sensor_readings
+
+    K = 4000
+    truth = {"imu": np.ones((K, 6)), "base_wrench": np.zeros((K, 6))}
+    cols = noisy_sensor_columns(truth, "tendons,imu,base-wrench", np.random.default_rng(3))
+    assert list(cols)[:6] == ["imu_gx", "imu_gy", "imu_gz", "imu_wx", "imu_wy", "imu_wz"]
+    want = {"imu_gx": S.IMU_GRAVITY_STD, "imu_wz": S.IMU_RATE_STD_RAD_S, "Fb_y": S.BASE_FORCE_STD_N,
+            "Mb_z": S.BASE_MOMENT_STD_NM}
+    for c, sd in want.items():
+        assert np.std(cols[c]) == pytest.approx(sd, rel=0.05), c
+    assert np.mean(cols["imu_gx"]) == pytest.approx(1.0, abs=5 * S.IMU_GRAVITY_STD / np.sqrt(K))
+    again = sensor_readings(truth, "tendons,imu,base-wrench", np.random.default_rng(3))
+    assert all(np.array_equal(again[c], cols[c]) for c in cols)
+    assert noisy_sensor_columns(truth, "tendons", np.random.default_rng(0)) is None
+    with pytest.raises(ValueError, match="no imu"):
+        noisy_sensor_columns({"imu": None}, ("imu",), np.random.default_rng(0))
+
+
+def test_one_statics_start_for_the_initial_estimate_and_the_rest_shape():
+    """``x0 = "statics"`` and the base sensor's rest shape are one computation
+    (simulation.statics.statics_state): equal under the same forces, the statics' own ``q``,
+    and the rest shape falls back to the given state where the statics fail."""
+    from tendoscope.estimation.sensors import rest_state
+    from tendoscope.estimation.setup import initial_state
+    from tendoscope.model.gvs import GVSModel, Loads
+    from tendoscope.setups import preset
+    from tendoscope.simulation import statics
+    from tendoscope.simulation.statics import solve_statics, statics_state
+
+    m = GVSModel(preset("paper-1tendon"), "ky=1,ex=0", Loads(gravity=(9.81, 0.0, 0.0)))
+    u = [-0.5]
+    x = initial_state(m, "statics", u)
+    np.testing.assert_array_equal(x, rest_state(m, u))
+    np.testing.assert_array_equal(x, statics_state(m, u))
+    np.testing.assert_array_equal(x[:m.n], solve_statics(m, u).q)
+    assert np.abs(x[:m.n]).max() > 0.1 and not np.any(x[m.n:])
+    x0 = np.full(2 * m.n, 0.25)
+    fail = statics.solve_statics(m, u)
+    fail.converged = False
+    import unittest.mock as mock
+
+    with mock.patch.object(statics, "solve_statics", lambda *a, **k: fail):
+        np.testing.assert_array_equal(rest_state(m, u, x0), x0)
+        np.testing.assert_array_equal(statics_state(m, u), x)     # no fallback: the last iterate

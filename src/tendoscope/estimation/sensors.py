@@ -126,18 +126,14 @@ def rest_state(model, u_a0, x0=None) -> np.ndarray:
     tip, which moves the predicted bending moment by a few 1e-3 N m, the size of the
     wrench's noise against the model (docs/fusion.md)."""
     from tendoscope.estimation.tendon_effects import LoadCellCorrection
-    from tendoscope.simulation.statics import solve_statics
+    from tendoscope.simulation.statics import statics_state
 
-    n = model.n
-    xs = np.zeros(2 * n) if x0 is None else np.asarray(x0, dtype=float)
+    xs = np.zeros(2 * model.n) if x0 is None else np.asarray(x0, dtype=float)
     u = np.asarray(u_a0, dtype=float)
     if not np.any(u):
         return xs
     cell = LoadCellCorrection.of(model)
-    st = solve_statics(model, cell(u) if cell is not None else u)
-    if not st.converged or not np.all(np.isfinite(st.q)):
-        return xs
-    return np.concatenate([st.q, np.zeros(n)])
+    return statics_state(model, cell(u) if cell is not None else u, fallback=xs)
 
 
 def sensor_measurement(model, names, recording=None, x0=None, *, base_inertia: bool = S.BASE_WRENCH_INERTIA,

@@ -352,10 +352,9 @@ def initial_state(model, x0, u_a0=None) -> np.ndarray:
             raise InputError("x0", x0, "'straight', 'statics' or an initial state [q, qdot]")
         if u_a0 is None:
             raise InputError("x0", x0, "the first force sample u_a0 to start from the statics")
-        from tendoscope.simulation.statics import solve_statics
+        from tendoscope.simulation.statics import statics_state
 
-        st = solve_statics(model, u_a0)
-        return np.concatenate([st.q, np.zeros(n)])
+        return statics_state(model, u_a0)
     x = np.asarray(x0, dtype=float)
     if x.shape != (2 * n,):
         raise InputError("x0", f"{x.size} values", f"an initial state [q, qdot] of 2n = {2 * n} values")

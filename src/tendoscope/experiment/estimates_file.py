@@ -25,7 +25,7 @@ from tendoscope.errors import InputError
 from tendoscope.fileio import atomic_write
 
 if TYPE_CHECKING:
-    from tendoscope.experiment.evaluation import EstimationReport
+    from tendoscope.experiment.report import EstimationReport
 
 REDRAW_KEYS = ("gravity", "robot_sha256", "basis_fit")
 """The header keys :func:`check_redraw` compares (``# key: value`` lines)."""

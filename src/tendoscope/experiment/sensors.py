@@ -76,3 +76,33 @@ class Sensors:
     def static_samples(self) -> int:
         """Mocap samples averaged per static-test reading."""
         return max(1, int(round(self.static_hold * self.mocap_rate)))
+
+
+def noisy_sensor_columns(readings: dict, names, rng) -> dict | None:
+    """The recording columns of the sensors beyond the tendons (``names``: comma-separated
+    or a sequence, as ``--sensors``; the tendons are skipped): each sensor's noise-free
+    readings ``readings["base_wrench"]`` / ``readings["imu"]`` ((K, 6): ``Fb_*`` [N],
+    ``Mb_*`` [N m]; ``imu_g*`` [-], ``imu_w*`` [rad/s]) plus Gaussian noise of the default
+    standard deviations of :mod:`tendoscope.setups.sensors`, drawn from ``rng`` in the order
+    of ``names``. ``None`` for the tendons alone; a sensor without readings is a
+    ``ValueError``. The one place synthetic base-wrench and IMU readings get their noise
+    (plant recordings, sweeps)."""
+    from tendoscope.model.measurement_imu import IMU_COLUMNS
+    from tendoscope.model.measurement_wrench import WRENCH_COLUMNS
+    from tendoscope.setups import sensors as S
+
+    names = names.split(",") if isinstance(names, str) else list(names)
+    extra = [n for n in names if n != "tendons"]
+    if not extra:
+        return None
+    out = {}
+    for n in extra:
+        key, cols, std = {"base-wrench": ("base_wrench", WRENCH_COLUMNS,
+                                          (S.BASE_FORCE_STD_N,) * 3 + (S.BASE_MOMENT_STD_NM,) * 3),
+                          "imu": ("imu", IMU_COLUMNS, (S.IMU_GRAVITY_STD,) * 3 + (S.IMU_RATE_STD_RAD_S,) * 3)}[n]
+        if readings.get(key) is None:
+            raise ValueError(f"the plant gives no {n} readings")
+        A = np.asarray(readings[key], dtype=float)
+        noisy = A + rng.normal(size=A.shape) * np.asarray(std)[None, :]
+        out.update({c: noisy[:, j] for j, c in enumerate(cols)})
+    return out

@@ -155,12 +155,10 @@ def record(robot: Robot, u_fun, duration: float, sensors=None, seed: int = 0,
                               f"{sensors.force_noise:g} N{_drift_note(load_drift)}; mocap {fm:g} Hz, noise "
                               f"{sensors.mocap_noise * 1e3:g} mm")})
     if imu:
-        from tendoscope.setups.sensors import IMU_COLUMNS, IMU_GRAVITY_STD, IMU_RATE_STD_RAD_S
+        from tendoscope.experiment.sensors import noisy_sensor_columns
 
         A = np.array(imu_rows)
-        std = np.repeat([IMU_GRAVITY_STD, IMU_RATE_STD_RAD_S], 3)
-        noisy = A + rng.normal(size=A.shape) * std
-        rec.sensors = {c: noisy[:, j] for j, c in enumerate(IMU_COLUMNS)}
+        rec.sensors = noisy_sensor_columns({"imu": A}, ("imu",), rng)
     truth = {"t_act": t_act, "y": y, "y_motor": y_motor, "u": u, "t_mocap": t_moc, "tip": pos[:, -1],
              "markers": pos, "wall_time_s": wall, "n_elements": plant.n, "dt": plant.dt}
     if imu:

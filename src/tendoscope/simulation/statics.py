@@ -127,3 +127,15 @@ def solve_statics(model: GVSModel, u_a, u_e=None, q0=None, tol: float = 1e-10,
     if raise_on_fail and not ok:
         raise ConvergenceError(f"{msg}: relative residual {rel:.3g} after {total_it} Newton iterations")
     return res
+
+
+def statics_state(model, u_a, fallback=None) -> np.ndarray:
+    """The state ``[q, 0]`` of the model's statics under the actuator forces ``u_a`` [N] (as
+    the estimators take them: load-cell corrected); ``fallback`` (a state ``[q, qdot]``) where
+    the statics do not converge to a finite ``q``, or ``None`` to return their last iterate
+    anyway. The start of ``x0 = "statics"`` (:func:`tendoscope.estimation.setup.initial_state`) and the rest shape of
+    the base sensor's offset (:func:`tendoscope.estimation.sensors.rest_state`)."""
+    st = solve_statics(model, u_a)
+    if fallback is not None and (not st.converged or not np.all(np.isfinite(st.q))):
+        return np.asarray(fallback, dtype=float)
+    return np.concatenate([st.q, np.zeros(model.n)])

@@ -151,26 +151,11 @@ def sensor_readings(truth: dict, names: str, rng) -> dict | None:
     """The recording columns of the sensors beyond the tendons (``names`` as
     ``estimator.sensors``): the plant's noise-free readings (``truth["base_wrench"]``,
     ``truth["imu"]``, (K, 6) at the actuator times) plus Gaussian noise of the default
-    standard deviations (:mod:`tendoscope.setups.sensors`), drawn from ``rng`` after the
-    tendon readings' noise. ``None`` for the tendons alone."""
-    from tendoscope.model.measurement_imu import IMU_COLUMNS
-    from tendoscope.model.measurement_wrench import WRENCH_COLUMNS
-    from tendoscope.setups import sensors as S
+    standard deviations (:func:`tendoscope.experiment.sensors.noisy_sensor_columns`), drawn
+    from ``rng`` after the tendon readings' noise. ``None`` for the tendons alone."""
+    from tendoscope.experiment.sensors import noisy_sensor_columns
 
-    extra = [n for n in names.split(",") if n != "tendons"]
-    if not extra:
-        return None
-    out = {}
-    for n in extra:
-        key, cols, std = {"base-wrench": ("base_wrench", WRENCH_COLUMNS,
-                                          (S.BASE_FORCE_STD_N,) * 3 + (S.BASE_MOMENT_STD_NM,) * 3),
-                          "imu": ("imu", IMU_COLUMNS, (S.IMU_GRAVITY_STD,) * 3 + (S.IMU_RATE_STD_RAD_S,) * 3)}[n]
-        if truth.get(key) is None:
-            raise ValueError(f"the plant gives no {n} readings")
-        A = np.asarray(truth[key], dtype=float)
-        noisy = A + rng.normal(size=A.shape) * np.asarray(std)[None, :]
-        out.update({c: noisy[:, j] for j, c in enumerate(cols)})
-    return out
+    return noisy_sensor_columns(truth, names, rng)
 
 
 def _finite_or_none(v):
