@@ -95,23 +95,14 @@ def settings_of(est, kv):
         opts["load_points"] = tuple(float(v) for v in kv["load"].split(","))
     if "x0" in kv:
         opts["x0"] = kv["x0"]
+    if int(kv.get("inertia", "0")):
+        opts["wrench_inertia"] = True   # --wrench-inertia
     return ObserverSettings(**opts)
 
 
 def run_one(robot, run, est, kv):
-    import tendoscope.setups.sensors as S
-
     rec = recording(run, kv.get("wstd"), kv.get("tstd"), kv.get("wlp"))
-    old = S.BASE_WRENCH_INERTIA
-    S.BASE_WRENCH_INERTIA = bool(int(kv.get("inertia", "0")))
-    try:
-        import tendoscope.estimation.sensors as ES
-        ES.sensor_measurement.__kwdefaults__["base_inertia"] = S.BASE_WRENCH_INERTIA
-        rep = estimate_recording(rec, robot, settings_of(est, kv))
-    finally:
-        S.BASE_WRENCH_INERTIA = old
-        ES.sensor_measurement.__kwdefaults__["base_inertia"] = old
-    return rec, rep
+    return rec, estimate_recording(rec, robot, settings_of(est, kv))
 
 
 def analyse(rec, rep, est, kv, robot):
