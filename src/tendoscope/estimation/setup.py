@@ -435,10 +435,11 @@ def build_observer(robot, settings: ObserverSettings | None = None, gravity=None
     from tendoscope.estimation.sensors import sensor_measurement
 
     # the readings with their noises (a recording's, or settings.tendon_std); None: the
-    # tendons alone at the default noise (the estimators' own default measurement)
+    # tendons alone at the default noise (the estimators' own default measurement), and so
+    # for the tendons alone with an estimator that takes no measurement (a plug-in)
     kw = {} if settings.wrench_inertia is None else {"base_inertia": settings.wrench_inertia}
     meas = sensor_measurement(model, settings.sensors, recording, x, tendon_noise=settings.tendon_std, **kw)
-    if meas is not None:
+    if meas is not None and (tuple(settings.sensors) != ("tendons",) or settings._takes("measurement")):
         opts["measurement"] = meas
     est = make_estimator(settings.estimator, model, x, **opts)
     return Observer(model, est, settings, settings.record())
