@@ -187,3 +187,17 @@ def test_one_statics_start_for_the_initial_estimate_and_the_rest_shape():
     with mock.patch.object(statics, "solve_statics", lambda *a, **k: fail):
         np.testing.assert_array_equal(rest_state(m, u, x0), x0)
         np.testing.assert_array_equal(statics_state(m, u), x)     # no fallback: the last iterate
+
+
+def test_report_names_stay_importable_from_evaluation():
+    """experiment/evaluation.py split by responsibility (the run; the report and its metrics in
+    experiment/report.py): every public name is still importable from evaluation, the same
+    object, and both modules stay under the ~600-line guideline."""
+    import inspect
+
+    from tendoscope.experiment import evaluation, report
+
+    for name in report.__all__:
+        assert getattr(evaluation, name) is getattr(report, name), name
+    for mod in (evaluation, report):
+        assert len(inspect.getsource(mod).splitlines()) < 600, mod.__name__
