@@ -48,15 +48,14 @@ from tendoscope.estimation._linalg import discretise, discretise_flow
 from tendoscope.estimation.base import STATUS_DIVERGED, STATUS_OK, Estimate, Estimator
 from tendoscope.estimation.load import LoadAugmentation, filter_load_noise
 from tendoscope.model.gvs import GVSModel
-from tendoscope.model.measurement import TENDON_LENGTH_STD_M
+from tendoscope.model.measurement import TENDON_LENGTH_STD_M, filter_std
 
 DEFAULT_MEASUREMENT_NOISE_M = TENDON_LENGTH_STD_M
-"""[m] default standard deviation of a tendon-length reading for the filters: it must cover
-the sensor (about 1e-6 m for a 4096-count encoder on a 6 mm pulley) *and* the model's
-error on tendon lengths, which is far larger (a reduced basis misses about 0.1 mm, disk
-friction and identified parameters up to about 1 mm on the shipped example; measured in
-docs/estimators.md: 1e-4 m makes the filters over-trust the model there, 1e-3 m makes them
-slow to follow unknown loads)."""
+"""[m] default standard deviation of an output of a :class:`LinearSystem` (test systems).
+On a GVS model the default is the measurement's noise against the model,
+:func:`~tendoscope.model.measurement.filter_std`: a declared tendon noise as given, else the
+sensor's 3e-4 m with :data:`~tendoscope.model.measurement.TENDON_MODEL_ERROR_M` (2 mm) in
+quadrature (docs/estimators.md, "Default noises")."""
 
 DEFAULT_Q_NOISE = 1e-3
 """[q-unit/sqrt(s)] default process-noise intensity on each generalised coordinate."""
@@ -349,7 +348,8 @@ class KalmanFilterBase(Estimator):
 
     ``measurement``: what the readings are (:mod:`tendoscope.model.measurement`; default
     the tendon lengths); ``measurement_noise``: standard deviation(s) of the readings, in
-    their units, or their covariance (default the measurement's ``std``: 3e-4 m per tendon); ``process_noise``: intensities [x-unit/sqrt(s)] of ``x = [q, qdot(, w)]``
+    their units, or their covariance (default
+    :func:`~tendoscope.model.measurement.filter_std`: about 2 mm per tendon); ``process_noise``: intensities [x-unit/sqrt(s)] of ``x = [q, qdot(, w)]``
     (the spectral density is their square) or a covariance density; ``P0``: initial standard
     deviations or covariance. Defaults: the ``DEFAULT_*`` constants of this module and
     ``load.noise``. A step that gives non-finite numbers, a state beyond
@@ -374,9 +374,9 @@ class KalmanFilterBase(Estimator):
             self.Qc, self.P0 = default_noises(self.system, process_noise, P0)
         self.load = load
         self.nx = self.system.nx
-        if measurement_noise is None:  # the measurement's own noise (default 3e-4 m per tendon)
+        if measurement_noise is None:  # the readings' noise against the model (about 2 mm per tendon)
             measurement_noise = (DEFAULT_MEASUREMENT_NOISE_M if self.model is None
-                                 else self.system.measurement.std)
+                                 else filter_std(self.system.measurement))
         self.R = covariance(measurement_noise, self.system.ny, "measurement_noise", "m")
         self.reset(x0)
 

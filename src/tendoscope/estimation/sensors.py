@@ -157,7 +157,8 @@ def sensor_measurement(model, names, recording=None, x0=None, *, base_inertia: b
     parts = []
     for s in names:
         if s == "tendons":
-            parts.append(TendonLengths(model, tendon_std(meta, model.n_a, tendon_noise)))
+            declared = declares_tendon_std(meta, tendon_noise)   # else the sensor default (filter_std)
+            parts.append(TendonLengths(model, tendon_std(meta, model.n_a, tendon_noise) if declared else None))
         elif s == "base-wrench":
             sign = _meta_numbers(meta, "base_wrench_sign", (1,), "+1 or -1", lambda f: np.isin(f, (1, -1)))
             sign = S.BASE_WRENCH_SIGN if sign is None else sign[0]

@@ -50,8 +50,24 @@ if TYPE_CHECKING:
     from tendoscope.model.gvs import GVSModel
 
 TENDON_LENGTH_STD_M = 3e-4
-"""[m] default noise standard deviation of a tendon-length reading (encoder quantisation and
-tendon slack of a bench pulley; the Kalman filters' default measurement noise)."""
+"""[m] default noise standard deviation of a tendon-length reading as a sensor (encoder
+quantisation and tendon slack of a bench pulley): the reference the SDRE weights other
+sensors against (:func:`~tendoscope.estimation.sdre.default_R`). Against a reduced-order
+model the readings are much further off (:data:`TENDON_MODEL_ERROR_M`)."""
+
+TENDON_MODEL_ERROR_M = 2e-3
+"""[m] default error of a tendon-length reading against the observer's reduced-order model
+(basis truncation, the physics the model leaves out: rod friction, shear, the plant's own
+discretisation), which the Kalman filters add in quadrature to the sensor noise where the
+readings' noise against the model is not declared (:func:`filter_std`). Measured as the RMS
+residual of the recorded readings against ``y_a(q)`` at the TRUE shape (``q`` of the default
+observer basis fitted to the ground-truth markers and tip), on independent PyElastica
+recordings: the shipped example 2.1 mm, ``prototype_random`` 1.1 mm, ``paper3_circle`` 2.5 mm
+(per tendon 2.3-2.8), and the CRL development runs 1.7-3.0 mm (2.5 mm pooled,
+:data:`tendoscope.setups.crl.CRL_TENDON_STD`); their RMS is 2.1 mm. The filters' NIS on
+those runs is 30-90 times its expectation with 0.3 mm and near it with 2 mm, and the mean tip
+error is flat within about 10 % between 1.5 and 3 mm (docs/estimators.md, "Default noises",
+``benchmarks/filter_noise.py``)."""
 
 
 @runtime_checkable
@@ -134,11 +150,18 @@ class TendonLengths(MeasurementBase):
     """Tendon length changes ``y_a(q)`` (n_a,) [m] (paper eq. 12), recording columns
     ``y1 .. yn``. ``H = [dy_a/dq, 0]`` exactly (``Ba^T`` for continuous and frictionless disk
     tendons, the chord-length gradient for disk tendons with capstan friction); the SDC
-    factorisation is the paper's ``C = [Ba^T, 0]``, ``z = z_a``."""
+    factorisation is the paper's ``C = [Ba^T, 0]``, ``z = z_a``.
 
-    def __init__(self, model: GVSModel, std=TENDON_LENGTH_STD_M):
+    ``std`` [m]: the readings' noise; ``None`` (default) :data:`TENDON_LENGTH_STD_M`, the
+    sensor alone, not declared against the model (:attr:`declared` False: the Kalman filters
+    then add :data:`TENDON_MODEL_ERROR_M`, :func:`filter_std`)."""
+
+    def __init__(self, model: GVSModel, std=None):
         na = model.n_a
-        super().__init__(model, tuple(f"y{k + 1}" for k in range(na)), ("m",) * na, std)
+        #: whether ``std`` was given (the readings' noise against the model, as declared)
+        self.declared = std is not None
+        super().__init__(model, tuple(f"y{k + 1}" for k in range(na)), ("m",) * na,
+                         TENDON_LENGTH_STD_M if std is None else std)
 
     def h(self, x):
         return self.model.tendons(x[:self.model.n])[1]
@@ -214,6 +237,24 @@ def is_tendon_lengths(m: Measurement) -> bool:
     """Whether ``m`` is exactly the paper's output (a plain :class:`TendonLengths`): the
     fused kernels then give its SDC rows directly."""
     return type(m) is TendonLengths
+
+
+def filter_std(m: Measurement) -> np.ndarray:
+    """The Kalman filters' default noise standard deviation of each output of ``m`` (ny,), in
+    the outputs' units: ``m.std``, except that the readings of a :class:`TendonLengths` whose
+    noise is not declared (:attr:`TendonLengths.declared` False, also inside a :class:`Stack`)
+    get :data:`TENDON_MODEL_ERROR_M` added in quadrature, ``hypot(std, TENDON_MODEL_ERROR_M)``
+    (about 2.0 mm with the default sensor noise): the filters weigh the readings against the
+    model, and its error on tendon lengths, not the encoder, sets that noise. A declared noise
+    (``# tendon_std:``, ``--tendon-std``, ``TendonLengths(model, std)``) is the readings'
+    noise against the model already and is taken as given."""
+    std = np.array(m.std, dtype=float)
+    k = 0
+    for p in (m.parts if isinstance(m, Stack) else (m,)):
+        if isinstance(p, TendonLengths) and not getattr(p, "declared", True):
+            std[k:k + p.ny] = np.hypot(std[k:k + p.ny], TENDON_MODEL_ERROR_M)
+        k += p.ny
+    return std
 
 
 def tendon_length_rows(m: Measurement) -> tuple[np.ndarray, np.ndarray]:
