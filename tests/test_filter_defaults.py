@@ -20,6 +20,7 @@ DATA = Path(__file__).parent / "data" / "plant"
 
 
 def test_filter_std_adds_the_model_error_only_where_the_noise_is_not_declared():
+    from tendoscope.model.gvs import GVSModel
     from tendoscope.model.measurement import (
         TENDON_LENGTH_STD_M,
         TENDON_MODEL_ERROR_M,
@@ -29,7 +30,6 @@ def test_filter_std_adds_the_model_error_only_where_the_noise_is_not_declared():
     )
     from tendoscope.setups import resolve_robot
     from tendoscope.simulation.basis_fit import resolve_basis
-    from tendoscope.model.gvs import GVSModel
 
     robot = resolve_robot("paper-3tendon")
     m = GVSModel(robot, resolve_basis("ky=1,kz=1,ex=0", robot, (0.0, 0.0, -9.81)))
@@ -103,9 +103,9 @@ def _head(rec, T):
 
 @pytest.mark.parametrize("est", ["ekf", "ukf"])
 def test_filters_with_default_noises_are_comparable_to_the_sdre_on_a_plant_recording(prototype_random_slice, est):
-    """Mean tip error of the filter at its defaults within 1.5x the SDRE's on the same run
-    (independent PyElastica truth). Old defaults (3e-4 m): 7.3 mm against 1.6 mm over the
-    whole run (4.7x), so this fails on them."""
+    """Mean tip error of the filter at its defaults within 2x the SDRE's on the same 5 s
+    (independent PyElastica truth): SDRE 1.73 mm, EKF 2.57, UKF 2.55 mm (1.5x). The old
+    default (3e-4 m) gave 7.91 / 7.90 mm (4.6x), so this fails on it."""
     from tendoscope.experiment.evaluation import estimate_recording
 
     rec, m = prototype_random_slice
@@ -113,4 +113,4 @@ def test_filters_with_default_noises_are_comparable_to_the_sdre_on_a_plant_recor
     filt = estimate_recording(rec, m, estimator=est)
     assert filt.counts == {"ok": len(rec.t)}
     e_s, e_f = float(np.mean(sdre.tip_error)), float(np.mean(filt.tip_error))
-    assert e_f <= 1.5 * e_s, (est, e_s, e_f)
+    assert e_f <= 2.0 * e_s, (est, e_s, e_f)

@@ -12,6 +12,7 @@ from tendoscope.cli.common import observer_settings
 from tendoscope.errors import InputError
 from tendoscope.estimation.setup import ObserverSettings, build_observer, observer_model
 from tendoscope.live.engine import LiveEstimator
+from tendoscope.model.measurement import TENDON_MODEL_ERROR_M
 from tendoscope.model.measurement_wrench import BaseWrench
 from tendoscope.setups import resolve_robot
 
@@ -39,13 +40,15 @@ def _live_observer(argv):
 def test_live_tendon_std_sets_the_filters_noise_as_the_header_does():
     """``live --tendon-std 2.5e-3`` gives the EKF/UKF the covariance (2.5 mm)^2 per tendon
     reading, the same as a recording declaring ``# tendon_std: 0.0025`` and as
-    ``--measurement-noise 2.5e-3``; without it the encoder default (3e-4 m) stays; the SDRE
+    ``--measurement-noise 2.5e-3``; without it the filters' default (the encoder's 3e-4 m
+    with the model's error TENDON_MODEL_ERROR_M in quadrature, issue 19) stays; the SDRE
     keeps the paper's weights."""
     robot = resolve_robot("prototype")
     for est in ("ekf", "ukf"):
         obs = _live_observer(["--estimator", est, "--tendon-std", "2.5e-3"])
         np.testing.assert_allclose(obs.R, np.diag([2.5e-3 ** 2] * robot.n_tendons), rtol=1e-15)
-        np.testing.assert_allclose(_live_observer(["--estimator", est]).R, np.diag([3e-4 ** 2] * robot.n_tendons))
+        np.testing.assert_allclose(_live_observer(["--estimator", est]).R,   # the filters' default (filter_std)
+                                   np.diag([3e-4 ** 2 + TENDON_MODEL_ERROR_M ** 2] * robot.n_tendons))
         header = build_observer(robot, ObserverSettings(estimator=est, basis=BASIS), G,
                                 recording=_Rec(tendon_std="0.0025")).estimator
         np.testing.assert_array_equal(header.R, obs.R)
