@@ -355,7 +355,8 @@ def add_observer_arguments(p, basis_help: str | None = None) -> None:
                    help=f"sdre frozen-coefficient parts per sample interval (default {d.SDRE_SUBSTEPS})")
     p.add_argument("--measurement-noise", metavar="M",
                    help="ekf/ukf: standard deviation of each tendon length reading [m], scalar or one "
-                        "per tendon (default 3e-4: sensor plus model error)")
+                        "per tendon (default: the declared --tendon-std / '# tendon_std:', else 2.02e-3, the "
+                        "3e-4 sensor with the model's 2e-3 tendon-length error in quadrature)")
     p.add_argument("--process-noise", metavar="S",
                    help="ekf/ukf: process-noise intensities of [q, qdot(, load)] [unit/sqrt(s)], a "
                         "scalar or one per state (default 1e-3 on q, 3 on qdot (0.3 with --load))")
@@ -373,7 +374,7 @@ def add_observer_arguments(p, basis_help: str | None = None) -> None:
                         "tendon, > 0: overrides the recording's '# tendon_std:' (convert crl writes 2.5e-3); "
                         "sets the ekf/ukf covariance of those readings (unless --measurement-noise) and the "
                         "reference the sdre weights other sensors against (default: the recording's, else "
-                        "3e-4, encoder quantisation)")
+                        "3e-4, encoder quantisation, to which the ekf/ukf add the model's 2e-3 error)")
     p.add_argument("--wrench-inertia", action="store_true", default=None,
                    help="with --sensors ...base-wrench: predict the base wrench [N, N m, base frame] with "
                         "the inertial terms (the rod's momentum rates from the forward dynamics at the "

@@ -73,7 +73,7 @@ def register(sub) -> argparse.ArgumentParser:
     p.add_argument("--tendon-std", metavar="M",
                    help="noise of the tendon readings against the model [m] every task's observer "
                         "assumes, > 0, as tendoscope estimate --tendon-std (overrides the spec's "
-                        "estimator.tendon_std; default 3e-4)")
+                        "estimator.tendon_std; default 3e-4, with 2e-3 model error for ekf/ukf)")
     p.add_argument("--wrench-inertia", action="store_true", default=None,
                    help="with base-wrench among the sensors: predict the base wrench [N, N m, base "
                         "frame] with the inertial terms, as tendoscope estimate --wrench-inertia "

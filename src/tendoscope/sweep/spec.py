@@ -229,7 +229,7 @@ SETTINGS: dict[str, Setting] = {
     "estimator.x0": Setting(obs.DEFAULT_X0, _choice("straight", "statics"), "", "initial estimate: straight rod at rest, or the observer model's equilibrium under the first forces"),
     "estimator.substeps": Setting(obs.SDRE_SUBSTEPS, _substeps, "", "frozen-coefficient parts per sample interval"),
     "estimator.sensors": Setting("tendons", _sensors, "", "the readings the observer fuses, as tendoscope estimate --sensors: tendons, base-wrench (the plant's base reaction; gvs plant only), imu (the plant's tip IMU); noises of tendoscope.setups.sensors"),
-    "estimator.tendon_std": Setting(None, _pos("m"), "m", "noise of the tendon readings against the model the observer assumes, as tendoscope estimate --tendon-std (default: 3e-4, tendoscope.model.measurement.TENDON_LENGTH_STD_M)"),
+    "estimator.tendon_std": Setting(None, _pos("m"), "m", "noise of the tendon readings against the model the observer assumes, as tendoscope estimate --tendon-std (default: 3e-4, tendoscope.model.measurement.TENDON_LENGTH_STD_M; the ekf/ukf add TENDON_MODEL_ERROR_M in quadrature)"),
     "estimator.wrench_inertia": Setting(False, _bool, "", "with base-wrench among estimator.sensors: predict the base wrench with the inertial terms, as tendoscope estimate --wrench-inertia (default quasi-static)"),
     "mismatch.E": Setting(1.0, _ratio, "-", "observer Young's modulus / plant's"),
     "mismatch.rho": Setting(1.0, _ratio, "-", "observer density / plant's"),
