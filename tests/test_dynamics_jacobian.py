@@ -1,15 +1,16 @@
 """The exact state Jacobian of the forward dynamics (issue 19): ``System.jacobian`` with the
-inertial terms ``dM/dq qdd``, ``d(C qdot)/dq`` and ``d(C qdot)/dqdot`` (complex step through
-``model/_dynamics_jacobian_kernels.py``), checked away from equilibrium (bent, moving, under
-tendon force) against Richardson-extrapolated central differences of ``System.dynamics``
-(the model's own kernels, which the complex-step recursion does not use): continuous
-tendons on a stiff basis with gravity, disk tendons with friction, and the spacer-disk CRL
-robot under a tip load."""
+inertial terms ``dM/dq qdd``, ``d(C qdot)/dq`` and ``d(C qdot)/dqdot`` (analytic, from the
+node wrenches of ``model/_inertial_wrench_kernels.py``, the derivative the base-wrench
+Jacobian takes too), checked away from equilibrium (bent, moving, under tendon force) against
+Richardson-extrapolated central differences of ``System.dynamics`` (the model's own kernels,
+which the analytic derivative does not use): continuous tendons on a stiff basis with gravity
+and a tip load, disk tendons with friction on the incompressible law (its ``d(D(q) qdot)/dq``),
+and the spacer-disk CRL robot under a tip load."""
 
 import numpy as np
 import pytest
 
-from tendoscope.model._dynamics_jacobian_kernels import inertial_force
+from tendoscope.model._inertial_wrench_kernels import inertial_wrench_terms
 from tendoscope.model.gvs import GVSModel, Loads, PointLoad
 from tendoscope.setups import preset, resolve_robot
 from tendoscope.setups.prototype import PROTOTYPE_GRAVITY, prototype_robot
@@ -78,18 +79,22 @@ def test_jacobian_is_exact_away_from_equilibrium(case):
     assert np.abs(old - ref[n:, n:]).max() > 1e-3 * np.abs(ref[n:, n:]).max()
 
 
-def test_inertial_force_equals_the_model_mass_and_coriolis_terms():
-    """The complex-step recursion's value ``T = M a + C qdot`` against the model kernels'
-    ``M`` and ``C`` (assembled from the body Jacobians, another code path), with spacer
-    disks (lumped inertia)."""
+def test_inertial_node_wrenches_give_the_model_mass_and_coriolis_terms():
+    """The value behind the analytic derivative: the generalised force ``-sum J_k^T w_k`` of
+    the inertial node wrenches (``kinematics2``, without loads) and the kernel's ``M``
+    against the model kernels' ``M a + C qdot`` and ``M`` (assembled from the body Jacobians,
+    another code path), with spacer disks (lumped inertia)."""
     m = GVSModel(resolve_robot("crl-tdcr"), "ky=2,kz=2,ex=1", Loads(G))
     x = _state(m, 1)
     n = m.n
     a = np.random.default_rng(2).standard_normal(n)
     st = m.evaluate(x[:n], x[n:])
+    R, r, J, Jd, Jdd, F, dF, Hx, Wa, M, Cv, Wb = m.system._inertial_arrays()
     g = m._grid
-    out = np.empty(n, dtype=complex)
-    inertial_force(x[:n] + 0j, x[n:] + 0j, a + 0j, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, m._Wm, m._Msm, out)
+    inertial_wrench_terms(True, x[:n].copy(), x[n:].copy(), a, np.zeros(m.n_e), False, g.H, g.Phi1,
+                          g.Phi2, g.xs1, g.xs2, R, r, J, Jd, Jdd, m._Wm, m._Msm, m.grav, m.pl_idx,
+                          m.pl_wrench, m.pl_spatial, F, dF, Hx, Wa, M, Cv, Wb)
     ref = st.M @ a + st.C @ x[n:]
-    assert np.abs(out.imag).max() == 0.0
-    assert np.abs(out.real - ref).max() < 1e-12 * np.abs(ref).max()
+    T = -np.einsum("kin,ki->n", J, F)
+    assert np.abs(T - ref).max() < 1e-12 * np.abs(ref).max()
+    assert np.abs(M - st.M).max() < 1e-12 * np.abs(st.M).max()

@@ -160,5 +160,5 @@ def test_static_base_wrench_of_a_disk_laden_rod_is_its_weight(kappa):
     bw = BaseWrench(m)
     x = _state(m, 2, 0.3)
     bw.H(x)
-    M = bw._work[9]
+    M = m.system._inertial_arrays()[9]
     np.testing.assert_allclose(M, m.evaluate(x[:m.n], x[m.n:]).M, rtol=1e-12, atol=1e-14 * np.abs(M).max())

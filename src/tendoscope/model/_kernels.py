@@ -723,6 +723,50 @@ def stretch_force(q, W, Phi_n, xsn, ks, out):
     return emin
 
 
+@njit(cache=True, fastmath=FM)
+def stretch_damping_jacobian(q, qd, W, Phi_n, xsn, ds, out):
+    """``out = (dD/dq) qdot`` (n, n), the derivative ``d(D(q) qdot)/dq`` of the incompressible
+    law's Kelvin-Voigt damping ``D(q) = sum W Phi^T diag(ds s(e)) Phi`` (:func:`stretch_stiffness`,
+    ``s = (e^-3, e^-3, e^-3, e^-1, e^-1, e^-1)``, stretch ``e = |v|``), exact:
+    ``out[a, b] = sum W (Phi^T diag(ds ds/de) Phi qdot)_a de/dq_b``,
+    ``de/dq_b = v . Phi_v[:, b] / e``. Nodes of zero weight are skipped; the stretch is
+    checked by the caller's model evaluation."""
+    N = W.shape[0]
+    n = q.shape[0]
+    out[:, :] = 0.0
+    xi = np.empty(6)
+    c = np.empty(6)
+    ca = np.empty(n)
+    de = np.empty(n)
+    zs = np.zeros(6)
+    for k in range(N):
+        w = W[k]
+        if w == 0.0:
+            continue
+        P = Phi_n[k]
+        node_strain(P, xsn[k], q, xi)
+        node_strain(P, zs, qd, c)
+        e = math.sqrt(xi[3] * xi[3] + xi[4] * xi[4] + xi[5] * xi[5])
+        ie = 1.0 / e
+        for i in range(6):
+            ds_de = -3.0 * ie * ie * ie * ie if i < 3 else -ie * ie
+            c[i] *= w * ds[k, i] * ds_de
+        for a in range(n):
+            acc = 0.0
+            acd = 0.0
+            for i in range(6):
+                acc += P[i, a] * c[i]
+            ca[a] = acc
+            for i in range(3, 6):
+                acd += xi[i] * P[i, a]
+            de[a] = acd * ie
+        for a in range(n):
+            if ca[a] == 0.0:
+                continue
+            for b in range(n):
+                out[a, b] += ca[a] * de[b]
+
+
 # --------------------------------------------------------------------------- packed arrays
 
 

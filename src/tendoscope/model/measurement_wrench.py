@@ -50,9 +50,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from tendoscope.errors import InputError
-from tendoscope.model._dynamics_jacobian_kernels import stretch_damping_jacobian
 from tendoscope.model._inertial_wrench_kernels import inertial_wrench_terms
-from tendoscope.model._wrench_kernels import wrench_stiffness
 from tendoscope.model.measurement import MeasurementBase
 
 if TYPE_CHECKING:
@@ -110,7 +108,6 @@ class BaseWrench(MeasurementBase):
         self._ua = np.zeros(model.n_a)
         self._ue = model.check_u_e(None).copy()
         self.mass, self.rot_inertia = self.node_inertia(model)
-        self._work = None     # the compiled H's work arrays, made on first use
         if G.ndim:            # a bench calibration: the wrench per unit tension
             self._G = G.copy()
         else:                 # geometry: phi T e at each base hole p
@@ -254,44 +251,20 @@ class BaseWrench(MeasurementBase):
         n = m.n
         q = np.ascontiguousarray(x[:n], dtype=float)
         ua, ue = self._ua, self._ue
-        if self._work is None:
-            N = m.N
-            self._work = (np.zeros((N, 3, 3)), np.zeros((N, 3)), np.zeros((N, 6, n)), np.zeros((N, 6, n)),
-                          np.zeros((N, 6, n)), np.zeros((N, 6)), np.zeros((N, 6, n)), np.zeros((6, 2 * n)),
-                          np.zeros((6, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros(6))
-        R, r, J, Jd, Jdd, F, dF, Hx, Wa, M, Cv, Wb = self._work
-        if self.inertia:
+        if self.inertia:   # the forward dynamics' residual derivatives, shared with System.jacobian
             qd = np.ascontiguousarray(x[n:], dtype=float)
             qdd = m.system._accel(q, qd, ua, ue)
-        else:
-            qd = qdd = np.zeros(n)
+            rq, rv, work = m.system._residual_jacobian(q, qd, qdd, ua, ue)
+            Hx, Wa, M = work[7], work[8], work[9]
+            dqdd = np.linalg.solve(M, np.concatenate([rq, rv], axis=1))
+            return self.sign * (Hx - Wa @ dqdd)[_FORCE_FIRST]
+        work = m.system._inertial_arrays()
+        z = np.zeros(n)
         g = m._grid
-        inertial_wrench_terms(self.inertia, q, qd, qdd, ue, m.loads.has_gravity,
-                              g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, R, r, J, Jd, Jdd, m._Wm, m._Msm,
-                              m.grav, m.pl_idx, m.pl_wrench, m.pl_spatial, F, dF, Hx, Wa, M, Cv, Wb)
-        if not self.inertia:
-            return self.sign * Hx[_FORCE_FIRST]
-        # d rho/dq and d rho/dqdot of the forward dynamics' residual
-        if m._linear:
-            rq = m.K.copy()
-            rv = m.D + Cv
-        else:
-            K, D, dKq = m._stiffness(q, True)
-            rq = K + dKq
-            dDq = np.empty((n, n))
-            stretch_damping_jacobian(q, qd, m.W, m.Phi, m.xi_star, m._ds, dDq)
-            rq += dDq
-            rv = D + Cv
-        tr = m.transmission
-        if np.any(ua != 0.0):
-            rq -= tr.force_jacobian(q, ua, m._pose_at, skip_wrench_parts=True)
-            if tr.wrench_parts:
-                tr.add_node_wrenches(ua, (R, r, J), F, dF)
-        ws = np.zeros((n, n))
-        wrench_stiffness(q, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, F, dF, ws)   # d(sum J^T w)/dq
-        rq -= ws
-        dqdd = np.linalg.solve(M, np.concatenate([rq, rv], axis=1))
-        return self.sign * (Hx - Wa @ dqdd)[_FORCE_FIRST]
+        inertial_wrench_terms(False, q, z, z, ue, m.loads.has_gravity, g.H, g.Phi1, g.Phi2, g.xs1,
+                              g.xs2, *work[:5], m._Wm, m._Msm, m.grav, m.pl_idx, m.pl_wrench,
+                              m.pl_spatial, *work[5:])
+        return self.sign * work[7][_FORCE_FIRST]
 
 
 def estimate_bias(measurement: BaseWrench, readings, x0, u_a0=None, u_e=None, n: int = 20) -> np.ndarray:

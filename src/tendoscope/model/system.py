@@ -32,8 +32,8 @@ from tendoscope.model._batch_kernels import (
     tendon_lengths_disks,
     tendon_lengths_many,
 )
-from tendoscope.model._dynamics_jacobian_kernels import inertial_jacobians, stretch_damping_jacobian
-from tendoscope.model._wrench_kernels import load_stiffness
+from tendoscope.model._inertial_wrench_kernels import inertial_wrench_terms
+from tendoscope.model._wrench_kernels import load_stiffness, wrench_stiffness
 from tendoscope.model.checks import check_vector
 from tendoscope.model.measurement import Measurement, TendonLengths, is_tendon_lengths
 
@@ -82,6 +82,7 @@ class System:
         self.default_u_e = model._ones_e
         self._fused = not model.transmission.uses_pose
         self._load_work = None   # (N, 6), (N, 6, n) work arrays of load_jacobian, made on first use
+        self._inertial_work = None   # work arrays of _residual_jacobian, made on first use
 
     # ------------------------------------------------------------------ validation
 
@@ -150,14 +151,14 @@ class System:
 
     def jacobian(self, t, x, u_a=None, u_e=None) -> np.ndarray:
         """The exact linearisation ``df/dx`` (2n, 2n) of :meth:`dynamics`,
-        ``[[0, I], [-M^-1 (d(K q)/dq + d(D qdot)/dq - d(Ba u_a)/dq - d(Be u_e)/dq + dT/dq),
-        -M^-1 (D + dT/dqdot)]]`` with the inertial force ``T(q, qdot, a) = M(q) a +
-        C(q, qdot) qdot`` at ``a = qdd``: its derivatives (``dM/dq qdd``, ``d(C qdot)/dq``,
-        ``d(C qdot)/dqdot``) by the complex step in one compiled call
-        (:mod:`tendoscope.model._dynamics_jacobian_kernels`). The external loads (gravity,
-        point loads) carry stiffness (a 1 N tip load moves the softest eigenvalue by about
-        half): their exact term is :meth:`load_jacobian`; the incompressible law's
-        stretch-dependent damping adds ``d(D(q) qdot)/dq`` (also compiled)."""
+        ``[[0, I], [-M^-1 d rho/dq, -M^-1 d rho/dqdot]]`` with the derivatives of the residual
+        ``rho = M(q) qdd + C(q, qdot) qdot + D(q) qdot + K(q) q - Ba(q) u_a - Be(q) u_e`` at
+        fixed ``qdd`` (:meth:`_residual_jacobian`): the inertial terms (``dM/dq qdd``,
+        ``d(C qdot)/dq``, ``d(C qdot)/dqdot``) analytic, the ones the base-wrench Jacobian
+        takes (:mod:`tendoscope.model._inertial_wrench_kernels`). The external loads
+        (gravity, point loads) carry stiffness (a 1 N tip load moves the softest eigenvalue by
+        about half), and so does the incompressible law's stretch-dependent damping
+        (``d(D(q) qdot)/dq``); both are in."""
         return self._linearise(self._x(x), self._ua(u_a), self._ue(u_e))[0]
 
     def _linearise(self, x, ua, ue):
@@ -170,22 +171,68 @@ class System:
         q = np.ascontiguousarray(x[:n])
         qd = np.ascontiguousarray(x[n:])
         s = m.evaluate(q, qd, ue)
-        Kt = m.elastic_force_jacobian(q) - self._force_jacobian(q, ua, ue)
         Minv = np.linalg.inv(s.M)
         qdd = Minv @ (s.Ba @ ua + s.F - (s.C + s.D) @ qd - s.K @ q)
-        dTq = np.empty((n, n))
-        dTqd = np.empty((n, n))
-        g = m._grid
-        inertial_jacobians(q, qd, qdd, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, m._Wm, m._Msm, dTq, dTqd)
-        if not m._linear:   # the stretch-dependent damping: d(D(q) qdot)/dq
-            dDq = np.empty((n, n))
-            stretch_damping_jacobian(q, qd, m.W, m.Phi, m.xi_star, m._ds, dDq)
-            dTq += dDq
+        rq, rv, _ = self._residual_jacobian(q, qd, qdd, ua, ue)
         Jm = np.zeros((2 * n, 2 * n))
         Jm[:n, n:] = np.eye(n)
-        Jm[n:, :n] = -Minv @ (Kt + dTq)
-        Jm[n:, n:] = -Minv @ (s.D + dTqd)
+        Jm[n:, :n] = -Minv @ rq
+        Jm[n:, n:] = -Minv @ rv
         return Jm, s, Minv, qdd
+
+    def _inertial_arrays(self):
+        """The work arrays ``(R, r, J, Jd, Jdd, F, dF, Hx, Wa, M, Cv, Wb)`` of
+        :func:`~tendoscope.model._inertial_wrench_kernels.inertial_wrench_terms`, made on first
+        use and reused (their contents are the last call's)."""
+        if self._inertial_work is None:
+            N, n = self.model.N, self.n
+            self._inertial_work = (np.zeros((N, 3, 3)), np.zeros((N, 3)), np.zeros((N, 6, n)),
+                                   np.zeros((N, 6, n)), np.zeros((N, 6, n)), np.zeros((N, 6)),
+                                   np.zeros((N, 6, n)), np.zeros((6, 2 * n)), np.zeros((6, n)),
+                                   np.zeros((n, n)), np.zeros((n, n)), np.zeros(6))
+        return self._inertial_work
+
+    def _residual_jacobian(self, q, qd, qdd, ua, ue):
+        """Unchecked ``(d rho/dq, d rho/dqdot, work)`` of the forward dynamics' residual
+        ``rho = M(q) qdd + C(q, qdot) qdot + D(q) qdot + K(q) q - Ba(q) u_a - Be(q) u_e`` at
+        fixed accelerations ``qdd`` (n, n each), exact for the discrete model: ``d(K q)/dq``,
+        ``(dD/dq) qdot`` (the incompressible law,
+        :func:`~tendoscope.model._kernels.stretch_damping_jacobian`), the continuous tendons'
+        compiled ``d(Ba u_a)/dq``, and one backward pass
+        (:func:`~tendoscope.model._wrench_kernels.wrench_stiffness`) over the node wrenches of
+        the loads, the inertia (``M qdd + C qdot = -sum J^T w`` of the inertial wrenches, with
+        their analytic ``d/dq`` and ``d/dqdot``:
+        :func:`~tendoscope.model._inertial_wrench_kernels.inertial_wrench_terms`) and the
+        disk tendons. ``work`` is :meth:`_inertial_arrays` with that kernel's outputs
+        (:meth:`BaseWrench.H <tendoscope.model.measurement_wrench.BaseWrench.H>` reads ``Hx``,
+        ``Wa``, ``M``); ``dF`` is overwritten by the backward pass."""
+        m = self.model
+        n = self.n
+        work = self._inertial_arrays()
+        R, r, J, Jd, Jdd, F, dF, Hx, Wa, M, Cv, Wb = work
+        g = m._grid
+        inertial_wrench_terms(True, q, qd, qdd, ue, m.loads.has_gravity, g.H, g.Phi1, g.Phi2, g.xs1,
+                              g.xs2, R, r, J, Jd, Jdd, m._Wm, m._Msm, m.grav, m.pl_idx, m.pl_wrench,
+                              m.pl_spatial, F, dF, Hx, Wa, M, Cv, Wb)
+        if m._linear:
+            rq = m.K.copy()
+            rv = m.D + Cv
+        else:
+            K, D, rq = m._stiffness(q, True)
+            rq += K
+            dDq = np.empty((n, n))
+            kern.stretch_damping_jacobian(q, qd, m.W, m.Phi, m.xi_star, m._ds, dDq)
+            rq += dDq
+            rv = D + Cv
+        tr = m.transmission
+        if np.any(ua != 0.0):
+            rq -= tr.force_jacobian(q, ua, m._pose_at, skip_wrench_parts=True)
+            if tr.wrench_parts:
+                tr.add_node_wrenches(ua, (R, r, J), F, dF)
+        ws = np.zeros((n, n))
+        wrench_stiffness(q, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, F, dF, ws)   # d(sum J^T w)/dq
+        rq -= ws
+        return rq, rv, work
 
     def output(self, x) -> np.ndarray:
         """``y = h(x)`` (ny,) of the :attr:`measurement` (default ``y_a(q)`` [m])."""
