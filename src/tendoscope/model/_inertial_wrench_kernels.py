@@ -47,7 +47,7 @@ import math
 import numpy as np
 from numba import njit
 
-from tendoscope.model._kernels import _ZC, kinematics
+from tendoscope.model._kernels import _ZC, base_pose, kinematics, magnus_step, node_strain
 from tendoscope.model._wrench_kernels import _coad, load_wrenches
 from tendoscope.model.lie import (
     _SF,
@@ -55,9 +55,7 @@ from tendoscope.model.lie import (
     SERIES_THRESHOLD,
     Adinv_apply,
     ad_apply,
-    ad_vec,
     adT_apply,
-    expmap,
     tangent_coeffs,
 )
 
@@ -117,6 +115,18 @@ def _mv(A, x, out):
         out[i] = acc
 
 
+@njit(cache=True, inline="always", fastmath=FM)
+def _magnus_z(x1, x2, P1, P2, hh, ch2, out, Y1, Y2):
+    """``out = hh (P1 + P2) + ch2 (ad(x1) P2 - ad(x2) P1)`` (6, n): the Magnus twist's
+    ``dOmega/dq`` at the strains ``x1, x2`` (``hh = h/2``), or with ``hh = 0`` and their rates
+    its time derivatives."""
+    ad_apply(x1, P2, Y1)
+    ad_apply(x2, P1, Y2)
+    for i in range(6):
+        for j in range(P1.shape[1]):
+            out[i, j] = hh * (P1[i, j] + P2[i, j]) + ch2 * (Y1[i, j] - Y2[i, j])
+
+
 @njit(cache=True, fastmath=FM)
 def kinematics2(q, qd, qdd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, Jdd):
     """Node poses ``R`` (N, 3, 3), ``r`` (N, 3) [m], body Jacobians ``J`` (N, 6, n), ``Jd =
@@ -125,10 +135,7 @@ def kinematics2(q, qd, qdd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, Jdd):
     :func:`tendoscope.model._kernels.kinematics`)."""
     n = q.shape[0]
     N = H.shape[0] + 1
-    for i in range(3):
-        for j in range(3):
-            R[0, i, j] = 1.0 if i == j else 0.0
-        r[0, i] = 0.0
+    base_pose(R, r)
     J[0, :, :] = 0.0
     Jd[0, :, :] = 0.0
     Jdd[0, :, :] = 0.0
@@ -139,6 +146,7 @@ def kinematics2(q, qd, qdd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, Jdd):
     a1 = np.empty(6)
     a2 = np.empty(6)
     tmp = np.empty(6)
+    z6 = np.zeros(6)
     Om = np.empty(6)
     Omd = np.empty(6)
     Omdd = np.empty(6)
@@ -172,53 +180,17 @@ def kinematics2(q, qd, qdd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, Jdd):
         h = H[k - 1]
         P1 = Phi1[k - 1]
         P2 = Phi2[k - 1]
-        for i in range(6):
-            c1 = xs1[k - 1, i]
-            c2 = xs2[k - 1, i]
-            b1 = 0.0
-            b2 = 0.0
-            d1 = 0.0
-            d2 = 0.0
-            for j in range(n):
-                c1 += P1[i, j] * q[j]
-                c2 += P2[i, j] * q[j]
-                b1 += P1[i, j] * qd[j]
-                b2 += P2[i, j] * qd[j]
-                d1 += P1[i, j] * qdd[j]
-                d2 += P2[i, j] * qdd[j]
-            xi1[i], xi2[i], p1[i], p2[i], a1[i], a2[i] = c1, c2, b1, b2, d1, d2
-        ad_vec(xi1, xi2, tmp)
+        theta = magnus_step(q, k, H, Phi1, Phi2, xs1, xs2, R, r, xi1, xi2, Om, Rs, rs, tmp)
+        node_strain(P1, z6, qd, p1)
+        node_strain(P2, z6, qd, p2)
+        node_strain(P1, z6, qdd, a1)
+        node_strain(P2, z6, qdd, a2)
         ch2 = _ZC * h * h
         hh = 0.5 * h
-        for i in range(6):
-            Om[i] = hh * (xi1[i] + xi2[i]) + ch2 * tmp[i]
-        theta = expmap(Om, Rs, rs)
-        for i in range(3):
-            acc = r[k - 1, i]
-            for m in range(3):
-                acc += R[k - 1, i, m] * rs[m]
-            r[k, i] = acc
-            for j in range(3):
-                acc = 0.0
-                for m in range(3):
-                    acc += R[k - 1, i, m] * Rs[m, j]
-                R[k, i, j] = acc
         # Z = dOmega/dq and its time derivatives (Z is affine in q)
-        ad_apply(xi1, P2, Y1)
-        ad_apply(xi2, P1, Y2)
-        for i in range(6):
-            for j in range(n):
-                Z[i, j] = hh * (P1[i, j] + P2[i, j]) + ch2 * (Y1[i, j] - Y2[i, j])
-        ad_apply(p1, P2, Y1)
-        ad_apply(p2, P1, Y2)
-        for i in range(6):
-            for j in range(n):
-                Zd[i, j] = ch2 * (Y1[i, j] - Y2[i, j])
-        ad_apply(a1, P2, Y1)
-        ad_apply(a2, P1, Y2)
-        for i in range(6):
-            for j in range(n):
-                Zdd[i, j] = ch2 * (Y1[i, j] - Y2[i, j])
+        _magnus_z(xi1, xi2, P1, P2, hh, ch2, Z, Y1, Y2)
+        _magnus_z(p1, p2, P1, P2, 0.0, ch2, Zd, Y1, Y2)
+        _magnus_z(a1, a2, P1, P2, 0.0, ch2, Zdd, Y1, Y2)
         _mv(Z, qd, Omd)
         _mv(Zd, qd, Omdd)
         _mv(Z, qdd, tmp)

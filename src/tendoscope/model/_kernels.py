@@ -80,6 +80,54 @@ def _cross_cols(w0, w1, w2, Y, out, add):
 
 
 @njit(cache=True, fastmath=FM)
+def node_strain(P, xs, q, xi):
+    """``xi = P q + xs`` (6,) at one node: ``P`` (6, n) basis values, ``xs`` (6,) rest strain."""
+    n = q.shape[0]
+    for i in range(6):
+        a = xs[i]
+        for j in range(n):
+            a += P[i, j] * q[j]
+        xi[i] = a
+
+
+@njit(cache=True, inline="always", fastmath=FM)
+def base_pose(R, r):
+    """The clamped base: ``R[0] = I``, ``r[0] = 0``."""
+    for i in range(3):
+        for j in range(3):
+            R[0, i, j] = 1.0 if i == j else 0.0
+        r[0, i] = 0.0
+
+
+@njit(cache=True, inline="always", fastmath=FM)
+def magnus_step(q, k, H, Phi1, Phi2, xs1, xs2, R, r, xi1, xi2, Om, Rs, rs, tmp):
+    """Interval ``k`` (``1..N-1``) of the Magnus recursion (module docstring): the collocation
+    strains ``xi1``, ``xi2`` (6,), the twist ``Om = h/2 (xi1 + xi2) + c h^2 ad(xi1) xi2``
+    (``c = sqrt(3)/12``), its exponential ``(Rs, rs)`` and the node pose ``R[k], r[k] =
+    g_(k-1) exp(Om)``. Returns ``theta = |omega|``."""
+    h = H[k - 1]
+    node_strain(Phi1[k - 1], xs1[k - 1], q, xi1)
+    node_strain(Phi2[k - 1], xs2[k - 1], q, xi2)
+    ad_vec(xi1, xi2, tmp)
+    ch2 = _ZC * h * h
+    hh = 0.5 * h
+    for i in range(6):
+        Om[i] = hh * (xi1[i] + xi2[i]) + ch2 * tmp[i]
+    theta = expmap(Om, Rs, rs)
+    for i in range(3):
+        acc = r[k - 1, i]
+        for m in range(3):
+            acc += R[k - 1, i, m] * rs[m]
+        r[k, i] = acc
+        for j in range(3):
+            acc = 0.0
+            for m in range(3):
+                acc += R[k - 1, i, m] * Rs[m, j]
+            R[k, i, j] = acc
+    return theta
+
+
+@njit(cache=True, fastmath=FM)
 def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
     """Recursive kinematics.
 
@@ -94,10 +142,7 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
     """
     n = q.shape[0]
     N = H.shape[0] + 1
-    for i in range(3):
-        for j in range(3):
-            R[0, i, j] = 1.0 if i == j else 0.0
-        r[0, i] = 0.0
+    base_pose(R, r)
     if want_J:
         J[0, :, :] = 0.0
     if want_Jd:
@@ -127,32 +172,11 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
         h = H[k - 1]
         P1 = Phi1[k - 1]
         P2 = Phi2[k - 1]
-        for i in range(6):
-            a = xs1[k - 1, i]
-            b = xs2[k - 1, i]
-            for j in range(n):
-                a += P1[i, j] * q[j]
-                b += P2[i, j] * q[j]
-            xi1[i] = a
-            xi2[i] = b
-        ad_vec(xi1, xi2, tmp)
-        ch2 = _ZC * h * h
-        hh = 0.5 * h
-        for i in range(6):
-            Om[i] = hh * (xi1[i] + xi2[i]) + ch2 * tmp[i]
-        theta = expmap(Om, Rs, rs)
-        for i in range(3):
-            acc = r[k - 1, i]
-            for m in range(3):
-                acc += R[k - 1, i, m] * rs[m]
-            r[k, i] = acc
-            for j in range(3):
-                acc = 0.0
-                for m in range(3):
-                    acc += R[k - 1, i, m] * Rs[m, j]
-                R[k, i, j] = acc
+        theta = magnus_step(q, k, H, Phi1, Phi2, xs1, xs2, R, r, xi1, xi2, Om, Rs, rs, tmp)
         if not want_J:
             continue
+        ch2 = _ZC * h * h
+        hh = 0.5 * h
         w0, w1, w2, v0, v1, v2 = Om[0], Om[1], Om[2], Om[3], Om[4], Om[5]
         wdot = 0.0
         e0 = e1 = e2 = u0 = u1 = u2 = 0.0
@@ -262,17 +286,6 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
                 t1[i] = Jd[k - 1, i, j] + da - t3[i]
                 t1[3 + i] = Jd[k - 1, 3 + i, j] + db - t3[3 + i]
             _adinv_col(Rs, rs, t1, Jd, k, j)
-
-
-@njit(cache=True, fastmath=FM)
-def node_strain(P, xs, q, xi):
-    """``xi = P q + xs`` (6,) at one node: ``P`` (6, n) basis values, ``xs`` (6,) rest strain."""
-    n = q.shape[0]
-    for i in range(6):
-        a = xs[i]
-        for j in range(n):
-            a += P[i, j] * q[j]
-        xi[i] = a
 
 
 @njit(cache=True, fastmath=FM)
