@@ -604,6 +604,41 @@ def sdc_matrices(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n
         z[k] = acc
 
 
+@njit(cache=True, inline="always", fastmath=FM)
+def _active(P, act):
+    """The coordinates whose basis ``P`` (6, n) is non-zero at a node, into ``act``; returns
+    their count."""
+    na = 0
+    for a in range(P.shape[1]):
+        for i in range(6):
+            if P[i, a] != 0.0:
+                act[na] = a
+                na += 1
+                break
+    return na
+
+
+@njit(cache=True, inline="always", fastmath=FM)
+def _stretch_outer(P, c, xi, ie, act, na, ca, de, out):
+    """``out += (P^T c) (de/dq)^T`` over the active coordinates ``act[:na]``: the stretch's
+    ``de/dq_b = v . P_v[:, b] / e`` (``ie = 1/e``, ``v = xi[3:]``) times a section force's
+    ``d/de`` ``c`` (6,) (:func:`stretch_stiffness`, :func:`stretch_damping_jacobian`)."""
+    for ia in range(na):
+        a = act[ia]
+        acc = 0.0
+        acd = 0.0
+        for i in range(6):
+            acc += P[i, a] * c[i]
+        ca[a] = acc
+        for i in range(3, 6):
+            acd += xi[i] * P[i, a]
+        de[a] = acd * ie
+    for ia in range(na):
+        a = act[ia]
+        for ib in range(na):
+            out[a, act[ib]] += ca[a] * de[act[ib]]
+
+
 @njit(cache=True, fastmath=FM)
 def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
     """The incompressible law (docs/constitutive-law.md) at ``q``: with ``xi = Phi q + xi*``,
@@ -639,13 +674,7 @@ def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
         if w == 0.0:
             continue
         P = Phi_n[k]
-        na = 0
-        for a in range(n):
-            for i in range(6):
-                if P[i, a] != 0.0:
-                    act[na] = a
-                    na += 1
-                    break
+        na = _active(P, act)
         node_strain(P, xsn[k], q, xi)
         e = math.sqrt(xi[3] * xi[3] + xi[4] * xi[4] + xi[5] * xi[5])
         if not (e > 0.0 and e < math.inf):
@@ -675,21 +704,7 @@ def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
         for i in range(6):
             ds_de = -3.0 * ie3 * ie if i < 3 else -ie * ie
             c[i] = w * ks[k, i] * ds_de * (xi[i] - xsn[k, i])
-        for ia in range(na):
-            a = act[ia]
-            acc = 0.0
-            acd = 0.0
-            for i in range(6):
-                acc += P[i, a] * c[i]
-            ca[a] = acc
-            for i in range(3, 6):
-                acd += xi[i] * P[i, a]
-            de[a] = acd * ie
-        for ia in range(na):
-            a = act[ia]
-            for ib in range(na):
-                b = act[ib]
-                dKq[a, b] += ca[a] * de[b]
+        _stretch_outer(P, c, xi, ie, act, na, ca, de, dKq)
     for a in range(n):
         for b in range(a):
             K[a, b] = K[b, a]
@@ -751,6 +766,7 @@ def stretch_damping_jacobian(q, qd, W, Phi_n, xsn, ds, out):
     c = np.empty(6)
     ca = np.empty(n)
     de = np.empty(n)
+    act = np.empty(n, dtype=np.int64)
     zs = np.zeros(6)
     for k in range(N):
         w = W[k]
@@ -764,20 +780,7 @@ def stretch_damping_jacobian(q, qd, W, Phi_n, xsn, ds, out):
         for i in range(6):
             ds_de = -3.0 * ie * ie * ie * ie if i < 3 else -ie * ie
             c[i] *= w * ds[k, i] * ds_de
-        for a in range(n):
-            acc = 0.0
-            acd = 0.0
-            for i in range(6):
-                acc += P[i, a] * c[i]
-            ca[a] = acc
-            for i in range(3, 6):
-                acd += xi[i] * P[i, a]
-            de[a] = acd * ie
-        for a in range(n):
-            if ca[a] == 0.0:
-                continue
-            for b in range(n):
-                out[a, b] += ca[a] * de[b]
+        _stretch_outer(P, c, xi, ie, act, _active(P, act), ca, de, out)
 
 
 # --------------------------------------------------------------------------- packed arrays
