@@ -61,6 +61,8 @@ def _cases():
 def test_jacobian_is_exact_away_from_equilibrium(case):
     m, u = _cases()[case]
     u = np.array(u)
+    if case == "disk-friction":   # the case that covers d(D(q) qdot)/dq and capstan friction
+        assert m.law == "incompressible" and not m._linear and m.transmission.wrench_parts
     sys_ = m.system
     n = m.n
     x = _state(m)

@@ -1,4 +1,6 @@
-"""Compiled exact Jacobian of the inertial base wrench (numba). Private: use
+"""Compiled exact derivatives of the inertial node wrenches (numba): the inertial part of the
+forward dynamics' Jacobian and of the base wrench's. Private: use
+:meth:`tendoscope.model.system.System.jacobian` and
 :meth:`tendoscope.model.measurement_wrench.BaseWrench.H`.
 
 The base wrench is the spatial sum ``W = sum_k Ad_k^-T w_k`` of the node wrenches
@@ -37,7 +39,9 @@ ad(x)^T y``. The forward dynamics' derivative ``dqdd/dx = -M^-1 d rho/dx`` of th
 + C qdot - Be u_e = -sum J_k^T w_k``, whose ``d/dq`` is the backward pass of
 :func:`tendoscope.model._wrench_kernels.wrench_stiffness` over ``(w_k, dw_k/dq)``; this
 module returns ``M``, ``d(M qdd + C qdot)/dqdot = sum J_k^T dB_k/dqdot`` and the wrench's
-partial derivatives, and the caller assembles (``BaseWrench.H``).
+partial derivatives; ``System._residual_jacobian`` assembles ``d rho/d[q, qd]`` (the EKF's
+dynamics Jacobian, :meth:`~tendoscope.model.system.System.jacobian`) and ``BaseWrench.H``
+the wrench's.
 """
 
 from __future__ import annotations
