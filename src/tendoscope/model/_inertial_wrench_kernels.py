@@ -184,7 +184,7 @@ def kinematics2(q, qd, qdd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, Jdd):
         h = H[k - 1]
         P1 = Phi1[k - 1]
         P2 = Phi2[k - 1]
-        theta = magnus_step(q, k, H, Phi1, Phi2, xs1, xs2, R, r, xi1, xi2, Om, Rs, rs, tmp)
+        theta = magnus_step(q, k, h, P1, P2, xs1[k - 1], xs2[k - 1], R, r, xi1, xi2, Om, Rs, rs, tmp)
         node_strain(P1, z6, qd, p1)
         node_strain(P2, z6, qd, p2)
         node_strain(P1, z6, qdd, a1)

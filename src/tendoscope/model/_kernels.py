@@ -100,14 +100,21 @@ def base_pose(R, r):
 
 
 @njit(cache=True, inline="always", fastmath=FM)
-def magnus_step(q, k, H, Phi1, Phi2, xs1, xs2, R, r, xi1, xi2, Om, Rs, rs, tmp):
-    """Interval ``k`` (``1..N-1``) of the Magnus recursion (module docstring): the collocation
-    strains ``xi1``, ``xi2`` (6,), the twist ``Om = h/2 (xi1 + xi2) + c h^2 ad(xi1) xi2``
-    (``c = sqrt(3)/12``), its exponential ``(Rs, rs)`` and the node pose ``R[k], r[k] =
-    g_(k-1) exp(Om)``. Returns ``theta = |omega|``."""
-    h = H[k - 1]
-    node_strain(Phi1[k - 1], xs1[k - 1], q, xi1)
-    node_strain(Phi2[k - 1], xs2[k - 1], q, xi2)
+def magnus_step(q, k, h, P1, P2, x1s, x2s, R, r, xi1, xi2, Om, Rs, rs, tmp):
+    """Interval ``k`` (``1..N-1``, length ``h``, basis ``P1``, ``P2`` (6, n) and rest strains
+    ``x1s``, ``x2s`` (6,) at its two collocation points) of the Magnus recursion (module
+    docstring): the strains ``xi1``, ``xi2`` (6,), the twist ``Om = h/2 (xi1 + xi2) + c h^2
+    ad(xi1) xi2`` (``c = sqrt(3)/12``), its exponential ``(Rs, rs)`` and the node pose
+    ``R[k], r[k] = g_(k-1) exp(Om)``. Returns ``theta = |omega|``."""
+    n = q.shape[0]
+    for i in range(6):
+        a = x1s[i]
+        b = x2s[i]
+        for j in range(n):
+            a += P1[i, j] * q[j]
+            b += P2[i, j] * q[j]
+        xi1[i] = a
+        xi2[i] = b
     ad_vec(xi1, xi2, tmp)
     ch2 = _ZC * h * h
     hh = 0.5 * h
@@ -172,7 +179,7 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
         h = H[k - 1]
         P1 = Phi1[k - 1]
         P2 = Phi2[k - 1]
-        theta = magnus_step(q, k, H, Phi1, Phi2, xs1, xs2, R, r, xi1, xi2, Om, Rs, rs, tmp)
+        theta = magnus_step(q, k, h, P1, P2, xs1[k - 1], xs2[k - 1], R, r, xi1, xi2, Om, Rs, rs, tmp)
         if not want_J:
             continue
         ch2 = _ZC * h * h
