@@ -51,7 +51,7 @@ import math
 import numpy as np
 from numba import njit
 
-from tendoscope.model._kernels import _ZC, base_pose, kinematics, magnus_step, node_strain
+from tendoscope.model._kernels import _ZC, base_pose, kinematics, magnus_step, strain_pair
 from tendoscope.model._wrench_kernels import _coad, load_wrenches
 from tendoscope.model.lie import (
     _SF,
@@ -185,10 +185,8 @@ def kinematics2(q, qd, qdd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, Jdd):
         P1 = Phi1[k - 1]
         P2 = Phi2[k - 1]
         theta = magnus_step(q, k, h, P1, P2, xs1[k - 1], xs2[k - 1], R, r, xi1, xi2, Om, Rs, rs, tmp)
-        node_strain(P1, z6, qd, p1)
-        node_strain(P2, z6, qd, p2)
-        node_strain(P1, z6, qdd, a1)
-        node_strain(P2, z6, qdd, a2)
+        strain_pair(P1, P2, z6, z6, qd, p1, p2)
+        strain_pair(P1, P2, z6, z6, qdd, a1, a2)
         ch2 = _ZC * h * h
         hh = 0.5 * h
         # Z = dOmega/dq and its time derivatives (Z is affine in q)

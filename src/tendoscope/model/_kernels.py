@@ -100,21 +100,27 @@ def base_pose(R, r):
 
 
 @njit(cache=True, inline="always", fastmath=FM)
+def strain_pair(P1, P2, x1s, x2s, v, o1, o2):
+    """``o1 = P1 v + x1s``, ``o2 = P2 v + x2s`` (6,) in one pass: the strains at an interval's
+    two collocation points, or with zero ``x1s``, ``x2s`` their rates along ``v``."""
+    for i in range(6):
+        a = x1s[i]
+        b = x2s[i]
+        for j in range(v.shape[0]):
+            a += P1[i, j] * v[j]
+            b += P2[i, j] * v[j]
+        o1[i] = a
+        o2[i] = b
+
+
+@njit(cache=True, inline="always", fastmath=FM)
 def magnus_step(q, k, h, P1, P2, x1s, x2s, R, r, xi1, xi2, Om, Rs, rs, tmp):
     """Interval ``k`` (``1..N-1``, length ``h``, basis ``P1``, ``P2`` (6, n) and rest strains
     ``x1s``, ``x2s`` (6,) at its two collocation points) of the Magnus recursion (module
     docstring): the strains ``xi1``, ``xi2`` (6,), the twist ``Om = h/2 (xi1 + xi2) + c h^2
     ad(xi1) xi2`` (``c = sqrt(3)/12``), its exponential ``(Rs, rs)`` and the node pose
     ``R[k], r[k] = g_(k-1) exp(Om)``. Returns ``theta = |omega|``."""
-    n = q.shape[0]
-    for i in range(6):
-        a = x1s[i]
-        b = x2s[i]
-        for j in range(n):
-            a += P1[i, j] * q[j]
-            b += P2[i, j] * q[j]
-        xi1[i] = a
-        xi2[i] = b
+    strain_pair(P1, P2, x1s, x2s, q, xi1, xi2)
     ad_vec(xi1, xi2, tmp)
     ch2 = _ZC * h * h
     hh = 0.5 * h
@@ -156,6 +162,7 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
         Jd[0, :, :] = 0.0
     xi1 = np.empty(6)
     xi2 = np.empty(6)
+    z6 = np.zeros(6)
     tmp = np.empty(6)
     Om = np.empty(6)
     Rs = np.empty((3, 3))
@@ -189,14 +196,7 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
         e0 = e1 = e2 = u0 = u1 = u2 = 0.0
         if want_Jd:
             # p1 = Phi1 qd, p2 = Phi2 qd, Omd = Z qd = dOmega/dt
-            for i in range(6):
-                b = 0.0
-                c = 0.0
-                for j in range(n):
-                    b += P1[i, j] * qd[j]
-                    c += P2[i, j] * qd[j]
-                p1[i] = b
-                p2[i] = c
+            strain_pair(P1, P2, z6, z6, qd, p1, p2)
             ad_vec(xi1, p2, t1)
             ad_vec(xi2, p1, t2)
             for i in range(6):
