@@ -11,7 +11,8 @@ A VARIANT is ``name`` or ``name:key=value;key=value`` with keys ``sensors`` (``t
 ``tendons+base-wrench``, ``base-wrench``), ``wstd`` (the base wrench noise: 6 comma values
 [N, N m], or ``xK`` to scale the bench's), ``tstd`` (the tendon readings' noise
 against the model [m], ``# tendon_std:``; default the bench's ``CRL_TENDON_STD``; ``0.0003``
-gives the weighting before it), ``wlp`` (a causal first-order low-pass of the wrench
+gives the weighting before it), ``wft`` (``auto`` or a cut-off [Hz]: add back the tension
+feed-through's part above the processed wrench's cut-off, ``experiment.crl_wrench``), ``wlp`` (a causal first-order low-pass of the wrench
 readings at this frequency [Hz]), ``inertia`` (0/1: the inertial wrench terms),
 ``basis``, ``alpha``, ``R``, ``Q``, ``mn``, ``pn`` (EKF/UKF noises), ``load`` (arc lengths
 of unknown point forces, comma list), ``x0``, ``bias`` (``start``: the shipped offset at rest
@@ -47,12 +48,22 @@ from tendoscope.setups import resolve_robot  # noqa: E402
 _REC: dict = {}
 
 
-def recording(run: str, wstd=None, tstd=None, wlp=None):
-    key = (run, wstd, tstd, wlp)
+def recording(run: str, wstd=None, tstd=None, wlp=None, wft=None):
+    key = (run, wstd, tstd, wlp, wft)
     if key not in _REC:
         raw = crl.read_run(data_dir() / "20260127" / run)
         lead = crl.to_recording(raw).lead
         rec = crl.to_recording(raw, mocap_delay=lead).recording
+        if wft is not None:   # the feed-through's part above the processed wrench's cut-off, restored
+            from tendoscope.experiment.crl_wrench import restore_feedthrough, wrench_band
+
+            t, T = np.asarray(rec.t), -np.asarray(rec.u_a)
+            cols = ("Fb_x", "Fb_y", "Fb_z", "Mb_x", "Mb_y", "Mb_z")
+            W = np.column_stack([np.asarray(rec.sensors[c], dtype=float) for c in cols])
+            fc = wrench_band(t, T, W).cutoff if wft == "auto" else float(wft)
+            W = restore_feedthrough(t, T, W, fc)
+            for j, c in enumerate(cols):
+                rec.sensors[c] = W[:, j]
         if wstd is not None:
             if wstd.startswith("x"):
                 s = np.asarray(C.CRL_BASE_WRENCH_STD) * float(wstd[1:])
@@ -101,7 +112,7 @@ def settings_of(est, kv):
 def run_one(robot, run, est, kv):
     import tendoscope.setups.sensors as S
 
-    rec = recording(run, kv.get("wstd"), kv.get("tstd"), kv.get("wlp"))
+    rec = recording(run, kv.get("wstd"), kv.get("tstd"), kv.get("wlp"), kv.get("wft"))
     old = S.BASE_WRENCH_INERTIA
     S.BASE_WRENCH_INERTIA = bool(int(kv.get("inertia", "0")))
     try:

@@ -33,6 +33,9 @@ Conventions of the recording written (see :func:`to_recording`):
 - The base wrench is rotated into the base frame by the bench's fixed sensor axes
   (``setups.crl.CRL_SENSOR_ROTATION``; ``Fb_*`` [N], ``Mb_*`` [N m], about the
   sensor origin); the Euler angles are not used (filtered across the +-pi wrap).
+- ``# base_wrench_band_hz:`` the effective cut-off [Hz] of the zero-phase low-pass the
+  dataset's processing left in the wrench (0.6-1.2 Hz where 20 Hz was meant;
+  :func:`tendoscope.experiment.crl_wrench.wrench_band`), for information.
 - ``# tendon_std:`` declares the tendon readings' noise against the model
   (:data:`~tendoscope.setups.crl.CRL_TENDON_STD`), the reference of the observers' sensor
   weights (docs/fusion.md).
@@ -345,6 +348,10 @@ def to_recording(run: CrlRun, *, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, mocap_de
     if run.wrench is not None:
         Rs = np.asarray(C.CRL_SENSOR_ROTATION)     # a bench constant, not the mocap's frame
         base = np.hstack([run.wrench[:, :3] @ Rs.T, run.wrench[:, 3:] @ Rs.T])
+        if np.all(np.isfinite(base[:, 0])):   # the processing's effective wrench cut-off (crl_wrench)
+            from tendoscope.experiment.crl_wrench import wrench_band
+
+            meta["base_wrench_band_hz"] = f"{wrench_band(run.t, T, base).cutoff:.3g}"
     if mocap_delay == 0.0:
         mt, tip, mk, bw = run.t, pos[:, -1], pos[:, 1:-1], base
     else:   # mocap rows at their own (shifted) times, the wrench on the actuator rows

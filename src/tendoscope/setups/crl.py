@@ -145,3 +145,15 @@ pose and the play between motor and path (docs/real-robot.md). It is the referen
 which the observers weight the other sensors: :data:`CRL_BASE_WRENCH_STD` is the same kind
 of residual, so both sensors are trusted by their error against the same model
 (docs/fusion.md)."""
+
+CRL_PROCESSING_ORDER = 4
+"""[-] order of the Butterworth low-pass the dataset's processing (``process_data.m``,
+``butter_filtfilt``) applies forward and backward (``filtfilt``: zero phase) to every stream."""
+
+CRL_WRENCH_BAND_RANGE = (0.2, 20.0)
+"""[Hz] the range searched for the effective cut-off of the processed base wrench
+(:func:`tendoscope.experiment.crl_wrench.wrench_band`). The processing designs its filter for
+the sampling rate ``1 / median(diff(t))`` of the time stamps; the force/torque sensor's
+stamps come in bursts (median spacing 0.15-0.29 ms, mean rate 200 Hz in the development
+runs' raw files), so its nominal 20 Hz cut-off becomes 0.6-1.2 Hz in time, a different one
+per run (docs/fusion.md, "The processed wrench's bandwidth")."""
