@@ -12,7 +12,10 @@ A VARIANT is ``name`` or ``name:key=value;key=value`` with keys ``sensors`` (``t
 [N, N m], or ``xK`` to scale the bench's), ``tstd`` (the tendon readings' noise
 against the model [m], ``# tendon_std:``; default the bench's ``CRL_TENDON_STD``; ``0.0003``
 gives the weighting before it), ``wft`` (``auto`` or a cut-off [Hz]: add back the tension
-feed-through's part above the processed wrench's cut-off, ``experiment.crl_wrench``), ``wlp`` (a causal first-order low-pass of the wrench
+feed-through's part above the processed wrench's cut-off, ``experiment.crl_wrench``),
+``tdelay`` (``auto`` or [s]: the tension and wrench stream delayed, ``convert crl
+--tension-delay``), ``wdelay`` (``auto``/[s], suffix ``ft``: the wrench alone delayed, with
+its feed-through moved to the current tensions), ``wlp`` (a causal first-order low-pass of the wrench
 readings at this frequency [Hz]), ``inertia`` (0/1: the inertial wrench terms),
 ``basis``, ``alpha``, ``R``, ``Q``, ``mn``, ``pn`` (EKF/UKF noises), ``load`` (arc lengths
 of unknown point forces, comma list), ``x0``, ``bias`` (``start``: the shipped offset at rest
@@ -48,12 +51,30 @@ from tendoscope.setups import resolve_robot  # noqa: E402
 _REC: dict = {}
 
 
-def recording(run: str, wstd=None, tstd=None, wlp=None, wft=None):
-    key = (run, wstd, tstd, wlp, wft)
+def recording(run: str, wstd=None, tstd=None, wlp=None, wft=None, tdelay=None, wdelay=None):
+    key = (run, wstd, tstd, wlp, wft, tdelay, wdelay)
     if key not in _REC:
         raw = crl.read_run(data_dir() / "20260127" / run)
-        lead = crl.to_recording(raw).lead
-        rec = crl.to_recording(raw, mocap_delay=lead).recording
+        imp = crl.to_recording(raw)
+        td = 0.0 if tdelay is None else (imp.tension_lead if tdelay == "auto" else float(tdelay))
+        rec = crl.to_recording(raw, mocap_delay=imp.lead, tension_delay=td).recording
+        if tdelay is not None:   # the tension and wrench stream delayed (auto: onto the encoders)
+            print(f"    {run}: tension/wrench delay {td:+.3f} s", flush=True)
+        if wdelay is not None:   # the wrench alone delayed (auto: by the tensions' lead on the encoders);
+            # "ft" suffix: its feed-through term moved to the tensions at the delayed time as well
+            from tendoscope.experiment.crl_wrench import shift_feedthrough
+
+            t = np.asarray(rec.t)
+            v = wdelay.removesuffix("ft")
+            d = -crl.estimate_lead(t, -np.asarray(rec.u_a), np.asarray(rec.y_a)) if v == "auto" else float(v)
+            print(f"    {run}: wrench delay {d:+.3f} s{' with its feed-through' if wdelay.endswith('ft') else ''}",
+                  flush=True)
+            cols = ("Fb_x", "Fb_y", "Fb_z", "Mb_x", "Mb_y", "Mb_z")
+            W = np.column_stack([np.interp(t - d, t, np.asarray(rec.sensors[c], dtype=float)) for c in cols])
+            if wdelay.endswith("ft"):
+                W = shift_feedthrough(t, -np.asarray(rec.u_a), W, d)
+            for j, c in enumerate(cols):
+                rec.sensors[c] = W[:, j]
         if wft is not None:   # the feed-through's part above the processed wrench's cut-off, restored
             from tendoscope.experiment.crl_wrench import restore_feedthrough, wrench_band
 
@@ -112,7 +133,7 @@ def settings_of(est, kv):
 def run_one(robot, run, est, kv):
     import tendoscope.setups.sensors as S
 
-    rec = recording(run, kv.get("wstd"), kv.get("tstd"), kv.get("wlp"), kv.get("wft"))
+    rec = recording(run, kv.get("wstd"), kv.get("tstd"), kv.get("wlp"), kv.get("wft"), kv.get("tdelay"), kv.get("wdelay"))
     old = S.BASE_WRENCH_INERTIA
     S.BASE_WRENCH_INERTIA = bool(int(kv.get("inertia", "0")))
     try:

@@ -39,7 +39,9 @@ default 0, 90, 180, 270 deg for tendons 1..4). y_k = s_k 0.02 m (theta_k - theta
 s = +1, -1, +1, -1; T_k = -F_k >= 0 (filter ringing above zero clipped and counted);
 disks 1-3 as markers m1..m3, disk 4 as the tip; the base wrench as Fb_x..Mb_z. The
 motion-capture lead over the actuator stream is estimated and printed; --mocap-delay S
-adds S seconds to the motion-capture stamps (auto: the estimate). Full description:
+adds S seconds to the motion-capture stamps (auto: the estimate). The tension stream's
+lead over the encoders is estimated and printed too; --tension-delay S adds S seconds to
+the tension and base-wrench stamps (auto: the estimate). Full description:
 tendoscope.experiment.crl.
 """
 
@@ -61,6 +63,9 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help="robot (its tendon count and length set the unit checks; default: from the file)")
     p.add_argument("--mocap-delay", default="0", metavar="S|auto",
                    help="crl: add S seconds to the motion-capture stamps (auto: the estimated lead; default 0)")
+    p.add_argument("--tension-delay", default="0", metavar="S|auto",
+                   help="crl: add S seconds to the tension and base-wrench stamps (auto: their estimated lead "
+                        "over the encoders; default 0)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     add_force_argument(p)
     return p
@@ -132,12 +137,16 @@ def _run_crl(args) -> int:
         angles, name, L = hole_angles(robot), robot.name, robot.rod.L
     run = read_run(args.run_dir)
     auto = args.mocap_delay.strip().lower() == "auto"
-    delay = 0.0
+    t_auto = args.tension_delay.strip().lower() == "auto"
+    delay = t_delay = 0.0
     if not auto:
         (delay,) = parse_floats("mocap-delay", args.mocap_delay, n=1, unit="s")
+    if not t_auto:
+        (t_delay,) = parse_floats("tension-delay", args.tension_delay, n=1, unit="s")
     imp = to_recording(run, hole_angles_deg=angles, robot_name=name)
-    if auto or delay != 0.0:
-        imp = to_recording(run, hole_angles_deg=angles, robot_name=name, mocap_delay=imp.lead if auto else delay)
+    if auto or delay != 0.0 or t_auto or t_delay != 0.0:
+        imp = to_recording(run, hole_angles_deg=angles, robot_name=name, mocap_delay=imp.lead if auto else delay,
+                           tension_delay=imp.tension_lead if t_auto else t_delay)
     rec = imp.recording
     save_recording(args.out, rec, tension_columns=True)
     load_recording(args.out, C.CRL_N_TENDONS, robot_length=L, warn=False)   # the loader's own checks
@@ -149,4 +158,6 @@ def _run_crl(args) -> int:
     print(f"mocap lead over the actuators: {imp.lead * 1e3:.1f} ms (estimated); applied --mocap-delay "
           f"{imp.delay * 1e3:.1f} ms" + (f", {imp.dropped_mocap} mocap sample(s) outside the actuator span dropped"
                                         if imp.dropped_mocap else ""))
+    print(f"tension/wrench lead over the encoders: {imp.tension_lead * 1e3:.1f} ms (estimated); applied "
+          f"--tension-delay {imp.tension_delay * 1e3:.1f} ms")
     return 0

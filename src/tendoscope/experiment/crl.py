@@ -45,6 +45,13 @@ Conventions of the recording written (see :func:`to_recording`):
   matches the tendons at ``t + d``. ``mocap_delay`` shifts the motion-capture stamps by
   ``+mocap_delay`` (give the estimate to undo the lead); samples that leave the actuator
   time span are dropped.
+- The lead ``d_T`` [s] of the tension stream over the encoders is estimated the same way
+  (the tendon displacements on the tensions, :func:`estimate_tension_lead`; 0.08-0.15 s on
+  the development runs, where a motor's reel-in cannot physically follow its tension);
+  ``tension_delay`` shifts the tensions and the base wrench, which agree in time with each
+  other (their axial feed-through within 0.02 s), by ``+tension_delay`` (give the estimate to
+  put them on the encoders' time). Written as ``# tension_lead_s:`` and
+  ``# tension_delay_applied_s:``; docs/fusion.md.
 """
 
 from __future__ import annotations
@@ -107,6 +114,8 @@ class CrlImport:
     clipped: int
     dropped_mocap: int
     clipped_max: float = 0.0
+    tension_lead: float = 0.0
+    tension_delay: float = 0.0
 
 
 # --------------------------------------------------------------------------- reading
@@ -313,21 +322,43 @@ def estimate_lead(t, y, tip, max_lag: float = C.CRL_MAX_LAG) -> float:
     return float((lags[i] + frac) * dt)
 
 
+def estimate_tension_lead(t, y, T, max_lag: float = C.CRL_MAX_LAG) -> float:
+    """Lead [s] of the tension stream ``T`` (K, n) [N] over the encoder stream ``y`` (K, n)
+    [m] on the uniform grid ``t``: the tendon displacements at stamp ``t`` best match (affine
+    least squares, :func:`estimate_lead`) the tensions at ``t - lead``. A motor's reel-in
+    cannot follow the tension it causes, so a positive lead is a time offset between the
+    streams (or friction hysteresis that looks like one; docs/fusion.md)."""
+    return -estimate_lead(t, T, y, max_lag)
+
+
+def _delayed(t, x, delay):
+    """``x`` (K, ...) on the grid ``t`` delayed by ``delay`` [s] (linear interpolation, held at the
+    first sample before the start)."""
+    flat = x.reshape(len(t), -1)
+    out = np.column_stack([np.interp(t - delay, t, flat[:, j]) for j in range(flat.shape[1])])
+    return out.reshape(x.shape)
+
+
 # --------------------------------------------------------------------------- conversion
 
 
 def to_recording(run: CrlRun, *, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, mocap_delay: float = 0.0,
-                 robot_name: str | None = None) -> CrlImport:
+                 robot_name: str | None = None, tension_delay: float = 0.0) -> CrlImport:
     """The run as a tendoscope :class:`Recording` in the derived base frame (module
-    docstring); ``mocap_delay`` [s] is added to the motion-capture time stamps."""
-    if not math.isfinite(mocap_delay) or abs(mocap_delay) > C.CRL_MAX_LAG * 3:
-        raise InputError("mocap_delay", mocap_delay, f"a finite delay of magnitude <= {3 * C.CRL_MAX_LAG:g} s")
+    docstring); ``mocap_delay`` [s] is added to the motion-capture time stamps,
+    ``tension_delay`` [s] to those of the tensions and the base wrench (one stream)."""
+    for name, v in (("mocap_delay", mocap_delay), ("tension_delay", tension_delay)):
+        if not math.isfinite(v) or abs(v) > C.CRL_MAX_LAG * 3:
+            raise InputError(name, v, f"a finite delay of magnitude <= {3 * C.CRL_MAX_LAG:g} s")
     proc = os.path.join(run.path, "processed")
     y = tendon_displacement(run.theta)
     T, clipped = tensions(run.F, os.path.join(proc, "cable_tensions.csv"))
     fr = derive_frame(run.t, y, run.disks, hole_angles_deg, os.path.join(proc, "vicon_frames.csv"))
     pos = (run.disks - fr.origin) @ fr.R.T          # (K, 5, 3) base frame
     lead = estimate_lead(run.t, y, pos[:, -1, 1:])
+    t_lead = estimate_tension_lead(run.t, y, T)
+    if tension_delay != 0.0:
+        T = _delayed(run.t, T, tension_delay)
     tm = run.t + mocap_delay
     keep = (tm >= run.t[0] - 1e-9) & (tm <= run.t[-1] + 1e-9)
     dropped = int((~keep).sum())
@@ -337,6 +368,7 @@ def to_recording(run: CrlRun, *, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, mocap_de
             "gravity": ", ".join(f"{g:g}" for g in C.CRL_GRAVITY),
             "frame": "base at disk 0, +x rest axis (derived from the data)",
             "mocap_lead_s": f"{lead:.4f}", "mocap_delay_applied_s": f"{mocap_delay:g}",
+            "tension_lead_s": f"{t_lead:.4f}", "tension_delay_applied_s": f"{tension_delay:g}",
             "tendon_std": f"{C.CRL_TENDON_STD:g}"}
     if run.wrench is not None:   # the bench's base-sensor conventions (measurement_wrench)
         meta["base_wrench_sign"] = f"{C.CRL_BASE_WRENCH_SIGN:d}"
@@ -348,6 +380,8 @@ def to_recording(run: CrlRun, *, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, mocap_de
     if run.wrench is not None:
         Rs = np.asarray(C.CRL_SENSOR_ROTATION)     # a bench constant, not the mocap's frame
         base = np.hstack([run.wrench[:, :3] @ Rs.T, run.wrench[:, 3:] @ Rs.T])
+        if tension_delay != 0.0:
+            base = _delayed(run.t, base, tension_delay)
         if np.all(np.isfinite(base[:, 0])):   # the processing's effective wrench cut-off (crl_wrench)
             from tendoscope.experiment.crl_wrench import wrench_band
 
@@ -377,7 +411,8 @@ def to_recording(run: CrlRun, *, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, mocap_de
         mt, (tip, mk, bw) = mt_u, merged
     rec = Recording(run.t, y, -T, mt, tip, X[1:-1], mk, clipped_forces=clipped, metadata=meta,
                     force_columns="T", base_wrench=bw)
-    return CrlImport(rec, fr, lead, mocap_delay, clipped, dropped, float(max(np.max(run.F), 0.0)))
+    return CrlImport(rec, fr, lead, mocap_delay, clipped, dropped, float(max(np.max(run.F), 0.0)),
+                     t_lead, tension_delay)
 
 
 def hole_angles(robot) -> tuple[float, ...]:

@@ -113,3 +113,22 @@ def restore_feedthrough(t, tensions, wrench, cutoff: float, *, feedthrough=C.CRL
     if W.shape != (len(t), 6):
         raise InputError("wrench", W.shape, f"({len(t)}, 6) readings")
     return W + _axial_prediction(T - zero_phase_lowpass(T, cutoff, rate), feedthrough, sign)
+
+
+def shift_feedthrough(t, tensions, wrench, delay: float, *, feedthrough=C.CRL_TENSION_FEEDTHROUGH,
+                      sign: int = C.CRL_BASE_WRENCH_SIGN) -> np.ndarray:
+    """Readings ``wrench`` (K, 6) [N, N m] taken ``delay`` [s] ago whose tension feed-through
+    is moved to the current tensions: ``W + sign G (T(t) - T(t - delay))`` (``t`` (K,) [s],
+    ``tensions`` (K, n) [N]; held at the first sample before the start). With ``W`` the
+    wrench at ``t - delay`` the result is what the model ``h(x(t), T(t))`` predicts when the
+    robot's own reaction is the one at ``t - delay``."""
+    t = np.asarray(t, dtype=float)
+    _rate(t)
+    T = np.asarray(tensions, dtype=float)
+    W = np.asarray(wrench, dtype=float)
+    if W.shape != (len(t), 6) or T.ndim != 2 or len(T) != len(t):
+        raise InputError("wrench", W.shape, f"({len(t)}, 6) readings with ({len(t)}, n) tensions")
+    if not np.isfinite(delay):
+        raise InputError("delay", delay, "a finite delay [s]")
+    Td = np.column_stack([np.interp(t - delay, t, T[:, j]) for j in range(T.shape[1])])
+    return W + _axial_prediction(T - Td, feedthrough, sign)
