@@ -55,13 +55,14 @@ def _shape(y, gain=4.0):
     return out
 
 
-def _write_run(root: Path, lead=0.037, ringing=0.03, wrench=True) -> Path:
-    """A run folder in the dataset's layout with the tip leading the motors by ``lead`` s."""
+def _write_run(root: Path, lead=0.037, ringing=0.03, wrench=True, t_lead=0.0) -> Path:
+    """A run folder in the dataset's layout with the tip leading the motors by ``lead`` s and
+    the tensions (and the wrench's axial force, 1.5 N + half of their sum) by ``t_lead`` s."""
     t = np.arange(0.0, 24.0, DT)
     y = _y(t)
     theta0 = np.array([0.07, -0.002, 0.03, 0.01])
     theta = theta0 + y / (np.array(C.CRL_MOTOR_SIGNS) * C.CRL_SPOOL_RADIUS)
-    T = 0.8 + 120.0 * np.maximum(-y, 0)                     # [N]
+    T = 0.8 + 120.0 * np.maximum(-_y(t + t_lead), 0)        # [N]
     F = -T
     F[5, 1] = ringing                                       # filter ringing above zero
     base = _shape(_y(t + lead))                             # mocap leads: shows y(t + lead)
@@ -76,6 +77,8 @@ def _write_run(root: Path, lead=0.037, ringing=0.03, wrench=True) -> Path:
     np.savetxt(proc / "vicon_frames.csv", np.column_stack(cols), delimiter=",", fmt="%.12g")
     if wrench:
         Fb_base = np.tile([1.5, 0.1, -0.2], (len(t), 1))
+        if t_lead:
+            Fb_base[:, 0] += 0.5 * T.sum(axis=1)
         Mb_base = np.tile([0.001, 0.02, -0.03], (len(t), 1))
         Rs = np.asarray(C.CRL_SENSOR_ROTATION)    # the sensor's own axes (fixed on the base plate)
         np.savetxt(proc / "base_wrench.csv", np.column_stack([t, Fb_base @ Rs, Mb_base @ Rs]),
@@ -125,6 +128,29 @@ def test_delay_applied_aligns_and_round_trips(tmp_path):
     unshifted = _shape(_y(tt - 0.04))[:, -1]
     assert np.max(np.abs(tip - unshifted)) > 3e-3              # what the lead alone would leave
     assert imp.dropped_mocap == 4
+
+
+def test_tension_lead_estimated_and_delay_applied(tmp_path):
+    """Tensions and wrench leading the encoders by 60 ms: the lead is found, and
+    ``tension_delay`` puts both on the encoders' time (the mocap untouched)."""
+    run = crl.read_run(_write_run(tmp_path / "run", lead=0.0, t_lead=0.06))
+    imp = crl.to_recording(run)
+    assert abs(imp.tension_lead - 0.06) < 0.003, imp.tension_lead
+    assert float(imp.recording.metadata["tension_lead_s"]) == pytest.approx(imp.tension_lead, abs=1e-4)
+    imp2 = crl.to_recording(run, tension_delay=0.06)
+    rec = imp2.recording
+    t = rec.t
+    later = t > 0.2                                           # before: held at the first sample
+    want = 0.8 + 120.0 * np.maximum(-_y(t), 0)
+    assert np.max(np.abs(-rec.u_a[later] - want[later])) < 1e-6
+    fx = rec.base_wrench[np.isfinite(rec.base_wrench[:, 0]), 0]
+    assert np.max(np.abs(fx[later] - (1.5 + 0.5 * want[later].sum(axis=1)))) < 1e-6
+    assert np.allclose(rec.tip, imp.recording.tip, equal_nan=True)   # the mocap is not moved
+    assert rec.metadata["tension_delay_applied_s"] == "0.06" and imp2.tension_delay == 0.06
+    with pytest.raises(InputError, match="tension_delay"):
+        crl.to_recording(run, tension_delay=float("nan"))
+    # no lead: none found
+    assert abs(crl.to_recording(crl.read_run(_write_run(tmp_path / "r0", lead=0.0))).tension_lead) < 0.003
 
 
 def test_cli_convert_crl(tmp_path, capsys):
