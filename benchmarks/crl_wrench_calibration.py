@@ -10,7 +10,7 @@ and 4. The circle run is left for checking. Prints the 6 x 4 matrix in the rod-o
 [N/N, N m/N], and the RMS residual of each wrench component on every run with the matrix in
 ``setups.crl`` and with the new one (at the same tendons-only shapes).
 
-    PYTHONPATH=src python benchmarks/crl_wrench_calibration.py [--robot crl-tdcr] [--work DIR]
+    PYTHONPATH=src python benchmarks/crl_wrench_calibration.py [--robot crl-tdcr] [--work DIR] [--tension-delay auto]
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--robot", default="crl-tdcr")
     ap.add_argument("--work", default=None, help="folder for the converted runs (default: a temporary one)")
+    ap.add_argument("--tension-delay", default="0", help="convert crl --tension-delay (S or auto; default 0)")
     args = ap.parse_args()
     work = Path(args.work or tempfile.mkdtemp(prefix="crl-wrench-"))
     work.mkdir(parents=True, exist_ok=True)
@@ -46,10 +47,10 @@ def main() -> int:
     G = np.zeros((6, robot.n_tendons))
     data = {}
     for run, cols in RUNS.items():
-        csv = work / f"{run}.csv"
+        csv = work / f"{run}{'' if args.tension_delay == '0' else '-td' + args.tension_delay}.csv"
         if not csv.exists():
             subprocess.run([sys.executable, "-m", "tendoscope", "convert", "crl", str(cb.data_dir() / "20260127" / run),
-                            "-o", str(csv)], check=True, capture_output=True)
+                            "-o", str(csv), "--tension-delay", args.tension_delay], check=True, capture_output=True)
         rec = load_recording(str(csv), robot.n_tendons, robot_length=robot.rod.L)
         rep = estimate_recording(rec, robot, estimator="ekf")
         m = rep.model
