@@ -186,7 +186,8 @@ def run_case(key: tuple, tmpdir: str) -> dict:
         summary = None
     short, msg = status_of(p.returncode, p.stderr, summary)
     row = {"run": run, "estimator": est, "basis_arg": basis, "load": load, "rc": p.returncode, "status": short,
-           "message": msg, "wall_s": wall, "command": " ".join(cmd[2:])}
+           "message": msg, "wall_s": wall,
+           "command": " ".join(c for c in cmd[2:] if c not in (out, "--out", "--json", "--no-progress", "--force"))}
     if summary is not None:
         for k in ("basis", "n_dof", "mean_tip_error_m", "max_tip_error_m", "mean_tip_error_after_convergence_m",
                   "convergence_time_s", "real_time_ratio", "mean_load_error_N", "status_counts", "load_status"):
