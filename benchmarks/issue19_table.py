@@ -18,6 +18,8 @@ recording, estimated with the identified robot shipped with it, as a user would)
     (example, prototype_random, paper3_circle) and the loaded one (load_step).
 (c) the default multi-tendon basis (``default_observer_basis``) with its worst static tip
     error over the loading envelope: ``benchmarks/bench_basis_envelope.py`` as it is.
+(e) sdre, ekf, ukf with ``--load tip`` on ``ky=3,ex=0`` and the stiff bases, on the example
+    (unloaded; issue 19 item 5: never a traceback, for any basis). Printed after (b).
 (d) run-time ``pod:`` fit, ``basis fit`` and 10-DoF ``evaluate`` times:
     ``benchmarks/bench_model_speed.py`` as it is, and (not with ``--quick``) the estimator
     update times ``estimator_update_us`` of ``tendoscope bench --quick --json``. Part (d)
@@ -72,6 +74,9 @@ RUNS = {
     "load_step": (str(PLANT / "load_step.csv"), "paper-3tendon", PLANT / "load_step.csv", None),
 }
 ESTIMATORS = ("sdre", "ekf", "ukf")
+LOAD_BASES = ("ky=3,ex=0", *STIFF_BASES)
+"""Part (e): ``--load tip`` on these bases (issue 19 item 5: ``ky=3,ex=0 --load tip`` ended in a
+traceback; "it must never end in a traceback, for any basis")."""
 
 
 def plan(quick: bool) -> dict:
@@ -89,6 +94,9 @@ def plan(quick: bool) -> dict:
         for est in ESTIMATORS:
             for load in (None, "tip"):
                 add("b", run, est, None, load)
+    for basis in LOAD_BASES[:1] if quick else LOAD_BASES:
+        for est in ESTIMATORS:
+            add("e", "example", est, basis, "tip")
     return cases
 
 
@@ -280,7 +288,8 @@ def report(cases: dict, rows: dict, env_rows: list, sp: dict | None) -> str:
     L = [f"# Issue 19 figures (`benchmarks/issue19_table.py`), {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}",
          "", f"nproc {os.cpu_count()}, load average {os.getloadavg()[0]:.1f}, late window t >= {LATE_S:g} s", ""]
     for part, title in (("a", "(a) EKF / UKF on stiff bases (SDRE for reference)"),
-                        ("b", "(b) every estimator with and without `--load tip`")):
+                        ("b", "(b) every estimator with and without `--load tip`"),
+                        ("e", "(e) `--load tip` on other bases, unloaded example (no traceback, no harm)")):
         sel = [rows[k] for k in cases if part in cases[k] and k in rows]
         L += [f"## {title}", ""] + case_table(sel) + [""]
     msgs = [(k, r) for k, r in rows.items() if r["message"]]
@@ -324,7 +333,8 @@ def report(cases: dict, rows: dict, env_rows: list, sp: dict | None) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="a subset: the example only in (a), example and "
-                    "load_step in (b), paper-3tendon in (c), one repeat in (d), no `tendoscope bench`")
+                    "load_step in (b), ky=3,ex=0 only in (e), paper-3tendon in (c), one repeat in (d), "
+                    "no `tendoscope bench`")
     ap.add_argument("--json", metavar="FILE", default=None, help="also write every figure as JSON (atomically)")
     ap.add_argument("--jobs", type=int, default=2, choices=(1, 2), help="parallel processes (default 2)")
     ap.add_argument("--no-speed", action="store_true", help="skip part (d)")

@@ -29,6 +29,9 @@ def test_plan_covers_every_part(table):
     for run in ("example", "prototype_random", "paper3_circle", "load_step"):
         for est in ("sdre", "ekf", "ukf"):
             assert {"b"} <= full[(run, est, None, "tip")] and "b" in full[(run, est, None, None)]
+    for basis in ("ky=3,ex=0", *table.STIFF_BASES):
+        for est in ("sdre", "ekf", "ukf"):
+            assert "e" in full[("example", est, basis, "tip")]
     quick = table.plan(quick=True)
     assert set(quick) < set(full) and all(k[0] in ("example", "load_step") for k in quick)
     for name, (_, robot, csv, tj) in table.RUNS.items():
