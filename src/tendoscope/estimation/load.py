@@ -58,11 +58,43 @@ FILTER_LOAD_NOISE = 0.1
 UKF, whose noises are physical (a 0.15 N step is then tracked within about a second at
 100 Hz with a steady error of a few per cent, see docs/estimators.md); moments use it times ``L`` [N*m/sqrt(s)]."""
 
+FILTER_LOAD_NOISE_FEW_READINGS = 0.003
+"""[N/sqrt(s)] the EKF's and UKF's default load intensity where the readings do not outnumber
+the estimated load components (:func:`filter_load_noise`; one tendon, one component): the
+same prior as :data:`SDRE_LOAD_NOISE_FEW_READINGS`, since there the load explains every
+reading and the model's own tendon-length error reads as load. The filters' tendon noise
+(3e-4 m) is far below the model's error on the plant runs, so at :data:`FILTER_LOAD_NOISE`
+the load follows that error (phantom loads of 0.15 N RMS on the shipped example and on
+``prototype_random``, no load applied). Measured on PyElastica runs (docs/estimators.md), EKF
+mean tip error with ``--load tip`` at 0.1 / 0.03 / 0.01 / 0.003: shipped example 13.7 / 12.1 /
+8.5 / 5.9 mm (10.2 mm without ``--load``), ``prototype_random`` 10.3 / 8.5 / 5.3 / 2.8 mm
+(7.3 mm without), and a one-tendon run with a real 0.1 N tip load step 11.8 / - / 9.7 /
+8.7 mm: the smallest of these is best on all three, so it is the default."""
+
 SDRE_LOAD_NOISE = 10.0
 """Default load weight of the SDRE observer, as ``load_noise`` [N/sqrt(s)]: the SDRE's
 weights are not covariances (the paper's ``Q = 10 I`` on ``[q, qdot]``, ``R = 0.1 I`` on
 ``y_a`` [m]), so the load block ``load_noise^2`` of ``Q`` is a weight in those units, and
-with ``R`` that large it must be large too to track a load step within a second."""
+with ``R`` that large it must be large too to track a load step within a second. Used where
+the readings outnumber the estimated load components; else
+:data:`SDRE_LOAD_NOISE_FEW_READINGS`."""
+
+SDRE_LOAD_NOISE_FEW_READINGS = 3.0
+"""[N/sqrt(s)] the SDRE's default load weight (as ``load_noise``) where the readings do not
+outnumber the estimated load components (one tendon, one component: the shipped example).
+There the load explains every reading exactly at steady state, so the model's own
+tendon-length error reads as load (a phantom of +-0.03-0.09 N at 0.1-0.5 Hz on the shipped
+example, no load applied), and the load gets no decay shift (``SDREObserver.load_alpha`` =
+0): its rate is set by this weight alone, a prior that a load is believed only when the
+readings keep saying so for a few seconds (frozen closed-loop load pole -0.5/s at rest on the
+example, -0.2/s bent at 2 N, against -2.9/s and -2.1/s with the shift of 1/s and the weight of
+:data:`SDRE_LOAD_NOISE`). Measured (docs/estimators.md, "Load estimation on unloaded runs"):
+mean tip error with ``--load tip`` on the shipped example 3.30 -> 2.29 mm (2.32 mm without
+``--load``; 2.22 mm at weight 2, 2.53 mm at 4, 2.86 mm at 5, 4.59 mm at 10: 3 is the largest
+within 3 %), on the one-tendon PyElastica ``prototype_random`` run 2.51 -> 1.59 mm (1.56 mm
+without). The cost, where a load is really applied (``one_tendon_load_step.csv``, 0.1 N): the
+load is taken up more slowly, 13.4 mm mean tip error against 9.6 mm before and 15.5 mm
+without ``--load``."""
 
 LOAD_CORRELATION_TIME = 10.0
 """[s] time constant ``tau`` of the load model ``w' = -w / tau + noise`` (a bounded random walk,
@@ -82,10 +114,12 @@ gain is far above :attr:`LoadAugmentation.weak_gain`; :meth:`LoadAugmentation.le
 Steady-state bias of a constant load there: ``a / (a + k)`` with ``a = 1 / 30 s`` and ``k``
 the rate at which the readings correct the load (at least the SDRE's decay shift on the load
 there, :data:`~tendoscope.setups.observers.SDRE_LOAD_ALPHA` = 10/s with more readings than
-load components, else ``alpha = 1/s``; far more for the filters): 0.3 % to 3 %. It is kept finite (not
+load components; else no shift, and ``k`` is set by the weight
+:data:`SDRE_LOAD_NOISE_FEW_READINGS`, 0.2-0.5/s on the shipped example: 6-14 %; far more for
+the filters): 0.3 % to 14 %. It is kept finite (not
 infinite) as a mild prior against phantom loads from the model's own tendon-length error
-(the shipped example, no load: 3.3 mm with it, 5.3 mm without any decay along
-observed directions)."""
+(the shipped example, no load, with the former shift ``alpha`` on a one-tendon load: 3.3 mm with
+it, 5.3 mm without any decay along observed directions)."""
 
 LOAD_SHIFT_GAIN = 4.0
 """The SDRE applies its decay shift on the load (``alpha``, or
@@ -100,6 +134,13 @@ LOAD_STATUS_ESTIMATED = "estimated"
 LOAD_STATUS_UNOBSERVABLE = "unobservable"   # held at zero, see the module docstring
 
 _AXES = "xyz"
+
+
+def filter_load_noise(load: LoadAugmentation, ny: int) -> float:
+    """[N/sqrt(s)] the Kalman filters' default load intensity for ``load`` read through ``ny``
+    outputs: :data:`FILTER_LOAD_NOISE` where the readings outnumber the estimated components
+    (``ny > n_w``), else :data:`FILTER_LOAD_NOISE_FEW_READINGS`."""
+    return FILTER_LOAD_NOISE if int(ny) > load.n_w else FILTER_LOAD_NOISE_FEW_READINGS
 
 
 def parse_load_spec(text: str, L: float) -> float:
