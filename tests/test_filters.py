@@ -123,7 +123,9 @@ def plant_run_60s():
 def test_covariance_stays_spd_over_a_60s_run(plant_run_60s, cls):
     sim = plant_run_60s
     m = GVSModel(preset("paper-1tendon"), "ky=1", Loads(G))   # observer poorer than the plant
-    f = cls(m, load=LoadAugmentation(m))
+    # noise-free GVS readings, basis truncation the only model error: the readings' noise
+    # against this model is declared (the default covers an independent plant's 2 mm, issue 19)
+    f = cls(m, load=LoadAugmentation(m), measurement_noise=3e-4)
     worst, sym = np.inf, 0.0
     for k in range(len(sim.t)):
         e = f.update(sim.t[k], sim.y_a[k], sim.u_a[k])
