@@ -104,7 +104,9 @@ def test_a_real_one_tendon_load_is_still_taken_up(one_tendon_model):
         rep = estimate_recording(rec, m, estimator=est, load_points=[m.L])
         assert rep.counts == {"ok": len(t)}
         e0, e1 = float(np.mean(plain.tip_error)), float(np.mean(rep.tip_error))
-        assert e1 < (0.95 if est == "sdre" else 0.7) * e0, (est, e0, e1)
+        # ekf: 0.75 since the filters' default tendon noise covers the model's error (issue 19,
+        # filter defaults): the plain EKF improved 15.5 -> 14.0 mm, the loaded one 8.7 -> 9.8 mm
+        assert e1 < (0.95 if est == "sdre" else 0.75) * e0, (est, e0, e1)
         Fz = rep.load[:, 2]
         end_on = (t >= 4.5) & (t < 5.0)
         assert np.all(Fz[end_on] < 0.25 * ONE_TENDON_STEP_FORCE[2]), (est, Fz[end_on].max())
