@@ -6,7 +6,11 @@ at the estimate, ``x <- x + h phi1(h J) f(x, u_{k-1}) + h phi2(h J) (f(x, u_k) -
 f(x, u_{k-1}))``, and the covariance
 ``P <- Phi P Phi^T + Qd`` with ``Phi = e^{h J}`` and
 ``Qd = int_0^h e^{J s} Qc e^{J^T s} ds``, all from one stable discretisation
-(:func:`~tendoscope.estimation.filtering.ekf_step`). ``J`` is the model's exact
+(:func:`~tendoscope.estimation.filtering.ekf_step`). On a stiff step
+(:data:`~tendoscope.estimation.filtering.STIFF_STEP`) ``Phi`` is the Jacobian of the step,
+``I + h phi1(h J) J_1`` with ``J_1`` the linearisation at the predicted mean (the
+stiff coordinates end on the quasi-static manifold of the end of the interval, not of its
+start; :mod:`~tendoscope.estimation.filtering`, covariance on stiff bases). ``J`` is the model's exact
 linearisation (:meth:`~tendoscope.model.system.System.jacobian`: stiffness, tendon-force,
 damping, external-load stiffness and the inertial terms ``dM/dq qdd``, ``d(C qdot)/dq``,
 ``d(C qdot)/dqdot``, the unknown load included at its estimate) plus the exact load
@@ -24,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tendoscope.estimation.filtering import KalmanFilterBase, ekf_step
+from tendoscope.estimation.filtering import KalmanFilterBase, ekf_step, flow_matrices
 
 
 class EKF(KalmanFilterBase):
@@ -33,15 +37,15 @@ class EKF(KalmanFilterBase):
     name = "ekf"
 
     def predict(self, h, u_a, u_e, u_a1, u_e1):
-        sysm = self.system
-        if hasattr(sysm, "linearise"):   # one model evaluation for J, f and the input change
-            J, f0, df = sysm.linearise(self.x, u_a, u_e, u_a1, u_e1)
+        # one model evaluation for J, f and the input change
+        J, f0, df = self.system.linearise(self.x, u_a, u_e, u_a1, u_e1)
+        if self._stiff(J, h):   # the Jacobian of the step, I + G0 J_1 (filtering docstring)
+            Phi, Qd, G0, g1 = flow_matrices(J, self.Qc, h, df)
+            self.x = self.x + G0 @ f0 + g1
+            Phi = Phi + G0 @ self._jacobian_change(self.x, u_a1, u_e1, J)
         else:
-            J = sysm.jacobian(self.x, u_a, u_e)
-            f0 = sysm.f(self.x, u_a, u_e)
-            df = sysm.f(self.x, u_a1, u_e1) - f0
-        dx, Phi, Qd = ekf_step(J, self.Qc, f0, df, h)
-        self.x = self.x + dx
+            dx, Phi, Qd = ekf_step(J, self.Qc, f0, df, h)
+            self.x = self.x + dx
         P = Phi @ self.P @ Phi.T + Qd
         self.P = 0.5 * (P + P.T)
 

@@ -28,6 +28,22 @@ block, stable at any ``h |lambda|`` (a single exponential of the whole interval 
 ``e^{+h |lambda|}`` and loses all precision beyond ``h |lambda|`` of about 35, which every
 elongation or shear mode exceeds at 100 Hz; ``benchmarks/process_noise.py``).
 
+Covariance on stiff bases: the Jacobian of the step
+----------------------------------------------------
+The covariance follows the Jacobian of the step the mean takes, not ``e^{h J}`` of the
+frozen ``J``: with ``G0 = h phi1(h J)``, the step ``x + G0(J(x)) f(x)`` has the Jacobian
+``I + G0 J + (dG0/dx) f``. For a mode with ``h |lambda| >> 1`` the step is a Newton step onto
+the quasi-static manifold (``G0 -> -J^-1``) and the last term is of order one: the stiff
+coordinates end on the manifold of the *end* of the interval. To first order in the change
+of ``J`` along the step (``int_0^h e^{J (h - s)} (J(x(s), u(s)) - J) ds``, weighted at
+``s = h`` for the stiff modes), it is ``Phi = I + G0 J_1`` with ``J_1`` the linearisation at
+the predicted mean and the present inputs (the augmented states' own rows held, as their
+model is over the step). Where ``h`` times the spectral radius of ``J`` is at most
+:data:`STIFF_STEP`, ``e^{h J}`` differs from it by ``O(h^2)`` and is kept (one model
+linearisation less). ``benchmarks/nees.py``: on ``compliance:ky=5,ex=1`` (``h |lambda|`` up
+to 600) the frozen ``e^{h J}`` gave an EKF NEES of about 100 for 17 states, the finite-
+difference Jacobian of the step 39, ``I + G0 J_1`` the same.
+
 A non-finite or diverged state
 ------------------------------
 A step that gives non-finite numbers, a covariance that is no longer positive definite, or a
@@ -57,6 +73,14 @@ error on tendon lengths, which is far larger (a reduced basis misses about 0.1 m
 friction and identified parameters up to about 1 mm on the shipped example; measured in
 docs/estimators.md: 1e-4 m makes the filters over-trust the model there, 1e-3 m makes them
 slow to follow unknown loads)."""
+
+STIFF_STEP = 20.0
+"""``h`` times the spectral radius of ``df/dx`` (taken once after each reset) above which a
+prediction propagates the covariance with the Jacobian of its step (module docstring,
+covariance on stiff bases; one more model linearisation per sample). Below it the
+difference is ``O(h^2)``: the step is not stiff. 20: the stiff elongation and shear modes
+(``h |lambda|`` 65-830 at 100 Hz) are above, the bending bases of the bench (11 for
+``ky=2,kz=2,ex=0`` on the paper's three-tendon robot) below."""
 
 DEFAULT_Q_NOISE = 1e-3
 """[q-unit/sqrt(s)] default process-noise intensity on each generalised coordinate."""
@@ -258,13 +282,23 @@ class LinearSystem:
     def f(self, x, u_a, u_e=None):
         return self.A @ x + self.B @ np.asarray(u_a, dtype=float)
 
+    def f_many(self, X, u_a, u_e=None):
+        return X @ self.A.T + self.B @ np.asarray(u_a, dtype=float)
+
     def jacobian(self, x, u_a, u_e=None):
         return self.A
 
     linear_part = jacobian
 
+    def linearise(self, x, u_a, u_e, u_a1, u_e1):
+        f0 = self.f(x, u_a)
+        return self.jacobian(x, u_a), f0, self.f(x, u_a1) - f0
+
     def h(self, x):
         return self.C @ x
+
+    def h_many(self, X):
+        return X @ self.C.T
 
     def H(self, x):
         return self.C
@@ -279,12 +313,10 @@ def ekf_step(J, Qc, f0, df, h):
     return G0[:, 0] + G1[:, 1], Phi, Qd
 
 
-def flow_matrices(J, Qc, h, d=None):
-    """``(Phi, Qd, h phi1(h J), h phi2(h J))`` over ``h``; with ``d`` (N,) the last one
-    applied to it, ``h phi2(h J) d`` (N,) (the UKF's shared step, from the smaller block of
-    :func:`~tendoscope.estimation._linalg.discretise_flow`)."""
-    if d is None:
-        return discretise(J, Qc, np.eye(J.shape[0]), h)
+def flow_matrices(J, Qc, h, d):
+    """``(Phi, Qd, h phi1(h J), h phi2(h J) d)`` over ``h`` (``d`` (N,): the input change,
+    the UKF's shared step and the stiff EKF step), from the smaller block of
+    :func:`~tendoscope.estimation._linalg.discretise_flow`."""
     return discretise_flow(np.ascontiguousarray(J), np.ascontiguousarray(Qc),
                            np.ascontiguousarray(d, dtype=float), h)
 
@@ -390,6 +422,7 @@ class KalmanFilterBase(Estimator):
         self.P = self.P0.copy()
         self.t = t0
         self._prev = None
+        self._rate = None   # spectral radius of df/dx [1/s] at the first prediction (STIFF_STEP)
         self.innovation = np.zeros(self.system.ny)
         self.S = None
 
@@ -482,6 +515,30 @@ class KalmanFilterBase(Estimator):
             innov[keep] = self.innovation
         self.innovation = innov
 
+    def _stiff(self, J, h) -> bool:
+        """Whether the step over ``h`` is stiff (:data:`STIFF_STEP`; the spectral radius of
+        ``J`` taken at the first prediction after a reset)."""
+        if self._rate is None:
+            self._rate = float(np.abs(np.linalg.eigvals(J)).max())
+        return h * self._rate > STIFF_STEP
+
+    def _jacobian_change(self, x1, u_a1, u_e1, J):
+        """``J_1 - J``: the linearisation at the predicted mean ``x1`` and the present inputs
+        minus the one of the step (module docstring, covariance on stiff bases), the rows of
+        the augmented states (load, offsets: their model is held over the step) zero. The
+        system's held load model (``_leak``) is kept."""
+        sysm = self.system
+        keep = getattr(sysm, "_leak", None)
+        try:
+            J1 = sysm.linearise(x1, u_a1, u_e1, u_a1, u_e1)[0]
+        finally:
+            if keep is not None:
+                sysm._leak = keep
+        dJ = J1 - J
+        if self.model is not None:
+            dJ[2 * self.model.n:] = 0.0
+        return dJ
+
     def predict(self, h, u_a, u_e, u_a1, u_e1):  # pragma: no cover - abstract
         """Advance ``x``, ``P`` over ``h`` with the inputs linear from ``(u_a, u_e)`` (the
         previous sample) to ``(u_a1, u_e1)`` (this one)."""
@@ -506,8 +563,6 @@ class _KeptOutputs:
         return self._s.H(x)[self._keep]
 
     def h_many(self, X):
-        if not hasattr(self._s, "h_many"):
-            return np.array([self.h(x) for x in X])
         return self._s.h_many(X)[:, self._keep]
 
     def __getattr__(self, name):

@@ -20,7 +20,11 @@ the load columns; the SDC matrix alone, without the tendon-force and load deriva
 the stiff modes of ``ky=4,ex=4`` explicit and the NEES at 56 for 21 states) and input change
 ``df = f(x, u_k) - f(x, u_{k-1})`` at the mean are shared by all points: ``A`` only makes
 the step stable for the stiff rod modes (exact for linear systems); the nonlinearity is in
-``f(X_i)``. Mean and covariance from the weighted points plus ``Qd`` (stable
+``f(X_i)``. On a stiff step (:data:`~tendoscope.estimation.filtering.STIFF_STEP`) the points
+also carry the change of ``A`` along the step, ``+ h phi1(h A) (J_1 - A) (X_i - x)`` with
+``J_1`` the linearisation at the predicted mean: the stiff coordinates end on the
+quasi-static manifold of the end of the interval (:mod:`~tendoscope.estimation.filtering`,
+covariance on stiff bases). Mean and covariance from the weighted points plus ``Qd`` (stable
 discretisation, :func:`~tendoscope.estimation.filtering.flow_matrices`).
 Correction: sigma points redrawn from the predicted mean and covariance (so they carry
 ``Qd``, as filterpy 2.0 does) through ``h = y_a(q)``, ``S = Pyy + R``,
@@ -91,16 +95,17 @@ class UKF(KalmanFilterBase):
 
     def predict(self, h, u_a, u_e, u_a1, u_e1):
         sysm = self.system
-        if hasattr(sysm, "linearise"):   # one model evaluation for A and the input change
-            A, _, dF = sysm.linearise(self.x, u_a, u_e, u_a1, u_e1)
-        else:
-            A = sysm.jacobian(self.x, u_a, u_e)
-            dF = sysm.f(self.x, u_a1, u_e1) - sysm.f(self.x, u_a, u_e)
+        A, _, dF = sysm.linearise(self.x, u_a, u_e, u_a1, u_e1)   # one model evaluation
         X = self.sigma_points(self.x, self.P)
-        F = sysm.f_many(X, u_a, u_e) if hasattr(sysm, "f_many") else np.array([sysm.f(Xi, u_a, u_e) for Xi in X])
+        F = sysm.f_many(X, u_a, u_e)
         _, Qd, G0, g1 = flow_matrices(A, self.Qc, h, dF)
         Xf = X + F @ G0.T + g1
         x = self.Wm @ Xf
+        if self._stiff(A, h):
+            # the change of the shared A along the step, G0 (J_1 - A) (X_i - x_{k-1})
+            # (filtering docstring, covariance on stiff bases); the mean is unchanged, as
+            # the points' deviations have weighted mean zero
+            Xf += (X - self.x) @ (G0 @ self._jacobian_change(x, u_a1, u_e1, A)).T
         D = Xf - x
         P = (D.T * self.Wc) @ D + Qd
         self.x = x
@@ -109,7 +114,7 @@ class UKF(KalmanFilterBase):
     def correct(self, y):
         sysm = self.system
         X = self.sigma_points(self.x, self.P)  # redrawn: they carry Qd too
-        Y = sysm.h_many(X) if hasattr(sysm, "h_many") else np.array([sysm.h(Xi) for Xi in X])
+        Y = sysm.h_many(X)
         yp = self.Wm @ Y
         Dy = Y - yp
         Dx = X - self.Wm @ X
