@@ -198,3 +198,41 @@ def test_a_failed_step_holds_the_estimate_and_restarts_the_covariance():
         e = f.update(0.01, [0.0], [0.0])
     assert e.status == "diverged" and np.array_equal(f.x, x) and np.array_equal(f.P, f.P0)
     assert f.update(0.02, [0.0], [0.0]).status == "ok"
+
+
+class _SlavedMode(LinearSystem):
+    """``s' = c``, ``z' = -lam (z - s^2 / 2)``: a stiff mode ``z`` slaved to a drifting
+    slow one, quasi-static manifold ``z = s^2 / 2`` whose slope changes over the step."""
+
+    def __init__(self, lam, c):
+        super().__init__(np.zeros((2, 2)), np.zeros((2, 1)), np.array([[1.0, 0.0]]))
+        self.lam, self.c = lam, c
+
+    def f(self, x, u_a, u_e=None):
+        return np.array([self.c, -self.lam * (x[1] - 0.5 * x[0] ** 2)])
+
+    def f_many(self, X, u_a, u_e=None):
+        return np.array([self.f(x, u_a) for x in X])
+
+    def jacobian(self, x, u_a, u_e=None):
+        return np.array([[0.0, 0.0], [self.lam * x[0], -self.lam]])
+
+
+@pytest.mark.parametrize("cls", [EKF, UKF])
+def test_stiff_step_covariance_follows_the_exact_flow_jacobian(cls):
+    """On a stiff step (h lam = 100) the predicted covariance carries the Jacobian of the
+    flow: the stiff coordinate ends on the manifold of the end of the interval. Closed form
+    of ``dz(h)/ds(0) = s0 (1 - e^{-lam h}) + c (h - (1 - e^{-lam h}) / lam)``: 1.198 here; the
+    frozen-Jacobian ``e^{h J}`` of before gave the slope at the start, 1.0 (17 % off, an EKF
+    NEES of about 100 for 17 states on ``compliance:ky=5,ex=1`` in benchmarks/nees.py)."""
+    lam, c, h, s0 = 1e4, 20.0, 0.01, 1.0
+    sd_s = 1e-4
+    f = cls(_SlavedMode(lam, c), process_noise=1e-12, measurement_noise=1.0,
+            P0=np.array([sd_s, 1e-9]), x0=np.array([s0, 0.5 * s0**2]))
+    f.predict(h, np.zeros(1), None, np.zeros(1), None)
+    e = np.exp(-lam * h)
+    exact = s0 * (1 - e) + c * (h - (1 - e) / lam)
+    slope = f.P[1, 0] / f.P[0, 0]
+    assert f.P[0, 0] == pytest.approx(sd_s**2, rel=1e-6)
+    assert slope == pytest.approx(exact, rel=5e-3)
+    assert f.x[0] == pytest.approx(s0 + c * h, rel=1e-12)
