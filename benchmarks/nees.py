@@ -185,7 +185,11 @@ def main():
     ap.add_argument("--truth", choices=("stochastic", "deterministic"), default="stochastic",
                     help="stochastic: the filter's own stochastic system (stochastic_run, the default); "
                          "deterministic: the noise-free Radau truth of before issue 19 (truth_run)")
-    ap.add_argument("--seeds", default="1", help="comma-separated seeds; the table gives the mean over them")
+    ap.add_argument("--seeds", default="1,2,3",
+                    help="comma-separated seeds; the table gives the mean over them and their spread "
+                         "(one run's mean NEES is a time average of correlated samples and varies between seeds "
+                         "by several percent (e.g. 6.1 +- 0.4 for 6 states, 6 s): judge the +-30 %% band on "
+                         "the mean over seeds)")
     ap.add_argument("--bases", default=" ".join(BASES),
                     help="space-separated basis specs")
     args = ap.parse_args()
@@ -205,10 +209,12 @@ def main():
                     run = truth_run(args.robot, basis, args.T, seed=seed, load=1.0 if with_load else 0.0,
                                     sig_w=SIG_W if with_load else 0.0)
                     res.append([nees_nis(c, *run, with_load=with_load) for c in (EKF, UKF)])
-            r = np.mean(np.array([[row[0][:2], row[1][:2]] for row in res]), axis=0)
+            a = np.array([[row[0][:2], row[1][:2]] for row in res])
+            r, sd = a.mean(axis=0), (a.std(axis=0, ddof=1) if len(res) > 1 else np.zeros((2, 2)))
             nx = res[0][0][2]
             print(f"{basis:22s} {'yes' if with_load else 'no':9s} {nx:3d} {r[0, 0]:9.3g} {r[0, 1]:8.3g} "
-                  f"{r[1, 0]:9.3g} {r[1, 1]:8.3g}", flush=True)
+                  f"{r[1, 0]:9.3g} {r[1, 1]:8.3g}   NEES spread over seeds (sd) {sd[0, 0]:.2g} / {sd[1, 0]:.2g}",
+                  flush=True)
 
 
 if __name__ == "__main__":

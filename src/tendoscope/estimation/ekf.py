@@ -7,7 +7,9 @@ f(x, u_{k-1}))``, and the covariance
 ``P <- Phi P Phi^T + Qd`` with ``Phi = e^{h J}`` and
 ``Qd = int_0^h e^{J s} Qc e^{J^T s} ds``, all from one stable discretisation
 (:func:`~tendoscope.estimation.filtering.ekf_step`). On a stiff step
-(:data:`~tendoscope.estimation.filtering.STIFF_STEP`) ``Phi`` is the Jacobian of the step,
+(:data:`~tendoscope.estimation.filtering.STIFF_STEP`) the mean takes
+:data:`~tendoscope.estimation.filtering.STIFF_SUBSTEPS` re-linearised substeps and
+``Phi`` is the Jacobian of the step,
 ``I + h phi1(h J) J_1`` with ``J_1`` the linearisation at the predicted mean (the
 stiff coordinates end on the quasi-static manifold of the end of the interval, not of its
 start; :mod:`~tendoscope.estimation.filtering`, covariance on stiff bases). ``J`` is the model's exact
@@ -39,13 +41,18 @@ class EKF(KalmanFilterBase):
     def predict(self, h, u_a, u_e, u_a1, u_e1):
         # one model evaluation for J, f and the input change
         J, f0, df = self.system.linearise(self.x, u_a, u_e, u_a1, u_e1)
-        if self._stiff(J, h):   # the Jacobian of the step, I + G0 J_1 (filtering docstring)
-            Phi, Qd, G0, g1 = flow_matrices(J, self.Qc, h, df)
-            self.x = self.x + G0 @ f0 + g1
-            Phi = Phi + G0 @ self._jacobian_change(self.x, u_a1, u_e1, J)
-        else:
+        if not self._stiff(J, h):
             dx, Phi, Qd = ekf_step(J, self.Qc, f0, df, h)
             self.x = self.x + dx
+            P = Phi @ self.P @ Phi.T + Qd
+            self.P = 0.5 * (P + P.T)
+            return
+        # stiff: the mean over STIFF_SUBSTEPS re-linearised substeps; the covariance with the
+        # Jacobian of the interval's step, I + G0 J_1, J_1 at the predicted mean
+        # (filtering docstring)
+        Phi, Qd, G0, _ = flow_matrices(J, self.Qc, h, df)
+        self.x, J1 = self._substeps(self.x, J, f0, df, h, u_a, u_e, u_a1, u_e1)
+        Phi = Phi + G0 @ (J1 - J)
         P = Phi @ self.P @ Phi.T + Qd
         self.P = 0.5 * (P + P.T)
 

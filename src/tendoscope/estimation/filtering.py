@@ -74,6 +74,13 @@ friction and identified parameters up to about 1 mm on the shipped example; meas
 docs/estimators.md: 1e-4 m makes the filters over-trust the model there, 1e-3 m makes them
 slow to follow unknown loads)."""
 
+STIFF_SUBSTEPS = 4
+"""Exponential-Euler substeps of a stiff prediction (:data:`STIFF_STEP`), each re-linearised
+at its start: the mean of one second-order step over the whole interval is off by hundreds
+of standard deviations of the stiff modes' stationary spread (``compliance:ky=5,ex=1``
+without load, ``benchmarks/nees.py``: mean NEES 388 for 16 states with one step, 38 with 2,
+17 with 4, 16 with 10 substeps)."""
+
 STIFF_STEP = 20.0
 """``h`` times the spectral radius of ``df/dx`` (taken once after each reset) above which a
 prediction propagates the covariance with the Jacobian of its step (module docstring,
@@ -522,22 +529,51 @@ class KalmanFilterBase(Estimator):
             self._rate = float(np.abs(np.linalg.eigvals(J)).max())
         return h * self._rate > STIFF_STEP
 
-    def _jacobian_change(self, x1, u_a1, u_e1, J):
-        """``J_1 - J``: the linearisation at the predicted mean ``x1`` and the present inputs
-        minus the one of the step (module docstring, covariance on stiff bases), the rows of
-        the augmented states (load, offsets: their model is held over the step) zero. The
-        system's held load model (``_leak``) is kept."""
+    def _relinearise(self, x1, u_a, u_e, u_a1, u_e1, J):
+        """``(J_1, f_1, df_1)`` of :meth:`GVSSystem.linearise` at ``x1``, with the rows of the
+        augmented states (load, offsets) those of ``J``: their model (the load model's
+        decay ``_leak``) is taken once per prediction and held over it (module docstring,
+        covariance on stiff bases)."""
         sysm = self.system
         keep = getattr(sysm, "_leak", None)
         try:
-            J1 = sysm.linearise(x1, u_a1, u_e1, u_a1, u_e1)[0]
+            J1, f1, df1 = sysm.linearise(x1, u_a, u_e, u_a1, u_e1)
         finally:
             if keep is not None:
                 sysm._leak = keep
-        dJ = J1 - J
         if self.model is not None:
-            dJ[2 * self.model.n:] = 0.0
-        return dJ
+            n2 = 2 * self.model.n
+            J1[n2:] = J[n2:]
+            f1[n2:] = J[n2:] @ x1
+            df1[n2:] = 0.0
+        return J1, f1, df1
+
+    def _jacobian_change(self, x1, u_a1, u_e1, J):
+        """``J_1 - J``: the linearisation at the predicted mean ``x1`` and the present inputs
+        minus the one of the step (module docstring, covariance on stiff bases; the
+        augmented states' rows zero, :meth:`_relinearise`)."""
+        return self._relinearise(x1, u_a1, u_e1, u_a1, u_e1, J)[0] - J
+
+    def _substeps(self, x, J, f0, df, h, u_a, u_e, u_a1, u_e1):
+        """``(x(h), J_1)``: the mean over ``h`` in :data:`STIFF_SUBSTEPS` exponential-Euler
+        substeps, each re-linearised at its start (``J``, ``f0``, ``df``: the linearisation
+        of the whole interval at ``x``), and the linearisation ``J_1`` at the end with the
+        present inputs (:meth:`_relinearise`, the augmented rows held)."""
+        m = STIFF_SUBSTEPS
+        hold = self._hold
+        Jk, fk, dfk = J, f0, df / m   # f is affine in the inputs: the change over a substep
+        for j in range(m):
+            dx, _, _ = ekf_step(Jk, self.Qc, fk, dfk, h / m)
+            x = x + dx
+            a, b = (j + 1) / m, min((j + 2) / m, 1.0)
+            Jk, fk, dfk = self._relinearise(x, hold(a, u_a, u_a1), hold(a, u_e, u_e1),
+                                            hold(b, u_a, u_a1), hold(b, u_e, u_e1), J)
+        return x, Jk
+
+    @staticmethod
+    def _hold(a, u, u1):
+        """The input at the fraction ``a`` of the interval (first-order hold)."""
+        return None if u is None or u1 is None else (1.0 - a) * np.asarray(u) + a * np.asarray(u1)
 
     def predict(self, h, u_a, u_e, u_a1, u_e1):  # pragma: no cover - abstract
         """Advance ``x``, ``P`` over ``h`` with the inputs linear from ``(u_a, u_e)`` (the

@@ -21,8 +21,10 @@ the stiff modes of ``ky=4,ex=4`` explicit and the NEES at 56 for 21 states) and 
 ``df = f(x, u_k) - f(x, u_{k-1})`` at the mean are shared by all points: ``A`` only makes
 the step stable for the stiff rod modes (exact for linear systems); the nonlinearity is in
 ``f(X_i)``. On a stiff step (:data:`~tendoscope.estimation.filtering.STIFF_STEP`) the points
-also carry the change of ``A`` along the step, ``+ h phi1(h A) (J_1 - A) (X_i - x)`` with
-``J_1`` the linearisation at the predicted mean: the stiff coordinates end on the
+also carry the local error of the single step at the mean (the mean over
+:data:`~tendoscope.estimation.filtering.STIFF_SUBSTEPS` re-linearised substeps minus the
+single step's) and the change of ``A`` along the step, ``+ h phi1(h A) (J_1 - A) (X_i -
+x)`` with ``J_1`` the linearisation at the predicted mean: the stiff coordinates end on the
 quasi-static manifold of the end of the interval (:mod:`~tendoscope.estimation.filtering`,
 covariance on stiff bases). Mean and covariance from the weighted points plus ``Qd`` (stable
 discretisation, :func:`~tendoscope.estimation.filtering.flow_matrices`).
@@ -95,17 +97,18 @@ class UKF(KalmanFilterBase):
 
     def predict(self, h, u_a, u_e, u_a1, u_e1):
         sysm = self.system
-        A, _, dF = sysm.linearise(self.x, u_a, u_e, u_a1, u_e1)   # one model evaluation
+        A, f0, dF = sysm.linearise(self.x, u_a, u_e, u_a1, u_e1)   # one model evaluation
         X = self.sigma_points(self.x, self.P)
         F = sysm.f_many(X, u_a, u_e)
         _, Qd, G0, g1 = flow_matrices(A, self.Qc, h, dF)
         Xf = X + F @ G0.T + g1
-        x = self.Wm @ Xf
         if self._stiff(A, h):
-            # the change of the shared A along the step, G0 (J_1 - A) (X_i - x_{k-1})
-            # (filtering docstring, covariance on stiff bases); the mean is unchanged, as
-            # the points' deviations have weighted mean zero
-            Xf += (X - self.x) @ (G0 @ self._jacobian_change(x, u_a1, u_e1, A)).T
+            # the mean's local error, from STIFF_SUBSTEPS substeps at the mean, shared by the
+            # points, and the change of the shared A along the step, G0 (J_1 - A) (X_i -
+            # x_{k-1}) (filtering docstring, covariance on stiff bases)
+            x_sub, J1 = self._substeps(self.x, A, f0, dF, h, u_a, u_e, u_a1, u_e1)
+            Xf += (x_sub - (self.x + G0 @ f0 + g1)) + (X - self.x) @ (G0 @ (J1 - A)).T
+        x = self.Wm @ Xf
         D = Xf - x
         P = (D.T * self.Wc) @ D + Qd
         self.x = x
