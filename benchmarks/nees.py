@@ -21,7 +21,7 @@ of zero, so each such direction adds about 0 instead of 1 to the NEES (whitened 
 variances 0.005-0.06 in the five stiffest directions): the conservative NEES of 8-10 for 13
 states was the test's truth, not the filter.
 
-Run:  python benchmarks/nees.py [--T 6]
+Run:  python benchmarks/nees.py [--T 6] [--seeds 1,2,3]
 """
 
 from __future__ import annotations
@@ -47,6 +47,7 @@ SIG_Y = 2e-5       # [m] tendon-length noise
 SIG_X = 1e-4       # [x-unit/sqrt(s)] filter process noise on [q, qdot] (the truth has none)
 SKIP = 1.0         # [s] transient left out of the means
 BASES = ("ky=2", "ky=3,ex=1", "compliance:ky=5,ex=1", "pod:dof=4", "ky=4,ex=4")
+NO_LOAD_TOO = ("ky=2", "compliance:ky=5,ex=1")   # also run without load estimation
 
 
 def truth_run(robot_name, basis, T, seed=1, load=1.0, sig_w=SIG_W):
@@ -198,7 +199,7 @@ def main():
           f"{args.truth} truth, seeds {seeds}")
     print(f"{'basis':22s} {'load est.':9s} {'nx':>3s} {'EKF NEES':>9s} {'EKF NIS':>8s} {'UKF NEES':>9s} {'UKF NIS':>8s}")
     for basis in args.bases.split():
-        for with_load in (True,) if basis != "ky=2" else (False, True):
+        for with_load in (False, True) if basis in NO_LOAD_TOO else (True,):
             res = []
             for seed in seeds:
                 if args.truth == "stochastic":

@@ -52,7 +52,9 @@ class EKF(KalmanFilterBase):
         # (filtering docstring)
         Phi, Qd, G0, _ = flow_matrices(J, self.Qc, h, df)
         self.x, J1 = self._substeps(self.x, J, f0, df, h, u_a, u_e, u_a1, u_e1)
-        Phi = Phi + G0 @ (J1 - J)
+        C = self._step_correction(G0, J1 - J, Phi, np.linalg.cholesky(self.P))
+        if C is not None:
+            Phi = Phi + C
         P = Phi @ self.P @ Phi.T + Qd
         self.P = 0.5 * (P + P.T)
 

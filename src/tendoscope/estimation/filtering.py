@@ -81,6 +81,15 @@ of standard deviations of the stiff modes' stationary spread (``compliance:ky=5,
 without load, ``benchmarks/nees.py``: mean NEES 388 for 16 states with one step, 38 with 2,
 17 with 4, 16 with 10 substeps)."""
 
+STEP_CORRECTION_MAX = 1.0
+"""Largest size of the first-order step-Jacobian correction ``h phi1(h J) (J_1 - J)`` of a
+stiff prediction relative to the step's ``Phi``, both on the spread of the state
+(:meth:`KalmanFilterBase._step_correction`): a correction as large as ``Phi`` itself is no
+longer a first-order term. On the NEES runs (``benchmarks/nees.py``) the ratio has a median
+of 0.02-0.04 and reaches 1.3 only at the first sample; in the first sample of the prototype
+from a straight start with the default ``P0`` (``tests/test_tendon_effects.py``) it is 12,
+where the UKF's points diverged without the bound."""
+
 STIFF_STEP = 20.0
 """``h`` times the spectral radius of ``df/dx`` (taken once after each reset) above which a
 prediction propagates the covariance with the Jacobian of its step (module docstring,
@@ -548,12 +557,6 @@ class KalmanFilterBase(Estimator):
             df1[n2:] = 0.0
         return J1, f1, df1
 
-    def _jacobian_change(self, x1, u_a1, u_e1, J):
-        """``J_1 - J``: the linearisation at the predicted mean ``x1`` and the present inputs
-        minus the one of the step (module docstring, covariance on stiff bases; the
-        augmented states' rows zero, :meth:`_relinearise`)."""
-        return self._relinearise(x1, u_a1, u_e1, u_a1, u_e1, J)[0] - J
-
     def _substeps(self, x, J, f0, df, h, u_a, u_e, u_a1, u_e1):
         """``(x(h), J_1)``: the mean over ``h`` in :data:`STIFF_SUBSTEPS` exponential-Euler
         substeps, each re-linearised at its start (``J``, ``f0``, ``df``: the linearisation
@@ -569,6 +572,17 @@ class KalmanFilterBase(Estimator):
             Jk, fk, dfk = self._relinearise(x, hold(a, u_a, u_a1), hold(a, u_e, u_e1),
                                             hold(b, u_a, u_a1), hold(b, u_e, u_e1), J)
         return x, Jk
+
+    @staticmethod
+    def _step_correction(G0, dJ, Phi, S):
+        """``G0 (J_1 - J)``, the first-order change of the step's Jacobian along the step
+        (module docstring), or ``None`` where it is not small against the step's own
+        ``Phi`` on the spread ``S`` of the state (columns: a square root of ``P``, or the
+        sigma points' deviations): ``||C S||_F > STEP_CORRECTION_MAX ||Phi S||_F``, a
+        linearisation that changes too much over the interval for a first-order term (a
+        violent start-up transient); the frozen ``e^{h J}`` is kept there."""
+        C = G0 @ dJ
+        return C if np.linalg.norm(C @ S) <= STEP_CORRECTION_MAX * np.linalg.norm(Phi @ S) else None
 
     @staticmethod
     def _hold(a, u, u1):

@@ -100,14 +100,18 @@ class UKF(KalmanFilterBase):
         A, f0, dF = sysm.linearise(self.x, u_a, u_e, u_a1, u_e1)   # one model evaluation
         X = self.sigma_points(self.x, self.P)
         F = sysm.f_many(X, u_a, u_e)
-        _, Qd, G0, g1 = flow_matrices(A, self.Qc, h, dF)
+        Phi, Qd, G0, g1 = flow_matrices(A, self.Qc, h, dF)
         Xf = X + F @ G0.T + g1
         if self._stiff(A, h):
             # the mean's local error, from STIFF_SUBSTEPS substeps at the mean, shared by the
             # points, and the change of the shared A along the step, G0 (J_1 - A) (X_i -
             # x_{k-1}) (filtering docstring, covariance on stiff bases)
             x_sub, J1 = self._substeps(self.x, A, f0, dF, h, u_a, u_e, u_a1, u_e1)
-            Xf += (x_sub - (self.x + G0 @ f0 + g1)) + (X - self.x) @ (G0 @ (J1 - A)).T
+            Xf += x_sub - (self.x + G0 @ f0 + g1)
+            D0 = X - self.x
+            C = self._step_correction(G0, J1 - A, Phi, D0.T)
+            if C is not None:
+                Xf += D0 @ C.T
         x = self.Wm @ Xf
         D = Xf - x
         P = (D.T * self.Wc) @ D + Qd
