@@ -62,7 +62,7 @@ from tendoscope import limits
 from tendoscope.errors import InputError
 from tendoscope.estimation._linalg import discretise, discretise_flow
 from tendoscope.estimation.base import STATUS_DIVERGED, STATUS_OK, Estimate, Estimator
-from tendoscope.estimation.load import FILTER_LOAD_NOISE, LoadAugmentation
+from tendoscope.estimation.load import LoadAugmentation, filter_load_noise
 from tendoscope.model.gvs import GVSModel
 from tendoscope.model.measurement import TENDON_LENGTH_STD_M
 
@@ -363,7 +363,7 @@ def covariance(W, size, name, unit):
 
 def default_noises(system, process_noise=None, P0=None):
     """``(Qc, P0)`` for a :class:`GVSSystem` from the documented defaults (the load block
-    from ``load.noise`` [N/sqrt(s)] (default :data:`~tendoscope.estimation.load.FILTER_LOAD_NOISE`) and :data:`DEFAULT_P0_LOAD`)."""
+    from ``load.noise`` [N/sqrt(s)] (default :func:`~tendoscope.estimation.load.filter_load_noise`) and :data:`DEFAULT_P0_LOAD`)."""
     n = system.n
     load = system.load
     offset = getattr(system, "offset", None)   # load-cell offset drifts (estimation/offset.py)
@@ -371,7 +371,7 @@ def default_noises(system, process_noise=None, P0=None):
         sd = np.r_[np.full(n, DEFAULT_Q_NOISE),
                    np.full(n, DEFAULT_QDOT_NOISE if load is None else DEFAULT_QDOT_NOISE_WITH_LOAD)]
         if load is not None:
-            sd = np.r_[sd, load.noise(FILTER_LOAD_NOISE)]
+            sd = np.r_[sd, load.noise(filter_load_noise(load, system.ny))]
         if offset is not None:
             sd = np.r_[sd, offset.noise()]
         Qc = np.diag(sd**2)
@@ -449,9 +449,13 @@ class KalmanFilterBase(Estimator):
         x, P = self.x.copy(), self.P.copy()
         ua = np.zeros(self.system.ny if self.model is None else self.model.n_a)
         ue = None if self.model is None else self.model.system.default_u_e
-        self.predict(1e-3, ua, ue, ua, ue)
-        self.correct(self.system.h(self.x))
-        self.x, self.P = x, P
+        try:
+            self.predict(1e-3, ua, ue, ua, ue)
+            self.correct(self.system.h(self.x))
+        except (np.linalg.LinAlgError, FloatingPointError, _Diverged, InputError):
+            pass   # the same failure in update() is the estimator's status (diverged), not a traceback
+        finally:
+            self.x, self.P = x, P
         return time.perf_counter() - t0
 
     def _check_sample(self, t, y_a, u_a, u_e):
