@@ -337,12 +337,6 @@ def flow_matrices(J, Qc, h, d):
                            np.ascontiguousarray(d, dtype=float), h)
 
 
-def van_loan(J, Qc, h):
-    """``(Phi, Qd)``: ``Phi = e^{h J}``, ``Qd = int_0^h e^{J s} Qc e^{J^T s} ds`` (stable)."""
-    Phi, Qd, _, _ = discretise(J, Qc, np.zeros((J.shape[0], 1)), h)
-    return Phi, Qd
-
-
 def covariance(W, size, name, unit):
     """A covariance from a scalar standard deviation, a diagonal of standard deviations or a
     full matrix (checked symmetric positive definite)."""
