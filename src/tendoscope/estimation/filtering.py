@@ -42,7 +42,10 @@ model is over the step). Where ``h`` times the spectral radius of ``J`` is at mo
 :data:`STIFF_STEP`, ``e^{h J}`` differs from it by ``O(h^2)`` and is kept (one model
 linearisation less). ``benchmarks/nees.py``: on ``compliance:ky=5,ex=1`` (``h |lambda|`` up
 to 600) the frozen ``e^{h J}`` gave an EKF NEES of about 100 for 17 states, the finite-
-difference Jacobian of the step 39, ``I + G0 J_1`` the same.
+difference Jacobian of the step 39, ``I + G0 J_1`` the same. On a stiff step the mean
+takes :data:`STIFF_SUBSTEPS` re-linearised substeps (one second-order step over the
+interval is off by many stationary standard deviations of the stiff modes: NEES 966 for 16
+states without load estimation, 17 with the substeps).
 
 A non-finite or diverged state
 ------------------------------
