@@ -236,3 +236,10 @@ def test_stiff_step_covariance_follows_the_exact_flow_jacobian(cls):
     assert f.P[0, 0] == pytest.approx(sd_s**2, rel=1e-6)
     assert slope == pytest.approx(exact, rel=5e-3)
     assert f.x[0] == pytest.approx(s0 + c * h, rel=1e-12)
+    # the mean of the stiff coordinate against the exact flow (quadrature): one second-order
+    # step over h is 3 % off (c^2 h^2 / 2), the substeps of a stiff prediction 0.2 %
+    import scipy.integrate
+
+    z = np.exp(-lam * h) * 0.5 * s0**2 + scipy.integrate.quad(
+        lambda tau: 0.5 * lam * np.exp(-lam * (h - tau)) * (s0 + c * tau) ** 2, 0.0, h, epsabs=1e-14, limit=200)[0]
+    assert f.x[1] == pytest.approx(z, rel=5e-3)
