@@ -64,10 +64,11 @@ residual of the recorded readings against ``y_a(q)`` at the TRUE shape (``q`` of
 observer basis fitted to the ground-truth markers and tip), on independent PyElastica
 recordings: the shipped example 2.1 mm, ``prototype_random`` 1.1 mm, ``paper3_circle`` 2.5 mm
 (per tendon 2.3-2.8), and the CRL development runs 1.7-3.0 mm (2.5 mm pooled,
-:data:`tendoscope.setups.crl.CRL_TENDON_STD`); their RMS is 2.1 mm. The filters' NIS on
-those runs is 30-90 times its expectation with 0.3 mm and near it with 2 mm, and the mean tip
-error is flat within about 10 % between 1.5 and 3 mm (docs/estimators.md, "Default noises",
-``benchmarks/filter_noise.py``)."""
+:data:`tendoscope.setups.crl.CRL_TENDON_STD`); their RMS is 2.1 mm. The EKF's NIS on the
+PyElastica runs is 17-45 times its expectation with the sensor's 0.3 mm alone and 0.9-1.5
+times it with 2 mm; the mean tip error moves by at most 11 % between 2 and 3 mm, and the
+value is chosen over all runs, not at one run's optimum (docs/estimators.md, "Default
+noises", ``benchmarks/filter_noise.py``)."""
 
 
 @runtime_checkable
