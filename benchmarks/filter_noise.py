@@ -84,10 +84,11 @@ def truth_residuals(rec, robot, estimator="ekf", stride=10):
 
 def filter_run(rec, robot, tip, estimator, R):
     """(mean, max tip error [mm], mean NIS after 10 % of the samples) of ``estimator`` at ``R``."""
+    import tendoscope.estimation.ekf  # noqa: F401  (the filters' classes, to wrap)
+    import tendoscope.estimation.ukf  # noqa: F401
     from tendoscope.estimation.filtering import KalmanFilterBase
     from tendoscope.experiment.evaluation import estimate_recording
 
-    nis = []
     for cls in KalmanFilterBase.__subclasses__():
         if "correct" in vars(cls) and not hasattr(cls, "_nis_wrapped"):
             orig = cls.correct
