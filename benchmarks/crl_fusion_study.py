@@ -234,11 +234,11 @@ def plot(folder, out, est="sdre", a="t", b="fused", runs=RUNS):
     fig.savefig(out, dpi=110)
 
 
-def print_truth(robot, runs) -> int:
+def print_truth(robot, runs, tdelay=None) -> int:
     """The residual table of :func:`truth_residuals` per run, and pooled."""
     rts, rws = [], []
     for run in runs:
-        d = truth_residuals(robot, run)
+        d = truth_residuals(robot, run, tdelay=tdelay)
         rt, rw = d["rt"], d["rw"]
         rts.append(rt)
         rws.append(rw)
@@ -261,12 +261,13 @@ def main() -> int:
     ap.add_argument("--analyse", action="store_true")
     ap.add_argument("--truth", action="store_true",
                     help="print each sensor's residual against the model at the motion-capture shape and stop")
+    ap.add_argument("--truth-tdelay", default=None, help="with --truth: the tension and wrench delay (key tdelay)")
     ap.add_argument("--plot", default=None, help="with --save: write the figure of the first two variants")
     ap.add_argument("--save", default=None, help="folder: save t, tip estimate, truth per run (npz; /tmp only)")
     a = ap.parse_args()
     robot = resolve_robot(a.robot)
     if a.truth:
-        return print_truth(robot, a.runs.split(","))
+        return print_truth(robot, a.runs.split(","), a.truth_tdelay)
     for v in a.variants:
         name, kv = parse_variant(v)
         for est in a.estimators.split(","):
@@ -297,18 +298,18 @@ def main() -> int:
     return 0
 
 
-def truth_residuals(robot, run, est="sdre", basis=None, stride=10):
+def truth_residuals(robot, run, est="sdre", basis=None, stride=10, tdelay=None):
     """The residual of each sensor against the model at the motion-capture shape: ``q`` of
     the observer's basis fitted by least squares to the three tracked disks and the tip every
     ``stride``-th motion-capture sample; the tendon readings corrected for the compliance
     (as the observers take them), the wrench with the bench's conventions and its offset at
-    rest. Returns a dict of arrays (times, fitted q, residuals)."""
+    rest; ``tdelay`` as the variant key. Returns a dict of arrays (times, fitted q, residuals)."""
     from scipy.optimize import least_squares
 
     from tendoscope.estimation.setup import observer_model
     from tendoscope.model.tendons import tendon_compliance
 
-    rec = recording(run)
+    rec = recording(run, tdelay=tdelay)
     s = ObserverSettings(estimator=est, basis=basis, sensors=("tendons", "base-wrench"))
     m = observer_model(robot, s, rec.gravity)
     ob = build_observer(None, s.estimator_only(), model=m, u_a0=rec.u_a[0], recording=rec).estimator

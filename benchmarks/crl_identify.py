@@ -8,7 +8,7 @@ robot file with its provenance. The models and the fits are
 The CRL dataset (github aGotelli/dataset_CR_dynamics) has NO licence: the script reads
 ../shared/data/crl-tdcr (or $TENDOSCOPE_CRL_DATA) and prints summary figures only.
 
-    python benchmarks/crl_identify.py [--write src/tendoscope/data/crl-tdcr.toml] [--no-compliance]
+    python benchmarks/crl_identify.py [--write src/tendoscope/data/crl-tdcr.toml] [--no-compliance] [--tension-delay S|auto]
 """
 
 from __future__ import annotations
@@ -27,8 +27,12 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--write", help="write the robot file here")
     ap.add_argument("--no-compliance", action="store_true")
+    ap.add_argument("--tension-delay", default="0", metavar="S|auto",
+                    help="the dynamic runs' tension delay for the compliance fit (convert crl --tension-delay; "
+                         "default 0, the shipped file)")
     a = ap.parse_args()
-    ident = identify_crl(data_dir(), compliance=not a.no_compliance)
+    td = "auto" if a.tension_delay.strip().lower() == "auto" else float(a.tension_delay)
+    ident = identify_crl(data_dir(), compliance=not a.no_compliance, tension_delay=td)
     print("\n".join(ident.lines()))
     if a.write:
         Path(a.write).write_text(robot_text(ident))

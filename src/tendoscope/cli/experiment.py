@@ -289,6 +289,10 @@ def register_identify(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--crl", metavar="DIR", help="identify the CRL robot from its dataset folder (see above)")
     p.add_argument("--no-compliance", action="store_true",
                    help="--crl: skip the tendon-compliance fit on the dynamic runs")
+    p.add_argument("--tension-delay", default="0", metavar="S|auto",
+                   help="--crl: delay of the dynamic runs' tensions in the compliance fit, as convert crl "
+                        "--tension-delay (default 0: the recorded stamps, the shipped crl-tdcr; auto: each "
+                        "run's estimated lead)")
     add_force_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object with every fit")
     add_progress_arguments(p)
@@ -299,7 +303,7 @@ def run_identify_crl(args) -> int:
     """``tendoscope identify --crl DIR``: a thin layer over :mod:`tendoscope.experiment.crl_identify`."""
     import dataclasses
 
-    from tendoscope.cli.common import check_outputs, print_json
+    from tendoscope.cli.common import check_outputs, parse_floats, print_json
     from tendoscope.experiment.crl_identify import identify_crl, robot_text
     from tendoscope.fileio import atomic_write_text
 
@@ -309,9 +313,12 @@ def run_identify_crl(args) -> int:
     for k in ("weights", "tensions", "free", "run", "sweep", "fit", "gravity"):
         if getattr(args, k, None) is not None:
             raise InputError(k, getattr(args, k), "nothing with --crl (it reads its own files)")
+    td = args.tension_delay.strip().lower()
+    if td != "auto":
+        (td,) = parse_floats("tension-delay", args.tension_delay, n=1, unit="s")
     bar = progress_bar(args, "identify crl")
     try:
-        ident = identify_crl(args.crl, compliance=not args.no_compliance, progress=bar)
+        ident = identify_crl(args.crl, compliance=not args.no_compliance, progress=bar, tension_delay=td)
     finally:
         if bar:
             bar.close()
@@ -320,6 +327,7 @@ def run_identify_crl(args) -> int:
         c = ident.compliance
         d["compliance_m_N"] = None if c is None else {"c": c.c, "sd": c.sd, "rms_m": c.rms, "samples": c.samples,
                                                       "shape_rms_m": c.shape_rms, "mocap_lead_s": c.leads,
+                                                      "tension_delay_s": c.tension_delays,
                                                       "per_run_tendon": {f"{r}:{k}": v for (r, k), v in c.per.items()}}
         d["E_Pa"] = ident.E
         d["out"] = args.out

@@ -329,6 +329,7 @@ class ComplianceFit:
     samples: int
     shape_rms: float
     leads: dict = field(default_factory=dict)
+    tension_delays: dict = field(default_factory=dict)
 
 
 def run_folders(D) -> list[Path]:
@@ -336,9 +337,12 @@ def run_folders(D) -> list[Path]:
     return [Path(p).parent for p in sorted(glob.glob(os.path.join(str(D), "*", "*", "processed")))]
 
 
-def tendon_compliance_fit(robot, runs, stride: int = 10, progress=None) -> ComplianceFit:
+def tendon_compliance_fit(robot, runs, stride: int = 10, progress=None, tension_delay=0.0) -> ComplianceFit:
     """Fit the tendon compliance of ``robot`` (its geometry and mass; tendons read as
-    inextensible) on the processed dynamic ``runs`` (folders; module docstring)."""
+    inextensible) on the processed dynamic ``runs`` (folders; module docstring).
+    ``tension_delay``: 0 (default, the shipped ``crl-tdcr``) keeps the recorded stamps,
+    ``"auto"`` puts each run's tensions on the encoders' time (its estimated tension lead, as
+    ``convert crl --tension-delay auto``), a number [s] delays them by it (docs/fusion.md)."""
     from scipy.optimize import least_squares
 
     from tendoscope.experiment import crl
@@ -351,12 +355,15 @@ def tendon_compliance_fit(robot, runs, stride: int = 10, progress=None) -> Compl
         Xs, r = m.shape(q, 193)
         return np.stack([np.interp(Xm, Xs, r[:, k]) for k in range(3)], axis=1)
 
-    blocks, per, fit_rms, leads = [], {}, [], {}
+    blocks, per, fit_rms, leads, tdelays = [], {}, [], {}, {}
     for j, run in enumerate(runs):
         raw = crl.read_run(run)
-        lead = crl.to_recording(raw).lead
+        imp0 = crl.to_recording(raw)
+        lead = imp0.lead
         leads[run.name] = lead
-        rec = crl.to_recording(raw, mocap_delay=lead).recording
+        td = imp0.tension_lead if tension_delay == "auto" else float(tension_delay)
+        tdelays[run.name] = td
+        rec = crl.to_recording(raw, mocap_delay=lead, tension_delay=td).recording
         rows = np.where(np.all(np.isfinite(rec.tip), axis=1) & np.all(np.isfinite(rec.markers), axis=(1, 2)))[0]
         q = np.zeros(m.n)
         ts, yp = [], []
@@ -399,7 +406,7 @@ def tendon_compliance_fit(robot, runs, stride: int = 10, progress=None) -> Compl
     vals = np.array(list(per.values()))
     sd = float(np.std(vals, ddof=1) / math.sqrt(len(vals))) if len(vals) > 1 else float("nan")
     return ComplianceFit(float(coef[-1]), sd, per, float(np.sqrt(np.mean(res ** 2))), len(d),
-                         float(np.mean(fit_rms)), leads)
+                         float(np.mean(fit_rms)), leads, tdelays)
 
 
 # --------------------------------------------------------------------------- the robot
@@ -457,10 +464,12 @@ class CrlIdentification:
         return out
 
 
-def identify_crl(D, *, compliance: bool = True, stride: int = 10, progress=None) -> CrlIdentification:
+def identify_crl(D, *, compliance: bool = True, stride: int = 10, progress=None,
+                 tension_delay=0.0) -> CrlIdentification:
     """Identify the CRL robot from the dataset folder ``D`` (module docstring): EI, mu, the
     disk masses, eta from the acquisition folder's holds and releases; with ``compliance`` and
-    dynamic runs under ``D``, the tendon compliance too. Returns the figures and the robot
+    dynamic runs under ``D``, the tendon compliance too (on the runs' tensions delayed by
+    ``tension_delay``, :func:`tendon_compliance_fit`). Returns the figures and the robot
     (``.robot``, named ``crl-tdcr``)."""
     D = Path(D)
     acq = sorted(glob.glob(str(D / "ACQUISITION_*")))
@@ -500,7 +509,8 @@ def identify_crl(D, *, compliance: bool = True, stride: int = 10, progress=None)
     ident.robot = crl_robot(ident)
     runs = run_folders(D)
     if compliance and runs:
-        ident.compliance = tendon_compliance_fit(ident.robot, runs, stride=stride, progress=progress)
+        ident.compliance = tendon_compliance_fit(ident.robot, runs, stride=stride, progress=progress,
+                                                 tension_delay=tension_delay)
         ident.robot = crl_robot(ident)
     return ident
 
@@ -561,8 +571,12 @@ def provenance(ident: CrlIdentification) -> list[str]:
                 "  fitted to the tracked disks of the dynamic runs, y_motor - y_path = a - c T + h sgn(dy/dt)",
                 f"  over the samples with T >= {COMPLIANCE_MIN_TENSION:g} N ({c.samples} samples, residual {c.rms * 1e3:.2f} mm);"
                 " the +- is the spread",
-                "  of the per-tendon-and-run fits (" + ", ".join(f"{v * 1e3:.2f}" for v in c.per.values()) + " mm/N).",
-                "load cells: offset 0 (the unused pair of a plane run reads 0.000 N), gain 1 (a quasi-static",
+                "  of the per-tendon-and-run fits (" + ", ".join(f"{v * 1e3:.2f}" for v in c.per.values()) + " mm/N)."]
+        if any(v != 0.0 for v in c.tension_delays.values()):   # the shipped file: recorded stamps
+            out += ["  The runs' tensions delayed onto the encoders' time for this fit (convert crl",
+                    "  --tension-delay): " + ", ".join(f"{r.split('_angle')[0]} {v * 1e3:.0f} ms"
+                                                      for r, v in c.tension_delays.items()) + "."]
+        out += ["load cells: offset 0 (the unused pair of a plane run reads 0.000 N), gain 1 (a quasi-static",
                 "  balance at the motion-capture shapes of plane_x gives 0.97-0.99: not kept; docs/real-robot.md)."]
     else:
         out.append("Not identified: tendon compliance (no dynamic runs given).")
