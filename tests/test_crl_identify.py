@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from tendoscope.cli import main
+from tendoscope.experiment import crl
 from tendoscope.experiment import crl_identify as ci
 from tendoscope.setups import crl as C
 from tendoscope.setups import resolve_robot
@@ -74,7 +75,7 @@ def test_release_fit():
 def test_compliance_fit_on_one_run():
     """The shape fitted to the tracked disks follows them (< 1.5 mm rms), and the tendon
     compliance from plane_x is physical: positive, below 1 mm/N (the shipped figure, from
-    all three runs, is 0.23 mm/N)."""
+    all three runs, is 0.23 mm/N); ``tension_delay="auto"`` fits on the delayed tensions."""
     r = resolve_robot("crl-tdcr")
     rigid = replace(r, tendons=tuple(replace(t, compliance=0.0) for t in r.tendons))
     fit = ci.tendon_compliance_fit(rigid, [DATA / "20260127" / "plane_x_angle_150_speed_1"], stride=80)
@@ -82,3 +83,13 @@ def test_compliance_fit_on_one_run():
     assert 0.0 < fit.c < 1e-3
     assert set(fit.per) == {("plane_x_angle_150_speed_1", 1), ("plane_x_angle_150_speed_1", 3)}
     assert r.tendons[0].compliance == pytest.approx(2.28e-4, rel=0.01)
+    # tension_delay: the shipped file's fit is at the recorded stamps; "auto" delays the
+    # tensions by the run's own estimated lead (76-149 ms on the development runs), which
+    # must reach the regression (the fit changes)
+    assert fit.tension_delays == {"plane_x_angle_150_speed_1": 0.0}
+    run = DATA / "20260127" / "plane_x_angle_150_speed_1"
+    lead = crl.to_recording(crl.read_run(run)).tension_lead
+    fit_d = ci.tendon_compliance_fit(rigid, [run], stride=80, tension_delay="auto")
+    assert fit_d.tension_delays["plane_x_angle_150_speed_1"] == pytest.approx(lead, abs=1e-12)
+    assert 0.05 < lead < 0.15
+    assert fit_d.c != pytest.approx(fit.c, rel=1e-3) and 0.0 < fit_d.c < 1e-3
