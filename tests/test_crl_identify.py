@@ -61,6 +61,8 @@ def test_mass_model_keeps_the_stated_total():
 def test_identify_crl_refuses_a_folder_without_holds(tmp_path, capsys):
     assert main(["identify", "--crl", str(tmp_path)]) != 0
     assert "ACQUISITION" in capsys.readouterr().err
+    assert main(["identify", "--crl", str(tmp_path), "--tension-delay", "soon"]) != 0
+    assert "tension-delay" in capsys.readouterr().err
 
 
 @needs_data
