@@ -21,7 +21,7 @@ of zero, so each such direction adds about 0 instead of 1 to the NEES (whitened 
 variances 0.005-0.06 in the five stiffest directions): the conservative NEES of 8-10 for 13
 states was the test's truth, not the filter.
 
-Run:  python benchmarks/nees.py [--T 6]
+Run:  python benchmarks/nees.py [--T 6] [--seeds 1,2,3]
 """
 
 from __future__ import annotations
@@ -47,6 +47,7 @@ SIG_Y = 2e-5       # [m] tendon-length noise
 SIG_X = 1e-4       # [x-unit/sqrt(s)] filter process noise on [q, qdot] (the truth has none)
 SKIP = 1.0         # [s] transient left out of the means
 BASES = ("ky=2", "ky=3,ex=1", "compliance:ky=5,ex=1", "pod:dof=4", "ky=4,ex=4")
+NO_LOAD_TOO = ("ky=2", "compliance:ky=5,ex=1")   # also run without load estimation
 
 
 def truth_run(robot_name, basis, T, seed=1, load=1.0, sig_w=SIG_W):
@@ -185,7 +186,11 @@ def main():
     ap.add_argument("--truth", choices=("stochastic", "deterministic"), default="stochastic",
                     help="stochastic: the filter's own stochastic system (stochastic_run, the default); "
                          "deterministic: the noise-free Radau truth of before issue 19 (truth_run)")
-    ap.add_argument("--seeds", default="1", help="comma-separated seeds; the table gives the mean over them")
+    ap.add_argument("--seeds", default="1,2,3",
+                    help="comma-separated seeds; the table gives the mean over them and their spread "
+                         "(one run's mean NEES is a time average of correlated samples and varies between seeds "
+                         "by several percent (e.g. 6.1 +- 0.4 for 6 states, 6 s): judge the +-30 %% band on "
+                         "the mean over seeds)")
     ap.add_argument("--bases", default=" ".join(BASES),
                     help="space-separated basis specs")
     args = ap.parse_args()
@@ -194,7 +199,7 @@ def main():
           f"{args.truth} truth, seeds {seeds}")
     print(f"{'basis':22s} {'load est.':9s} {'nx':>3s} {'EKF NEES':>9s} {'EKF NIS':>8s} {'UKF NEES':>9s} {'UKF NIS':>8s}")
     for basis in args.bases.split():
-        for with_load in (True,) if basis != "ky=2" else (False, True):
+        for with_load in (False, True) if basis in NO_LOAD_TOO else (True,):
             res = []
             for seed in seeds:
                 if args.truth == "stochastic":
@@ -205,10 +210,12 @@ def main():
                     run = truth_run(args.robot, basis, args.T, seed=seed, load=1.0 if with_load else 0.0,
                                     sig_w=SIG_W if with_load else 0.0)
                     res.append([nees_nis(c, *run, with_load=with_load) for c in (EKF, UKF)])
-            r = np.mean(np.array([[row[0][:2], row[1][:2]] for row in res]), axis=0)
+            a = np.array([[row[0][:2], row[1][:2]] for row in res])
+            r, sd = a.mean(axis=0), (a.std(axis=0, ddof=1) if len(res) > 1 else np.zeros((2, 2)))
             nx = res[0][0][2]
             print(f"{basis:22s} {'yes' if with_load else 'no':9s} {nx:3d} {r[0, 0]:9.3g} {r[0, 1]:8.3g} "
-                  f"{r[1, 0]:9.3g} {r[1, 1]:8.3g}", flush=True)
+                  f"{r[1, 0]:9.3g} {r[1, 1]:8.3g}   NEES spread over seeds (sd) {sd[0, 0]:.2g} / {sd[1, 0]:.2g}",
+                  flush=True)
 
 
 if __name__ == "__main__":

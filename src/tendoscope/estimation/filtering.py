@@ -28,6 +28,25 @@ block, stable at any ``h |lambda|`` (a single exponential of the whole interval 
 ``e^{+h |lambda|}`` and loses all precision beyond ``h |lambda|`` of about 35, which every
 elongation or shear mode exceeds at 100 Hz; ``benchmarks/process_noise.py``).
 
+Covariance on stiff bases: the Jacobian of the step
+----------------------------------------------------
+The covariance follows the Jacobian of the step the mean takes, not ``e^{h J}`` of the
+frozen ``J``: with ``G0 = h phi1(h J)``, the step ``x + G0(J(x)) f(x)`` has the Jacobian
+``I + G0 J + (dG0/dx) f``. For a mode with ``h |lambda| >> 1`` the step is a Newton step onto
+the quasi-static manifold (``G0 -> -J^-1``) and the last term is of order one: the stiff
+coordinates end on the manifold of the *end* of the interval. To first order in the change
+of ``J`` along the step (``int_0^h e^{J (h - s)} (J(x(s), u(s)) - J) ds``, weighted at
+``s = h`` for the stiff modes), it is ``Phi = I + G0 J_1`` with ``J_1`` the linearisation at
+the predicted mean and the present inputs (the augmented states' own rows held, as their
+model is over the step). Where ``h`` times the spectral radius of ``J`` is at most
+:data:`STIFF_STEP`, ``e^{h J}`` differs from it by ``O(h^2)`` and is kept (one model
+linearisation less). ``benchmarks/nees.py``: on ``compliance:ky=5,ex=1`` (``h |lambda|`` up
+to 600) the frozen ``e^{h J}`` gave an EKF NEES of about 100 for 17 states, the finite-
+difference Jacobian of the step 39, ``I + G0 J_1`` the same. On a stiff step the mean
+takes :data:`STIFF_SUBSTEPS` re-linearised substeps (one second-order step over the
+interval is off by many stationary standard deviations of the stiff modes: NEES 966 for 16
+states without load estimation, 17 with the substeps).
+
 A non-finite or diverged state
 ------------------------------
 A step that gives non-finite numbers, a covariance that is no longer positive definite, or a
@@ -57,6 +76,30 @@ error on tendon lengths, which is far larger (a reduced basis misses about 0.1 m
 friction and identified parameters up to about 1 mm on the shipped example; measured in
 docs/estimators.md: 1e-4 m makes the filters over-trust the model there, 1e-3 m makes them
 slow to follow unknown loads)."""
+
+STIFF_SUBSTEPS = 4
+"""Exponential-Euler substeps of a stiff prediction (:data:`STIFF_STEP`), each re-linearised
+at its start: the mean of one second-order step over the whole interval is off by hundreds
+of standard deviations of the stiff modes' stationary spread (``compliance:ky=5,ex=1``
+without load, ``benchmarks/nees.py``: mean NEES 388 for 16 states with one step, 38 with 2,
+17 with 4, 16 with 10 substeps)."""
+
+STEP_CORRECTION_MAX = 1.0
+"""Largest size of the first-order step-Jacobian correction ``h phi1(h J) (J_1 - J)`` of a
+stiff prediction relative to the step's ``Phi``, both on the spread of the state
+(:meth:`KalmanFilterBase._step_correction`): a correction as large as ``Phi`` itself is no
+longer a first-order term. On the NEES runs (``benchmarks/nees.py``) the ratio has a median
+of 0.02-0.04 and reaches 1.3 only at the first sample; in the first sample of the prototype
+from a straight start with the default ``P0`` (``tests/test_tendon_effects.py``) it is 12,
+where the UKF's points diverged without the bound."""
+
+STIFF_STEP = 20.0
+"""``h`` times the spectral radius of ``df/dx`` (taken once after each reset) above which a
+prediction propagates the covariance with the Jacobian of its step (module docstring,
+covariance on stiff bases; one more model linearisation per sample). Below it the
+difference is ``O(h^2)``: the step is not stiff. 20: the stiff elongation and shear modes
+(``h |lambda|`` 65-830 at 100 Hz) are above, the bending bases of the bench (11 for
+``ky=2,kz=2,ex=0`` on the paper's three-tendon robot) below."""
 
 DEFAULT_Q_NOISE = 1e-3
 """[q-unit/sqrt(s)] default process-noise intensity on each generalised coordinate."""
@@ -258,13 +301,23 @@ class LinearSystem:
     def f(self, x, u_a, u_e=None):
         return self.A @ x + self.B @ np.asarray(u_a, dtype=float)
 
+    def f_many(self, X, u_a, u_e=None):
+        return X @ self.A.T + self.B @ np.asarray(u_a, dtype=float)
+
     def jacobian(self, x, u_a, u_e=None):
         return self.A
 
     linear_part = jacobian
 
+    def linearise(self, x, u_a, u_e, u_a1, u_e1):
+        f0 = self.f(x, u_a)
+        return self.jacobian(x, u_a), f0, self.f(x, u_a1) - f0
+
     def h(self, x):
         return self.C @ x
+
+    def h_many(self, X):
+        return X @ self.C.T
 
     def H(self, x):
         return self.C
@@ -279,20 +332,12 @@ def ekf_step(J, Qc, f0, df, h):
     return G0[:, 0] + G1[:, 1], Phi, Qd
 
 
-def flow_matrices(J, Qc, h, d=None):
-    """``(Phi, Qd, h phi1(h J), h phi2(h J))`` over ``h``; with ``d`` (N,) the last one
-    applied to it, ``h phi2(h J) d`` (N,) (the UKF's shared step, from the smaller block of
-    :func:`~tendoscope.estimation._linalg.discretise_flow`)."""
-    if d is None:
-        return discretise(J, Qc, np.eye(J.shape[0]), h)
+def flow_matrices(J, Qc, h, d):
+    """``(Phi, Qd, h phi1(h J), h phi2(h J) d)`` over ``h`` (``d`` (N,): the input change,
+    the UKF's shared step and the stiff EKF step), from the smaller block of
+    :func:`~tendoscope.estimation._linalg.discretise_flow`."""
     return discretise_flow(np.ascontiguousarray(J), np.ascontiguousarray(Qc),
                            np.ascontiguousarray(d, dtype=float), h)
-
-
-def van_loan(J, Qc, h):
-    """``(Phi, Qd)``: ``Phi = e^{h J}``, ``Qd = int_0^h e^{J s} Qc e^{J^T s} ds`` (stable)."""
-    Phi, Qd, _, _ = discretise(J, Qc, np.zeros((J.shape[0], 1)), h)
-    return Phi, Qd
 
 
 def covariance(W, size, name, unit):
@@ -390,6 +435,7 @@ class KalmanFilterBase(Estimator):
         self.P = self.P0.copy()
         self.t = t0
         self._prev = None
+        self._rate = None   # spectral radius of df/dx [1/s] at the first prediction (STIFF_STEP)
         self.innovation = np.zeros(self.system.ny)
         self.S = None
 
@@ -486,6 +532,64 @@ class KalmanFilterBase(Estimator):
             innov[keep] = self.innovation
         self.innovation = innov
 
+    def _stiff(self, J, h) -> bool:
+        """Whether the step over ``h`` is stiff (:data:`STIFF_STEP`; the spectral radius of
+        ``J`` taken at the first prediction after a reset)."""
+        if self._rate is None:
+            self._rate = float(np.abs(np.linalg.eigvals(J)).max())
+        return h * self._rate > STIFF_STEP
+
+    def _relinearise(self, x1, u_a, u_e, u_a1, u_e1, J):
+        """``(J_1, f_1, df_1)`` of :meth:`GVSSystem.linearise` at ``x1``, with the rows of the
+        augmented states (load, offsets) those of ``J``: their model (the load model's
+        decay ``_leak``) is taken once per prediction and held over it (module docstring,
+        covariance on stiff bases)."""
+        sysm = self.system
+        keep = getattr(sysm, "_leak", None)
+        try:
+            J1, f1, df1 = sysm.linearise(x1, u_a, u_e, u_a1, u_e1)
+        finally:
+            if keep is not None:
+                sysm._leak = keep
+        if self.model is not None:
+            n2 = 2 * self.model.n
+            J1[n2:] = J[n2:]
+            f1[n2:] = J[n2:] @ x1
+            df1[n2:] = 0.0
+        return J1, f1, df1
+
+    def _substeps(self, x, J, f0, df, h, u_a, u_e, u_a1, u_e1):
+        """``(x(h), J_1)``: the mean over ``h`` in :data:`STIFF_SUBSTEPS` exponential-Euler
+        substeps, each re-linearised at its start (``J``, ``f0``, ``df``: the linearisation
+        of the whole interval at ``x``), and the linearisation ``J_1`` at the end with the
+        present inputs (:meth:`_relinearise`, the augmented rows held)."""
+        m = STIFF_SUBSTEPS
+        hold = self._hold
+        Jk, fk, dfk = J, f0, df / m   # f is affine in the inputs: the change over a substep
+        for j in range(m):
+            dx, _, _ = ekf_step(Jk, self.Qc, fk, dfk, h / m)
+            x = x + dx
+            a, b = (j + 1) / m, min((j + 2) / m, 1.0)
+            Jk, fk, dfk = self._relinearise(x, hold(a, u_a, u_a1), hold(a, u_e, u_e1),
+                                            hold(b, u_a, u_a1), hold(b, u_e, u_e1), J)
+        return x, Jk
+
+    @staticmethod
+    def _step_correction(G0, dJ, Phi, S):
+        """``G0 (J_1 - J)``, the first-order change of the step's Jacobian along the step
+        (module docstring), or ``None`` where it is not small against the step's own
+        ``Phi`` on the spread ``S`` of the state (columns: a square root of ``P``, or the
+        sigma points' deviations): ``||C S||_F > STEP_CORRECTION_MAX ||Phi S||_F``, a
+        linearisation that changes too much over the interval for a first-order term (a
+        violent start-up transient); the frozen ``e^{h J}`` is kept there."""
+        C = G0 @ dJ
+        return C if np.linalg.norm(C @ S) <= STEP_CORRECTION_MAX * np.linalg.norm(Phi @ S) else None
+
+    @staticmethod
+    def _hold(a, u, u1):
+        """The input at the fraction ``a`` of the interval (first-order hold)."""
+        return None if u is None or u1 is None else (1.0 - a) * np.asarray(u) + a * np.asarray(u1)
+
     def predict(self, h, u_a, u_e, u_a1, u_e1):  # pragma: no cover - abstract
         """Advance ``x``, ``P`` over ``h`` with the inputs linear from ``(u_a, u_e)`` (the
         previous sample) to ``(u_a1, u_e1)`` (this one)."""
@@ -510,8 +614,6 @@ class _KeptOutputs:
         return self._s.H(x)[self._keep]
 
     def h_many(self, X):
-        if not hasattr(self._s, "h_many"):
-            return np.array([self.h(x) for x in X])
         return self._s.h_many(X)[:, self._keep]
 
     def __getattr__(self, name):

@@ -20,7 +20,13 @@ the load columns; the SDC matrix alone, without the tendon-force and load deriva
 the stiff modes of ``ky=4,ex=4`` explicit and the NEES at 56 for 21 states) and input change
 ``df = f(x, u_k) - f(x, u_{k-1})`` at the mean are shared by all points: ``A`` only makes
 the step stable for the stiff rod modes (exact for linear systems); the nonlinearity is in
-``f(X_i)``. Mean and covariance from the weighted points plus ``Qd`` (stable
+``f(X_i)``. On a stiff step (:data:`~tendoscope.estimation.filtering.STIFF_STEP`) the points
+also carry the local error of the single step at the mean (the mean over
+:data:`~tendoscope.estimation.filtering.STIFF_SUBSTEPS` re-linearised substeps minus the
+single step's) and the change of ``A`` along the step, ``+ h phi1(h A) (J_1 - A) (X_i -
+x)`` with ``J_1`` the linearisation at the predicted mean: the stiff coordinates end on the
+quasi-static manifold of the end of the interval (:mod:`~tendoscope.estimation.filtering`,
+covariance on stiff bases). Mean and covariance from the weighted points plus ``Qd`` (stable
 discretisation, :func:`~tendoscope.estimation.filtering.flow_matrices`).
 Correction: sigma points redrawn from the predicted mean and covariance (so they carry
 ``Qd``, as filterpy 2.0 does) through ``h = y_a(q)``, ``S = Pyy + R``,
@@ -91,15 +97,21 @@ class UKF(KalmanFilterBase):
 
     def predict(self, h, u_a, u_e, u_a1, u_e1):
         sysm = self.system
-        if hasattr(sysm, "linearise"):   # one model evaluation for A and the input change
-            A, _, dF = sysm.linearise(self.x, u_a, u_e, u_a1, u_e1)
-        else:
-            A = sysm.jacobian(self.x, u_a, u_e)
-            dF = sysm.f(self.x, u_a1, u_e1) - sysm.f(self.x, u_a, u_e)
+        A, f0, dF = sysm.linearise(self.x, u_a, u_e, u_a1, u_e1)   # one model evaluation
         X = self.sigma_points(self.x, self.P)
-        F = sysm.f_many(X, u_a, u_e) if hasattr(sysm, "f_many") else np.array([sysm.f(Xi, u_a, u_e) for Xi in X])
-        _, Qd, G0, g1 = flow_matrices(A, self.Qc, h, dF)
+        F = sysm.f_many(X, u_a, u_e)
+        Phi, Qd, G0, g1 = flow_matrices(A, self.Qc, h, dF)
         Xf = X + F @ G0.T + g1
+        if self._stiff(A, h):
+            # the mean's local error, from STIFF_SUBSTEPS substeps at the mean, shared by the
+            # points, and the change of the shared A along the step, G0 (J_1 - A) (X_i -
+            # x_{k-1}) (filtering docstring, covariance on stiff bases)
+            x_sub, J1 = self._substeps(self.x, A, f0, dF, h, u_a, u_e, u_a1, u_e1)
+            Xf += x_sub - (self.x + G0 @ f0 + g1)
+            D0 = X - self.x
+            C = self._step_correction(G0, J1 - A, Phi, D0.T)
+            if C is not None:
+                Xf += D0 @ C.T
         x = self.Wm @ Xf
         D = Xf - x
         P = (D.T * self.Wc) @ D + Qd
@@ -109,7 +121,7 @@ class UKF(KalmanFilterBase):
     def correct(self, y):
         sysm = self.system
         X = self.sigma_points(self.x, self.P)  # redrawn: they carry Qd too
-        Y = sysm.h_many(X) if hasattr(sysm, "h_many") else np.array([sysm.h(Xi) for Xi in X])
+        Y = sysm.h_many(X)
         yp = self.Wm @ Y
         Dy = Y - yp
         Dx = X - self.Wm @ X

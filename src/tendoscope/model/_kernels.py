@@ -80,6 +80,67 @@ def _cross_cols(w0, w1, w2, Y, out, add):
 
 
 @njit(cache=True, fastmath=FM)
+def node_strain(P, xs, q, xi):
+    """``xi = P q + xs`` (6,) at one node: ``P`` (6, n) basis values, ``xs`` (6,) rest strain."""
+    n = q.shape[0]
+    for i in range(6):
+        a = xs[i]
+        for j in range(n):
+            a += P[i, j] * q[j]
+        xi[i] = a
+
+
+@njit(cache=True, inline="always", fastmath=FM)
+def base_pose(R, r):
+    """The clamped base: ``R[0] = I``, ``r[0] = 0``."""
+    for i in range(3):
+        for j in range(3):
+            R[0, i, j] = 1.0 if i == j else 0.0
+        r[0, i] = 0.0
+
+
+@njit(cache=True, inline="always", fastmath=FM)
+def strain_pair(P1, P2, x1s, x2s, v, o1, o2):
+    """``o1 = P1 v + x1s``, ``o2 = P2 v + x2s`` (6,) in one pass: the strains at an interval's
+    two collocation points, or with zero ``x1s``, ``x2s`` their rates along ``v``."""
+    for i in range(6):
+        a = x1s[i]
+        b = x2s[i]
+        for j in range(v.shape[0]):
+            a += P1[i, j] * v[j]
+            b += P2[i, j] * v[j]
+        o1[i] = a
+        o2[i] = b
+
+
+@njit(cache=True, inline="always", fastmath=FM)
+def magnus_step(q, k, h, P1, P2, x1s, x2s, R, r, xi1, xi2, Om, Rs, rs, tmp):
+    """Interval ``k`` (``1..N-1``, length ``h``, basis ``P1``, ``P2`` (6, n) and rest strains
+    ``x1s``, ``x2s`` (6,) at its two collocation points) of the Magnus recursion (module
+    docstring): the strains ``xi1``, ``xi2`` (6,), the twist ``Om = h/2 (xi1 + xi2) + c h^2
+    ad(xi1) xi2`` (``c = sqrt(3)/12``), its exponential ``(Rs, rs)`` and the node pose
+    ``R[k], r[k] = g_(k-1) exp(Om)``. Returns ``theta = |omega|``."""
+    strain_pair(P1, P2, x1s, x2s, q, xi1, xi2)
+    ad_vec(xi1, xi2, tmp)
+    ch2 = _ZC * h * h
+    hh = 0.5 * h
+    for i in range(6):
+        Om[i] = hh * (xi1[i] + xi2[i]) + ch2 * tmp[i]
+    theta = expmap(Om, Rs, rs)
+    for i in range(3):
+        acc = r[k - 1, i]
+        for m in range(3):
+            acc += R[k - 1, i, m] * rs[m]
+        r[k, i] = acc
+        for j in range(3):
+            acc = 0.0
+            for m in range(3):
+                acc += R[k - 1, i, m] * Rs[m, j]
+            R[k, i, j] = acc
+    return theta
+
+
+@njit(cache=True, fastmath=FM)
 def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
     """Recursive kinematics.
 
@@ -94,16 +155,14 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
     """
     n = q.shape[0]
     N = H.shape[0] + 1
-    for i in range(3):
-        for j in range(3):
-            R[0, i, j] = 1.0 if i == j else 0.0
-        r[0, i] = 0.0
+    base_pose(R, r)
     if want_J:
         J[0, :, :] = 0.0
     if want_Jd:
         Jd[0, :, :] = 0.0
     xi1 = np.empty(6)
     xi2 = np.empty(6)
+    z6 = np.zeros(6)
     tmp = np.empty(6)
     Om = np.empty(6)
     Rs = np.empty((3, 3))
@@ -127,45 +186,17 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
         h = H[k - 1]
         P1 = Phi1[k - 1]
         P2 = Phi2[k - 1]
-        for i in range(6):
-            a = xs1[k - 1, i]
-            b = xs2[k - 1, i]
-            for j in range(n):
-                a += P1[i, j] * q[j]
-                b += P2[i, j] * q[j]
-            xi1[i] = a
-            xi2[i] = b
-        ad_vec(xi1, xi2, tmp)
-        ch2 = _ZC * h * h
-        hh = 0.5 * h
-        for i in range(6):
-            Om[i] = hh * (xi1[i] + xi2[i]) + ch2 * tmp[i]
-        theta = expmap(Om, Rs, rs)
-        for i in range(3):
-            acc = r[k - 1, i]
-            for m in range(3):
-                acc += R[k - 1, i, m] * rs[m]
-            r[k, i] = acc
-            for j in range(3):
-                acc = 0.0
-                for m in range(3):
-                    acc += R[k - 1, i, m] * Rs[m, j]
-                R[k, i, j] = acc
+        theta = magnus_step(q, k, h, P1, P2, xs1[k - 1], xs2[k - 1], R, r, xi1, xi2, Om, Rs, rs, tmp)
         if not want_J:
             continue
+        ch2 = _ZC * h * h
+        hh = 0.5 * h
         w0, w1, w2, v0, v1, v2 = Om[0], Om[1], Om[2], Om[3], Om[4], Om[5]
         wdot = 0.0
         e0 = e1 = e2 = u0 = u1 = u2 = 0.0
         if want_Jd:
             # p1 = Phi1 qd, p2 = Phi2 qd, Omd = Z qd = dOmega/dt
-            for i in range(6):
-                b = 0.0
-                c = 0.0
-                for j in range(n):
-                    b += P1[i, j] * qd[j]
-                    c += P2[i, j] * qd[j]
-                p1[i] = b
-                p2[i] = c
+            strain_pair(P1, P2, z6, z6, qd, p1, p2)
             ad_vec(xi1, p2, t1)
             ad_vec(xi2, p1, t2)
             for i in range(6):
@@ -262,17 +293,6 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
                 t1[i] = Jd[k - 1, i, j] + da - t3[i]
                 t1[3 + i] = Jd[k - 1, 3 + i, j] + db - t3[3 + i]
             _adinv_col(Rs, rs, t1, Jd, k, j)
-
-
-@njit(cache=True, fastmath=FM)
-def node_strain(P, xs, q, xi):
-    """``xi = P q + xs`` (6,) at one node: ``P`` (6, n) basis values, ``xs`` (6,) rest strain."""
-    n = q.shape[0]
-    for i in range(6):
-        a = xs[i]
-        for j in range(n):
-            a += P[i, j] * q[j]
-        xi[i] = a
 
 
 @njit(cache=True, fastmath=FM)
@@ -591,6 +611,41 @@ def sdc_matrices(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n
         z[k] = acc
 
 
+@njit(cache=True, inline="always", fastmath=FM)
+def _active(P, act):
+    """The coordinates whose basis ``P`` (6, n) is non-zero at a node, into ``act``; returns
+    their count."""
+    na = 0
+    for a in range(P.shape[1]):
+        for i in range(6):
+            if P[i, a] != 0.0:
+                act[na] = a
+                na += 1
+                break
+    return na
+
+
+@njit(cache=True, inline="always", fastmath=FM)
+def _stretch_outer(P, c, xi, ie, act, na, ca, de, out):
+    """``out += (P^T c) (de/dq)^T`` over the active coordinates ``act[:na]``: the stretch's
+    ``de/dq_b = v . P_v[:, b] / e`` (``ie = 1/e``, ``v = xi[3:]``) times a section force's
+    ``d/de`` ``c`` (6,) (:func:`stretch_stiffness`, :func:`stretch_damping_jacobian`)."""
+    for ia in range(na):
+        a = act[ia]
+        acc = 0.0
+        acd = 0.0
+        for i in range(6):
+            acc += P[i, a] * c[i]
+        ca[a] = acc
+        for i in range(3, 6):
+            acd += xi[i] * P[i, a]
+        de[a] = acd * ie
+    for ia in range(na):
+        a = act[ia]
+        for ib in range(na):
+            out[a, act[ib]] += ca[a] * de[act[ib]]
+
+
 @njit(cache=True, fastmath=FM)
 def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
     """The incompressible law (docs/constitutive-law.md) at ``q``: with ``xi = Phi q + xi*``,
@@ -626,13 +681,7 @@ def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
         if w == 0.0:
             continue
         P = Phi_n[k]
-        na = 0
-        for a in range(n):
-            for i in range(6):
-                if P[i, a] != 0.0:
-                    act[na] = a
-                    na += 1
-                    break
+        na = _active(P, act)
         node_strain(P, xsn[k], q, xi)
         e = math.sqrt(xi[3] * xi[3] + xi[4] * xi[4] + xi[5] * xi[5])
         if not (e > 0.0 and e < math.inf):
@@ -662,21 +711,7 @@ def stretch_stiffness(q, W, Phi_n, xsn, ks, ds, want_jac, K, D, dKq):
         for i in range(6):
             ds_de = -3.0 * ie3 * ie if i < 3 else -ie * ie
             c[i] = w * ks[k, i] * ds_de * (xi[i] - xsn[k, i])
-        for ia in range(na):
-            a = act[ia]
-            acc = 0.0
-            acd = 0.0
-            for i in range(6):
-                acc += P[i, a] * c[i]
-            ca[a] = acc
-            for i in range(3, 6):
-                acd += xi[i] * P[i, a]
-            de[a] = acd * ie
-        for ia in range(na):
-            a = act[ia]
-            for ib in range(na):
-                b = act[ib]
-                dKq[a, b] += ca[a] * de[b]
+        _stretch_outer(P, c, xi, ie, act, na, ca, de, dKq)
     for a in range(n):
         for b in range(a):
             K[a, b] = K[b, a]
@@ -721,6 +756,38 @@ def stretch_force(q, W, Phi_n, xsn, ks, out):
                 acc += P[i, a] * pq[i]
             out[a] += acc
     return emin
+
+
+@njit(cache=True, fastmath=FM)
+def stretch_damping_jacobian(q, qd, W, Phi_n, xsn, ds, out):
+    """``out = (dD/dq) qdot`` (n, n), the derivative ``d(D(q) qdot)/dq`` of the incompressible
+    law's Kelvin-Voigt damping ``D(q) = sum W Phi^T diag(ds s(e)) Phi`` (:func:`stretch_stiffness`,
+    ``s = (e^-3, e^-3, e^-3, e^-1, e^-1, e^-1)``, stretch ``e = |v|``), exact:
+    ``out[a, b] = sum W (Phi^T diag(ds ds/de) Phi qdot)_a de/dq_b``,
+    ``de/dq_b = v . Phi_v[:, b] / e``. Nodes of zero weight are skipped; the stretch is
+    checked by the caller's model evaluation."""
+    N = W.shape[0]
+    n = q.shape[0]
+    out[:, :] = 0.0
+    xi = np.empty(6)
+    c = np.empty(6)
+    ca = np.empty(n)
+    de = np.empty(n)
+    act = np.empty(n, dtype=np.int64)
+    zs = np.zeros(6)
+    for k in range(N):
+        w = W[k]
+        if w == 0.0:
+            continue
+        P = Phi_n[k]
+        node_strain(P, xsn[k], q, xi)
+        node_strain(P, zs, qd, c)
+        e = math.sqrt(xi[3] * xi[3] + xi[4] * xi[4] + xi[5] * xi[5])
+        ie = 1.0 / e
+        for i in range(6):
+            ds_de = -3.0 * ie * ie * ie * ie if i < 3 else -ie * ie
+            c[i] *= w * ds[k, i] * ds_de
+        _stretch_outer(P, c, xi, ie, act, _active(P, act), ca, de, out)
 
 
 # --------------------------------------------------------------------------- packed arrays
