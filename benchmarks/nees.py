@@ -193,10 +193,17 @@ def main():
                          "the mean over seeds)")
     ap.add_argument("--bases", default=" ".join(BASES),
                     help="space-separated basis specs")
+    ap.add_argument("--sig-x", type=float, default=SIG_X,
+                    help="process-noise intensity on [q, qdot] [x-unit/sqrt(s)] of both the truth and the "
+                         "filter (default %(default)g; the filters' own default on q is "
+                         "estimation.filtering.DEFAULT_Q_NOISE = 1e-3)")
     args = ap.parse_args()
+    if not (np.isfinite(args.sig_x) and args.sig_x > 0):
+        ap.error(f"sig-x: got {args.sig_x!r}, expected a finite intensity > 0 [x-unit/sqrt(s)]")
+    globals()["SIG_X"] = args.sig_x   # the truth and the filters read the module's intensity
     seeds = [int(x) for x in args.seeds.split(",")]
     print(f"{args.robot}, {args.T:g} s at {1 / H:g} Hz, 3 N 3 rad/s sine, unknown tip force 1 N + random walk, "
-          f"{args.truth} truth, seeds {seeds}")
+          f"{args.truth} truth, seeds {seeds}, process noise {args.sig_x:g} on [q, qdot]")
     print(f"{'basis':22s} {'load est.':9s} {'nx':>3s} {'EKF NEES':>9s} {'EKF NIS':>8s} {'UKF NEES':>9s} {'UKF NIS':>8s}")
     for basis in args.bases.split():
         for with_load in (False, True) if basis in NO_LOAD_TOO else (True,):
