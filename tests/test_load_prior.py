@@ -132,3 +132,26 @@ def test_filters_with_load_on_a_stiff_basis_end_in_a_status_not_a_traceback():
             rep = estimate_recording(rec, robot, estimator=est, basis="compliance:ky=5,ex=1",
                                      load_points=[robot.rod.L], gravity=rec.gravity)
             assert sum(rep.counts.values()) == 20 and set(rep.counts) <= {"ok", "diverged"}, rep.counts
+
+
+@pytest.mark.parametrize("basis", ["compliance:ky=5,ex=1", "ky=4,ex=4"])
+def test_ukf_from_a_straight_start_on_a_stiff_basis_stays_ok(basis):
+    """The UKF on the shipped example from the straight start on a stiff basis diverged at
+    the second prediction and at every later sample: the sigma points, spread by ``P0``
+    about a mean off the stiff manifold, went through the frozen step with a nonlinear
+    residual 1e2-1e3 times the linear step (``G0 A^-1``-amplified stiff forces). The points
+    now take the linear step where that residual is not small; every sample is ok and the
+    tip follows the recording."""
+    from tendoscope.experiment.evaluation import estimate_recording
+    from tendoscope.experiment.recording import load_recording
+    from tendoscope.experiment.synthetic import example_path
+    from tendoscope.model.robotfile import load_robot
+
+    robot = load_robot(example_path("identified"))
+    rec = load_recording(example_path("recording"), 1, robot_length=robot.rod.L, warn=False)
+    rec.t, rec.y_a, rec.u_a = rec.t[:50], rec.y_a[:50], rec.u_a[:50]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        rep = estimate_recording(rec, robot, estimator="ukf", basis=basis)
+    assert rep.counts == {"ok": 50}, rep.counts
+    assert rep.mean_tip_error < 0.03, rep.mean_tip_error   # the straight start is 0.13 m off

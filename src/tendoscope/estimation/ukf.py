@@ -40,7 +40,7 @@ from __future__ import annotations
 import numpy as np
 
 from tendoscope.errors import InputError
-from tendoscope.estimation.filtering import KalmanFilterBase, flow_matrices
+from tendoscope.estimation.filtering import STEP_CORRECTION_MAX, KalmanFilterBase, flow_matrices
 
 UKF_POINTS = "simplex"
 """Default sigma-point set (see the module docstring)."""
@@ -107,8 +107,16 @@ class UKF(KalmanFilterBase):
             # points, and the change of the shared A along the step, G0 (J_1 - A) (X_i -
             # x_{k-1}) (filtering docstring, covariance on stiff bases)
             x_sub, J1 = self._substeps(self.x, A, f0, dF, h, u_a, u_e, u_a1, u_e1)
-            Xf += x_sub - (self.x + G0 @ f0 + g1)
             D0 = X - self.x
+            # the points' nonlinear residual through the frozen step, G0 (f(X_i) - f(x) -
+            # A (X_i - x)): where it is not small against the linear step Phi (X_i - x), the
+            # points sit where the mean's stiff linearisation does not hold (a start far from
+            # the stiff manifold) and the frozen step throws them off; they take the linear
+            # step there (the EKF's covariance for this sample)
+            R = Xf - (self.x + G0 @ f0 + g1) - D0 @ Phi.T
+            if np.linalg.norm(R) > STEP_CORRECTION_MAX * np.linalg.norm(D0 @ Phi.T):
+                Xf -= R
+            Xf += x_sub - (self.x + G0 @ f0 + g1)
             C = self._step_correction(G0, J1 - A, Phi, D0.T)
             if C is not None:
                 Xf += D0 @ C.T
