@@ -26,7 +26,15 @@ also carry the local error of the single step at the mean (the mean over
 single step's) and the change of ``A`` along the step, ``+ h phi1(h A) (J_1 - A) (X_i -
 x)`` with ``J_1`` the linearisation at the predicted mean: the stiff coordinates end on the
 quasi-static manifold of the end of the interval (:mod:`~tendoscope.estimation.filtering`,
-covariance on stiff bases). Mean and covariance from the weighted points plus ``Qd`` (stable
+covariance on stiff bases). Where the points' nonlinear residual through the frozen step,
+``h phi1(h A) (f(X_i) - f(x) - A (X_i - x))``, exceeds
+:data:`~tendoscope.estimation.filtering.STEP_CORRECTION_MAX` times their linear step
+``Phi (X_i - x)`` (Frobenius norms over the points), the points take the linear step (the
+EKF's covariance for that sample): from the straight start of the shipped example on
+``compliance:ky=5,ex=1`` the first correction leaves the mean off the stiff manifold, the
+points' stiff forces through ``M(q)^-1`` differ by 1e6-1e7 1/s^2 from the linearisation and
+the frozen step threw them to 1e4-1e5 (diverged at every sample); there it fires in the
+first 5 samples only. Mean and covariance from the weighted points plus ``Qd`` (stable
 discretisation, :func:`~tendoscope.estimation.filtering.flow_matrices`).
 Correction: sigma points redrawn from the predicted mean and covariance (so they carry
 ``Qd``, as filterpy 2.0 does) through ``h = y_a(q)``, ``S = Pyy + R``,
