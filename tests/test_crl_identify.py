@@ -65,6 +65,18 @@ def test_identify_crl_refuses_a_folder_without_holds(tmp_path, capsys):
     assert "tension-delay" in capsys.readouterr().err
 
 
+def test_tension_delay_is_checked_before_any_fit(tmp_path, capsys):
+    """A delay out of range, with ``--no-compliance`` (nothing to delay) or without ``--crl``
+    fails at once, naming the option, before any file is read (the range was checked only
+    inside the fit, 29 s in, as ``tension_delay``)."""
+    for argv, expect in ((["--crl", str(tmp_path), "--tension-delay", "5"], "magnitude <= 0.9 s"),
+                         (["--crl", str(tmp_path), "--tension-delay", "0.05", "--no-compliance"], "--no-compliance"),
+                         (["--robot", "prototype", "--tension-delay", "0.1"], "without --crl")):
+        assert main(["identify", *argv]) == 2
+        err = capsys.readouterr().err
+        assert "tension-delay" in err and expect in err and "ACQUISITION" not in err, err
+
+
 @needs_data
 def test_release_fit():
     """The tip release: the measured 1.42 Hz and a small damping ratio (docs/real-robot.md)."""

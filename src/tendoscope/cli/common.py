@@ -63,6 +63,21 @@ class _Parser(argparse.ArgumentParser):
 # --------------------------------------------------------------------------- helpers
 
 
+def parse_delay(field: str, text: str) -> float | str:
+    """A stream delay [s] of ``convert crl`` / ``identify --crl`` (``--mocap-delay``,
+    ``--tension-delay``): ``"auto"`` or a finite number of magnitude at most three times
+    :data:`~tendoscope.setups.crl.CRL_MAX_LAG`, checked here so that a bad value fails before
+    any file is read, naming the option."""
+    from tendoscope.setups.crl import CRL_MAX_LAG
+
+    if text.strip().lower() == "auto":
+        return "auto"
+    (v,) = parse_floats(field, text, n=1, unit="s")
+    if abs(v) > 3 * CRL_MAX_LAG:
+        raise InputError(field, v, f"'auto' or a delay of magnitude <= {3 * CRL_MAX_LAG:g} s")
+    return v
+
+
 def parse_floats(field: str, text: str, n: int | None = None, unit: str | tuple[str, ...] = "",
                  names: tuple[str, ...] | None = None, nonneg: bool = False) -> list[float]:
     """Comma-separated finite numbers (``>= 0`` with ``nonneg``); ``n`` fixes the count.
@@ -317,6 +332,7 @@ def estimate_robot_source(args):
 def add_observer_arguments(p, basis_help: str | None = None) -> None:
     """The observer options shared by ``estimate``, ``live`` and ``view``: ``--basis``,
     ``--gravity``, ``--n-gauss`` and the estimator's (see :func:`observer_settings`)."""
+    from tendoscope.model.measurement import TENDON_LENGTH_STD_M, TENDON_MODEL_ERROR_M
     from tendoscope.setups import observers as d
 
     p.add_argument("--basis", default=None, metavar="SPEC|FILE", help=basis_help or (
@@ -355,8 +371,10 @@ def add_observer_arguments(p, basis_help: str | None = None) -> None:
                    help=f"sdre frozen-coefficient parts per sample interval (default {d.SDRE_SUBSTEPS})")
     p.add_argument("--measurement-noise", metavar="M",
                    help="ekf/ukf: standard deviation of each tendon length reading [m], scalar or one "
-                        "per tendon (default: the declared --tendon-std / '# tendon_std:', else 2.02e-3, the "
-                        "3e-4 sensor with the model's 2e-3 tendon-length error in quadrature)")
+                        f"per tendon (default: the declared --tendon-std / '# tendon_std:', else "
+                        f"{math.hypot(TENDON_LENGTH_STD_M, TENDON_MODEL_ERROR_M):.3g}, the "
+                        f"{TENDON_LENGTH_STD_M:g} sensor with the model's {TENDON_MODEL_ERROR_M:g} "
+                        "tendon-length error in quadrature)")
     p.add_argument("--process-noise", metavar="S",
                    help="ekf/ukf: process-noise intensities of [q, qdot(, load)] [unit/sqrt(s)], a "
                         "scalar or one per state (default 1e-3 on q, 3 on qdot (0.3 with --load))")
@@ -373,8 +391,10 @@ def add_observer_arguments(p, basis_help: str | None = None) -> None:
                    help="noise of the tendon length readings against the model [m], one value or one per "
                         "tendon, > 0: overrides the recording's '# tendon_std:' (convert crl writes 2.5e-3); "
                         "sets the ekf/ukf covariance of those readings (unless --measurement-noise) and the "
-                        "reference the sdre weights other sensors against (default: the recording's, else "
-                        "3e-4, encoder quantisation, to which the ekf/ukf add the model's 2e-3 error)")
+                        "reference the sdre weights other sensors against (the sdre with the tendons alone "
+                        "keeps the paper's weights: no effect there; default: the recording's, else "
+                        f"{TENDON_LENGTH_STD_M:g}, encoder quantisation, to which the ekf/ukf add the model's "
+                        f"{TENDON_MODEL_ERROR_M:g} error)")
     p.add_argument("--wrench-inertia", action="store_true", default=None,
                    help="with --sensors ...base-wrench: predict the base wrench [N, N m, base frame] with "
                         "the inertial terms (the rod's momentum rates from the forward dynamics at the "

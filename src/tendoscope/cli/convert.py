@@ -62,10 +62,10 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--robot", default=None, metavar="NAME|FILE",
                    help="robot (its tendon count and length set the unit checks; default: from the file)")
     p.add_argument("--mocap-delay", default="0", metavar="S|auto",
-                   help="crl: add S seconds to the motion-capture stamps (auto: the estimated lead; default 0)")
+                   help="crl: add S seconds (|S| <= 0.9) to the motion-capture stamps (auto: the estimated lead; default 0)")
     p.add_argument("--tension-delay", default="0", metavar="S|auto",
-                   help="crl: add S seconds to the tension and base-wrench stamps (auto: their estimated lead "
-                        "over the encoders; default 0)")
+                   help="crl: add S seconds (|S| <= 0.9) to the tension and base-wrench stamps (auto: their "
+                        "estimated lead over the encoders; default 0)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     add_force_argument(p)
     return p
@@ -111,7 +111,7 @@ def run(args) -> int:
 def _run_crl(args) -> int:
     import os
 
-    from tendoscope.cli.common import check_output_path, parse_floats
+    from tendoscope.cli.common import check_output_path, parse_delay
     from tendoscope.errors import InputError
     from tendoscope.experiment.crl import hole_angles, read_run, to_recording
     from tendoscope.experiment.recording import load_recording, save_recording
@@ -136,13 +136,8 @@ def _run_crl(args) -> int:
             raise InputError("--robot", args.robot, f"a robot with {C.CRL_N_TENDONS} tendons (the CRL robot's)")
         angles, name, L = hole_angles(robot), robot.name, robot.rod.L
     run = read_run(args.run_dir)
-    auto = args.mocap_delay.strip().lower() == "auto"
-    t_auto = args.tension_delay.strip().lower() == "auto"
-    delay = t_delay = 0.0
-    if not auto:
-        (delay,) = parse_floats("mocap-delay", args.mocap_delay, n=1, unit="s")
-    if not t_auto:
-        (t_delay,) = parse_floats("tension-delay", args.tension_delay, n=1, unit="s")
+    delay, t_delay = parse_delay("mocap-delay", args.mocap_delay), parse_delay("tension-delay", args.tension_delay)
+    auto, t_auto = delay == "auto", t_delay == "auto"
     imp = to_recording(run, hole_angles_deg=angles, robot_name=name)
     if auto or delay != 0.0 or t_auto or t_delay != 0.0:
         imp = to_recording(run, hole_angles_deg=angles, robot_name=name, mocap_delay=imp.lead if auto else delay,

@@ -289,10 +289,10 @@ def register_identify(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--crl", metavar="DIR", help="identify the CRL robot from its dataset folder (see above)")
     p.add_argument("--no-compliance", action="store_true",
                    help="--crl: skip the tendon-compliance fit on the dynamic runs")
-    p.add_argument("--tension-delay", default="0", metavar="S|auto",
-                   help="--crl: delay of the dynamic runs' tensions in the compliance fit, as convert crl "
-                        "--tension-delay (default 0: the recorded stamps, the shipped crl-tdcr; auto: each "
-                        "run's estimated lead)")
+    p.add_argument("--tension-delay", default=None, metavar="S|auto",
+                   help="--crl: delay [s] (|S| <= 0.9) of the dynamic runs' tensions in the compliance fit, "
+                        "as convert crl --tension-delay (default 0: the recorded stamps, the shipped "
+                        "crl-tdcr; auto: each run's estimated lead)")
     add_force_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object with every fit")
     add_progress_arguments(p)
@@ -303,7 +303,7 @@ def run_identify_crl(args) -> int:
     """``tendoscope identify --crl DIR``: a thin layer over :mod:`tendoscope.experiment.crl_identify`."""
     import dataclasses
 
-    from tendoscope.cli.common import check_outputs, parse_floats, print_json
+    from tendoscope.cli.common import check_outputs, parse_delay, print_json
     from tendoscope.experiment.crl_identify import identify_crl, robot_text
     from tendoscope.fileio import atomic_write_text
 
@@ -313,9 +313,12 @@ def run_identify_crl(args) -> int:
     for k in ("weights", "tensions", "free", "run", "sweep", "fit", "gravity"):
         if getattr(args, k, None) is not None:
             raise InputError(k, getattr(args, k), "nothing with --crl (it reads its own files)")
-    td = args.tension_delay.strip().lower()
-    if td != "auto":
-        (td,) = parse_floats("tension-delay", args.tension_delay, n=1, unit="s")
+    td = 0.0
+    if args.tension_delay is not None:
+        if args.no_compliance:
+            raise InputError("tension-delay", args.tension_delay, "nothing with --no-compliance (it delays "
+                             "the compliance fit's tensions)")
+        td = parse_delay("tension-delay", args.tension_delay)
     bar = progress_bar(args, "identify crl")
     try:
         ident = identify_crl(args.crl, compliance=not args.no_compliance, progress=bar, tension_delay=td)
@@ -362,6 +365,9 @@ def run_identify(args) -> int:
 
     if getattr(args, "crl", None):
         return run_identify_crl(args)
+    for k in ("tension_delay", "no_compliance"):
+        if getattr(args, k, None):
+            raise InputError(k.replace("_", "-"), getattr(args, k), "nothing without --crl (a CRL option)")
 
     from tendoscope.cli.common import check_outputs, print_json
     from tendoscope.experiment.identify import identify, load_identification

@@ -13,6 +13,7 @@ from tendoscope.cli.common import (
     progress_bar,
 )
 from tendoscope.errors import InputError
+from tendoscope.model.measurement import TENDON_LENGTH_STD_M, TENDON_MODEL_ERROR_M
 
 _DESC = """\
 Run a design-study sweep: one plant-plus-estimator task per point of the specification's
@@ -73,7 +74,8 @@ def register(sub) -> argparse.ArgumentParser:
     p.add_argument("--tendon-std", metavar="M",
                    help="noise of the tendon readings against the model [m] every task's observer "
                         "assumes, > 0, as tendoscope estimate --tendon-std (overrides the spec's "
-                        "estimator.tendon_std; default 3e-4, with 2e-3 model error for ekf/ukf)")
+                        f"estimator.tendon_std; one value; default {TENDON_LENGTH_STD_M:g}, with "
+                        f"{TENDON_MODEL_ERROR_M:g} model error for ekf/ukf)")
     p.add_argument("--wrench-inertia", action="store_true", default=None,
                    help="with base-wrench among the sensors: predict the base wrench [N, N m, base "
                         "frame] with the inertial terms, as tendoscope estimate --wrench-inertia "

@@ -63,7 +63,7 @@ import numpy as np
 
 from tendoscope import limits
 from tendoscope.errors import InputError
-from tendoscope.estimation._linalg import discretise, discretise_flow
+from tendoscope.estimation._linalg import affine_flow, discretise, discretise_flow
 from tendoscope.estimation.base import STATUS_DIVERGED, STATUS_OK, Estimate, Estimator
 from tendoscope.estimation.load import LoadAugmentation, filter_load_noise
 from tendoscope.model.gvs import GVSModel
@@ -93,12 +93,21 @@ from a straight start with the default ``P0`` (``tests/test_tendon_effects.py``)
 where the UKF's points diverged without the bound."""
 
 STIFF_STEP = 20.0
-"""``h`` times the spectral radius of ``df/dx`` (taken once after each reset) above which a
+"""``h`` times the spectral radius of ``df/dx`` (the largest seen since the last reset,
+re-taken every :data:`STIFF_RECHECK` samples while the steps are not stiff) above which a
 prediction propagates the covariance with the Jacobian of its step (module docstring,
 covariance on stiff bases; one more model linearisation per sample). Below it the
 difference is ``O(h^2)``: the step is not stiff. 20: the stiff elongation and shear modes
 (``h |lambda|`` 65-830 at 100 Hz) are above, the bending bases of the bench (11 for
 ``ky=2,kz=2,ex=0`` on the paper's three-tendon robot) below."""
+
+STIFF_RECHECK = 25
+"""Samples between two measurements of the spectral radius of ``df/dx`` while the steps are
+not stiff (:data:`STIFF_STEP`; one eigenvalue solve of the ``2n`` block, 10-40 us). The
+radius moves with the shape and the tension: on the three-tendon circle run with
+``ky=2,kz=2,ex=0`` ``h rho`` is 12 at the start and 17.7-18.5 along the run, on the example
+with ``compliance:ky=5,ex=1`` 296-2038; once a step is stiff the filter stays on the stiff
+path until the next reset."""
 
 DEFAULT_Q_NOISE = 1e-3
 """[q-unit/sqrt(s)] default process-noise intensity on each generalised coordinate."""
@@ -435,7 +444,8 @@ class KalmanFilterBase(Estimator):
         self.P = self.P0.copy()
         self.t = t0
         self._prev = None
-        self._rate = None   # spectral radius of df/dx [1/s] at the first prediction (STIFF_STEP)
+        self._rate = None   # largest spectral radius of df/dx [1/s] seen since the reset (STIFF_STEP)
+        self._rate_age = 0  # predictions since it was last measured (STIFF_RECHECK)
         self.innovation = np.zeros(self.system.ny)
         self.S = None
 
@@ -453,6 +463,7 @@ class KalmanFilterBase(Estimator):
             pass   # the same failure in update() is the estimator's status (diverged), not a traceback
         finally:
             self.x, self.P = x, P
+            self._rate, self._rate_age = None, 0   # the warm-up's rate is not the run's
         return time.perf_counter() - t0
 
     def _check_sample(self, t, y_a, u_a, u_e):
@@ -533,10 +544,14 @@ class KalmanFilterBase(Estimator):
         self.innovation = innov
 
     def _stiff(self, J, h) -> bool:
-        """Whether the step over ``h`` is stiff (:data:`STIFF_STEP`; the spectral radius of
-        ``J`` taken at the first prediction after a reset)."""
-        if self._rate is None:
-            self._rate = float(np.abs(np.linalg.eigvals(J)).max())
+        """Whether the step over ``h`` is stiff (:data:`STIFF_STEP`): ``h`` times the largest
+        spectral radius of ``J`` seen since the reset, measured again every
+        :data:`STIFF_RECHECK` predictions until a step is stiff."""
+        if self._rate is None or (h * self._rate <= STIFF_STEP and self._rate_age >= STIFF_RECHECK):
+            rho = float(np.abs(np.linalg.eigvals(J)).max())
+            self._rate = rho if self._rate is None else max(self._rate, rho)
+            self._rate_age = 0
+        self._rate_age += 1
         return h * self._rate > STIFF_STEP
 
     def _relinearise(self, x1, u_a, u_e, u_a1, u_e1, J):
@@ -566,9 +581,10 @@ class KalmanFilterBase(Estimator):
         m = STIFF_SUBSTEPS
         hold = self._hold
         Jk, fk, dfk = J, f0, df / m   # f is affine in the inputs: the change over a substep
+        zero = np.zeros(len(x))
         for j in range(m):
-            dx, _, _ = ekf_step(Jk, self.Qc, fk, dfk, h / m)
-            x = x + dx
+            # the substep's mean alone (affine_flow: no covariance block, 4x cheaper than ekf_step)
+            x = x + affine_flow(np.ascontiguousarray(Jk), fk, fk + dfk, h / m, zero)
             a, b = (j + 1) / m, min((j + 2) / m, 1.0)
             Jk, fk, dfk = self._relinearise(x, hold(a, u_a, u_a1), hold(a, u_e, u_e1),
                                             hold(b, u_a, u_a1), hold(b, u_e, u_e1), J)

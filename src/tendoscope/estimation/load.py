@@ -61,15 +61,18 @@ UKF, whose noises are physical (a 0.15 N step is then tracked within about a sec
 FILTER_LOAD_NOISE_FEW_READINGS = 0.003
 """[N/sqrt(s)] the EKF's and UKF's default load intensity where the readings do not outnumber
 the estimated load components (:func:`filter_load_noise`; one tendon, one component): the
-same prior as :data:`SDRE_LOAD_NOISE_FEW_READINGS`, since there the load explains every
-reading and the model's own tendon-length error reads as load. The filters' tendon noise
-(3e-4 m) is far below the model's error on the plant runs, so at :data:`FILTER_LOAD_NOISE`
-the load follows that error (phantom loads of 0.15 N RMS on the shipped example and on
-``prototype_random``, no load applied). Measured on PyElastica runs (docs/estimators.md), EKF
-mean tip error with ``--load tip`` at 0.1 / 0.03 / 0.01 / 0.003: shipped example 13.7 / 12.1 /
-8.5 / 5.9 mm (10.2 mm without ``--load``), ``prototype_random`` 10.3 / 8.5 / 5.3 / 2.8 mm
-(7.3 mm without), and a one-tendon run with a real 0.1 N tip load step 11.8 / - / 9.7 /
-8.7 mm: the smallest of these is best on all three, so it is the default."""
+same rule as :data:`SDRE_LOAD_NOISE_FEW_READINGS` (not the same value: the SDRE's is a
+weight), since there the load explains every reading and the model's own tendon-length
+error reads as load. Chosen when the filters took the encoder's 3e-4 m as the readings'
+noise (at :data:`FILTER_LOAD_NOISE` the load then followed the model's error: phantom loads of
+0.15 N RMS on unloaded runs), and re-measured with the default noise that covers the model's
+error (:data:`~tendoscope.model.measurement.TENDON_MODEL_ERROR_M`): EKF mean tip error with
+``--load tip`` at 0.003 / 0.01 / 0.03 / 0.1 on PyElastica runs, ``prototype_random`` 2.06 /
+2.29 / 3.52 / 6.66 mm (2.16 without ``--load``), shipped example 2.28 / 2.86 / 4.30 / - mm
+(2.74 without), one-tendon 0.1 N load step 9.82 / 8.89 / 8.98 / 9.95 mm (13.97 without).
+0.003 is best on both unloaded runs and does no harm there; 0.01 would take up the real load
+step 0.9 mm better at the cost of 0.2-0.6 mm on the unloaded runs, so 0.003 stays
+(docs/estimators.md)."""
 
 SDRE_LOAD_NOISE = 10.0
 """Default load weight of the SDRE observer, as ``load_noise`` [N/sqrt(s)]: the SDRE's
