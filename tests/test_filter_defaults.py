@@ -114,3 +114,25 @@ def test_filters_with_default_noises_are_comparable_to_the_sdre_on_a_plant_recor
     assert filt.counts == {"ok": len(rec.t)}
     e_s, e_f = float(np.mean(sdre.tip_error)), float(np.mean(filt.tip_error))
     assert e_f <= 2.0 * e_s, (est, e_s, e_f)
+
+
+def test_a_nested_stack_is_flattened_and_keeps_the_tendon_default():
+    """A :class:`Stack` inside a :class:`Stack` is flattened, so the undeclared tendon readings
+    in it still get the model's error in quadrature (review: they got the bare 3e-4 m)."""
+    from tendoscope.model.gvs import GVSModel, Loads
+    from tendoscope.model.measurement import (
+        TENDON_LENGTH_STD_M,
+        TENDON_MODEL_ERROR_M,
+        Stack,
+        TendonLengths,
+        filter_std,
+    )
+    from tendoscope.model.measurement_imu import TipIMU
+    from tendoscope.setups import preset
+
+    m = GVSModel(preset("paper-1tendon"), "ky=1,ex=0", Loads((0.0, 0.0, -9.81)))
+    inner = Stack([TendonLengths(m), TipIMU(m)])
+    outer = Stack([inner])
+    assert all(not isinstance(p, Stack) for p in outer.parts) and len(outer.parts) == 2
+    assert filter_std(outer)[0] == pytest.approx(np.hypot(TENDON_LENGTH_STD_M, TENDON_MODEL_ERROR_M))
+    assert np.array_equal(filter_std(outer), filter_std(inner))

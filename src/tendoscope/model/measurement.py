@@ -184,10 +184,11 @@ class TendonLengths(MeasurementBase):
 
 class Stack(MeasurementBase):
     """Several measurements of one model as one: outputs, labels, units, noise and
-    columns concatenated in the order given."""
+    columns concatenated in the order given (a :class:`Stack` among the parts is flattened
+    into its own parts, so :attr:`parts` never nests)."""
 
     def __init__(self, parts: Sequence[Measurement]):
-        parts = tuple(parts)
+        parts = tuple(q for p in parts for q in (p.parts if isinstance(p, Stack) else (p,)))
         if not parts:
             raise InputError("measurement", "[]", "at least one measurement")
         model = parts[0].model
@@ -252,7 +253,7 @@ def filter_std(m: Measurement) -> np.ndarray:
     std = np.array(m.std, dtype=float)
     k = 0
     for p in (m.parts if isinstance(m, Stack) else (m,)):
-        if isinstance(p, TendonLengths) and not getattr(p, "declared", True):
+        if isinstance(p, TendonLengths) and not p.declared:
             std[k:k + p.ny] = np.hypot(std[k:k + p.ny], TENDON_MODEL_ERROR_M)
         k += p.ny
     return std
