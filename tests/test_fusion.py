@@ -451,3 +451,20 @@ def test_estimated_tip_load_enters_the_base_wrench(moment):
     # the SDRE's output rows carry the same load columns
     C = load.sdc(x, ua, None, measurement=sysm.measurement).C
     np.testing.assert_allclose(C[:, 2 * m.n:], H[:, 2 * m.n:], rtol=1e-12, atol=1e-15)
+
+
+def test_base_wrench_input_is_validated_before_the_kernels():
+    """``BaseWrench.set_input`` checks the actuator forces (a NaN tension used to be accepted,
+    and ``H`` then failed inside numpy instead of with one line naming ``u_a``)."""
+    from tendoscope.errors import InputError
+    from tendoscope.model.gvs import GVSModel, Loads
+    from tendoscope.model.measurement_wrench import BaseWrench
+    from tendoscope.setups import preset
+
+    m = GVSModel(preset("paper-1tendon"), "ky=1,ex=0", Loads((0.0, 0.0, -9.81)))
+    b = BaseWrench(m, inertia=True)
+    for bad in ([float("nan")], [1.0, 2.0]):
+        with pytest.raises(InputError, match="u_a"):
+            b.set_input(bad)
+    with pytest.raises(ValueError, match="shape"):
+        b.H(np.zeros(2 * m.n - 1))

@@ -153,7 +153,7 @@ class BaseWrench(MeasurementBase):
     def set_input(self, u_a, u_e=None):
         """The input the next predictions use: actuator forces ``u_a`` (n_a,) [N] (tension
         ``-u_a``: the feed-through and the forward dynamics) and load scales ``u_e``."""
-        self._ua = np.ascontiguousarray(u_a, dtype=float).reshape(self.model.n_a)
+        self._ua = np.ascontiguousarray(self.model.check_u_a(u_a), dtype=float).copy()
         self._ue = self.model.check_u_e(u_e).copy() if u_e is not None else self.model.check_u_e(None).copy()
 
     # ------------------------------------------------------------------ prediction
@@ -199,6 +199,7 @@ class BaseWrench(MeasurementBase):
         return np.concatenate([F, Mo]) + self._G @ (-ua)
 
     def h(self, x):
+        """The reading ``sign W(x) + bias`` (6,) [N, N m], sensor frame (:meth:`wrench`)."""
         return self.sign * self.wrench(x) + self.bias
 
     has_load_terms = True
@@ -245,8 +246,12 @@ class BaseWrench(MeasurementBase):
         incompressible law), the continuous tendons' compiled ``d(Ba u_a)/dq``, and one
         backward pass (:func:`~tendoscope.model._wrench_kernels.wrench_stiffness`) over the
         node wrenches (loads, inertia, disk tendons). Quasi-static (``inertia = False``):
-        ``qdot = qdd = 0`` and only the loads' part."""
+        ``qdot = qdd = 0`` and only the loads' part. ``x`` is not checked here: the filters
+        call it on their own predictions, whose failure is their status (diverged), not an
+        input error; :meth:`System.output_jacobian` checks a caller's state."""
         x = np.asarray(x, dtype=float)
+        if x.shape != (2 * self.model.n,):
+            raise ValueError(f"BaseWrench.H: x has shape {x.shape}, expected ({2 * self.model.n},)")
         m = self.model
         n = m.n
         q = np.ascontiguousarray(x[:n], dtype=float)
