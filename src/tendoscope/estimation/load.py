@@ -139,11 +139,19 @@ LOAD_STATUS_UNOBSERVABLE = "unobservable"   # held at zero, see the module docst
 _AXES = "xyz"
 
 
+def spare_readings(load, ny: int) -> bool:
+    """Whether ``load`` is a :class:`LoadAugmentation` whose components the ``ny`` readings
+    outnumber (``ny > n_w``): then a load is not the only explanation of every reading. The
+    one rule behind the load prior of the SDRE (weight and shift) and of the filters
+    (:func:`filter_load_noise`)."""
+    return isinstance(load, LoadAugmentation) and int(ny) > load.n_w
+
+
 def filter_load_noise(load: LoadAugmentation, ny: int) -> float:
     """[N/sqrt(s)] the Kalman filters' default load intensity for ``load`` read through ``ny``
     outputs: :data:`FILTER_LOAD_NOISE` where the readings outnumber the estimated components
-    (``ny > n_w``), else :data:`FILTER_LOAD_NOISE_FEW_READINGS`."""
-    return FILTER_LOAD_NOISE if int(ny) > load.n_w else FILTER_LOAD_NOISE_FEW_READINGS
+    (:func:`spare_readings`), else :data:`FILTER_LOAD_NOISE_FEW_READINGS`."""
+    return FILTER_LOAD_NOISE if spare_readings(load, ny) else FILTER_LOAD_NOISE_FEW_READINGS
 
 
 def parse_load_spec(text: str, L: float) -> float:

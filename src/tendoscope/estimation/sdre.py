@@ -208,10 +208,11 @@ class SDREObserver(Estimator):
     def _spare_readings(self) -> bool:
         """Whether ``load`` is a :class:`~tendoscope.estimation.load.LoadAugmentation` whose
         components the readings outnumber (``ny > n_w``): then a load is not the only
-        explanation of every reading, and it gets the fast shift and weight."""
-        from tendoscope.estimation.load import LoadAugmentation
+        explanation of every reading, and it gets the fast shift and weight
+        (:func:`~tendoscope.estimation.load.spare_readings`)."""
+        from tendoscope.estimation.load import spare_readings
 
-        return isinstance(self.load, LoadAugmentation) and self.ny > self.load.n_w
+        return spare_readings(self.load, self.ny)
 
     def _load_weight(self) -> float:
         """Default load weight (``load_noise`` [N/sqrt(s)]) when the augmentation gives none:
