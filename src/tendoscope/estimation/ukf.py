@@ -26,7 +26,15 @@ also carry the local error of the single step at the mean (the mean over
 single step's) and the change of ``A`` along the step, ``+ h phi1(h A) (J_1 - A) (X_i -
 x)`` with ``J_1`` the linearisation at the predicted mean: the stiff coordinates end on the
 quasi-static manifold of the end of the interval (:mod:`~tendoscope.estimation.filtering`,
-covariance on stiff bases). Mean and covariance from the weighted points plus ``Qd`` (stable
+covariance on stiff bases). Where the points' nonlinear residual through the frozen step,
+``h phi1(h A) (f(X_i) - f(x) - A (X_i - x))``, exceeds
+:data:`~tendoscope.estimation.filtering.STEP_CORRECTION_MAX` times their linear step
+``Phi (X_i - x)`` (Frobenius norms over the points), the points take the linear step (the
+EKF's covariance for that sample): from the straight start of the shipped example on
+``compliance:ky=5,ex=1`` the first correction leaves the mean off the stiff manifold, the
+points' stiff forces through ``M(q)^-1`` differ by 1e6-1e7 1/s^2 from the linearisation and
+the frozen step threw them to 1e4-1e5 (diverged at every sample); there it fires in the
+first 5 samples only. Mean and covariance from the weighted points plus ``Qd`` (stable
 discretisation, :func:`~tendoscope.estimation.filtering.flow_matrices`).
 Correction: sigma points redrawn from the predicted mean and covariance (so they carry
 ``Qd``, as filterpy 2.0 does) through ``h = y_a(q)``, ``S = Pyy + R``,
@@ -40,7 +48,7 @@ from __future__ import annotations
 import numpy as np
 
 from tendoscope.errors import InputError
-from tendoscope.estimation.filtering import KalmanFilterBase, flow_matrices
+from tendoscope.estimation.filtering import STEP_CORRECTION_MAX, KalmanFilterBase, flow_matrices
 
 UKF_POINTS = "simplex"
 """Default sigma-point set (see the module docstring)."""
@@ -107,8 +115,16 @@ class UKF(KalmanFilterBase):
             # points, and the change of the shared A along the step, G0 (J_1 - A) (X_i -
             # x_{k-1}) (filtering docstring, covariance on stiff bases)
             x_sub, J1 = self._substeps(self.x, A, f0, dF, h, u_a, u_e, u_a1, u_e1)
-            Xf += x_sub - (self.x + G0 @ f0 + g1)
             D0 = X - self.x
+            # the points' nonlinear residual through the frozen step, G0 (f(X_i) - f(x) -
+            # A (X_i - x)): where it is not small against the linear step Phi (X_i - x), the
+            # points sit where the mean's stiff linearisation does not hold (a start far from
+            # the stiff manifold) and the frozen step throws them off; they take the linear
+            # step there (the EKF's covariance for this sample)
+            R = Xf - (self.x + G0 @ f0 + g1) - D0 @ Phi.T
+            if np.linalg.norm(R) > STEP_CORRECTION_MAX * np.linalg.norm(D0 @ Phi.T):
+                Xf -= R
+            Xf += x_sub - (self.x + G0 @ f0 + g1)
             C = self._step_correction(G0, J1 - A, Phi, D0.T)
             if C is not None:
                 Xf += D0 @ C.T
