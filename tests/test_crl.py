@@ -203,13 +203,7 @@ def test_mirrored_holes_are_refused(tmp_path):
 
 # --------------------------------------------------------------------------- the real dataset
 
-_REPO = Path(__file__).resolve().parents[1]
-# ../shared/data/crl-tdcr from the main repository (a worktree sits one level deeper)
-_CANDIDATES = [_REPO.parent / "shared" / "data" / "crl-tdcr", _REPO.parent.parent / "shared" / "data" / "crl-tdcr"]
-DATA = Path(os.environ.get("TENDOSCOPE_CRL_DATA") or next((c for c in _CANDIDATES if c.is_dir()), _CANDIDATES[0]))
-RUNS = DATA / "20260127"
-needs_data = pytest.mark.skipif(not RUNS.is_dir(), reason=f"CRL dataset subset not found at {DATA} "
-                                "(no licence, not shipped; set TENDOSCOPE_CRL_DATA)")
+from crl_data import DATA, RUNS, needs_data  # noqa: E402,F401 (tests/crl_data.py)
 
 
 @needs_data

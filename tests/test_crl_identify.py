@@ -6,24 +6,17 @@ the tendon-compliance fit on one run."""
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
+from crl_data import DATA, RUNS, needs_data  # noqa: E402,F401 (tests/crl_data.py)
 
 from tendoscope.cli import main
 from tendoscope.experiment import crl
 from tendoscope.experiment import crl_identify as ci
 from tendoscope.setups import crl as C
 from tendoscope.setups import resolve_robot
-
-_REPO = Path(__file__).resolve().parents[1]
-_CANDIDATES = [_REPO.parent / "shared" / "data" / "crl-tdcr", _REPO.parent.parent / "shared" / "data" / "crl-tdcr"]
-DATA = Path(os.environ.get("TENDOSCOPE_CRL_DATA") or next((c for c in _CANDIDATES if c.is_dir()), _CANDIDATES[0]))
-needs_data = pytest.mark.skipif(not (DATA / "20260127").is_dir(), reason=f"CRL dataset subset not found at {DATA} "
-                                "(no licence, not shipped; set TENDOSCOPE_CRL_DATA)")
 
 
 def test_elastica_without_weight_is_a_circular_arc():

@@ -6,23 +6,16 @@ NOT fitted to: the tension-driven statics at the sweep extremes of a dynamic run
 from __future__ import annotations
 
 import math
-import os
-from pathlib import Path
 
 import numpy as np
 import pytest
+from crl_data import DATA, RUNS, needs_data  # noqa: E402,F401 (tests/crl_data.py)
 
 from tendoscope.model.gvs import GVSModel, Loads
 from tendoscope.model.robotfile import dump_robot, loads_robot
 from tendoscope.setups import crl as C
 from tendoscope.setups import resolve_robot
 from tendoscope.simulation.statics import load_jacobian, solve_statics
-
-_REPO = Path(__file__).resolve().parents[1]
-_CANDIDATES = [_REPO.parent / "shared" / "data" / "crl-tdcr", _REPO.parent.parent / "shared" / "data" / "crl-tdcr"]
-DATA = Path(os.environ.get("TENDOSCOPE_CRL_DATA") or next((c for c in _CANDIDATES if c.is_dir()), _CANDIDATES[0]))
-needs_data = pytest.mark.skipif(not (DATA / "20260127").is_dir(), reason=f"CRL dataset subset not found at {DATA} "
-                                "(no licence, not shipped; set TENDOSCOPE_CRL_DATA)")
 
 
 @pytest.fixture(scope="module")

@@ -6,9 +6,6 @@ licence, nothing of it is copied here)."""
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -17,12 +14,7 @@ from tendoscope.experiment.crl_wrench import restore_feedthrough, wrench_band, z
 from tendoscope.setups import crl as C
 
 RATE = 100.0
-_REPO = Path(__file__).resolve().parents[1]
-_CANDIDATES = [_REPO.parent / "shared" / "data" / "crl-tdcr", _REPO.parent.parent / "shared" / "data" / "crl-tdcr"]
-DATA = Path(os.environ.get("TENDOSCOPE_CRL_DATA") or next((c for c in _CANDIDATES if c.is_dir()), _CANDIDATES[0]))
-RUNS = DATA / "20260127"
-needs_data = pytest.mark.skipif(not RUNS.is_dir(), reason=f"CRL dataset subset not found at {DATA} "
-                                "(no licence, not shipped; set TENDOSCOPE_CRL_DATA)")
+from crl_data import DATA, RUNS, needs_data  # noqa: E402,F401 (tests/crl_data.py)
 
 
 def _tensions(K=3000, seed=3):
