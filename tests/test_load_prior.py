@@ -155,3 +155,68 @@ def test_ukf_from_a_straight_start_on_a_stiff_basis_stays_ok(basis):
         rep = estimate_recording(rec, robot, estimator="ukf", basis=basis)
     assert rep.counts == {"ok": 50}, rep.counts
     assert rep.mean_tip_error < 0.03, rep.mean_tip_error   # the straight start is 0.13 m off
+
+
+def _head(rec, t_end):
+    """The first ``t_end`` seconds of ``rec`` (actuator samples and motion capture)."""
+    from tendoscope.experiment.recording_types import Recording
+
+    k = int(np.searchsorted(rec.t, t_end))
+    m = rec.mocap_t <= rec.t[k - 1]
+    return Recording(rec.t[:k], rec.y_a[:k], rec.u_a[:k], rec.mocap_t[m], rec.tip[m], metadata=rec.metadata)
+
+
+def test_filter_load_does_no_harm_on_the_unloaded_three_tendon_circle_run():
+    """The EKF's load prior along directions the tendons barely see (issue 19, item 5;
+    ``LoadAugmentation.filter_prior``): on the first 2.5 s of the disk-guided three-tendon
+    circle run (independent PyElastica plant, no load; the CLI's default observer model),
+    ``--load tip`` took the mean tip error after 1 s from 4.6 to 7.0 mm; the load taken up
+    while a direction was seen stayed when the rotating input turned it into one the
+    readings barely see. Now within 5 % of the error without load estimation."""
+    from tendoscope.estimation.setup import ObserverSettings, observer_model
+    from tendoscope.experiment.evaluation import estimate_recording
+    from tendoscope.experiment.recording import RecordingWarning, load_recording
+    from tendoscope.model.robotfile import load_robot
+
+    robot = load_robot(DATA / "paper3_circle_robot.toml")
+    m = observer_model(robot, ObserverSettings(estimator="ekf"), (0.0, 0.0, -9.81))
+    with warnings.catch_warnings():      # load-cell noise near 0 N: readings read as slack
+        warnings.simplefilter("ignore", RecordingWarning)
+        rec = _head(load_recording(DATA / "paper3_circle.csv", 3, robot_length=m.L), 2.5)
+    plain = estimate_recording(rec, m, estimator="ekf")
+    rep = estimate_recording(rec, m, estimator="ekf", load_points=[m.L])
+    assert rep.counts == {"ok": len(rec.t)}
+    late = rep.truth_t >= 1.0
+    e0, e1 = float(np.mean(plain.tip_error[late])), float(np.mean(rep.tip_error[late]))
+    assert e1 <= 1.05 * e0, (e0, e1)
+
+
+def test_filter_load_prior_leaves_well_seen_directions_alone():
+    """``filter_prior`` on the paper's three-tendon rod: at rest (both tip-force directions
+    seen alike) the noise root is the identity and there is no extra decay; bent by one
+    tendon at 15 N, the direction the tendons barely see (1/7 of the other's gain) gets a
+    noise weight below 0.5 and a decay near ``k / FILTER_LOAD_MEMORY``, the well-seen one neither (checked against the SVD of the
+    static map computed here from the SDC blocks)."""
+    from tendoscope.estimation.load import FILTER_LOAD_MEMORY
+    from tendoscope.simulation.statics import solve_statics
+
+    m = GVSModel(preset("paper-3tendon"), "ky=2,kz=2,ex=0", Loads((0.0, 0.0, -9.81)))
+    aug = LoadAugmentation(m)
+    assert aug.n_w == 2
+    Qw, r = 0.1 ** 2 * np.eye(2), (2e-3) ** 2 * 0.01
+    aug.leak_matrix(np.zeros(aug.nx))
+    D, lam = aug.filter_prior(Qw, r)
+    k_rest = 0.1 * np.linalg.svd(aug.output_map()[:, aug.keep], compute_uv=False)[0] / np.sqrt(r)
+    assert np.allclose(D, np.eye(2), atol=1e-3) and np.abs(lam).max() < 1e-3 * k_rest
+    q = solve_statics(m, [-15.0, 0.0, 0.0]).q       # gains 6.3 and 0.9 mm/N
+    x = np.r_[q, 0 * q, 0.0, 0.0]
+    aug.leak_matrix(x)
+    D, lam = aug.filter_prior(Qw, r)
+    O = aug.output_map(x)[:, aug.keep]
+    _, sv, Vt = np.linalg.svd(O)
+    assert sv[1] < 0.2 * sv[0]                       # bent: one direction barely seen
+    weak, seen = Vt[1], Vt[0]
+    assert abs(weak @ D @ weak) < 0.5 and abs(seen @ D @ seen - 1.0) < 1e-2
+    k = 0.1 * sv[0] / np.sqrt(r)
+    assert 0.5 * k / FILTER_LOAD_MEMORY < weak @ lam @ weak <= k / FILTER_LOAD_MEMORY
+    assert abs(seen @ lam @ seen) < 1e-2 * k

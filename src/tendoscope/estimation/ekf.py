@@ -41,8 +41,9 @@ class EKF(KalmanFilterBase):
     def predict(self, h, u_a, u_e, u_a1, u_e1):
         # one model evaluation for J, f and the input change
         J, f0, df = self.system.linearise(self.x, u_a, u_e, u_a1, u_e1)
+        Qc = self._load_prior(J, f0, h)   # the load's prior at this state (filter_systems)
         if not self._stiff(J, h):
-            dx, Phi, Qd = ekf_step(J, self.Qc, f0, df, h)
+            dx, Phi, Qd = ekf_step(J, Qc, f0, df, h)
             self.x = self.x + dx
             P = Phi @ self.P @ Phi.T + Qd
             self.P = 0.5 * (P + P.T)
@@ -50,7 +51,7 @@ class EKF(KalmanFilterBase):
         # stiff: the mean over STIFF_SUBSTEPS re-linearised substeps; the covariance with the
         # Jacobian of the interval's step, I + G0 J_1, J_1 at the predicted mean
         # (filtering docstring)
-        Phi, Qd, G0, _ = flow_matrices(J, self.Qc, h, df)
+        Phi, Qd, G0, _ = flow_matrices(J, Qc, h, df)
         self.x, J1 = self._substeps(self.x, J, f0, df, h, u_a, u_e, u_a1, u_e1)
         C = self._step_correction(G0, J1 - J, Phi, np.linalg.cholesky(self.P))
         if C is not None:

@@ -10,6 +10,7 @@ import numpy as np
 from tendoscope.errors import InputError
 from tendoscope.estimation.load import LoadAugmentation
 from tendoscope.model.gvs import GVSModel
+from tendoscope.model.measurement import TendonLengths
 
 
 class GVSSystem:
@@ -129,6 +130,32 @@ class GVSSystem:
             J[n2:, n2:] = -self._leak
             f0[n2:] = -self._leak @ x[n2:]
         return J, f0, df
+
+    def load_prior(self, J, f0, x, Qc, R, h):
+        """The filters' detectability-aware load prior for one prediction over ``h`` [s]
+        (:meth:`LoadAugmentation.filter_prior`), after :meth:`linearise` at ``x``: returns
+        ``Qc`` with its load rows shaped (``D``) and adds the extra decay ``Lambda_f`` of
+        the directions the tendons barely see to the load rows of ``J`` and ``f0`` (in place)
+        and to the held decay matrix (the sigma points' and the substeps'). ``R``: the
+        readings' covariance (the tendon rows give ``r = R h``). Without a load: ``Qc``."""
+        ld = self.load
+        if ld is None or ld.n_w == 0:
+            return Qc
+        n2 = 2 * self.n
+        r = None
+        i = 0
+        for p in getattr(self.measurement, "parts", (self.measurement,)):
+            if isinstance(p, TendonLengths):   # the readings of the static map's rows
+                r = float(np.mean(np.diag(R)[i:i + p.ny])) * h
+                break
+            i += p.ny
+        D, lam = ld.filter_prior(Qc[n2:, n2:], r)
+        T = np.eye(Qc.shape[0])
+        T[n2:, n2:] = D
+        self._leak = self._leak + lam
+        J[n2:, n2:] -= lam
+        f0[n2:] -= lam @ x[n2:]
+        return T @ Qc @ T.T
 
     def h(self, x) -> np.ndarray:
         """The measurement's ``h`` at ``[q, qdot]`` (default ``y_a(q)`` [m]), plus the

@@ -408,6 +408,13 @@ class KalmanFilterBase(Estimator):
         C = G0 @ dJ
         return C if np.linalg.norm(C @ S) <= STEP_CORRECTION_MAX * np.linalg.norm(Phi @ S) else None
 
+    def _load_prior(self, J, f0, h):
+        """``Qc`` for this prediction: shaped, with the extra decay added to ``J``, ``f0``,
+        by the system's detectability-aware load prior where it has one
+        (:meth:`GVSSystem.load_prior`), else ``Qc`` as it is."""
+        prior = getattr(self.system, "load_prior", None)
+        return self.Qc if prior is None else prior(J, f0, self.x, self.Qc, self.R, h)
+
     @staticmethod
     def _hold(a, u, u1):
         """The input at the fraction ``a`` of the interval (first-order hold)."""

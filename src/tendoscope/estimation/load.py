@@ -133,6 +133,38 @@ fully where the tendons see it well (20 % of the rest gain and above), not at al
 barely do (there a shifted mode would be unstable and almost unobservable: 300 Riccati failures on
 the shipped example with a shift in every direction but the unobservable ones)."""
 
+FILTER_LOAD_SEEN_RATIO = 0.2
+"""The EKF's and UKF's load prior (:meth:`LoadAugmentation.filter_prior`) treats a load
+direction as barely seen where its static gain is below this fraction of the best-seen
+direction's at the same state (weight ``1 - psi``, :meth:`LoadAugmentation._seen`): the same
+20 % at which the SDRE's shift switches off (:data:`LOAD_SHIFT_GAIN` x
+:data:`LOAD_OBSERVABILITY_RTOL`), taken relative to the state's best direction because what
+harms is a load estimate moved from a direction the readings see to one they see far less
+(the rotating input of the circle run; with one component there is no such other direction
+and the prior leaves it alone). On ``paper3_circle`` the two gains are 21 and 2-3 mm/N at
+7 N (ratio 0.1-0.16), on ``load_step`` 0.65-1. EKF ``--load tip`` mean tip error on
+``paper3_circle`` / ``load_step`` at 0.2 / 0.3: 4.66 / 4.54, 3.89 / 3.99 mm."""
+
+FILTER_LOAD_MEMORY = 3.0
+"""How long the EKF and UKF keep a load estimate along a direction the tendons barely see
+(:meth:`LoadAugmentation.filter_prior`), in time constants ``1 / k`` of the rate ``k`` at
+which the readings take up a load along the best-seen direction at the same state
+(``k = q_w sigma_1 / sqrt(r)``: intensity ``q_w``, static gain ``sigma_1``, the tendon
+readings' noise density ``r = R h``): the estimate there decays at ``k / 3``, so it is
+forgotten in about the time (three time constants, 95 %) the readings took to establish it
+where they saw it. Why it must be forgotten: on the three-tendon circle run the rotating input
+turns the direction the readings saw (a force across the bending plane, 21 mm/N at 7 N) into
+the one they barely see (in the bending plane, nearly along the bent tip: 2-3 mm/N, 1/20 of
+the rest gain, but 50-85 mm of tip per N) a quarter turn later; the phantom load taken up from
+the model's tendon-length error (about 4 mm there) while it was seen then stayed and bent the
+estimated shape where no reading could correct it (docs/estimators.md, "Load directions the
+readings barely see"). Measured, EKF ``--load tip``, mean tip error on ``paper3_circle`` /
+``load_step`` / ``one_tendon_load_step`` for a decay of ``k`` / ``k / 3``: 4.95 / 4.50, 4.03 /
+3.91, 10.20 / 10.21 mm (6.79 / 3.86 / 9.82 mm without the filter prior, 4.80 / 22.40 / 13.97
+mm without ``--load``). With one tendon the one direction's own ``k`` is small where it is
+weak (the intensity :data:`FILTER_LOAD_NOISE_FEW_READINGS`, a weak gain), so a real load
+outlasts the weak phases of the input."""
+
 LOAD_STATUS_ESTIMATED = "estimated"
 LOAD_STATUS_UNOBSERVABLE = "unobservable"   # held at zero, see the module docstring
 
@@ -381,6 +413,18 @@ class LoadAugmentation:
         phi = fl + (1.0 - fl) / (1.0 + (sig / self.weak_gain) ** 2)
         return self.leak * (Vt.T * phi) @ Vt
 
+    def _seen(self):
+        """``(psi, sigma, Vt)`` at the state of the last :meth:`sdc` call (or decay matrix):
+        the weight ``psi = s^4 / (1 + s^4)``, ``s = sigma / (FILTER_LOAD_SEEN_RATIO
+        sigma_1)``, of each right singular direction (rows of ``Vt``, force-equivalent units)
+        of the static load-to-output map with singular value ``sigma`` (``sigma_1`` the
+        largest): 1 where the tendons see the direction about as well as the best-seen one,
+        0 where they see it far less. With one component ``psi`` is 1 (``s = 5``: 0.998)."""
+        sig, Vt = self._last_svd
+        ref = FILTER_LOAD_SEEN_RATIO * float(sig[0]) if sig.size else 0.0
+        s4 = (sig / ref) ** 4 if ref > 0.0 else np.zeros_like(sig)
+        return s4 / (1.0 + s4), sig, Vt
+
     def weak_projector(self) -> np.ndarray:
         """``V diag(1 - psi) V^T`` (n_w, n_w) at the state of the last :meth:`sdc` call: 1 along
         load directions the tendons barely see, 0 along well-observed ones
@@ -388,6 +432,36 @@ class LoadAugmentation:
         sig, Vt = self._last_svd
         s4 = (sig / (LOAD_SHIFT_GAIN * self.weak_gain)) ** 4 if self.weak_gain > 0 else np.zeros_like(sig)
         return (Vt.T * (1.0 / (1.0 + s4))) @ Vt
+
+    def filter_prior(self, Qw, r: float | None):
+        """The Kalman filters' load prior at the state of the last decay matrix
+        (:meth:`_leak_from`): ``(D, Lambda_f)`` (n_w, n_w), physical units, for the load block
+        ``Qw`` [N^2/s] of their noise density and the tendon readings' noise density ``r``
+        [m^2 s] (``R h``; ``None``: no tendon readings). Over the singular directions of the
+        static load-to-output map (:meth:`_seen`: weight ``psi``, 1 where seen, 0 where
+        barely seen):
+
+        - ``D = S V diag(sqrt(psi)) V^T S^-1`` (``S = diag(scale)``): the noise density
+          becomes ``D Qw D^T``, so no new load freedom enters along a direction the readings
+          cannot tell from the model's own tendon-length error;
+        - ``Lambda_f = S V diag((1 - psi) k / FILTER_LOAD_MEMORY) V^T S^-1``: an extra decay
+          there, ``k = q_w sigma_1 / sqrt(r)`` the rate at which the readings take up a load
+          along the best-seen direction (``q_w`` the intensity along it), so that an
+          estimate made while a direction was seen is forgotten once the state turns it weak
+          (:data:`FILTER_LOAD_MEMORY`).
+
+        Both are identities / zero along well-seen directions (the load step keeps its
+        speed); with every direction seen (rest) nothing changes."""
+        nw = self.n_w
+        psi, sig, Vt = self._seen()
+        sc = self.scale
+        D = sc[:, None] * ((Vt.T * np.sqrt(psi)) @ Vt) / sc[None, :]
+        lam = np.zeros((nw, nw))
+        if r is not None and r > 0.0 and nw and sig[0] > 0.0:
+            v = Vt[0] / sc
+            k = float(np.sqrt(max(float(v @ Qw @ v), 0.0))) * float(sig[0]) / float(np.sqrt(r))
+            lam = sc[:, None] * ((Vt.T * ((1.0 - psi) * k / FILTER_LOAD_MEMORY)) @ Vt) / sc[None, :]
+        return D, lam
 
     def output_map(self, x=None, u_e=None) -> np.ndarray:
         """Static load-to-output map ``O_w = -C A^-1 G`` (n_a, n_all) [m per N or N*m] at

@@ -106,9 +106,10 @@ class UKF(KalmanFilterBase):
     def predict(self, h, u_a, u_e, u_a1, u_e1):
         sysm = self.system
         A, f0, dF = sysm.linearise(self.x, u_a, u_e, u_a1, u_e1)   # one model evaluation
+        Qc = self._load_prior(A, f0, h)   # the load's prior at this state (filter_systems)
         X = self.sigma_points(self.x, self.P)
         F = sysm.f_many(X, u_a, u_e)
-        Phi, Qd, G0, g1 = flow_matrices(A, self.Qc, h, dF)
+        Phi, Qd, G0, g1 = flow_matrices(A, Qc, h, dF)
         Xf = X + F @ G0.T + g1
         if self._stiff(A, h):
             # the mean's local error, from STIFF_SUBSTEPS substeps at the mean, shared by the
