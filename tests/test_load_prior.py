@@ -170,7 +170,7 @@ def test_filter_load_does_no_harm_on_the_unloaded_three_tendon_circle_run():
     """The EKF's load prior along directions the tendons barely see (issue 19, item 5;
     ``LoadAugmentation.filter_prior``): on the first 2.5 s of the disk-guided three-tendon
     circle run (independent PyElastica plant, no load; the CLI's default observer model),
-    ``--load tip`` took the mean tip error after 1 s from 4.6 to 7.0 mm; the load taken up
+    ``--load tip`` took the mean tip error after 1 s from 4.74 to 6.42 mm; the load taken up
     while a direction was seen stayed when the rotating input turned it into one the
     readings barely see. Now within 5 % of the error without load estimation."""
     from tendoscope.estimation.setup import ObserverSettings, observer_model

@@ -16,7 +16,10 @@ start; :mod:`~tendoscope.estimation.filtering`, covariance on stiff bases). ``J`
 linearisation (:meth:`~tendoscope.model.system.System.jacobian`: stiffness, tendon-force,
 damping, external-load stiffness and the inertial terms ``dM/dq qdd``, ``d(C qdot)/dq``,
 ``d(C qdot)/dqdot``, the unknown load included at its estimate) plus the exact load
-columns ``M^-1 Bw``.
+columns ``M^-1 Bw``. With a load, its noise and decay at the estimate follow the
+detectability-aware prior of
+:meth:`~tendoscope.estimation.filter_systems.GVSSystem.load_prior` (no new noise along, and
+an extra decay of, load directions the tendons see far less than the best one).
 
 Correction with the tendon lengths ``y_a`` and their exact Jacobian ``H = [Ba^T, 0]``
 (``d y_a / d q = Ba^T``): gain ``K = P H^T S^-1``, ``S = H P H^T + R``, state

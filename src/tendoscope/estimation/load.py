@@ -33,6 +33,15 @@ is observable (e.g. one tendon, one bending mode, a bent rod: ``Fx`` and ``Fz`` 
 through the same mode), the strongest component carries it. Only the kept components
 are states of the estimator; the others are **held at zero** with the status
 ``"unobservable"`` in :attr:`LoadEstimate.status` (never an invented value).
+
+Load directions the readings barely see (EKF, UKF)
+--------------------------------------------------
+Among the kept components, the static gain of a direction can fall far below that of the
+best-seen one at a bent state (three tendons, 7 N: 21 against 2-3 mm/N), where a load cannot
+be told from the model's own tendon-length error yet still moves the tip. The filters' load
+model there gets no new noise and forgets its estimate
+(:meth:`LoadAugmentation.filter_prior`, :data:`FILTER_LOAD_SEEN_RATIO`,
+:data:`FILTER_LOAD_MEMORY`; docs/estimators.md).
 """
 
 from __future__ import annotations
@@ -159,11 +168,10 @@ the rest gain, but 50-85 mm of tip per N) a quarter turn later; the phantom load
 the model's tendon-length error (about 4 mm there) while it was seen then stayed and bent the
 estimated shape where no reading could correct it (docs/estimators.md, "Load directions the
 readings barely see"). Measured, EKF ``--load tip``, mean tip error on ``paper3_circle`` /
-``load_step`` / ``one_tendon_load_step`` for a decay of ``k`` / ``k / 3``: 4.95 / 4.50, 4.03 /
-3.91, 10.20 / 10.21 mm (6.79 / 3.86 / 9.82 mm without the filter prior, 4.80 / 22.40 / 13.97
-mm without ``--load``). With one tendon the one direction's own ``k`` is small where it is
-weak (the intensity :data:`FILTER_LOAD_NOISE_FEW_READINGS`, a weak gain), so a real load
-outlasts the weak phases of the input."""
+``load_step`` for a decay of ``k`` / ``k / 3`` (switch at 20 % of the rest gain): 4.95 / 4.50,
+4.03 / 3.91 mm (6.79 / 3.86 mm without the filter prior, 4.80 / 22.40 mm without ``--load``).
+With one estimated component there is no other direction and nothing changes
+(:data:`FILTER_LOAD_SEEN_RATIO`)."""
 
 LOAD_STATUS_ESTIMATED = "estimated"
 LOAD_STATUS_UNOBSERVABLE = "unobservable"   # held at zero, see the module docstring

@@ -35,7 +35,9 @@ EKF's covariance for that sample): from the straight start of the shipped exampl
 points' stiff forces through ``M(q)^-1`` differ by 1e6-1e7 1/s^2 from the linearisation and
 the frozen step threw them to 1e4-1e5 (diverged at every sample); there it fires in the
 first 5 samples only. Mean and covariance from the weighted points plus ``Qd`` (stable
-discretisation, :func:`~tendoscope.estimation.filtering.flow_matrices`).
+discretisation, :func:`~tendoscope.estimation.filtering.flow_matrices`); with a load, the
+noise and decay of the detectability-aware load prior at the mean
+(:meth:`~tendoscope.estimation.filter_systems.GVSSystem.load_prior`), shared by the points.
 Correction: sigma points redrawn from the predicted mean and covariance (so they carry
 ``Qd``, as filterpy 2.0 does) through ``h = y_a(q)``, ``S = Pyy + R``,
 ``K = Pxy S^-1``, ``x <- x + K (y - y_hat)``, ``P <- P - K S K^T`` (symmetrised; a failing
