@@ -100,3 +100,50 @@ def test_compliance_fit_on_one_run():
     assert fit_d.tension_delays["plane_x_angle_150_speed_1"] == pytest.approx(lead, abs=1e-12)
     assert 0.05 < lead < 0.15
     assert fit_d.c != pytest.approx(fit.c, rel=1e-3) and 0.0 < fit_d.c < 1e-3
+
+
+def _identify_script(monkeypatch, tmp_path):
+    """benchmarks/crl_identify.py with the fit replaced by a stand-in that records its calls
+    (the writing is what is under test, not the fit)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "benchmarks" / "crl_identify.py"
+    spec = importlib.util.spec_from_file_location("crl_identify_script", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    calls = []
+
+    class Ident:
+        def lines(self):
+            return ["EI = 0.092 N m^2"]
+
+    monkeypatch.setattr(mod, "data_dir", lambda: tmp_path)
+    monkeypatch.setattr(mod, "identify_crl", lambda *a, **k: calls.append(a) or Ident())
+    monkeypatch.setattr(mod, "robot_text", lambda ident: "name = 'crl-tdcr'\n")
+    return mod, calls
+
+
+def test_identify_script_writes_atomically_where_asked(monkeypatch, tmp_path, capsys):
+    """``--write`` goes through tendoscope.fileio: the robot file is replaced whole (no
+    temporary file left), a read-only file is refused as every tendoscope output is, and a
+    path that cannot be written fails before the fit (minutes on the real data), not after."""
+    import os
+
+    mod, calls = _identify_script(monkeypatch, tmp_path)
+    out = tmp_path / "robot.toml"
+    out.write_text("old\n")
+    assert mod.main(["--write", str(out)]) == 0
+    assert out.read_text() == "name = 'crl-tdcr'\n" and len(calls) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["robot.toml"]
+    assert mod.main([]) == 0 and len(calls) == 2                      # nothing written unasked
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["robot.toml"]
+    out.chmod(0o444)
+    try:
+        assert mod.main(["--write", str(out)]) == 2
+        assert "read-only" in capsys.readouterr().err and len(calls) == 2
+        assert out.read_text() == "name = 'crl-tdcr'\n"
+    finally:
+        os.chmod(out, 0o644)
+    assert mod.main(["--write", str(tmp_path / "missing" / "robot.toml")]) == 2
+    assert "write" in capsys.readouterr().err and len(calls) == 2     # refused before the fit
