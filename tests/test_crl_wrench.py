@@ -10,7 +10,13 @@ import numpy as np
 import pytest
 
 from tendoscope.errors import InputError
-from tendoscope.experiment.crl_wrench import restore_feedthrough, wrench_band, zero_phase_lowpass
+from tendoscope.experiment.crl_wrench import (
+    delayed,
+    restore_feedthrough,
+    shift_feedthrough,
+    wrench_band,
+    zero_phase_lowpass,
+)
 from tendoscope.setups import crl as C
 
 RATE = 100.0
@@ -71,6 +77,26 @@ def test_restore_feedthrough_undoes_the_filter_on_the_feedthrough():
     np.testing.assert_allclose(restore_feedthrough(t, T, filt, 0.7), true, atol=1e-9)
     with pytest.raises(InputError, match="wrench"):
         restore_feedthrough(t, T, filt[:, :5], 0.7)
+
+
+def test_delay_and_feedthrough_shift_on_a_ramp():
+    """On a ramp linear interpolation is exact: the stream delayed by d is the ramp at t - d
+    (held at its first sample before the start), for any trailing shape; and the shifted
+    feed-through of a ramp of tensions is the closed form W + sign G (slope d)."""
+    t = np.arange(200) / RATE
+    d = 0.037
+    slope = np.array([3.0, -1.0, 0.5, 2.0])            # [N/s]
+    T = 2.0 + np.outer(t, slope)
+    want = 2.0 + np.outer(np.maximum(t - d, 0.0), slope)
+    np.testing.assert_allclose(delayed(t, T, d), want, atol=1e-12)
+    X = np.stack([T, 2 * T, -T], axis=2)               # (K, 4, 3): shape kept
+    np.testing.assert_allclose(delayed(t, X, d), np.stack([want, 2 * want, -want], axis=2), atol=1e-12)
+    G = np.asarray(C.CRL_TENSION_FEEDTHROUGH)
+    W = np.ones((len(t), 6))
+    got = shift_feedthrough(t, T, W, d)
+    late = t >= d
+    want_w = np.broadcast_to(1.0 + C.CRL_BASE_WRENCH_SIGN * (G @ (slope * d)), got[late].shape)
+    np.testing.assert_allclose(got[late], want_w, atol=1e-12)
 
 
 # The cut-off the dataset's processing (process_data.m: butter(4, 20 / (Fs / 2)), filtfilt, with

@@ -63,6 +63,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tendoscope.errors import InputError
+from tendoscope.experiment.crl_wrench import delayed, wrench_band
 from tendoscope.experiment.recording_types import Recording
 from tendoscope.setups import crl as C
 
@@ -331,14 +332,6 @@ def estimate_tension_lead(t, y, T, max_lag: float = C.CRL_MAX_LAG) -> float:
     return -estimate_lead(t, T, y, max_lag)
 
 
-def _delayed(t, x, delay):
-    """``x`` (K, ...) on the grid ``t`` delayed by ``delay`` [s] (linear interpolation, held at the
-    first sample before the start)."""
-    flat = x.reshape(len(t), -1)
-    out = np.column_stack([np.interp(t - delay, t, flat[:, j]) for j in range(flat.shape[1])])
-    return out.reshape(x.shape)
-
-
 # --------------------------------------------------------------------------- conversion
 
 
@@ -358,7 +351,7 @@ def to_recording(run: CrlRun, *, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, mocap_de
     lead = estimate_lead(run.t, y, pos[:, -1, 1:])
     t_lead = estimate_tension_lead(run.t, y, T)
     if tension_delay != 0.0:
-        T = _delayed(run.t, T, tension_delay)
+        T = delayed(run.t, T, tension_delay)
     tm = run.t + mocap_delay
     keep = (tm >= run.t[0] - 1e-9) & (tm <= run.t[-1] + 1e-9)
     dropped = int((~keep).sum())
@@ -381,10 +374,8 @@ def to_recording(run: CrlRun, *, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, mocap_de
         Rs = np.asarray(C.CRL_SENSOR_ROTATION)     # a bench constant, not the mocap's frame
         base = np.hstack([run.wrench[:, :3] @ Rs.T, run.wrench[:, 3:] @ Rs.T])
         if tension_delay != 0.0:
-            base = _delayed(run.t, base, tension_delay)
+            base = delayed(run.t, base, tension_delay)
         if np.all(np.isfinite(base[:, 0])):   # the processing's effective wrench cut-off (crl_wrench)
-            from tendoscope.experiment.crl_wrench import wrench_band
-
             meta["base_wrench_band_hz"] = f"{wrench_band(run.t, T, base).cutoff:.3g}"
     if mocap_delay == 0.0:
         mt, tip, mk, bw = run.t, pos[:, -1], pos[:, 1:-1], base

@@ -14,7 +14,8 @@ shape (no model of the shape enters): the cut-off whose zero-phase filter of the
 feed-through predicted from the tensions best fits the axial reading.
 :func:`restore_feedthrough` adds the feed-through's part above that cut-off back to the
 wrench readings (a study option, ``benchmarks/crl_fusion_study.py`` key ``wft``; not done
-by the importer: it did not help the observers, docs/fusion.md).
+by the importer: it did not help the observers, docs/fusion.md). :func:`delayed` is the
+delay of a stream on its grid that the importer and :func:`shift_feedthrough` share.
 """
 
 from __future__ import annotations
@@ -130,5 +131,16 @@ def shift_feedthrough(t, tensions, wrench, delay: float, *, feedthrough=C.CRL_TE
         raise InputError("wrench", W.shape, f"({len(t)}, 6) readings with ({len(t)}, n) tensions")
     if not np.isfinite(delay):
         raise InputError("delay", delay, "a finite delay [s]")
-    Td = np.column_stack([np.interp(t - delay, t, T[:, j]) for j in range(T.shape[1])])
-    return W + _axial_prediction(T - Td, feedthrough, sign)
+    return W + _axial_prediction(T - delayed(t, T, delay), feedthrough, sign)
+
+
+def delayed(t, x, delay: float) -> np.ndarray:
+    """The stream ``x`` (K, ...) sampled on the grid ``t`` (K,) [s], delayed by ``delay`` [s]:
+    its value at ``t - delay``, by linear interpolation, held at the first (last) sample
+    before the start (after the end). The one delay of the CRL streams (``convert crl
+    --tension-delay``, :func:`shift_feedthrough`)."""
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    flat = x.reshape(len(t), -1)
+    out = np.column_stack([np.interp(t - delay, t, flat[:, j]) for j in range(flat.shape[1])])
+    return out.reshape(x.shape)
