@@ -153,6 +153,39 @@ def test_tension_lead_estimated_and_delay_applied(tmp_path):
     assert abs(crl.to_recording(crl.read_run(_write_run(tmp_path / "r0", lead=0.0))).tension_lead) < 0.003
 
 
+def test_lead_at_the_window_edge_is_said_and_never_applied(tmp_path, capsys):
+    """Tensions leading by 0.45 s, beyond the +-0.3 s search window: the best fit is the
+    window's bound, not a lead. Reported, it warns naming the value and the window; asked to
+    apply it ("auto") the import stops with an InputError; a delay in seconds still works.
+    An interior lead (60 ms) warns of nothing, and "auto" applies it."""
+    import warnings
+
+    run = crl.read_run(_write_run(tmp_path / "run", lead=0.0, t_lead=0.45))
+    y = crl.tendon_displacement(run.theta)
+    T, _ = crl.tensions(run.F, "cable_tensions.csv")
+    with pytest.warns(crl.LeadWarning, match=r"tension lead estimate \+0\.3000 s .*\[-0\.3, 0\.3\] s"):
+        assert crl.estimate_tension_lead(run.t, y, T) == pytest.approx(C.CRL_MAX_LAG)
+    with pytest.warns(crl.LeadWarning, match="edge of its search window"):
+        imp = crl.to_recording(run)
+    assert imp.tension_lead == pytest.approx(C.CRL_MAX_LAG) and imp.tension_delay == 0.0
+    with pytest.raises(InputError, match=r"tension_delay: got 'auto', .*\[-0\.3, 0\.3\] s .*\+0\.3000 s"):
+        crl.to_recording(run, tension_delay="auto")
+    with pytest.warns(crl.LeadWarning):
+        assert crl.to_recording(run, tension_delay=0.45).tension_delay == 0.45
+    out = tmp_path / "run.csv"
+    assert main(["convert", "crl", str(tmp_path / "run"), "-o", str(out), "--tension-delay", "auto"]) == 2
+    err = capsys.readouterr().err
+    assert "tension_delay" in err and "edge" in err and not out.exists()
+    assert main(["convert", "crl", str(tmp_path / "run"), "-o", str(out)]) == 0
+    assert "warning: the tension lead estimate +0.3000 s is at the edge" in capsys.readouterr().err
+    run = crl.read_run(_write_run(tmp_path / "r60", lead=0.0, t_lead=0.06))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", crl.LeadWarning)
+        imp = crl.to_recording(run, mocap_delay="auto", tension_delay="auto")
+    assert abs(imp.tension_delay - 0.06) < 0.003 and imp.tension_delay == imp.tension_lead
+    assert imp.delay == imp.lead
+
+
 def test_cli_convert_crl(tmp_path, capsys):
     src = _write_run(tmp_path / "run")
     out = tmp_path / "run.csv"

@@ -41,14 +41,19 @@ disks 1-3 as markers m1..m3, disk 4 as the tip; the base wrench as Fb_x..Mb_z. T
 motion-capture lead over the actuator stream is estimated and printed; --mocap-delay S
 adds S seconds to the motion-capture stamps (auto: the estimate). The tension stream's
 lead over the encoders is estimated and printed too; --tension-delay S adds S seconds to
-the tension and base-wrench stamps (auto: the estimate). Full description:
+the tension and base-wrench stamps (auto: the estimate). Both leads are searched within
++-@MAX_LAG@ s (setups.crl.CRL_MAX_LAG); a best fit at the window's edge is not a lead: it is
+printed with a warning, and 'auto' then stops with an error (give the delay in seconds).
+Full description:
 tendoscope.experiment.crl.
 """
 
 
 def register(subparsers) -> argparse.ArgumentParser:
+    from tendoscope.setups.crl import CRL_MAX_LAG
+
     p = subparsers.add_parser("convert", help="convert recordings between CSV, ROS 2 MCAP and HDF5",
-                              description=_DESC, formatter_class=argparse.RawDescriptionHelpFormatter)
+                              description=_DESC.replace("@MAX_LAG@", f"{CRL_MAX_LAG:g}"), formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("input", metavar="IN", help="input .csv, .mcap or .h5/.hdf5 file, or 'crl' (then RUN_DIR)")
     p.add_argument("run_dir", nargs="?", default=None, metavar="RUN_DIR",
                    help="with IN = crl: a run folder of the CRL dataset (holding processed/)")
@@ -137,11 +142,7 @@ def _run_crl(args) -> int:
         angles, name, L = hole_angles(robot), robot.name, robot.rod.L
     run = read_run(args.run_dir)
     delay, t_delay = parse_delay("mocap-delay", args.mocap_delay), parse_delay("tension-delay", args.tension_delay)
-    auto, t_auto = delay == "auto", t_delay == "auto"
-    imp = to_recording(run, hole_angles_deg=angles, robot_name=name)
-    if auto or delay != 0.0 or t_auto or t_delay != 0.0:
-        imp = to_recording(run, hole_angles_deg=angles, robot_name=name, mocap_delay=imp.lead if auto else delay,
-                           tension_delay=imp.tension_lead if t_auto else t_delay)
+    imp = to_recording(run, hole_angles_deg=angles, robot_name=name, mocap_delay=delay, tension_delay=t_delay)
     rec = imp.recording
     save_recording(args.out, rec, tension_columns=True)
     load_recording(args.out, C.CRL_N_TENDONS, robot_length=L, warn=False)   # the loader's own checks

@@ -52,6 +52,10 @@ Conventions of the recording written (see :func:`to_recording`):
   other (their axial feed-through within 0.02 s), by ``+tension_delay`` (give the estimate to
   put them on the encoders' time). Written as ``# tension_lead_s:`` and
   ``# tension_delay_applied_s:``; docs/fusion.md.
+- Both leads are searched within ``+-CRL_MAX_LAG``. A best fit at the edge of that window
+  is the window's bound, not a lead: asked to apply it (a delay ``"auto"``) the import stops
+  with an :class:`InputError` naming the value and the window (give the delay in seconds);
+  only reported, it comes with a :class:`LeadWarning`.
 """
 
 from __future__ import annotations
@@ -291,12 +295,15 @@ def derive_frame(t, y, disks, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, path="vicon
     return CrlFrame(np.vstack([ex, ey, ez]), origin, az, int(rest.sum()))
 
 
-def estimate_lead(t, y, tip, max_lag: float = C.CRL_MAX_LAG) -> float:
-    """Motion-capture lead ``d`` [s]: the tip at stamp ``t`` best matches the tendons at
-    ``t + d``. For each whole-sample lag the lateral tip displacement ``tip`` (K, 2 or 3) [m]
-    is fitted by least squares as an affine function of ``y`` (K, n) [m]; the lag with the
-    smallest residual wins, refined by a parabola through its neighbours. ``t`` is a uniform
-    grid [s]."""
+class LeadWarning(UserWarning):
+    """A lead estimate is at the edge of its search window (``+-CRL_MAX_LAG``): the fit's
+    best lag is the window's bound, so the lead is not determined (larger than the window, or
+    the streams do not explain each other)."""
+
+
+def _lag_fit(t, y, tip, max_lag: float) -> tuple[float, bool]:
+    """:func:`estimate_lead`'s fit: ``(lead [s], at_edge)``, ``at_edge`` when the best whole-sample
+    lag is an end of the window (no parabola through two neighbours: the bound itself)."""
     dt = float(np.median(np.diff(t)))
     K = len(t)
     nlag = int(round(max_lag / dt))
@@ -320,7 +327,43 @@ def estimate_lead(t, y, tip, max_lag: float = C.CRL_MAX_LAG) -> float:
         den = a - 2 * b + c
         if den > 0:
             frac = 0.5 * (a - c) / den
-    return float((lags[i] + frac) * dt)
+    return float((lags[i] + frac) * dt), not 0 < i < len(res) - 1
+
+
+def _edge_text(what: str, lead: float, max_lag: float) -> str:
+    return (f"the {what} estimate {lead:+.4f} s is at the edge of its search window "
+            f"[{-max_lag:g}, {max_lag:g}] s: not determined (larger than the window, or the streams "
+            "do not explain each other)")
+
+
+def _applied(field_: str, what: str, lead: float, at_edge: bool, delay, max_lag: float) -> float:
+    """The delay to apply for ``delay`` (``"auto"``: the estimate ``lead``). A lead at the edge
+    of its window is an :class:`InputError` when it would be applied (``"auto"``), else a
+    :class:`LeadWarning` (it is only reported)."""
+    if at_edge:
+        if delay == "auto":
+            raise InputError(field_, "auto", f"an estimated {what} inside its search window [{-max_lag:g}, "
+                             f"{max_lag:g}] s (the best fit, {lead:+.4f} s, is at its edge: not determined); "
+                             "give the delay in seconds")
+        import warnings
+
+        warnings.warn(_edge_text(what, lead, max_lag), LeadWarning, stacklevel=3)
+    return lead if delay == "auto" else float(delay)
+
+
+def estimate_lead(t, y, tip, max_lag: float = C.CRL_MAX_LAG) -> float:
+    """Motion-capture lead ``d`` [s]: the tip at stamp ``t`` best matches the tendons at
+    ``t + d``. For each whole-sample lag the lateral tip displacement ``tip`` (K, 2 or 3) [m]
+    is fitted by least squares as an affine function of ``y`` (K, n) [m]; the lag with the
+    smallest residual wins, refined by a parabola through its neighbours. ``t`` is a uniform
+    grid [s]. A best lag at the edge of the window ``+-max_lag`` is returned (the bound) with
+    a :class:`LeadWarning`: the lead is then not determined."""
+    lead, edge = _lag_fit(t, y, tip, max_lag)
+    if edge:
+        import warnings
+
+        warnings.warn(_edge_text("lead", lead, max_lag), LeadWarning, stacklevel=2)
+    return lead
 
 
 def estimate_tension_lead(t, y, T, max_lag: float = C.CRL_MAX_LAG) -> float:
@@ -328,28 +371,42 @@ def estimate_tension_lead(t, y, T, max_lag: float = C.CRL_MAX_LAG) -> float:
     [m] on the uniform grid ``t``: the tendon displacements at stamp ``t`` best match (affine
     least squares, :func:`estimate_lead`) the tensions at ``t - lead``. A motor's reel-in
     cannot follow the tension it causes, so a positive lead is a time offset between the
-    streams (or friction hysteresis that looks like one; docs/fusion.md)."""
-    return -estimate_lead(t, T, y, max_lag)
+    streams (or friction hysteresis that looks like one; docs/fusion.md). At the edge of the
+    window ``+-max_lag``: the bound, with a :class:`LeadWarning`."""
+    lead, edge = _lag_fit(t, T, y, max_lag)
+    if edge:
+        import warnings
+
+        warnings.warn(_edge_text("tension lead", -lead, max_lag), LeadWarning, stacklevel=2)
+    return -lead
 
 
 # --------------------------------------------------------------------------- conversion
 
 
-def to_recording(run: CrlRun, *, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, mocap_delay: float = 0.0,
-                 robot_name: str | None = None, tension_delay: float = 0.0) -> CrlImport:
+def to_recording(run: CrlRun, *, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, mocap_delay: float | str = 0.0,
+                 robot_name: str | None = None, tension_delay: float | str = 0.0) -> CrlImport:
     """The run as a tendoscope :class:`Recording` in the derived base frame (module
     docstring); ``mocap_delay`` [s] is added to the motion-capture time stamps,
-    ``tension_delay`` [s] to those of the tensions and the base wrench (one stream)."""
+    ``tension_delay`` [s] to those of the tensions and the base wrench (one stream);
+    ``"auto"``: the estimated lead (:func:`estimate_lead`, :func:`estimate_tension_lead`),
+    an :class:`InputError` if that is at the edge of its search window (not determined; a
+    lead at the edge that is only reported is a :class:`LeadWarning`)."""
     for name, v in (("mocap_delay", mocap_delay), ("tension_delay", tension_delay)):
-        if not math.isfinite(v) or abs(v) > C.CRL_MAX_LAG * 3:
-            raise InputError(name, v, f"a finite delay of magnitude <= {3 * C.CRL_MAX_LAG:g} s")
+        if v == "auto":
+            continue
+        if isinstance(v, str | bool) or not math.isfinite(v) or abs(v) > C.CRL_MAX_LAG * 3:
+            raise InputError(name, v, f"'auto' or a finite delay of magnitude <= {3 * C.CRL_MAX_LAG:g} s")
     proc = os.path.join(run.path, "processed")
     y = tendon_displacement(run.theta)
     T, clipped = tensions(run.F, os.path.join(proc, "cable_tensions.csv"))
     fr = derive_frame(run.t, y, run.disks, hole_angles_deg, os.path.join(proc, "vicon_frames.csv"))
     pos = (run.disks - fr.origin) @ fr.R.T          # (K, 5, 3) base frame
-    lead = estimate_lead(run.t, y, pos[:, -1, 1:])
-    t_lead = estimate_tension_lead(run.t, y, T)
+    lead, edge = _lag_fit(run.t, y, pos[:, -1, 1:], C.CRL_MAX_LAG)
+    mocap_delay = _applied("mocap_delay", "motion-capture lead", lead, edge, mocap_delay, C.CRL_MAX_LAG)
+    t_lead, edge = _lag_fit(run.t, T, y, C.CRL_MAX_LAG)
+    t_lead = -t_lead
+    tension_delay = _applied("tension_delay", "tension lead", t_lead, edge, tension_delay, C.CRL_MAX_LAG)
     if tension_delay != 0.0:
         T = delayed(run.t, T, tension_delay)
     tm = run.t + mocap_delay

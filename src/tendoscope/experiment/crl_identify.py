@@ -357,13 +357,9 @@ def tendon_compliance_fit(robot, runs, stride: int = 10, progress=None, tension_
 
     blocks, per, fit_rms, leads, tdelays = [], {}, [], {}, {}
     for j, run in enumerate(runs):
-        raw = crl.read_run(run)
-        imp0 = crl.to_recording(raw)
-        lead = imp0.lead
-        leads[run.name] = lead
-        td = imp0.tension_lead if tension_delay == "auto" else float(tension_delay)
-        tdelays[run.name] = td
-        rec = crl.to_recording(raw, mocap_delay=lead, tension_delay=td).recording
+        imp = crl.to_recording(crl.read_run(run), mocap_delay="auto", tension_delay=tension_delay)
+        leads[run.name], tdelays[run.name] = imp.delay, imp.tension_delay
+        rec = imp.recording
         rows = np.where(np.all(np.isfinite(rec.tip), axis=1) & np.all(np.isfinite(rec.markers), axis=(1, 2)))[0]
         q = np.zeros(m.n)
         ts, yp = [], []
