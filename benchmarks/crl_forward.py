@@ -37,8 +37,8 @@ def main() -> int:
     D = data_dir() / "20260127"
     for run in a.runs.split(","):
         raw = crl.read_run(D / run)
-        lead = crl.to_recording(raw).lead
-        rec = crl.to_recording(raw, mocap_delay=lead).recording
+        imp = crl.to_recording(raw, mocap_delay="auto")
+        rec, lead = imp.recording, imp.lead
         g = np.where(np.all(np.isfinite(rec.tip), axis=1))[0][::a.stride]
         q = None
         err = []

@@ -54,23 +54,22 @@ _REC: dict = {}
 def recording(run: str, wstd=None, tstd=None, wlp=None, wft=None, tdelay=None, wdelay=None):
     key = (run, wstd, tstd, wlp, wft, tdelay, wdelay)
     if key not in _REC:
-        raw = crl.read_run(data_dir() / "20260127" / run)
-        imp = crl.to_recording(raw)
-        td = 0.0 if tdelay is None else (imp.tension_lead if tdelay == "auto" else float(tdelay))
-        rec = crl.to_recording(raw, mocap_delay=imp.lead, tension_delay=td).recording
+        td = 0.0 if tdelay is None else (tdelay if tdelay == "auto" else float(tdelay))
+        imp = crl.to_recording(crl.read_run(data_dir() / "20260127" / run), mocap_delay="auto", tension_delay=td)
+        rec = imp.recording
         if tdelay is not None:   # the tension and wrench stream delayed (auto: onto the encoders)
-            print(f"    {run}: tension/wrench delay {td:+.3f} s", flush=True)
+            print(f"    {run}: tension/wrench delay {imp.tension_delay:+.3f} s", flush=True)
         if wdelay is not None:   # the wrench alone delayed (auto: by the tensions' lead on the encoders);
             # "ft" suffix: its feed-through term moved to the tensions at the delayed time as well
-            from tendoscope.experiment.crl_wrench import shift_feedthrough
+            from tendoscope.experiment.crl_wrench import delayed, shift_feedthrough
 
             t = np.asarray(rec.t)
             v = wdelay.removesuffix("ft")
-            d = -crl.estimate_lead(t, -np.asarray(rec.u_a), np.asarray(rec.y_a)) if v == "auto" else float(v)
+            d = crl.estimate_tension_lead(t, np.asarray(rec.y_a), -np.asarray(rec.u_a)) if v == "auto" else float(v)
             print(f"    {run}: wrench delay {d:+.3f} s{' with its feed-through' if wdelay.endswith('ft') else ''}",
                   flush=True)
             cols = ("Fb_x", "Fb_y", "Fb_z", "Mb_x", "Mb_y", "Mb_z")
-            W = np.column_stack([np.interp(t - d, t, np.asarray(rec.sensors[c], dtype=float)) for c in cols])
+            W = delayed(t, np.column_stack([np.asarray(rec.sensors[c], dtype=float) for c in cols]), d)
             if wdelay.endswith("ft"):
                 W = shift_feedthrough(t, -np.asarray(rec.u_a), W, d)
             for j, c in enumerate(cols):
@@ -206,6 +205,8 @@ def plot(folder, out, est="sdre", a="t", b="fused", runs=RUNS):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from tendoscope.plots.figures import save_figure
+
     fig, ax = plt.subplots(1, len(runs) + 1, figsize=(4.2 * (len(runs) + 1), 3.4))
     for i, run in enumerate(runs):
         for name, col in ((a, "tab:blue"), (b, "tab:red")):
@@ -231,7 +232,7 @@ def plot(folder, out, est="sdre", a="t", b="fused", runs=RUNS):
     ax[-1].set_title(run.replace("_angle_150_speed_1", "") + ": lateral tip error")
     ax[-1].legend(fontsize=7, markerscale=6)
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    save_figure(fig, out, dpi=110)   # atomically (tendoscope.fileio)
 
 
 def print_truth(robot, runs, tdelay=None) -> int:

@@ -37,9 +37,7 @@ def recording(run: str, delay):
     key = (run, delay)
     if key not in _REC:
         raw = crl.read_run(data_dir() / "20260127" / run)
-        lead = crl.to_recording(raw).lead
-        d = lead if delay is None else float(delay)
-        _REC[key] = crl.to_recording(raw, mocap_delay=d).recording
+        _REC[key] = crl.to_recording(raw, mocap_delay="auto" if delay is None else float(delay)).recording
     return _REC[key]
 
 

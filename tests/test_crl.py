@@ -186,6 +186,32 @@ def test_lead_at_the_window_edge_is_said_and_never_applied(tmp_path, capsys):
     assert imp.delay == imp.lead
 
 
+def test_fusion_study_delays_the_wrench_by_the_library_tension_lead(tmp_path, monkeypatch):
+    """benchmarks/crl_fusion_study.py's ``wdelay=auto`` takes the lead from
+    ``crl.estimate_tension_lead`` (not a copy of it) and delays the wrench with
+    ``crl_wrench.delayed``: on a synthetic run whose tensions and wrench lead by 60 ms."""
+    import importlib.util
+
+    from tendoscope.experiment.crl_wrench import delayed
+
+    _write_run(tmp_path / "20260127" / "run", lead=0.0, t_lead=0.06)
+    spec = importlib.util.spec_from_file_location(
+        "crl_fusion_study", Path(__file__).parents[1] / "benchmarks" / "crl_fusion_study.py")
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    monkeypatch.setattr(study, "data_dir", lambda: tmp_path)
+    calls = []
+    lib = crl.estimate_tension_lead
+    monkeypatch.setattr(crl, "estimate_tension_lead", lambda *a, **k: calls.append(a) or lib(*a, **k))
+    plain = study.recording("run")
+    rec = study.recording("run", wdelay="auto")
+    assert len(calls) == 1
+    d = lib(*calls[0])
+    assert abs(d - 0.06) < 0.003, d
+    fx = np.asarray(plain.sensors["Fb_x"], dtype=float)
+    np.testing.assert_allclose(rec.sensors["Fb_x"], delayed(plain.t, fx, d), atol=1e-12)
+
+
 def test_cli_convert_crl(tmp_path, capsys):
     src = _write_run(tmp_path / "run")
     out = tmp_path / "run.csv"
