@@ -553,3 +553,36 @@ def test_zmq_oversized_message_is_refused(model):
     finally:
         src.close()
         pub.close(0)
+
+
+def test_stdin_tendon_std_is_taken_as_estimate_takes_it(short, model, tmp_path, monkeypatch, capsys):
+    """A '# tendon_std:' comment in the stdin preamble sets the tendon readings' noise as it
+    does for `tendoscope estimate` on the same file (it moves the EKF's estimate, so the
+    comment is not ignored), and a --tendon-std on the command line wins over it, as there."""
+    from tendoscope.estimation.setup import ObserverSettings
+
+    lines = open(short, encoding="utf-8").read().splitlines()
+    declared = tmp_path / "declared.csv"
+    declared.write_text("\n".join([lines[0], "# tendon_std: 2.5e-3", *lines[1:]]) + "\n")
+
+    def live(path, *extra):
+        monkeypatch.setattr(sys, "stdin", io.StringIO(open(path, encoding="utf-8").read()))
+        assert main(["live", "--robot", ROBOT, "--basis", BASIS, "--estimator", "ekf", *extra]) == 0
+        return [json.loads(s) for s in capsys.readouterr().out.splitlines()]
+
+    def estimate(path, **kw):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            rec = load_recording(path, model.n_a, robot_length=model.L)
+        return estimate_recording(rec, model, ObserverSettings(estimator="ekf", **kw))
+
+    got = live(declared)
+    assert_same(got, estimate(declared))
+    plain = np.array([r["q"] for r in live(short)])
+    assert np.abs(np.array([r["q"] for r in got]) - plain).max() > 1e-6     # the comment matters
+    assert_same(live(declared, "--tendon-std", "1e-3"), estimate(declared, tendon_std=1e-3))
+    bad = tmp_path / "bad.csv"
+    bad.write_text("\n".join([lines[0], "# tendon_std: -1", *lines[1:]]) + "\n")
+    monkeypatch.setattr(sys, "stdin", io.StringIO(bad.read_text()))
+    assert main(["live", "--robot", ROBOT, "--estimator", "ekf"]) == 2
+    assert "metadata tendon_std" in capsys.readouterr().err

@@ -17,6 +17,8 @@ floating-point round-off.
 input (SRC):
   -                    CSV lines on stdin: the recording format's '#' comments and header
                        first (t, y1..yn [m], u1..un or T1..Tn [N], optional tip_x,tip_y,tip_z [m])
+                       ('# gravity:' and '# tendon_std:' are taken as estimate takes them;
+                       --gravity / --tendon-std win)
   udp://HOST:PORT      bind and receive one datagram per sample
   zmq+tcp://HOST:PORT  connect a ZeroMQ SUB socket to a publisher bound there
   A socket message is a JSON object {"t": s, "y": [m, ...], "u": [N, ...]} ("T": [N, ...]
@@ -115,7 +117,7 @@ def _run_live(args, src, dst, robot, settings, max_gap, idle, nmax, stop=None) -
     from tendoscope.cli.common import observer_gravity, parse_int
     from tendoscope.estimation.sensors import sensor_columns
     from tendoscope.estimation.setup import observer_model
-    from tendoscope.live.engine import LiveEstimator, read_preamble, run_stream
+    from tendoscope.live.engine import LiveEstimator, preamble_settings, read_preamble, run_stream
     from tendoscope.live.rows import Layout
     from tendoscope.live.transport import open_sink, open_source
 
@@ -130,6 +132,7 @@ def _run_live(args, src, dst, robot, settings, max_gap, idle, nmax, stop=None) -
 
                 gravity = parse_vector("gravity", meta["gravity"], 3, "m/s^2", "stdin")
             layout = Layout.from_header(header, robot.n_tendons, "stdin header", cols, metadata=meta)
+            settings = preamble_settings(settings, meta, robot.n_tendons)   # '# tendon_std:', as estimate
         model = observer_model(robot, settings, observer_gravity(args, gravity))
         live = LiveEstimator(model, settings.estimator_only(), max_gap=max_gap, layout=layout, sensors=cols)
         viewer = None

@@ -440,6 +440,21 @@ def read_preamble(source):
         return metadata, payload
 
 
+def preamble_settings(settings, metadata: dict, n_tendons: int):
+    """The observer ``settings`` (an :class:`~tendoscope.estimation.setup.ObserverSettings`)
+    with what a stream's preamble (:func:`read_preamble`) declares, by ``tendoscope
+    estimate``'s rule for a recording's comments: ``# tendon_std:`` [m] (one number or
+    ``n_tendons``, > 0; checked by :func:`tendoscope.estimation.sensors.tendon_std`) sets
+    the tendon readings' noise unless ``settings.tendon_std`` is given (``--tendon-std``),
+    which wins and leaves the comment unread."""
+    from tendoscope.estimation.sensors import declares_tendon_std, tendon_std
+
+    if settings.tendon_std is not None or not declares_tendon_std(metadata):
+        return settings
+    v = tendon_std(metadata, n_tendons)
+    return settings.replace(tendon_std=v if isinstance(v, float) else tuple(float(x) for x in v))
+
+
 class StopRequest:
     """A stop asked for by a signal handler: ``requested`` is polled by :func:`run_stream`
     between samples; ``waiting`` is true while the loop blocks on input, the only time a
