@@ -437,3 +437,27 @@ def test_sensor_set_axis_and_cli_option(tmp_path, capsys):
     spec_file.write_text(TINY.format(duration=0.2, seeds="[0]"))
     assert main(["sweep", str(spec_file), "--sensors", "tendons,gps"]) == 2
     assert "sensors" in capsys.readouterr().err
+
+
+def test_tendon_std_is_a_grid_axis_and_the_option_one_value(tmp_path, capsys):
+    """``estimator.tendon_std`` sweeps as any setting does (it reaches the EKF: the errors
+    differ); ``sweep --tendon-std`` is one value for every task, and a list there is refused
+    with the way to sweep it, as is an override of the axis."""
+    from tendoscope.cli import main
+
+    data = {"plant": {"basis": "ky=2", "robot": "paper-1tendon"}, "scenario": {"duration": 0.3},
+            "estimator": {"basis": "ky=1", "type": "ekf"},
+            "grid": {"estimator": {"tendon_std": [3e-4, 2.5e-3]}}}
+    spec = parse_spec(data)
+    assert spec.axes["estimator.tendon_std"] == [3e-4, 2.5e-3]
+    res = run_sweep(spec, tmp_path / "t.csv", workers=1)
+    assert res.ran == 2 and res.failed == 0, [r.get("error") for r in res.rows]
+    err = {r["estimator.tendon_std"]: r["mean_tip_error_m"] for r in res.rows}
+    assert all(0 < e < 0.05 for e in err.values()) and err[3e-4] != err[2.5e-3]
+    spec_file = tmp_path / "tiny.toml"
+    spec_file.write_text(TINY.format(duration=0.2, seeds="[0]"))
+    assert main(["sweep", str(spec_file), "--tendon-std", "3e-4,2.5e-3"]) == 2
+    assert "[grid] estimator.tendon_std" in capsys.readouterr().err
+    spec_file.write_text(TINY.format(duration=0.2, seeds="[0]") + "estimator.tendon_std = [3e-4, 2.5e-3]\n")
+    assert main(["sweep", str(spec_file), "--tendon-std", "1e-3"]) == 2
+    assert "grid axis" in capsys.readouterr().err

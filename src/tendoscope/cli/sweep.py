@@ -73,9 +73,10 @@ def register(sub) -> argparse.ArgumentParser:
                         "which may also be a grid axis; default the spec's, else tendons)")
     p.add_argument("--tendon-std", metavar="M",
                    help="noise of the tendon readings against the model [m] every task's observer "
-                        "assumes, > 0, as tendoscope estimate --tendon-std (overrides the spec's "
-                        f"estimator.tendon_std; one value; default {TENDON_LENGTH_STD_M:g}, with "
-                        f"{TENDON_MODEL_ERROR_M:g} model error for ekf/ukf)")
+                        "assumes, > 0, as tendoscope estimate --tendon-std: ONE value for every task and "
+                        "tendon (overrides the spec's estimator.tendon_std; to sweep it, make it a grid "
+                        "axis in the spec: [grid] estimator.tendon_std = [3e-4, 2.5e-3]; default "
+                        f"{TENDON_LENGTH_STD_M:g}, with {TENDON_MODEL_ERROR_M:g} model error for ekf/ukf)")
     p.add_argument("--wrench-inertia", action="store_true", default=None,
                    help="with base-wrench among the sensors: predict the base wrench [N, N m, base "
                         "frame] with the inertial terms, as tendoscope estimate --wrench-inertia "
@@ -132,10 +133,11 @@ def run(args) -> int:
     if args.tendon_std is not None:
         from tendoscope.cli.common import parse_floats
 
-        (std,) = parse_floats("tendon-std", args.tendon_std, n=1, unit="m")
-        if not std > 0:
-            raise InputError("tendon-std", args.tendon_std, "a noise > 0 [m]")
-        overrides["estimator.tendon_std"] = std
+        stds = parse_floats("tendon-std", args.tendon_std, unit="m")
+        if len(stds) != 1 or not stds[0] > 0:
+            raise InputError("tendon-std", args.tendon_std, "one noise > 0 [m] for every task (to sweep "
+                             "it: [grid] estimator.tendon_std = [...] in the spec)")
+        overrides["estimator.tendon_std"] = stds[0]
     if args.wrench_inertia:
         overrides["estimator.wrench_inertia"] = True
     spec = load_spec(spec_path, max_tasks, overrides)
