@@ -1,15 +1,21 @@
 """The estimators with the identified robot ``crl-tdcr`` on the CRL development runs (issue 17,
-'after' table of docs/real-robot.md), and the plot of estimate against motion capture
-(docs/crl-tdcr-after.png).
+'after' tables of docs/real-robot.md), and, with ``--plot PATH``, the plot of estimate
+against motion capture.
 
 The CRL dataset (Continuum Robotics Laboratory, University of Toronto, github
 aGotelli/dataset_CR_dynamics) has NO licence: this script reads it from
 ../shared/data/crl-tdcr (or $TENDOSCOPE_CRL_DATA), writes converted runs and estimates only
-to --work (default a temporary folder; never commit them) and commits nothing; the PNG holds
-no data rows.
+to --work (default a temporary folder; never commit them) and commits nothing. The plot
+draws the dataset's motion capture: write it to a path of your own outside the repository
+(atomically; the path is checked before the runs) and never commit it.
 
     python benchmarks/crl_after.py [--robot crl-tdcr] [--basis pod:dof=4] [--estimators sdre,ekf,ukf]
-        [--filter-robot FILE] [--slack-tension auto] [--plot docs/crl-tdcr-after.png]
+        [--filter-robot FILE] [--slack-tension auto] [--work DIR] [--plot PATH.png]
+    python benchmarks/crl_after.py --plot-only --work DIR --plot PATH.png [--estimators ...]
+
+Each estimator's basis (docs/real-robot.md, phase 3): run the script once per basis into one
+``--work DIR`` (``--estimators sdre --basis pod:dof=5``, then ``--estimators ekf,ukf --basis
+pod:dof=4``), then ``--plot-only``.
 
 ``--filter-robot`` gives the EKF/UKF another robot file (e.g. the same robot with eta = 0
 while their prediction step cannot take the stiff damped model; docs/real-robot.md).
@@ -70,7 +76,9 @@ def plot(work: Path, runs, estimators, out: Path) -> None:
         ax.set_xlabel("t [s]")
     fig.suptitle("crl-tdcr: tip estimated from tendon readings vs motion capture (base frame)", fontsize=10)
     fig.tight_layout()
-    fig.savefig(out, dpi=80)
+    from tendoscope.plots.figures import save_figure
+
+    save_figure(fig, out, dpi=80)   # atomically (tendoscope.fileio)
     print(f"wrote {out}")
 
 
@@ -88,6 +96,16 @@ def main() -> int:
     ap.add_argument("--timeout", type=float, default=1800.0)
     ap.add_argument("--plot-only", action="store_true", help="only redraw the plot from --work")
     a = ap.parse_args()
+    if a.plot_only and not (a.work and a.plot):
+        ap.error("--plot-only needs --work DIR (a folder of an earlier run) and --plot PATH")
+    if a.plot:   # before the runs (minutes): a path tendoscope.fileio would refuse fails now
+        from tendoscope.errors import InputError
+        from tendoscope.fileio import check_output_file
+
+        try:
+            check_output_file(a.plot, "plot")
+        except InputError as e:
+            ap.error(str(e))
     if a.plot_only:
         plot(Path(a.work), a.runs.split(","), a.estimators.split(","), Path(a.plot))
         return 0
