@@ -193,7 +193,7 @@ def test_filter_load_does_no_harm_on_the_unloaded_three_tendon_circle_run():
 
 def test_filter_load_prior_leaves_well_seen_directions_alone():
     """``filter_prior`` on the paper's three-tendon rod: at rest (both tip-force directions
-    seen alike) the noise root is the identity and there is no extra decay; bent by one
+    seen alike) it changes nothing; bent by one
     tendon at 15 N, the direction the tendons barely see (1/7 of the other's gain) gets a
     noise weight below 0.5 and a decay near ``k / FILTER_LOAD_MEMORY``, the well-seen one neither (checked against the SVD of the
     static map computed here from the SDC blocks)."""
@@ -205,9 +205,7 @@ def test_filter_load_prior_leaves_well_seen_directions_alone():
     assert aug.n_w == 2
     Qw, r = 0.1 ** 2 * np.eye(2), (2e-3) ** 2 * 0.01
     aug.leak_matrix(np.zeros(aug.nx))
-    D, lam = aug.filter_prior(Qw, r)
-    k_rest = 0.1 * np.linalg.svd(aug.output_map()[:, aug.keep], compute_uv=False)[0] / np.sqrt(r)
-    assert np.allclose(D, np.eye(2), atol=1e-3) and np.abs(lam).max() < 1e-3 * k_rest
+    assert aug.filter_prior(Qw, r) is None            # at rest: both seen alike, no change
     q = solve_statics(m, [-15.0, 0.0, 0.0]).q       # gains 6.3 and 0.9 mm/N
     x = np.r_[q, 0 * q, 0.0, 0.0]
     aug.leak_matrix(x)

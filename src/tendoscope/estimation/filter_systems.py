@@ -39,6 +39,14 @@ class GVSSystem:
         #: the load model's decay matrix (LoadAugmentation.leak_matrix), taken at the mean by
         #: :meth:`jacobian` once per prediction and held over the step (sigma points too)
         self._leak = None if load is None else load.leak * np.eye(load.n_w)
+        #: the rows of the tendon-length readings among the outputs (load_prior), or None
+        self._tendon_rows = None
+        i = 0
+        for p in getattr(self.measurement, "parts", (self.measurement,)):
+            if isinstance(p, TendonLengths):
+                self._tendon_rows = slice(i, i + p.ny)
+                break
+            i += p.ny
 
     def _inputs(self, x, u_a, u_e):
         ue = self.model.system.default_u_e if u_e is None else np.asarray(u_e, dtype=float)
@@ -142,20 +150,20 @@ class GVSSystem:
         if ld is None or ld.n_w == 0:
             return Qc
         n2 = 2 * self.n
-        r = None
-        i = 0
-        for p in getattr(self.measurement, "parts", (self.measurement,)):
-            if isinstance(p, TendonLengths):   # the readings of the static map's rows
-                r = float(np.mean(np.diag(R)[i:i + p.ny])) * h
-                break
-            i += p.ny
-        D, lam = ld.filter_prior(Qc[n2:, n2:], r)
-        T = np.eye(Qc.shape[0])
-        T[n2:, n2:] = D
+        rows = self._tendon_rows
+        r = None if rows is None else float(np.mean(np.diag(R)[rows])) * h
+        out = ld.filter_prior(Qc[n2:, n2:], r)
+        if out is None:   # every direction seen alike: nothing changes
+            return Qc
+        D, lam = out
         self._leak = self._leak + lam
         J[n2:, n2:] -= lam
         f0[n2:] -= lam @ x[n2:]
-        return T @ Qc @ T.T
+        Qs = Qc.copy()
+        Qs[n2:, n2:] = D @ Qc[n2:, n2:] @ D.T
+        Qs[:n2, n2:] = Qc[:n2, n2:] @ D.T
+        Qs[n2:, :n2] = D @ Qc[n2:, :n2]
+        return Qs
 
     def h(self, x) -> np.ndarray:
         """The measurement's ``h`` at ``[q, qdot]`` (default ``y_a(q)`` [m]), plus the

@@ -173,6 +173,12 @@ readings barely see"). Measured, EKF ``--load tip``, mean tip error on ``paper3_
 With one estimated component there is no other direction and nothing changes
 (:data:`FILTER_LOAD_SEEN_RATIO`)."""
 
+FILTER_LOAD_PRIOR_SKIP = 0.99
+"""Where every load direction's weight ``psi`` (:meth:`LoadAugmentation._seen`) is above this,
+:meth:`LoadAugmentation.filter_prior` changes nothing (a change of at most 1 % of the noise
+and of ``k / FILTER_LOAD_MEMORY``) and costs nothing: one component (``psi`` = 0.998), the
+rest state, and the load-step run (gain ratio 0.65-1)."""
+
 LOAD_STATUS_ESTIMATED = "estimated"
 LOAD_STATUS_UNOBSERVABLE = "unobservable"   # held at zero, see the module docstring
 
@@ -459,9 +465,13 @@ class LoadAugmentation:
           (:data:`FILTER_LOAD_MEMORY`).
 
         Both are identities / zero along well-seen directions (the load step keeps its
-        speed); with every direction seen (rest) nothing changes."""
+        speed); ``None`` where every direction is seen alike (``psi`` above
+        :data:`FILTER_LOAD_PRIOR_SKIP`: one component, the rest state, ``load_step``), and
+        nothing changes."""
         nw = self.n_w
         psi, sig, Vt = self._seen()
+        if nw == 0 or float(psi.min()) > FILTER_LOAD_PRIOR_SKIP:
+            return None
         sc = self.scale
         D = sc[:, None] * ((Vt.T * np.sqrt(psi)) @ Vt) / sc[None, :]
         lam = np.zeros((nw, nw))
