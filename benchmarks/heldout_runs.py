@@ -9,10 +9,11 @@ the settings), each atomically. ``DIR`` must exist; nothing is written into the 
 These runs are deliberately different from the tuning data (tests/data/plant/*.csv and the
 shipped example) in input, load and robot:
 
-``three_rotload``  ``paper-3tendon`` (continuous tendons), three independent random pulls
-    (``RandomPull`` seeds 11-13, 0.2-3.5 N), and a tip force :func:`rotating_force`: a
-    lateral 0.1-0.3 N force turning slowly about the rest axis plus an axial -0.12 N
-    component, on over [1.5, 4) s and [5, 7) s, off otherwise. 8 s.
+``three_rotload``  :func:`heldout_three_tendon_robot` (``paper-3tendon``, continuous tendons,
+    with eta = 2000 Pa s), three independent random pulls (``RandomPull`` seeds 11-13,
+    0.2-3.5 N), and a tip force :func:`rotating_force`: a lateral 0.1-0.3 N force turning
+    slowly about the rest axis plus an axial -0.12 N component, on over [1, 2.8) s and
+    [3.8, 6) s, off otherwise. 6 s.
 ``three_noload``   the same robot and input, no load (the pair measures harm).
 ``one_random``     :func:`heldout_one_tendon_robot` (L = 0.20 m, E = 3.2 MPa, taper 10 -> 3.5
     mm, eta = 2.5 kPa s, 8 disks, holes 3.5 mm outside the surface, mu = 0.06), a random
@@ -20,26 +21,29 @@ shipped example) in input, load and robot:
 ``one_load``       the same with a tip force (0.05, 0.03, -0.12) N scaled by 1 + 0.3 sin(1.3 t),
     on over [2, 5) s. 7 s.
 
-Plant: :class:`tendoscope.plant.ElasticaPlant` (native law), ``ELEMENT_LENGTH`` = 12.5 mm (20 elements on the 0.25 m rod; the
-shipped load-step fixtures' 40 elements cost 25-50 min of a free core per simulated second
-on the three-tendon rod; at 20 the plant's tip is 0.1-1.9 mm off its 40-element tip,
-docs/plant.md: a plant discretisation error of that size is part of the mismatch the
-observers see), gravity -z, from rest at the unloaded static equilibrium under the first
-tension (:func:`tendoscope.plant.recordings.start_up`). Sensors as
-:func:`tendoscope.plant.record`: actuators at 100 Hz (quantised encoder, 0.01 N load-cell
-noise), mocap at 90 Hz (tip and markers at L/2, 3L/4, 0.3 mm noise), noise seed 0; tension
-linear between the 900 Hz base-clock ticks, the tip force constant over each tick (its value
-at the tick's start). The recording's ``Fext_*`` columns hold the true force at the mocap
-times.
+Plant: :class:`tendoscope.plant.ElasticaPlant` (native law), :data:`ELEMENTS` = 16 elements
+(the shipped fixtures' 40 elements cost hours per run on a shared machine: the explicit step
+limit scales with the element length squared; at 16-20 elements the plant's tip is a few mm
+at most off its converged tip, docs/plant.md and ``--check``: a plant discretisation error
+of that size is part of the mismatch the observers see), gravity -z, from rest at the
+unloaded static equilibrium under the first tension
+(:func:`tendoscope.plant.recordings.start_up`). Sensors as :func:`tendoscope.plant.record`:
+actuators at 100 Hz (quantised encoder, 0.01 N load-cell noise), mocap at 90 Hz (tip and
+markers at L/2, 3L/4, 0.3 mm noise), noise seed 0; tension linear between the 900 Hz
+base-clock ticks, the tip force constant over each tick (its value at the tick's start). The
+recording's ``Fext_*`` columns hold the true force at the mocap times.
 
-``--check``: the independent check of the generator, per robot: the plant relaxed under a
-held tension and the run's tip force against tendoscope's GVS statics with the same load
-(``solve_statics``, basis ``CHECK_BASIS``); prints the tip distance [mm].
+``--check``: the independent check of the generator, per run: the plant relaxed under held
+tensions (3 N on tendon 1, 2 N on the others) and the run's tip force at its first switch-on,
+at the run's element length ``h`` and at ``h / 2``, against tendoscope's GVS statics with the
+same load (``solve_statics``, basis ``CHECK_BASIS``); prints the tip distances [mm] and writes
+``DIR/check_<runs>.json``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -54,9 +58,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 GRAVITY = (0.0, 0.0, -9.81)
-ELEMENT_LENGTH = 0.0125
-"""[m] plant element length: 20 elements on the 0.25 m rod, 16 on the 0.20 m one (the disks and
-markers fall on element boundaries; module docstring)."""
+ELEMENTS = 16
+"""Plant elements over the rod (the disks and markers fall on element boundaries; module
+docstring)."""
 MARKER_FRACTIONS = (0.5, 0.75, 1.0)
 CHECK_BASIS = "ky=4,kz=4,ex=2"
 """GVS basis of the ``--check`` statics (rich: its own truncation error is well below 1 mm)."""
@@ -91,7 +95,7 @@ def one_force(t: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Run:
-    robot: str            # "paper-3tendon" or "one"
+    robot: str            # "three" (heldout_three_tendon_robot) or "one" (heldout_one_tendon_robot)
     duration: float
     seeds: tuple          # RandomPull seed per tendon
     T_range: tuple        # (T_min, T_max) [N]
@@ -102,9 +106,9 @@ class Run:
 
 
 RUNS = {
-    "three_rotload": Run("paper-3tendon", 8.0, (11, 12, 13), (0.2, 3.5), (1.0, 1.5, 0.5), rotating_force,
-                         ((1.5, 4.0), (5.0, 7.0)), "rotating lateral 0.1-0.3 N + axial -0.12 N tip force"),
-    "three_noload": Run("paper-3tendon", 8.0, (11, 12, 13), (0.2, 3.5), (1.0, 1.5, 0.5), None, (),
+    "three_rotload": Run("three", 6.0, (11, 12, 13), (0.2, 3.5), (1.0, 1.5, 0.5), rotating_force,
+                         ((1.0, 2.8), (3.8, 6.0)), "rotating lateral 0.1-0.3 N + axial -0.12 N tip force"),
+    "three_noload": Run("three", 6.0, (11, 12, 13), (0.2, 3.5), (1.0, 1.5, 0.5), None, (),
                         "three_rotload's robot and input, no load"),
     "one_random": Run("one", 7.0, (21,), (0.2, 5.0), (1.0,), None, (), "random pull, no load"),
     "one_load": Run("one", 7.0, (21,), (0.2, 5.0), (1.0,), one_force, ((2.0, 5.0),),
@@ -112,10 +116,24 @@ RUNS = {
 }
 
 
-def robot_of(run: Run):
+def heldout_three_tendon_robot():
+    """``paper-3tendon`` (continuous tendons) with the Kelvin-Voigt damping eta = 2000 Pa s
+    instead of 5000 (our choice: the explicit plant's step limit scales with 1/eta, so the
+    three-tendon run costs 2.5 times less; a softer-damped silicone, still within the
+    shipped robots' 3300-5000 Pa s order)."""
     from tendoscope.setups import preset
 
-    return preset("paper-3tendon") if run.robot == "paper-3tendon" else heldout_one_tendon_robot()
+    r = preset("paper-3tendon")
+    return r.replace(rod=dataclasses.replace(r.rod, eta=2000.0), name="paper-3tendon-eta2000")
+
+
+def robot_of(run: Run):
+    return heldout_three_tendon_robot() if run.robot == "three" else heldout_one_tendon_robot()
+
+
+def element_length(robot) -> float:
+    """[m] plant element length of ``robot``'s runs: ``L / ELEMENTS``."""
+    return robot.rod.L / ELEMENTS
 
 
 def inputs_of(run: Run):
@@ -144,7 +162,7 @@ def simulate(name: str, run: Run, progress=None):
     L = robot.rod.L
     u_fun = inputs_of(run)
     mX = tuple(f * L for f in MARKER_FRACTIONS)
-    plant = ElasticaPlant(robot, element_length=ELEMENT_LENGTH, gravity=GRAVITY, extra_points=mX)
+    plant = ElasticaPlant(robot, element_length=element_length(robot), gravity=GRAVITY, extra_points=mX)
     k_tip = plant.node_index(L)
     F0 = plant.Fext[:, k_tip].copy()
     s = Sensors()
@@ -225,15 +243,15 @@ def check(run_name: str, T, F) -> dict:
     T, F = np.asarray(T, float), np.asarray(F, float)
     res = {"run": run_name, "T_N": T.tolist(), "F_N": F.tolist()}
     for n in (1, 2):
-        plant = ElasticaPlant(robot, element_length=ELEMENT_LENGTH / n, gravity=GRAVITY, point_loads=((L, F, (0, 0, 0)),))
+        plant = ElasticaPlant(robot, element_length=element_length(robot) / n, gravity=GRAVITY, point_loads=((L, F, (0, 0, 0)),))
         plant.relax(T)
-        res[f"plant{n}_tip_m"] = plant.tip().tolist()
+        res[f"plant_h{n}_tip_m"] = plant.tip().tolist()
     model = GVSModel(robot, CHECK_BASIS, Loads(GRAVITY, (PointLoad(L, tuple(F)),)))
-    st = solve_statics(model, np.zeros(model.n), -T, raise_on_fail=True)
-    gvs = np.asarray(model.tip(st.q) if hasattr(model, "tip") else st.tip, float)
+    st = solve_statics(model, -T, raise_on_fail=True)
+    gvs = np.asarray(model.tip(st.q)[0], float)
     res["gvs_tip_m"] = gvs.tolist()
     for n in (1, 2):
-        res[f"dist_gvs_plant{n}_mm"] = 1e3 * float(np.linalg.norm(gvs - np.array(res[f"plant{n}_tip_m"])))
+        res[f"dist_gvs_plant_h{n}_mm"] = 1e3 * float(np.linalg.norm(gvs - np.array(res[f"plant_h{n}_tip_m"])))
     res["tip_deflection_mm"] = 1e3 * float(np.linalg.norm(gvs - np.array([L, 0.0, 0.0])))
     return res
 
