@@ -61,8 +61,10 @@ ELEMENTS = 16
 """Plant elements over the rod (the disks and markers fall on element boundaries; module
 docstring)."""
 MARKER_FRACTIONS = (0.5, 0.75, 1.0)
-CHECK_BASIS = "ky=4,kz=4,ex=2"
-"""GVS basis of the ``--check`` statics (rich: its own truncation error is well below 1 mm)."""
+CHECK_BASIS = "tx=3,ky=5,kz=5,ex=3,sy=1,sz=1"
+"""GVS basis of the ``--check`` statics (rich, with torsion and shear: a lateral tip force twists
+the rod; without torsion the one-tendon check was 4 mm off, with it 0.3 mm from a basis of
+lower degrees, so its own truncation error is well below 1 mm)."""
 
 
 def heldout_one_tendon_robot():
