@@ -14,7 +14,8 @@ and the CLI's one-line message where it failed; "TRACEBACK" and its last line); 
 the CLI's ``mean_tip_error_m`` (against the recording's noisy 90 Hz mocap, whole run);
 ``mean truth`` / ``mean late`` / ``max late`` are against the noise-free plant tip of
 ``NAME_truth.json``, each truth sample against the latest estimate at or before it (``--out``
-file), over the whole run / at t >= ``LATE_S``; ``load err`` is the CLI's
+file), over the whole run / at t >= ``LATE_S``; ``mean settled``: late samples, less the
+``SETTLING_S`` after each switch of the load (``load_windows_s`` of the truth); ``load err`` is the CLI's
 ``mean_load_error_N`` (runs with a true force). ``harm`` (second table): ``mean late`` with
 ``--load tip`` over ``mean late`` without, per run and estimator.
 """
@@ -37,6 +38,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 LATE_S = 2.0
 """Start [s] of the 'late' window of the tip error."""
+SETTLING_S = 1.0
+"""[s] after each load switch excluded from ``mean settled`` (as ``studies.loads.LOAD_SETTLING_S``)."""
 ESTIMATORS = ("sdre", "ekf", "ukf")
 
 
@@ -92,8 +95,12 @@ def truth_errors(truth_json: Path, out_csv) -> dict:
     t_ref, tip_ref = np.asarray(d["t_mocap"], float), np.asarray(d["tip_m"], float).reshape(-1, 3)
     t, tip = read_tips(out_csv)
     k = np.searchsorted(t, t_ref, side="right") - 1
+    late = (k >= 0) & (t_ref >= LATE_S)
+    settled = late.copy()
+    for sw in (x for w in d.get("load_windows_s", ()) for x in w):
+        settled &= ~((t_ref >= sw) & (t_ref < sw + SETTLING_S))
     res = {}
-    for key, keep in (("truth", k >= 0), ("late", (k >= 0) & (t_ref >= LATE_S))):
+    for key, keep in (("truth", k >= 0), ("late", late), ("settled", settled)):
         e = np.linalg.norm(tip[k[keep]] - tip_ref[keep], axis=1)
         fin = np.isfinite(e)
         res[f"{key}_nonfinite"] = int((~fin).sum())
@@ -143,12 +150,13 @@ def report(rows: list[dict], runs: list[str], ests: tuple, basis: str | None) ->
          f"basis {basis or 'default'}, late window t >= {LATE_S:g} s, errors in mm against the noise-free plant tip "
          "except `mean mocap`", "",
          "| run | estimator | load | basis | DoF | status | mean mocap | mean truth | mean late | max late | "
-         "load err [N] | wall [s] |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+         "mean settled | max settled | load err [N] | wall [s] |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         le = r.get("mean_load_error_N")
         L.append(f"| {r['run']} | {r['estimator']} | {r['load'] or '-'} | `{r.get('basis') or basis or 'default'}` | "
                  f"{r.get('n_dof') or '-'} | {r['status']} | {mm(r.get('mean_tip_error_m'))} | "
                  f"{mm(r.get('mean_truth_m'))} | {mm(r.get('mean_late_m'))} | {mm(r.get('max_late_m'))} | "
+                 f"{mm(r.get('mean_settled_m'))} | {mm(r.get('max_settled_m'))} | "
                  f"{'-' if le is None else f'{le:.3f}'} | {r['wall_s']:.0f} |")
     by = {(r["run"], r["estimator"], r["load"]): r for r in rows}
     L += ["", "`--load tip` against no load: mean late [mm] (ratio)", "",
