@@ -168,6 +168,7 @@ def test_one_statics_start_for_the_initial_estimate_and_the_rest_shape():
     """``x0 = "statics"`` and the base sensor's rest shape are one computation
     (simulation.statics.statics_state): equal under the same forces, the statics' own ``q``,
     and the rest shape falls back to the given state where the statics fail."""
+    from tendoscope.errors import ConvergenceError
     from tendoscope.estimation.sensors import rest_state
     from tendoscope.estimation.setup import initial_state
     from tendoscope.model.gvs import GVSModel, Loads
@@ -189,7 +190,8 @@ def test_one_statics_start_for_the_initial_estimate_and_the_rest_shape():
 
     with mock.patch.object(statics, "solve_statics", lambda *a, **k: fail):
         np.testing.assert_array_equal(rest_state(m, u, x0), x0)
-        np.testing.assert_array_equal(statics_state(m, u), x)     # no fallback: the last iterate
+        with pytest.raises(ConvergenceError, match="did not converge"):
+            statics_state(m, u)            # no fallback: an error, never the last iterate silently
 
 
 def test_report_names_stay_importable_from_evaluation():

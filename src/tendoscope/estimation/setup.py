@@ -343,7 +343,8 @@ def observer_model(robot, settings: ObserverSettings | None = None, gravity=None
 
 def initial_state(model, x0, u_a0=None) -> np.ndarray:
     """The initial estimate ``[q, qdot]`` of ``x0`` (``"straight"``, ``"statics"`` under the
-    first forces ``u_a0`` [N], or a state of length 2n)."""
+    first forces ``u_a0`` [N], or a state of length 2n); ``"statics"`` raises
+    :class:`~tendoscope.errors.ConvergenceError` where the statics do not converge."""
     n = model.n
     if x0 is None or (isinstance(x0, str) and x0 == "straight"):
         return np.zeros(2 * n)

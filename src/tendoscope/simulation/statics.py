@@ -16,11 +16,20 @@ from tendoscope.errors import ConvergenceError, check_finite
 from tendoscope.model.gvs import GVSModel, check_model
 from tendoscope.status import Status
 
+DEFAULT_TOL = 1e-10
+"""The relative residual below which :func:`solve_statics` (by default) and
+:func:`statics_state` call the statics converged [-]."""
+
+
+class StaticsWarning(UserWarning):
+    """:func:`statics_state` with ``best_effort`` returned a state whose statics did not
+    converge."""
+
 
 @dataclass
 class StaticsResult:
     """Equilibrium ``q`` and how it was reached (``residual`` is the relative residual
-    ``|r| / max(|K q|, |Ba u_a|, |F|, tiny)``)."""
+    ``|r| / max(|K q|, |Ba u_a|, |F|, tiny)`` of ``q`` under the full load)."""
 
     q: np.ndarray
     converged: bool
@@ -85,7 +94,7 @@ def _newton(model, q0, u_a, u_e, tol, max_iter):
     return q, False, max_iter, np.linalg.norm(r) / scale
 
 
-def solve_statics(model: GVSModel, u_a, u_e=None, q0=None, tol: float = 1e-10,
+def solve_statics(model: GVSModel, u_a, u_e=None, q0=None, tol: float = DEFAULT_TOL,
                   max_iter: int = 50, max_load_steps: int = 256, raise_on_fail: bool = False
                   ) -> StaticsResult:
     """Equilibrium configuration under actuator forces ``u_a`` [N] (negative = pulling)
@@ -122,6 +131,11 @@ def solve_statics(model: GVSModel, u_a, u_e=None, q0=None, tol: float = 1e-10,
                     break
         ok = lam >= 1.0 and okn
     ok = bool(ok) and bool(np.isfinite(rel)) and bool(np.all(np.isfinite(q)))  # never converged with NaN
+    if not ok and np.all(np.isfinite(q)) and float(np.max(np.abs(q), initial=0.0)) <= limits.MAX_STATE:
+        # the residual of the returned q under the full load (continuation's last solve was
+        # at a part of it)
+        r, scale = residual(model, q, u_a, ue)
+        rel = np.linalg.norm(r) / scale
     msg = "converged" if ok else "statics did not converge (try a smaller load or more load steps)"
     res = StaticsResult(q, bool(ok), total_it, float(rel), steps, msg)
     if raise_on_fail and not ok:
@@ -129,13 +143,28 @@ def solve_statics(model: GVSModel, u_a, u_e=None, q0=None, tol: float = 1e-10,
     return res
 
 
-def statics_state(model, u_a, fallback=None) -> np.ndarray:
+def statics_state(model, u_a, fallback=None, *, best_effort: bool = False) -> np.ndarray:
     """The state ``[q, 0]`` of the model's statics under the actuator forces ``u_a`` [N] (as
-    the estimators take them: load-cell corrected); ``fallback`` (a state ``[q, qdot]``) where
-    the statics do not converge to a finite ``q``, or ``None`` to return their last iterate
-    anyway. The start of ``x0 = "statics"`` (:func:`tendoscope.estimation.setup.initial_state`) and the rest shape of
-    the base sensor's offset (:func:`tendoscope.estimation.sensors.rest_state`)."""
-    st = solve_statics(model, u_a)
-    if fallback is not None and (not st.converged or not np.all(np.isfinite(st.q))):
+    the estimators take them: load-cell corrected). The start of ``x0 = "statics"``
+    (:func:`tendoscope.estimation.setup.initial_state`) and the rest shape of the base
+    sensor's offset (:func:`tendoscope.estimation.sensors.rest_state`).
+
+    Where the statics do not converge to a finite ``q``: ``fallback`` (a state ``[q, qdot]``)
+    if given; else, with ``best_effort``, the last Newton iterate (if finite) with a
+    :class:`StaticsWarning` naming its residual; else
+    :class:`~tendoscope.errors.ConvergenceError` naming the residual and the tolerance. A
+    non-converged state is never returned silently."""
+    st = solve_statics(model, u_a, tol=DEFAULT_TOL)
+    if st.converged and np.all(np.isfinite(st.q)):
+        return np.concatenate([st.q, np.zeros(model.n)])
+    if fallback is not None:
         return np.asarray(fallback, dtype=float)
-    return np.concatenate([st.q, np.zeros(model.n)])
+    why = (f"statics under u_a = {np.asarray(u_a, dtype=float).tolist()} N did not converge: "
+           f"relative residual {st.residual:.3g} against the tolerance {DEFAULT_TOL:.3g} after "
+           f"{st.iterations} Newton iterations in {st.load_steps} load steps")
+    if best_effort and np.all(np.isfinite(st.q)):
+        import warnings
+
+        warnings.warn(f"{why}; using the last iterate", StaticsWarning, stacklevel=2)
+        return np.concatenate([st.q, np.zeros(model.n)])
+    raise ConvergenceError(why)
