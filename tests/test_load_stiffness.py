@@ -36,3 +36,36 @@ def test_load_stiffness_matches_extrapolated_differences(basis):
     ref = (4.0 * _fd(m, q, ue, 5e-5) - _fd(m, q, ue, 1e-4)) / 3.0
     assert np.abs(ref).max() > 1e-3
     np.testing.assert_allclose(Jl, ref, rtol=0, atol=1e-8 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("basis", ["ky=3,kz=1,tx=1,ex=1,sy=0,sz=0", "sections=3:ky=1,kz=1,tx=0,ex=0,sy=0"])
+def test_wrench_stiffness_of_given_node_wrenches(basis):
+    """The backward pass itself (``wrench_stiffness``) on node wrenches that depend on ``q``
+    only as given, ``F_k(q) = F0_k + G_k q`` (``dF = G``): ``d(sum_k J_k^T F_k)/dq`` against
+    Richardson-extrapolated central differences of ``sum_k J_k(q)^T F_k(q)`` with ``J`` from
+    the forward kinematics (which the backward pass does not call). A sectioned basis takes
+    the pass's active-coordinate path."""
+    from tendoscope.model._kernels import kinematics
+    from tendoscope.model._wrench_kernels import wrench_stiffness
+
+    m = GVSModel(Robot(PAPER_ROD, (Tendon(RadialRouting(90.0)),)), basis, Loads())
+    g = m._grid
+    n, N = m.n, m.N
+    rng = np.random.default_rng(11)
+    q = 1.5 * rng.standard_normal(n)
+    F0 = rng.standard_normal((N, 6))
+    G = rng.standard_normal((N, 6, n))
+
+    def Q(q):
+        R, r, J, Jd = np.empty((N, 3, 3)), np.empty((N, 3)), np.empty((N, 6, n)), np.empty((N, 6, n))
+        kinematics(q, np.zeros(n), g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, R, r, J, Jd, True, False)
+        return np.einsum("kia,ki->a", J, F0 + G @ q)
+
+    def fd(h):
+        return np.array([(Q(q + h * e) - Q(q - h * e)) / (2 * h) for e in np.eye(n)]).T
+
+    ref = (4.0 * fd(5e-5) - fd(1e-4)) / 3.0
+    out = np.zeros((n, n))
+    wrench_stiffness(q, g.H, g.Phi1, g.Phi2, g.xs1, g.xs2, F0 + G @ q, G.copy(), out)
+    assert np.abs(ref).max() > 1e-2
+    np.testing.assert_allclose(out, ref, rtol=0, atol=1e-8 * np.abs(ref).max())

@@ -51,7 +51,14 @@ import math
 import numpy as np
 from numba import njit
 
-from tendoscope.model._kernels import _ZC, base_pose, kinematics, magnus_step, strain_pair
+from tendoscope.model._kernels import (
+    _ZC,
+    base_pose,
+    kinematics,
+    magnus_step,
+    magnus_z_col,
+    strain_pair,
+)
 from tendoscope.model._wrench_kernels import _coad, load_wrenches
 from tendoscope.model.lie import (
     _SF,
@@ -120,15 +127,13 @@ def _mv(A, x, out):
 
 
 @njit(cache=True, inline="always", fastmath=FM)
-def _magnus_z(x1, x2, P1, P2, hh, ch2, out, Y1, Y2):
+def _magnus_z(x1, x2, P1, P2, hh, ch2, out, t1, t2):
     """``out = hh (P1 + P2) + ch2 (ad(x1) P2 - ad(x2) P1)`` (6, n): the Magnus twist's
     ``dOmega/dq`` at the strains ``x1, x2`` (``hh = h/2``), or with ``hh = 0`` and their rates
-    its time derivatives."""
-    ad_apply(x1, P2, Y1)
-    ad_apply(x2, P1, Y2)
-    for i in range(6):
-        for j in range(P1.shape[1]):
-            out[i, j] = hh * (P1[i, j] + P2[i, j]) + ch2 * (Y1[i, j] - Y2[i, j])
+    its time derivatives (:func:`tendoscope.model._kernels.magnus_z_col` column by column;
+    ``t1``, ``t2`` (6,) work)."""
+    for j in range(P1.shape[1]):
+        magnus_z_col(x1, x2, P1, P2, j, hh, ch2, out[:, j], t1, t2)
 
 
 @njit(cache=True, fastmath=FM)
@@ -190,9 +195,9 @@ def kinematics2(q, qd, qdd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, Jdd):
         ch2 = _ZC * h * h
         hh = 0.5 * h
         # Z = dOmega/dq and its time derivatives (Z is affine in q)
-        _magnus_z(xi1, xi2, P1, P2, hh, ch2, Z, Y1, Y2)
-        _magnus_z(p1, p2, P1, P2, 0.0, ch2, Zd, Y1, Y2)
-        _magnus_z(a1, a2, P1, P2, 0.0, ch2, Zdd, Y1, Y2)
+        _magnus_z(xi1, xi2, P1, P2, hh, ch2, Z, s, sd)     # s, sd: work here, set below
+        _magnus_z(p1, p2, P1, P2, 0.0, ch2, Zd, s, sd)
+        _magnus_z(a1, a2, P1, P2, 0.0, ch2, Zdd, s, sd)
         _mv(Z, qd, Omd)
         _mv(Zd, qd, Omdd)
         _mv(Z, qdd, tmp)

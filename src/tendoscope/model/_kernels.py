@@ -114,19 +114,37 @@ def strain_pair(P1, P2, x1s, x2s, v, o1, o2):
 
 
 @njit(cache=True, inline="always", fastmath=FM)
-def magnus_step(q, k, h, P1, P2, x1s, x2s, R, r, xi1, xi2, Om, Rs, rs, tmp):
-    """Interval ``k`` (``1..N-1``, length ``h``, basis ``P1``, ``P2`` (6, n) and rest strains
-    ``x1s``, ``x2s`` (6,) at its two collocation points) of the Magnus recursion (module
-    docstring): the strains ``xi1``, ``xi2`` (6,), the twist ``Om = h/2 (xi1 + xi2) + c h^2
-    ad(xi1) xi2`` (``c = sqrt(3)/12``), its exponential ``(Rs, rs)`` and the node pose
-    ``R[k], r[k] = g_(k-1) exp(Om)``. Returns ``theta = |omega|``."""
+def magnus_twist(q, h, P1, P2, x1s, x2s, xi1, xi2, Om, Rs, rs, tmp):
+    """One interval's Magnus twist (module docstring; length ``h``, basis ``P1``, ``P2`` (6, n)
+    and rest strains ``x1s``, ``x2s`` (6,) at its two collocation points): the strains
+    ``xi1``, ``xi2`` (6,), the twist ``Om = h/2 (xi1 + xi2) + c h^2 ad(xi1) xi2``
+    (``c = sqrt(3)/12``) and its exponential ``(Rs, rs)``. Returns ``theta = |omega|``."""
     strain_pair(P1, P2, x1s, x2s, q, xi1, xi2)
     ad_vec(xi1, xi2, tmp)
     ch2 = _ZC * h * h
     hh = 0.5 * h
     for i in range(6):
         Om[i] = hh * (xi1[i] + xi2[i]) + ch2 * tmp[i]
-    theta = expmap(Om, Rs, rs)
+    return expmap(Om, Rs, rs)
+
+
+@njit(cache=True, inline="always", fastmath=FM)
+def magnus_z_col(x1, x2, P1, P2, j, hh, ch2, out, t1, t2):
+    """Column ``j`` of the Magnus twist's ``dOmega/dq = hh (P1 + P2) + ch2 (ad(x1) P2 -
+    ad(x2) P1)`` into ``out`` (6,) at the strains ``x1, x2`` (``hh = h/2``, ``ch2 = c h^2``),
+    or with ``hh = 0`` and the strains' rates, its time derivative; ``t1``, ``t2`` (6,) work."""
+    _ad_col(x1, P2, j, t1)
+    _ad_col(x2, P1, j, t2)
+    for i in range(6):
+        out[i] = hh * (P1[i, j] + P2[i, j]) + ch2 * (t1[i] - t2[i])
+
+
+@njit(cache=True, inline="always", fastmath=FM)
+def magnus_step(q, k, h, P1, P2, x1s, x2s, R, r, xi1, xi2, Om, Rs, rs, tmp):
+    """Interval ``k`` (``1..N-1``) of the Magnus recursion: its twist (:func:`magnus_twist`:
+    the strains ``xi1``, ``xi2``, ``Om`` and ``(Rs, rs) = exp(Om)``) and the node pose
+    ``R[k], r[k] = g_(k-1) exp(Om)``. Returns ``theta = |omega|``."""
+    theta = magnus_twist(q, h, P1, P2, x1s, x2s, xi1, xi2, Om, Rs, rs, tmp)
     for i in range(3):
         acc = r[k - 1, i]
         for m in range(3):
@@ -255,11 +273,7 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
             s5 = Tv[2, 0] * e0 + Tv[2, 1] * e1 + Tv[2, 2] * e2 \
                 + Tw[2, 0] * u0 + Tw[2, 1] * u1 + Tw[2, 2] * u2
         for j in range(n):
-            # Z = dOmega/dq column: hh (P1 + P2) + ch2 (ad(xi1) P2 - ad(xi2) P1)
-            _ad_col(xi1, P2, j, t1)
-            _ad_col(xi2, P1, j, t2)
-            for i in range(6):
-                tmp[i] = hh * (P1[i, j] + P2[i, j]) + ch2 * (t1[i] - t2[i])
+            magnus_z_col(xi1, xi2, P1, P2, j, hh, ch2, tmp, t1, t2)   # Z = dOmega/dq column
             # S = T Z; Jt = J_{k-1} + S; J_k = Ad^-1 Jt
             for i in range(3):
                 sa = Tw[i, 0] * tmp[0] + Tw[i, 1] * tmp[1] + Tw[i, 2] * tmp[2]

@@ -37,8 +37,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from tendoscope.model._kernels import _ZC, kinematics, node_strain
-from tendoscope.model.lie import FM, ad_vec, adT_apply, expmap, tangent_coeffs
+from tendoscope.model._kernels import _ZC, kinematics, magnus_twist, magnus_z_col
+from tendoscope.model.lie import FM, ad_vec, adT_apply, tangent_coeffs
 
 
 @njit(cache=True, fastmath=FM)
@@ -94,9 +94,8 @@ def wrench_stiffness(q, H, Phi1, Phi2, xs1, xs2, F, dF, out):
     xi1 = np.empty(6)
     xi2 = np.empty(6)
     tmp = np.empty(6)
-    Om = np.empty(6)
+    t2 = np.empty(6)
     A = np.empty((5, 6))
-    z = np.empty(6)
     for k in range(ni):
         h = H[k]
         P1 = Phi1[k]
@@ -112,32 +111,18 @@ def wrench_stiffness(q, H, Phi1, Phi2, xs1, xs2, F, dF, out):
                 act[k, c] = j
                 c += 1
         nact[k] = c
-        node_strain(P1, xs1[k], q, xi1)
-        node_strain(P2, xs2[k], q, xi2)
-        ad_vec(xi1, xi2, tmp)
-        ch2 = _ZC * h * h
-        for i in range(6):
-            Om[i] = 0.5 * h * (xi1[i] + xi2[i]) + ch2 * tmp[i]
-            Oms[k, i] = Om[i]
-        theta = expmap(Om, Rss[k], rss[k])
+        Om = Oms[k]
+        theta = magnus_twist(q, h, P1, P2, xs1[k], xs2[k], xi1, xi2, Om, Rss[k], rss[k], tmp)
         tangent_coeffs(theta, fs[k], gs[k])
         f = fs[k]
-        # Z = dOmega/dq = h/2 (P1 + P2) + c h^2 (ad(xi1) P2 - ad(xi2) P1); S = T(Omega) Z
+        # Z = dOmega/dq (magnus_z_col); S = T(Omega) Z, T = I + sum f_m ad(Omega)^m
         for cc in range(c):
             j = act[k, cc]
-            for i in range(6):
-                tmp[i] = P2[i, j]
-            ad_vec(xi1, tmp, z)
-            for i in range(6):
-                A[0, i] = z[i]
-                tmp[i] = P1[i, j]
-            ad_vec(xi2, tmp, z)
-            for i in range(6):
-                A[0, i] = 0.5 * h * (P1[i, j] + P2[i, j]) + ch2 * (A[0, i] - z[i])
-                Zs[k, i, j] = A[0, i]
+            magnus_z_col(xi1, xi2, P1, P2, j, 0.5 * h, _ZC * h * h, A[0], tmp, t2)
             for m in range(1, 5):
                 ad_vec(Om, A[m - 1], A[m])
             for i in range(6):
+                Zs[k, i, j] = A[0, i]
                 Ss[k, i, j] = A[0, i] + f[0] * A[1, i] + f[1] * A[2, i] + f[2] * A[3, i] + f[3] * A[4, i]
     # ---- backward
     Lam = np.empty(6)
