@@ -12,7 +12,9 @@ tendons' columns of ``Ba`` and lengths by the compiled kernel of
 :meth:`DiskRouting.evaluate <tendoscope.model.disks.DiskRouting.evaluate>` (the same
 numbers as ``TendonTransmission.complete``), then ``qdd`` as ``System._accel`` solves it. The
 disk data are the flat arrays of :meth:`TendonTransmission.disk_batch
-<tendoscope.model.transmission.TendonTransmission.disk_batch>`.
+<tendoscope.model.transmission.TendonTransmission.disk_batch>`. :func:`evaluate_packed_disks`
+is one such row for ``GVSModel.evaluate`` (the disk columns in the same compiled call as the
+rest of the model, not in Python).
 """
 
 from __future__ import annotations
@@ -22,7 +24,14 @@ import math
 import numpy as np
 from numba import njit
 
-from tendoscope.model._kernels import accelerations, evaluate_all, kinematics, tendon_terms, unpack
+from tendoscope.model._kernels import (
+    accelerations,
+    evaluate_all,
+    evaluate_packed,
+    kinematics,
+    tendon_terms,
+    unpack,
+)
 from tendoscope.model.disks import _disk_kernel
 from tendoscope.model.friction import contact_points
 
@@ -79,6 +88,27 @@ def disk_columns(R, r, J, cc, Bc, yc, idx, d, d0, start, cols, rest, mu, s, Ba, 
         for i in range(Ba.shape[0]):
             Ba[i, c] = col[i]
         ya[c] = length - rest[t]
+
+
+@njit(cache=True)
+def evaluate_packed_disks(q, qd, want_C, u_e, P, I, M, C, Be, F, Bc, yc, cc, idx, d, d0, start, cols,
+                          rest, mu, s, Ba, ya, z):
+    """:func:`~tendoscope.model._kernels.evaluate_packed` (the continuous columns into ``Bc``,
+    ``yc``), then the full ``Ba`` (n, n_a), ``ya`` (n_a,) by :func:`disk_columns` at the same
+    kinematics and ``z = ya - Ba^T q`` (n_a,); the disk arrays as :func:`disk_columns`.
+    Returns ``False`` (outputs not written) for a state ``evaluate_packed`` refuses."""
+    if not evaluate_packed(q, qd, want_C, u_e, P, I, M, C, Be, F, Bc, yc, z[:0]):
+        return False
+    (H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn, W_t, td, tdd, l0,
+     pl_idx, pl_wrench, pl_spatial, Fg, Bpl, has_grav) = unpack(P, I)
+    n = q.shape[0]
+    disk_columns(R, r, J, cc, Bc, yc, idx, d, d0, start, cols, rest, mu, s, Ba, ya, np.empty(n))
+    for k in range(z.shape[0]):
+        acc = ya[k]
+        for i in range(n):
+            acc -= Ba[i, k] * q[i]
+        z[k] = acc
+    return True
 
 
 @njit(cache=True)

@@ -28,6 +28,7 @@ import numpy as np
 from tendoscope import limits
 from tendoscope.errors import InputError, TendoscopeError, check_finite
 from tendoscope.model import _kernels as kern
+from tendoscope.model._batch_kernels import evaluate_packed_disks
 from tendoscope.model.basis import XI_STAR, StrainBasis
 from tendoscope.model.checks import check_vector
 from tendoscope.model.discretisation import (
@@ -578,14 +579,21 @@ class GVSModel:
         Bc = np.empty(snc)
         yc = np.empty(sc)
         fused_z = self._fused_z
-        z = np.empty(sc) if fused_z else self._no_z
-        if not kern.evaluate_packed(q, qd, want_C, ue, self._P, self._I, M, C, Be, F, Bc, yc, z):
+        db = None if fused_z else self.transmission.disk_batch()
+        if db is not None:   # disk tendons: their columns and z in the same compiled call
+            na = self.n_a
+            Ba, ya, z = np.empty((sn[0], na)), np.empty(na), np.empty(na)
+            ok = evaluate_packed_disks(q, qd, want_C, ue, self._P, self._I, M, C, Be, F, Bc, yc, *db, Ba, ya, z)
+        else:
+            z = np.empty(sc) if fused_z else self._no_z
+            ok = kern.evaluate_packed(q, qd, want_C, ue, self._P, self._I, M, C, Be, F, Bc, yc, z)
+        if not ok:
             self._check_q(q)
             self._check_q(qd, "qdot")   # one of them raises
             raise AssertionError("evaluate_packed refused a state check_q accepts")
         if fused_z:
             Ba, ya = Bc, yc
-        else:
+        elif db is None:
             Ba, ya = self.transmission.complete(Bc, yc, (self._R, self._r, self._J))
             z = ya - Ba.T @ q
         K, D = (self.K, self.D) if self._linear else self._stiffness(q, False)[:2]

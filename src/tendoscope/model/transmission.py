@@ -203,11 +203,16 @@ class TendonTransmission:
         offsets ``d`` (rows ``start[t]:start[t+1]`` for routing ``t``, column ``cols[t]``),
         base offsets ``d0`` (k, 3), rest lengths ``rest`` (k,) [m], friction ``mu`` (k,) [-] and
         the current friction states ``s`` (rows ``start[t]-t:start[t+1]-t-1``, read at each
-        call: :class:`~tendoscope.model.friction.FrictionStates` replaces them)."""
-        if not self.pose_parts or any(type(p) is not DiskTendons for p in self.pose_parts):
+        call: :class:`~tendoscope.model.friction.FrictionStates` replaces them; with one
+        routing its own array, read only)."""
+        if self._disk_static is False:
             return None
-        routings = [(c, dm) for p in self.pose_parts for c, dm in zip(p.columns, p.routings, strict=True)]
         if self._disk_static is None:
+            if not self.pose_parts or any(type(p) is not DiskTendons for p in self.pose_parts):
+                self._disk_static = False
+                return None
+            routings = [(c, dm) for p in self.pose_parts for c, dm in zip(p.columns, p.routings, strict=True)]
+            self._disk_routings = tuple(dm for _, dm in routings)
             nd = [dm.nd for _, dm in routings]
             self._disk_static = (
                 np.array(self.continuous.columns, dtype=np.int64),
@@ -218,7 +223,9 @@ class TendonTransmission:
                 np.array([c for c, _ in routings], dtype=np.int64),
                 np.array([dm.rest_length for _, dm in routings], dtype=float),
                 np.array([dm.mu for _, dm in routings], dtype=float))
-        s = np.concatenate([np.asarray(dm.s, dtype=float).reshape(-1) for _, dm in routings])
+        rs = self._disk_routings
+        s = (np.asarray(rs[0].s, dtype=float).reshape(-1) if len(rs) == 1 else
+             np.concatenate([np.asarray(dm.s, dtype=float).reshape(-1) for dm in rs]))
         return (*self._disk_static, s)
 
     def evaluate(self, q, pose=None):
