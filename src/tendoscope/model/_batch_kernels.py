@@ -26,6 +26,7 @@ from numba import njit
 
 from tendoscope.model._kernels import (
     accelerations,
+    dynamics_rhs,
     evaluate_all,
     evaluate_packed,
     kinematics,
@@ -121,9 +122,7 @@ def accelerations_disks_many(Q, QD, u_a, UE, P, I, K, D, cc, idx, d, d0, start, 
     ``Ba``, ``ya``, ``col`` work): ``M^-1 (Ba u_a + Be u_e - (C + D) qd - K q)``."""
     (H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn, W_t, td, tdd, l0,
      pl_idx, pl_wrench, pl_spatial, Fg, Bpl, has_grav) = unpack(P, I)
-    n = Q.shape[1]
-    c0 = 1 if has_grav else 0
-    rhs = np.empty(n)
+    rhs = np.empty(Q.shape[1])
     for p in range(Q.shape[0]):
         q = Q[p]
         qd = QD[p]
@@ -131,21 +130,7 @@ def accelerations_disks_many(Q, QD, u_a, UE, P, I, K, D, cc, idx, d, d0, start, 
         evaluate_all(q, qd, True, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn,
                      W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Bc, yc)
         disk_columns(R, r, J, cc, Bc, yc, idx, d, d0, start, cols, rest, mu, s, Ba, ya, col)
-        for i in range(n):
-            f = 0.0
-            if has_grav:
-                f += Fg[i] * ue[0]
-            for j in range(Bpl.shape[1]):
-                f += Bpl[i, j] * ue[c0 + j]
-            bu = 0.0
-            for j in range(Ba.shape[1]):
-                bu += Ba[i, j] * u_a[j]
-            cq = 0.0
-            kq = 0.0
-            for j in range(n):
-                cq += (C[i, j] + D[i, j]) * qd[j]
-                kq += K[i, j] * q[j]
-            rhs[i] = bu + f - cq - kq
+        dynamics_rhs(q, qd, u_a, ue, has_grav, K, D, C, Fg, Bpl, Ba, rhs)
         out[p] = np.linalg.solve(M, rhs)
 
 

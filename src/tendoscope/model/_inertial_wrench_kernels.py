@@ -53,6 +53,8 @@ from numba import njit
 
 from tendoscope.model._kernels import (
     _ZC,
+    _mm,
+    _mv,
     base_pose,
     kinematics,
     magnus_step,
@@ -100,30 +102,6 @@ def tangent_coeffs2(t, f, g, hc):
         tp = t ** p
         fpp = 0.5 * (N2 / tp - 2.0 * p * N1 / (tp * t) + p * (p + 1.0) * N / (tp * t2))
         hc[i] = (fpp - g[i]) / t2
-
-
-@njit(cache=True, inline="always", fastmath=FM)
-def _mm(A, B, out, c, add):
-    """``out (+)= c A B`` for ``A`` (6, 6), ``B`` (6, m)."""
-    for i in range(6):
-        for j in range(B.shape[1]):
-            acc = 0.0
-            for m in range(6):
-                acc += A[i, m] * B[m, j]
-            if add:
-                out[i, j] += c * acc
-            else:
-                out[i, j] = c * acc
-
-
-@njit(cache=True, inline="always", fastmath=FM)
-def _mv(A, x, out):
-    """``out = A x`` for ``A`` (6, m)."""
-    for i in range(6):
-        acc = 0.0
-        for j in range(x.shape[0]):
-            acc += A[i, j] * x[j]
-        out[i] = acc
 
 
 @njit(cache=True, inline="always", fastmath=FM)
@@ -295,6 +273,20 @@ def _adinvT_add(R, r, Y, out, c0, c):
         out[5, c0 + j] += c * f2
 
 
+@njit(cache=True, inline="always", fastmath=FM)
+def _gyro(mu, eta, Ap, X, Y1, Y2):
+    """``Y1 = A(p) X + ad(eta)^T (mu X)`` (6, m), the derivative of the gyroscopic wrench
+    ``ad(eta)^T p`` (``p = mu eta``, ``Ap = A(p)``) along ``d eta = X`` (``Y2`` work)."""
+    for i in range(6):
+        for j in range(X.shape[1]):
+            Y1[i, j] = mu[i] * X[i, j]
+    adT_apply(eta, Y1, Y2)
+    _mm(Ap, X, Y1, 1.0, False)
+    for i in range(6):
+        for j in range(X.shape[1]):
+            Y1[i, j] += Y2[i, j]
+
+
 @njit(cache=True, fastmath=FM)
 def _node_inertial(mu, eta, al, Jk, Jdk, Peta, Pal, B, dB, dBv, Y1, Y2, Ap, tmp):
     """The inertial body wrench ``B = mu al - ad(eta)^T mu eta`` (6,) of one node of diagonal
@@ -309,22 +301,14 @@ def _node_inertial(mu, eta, al, Jk, Jdk, Peta, Pal, B, dB, dBv, Y1, Y2, Ap, tmp)
     for i in range(6):
         B[i] = mu[i] * al[i] - tmp[i]
     _coad(pm, Ap)
+    _gyro(mu, eta, Ap, Peta, Y1, Y2)
     for i in range(6):
         for j in range(n):
-            Y1[i, j] = mu[i] * Peta[i, j]
-    adT_apply(eta, Y1, Y2)
-    _mm(Ap, Peta, Y1, 1.0, False)
+            dB[i, j] = mu[i] * Pal[i, j] - Y1[i, j]
+    _gyro(mu, eta, Ap, Jk, Y1, Y2)
     for i in range(6):
         for j in range(n):
-            dB[i, j] = mu[i] * Pal[i, j] - Y1[i, j] - Y2[i, j]
-    for i in range(6):
-        for j in range(n):
-            Y1[i, j] = mu[i] * Jk[i, j]
-    adT_apply(eta, Y1, Y2)
-    _mm(Ap, Jk, Y1, 1.0, False)
-    for i in range(6):
-        for j in range(n):
-            dBv[i, j] = mu[i] * (Jdk[i, j] + Peta[i, j]) - Y1[i, j] - Y2[i, j]
+            dBv[i, j] = mu[i] * (Jdk[i, j] + Peta[i, j]) - Y1[i, j]
 
 
 @njit(cache=True, fastmath=FM)

@@ -309,6 +309,43 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
             _adinv_col(Rs, rs, t1, Jd, k, j)
 
 
+@njit(cache=True, inline="always", fastmath=FM)
+def _tendon_tangent(xi, td, tdd, node, k):
+    """Continuous tendon ``k`` at ``node`` of strain ``xi``: its hole offset ``d`` (local
+    frame [m]), ``|p|`` and the unit tangent ``t = p/|p|`` of ``p = v + w x d + d'``, as
+    ``(d0, d1, d2, |p|, t0, t1, t2)`` (:func:`tendon_terms`, :func:`tendon_force_jacobian`)."""
+    d0, d1, d2 = td[node, k, 0], td[node, k, 1], td[node, k, 2]
+    p0 = xi[3] + xi[1] * d2 - xi[2] * d1 + tdd[node, k, 0]
+    p1 = xi[4] + xi[2] * d0 - xi[0] * d2 + tdd[node, k, 1]
+    p2 = xi[5] + xi[0] * d1 - xi[1] * d0 + tdd[node, k, 2]
+    nrm = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+    return d0, d1, d2, nrm, p0 / nrm, p1 / nrm, p2 / nrm
+
+
+@njit(cache=True, inline="always", fastmath=FM)
+def _mv(A, x, out):
+    """``out = A x`` for ``A`` (6, m)."""
+    for i in range(6):
+        acc = 0.0
+        for j in range(x.shape[0]):
+            acc += A[i, j] * x[j]
+        out[i] = acc
+
+
+@njit(cache=True, inline="always", fastmath=FM)
+def _mm(A, B, out, c, add):
+    """``out (+)= c A B`` for ``A`` (6, 6), ``B`` (6, m)."""
+    for i in range(6):
+        for j in range(B.shape[1]):
+            acc = 0.0
+            for m in range(6):
+                acc += A[i, m] * B[m, j]
+            if add:
+                out[i, j] += c * acc
+            else:
+                out[i, j] = c * acc
+
+
 @njit(cache=True, fastmath=FM)
 def tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya):
     """Continuous tendons (paper eqs. 11-13) at the nodes.
@@ -337,13 +374,7 @@ def tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya):
             w = W_t[node, k]
             if w == 0.0:
                 continue
-            d0, d1, d2 = td[node, k, 0], td[node, k, 1], td[node, k, 2]
-            # p = v + w x d + d'
-            p0 = xi[3] + xi[1] * d2 - xi[2] * d1 + tdd[node, k, 0]
-            p1 = xi[4] + xi[2] * d0 - xi[0] * d2 + tdd[node, k, 1]
-            p2 = xi[5] + xi[0] * d1 - xi[1] * d0 + tdd[node, k, 2]
-            nrm = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
-            t0, t1, t2 = p0 / nrm, p1 / nrm, p2 / nrm
+            d0, d1, d2, nrm, t0, t1, t2 = _tendon_tangent(xi, td, tdd, node, k)
             a0 = d1 * t2 - d2 * t1
             a1 = d2 * t0 - d0 * t2
             a2 = d0 * t1 - d1 * t0
@@ -382,12 +413,7 @@ def tendon_force_jacobian(q, u, W_t, Phi_n, xsn, td, tdd, out):
             w = W_t[node, k]
             if w == 0.0 or u[k] == 0.0:
                 continue
-            d0, d1, d2 = td[node, k, 0], td[node, k, 1], td[node, k, 2]
-            p0 = xi[3] + xi[1] * d2 - xi[2] * d1 + tdd[node, k, 0]
-            p1 = xi[4] + xi[2] * d0 - xi[0] * d2 + tdd[node, k, 1]
-            p2 = xi[5] + xi[0] * d1 - xi[1] * d0 + tdd[node, k, 2]
-            nrm = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
-            t0, t1, t2 = p0 / nrm, p1 / nrm, p2 / nrm
+            d0, d1, d2, nrm, t0, t1, t2 = _tendon_tangent(xi, td, tdd, node, k)
             # dt = Pm [-d^, I], Pm = (I - t t^T)/|p|; -d^ = [[0, d2, -d1], [-d2, 0, d0], [d1, -d0, 0]]
             tv = (t0, t1, t2)
             for a in range(3):
@@ -469,11 +495,7 @@ def assemble_dynamics(qd, W, Ms, R, J, Jd, grav, M, C, Fg):
                 Fg[j] += w * (Jk[3, j] * loc[0] + Jk[4, j] * loc[1] + Jk[5, j] * loc[2])
         if want_C:
             Jdk = Jd[k]
-            for i in range(6):
-                acc = 0.0
-                for j in range(n):
-                    acc += Jk[i, j] * qd[j]
-                eta[i] = acc
+            _mv(Jk, qd, eta)
             # Y = w (Ms Jd + Ms ad_eta J - ad_eta^T (Ms J)) (MsJ carries w)
             ad_apply(eta, Jk, Y)
             adT_apply(eta, MsJ, T1)
@@ -558,16 +580,11 @@ def evaluate_state(q, qd, want_C, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, 
         z[k] = acc
 
 
-@njit(cache=True, fastmath=FM)
-def accelerations(q, qd, u_a, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav,
-                  Phi_n, xsn, W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, K, D, M, C, Fg,
-                  Bpl, Ba, ya):
-    """Forward dynamics (eq. 14) for models whose tendons are all continuous:
-    ``qdd = M^-1 (Ba u_a + Be u_e - (C + D) qd - K q)``."""
-    evaluate_all(q, qd, True, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn,
-                 W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Ba, ya)
+@njit(cache=True, inline="always", fastmath=FM)
+def dynamics_rhs(q, qd, u_a, u_e, has_grav, K, D, C, Fg, Bpl, Ba, rhs):
+    """``rhs = Ba u_a + Be u_e - (C + D) qd - K q`` (n,), the right-hand side of eq. 14
+    (``Be u_e`` from gravity's column ``Fg`` and the point loads' ``Bpl``)."""
     n = q.shape[0]
-    rhs = np.empty(n)
     c0 = 1 if has_grav else 0
     for i in range(n):
         acc = 0.0
@@ -580,6 +597,18 @@ def accelerations(q, qd, u_a, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, J
         for j in range(n):
             acc -= (C[i, j] + D[i, j]) * qd[j] + K[i, j] * q[j]
         rhs[i] = acc
+
+
+@njit(cache=True, fastmath=FM)
+def accelerations(q, qd, u_a, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav,
+                  Phi_n, xsn, W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, K, D, M, C, Fg,
+                  Bpl, Ba, ya):
+    """Forward dynamics (eq. 14) for models whose tendons are all continuous:
+    ``qdd = M^-1 (Ba u_a + Be u_e - (C + D) qd - K q)``."""
+    evaluate_all(q, qd, True, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn,
+                 W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Ba, ya)
+    rhs = np.empty(q.shape[0])
+    dynamics_rhs(q, qd, u_a, u_e, has_grav, K, D, C, Fg, Bpl, Ba, rhs)
     return np.linalg.solve(M, rhs)
 
 
