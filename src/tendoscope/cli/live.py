@@ -17,8 +17,10 @@ floating-point round-off.
 input (SRC):
   -                    CSV lines on stdin: the recording format's '#' comments and header
                        first (t, y1..yn [m], u1..un or T1..Tn [N], optional tip_x,tip_y,tip_z [m])
-                       ('# gravity:' and '# tendon_std:' are taken as estimate takes them;
-                       --gravity / --tendon-std win)
+                       (its comments are settings as a recording's are for estimate: '# gravity:',
+                       '# tendon_std:', '# base_wrench_sign:', '# tension_feedthrough:',
+                       '# base_wrench_std:'; --gravity / --tendon-std win; a socket stream has
+                       none: the defaults, --gravity, --tendon-std)
   udp://HOST:PORT      bind and receive one datagram per sample
   zmq+tcp://HOST:PORT  connect a ZeroMQ SUB socket to a publisher bound there
   A socket message is a JSON object {"t": s, "y": [m, ...], "u": [N, ...]} ("T": [N, ...]
@@ -33,6 +35,9 @@ output (DST):
                        an existing file is refused without --overwrite
   Optional JSON fields: "seq" (integer: gaps are counted as lost), "sent" (sender's Unix
   time [s]: latency is measured from it), "sender" (id: only the first sender is used).
+With --sensors base-wrench the sensor's offset is estimated from the first {bias_samples} samples (the
+robot at rest), as estimate does from a recording's first rows: those samples are held, and
+their estimates come out together once the last of them arrives (or the stream ends).
 bad and late samples (counted, skipped, never fatal; no message can end the run):
 unreadable messages (over 65536 characters, JSON nested over 4 levels, numbers over 64
 characters, a bad header line), rows the recording format rejects (bad cells, pushing
@@ -57,9 +62,10 @@ Ctrl-C or SIGTERM (after the summary line).
 def register_live(subparsers) -> argparse.ArgumentParser:
     from tendoscope.cli.common import EXPERIMENT_UNITS, add_observer_arguments
     from tendoscope.live import DEFAULT_MAX_GAP
+    from tendoscope.setups.sensors import BIAS_SAMPLES
 
     p = subparsers.add_parser("live", help="estimate shape and velocity from streamed readings",
-                              description=_LIVE_DESC, epilog=EXPERIMENT_UNITS,
+                              description=_LIVE_DESC.replace("{bias_samples}", str(BIAS_SAMPLES)), epilog=EXPERIMENT_UNITS,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--robot", required=True, metavar="NAME|FILE", help="robot preset or .toml file")
     p.add_argument("--input", default="-", metavar="SRC", help="'-', udp://HOST:PORT or zmq+tcp://HOST:PORT")
@@ -117,14 +123,14 @@ def _run_live(args, src, dst, robot, settings, max_gap, idle, nmax, stop=None) -
     from tendoscope.cli.common import observer_gravity, parse_int
     from tendoscope.estimation.sensors import sensor_columns
     from tendoscope.estimation.setup import observer_model
-    from tendoscope.live.engine import LiveEstimator, preamble_settings, read_preamble, run_stream
+    from tendoscope.live.engine import LiveEstimator, read_preamble, run_stream
     from tendoscope.live.rows import Layout
     from tendoscope.live.transport import open_sink, open_source
 
     cols = sensor_columns(settings.sensors)
     source = open_source(src)
     try:
-        layout, gravity = None, None
+        layout, gravity, meta = None, None, {}
         if src.kind == "stdio":
             meta, header = read_preamble(source)
             if "gravity" in meta:
@@ -132,9 +138,10 @@ def _run_live(args, src, dst, robot, settings, max_gap, idle, nmax, stop=None) -
 
                 gravity = parse_vector("gravity", meta["gravity"], 3, "m/s^2", "stdin")
             layout = Layout.from_header(header, robot.n_tendons, "stdin header", cols, metadata=meta)
-            settings = preamble_settings(settings, meta, robot.n_tendons)   # '# tendon_std:', as estimate
         model = observer_model(robot, settings, observer_gravity(args, gravity))
-        live = LiveEstimator(model, settings.estimator_only(), max_gap=max_gap, layout=layout, sensors=cols)
+        # the preamble's settings reach the observer as a recording's reach estimate's
+        live = LiveEstimator(model, settings.estimator_only(), max_gap=max_gap, layout=layout, sensors=cols,
+                             metadata=meta, source="stdin" if src.kind == "stdio" else src.text)
         viewer = None
         if args.view is not None:
             from tendoscope.view.scene import LiveViewProcess  # never in the estimator's process

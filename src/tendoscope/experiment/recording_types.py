@@ -1,4 +1,5 @@
-"""The in-memory experiment recording (:class:`Recording`) and what reading one reports
+"""The in-memory experiment recording (:class:`Recording`), the start of one an observer is
+built from (:class:`RecordingHead`) and what reading one reports
 (:class:`SkippedSample`, :class:`RecordingWarning`). The CSV format, its reader and writer are
 in :mod:`tendoscope.experiment.recording`, which re-exports these names.
 """
@@ -190,3 +191,49 @@ class Recording(RecordingFacts):
         return -self.u_a
 
 
+
+
+OBSERVER_METADATA = ("gravity", "tendon_std", "base_wrench_sign", "tension_feedthrough", "base_wrench_std")
+"""The ``# key:`` comments of a recording's preamble that change its estimate: ``gravity``
+(:attr:`RecordingFacts.gravity`, where ``--gravity`` is not given) and the sensors' bench
+facts and noises that :func:`tendoscope.estimation.sensors.sensor_measurement` reads from the
+``recording`` given to :func:`tendoscope.estimation.setup.build_observer` (``tendon_std``,
+where ``--tendon-std`` is not given; the base sensor's ``base_wrench_sign``,
+``tension_feedthrough`` and ``base_wrench_std``). Other keys (``markers``, ``source``,
+``base_wrench_band_hz``, ...) are ground truth or information. Listed for the messages of
+``tendoscope live`` about such a comment arriving after the preamble (checked against the
+source of ``sensor_measurement`` by ``tests/test_live_preamble.py``)."""
+
+
+@dataclass
+class RecordingHead(RecordingFacts):
+    """The start of a recording: what an observer is built from before its first estimate,
+    as the ``recording`` of :func:`tendoscope.estimation.setup.build_observer` (in place of a
+    whole :class:`Recording`). ``tendoscope estimate`` reading a file block by block and
+    ``tendoscope live`` reading a stream build their observers from one, so that the
+    preamble's settings reach them by the same code as a loaded recording's.
+
+    Attributes
+    ----------
+    path : where the readings come from (a file, ``"stdin"``, a stream), for messages.
+    metadata : the ``# key: value`` comments before the header (keys lower-cased;
+        :data:`OBSERVER_METADATA` are those that change the estimate).
+    t : (K,) times [s] of the first actuator samples (K >= 1).
+    u_a : (K, n) their actuator forces [N] (``u = -T``).
+    sensors : their readings of the sensors beyond the tendons (column, e.g. ``Fb_x`` ->
+        (K,)), or ``None``: none read (the base sensor's offset then cannot be estimated).
+    """
+
+    path: str | None
+    metadata: dict[str, str]
+    t: np.ndarray
+    u_a: np.ndarray
+    sensors: dict | None = None
+    skipped: tuple = ()
+
+    def __post_init__(self):
+        self.t = np.asarray(self.t, dtype=float).reshape(-1)
+        self.u_a = np.asarray(self.u_a, dtype=float).reshape(len(self.t), -1)
+        self.metadata = dict(self.metadata or {})
+        if self.sensors is not None:
+            self.sensors = {c: np.asarray(v, dtype=float).reshape(len(self.t)) for c, v in self.sensors.items()}

@@ -25,6 +25,7 @@ from tendoscope.experiment.evaluation import (
 from tendoscope.experiment.length_sign import LengthSign
 from tendoscope.experiment.recording_blocks import BLOCK_ROWS as READ_ROWS
 from tendoscope.experiment.recording_blocks import RecordingReader
+from tendoscope.experiment.recording_types import RecordingHead
 from tendoscope.experiment.streaming import EstimateStream
 
 
@@ -44,7 +45,10 @@ def estimate_file(path, robot, settings=None, *, gravity=None, progress=None,
     :class:`~tendoscope.experiment.recording_blocks.StreamedRecording`.
 
     The observer reads the tendon lengths only (``settings.sensors`` ``("tendons",)``; other
-    sensors need the whole recording: :class:`~tendoscope.errors.InputError`). A bad line stops
+    sensors need the whole recording: :class:`~tendoscope.errors.InputError`); it is built
+    from the header's metadata and the first sample (a
+    :class:`~tendoscope.experiment.recording_types.RecordingHead`), so a ``# tendon_std:``
+    sets the tendons' noise as in the whole-file estimate (``settings.tendon_std`` wins). A bad line stops
     the run where it is read, with the whole-file loader's message; the whole-file rules are
     checked before the first sample when the file fits in one block, else after the last
     one (module docstring of :mod:`tendoscope.experiment.recording_blocks`).
@@ -79,8 +83,11 @@ def estimate_file(path, robot, settings=None, *, gravity=None, progress=None,
             reader.finish()   # the whole file in one block: its rules before any sample
         if first is None:
             raise AssertionError("finish raises for a recording without samples")
+        # the observer of the whole-file estimate: the preamble's settings (# tendon_std: ...) by
+        # the same road (build_observer's recording), from the header and the first sample
+        head = RecordingHead(reader.path, reader.metadata, first.t[:1], first.u_a[:1])
         obs, opts, model = observer_for(robot, settings, reader.n_tendons, gravity, reader.gravity,
-                                        first.u_a[0], None)
+                                        first.u_a[0], head)
         meas = getattr(obs, "measurement", None)
         if meas is not None and list(meas.columns) != [f"y{k + 1}" for k in range(reader.n_tendons)]:
             raise InputError("measurement", ",".join(meas.columns),

@@ -50,7 +50,23 @@ never fatal: no message can end the run):
   divergent numbers. Counted in ``diverged`` (the run exits 1);
 - ``"seq"`` numbers (optional) that skip values count the missing messages as ``lost``;
 - a mocap-only row (actuator cells empty, tip filled) is ground truth: counted in
-  ``mocap``, passed to the viewer, not estimated.
+  ``mocap``, passed to the viewer, not estimated;
+- a ``# key: value`` comment that changes an estimate (:data:`~tendoscope.experiment.recording_types.OBSERVER_METADATA`)
+  arriving as a message, after the preamble, is ignored with one warning naming it: as in a
+  file, only the comments before the header line are settings.
+
+**Settings of the preamble.** The observer is built as ``tendoscope estimate`` builds it for
+a recording (:func:`~tendoscope.estimation.setup.build_observer` given a
+:class:`~tendoscope.experiment.recording_types.RecordingHead`): the ``metadata`` (a stdin
+preamble's ``# key: value`` comments, :func:`read_preamble`) set the tendons' noise
+(``# tendon_std:``, unless the settings' ``tendon_std`` is given) and the base sensor's
+sign, tension feed-through and noise (``# base_wrench_sign:``, ``# tension_feedthrough:``,
+``# base_wrench_std:``), and with the base wrench among the sensors the sensor's offset is
+estimated from the first :data:`~tendoscope.setups.sensors.BIAS_SAMPLES` samples (the robot
+at rest), as from a recording's first rows. Those samples are **held** until the last of them
+(or the end of the stream) arrives; then the observer is built and runs over them, and their
+estimates come out at once (their latency includes the wait). The estimates are then the
+batch estimates of the same samples.
 """
 
 from __future__ import annotations
@@ -64,6 +80,7 @@ import warnings
 import numpy as np
 
 from tendoscope.errors import InputError
+from tendoscope.experiment.recording_types import OBSERVER_METADATA
 from tendoscope.live import CLOCK_JUMP_FACTOR, DEFAULT_MAX_GAP, DIVERGENCE_STRAIN, RESYNC_SAMPLES
 from tendoscope.live.rows import (
     SKIP_BAD,
@@ -107,11 +124,16 @@ class LiveEstimator:
     ``on_estimate(record, estimate, sample)`` and ``on_mocap(t, tip)`` are called for each
     output (the viewer uses them). ``sensors``: the recording columns of the observer's
     measurement beyond ``y1..yn`` (:attr:`Measurement.columns <tendoscope.model.measurement.Measurement>`),
-    read into each sample after the tendon lengths.
+    read into each sample after the tendon lengths. ``metadata``: the stream's preamble
+    (``# key: value`` comments, keys lower-cased; :func:`read_preamble`), which sets the
+    observer as a recording's does (module docstring); ``source`` names the stream in
+    messages. Records: :meth:`feed` returns every record a message releases (with the base
+    wrench, the first :attr:`head_samples` samples come out together), :meth:`handle` the
+    last of them; :meth:`finish` releases samples still held at the end of the stream.
     """
 
     def __init__(self, model, observer_options=None, max_gap: float = DEFAULT_MAX_GAP,
-                 layout: Layout | None = None, warn=None, sensors=()):
+                 layout: Layout | None = None, warn=None, sensors=(), metadata=None, source: str = "stream"):
         if not (isinstance(max_gap, int | float) and max_gap > 0 and math.isfinite(max_gap)):
             raise InputError("max_gap", max_gap, "a time > 0 [s]")
         from tendoscope.estimation.setup import ObserverSettings
@@ -122,6 +144,14 @@ class LiveEstimator:
         self.max_gap = float(max_gap)
         self.layout = layout
         self.sensors = tuple(sensors)
+        self.metadata = dict(metadata or {})
+        self.source = str(source)
+        from tendoscope.setups.sensors import BIAS_SAMPLES
+
+        # the base sensor's offset comes from the first readings (sensor_measurement)
+        self.head_samples = BIAS_SAMPLES if "base-wrench" in self.settings.sensors else 1
+        self._head: list | None = []     # samples held until the observer is built from them
+        self._backlog: list[dict] = []   # records released before the one handle() returns
         self.default_layout = Layout.default(model.n_a, self.sensors)
         self.limits = Limits.for_length(model.L)
         self.stats = LiveStats()
@@ -152,19 +182,46 @@ class LiveEstimator:
 
     # ------------------------------------------------------------------ observer
 
-    def _start(self, u0):
+    def head(self, samples=()):
+        """The :class:`~tendoscope.experiment.recording_types.RecordingHead` the observer is
+        built from: the stream's metadata and the first ``samples`` (:class:`Sample` s; none:
+        a zero force sample and no sensor readings, for an observer that needs neither)."""
+        from tendoscope.experiment.recording_types import RecordingHead
+
+        na = self.model.n_a
+        if not samples:
+            return RecordingHead(self.source, self.metadata, [0.0], np.zeros((1, na)))
+        sensors = {c: [s.y[na + i] for s in samples] for i, c in enumerate(self.sensors)} if self.sensors else None
+        return RecordingHead(self.source, self.metadata, [s.t for s in samples], [s.u for s in samples], sensors)
+
+    def _start(self, head, recording=True):
         from tendoscope.estimation.setup import build_observer
 
-        obs = build_observer(self.model.robot, self.settings, u_a0=u0, model=self.model)
+        obs = build_observer(self.model.robot, self.settings, u_a0=head.u_a[0], model=self.model,
+                             recording=head if recording else None)
         self.observer, self.observer_record = obs.estimator, obs.record
         self.observer.warmup()
         self.model.tip(np.zeros(self.model.n))   # compile the output path too
 
     def warmup(self, u0=None) -> None:
         """Build the observer and compile its kernels before the first sample arrives
-        (only possible when the initial state does not need the first sample)."""
+        (only possible when the initial state does not need the first sample). When the
+        observer needs its first samples (the base sensor's offset), a provisional one is
+        built to compile the kernels, and replaced once they are in."""
         if self.observer is None and self.settings.x0 == "straight":
-            self._start(np.zeros(self.model.n_a) if u0 is None else u0)
+            head = self.head()
+            if u0 is not None:
+                head.u_a[0] = np.asarray(u0, dtype=float)
+            if self.head_samples == 1:
+                self._start(head)
+                self._head = None
+            else:
+                self._start(head, recording=False)
+
+    @property
+    def held(self) -> int:
+        """Accepted samples held until the observer is built (see the module docstring)."""
+        return len(self._head or ())
 
     def plausible(self, q) -> bool:
         """``q`` finite and every strain within :data:`DIVERGENCE_STRAIN` (surface bending and
@@ -199,9 +256,32 @@ class LiveEstimator:
         layout, cells, sender, seq, sent = parsed
         return self.sample(layout, cells, where, arrival, sender=sender, seq=seq, sent=sent)
 
+    def feed(self, text: str, arrival: float | None = None, address=None) -> list[dict]:
+        """Take one message (as :meth:`handle`); returns every output record it releases, in
+        order (several when it completes the held first samples, module docstring)."""
+        rec = self.handle(text, arrival, address)
+        out, self._backlog = self._backlog, []
+        return out + ([rec] if rec is not None else [])
+
+    def finish(self) -> list[dict]:
+        """At the end of the stream: the records of samples still held (fewer than
+        :attr:`head_samples` arrived), the observer built from them as ``estimate`` builds it
+        from a recording that short; ``[]`` if none."""
+        if not self._head:
+            return []
+        last = self._release()
+        out, self._backlog = self._backlog, []
+        return out + ([last] if last is not None else [])
+
     def _parse(self, text, where, address):
         kind, payload = parse_message(text)
-        if kind in ("empty", "comment"):
+        if kind == "comment":
+            key = payload[1:].partition(":")[0].strip().lower() if ":" in payload else ""
+            if key in OBSERVER_METADATA:
+                self._warn(f"{where}: '# {key}:' ignored: an estimate's settings are the comments before the "
+                           "header line (the stdin preamble; command-line options)", "late_setting")
+            return None
+        if kind == "empty":
             return None
         sender_id = seq = sent = None
         if kind == "json":
@@ -270,12 +350,29 @@ class LiveEstimator:
                 self.on_mocap(s.t, s.tip)
             return None
         self.stats.clipped_forces += s.clipped
-        if self.observer is None:
-            self._start(s.u)
-            status = None
-        elif status == STATUS_RESET:
-            self.observer.reset(self._last_x)
         self.t_last = s.t
+        if self._head is not None:   # the observer is built from the first samples
+            self._head.append((s, where, status, arrival, sent))
+            return self._release() if len(self._head) >= self.head_samples else None
+        if status == STATUS_RESET:
+            self.observer.reset(self._last_x)
+        return self._estimate(s, where, status, arrival, sent)
+
+    def _release(self):
+        """Build the observer from the held samples and estimate each: the records but the
+        last go to the backlog (:meth:`feed`), the last is returned."""
+        held, self._head = self._head, None
+        self._start(self.head([h[0] for h in held]))
+        recs = []
+        for k, (s, where, status, arrival, sent) in enumerate(held):
+            if k and status == STATUS_RESET:
+                self.observer.reset(self._last_x)
+            recs.append(self._estimate(s, where, status if k else None, arrival, sent))
+        self._backlog.extend(recs[:-1])
+        return recs[-1]
+
+    def _estimate(self, s, where, status, arrival, sent):
+        """The estimate of one accepted actuator sample: its output record."""
         est, status = self._update(s, where, status)
         tip = est.tip_position()
         now = time.perf_counter()
@@ -440,21 +537,6 @@ def read_preamble(source):
         return metadata, payload
 
 
-def preamble_settings(settings, metadata: dict, n_tendons: int):
-    """The observer ``settings`` (an :class:`~tendoscope.estimation.setup.ObserverSettings`)
-    with what a stream's preamble (:func:`read_preamble`) declares, by ``tendoscope
-    estimate``'s rule for a recording's comments: ``# tendon_std:`` [m] (one number or
-    ``n_tendons``, > 0; checked by :func:`tendoscope.estimation.sensors.tendon_std`) sets
-    the tendon readings' noise unless ``settings.tendon_std`` is given (``--tendon-std``),
-    which wins and leaves the comment unread."""
-    from tendoscope.estimation.sensors import declares_tendon_std, tendon_std
-
-    if settings.tendon_std is not None or not declares_tendon_std(metadata):
-        return settings
-    v = tendon_std(metadata, n_tendons)
-    return settings.replace(tendon_std=v if isinstance(v, float) else tuple(float(x) for x in v))
-
-
 class StopRequest:
     """A stop asked for by a signal handler: ``requested`` is polled by :func:`run_stream`
     between samples; ``waiting`` is true while the loop blocks on input, the only time a
@@ -484,8 +566,20 @@ def run_stream(live: LiveEstimator, source, sink, csv: bool = False, idle_timeou
     if on_ready is not None:
         on_ready()
     stats = live.stats
+
+    def accepted():
+        return stats.samples + stats.mocap + live.held
+
+    def send(recs):
+        for rec in recs:
+            sink.send(csv_line(rec) if csv else json_line(rec))
+            if max_samples is not None and stats.samples >= max_samples:
+                live.ended = True
+                return True
+        return False
+
     last = time.perf_counter()
-    seen = stats.samples + stats.mocap
+    seen = accepted()
     try:
         while not live.ended and not stop.requested:
             try:
@@ -495,8 +589,8 @@ def run_stream(live: LiveEstimator, source, sink, csv: bool = False, idle_timeou
                 break
             finally:
                 stop.waiting = False
-            if seen != stats.samples + stats.mocap:
-                seen, last = stats.samples + stats.mocap, arrival
+            if seen != accepted():
+                seen, last = accepted(), arrival
             elif idle_timeout is not None and arrival - last > idle_timeout:
                 break
             if text is None:
@@ -504,16 +598,14 @@ def run_stream(live: LiveEstimator, source, sink, csv: bool = False, idle_timeou
             address = getattr(source, "last_address", None)
             lines = [text] if len(text) > MAX_LINE_CHARS else (text.splitlines() or [""])
             for line in lines:
-                rec = live.handle(line, arrival, address)
-                if rec is not None:
-                    sink.send(csv_line(rec) if csv else json_line(rec))
-                    if max_samples is not None and stats.samples >= max_samples:
-                        live.ended = True
-                        break
-            if seen != stats.samples + stats.mocap:
-                seen, last = stats.samples + stats.mocap, time.perf_counter()
+                if send(live.feed(line, arrival, address)):
+                    break
+            if seen != accepted():
+                seen, last = accepted(), time.perf_counter()
     except KeyboardInterrupt:
         stop.requested = True
+    else:
+        send(live.finish())   # samples still held at the end (a stream shorter than the head)
     finally:
         drops = getattr(source, "kernel_drops", None)
         d = drops() if drops is not None else None
