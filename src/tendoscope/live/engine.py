@@ -182,7 +182,7 @@ class LiveEstimator:
 
     # ------------------------------------------------------------------ observer
 
-    def head(self, samples=()):
+    def recording_head(self, samples=()):
         """The :class:`~tendoscope.experiment.recording_types.RecordingHead` the observer is
         built from: the stream's metadata and the first ``samples`` (:class:`Sample` s; none:
         a zero force sample and no sensor readings, for an observer that needs neither)."""
@@ -209,7 +209,7 @@ class LiveEstimator:
         observer needs its first samples (the base sensor's offset), a provisional one is
         built to compile the kernels, and replaced once they are in."""
         if self.observer is None and self.settings.x0 == "straight":
-            head = self.head()
+            head = self.recording_head()
             if u0 is not None:
                 head.u_a[0] = np.asarray(u0, dtype=float)
             if self.head_samples == 1:
@@ -240,7 +240,8 @@ class LiveEstimator:
 
     def handle(self, text: str, arrival: float | None = None, address=None):
         """Take one message; returns the output record (a dict) for an estimate, else
-        ``None``. ``arrival``: its ``time.perf_counter()`` on reception; ``address``: the
+        ``None`` (when the message completes the held first samples, the last of their
+        records: :meth:`feed` returns them all). ``arrival``: its ``time.perf_counter()`` on reception; ``address``: the
         transport's sender address (UDP), if any. Never raises for a bad message: it is
         counted and skipped (an error of the observer itself is a divergence, see the
         module docstring)."""
@@ -362,7 +363,7 @@ class LiveEstimator:
         """Build the observer from the held samples and estimate each: the records but the
         last go to the backlog (:meth:`feed`), the last is returned."""
         held, self._head = self._head, None
-        self._start(self.head([h[0] for h in held]))
+        self._start(self.recording_head([h[0] for h in held]))
         recs = []
         for k, (s, where, status, arrival, sent) in enumerate(held):
             if k and status == STATUS_RESET:
