@@ -51,7 +51,16 @@ import math
 import numpy as np
 from numba import njit
 
-from tendoscope.model._kernels import _ZC, base_pose, kinematics, magnus_step, strain_pair
+from tendoscope.model._kernels import (
+    _ZC,
+    _mm,
+    _mv,
+    base_pose,
+    kinematics,
+    magnus_step,
+    magnus_z_col,
+    strain_pair,
+)
 from tendoscope.model._wrench_kernels import _coad, load_wrenches
 from tendoscope.model.lie import (
     _SF,
@@ -96,39 +105,13 @@ def tangent_coeffs2(t, f, g, hc):
 
 
 @njit(cache=True, inline="always", fastmath=FM)
-def _mm(A, B, out, c, add):
-    """``out (+)= c A B`` for ``A`` (6, 6), ``B`` (6, m)."""
-    for i in range(6):
-        for j in range(B.shape[1]):
-            acc = 0.0
-            for m in range(6):
-                acc += A[i, m] * B[m, j]
-            if add:
-                out[i, j] += c * acc
-            else:
-                out[i, j] = c * acc
-
-
-@njit(cache=True, inline="always", fastmath=FM)
-def _mv(A, x, out):
-    """``out = A x`` for ``A`` (6, m)."""
-    for i in range(6):
-        acc = 0.0
-        for j in range(x.shape[0]):
-            acc += A[i, j] * x[j]
-        out[i] = acc
-
-
-@njit(cache=True, inline="always", fastmath=FM)
-def _magnus_z(x1, x2, P1, P2, hh, ch2, out, Y1, Y2):
+def _magnus_z(x1, x2, P1, P2, hh, ch2, out, t1, t2):
     """``out = hh (P1 + P2) + ch2 (ad(x1) P2 - ad(x2) P1)`` (6, n): the Magnus twist's
     ``dOmega/dq`` at the strains ``x1, x2`` (``hh = h/2``), or with ``hh = 0`` and their rates
-    its time derivatives."""
-    ad_apply(x1, P2, Y1)
-    ad_apply(x2, P1, Y2)
-    for i in range(6):
-        for j in range(P1.shape[1]):
-            out[i, j] = hh * (P1[i, j] + P2[i, j]) + ch2 * (Y1[i, j] - Y2[i, j])
+    its time derivatives (:func:`tendoscope.model._kernels.magnus_z_col` column by column;
+    ``t1``, ``t2`` (6,) work)."""
+    for j in range(P1.shape[1]):
+        magnus_z_col(x1, x2, P1, P2, j, hh, ch2, out[:, j], t1, t2)
 
 
 @njit(cache=True, fastmath=FM)
@@ -190,9 +173,9 @@ def kinematics2(q, qd, qdd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, Jdd):
         ch2 = _ZC * h * h
         hh = 0.5 * h
         # Z = dOmega/dq and its time derivatives (Z is affine in q)
-        _magnus_z(xi1, xi2, P1, P2, hh, ch2, Z, Y1, Y2)
-        _magnus_z(p1, p2, P1, P2, 0.0, ch2, Zd, Y1, Y2)
-        _magnus_z(a1, a2, P1, P2, 0.0, ch2, Zdd, Y1, Y2)
+        _magnus_z(xi1, xi2, P1, P2, hh, ch2, Z, s, sd)     # s, sd: work here, set below
+        _magnus_z(p1, p2, P1, P2, 0.0, ch2, Zd, s, sd)
+        _magnus_z(a1, a2, P1, P2, 0.0, ch2, Zdd, s, sd)
         _mv(Z, qd, Omd)
         _mv(Zd, qd, Omdd)
         _mv(Z, qdd, tmp)
@@ -290,6 +273,20 @@ def _adinvT_add(R, r, Y, out, c0, c):
         out[5, c0 + j] += c * f2
 
 
+@njit(cache=True, inline="always", fastmath=FM)
+def _gyro(mu, eta, Ap, X, Y1, Y2):
+    """``Y1 = A(p) X + ad(eta)^T (mu X)`` (6, m), the derivative of the gyroscopic wrench
+    ``ad(eta)^T p`` (``p = mu eta``, ``Ap = A(p)``) along ``d eta = X`` (``Y2`` work)."""
+    for i in range(6):
+        for j in range(X.shape[1]):
+            Y1[i, j] = mu[i] * X[i, j]
+    adT_apply(eta, Y1, Y2)
+    _mm(Ap, X, Y1, 1.0, False)
+    for i in range(6):
+        for j in range(X.shape[1]):
+            Y1[i, j] += Y2[i, j]
+
+
 @njit(cache=True, fastmath=FM)
 def _node_inertial(mu, eta, al, Jk, Jdk, Peta, Pal, B, dB, dBv, Y1, Y2, Ap, tmp):
     """The inertial body wrench ``B = mu al - ad(eta)^T mu eta`` (6,) of one node of diagonal
@@ -304,22 +301,14 @@ def _node_inertial(mu, eta, al, Jk, Jdk, Peta, Pal, B, dB, dBv, Y1, Y2, Ap, tmp)
     for i in range(6):
         B[i] = mu[i] * al[i] - tmp[i]
     _coad(pm, Ap)
+    _gyro(mu, eta, Ap, Peta, Y1, Y2)
     for i in range(6):
         for j in range(n):
-            Y1[i, j] = mu[i] * Peta[i, j]
-    adT_apply(eta, Y1, Y2)
-    _mm(Ap, Peta, Y1, 1.0, False)
+            dB[i, j] = mu[i] * Pal[i, j] - Y1[i, j]
+    _gyro(mu, eta, Ap, Jk, Y1, Y2)
     for i in range(6):
         for j in range(n):
-            dB[i, j] = mu[i] * Pal[i, j] - Y1[i, j] - Y2[i, j]
-    for i in range(6):
-        for j in range(n):
-            Y1[i, j] = mu[i] * Jk[i, j]
-    adT_apply(eta, Y1, Y2)
-    _mm(Ap, Jk, Y1, 1.0, False)
-    for i in range(6):
-        for j in range(n):
-            dBv[i, j] = mu[i] * (Jdk[i, j] + Peta[i, j]) - Y1[i, j] - Y2[i, j]
+            dBv[i, j] = mu[i] * (Jdk[i, j] + Peta[i, j]) - Y1[i, j]
 
 
 @njit(cache=True, fastmath=FM)

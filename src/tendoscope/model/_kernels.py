@@ -114,19 +114,37 @@ def strain_pair(P1, P2, x1s, x2s, v, o1, o2):
 
 
 @njit(cache=True, inline="always", fastmath=FM)
-def magnus_step(q, k, h, P1, P2, x1s, x2s, R, r, xi1, xi2, Om, Rs, rs, tmp):
-    """Interval ``k`` (``1..N-1``, length ``h``, basis ``P1``, ``P2`` (6, n) and rest strains
-    ``x1s``, ``x2s`` (6,) at its two collocation points) of the Magnus recursion (module
-    docstring): the strains ``xi1``, ``xi2`` (6,), the twist ``Om = h/2 (xi1 + xi2) + c h^2
-    ad(xi1) xi2`` (``c = sqrt(3)/12``), its exponential ``(Rs, rs)`` and the node pose
-    ``R[k], r[k] = g_(k-1) exp(Om)``. Returns ``theta = |omega|``."""
+def magnus_twist(q, h, P1, P2, x1s, x2s, xi1, xi2, Om, Rs, rs, tmp):
+    """One interval's Magnus twist (module docstring; length ``h``, basis ``P1``, ``P2`` (6, n)
+    and rest strains ``x1s``, ``x2s`` (6,) at its two collocation points): the strains
+    ``xi1``, ``xi2`` (6,), the twist ``Om = h/2 (xi1 + xi2) + c h^2 ad(xi1) xi2``
+    (``c = sqrt(3)/12``) and its exponential ``(Rs, rs)``. Returns ``theta = |omega|``."""
     strain_pair(P1, P2, x1s, x2s, q, xi1, xi2)
     ad_vec(xi1, xi2, tmp)
     ch2 = _ZC * h * h
     hh = 0.5 * h
     for i in range(6):
         Om[i] = hh * (xi1[i] + xi2[i]) + ch2 * tmp[i]
-    theta = expmap(Om, Rs, rs)
+    return expmap(Om, Rs, rs)
+
+
+@njit(cache=True, inline="always", fastmath=FM)
+def magnus_z_col(x1, x2, P1, P2, j, hh, ch2, out, t1, t2):
+    """Column ``j`` of the Magnus twist's ``dOmega/dq = hh (P1 + P2) + ch2 (ad(x1) P2 -
+    ad(x2) P1)`` into ``out`` (6,) at the strains ``x1, x2`` (``hh = h/2``, ``ch2 = c h^2``),
+    or with ``hh = 0`` and the strains' rates, its time derivative; ``t1``, ``t2`` (6,) work."""
+    _ad_col(x1, P2, j, t1)
+    _ad_col(x2, P1, j, t2)
+    for i in range(6):
+        out[i] = hh * (P1[i, j] + P2[i, j]) + ch2 * (t1[i] - t2[i])
+
+
+@njit(cache=True, inline="always", fastmath=FM)
+def magnus_step(q, k, h, P1, P2, x1s, x2s, R, r, xi1, xi2, Om, Rs, rs, tmp):
+    """Interval ``k`` (``1..N-1``) of the Magnus recursion: its twist (:func:`magnus_twist`:
+    the strains ``xi1``, ``xi2``, ``Om`` and ``(Rs, rs) = exp(Om)``) and the node pose
+    ``R[k], r[k] = g_(k-1) exp(Om)``. Returns ``theta = |omega|``."""
+    theta = magnus_twist(q, h, P1, P2, x1s, x2s, xi1, xi2, Om, Rs, rs, tmp)
     for i in range(3):
         acc = r[k - 1, i]
         for m in range(3):
@@ -255,11 +273,7 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
             s5 = Tv[2, 0] * e0 + Tv[2, 1] * e1 + Tv[2, 2] * e2 \
                 + Tw[2, 0] * u0 + Tw[2, 1] * u1 + Tw[2, 2] * u2
         for j in range(n):
-            # Z = dOmega/dq column: hh (P1 + P2) + ch2 (ad(xi1) P2 - ad(xi2) P1)
-            _ad_col(xi1, P2, j, t1)
-            _ad_col(xi2, P1, j, t2)
-            for i in range(6):
-                tmp[i] = hh * (P1[i, j] + P2[i, j]) + ch2 * (t1[i] - t2[i])
+            magnus_z_col(xi1, xi2, P1, P2, j, hh, ch2, tmp, t1, t2)   # Z = dOmega/dq column
             # S = T Z; Jt = J_{k-1} + S; J_k = Ad^-1 Jt
             for i in range(3):
                 sa = Tw[i, 0] * tmp[0] + Tw[i, 1] * tmp[1] + Tw[i, 2] * tmp[2]
@@ -295,6 +309,43 @@ def kinematics(q, qd, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, want_J, want_Jd):
             _adinv_col(Rs, rs, t1, Jd, k, j)
 
 
+@njit(cache=True, inline="always", fastmath=FM)
+def _tendon_tangent(xi, td, tdd, node, k):
+    """Continuous tendon ``k`` at ``node`` of strain ``xi``: its hole offset ``d`` (local
+    frame [m]), ``|p|`` and the unit tangent ``t = p/|p|`` of ``p = v + w x d + d'``, as
+    ``(d0, d1, d2, |p|, t0, t1, t2)`` (:func:`tendon_terms`, :func:`tendon_force_jacobian`)."""
+    d0, d1, d2 = td[node, k, 0], td[node, k, 1], td[node, k, 2]
+    p0 = xi[3] + xi[1] * d2 - xi[2] * d1 + tdd[node, k, 0]
+    p1 = xi[4] + xi[2] * d0 - xi[0] * d2 + tdd[node, k, 1]
+    p2 = xi[5] + xi[0] * d1 - xi[1] * d0 + tdd[node, k, 2]
+    nrm = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+    return d0, d1, d2, nrm, p0 / nrm, p1 / nrm, p2 / nrm
+
+
+@njit(cache=True, inline="always", fastmath=FM)
+def _mv(A, x, out):
+    """``out = A x`` for ``A`` (6, m)."""
+    for i in range(6):
+        acc = 0.0
+        for j in range(x.shape[0]):
+            acc += A[i, j] * x[j]
+        out[i] = acc
+
+
+@njit(cache=True, inline="always", fastmath=FM)
+def _mm(A, B, out, c, add):
+    """``out (+)= c A B`` for ``A`` (6, 6), ``B`` (6, m)."""
+    for i in range(6):
+        for j in range(B.shape[1]):
+            acc = 0.0
+            for m in range(6):
+                acc += A[i, m] * B[m, j]
+            if add:
+                out[i, j] += c * acc
+            else:
+                out[i, j] = c * acc
+
+
 @njit(cache=True, fastmath=FM)
 def tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya):
     """Continuous tendons (paper eqs. 11-13) at the nodes.
@@ -323,13 +374,7 @@ def tendon_terms(q, W_t, Phi_n, xsn, td, tdd, l0, Ba, ya):
             w = W_t[node, k]
             if w == 0.0:
                 continue
-            d0, d1, d2 = td[node, k, 0], td[node, k, 1], td[node, k, 2]
-            # p = v + w x d + d'
-            p0 = xi[3] + xi[1] * d2 - xi[2] * d1 + tdd[node, k, 0]
-            p1 = xi[4] + xi[2] * d0 - xi[0] * d2 + tdd[node, k, 1]
-            p2 = xi[5] + xi[0] * d1 - xi[1] * d0 + tdd[node, k, 2]
-            nrm = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
-            t0, t1, t2 = p0 / nrm, p1 / nrm, p2 / nrm
+            d0, d1, d2, nrm, t0, t1, t2 = _tendon_tangent(xi, td, tdd, node, k)
             a0 = d1 * t2 - d2 * t1
             a1 = d2 * t0 - d0 * t2
             a2 = d0 * t1 - d1 * t0
@@ -368,12 +413,7 @@ def tendon_force_jacobian(q, u, W_t, Phi_n, xsn, td, tdd, out):
             w = W_t[node, k]
             if w == 0.0 or u[k] == 0.0:
                 continue
-            d0, d1, d2 = td[node, k, 0], td[node, k, 1], td[node, k, 2]
-            p0 = xi[3] + xi[1] * d2 - xi[2] * d1 + tdd[node, k, 0]
-            p1 = xi[4] + xi[2] * d0 - xi[0] * d2 + tdd[node, k, 1]
-            p2 = xi[5] + xi[0] * d1 - xi[1] * d0 + tdd[node, k, 2]
-            nrm = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
-            t0, t1, t2 = p0 / nrm, p1 / nrm, p2 / nrm
+            d0, d1, d2, nrm, t0, t1, t2 = _tendon_tangent(xi, td, tdd, node, k)
             # dt = Pm [-d^, I], Pm = (I - t t^T)/|p|; -d^ = [[0, d2, -d1], [-d2, 0, d0], [d1, -d0, 0]]
             tv = (t0, t1, t2)
             for a in range(3):
@@ -455,11 +495,7 @@ def assemble_dynamics(qd, W, Ms, R, J, Jd, grav, M, C, Fg):
                 Fg[j] += w * (Jk[3, j] * loc[0] + Jk[4, j] * loc[1] + Jk[5, j] * loc[2])
         if want_C:
             Jdk = Jd[k]
-            for i in range(6):
-                acc = 0.0
-                for j in range(n):
-                    acc += Jk[i, j] * qd[j]
-                eta[i] = acc
+            _mv(Jk, qd, eta)
             # Y = w (Ms Jd + Ms ad_eta J - ad_eta^T (Ms J)) (MsJ carries w)
             ad_apply(eta, Jk, Y)
             adT_apply(eta, MsJ, T1)
@@ -544,16 +580,11 @@ def evaluate_state(q, qd, want_C, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, 
         z[k] = acc
 
 
-@njit(cache=True, fastmath=FM)
-def accelerations(q, qd, u_a, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav,
-                  Phi_n, xsn, W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, K, D, M, C, Fg,
-                  Bpl, Ba, ya):
-    """Forward dynamics (eq. 14) for models whose tendons are all continuous:
-    ``qdd = M^-1 (Ba u_a + Be u_e - (C + D) qd - K q)``."""
-    evaluate_all(q, qd, True, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn,
-                 W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Ba, ya)
+@njit(cache=True, inline="always", fastmath=FM)
+def dynamics_rhs(q, qd, u_a, u_e, has_grav, K, D, C, Fg, Bpl, Ba, rhs):
+    """``rhs = Ba u_a + Be u_e - (C + D) qd - K q`` (n,), the right-hand side of eq. 14
+    (``Be u_e`` from gravity's column ``Fg`` and the point loads' ``Bpl``)."""
     n = q.shape[0]
-    rhs = np.empty(n)
     c0 = 1 if has_grav else 0
     for i in range(n):
         acc = 0.0
@@ -566,6 +597,18 @@ def accelerations(q, qd, u_a, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, J
         for j in range(n):
             acc -= (C[i, j] + D[i, j]) * qd[j] + K[i, j] * q[j]
         rhs[i] = acc
+
+
+@njit(cache=True, fastmath=FM)
+def accelerations(q, qd, u_a, u_e, has_grav, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav,
+                  Phi_n, xsn, W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, K, D, M, C, Fg,
+                  Bpl, Ba, ya):
+    """Forward dynamics (eq. 14) for models whose tendons are all continuous:
+    ``qdd = M^-1 (Ba u_a + Be u_e - (C + D) qd - K q)``."""
+    evaluate_all(q, qd, True, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn,
+                 W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Ba, ya)
+    rhs = np.empty(q.shape[0])
+    dynamics_rhs(q, qd, u_a, u_e, has_grav, K, D, C, Fg, Bpl, Ba, rhs)
     return np.linalg.solve(M, rhs)
 
 
