@@ -51,11 +51,15 @@ class EKF(KalmanFilterBase):
         # Jacobian of the interval's step, I + G0 J_1, J_1 at the predicted mean
         # (filtering docstring)
         Phi, Qd, G0, _ = flow_matrices(J, self.Qc, h, df)
+        dx, dP = self._load_curvature(self.x, self.P, h, u_a, u_e, u_a1, u_e1)
         self.x, J1 = self._substeps(self.x, J, f0, df, h, u_a, u_e, u_a1, u_e1)
         C = self._step_correction(G0, J1 - J, Phi, np.linalg.cholesky(self.P))
         if C is not None:
             Phi = Phi + C
         P = Phi @ self.P @ Phi.T + Qd
+        if dx is not None:   # the step's curvature along the load (filtering docstring)
+            self.x = self.x + dx
+            P = P + dP
         self.P = 0.5 * (P + P.T)
 
     def correct(self, y):

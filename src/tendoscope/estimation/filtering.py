@@ -66,7 +66,7 @@ from tendoscope.errors import InputError
 from tendoscope.estimation._linalg import affine_flow, discretise, discretise_flow
 from tendoscope.estimation.base import STATUS_DIVERGED, STATUS_OK, Estimate, Estimator
 from tendoscope.estimation.filter_systems import GVSSystem, LinearSystem  # noqa: F401 (re-exported)
-from tendoscope.estimation.load import filter_load_noise
+from tendoscope.estimation.load import LoadAugmentation, filter_load_noise
 from tendoscope.model.measurement import TENDON_LENGTH_STD_M, filter_std
 
 DEFAULT_MEASUREMENT_NOISE_M = TENDON_LENGTH_STD_M
@@ -396,6 +396,40 @@ class KalmanFilterBase(Estimator):
             Jk, fk, dfk = self._relinearise(x, hold(a, u_a, u_a1), hold(a, u_e, u_e1),
                                             hold(b, u_a, u_a1), hold(b, u_e, u_e1), J)
         return x, Jk
+
+    def _load_curvature(self, x, P, h, u_a, u_e, u_a1, u_e1):
+        """``(dx, dP)``: the second-order terms of a stiff step along the estimated load
+        (module docstring, curvature of a stiff step along the load), from the second
+        differences ``d_j = F(x + v_j) + F(x - v_j) - 2 F(x)`` of the one-step
+        exponential-Euler map ``F`` (each side linearised at its own start) along the load's
+        regression directions ``v_j = P_{:,w} L_w^-T e_j`` (``P_ww = L_w L_w^T``: the state's
+        spread that the load's uncertainty carries): ``dx = sum_j d_j / 2``,
+        ``dP = sum_j d_j d_j^T / 2`` (exact for a quadratic map and a Gaussian along ``v_j``;
+        the mixed terms between load components are left out). ``(None, None)`` without a
+        load (:class:`~tendoscope.estimation.load.LoadAugmentation`)."""
+        load = self.load
+        if self.model is None or not isinstance(load, LoadAugmentation) or load.n_w == 0:
+            return None, None
+        n2 = 2 * self.model.n
+        w = slice(n2, n2 + load.n_w)
+        sysm = self.system
+        keep = getattr(sysm, "_leak", None)
+        zero = np.zeros(len(x))
+
+        def step(z):
+            J, f0, df = sysm.linearise(z, u_a, u_e, u_a1, u_e1)
+            return affine_flow(np.ascontiguousarray(J), f0, f0 + df, h, zero)
+
+        try:
+            Lw = np.linalg.cholesky(P[w, w])
+            V = np.linalg.solve(Lw, P[w, :]).T   # columns v_j = P_{:,w} L_w^-T e_j
+            F0 = step(x)
+            D = np.stack([step(x + v) + step(x - v) - 2.0 * F0 for v in V.T], axis=1)
+        finally:
+            if keep is not None:
+                sysm._leak = keep   # the load model's decay stays that of the mean (held over the step)
+        D[w] = 0.0   # the load's own model is linear (its rows held over the step)
+        return 0.5 * D.sum(axis=1), 0.5 * (D @ D.T)
 
     @staticmethod
     def _step_correction(G0, dJ, Phi, S):
