@@ -406,13 +406,18 @@ class KalmanFilterBase(Estimator):
         spread that the load's uncertainty carries): ``dx = sum_j d_j / 2``,
         ``dP = sum_j d_j d_j^T / 2`` (exact for a quadratic map and a Gaussian along ``v_j``;
         the mixed terms between load components are left out). ``(None, None)`` without a
-        load (:class:`~tendoscope.estimation.load.LoadAugmentation`)."""
-        load = self.load
-        if self.model is None or not isinstance(load, LoadAugmentation) or load.n_w == 0:
-            return None, None
-        n2 = 2 * self.model.n
-        w = slice(n2, n2 + load.n_w)
+        load (:class:`~tendoscope.estimation.load.LoadAugmentation`; a test system names its
+        unknown-input states by a slice ``load_states``)."""
         sysm = self.system
+        load = self.load
+        if self.model is None:
+            w = getattr(sysm, "load_states", None)
+        elif isinstance(load, LoadAugmentation) and load.n_w:
+            w = slice(2 * self.model.n, 2 * self.model.n + load.n_w)
+        else:
+            w = None
+        if w is None:
+            return None, None
         keep = getattr(sysm, "_leak", None)
         zero = np.zeros(len(x))
 

@@ -1,0 +1,104 @@
+"""The EKF's stiff step carries the curvature of the flow along an unknown input (issue 19).
+
+Toy: a slow mode ``s``, a stiff mode ``z`` that follows ``s + c w^2`` at rate ``lam``
+(``lam h = 1000``) and an unknown constant input ``w``::
+
+    s' = -a s + u,   z' = -lam (z - s - c w^2),   w' = 0
+
+For fixed ``w`` the flow is affine in ``(s, z)``, so over one interval ``h``
+``x(h) = L x(0) + kappa w^2 e_z + const`` in closed form (below), and for a Gaussian
+``x(0) ~ N(m, P)`` its mean and covariance follow from the Gaussian moments
+``E[w^2] = m_w^2 + P_ww``, ``Cov(x, w^2) = 2 m_w P_{:,w}``,
+``Var(w^2) = 4 m_w^2 P_ww + 2 P_ww^2``. A linearised step misses ``kappa P_ww`` in the mean
+of ``z`` and ``2 kappa^2 P_ww^2`` in its variance, against a conditional variance of ``z``
+given ``w`` of the same size: the whitened covariance is off by a factor of about 3
+(``benchmarks/nees.py``: the EKF's NEES on ``compliance:ky=5,ex=1`` with the unknown tip
+force, 35 for 17 states at process noise 1e-4 before, 20 with the curvature term).
+"""
+
+import numpy as np
+
+from tendoscope.estimation.ekf import EKF
+from tendoscope.estimation.filtering import LinearSystem
+
+A_SLOW, LAM, C, U, H = 1.0, 1e5, 1.0, 1.0, 0.01
+
+
+class StiffToy(LinearSystem):
+    """``[s, z, w]`` (module docstring); ``load_states`` names the unknown input."""
+
+    load_states = slice(2, 3)
+
+    def __init__(self):
+        super().__init__(np.zeros((3, 3)), np.array([[1.0], [0.0], [0.0]]), np.array([[1.0, 0.0, 0.0]]))
+
+    def f(self, x, u_a, u_e=None):
+        s, z, w = x
+        return np.array([-A_SLOW * s + float(np.asarray(u_a).ravel()[0]), -LAM * (z - s - C * w * w), 0.0])
+
+    def f_many(self, X, u_a, u_e=None):
+        return np.array([self.f(x, u_a) for x in X])
+
+    def jacobian(self, x, u_a, u_e=None):
+        return np.array([[-A_SLOW, 0.0, 0.0], [LAM, -LAM, 2.0 * LAM * C * x[2]], [0.0, 0.0, 0.0]])
+
+    linear_part = jacobian
+
+    def linearise(self, x, u_a, u_e, u_a1, u_e1):
+        f0 = self.f(x, u_a)
+        return self.jacobian(x, u_a), f0, self.f(x, u_a1) - f0
+
+
+def closed_form(m, P):
+    """Exact mean and covariance of ``x(H)`` for ``x(0) ~ N(m, P)`` (module docstring)."""
+    ea, el = np.exp(-A_SLOW * H), np.exp(-LAM * H)
+    s_inf = U / A_SLOW
+    beta = LAM * (ea - el) / (LAM - A_SLOW)   # z(h) from s(t) = s_inf + (s0 - s_inf) e^{-a t}
+    Lm = np.array([[ea, 0.0, 0.0], [beta, el, 0.0], [0.0, 0.0, 1.0]])
+    const = np.array([(1 - ea) * s_inf, (1 - el) * s_inf - beta * s_inf, 0.0])
+    kappa = C * (1 - el)
+    ez = np.array([0.0, 1.0, 0.0])
+    mw, Pww = m[2], P[2, 2]
+    mean = Lm @ m + const + kappa * (mw * mw + Pww) * ez
+    g = Lm @ (2.0 * mw * P[:, 2])
+    cov = (Lm @ P @ Lm.T + kappa * (np.outer(ez, g) + np.outer(g, ez))
+           + kappa**2 * (4 * mw * mw * Pww + 2 * Pww**2) * np.outer(ez, ez))
+    return mean, cov
+
+
+def test_stiff_step_carries_curvature_along_unknown_input():
+    m = np.array([0.2, 0.3, 1.0])
+    sd = np.array([1e-2, 1e-3, 0.1])
+    corr = np.array([[1.0, 0.0, 0.5], [0.0, 1.0, 0.0], [0.5, 0.0, 1.0]])
+    P = corr * np.outer(sd, sd)
+    f = EKF(StiffToy(), process_noise=1e-12, P0=P, measurement_noise=1.0)
+    f.x = m.copy()
+    f.predict(H, [U], None, [U], None)
+    mean, cov = closed_form(m, P)
+    # the step is stiff (lam h = 1000 > STIFF_STEP): the path under test
+    assert f._rate * H > 20
+    Lc = np.linalg.cholesky(cov)
+    W = np.linalg.solve(Lc, np.linalg.solve(Lc, f.P).T)   # cov^-1/2 P cov^-T/2: identity if exact
+    ratios = np.linalg.eigvalsh(0.5 * (W + W.T))
+    assert np.allclose(ratios, 1.0, rtol=0, atol=1e-6), ratios
+    e = np.linalg.solve(Lc, f.x - mean)
+    assert float(e @ e) < 1e-10, (f.x, mean)
+
+
+def test_no_unknown_input_no_change():
+    """A system without ``load_states`` takes the linearised step (nothing added)."""
+
+    class NoLoad(StiffToy):
+        load_states = None
+
+    m = np.array([0.2, 0.3, 1.0])
+    P = np.diag([1e-4, 1e-6, 1e-2])
+    a, b = EKF(StiffToy(), process_noise=1e-12, P0=P), EKF(NoLoad(), process_noise=1e-12, P0=P)
+    for f in (a, b):
+        f.x = m.copy()
+        f.predict(H, [U], None, [U], None)
+    # the linearised step misses exactly 2 kappa^2 P_ww^2 in Var(z) and kappa P_ww in E[z]
+    kappa = C * (1 - np.exp(-LAM * H))
+    assert np.isclose(a.P[1, 1] - b.P[1, 1], 2 * kappa**2 * P[2, 2] ** 2, rtol=1e-9)
+    assert np.isclose(a.x[1] - b.x[1], kappa * P[2, 2], rtol=1e-9)
+    assert np.allclose(np.delete(np.delete(a.P - b.P, 1, 0), 1, 1), 0.0, atol=1e-18)
