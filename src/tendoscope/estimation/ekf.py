@@ -12,7 +12,9 @@ f(x, u_{k-1}))``, and the covariance
 ``Phi`` is the Jacobian of the step,
 ``I + h phi1(h J) J_1`` with ``J_1`` the linearisation at the predicted mean (the
 stiff coordinates end on the quasi-static manifold of the end of the interval, not of its
-start; :mod:`~tendoscope.estimation.filtering`, covariance on stiff bases). ``J`` is the model's exact
+start; :mod:`~tendoscope.estimation.filtering`, covariance on stiff bases); with an unknown
+load it also takes the step's second-order terms along the load's uncertainty
+(:mod:`~tendoscope.estimation.filtering`, curvature of a stiff step along the load). ``J`` is the model's exact
 linearisation (:meth:`~tendoscope.model.system.System.jacobian`: stiffness, tendon-force,
 damping, external-load stiffness and the inertial terms ``dM/dq qdd``, ``d(C qdot)/dq``,
 ``d(C qdot)/dqdot``, the unknown load included at its estimate) plus the exact load

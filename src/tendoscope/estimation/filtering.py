@@ -47,6 +47,28 @@ takes :data:`STIFF_SUBSTEPS` re-linearised substeps (one second-order step over 
 interval is off by many stationary standard deviations of the stiff modes: NEES 966 for 16
 states without load estimation, 17 with the substeps).
 
+Curvature of a stiff step along the load
+-----------------------------------------
+With an unknown load the EKF's stiff step also takes the second-order terms of the step
+along the load's uncertainty (:meth:`KalmanFilterBase._load_curvature`). The stiff
+coordinates sit on the quasi-static manifold of the slow coordinates and the load, which is
+curved in the load (load stiffness ``d(Bw w)/dq``, the geometry of the rod), while their
+conditional spread is only ``sigma^2 / 2 lambda`` (process noise ``sigma``): with a load
+uncertainty of 0.017 N on ``compliance:ky=5,ex=1`` the second-order term of the step,
+``F''[e_w, e_w] / 2``, is several conditional standard deviations. It does not shrink with
+the process noise, so a linearised covariance (exact to first order: the step's Jacobian
+``I + h phi1(h J) J_1`` agrees with the finite-difference Jacobian of the fine reference flow,
+and the substeps' mean with it, to well below one conditional standard deviation) is
+overconfident along the stiff directions by a fixed amount over ``sigma^2``
+(``benchmarks/nees.py``, one seed, 17 states: NEES 35 at ``sigma`` = 1e-4, about 200 at 1e-5).
+The terms along the load's regression directions (the spread of the state that the load's
+uncertainty carries) are those of a second-order filter restricted to them: ``dx = d / 2``,
+``dP = d d^T / 2`` from the second difference ``d`` of the step, exact for a quadratic step
+(``tests/test_stiff_load_curvature.py``): NEES 20 for 17 states at 1e-4. Two model
+linearisations more per stiff sample. The UKF's points carry the curvature themselves (its
+``"merwe"`` set gives 17.0 on the same run; the default ``"simplex"`` set, whose fourth
+moments are not those of a Gaussian, 29).
+
 A non-finite or diverged state
 ------------------------------
 A step that gives non-finite numbers, a covariance that is no longer positive definite, or a
