@@ -9,9 +9,9 @@ For fixed ``w`` the flow is affine in ``(s, z)``, so over one interval ``h``
 ``x(h) = L x(0) + kappa w^2 e_z + const`` in closed form (below), and for a Gaussian
 ``x(0) ~ N(m, P)`` its mean and covariance follow from the Gaussian moments
 ``E[w^2] = m_w^2 + P_ww``, ``Cov(x, w^2) = 2 m_w P_{:,w}``,
-``Var(w^2) = 4 m_w^2 P_ww + 2 P_ww^2``. A linearised step misses ``kappa P_ww`` in the mean
-of ``z`` and ``2 kappa^2 P_ww^2`` in its variance, against a conditional variance of ``z``
-given ``w`` of the same size: the whitened covariance is off by a factor of about 3
+``Var(w^2) = 4 m_w^2 P_ww + 2 P_ww^2``. A linearised step misses ``2 kappa^2 P_ww^2`` in
+the variance of ``z`` (and ``kappa P_ww`` in its mean), against a conditional variance of
+``z`` given ``w`` of the same size: the whitened covariance is off by a factor of about 3
 (``benchmarks/nees.py``: the EKF's NEES on ``compliance:ky=5,ex=1`` with the unknown tip
 force, 35 for 17 states at process noise 1e-4 before, 20 with the curvature term).
 """
@@ -81,8 +81,10 @@ def test_stiff_step_carries_curvature_along_unknown_input():
     W = np.linalg.solve(Lc, np.linalg.solve(Lc, f.P).T)   # cov^-1/2 P cov^-T/2: identity if exact
     ratios = np.linalg.eigvalsh(0.5 * (W + W.T))
     assert np.allclose(ratios, 1.0, rtol=0, atol=1e-6), ratios
-    e = np.linalg.solve(Lc, f.x - mean)
-    assert float(e @ e) < 1e-10, (f.x, mean)
+    # the mean is the step of the mean (the second-order mean term kappa P_ww is left out:
+    # filtering.KalmanFilterBase._load_curvature), exact but for that term
+    kappa = C * (1 - np.exp(-LAM * H))
+    assert np.allclose(f.x + kappa * P[2, 2] * np.array([0.0, 1.0, 0.0]), mean, rtol=0, atol=1e-12)
 
 
 def test_no_unknown_input_no_change():
@@ -97,8 +99,8 @@ def test_no_unknown_input_no_change():
     for f in (a, b):
         f.x = m.copy()
         f.predict(H, [U], None, [U], None)
-    # the linearised step misses exactly 2 kappa^2 P_ww^2 in Var(z) and kappa P_ww in E[z]
+    # the linearised step misses exactly 2 kappa^2 P_ww^2 in Var(z)
     kappa = C * (1 - np.exp(-LAM * H))
     assert np.isclose(a.P[1, 1] - b.P[1, 1], 2 * kappa**2 * P[2, 2] ** 2, rtol=1e-9)
-    assert np.isclose(a.x[1] - b.x[1], kappa * P[2, 2], rtol=1e-9)
+    assert np.array_equal(a.x, b.x)
     assert np.allclose(np.delete(np.delete(a.P - b.P, 1, 0), 1, 1), 0.0, atol=1e-18)

@@ -13,7 +13,7 @@ f(x, u_{k-1}))``, and the covariance
 ``I + h phi1(h J) J_1`` with ``J_1`` the linearisation at the predicted mean (the
 stiff coordinates end on the quasi-static manifold of the end of the interval, not of its
 start; :mod:`~tendoscope.estimation.filtering`, covariance on stiff bases); with an unknown
-load it also takes the step's second-order terms along the load's uncertainty
+load it also takes the covariance of the step's second-order term along the load's uncertainty
 (:mod:`~tendoscope.estimation.filtering`, curvature of a stiff step along the load). ``J`` is the model's exact
 linearisation (:meth:`~tendoscope.model.system.System.jacobian`: stiffness, tendon-force,
 damping, external-load stiffness and the inertial terms ``dM/dq qdd``, ``d(C qdot)/dq``,
@@ -53,14 +53,13 @@ class EKF(KalmanFilterBase):
         # Jacobian of the interval's step, I + G0 J_1, J_1 at the predicted mean
         # (filtering docstring)
         Phi, Qd, G0, _ = flow_matrices(J, self.Qc, h, df)
-        dx, dP = self._load_curvature(self.x, self.P, h, u_a, u_e, u_a1, u_e1)
+        dP = self._load_curvature(self.x, self.P, h, u_a, u_e, u_a1, u_e1)
         self.x, J1 = self._substeps(self.x, J, f0, df, h, u_a, u_e, u_a1, u_e1)
         C = self._step_correction(G0, J1 - J, Phi, np.linalg.cholesky(self.P))
         if C is not None:
             Phi = Phi + C
         P = Phi @ self.P @ Phi.T + Qd
-        if dx is not None:   # the step's curvature along the load (filtering docstring)
-            self.x = self.x + dx
+        if dP is not None:   # the step's curvature along the load (filtering docstring)
             P = P + dP
         self.P = 0.5 * (P + P.T)
 

@@ -62,10 +62,12 @@ and the substeps' mean with it, to well below one conditional standard deviation
 overconfident along the stiff directions by a fixed amount over ``sigma^2``
 (``benchmarks/nees.py``, one seed, 17 states: NEES 35 at ``sigma`` = 1e-4, about 200 at 1e-5).
 The terms along the load's regression directions (the spread of the state that the load's
-uncertainty carries) are those of a second-order filter restricted to them: ``dx = d / 2``,
+uncertainty carries) are the covariance term of a second-order filter restricted to them,
 ``dP = d d^T / 2`` from the second difference ``d`` of the step, exact for a quadratic step
-(``tests/test_stiff_load_curvature.py``): NEES 20 for 17 states at 1e-4. Two model
-linearisations more per stiff sample. The UKF's points carry the curvature themselves (its
+(``tests/test_stiff_load_curvature.py``): NEES 20 for 17 states at 1e-4 (the mean term
+``d / 2`` as well: 19.7; it is left out, so that the term never moves the estimate, only
+widens ``P``, which is positive semi-definite). Two model linearisations more per stiff
+sample with a load. The UKF's points carry the curvature themselves (its
 ``"merwe"`` set gives 17.0 on the same run; the default ``"simplex"`` set, whose fourth
 moments are not those of a Gaussian, 29).
 
@@ -114,6 +116,16 @@ of 0.02-0.04 and reaches 1.3 only at the first sample; in the first sample of th
 from a straight start with the default ``P0`` (``tests/test_tendon_effects.py``) it is 12,
 where the UKF's points diverged without the bound."""
 
+CURVATURE_MAX = 1.0
+"""Largest size of the second-order term of a stiff step along a load direction relative to
+its first-order term (:meth:`KalmanFilterBase._load_curvature`; norms of ``F''[v, v] / 2``
+and ``F'[v]`` on the load's spread ``v``): beyond it the step is not near-quadratic along
+the load over its spread and the term is left out. From the straight start of the shipped
+example on ``compliance:ky=5,ex=1`` with ``--load tip`` and the default ``P0`` (0.5 N on the
+load) it reaches 11 in the first samples (median 0.09 over the run); on the NEES runs
+(``benchmarks/nees.py``, ``compliance:ky=5,ex=1``) median 0.035, at most 0.62. With a bound
+of 0.1 (30 % of the NEES samples left out) the NEES was 25 instead of 20."""
+
 STIFF_STEP = 20.0
 """``h`` times the spectral radius of ``df/dx`` (the largest seen since the last reset,
 re-taken every :data:`STIFF_RECHECK` samples while the steps are not stiff) above which a
@@ -154,6 +166,8 @@ DEFAULT_P0_QDOT = 1.0
 DEFAULT_P0_LOAD = 0.5
 """[N] default initial standard deviation of an unknown force component (moments: times
 ``L``, [N*m])."""
+
+
 
 
 class _Diverged(Exception):
@@ -420,15 +434,16 @@ class KalmanFilterBase(Estimator):
         return x, Jk
 
     def _load_curvature(self, x, P, h, u_a, u_e, u_a1, u_e1):
-        """``(dx, dP)``: the second-order terms of a stiff step along the estimated load
-        (module docstring, curvature of a stiff step along the load), from the second
-        differences ``d_j = F(x + v_j) + F(x - v_j) - 2 F(x)`` of the one-step
+        """``dP``: the covariance term of the second order of a stiff step along the
+        estimated load (module docstring, curvature of a stiff step along the load), from the
+        second differences ``d_j = F(x + v_j) + F(x - v_j) - 2 F(x)`` of the one-step
         exponential-Euler map ``F`` (each side linearised at its own start) along the load's
         regression directions ``v_j = P_{:,w} L_w^-T e_j`` (``P_ww = L_w L_w^T``: the state's
-        spread that the load's uncertainty carries): ``dx = sum_j d_j / 2``,
-        ``dP = sum_j d_j d_j^T / 2`` (exact for a quadratic map and a Gaussian along ``v_j``;
-        the mixed terms between load components are left out). ``(None, None)`` without a
-        load (:class:`~tendoscope.estimation.load.LoadAugmentation`; a test system names its
+        spread that the load's uncertainty carries): ``dP = sum_j d_j d_j^T / 2`` (exact for
+        a quadratic map and a Gaussian along ``v_j``; the mixed terms between load components
+        are left out), over the directions where the term is small against the first-order
+        one (:data:`CURVATURE_MAX`). ``None`` without a load or without such a direction
+        (load (:class:`~tendoscope.estimation.load.LoadAugmentation`; a test system names its
         unknown-input states by a slice ``load_states``)."""
         sysm = self.system
         load = self.load
@@ -439,7 +454,7 @@ class KalmanFilterBase(Estimator):
         else:
             w = None
         if w is None:
-            return None, None
+            return None
         keep = getattr(sysm, "_leak", None)
         zero = np.zeros(len(x))
 
@@ -451,12 +466,22 @@ class KalmanFilterBase(Estimator):
             Lw = np.linalg.cholesky(P[w, w])
             V = np.linalg.solve(Lw, P[w, :]).T   # columns v_j = P_{:,w} L_w^-T e_j
             F0 = step(x)
-            D = np.stack([step(x + v) + step(x - v) - 2.0 * F0 for v in V.T], axis=1)
+            cols = []
+            for v in V.T:
+                Fp, Fm = step(x + v), step(x - v)
+                d = Fp + Fm - 2.0 * F0
+                # a second-order term not small against the first-order one (a start far
+                # from the stiff manifold with the default P0) is no term of an expansion
+                if 0.5 * np.linalg.norm(d) <= CURVATURE_MAX * 0.5 * np.linalg.norm(Fp - Fm):
+                    cols.append(d)
         finally:
             if keep is not None:
                 sysm._leak = keep   # the load model's decay stays that of the mean (held over the step)
+        if not cols:
+            return None
+        D = np.stack(cols, axis=1)
         D[w] = 0.0   # the load's own model is linear (its rows held over the step)
-        return 0.5 * D.sum(axis=1), 0.5 * (D @ D.T)
+        return 0.5 * (D @ D.T)
 
     @staticmethod
     def _step_correction(G0, dJ, Phi, S):
