@@ -168,8 +168,6 @@ DEFAULT_P0_LOAD = 0.5
 ``L``, [N*m])."""
 
 
-
-
 class _Diverged(Exception):
     """A filter step left the state non-finite or beyond the state bound."""
 
