@@ -53,7 +53,7 @@ class EKF(KalmanFilterBase):
         # Jacobian of the interval's step, I + G0 J_1, J_1 at the predicted mean
         # (filtering docstring)
         Phi, Qd, G0, _ = flow_matrices(J, self.Qc, h, df)
-        dP = self._load_curvature(self.x, self.P, h, u_a, u_e, u_a1, u_e1)
+        dP = self._load_curvature(self.x, self.P, h, u_a, u_e, u_a1, u_e1, (J, f0, df))
         self.x, J1 = self._substeps(self.x, J, f0, df, h, u_a, u_e, u_a1, u_e1)
         C = self._step_correction(G0, J1 - J, Phi, np.linalg.cholesky(self.P))
         if C is not None:

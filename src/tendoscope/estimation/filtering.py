@@ -431,7 +431,7 @@ class KalmanFilterBase(Estimator):
                                             hold(b, u_a, u_a1), hold(b, u_e, u_e1), J)
         return x, Jk
 
-    def _load_curvature(self, x, P, h, u_a, u_e, u_a1, u_e1):
+    def _load_curvature(self, x, P, h, u_a, u_e, u_a1, u_e1, lin=None):
         """``dP``: the covariance term of the second order of a stiff step along the
         estimated load (module docstring, curvature of a stiff step along the load), from the
         second differences ``d_j = F(x + v_j) + F(x - v_j) - 2 F(x)`` of the one-step
@@ -440,7 +440,8 @@ class KalmanFilterBase(Estimator):
         spread that the load's uncertainty carries): ``dP = sum_j d_j d_j^T / 2`` (exact for
         a quadratic map and a Gaussian along ``v_j``; the mixed terms between load components
         are left out), over the directions where the term is small against the first-order
-        one (:data:`CURVATURE_MAX`). ``None`` without a load or without such a direction
+        one (:data:`CURVATURE_MAX`); ``lin``: the prediction's ``(J, f0, df)`` at ``x``, if
+        taken already. ``None`` without a load or without such a direction
         (load (:class:`~tendoscope.estimation.load.LoadAugmentation`; a test system names its
         unknown-input states by a slice ``load_states``)."""
         sysm = self.system
@@ -456,14 +457,14 @@ class KalmanFilterBase(Estimator):
         keep = getattr(sysm, "_leak", None)
         zero = np.zeros(len(x))
 
-        def step(z):
-            J, f0, df = sysm.linearise(z, u_a, u_e, u_a1, u_e1)
+        def step(z, lin=None):
+            J, f0, df = sysm.linearise(z, u_a, u_e, u_a1, u_e1) if lin is None else lin
             return affine_flow(np.ascontiguousarray(J), f0, f0 + df, h, zero)
 
         try:
             Lw = np.linalg.cholesky(P[w, w])
             V = np.linalg.solve(Lw, P[w, :]).T   # columns v_j = P_{:,w} L_w^-T e_j
-            F0 = step(x)
+            F0 = step(x, lin)
             cols = []
             for v in V.T:
                 Fp, Fm = step(x + v), step(x - v)
