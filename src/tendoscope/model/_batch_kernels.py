@@ -12,7 +12,9 @@ tendons' columns of ``Ba`` and lengths by the compiled kernel of
 :meth:`DiskRouting.evaluate <tendoscope.model.disks.DiskRouting.evaluate>` (the same
 numbers as ``TendonTransmission.complete``), then ``qdd`` as ``System._accel`` solves it. The
 disk data are the flat arrays of :meth:`TendonTransmission.disk_batch
-<tendoscope.model.transmission.TendonTransmission.disk_batch>`.
+<tendoscope.model.transmission.TendonTransmission.disk_batch>`. :func:`evaluate_packed_disks`
+is one such row for ``GVSModel.evaluate`` (the disk columns in the same compiled call as the
+rest of the model, not in Python).
 """
 
 from __future__ import annotations
@@ -22,7 +24,15 @@ import math
 import numpy as np
 from numba import njit
 
-from tendoscope.model._kernels import accelerations, evaluate_all, kinematics, tendon_terms, unpack
+from tendoscope.model._kernels import (
+    accelerations,
+    dynamics_rhs,
+    evaluate_all,
+    evaluate_packed,
+    kinematics,
+    tendon_terms,
+    unpack,
+)
 from tendoscope.model.disks import _disk_kernel
 from tendoscope.model.friction import contact_points
 
@@ -82,6 +92,27 @@ def disk_columns(R, r, J, cc, Bc, yc, idx, d, d0, start, cols, rest, mu, s, Ba, 
 
 
 @njit(cache=True)
+def evaluate_packed_disks(q, qd, want_C, u_e, P, I, M, C, Be, F, Bc, yc, cc, idx, d, d0, start, cols,
+                          rest, mu, s, Ba, ya, z):
+    """:func:`~tendoscope.model._kernels.evaluate_packed` (the continuous columns into ``Bc``,
+    ``yc``), then the full ``Ba`` (n, n_a), ``ya`` (n_a,) by :func:`disk_columns` at the same
+    kinematics and ``z = ya - Ba^T q`` (n_a,); the disk arrays as :func:`disk_columns`.
+    Returns ``False`` (outputs not written) for a state ``evaluate_packed`` refuses."""
+    if not evaluate_packed(q, qd, want_C, u_e, P, I, M, C, Be, F, Bc, yc, z[:0]):
+        return False
+    (H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn, W_t, td, tdd, l0,
+     pl_idx, pl_wrench, pl_spatial, Fg, Bpl, has_grav) = unpack(P, I)
+    n = q.shape[0]
+    disk_columns(R, r, J, cc, Bc, yc, idx, d, d0, start, cols, rest, mu, s, Ba, ya, np.empty(n))
+    for k in range(z.shape[0]):
+        acc = ya[k]
+        for i in range(n):
+            acc -= Ba[i, k] * q[i]
+        z[k] = acc
+    return True
+
+
+@njit(cache=True)
 def accelerations_disks_many(Q, QD, u_a, UE, P, I, K, D, cc, idx, d, d0, start, cols, rest, mu, s,
                              M, C, Bc, yc, Ba, ya, col, out):
     """``out[p] = qdd`` (eq. 14) at ``(Q[p], QD[p])`` under ``u_a`` and the external scales
@@ -91,9 +122,7 @@ def accelerations_disks_many(Q, QD, u_a, UE, P, I, K, D, cc, idx, d, d0, start, 
     ``Ba``, ``ya``, ``col`` work): ``M^-1 (Ba u_a + Be u_e - (C + D) qd - K q)``."""
     (H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn, W_t, td, tdd, l0,
      pl_idx, pl_wrench, pl_spatial, Fg, Bpl, has_grav) = unpack(P, I)
-    n = Q.shape[1]
-    c0 = 1 if has_grav else 0
-    rhs = np.empty(n)
+    rhs = np.empty(Q.shape[1])
     for p in range(Q.shape[0]):
         q = Q[p]
         qd = QD[p]
@@ -101,21 +130,7 @@ def accelerations_disks_many(Q, QD, u_a, UE, P, I, K, D, cc, idx, d, d0, start, 
         evaluate_all(q, qd, True, H, Phi1, Phi2, xs1, xs2, R, r, J, Jd, W, Ms, grav, Phi_n, xsn,
                      W_t, td, tdd, l0, pl_idx, pl_wrench, pl_spatial, M, C, Fg, Bpl, Bc, yc)
         disk_columns(R, r, J, cc, Bc, yc, idx, d, d0, start, cols, rest, mu, s, Ba, ya, col)
-        for i in range(n):
-            f = 0.0
-            if has_grav:
-                f += Fg[i] * ue[0]
-            for j in range(Bpl.shape[1]):
-                f += Bpl[i, j] * ue[c0 + j]
-            bu = 0.0
-            for j in range(Ba.shape[1]):
-                bu += Ba[i, j] * u_a[j]
-            cq = 0.0
-            kq = 0.0
-            for j in range(n):
-                cq += (C[i, j] + D[i, j]) * qd[j]
-                kq += K[i, j] * q[j]
-            rhs[i] = bu + f - cq - kq
+        dynamics_rhs(q, qd, u_a, ue, has_grav, K, D, C, Fg, Bpl, Ba, rhs)
         out[p] = np.linalg.solve(M, rhs)
 
 
