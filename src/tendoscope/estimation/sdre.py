@@ -53,11 +53,22 @@ from tendoscope.estimation.base import (
     Estimate,
     Estimator,
 )
-from tendoscope.estimation.load import SDRE_LOAD_NOISE, SDRE_LOAD_NOISE_FEW_READINGS
+from tendoscope.estimation.load import (
+    SDRE_LOAD_NOISE,
+    SDRE_LOAD_NOISE_FEW_READINGS,
+    LoadAugmentation,
+)
 from tendoscope.estimation.riccati import RiccatiSolver
 from tendoscope.model.gvs import GVSModel, check_model
 from tendoscope.model.measurement import TENDON_LENGTH_STD_M
-from tendoscope.setups.observers import SDRE_ALPHA, SDRE_LOAD_ALPHA, SDRE_Q, SDRE_R, SDRE_SUBSTEPS  # noqa: E402
+from tendoscope.setups.observers import (  # noqa: E402
+    SDRE_ALPHA,
+    SDRE_LOAD_ALPHA,
+    SDRE_LOAD_WEAK_DECAY,
+    SDRE_Q,
+    SDRE_R,
+    SDRE_SUBSTEPS,
+)
 
 
 def default_R(measurement) -> np.ndarray:
@@ -148,6 +159,7 @@ class SDREObserver(Estimator):
         self.R = _weight(default_R(self.measurement) if R is None else R, self.ny, "R")
         self.alpha = float(alpha)  # validated (InputError) by the RiccatiSolver below
         self.load_alpha = self._load_shift(load_alpha)
+        self._weak_decay = SDRE_LOAD_WEAK_DECAY if isinstance(load, LoadAugmentation) else 0.0
         self.substeps = limits.check_count("substeps", substeps, "substeps")
         self._Rinv = np.linalg.inv(self.R)
         self.riccati = RiccatiSolver(n2, self.ny, self.Q, self.R, self.alpha)
@@ -193,7 +205,20 @@ class SDREObserver(Estimator):
             x = self.model.check_state(x)
             ua = np.zeros(self.model.n_a) if u_a is None else self.model.check_u_a(u_a)
             return self._gain(self.output_system._sdc(x, ua, self.model.check_u_e(u_e)))
-        return self._gain(self.load.sdc(x, u_a, u_e, measurement=self._load_meas))
+        return self._gain(self._load_decay(self.load.sdc(x, u_a, u_e, measurement=self._load_meas)))
+
+    def _load_decay(self, s):
+        """``s`` (the SDC matrices of the last ``load.sdc`` call, changed in place) with the
+        load's extra decay :data:`~tendoscope.setups.observers.SDRE_LOAD_WEAK_DECAY` along the
+        load directions the readings see only weakly at that state
+        (:meth:`~tendoscope.estimation.load.LoadAugmentation.weak_projector`): the observer
+        propagates and designs its gain with it, so a persistent tendon-length error of the
+        model does not build up into a phantom load there (issue 19 item 5). Other
+        augmentations (the load-cell offset) are left alone."""
+        if self._weak_decay > 0.0:
+            n2 = 2 * self.model.n
+            s.A[n2:, n2:] -= self._weak_decay * self.load.weak_projector()
+        return s
 
     def _gain(self, s):
         """:meth:`gain` from the SDC matrices ``s``."""
@@ -311,8 +336,8 @@ class SDREObserver(Estimator):
                 if self.load is None:
                     K, s, res = self._gain(self.output_system._sdc(x, wa[:na], wa[na:]))
                 else:
-                    K, s, res = self._gain(self.load.sdc(x, wa[:na], wa[na:], checked=False,
-                                                         measurement=self._load_meas))
+                    K, s, res = self._gain(self._load_decay(self.load.sdc(
+                        x, wa[:na], wa[na:], checked=False, measurement=self._load_meas)))
             except (np.linalg.LinAlgError, FloatingPointError) as e:   # e.g. a singular mass matrix
                 status = STATUS_DIVERGED
                 msg = f"sdre diverged at t = {t:.4f} s (model terms at the estimate: {e}); estimate held"

@@ -32,7 +32,7 @@ from tendoscope.setups.paper import PAPER_ALPHA, PAPER_Q, PAPER_R
 from tendoscope.setups.prototype import PROTOTYPE_GRAVITY
 from tendoscope.setups.sensors import SENSOR_NAMES
 
-__all__ = ["DEFAULT_ESTIMATOR", "SDRE_Q", "SDRE_R", "SDRE_ALPHA", "SDRE_LOAD_ALPHA", "SDRE_SUBSTEPS", "DEFAULT_X0",
+__all__ = ["DEFAULT_ESTIMATOR", "SDRE_Q", "SDRE_R", "SDRE_ALPHA", "SDRE_LOAD_ALPHA", "SDRE_LOAD_WEAK_DECAY", "SDRE_SUBSTEPS", "DEFAULT_X0",
            "SENSORS", "DEFAULT_SENSORS", "DEFAULT_GRAVITY", "DEFAULT_OBSERVER_BASIS_ONE",
            "DEFAULT_OBSERVER_BASIS_MULTI", "default_observer_basis", "ROBOT_OBSERVER_DEFAULTS",
            "robot_observer_defaults", "observer_basis"]
@@ -67,6 +67,24 @@ unloaded disk-guided circle run with ``--load tip`` 6.6 -> 5.4 mm; with one tend
 shift makes it worse (shipped example 3.3 mm at 1/s, 4.4 mm at 5/s, 6.8 mm at 20/s; 2.3 mm
 with no shift and that weight, as without ``--load``), hence the rule
 (``SDREObserver.load_alpha``)."""
+
+SDRE_LOAD_WEAK_DECAY = 1.0
+"""[1/s] extra decay of the SDRE's estimated load along the directions the readings see only
+weakly at the current estimate (``LoadAugmentation.weak_projector``: static gain below
+about ``LOAD_SHIFT_GAIN`` x ``weak_gain``, 20 % of the rest gain), on top of the load model's
+own ``1 / tau`` (issue 19 item 5, ``SDREObserver._load_decay``). There a tendon-length error
+of 1 mm takes a large load to explain and moves the tip 5-10 mm (the shipped example's bent
+states: the one-tendon ``Fz`` gain falls from 56 mm/N at rest to 1-20 mm/N and changes sign),
+whereas the SDRE without a load does not follow a constant tendon-length error at all (its
+static response to one is zero). With only ``1 / tau`` = 0.03-0.1/s there, the load integrated
+the model's own persistent tendon-length error (about -2 mm on the default basis, -4.5 mm on
+``ky=3,ex=0``, whose model cannot shorten) into a phantom load of up to 0.1 N: 8.1 -> 11.4 mm
+with ``--load tip`` on ``ky=3,ex=0``, 3.5 -> 6.1 mm on ``ky=4,ex=4``. At 1/s the load there
+follows the readings for about a second only: 7.8 / 3.6 mm, the default basis 2.38 mm (2.32
+without), while a real load seen well is still taken up (load steps: docs/estimators.md, "Load
+estimation on other bases"). 1/s is the paper's decay shift: the rate the SDRE asks of
+every state; 0.2/s everywhere (not only in weak directions) also helps the unloaded runs but
+slows the one-tendon load step (13.4 -> 14.2 mm)."""
 
 SDRE_SUBSTEPS = 1
 """Frozen-coefficient parts per sample interval of the SDRE observer."""
