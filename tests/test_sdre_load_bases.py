@@ -1,0 +1,89 @@
+"""SDRE load estimation that does no harm on other bases (issue 19, item 5: "load
+augmentation must not degrade the shape estimate when there is no load ... for any basis").
+
+On the shipped example (one tendon, no load; an independent PyElastica recording) the tip
+force ``Fz`` is seen well at rest (56 mm/N of tendon length) but only weakly at the bent
+states of the run (1-20 mm/N, changing sign). There a 1 mm tendon-length error takes a large
+load to explain and moves the tip 5-10 mm, while the SDRE without a load does not follow a
+constant tendon-length error at all. With only the load model's slow decay the load
+integrated the model's own tendon-length error (about -4.5 mm on ``ky=3,ex=0``, which cannot
+shorten) into a phantom load of -0.1 N: 8.1 -> 11.4 mm mean tip error with ``--load tip``.
+The SDRE now lets the load decay at ``SDRE_LOAD_WEAK_DECAY`` along such directions
+(``SDREObserver._load_decay``): 7.8 mm, phantom below 10 mN.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from tendoscope.estimation.load import LoadAugmentation
+from tendoscope.estimation.sdre import SDREObserver
+from tendoscope.setups.observers import SDRE_LOAD_WEAK_DECAY
+
+SLICE_S = 12.0
+"""[s] the first part of the example: on main before the fix the phantom load had reached
+-56 mN by 9-12 s (mean over that window; the tip error there 11.2 mm against 8.0 mm without
+``--load``)."""
+
+
+@pytest.fixture(scope="module")
+def example_slice():
+    from tendoscope.experiment.recording import load_recording
+    from tendoscope.experiment.synthetic import example_path
+    from tendoscope.model.robotfile import load_robot
+
+    robot = load_robot(example_path("identified"))
+    rec = load_recording(example_path("recording"), 1, robot_length=robot.rod.L, warn=False)
+    k, km = rec.t <= SLICE_S, rec.mocap_t <= SLICE_S
+    rec.t, rec.y_a, rec.u_a = rec.t[k], rec.y_a[k], rec.u_a[k]
+    rec.mocap_t, rec.tip, rec.markers = rec.mocap_t[km], rec.tip[km], rec.markers[km]
+    return rec, robot
+
+
+def test_load_on_a_basis_without_elongation_does_no_harm_on_the_unloaded_example(example_slice):
+    from tendoscope.estimation.setup import ObserverSettings
+    from tendoscope.experiment.evaluation import estimate_recording
+
+    rec, robot = example_slice
+    out = {}
+    for load in (None, [robot.rod.L]):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            rep = estimate_recording(rec, robot, ObserverSettings(basis="ky=3,ex=0", load_points=load),
+                                     gravity=rec.gravity)
+        assert rep.counts == {"ok": len(rec.t)}, rep.counts    # no Riccati failure, no fallback
+        out[load is not None] = rep
+    e0, e1 = float(np.mean(out[False].tip_error)), float(np.mean(out[True].tip_error))
+    # before: 8.12 -> 8.57 mm over this slice (11.4 mm over the whole run), phantom -56 mN;
+    # with the decay 8.1 -> 7.7 mm, |Fz| below 10 mN
+    assert np.max(np.abs(out[True].load)) < 0.025, np.max(np.abs(out[True].load))
+    assert e1 <= max(1.05 * e0, e0 + 0.3e-3), (e0, e1)
+
+
+def test_the_weak_decay_leaves_a_well_seen_load_alone():
+    """At rest the one-tendon ``Fz`` is seen well (static gain 20 times ``weak_gain``): the
+    extra decay there is below 1 % of ``SDRE_LOAD_WEAK_DECAY``; the load-cell offset and
+    other augmentations get none."""
+    from tendoscope.model.gvs import GVSModel, Loads
+    from tendoscope.setups import preset
+
+    m = GVSModel(preset("prototype"), "ky=3,ex=0", Loads((0.0, 0.0, -9.81)))
+    obs = SDREObserver(m, load=LoadAugmentation(m))
+    n2 = 2 * m.n
+    base = obs.load.sdc(np.zeros(obs.nx), None, None)
+    s = obs._load_decay(obs.load.sdc(np.zeros(obs.nx), None, None))
+    extra = base.A[n2:, n2:] - s.A[n2:, n2:]
+    assert obs.load.n_w == 1 and 0.0 <= extra[0, 0] < 0.01 * SDRE_LOAD_WEAK_DECAY
+    # a bent state where the tip force is nearly along the tip tangent: decays at the full rate
+    q = np.zeros(m.n)
+    q[0] = 9.0                       # [1/m] about 130 degrees of bending over the rod
+    x = np.concatenate([q, np.zeros(m.n + 1)])
+    base = obs.load.sdc(x, None, None)
+    s = obs._load_decay(obs.load.sdc(x, None, None))
+    extra = base.A[n2:, n2:] - s.A[n2:, n2:]
+    sig = obs.load._last_svd[0][0]
+    assert sig < obs.load.weak_gain * 4, sig
+    assert extra[0, 0] > 0.5 * SDRE_LOAD_WEAK_DECAY, (extra, sig / obs.load.weak_gain)
