@@ -87,3 +87,7 @@ def test_the_weak_decay_leaves_a_well_seen_load_alone():
     sig = obs.load._last_svd[0][0]
     assert sig < obs.load.weak_gain * 4, sig
     assert extra[0, 0] > 0.5 * SDRE_LOAD_WEAK_DECAY, (extra, sig / obs.load.weak_gain)
+    # three tendons, two components: the readings outnumber the load, no extra decay
+    three = GVSModel(preset("paper-3tendon"), "ky=1,kz=1,ex=0", Loads((0.0, 0.0, -9.81)))
+    o3 = SDREObserver(three, load=LoadAugmentation(three))
+    assert o3.load.n_w == 2 and o3._weak_decay == 0.0

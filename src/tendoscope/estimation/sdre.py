@@ -159,7 +159,11 @@ class SDREObserver(Estimator):
         self.R = _weight(default_R(self.measurement) if R is None else R, self.ny, "R")
         self.alpha = float(alpha)  # validated (InputError) by the RiccatiSolver below
         self.load_alpha = self._load_shift(load_alpha)
-        self._weak_decay = SDRE_LOAD_WEAK_DECAY if isinstance(load, LoadAugmentation) else 0.0
+        # the weak-direction decay where the readings do not outnumber the load (the rule of
+        # the load's weight and shift, load.spare_readings): there the load can explain every
+        # reading, so a persistent model error builds up into it
+        self._weak_decay = SDRE_LOAD_WEAK_DECAY if (isinstance(load, LoadAugmentation)
+                                                    and not self._spare_readings()) else 0.0
         self.substeps = limits.check_count("substeps", substeps, "substeps")
         self._Rinv = np.linalg.inv(self.R)
         self.riccati = RiccatiSolver(n2, self.ny, self.Q, self.R, self.alpha)
@@ -211,10 +215,13 @@ class SDREObserver(Estimator):
         """``s`` (the SDC matrices of the last ``load.sdc`` call, changed in place) with the
         load's extra decay :data:`~tendoscope.setups.observers.SDRE_LOAD_WEAK_DECAY` along the
         load directions the readings see only weakly at that state
-        (:meth:`~tendoscope.estimation.load.LoadAugmentation.weak_projector`): the observer
-        propagates and designs its gain with it, so a persistent tendon-length error of the
-        model does not build up into a phantom load there (issue 19 item 5). Other
-        augmentations (the load-cell offset) are left alone."""
+        (:meth:`~tendoscope.estimation.load.LoadAugmentation.weak_projector`) where the
+        readings do not outnumber the load components: the observer propagates and designs
+        its gain with it, so a persistent tendon-length error of the model does not build up
+        into a phantom load there (issue 19 item 5). With spare readings (three tendons, two
+        components) a model error that is not a load leaves a residual the load cannot
+        absorb, and the decay there only cost accuracy (unloaded circle run 5.42 -> 5.73 mm);
+        the load-cell offset and other augmentations are left alone."""
         if self._weak_decay > 0.0:
             n2 = 2 * self.model.n
             s.A[n2:, n2:] -= self._weak_decay * self.load.weak_projector()

@@ -72,7 +72,9 @@ SDRE_LOAD_WEAK_DECAY = 1.0
 """[1/s] extra decay of the SDRE's estimated load along the directions the readings see only
 weakly at the current estimate (``LoadAugmentation.weak_projector``: static gain below
 about ``LOAD_SHIFT_GAIN`` x ``weak_gain``, 20 % of the rest gain), on top of the load model's
-own ``1 / tau`` (issue 19 item 5, ``SDREObserver._load_decay``). There a tendon-length error
+own ``1 / tau``, where the readings do not outnumber the load components (one tendon, one
+component: the same rule as the load's weight and shift; issue 19 item 5,
+``SDREObserver._load_decay``). There a tendon-length error
 of 1 mm takes a large load to explain and moves the tip 5-10 mm (the shipped example's bent
 states: the one-tendon ``Fz`` gain falls from 56 mm/N at rest to 1-20 mm/N and changes sign),
 whereas the SDRE without a load does not follow a constant tendon-length error at all (its
@@ -84,7 +86,10 @@ follows the readings for about a second only: 7.8 / 3.6 mm, the default basis 2.
 without), while a real load seen well is still taken up (load steps: docs/estimators.md, "Load
 estimation on other bases"). 1/s is the paper's decay shift: the rate the SDRE asks of
 every state; 0.2/s everywhere (not only in weak directions) also helps the unloaded runs but
-slows the one-tendon load step (13.4 -> 14.2 mm)."""
+slows the one-tendon load step (13.4 -> 14.2 mm; 13.9 mm with this rule), and 3/s slows it
+to 14.1 mm. With more readings than load components (three tendons) the load cannot absorb a
+model error that is not a load, and the decay there only cost accuracy (unloaded disk-guided
+circle run 5.42 -> 5.73 mm), so it is not applied."""
 
 SDRE_SUBSTEPS = 1
 """Frozen-coefficient parts per sample interval of the SDRE observer."""
