@@ -87,7 +87,27 @@ def test_the_weak_decay_leaves_a_well_seen_load_alone():
     sig = obs.load._last_svd[0][0]
     assert sig < obs.load.weak_gain * 4, sig
     assert extra[0, 0] > 0.5 * SDRE_LOAD_WEAK_DECAY, (extra, sig / obs.load.weak_gain)
-    # three tendons, two components: the readings outnumber the load, no extra decay
+    # three tendons, two components: the load's shift SDRE_LOAD_ALPHA switches on (psi = 1/2)
+    # at a gain (10 / 1)^(1/4) = 1.78 times higher than alpha's, so that along a weak direction
+    # the shifted design rate stays below the decay there (stable design)
+    from tendoscope.estimation.load import LOAD_SHIFT_GAIN
+    from tendoscope.setups.observers import SDRE_ALPHA, SDRE_LOAD_ALPHA
+
     three = GVSModel(preset("paper-3tendon"), "ky=1,kz=1,ex=0", Loads((0.0, 0.0, -9.81)))
     o3 = SDREObserver(three, load=LoadAugmentation(three))
-    assert o3.load.n_w == 2 and o3._weak_decay == 0.0
+    assert o3.load.n_w == 2 and o3._weak_decay == SDRE_LOAD_WEAK_DECAY
+    assert o3._shift_gain == pytest.approx(LOAD_SHIFT_GAIN * (SDRE_LOAD_ALPHA / SDRE_ALPHA) ** 0.25)
+    n3 = 2 * three.n
+    checked = 0
+    for bend in (6.0, 7.0, 8.0, 9.0, 12.0, 13.0):     # [1/m] about ky: strongly bent states
+        q = np.zeros(three.n)
+        q[0] = bend
+        s = o3._load_decay(o3.load.sdc(np.concatenate([q, np.zeros(three.n + 2)]), None, None))
+        F = o3._design(s.A)[n3:, n3:] + SDRE_ALPHA * np.eye(2)   # what the Riccati solver sees
+        sig, Vt = o3.load._last_svd
+        for i in np.flatnonzero(sig < 2.8 * o3.load.weak_gain):
+            # main before the fix: +0.01 to +1.1 /s here (an unstable, barely observable mode:
+            # Riccati failures); now -0.5 to -1.1 /s
+            assert Vt[i] @ F @ Vt[i] < -0.4, (bend, sig[i] / o3.load.weak_gain, Vt[i] @ F @ Vt[i])
+            checked += 1
+    assert checked >= 6

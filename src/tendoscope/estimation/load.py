@@ -381,12 +381,13 @@ class LoadAugmentation:
         phi = fl + (1.0 - fl) / (1.0 + (sig / self.weak_gain) ** 2)
         return self.leak * (Vt.T * phi) @ Vt
 
-    def weak_projector(self) -> np.ndarray:
+    def weak_projector(self, gain: float = LOAD_SHIFT_GAIN) -> np.ndarray:
         """``V diag(1 - psi) V^T`` (n_w, n_w) at the state of the last :meth:`sdc` call: 1 along
         load directions the tendons barely see, 0 along well-observed ones
-        (:data:`LOAD_SHIFT_GAIN`); the SDRE keeps its ``alpha`` shift off the weak part."""
+        (``psi`` switches at ``gain * weak_gain``, default :data:`LOAD_SHIFT_GAIN`); the SDRE
+        keeps its ``alpha`` shift off the weak part."""
         sig, Vt = self._last_svd
-        s4 = (sig / (LOAD_SHIFT_GAIN * self.weak_gain)) ** 4 if self.weak_gain > 0 else np.zeros_like(sig)
+        s4 = (sig / (gain * self.weak_gain)) ** 4 if self.weak_gain > 0 else np.zeros_like(sig)
         return (Vt.T * (1.0 / (1.0 + s4))) @ Vt
 
     def output_map(self, x=None, u_e=None) -> np.ndarray:

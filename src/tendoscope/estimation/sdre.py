@@ -54,6 +54,7 @@ from tendoscope.estimation.base import (
     Estimator,
 )
 from tendoscope.estimation.load import (
+    LOAD_SHIFT_GAIN,
     SDRE_LOAD_NOISE,
     SDRE_LOAD_NOISE_FEW_READINGS,
     LoadAugmentation,
@@ -159,11 +160,11 @@ class SDREObserver(Estimator):
         self.R = _weight(default_R(self.measurement) if R is None else R, self.ny, "R")
         self.alpha = float(alpha)  # validated (InputError) by the RiccatiSolver below
         self.load_alpha = self._load_shift(load_alpha)
-        # the weak-direction decay where the readings do not outnumber the load (the rule of
-        # the load's weight and shift, load.spare_readings): there the load can explain every
-        # reading, so a persistent model error builds up into it
-        self._weak_decay = SDRE_LOAD_WEAK_DECAY if (isinstance(load, LoadAugmentation)
-                                                    and not self._spare_readings()) else 0.0
+        # where the load's shift exceeds alpha, its switch moves up by (load_alpha / alpha)^(1/4)
+        # (psi ~ s^4 for small s): along a weak direction the shifted growth rate is then what
+        # alpha alone gave, for which LOAD_SHIFT_GAIN was chosen (see _design)
+        self._shift_gain = LOAD_SHIFT_GAIN * max(1.0, self.load_alpha / max(self.alpha, 1e-300)) ** 0.25
+        self._weak_decay = SDRE_LOAD_WEAK_DECAY if isinstance(load, LoadAugmentation) else 0.0
         self.substeps = limits.check_count("substeps", substeps, "substeps")
         self._Rinv = np.linalg.inv(self.R)
         self.riccati = RiccatiSolver(n2, self.ny, self.Q, self.R, self.alpha)
@@ -215,13 +216,11 @@ class SDREObserver(Estimator):
         """``s`` (the SDC matrices of the last ``load.sdc`` call, changed in place) with the
         load's extra decay :data:`~tendoscope.setups.observers.SDRE_LOAD_WEAK_DECAY` along the
         load directions the readings see only weakly at that state
-        (:meth:`~tendoscope.estimation.load.LoadAugmentation.weak_projector`) where the
-        readings do not outnumber the load components: the observer propagates and designs
-        its gain with it, so a persistent tendon-length error of the model does not build up
-        into a phantom load there (issue 19 item 5). With spare readings (three tendons, two
-        components) a model error that is not a load leaves a residual the load cannot
-        absorb, and the decay there only cost accuracy (unloaded circle run 5.42 -> 5.73 mm);
-        the load-cell offset and other augmentations are left alone."""
+        (:meth:`~tendoscope.estimation.load.LoadAugmentation.weak_projector`): the observer
+        propagates and designs its gain with it, so a persistent tendon-length error of the
+        model does not build up into a phantom load there, and a weak direction is a stable
+        mode of the design even where part of the load's shift reaches it (issue 19 item 5).
+        The load-cell offset and other augmentations are left alone."""
         if self._weak_decay > 0.0:
             n2 = 2 * self.model.n
             s.A[n2:, n2:] -= self._weak_decay * self.load.weak_projector()
@@ -296,6 +295,8 @@ class SDREObserver(Estimator):
         W = self.load.weak_projector()
         A[n2:, n2:] -= self.alpha * W   # the solver adds alpha I to all of A
         if self.load_alpha != self.alpha:
+            if self.load_alpha > self.alpha:
+                W = self.load.weak_projector(self._shift_gain)
             A[n2:, n2:] += (self.load_alpha - self.alpha) * (np.eye(W.shape[0]) - W)
         return A
 

@@ -72,9 +72,7 @@ SDRE_LOAD_WEAK_DECAY = 1.0
 """[1/s] extra decay of the SDRE's estimated load along the directions the readings see only
 weakly at the current estimate (``LoadAugmentation.weak_projector``: static gain below
 about ``LOAD_SHIFT_GAIN`` x ``weak_gain``, 20 % of the rest gain), on top of the load model's
-own ``1 / tau``, where the readings do not outnumber the load components (one tendon, one
-component: the same rule as the load's weight and shift; issue 19 item 5,
-``SDREObserver._load_decay``). There a tendon-length error
+own ``1 / tau`` (issue 19 item 5, ``SDREObserver._load_decay``). There a tendon-length error
 of 1 mm takes a large load to explain and moves the tip 5-10 mm (the shipped example's bent
 states: the one-tendon ``Fz`` gain falls from 56 mm/N at rest to 1-20 mm/N and changes sign),
 whereas the SDRE without a load does not follow a constant tendon-length error at all (its
@@ -87,9 +85,10 @@ without), while a real load seen well is still taken up (load steps: docs/estima
 estimation on other bases"). 1/s is the paper's decay shift: the rate the SDRE asks of
 every state; 0.2/s everywhere (not only in weak directions) also helps the unloaded runs but
 slows the one-tendon load step (13.4 -> 14.2 mm; 13.9 mm with this rule), and 3/s slows it
-to 14.1 mm. With more readings than load components (three tendons) the load cannot absorb a
-model error that is not a load, and the decay there only cost accuracy (unloaded disk-guided
-circle run 5.42 -> 5.73 mm), so it is not applied."""
+to 14.1 mm. With three tendons it also keeps the weak directions stable in the Riccati
+design where the load's larger shift (``SDRE_LOAD_ALPHA``) reaches them: disk-guided circle
+run on ``ky=4,ex=4`` 150 -> 24 gain fallbacks; the cost there, default basis 5.42 -> 5.63 mm
+(5.25 without ``--load``)."""
 
 SDRE_SUBSTEPS = 1
 """Frozen-coefficient parts per sample interval of the SDRE observer."""
