@@ -9,7 +9,7 @@ constant tendon-length error at all. With only the load model's slow decay the l
 integrated the model's own tendon-length error (about -4.5 mm on ``ky=3,ex=0``, which cannot
 shorten) into a phantom load of -0.1 N: 8.1 -> 11.4 mm mean tip error with ``--load tip``.
 The SDRE now lets the load decay at ``SDRE_LOAD_WEAK_DECAY`` along such directions
-(``SDREObserver._load_decay``): 7.8 mm, phantom below 10 mN.
+(``SDREObserver._load_decay``): 8.26 mm (8.09 mm without ``--load``), phantom below 10 mN.
 """
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ def test_load_on_a_basis_without_elongation_does_no_harm_on_the_unloaded_example
         out[load is not None] = rep
     e0, e1 = float(np.mean(out[False].tip_error)), float(np.mean(out[True].tip_error))
     # before: 8.12 -> 8.57 mm over this slice (11.4 mm over the whole run), phantom -56 mN;
-    # with the decay 8.1 -> 7.7 mm, |Fz| below 10 mN
+    # with the decay, |Fz| below 10 mN and no harm
     assert np.max(np.abs(out[True].load)) < 0.025, np.max(np.abs(out[True].load))
     assert e1 <= max(1.05 * e0, e0 + 0.3e-3), (e0, e1)
 

@@ -287,7 +287,13 @@ class SDREObserver(Estimator):
         there converges at that rate or faster: its bias is about
         ``1 / (1 + load_alpha tau_observed)``, 3 % or less); a direction they barely see keeps
         only its own decay ``1 / tau`` and stays detectable
-        (:data:`~tendoscope.estimation.load.LOAD_CORRELATION_TIME`)."""
+        (:data:`~tendoscope.estimation.load.LOAD_CORRELATION_TIME`). A shift ``load_alpha``
+        above ``alpha`` switches on at a static gain ``(load_alpha / alpha)^(1/4)`` times
+        higher (the switch ``psi`` grows as ``s^4``), so along a weak direction it adds no more
+        growth than ``alpha`` did; with :meth:`_load_decay` a weak direction is then a stable
+        mode of the design (on main with ``SDRE_LOAD_ALPHA`` = 10/s it grew at up to 1.1/s at
+        bent states while barely observable: 150 gain fallbacks on the disk-guided circle run
+        with ``--basis ky=4,ex=4 --load tip``)."""
         if self.load is None:
             return A
         n2 = 2 * self.model.n

@@ -78,17 +78,15 @@ states: the one-tendon ``Fz`` gain falls from 56 mm/N at rest to 1-20 mm/N and c
 whereas the SDRE without a load does not follow a constant tendon-length error at all (its
 static response to one is zero). With only ``1 / tau`` = 0.03-0.1/s there, the load integrated
 the model's own persistent tendon-length error (about -2 mm on the default basis, -4.5 mm on
-``ky=3,ex=0``, whose model cannot shorten) into a phantom load of up to 0.1 N: 8.1 -> 11.4 mm
-with ``--load tip`` on ``ky=3,ex=0``, 3.5 -> 6.1 mm on ``ky=4,ex=4``. At 1/s the load there
-follows the readings for about a second only: 7.8 / 3.6 mm, the default basis 2.38 mm (2.32
-without), while a real load seen well is still taken up (load steps: docs/estimators.md, "Load
-estimation on other bases"). 1/s is the paper's decay shift: the rate the SDRE asks of
-every state; 0.2/s everywhere (not only in weak directions) also helps the unloaded runs but
-slows the one-tendon load step (13.4 -> 14.2 mm; 13.9 mm with this rule), and 3/s slows it
-to 14.1 mm. With three tendons it also keeps the weak directions stable in the Riccati
-design where the load's larger shift (``SDRE_LOAD_ALPHA``) reaches them: disk-guided circle
-run on ``ky=4,ex=4`` 150 -> 24 gain fallbacks; the cost there, default basis 5.42 -> 5.63 mm
-(5.25 without ``--load``)."""
+``ky=3,ex=0``, whose model cannot shorten) into a phantom load of up to 0.1 N: 8.09 -> 11.44 mm
+with ``--load tip`` on ``ky=3,ex=0``, 3.48 -> 6.1 mm on ``ky=4,ex=4``. At 1/s the load there
+follows the readings for about a second only: 8.26 / 3.61 mm, the default basis 2.38 mm (2.32
+without), while a load seen well is still taken up (docs/estimators.md, "SDRE load estimation
+on other bases"). 1/s is the paper's decay shift ``alpha``, the rate the SDRE asks of every
+state. 3/s slows the one-tendon load step (13.9 -> 14.1 mm); a decay of 0.2/s in every
+direction instead of weak ones helps the unloaded runs as much but slows it more (14.2 mm).
+It also keeps the weak directions stable modes of the Riccati design where part of the
+three-tendon load shift ``SDRE_LOAD_ALPHA`` reaches them (``SDREObserver._design``)."""
 
 SDRE_SUBSTEPS = 1
 """Frozen-coefficient parts per sample interval of the SDRE observer."""
