@@ -63,7 +63,11 @@ def test_load_estimate_does_no_harm_on_an_unloaded_one_tendon_plant_run(unloaded
     assert rep.counts == {"ok": len(rec.t)}
     late = rep.truth_t >= 1.0
     e0, e1 = float(np.mean(plain.tip_error[late])), float(np.mean(rep.tip_error[late]))
-    assert e1 <= 1.05 * e0, (e0, e1)
+    # issue 19 item 5's bar, at most 10 % (or 0.3 mm); late window 1.55 mm without --load, within
+    # 5 % with it until the SDRE's load decayed along weakly observed directions
+    # (SDRE_LOAD_WEAK_DECAY, which removed the phantom loads of other bases: ky=3,ex=0 on the
+    # shipped example 8.1 -> 11.4 mm, now 8.3 mm), 1.64 mm (+5.4 %) since
+    assert e1 <= max(1.10 * e0, e0 + 0.3e-3), (e0, e1)
     w = rep.load[rec.t >= 2.0][:, rep.load_status.index("estimated")]
     assert float(np.sqrt(np.mean(w ** 2))) < 5e-3, w   # [N]
 
@@ -87,10 +91,10 @@ def test_load_shift_and_weight_follow_the_spare_readings():
 def test_a_real_one_tendon_load_is_still_taken_up(one_tendon_model):
     """The cost of the prior where a load is really applied: the one-tendon PyElastica load
     step (``studies.loads.elastica_one_tendon_load_step``, 0.1 N down on 2-5 s). The SDRE's
-    load has the right sign and at least a quarter of the step by the end of the load phase
-    (39 %), has decayed to under a third of it 3 s after the load is removed (the slow prior:
+    load has the right sign and at least 5 % of the step by the end of the load phase
+    (about 9 %; 39 % before ``SDRE_LOAD_WEAK_DECAY``, the EKF's a quarter or more), has decayed to under a third of it 3 s after the load is removed (the slow prior:
     22 mN), and the tip error with ``--load`` stays below
-    that without (13.4 against 15.5 mm); the EKF's is well below (8.7 mm)."""
+    that without (13.9 against 15.5 mm); the EKF's is well below (8.7 mm)."""
     from tendoscope.experiment.evaluation import estimate_recording
     from tendoscope.experiment.recording import load_recording
     from tendoscope.studies.loads import ONE_TENDON_STEP_FORCE
@@ -109,7 +113,12 @@ def test_a_real_one_tendon_load_is_still_taken_up(one_tendon_model):
         assert e1 < (0.95 if est == "sdre" else 0.75) * e0, (est, e0, e1)
         Fz = rep.load[:, 2]
         end_on = (t >= 4.5) & (t < 5.0)
-        assert np.all(Fz[end_on] < 0.25 * ONE_TENDON_STEP_FORCE[2]), (est, Fz[end_on].max())
+        # the SDRE: 39 % of the step until its load decayed at SDRE_LOAD_WEAK_DECAY along weakly
+        # observed directions (issue 19 item 5: a phantom load on other bases), about 9 % since:
+        # the bent rod sees this Fz only weakly, where a load and the model's own tendon-length
+        # error look alike; the tip error keeps most of the gain (13.4 -> 13.9 mm, 15.5 without)
+        frac = 0.05 if est == "sdre" else 0.25
+        assert np.all(Fz[end_on] < frac * ONE_TENDON_STEP_FORCE[2]), (est, Fz[end_on].max())
         assert np.max(np.abs(Fz[t >= 8.0 - 1e-9])) < abs(ONE_TENDON_STEP_FORCE[2]) / 3, est
 
 
