@@ -36,7 +36,15 @@ def _runs():
     from tendoscope.setups import preset
 
     p = lambda f: os.path.join(ROOT, "tests", "data", "plant", f)  # noqa: E731
+    extra = {}
+    d = os.environ.get("SDRE_LOAD_BASES_EXTRA")   # --extra DIR: every RUN.csv with RUN_robot.toml
+    if d:
+        for f in sorted(os.listdir(d)):
+            r = os.path.join(d, f[:-4] + "_robot.toml")
+            if f.endswith(".csv") and os.path.exists(r):
+                extra[f[:-4]] = (os.path.join(d, f), lambda r=r: load_robot(r))
     return {
+        **extra,
         "example": (example_path("recording"), lambda: load_robot(example_path("identified"))),
         "prototype_random": (p("prototype_random.csv"), lambda: load_robot(p("prototype_random_robot.toml"))),
         "paper3_circle": (p("paper3_circle.csv"), lambda: load_robot(p("paper3_circle_robot.toml"))),
@@ -79,7 +87,10 @@ def main(argv=None):
     ap.add_argument("--load-only", action="store_true")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--extra", default=None, help="a folder of further runs RUN.csv + RUN_robot.toml")
     a = ap.parse_args(argv)
+    if a.extra:
+        os.environ["SDRE_LOAD_BASES_EXTRA"] = os.path.abspath(a.extra)
     cases = [(r, b, ld) for r in a.runs.split(",") for b in a.bases.split(";")
              for ld in ((True,) if a.load_only else (False, True))]
     rows = []
