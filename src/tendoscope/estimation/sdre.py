@@ -301,7 +301,7 @@ class SDREObserver(Estimator):
         W = self.load.weak_projector()
         A[n2:, n2:] -= self.alpha * W   # the solver adds alpha I to all of A
         if self.load_alpha != self.alpha:
-            if self.load_alpha > self.alpha:
+            if self.load_alpha > self.alpha and isinstance(self.load, LoadAugmentation):
                 W = self.load.weak_projector(self._shift_gain)
             A[n2:, n2:] += (self.load_alpha - self.alpha) * (np.eye(W.shape[0]) - W)
         return A
