@@ -53,11 +53,23 @@ from tendoscope.estimation.base import (
     Estimate,
     Estimator,
 )
-from tendoscope.estimation.load import SDRE_LOAD_NOISE, SDRE_LOAD_NOISE_FEW_READINGS
+from tendoscope.estimation.load import (
+    LOAD_SHIFT_GAIN,
+    SDRE_LOAD_NOISE,
+    SDRE_LOAD_NOISE_FEW_READINGS,
+    LoadAugmentation,
+)
 from tendoscope.estimation.riccati import RiccatiSolver
 from tendoscope.model.gvs import GVSModel, check_model
 from tendoscope.model.measurement import TENDON_LENGTH_STD_M
-from tendoscope.setups.observers import SDRE_ALPHA, SDRE_LOAD_ALPHA, SDRE_Q, SDRE_R, SDRE_SUBSTEPS  # noqa: E402
+from tendoscope.setups.observers import (  # noqa: E402
+    SDRE_ALPHA,
+    SDRE_LOAD_ALPHA,
+    SDRE_LOAD_WEAK_DECAY,
+    SDRE_Q,
+    SDRE_R,
+    SDRE_SUBSTEPS,
+)
 
 
 def default_R(measurement) -> np.ndarray:
@@ -148,6 +160,11 @@ class SDREObserver(Estimator):
         self.R = _weight(default_R(self.measurement) if R is None else R, self.ny, "R")
         self.alpha = float(alpha)  # validated (InputError) by the RiccatiSolver below
         self.load_alpha = self._load_shift(load_alpha)
+        # where the load's shift exceeds alpha, its switch moves up by (load_alpha / alpha)^(1/4)
+        # (psi ~ s^4 for small s): along a weak direction the shifted growth rate is then what
+        # alpha alone gave, for which LOAD_SHIFT_GAIN was chosen (see _design)
+        self._shift_gain = LOAD_SHIFT_GAIN * max(1.0, self.load_alpha / max(self.alpha, 1e-300)) ** 0.25
+        self._weak_decay = SDRE_LOAD_WEAK_DECAY if isinstance(load, LoadAugmentation) else 0.0
         self.substeps = limits.check_count("substeps", substeps, "substeps")
         self._Rinv = np.linalg.inv(self.R)
         self.riccati = RiccatiSolver(n2, self.ny, self.Q, self.R, self.alpha)
@@ -193,7 +210,21 @@ class SDREObserver(Estimator):
             x = self.model.check_state(x)
             ua = np.zeros(self.model.n_a) if u_a is None else self.model.check_u_a(u_a)
             return self._gain(self.output_system._sdc(x, ua, self.model.check_u_e(u_e)))
-        return self._gain(self.load.sdc(x, u_a, u_e, measurement=self._load_meas))
+        return self._gain(self._load_decay(self.load.sdc(x, u_a, u_e, measurement=self._load_meas)))
+
+    def _load_decay(self, s):
+        """``s`` (the SDC matrices of the last ``load.sdc`` call, changed in place) with the
+        load's extra decay :data:`~tendoscope.setups.observers.SDRE_LOAD_WEAK_DECAY` along the
+        load directions the readings see only weakly at that state
+        (:meth:`~tendoscope.estimation.load.LoadAugmentation.weak_projector`): the observer
+        propagates and designs its gain with it, so a persistent tendon-length error of the
+        model does not build up into a phantom load there, and a weak direction is a stable
+        mode of the design even where part of the load's shift reaches it (issue 19 item 5).
+        The load-cell offset and other augmentations are left alone."""
+        if self._weak_decay > 0.0:
+            n2 = 2 * self.model.n
+            s.A[n2:, n2:] -= self._weak_decay * self.load.weak_projector()
+        return s
 
     def _gain(self, s):
         """:meth:`gain` from the SDC matrices ``s``."""
@@ -256,7 +287,13 @@ class SDREObserver(Estimator):
         there converges at that rate or faster: its bias is about
         ``1 / (1 + load_alpha tau_observed)``, 3 % or less); a direction they barely see keeps
         only its own decay ``1 / tau`` and stays detectable
-        (:data:`~tendoscope.estimation.load.LOAD_CORRELATION_TIME`)."""
+        (:data:`~tendoscope.estimation.load.LOAD_CORRELATION_TIME`). A shift ``load_alpha``
+        above ``alpha`` switches on at a static gain ``(load_alpha / alpha)^(1/4)`` times
+        higher (the switch ``psi`` grows as ``s^4``), so along a weak direction it adds no more
+        growth than ``alpha`` did; with :meth:`_load_decay` a weak direction is then a stable
+        mode of the design (on main with ``SDRE_LOAD_ALPHA`` = 10/s it grew at up to 1.1/s at
+        bent states while barely observable: 150 gain fallbacks on the disk-guided circle run
+        with ``--basis ky=4,ex=4 --load tip``)."""
         if self.load is None:
             return A
         n2 = 2 * self.model.n
@@ -264,6 +301,8 @@ class SDREObserver(Estimator):
         W = self.load.weak_projector()
         A[n2:, n2:] -= self.alpha * W   # the solver adds alpha I to all of A
         if self.load_alpha != self.alpha:
+            if self.load_alpha > self.alpha and isinstance(self.load, LoadAugmentation):
+                W = self.load.weak_projector(self._shift_gain)
             A[n2:, n2:] += (self.load_alpha - self.alpha) * (np.eye(W.shape[0]) - W)
         return A
 
@@ -311,8 +350,8 @@ class SDREObserver(Estimator):
                 if self.load is None:
                     K, s, res = self._gain(self.output_system._sdc(x, wa[:na], wa[na:]))
                 else:
-                    K, s, res = self._gain(self.load.sdc(x, wa[:na], wa[na:], checked=False,
-                                                         measurement=self._load_meas))
+                    K, s, res = self._gain(self._load_decay(self.load.sdc(
+                        x, wa[:na], wa[na:], checked=False, measurement=self._load_meas)))
             except (np.linalg.LinAlgError, FloatingPointError) as e:   # e.g. a singular mass matrix
                 status = STATUS_DIVERGED
                 msg = f"sdre diverged at t = {t:.4f} s (model terms at the estimate: {e}); estimate held"
