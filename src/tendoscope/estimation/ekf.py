@@ -12,7 +12,9 @@ f(x, u_{k-1}))``, and the covariance
 ``Phi`` is the Jacobian of the step,
 ``I + h phi1(h J) J_1`` with ``J_1`` the linearisation at the predicted mean (the
 stiff coordinates end on the quasi-static manifold of the end of the interval, not of its
-start; :mod:`~tendoscope.estimation.filtering`, covariance on stiff bases). ``J`` is the model's exact
+start; :mod:`~tendoscope.estimation.filtering`, covariance on stiff bases); with an unknown
+load it also takes the covariance of the step's second-order term along the load's uncertainty
+(:mod:`~tendoscope.estimation.filtering`, curvature of a stiff step along the load). ``J`` is the model's exact
 linearisation (:meth:`~tendoscope.model.system.System.jacobian`: stiffness, tendon-force,
 damping, external-load stiffness and the inertial terms ``dM/dq qdd``, ``d(C qdot)/dq``,
 ``d(C qdot)/dqdot``, the unknown load included at its estimate) plus the exact load
@@ -44,8 +46,11 @@ class EKF(KalmanFilterBase):
     def predict(self, h, u_a, u_e, u_a1, u_e1):
         # one model evaluation for J, f and the input change
         J, f0, df = self.system.linearise(self.x, u_a, u_e, u_a1, u_e1)
+        stiff = self._stiff(J, h)
+        # the model's own linearisation for the curvature term, whose side steps have no prior
+        lin = (J.copy(), f0.copy(), df) if stiff and self.load is not None else (J, f0, df)
         Qc = self._load_prior(J, f0, h)   # the load's prior at this state (filter_systems)
-        if not self._stiff(J, h):
+        if not stiff:
             dx, Phi, Qd = ekf_step(J, Qc, f0, df, h)
             self.x = self.x + dx
             P = Phi @ self.P @ Phi.T + Qd
@@ -55,11 +60,14 @@ class EKF(KalmanFilterBase):
         # Jacobian of the interval's step, I + G0 J_1, J_1 at the predicted mean
         # (filtering docstring)
         Phi, Qd, G0, _ = flow_matrices(J, Qc, h, df)
+        dP = self._load_curvature(self.x, self.P, h, u_a, u_e, u_a1, u_e1, lin)
         self.x, J1 = self._substeps(self.x, J, f0, df, h, u_a, u_e, u_a1, u_e1)
         C = self._step_correction(G0, J1 - J, Phi, np.linalg.cholesky(self.P))
         if C is not None:
             Phi = Phi + C
         P = Phi @ self.P @ Phi.T + Qd
+        if dP is not None:   # the step's curvature along the load (filtering docstring)
+            P = P + dP
         self.P = 0.5 * (P + P.T)
 
     def correct(self, y):

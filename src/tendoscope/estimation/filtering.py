@@ -47,6 +47,30 @@ takes :data:`STIFF_SUBSTEPS` re-linearised substeps (one second-order step over 
 interval is off by many stationary standard deviations of the stiff modes: NEES 966 for 16
 states without load estimation, 17 with the substeps).
 
+Curvature of a stiff step along the load
+-----------------------------------------
+With an unknown load the EKF's stiff step also takes the second-order terms of the step
+along the load's uncertainty (:meth:`KalmanFilterBase._load_curvature`). The stiff
+coordinates sit on the quasi-static manifold of the slow coordinates and the load, which is
+curved in the load (load stiffness ``d(Bw w)/dq``, the geometry of the rod), while their
+conditional spread is only ``sigma^2 / 2 lambda`` (process noise ``sigma``): with a load
+uncertainty of 0.017 N on ``compliance:ky=5,ex=1`` the second-order term of the step,
+``F''[e_w, e_w] / 2``, is several conditional standard deviations. It does not shrink with
+the process noise, so a linearised covariance (exact to first order: the step's Jacobian
+``I + h phi1(h J) J_1`` agrees with the finite-difference Jacobian of the fine reference flow,
+and the substeps' mean with it, to well below one conditional standard deviation) is
+overconfident along the stiff directions by a fixed amount over ``sigma^2``
+(``benchmarks/nees.py``, one seed, 17 states: NEES 35 at ``sigma`` = 1e-4, about 200 at 1e-5).
+The terms along the load's regression directions (the spread of the state that the load's
+uncertainty carries) are the covariance term of a second-order filter restricted to them,
+``dP = d d^T / 2`` from the second difference ``d`` of the step, exact for a quadratic step
+(``tests/test_stiff_load_curvature.py``): NEES 20 for 17 states at 1e-4 (the mean term
+``d / 2`` as well: 19.7; it is left out, so that the term never moves the estimate, only
+widens ``P``, which is positive semi-definite). Two model linearisations more per stiff
+sample with a load. The UKF's points carry the curvature themselves (its
+``"merwe"`` set gives 17.0 on the same run; the default ``"simplex"`` set, whose fourth
+moments are not those of a Gaussian, 29).
+
 A non-finite or diverged state
 ------------------------------
 A step that gives non-finite numbers, a covariance that is no longer positive definite, or a
@@ -66,7 +90,7 @@ from tendoscope.errors import InputError
 from tendoscope.estimation._linalg import affine_flow, discretise, discretise_flow
 from tendoscope.estimation.base import STATUS_DIVERGED, STATUS_OK, Estimate, Estimator
 from tendoscope.estimation.filter_systems import GVSSystem, LinearSystem  # noqa: F401 (re-exported)
-from tendoscope.estimation.load import filter_load_noise
+from tendoscope.estimation.load import LoadAugmentation, filter_load_noise
 from tendoscope.model.measurement import TENDON_LENGTH_STD_M, filter_std
 
 DEFAULT_MEASUREMENT_NOISE_M = TENDON_LENGTH_STD_M
@@ -91,6 +115,16 @@ longer a first-order term. On the NEES runs (``benchmarks/nees.py``) the ratio h
 of 0.02-0.04 and reaches 1.3 only at the first sample; in the first sample of the prototype
 from a straight start with the default ``P0`` (``tests/test_tendon_effects.py``) it is 12,
 where the UKF's points diverged without the bound."""
+
+CURVATURE_MAX = 1.0
+"""Largest size of the second-order term of a stiff step along a load direction relative to
+its first-order term (:meth:`KalmanFilterBase._load_curvature`; norms of ``F''[v, v] / 2``
+and ``F'[v]`` on the load's spread ``v``): beyond it the step is not near-quadratic along
+the load over its spread and the term is left out. From the straight start of the shipped
+example on ``compliance:ky=5,ex=1`` with ``--load tip`` and the default ``P0`` (0.5 N on the
+load) it reaches 11 in the first samples (median 0.09 over the run); on the NEES runs
+(``benchmarks/nees.py``, ``compliance:ky=5,ex=1``) median 0.035, at most 0.62. With a bound
+of 0.1 (30 % of the NEES samples left out) the NEES was 25 instead of 20."""
 
 STIFF_STEP = 20.0
 """``h`` times the spectral radius of ``df/dx`` (the largest seen since the last reset,
@@ -396,6 +430,57 @@ class KalmanFilterBase(Estimator):
             Jk, fk, dfk = self._relinearise(x, hold(a, u_a, u_a1), hold(a, u_e, u_e1),
                                             hold(b, u_a, u_a1), hold(b, u_e, u_e1), J)
         return x, Jk
+
+    def _load_curvature(self, x, P, h, u_a, u_e, u_a1, u_e1, lin=None):
+        """``dP``: the covariance term of the second order of a stiff step along the
+        estimated load (module docstring, curvature of a stiff step along the load), from the
+        second differences ``d_j = F(x + v_j) + F(x - v_j) - 2 F(x)`` of the one-step
+        exponential-Euler map ``F`` (each side linearised at its own start) along the load's
+        regression directions ``v_j = P_{:,w} L_w^-T e_j`` (``P_ww = L_w L_w^T``: the state's
+        spread that the load's uncertainty carries): ``dP = sum_j d_j d_j^T / 2`` (exact for
+        a quadratic map and a Gaussian along ``v_j``; the mixed terms between load components
+        are left out), over the directions where the term is small against the first-order
+        one (:data:`CURVATURE_MAX`); ``lin``: the prediction's ``(J, f0, df)`` at ``x``, if
+        taken already. ``None`` without a load or without such a direction
+        (load (:class:`~tendoscope.estimation.load.LoadAugmentation`; a test system names its
+        unknown-input states by a slice ``load_states``)."""
+        sysm = self.system
+        load = self.load
+        if self.model is None:
+            w = getattr(sysm, "load_states", None)
+        elif isinstance(load, LoadAugmentation) and load.n_w:
+            w = slice(2 * self.model.n, 2 * self.model.n + load.n_w)
+        else:
+            w = None
+        if w is None:
+            return None
+        keep = getattr(sysm, "_leak", None)
+        zero = np.zeros(len(x))
+
+        def step(z, lin=None):
+            J, f0, df = sysm.linearise(z, u_a, u_e, u_a1, u_e1) if lin is None else lin
+            return affine_flow(np.ascontiguousarray(J), f0, f0 + df, h, zero)
+
+        try:
+            Lw = np.linalg.cholesky(P[w, w])
+            V = np.linalg.solve(Lw, P[w, :]).T   # columns v_j = P_{:,w} L_w^-T e_j
+            F0 = step(x, lin)
+            cols = []
+            for v in V.T:
+                Fp, Fm = step(x + v), step(x - v)
+                d = Fp + Fm - 2.0 * F0
+                # a second-order term not small against the first-order one (a start far
+                # from the stiff manifold with the default P0) is no term of an expansion
+                if 0.5 * np.linalg.norm(d) <= CURVATURE_MAX * 0.5 * np.linalg.norm(Fp - Fm):
+                    cols.append(d)
+        finally:
+            if keep is not None:
+                sysm._leak = keep   # the load model's decay stays that of the mean (held over the step)
+        if not cols:
+            return None
+        D = np.stack(cols, axis=1)
+        D[w] = 0.0   # the load's own model is linear (its rows held over the step)
+        return 0.5 * (D @ D.T)
 
     @staticmethod
     def _step_correction(G0, dJ, Phi, S):
