@@ -227,3 +227,33 @@ def test_filter_load_prior_leaves_well_seen_directions_alone():
     k = 0.1 * sv[0] / np.sqrt(r)
     assert 0.5 * k / FILTER_LOAD_MEMORY < weak @ lam @ weak <= k / FILTER_LOAD_MEMORY
     assert abs(seen @ lam @ seen) < 1e-2 * k
+
+
+def test_filter_load_prior_only_for_the_tendon_readings_alone():
+    """The prior's static map is that of the tendon lengths (``[Ba^T, 0]``): with readings
+    that also see the load (the base wrench reads the tip force directly) it would take
+    noise and memory from directions those readings see well (paper-3tendon bent by 15 N
+    with ``tendons,base-wrench``: a load noise of 0.01 shaped to 5e-6, a decay of 8.8/s). So
+    it applies only where the readings are the tendon lengths alone: with the base wrench
+    ``Qc``, ``J`` and ``f0`` are left as they are; with the tendons alone it still acts."""
+    from tendoscope.estimation.filter_systems import GVSSystem
+    from tendoscope.estimation.sensors import sensor_measurement
+    from tendoscope.simulation.statics import solve_statics
+
+    m = GVSModel(preset("paper-3tendon"), "ky=2,kz=2,ex=0", Loads((0.0, 0.0, -9.81)))
+    aug = LoadAugmentation(m)
+    q = solve_statics(m, [-15.0, 0.0, 0.0]).q
+    x = np.r_[q, 0 * q, 0.0, 0.0]
+    ua = np.array([-15.0, 0.0, 0.0])
+    changed = {}
+    for names in ("tendons", "tendons,base-wrench"):
+        meas = sensor_measurement(m, names)
+        sysm = GVSSystem(m, aug, meas)
+        J, f0, _ = sysm.linearise(x, ua, None, ua, None)
+        J0, f00 = J.copy(), f0.copy()
+        Qc = np.diag(np.r_[np.full(2 * m.n, 1e-4), 0.01, 0.01])
+        R = np.eye(sysm.ny) * 1e-6
+        Qs = sysm.load_prior(J, f0, x, Qc, R, 0.01)
+        changed[names] = (not np.array_equal(Qs, Qc), not np.array_equal(J, J0), not np.array_equal(f0, f00))
+    assert changed["tendons"][:2] == (True, True), changed
+    assert changed["tendons,base-wrench"] == (False, False, False), changed

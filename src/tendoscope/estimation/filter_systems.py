@@ -145,13 +145,16 @@ class GVSSystem:
         ``Qc`` with its load rows shaped (``D``) and adds the extra decay ``Lambda_f`` of
         the directions the tendons barely see to the load rows of ``J`` and ``f0`` (in place)
         and to the held decay matrix (the sigma points' and the substeps'). ``R``: the
-        readings' covariance (the tendon rows give ``r = R h``). Without a load: ``Qc``."""
+        readings' covariance (the tendon rows give ``r = R h``). Without a load, or with
+        readings other than the tendon lengths alone: ``Qc``, nothing changed. The prior's
+        static map is the tendons' (``C = [Ba^T, 0]``, :meth:`linearise`): a base wrench or
+        IMU may see well a load direction the tendons barely see (the base wrench reads the
+        tip force directly), and the prior would take noise and memory from it."""
         ld = self.load
-        if ld is None or ld.n_w == 0:
+        if ld is None or ld.n_w == 0 or not self._prior_on:
             return Qc
         n2 = 2 * self.n
-        rows = self._tendon_rows
-        r = None if rows is None else float(np.mean(np.diag(R)[rows])) * h
+        r = float(np.mean(np.diag(R))) * h
         out = ld.filter_prior(Qc[n2:, n2:], r)
         if out is None:   # every direction seen alike: nothing changes
             return Qc
@@ -193,6 +196,12 @@ class GVSSystem:
             out[:, :self.n] += t[1]
             out[:, n2:] = t[2][:, self.load.keep]
         return out
+
+    @property
+    def _prior_on(self) -> bool:
+        """Whether :meth:`load_prior` applies: the readings are the tendon lengths alone (so
+        the tendons' static map is the readings' own) and do not read the load."""
+        return self._tendon_rows == slice(0, self.ny) and not self._load_terms_on
 
     @property
     def _load_terms_on(self) -> bool:
