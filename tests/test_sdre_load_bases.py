@@ -90,14 +90,14 @@ def test_the_weak_decay_leaves_a_well_seen_load_alone():
     # three tendons, two components: the load's shift SDRE_LOAD_ALPHA switches on (psi = 1/2)
     # at a gain (10 / 1)^(1/4) = 1.78 times higher than alpha's, so that along a weak direction
     # the shifted design rate stays below the decay there (stable design)
-    from tendoscope.estimation.load import LOAD_SHIFT_GAIN
     from tendoscope.setups.observers import SDRE_ALPHA, SDRE_LOAD_ALPHA
 
     three = GVSModel(preset("paper-3tendon"), "ky=1,kz=1,ex=0", Loads((0.0, 0.0, -9.81)))
     o3 = SDREObserver(three, load=LoadAugmentation(three))
     assert o3.load.n_w == 2 and o3._weak_decay == SDRE_LOAD_WEAK_DECAY
-    assert o3._shift_gain == pytest.approx(LOAD_SHIFT_GAIN * (SDRE_LOAD_ALPHA / SDRE_ALPHA) ** 0.25)
     n3 = 2 * three.n
+    # at rest both directions are seen well: the design shifts them at about SDRE_LOAD_ALPHA
+    assert _rest_load_shift(o3, three) == pytest.approx(SDRE_LOAD_ALPHA, rel=0.05)
     checked = 0
     for bend in (6.0, 7.0, 8.0, 9.0, 12.0, 13.0):     # [1/m] about ky: strongly bent states
         q = np.zeros(three.n)
@@ -111,3 +111,31 @@ def test_the_weak_decay_leaves_a_well_seen_load_alone():
             assert Vt[i] @ F @ Vt[i] < -0.4, (bend, sig[i] / o3.load.weak_gain, Vt[i] @ F @ Vt[i])
             checked += 1
     assert checked >= 6
+
+
+def _rest_load_shift(obs, model):
+    """[1/s] the smallest decay shift the SDRE's design gives a load direction at rest
+    (``_design(A) + alpha I - A`` on the load block, over the right singular directions of
+    the static map there: the rate the Riccati equation is asked for beyond ``A``)."""
+    n2 = 2 * model.n
+    s = obs._load_decay(obs.load.sdc(np.zeros(obs.nx), None, None))
+    F = obs._design(s.A) + obs.alpha * np.eye(obs.nx) - s.A
+    Vt = obs.load._last_svd[1]
+    return min(float(v @ F[n2:, n2:] @ v) for v in Vt)
+
+
+@pytest.mark.parametrize("alpha", [0.0, 0.3, 1.0])
+def test_the_load_shift_applies_to_well_seen_directions_for_any_alpha(alpha):
+    """``alpha`` = 0 is a valid decay shift; the load's own shift ``SDRE_LOAD_ALPHA`` must
+    still apply along the directions the tendons see well (at rest, three tendons). Its
+    switch was moved by ``(load_alpha / alpha)^(1/4)``: at ``alpha`` = 0 a gain of 7e75, so
+    the shift never applied (-0.0016/s at rest instead of about 10/s). The ratio is now taken
+    against the ``alpha`` the switch was chosen for (``SDRE_ALPHA``) or more."""
+    from tendoscope.model.gvs import GVSModel, Loads
+    from tendoscope.setups import preset
+    from tendoscope.setups.observers import SDRE_LOAD_ALPHA
+
+    three = GVSModel(preset("paper-3tendon"), "ky=1,kz=1,ex=0", Loads((0.0, 0.0, -9.81)))
+    o = SDREObserver(three, load=LoadAugmentation(three), alpha=alpha)
+    assert o.load_alpha == SDRE_LOAD_ALPHA
+    assert _rest_load_shift(o, three) > 5.0, alpha

@@ -162,8 +162,10 @@ class SDREObserver(Estimator):
         self.load_alpha = self._load_shift(load_alpha)
         # where the load's shift exceeds alpha, its switch moves up by (load_alpha / alpha)^(1/4)
         # (psi ~ s^4 for small s): along a weak direction the shifted growth rate is then what
-        # alpha alone gave, for which LOAD_SHIFT_GAIN was chosen (see _design)
-        self._shift_gain = LOAD_SHIFT_GAIN * max(1.0, self.load_alpha / max(self.alpha, 1e-300)) ** 0.25
+        # alpha alone gave, for which LOAD_SHIFT_GAIN was chosen (see _design). The ratio is
+        # taken against SDRE_ALPHA at least, the alpha LOAD_SHIFT_GAIN was chosen for: a smaller
+        # alpha (0 is valid) would move the switch without bound and the shift never applied
+        self._shift_gain = LOAD_SHIFT_GAIN * max(1.0, self.load_alpha / max(self.alpha, SDRE_ALPHA)) ** 0.25
         self._weak_decay = SDRE_LOAD_WEAK_DECAY if isinstance(load, LoadAugmentation) else 0.0
         self.substeps = limits.check_count("substeps", substeps, "substeps")
         self._Rinv = np.linalg.inv(self.R)
@@ -288,9 +290,11 @@ class SDREObserver(Estimator):
         ``1 / (1 + load_alpha tau_observed)``, 3 % or less); a direction they barely see keeps
         only its own decay ``1 / tau`` and stays detectable
         (:data:`~tendoscope.estimation.load.LOAD_CORRELATION_TIME`). A shift ``load_alpha``
-        above ``alpha`` switches on at a static gain ``(load_alpha / alpha)^(1/4)`` times
-        higher (the switch ``psi`` grows as ``s^4``), so along a weak direction it adds no more
-        growth than ``alpha`` did; with :meth:`_load_decay` a weak direction is then a stable
+        above ``alpha`` switches on at a static gain ``(load_alpha / max(alpha,
+        SDRE_ALPHA))^(1/4)`` times higher (the switch ``psi`` grows as ``s^4``; ``SDRE_ALPHA``
+        the ``alpha`` :data:`~tendoscope.estimation.load.LOAD_SHIFT_GAIN` was chosen for, so
+        that ``alpha`` = 0 keeps the load's shift), so along a weak direction it adds no more
+        growth than ``alpha`` (or ``SDRE_ALPHA``) did; with :meth:`_load_decay` a weak direction is then a stable
         mode of the design (on main with ``SDRE_LOAD_ALPHA`` = 10/s it grew at up to 1.1/s at
         bent states while barely observable: 150 gain fallbacks on the disk-guided circle run
         with ``--basis ky=4,ex=4 --load tip``)."""
