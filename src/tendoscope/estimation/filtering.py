@@ -66,8 +66,8 @@ uncertainty carries) are the covariance term of a second-order filter restricted
 ``dP = d d^T / 2`` from the second difference ``d`` of the step, exact for a quadratic step
 (``tests/test_stiff_load_curvature.py``): NEES 20 for 17 states at 1e-4 (the mean term
 ``d / 2`` as well: 19.7; it is left out, so that the term never moves the estimate, only
-widens ``P``, which is positive semi-definite). Two model linearisations more per stiff
-sample with a load. The UKF's points carry the curvature themselves (its
+widens ``P``, which is positive semi-definite). ``2 n_w`` model linearisations more per
+stiff sample with ``n_w`` load components (one on each side of each direction). The UKF's points carry the curvature themselves (its
 ``"merwe"`` set gives 17.0 on the same run; the default ``"simplex"`` set, whose fourth
 moments are not those of a Gaussian, 29).
 
