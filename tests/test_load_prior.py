@@ -200,32 +200,75 @@ def test_filter_load_does_no_harm_on_the_unloaded_three_tendon_circle_run():
     assert e1 <= 1.05 * e0, (e0, e1)
 
 
+def _static_map_fd(aug, u_a, q, eps=0.02):
+    """[m/N] the static load-to-tendon map at the equilibrium ``q`` under ``u_a`` by central
+    differences of ``solve_statics`` with the load as a known load (``eps`` [N]): the
+    derivative of the static readings, computed without the filters' linearisation."""
+    from tendoscope.simulation.statics import solve_statics
+
+    O = np.zeros((aug.n_a, aug.n_w))
+    for j in range(aug.n_w):
+        ys = []
+        for sgn in (1.0, -1.0):
+            w = np.zeros(aug.n_w)
+            w[j] = sgn * eps
+            r = solve_statics(aug.load_model, u_a, aug.u_e(None, w), q0=q, tol=1e-13)
+            assert r.converged
+            ys.append(aug.model.tendons(r.q)[1])
+        O[:, j] = (ys[0] - ys[1]) / (2 * eps)
+    return O
+
+
 def test_filter_load_prior_leaves_well_seen_directions_alone():
-    """``filter_prior`` on the paper's three-tendon rod: at rest (both tip-force directions
-    seen alike) it changes nothing; bent by one
-    tendon at 15 N, the direction the tendons barely see (1/7 of the other's gain) gets a
-    noise weight below 0.5 and a decay near ``k / FILTER_LOAD_MEMORY``, the well-seen one neither (checked against the SVD of the
-    static map computed here from the SDC blocks)."""
-    from tendoscope.estimation.load import FILTER_LOAD_MEMORY
+    """The filters' load prior (``GVSSystem.load_prior``) on the paper's three-tendon rod: at
+    rest (both tip-force directions seen alike) it changes nothing; bent by one tendon at
+    15 N, the direction the tendons barely see gets the noise weight ``psi`` and the decay
+    ``(1 - psi) k / FILTER_LOAD_MEMORY`` of the singular values of the prior's static map, the
+    well-seen one neither. That map is the SDC (secant) map ``-C A^-1 G``, checked here
+    against central differences of ``solve_statics`` (the tangent map, computed without the
+    filters' linearisation): the same well-seen gain within 3 % and the same direction barely
+    seen, below 20 % of it in both (weak gain 0.887 mm/N secant, 0.668 mm/N tangent; the
+    tangent in the prior cost 4.65 -> 5.19 mm on ``paper3_circle``, docs/estimators.md)."""
+    from tendoscope.estimation.filter_systems import GVSSystem
+    from tendoscope.estimation.load import FILTER_LOAD_MEMORY, FILTER_LOAD_SEEN_RATIO
     from tendoscope.simulation.statics import solve_statics
 
     m = GVSModel(preset("paper-3tendon"), "ky=2,kz=2,ex=0", Loads((0.0, 0.0, -9.81)))
     aug = LoadAugmentation(m)
+    sysm = GVSSystem(m, aug)
     assert aug.n_w == 2
-    Qw, r = 0.1 ** 2 * np.eye(2), (2e-3) ** 2 * 0.01
-    aug.leak_matrix(np.zeros(aug.nx))
-    assert aug.filter_prior(Qw, r) is None            # at rest: both seen alike, no change
-    q = solve_statics(m, [-15.0, 0.0, 0.0]).q       # gains 6.3 and 0.9 mm/N
-    x = np.r_[q, 0 * q, 0.0, 0.0]
-    aug.leak_matrix(x)
-    D, lam = aug.filter_prior(Qw, r)
-    O = aug.output_map(x)[:, aug.keep]
+    n2 = 2 * m.n
+    qw, h, rr = 0.1, 0.01, (2e-3) ** 2
+    Qc = np.diag(np.r_[np.full(n2, 1e-6), qw ** 2, qw ** 2])
+    R = rr * np.eye(3)
+    zero = np.zeros(3)
+
+    def prior(x, ua):
+        J, f0, _ = sysm.linearise(x, ua, None, ua, None)
+        J0 = J.copy()
+        Qs = sysm.load_prior(J, f0, x, Qc, R, h)
+        return Qs[n2:, n2:], J0[n2:, n2:] - J[n2:, n2:]   # shaped noise, extra decay
+
+    Qw, lam = prior(np.zeros(aug.nx), zero)
+    assert np.array_equal(Qw, Qc[n2:, n2:]) and not np.any(lam)   # at rest: no change
+    ua = np.array([-15.0, 0.0, 0.0])
+    q = solve_statics(m, ua, tol=1e-13).q
+    Qw, lam = prior(np.r_[q, 0 * q, 0.0, 0.0], ua)
+    # the prior's secant map from the SDC blocks (A with the secant stiffness K(q))
+    s = aug.sdc(np.r_[q, 0 * q, 0.0, 0.0], ua)
+    O = -s.C[:, :n2] @ np.linalg.solve(s.A[:n2, :n2], s.A[:n2, n2:])
     _, sv, Vt = np.linalg.svd(O)
-    assert sv[1] < 0.2 * sv[0]                       # bent: one direction barely seen
+    _, sv_fd, Vt_fd = np.linalg.svd(_static_map_fd(aug, ua, q))
+    assert sv[0] == pytest.approx(sv_fd[0], rel=0.03)
+    assert sv[1] < FILTER_LOAD_SEEN_RATIO * sv[0] and sv_fd[1] < FILTER_LOAD_SEEN_RATIO * sv_fd[0]
+    assert abs(Vt[1] @ Vt_fd[1]) > 0.95               # the same direction barely seen
+    s4 = (sv / (FILTER_LOAD_SEEN_RATIO * sv[0])) ** 4
+    psi = s4 / (1.0 + s4)                            # about 0.2 and 1
     weak, seen = Vt[1], Vt[0]
-    assert abs(weak @ D @ weak) < 0.5 and abs(seen @ D @ seen - 1.0) < 1e-2
-    k = 0.1 * sv[0] / np.sqrt(r)
-    assert 0.5 * k / FILTER_LOAD_MEMORY < weak @ lam @ weak <= k / FILTER_LOAD_MEMORY
+    k = qw * sv[0] / np.sqrt(rr * h)
+    assert weak @ Qw @ weak / qw ** 2 == pytest.approx(psi[1], rel=0.01)
+    assert seen @ Qw @ seen / qw ** 2 == pytest.approx(psi[0], rel=1e-3)
+    assert weak @ lam @ weak == pytest.approx((1.0 - psi[1]) * k / FILTER_LOAD_MEMORY, rel=0.01)
     assert abs(seen @ lam @ seen) < 1e-2 * k
 
 

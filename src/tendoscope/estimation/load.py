@@ -465,6 +465,18 @@ class LoadAugmentation:
           estimate made while a direction was seen is forgotten once the state turns it weak
           (:data:`FILTER_LOAD_MEMORY`).
 
+        The static map is the SDC (secant) one of :meth:`leak_matrix`, ``-C A^-1 G`` with
+        the secant stiffness ``K(q)`` (``K(q) q`` the elastic force), not the tangent static
+        sensitivity ``-H J^-1 G`` of the exact linearisation (central differences of
+        :func:`~tendoscope.simulation.statics.solve_statics`): bent by 15 N on
+        paper-3tendon both see the same strong gain (6.3 / 6.4 mm/N) and the same weak
+        direction, at 0.887 against 0.668 mm/N. The tangent was measured and is worse where
+        the prior matters (EKF / UKF ``--load tip`` on ``paper3_circle`` 5.19 / 5.08 mm
+        against 4.65 / 4.56 mm with the secant; ``load_step`` 3.92 against 3.88 mm): the
+        switch :data:`FILTER_LOAD_SEEN_RATIO` and :data:`FILTER_LOAD_MEMORY` were chosen
+        with the secant map, and the secant map is the load model's own (its decay
+        ``Lambda``, the SDRE's projector), at no extra cost.
+
         Both are identities / zero along well-seen directions (the load step keeps its
         speed); ``None`` where every direction is seen alike (``psi`` above
         :data:`FILTER_LOAD_PRIOR_SKIP`: one component, the rest state, ``load_step``), and
