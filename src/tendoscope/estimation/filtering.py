@@ -431,6 +431,17 @@ class KalmanFilterBase(Estimator):
                                             hold(b, u_a, u_a1), hold(b, u_e, u_e1), J)
         return x, Jk
 
+    def _load_states(self):
+        """The slice of the estimated load's states in ``x``, or ``None`` without a load
+        (:class:`~tendoscope.estimation.load.LoadAugmentation`; a test system names its
+        unknown-input states by a slice ``load_states``)."""
+        load = self.load
+        if self.model is None:
+            return getattr(self.system, "load_states", None)
+        if isinstance(load, LoadAugmentation) and load.n_w:
+            return slice(2 * self.model.n, 2 * self.model.n + load.n_w)
+        return None
+
     def _load_curvature(self, x, P, h, u_a, u_e, u_a1, u_e1, lin=None):
         """``dP``: the covariance term of the second order of a stiff step along the
         estimated load (module docstring, curvature of a stiff step along the load), from the
@@ -445,13 +456,7 @@ class KalmanFilterBase(Estimator):
         (load (:class:`~tendoscope.estimation.load.LoadAugmentation`; a test system names its
         unknown-input states by a slice ``load_states``)."""
         sysm = self.system
-        load = self.load
-        if self.model is None:
-            w = getattr(sysm, "load_states", None)
-        elif isinstance(load, LoadAugmentation) and load.n_w:
-            w = slice(2 * self.model.n, 2 * self.model.n + load.n_w)
-        else:
-            w = None
+        w = self._load_states()
         if w is None:
             return None
         keep = getattr(sysm, "_leak", None)

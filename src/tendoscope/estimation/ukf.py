@@ -58,6 +58,11 @@ UKF_ALPHA = 1.0
 deviations, all weights positive with ``kappa >= 0``; small values put the points close to
 the mean and give a large negative centre weight)."""
 
+LOAD_POINT_SPREAD2 = 3.0
+"""``c^2`` of the load's symmetric points on a stiff step (:meth:`UKF.load_sigma_points`): 3,
+the three-point Gauss-Hermite rule (the load's fourth moment that of a Gaussian); for more
+than two load components ``3 n_w / 2`` (weights of the other points positive)."""
+
 
 class UKF(KalmanFilterBase):
     """Unscented Kalman filter; parameters as
@@ -90,6 +95,7 @@ class UKF(KalmanFilterBase):
         if points == "simplex":
             self.Wm = self.Wc = np.full(N + 1, 1.0 / (N + 1))
             self._simplex = _simplex_directions(N)
+        self._load_simplex = None
 
     def sigma_points(self, x, P):
         """Sigma points (rows) of mean ``x`` and covariance ``P``."""
@@ -103,14 +109,53 @@ class UKF(KalmanFilterBase):
         X[N + 1:] = x - Lc.T
         return X
 
+    def load_sigma_points(self, x, P, w):
+        """``(X, W)``: the sigma points (rows) and weights of a stiff step with the load states
+        ``w`` (module docstring, stiff steps with a load): with the load's states first, the
+        lower Cholesky factor of ``P`` has the load's regression directions ``v_j = P_{:,w}
+        L_w^-T e_j`` as its first ``n_w`` columns and a factor ``L_r`` of the rest of the
+        spread (``P - V V^T``, the load at its mean) as the others; the points are ``x +- c
+        v_j`` (weight ``1 / 2 c^2`` each) and the :func:`_simplex_directions` set of ``L_r``
+        scaled by ``1 / sqrt(a)`` (weight ``a / (N - n_w + 1)`` each, ``a = 1 - n_w / c^2``),
+        ``c^2 = max(3, 3 n_w / 2)`` (:data:`LOAD_POINT_SPREAD2`). ``N + n_w + 1`` points, mean
+        and covariance of ``P`` matched; along each ``v_j`` the three-point Gauss-Hermite rule
+        for ``c^2 = 3`` (``n_w <= 2``): the fourth moment of the load is Gaussian's."""
+        N = self.nx
+        idx = np.arange(N)
+        lw = idx[w]
+        perm = np.r_[lw, np.delete(idx, lw)]
+        nw = len(lw)
+        Lp = np.linalg.cholesky(P[np.ix_(perm, perm)])
+        Lc = np.empty_like(Lp)
+        Lc[perm] = Lp                      # rows back in the state's order
+        c2 = max(LOAD_POINT_SPREAD2, 1.5 * nw)
+        a = 1.0 - nw / c2
+        nr = N - nw
+        S = self._load_simplex
+        if S is None or S.shape[0] != nr:
+            S = self._load_simplex = _simplex_directions(nr)
+        c = np.sqrt(c2)
+        X = np.empty((N + nw + 1, N))
+        X[:nw] = x + c * Lc[:, :nw].T
+        X[nw:2 * nw] = x - c * Lc[:, :nw].T
+        X[2 * nw:] = x + (Lc[:, nw:] @ S).T / np.sqrt(a)
+        W = np.r_[np.full(2 * nw, 0.5 / c2), np.full(nr + 1, a / (nr + 1))]
+        return X, W
+
     def predict(self, h, u_a, u_e, u_a1, u_e1):
         sysm = self.system
         A, f0, dF = sysm.linearise(self.x, u_a, u_e, u_a1, u_e1)   # one model evaluation
-        X = self.sigma_points(self.x, self.P)
+        stiff = self._stiff(A, h)
+        w = self._load_states() if stiff and self.points == "simplex" else None
+        if w is not None:   # symmetric points along the load (module docstring)
+            X, Wm = self.load_sigma_points(self.x, self.P, w)
+            Wc = Wm
+        else:
+            X, Wm, Wc = self.sigma_points(self.x, self.P), self.Wm, self.Wc
         F = sysm.f_many(X, u_a, u_e)
         Phi, Qd, G0, g1 = flow_matrices(A, self.Qc, h, dF)
         Xf = X + F @ G0.T + g1
-        if self._stiff(A, h):
+        if stiff:
             # the mean's local error, from STIFF_SUBSTEPS substeps at the mean, shared by the
             # points, and the change of the shared A along the step, G0 (J_1 - A) (X_i -
             # x_{k-1}) (filtering docstring, covariance on stiff bases)
@@ -128,9 +173,9 @@ class UKF(KalmanFilterBase):
             C = self._step_correction(G0, J1 - A, Phi, D0.T)
             if C is not None:
                 Xf += D0 @ C.T
-        x = self.Wm @ Xf
+        x = Wm @ Xf
         D = Xf - x
-        P = (D.T * self.Wc) @ D + Qd
+        P = (D.T * Wc) @ D + Qd
         self.x = x
         self.P = 0.5 * (P + P.T)
 
