@@ -1,4 +1,5 @@
-"""The EKF's stiff step carries the curvature of the flow along an unknown input (issue 19).
+"""The EKF's and the UKF's stiff steps carry the curvature of the flow along an unknown input
+(issue 19).
 
 Toy: a slow mode ``s``, a stiff mode ``z`` that follows ``s + c w^2`` at rate ``lam``
 (``lam h = 1000``) and an unknown constant input ``w``::
@@ -13,13 +14,18 @@ For fixed ``w`` the flow is affine in ``(s, z)``, so over one interval ``h``
 the variance of ``z`` (and ``kappa P_ww`` in its mean), against a conditional variance of
 ``z`` given ``w`` of the same size: the whitened covariance is off by a factor of about 3
 (``benchmarks/nees.py``: the EKF's NEES on ``compliance:ky=5,ex=1`` with the unknown tip
-force, 35 for 17 states at process noise 1e-4 before, 20 with the curvature term).
+force, 35 for 17 states at process noise 1e-4 before, 20 with the curvature term). The
+UKF's default simplex points have the wrong fourth moment along ``w`` (whitened ratios 0.015
+and 1.39 here; NEES 27.5 on the benchmark); its symmetric points along the load on a stiff
+step (:meth:`~tendoscope.estimation.ukf.UKF.load_sigma_points`) make the step exact here
+(NEES 20.6).
 """
 
 import numpy as np
 
 from tendoscope.estimation.ekf import EKF
 from tendoscope.estimation.filtering import LinearSystem
+from tendoscope.estimation.ukf import UKF
 
 A_SLOW, LAM, C, U, H = 1.0, 1e5, 1.0, 1.0, 0.01
 
@@ -104,3 +110,50 @@ def test_no_unknown_input_no_change():
     assert np.isclose(a.P[1, 1] - b.P[1, 1], 2 * kappa**2 * P[2, 2] ** 2, rtol=1e-9)
     assert np.array_equal(a.x, b.x)
     assert np.allclose(np.delete(np.delete(a.P - b.P, 1, 0), 1, 1), 0.0, atol=1e-18)
+
+
+def _toy_start():
+    m = np.array([0.2, 0.3, 1.0])
+    sd = np.array([1e-2, 1e-3, 0.1])
+    corr = np.array([[1.0, 0.0, 0.5], [0.0, 1.0, 0.0], [0.5, 0.0, 1.0]])
+    return m, corr * np.outer(sd, sd)
+
+
+def test_ukf_stiff_step_is_exact_along_unknown_input():
+    """The toy's flow is affine in ``(s, z)`` and quadratic in ``w``: the UKF's points along
+    the load (Gauss-Hermite, fourth moment 3) give the closed-form mean and covariance."""
+    m, P = _toy_start()
+    f = UKF(StiffToy(), process_noise=1e-12, P0=P, measurement_noise=1.0)
+    f.x = m.copy()
+    f.predict(H, [U], None, [U], None)
+    assert f._rate * H > 20
+    mean, cov = closed_form(m, P)
+    Lc = np.linalg.cholesky(cov)
+    W = np.linalg.solve(Lc, np.linalg.solve(Lc, f.P).T)
+    ratios = np.linalg.eigvalsh(0.5 * (W + W.T))
+    assert np.allclose(ratios, 1.0, rtol=0, atol=1e-6), ratios
+    # the points carry the second-order mean term kappa P_ww themselves
+    assert np.allclose(np.linalg.solve(Lc, f.x - mean), 0.0, atol=1e-9)
+
+
+def test_load_sigma_points_match_mean_covariance_and_fourth_moment():
+    """Mean and covariance of ``P`` for one and three load components; the load's own
+    whitened fourth moment is 3 (Gaussian) for ``n_w <= 2``, the weights positive."""
+    rng = np.random.default_rng(0)
+    m, P = _toy_start()
+    f = UKF(StiffToy(), process_noise=1e-12, P0=P, measurement_noise=1.0)
+    for N, w in ((3, slice(2, 3)), (8, slice(5, 8))):
+        A = rng.normal(size=(N, N))
+        Pn = A @ A.T + 0.1 * np.eye(N)
+        x = rng.normal(size=N)
+        X, Wt = f.load_sigma_points(x, Pn, w)
+        assert len(X) == N + (w.stop - w.start) + 1 and np.all(Wt > 0)
+        assert np.isclose(Wt.sum(), 1.0)
+        assert np.allclose(Wt @ X, x, atol=1e-12)
+        D = X - x
+        assert np.allclose((D.T * Wt) @ D, Pn, atol=1e-10)
+    Xw = (X - x)[:, 5] / np.sqrt(Pn[5, 5])
+    assert Wt @ Xw**4 > 3.0   # three components: c^2 = 4.5, on the safe side
+    X, Wt = f.load_sigma_points(m, P, slice(2, 3))
+    e = (X - m)[:, 2] / np.sqrt(P[2, 2])
+    assert np.isclose(Wt @ e**4, 3.0)

@@ -120,7 +120,7 @@ class UKF(KalmanFilterBase):
         ``c^2 = max(3, 3 n_w / 2)`` (:data:`LOAD_POINT_SPREAD2`). ``N + n_w + 1`` points, mean
         and covariance of ``P`` matched; along each ``v_j`` the three-point Gauss-Hermite rule
         for ``c^2 = 3`` (``n_w <= 2``): the fourth moment of the load is Gaussian's."""
-        N = self.nx
+        N = len(x)
         idx = np.arange(N)
         lw = idx[w]
         perm = np.r_[lw, np.delete(idx, lw)]
