@@ -67,9 +67,11 @@ uncertainty carries) are the covariance term of a second-order filter restricted
 (``tests/test_stiff_load_curvature.py``): NEES 20 for 17 states at 1e-4 (the mean term
 ``d / 2`` as well: 19.7; it is left out, so that the term never moves the estimate, only
 widens ``P``, which is positive semi-definite). Two model linearisations more per stiff
-sample with a load. The UKF's points carry the curvature themselves (its
-``"merwe"`` set gives 17.0 on the same run; the default ``"simplex"`` set, whose fourth
-moments are not those of a Gaussian, 29).
+sample with a load. The UKF's points carry the curvature themselves, but the default
+``"simplex"`` set has the wrong fourth moments along the load (NEES 27.5, seeds 1-3): on a
+stiff step with a load it takes symmetric Gauss-Hermite points along the same regression
+directions (:meth:`~tendoscope.estimation.ukf.UKF.load_sigma_points`, one point more;
+NEES 20.6, exact on the toy).
 
 A non-finite or diverged state
 ------------------------------

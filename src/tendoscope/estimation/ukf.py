@@ -34,7 +34,13 @@ EKF's covariance for that sample): from the straight start of the shipped exampl
 ``compliance:ky=5,ex=1`` the first correction leaves the mean off the stiff manifold, the
 points' stiff forces through ``M(q)^-1`` differ by 1e6-1e7 1/s^2 from the linearisation and
 the frozen step threw them to 1e4-1e5 (diverged at every sample); there it fires in the
-first 5 samples only. Mean and covariance from the weighted points plus ``Qd`` (stable
+first 5 samples only. With an unknown load (:class:`~tendoscope.estimation.load.LoadAugmentation`)
+the ``"simplex"`` points of a stiff step are replaced by :meth:`UKF.load_sigma_points`:
+symmetric points along the load's regression directions (the stiff coordinates' manifold
+is curved in the load, and the simplex set's fourth moment along the load is not a
+Gaussian's: NEES 27.5 for 17 states on ``compliance:ky=5,ex=1``, ``benchmarks/nees.py``
+at process noise 1e-4, seeds 1-3; 20.6 with them; :mod:`~tendoscope.estimation.filtering`,
+curvature of a stiff step along the load). Mean and covariance from the weighted points plus ``Qd`` (stable
 discretisation, :func:`~tendoscope.estimation.filtering.flow_matrices`).
 Correction: sigma points redrawn from the predicted mean and covariance (so they carry
 ``Qd``, as filterpy 2.0 does) through ``h = y_a(q)``, ``S = Pyy + R``,
