@@ -18,7 +18,10 @@ load it also takes the covariance of the step's second-order term along the load
 linearisation (:meth:`~tendoscope.model.system.System.jacobian`: stiffness, tendon-force,
 damping, external-load stiffness and the inertial terms ``dM/dq qdd``, ``d(C qdot)/dq``,
 ``d(C qdot)/dqdot``, the unknown load included at its estimate) plus the exact load
-columns ``M^-1 Bw``.
+columns ``M^-1 Bw``. With a load, its noise and decay at the estimate follow the
+detectability-aware prior of
+:meth:`~tendoscope.estimation.filter_systems.GVSSystem.load_prior` (no new noise along, and
+an extra decay of, load directions the tendons see far less than the best one).
 
 Correction with the tendon lengths ``y_a`` and their exact Jacobian ``H = [Ba^T, 0]``
 (``d y_a / d q = Ba^T``): gain ``K = P H^T S^-1``, ``S = H P H^T + R``, state
@@ -43,8 +46,12 @@ class EKF(KalmanFilterBase):
     def predict(self, h, u_a, u_e, u_a1, u_e1):
         # one model evaluation for J, f and the input change
         J, f0, df = self.system.linearise(self.x, u_a, u_e, u_a1, u_e1)
-        if not self._stiff(J, h):
-            dx, Phi, Qd = ekf_step(J, self.Qc, f0, df, h)
+        stiff = self._stiff(J, h)
+        # the model's own linearisation for the curvature term, whose side steps have no prior
+        lin = (J.copy(), f0.copy(), df) if stiff and self.load is not None else (J, f0, df)
+        Qc = self._load_prior(J, f0, h)   # the load's prior at this state (filter_systems)
+        if not stiff:
+            dx, Phi, Qd = ekf_step(J, Qc, f0, df, h)
             self.x = self.x + dx
             P = Phi @ self.P @ Phi.T + Qd
             self.P = 0.5 * (P + P.T)
@@ -52,8 +59,8 @@ class EKF(KalmanFilterBase):
         # stiff: the mean over STIFF_SUBSTEPS re-linearised substeps; the covariance with the
         # Jacobian of the interval's step, I + G0 J_1, J_1 at the predicted mean
         # (filtering docstring)
-        Phi, Qd, G0, _ = flow_matrices(J, self.Qc, h, df)
-        dP = self._load_curvature(self.x, self.P, h, u_a, u_e, u_a1, u_e1, (J, f0, df))
+        Phi, Qd, G0, _ = flow_matrices(J, Qc, h, df)
+        dP = self._load_curvature(self.x, self.P, h, u_a, u_e, u_a1, u_e1, lin)
         self.x, J1 = self._substeps(self.x, J, f0, df, h, u_a, u_e, u_a1, u_e1)
         C = self._step_correction(G0, J1 - J, Phi, np.linalg.cholesky(self.P))
         if C is not None:

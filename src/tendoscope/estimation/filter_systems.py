@@ -10,6 +10,7 @@ import numpy as np
 from tendoscope.errors import InputError
 from tendoscope.estimation.load import LoadAugmentation
 from tendoscope.model.gvs import GVSModel
+from tendoscope.model.measurement import TendonLengths
 
 
 class GVSSystem:
@@ -38,6 +39,14 @@ class GVSSystem:
         #: the load model's decay matrix (LoadAugmentation.leak_matrix), taken at the mean by
         #: :meth:`jacobian` once per prediction and held over the step (sigma points too)
         self._leak = None if load is None else load.leak * np.eye(load.n_w)
+        #: the rows of the tendon-length readings among the outputs (load_prior), or None
+        self._tendon_rows = None
+        i = 0
+        for p in getattr(self.measurement, "parts", (self.measurement,)):
+            if isinstance(p, TendonLengths):
+                self._tendon_rows = slice(i, i + p.ny)
+                break
+            i += p.ny
 
     def _inputs(self, x, u_a, u_e):
         ue = self.model.system.default_u_e if u_e is None else np.asarray(u_e, dtype=float)
@@ -129,6 +138,32 @@ class GVSSystem:
             J[n2:, n2:] = -self._leak
             f0[n2:] = -self._leak @ x[n2:]
         return J, f0, df
+
+    def load_prior(self, J, f0, x, Qc, R, h):
+        """The filters' detectability-aware load prior for one prediction over ``h`` [s]
+        (:meth:`LoadAugmentation.filter_prior`), after :meth:`linearise` at ``x``: returns
+        ``Qc`` with its load rows shaped (``D``) and adds the extra decay ``Lambda_f`` of
+        the directions the tendons barely see to the load rows of ``J`` and ``f0`` (in place)
+        and to the held decay matrix (the sigma points' and the substeps'). ``R``: the
+        readings' covariance (the tendon rows give ``r = R h``). Without a load: ``Qc``."""
+        ld = self.load
+        if ld is None or ld.n_w == 0:
+            return Qc
+        n2 = 2 * self.n
+        rows = self._tendon_rows
+        r = None if rows is None else float(np.mean(np.diag(R)[rows])) * h
+        out = ld.filter_prior(Qc[n2:, n2:], r)
+        if out is None:   # every direction seen alike: nothing changes
+            return Qc
+        D, lam = out
+        self._leak = self._leak + lam
+        J[n2:, n2:] -= lam
+        f0[n2:] -= lam @ x[n2:]
+        Qs = Qc.copy()
+        Qs[n2:, n2:] = D @ Qc[n2:, n2:] @ D.T
+        Qs[:n2, n2:] = Qc[:n2, n2:] @ D.T
+        Qs[n2:, :n2] = D @ Qc[n2:, :n2]
+        return Qs
 
     def h(self, x) -> np.ndarray:
         """The measurement's ``h`` at ``[q, qdot]`` (default ``y_a(q)`` [m]), plus the

@@ -40,8 +40,10 @@ symmetric points along the load's regression directions (the stiff coordinates' 
 is curved in the load, and the simplex set's fourth moment along the load is not a
 Gaussian's: NEES 27.5 for 17 states on ``compliance:ky=5,ex=1``, ``benchmarks/nees.py``
 at process noise 1e-4, seeds 1-3; 20.6 with them; :mod:`~tendoscope.estimation.filtering`,
-curvature of a stiff step along the load). Mean and covariance from the weighted points plus ``Qd`` (stable
-discretisation, :func:`~tendoscope.estimation.filtering.flow_matrices`).
+curvature of a stiff step along the load). Mean and covariance from the weighted points
+plus ``Qd`` (stable discretisation, :func:`~tendoscope.estimation.filtering.flow_matrices`);
+with a load, the noise and decay of the detectability-aware load prior at the mean
+(:meth:`~tendoscope.estimation.filter_systems.GVSSystem.load_prior`), shared by the points.
 Correction: sigma points redrawn from the predicted mean and covariance (so they carry
 ``Qd``, as filterpy 2.0 does) through ``h = y_a(q)``, ``S = Pyy + R``,
 ``K = Pxy S^-1``, ``x <- x + K (y - y_hat)``, ``P <- P - K S K^T`` (symmetrised; a failing
@@ -151,6 +153,7 @@ class UKF(KalmanFilterBase):
     def predict(self, h, u_a, u_e, u_a1, u_e1):
         sysm = self.system
         A, f0, dF = sysm.linearise(self.x, u_a, u_e, u_a1, u_e1)   # one model evaluation
+        Qc = self._load_prior(A, f0, h)   # the load's prior at this state (filter_systems)
         stiff = self._stiff(A, h)
         w = self._load_states() if stiff and self.points == "simplex" else None
         if w is not None:   # symmetric points along the load (module docstring)
@@ -159,7 +162,7 @@ class UKF(KalmanFilterBase):
         else:
             X, Wm, Wc = self.sigma_points(self.x, self.P), self.Wm, self.Wc
         F = sysm.f_many(X, u_a, u_e)
-        Phi, Qd, G0, g1 = flow_matrices(A, self.Qc, h, dF)
+        Phi, Qd, G0, g1 = flow_matrices(A, Qc, h, dF)
         Xf = X + F @ G0.T + g1
         if stiff:
             # the mean's local error, from STIFF_SUBSTEPS substeps at the mean, shared by the
