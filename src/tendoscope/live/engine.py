@@ -48,6 +48,9 @@ never fatal: no message can end the run):
   reported with the status ``diverged`` and the observer restarted straight and at rest
   at that sample, with a warning; the record then carries that safe state, never the
   divergent numbers. Counted in ``diverged`` (the run exits 1);
+- ``x0 = "statics"`` whose statics do not converge under the first forces: the observer
+  starts straight and at rest, with one warning naming the forces and the residual, counted
+  in ``statics_failed`` (``tendoscope estimate`` on a file refuses instead);
 - ``"seq"`` numbers (optional) that skip values count the missing messages as ``lost``;
 - a mocap-only row (actuator cells empty, tip filled) is ground truth: counted in
   ``mocap``, passed to the viewer, not estimated;
@@ -64,7 +67,7 @@ sign, tension feed-through and noise (``# base_wrench_sign:``, ``# tension_feedt
 ``# base_wrench_std:``), and with the base wrench among the sensors the sensor's offset is
 estimated from the first :data:`~tendoscope.setups.sensors.BIAS_SAMPLES` samples (the robot
 at rest), as from a recording's first rows. Those samples are **held** until the last of them
-(or the end of the stream) arrives; then the observer is built and runs over them, and their
+(or the end of the stream, Ctrl-C or SIGTERM) arrives; then the observer is built and runs over them, and their
 estimates come out at once (their latency includes the wait). The estimates are then the
 batch estimates of the same samples.
 """
@@ -195,10 +198,27 @@ class LiveEstimator:
         return RecordingHead(self.source, self.metadata, [s.t for s in samples], [s.u for s in samples], sensors)
 
     def _start(self, head, recording=True):
+        """Build the observer from ``head``. With ``x0 = "statics"`` the first forces may have
+        no converged statics (:class:`~tendoscope.errors.ConvergenceError`): a stream never
+        ends on one message, so the observer then starts straight and at rest, with one
+        warning naming the forces and the residual, counted in ``statics_failed``."""
+        from dataclasses import replace
+
+        from tendoscope.errors import ConvergenceError
         from tendoscope.estimation.setup import build_observer
 
-        obs = build_observer(self.model.robot, self.settings, u_a0=head.u_a[0], model=self.model,
-                             recording=head if recording else None)
+        def build(settings):
+            return build_observer(self.model.robot, settings, u_a0=head.u_a[0], model=self.model,
+                                  recording=head if recording else None)
+
+        try:
+            obs = build(self.settings)
+        except ConvergenceError as e:
+            if not (isinstance(self.settings.x0, str) and self.settings.x0 == "statics"):
+                raise
+            self.stats.statics_failed += 1
+            self._warn(f"x0 = statics: {str(e)[:300]}; started from the straight state instead")
+            obs = build(replace(self.settings, x0="straight"))
         self.observer, self.observer_record = obs.estimator, obs.record
         self.observer.warmup()
         self.model.tip(np.zeros(self.model.n))   # compile the output path too
@@ -603,8 +623,9 @@ def run_stream(live: LiveEstimator, source, sink, csv: bool = False, idle_timeou
                     break
             if seen != accepted():
                 seen, last = accepted(), time.perf_counter()
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:   # Ctrl-C / SIGTERM while waiting for input
         stop.requested = True
+        send(live.finish())   # the held samples are estimated, as at the end of the stream
     else:
         send(live.finish())   # samples still held at the end (a stream shorter than the head)
     finally:

@@ -64,7 +64,9 @@ class LiveStats:
 
     ``samples`` estimates written; ``skipped`` per reason (:data:`~tendoscope.live.rows.SKIP_REASONS`);
     ``resets`` gap resets; ``resyncs`` clock resynchronisations; ``diverged`` estimates
-    replaced by an observer restart (see :mod:`tendoscope.live.engine`); ``lost`` messages
+    replaced by an observer restart (see :mod:`tendoscope.live.engine`); ``statics_failed``
+    starts from the straight state because ``x0 = "statics"`` did not converge under the
+    first forces; ``lost`` messages
     missing from the ``"seq"`` numbers; ``os_dropped`` datagrams the kernel dropped on a
     full receive buffer (Linux ``SO_RXQ_OVFL``; ``None`` where not available);
     ``reconnects`` ZeroMQ connections dropped (an oversized message) and made again;
@@ -77,6 +79,7 @@ class LiveStats:
     resets: int = 0
     resyncs: int = 0
     diverged: int = 0
+    statics_failed: int = 0
     clipped_forces: int = 0
     non_finite: int = 0
     lost: int = 0
@@ -101,7 +104,7 @@ class LiveStats:
             "mixed" if self.sender_stamped else "arrival")
         return {"samples": self.samples, "skipped": self.skipped_total, **{f"skipped_{k}": v for k, v in
                 self.skipped.items()}, "resets": self.resets, "resyncs": self.resyncs,
-                "diverged": self.diverged, "mocap": self.mocap,
+                "diverged": self.diverged, "statics_failed": self.statics_failed, "mocap": self.mocap,
                 "clipped_forces": self.clipped_forces, "non_finite": self.non_finite,
                 "lost": self.lost, "os_dropped": self.os_dropped, "reconnects": self.reconnects,
                 "latency_from": src, "latency_p50_us": lat.percentile(50), "latency_p99_us": lat.percentile(99),
@@ -126,6 +129,7 @@ class LiveStats:
         return (f"live: {s['samples']} samples, {s['skipped']} skipped{f' ({sk})' if sk else ''}, "
                 f"{s['resets']} gap resets, {s['resyncs']} clock resyncs, {s['mocap']} mocap"
                 + (f", {'; '.join(loss)}" if loss else "")
+                + (", statics start not converged (started straight)" if s["statics_failed"] else "")
                 + (f", {s['diverged']} DIVERGED (observer restarted)" if s["diverged"] else "")
                 + (f", {s['non_finite']} NON-FINITE or diverged estimates" if s["non_finite"] else "")
                 + f"; latency (from {s['latency_from']}) p50 {us(s['latency_p50_us'])}, "
