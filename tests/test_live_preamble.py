@@ -167,3 +167,26 @@ def test_block_by_block_estimate_takes_the_tendon_std_comment(tmp_path):
         plain = estimate_file(str(q), robot, s, recording_options={"robot_length": robot.rod.L})
     np.testing.assert_allclose(blocks.final_tip, whole.final_tip, rtol=0, atol=1e-12)
     assert np.abs(np.asarray(blocks.final_tip) - np.asarray(plain.final_tip)).max() > 1e-6
+
+
+class _InterruptedAtEnd(io.StringIO):
+    """stdin whose end is a Ctrl-C (or SIGTERM) while live waits for the next line."""
+
+    def readline(self, *a):
+        line = super().readline(*a)
+        if line == "":
+            raise KeyboardInterrupt
+        return line
+
+
+def test_held_samples_are_estimated_on_ctrl_c(converted, tmp_path, monkeypatch, capsys):
+    """Ctrl-C before the last held sample arrives: the held samples are estimated (as at the
+    end of the stream), not lost; the run still ends as interrupted (130)."""
+    lines = converted.read_text().splitlines()
+    head = [i for i, s in enumerate(lines) if not s.startswith("#")][0]
+    text = "\n".join(lines[:head + 1 + BIAS_SAMPLES // 2]) + "\n"
+    monkeypatch.setattr(sys, "stdin", _InterruptedAtEnd(text))
+    assert main(["live", *FUSED]) == 130
+    out = capsys.readouterr()
+    assert len(out.out.splitlines()) == BIAS_SAMPLES // 2
+    assert f"live: {BIAS_SAMPLES // 2} samples" in out.err

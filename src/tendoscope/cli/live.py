@@ -123,8 +123,9 @@ def _run_live(args, src, dst, robot, settings, max_gap, idle, nmax, stop=None) -
     from tendoscope.cli.common import observer_gravity, parse_int
     from tendoscope.estimation.sensors import sensor_columns
     from tendoscope.estimation.setup import observer_model
-    from tendoscope.live.engine import LiveEstimator, read_preamble, run_stream
+    from tendoscope.live.engine import LiveEstimator
     from tendoscope.live.rows import Layout
+    from tendoscope.live.stream import read_preamble, run_stream
     from tendoscope.live.transport import open_sink, open_source
 
     cols = sensor_columns(settings.sensors)

@@ -3,7 +3,7 @@
 Ctrl-C (SIGINT) or SIGTERM landing inside numba-compiled code (or its cache loading) can end
 in ``SystemError: CPUDispatcher(...) returned a result with an exception set``. So a long
 command installs :func:`stop_on_signals`: the handler only sets a
-:class:`~tendoscope.live.engine.StopRequest`, which the loop polls between samples (and
+:class:`~tendoscope.live.stream.StopRequest`, which the loop polls between samples (and
 raises ``KeyboardInterrupt`` there: exit 130, outputs untouched); only while the command waits
 for input or reads files (``stop.waiting``) does the handler raise at once.
 """
@@ -15,13 +15,13 @@ def stop_on_signals():
     """Ctrl-C (SIGINT) and SIGTERM end the run with the summary line, even when the process
     was started with SIGINT ignored (a background job). Returns ``(restore, stop)``:
     ``restore()`` puts the previous handlers back; ``stop`` is the
-    :class:`~tendoscope.live.engine.StopRequest` the loop polls. The handler interrupts only
+    :class:`~tendoscope.live.stream.StopRequest` the loop polls. The handler interrupts only
     a wait for input; during an update (compiled code) it just sets the request, which the
     loop honours after that sample."""
     import signal
     import threading
 
-    from tendoscope.live.engine import StopRequest
+    from tendoscope.live.stream import StopRequest
 
     stop = StopRequest()
     if threading.current_thread() is not threading.main_thread():

@@ -53,7 +53,7 @@ def estimate_file(path, robot, settings=None, *, gravity=None, progress=None,
     checked before the first sample when the file fits in one block, else after the last
     one (module docstring of :mod:`tendoscope.experiment.recording_blocks`).
     ``progress(fraction)``: by the part of the file read (not called for stdin or a pipe).
-    ``waiting``: an object (a :class:`~tendoscope.live.engine.StopRequest`) whose ``waiting``
+    ``waiting``: an object (a :class:`~tendoscope.live.stream.StopRequest`) whose ``waiting``
     attribute is ``True`` while the file is read and ``False`` while compiled code runs."""
     from tendoscope.experiment.estimates_file import EstimatesSpool
 

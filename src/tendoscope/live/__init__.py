@@ -4,10 +4,11 @@
   CSV files) with receive timeouts;
 - :mod:`tendoscope.live.rows`: the message formats and the per-row check (the recording
   format's rules, one row at a time);
-- :mod:`tendoscope.live.engine`: :class:`~tendoscope.live.engine.LiveEstimator` and
-  :func:`~tendoscope.live.engine.run_stream` (the ``tendoscope live`` loop), with the
+- :mod:`tendoscope.live.engine`: :class:`~tendoscope.live.engine.LiveEstimator`, with the
   rules for bad, duplicate, late and missing samples, clock jumps, several senders and
   divergence;
+- :mod:`tendoscope.live.stream`: :func:`~tendoscope.live.stream.run_stream` (the
+  ``tendoscope live`` loop), the output formats and the stdin preamble;
 - :mod:`tendoscope.live.stats`: the run's bounded counters and latency histograms;
 - :mod:`tendoscope.live.replay`: ``tendoscope replay``.
 
