@@ -65,7 +65,20 @@ def recording(run: str, wstd=None, tstd=None, wlp=None, wft=None, tdelay=None, w
 
             t = np.asarray(rec.t)
             v = wdelay.removesuffix("ft")
-            d = crl.estimate_tension_lead(t, np.asarray(rec.y_a), -np.asarray(rec.u_a)) if v == "auto" else float(v)
+            if v == "auto":   # refused at the window's edge, as the library's "auto" (crl.to_recording)
+                import warnings
+
+                from tendoscope.errors import InputError
+
+                with warnings.catch_warnings():
+                    warnings.simplefilter("error", crl.LeadWarning)
+                    try:
+                        d = crl.estimate_tension_lead(t, np.asarray(rec.y_a), -np.asarray(rec.u_a))
+                    except crl.LeadWarning as e:
+                        raise InputError("wdelay", wdelay, f"an estimated lead inside its search window ({e}); "
+                                         "give the delay in seconds") from None
+            else:
+                d = float(v)
             print(f"    {run}: wrench delay {d:+.3f} s{' with its feed-through' if wdelay.endswith('ft') else ''}",
                   flush=True)
             cols = ("Fb_x", "Fb_y", "Fb_z", "Mb_x", "Mb_y", "Mb_z")

@@ -93,6 +93,10 @@ def main(argv=None):
         os.environ["SDRE_LOAD_BASES_EXTRA"] = os.path.abspath(a.extra)
     cases = [(r, b, ld) for r in a.runs.split(",") for b in a.bases.split(";")
              for ld in ((True,) if a.load_only else (False, True))]
+    if a.json:   # refused before the runs, not after them
+        from tendoscope.fileio import check_output_file
+
+        check_output_file(a.json, "--json", force=True)
     rows = []
     with ProcessPoolExecutor(a.jobs) as pool:
         for r in pool.map(run, cases):
@@ -106,8 +110,9 @@ def main(argv=None):
                   f"max {r['max_mm']:7.1f}  fail {r['fail']:4d}  {bad or 'ok'}  "
                   f"{r['cpu_us_per_sample']:6.0f} us/sample{le}", flush=True)
     if a.json:
-        with open(a.json, "w", encoding="utf-8") as f:
-            json.dump(rows, f, indent=1)
+        from tendoscope.fileio import atomic_write_text
+
+        atomic_write_text(a.json, json.dumps(rows, indent=1, default=float) + "\n")
 
 
 if __name__ == "__main__":

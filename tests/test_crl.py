@@ -149,6 +149,9 @@ def test_tension_lead_estimated_and_delay_applied(tmp_path):
     assert rec.metadata["tension_delay_applied_s"] == "0.06" and imp2.tension_delay == 0.06
     with pytest.raises(InputError, match="tension_delay"):
         crl.to_recording(run, tension_delay=float("nan"))
+    for bad in (np.array([0.01, 0.02]), "soon"):   # an array once failed the "auto" test itself
+        with pytest.raises(InputError, match="mocap_delay"):
+            crl.to_recording(run, mocap_delay=bad)
     # no lead: none found
     assert abs(crl.to_recording(crl.read_run(_write_run(tmp_path / "r0", lead=0.0))).tension_lead) < 0.003
 

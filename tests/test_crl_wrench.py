@@ -115,3 +115,14 @@ def test_development_runs_cutoff_matches_the_processing_code():
         rec = crl.to_recording(crl.read_run(RUNS / run)).recording
         got = float(rec.metadata["base_wrench_band_hz"])
         assert got == pytest.approx(want, rel=0.08), run
+
+
+def test_delayed_checks_its_inputs():
+    """A NaN delay, a stream of another length or unordered stamps: one InputError, never
+    NaN or a silent misalignment; a finite delay interpolates (x = t: t - delay)."""
+    t = np.arange(10) / RATE
+    np.testing.assert_allclose(delayed(t, t, 0.02)[2:], t[2:] - 0.02, atol=1e-15)
+    for args, field in (((t, t, float("nan")), "delay"), ((t, t, "0.1"), "delay"), ((t, t, True), "delay"),
+                        ((t, t[:-1], 0.01), "x"), ((t[::-1], t, 0.01), "t"), ((t[:, None], t, 0.01), "t")):
+        with pytest.raises(InputError, match=field):
+            delayed(*args)

@@ -341,14 +341,14 @@ def _applied(field_: str, what: str, lead: float, at_edge: bool, delay, max_lag:
     of its window is an :class:`InputError` when it would be applied (``"auto"``), else a
     :class:`LeadWarning` (it is only reported)."""
     if at_edge:
-        if delay == "auto":
+        if isinstance(delay, str) and delay == "auto":
             raise InputError(field_, "auto", f"an estimated {what} inside its search window [{-max_lag:g}, "
                              f"{max_lag:g}] s (the best fit, {lead:+.4f} s, is at its edge: not determined); "
                              "give the delay in seconds")
         import warnings
 
         warnings.warn(_edge_text(what, lead, max_lag), LeadWarning, stacklevel=3)
-    return lead if delay == "auto" else float(delay)
+    return lead if isinstance(delay, str) and delay == "auto" else float(delay)
 
 
 def estimate_lead(t, y, tip, max_lag: float = C.CRL_MAX_LAG) -> float:
@@ -393,9 +393,10 @@ def to_recording(run: CrlRun, *, hole_angles_deg=C.CRL_HOLE_ANGLES_DEG, mocap_de
     an :class:`InputError` if that is at the edge of its search window (not determined; a
     lead at the edge that is only reported is a :class:`LeadWarning`)."""
     for name, v in (("mocap_delay", mocap_delay), ("tension_delay", tension_delay)):
-        if v == "auto":
+        if isinstance(v, str) and v == "auto":
             continue
-        if isinstance(v, str | bool) or not math.isfinite(v) or abs(v) > C.CRL_MAX_LAG * 3:
+        if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating) \
+                or not math.isfinite(v) or abs(v) > C.CRL_MAX_LAG * 3:
             raise InputError(name, v, f"'auto' or a finite delay of magnitude <= {3 * C.CRL_MAX_LAG:g} s")
     proc = os.path.join(run.path, "processed")
     y = tendon_displacement(run.theta)

@@ -20,6 +20,7 @@ delay of a stream on its grid that the importer and :func:`shift_feedthrough` sh
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -141,6 +142,13 @@ def delayed(t, x, delay: float) -> np.ndarray:
     --tension-delay``, :func:`shift_feedthrough`)."""
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
+    if t.ndim != 1 or len(t) < 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise InputError("t", f"{t.shape} stamps", "increasing finite time stamps [s] (one axis)")
+    if x.ndim < 1 or x.shape[0] != len(t):
+        raise InputError("x", f"shape {x.shape}", f"a stream of {len(t)} samples (one per time stamp)")
+    if isinstance(delay, bool) or not isinstance(delay, int | float | np.integer | np.floating) \
+            or not math.isfinite(delay):
+        raise InputError("delay", delay, "a finite delay [s]")
     flat = x.reshape(len(t), -1)
     out = np.column_stack([np.interp(t - delay, t, flat[:, j]) for j in range(flat.shape[1])])
     return out.reshape(x.shape)
