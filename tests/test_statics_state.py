@@ -1,6 +1,7 @@
 """``simulation.statics.statics_state`` never hands a non-converged static state back
 silently: it raises ``ConvergenceError`` naming the residual and the tolerance, returns the
-caller's ``fallback``, or (``best_effort``) the last iterate with a ``StaticsWarning``; and a
+caller's ``fallback``, or (``best_effort``) the equilibrium of the last converged part of the load with a
+``StaticsWarning``; and a
 non-converged ``solve_statics`` reports the residual of the ``q`` it returns under the full
 load (not that of the last continuation step's part load)."""
 
@@ -57,3 +58,19 @@ def test_statics_state_raises_warns_or_falls_back(model):
             x = statics.statics_state(model, U, best_effort=True)
     np.testing.assert_array_equal(x[:model.n], _cut_short(model, U).q)
     assert np.abs(x[:model.n] - good[:model.n]).max() > 1e-3
+
+
+def test_best_effort_is_an_equilibrium_at_part_of_the_load(model):
+    """What ``best_effort`` returns, as its docstring says: not a Newton iterate, but an
+    equilibrium of the load scaled by some ``0 < lam < 1`` (here the 10 % continuation step),
+    lam recovered by least squares from the residual (linear in the load)."""
+    with mock.patch.object(statics, "solve_statics", _cut_short), pytest.warns(statics.StaticsWarning):
+        q = statics.statics_state(model, U, best_effort=True)[:model.n]
+    ue = model.check_u_e(None)
+    Kq, _ = model.system.static_residual(q, [0.0], 0 * ue)
+    r, _ = model.system.static_residual(q, U, ue)
+    b = Kq - r                                         # Ba U + Be ue at q
+    lam = float(Kq @ b / (b @ b))
+    res, scale = model.system.static_residual(q, lam * np.asarray(U), lam * ue)
+    assert 0.05 < lam < 0.5 and np.linalg.norm(res) / scale < 1e-8, (lam, np.linalg.norm(res) / scale)
+    assert np.linalg.norm(r) / scale > 1e-3           # and not under the full load

@@ -150,8 +150,10 @@ def statics_state(model, u_a, fallback=None, *, best_effort: bool = False) -> np
     sensor's offset (:func:`tendoscope.estimation.sensors.rest_state`).
 
     Where the statics do not converge to a finite ``q``: ``fallback`` (a state ``[q, qdot]``)
-    if given; else, with ``best_effort``, the last Newton iterate (if finite) with a
-    :class:`StaticsWarning` naming its residual; else
+    if given; else, with ``best_effort``, the state :func:`solve_statics` ended on (if
+    finite): the equilibrium of the last converged load-continuation step, at part of the
+    load (the straight state when no step converged), never a diverging Newton iterate,
+    with a :class:`StaticsWarning` naming its residual under the full load; else
     :class:`~tendoscope.errors.ConvergenceError` naming the residual and the tolerance. A
     non-converged state is never returned silently."""
     st = solve_statics(model, u_a, tol=DEFAULT_TOL)
@@ -165,6 +167,6 @@ def statics_state(model, u_a, fallback=None, *, best_effort: bool = False) -> np
     if best_effort and np.all(np.isfinite(st.q)):
         import warnings
 
-        warnings.warn(f"{why}; using the last iterate", StaticsWarning, stacklevel=2)
+        warnings.warn(f"{why}; using the equilibrium at the last converged part of the load", StaticsWarning, stacklevel=2)
         return np.concatenate([st.q, np.zeros(model.n)])
     raise ConvergenceError(why)
