@@ -43,3 +43,26 @@ def test_evaluate_disk_columns_match_the_numpy_reference():
         np.testing.assert_allclose(st.z_a, st.y_a - st.Ba.T @ q, rtol=0, atol=1e-15)
         seen.append(st.Ba[:, 0].copy())
     assert np.abs(seen[1] - seen[0]).max() > 1e-6 * np.abs(seen[0]).max()   # the states count
+
+
+def test_one_disk_routing_reads_its_own_friction_states():
+    """One disk routing (``disk_batch``'s one-routing branch, which hands its own state array
+    to the kernel): its column equals the NumPy reference for states set after the first call."""
+    r = PAPER_ROD.r
+    X4 = tuple(L * (i + 1) / 4 for i in range(4))
+    d4 = DiskTendon(X4, tuple((0.0, -0.8 * float(r(x))) for x in X4), mu=0.15,
+                    base_offset=(0.0, -0.8 * float(r(0.0))))
+    m = GVSModel(Robot(PAPER_ROD, (Tendon(RadialRouting(30.0)), d4)), "ky=2,kz=1,ex=1",
+                 Loads((0.0, 0.0, -9.81)))
+    assert len(m.transmission.disk_batch()[5]) == 1          # one routing, in column 1
+    rng = np.random.default_rng(5)
+    q, qd = 0.4 * rng.standard_normal(m.n), rng.standard_normal(m.n)
+    seen = []
+    for s4 in (np.ones(3), rng.uniform(-1.0, 1.0, 3)):
+        m._disk_models[0].s = s4
+        st = m.evaluate(q, qd)
+        ref = m._disk_models[0].evaluate_full(*m._pose_at(q))
+        np.testing.assert_allclose(st.Ba[:, 1], ref.Ba, rtol=0, atol=1e-12 * np.abs(ref.Ba).max())
+        assert abs(st.y_a[1] - ref.y_a) <= 1e-15
+        seen.append(st.Ba[:, 1].copy())
+    assert np.abs(seen[1] - seen[0]).max() > 1e-6 * np.abs(seen[0]).max()   # the new states count
