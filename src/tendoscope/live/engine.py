@@ -48,6 +48,9 @@ never fatal: no message can end the run):
   reported with the status ``diverged`` and the observer restarted straight and at rest
   at that sample, with a warning; the record then carries that safe state, never the
   divergent numbers. Counted in ``diverged`` (the run exits 1);
+- ``x0 = "statics"`` whose statics do not converge under the first forces: the observer
+  starts straight and at rest, with one warning naming the forces and the residual, counted
+  in ``statics_failed`` (``tendoscope estimate`` on a file refuses instead);
 - ``"seq"`` numbers (optional) that skip values count the missing messages as ``lost``;
 - a mocap-only row (actuator cells empty, tip filled) is ground truth: counted in
   ``mocap``, passed to the viewer, not estimated;
@@ -64,14 +67,13 @@ sign, tension feed-through and noise (``# base_wrench_sign:``, ``# tension_feedt
 ``# base_wrench_std:``), and with the base wrench among the sensors the sensor's offset is
 estimated from the first :data:`~tendoscope.setups.sensors.BIAS_SAMPLES` samples (the robot
 at rest), as from a recording's first rows. Those samples are **held** until the last of them
-(or the end of the stream) arrives; then the observer is built and runs over them, and their
+(or the end of the stream, Ctrl-C or SIGTERM) arrives; then the observer is built and runs over them, and their
 estimates come out at once (their latency includes the wait). The estimates are then the
 batch estimates of the same samples.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -195,10 +197,27 @@ class LiveEstimator:
         return RecordingHead(self.source, self.metadata, [s.t for s in samples], [s.u for s in samples], sensors)
 
     def _start(self, head, recording=True):
+        """Build the observer from ``head``. With ``x0 = "statics"`` the first forces may have
+        no converged statics (:class:`~tendoscope.errors.ConvergenceError`): a stream never
+        ends on one message, so the observer then starts straight and at rest, with one
+        warning naming the forces and the residual, counted in ``statics_failed``."""
+        from dataclasses import replace
+
+        from tendoscope.errors import ConvergenceError
         from tendoscope.estimation.setup import build_observer
 
-        obs = build_observer(self.model.robot, self.settings, u_a0=head.u_a[0], model=self.model,
-                             recording=head if recording else None)
+        def build(settings):
+            return build_observer(self.model.robot, settings, u_a0=head.u_a[0], model=self.model,
+                                  recording=head if recording else None)
+
+        try:
+            obs = build(self.settings)
+        except ConvergenceError as e:
+            if not (isinstance(self.settings.x0, str) and self.settings.x0 == "statics"):
+                raise
+            self.stats.statics_failed += 1
+            self._warn(f"x0 = statics: {str(e)[:300]}; started from the straight state instead")
+            obs = build(replace(self.settings, x0="straight"))
         self.observer, self.observer_record = obs.estimator, obs.record
         self.observer.warmup()
         self.model.tip(np.zeros(self.model.n))   # compile the output path too
@@ -472,146 +491,12 @@ class LiveEstimator:
         return None
 
 
-# --------------------------------------------------------------------------- output
-
-
-def json_line(rec: dict) -> str:
-    """One output record as a strict JSON line (non-finite numbers as ``null``)."""
-    return json.dumps(_finite(rec), allow_nan=False, separators=(",", ":"))
-
-
-def _finite(x):
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, list):
-        return [_finite(v) for v in x]
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
-
-
-def csv_header(model) -> list[str]:
-    """Header lines of a live estimates CSV: the columns of
-    :func:`tendoscope.experiment.evaluation.write_estimates` (``t, status, q1..qn,
-    qd1..qdn, tip_x, tip_y, tip_z``) plus ``latency_us``; numbers at full precision."""
-    from tendoscope.experiment.estimates_file import redraw_lines
-
-    n = model.n
-    return ["# tendoscope estimates v1 (live)", f"# robot: {model.robot.name}",
-            f"# basis: {model.basis.spec} ({n} DoF)", *redraw_lines(model),
-            ",".join(["t", "status"] + [f"q{j + 1}" for j in range(n)] + [f"qd{j + 1}" for j in range(n)]
-                     + ["tip_x", "tip_y", "tip_z", "latency_us"])]
-
-
-def csv_line(rec: dict) -> str:
-    vals = [rec["t"]] + rec["q"] + rec["qdot"] + rec["tip"]
-    return ",".join([repr(float(vals[0])), rec["status"]] + [repr(float(v)) for v in vals[1:]]
-                    + [f"{rec['latency_us']:.1f}"])
-
-
-def read_preamble(source):
-    """The recording format's comments and header line at the start of a line stream
-    (stdin): ``(metadata, header cells)``, metadata the ``# key: value`` comments (keys
-    lower-cased) as in :func:`tendoscope.experiment.recording.read_table`."""
-    metadata = {}
-    n_line = 0
-    while True:
-        try:
-            text, _ = source.receive()
-        except EOFError:
-            raise InputError("stdin", "end of input", "the recording format's header line "
-                             "(t, y1.., u1.. or T1..) first") from None
-        if text is None:
-            continue
-        n_line += 1
-        kind, payload = parse_message(text)
-        if kind == "empty":
-            continue
-        if kind == "comment":
-            key, sep, val = payload[1:].partition(":")
-            if sep and key.strip():
-                metadata[key.strip().lower()] = val.strip()
-            continue
-        if kind != "csv" or not payload or payload[0] != "t":
-            raise InputError(f"stdin line {n_line}", text.strip()[:40],
-                             "the recording format's header line (t, y1.., u1.. or T1..) first")
-        return metadata, payload
-
-
-class StopRequest:
-    """A stop asked for by a signal handler: ``requested`` is polled by :func:`run_stream`
-    between samples; ``waiting`` is true while the loop blocks on input, the only time a
-    handler may raise ``KeyboardInterrupt`` (never inside compiled code); ``signal`` the
-    number of the signal that asked (``None``: none)."""
-
-    def __init__(self):
-        self.requested = False
-        self.waiting = False
-        self.signal = None
-
-
-def run_stream(live: LiveEstimator, source, sink, csv: bool = False, idle_timeout: float | None = None,
-               max_samples: int | None = None, stop: StopRequest | None = None, on_ready=None) -> LiveStats:
-    """Feed ``source`` into ``live`` and write each estimate to ``sink`` (JSON lines, or
-    CSV rows with ``csv``) until EOF, the end message, ``idle_timeout`` seconds [s] without
-    an accepted sample (counted from the last one, or from ready), ``max_samples``
-    estimates, Ctrl-C, or ``stop.requested``. ``on_ready()`` is called once the observer is
-    compiled and the source is listening. ``stats.interrupted`` is set on Ctrl-C."""
-    from tendoscope.limits import MAX_LINE_CHARS
-
-    stop = StopRequest() if stop is None else stop
-    if csv:
-        for h in csv_header(live.model):
-            sink.send(h)
-    live.warmup()
-    if on_ready is not None:
-        on_ready()
-    stats = live.stats
-
-    def accepted():
-        return stats.samples + stats.mocap + live.held
-
-    def send(recs):
-        for rec in recs:
-            sink.send(csv_line(rec) if csv else json_line(rec))
-            if max_samples is not None and stats.samples >= max_samples:
-                live.ended = True
-                return True
-        return False
-
-    last = time.perf_counter()
-    seen = accepted()
-    try:
-        while not live.ended and not stop.requested:
-            try:
-                stop.waiting = True
-                text, arrival = source.receive()
-            except EOFError:
-                break
-            finally:
-                stop.waiting = False
-            if seen != accepted():
-                seen, last = accepted(), arrival
-            elif idle_timeout is not None and arrival - last > idle_timeout:
-                break
-            if text is None:
-                continue
-            address = getattr(source, "last_address", None)
-            lines = [text] if len(text) > MAX_LINE_CHARS else (text.splitlines() or [""])
-            for line in lines:
-                if send(live.feed(line, arrival, address)):
-                    break
-            if seen != accepted():
-                seen, last = accepted(), time.perf_counter()
-    except KeyboardInterrupt:
-        stop.requested = True
-    else:
-        send(live.finish())   # samples still held at the end (a stream shorter than the head)
-    finally:
-        drops = getattr(source, "kernel_drops", None)
-        d = drops() if drops is not None else None
-        stats.os_dropped = getattr(source, "dropped", None) if d is None else max(d, source.dropped or 0)
-        stats.reconnects = getattr(source, "reconnects", 0)
-    if stop.requested:
-        stats.interrupted = stop.signal or 2
-    return stats
+# the loop and output formats live in tendoscope.live.stream; kept importable from here
+from tendoscope.live.stream import (  # noqa: E402, F401
+    StopRequest,
+    csv_header,
+    csv_line,
+    json_line,
+    read_preamble,
+    run_stream,
+)
