@@ -67,9 +67,12 @@ uncertainty carries) are the covariance term of a second-order filter restricted
 (``tests/test_stiff_load_curvature.py``): NEES 20 for 17 states at 1e-4 (the mean term
 ``d / 2`` as well: 19.7; it is left out, so that the term never moves the estimate, only
 widens ``P``, which is positive semi-definite). ``2 n_w`` model linearisations more per
-stiff sample with ``n_w`` load components (one on each side of each direction). The UKF's points carry the curvature themselves (its
-``"merwe"`` set gives 17.0 on the same run; the default ``"simplex"`` set, whose fourth
-moments are not those of a Gaussian, 29).
+stiff sample with ``n_w`` load components (one on each side of each direction). The UKF's
+points carry the curvature themselves, but the default
+``"simplex"`` set has the wrong fourth moments along the load (NEES 27.5, seeds 1-3): on a
+stiff step with a load it takes symmetric Gauss-Hermite points along the same regression
+directions (:meth:`~tendoscope.estimation.ukf.UKF.load_sigma_points`, one point more;
+NEES 20.6, exact on the toy).
 
 A non-finite or diverged state
 ------------------------------
@@ -431,6 +434,17 @@ class KalmanFilterBase(Estimator):
                                             hold(b, u_a, u_a1), hold(b, u_e, u_e1), J)
         return x, Jk
 
+    def _load_states(self):
+        """The slice of the estimated load's states in ``x``, or ``None`` without a load
+        (:class:`~tendoscope.estimation.load.LoadAugmentation`; a test system names its
+        unknown-input states by a slice ``load_states``)."""
+        load = self.load
+        if self.model is None:
+            return getattr(self.system, "load_states", None)
+        if isinstance(load, LoadAugmentation) and load.n_w:
+            return slice(2 * self.model.n, 2 * self.model.n + load.n_w)
+        return None
+
     def _load_curvature(self, x, P, h, u_a, u_e, u_a1, u_e1, lin=None):
         """``dP``: the covariance term of the second order of a stiff step along the
         estimated load (module docstring, curvature of a stiff step along the load), from the
@@ -445,13 +459,7 @@ class KalmanFilterBase(Estimator):
         (load (:class:`~tendoscope.estimation.load.LoadAugmentation`; a test system names its
         unknown-input states by a slice ``load_states``)."""
         sysm = self.system
-        load = self.load
-        if self.model is None:
-            w = getattr(sysm, "load_states", None)
-        elif isinstance(load, LoadAugmentation) and load.n_w:
-            w = slice(2 * self.model.n, 2 * self.model.n + load.n_w)
-        else:
-            w = None
+        w = self._load_states()
         if w is None:
             return None
         keep = getattr(sysm, "_leak", None)
