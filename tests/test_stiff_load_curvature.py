@@ -137,23 +137,41 @@ def test_ukf_stiff_step_is_exact_along_unknown_input():
 
 
 def test_load_sigma_points_match_mean_covariance_and_fourth_moment():
-    """Mean and covariance of ``P`` for one and three load components; the load's own
-    whitened fourth moment is 3 (Gaussian) for ``n_w <= 2``, the weights positive."""
+    """Mean and covariance of ``P`` for one to four load components, weights positive; for
+    up to three components every fourth moment of the load is a Gaussian's, along any
+    direction of the load's subspace (not only its Cholesky axes): ``E[(u . z)^4] = 3`` for
+    whitened load coordinates ``z`` and random unit ``u``, so a step quadratic in the load,
+    ``z^T H z / 2`` with a full ``H``, gets the Gaussian variance ``tr(H H) / 2`` (the
+    earlier points along each ``v_j`` alone gave half of it with two components)."""
     rng = np.random.default_rng(0)
     m, P = _toy_start()
     f = UKF(StiffToy(), process_noise=1e-12, P0=P, measurement_noise=1.0)
-    for N, w in ((3, slice(2, 3)), (8, slice(5, 8))):
+    for N, w in ((3, slice(2, 3)), (7, slice(1, 3)), (8, slice(5, 8)), (9, slice(0, 4))):
+        nw = w.stop - w.start
         A = rng.normal(size=(N, N))
         Pn = A @ A.T + 0.1 * np.eye(N)
         x = rng.normal(size=N)
         X, Wt = f.load_sigma_points(x, Pn, w)
-        assert len(X) == N + (w.stop - w.start) + 1 and np.all(Wt > 0)
+        npts = N + 1 + (nw if nw > 3 else 2 * nw * nw - nw)   # 2 n_w^2 load points
+        assert len(X) == npts and np.all(Wt > 0)
         assert np.isclose(Wt.sum(), 1.0)
         assert np.allclose(Wt @ X, x, atol=1e-12)
         D = X - x
         assert np.allclose((D.T * Wt) @ D, Pn, atol=1e-10)
-    Xw = (X - x)[:, 5] / np.sqrt(Pn[5, 5])
-    assert Wt @ Xw**4 > 3.0   # three components: c^2 = 4.5, on the safe side
+        if nw > 3:
+            continue
+        Lw = np.linalg.cholesky(Pn[w, w])
+        Z = np.linalg.solve(Lw, D[:, w].T).T          # whitened load coordinates
+        assert np.allclose((Z.T * Wt) @ Z, np.eye(nw), atol=1e-10)
+        for _ in range(5):
+            u = rng.normal(size=nw)
+            u /= np.linalg.norm(u)
+            assert np.isclose(Wt @ (Z @ u) ** 4, 3.0)
+            H = rng.normal(size=(nw, nw))
+            H = H + H.T
+            q = 0.5 * np.einsum("ki,ij,kj->k", Z, H, Z)
+            var = Wt @ (q - Wt @ q) ** 2
+            assert np.isclose(var, 0.5 * np.trace(H @ H))
     X, Wt = f.load_sigma_points(m, P, slice(2, 3))
     e = (X - m)[:, 2] / np.sqrt(P[2, 2])
     assert np.isclose(Wt @ e**4, 3.0)

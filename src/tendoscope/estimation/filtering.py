@@ -70,9 +70,9 @@ widens ``P``, which is positive semi-definite). ``2 n_w`` model linearisations m
 stiff sample with ``n_w`` load components (one on each side of each direction). The UKF's
 points carry the curvature themselves, but the default
 ``"simplex"`` set has the wrong fourth moments along the load (NEES 27.5, seeds 1-3): on a
-stiff step with a load it takes symmetric Gauss-Hermite points along the same regression
-directions (:meth:`~tendoscope.estimation.ukf.UKF.load_sigma_points`, one point more;
-NEES 20.6, exact on the toy).
+stiff step with a load it takes the symmetric degree-5 Gauss-Hermite points on the load's
+regression directions (:meth:`~tendoscope.estimation.ukf.UKF.load_sigma_points`: one point
+more for one component, ``2 n_w^2 - n_w`` more for ``n_w``; NEES 20.6, exact on the toy).
 
 A non-finite or diverged state
 ------------------------------

@@ -68,8 +68,14 @@ the mean and give a large negative centre weight)."""
 
 LOAD_POINT_SPREAD2 = 3.0
 """``c^2`` of the load's symmetric points on a stiff step (:meth:`UKF.load_sigma_points`): 3,
-the three-point Gauss-Hermite rule (the load's fourth moment that of a Gaussian); for more
-than two load components ``3 n_w / 2`` (weights of the other points positive)."""
+the Gauss-Hermite abscissa ``sqrt(3)`` of the degree-5 rule on the load's subspace (up to
+:data:`LOAD_POINT_DEGREE5_MAX` components; beyond, ``3 n_w / 2`` along each direction only,
+so that the other points' weights stay positive)."""
+
+LOAD_POINT_DEGREE5_MAX = 3
+"""Largest number of load components for which the load's points are the fully symmetric
+degree-5 rule (``+- c v_i`` and ``+- c (v_i +- v_j)``, its weights positive for ``n_w <= 3``):
+every fourth moment of the load, cross moments included, that of a Gaussian."""
 
 
 class UKF(KalmanFilterBase):
@@ -119,15 +125,23 @@ class UKF(KalmanFilterBase):
 
     def load_sigma_points(self, x, P, w):
         """``(X, W)``: the sigma points (rows) and weights of a stiff step with the load states
-        ``w`` (module docstring, stiff steps with a load): with the load's states first, the
+        ``w`` (module docstring, stiff steps with a load). With the load's states first, the
         lower Cholesky factor of ``P`` has the load's regression directions ``v_j = P_{:,w}
         L_w^-T e_j`` as its first ``n_w`` columns and a factor ``L_r`` of the rest of the
-        spread (``P - V V^T``, the load at its mean) as the others; the points are ``x +- c
-        v_j`` (weight ``1 / 2 c^2`` each) and the :func:`_simplex_directions` set of ``L_r``
-        scaled by ``1 / sqrt(a)`` (weight ``a / (N - n_w + 1)`` each, ``a = 1 - n_w / c^2``),
-        ``c^2 = max(3, 3 n_w / 2)`` (:data:`LOAD_POINT_SPREAD2`). ``N + n_w + 1`` points, mean
-        and covariance of ``P`` matched; along each ``v_j`` the three-point Gauss-Hermite rule
-        for ``c^2 = 3`` (``n_w <= 2``): the fourth moment of the load is Gaussian's."""
+        spread (``P - V V^T``, the load at its mean) as the others. The load's points, ``c =
+        sqrt(3)`` (:data:`LOAD_POINT_SPREAD2`):
+
+        - ``n_w <= 3`` (:data:`LOAD_POINT_DEGREE5_MAX`): the fully symmetric degree-5 rule,
+          ``x +- c v_i`` (weight ``(4 - n_w) / 18`` each) and ``x +- c (v_i +- v_j)``, ``i <
+          j`` (weight ``1 / 36`` each): mean, covariance and every fourth moment of the load
+          (cross moments ``E[z_i^2 z_j^2] = 1`` included) those of a Gaussian, so a step
+          quadratic in the load gets its exact mean and covariance whatever the load's
+          coordinates; for one component the three-point Gauss-Hermite rule.
+        - more components: ``x +- c v_j`` with ``c^2 = 3 n_w / 2`` (weight ``1 / 2 c^2``),
+          mean and covariance matched, fourth moments not.
+
+        The rest of the spread is the :func:`_simplex_directions` set of ``L_r`` scaled by ``1
+        / sqrt(a)``, ``a`` the weight left to it (``a / (N - n_w + 1)`` each)."""
         N = len(x)
         idx = np.arange(N)
         lw = idx[w]
@@ -136,18 +150,28 @@ class UKF(KalmanFilterBase):
         Lp = np.linalg.cholesky(P[np.ix_(perm, perm)])
         Lc = np.empty_like(Lp)
         Lc[perm] = Lp                      # rows back in the state's order
-        c2 = max(LOAD_POINT_SPREAD2, 1.5 * nw)
-        a = 1.0 - nw / c2
+        V = Lc[:, :nw].T                   # the load's regression directions (rows)
+        if nw <= LOAD_POINT_DEGREE5_MAX:
+            c = np.sqrt(LOAD_POINT_SPREAD2)
+            pairs = [V[i] + s * V[j] for i in range(nw) for j in range(i + 1, nw)
+                     for s in (1.0, -1.0)]
+            D = np.vstack([V] + ([np.array(pairs)] if pairs else []))
+            wd = np.r_[np.full(nw, (4.0 - nw) / 18.0), np.full(len(pairs), 1.0 / 36.0)]
+        else:
+            c = np.sqrt(1.5 * nw)
+            D = V
+            wd = np.full(nw, 0.5 / c**2)
+        a = 1.0 - 2.0 * wd.sum()
         nr = N - nw
         S = self._load_simplex
         if S is None or S.shape[0] != nr:
             S = self._load_simplex = _simplex_directions(nr)
-        c = np.sqrt(c2)
-        X = np.empty((N + nw + 1, N))
-        X[:nw] = x + c * Lc[:, :nw].T
-        X[nw:2 * nw] = x - c * Lc[:, :nw].T
-        X[2 * nw:] = x + (Lc[:, nw:] @ S).T / np.sqrt(a)
-        W = np.r_[np.full(2 * nw, 0.5 / c2), np.full(nr + 1, a / (nr + 1))]
+        nd = len(D)
+        X = np.empty((2 * nd + nr + 1, N))
+        X[:nd] = x + c * D
+        X[nd:2 * nd] = x - c * D
+        X[2 * nd:] = x + (Lc[:, nw:] @ S).T / np.sqrt(a)
+        W = np.r_[wd, wd, np.full(nr + 1, a / (nr + 1))]
         return X, W
 
     def predict(self, h, u_a, u_e, u_a1, u_e1):
