@@ -35,6 +35,10 @@ from pathlib import Path
 
 import numpy as np
 
+# one way to run a case and read its status, shared with the issue 19 table (a sibling script)
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from issue19_table import child_env, status_of  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 LATE_S = 2.0
 """Start [s] of the 'late' window of the tip error."""
@@ -47,30 +51,6 @@ def runs_in(d: Path) -> list[str]:
     """Names of the complete runs (csv, robot, truth) in ``d``, sorted."""
     return sorted(p.stem for p in d.glob("*.csv")
                   if (d / f"{p.stem}_robot.toml").is_file() and (d / f"{p.stem}_truth.json").is_file())
-
-
-def child_env() -> dict:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT / "src") + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-    env.setdefault("OPENBLAS_NUM_THREADS", "1")
-    return env
-
-
-def status_of(rc: int, stderr: str, summary: dict | None) -> tuple[str, str]:
-    """``(short status, message)`` of one ``estimate`` run."""
-    lines = [ln for ln in stderr.splitlines() if ln.strip()]
-    if "Traceback (most recent call last)" in stderr:
-        return "TRACEBACK", lines[-1] if lines else ""
-    msg = next((ln for ln in reversed(lines) if ln.startswith("tendoscope: error")), "")
-    if summary is None:
-        return f"error (rc {rc})", msg or (lines[-1] if lines else "")
-    counts = summary.get("status_counts") or {}
-    n = summary.get("samples") or sum(counts.values())
-    bad = {k: v for k, v in counts.items() if k != "ok"}
-    short = "ok" if not bad else ", ".join(f"{k} {v}/{n}" for k, v in sorted(bad.items()))
-    if rc:
-        short += f" (rc {rc})"
-    return short, msg
 
 
 def read_tips(path) -> tuple[np.ndarray, np.ndarray]:
