@@ -23,7 +23,6 @@ file), over the whole run / at t >= ``LATE_S``; ``mean settled``: late samples, 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import subprocess
@@ -37,7 +36,7 @@ import numpy as np
 
 # one way to run a case and read its status, shared with the issue 19 table (a sibling script)
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from issue19_table import child_env, status_of  # noqa: E402
+from issue19_table import child_env, read_tips, status_of  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 LATE_S = 2.0
@@ -51,23 +50,6 @@ def runs_in(d: Path) -> list[str]:
     """Names of the complete runs (csv, robot, truth) in ``d``, sorted."""
     return sorted(p.stem for p in d.glob("*.csv")
                   if (d / f"{p.stem}_robot.toml").is_file() and (d / f"{p.stem}_truth.json").is_file())
-
-
-def read_tips(path) -> tuple[np.ndarray, np.ndarray]:
-    """``(t (K,), tip (K, 3))`` of an estimates CSV (``estimate --out``); NaN for empty cells."""
-    with open(path, newline="", encoding="utf-8") as f:
-        rows = [r for r in csv.reader(f) if r and not r[0].startswith("#")]
-    head, body = rows[0], rows[1:]
-    cols = [head.index(c) for c in ("t", "tip_x", "tip_y", "tip_z")]
-
-    def num(s):
-        try:
-            return float(s)
-        except ValueError:
-            return float("nan")
-
-    a = np.array([[num(r[c]) if c < len(r) else np.nan for c in cols] for r in body]).reshape(-1, 4)
-    return a[:, 0], a[:, 1:]
 
 
 def truth_errors(truth_json: Path, out_csv) -> dict:

@@ -4,12 +4,13 @@ dynamics and outputs."""
 
 import numpy as np
 import pytest
+from disk_robots import disk_tendon
 
 from tendoscope.estimation._linalg import discretise, discretise_flow
 from tendoscope.estimation.filtering import GVSSystem
 from tendoscope.estimation.load import LoadAugmentation
 from tendoscope.model.gvs import GVSModel, Loads
-from tendoscope.model.robot import DiskTendon, RadialRouting, Robot, Tendon
+from tendoscope.model.robot import RadialRouting, Robot, Tendon
 from tendoscope.setups.paper import PAPER_ROD
 
 L = PAPER_ROD.L
@@ -32,9 +33,7 @@ def test_discretise_flow_matches_the_full_block(stiff):
 
 
 def _models():
-    X = tuple(L * (i + 1) / 5 for i in range(5))
-    disk = DiskTendon(X, tuple((0.0, 0.8 * float(PAPER_ROD.r(x))) for x in X), mu=0.1,
-                      base_offset=(0.0, 0.8 * float(PAPER_ROD.r(0.0))))
+    disk = disk_tendon(5, 0.0, 0.8, 0.1)
     cont = (Tendon(RadialRouting(90.0)), Tendon(RadialRouting(210.0)))
     g = Loads((0.0, 0.0, -9.81), ())
     return {"continuous": GVSModel(Robot(PAPER_ROD, cont), "ky=2,kz=1,ex=0", g),
@@ -71,13 +70,7 @@ def test_disk_batches_equal_the_row_by_row_model():
     measurement give row by row; a changed friction state reaches them."""
     from tendoscope.model.loads import PointLoad
 
-    r = PAPER_ROD.r
-    X5 = tuple(L * (i + 1) / 5 for i in range(5))
-    X3 = tuple(L * (i + 1) / 3 for i in range(3))
-    d5 = DiskTendon(X5, tuple((0.0, 0.8 * float(r(x))) for x in X5), mu=0.2,
-                    base_offset=(0.0, 0.8 * float(r(0.0))))
-    d3 = DiskTendon(X3, tuple((-0.7 * float(r(x)), 0.0) for x in X3), mu=0.05,
-                    base_offset=(-0.7 * float(r(0.0)), 0.0))
+    d5, d3 = disk_tendon(5, 0.0, 0.8, 0.2), disk_tendon(3, -0.7, 0.0, 0.05)
     loads = Loads((0.0, 0.0, -9.81), (PointLoad(L, (0.1, -0.2, 0.05)),))
     m = GVSModel(Robot(PAPER_ROD, (d5, Tendon(RadialRouting(210.0)), d3)), "ky=2,kz=1,ex=1", loads)
     assert m.transmission.disk_batch() is not None     # the compiled path, not the fallback

@@ -5,22 +5,15 @@ uses) at the same node poses, column by column around a continuous tendon, with 
 states away from 1 read at each call, and the continuous column where it belongs."""
 
 import numpy as np
+from disk_robots import L, disk_tendon
 
 from tendoscope.model.gvs import GVSModel, Loads, PointLoad
-from tendoscope.model.robot import DiskTendon, RadialRouting, Robot, Tendon
+from tendoscope.model.robot import RadialRouting, Robot, Tendon
 from tendoscope.setups.paper import PAPER_ROD
-
-L = PAPER_ROD.L
 
 
 def test_evaluate_disk_columns_match_the_numpy_reference():
-    r = PAPER_ROD.r
-    X5 = tuple(L * (i + 1) / 5 for i in range(5))
-    X3 = tuple(L * (i + 1) / 3 for i in range(3))
-    d5 = DiskTendon(X5, tuple((0.0, 0.8 * float(r(x))) for x in X5), mu=0.2,
-                    base_offset=(0.0, 0.8 * float(r(0.0))))
-    d3 = DiskTendon(X3, tuple((-0.7 * float(r(x)), 0.0) for x in X3), mu=0.05,
-                    base_offset=(-0.7 * float(r(0.0)), 0.0))
+    d5, d3 = disk_tendon(5, 0.0, 0.8, 0.2), disk_tendon(3, -0.7, 0.0, 0.05)
     cont = Tendon(RadialRouting(210.0))
     loads = Loads((0.0, 0.0, -9.81), (PointLoad(L, (0.1, -0.2, 0.05)),))
     basis = "ky=2,kz=1,ex=1"
@@ -48,10 +41,7 @@ def test_evaluate_disk_columns_match_the_numpy_reference():
 def test_one_disk_routing_reads_its_own_friction_states():
     """One disk routing (``disk_batch``'s one-routing branch, which hands its own state array
     to the kernel): its column equals the NumPy reference for states set after the first call."""
-    r = PAPER_ROD.r
-    X4 = tuple(L * (i + 1) / 4 for i in range(4))
-    d4 = DiskTendon(X4, tuple((0.0, -0.8 * float(r(x))) for x in X4), mu=0.15,
-                    base_offset=(0.0, -0.8 * float(r(0.0))))
+    d4 = disk_tendon(4, 0.0, -0.8, 0.15)
     m = GVSModel(Robot(PAPER_ROD, (Tendon(RadialRouting(30.0)), d4)), "ky=2,kz=1,ex=1",
                  Loads((0.0, 0.0, -9.81)))
     assert len(m.transmission.disk_batch()[5]) == 1          # one routing, in column 1
